@@ -1,0 +1,102 @@
+// Wall time of a whole sweep (default sweeps/figure2.json) executed in-process
+// with 1 and with 2 threads, with results discarded (compute only) and with
+// results committed to a fresh SQLite database (the `mmrl run-sweep` path).
+// Prints the times and the speed-ups, measured in one run.
+//
+// usage: sweep_bench [SWEEP.json] [DB_DIR]
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "runner/config.h"
+#include "runner/sweep.h"
+#include "server/store/results_store.h"
+#include "worker/executor.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace mmrl;
+  const std::string path = argc > 1 ? argv[1] : std::string(MMRL_SOURCE_DIR) + "/sweeps/figure2.json";
+  const std::string dir = argc > 2 ? argv[2] : std::filesystem::temp_directory_path().string();
+  auto sweep = runner::ReadSweepFile(path);
+  if (!sweep.ok()) {
+    std::fprintf(stderr, "%s\n", sweep.status().ToString().c_str());
+    return 1;
+  }
+  auto runs = runner::ExpandSweep(*sweep);
+  if (!runs.ok()) {
+    std::fprintf(stderr, "%s\n", runs.status().ToString().c_str());
+    return 1;
+  }
+  std::vector<worker::RunJob> jobs;
+  for (size_t i = 0; i < runs->size(); ++i) jobs.push_back({static_cast<int64_t>(i + 1), (*runs)[i].spec});
+
+  double compute[3] = {}, stored[3] = {};
+  long long trials = 0;
+  for (int threads : {1, 2}) {
+    trials = 0;
+    auto t0 = Clock::now();
+    absl::Status s = worker::ExecuteBatch(jobs, threads, [&](std::vector<worker::RunOutcome>& batch) {
+      for (auto& o : batch) {
+        if (!o.result.ok()) return o.result.status();
+        trials += static_cast<long long>(o.result->trials.size());
+      }
+      return absl::OkStatus();
+    });
+    compute[threads] = Seconds(t0);
+    if (!s.ok()) {
+      std::fprintf(stderr, "%s\n", s.ToString().c_str());
+      return 1;
+    }
+
+    const std::string db_path = dir + "/sweep_bench_" + std::to_string(threads) + ".db";
+    std::filesystem::remove(db_path);
+    std::filesystem::remove(db_path + "-wal");
+    std::filesystem::remove(db_path + "-shm");
+    t0 = Clock::now();
+    auto db = store::ResultsStore::Open(db_path);
+    std::vector<store::PlannedRun> plans;
+    for (const auto& r : *runs) {
+      plans.push_back({r.run_key, r.spec.experiment(), r.spec.agent(), r.spec.seed(), r.spec.trials(),
+                       runner::ToJson(r.spec)});
+    }
+    auto sweep_id = db.ok() ? (*db)->EnsureSweep(sweep->name(), runner::CanonicalSweepJson(*sweep), plans)
+                            : absl::StatusOr<int64_t>(db.status());
+    if (!sweep_id.ok()) {
+      std::fprintf(stderr, "%s\n", sweep_id.status().ToString().c_str());
+      return 1;
+    }
+    auto listed = (*db)->ListRuns(*sweep_id);
+    std::vector<worker::RunJob> db_jobs;
+    for (size_t i = 0; i < listed->size(); ++i) db_jobs.push_back({(*listed)[i].run_id, (*runs)[i].spec});
+    s = worker::ExecuteBatch(db_jobs, threads, [&](std::vector<worker::RunOutcome>& batch) {
+      std::vector<store::RunResult> ok;
+      for (auto& o : batch) {
+        if (!o.result.ok()) return o.result.status();
+        ok.push_back(std::move(*o.result));
+      }
+      return (*db)->CommitRuns(ok);
+    });
+    stored[threads] = Seconds(t0);
+    if (!s.ok()) {
+      std::fprintf(stderr, "%s\n", s.ToString().c_str());
+      return 1;
+    }
+  }
+  std::printf("sweep %s: %zu runs, %lld trials\n", sweep->name().c_str(), jobs.size(), trials);
+  std::printf("compute only : 1 thread %.3f s, 2 threads %.3f s, speed-up %.2fx\n", compute[1],
+              compute[2], compute[1] / compute[2]);
+  std::printf("with SQLite  : 1 thread %.3f s, 2 threads %.3f s, speed-up %.2fx\n", stored[1],
+              stored[2], stored[1] / stored[2]);
+  return 0;
+}

@@ -1,0 +1,84 @@
+#include "client/args.h"
+
+#include <cerrno>
+#include <cstdlib>
+
+#include "absl/strings/str_cat.h"
+
+namespace mmrl::cli {
+
+std::optional<std::string> ParsedArgs::Get(const std::string& name) const {
+  auto it = flags.find(name);
+  if (it == flags.end() || it->second.empty()) return std::nullopt;
+  return it->second.back();
+}
+
+absl::StatusOr<ParsedArgs> ParseArgs(const std::vector<std::string>& args,
+                                     const std::vector<FlagSpec>& specs) {
+  ParsedArgs parsed;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "--help" || a == "-h") {
+      parsed.help = true;
+      continue;
+    }
+    if (a.rfind("--", 0) != 0 || a == "--") {
+      if (a.size() > 1 && a[0] == '-' && a != "-") {
+        return absl::InvalidArgumentError(absl::StrCat("unknown option '", a, "'"));
+      }
+      parsed.positional.push_back(a);
+      continue;
+    }
+    std::string name = a.substr(2);
+    std::optional<std::string> value;
+    if (const size_t eq = name.find('='); eq != std::string::npos) {
+      value = name.substr(eq + 1);
+      name = name.substr(0, eq);
+    }
+    const FlagSpec* spec = nullptr;
+    for (const FlagSpec& s : specs) {
+      if (s.name == name) spec = &s;
+    }
+    if (spec == nullptr) return absl::InvalidArgumentError(absl::StrCat("unknown option '--", name, "'"));
+    if (spec->value.empty()) {
+      if (value) return absl::InvalidArgumentError(absl::StrCat("option '--", name, "' takes no value"));
+      value = "";
+    } else if (!value) {
+      if (i + 1 >= args.size()) {
+        return absl::InvalidArgumentError(absl::StrCat("option '--", name, "' needs a value (", spec->value, ")"));
+      }
+      value = args[++i];
+    }
+    auto& values = parsed.flags[name];
+    if (!values.empty() && !spec->repeated) {
+      return absl::InvalidArgumentError(absl::StrCat("option '--", name, "' given twice"));
+    }
+    values.push_back(*value);
+  }
+  return parsed;
+}
+
+std::string FlagHelp(const std::vector<FlagSpec>& specs) {
+  std::string out;
+  for (const FlagSpec& s : specs) {
+    std::string left = "  --" + s.name + (s.value.empty() ? "" : " " + s.value);
+    if (left.size() < 26) left.resize(26, ' ');
+    else left += "  ";
+    absl::StrAppend(&out, left, s.help, s.repeated ? " (repeatable)" : "", "\n");
+  }
+  return out;
+}
+
+absl::StatusOr<long long> ParseInt(const std::string& flag, const std::string& text, long long min,
+                                   long long max) {
+  errno = 0;
+  char* end = nullptr;
+  const long long v = std::strtoll(text.c_str(), &end, 10);
+  if (text.empty() || *end != '\0' || errno == ERANGE || v < min || v > max) {
+    return absl::InvalidArgumentError(absl::StrCat("--", flag, " must be an integer in [", min,
+                                                   ", ", max, "], got '", text, "'"));
+  }
+  return v;
+}
+
+}  // namespace mmrl::cli

@@ -1,0 +1,357 @@
+#include "client/cli.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <ostream>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "client/args.h"
+#include "core/hunting/optimum.h"
+#include "runner/config.h"
+#include "runner/execute.h"
+#include "runner/hunting_config.h"
+#include "runner/sweep.h"
+#include "server/store/results_store.h"
+#include "worker/executor.h"
+
+namespace mmrl::cli {
+namespace {
+
+constexpr const char* kUsage = R"(mmrl: the mmrl-farm command line (Doya et al. 2002, multiple model-based RL)
+
+usage: mmrl COMMAND [options]
+
+commands:
+  run        run one run in-process and record it in a results database
+  run-sweep  run every run of a sweep file in-process (TBB, N threads)
+  optimum    print the hunting task's theoretical optimum (Figure 2's dash-dotted line)
+  help       show this text, or `mmrl help COMMAND` for a command's options
+
+exit codes: 0 success, 1 the command failed, 2 bad usage (nothing was written)
+)";
+
+using Clock = std::chrono::steady_clock;
+
+int Usage(std::ostream& err, const std::string& command, const std::string& message) {
+  err << "mmrl" << (command.empty() ? "" : " " + command) << ": " << message << "\n"
+      << "try 'mmrl " << (command.empty() ? "" : command + " ") << "--help'\n";
+  return kExitUsage;
+}
+
+int Failure(std::ostream& err, const std::string& command, const std::string& message) {
+  err << "mmrl " << command << ": " << message << "\n";
+  return kExitFailure;
+}
+
+// Mean steps over the last fifth of the trials (Figure 2's F_k is trials
+// 4001-5000 of 5000).
+double FinalMeanSteps(const std::vector<TrialMetrics>& trials, int* first_trial) {
+  const size_t n = trials.size();
+  const size_t tail = std::max<size_t>(1, n / 5);
+  double sum = 0;
+  for (size_t i = n - tail; i < n; ++i) sum += trials[i].steps;
+  *first_trial = static_cast<int>(n - tail + 1);
+  return sum / static_cast<double>(tail);
+}
+
+// Progress on stderr: rewritten in place on a terminal, a line per 10% otherwise.
+class Progress {
+ public:
+  Progress(std::ostream& err, std::string what, long long total)
+      : err_(err), what_(std::move(what)), total_(total), tty_(isatty(STDERR_FILENO) != 0),
+        start_(Clock::now()) {}
+
+  void Update(long long done) {
+    const int decile = total_ > 0 ? static_cast<int>(10 * done / total_) : 10;
+    const auto now = Clock::now();
+    if (tty_ ? (now - last_ < std::chrono::milliseconds(100) && done < total_)
+             : (decile == last_decile_ && done < total_)) {
+      return;
+    }
+    last_ = now;
+    last_decile_ = decile;
+    const double elapsed = std::chrono::duration<double>(now - start_).count();
+    const double eta = done > 0 ? elapsed * static_cast<double>(total_ - done) / done : 0;
+    err_ << (tty_ ? "\r" : "")
+         << absl::StrFormat("%s: %lld/%lld (%.0f%%), %.1f s elapsed, ETA %.1f s", what_, done,
+                            total_, total_ > 0 ? 100.0 * done / total_ : 100.0, elapsed, eta)
+         << (tty_ ? (done >= total_ ? "\n" : "") : "\n");
+    err_.flush();
+  }
+
+ private:
+  std::ostream& err_;
+  std::string what_;
+  long long total_;
+  bool tty_;
+  Clock::time_point start_;
+  Clock::time_point last_{};
+  int last_decile_ = -1;
+};
+
+absl::Status ApplySets(const ParsedArgs& args, v1::RunSpec* spec) {
+  auto it = args.flags.find("set");
+  if (it == args.flags.end()) return absl::OkStatus();
+  for (const std::string& kv : it->second) {
+    const size_t eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      return absl::InvalidArgumentError("--set needs key=value, got '" + kv + "'");
+    }
+    if (absl::Status s = runner::ApplyOverride(spec, kv.substr(0, eq), kv.substr(eq + 1));
+        !s.ok()) {
+      return s;
+    }
+  }
+  return absl::OkStatus();
+}
+
+// ---- mmrl run ---------------------------------------------------------------
+
+const std::vector<FlagSpec> kRunFlags = {
+    {"experiment", "NAME", "experiment: hunting"},
+    {"agent", "NAME", "agent: flat-q, cql or mmrl"},
+    {"seed", "N", "the run's seed, 0 <= N < 2^63"},
+    {"trials", "T", "number of trials, >= 1"},
+    {"db", "FILE", "results database (created if missing)"},
+    {"set", "KEY=VALUE", "override a configuration field, e.g. eta_f=0.1", true},
+    {"snapshot-trial", "T", "also snapshot the modules after trial T", true},
+    {"quiet", "", "no progress on stderr"},
+};
+
+int CmdRun(const std::vector<std::string>& argv, std::ostream& out, std::ostream& err) {
+  absl::StatusOr<ParsedArgs> args = ParseArgs(argv, kRunFlags);
+  if (!args.ok()) return Usage(err, "run", std::string(args.status().message()));
+  if (args->help) {
+    out << "usage: mmrl run --experiment hunting --agent {flat-q|cql|mmrl} --seed N --trials T"
+           " --db FILE [--set KEY=VALUE ...]\n\nRuns one run in-process and records it (status"
+           " 'done') with all its trials in one transaction.\n\noptions:\n"
+        << FlagHelp(kRunFlags);
+    return kExitOk;
+  }
+  if (!args->positional.empty()) return Usage(err, "run", "unexpected argument '" + args->positional[0] + "'");
+  for (const char* required : {"experiment", "agent", "seed", "trials", "db"}) {
+    if (!args->Get(required)) return Usage(err, "run", absl::StrCat("--", required, " is required"));
+  }
+  absl::StatusOr<v1::RunSpec> spec = runner::NewRunSpec(*args->Get("experiment"), *args->Get("agent"));
+  if (!spec.ok()) return Usage(err, "run", std::string(spec.status().message()));
+  absl::StatusOr<long long> seed = ParseInt("seed", *args->Get("seed"), 0, INT64_MAX);
+  if (!seed.ok()) return Usage(err, "run", std::string(seed.status().message()));
+  absl::StatusOr<long long> trials = ParseInt("trials", *args->Get("trials"), 1, runner::kMaxTrialsPerRun);
+  if (!trials.ok()) return Usage(err, "run", std::string(trials.status().message()));
+  spec->set_seed(static_cast<uint64_t>(*seed));
+  spec->set_trials(static_cast<int>(*trials));
+  if (args->Has("snapshot-trial")) {
+    for (const std::string& t : args->flags.at("snapshot-trial")) {
+      absl::StatusOr<long long> v = ParseInt("snapshot-trial", t, 1, *trials);
+      if (!v.ok()) return Usage(err, "run", std::string(v.status().message()));
+      spec->add_snapshot_trials(static_cast<int>(*v));
+    }
+  }
+  if (absl::Status s = ApplySets(*args, &*spec); !s.ok()) return Usage(err, "run", std::string(s.message()));
+  if (absl::Status s = runner::Resolve(&*spec); !s.ok()) return Usage(err, "run", std::string(s.message()));
+
+  // Everything is valid: only now touch the database (so bad usage writes nothing).
+  const std::string db_path = *args->Get("db");
+  absl::StatusOr<std::unique_ptr<store::ResultsStore>> db = store::ResultsStore::Open(db_path);
+  if (!db.ok()) return Failure(err, "run", std::string(db.status().message()));
+
+  Progress progress(err, "trials", spec->trials());
+  const bool quiet = args->Has("quiet");
+  absl::StatusOr<store::RunResult> result =
+      runner::ExecuteRun(*spec, [&](int done) { if (!quiet) progress.Update(done); });
+  if (!result.ok()) return Failure(err, "run", std::string(result.status().message()));
+
+  store::PlannedRun plan;
+  plan.experiment = spec->experiment();
+  plan.agent = spec->agent();
+  plan.seed = spec->seed();
+  plan.trials = spec->trials();
+  plan.config_json = runner::ToJson(*spec);
+  plan.run_key = absl::StrCat(plan.experiment, "/", plan.agent, "/seed=", plan.seed);
+  absl::StatusOr<int64_t> run_id = (*db)->InsertCompletedRun(plan, *result);
+  if (!run_id.ok()) return Failure(err, "run", std::string(run_id.status().message()));
+
+  int first = 0;
+  const double final_steps = FinalMeanSteps(result->trials, &first);
+  out << absl::StrFormat("run %d: %s/%s seed %d, %d trials -> %s\n", *run_id, plan.experiment,
+                         plan.agent, plan.seed, plan.trials, db_path);
+  if (plan.experiment == "hunting") {
+    const double optimum = hunting::ComputeOptimum(runner::FromProto(spec->hunting())).expected_steps;
+    out << absl::StrFormat("mean steps over trials %d-%d: %.3f (optimum %.4f)\n", first,
+                           plan.trials, final_steps, optimum);
+  }
+  return kExitOk;
+}
+
+// ---- mmrl run-sweep ---------------------------------------------------------
+
+const std::vector<FlagSpec> kSweepFlags = {
+    {"db", "FILE", "results database (created if missing)"},
+    {"threads", "N", "worker threads, 1..256 (default: all cores)"},
+    {"quiet", "", "no progress on stderr"},
+};
+
+int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::ostream& err) {
+  absl::StatusOr<ParsedArgs> args = ParseArgs(argv, kSweepFlags);
+  if (!args.ok()) return Usage(err, "run-sweep", std::string(args.status().message()));
+  if (args->help) {
+    out << "usage: mmrl run-sweep SWEEP.json --db FILE [--threads N]\n\nExpands a sweep file"
+           " into runs, records the plan, then runs every run not yet done, in parallel.\n"
+           "Re-running the same sweep on the same database resumes it; a changed sweep under"
+           " the same name is refused.\nResults are identical for any thread count.\n\noptions:\n"
+        << FlagHelp(kSweepFlags);
+    return kExitOk;
+  }
+  if (args->positional.size() != 1) return Usage(err, "run-sweep", "expected exactly one sweep file");
+  if (!args->Get("db")) return Usage(err, "run-sweep", "--db is required");
+  int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  if (args->Get("threads")) {
+    absl::StatusOr<long long> t = ParseInt("threads", *args->Get("threads"), 1, 256);
+    if (!t.ok()) return Usage(err, "run-sweep", std::string(t.status().message()));
+    threads = static_cast<int>(*t);
+  }
+  absl::StatusOr<v1::Sweep> sweep = runner::ReadSweepFile(args->positional[0]);
+  if (!sweep.ok()) return Usage(err, "run-sweep", std::string(sweep.status().message()));
+  absl::StatusOr<std::vector<runner::ExpandedRun>> runs = runner::ExpandSweep(*sweep);
+  if (!runs.ok()) return Usage(err, "run-sweep", args->positional[0] + ": " + std::string(runs.status().message()));
+
+  const std::string db_path = *args->Get("db");
+  absl::StatusOr<std::unique_ptr<store::ResultsStore>> db = store::ResultsStore::Open(db_path);
+  if (!db.ok()) return Failure(err, "run-sweep", std::string(db.status().message()));
+  std::vector<store::PlannedRun> plans;
+  plans.reserve(runs->size());
+  for (const runner::ExpandedRun& r : *runs) {
+    store::PlannedRun p;
+    p.run_key = r.run_key;
+    p.experiment = r.spec.experiment();
+    p.agent = r.spec.agent();
+    p.seed = r.spec.seed();
+    p.trials = r.spec.trials();
+    p.config_json = runner::ToJson(r.spec);
+    plans.push_back(std::move(p));
+  }
+  absl::StatusOr<int64_t> sweep_id =
+      (*db)->EnsureSweep(sweep->name(), runner::CanonicalSweepJson(*sweep), plans);
+  if (!sweep_id.ok()) {
+    const bool usage = absl::IsFailedPrecondition(sweep_id.status()) || absl::IsInvalidArgument(sweep_id.status());
+    return usage ? Usage(err, "run-sweep", std::string(sweep_id.status().message()))
+                 : Failure(err, "run-sweep", std::string(sweep_id.status().message()));
+  }
+  absl::StatusOr<std::vector<store::RunRow>> all = (*db)->ListRuns(*sweep_id);
+  if (!all.ok()) return Failure(err, "run-sweep", std::string(all.status().message()));
+  std::map<std::string, const runner::ExpandedRun*> by_key;
+  for (const runner::ExpandedRun& r : *runs) by_key[r.run_key] = &r;
+  std::vector<worker::RunJob> jobs;
+  size_t already = 0;
+  for (const store::RunRow& row : *all) {
+    if (row.status == "done") {
+      ++already;
+      continue;
+    }
+    auto it = by_key.find(row.plan.run_key);
+    if (it == by_key.end()) return Failure(err, "run-sweep", "stored run '" + row.plan.run_key + "' is not in the sweep");
+    jobs.push_back({row.run_id, it->second->spec});
+  }
+  out << absl::StrFormat("sweep %s: %d runs (%d already done, %d to run) on %d threads -> %s\n",
+                         sweep->name(), all->size(), already, jobs.size(), threads, db_path);
+
+  Progress progress(err, "runs", static_cast<long long>(jobs.size()));
+  const bool quiet = args->Has("quiet");
+  long long finished = 0, failed = 0;
+  // Summary of this invocation: final mean steps per (run key without seed).
+  std::map<std::string, std::vector<double>> finals;
+  std::map<int64_t, std::string> key_of;
+  for (const store::RunRow& row : *all) key_of[row.run_id] = row.plan.run_key;
+  const absl::Status status = worker::ExecuteBatch(jobs, threads, [&](std::vector<worker::RunOutcome>& batch) {
+    std::vector<store::RunResult> ok;
+    for (worker::RunOutcome& o : batch) {
+      if (o.result.ok()) {
+        int first = 0;
+        std::string key = key_of[o.run_id];
+        key = key.substr(0, key.rfind("/seed="));
+        finals[key].push_back(FinalMeanSteps(o.result->trials, &first));
+        ok.push_back(std::move(*o.result));
+      } else {
+        ++failed;
+        if (absl::Status s = (*db)->FailRun(o.run_id, std::string(o.result.status().message())); !s.ok()) return s;
+      }
+    }
+    if (absl::Status s = (*db)->CommitRuns(ok); !s.ok()) return s;
+    finished += static_cast<long long>(batch.size());
+    if (!quiet) progress.Update(finished);
+    return absl::OkStatus();
+  });
+  if (!status.ok()) return Failure(err, "run-sweep", std::string(status.message()));
+  if (!finals.empty()) {
+    out << "final mean steps (last fifth of the trials), over the seeds run now:\n";
+    for (const auto& [key, values] : finals) {
+      double mean = 0, var = 0;
+      for (double v : values) mean += v;
+      mean /= values.size();
+      for (double v : values) var += (v - mean) * (v - mean);
+      const double sd = values.size() > 1 ? std::sqrt(var / (values.size() - 1)) : 0.0;
+      out << absl::StrFormat("  %-48s %8.3f +- %.3f (n=%d)\n", key, mean, sd, values.size());
+    }
+  }
+  if (failed > 0) return Failure(err, "run-sweep", absl::StrCat(failed, " run(s) failed; see runs.error"));
+  return kExitOk;
+}
+
+// ---- mmrl optimum -----------------------------------------------------------
+
+const std::vector<FlagSpec> kOptimumFlags = {
+    {"set", "KEY=VALUE", "hunting env field, e.g. catch_rule=hunter_first", true},
+};
+
+int CmdOptimum(const std::vector<std::string>& argv, std::ostream& out, std::ostream& err) {
+  absl::StatusOr<ParsedArgs> args = ParseArgs(argv, kOptimumFlags);
+  if (!args.ok()) return Usage(err, "optimum", std::string(args.status().message()));
+  if (args->help) {
+    out << "usage: mmrl optimum [--set KEY=VALUE ...]\n\nPrints the expected minimal number of"
+           " steps per trial of the hunting task with the prey kind known, computed by dynamic"
+           " programming.\n\noptions:\n"
+        << FlagHelp(kOptimumFlags);
+    return kExitOk;
+  }
+  if (!args->positional.empty()) return Usage(err, "optimum", "unexpected argument '" + args->positional[0] + "'");
+  absl::StatusOr<v1::RunSpec> spec = runner::NewRunSpec("hunting", "mmrl");
+  if (absl::Status s = ApplySets(*args, &*spec); !s.ok()) return Usage(err, "optimum", std::string(s.message()));
+  const hunting::HuntingOptions env = runner::FromProto(spec->hunting());
+  if (std::string e = env.Validate(); !e.empty()) return Usage(err, "optimum", e);
+  const hunting::Optimum opt = hunting::ComputeOptimum(env);
+  out << absl::StrFormat("expected minimal steps: %.4f", opt.expected_steps);
+  for (int p = 0; p < hunting::kNumPreyKinds; ++p) {
+    out << absl::StrFormat("  %s %.4f", hunting::kPreyNames[p], opt.per_kind[p]);
+  }
+  out << "\n";
+  return kExitOk;
+}
+
+}  // namespace
+
+int Main(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
+  if (args.empty()) {
+    err << kUsage;
+    return kExitUsage;
+  }
+  const std::string& command = args[0];
+  const std::vector<std::string> rest(args.begin() + 1, args.end());
+  if (command == "--help" || command == "-h" || command == "help") {
+    if (command == "help" && !rest.empty()) return Main({rest[0], "--help"}, out, err);
+    out << kUsage;
+    return kExitOk;
+  }
+  if (command == "run") return CmdRun(rest, out, err);
+  if (command == "run-sweep") return CmdRunSweep(rest, out, err);
+  if (command == "optimum") return CmdOptimum(rest, out, err);
+  return Usage(err, "", "unknown command '" + command + "'");
+}
+
+}  // namespace mmrl::cli

@@ -1,0 +1,10 @@
+# core/: environments and agents. Depends on Eigen and the standard library only.
+add_library(mmrl_core STATIC
+  hunting/cql.cc
+  hunting/flat_q.cc
+  hunting/hunting_env.cc
+  hunting/mmrl_discrete.cc
+  hunting/optimum.cc
+  hunting/specialisation.cc)
+target_link_libraries(mmrl_core PUBLIC Eigen3::Eigen PRIVATE mmrl_flags)
+target_include_directories(mmrl_core PUBLIC ${PROJECT_SOURCE_DIR})

@@ -1,0 +1,49 @@
+// Flat tabular Q-learning with Gibbs action selection (SPEC 2.1): the
+// non-modular baseline of Figure 2 (Watkins 1989).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/hunting/agent.h"
+#include "core/hunting/hunting_env.h"
+#include "core/util/rng.h"
+
+namespace mmrl::hunting {
+
+struct FlatQOptions {
+  double gamma = 0.9;  // discount factor [P, appendix]; [A] same as MMRL
+  double beta = 1.0;   // Gibbs inverse temperature, eq 33 [P]; [A] same as MMRL
+  double eta = 0.1;    // learning rate [A] (SPEC 2.1: sweep {0.05, 0.1, 0.3})
+
+  std::string Validate() const;
+};
+
+class FlatQAgent final : public HuntingAgent {
+ public:
+  using Options = FlatQOptions;
+  FlatQAgent(const FlatQOptions& options, int num_states, uint64_t seed);
+
+  void BeginTrial() override {}
+  int Act(int state) override;
+  // Q(s,u) += eta (r + gamma [not terminal] max_u' Q(s',u') - Q(s,u)).
+  void Update(const Transition& t) override;
+
+  int num_modules() const override { return 0; }
+  std::span<const double> responsibilities() const override { return {}; }
+  std::span<const double> likelihoods() const override { return {}; }
+  double ModuleValue(int module, int state) const override;
+
+  double q(int state, int action) const { return q_[state * kNumActions + action]; }
+
+ private:
+  double MaxQ(int state) const;
+
+  FlatQOptions options_;
+  int num_states_;
+  Rng rng_;
+  std::vector<double> q_;  // [state][action], initialised to 0
+};
+
+}  // namespace mmrl::hunting

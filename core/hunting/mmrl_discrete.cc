@@ -1,0 +1,126 @@
+#include "core/hunting/mmrl_discrete.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/util/check.h"
+#include "core/util/gibbs.h"
+
+namespace mmrl::hunting {
+namespace {
+
+// sum_j a[j] b[j] with four partial sums in a fixed order: deterministic, and
+// free of the serial add chain that a plain loop compiles to without
+// -ffast-math (4x faster here).
+double Dot(const double* a, const double* b, int n) {
+  double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  int j = 0;
+  for (; j + 4 <= n; j += 4) {
+    s0 += a[j] * b[j];
+    s1 += a[j + 1] * b[j + 1];
+    s2 += a[j + 2] * b[j + 2];
+    s3 += a[j + 3] * b[j + 3];
+  }
+  for (; j < n; ++j) s0 += a[j] * b[j];
+  return (s0 + s1) + (s2 + s3);
+}
+
+}  // namespace
+
+std::string MmrlOptions::Validate() const {
+  if (modules < 1 || modules > MmrlAgent::kMaxModules) {
+    return "modules must be in [1, " + std::to_string(MmrlAgent::kMaxModules) + "]";
+  }
+  if (!(gamma >= 0 && gamma < 1)) return "gamma must be in [0, 1)";
+  if (!(beta >= 0 && beta < 1e6)) return "beta must be in [0, 1e6)";
+  if (!(alpha >= 0 && alpha <= 1)) return "alpha must be in [0, 1]";
+  if (!(eta_f > 0 && eta_f <= 1)) return "eta_f must be in (0, 1]";
+  if (!(eta_r > 0 && eta_r <= 1)) return "eta_r must be in (0, 1]";
+  if (!(eta_v > 0 && eta_v <= 1)) return "eta_v must be in (0, 1]";
+  if (!(epsilon > 0 && epsilon < 1)) return "epsilon must be in (0, 1)";
+  if (!(init_floor >= 0 && init_floor < 1e6)) return "init_floor must be in [0, 1e6)";
+  return "";
+}
+
+MmrlAgent::MmrlAgent(const MmrlOptions& options, int num_states, uint64_t seed)
+    : options_(options), num_states_(num_states), rng_(seed) {
+  const std::string err = options_.Validate();
+  MMRL_CHECK(err.empty(), err);
+  const size_t n = static_cast<size_t>(options_.modules);
+  f_.resize(n * num_states_ * kNumActions * num_states_);
+  r_.assign(n * num_states_ * kNumActions, 0.0);
+  v_.assign(n * num_states_, 0.0);
+  // [A] SPEC 2.3.7: F_i(.|s,u) = normalise(U(0,1) + init_floor), drawn module by
+  // module, state by state, action by action.
+  for (size_t row = 0; row < f_.size(); row += num_states_) {
+    double sum = 0;
+    for (int j = 0; j < num_states_; ++j) {
+      f_[row + j] = rng_.Uniform() + options_.init_floor;
+      sum += f_[row + j];
+    }
+    for (int j = 0; j < num_states_; ++j) f_[row + j] /= sum;
+  }
+  BeginTrial();
+}
+
+void MmrlAgent::BeginTrial() {
+  const int n = options_.modules;
+  for (int i = 0; i < n; ++i) {
+    lambda_[i] = 1.0 / n;
+    log_lambda_[i] = -std::log(static_cast<double>(n));
+    likelihood_[i] = 0;
+  }
+}
+
+void MmrlAgent::ActionValues(int state, double* q) const {
+  for (int u = 0; u < kNumActions; ++u) q[u] = 0;
+  for (int i = 0; i < options_.modules; ++i) {
+    const double* vi = &v_[static_cast<size_t>(i) * num_states_];
+    const double* ri = &r_[(static_cast<size_t>(i) * num_states_ + state) * kNumActions];
+    for (int u = 0; u < kNumActions; ++u) {
+      const double* fi = &f_[Row(i, state, u)];
+      const double ev = Dot(fi, vi, num_states_);  // sum_s' F_i(s'|s,u) V_i(s')
+      q[u] += lambda_[i] * (ri[u] + options_.gamma * ev);  // eq 32
+    }
+  }
+}
+
+int MmrlAgent::Act(int state) {
+  double q[kNumActions];
+  ActionValues(state, q);
+  return SampleGibbs(q, kNumActions, options_.beta, rng_);  // eq 33
+}
+
+void MmrlAgent::Update(const Transition& t) {
+  const int n = options_.modules;
+  // Responsibility with temporal prior, eqs 21-22 (log space).
+  for (int i = 0; i < n; ++i) {
+    const double p = f_[Row(i, t.state, t.action) + t.next_state];
+    likelihood_[i] = p;
+    log_lambda_[i] = options_.alpha * log_lambda_[i] + std::log(std::max(p, options_.epsilon));
+  }
+  NormaliseLog(log_lambda_, lambda_, n);
+
+  // TD error of the responsibility-weighted value, eqs 18, 20, 37.
+  double v_s = 0, v_next = 0;
+  for (int i = 0; i < n; ++i) {
+    v_s += lambda_[i] * V(i, t.state);
+    if (!t.terminated) v_next += lambda_[i] * V(i, t.next_state);
+  }
+  const double delta = t.reward + options_.gamma * v_next - v_s;
+
+  for (int i = 0; i < n; ++i) {
+    const double li = lambda_[i];
+    // F_i(j|s,u) += eta_f lambda_i (c(j,s') - F_i(j|s,u)): scale the row, add
+    // the mass to s'. The row sum stays 1.
+    double* fi = &f_[Row(i, t.state, t.action)];
+    const double k = options_.eta_f * li;
+    for (int j = 0; j < num_states_; ++j) fi[j] -= k * fi[j];
+    fi[t.next_state] += k;
+    double& ri = r_[(static_cast<size_t>(i) * num_states_ + t.state) * kNumActions + t.action];
+    ri += options_.eta_r * li * (t.reward - ri);
+    v_[static_cast<size_t>(i) * num_states_ + t.state] += options_.eta_v * li * delta;
+  }
+}
+
+}  // namespace mmrl::hunting

@@ -1,0 +1,95 @@
+// Discrete multiple model-based RL (Sections 2 and 3.1; SPEC 2.3).
+//
+// Module i holds a dynamic model F_i(s'|s,u), a reward model r_i(s,u) and a
+// value function V_i(s). Per step, with lambda(t) the current responsibility:
+//   q(s,u) = sum_i lambda_i [ r_i(s,u) + gamma sum_s' F_i(s'|s,u) V_i(s') ]   (32)
+//   u ~ P(u|s) proportional to exp(beta q(s,u))                                (33)
+// After observing s' and r, the responsibility is the posterior under the
+// temporal-continuity prior (eqs 11, 21-22), in log space:
+//   log lambda_i <- alpha log lambda_i + log max(F_i(s'|s,u), epsilon) - logsumexp
+// and every model learns from its responsibility-weighted error (Section 3.1):
+//   F_i(j|s,u) += eta_f lambda_i (c(j,s') - F_i(j|s,u))   (rows stay normalised)
+//   r_i(s,u)   += eta_r lambda_i (r - r_i(s,u))
+//   V_i(s)     += eta_v lambda_i delta,  delta = r + gamma V(s') - V(s),        (20)
+//   with V(.) = sum_j lambda_j V_j(.) (eq 37) and V(terminal) = 0 (eq 18).
+// The updates use the posterior lambda(t) that includes the current
+// transition: "lambda_i(t) weights the transition t-1 -> t" (SPEC 2.3.5).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/hunting/agent.h"
+#include "core/hunting/hunting_env.h"
+#include "core/util/rng.h"
+
+namespace mmrl::hunting {
+
+struct MmrlOptions {
+  int modules = 4;           // n [P]
+  double gamma = 0.9;        // discount factor [P, appendix]
+  double beta = 1.0;         // Gibbs inverse temperature, eq 33 [P]
+  double alpha = 0.8;        // temporal prior exponent, eq 22 [P]
+  double eta_f = 0.2;        // dynamic-model learning rate [A] (sweep {0.05, 0.1, 0.2, 0.5})
+  double eta_r = 0.2;        // reward-model learning rate [A]
+  double eta_v = 0.2;        // value learning rate, eq 20 [A]
+  double epsilon = 1e-12;    // floor of F_i(s'|s,u) in the likelihood, eq 21 [A]
+  double init_floor = 1e-3;  // F_i(.|s,u) = normalise(U(0,1) + init_floor) [A]; random F is
+                             // essential: identical F_i never differentiate (SPEC 2.3.7)
+
+  std::string Validate() const;
+};
+
+class MmrlAgent final : public HuntingAgent {
+ public:
+  using Options = MmrlOptions;
+  static constexpr int kMaxModules = 16;
+
+  MmrlAgent(const MmrlOptions& options, int num_states, uint64_t seed);
+
+  // [A] lambda_i = 1/n at the start of every trial (the prey kind is redrawn).
+  void BeginTrial() override;
+  int Act(int state) override;
+  void Update(const Transition& t) override;
+
+  int num_modules() const override { return options_.modules; }
+  std::span<const double> responsibilities() const override {
+    return {lambda_, static_cast<size_t>(options_.modules)};
+  }
+  std::span<const double> likelihoods() const override {
+    return {likelihood_, static_cast<size_t>(options_.modules)};
+  }
+  double ModuleValue(int module, int state) const override { return V(module, state); }
+
+  // Read access to the learned models (Figure 3, tests).
+  double F(int module, int state, int action, int next) const {
+    return f_[Row(module, state, action) + next];
+  }
+  double r(int module, int state, int action) const {
+    return r_[(static_cast<size_t>(module) * num_states_ + state) * kNumActions + action];
+  }
+  double V(int module, int state) const {
+    return v_[static_cast<size_t>(module) * num_states_ + state];
+  }
+  // q(s,u) of eq 32 under the current responsibilities.
+  void ActionValues(int state, double* q) const;
+
+ private:
+  size_t Row(int module, int state, int action) const {
+    return ((static_cast<size_t>(module) * num_states_ + state) * kNumActions + action) *
+           num_states_;
+  }
+
+  MmrlOptions options_;
+  int num_states_;
+  Rng rng_;
+  std::vector<double> f_;  // [module][state][action][next]
+  std::vector<double> r_;  // [module][state][action]
+  std::vector<double> v_;  // [module][state]
+  double log_lambda_[kMaxModules];
+  double lambda_[kMaxModules];
+  double likelihood_[kMaxModules];  // F_i(s'|s,u) before the update, eq 21
+};
+
+}  // namespace mmrl::hunting

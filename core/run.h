@@ -1,0 +1,57 @@
+// The one interface through which a run is driven: by `mmrl run`, by the
+// in-process sweep runner and by the farm's workers, none of which knows the
+// environment or the algorithm behind it.
+//
+// A run is a pure function of (configuration, seed): the same configuration
+// and seed give bit-identical TrialMetrics on any thread, worker or retry. A
+// Run object owns all mutable state of one run; it is not thread-safe, but
+// different runs share nothing and may run concurrently.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace mmrl {
+
+// What one trial produced.
+struct TrialMetrics {
+  int trial = 0;            // 1-based trial number
+  int steps = 0;            // actions taken (hunting: hunter actions, 0..max_steps)
+  double reward = 0;        // hunting: sum of rewards over the trial
+  bool terminated = false;  // ended in a terminal state (hunting: prey caught)
+  int condition = 0;        // hidden task condition (hunting: prey kind, 0..3 = NE,NW,SE,SW)
+  // Per module: the mean posterior responsibility over the trial's steps (the
+  // prior 1/n for a trial of 0 steps). Empty for a non-modular agent.
+  std::vector<double> responsibility;
+  // Per module: the mean over the trial's steps of how well the module
+  // predicted what happened, evaluated before it learned from it. MMRL: the
+  // predicted probability of the observed next state, F_i(s'|s,u) (eq 21);
+  // CQ-L: the TD-error likelihood exp(-e_i^2 / 2 sigma^2) (eq 53). 0 for a
+  // trial of 0 steps; empty for a non-modular agent. A module has specialised
+  // in a prey kind when its mean likelihood on that kind's trials is high.
+  std::vector<double> likelihood;
+};
+
+// A learned quantity of one module after a given trial (Figure 3 and friends).
+struct ModuleSnapshot {
+  int trial = 0;   // snapshot taken after this trial (1-based)
+  int module = 0;  // 0-based module index
+  std::string kind;  // what `values` holds, e.g. "value", "prediction"
+  std::vector<double> values;
+};
+
+class Run {
+ public:
+  virtual ~Run() = default;
+
+  // Runs the next trial and writes its metrics into *out (reusing its storage).
+  virtual void RunTrial(TrialMetrics* out) = 0;
+  // Number of trials run so far.
+  virtual int trials_done() const = 0;
+  // Number of modules of the agent (0 if non-modular).
+  virtual int num_modules() const = 0;
+  // Appends the snapshots of the current state (after trials_done()) to *out.
+  virtual void Snapshot(std::vector<ModuleSnapshot>* out) const = 0;
+};
+
+}  // namespace mmrl

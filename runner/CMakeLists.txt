@@ -1,0 +1,10 @@
+# runner/: builds runs from their configuration (proto -> core), expands
+# sweeps, executes a run in the calling thread.
+add_library(mmrl_runner STATIC
+  execute.cc
+  hunting_config.cc
+  registry.cc
+  sweep.cc)
+target_link_libraries(mmrl_runner
+  PUBLIC mmrl_core mmrl_proto mmrl_store absl::status absl::statusor absl::strings
+  PRIVATE mmrl_flags)

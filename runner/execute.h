@@ -1,0 +1,19 @@
+// Executes one run to completion in the calling thread: builds its Run from
+// the registry, runs every trial and takes the snapshots the spec asks for
+// (and always one after the last trial).
+#pragma once
+
+#include <functional>
+
+#include "absl/status/statusor.h"
+#include "mmrl/v1/config.pb.h"
+#include "server/store/results_store.h"
+
+namespace mmrl::runner {
+
+// `on_trial`, if set, is called after every trial with the number of trials
+// done (for progress reports); it must be cheap.
+absl::StatusOr<store::RunResult> ExecuteRun(const v1::RunSpec& spec,
+                                            const std::function<void(int)>& on_trial = {});
+
+}  // namespace mmrl::runner

@@ -1,0 +1,207 @@
+#include "runner/sweep.h"
+
+#include <algorithm>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "absl/strings/str_cat.h"
+#include "google/protobuf/util/json_util.h"
+#include "runner/config.h"
+
+namespace mmrl::runner {
+namespace {
+
+absl::Status Invalid(const std::string& where, const std::string& what) {
+  return absl::InvalidArgumentError(absl::StrCat(where, ": ", what));
+}
+
+absl::StatusOr<std::string> ValueText(const google::protobuf::Value& v) {
+  switch (v.kind_case()) {
+    case google::protobuf::Value::kNumberValue: {
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%.17g", v.number_value());
+      return std::string(buf);
+    }
+    case google::protobuf::Value::kStringValue:
+      return v.string_value();
+    case google::protobuf::Value::kBoolValue:
+      return std::string(v.bool_value() ? "true" : "false");
+    default:
+      return absl::InvalidArgumentError("a value must be a number, a string or a boolean");
+  }
+}
+
+std::string BareKey(const std::string& key) {
+  for (const char* scope : {"env.", "agent."}) {
+    const std::string s(scope);
+    if (key.rfind(s, 0) == 0) return key.substr(s.size());
+  }
+  return key;
+}
+
+bool ValidName(const std::string& name) {
+  if (name.empty() || name.size() > 64) return false;
+  return std::all_of(name.begin(), name.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-';
+  });
+}
+
+// Applies a map of overrides in key order; records the keys in *keys.
+absl::Status ApplyMap(const std::string& where,
+                      const google::protobuf::Map<std::string, google::protobuf::Value>& set,
+                      v1::RunSpec* spec, std::set<std::string>* keys) {
+  std::map<std::string, google::protobuf::Value> sorted(set.begin(), set.end());
+  for (const auto& [key, value] : sorted) {
+    absl::StatusOr<std::string> text = ValueText(value);
+    if (!text.ok()) return Invalid(absl::StrCat(where, ".set[\"", key, "\"]"), text.status().ToString());
+    if (absl::Status s = ApplyOverride(spec, key, *text); !s.ok()) {
+      return Invalid(absl::StrCat(where, ".set"), std::string(s.message()));
+    }
+    keys->insert(BareKey(key));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<v1::Sweep> ParseSweepJson(const std::string& json) {
+  v1::Sweep sweep;
+  google::protobuf::util::JsonParseOptions options;  // unknown fields are errors
+  const auto status = google::protobuf::util::JsonStringToMessage(json, &sweep, options);
+  if (!status.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("not a valid sweep: ", status.message().as_string()));
+  }
+  return sweep;
+}
+
+absl::StatusOr<v1::Sweep> ReadSweepFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return absl::NotFoundError(absl::StrCat("cannot read sweep file '", path, "'"));
+  std::stringstream text;
+  text << in.rdbuf();
+  absl::StatusOr<v1::Sweep> sweep = ParseSweepJson(text.str());
+  if (!sweep.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": ", sweep.status().message()));
+  }
+  return sweep;
+}
+
+std::string CanonicalSweepJson(const v1::Sweep& sweep) {
+  std::string out;
+  google::protobuf::util::JsonPrintOptions options;
+  options.preserve_proto_field_names = true;
+  const auto status = google::protobuf::util::MessageToJsonString(sweep, &out, options);
+  return status.ok() ? out : std::string();
+}
+
+absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep) {
+  if (!ValidName(sweep.name())) {
+    return Invalid("name", "'" + sweep.name() + "' is not a valid sweep name ([A-Za-z0-9_.-], 1 to 64 characters)");
+  }
+  if (sweep.studies().empty()) return Invalid("studies", "a sweep needs at least one study");
+  std::vector<ExpandedRun> runs;
+  std::set<std::string> seen;
+  for (int si = 0; si < sweep.studies_size(); ++si) {
+    const v1::Study& study = sweep.studies(si);
+    const std::string where = absl::StrCat("studies[", si, "]");
+    const auto& experiments = KnownExperiments();
+    if (std::find(experiments.begin(), experiments.end(), study.experiment()) == experiments.end()) {
+      return Invalid(where + ".experiment", "unknown experiment '" + study.experiment() + "'");
+    }
+    if (study.agents().empty()) return Invalid(where + ".agents", "a study needs at least one agent");
+    if (study.seeds() < 1 || study.seeds() > kMaxSeedsPerStudy) {
+      return Invalid(where + ".seeds", absl::StrCat("must be in [1, ", kMaxSeedsPerStudy, "], got ", study.seeds()));
+    }
+    if (study.trials() < 1 || study.trials() > kMaxTrialsPerRun) {
+      return Invalid(where + ".trials", absl::StrCat("must be in [1, ", kMaxTrialsPerRun, "], got ", study.trials()));
+    }
+    const uint64_t first_seed = study.has_first_seed() ? study.first_seed() : 1;
+    if (first_seed > static_cast<uint64_t>(INT64_MAX) - kMaxSeedsPerStudy) {
+      return Invalid(where + ".first_seed", "must be below 2^63 - 100000");
+    }
+    for (int ai = 0; ai < study.agents_size(); ++ai) {
+      const v1::AgentArm& arm = study.agents(ai);
+      const std::string arm_where = absl::StrCat(where, ".agents[", ai, "]");
+      absl::StatusOr<v1::RunSpec> base = NewRunSpec(study.experiment(), arm.agent());
+      if (!base.ok()) return Invalid(arm_where + ".agent", std::string(base.status().message()));
+      base->set_trials(study.trials());
+      *base->mutable_snapshot_trials() = study.snapshot_trials();
+      std::set<std::string> keys;
+      if (absl::Status s = ApplyMap(where, study.set(), &*base, &keys); !s.ok()) return s;
+      if (absl::Status s = ApplyMap(arm_where, arm.set(), &*base, &keys); !s.ok()) return s;
+
+      // The grid: the study's axes, then the arm's.
+      std::vector<std::pair<std::string, std::vector<std::string>>> axes;
+      std::set<std::string> axis_keys;
+      auto add_axes = [&](const auto& grid, const std::string& w) -> absl::Status {
+        for (int xi = 0; xi < grid.size(); ++xi) {
+          const v1::Axis& axis = grid[xi];
+          const std::string aw = absl::StrCat(w, ".grid[", xi, "]");
+          if (axis.key().empty()) return Invalid(aw + ".key", "empty key");
+          if (axis.values().empty()) return Invalid(aw + ".values", "an axis needs at least one value");
+          if (!axis_keys.insert(BareKey(axis.key())).second) {
+            return Invalid(aw + ".key", "parameter '" + axis.key() + "' appears on two axes");
+          }
+          std::vector<std::string> values;
+          for (const auto& v : axis.values()) {
+            absl::StatusOr<std::string> text = ValueText(v);
+            if (!text.ok()) return Invalid(aw + ".values", std::string(text.status().message()));
+            values.push_back(*text);
+          }
+          axes.emplace_back(axis.key(), std::move(values));
+        }
+        return absl::OkStatus();
+      };
+      if (absl::Status s = add_axes(study.grid(), where); !s.ok()) return s;
+      if (absl::Status s = add_axes(arm.grid(), arm_where); !s.ok()) return s;
+      for (const auto& [key, values] : axes) keys.insert(BareKey(key));
+
+      // Odometer over the grid points.
+      std::vector<size_t> at(axes.size(), 0);
+      for (bool more = true; more;) {
+        v1::RunSpec point = *base;
+        for (size_t x = 0; x < axes.size(); ++x) {
+          if (absl::Status s = ApplyOverride(&point, axes[x].first, axes[x].second[at[x]]); !s.ok()) {
+            return Invalid(arm_where + ".grid", std::string(s.message()));
+          }
+        }
+        for (int k = 0; k < study.seeds(); ++k) {
+          ExpandedRun run;
+          run.spec = point;
+          run.spec.set_seed(first_seed + static_cast<uint64_t>(k));
+          if (absl::Status s = Resolve(&run.spec); !s.ok()) {
+            return Invalid(arm_where, std::string(s.message()));
+          }
+          run.run_key = absl::StrCat(study.experiment(), "/", arm.agent());
+          for (const std::string& key : keys) {
+            absl::StatusOr<std::string> text = ParameterText(run.spec, key);
+            if (!text.ok()) return Invalid(arm_where, std::string(text.status().message()));
+            absl::StrAppend(&run.run_key, "/", key, "=", *text);
+          }
+          absl::StrAppend(&run.run_key, "/trials=", study.trials(), "/seed=", run.spec.seed());
+          if (!seen.insert(run.run_key).second) {
+            return Invalid(arm_where, "the sweep expands to the run '" + run.run_key + "' twice");
+          }
+          runs.push_back(std::move(run));
+          if (runs.size() > kMaxRunsPerSweep) {
+            return Invalid("studies", absl::StrCat("the sweep expands to more than ", kMaxRunsPerSweep, " runs"));
+          }
+        }
+        more = false;
+        for (size_t x = axes.size(); x-- > 0;) {
+          if (++at[x] < axes[x].second.size()) {
+            more = true;
+            break;
+          }
+          at[x] = 0;
+        }
+      }
+    }
+  }
+  return runs;
+}
+
+}  // namespace mmrl::runner

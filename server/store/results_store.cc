@@ -1,0 +1,566 @@
+#include "server/store/results_store.h"
+
+#include <sqlite3.h>
+
+#include <charconv>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <string_view>
+#include <unordered_set>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "server/store/sqlite.h"
+#include "server/store/status_macros.h"
+
+namespace mmrl::store {
+namespace {
+
+// How long a write waits for another connection's write lock, in ms.
+constexpr int kBusyTimeoutMs = 5000;
+
+// ---- Schema and migrations -------------------------------------------------
+//
+// kMigrations[i] takes the schema from version i to version i + 1. A database
+// at version v gets steps v+1..kSchemaVersion applied in one transaction, and
+// PRAGMA user_version set to kSchemaVersion in the same transaction. To change
+// the schema: append a step, bump kSchemaVersion in results_store.h, and
+// document it in README.md. Never edit a step that has shipped.
+
+constexpr std::string_view kSchemaV1 = R"sql(
+CREATE TABLE sweeps(
+  sweep_id   INTEGER PRIMARY KEY,
+  name       TEXT UNIQUE NOT NULL,
+  spec       TEXT NOT NULL,  -- the sweep, JSON
+  created_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
+);
+
+CREATE TABLE runs(
+  run_id      INTEGER PRIMARY KEY,
+  sweep_id    INTEGER NULL REFERENCES sweeps(sweep_id),  -- NULL: a standalone `mmrl run`
+  run_key     TEXT NOT NULL,
+  experiment  TEXT NOT NULL,
+  agent       TEXT NOT NULL,
+  seed        INTEGER NOT NULL CHECK(seed >= 0),
+  trials      INTEGER NOT NULL CHECK(trials >= 1),  -- requested
+  config      TEXT NOT NULL,  -- resolved RunSpec, JSON
+  status      TEXT NOT NULL
+              CHECK(status IN ('pending', 'running', 'done', 'failed', 'cancelled')),
+  error       TEXT,
+  created_at  TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
+  finished_at TEXT,
+  UNIQUE(sweep_id, run_key)
+);
+CREATE INDEX runs_by_sweep_status ON runs(sweep_id, status);
+
+CREATE TABLE trials(
+  run_id     INTEGER NOT NULL,
+  trial      INTEGER NOT NULL,  -- 1-based
+  steps      INTEGER NOT NULL,
+  reward     REAL,              -- NULL if it was NaN
+  terminated INTEGER NOT NULL CHECK(terminated IN (0, 1)),
+  condition  INTEGER NOT NULL,
+  PRIMARY KEY(run_id, trial),
+  FOREIGN KEY(run_id) REFERENCES runs(run_id)
+) WITHOUT ROWID;
+
+CREATE TABLE module_trials(
+  run_id         INTEGER NOT NULL,
+  trial          INTEGER NOT NULL,
+  module         INTEGER NOT NULL,  -- 0-based
+  responsibility REAL,
+  likelihood     REAL,              -- NULL when the agent reports none
+  PRIMARY KEY(run_id, trial, module),
+  FOREIGN KEY(run_id) REFERENCES runs(run_id)
+) WITHOUT ROWID;
+
+CREATE TABLE snapshots(
+  run_id INTEGER NOT NULL,
+  trial  INTEGER NOT NULL,
+  module INTEGER NOT NULL,
+  kind   TEXT NOT NULL,
+  data   TEXT NOT NULL,  -- JSON array of numbers ("%.17g"), null for a non-finite value
+  PRIMARY KEY(run_id, trial, module, kind),
+  FOREIGN KEY(run_id) REFERENCES runs(run_id)
+) WITHOUT ROWID;
+)sql";
+
+struct Migration {
+  int to_version;
+  std::string_view sql;
+};
+
+constexpr Migration kMigrations[] = {
+    {1, kSchemaV1},
+};
+
+constexpr bool MigrationsAreComplete() {
+  int expected = 1;
+  for (const Migration& m : kMigrations) {
+    if (m.to_version != expected++) return false;
+  }
+  return expected - 1 == kSchemaVersion;
+}
+static_assert(MigrationsAreComplete(), "kMigrations must hold steps 1..kSchemaVersion in order");
+
+// Debian's Abseil is built with its own absl::string_view (not std's), so
+// std::string_view has to be adapted before it goes into absl::StrCat.
+absl::string_view Sv(std::string_view s) { return absl::string_view(s.data(), s.size()); }
+
+// What an existing file holds, read before anything is changed.
+struct SchemaState {
+  int64_t user_version = 0;
+  int64_t objects = 0;  // tables, indexes, ... in sqlite_schema
+};
+
+absl::StatusOr<SchemaState> ReadSchemaState(Db& db) {
+  SchemaState state;
+  // The first statement that reads the file: a file that is not SQLite fails
+  // here (already when the statement is prepared) with SQLITE_NOTADB.
+  absl::StatusOr<int64_t> objects = db.QueryInt64("SELECT count(*) FROM sqlite_schema");
+  if (!objects.ok()) {
+    if ((sqlite3_errcode(db.get()) & 0xff) == SQLITE_NOTADB) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("'", db.path(), "' is not an SQLite database (", sqlite3_errmsg(db.get()),
+                       "); refusing to open it as a results store"));
+    }
+    return objects.status();
+  }
+  state.objects = *objects;
+  MMRL_ASSIGN_OR_RETURN(state.user_version, db.QueryInt64("PRAGMA user_version"));
+  return state;
+}
+
+absl::Status CheckSchemaState(const SchemaState& state, const std::string& path) {
+  if (state.user_version > kSchemaVersion) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("database ", path, " has schema version ", state.user_version,
+                     ", newer than this mmrl-farm (", kSchemaVersion, "); upgrade mmrl-farm"));
+  }
+  if (state.user_version < 0) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("database ", path, " has an invalid schema version ", state.user_version));
+  }
+  if (state.user_version == 0 && state.objects > 0) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("database ", path, " already holds ", state.objects,
+                     " schema objects but no mmrl-farm schema version (PRAGMA user_version "
+                     "is 0); refusing to modify a database that is not an mmrl-farm store"));
+  }
+  return absl::OkStatus();
+}
+
+// Brings the schema from `before` (checked) to kSchemaVersion, in one
+// transaction that re-reads the version under the write lock: another process
+// may have migrated the file since we looked.
+absl::Status Migrate(Db& db, const SchemaState& before) {
+  if (before.user_version == kSchemaVersion) return absl::OkStatus();
+  Transaction txn(&db);
+  MMRL_RETURN_IF_ERROR(txn.Begin(Transaction::Mode::kImmediate));
+  MMRL_ASSIGN_OR_RETURN(const SchemaState state, ReadSchemaState(db));
+  MMRL_RETURN_IF_ERROR(CheckSchemaState(state, db.path()));
+  if (state.user_version == kSchemaVersion) return absl::OkStatus();  // rolls back a no-op
+  for (const Migration& m : kMigrations) {
+    if (m.to_version > state.user_version) MMRL_RETURN_IF_ERROR(db.Exec(m.sql));
+  }
+  MMRL_RETURN_IF_ERROR(db.Exec(absl::StrCat("PRAGMA user_version = ", kSchemaVersion)));
+  return txn.Commit();
+}
+
+absl::Status ConfigureConnection(Db& db) {
+  MMRL_ASSIGN_OR_RETURN(const std::string mode, db.QueryText("PRAGMA journal_mode = WAL"));
+  // An in-memory database (tests) has no WAL and no other readers.
+  const bool in_memory = db.path() == ":memory:" || db.path().empty();
+  if (mode != "wal" && !(in_memory && mode == "memory")) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("database ", db.path(), " could not be put in WAL journal mode (it is in '",
+                     mode, "' mode); readers would block the writer"));
+  }
+  MMRL_RETURN_IF_ERROR(db.Exec("PRAGMA synchronous = NORMAL"));
+  MMRL_RETURN_IF_ERROR(db.Exec("PRAGMA foreign_keys = ON"));
+  MMRL_ASSIGN_OR_RETURN(const int64_t foreign_keys, db.QueryInt64("PRAGMA foreign_keys"));
+  if (foreign_keys != 1) {
+    return absl::FailedPreconditionError("this SQLite build does not enforce foreign keys");
+  }
+  return absl::OkStatus();
+}
+
+// ---- Validation (before any transaction) -----------------------------------
+
+bool IsRunStatus(std::string_view status) {
+  return status == "pending" || status == "running" || status == "done" || status == "failed" ||
+         status == "cancelled";
+}
+
+absl::Status ValidatePlan(const PlannedRun& plan) {
+  if (plan.seed > static_cast<uint64_t>(std::numeric_limits<int64_t>::max())) {
+    return absl::InvalidArgumentError(absl::StrCat("run '", plan.run_key, "': seed ", plan.seed,
+                                                   " does not fit an SQLite INTEGER (must be < "
+                                                   "2^63)"));
+  }
+  if (plan.trials < 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("run '", plan.run_key, "': requested trials must be >= 1, got ", plan.trials));
+  }
+  return absl::OkStatus();
+}
+
+// Checks what can be checked without the database; `what` names the run in
+// messages.
+absl::Status ValidateResult(const RunResult& result, std::string_view what) {
+  const size_t n = result.trials.size();
+  for (size_t k = 0; k < n; ++k) {
+    const TrialMetrics& t = result.trials[k];
+    if (t.trial < 0 || static_cast<size_t>(t.trial) != k + 1) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(Sv(what), ": trials must be numbered 1..n in order, but entry ", k,
+                       " holds trial ", t.trial, " (expected ", k + 1, ")"));
+    }
+    if (t.likelihood.size() > t.responsibility.size()) {
+      return absl::InvalidArgumentError(absl::StrCat(Sv(what), ": trial ", t.trial, " has ",
+                                                     t.likelihood.size(), " likelihoods but only ",
+                                                     t.responsibility.size(), " responsibilities"));
+    }
+  }
+  for (const ModuleSnapshot& s : result.snapshots) {
+    if (s.trial < 0 || static_cast<size_t>(s.trial) > n || s.module < 0 || s.kind.empty()) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          Sv(what), ": invalid snapshot (trial ", s.trial, ", module ", s.module, ", kind '",
+          s.kind, "'); need 0 <= trial <= ", n, ", module >= 0 and a non-empty kind"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+// Writes `values` as a JSON array into *out: each finite value as "%.17g"
+// (std::to_chars with precision 17 is exactly that, in the "C" locale whatever
+// the process locale), so that strtod gives back the same bits; a NaN or an
+// infinity, which JSON cannot hold, as null.
+void FormatJsonArray(std::span<const double> values, std::string* out) {
+  out->clear();
+  out->push_back('[');
+  char buffer[32];
+  for (size_t i = 0; i < values.size(); ++i) {
+    if (i > 0) out->push_back(',');
+    const double v = values[i];
+    if (!std::isfinite(v)) {
+      out->append("null");
+      continue;
+    }
+    const std::to_chars_result r =
+        std::to_chars(buffer, buffer + sizeof(buffer), v, std::chars_format::general, 17);
+    out->append(buffer, r.ptr);
+  }
+  out->push_back(']');
+}
+
+}  // namespace
+
+// ---- Impl ------------------------------------------------------------------
+
+struct ResultsStore::Impl {
+  // Declared first, destroyed last: every statement is finalized before the
+  // connection closes.
+  Db db;
+
+  Stmt find_sweep;          // ?1 name -> sweep_id, spec
+  Stmt insert_sweep;        // ?1 name, ?2 spec
+  Stmt sweep_exists;        // ?1 sweep_id
+  Stmt insert_pending_run;  // ?1 sweep_id, ?2..?7 plan
+  Stmt insert_done_run;     // ?1..?6 plan
+  Stmt run_state;           // ?1 run_id -> status, trials
+  Stmt mark_done;           // ?1 run_id
+  Stmt mark_failed;         // ?1 run_id, ?2 error
+  Stmt insert_trial;        // ?1 run_id, ?2 trial, ?3 steps, ?4 reward, ?5 terminated, ?6 condition
+  Stmt insert_module_trial;    // ?1 run_id, ?2 trial, ?3 module, ?4 responsibility, ?5 likelihood
+  Stmt insert_snapshot;        // ?1 run_id, ?2 trial, ?3 module, ?4 kind, ?5 data
+  Stmt list_runs;              // ?1 sweep_id
+  Stmt list_runs_with_status;  // ?1 sweep_id, ?2 status
+
+  std::string json;  // scratch buffer for snapshot data
+
+  absl::Status PrepareStatements();
+  absl::Status BindPlan(Stmt& stmt, int first, const PlannedRun& plan);
+  absl::Status InsertResults(int64_t run_id, const RunResult& result);
+  // Status and requested trials of a run; NOT_FOUND if there is none.
+  absl::StatusOr<std::pair<std::string, int64_t>> RunState(int64_t run_id);
+};
+
+absl::Status ResultsStore::Impl::PrepareStatements() {
+  static constexpr char kRunColumns[] =
+      "run_id, sweep_id, run_key, experiment, agent, seed, trials, config, status, error";
+  const struct {
+    Stmt* stmt;
+    std::string sql;
+  } statements[] = {
+      {&find_sweep, "SELECT sweep_id, spec FROM sweeps WHERE name = ?1"},
+      {&insert_sweep, "INSERT INTO sweeps(name, spec) VALUES(?1, ?2)"},
+      {&sweep_exists, "SELECT 1 FROM sweeps WHERE sweep_id = ?1"},
+      {&insert_pending_run,
+       "INSERT INTO runs(sweep_id, run_key, experiment, agent, seed, trials, config, status) "
+       "VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, 'pending')"},
+      {&insert_done_run,
+       "INSERT INTO runs(sweep_id, run_key, experiment, agent, seed, trials, config, status, "
+       "finished_at) VALUES(NULL, ?1, ?2, ?3, ?4, ?5, ?6, 'done', "
+       "strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))"},
+      {&run_state, "SELECT status, trials FROM runs WHERE run_id = ?1"},
+      {&mark_done,
+       "UPDATE runs SET status = 'done', error = NULL, "
+       "finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE run_id = ?1"},
+      {&mark_failed,
+       "UPDATE runs SET status = 'failed', error = ?2, "
+       "finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE run_id = ?1"},
+      {&insert_trial,
+       "INSERT INTO trials(run_id, trial, steps, reward, terminated, condition) "
+       "VALUES(?1, ?2, ?3, ?4, ?5, ?6)"},
+      {&insert_module_trial,
+       "INSERT INTO module_trials(run_id, trial, module, responsibility, likelihood) "
+       "VALUES(?1, ?2, ?3, ?4, ?5)"},
+      {&insert_snapshot,
+       "INSERT INTO snapshots(run_id, trial, module, kind, data) VALUES(?1, ?2, ?3, ?4, ?5)"},
+      {&list_runs,
+       absl::StrCat("SELECT ", kRunColumns, " FROM runs WHERE sweep_id = ?1 ORDER BY run_id")},
+      {&list_runs_with_status, absl::StrCat("SELECT ", kRunColumns,
+                                            " FROM runs WHERE sweep_id = ?1 AND status = ?2 "
+                                            "ORDER BY run_id")},
+  };
+  for (const auto& s : statements) {
+    MMRL_ASSIGN_OR_RETURN(*s.stmt, db.Prepare(s.sql));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ResultsStore::Impl::BindPlan(Stmt& stmt, int first, const PlannedRun& plan) {
+  MMRL_RETURN_IF_ERROR(stmt.Bind(first, std::string_view(plan.run_key)));
+  MMRL_RETURN_IF_ERROR(stmt.Bind(first + 1, std::string_view(plan.experiment)));
+  MMRL_RETURN_IF_ERROR(stmt.Bind(first + 2, std::string_view(plan.agent)));
+  MMRL_RETURN_IF_ERROR(stmt.Bind(first + 3, static_cast<int64_t>(plan.seed)));  // validated
+  MMRL_RETURN_IF_ERROR(stmt.Bind(first + 4, plan.trials));
+  return stmt.Bind(first + 5, std::string_view(plan.config_json));
+}
+
+absl::Status ResultsStore::Impl::InsertResults(int64_t run_id, const RunResult& result) {
+  // Bindings survive a reset: the run id is bound once per statement.
+  MMRL_RETURN_IF_ERROR(insert_trial.Bind(1, run_id));
+  MMRL_RETURN_IF_ERROR(insert_module_trial.Bind(1, run_id));
+  MMRL_RETURN_IF_ERROR(insert_snapshot.Bind(1, run_id));
+  for (const TrialMetrics& t : result.trials) {
+    MMRL_RETURN_IF_ERROR(insert_trial.Bind(2, t.trial));
+    MMRL_RETURN_IF_ERROR(insert_trial.Bind(3, t.steps));
+    MMRL_RETURN_IF_ERROR(insert_trial.Bind(4, t.reward));
+    MMRL_RETURN_IF_ERROR(insert_trial.Bind(5, t.terminated ? 1 : 0));
+    MMRL_RETURN_IF_ERROR(insert_trial.Bind(6, t.condition));
+    MMRL_RETURN_IF_ERROR(insert_trial.Run());
+
+    MMRL_RETURN_IF_ERROR(insert_module_trial.Bind(2, t.trial));
+    for (size_t m = 0; m < t.responsibility.size(); ++m) {
+      MMRL_RETURN_IF_ERROR(insert_module_trial.Bind(3, static_cast<int64_t>(m)));
+      MMRL_RETURN_IF_ERROR(insert_module_trial.Bind(4, t.responsibility[m]));
+      if (m < t.likelihood.size()) {
+        MMRL_RETURN_IF_ERROR(insert_module_trial.Bind(5, t.likelihood[m]));
+      } else {
+        MMRL_RETURN_IF_ERROR(insert_module_trial.BindNull(5));
+      }
+      MMRL_RETURN_IF_ERROR(insert_module_trial.Run());
+    }
+  }
+  for (const ModuleSnapshot& s : result.snapshots) {
+    FormatJsonArray(s.values, &json);
+    MMRL_RETURN_IF_ERROR(insert_snapshot.Bind(2, s.trial));
+    MMRL_RETURN_IF_ERROR(insert_snapshot.Bind(3, s.module));
+    MMRL_RETURN_IF_ERROR(insert_snapshot.Bind(4, std::string_view(s.kind)));
+    MMRL_RETURN_IF_ERROR(insert_snapshot.Bind(5, std::string_view(json)));
+    MMRL_RETURN_IF_ERROR(insert_snapshot.Run());
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::pair<std::string, int64_t>> ResultsStore::Impl::RunState(int64_t run_id) {
+  ScopedReset reset(&run_state);
+  MMRL_RETURN_IF_ERROR(run_state.Bind(1, run_id));
+  MMRL_ASSIGN_OR_RETURN(const bool row, run_state.Step());
+  if (!row) return absl::NotFoundError(absl::StrCat("run ", run_id, " does not exist"));
+  return std::make_pair(run_state.ColumnText(0), run_state.ColumnInt64(1));
+}
+
+// ---- ResultsStore ----------------------------------------------------------
+
+ResultsStore::ResultsStore(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+ResultsStore::~ResultsStore() = default;
+
+absl::StatusOr<std::unique_ptr<ResultsStore>> ResultsStore::Open(const std::string& path) {
+  auto impl = std::make_unique<Impl>();
+  MMRL_ASSIGN_OR_RETURN(impl->db, Db::Open(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE));
+  Db& db = impl->db;
+  const int rc = sqlite3_busy_timeout(db.get(), kBusyTimeoutMs);
+  if (rc != SQLITE_OK) return db.Error(rc, "set busy timeout");
+  // Refuse what we must not touch (not SQLite, a newer or a foreign schema)
+  // before changing anything, the journal mode included.
+  MMRL_ASSIGN_OR_RETURN(const SchemaState state, ReadSchemaState(db));
+  MMRL_RETURN_IF_ERROR(CheckSchemaState(state, path));
+  MMRL_RETURN_IF_ERROR(ConfigureConnection(db));
+  MMRL_RETURN_IF_ERROR(Migrate(db, state));
+  MMRL_RETURN_IF_ERROR(impl->PrepareStatements());
+  return std::unique_ptr<ResultsStore>(new ResultsStore(std::move(impl)));
+}
+
+absl::StatusOr<int64_t> ResultsStore::EnsureSweep(const std::string& name,
+                                                  const std::string& spec_json,
+                                                  std::span<const PlannedRun> runs) {
+  if (name.empty()) return absl::InvalidArgumentError("sweep name must not be empty");
+  std::unordered_set<std::string_view> keys;
+  for (const PlannedRun& run : runs) {
+    if (run.run_key.empty()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("sweep '", name, "': a planned run has an empty run key"));
+    }
+    if (!keys.insert(run.run_key).second) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("sweep '", name, "': run key '", run.run_key, "' appears more than once"));
+    }
+    MMRL_RETURN_IF_ERROR(ValidatePlan(run));
+  }
+
+  Impl& s = *impl_;
+  Transaction txn(&s.db);
+  MMRL_RETURN_IF_ERROR(txn.Begin());
+  {
+    ScopedReset reset(&s.find_sweep);
+    MMRL_RETURN_IF_ERROR(s.find_sweep.Bind(1, std::string_view(name)));
+    MMRL_ASSIGN_OR_RETURN(const bool found, s.find_sweep.Step());
+    if (found) {
+      // Resume: nothing is written (the transaction rolls back empty).
+      if (s.find_sweep.ColumnText(1) == spec_json) return s.find_sweep.ColumnInt64(0);
+      return absl::FailedPreconditionError(
+          absl::StrCat("sweep '", name,
+                       "' already exists in this database with a different specification; use "
+                       "a new name or a new database"));
+    }
+  }
+  MMRL_RETURN_IF_ERROR(s.insert_sweep.Bind(1, std::string_view(name)));
+  MMRL_RETURN_IF_ERROR(s.insert_sweep.Bind(2, std::string_view(spec_json)));
+  MMRL_RETURN_IF_ERROR(s.insert_sweep.Run());
+  const int64_t sweep_id = s.db.LastInsertRowid();
+  MMRL_RETURN_IF_ERROR(s.insert_pending_run.Bind(1, sweep_id));
+  for (const PlannedRun& run : runs) {
+    MMRL_RETURN_IF_ERROR(s.BindPlan(s.insert_pending_run, 2, run));
+    MMRL_RETURN_IF_ERROR(s.insert_pending_run.Run());
+  }
+  MMRL_RETURN_IF_ERROR(txn.Commit());
+  return sweep_id;
+}
+
+absl::StatusOr<std::vector<RunRow>> ResultsStore::ListRuns(int64_t sweep_id,
+                                                           const std::string& status) {
+  if (!status.empty() && !IsRunStatus(status)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("unknown run status '", status, "' (pending|running|done|failed|cancelled)"));
+  }
+  Impl& s = *impl_;
+  // One read transaction: the sweep check and the listing see the same snapshot.
+  Transaction txn(&s.db);
+  MMRL_RETURN_IF_ERROR(txn.Begin(Transaction::Mode::kDeferred));
+  {
+    ScopedReset reset(&s.sweep_exists);
+    MMRL_RETURN_IF_ERROR(s.sweep_exists.Bind(1, sweep_id));
+    MMRL_ASSIGN_OR_RETURN(const bool found, s.sweep_exists.Step());
+    if (!found) return absl::NotFoundError(absl::StrCat("sweep ", sweep_id, " does not exist"));
+  }
+  Stmt& query = status.empty() ? s.list_runs : s.list_runs_with_status;
+  ScopedReset reset(&query);
+  MMRL_RETURN_IF_ERROR(query.Bind(1, sweep_id));
+  if (!status.empty()) MMRL_RETURN_IF_ERROR(query.Bind(2, std::string_view(status)));
+  std::vector<RunRow> rows;
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, query.Step());
+    if (!row) break;
+    RunRow& r = rows.emplace_back();
+    r.run_id = query.ColumnInt64(0);
+    if (!query.ColumnIsNull(1)) r.sweep_id = query.ColumnInt64(1);
+    r.plan.run_key = query.ColumnText(2);
+    r.plan.experiment = query.ColumnText(3);
+    r.plan.agent = query.ColumnText(4);
+    r.plan.seed = static_cast<uint64_t>(query.ColumnInt64(5));  // CHECK(seed >= 0)
+    r.plan.trials = static_cast<int>(query.ColumnInt64(6));
+    r.plan.config_json = query.ColumnText(7);
+    r.status = query.ColumnText(8);
+    r.error = query.ColumnText(9);
+  }
+  MMRL_RETURN_IF_ERROR(txn.Commit());
+  return rows;
+}
+
+absl::StatusOr<int64_t> ResultsStore::InsertCompletedRun(const PlannedRun& plan,
+                                                         const RunResult& result) {
+  MMRL_RETURN_IF_ERROR(ValidatePlan(plan));
+  const std::string what = absl::StrCat("standalone run '", plan.run_key, "'");
+  if (result.trials.size() != static_cast<size_t>(plan.trials)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        what, " requested ", plan.trials, " trials but the result has ", result.trials.size()));
+  }
+  MMRL_RETURN_IF_ERROR(ValidateResult(result, what));
+
+  Impl& s = *impl_;
+  Transaction txn(&s.db);
+  MMRL_RETURN_IF_ERROR(txn.Begin());
+  MMRL_RETURN_IF_ERROR(s.BindPlan(s.insert_done_run, 1, plan));
+  MMRL_RETURN_IF_ERROR(s.insert_done_run.Run());
+  const int64_t run_id = s.db.LastInsertRowid();  // result.run_id is not used
+  MMRL_RETURN_IF_ERROR(s.InsertResults(run_id, result));
+  MMRL_RETURN_IF_ERROR(txn.Commit());
+  return run_id;
+}
+
+absl::Status ResultsStore::CommitRuns(std::span<const RunResult> results) {
+  if (results.empty()) return absl::OkStatus();
+  std::unordered_set<int64_t> ids;
+  for (const RunResult& result : results) {
+    if (!ids.insert(result.run_id).second) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("run ", result.run_id, " appears more than once in one commit"));
+    }
+    MMRL_RETURN_IF_ERROR(ValidateResult(result, absl::StrCat("run ", result.run_id)));
+  }
+
+  Impl& s = *impl_;
+  Transaction txn(&s.db);
+  MMRL_RETURN_IF_ERROR(txn.Begin());
+  for (const RunResult& result : results) {
+    MMRL_ASSIGN_OR_RETURN(const auto state, s.RunState(result.run_id));
+    const auto& [status, requested] = state;
+    if (status == "done") {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "run ", result.run_id, " is already done; its results were committed before"));
+    }
+    if (static_cast<int64_t>(result.trials.size()) != requested) {
+      return absl::InvalidArgumentError(absl::StrCat("run ", result.run_id, " requested ",
+                                                     requested, " trials but the result has ",
+                                                     result.trials.size()));
+    }
+    MMRL_RETURN_IF_ERROR(s.InsertResults(result.run_id, result));
+    MMRL_RETURN_IF_ERROR(s.mark_done.Bind(1, result.run_id));
+    MMRL_RETURN_IF_ERROR(s.mark_done.Run());
+  }
+  return txn.Commit();
+}
+
+absl::Status ResultsStore::FailRun(int64_t run_id, const std::string& error) {
+  Impl& s = *impl_;
+  Transaction txn(&s.db);
+  MMRL_RETURN_IF_ERROR(txn.Begin());
+  MMRL_ASSIGN_OR_RETURN(const auto state, s.RunState(run_id));
+  // A run whose results are committed stays done: a late failure report (say
+  // from a worker whose lease had expired) must not relabel it.
+  if (state.first == "done") {
+    return absl::FailedPreconditionError(
+        absl::StrCat("run ", run_id, " is already done; not marking it failed"));
+  }
+  MMRL_RETURN_IF_ERROR(s.mark_failed.Bind(1, run_id));
+  MMRL_RETURN_IF_ERROR(s.mark_failed.Bind(2, std::string_view(error)));
+  MMRL_RETURN_IF_ERROR(s.mark_failed.Run());
+  return txn.Commit();
+}
+
+}  // namespace mmrl::store

@@ -1,0 +1,113 @@
+// The SQLite results store: the one place where runs, trials and module
+// snapshots are written. The coordinator owns it; `mmrl run` and the
+// in-process sweep runner use it the same way.
+//
+// Thread safety: a ResultsStore is one SQLite connection and must be used from
+// one thread at a time (the writer thread). Readers in other processes
+// (`sqlite3`, `mmrl query`, the report) never block it and are never blocked:
+// the database runs in WAL mode.
+//
+// Durability: every public write is one transaction. A run's results (its
+// trials, module rows and snapshots, and its status becoming 'done') commit
+// together or not at all, so a crash never leaves a half-written run.
+//
+// Schema (version 1, in PRAGMA user_version; documented in README.md):
+//   sweeps(sweep_id INTEGER PRIMARY KEY, name TEXT UNIQUE NOT NULL,
+//          spec TEXT NOT NULL /* the sweep, JSON */, created_at TEXT NOT NULL)
+//   runs(run_id INTEGER PRIMARY KEY, sweep_id INTEGER NULL REFERENCES sweeps,
+//        run_key TEXT NOT NULL, experiment TEXT NOT NULL, agent TEXT NOT NULL,
+//        seed INTEGER NOT NULL, trials INTEGER NOT NULL /* requested */,
+//        config TEXT NOT NULL /* resolved RunSpec, JSON */,
+//        status TEXT NOT NULL /* pending|running|done|failed|cancelled */,
+//        error TEXT, created_at TEXT NOT NULL, finished_at TEXT,
+//        UNIQUE(sweep_id, run_key))
+//   trials(run_id, trial /* 1-based */, steps INTEGER, reward REAL,
+//          terminated INTEGER /* 0|1 */, condition INTEGER,
+//          PRIMARY KEY(run_id, trial)) WITHOUT ROWID
+//   module_trials(run_id, trial, module /* 0-based */, responsibility REAL,
+//          likelihood REAL, PRIMARY KEY(run_id, trial, module)) WITHOUT ROWID
+//   snapshots(run_id, trial, module, kind TEXT, data TEXT /* JSON array */,
+//          PRIMARY KEY(run_id, trial, module, kind)) WITHOUT ROWID
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/run.h"
+
+namespace mmrl::store {
+
+inline constexpr int kSchemaVersion = 1;
+
+// A run as planned, before it has results.
+struct PlannedRun {
+  std::string run_key;      // unique within its sweep; canonical (see runner/sweep.h)
+  std::string experiment;   // "hunting"
+  std::string agent;        // "flat-q", "cql", "mmrl"
+  uint64_t seed = 0;        // < 2^63 (SQLite INTEGER)
+  int trials = 0;           // requested trials, >= 1
+  std::string config_json;  // the resolved RunSpec as JSON
+};
+
+// A run as stored.
+struct RunRow {
+  int64_t run_id = 0;
+  std::optional<int64_t> sweep_id;  // empty for a standalone `mmrl run`
+  PlannedRun plan;
+  std::string status;  // pending|running|done|failed|cancelled
+  std::string error;   // set when status is failed
+};
+
+// What a finished run produced.
+struct RunResult {
+  int64_t run_id = 0;
+  std::vector<TrialMetrics> trials;  // trial numbers 1..n, in order
+  std::vector<ModuleSnapshot> snapshots;
+};
+
+class ResultsStore {
+ public:
+  // Opens (creating if missing) a database for writing, enables WAL and
+  // foreign keys, and creates or migrates the schema. Refuses a database whose
+  // user_version is newer than kSchemaVersion, or a file that is not SQLite.
+  static absl::StatusOr<std::unique_ptr<ResultsStore>> Open(const std::string& path);
+
+  ~ResultsStore();
+  ResultsStore(const ResultsStore&) = delete;
+  ResultsStore& operator=(const ResultsStore&) = delete;
+
+  // Registers a sweep and its planned runs (status 'pending') in one
+  // transaction, and returns the sweep id. If a sweep of this name exists with
+  // the same spec, nothing is written and its id is returned (resume). If it
+  // exists with a different spec: FAILED_PRECONDITION naming the sweep.
+  absl::StatusOr<int64_t> EnsureSweep(const std::string& name, const std::string& spec_json,
+                                      std::span<const PlannedRun> runs);
+
+  // The runs of a sweep, in run_id order; `status` filters when non-empty.
+  absl::StatusOr<std::vector<RunRow>> ListRuns(int64_t sweep_id, const std::string& status = "");
+
+  // Inserts a standalone run (no sweep) together with its results, status
+  // 'done', in one transaction; returns its run id.
+  absl::StatusOr<int64_t> InsertCompletedRun(const PlannedRun& plan, const RunResult& result);
+
+  // Commits the results of existing runs (result.run_id) and marks them 'done',
+  // all in one transaction. A run that is already 'done' is refused with
+  // FAILED_PRECONDITION and nothing of the batch is written.
+  absl::Status CommitRuns(std::span<const RunResult> results);
+
+  // Marks a run 'failed' with a reason.
+  absl::Status FailRun(int64_t run_id, const std::string& error);
+
+ private:
+  struct Impl;
+  explicit ResultsStore(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace mmrl::store

@@ -1,0 +1,280 @@
+#include "server/store/sqlite.h"
+
+#include <sqlite3.h>
+
+#include <climits>
+
+#include "absl/strings/str_cat.h"
+#include "server/store/status_macros.h"
+
+namespace mmrl::store {
+namespace {
+
+// Debian's Abseil is built with its own absl::string_view (not std's), so
+// std::string_view has to be adapted before it goes into absl::StrCat.
+absl::string_view Sv(std::string_view s) { return absl::string_view(s.data(), s.size()); }
+
+}  // namespace
+
+absl::StatusCode SqliteCode(int rc) {
+  switch (rc) {
+    case SQLITE_CONSTRAINT_UNIQUE:
+    case SQLITE_CONSTRAINT_PRIMARYKEY:
+      return absl::StatusCode::kAlreadyExists;
+    default:
+      break;
+  }
+  switch (rc & 0xff) {
+    case SQLITE_OK:
+      return absl::StatusCode::kOk;
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED:
+    case SQLITE_IOERR:
+    case SQLITE_PROTOCOL:
+      return absl::StatusCode::kUnavailable;
+    case SQLITE_CONSTRAINT:
+    case SQLITE_NOTADB:
+    case SQLITE_CANTOPEN:
+    case SQLITE_SCHEMA:
+      return absl::StatusCode::kFailedPrecondition;
+    case SQLITE_CORRUPT:
+      return absl::StatusCode::kDataLoss;
+    case SQLITE_NOMEM:
+    case SQLITE_FULL:
+      return absl::StatusCode::kResourceExhausted;
+    case SQLITE_PERM:
+    case SQLITE_READONLY:
+    case SQLITE_AUTH:
+      return absl::StatusCode::kPermissionDenied;
+    case SQLITE_RANGE:
+    case SQLITE_MISMATCH:
+    case SQLITE_TOOBIG:
+      return absl::StatusCode::kInvalidArgument;
+    case SQLITE_INTERRUPT:
+      return absl::StatusCode::kCancelled;
+    case SQLITE_ABORT:
+      return absl::StatusCode::kAborted;
+    default:
+      return absl::StatusCode::kInternal;
+  }
+}
+
+absl::Status SqliteError(sqlite3* db, int rc, std::string_view context) {
+  const char* message = db != nullptr ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
+  std::string text = absl::StrCat(Sv(context), ": ", message, " (sqlite code ", rc, ")");
+  if (db != nullptr) {
+    const char* file = sqlite3_db_filename(db, "main");
+    if (file != nullptr && file[0] != '\0') absl::StrAppend(&text, " [db ", file, "]");
+  }
+  absl::StatusCode code = SqliteCode(rc);
+  if (code == absl::StatusCode::kOk) code = absl::StatusCode::kInternal;  // not an error code
+  return absl::Status(code, text);
+}
+
+// ---- Db ---------------------------------------------------------------------
+
+absl::StatusOr<Db> Db::Open(const std::string& path, int flags) {
+  sqlite3* raw = nullptr;
+  const int rc = sqlite3_open_v2(path.c_str(), &raw,
+                                 flags | SQLITE_OPEN_NOMUTEX | SQLITE_OPEN_EXRESCODE, nullptr);
+  if (rc != SQLITE_OK) {
+    // Even on failure SQLite usually hands back a handle, which carries the
+    // message and must be closed.
+    std::string message = raw != nullptr ? sqlite3_errmsg(raw) : sqlite3_errstr(rc);
+    sqlite3_close_v2(raw);
+    absl::StatusCode code = SqliteCode(rc);
+    if (code == absl::StatusCode::kOk) code = absl::StatusCode::kInternal;
+    return absl::Status(code, absl::StrCat("cannot open SQLite database '", path, "': ", message,
+                                           " (sqlite code ", rc, ")"));
+  }
+  return Db(raw, path);
+}
+
+Db::~Db() { Close(); }
+
+Db::Db(Db&& other) noexcept : db_(other.db_), path_(std::move(other.path_)) { other.db_ = nullptr; }
+
+Db& Db::operator=(Db&& other) noexcept {
+  if (this != &other) {
+    Close();
+    db_ = other.db_;
+    path_ = std::move(other.path_);
+    other.db_ = nullptr;
+  }
+  return *this;
+}
+
+void Db::Close() {
+  // close_v2: if a statement were still alive the connection would become a
+  // zombie closed with the last statement, rather than leak.
+  if (db_ != nullptr) sqlite3_close_v2(db_);
+  db_ = nullptr;
+}
+
+absl::Status Db::Error(int rc, std::string_view context) const {
+  return SqliteError(db_, rc, context);
+}
+
+absl::Status Db::Exec(std::string_view sql) {
+  const std::string text(sql);  // sqlite3_exec wants a NUL-terminated string
+  char* message = nullptr;
+  const int rc = sqlite3_exec(db_, text.c_str(), nullptr, nullptr, &message);
+  if (rc == SQLITE_OK) return absl::OkStatus();
+  std::string detail = message != nullptr ? message : sqlite3_errstr(rc);
+  sqlite3_free(message);
+  absl::StatusCode code = SqliteCode(rc);
+  if (code == absl::StatusCode::kOk) code = absl::StatusCode::kInternal;
+  return absl::Status(code, absl::StrCat("sqlite '", path_, "': ", detail, " (sqlite code ", rc,
+                                         ") in: ", Sv(sql.substr(0, 200))));
+}
+
+absl::StatusOr<Stmt> Db::Prepare(std::string_view sql, bool persistent) {
+  if (sql.size() > static_cast<size_t>(INT_MAX)) {
+    return absl::InvalidArgumentError("SQL statement too long");
+  }
+  sqlite3_stmt* raw = nullptr;
+  const char* tail = nullptr;
+  const int rc = sqlite3_prepare_v3(db_, sql.data(), static_cast<int>(sql.size()),
+                                    persistent ? SQLITE_PREPARE_PERSISTENT : 0, &raw, &tail);
+  if (rc != SQLITE_OK) {
+    return Error(rc, absl::StrCat("prepare '", Sv(sql.substr(0, 200)), "'"));
+  }
+  Stmt stmt(raw);
+  if (raw == nullptr) {
+    return absl::InvalidArgumentError(absl::StrCat("no SQL statement in '", Sv(sql), "'"));
+  }
+  const std::string_view rest(tail, static_cast<size_t>(sql.data() + sql.size() - tail));
+  if (rest.find_first_not_of(" \t\r\n;") != std::string_view::npos) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("Prepare takes one statement; trailing text '", Sv(rest), "'"));
+  }
+  return stmt;
+}
+
+absl::StatusOr<int64_t> Db::QueryInt64(std::string_view sql) {
+  MMRL_ASSIGN_OR_RETURN(Stmt stmt, Prepare(sql, /*persistent=*/false));
+  MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+  if (!row) return absl::NotFoundError(absl::StrCat("no row from '", Sv(sql), "'"));
+  return stmt.ColumnInt64(0);
+}
+
+absl::StatusOr<std::string> Db::QueryText(std::string_view sql) {
+  MMRL_ASSIGN_OR_RETURN(Stmt stmt, Prepare(sql, /*persistent=*/false));
+  MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+  if (!row) return absl::NotFoundError(absl::StrCat("no row from '", Sv(sql), "'"));
+  return stmt.ColumnText(0);
+}
+
+int64_t Db::LastInsertRowid() const { return sqlite3_last_insert_rowid(db_); }
+
+int64_t Db::Changes() const { return sqlite3_changes64(db_); }
+
+bool Db::InAutocommit() const { return sqlite3_get_autocommit(db_) != 0; }
+
+// ---- Stmt -------------------------------------------------------------------
+
+Stmt::~Stmt() { sqlite3_finalize(stmt_); }  // finalize(nullptr) is a no-op
+
+Stmt::Stmt(Stmt&& other) noexcept : stmt_(other.stmt_) { other.stmt_ = nullptr; }
+
+Stmt& Stmt::operator=(Stmt&& other) noexcept {
+  if (this != &other) {
+    sqlite3_finalize(stmt_);
+    stmt_ = other.stmt_;
+    other.stmt_ = nullptr;
+  }
+  return *this;
+}
+
+absl::Status Stmt::BindResult(int rc, int idx) {
+  if (rc == SQLITE_OK) return absl::OkStatus();
+  return SqliteError(sqlite3_db_handle(stmt_), rc,
+                     absl::StrCat("bind parameter ", idx, " of '", Sv(sql()), "'"));
+}
+
+absl::Status Stmt::Bind(int idx, int64_t value) {
+  return BindResult(sqlite3_bind_int64(stmt_, idx, value), idx);
+}
+
+absl::Status Stmt::Bind(int idx, double value) {
+  return BindResult(sqlite3_bind_double(stmt_, idx, value), idx);
+}
+
+absl::Status Stmt::Bind(int idx, std::string_view value) {
+  return BindResult(
+      sqlite3_bind_text64(stmt_, idx, value.data(), value.size(), SQLITE_TRANSIENT, SQLITE_UTF8),
+      idx);
+}
+
+absl::Status Stmt::BindNull(int idx) { return BindResult(sqlite3_bind_null(stmt_, idx), idx); }
+
+absl::StatusOr<bool> Stmt::Step() {
+  const int rc = sqlite3_step(stmt_);
+  if (rc == SQLITE_ROW) return true;
+  if (rc == SQLITE_DONE) return false;
+  return SqliteError(sqlite3_db_handle(stmt_), rc, absl::StrCat("step '", Sv(sql()), "'"));
+}
+
+absl::Status Stmt::Run() {
+  ScopedReset reset(this);
+  for (;;) {
+    absl::StatusOr<bool> row = Step();
+    if (!row.ok()) return row.status();
+    if (!*row) return absl::OkStatus();
+  }
+}
+
+void Stmt::Reset() {
+  // The return value repeats the error of the last Step(), already reported.
+  sqlite3_reset(stmt_);
+}
+
+void Stmt::ClearBindings() { sqlite3_clear_bindings(stmt_); }
+
+bool Stmt::ColumnIsNull(int col) const { return sqlite3_column_type(stmt_, col) == SQLITE_NULL; }
+
+int64_t Stmt::ColumnInt64(int col) const { return sqlite3_column_int64(stmt_, col); }
+
+double Stmt::ColumnDouble(int col) const { return sqlite3_column_double(stmt_, col); }
+
+std::string Stmt::ColumnText(int col) const {
+  const unsigned char* text = sqlite3_column_text(stmt_, col);
+  if (text == nullptr) return std::string();
+  const int bytes = sqlite3_column_bytes(stmt_, col);
+  return std::string(reinterpret_cast<const char*>(text), static_cast<size_t>(bytes));
+}
+
+std::string_view Stmt::sql() const {
+  const char* text = stmt_ != nullptr ? sqlite3_sql(stmt_) : nullptr;
+  return text != nullptr ? std::string_view(text) : std::string_view();
+}
+
+// ---- Transaction ------------------------------------------------------------
+
+Transaction::~Transaction() {
+  // If SQLite already rolled back on its own (e.g. after SQLITE_FULL), there
+  // is no transaction left to roll back.
+  if (active_ && !db_->InAutocommit()) {
+    // Nothing useful can be done with a failed ROLLBACK in a destructor; the
+    // connection reports it on its next use.
+    (void)db_->Exec("ROLLBACK");
+  }
+}
+
+absl::Status Transaction::Begin(Mode mode) {
+  if (active_) return absl::FailedPreconditionError("transaction already begun");
+  absl::Status status = db_->Exec(mode == Mode::kImmediate ? "BEGIN IMMEDIATE" : "BEGIN");
+  if (status.ok()) active_ = true;
+  return status;
+}
+
+absl::Status Transaction::Commit() {
+  if (!active_) return absl::FailedPreconditionError("commit without an active transaction");
+  absl::Status status = db_->Exec("COMMIT");
+  // On failure (e.g. SQLITE_BUSY) the transaction stays open: the destructor
+  // rolls it back.
+  if (status.ok()) active_ = false;
+  return status;
+}
+
+}  // namespace mmrl::store

@@ -1,0 +1,166 @@
+// Small RAII wrappers over the SQLite C API, used by the results store.
+//
+//   Db           owns a sqlite3* connection (closed in the destructor).
+//   Stmt         owns a sqlite3_stmt*, prepared once and reused: bind, step,
+//                reset, bind again. Never outlives the Db that prepared it.
+//   ScopedReset  resets a Stmt when it leaves scope, so an early return never
+//                leaves a statement half-stepped (holding a read snapshot).
+//   Transaction  BEGIN IMMEDIATE in Begin(), COMMIT in Commit(), ROLLBACK in
+//                the destructor if it was begun and not committed.
+//
+// Every SQLite return code other than OK/ROW/DONE becomes an absl::Status that
+// carries SQLite's own message (sqlite3_errmsg), the result code and the
+// database file; SqliteCode() says which absl code a SQLite code maps to.
+//
+// Thread safety: none. A Db and its statements are used from one thread at a
+// time (the connection is opened with SQLITE_OPEN_NOMUTEX).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <utility>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+
+struct sqlite3;
+struct sqlite3_stmt;
+
+namespace mmrl::store {
+
+// The absl code for a SQLite (extended) result code: BUSY/LOCKED/IOERR ->
+// UNAVAILABLE, UNIQUE/PRIMARY KEY violations -> ALREADY_EXISTS, other
+// constraint violations, NOTADB and CANTOPEN -> FAILED_PRECONDITION,
+// CORRUPT -> DATA_LOSS, NOMEM/FULL -> RESOURCE_EXHAUSTED, PERM/READONLY/AUTH ->
+// PERMISSION_DENIED, RANGE/MISMATCH/TOOBIG -> INVALID_ARGUMENT, anything else
+// -> INTERNAL.
+absl::StatusCode SqliteCode(int rc);
+
+// "<context>: <sqlite3_errmsg> (sqlite code N) [db <file>]", with the code
+// mapped by SqliteCode(). `db` may be null (then the message is sqlite3_errstr).
+absl::Status SqliteError(sqlite3* db, int rc, std::string_view context);
+
+class Stmt;
+
+class Db {
+ public:
+  // Opens `path` with sqlite3_open_v2(flags | SQLITE_OPEN_NOMUTEX |
+  // SQLITE_OPEN_EXRESCODE). On failure the message names the path.
+  static absl::StatusOr<Db> Open(const std::string& path, int flags);
+
+  Db() = default;  // not open
+  ~Db();
+  Db(Db&& other) noexcept;
+  Db& operator=(Db&& other) noexcept;
+  Db(const Db&) = delete;
+  Db& operator=(const Db&) = delete;
+
+  sqlite3* get() const { return db_; }
+  const std::string& path() const { return path_; }
+
+  // Runs one or more ';'-separated statements that return no rows of interest.
+  absl::Status Exec(std::string_view sql);
+  // Prepares one statement. `persistent` hints that it will be reused many
+  // times (SQLITE_PREPARE_PERSISTENT).
+  absl::StatusOr<Stmt> Prepare(std::string_view sql, bool persistent = true);
+  // Runs a one-row, one-column query (e.g. a PRAGMA) and returns column 0.
+  // NOT_FOUND if it returns no row.
+  absl::StatusOr<int64_t> QueryInt64(std::string_view sql);
+  absl::StatusOr<std::string> QueryText(std::string_view sql);
+
+  int64_t LastInsertRowid() const;
+  // Rows changed by the most recent INSERT/UPDATE/DELETE.
+  int64_t Changes() const;
+  // True when no transaction is open on this connection.
+  bool InAutocommit() const;
+
+  // SqliteError() for this connection (the message names the database file).
+  absl::Status Error(int rc, std::string_view context) const;
+
+ private:
+  Db(sqlite3* db, std::string path) : db_(db), path_(std::move(path)) {}
+  void Close();
+
+  sqlite3* db_ = nullptr;
+  std::string path_;
+};
+
+class Stmt {
+ public:
+  Stmt() = default;  // empty; assign a prepared one
+  ~Stmt();
+  Stmt(Stmt&& other) noexcept;
+  Stmt& operator=(Stmt&& other) noexcept;
+  Stmt(const Stmt&) = delete;
+  Stmt& operator=(const Stmt&) = delete;
+
+  sqlite3_stmt* get() const { return stmt_; }
+
+  // Parameters are 1-based, as in sqlite3_bind_*. Text is copied
+  // (SQLITE_TRANSIENT). A NaN double is stored by SQLite as NULL.
+  absl::Status Bind(int idx, int64_t value);
+  absl::Status Bind(int idx, int value) { return Bind(idx, static_cast<int64_t>(value)); }
+  absl::Status Bind(int idx, double value);
+  absl::Status Bind(int idx, std::string_view value);
+  absl::Status BindNull(int idx);
+
+  // Steps once: true if a row is available, false when done.
+  absl::StatusOr<bool> Step();
+  // Steps to completion (a statement that returns no rows) and resets the
+  // statement, also on error. Bindings are kept.
+  absl::Status Run();
+  // Makes the statement ready to run again; bindings are kept.
+  void Reset();
+  void ClearBindings();
+
+  // Column getters for the current row (0-based, as in sqlite3_column_*).
+  bool ColumnIsNull(int col) const;
+  int64_t ColumnInt64(int col) const;
+  double ColumnDouble(int col) const;
+  std::string ColumnText(int col) const;  // "" for NULL
+
+  // The SQL text, for messages.
+  std::string_view sql() const;
+
+ private:
+  friend class Db;
+  explicit Stmt(sqlite3_stmt* stmt) : stmt_(stmt) {}
+  absl::Status BindResult(int rc, int idx);
+
+  sqlite3_stmt* stmt_ = nullptr;
+};
+
+class ScopedReset {
+ public:
+  explicit ScopedReset(Stmt* stmt) : stmt_(stmt) {}
+  ~ScopedReset() { stmt_->Reset(); }
+  ScopedReset(const ScopedReset&) = delete;
+  ScopedReset& operator=(const ScopedReset&) = delete;
+
+ private:
+  Stmt* stmt_;
+};
+
+class Transaction {
+ public:
+  enum class Mode {
+    kDeferred,   // BEGIN: a read transaction until the first write
+    kImmediate,  // BEGIN IMMEDIATE: takes the write lock now (waits busy_timeout)
+  };
+
+  explicit Transaction(Db* db) : db_(db) {}
+  // Rolls back if Begin() succeeded and Commit() did not.
+  ~Transaction();
+  Transaction(const Transaction&) = delete;
+  Transaction& operator=(const Transaction&) = delete;
+
+  absl::Status Begin(Mode mode = Mode::kImmediate);
+  absl::Status Commit();
+
+ private:
+  Db* db_;
+  bool active_ = false;
+};
+
+}  // namespace mmrl::store

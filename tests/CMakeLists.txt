@@ -1,0 +1,28 @@
+# Test binaries mirror the source tree, a few binaries rather than many (link
+# time on 2 cores). Labels: "unit" (fast, also run under ASan+UBSan) and
+# "experiment" (paper reproduction checks, Release only).
+include(GoogleTest)
+
+file(GLOB core_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*_test.cc)
+add_executable(core_tests ${core_test_sources})
+target_link_libraries(core_tests PRIVATE mmrl_core GTest::gtest_main mmrl_flags)
+gtest_discover_tests(core_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+
+file(GLOB farm_test_sources CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/server/*_test.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/runner/*_test.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/client/*_test.cc)
+add_executable(farm_tests ${farm_test_sources})
+target_link_libraries(farm_tests PRIVATE mmrl_store mmrl_runner mmrl_worker mmrl_cli SQLite::SQLite3
+  GTest::gtest_main mmrl_flags)
+target_compile_definitions(farm_tests PRIVATE
+  MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MMRL_BIN_DIR="${PROJECT_BINARY_DIR}/bin")
+add_dependencies(farm_tests mmrl)
+gtest_discover_tests(farm_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+
+file(GLOB experiment_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/experiments/*_test.cc)
+add_executable(experiment_tests ${experiment_test_sources})
+target_link_libraries(experiment_tests PRIVATE mmrl_worker mmrl_runner mmrl_core GTest::gtest_main
+  mmrl_flags)
+target_compile_definitions(experiment_tests PRIVATE MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(experiment_tests PROPERTIES LABELS experiment DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,223 @@
+// The `mmrl` command line, driven in-process: exit codes, messages, and that
+// bad usage writes nothing.
+#include "client/cli.h"
+
+#include <sqlite3.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+namespace mmrl::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int code;
+  std::string out, err;
+};
+
+Result Cli(const std::vector<std::string>& args) {
+  std::ostringstream out, err;
+  const int code = Main(args, out, err);
+  return {code, out.str(), err.str()};
+}
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::path(::testing::TempDir()) /
+           ("cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+  std::string Write(const std::string& name, const std::string& text) const {
+    std::ofstream(Path(name)) << text;
+    return Path(name);
+  }
+  // Rows of a query, cells joined by '|'.
+  static std::vector<std::string> Query(const std::string& db, const std::string& sql) {
+    sqlite3* h = nullptr;
+    EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+    std::vector<std::string> rows;
+    sqlite3_stmt* st = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr), SQLITE_OK) << sqlite3_errmsg(h);
+    while (sqlite3_step(st) == SQLITE_ROW) {
+      std::string row;
+      for (int c = 0; c < sqlite3_column_count(st); ++c) {
+        const unsigned char* text = sqlite3_column_text(st, c);
+        row += (c ? "|" : "") + std::string(text ? reinterpret_cast<const char*>(text) : "NULL");
+      }
+      rows.push_back(row);
+    }
+    sqlite3_finalize(st);
+    sqlite3_close(h);
+    return rows;
+  }
+  fs::path dir_;
+};
+
+const char* kSmallSweep = R"({"name": "small", "studies": [{"experiment": "hunting",
+    "agents": [{"agent": "flat-q"}, {"agent": "mmrl"}], "seeds": 3, "trials": 60}]})";
+
+TEST_F(CliTest, HelpAndUsage) {
+  EXPECT_EQ(Cli({}).code, kExitUsage);
+  const Result help = Cli({"--help"});
+  EXPECT_EQ(help.code, kExitOk);
+  EXPECT_NE(help.out.find("run-sweep"), std::string::npos);
+  for (const std::string cmd : {"run", "run-sweep", "optimum"}) {
+    const Result r = Cli({cmd, "--help"});
+    EXPECT_EQ(r.code, kExitOk) << cmd;
+    EXPECT_NE(r.out.find("usage: mmrl " + cmd), std::string::npos) << r.out;
+  }
+  EXPECT_EQ(Cli({"help", "run"}).code, kExitOk);
+  const Result unknown = Cli({"frobnicate"});
+  EXPECT_EQ(unknown.code, kExitUsage);
+  EXPECT_NE(unknown.err.find("unknown command 'frobnicate'"), std::string::npos);
+}
+
+TEST_F(CliTest, BadRunArgumentsExitTwoAndWriteNothing) {
+  const std::string db = Path("r.db");
+  const std::vector<std::string> base = {"run", "--experiment", "hunting", "--agent", "mmrl",
+                                         "--trials", "20", "--db", db};
+  struct Case {
+    std::vector<std::string> extra;
+    std::string message;
+  } cases[] = {
+      {{"--seed", "-3"}, "--seed must be an integer"},
+      {{"--seed", "1x"}, "--seed must be an integer"},
+      {{}, "--seed is required"},
+      {{"--seed", "1", "--trials", "5"}, "given twice"},
+      {{"--seed", "1", "--set", "eta_q=1"}, "unknown parameter 'eta_q'"},
+      {{"--seed", "1", "--set", "eta_f"}, "--set needs key=value"},
+      {{"--seed", "1", "--set", "eta_f=2"}, "eta_f must be in (0, 1]"},
+      {{"--seed", "1", "--sed", "1"}, "unknown option '--sed'"},
+      {{"--seed", "1", "--snapshot-trial", "21"}, "--snapshot-trial must be an integer in [1, 20]"},
+      {{"--seed", "1", "extra"}, "unexpected argument 'extra'"},
+  };
+  for (const Case& c : cases) {
+    std::vector<std::string> args = base;
+    args.insert(args.end(), c.extra.begin(), c.extra.end());
+    const Result r = Cli(args);
+    EXPECT_EQ(r.code, kExitUsage) << c.message;
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << "expected '" << c.message << "' in " << r.err;
+    EXPECT_FALSE(fs::exists(db)) << c.message << ": the database was created";
+  }
+  const Result agent = Cli({"run", "--experiment", "hunting", "--agent", "dqn", "--seed", "1",
+                            "--trials", "5", "--db", db});
+  EXPECT_EQ(agent.code, kExitUsage);
+  EXPECT_NE(agent.err.find("known: flat-q, cql, mmrl"), std::string::npos) << agent.err;
+  EXPECT_FALSE(fs::exists(db));
+}
+
+TEST_F(CliTest, RunRecordsOneCompleteRun) {
+  const std::string db = Path("r.db");
+  const Result r = Cli({"run", "--experiment", "hunting", "--agent", "mmrl", "--seed", "7",
+                        "--trials", "50", "--db", db, "--set", "eta_f=0.1", "--quiet"});
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  EXPECT_NE(r.out.find("mean steps over trials 41-50"), std::string::npos) << r.out;
+  EXPECT_EQ(Query(db, "SELECT experiment, agent, seed, trials, status FROM runs"),
+            std::vector<std::string>{"hunting|mmrl|7|50|done"});
+  EXPECT_EQ(Query(db, "SELECT count(*), min(trial), max(trial) FROM trials"),
+            std::vector<std::string>{"50|1|50"});
+  EXPECT_EQ(Query(db, "SELECT count(*) FROM module_trials"), std::vector<std::string>{"200"});
+  EXPECT_EQ(Query(db, "SELECT json_extract(config, '$.mmrl.eta_f') FROM runs"),
+            std::vector<std::string>{"0.1"});
+  // Steps are consistent with the rewards (+10 on the catch, -1 otherwise).
+  EXPECT_EQ(Query(db, "SELECT count(*) FROM trials WHERE reward != "
+                      "CASE terminated WHEN 1 THEN 11 - steps ELSE -steps END"),
+            std::vector<std::string>{"0"});
+}
+
+TEST_F(CliTest, RunSweepResumesAndRefusesAChangedSweep) {
+  const std::string sweep = Write("small.json", kSmallSweep);
+  const std::string db = Path("s.db");
+  const Result first = Cli({"run-sweep", sweep, "--db", db, "--threads", "2", "--quiet"});
+  ASSERT_EQ(first.code, kExitOk) << first.err;
+  EXPECT_NE(first.out.find("6 runs (0 already done, 6 to run)"), std::string::npos) << first.out;
+  EXPECT_EQ(Query(db, "SELECT count(*), sum(status = 'done') FROM runs"),
+            std::vector<std::string>{"6|6"});
+  const auto trials_before = Query(db, "SELECT run_id, trial, steps, reward FROM trials ORDER BY 1, 2");
+  ASSERT_EQ(trials_before.size(), 360u);
+
+  const Result again = Cli({"run-sweep", sweep, "--db", db, "--quiet"});
+  ASSERT_EQ(again.code, kExitOk) << again.err;
+  EXPECT_NE(again.out.find("6 runs (6 already done, 0 to run)"), std::string::npos) << again.out;
+  EXPECT_EQ(Query(db, "SELECT run_id, trial, steps, reward FROM trials ORDER BY 1, 2"), trials_before);
+
+  std::string changed = kSmallSweep;
+  changed.replace(changed.find("\"seeds\": 3"), 10, "\"seeds\": 4");
+  const Result refused = Cli({"run-sweep", Write("changed.json", changed), "--db", db, "--quiet"});
+  EXPECT_EQ(refused.code, kExitUsage);
+  EXPECT_NE(refused.err.find("different specification"), std::string::npos) << refused.err;
+  EXPECT_EQ(Query(db, "SELECT count(*) FROM runs"), std::vector<std::string>{"6"});
+}
+
+TEST_F(CliTest, RunSweepGivesTheSameTrialsForAnyThreadCountAndAsRun) {
+  const std::string sweep = Write("small.json", kSmallSweep);
+  ASSERT_EQ(Cli({"run-sweep", sweep, "--db", Path("one.db"), "--threads", "1", "--quiet"}).code, kExitOk);
+  ASSERT_EQ(Cli({"run-sweep", sweep, "--db", Path("two.db"), "--threads", "2", "--quiet"}).code, kExitOk);
+  const std::string q =
+      "SELECT r.run_key, t.trial, t.steps, t.reward, t.condition FROM trials t JOIN runs r USING (run_id) "
+      "ORDER BY r.run_key, t.trial";
+  const auto one = Query(Path("one.db"), q);
+  EXPECT_EQ(one.size(), 360u);
+  EXPECT_EQ(one, Query(Path("two.db"), q));
+  // `mmrl run` with the same agent and seed gives the same trials.
+  ASSERT_EQ(Cli({"run", "--experiment", "hunting", "--agent", "mmrl", "--seed", "2", "--trials", "60",
+                 "--db", Path("run.db"), "--quiet"}).code,
+            kExitOk);
+  const std::string q2 = "SELECT t.trial, t.steps, t.reward FROM trials t JOIN runs r USING (run_id) "
+                         "WHERE r.agent = 'mmrl' AND r.seed = 2 ORDER BY t.trial";
+  EXPECT_EQ(Query(Path("run.db"), q2), Query(Path("one.db"), q2));
+  EXPECT_EQ(Query(Path("run.db"), "SELECT module, responsibility, likelihood FROM module_trials ORDER BY trial, module"),
+            Query(Path("one.db"), "SELECT module, responsibility, likelihood FROM module_trials m JOIN runs r "
+                                  "USING (run_id) WHERE r.agent = 'mmrl' AND r.seed = 2 ORDER BY trial, module"));
+}
+
+TEST_F(CliTest, BadSweepFilesExitTwoAndWriteNothing) {
+  const std::string db = Path("s.db");
+  struct Case {
+    std::string json, message;
+  } cases[] = {
+      {"{\"name\": \"x\", ", "not a valid sweep"},
+      {R"({"name": "x", "studies": [{"experiment": "hunting", "agents": [{"agent": "mmrl"}], "seeds": -1, "trials": 5}]})",
+       "studies[0].seeds"},
+      {R"({"name": "x", "studies": [{"experiment": "hunting", "agents": [{"agent": "mmrl"}], "seeds": 1, "trials": 5, "colour": 1}]})",
+       "colour"},
+  };
+  for (const Case& c : cases) {
+    const Result r = Cli({"run-sweep", Write("bad.json", c.json), "--db", db});
+    EXPECT_EQ(r.code, kExitUsage);
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(db));
+  }
+  EXPECT_EQ(Cli({"run-sweep", Path("missing.json"), "--db", db}).code, kExitUsage);
+  EXPECT_EQ(Cli({"run-sweep", "--db", db}).code, kExitUsage);
+  EXPECT_EQ(Cli({"run-sweep", Write("ok.json", kSmallSweep), "--db", db, "--threads", "0"}).code, kExitUsage);
+  EXPECT_FALSE(fs::exists(db));
+}
+
+TEST_F(CliTest, ADatabaseThatIsNotSqliteFailsWithExitOne) {
+  const std::string db = Write("garbage.db", std::string(4096, 'x'));
+  const Result r = Cli({"run", "--experiment", "hunting", "--agent", "flat-q", "--seed", "1",
+                        "--trials", "5", "--db", db, "--quiet"});
+  EXPECT_EQ(r.code, kExitFailure);
+  EXPECT_NE(r.err.find(db), std::string::npos) << r.err;
+}
+
+TEST_F(CliTest, OptimumPrintsTheDynamicProgrammingValue) {
+  const Result r = Cli({"optimum"});
+  ASSERT_EQ(r.code, kExitOk);
+  EXPECT_NE(r.out.find("expected minimal steps: 3.0417"), std::string::npos) << r.out;  // 146/48
+  const Result hf = Cli({"optimum", "--set", "catch_rule=hunter_first"});
+  EXPECT_NE(hf.out.find("expected minimal steps: 3.1250"), std::string::npos) << hf.out;  // 150/48
+  EXPECT_EQ(Cli({"optimum", "--set", "catch_rule=sideways"}).code, kExitUsage);
+}
+
+}  // namespace
+}  // namespace mmrl::cli

@@ -1,0 +1,154 @@
+// Experiment tests: the paper's discrete claims (Section 4, Figures 2 and 3)
+// checked against SPEC section 8's bands on the shipped sweep files. These run
+// whole sweeps (about a second in Release), so they carry the label
+// "experiment" and are kept out of the sanitizer run.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <numeric>
+
+#include <gtest/gtest.h>
+
+#include "core/hunting/hunting_env.h"
+#include "core/hunting/optimum.h"
+#include "core/hunting/specialisation.h"
+#include "runner/sweep.h"
+#include "worker/executor.h"
+
+namespace mmrl {
+namespace {
+
+using hunting::kNumPreyKinds;
+
+struct SweepRuns {
+  std::vector<runner::ExpandedRun> runs;
+  std::vector<store::RunResult> results;  // by index into runs
+};
+
+SweepRuns RunSweepFile(const std::string& name) {
+  SweepRuns out;
+  auto sweep = runner::ReadSweepFile(std::string(MMRL_SOURCE_DIR) + "/sweeps/" + name);
+  EXPECT_TRUE(sweep.ok()) << sweep.status();
+  auto runs = runner::ExpandSweep(*sweep);
+  EXPECT_TRUE(runs.ok()) << runs.status();
+  out.runs = *runs;
+  out.results.resize(out.runs.size());
+  std::vector<worker::RunJob> jobs;
+  for (size_t i = 0; i < out.runs.size(); ++i) jobs.push_back({static_cast<int64_t>(i), out.runs[i].spec});
+  const absl::Status status = worker::ExecuteBatch(jobs, 2, [&](std::vector<worker::RunOutcome>& batch) {
+    for (auto& o : batch) {
+      if (!o.result.ok()) return o.result.status();
+      out.results[o.run_id] = std::move(*o.result);
+    }
+    return absl::OkStatus();
+  });
+  EXPECT_TRUE(status.ok()) << status;
+  return out;
+}
+
+double MeanSteps(const std::vector<TrialMetrics>& trials, int first, int last) {
+  double sum = 0;
+  for (int t = first; t <= last; ++t) sum += trials[t - 1].steps;
+  return sum / (last - first + 1);
+}
+
+TEST(HuntingFiguresTest, Figure2BandsAndSpecialisation) {
+  const SweepRuns sweep = RunSweepFile("figure2.json");
+  std::map<std::string, std::vector<double>> final_steps;  // F_k: trials 4001-5000
+  std::vector<double> mmrl_epoch2;
+  int specialised = 0, mmrl_runs = 0;
+  double min_own_fit = 1;
+  for (size_t i = 0; i < sweep.runs.size(); ++i) {
+    const std::string& agent = sweep.runs[i].spec.agent();
+    const auto& trials = sweep.results[i].trials;
+    ASSERT_EQ(trials.size(), 5000u);
+    final_steps[agent].push_back(MeanSteps(trials, 4001, 5000));
+    if (agent == "mmrl") {
+      ++mmrl_runs;
+      mmrl_epoch2.push_back(MeanSteps(trials, 201, 400));
+      const hunting::Specialisation s = hunting::MeasureSpecialisation(trials, 4001, 5000);
+      if (s.one_to_one) {
+        ++specialised;
+        min_own_fit = std::min(min_own_fit, s.min_own_likelihood);
+      }
+    }
+  }
+  auto mean = [](const std::vector<double>& v) {
+    return std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
+  };
+  const double f_flat = mean(final_steps["flat-q"]);
+  const double f_cql = mean(final_steps["cql"]);
+  const double f_mmrl = mean(final_steps["mmrl"]);
+  const double optimum = hunting::ComputeOptimum(hunting::HuntingOptions{}).expected_steps;
+  std::printf("Figure 2 (trials 4001-5000, mean over %zu seeds): flat-q %.3f, cql %.3f, mmrl %.3f, "
+              "optimum %.4f; mmrl epoch 2 %.3f; one-to-one specialisation %d/%d (lowest own-kind "
+              "likelihood among them %.3f)\n",
+              final_steps["mmrl"].size(), f_flat, f_cql, f_mmrl, optimum, mean(mmrl_epoch2),
+              specialised, mmrl_runs, min_own_fit);
+
+  ASSERT_EQ(mmrl_runs, 10);
+  // SPEC 8, Figure 2 bands.
+  EXPECT_GE(f_mmrl, optimum);
+  EXPECT_LE(f_mmrl, 6.0);
+  EXPECT_LE(mean(mmrl_epoch2), 10.0) << "MMRL learns fast: epoch 2 (trials 201-400)";
+  EXPECT_GE(f_flat, 2 * f_mmrl) << "flat Q stays far from the optimum";
+  EXPECT_GE(f_cql, 2 * f_mmrl) << "CQ-L stays far from the optimum";
+  EXPECT_GE(f_cql / f_flat, 0.5) << "CQ-L is not significantly better than flat Q";
+  EXPECT_LE(f_cql / f_flat, 1.5);
+  // SPEC 8 specialisation: the modules map one-to-one onto the four prey kinds
+  // in at least 8 of 10 runs. The likelihood threshold is reported, not
+  // asserted (see core/hunting/specialisation.h).
+  EXPECT_GE(specialised, 8);
+}
+
+TEST(HuntingFiguresTest, Figure3ModulesMatchTheirPreyKind) {
+  const SweepRuns sweep = RunSweepFile("figure3.json");
+  ASSERT_EQ(sweep.runs.size(), 1u);
+  const store::RunResult& run = sweep.results[0];
+  ASSERT_EQ(run.trials.size(), 10000u);
+  const hunting::Specialisation s = hunting::MeasureSpecialisation(run.trials, 9001, 10000);
+  ASSERT_TRUE(s.one_to_one) << "the 4 modules do not map one-to-one onto the prey kinds";
+  int checked = 0;
+  for (const ModuleSnapshot& snap : run.snapshots) {
+    if (snap.trial != 10000) continue;
+    const int kind = s.kind_of_module[snap.module];
+    const hunting::Move p = hunting::kPreyMoves[kind];
+    if (snap.kind == "prediction") {
+      // Figure 3b: F_i(.| (2,1), stay) peaks at (2,1) + p_i.
+      const int expected = hunting::CellIndex(2 + p.dx, 1 + p.dy);
+      const int peak = static_cast<int>(std::max_element(snap.values.begin(), snap.values.end()) -
+                                        snap.values.begin());
+      std::printf("module %d (%s): prediction peak %.3f at cell %d\n", snap.module,
+                  hunting::kPreyNames[kind], snap.values[peak], peak);
+      EXPECT_EQ(peak, expected) << "module " << snap.module;
+      ++checked;
+    }
+    if (snap.kind == "value") {
+      // Figure 3a: V_i is highest where module i's prey is caught in one step,
+      // the five cells -p_i + h.
+      std::array<int, hunting::kNumActions> one_step{};
+      for (int a = 0; a < hunting::kNumActions; ++a) {
+        one_step[a] = hunting::CellIndex(-p.dx + hunting::kActions[a].dx, -p.dy + hunting::kActions[a].dy);
+      }
+      std::vector<int> order(hunting::kCells);
+      std::iota(order.begin(), order.end(), 0);
+      std::sort(order.begin(), order.end(), [&](int a, int b) { return snap.values[a] > snap.values[b]; });
+      int in_top5 = 0;
+      for (int k = 0; k < 5; ++k) {
+        in_top5 += std::count(one_step.begin(), one_step.end(), order[k]) > 0;
+      }
+      std::printf("module %d (%s): %d of its 5 highest-value cells are one-step catches\n",
+                  snap.module, hunting::kPreyNames[kind], in_top5);
+      EXPECT_TRUE(std::count(one_step.begin(), one_step.end(), order[0]) > 0)
+          << "module " << snap.module << ": the highest value is not a one-step catch";
+      EXPECT_GE(in_top5, 4) << "module " << snap.module;
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 8);
+}
+
+}  // namespace
+}  // namespace mmrl

@@ -1,0 +1,186 @@
+#include "runner/config.h"
+
+#include <gtest/gtest.h>
+
+#include "google/protobuf/descriptor.h"
+#include "google/protobuf/util/message_differencer.h"
+#include "runner/hunting_config.h"
+
+namespace mmrl::runner {
+namespace {
+
+using google::protobuf::FieldDescriptor;
+using google::protobuf::Message;
+
+// Sets every field of m to a value that differs from the core defaults.
+void FillDistinct(Message* m) {
+  const auto* d = m->GetDescriptor();
+  const auto* r = m->GetReflection();
+  for (int i = 0; i < d->field_count(); ++i) {
+    const FieldDescriptor* f = d->field(i);
+    switch (f->cpp_type()) {
+      case FieldDescriptor::CPPTYPE_DOUBLE:
+        r->SetDouble(m, f, 0.123 + i);
+        break;
+      case FieldDescriptor::CPPTYPE_INT32:
+        r->SetInt32(m, f, 7 + i);
+        break;
+      case FieldDescriptor::CPPTYPE_ENUM:
+        r->SetEnum(m, f, f->enum_type()->value(f->enum_type()->value_count() - 1));
+        break;
+      default:
+        FAIL() << "field type not covered: " << f->full_name();
+    }
+  }
+}
+
+template <class Config>
+void ExpectRoundTrip() {
+  Config in;
+  FillDistinct(&in);
+  Config out;
+  ToProto(FromProto(in), &out);
+  EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals(in, out))
+      << "a field is lost between proto and core: " << in.DebugString() << " vs "
+      << out.DebugString();
+}
+
+TEST(ConfigTest, EveryFieldSurvivesProtoCoreRoundTrip) {
+  ExpectRoundTrip<v1::HuntingConfig>();
+  ExpectRoundTrip<v1::FlatQConfig>();
+  ExpectRoundTrip<v1::CqlConfig>();
+  ExpectRoundTrip<v1::MmrlConfig>();
+}
+
+TEST(ConfigTest, ResolveSetsEveryFieldToTheSpecDefaults) {
+  for (const std::string agent : {"flat-q", "cql", "mmrl"}) {
+    auto spec = NewRunSpec("hunting", agent);
+    ASSERT_TRUE(spec.ok()) << spec.status();
+    spec->set_trials(10);
+    ASSERT_TRUE(Resolve(&*spec).ok());
+    for (const Message* m : {static_cast<const Message*>(&spec->hunting()),
+                             agent == "flat-q" ? static_cast<const Message*>(&spec->flat_q())
+                             : agent == "cql"  ? static_cast<const Message*>(&spec->cql())
+                                               : static_cast<const Message*>(&spec->mmrl())}) {
+      for (int i = 0; i < m->GetDescriptor()->field_count(); ++i) {
+        EXPECT_TRUE(m->GetReflection()->HasField(*m, m->GetDescriptor()->field(i)))
+            << agent << ": " << m->GetDescriptor()->field(i)->full_name() << " unresolved";
+      }
+    }
+  }
+  auto spec = NewRunSpec("hunting", "mmrl");
+  spec->set_trials(1);
+  ASSERT_TRUE(Resolve(&*spec).ok());
+  // SPEC 1 and 2.3.
+  EXPECT_EQ(spec->hunting().catch_rule(), v1::HuntingConfig::SIMULTANEOUS);
+  EXPECT_EQ(spec->hunting().start_rule(), v1::HuntingConfig::EXCLUDE_HUNTER);
+  EXPECT_EQ(spec->hunting().max_steps(), 100);
+  EXPECT_EQ(spec->hunting().catch_reward(), 10);
+  EXPECT_EQ(spec->hunting().step_reward(), -1);
+  EXPECT_EQ(spec->mmrl().modules(), 4);
+  EXPECT_EQ(spec->mmrl().gamma(), 0.9);
+  EXPECT_EQ(spec->mmrl().beta(), 1.0);
+  EXPECT_EQ(spec->mmrl().alpha(), 0.8);
+  EXPECT_EQ(spec->mmrl().eta_f(), 0.2);
+  auto cql = NewRunSpec("hunting", "cql");
+  cql->set_trials(1);
+  ASSERT_TRUE(Resolve(&*cql).ok());
+  EXPECT_EQ(cql->cql().alpha(), 0.99);  // appendix: "alpha = 0.99"
+  EXPECT_EQ(cql->cql().sigma(), 1.0);
+}
+
+TEST(ConfigTest, OverridesParseByFieldType) {
+  auto spec = NewRunSpec("hunting", "mmrl");
+  ASSERT_TRUE(ApplyOverride(&*spec, "eta_f", "0.05").ok());
+  ASSERT_TRUE(ApplyOverride(&*spec, "agent.modules", "6").ok());
+  ASSERT_TRUE(ApplyOverride(&*spec, "env.catch_rule", "hunter_first").ok());
+  ASSERT_TRUE(ApplyOverride(&*spec, "start_rule", "ANY_CELL").ok());
+  EXPECT_EQ(spec->mmrl().eta_f(), 0.05);
+  EXPECT_EQ(spec->mmrl().modules(), 6);
+  EXPECT_EQ(spec->hunting().catch_rule(), v1::HuntingConfig::HUNTER_FIRST);
+  EXPECT_EQ(spec->hunting().start_rule(), v1::HuntingConfig::ANY_CELL);
+  EXPECT_EQ(*ParameterText(*spec, "catch_rule"), "hunter_first");
+  EXPECT_EQ(*ParameterText(*spec, "eta_f"), "0.050000000000000003");
+}
+
+TEST(ConfigTest, BadOverridesAreRejectedAndChangeNothing) {
+  auto spec = NewRunSpec("hunting", "mmrl");
+  const v1::RunSpec before = *spec;
+  struct Case {
+    std::string key, value, message;
+  } cases[] = {
+      {"eta_q", "0.1", "unknown parameter 'eta_q'"},
+      {"env.eta_f", "0.1", "unknown parameter 'env.eta_f'"},
+      {"eta_f", "fast", "expected a finite number"},
+      {"eta_f", "0.1x", "expected a finite number"},
+      {"eta_f", "nan", "expected a finite number"},
+      {"modules", "2.5", "expected an integer"},
+      {"modules", "99999999999", "expected an integer"},
+      {"catch_rule", "diagonal", "one of simultaneous, hunter_first, hunter_first_any"},
+  };
+  for (const Case& c : cases) {
+    const absl::Status s = ApplyOverride(&*spec, c.key, c.value);
+    EXPECT_TRUE(absl::IsInvalidArgument(s)) << c.key << "=" << c.value;
+    EXPECT_NE(s.message().find(c.message), std::string::npos) << s.message();
+    EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals(before, *spec));
+  }
+  // The unknown-key message lists what is known.
+  const absl::Status s = ApplyOverride(&*spec, "eta_q", "1");
+  EXPECT_NE(s.message().find("agent.eta_f"), std::string::npos) << s.message();
+}
+
+TEST(ConfigTest, ResolveRejectsInvalidConfigurations) {
+  struct Case {
+    std::string agent, key, value, message;
+  } cases[] = {
+      {"mmrl", "eta_f", "0", "eta_f must be in (0, 1]"},
+      {"mmrl", "modules", "0", "modules must be in"},
+      {"cql", "sigma", "-1", "sigma must be in"},
+      {"flat-q", "gamma", "1", "gamma must be in [0, 1)"},
+      {"flat-q", "max_steps", "0", "max_steps must be in"},
+  };
+  for (const Case& c : cases) {
+    auto spec = NewRunSpec("hunting", c.agent);
+    spec->set_trials(10);
+    ASSERT_TRUE(ApplyOverride(&*spec, c.key, c.value).ok());
+    const absl::Status s = Resolve(&*spec);
+    EXPECT_TRUE(absl::IsInvalidArgument(s)) << c.key;
+    EXPECT_NE(s.message().find(c.message), std::string::npos) << s.message();
+  }
+  auto spec = NewRunSpec("hunting", "mmrl");
+  spec->set_trials(0);
+  EXPECT_TRUE(absl::IsInvalidArgument(Resolve(&*spec)));
+  spec->set_trials(10);
+  spec->add_snapshot_trials(11);
+  EXPECT_TRUE(absl::IsInvalidArgument(Resolve(&*spec)));
+  // An agent message that is not this agent's.
+  auto mixed = NewRunSpec("hunting", "mmrl");
+  mixed->set_trials(10);
+  mixed->mutable_cql();
+  EXPECT_TRUE(absl::IsInvalidArgument(Resolve(&*mixed)));
+}
+
+TEST(ConfigTest, UnknownExperimentOrAgentListsKnownOnes) {
+  auto bad_agent = NewRunSpec("hunting", "dqn");
+  ASSERT_TRUE(absl::IsInvalidArgument(bad_agent.status()));
+  EXPECT_NE(bad_agent.status().message().find("flat-q, cql, mmrl"), std::string::npos);
+  auto bad_experiment = NewRunSpec("maze", "mmrl");
+  ASSERT_TRUE(absl::IsInvalidArgument(bad_experiment.status()));
+  EXPECT_NE(bad_experiment.status().message().find("known: hunting"), std::string::npos);
+}
+
+TEST(ConfigTest, JsonRoundTripOfAResolvedSpec) {
+  auto spec = NewRunSpec("hunting", "cql");
+  spec->set_trials(123);
+  spec->set_seed(9223372036854775807ULL);
+  ASSERT_TRUE(ApplyOverride(&*spec, "sigma", "0.3").ok());
+  ASSERT_TRUE(Resolve(&*spec).ok());
+  const std::string json = ToJson(*spec);
+  auto back = FromJson(json);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals(*spec, *back)) << json;
+  EXPECT_FALSE(FromJson("{\"trails\": 3}").ok());
+}
+
+}  // namespace
+}  // namespace mmrl::runner

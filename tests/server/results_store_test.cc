@@ -1,0 +1,655 @@
+// Tests of the SQLite results store (server/store/results_store.h). What the
+// store wrote is read back through separate raw sqlite3 connections, never
+// through the store itself, so a bug in the store cannot hide in its reader.
+#include "server/store/results_store.h"
+
+#include <sqlite3.h>
+#include <unistd.h>
+
+#include <bit>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/strings/match.h"
+#include "gtest/gtest.h"
+
+namespace mmrl::store {
+namespace {
+
+uint64_t Bits(double d) { return std::bit_cast<uint64_t>(d); }
+
+// A raw sqlite3 connection for checking what the store wrote.
+class RawDb {
+ public:
+  explicit RawDb(const std::string& path, int flags = SQLITE_OPEN_READWRITE) {
+    const int rc = sqlite3_open_v2(path.c_str(), &db_, flags, nullptr);
+    EXPECT_EQ(rc, SQLITE_OK) << "open " << path << ": " << sqlite3_errmsg(db_);
+  }
+  ~RawDb() { sqlite3_close(db_); }
+  RawDb(const RawDb&) = delete;
+  RawDb& operator=(const RawDb&) = delete;
+
+  sqlite3* get() const { return db_; }
+
+  // Runs statements; returns the SQLite result code.
+  int Exec(const std::string& sql) {
+    char* error = nullptr;
+    const int rc = sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &error);
+    if (error != nullptr) last_error_ = error;
+    sqlite3_free(error);
+    return rc;
+  }
+  const std::string& last_error() const { return last_error_; }
+
+  // Calls f(stmt) for every row of `sql`; returns the final result code.
+  template <typename F>
+  int ForEachRow(const std::string& sql, F f) {
+    sqlite3_stmt* stmt = nullptr;
+    int rc = sqlite3_prepare_v2(db_, sql.c_str(), -1, &stmt, nullptr);
+    if (rc != SQLITE_OK) {
+      ADD_FAILURE() << "prepare '" << sql << "': " << sqlite3_errmsg(db_);
+      return rc;
+    }
+    while ((rc = sqlite3_step(stmt)) == SQLITE_ROW) f(stmt);
+    sqlite3_finalize(stmt);
+    return rc;
+  }
+
+  int64_t Int(const std::string& sql) {
+    int64_t value = -1;
+    const int rc = ForEachRow(sql, [&](sqlite3_stmt* s) { value = sqlite3_column_int64(s, 0); });
+    EXPECT_EQ(rc, SQLITE_DONE) << sql << ": " << sqlite3_errmsg(db_);
+    return value;
+  }
+
+  std::string Text(const std::string& sql) {
+    std::string value = "<no row>";
+    const int rc = ForEachRow(sql, [&](sqlite3_stmt* s) { value = ColumnText(s, 0); });
+    EXPECT_EQ(rc, SQLITE_DONE) << sql << ": " << sqlite3_errmsg(db_);
+    return value;
+  }
+
+  static std::string ColumnText(sqlite3_stmt* s, int col) {
+    const unsigned char* text = sqlite3_column_text(s, col);
+    return text == nullptr ? "<null>" : reinterpret_cast<const char*>(text);
+  }
+
+ private:
+  sqlite3* db_ = nullptr;
+  std::string last_error_;
+};
+
+PlannedRun Plan(const std::string& key, int trials, uint64_t seed = 7) {
+  PlannedRun plan;
+  plan.run_key = key;
+  plan.experiment = "hunting";
+  plan.agent = "mmrl";
+  plan.seed = seed;
+  plan.trials = trials;
+  plan.config_json = R"({"agent":"mmrl","modules":4})";
+  return plan;
+}
+
+// A deterministic result with fractional values that do not print exactly.
+RunResult Result(int64_t run_id, int trials, int modules) {
+  RunResult result;
+  result.run_id = run_id;
+  for (int t = 1; t <= trials; ++t) {
+    TrialMetrics m;
+    m.trial = t;
+    m.steps = 3 * t + static_cast<int>(run_id);
+    m.reward = 0.1 * t + 0.2 / (run_id + 1);
+    m.terminated = t % 2 == 0;
+    m.condition = t % 4;
+    for (int i = 0; i < modules; ++i) {
+      m.responsibility.push_back(1.0 / (i + 3) + t * 1e-3);
+      m.likelihood.push_back(std::exp(-0.1 * (i + t)));
+    }
+    result.trials.push_back(m);
+  }
+  for (int i = 0; i < modules; ++i) {
+    result.snapshots.push_back({trials, i, "value", {1.0 / 3.0, -2.5, 0.1 * i}});
+  }
+  return result;
+}
+
+class ResultsStoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = std::filesystem::path(::testing::TempDir()) /
+           ("mmrl_results_store_" + std::string(info->name()) + "_" + std::to_string(getpid()));
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    path_ = (dir_ / "results.db").string();
+  }
+  void TearDown() override {
+    std::error_code ignored;
+    std::filesystem::remove_all(dir_, ignored);
+  }
+
+  std::unique_ptr<ResultsStore> OpenStore() {
+    absl::StatusOr<std::unique_ptr<ResultsStore>> store = ResultsStore::Open(path_);
+    if (!store.ok()) {
+      ADD_FAILURE() << "Open(" << path_ << "): " << store.status();
+      return nullptr;
+    }
+    return std::move(*store);
+  }
+
+  // A sweep "s" with runs "a" (trials_a trials), "b", "c" (2 trials each).
+  int64_t MakeSweep(ResultsStore& store, int trials_a = 2) {
+    const std::vector<PlannedRun> runs = {Plan("a", trials_a), Plan("b", 2), Plan("c", 2)};
+    absl::StatusOr<int64_t> id = store.EnsureSweep("s", R"({"sweep":1})", runs);
+    EXPECT_TRUE(id.ok()) << id.status();
+    return id.ok() ? *id : -1;
+  }
+
+  int64_t RunId(RawDb& raw, const std::string& key) {
+    return raw.Int("SELECT run_id FROM runs WHERE run_key = '" + key + "'");
+  }
+
+  std::filesystem::path dir_;
+  std::string path_;
+};
+
+TEST_F(ResultsStoreTest, OpenCreatesSchemaVersion1) {
+  ASSERT_NE(OpenStore(), nullptr);
+  RawDb raw(path_);
+  EXPECT_EQ(raw.Int("PRAGMA user_version"), 1);
+  std::set<std::string> tables;
+  raw.ForEachRow("SELECT name FROM sqlite_schema WHERE type = 'table'",
+                 [&](sqlite3_stmt* s) { tables.insert(RawDb::ColumnText(s, 0)); });
+  EXPECT_EQ(tables,
+            (std::set<std::string>{"module_trials", "runs", "snapshots", "sweeps", "trials"}));
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'index' AND "
+                    "name = 'runs_by_sweep_status'"),
+            1);
+  EXPECT_EQ(raw.Text("SELECT group_concat(name) FROM pragma_index_info('runs_by_sweep_status')"),
+            "sweep_id,status");
+  for (const std::string table : {"trials", "module_trials", "snapshots"}) {
+    EXPECT_EQ(
+        raw.Text("SELECT \"table\" || '.' || \"to\" FROM pragma_foreign_key_list('" + table + "')"),
+        "runs.run_id")
+        << table;
+  }
+  EXPECT_EQ(raw.Text("SELECT \"table\" FROM pragma_foreign_key_list('runs')"), "sweeps");
+  // The status CHECK constraint is in the schema.
+  EXPECT_EQ(raw.Exec("INSERT INTO runs(run_key, experiment, agent, seed, trials, config, status) "
+                     "VALUES('k', 'hunting', 'mmrl', 1, 1, '{}', 'bogus')"),
+            SQLITE_CONSTRAINT);
+
+  // Reopening an up-to-date database changes nothing.
+  ASSERT_NE(OpenStore(), nullptr);
+  EXPECT_EQ(raw.Int("PRAGMA user_version"), 1);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'table'"), 5);
+}
+
+TEST_F(ResultsStoreTest, OpenEnablesWal) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  RawDb raw(path_);
+  EXPECT_EQ(raw.Text("PRAGMA journal_mode"), "wal");
+}
+
+TEST_F(ResultsStoreTest, InsertCompletedRunRoundTripsBitExactly) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  const double kPointThree = 0.1 + 0.2;  // 0.30000000000000004
+  const double kInf = std::numeric_limits<double>::infinity();
+  RunResult result;
+  result.run_id = 12345;  // ignored: the store assigns the id
+  result.trials = {
+      {1, 17, kPointThree, true, 2, {kPointThree, 0.7}, {1.0 / 3.0, 2.0 / 3.0}},
+      {2, 0, -1.5e-300, false, 3, {0.5, 0.5}, {0.0, 0.0}},
+      {3, 200, 1e22, false, 0, {0.25, 0.75}, {0.125}},  // likelihood of module 1 missing
+  };
+  const std::vector<double> values = {
+      kPointThree,    1.0 / 3.0,    -0.0, 5e-324, std::numeric_limits<double>::max(),
+      -123456789.125, std::nan(""), kInf, -kInf};
+  result.snapshots = {{3, 0, "value", values}, {3, 1, "prediction", {}}};
+
+  absl::StatusOr<int64_t> run_id = store->InsertCompletedRun(Plan("solo", 3, 42), result);
+  ASSERT_TRUE(run_id.ok()) << run_id.status();
+  const std::string id = std::to_string(*run_id);
+
+  RawDb raw(path_);
+  raw.ForEachRow(
+      "SELECT sweep_id IS NULL, run_key, experiment, agent, seed, trials, config, "
+      "status, error IS NULL, created_at, finished_at FROM runs WHERE run_id = " +
+          id,
+      [&](sqlite3_stmt* s) {
+        EXPECT_EQ(sqlite3_column_int(s, 0), 1);
+        EXPECT_EQ(RawDb::ColumnText(s, 1), "solo");
+        EXPECT_EQ(RawDb::ColumnText(s, 2), "hunting");
+        EXPECT_EQ(RawDb::ColumnText(s, 3), "mmrl");
+        EXPECT_EQ(sqlite3_column_int64(s, 4), 42);
+        EXPECT_EQ(sqlite3_column_int64(s, 5), 3);
+        EXPECT_EQ(RawDb::ColumnText(s, 6), R"({"agent":"mmrl","modules":4})");
+        EXPECT_EQ(RawDb::ColumnText(s, 7), "done");
+        EXPECT_EQ(sqlite3_column_int(s, 8), 1);
+        for (int col : {9, 10}) {  // ISO-8601 UTC, e.g. 2024-01-31T12:34:56.789Z
+          const std::string t = RawDb::ColumnText(s, col);
+          ASSERT_EQ(t.size(), 24u) << t;
+          EXPECT_EQ(t[4], '-') << t;
+          EXPECT_EQ(t[10], 'T') << t;
+          EXPECT_EQ(t[19], '.') << t;
+          EXPECT_EQ(t[23], 'Z') << t;
+        }
+      });
+
+  int rows = 0;
+  raw.ForEachRow("SELECT trial, steps, reward, terminated, condition FROM trials WHERE run_id = " +
+                     id + " ORDER BY trial",
+                 [&](sqlite3_stmt* s) {
+                   const TrialMetrics& want = result.trials[rows++];
+                   EXPECT_EQ(sqlite3_column_int(s, 0), want.trial);
+                   EXPECT_EQ(sqlite3_column_int(s, 1), want.steps);
+                   EXPECT_EQ(sqlite3_column_type(s, 2), SQLITE_FLOAT);
+                   EXPECT_EQ(Bits(sqlite3_column_double(s, 2)), Bits(want.reward)) << want.trial;
+                   EXPECT_EQ(sqlite3_column_int(s, 3), want.terminated ? 1 : 0);
+                   EXPECT_EQ(sqlite3_column_int(s, 4), want.condition);
+                 });
+  EXPECT_EQ(rows, 3);
+
+  rows = 0;
+  raw.ForEachRow(
+      "SELECT trial, module, responsibility, likelihood FROM module_trials WHERE run_id = " + id +
+          " ORDER BY trial, module",
+      [&](sqlite3_stmt* s) {
+        const int trial = sqlite3_column_int(s, 0);
+        const int module = sqlite3_column_int(s, 1);
+        ASSERT_GE(trial, 1);
+        ASSERT_LE(trial, 3);
+        const TrialMetrics& want = result.trials[trial - 1];
+        ASSERT_LT(module, 2);
+        EXPECT_EQ(Bits(sqlite3_column_double(s, 2)), Bits(want.responsibility[module]));
+        if (static_cast<size_t>(module) < want.likelihood.size()) {
+          EXPECT_EQ(Bits(sqlite3_column_double(s, 3)), Bits(want.likelihood[module]));
+        } else {
+          EXPECT_EQ(sqlite3_column_type(s, 3), SQLITE_NULL) << "trial " << trial;
+        }
+        ++rows;
+      });
+  EXPECT_EQ(rows, 6);
+
+  // The snapshot is a JSON array of "%.17g" numbers, null where not finite.
+  std::string expected = "[";
+  for (size_t i = 0; i < values.size(); ++i) {
+    if (i > 0) expected += ",";
+    char buffer[40];
+    std::snprintf(buffer, sizeof(buffer), "%.17g", values[i]);
+    expected += std::isfinite(values[i]) ? buffer : "null";
+  }
+  expected += "]";
+  const std::string data = raw.Text("SELECT data FROM snapshots WHERE run_id = " + id +
+                                    " AND trial = 3 AND module = 0 AND kind = 'value'");
+  EXPECT_EQ(data, expected);
+  // ... and parsing it gives back the very same bits.
+  const char* p = data.c_str() + 1;
+  for (size_t i = 0; i < values.size(); ++i) {
+    if (!std::isfinite(values[i])) {
+      EXPECT_EQ(std::string(p, 4), "null") << i;
+      p += 4;
+    } else {
+      char* end = nullptr;
+      const double parsed = std::strtod(p, &end);
+      EXPECT_EQ(Bits(parsed), Bits(values[i])) << i << ": " << data;
+      p = end;
+    }
+    EXPECT_EQ(*p, i + 1 < values.size() ? ',' : ']');
+    ++p;
+  }
+  EXPECT_EQ(raw.Text("SELECT data FROM snapshots WHERE run_id = " + id +
+                     " AND kind = "
+                     "'prediction'"),
+            "[]");
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM snapshots"), 2);
+}
+
+TEST_F(ResultsStoreTest, InsertCompletedRunRejectsBadTrialsAndWritesNothing) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  RunResult gap = Result(0, 3, 2);
+  gap.trials[1].trial = 3;  // 1, 3, 3
+  EXPECT_EQ(store->InsertCompletedRun(Plan("gap", 3), gap).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(store->InsertCompletedRun(Plan("short", 4), Result(0, 3, 2)).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(store->InsertCompletedRun(Plan("none", 0), RunResult{}).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  // A duplicate snapshot is caught by the primary key, mid-transaction: the run
+  // row and its trials already written must be rolled back.
+  RunResult duplicate = Result(0, 2, 2);
+  duplicate.snapshots.push_back(duplicate.snapshots[0]);
+  absl::StatusOr<int64_t> id = store->InsertCompletedRun(Plan("dup", 2), duplicate);
+  EXPECT_FALSE(id.ok());
+  EXPECT_TRUE(absl::StrContains(id.status().message(), "snapshots")) << id.status().message();
+
+  RawDb raw(path_);
+  for (const std::string table : {"runs", "trials", "module_trials", "snapshots"}) {
+    EXPECT_EQ(raw.Int("SELECT count(*) FROM " + table), 0) << table;
+  }
+  // The store is still usable after the failed transactions.
+  EXPECT_TRUE(store->InsertCompletedRun(Plan("ok", 2), Result(0, 2, 2)).ok());
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM trials"), 2);
+}
+
+TEST_F(ResultsStoreTest, EnsureSweepCreatesPendingRuns) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  const uint64_t kMaxSeed = (uint64_t{1} << 63) - 1;
+  const std::vector<PlannedRun> runs = {Plan("agent=mmrl,seed=1", 5, kMaxSeed),
+                                        Plan("agent=cql,seed=1", 6, 0)};
+  absl::StatusOr<int64_t> sweep = store->EnsureSweep("fig3", R"({"name":"fig3"})", runs);
+  ASSERT_TRUE(sweep.ok()) << sweep.status();
+
+  absl::StatusOr<std::vector<RunRow>> rows = store->ListRuns(*sweep);
+  ASSERT_TRUE(rows.ok()) << rows.status();
+  ASSERT_EQ(rows->size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    const RunRow& row = (*rows)[i];
+    EXPECT_EQ(row.sweep_id, *sweep);
+    EXPECT_EQ(row.status, "pending");
+    EXPECT_EQ(row.error, "");
+    EXPECT_EQ(row.plan.run_key, runs[i].run_key);
+    EXPECT_EQ(row.plan.experiment, runs[i].experiment);
+    EXPECT_EQ(row.plan.agent, runs[i].agent);
+    EXPECT_EQ(row.plan.seed, runs[i].seed);
+    EXPECT_EQ(row.plan.trials, runs[i].trials);
+    EXPECT_EQ(row.plan.config_json, runs[i].config_json);
+  }
+  EXPECT_LT((*rows)[0].run_id, (*rows)[1].run_id);
+
+  rows = store->ListRuns(*sweep, "pending");
+  ASSERT_TRUE(rows.ok()) << rows.status();
+  EXPECT_EQ(rows->size(), 2u);
+  rows = store->ListRuns(*sweep, "done");
+  ASSERT_TRUE(rows.ok()) << rows.status();
+  EXPECT_TRUE(rows->empty());
+  EXPECT_EQ(store->ListRuns(*sweep, "finished").status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(store->ListRuns(*sweep + 100).status().code(), absl::StatusCode::kNotFound);
+
+  RawDb raw(path_);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM runs WHERE created_at LIKE '____-__-__T__:__:__.___Z' "
+                    "AND finished_at IS NULL"),
+            2);
+  EXPECT_EQ(raw.Text("SELECT spec FROM sweeps"), R"({"name":"fig3"})");
+}
+
+TEST_F(ResultsStoreTest, ResumeSameSweepWritesNothing) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  const int64_t sweep = MakeSweep(*store);
+  RawDb raw(path_);
+  // data_version changes when another connection commits a change.
+  const int64_t version = raw.Int("PRAGMA data_version");
+  const int64_t runs = raw.Int("SELECT count(*) FROM runs");
+
+  EXPECT_EQ(MakeSweep(*store), sweep);
+  absl::StatusOr<int64_t> again = store->EnsureSweep("s", R"({"sweep":1})", {});
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(*again, sweep);
+
+  EXPECT_EQ(raw.Int("PRAGMA data_version"), version);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM runs"), runs);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM sweeps"), 1);
+}
+
+TEST_F(ResultsStoreTest, ChangedSpecUnderSameNameIsRefused) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  MakeSweep(*store);
+  RawDb raw(path_);
+  const int64_t version = raw.Int("PRAGMA data_version");
+
+  const std::vector<PlannedRun> runs = {Plan("d", 9)};
+  absl::StatusOr<int64_t> changed = store->EnsureSweep("s", R"({"sweep":2})", runs);
+  EXPECT_EQ(changed.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(absl::StrContains(changed.status().message(), "sweep 's'"))
+      << changed.status().message();
+  EXPECT_TRUE(absl::StrContains(changed.status().message(), "different specification"))
+      << changed.status().message();
+
+  EXPECT_EQ(raw.Int("PRAGMA data_version"), version);
+  EXPECT_EQ(raw.Text("SELECT spec FROM sweeps WHERE name = 's'"), R"({"sweep":1})");
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM runs"), 3);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM runs WHERE run_key = 'd'"), 0);
+}
+
+TEST_F(ResultsStoreTest, EnsureSweepRejectsInvalidPlansAndWritesNothing) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  const auto code = [&](const std::string& name, std::vector<PlannedRun> runs) {
+    return store->EnsureSweep(name, "{}", runs).status().code();
+  };
+  EXPECT_EQ(code("", {Plan("a", 1)}), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(code("dup", {Plan("a", 1), Plan("b", 1), Plan("a", 2)}),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(code("seed", {Plan("a", 1), Plan("b", 1, uint64_t{1} << 63)}),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(code("trials", {Plan("a", 1), Plan("b", 0)}), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(code("emptykey", {Plan("", 1)}), absl::StatusCode::kInvalidArgument);
+
+  RawDb raw(path_);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM sweeps"), 0);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM runs"), 0);
+}
+
+TEST_F(ResultsStoreTest, CommitRunsMarksRunsDone) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  const int64_t sweep = MakeSweep(*store, /*trials_a=*/5);
+  RawDb raw(path_);
+  const int64_t a = RunId(raw, "a");
+  const int64_t b = RunId(raw, "b");
+  const std::vector<RunResult> results = {Result(a, 5, 4), Result(b, 2, 4)};
+  ASSERT_TRUE(store->CommitRuns(results).ok());
+
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM trials WHERE run_id = " + std::to_string(a)), 5);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM module_trials WHERE run_id = " + std::to_string(a)), 20);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM snapshots WHERE run_id = " + std::to_string(b)), 4);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM runs WHERE status = 'done' AND error IS NULL AND "
+                    "finished_at IS NOT NULL"),
+            2);
+  absl::StatusOr<std::vector<RunRow>> pending = store->ListRuns(sweep, "pending");
+  ASSERT_TRUE(pending.ok()) << pending.status();
+  ASSERT_EQ(pending->size(), 1u);
+  EXPECT_EQ((*pending)[0].plan.run_key, "c");
+  EXPECT_TRUE(store->CommitRuns({}).ok());
+}
+
+TEST_F(ResultsStoreTest, CommitRunsIsAtomic) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  MakeSweep(*store);
+  RawDb raw(path_);
+  const int64_t a = RunId(raw, "a");
+  const int64_t b = RunId(raw, "b");
+  const int64_t version = raw.Int("PRAGMA data_version");
+
+  // The second result has 3 trials where 2 were requested: found only inside
+  // the transaction, after the first run's rows went in.
+  std::vector<RunResult> batch = {Result(a, 2, 4), Result(b, 3, 4)};
+  EXPECT_EQ(store->CommitRuns(batch).code(), absl::StatusCode::kInvalidArgument);
+  // The second result names a run that does not exist.
+  batch = {Result(a, 2, 4), Result(9999, 2, 4)};
+  EXPECT_EQ(store->CommitRuns(batch).code(), absl::StatusCode::kNotFound);
+  // The second result is misnumbered (found before the transaction).
+  batch = {Result(a, 2, 4), Result(b, 2, 4)};
+  batch[1].trials[1].trial = 1;
+  EXPECT_EQ(store->CommitRuns(batch).code(), absl::StatusCode::kInvalidArgument);
+  // The same run twice.
+  batch = {Result(a, 2, 4), Result(a, 2, 4)};
+  EXPECT_EQ(store->CommitRuns(batch).code(), absl::StatusCode::kInvalidArgument);
+
+  EXPECT_EQ(raw.Int("PRAGMA data_version"), version);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM runs WHERE status = 'pending'"), 3);
+  for (const std::string table : {"trials", "module_trials", "snapshots"}) {
+    EXPECT_EQ(raw.Int("SELECT count(*) FROM " + table), 0) << table;
+  }
+}
+
+TEST_F(ResultsStoreTest, CommitRunsRefusesDoneRun) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  MakeSweep(*store);
+  RawDb raw(path_);
+  const int64_t a = RunId(raw, "a");
+  const int64_t b = RunId(raw, "b");
+  const std::vector<RunResult> first = {Result(a, 2, 4)};
+  ASSERT_TRUE(store->CommitRuns(first).ok());
+
+  const std::vector<RunResult> again = {Result(b, 2, 4), Result(a, 2, 4)};
+  const absl::Status status = store->CommitRuns(again);
+  EXPECT_EQ(status.code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(absl::StrContains(status.message(), "already done")) << status.message();
+  EXPECT_EQ(raw.Text("SELECT status FROM runs WHERE run_id = " + std::to_string(b)), "pending");
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM trials"), 2);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM trials WHERE run_id = " + std::to_string(b)), 0);
+}
+
+TEST_F(ResultsStoreTest, FailRunRecordsErrorAndAllowsRetry) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  MakeSweep(*store);
+  RawDb raw(path_);
+  const int64_t a = RunId(raw, "a");
+  const std::string where = " FROM runs WHERE run_id = " + std::to_string(a);
+  ASSERT_TRUE(store->FailRun(a, "worker 3 lost its lease").ok());
+  EXPECT_EQ(raw.Text("SELECT status" + where), "failed");
+  EXPECT_EQ(raw.Text("SELECT error" + where), "worker 3 lost its lease");
+  EXPECT_EQ(raw.Int("SELECT finished_at IS NOT NULL" + where), 1);
+  EXPECT_EQ(store->FailRun(9999, "x").code(), absl::StatusCode::kNotFound);
+
+  // A retry may commit a failed run; that clears the error.
+  const std::vector<RunResult> results = {Result(a, 2, 1)};
+  ASSERT_TRUE(store->CommitRuns(results).ok());
+  EXPECT_EQ(raw.Text("SELECT status" + where), "done");
+  EXPECT_EQ(raw.Int("SELECT error IS NULL" + where), 1);
+  // A done run is not relabelled by a late failure report.
+  EXPECT_EQ(store->FailRun(a, "late").code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(raw.Text("SELECT status" + where), "done");
+}
+
+TEST_F(ResultsStoreTest, RefusesFileThatIsNotADatabase) {
+  for (const size_t size : {size_t{10}, size_t{8192}}) {
+    std::string garbage(size, '\0');
+    for (size_t i = 0; i < size; ++i) garbage[i] = static_cast<char>((i * 131 + 7) % 251);
+    {
+      std::ofstream out(path_, std::ios::binary | std::ios::trunc);
+      out << garbage;
+    }
+    absl::StatusOr<std::unique_ptr<ResultsStore>> store = ResultsStore::Open(path_);
+    ASSERT_FALSE(store.ok()) << size;
+    EXPECT_TRUE(store.status().code() == absl::StatusCode::kFailedPrecondition ||
+                store.status().code() == absl::StatusCode::kInvalidArgument)
+        << store.status();
+    EXPECT_TRUE(absl::StrContains(store.status().message(), path_)) << store.status().message();
+    EXPECT_TRUE(absl::StrContains(store.status().message(), "not an SQLite database"))
+        << store.status().message();
+    // The file is left exactly as it was, and no WAL was created beside it.
+    std::ifstream in(path_, std::ios::binary);
+    const std::string after((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(after, garbage) << size;
+    EXPECT_FALSE(std::filesystem::exists(path_ + "-wal"));
+  }
+}
+
+TEST_F(ResultsStoreTest, RefusesNewerSchemaVersion) {
+  {
+    RawDb raw(path_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+    ASSERT_EQ(raw.Exec("CREATE TABLE future(x); PRAGMA user_version = 99"), SQLITE_OK);
+  }
+  absl::StatusOr<std::unique_ptr<ResultsStore>> store = ResultsStore::Open(path_);
+  ASSERT_FALSE(store.ok());
+  EXPECT_EQ(store.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(absl::StrContains(store.status().message(), path_)) << store.status().message();
+  EXPECT_TRUE(absl::StrContains(store.status().message(),
+                                "schema version 99, newer than this mmrl-farm (1)"))
+      << store.status().message();
+  RawDb raw(path_);
+  EXPECT_EQ(raw.Int("PRAGMA user_version"), 99);
+  EXPECT_EQ(raw.Text("PRAGMA journal_mode"), "delete");  // not even the journal mode changed
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE name = 'runs'"), 0);
+}
+
+TEST_F(ResultsStoreTest, RefusesForeignDatabaseWithoutVersion) {
+  {
+    RawDb raw(path_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+    ASSERT_EQ(raw.Exec("CREATE TABLE someone_elses(x)"), SQLITE_OK);
+  }
+  absl::StatusOr<std::unique_ptr<ResultsStore>> store = ResultsStore::Open(path_);
+  ASSERT_FALSE(store.ok());
+  EXPECT_EQ(store.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(absl::StrContains(store.status().message(), path_)) << store.status().message();
+  RawDb raw(path_);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE name = 'runs'"), 0);
+}
+
+TEST_F(ResultsStoreTest, OpenInMissingDirectoryNamesPath) {
+  path_ = (dir_ / "no" / "such" / "dir" / "results.db").string();
+  absl::StatusOr<std::unique_ptr<ResultsStore>> store = ResultsStore::Open(path_);
+  ASSERT_FALSE(store.ok());
+  EXPECT_TRUE(absl::StrContains(store.status().message(), path_)) << store.status().message();
+}
+
+TEST_F(ResultsStoreTest, ReaderReadsWhileWriteTransactionIsOpen) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  const int64_t sweep = MakeSweep(*store);
+  RawDb writer(path_);
+  RawDb reader(path_);
+  sqlite3_busy_timeout(reader.get(), 0);  // a blocked read fails at once
+  ASSERT_EQ(writer.Exec("BEGIN IMMEDIATE"), SQLITE_OK);
+  ASSERT_EQ(writer.Exec("INSERT INTO sweeps(name, spec) VALUES('t', '{}')"), SQLITE_OK);
+
+  EXPECT_EQ(reader.Int("SELECT count(*) FROM sweeps"), 1);  // committed data only
+  EXPECT_EQ(reader.Int("SELECT count(*) FROM runs"), 3);
+  // The store's own reads are not blocked either.
+  absl::StatusOr<std::vector<RunRow>> rows = store->ListRuns(sweep);
+  ASSERT_TRUE(rows.ok()) << rows.status();
+  EXPECT_EQ(rows->size(), 3u);
+
+  ASSERT_EQ(writer.Exec("COMMIT"), SQLITE_OK);
+  EXPECT_EQ(reader.Int("SELECT count(*) FROM sweeps"), 2);
+}
+
+TEST_F(ResultsStoreTest, WriterIsNotBlockedByOpenReader) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  MakeSweep(*store);
+  RawDb reader(path_);
+  const int64_t a = RunId(reader, "a");
+  const std::string status_of_a = "SELECT status FROM runs WHERE run_id = " + std::to_string(a);
+  // An open read transaction holding a snapshot: in rollback-journal mode it
+  // would keep the writer from committing until the 5 s busy timeout.
+  ASSERT_EQ(reader.Exec("BEGIN"), SQLITE_OK);
+  EXPECT_EQ(reader.Text(status_of_a), "pending");
+
+  const auto start = std::chrono::steady_clock::now();
+  const std::vector<RunResult> results = {Result(a, 2, 4)};
+  const absl::Status status = store->CommitRuns(results);
+  const auto elapsed = std::chrono::steady_clock::now() - start;
+  ASSERT_TRUE(status.ok()) << status;
+  EXPECT_LT(elapsed, std::chrono::seconds(1));
+
+  EXPECT_EQ(reader.Text(status_of_a), "pending");  // its snapshot is unchanged
+  ASSERT_EQ(reader.Exec("COMMIT"), SQLITE_OK);
+  EXPECT_EQ(reader.Text(status_of_a), "done");
+}
+
+}  // namespace
+}  // namespace mmrl::store
