@@ -38,11 +38,15 @@ inline void NormaliseLog(double* log_p, double* p, int n) {
   double lmax = log_p[0];
   for (int k = 1; k < n; ++k) lmax = log_p[k] > lmax ? log_p[k] : lmax;
   double sum = 0;
-  for (int k = 0; k < n; ++k) sum += std::exp(log_p[k] - lmax);
+  for (int k = 0; k < n; ++k) {
+    p[k] = std::exp(log_p[k] - lmax);
+    sum += p[k];
+  }
   const double lse = lmax + std::log(sum);
+  const double inv = 1.0 / sum;
   for (int k = 0; k < n; ++k) {
     log_p[k] -= lse;
-    p[k] = std::exp(log_p[k]);
+    p[k] *= inv;
   }
 }
 

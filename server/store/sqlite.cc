@@ -201,9 +201,10 @@ absl::Status Stmt::Bind(int idx, double value) {
 }
 
 absl::Status Stmt::Bind(int idx, std::string_view value) {
+  // A null data pointer would bind SQL NULL, not the empty string.
+  const char* data = value.data() != nullptr ? value.data() : "";
   return BindResult(
-      sqlite3_bind_text64(stmt_, idx, value.data(), value.size(), SQLITE_TRANSIENT, SQLITE_UTF8),
-      idx);
+      sqlite3_bind_text64(stmt_, idx, data, value.size(), SQLITE_TRANSIENT, SQLITE_UTF8), idx);
 }
 
 absl::Status Stmt::BindNull(int idx) { return BindResult(sqlite3_bind_null(stmt_, idx), idx); }

@@ -50,7 +50,8 @@ class CliTest : public ::testing::Test {
       std::string row;
       for (int c = 0; c < sqlite3_column_count(st); ++c) {
         const unsigned char* text = sqlite3_column_text(st, c);
-        row += (c ? "|" : "") + std::string(text ? reinterpret_cast<const char*>(text) : "NULL");
+        if (c > 0) row.push_back('|');
+        row.append(text ? reinterpret_cast<const char*>(text) : "NULL");
       }
       rows.push_back(row);
     }

@@ -435,6 +435,15 @@ TEST(CqlAgentTest, IdenticalModulesKeepUniformResponsibility) {
   EXPECT_GT(moved, 0.0);
 }
 
+TEST(CqlAgentTest, ConstructedAgentStartsWithUniformResponsibilityAndGate) {
+  CqlOptions o;
+  o.modules = 5;
+  const CqlAgent agent(o, kCells, 27);
+  for (double l : agent.responsibilities()) EXPECT_EQ(l, 0.2);
+  for (double g : agent.gate()) EXPECT_EQ(g, 0.2);
+  for (double l : agent.likelihoods()) EXPECT_EQ(l, 0.0);
+}
+
 TEST(CqlAgentTest, BeginTrialResetsResponsibilityToUniform) {
   CqlOptions o;
   o.init_sd = 1.0;
@@ -508,8 +517,8 @@ TEST(MmrlAgentTest, InitialModelsAreNormalisedRandomRowsWithZeroRewardAndValue) 
   }
 }
 
-// Three transitions worked by hand: the temporal prior (eqs 21-22), the F,
-// r and V updates weighted by the posterior, and the terminal step.
+// Four transitions worked by hand: the temporal prior (eqs 21-22), the F,
+// r and V updates weighted by the posterior, and terminal steps.
 TEST(MmrlAgentTest, HandWorkedTransitions) {
   const MmrlOptions o;
   MmrlAgent agent(o, kCells, 32);
@@ -574,7 +583,11 @@ TEST(MmrlAgentTest, HandWorkedTransitions) {
   // 3: terminal from s1: delta = 10 - V(s1); V of the caught state stays 0.
   step({s1, 4, 10.0, 0, true});
   for (int i = 0; i < n; ++i) EXPECT_EQ(agent.V(i, 0), 0.0);
-  // The temporal prior carried lambda across the three steps (not reset).
+  // 4: a transition flagged terminal does not bootstrap even into a state
+  // whose V is not 0 (here s1): delta = r - V(s2).
+  for (int i = 0; i < n; ++i) ASSERT_NE(agent.V(i, s1), 0.0);
+  step({s2, 1, 10.0, s1, true});
+  // The temporal prior carried lambda across the four steps (not reset).
   for (int i = 0; i < n; ++i) {
     EXPECT_NEAR(std::log(agent.responsibilities()[i]), log_lambda[i], 1e-10);
   }
@@ -648,6 +661,14 @@ TEST(MmrlAgentTest, InvariantsHoldOverManyUpdates) {
     ExpectRowsNormalised(agent, 4, env.num_states());
     for (int i = 0; i < 4; ++i) EXPECT_EQ(agent.V(i, caught), 0.0) << "module " << i;
   }
+}
+
+TEST(MmrlAgentTest, ConstructedAgentStartsWithUniformResponsibility) {
+  MmrlOptions o;
+  o.modules = 5;
+  const MmrlAgent agent(o, kCells, 41);
+  for (double l : agent.responsibilities()) EXPECT_EQ(l, 0.2);
+  for (double l : agent.likelihoods()) EXPECT_EQ(l, 0.0);
 }
 
 TEST(MmrlAgentTest, BeginTrialResetsResponsibilityToUniform) {

@@ -128,6 +128,37 @@ TYPED_TEST(HuntingRunTest, TrialMetricsSatisfyInvariants) {
   EXPECT_GT(caught, 0);
 }
 
+// HuntingRun is exactly the documented composition: an env on stream
+// DeriveSeed(seed, kStreamEnv), an agent on DeriveSeed(seed, kStreamAgent),
+// and the loop Reset / BeginTrial / (Act, Step, Update)* of agent.h.
+TYPED_TEST(HuntingRunTest, MatchesHandWrittenTrialLoop) {
+  constexpr uint64_t kSeed = 11;
+  constexpr int kLoopTrials = 100;
+  const typename TypeParam::Options options;
+  const std::vector<TrialMetrics> run =
+      RunTrials<TypeParam>(HuntingOptions{}, options, kSeed, kLoopTrials);
+  HuntingEnv env(HuntingOptions{}, DeriveSeed(kSeed, kStreamEnv));
+  TypeParam agent(options, env.num_states(), DeriveSeed(kSeed, kStreamAgent));
+  for (int k = 0; k < kLoopTrials; ++k) {
+    int s = env.Reset();
+    agent.BeginTrial();
+    double reward = 0;
+    bool terminated = false;
+    while (!env.done()) {
+      const int a = agent.Act(s);
+      const HuntingEnv::StepResult r = env.Step(a);
+      agent.Update({s, a, r.reward, r.state, r.terminated});
+      reward += r.reward;
+      terminated = r.terminated;
+      s = r.state;
+    }
+    ASSERT_EQ(run[k].steps, env.steps()) << "trial " << k + 1;
+    ASSERT_EQ(run[k].condition, env.prey_kind()) << "trial " << k + 1;
+    ASSERT_EQ(run[k].terminated, terminated) << "trial " << k + 1;
+    ASSERT_TRUE(BitEqual(run[k].reward, reward)) << "trial " << k + 1;
+  }
+}
+
 // Common random numbers: the env stream is DeriveSeed(seed, kStreamEnv) and is
 // used by Reset only, so trial k has the same prey kind for every agent (and
 // the same as a bare HuntingEnv on that stream), whatever the agent does.

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -25,8 +26,8 @@ using reference::RuleName;
 constexpr double kRationalTol = 1e-14;
 // Value iteration below converges geometrically; it is run to this precision.
 constexpr double kValueTol = 1e-10;
-// Depth of the exhaustive search. Every optimum is at most 6 steps, so a
-// search to depth 7 also shows that no state needs more than that.
+// Depth of the exhaustive search. No state needs more than 5 steps under any
+// rule, so depth 7 leaves a margin and still shows every state catchable.
 constexpr int kSearchDepth = 7;
 
 HuntingOptions Options(CatchRule rule, StartRule start = StartRule::kExcludeHunter) {
@@ -98,6 +99,7 @@ TEST(OptimumTest, AnyCellStartUnderHunterFirstRules) {
 }
 
 // SPEC 1: 1 step x5, 2 x10, 3 x15, 4 x14, 5 x4; max 5, for every prey kind.
+// The other rules never need more than 5 (HUNTER_FIRST) or 4 (_ANY) steps.
 TEST(OptimumTest, SimultaneousPerStartHistogram) {
   const HuntingDynamics dyn(CatchRule::kSimultaneous);
   const std::map<int, int> want = {{1, 5}, {2, 10}, {3, 15}, {4, 14}, {5, 4}};
@@ -108,6 +110,13 @@ TEST(OptimumTest, SimultaneousPerStartHistogram) {
     std::map<int, int> got;
     for (int s = 1; s < kCells; ++s) ++got[steps[s]];
     EXPECT_EQ(got, want) << kPreyNames[p];
+  }
+  for (auto [rule, max_steps] :
+       {std::pair{CatchRule::kHunterFirst, 5}, std::pair{CatchRule::kHunterFirstAny, 4}}) {
+    for (int p = 0; p < kNumPreyKinds; ++p) {
+      const std::vector<int> steps = MinStepsToCatch(HuntingDynamics(rule), p);
+      EXPECT_EQ(*std::max_element(steps.begin(), steps.end()), max_steps) << RuleName(rule);
+    }
   }
 }
 

@@ -561,8 +561,9 @@ TEST_F(ResultsStoreTest, RefusesFileThatIsNotADatabase) {
     EXPECT_TRUE(absl::StrContains(store.status().message(), "not an SQLite database"))
         << store.status().message();
     // The file is left exactly as it was, and no WAL was created beside it.
+    std::string after(std::filesystem::file_size(path_), '\0');
     std::ifstream in(path_, std::ios::binary);
-    const std::string after((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    in.read(after.data(), static_cast<std::streamsize>(after.size()));
     EXPECT_EQ(after, garbage) << size;
     EXPECT_FALSE(std::filesystem::exists(path_ + "-wal"));
   }
@@ -604,6 +605,29 @@ TEST_F(ResultsStoreTest, OpenInMissingDirectoryNamesPath) {
   absl::StatusOr<std::unique_ptr<ResultsStore>> store = ResultsStore::Open(path_);
   ASSERT_FALSE(store.ok());
   EXPECT_TRUE(absl::StrContains(store.status().message(), path_)) << store.status().message();
+}
+
+TEST_F(ResultsStoreTest, TwoStoresShareOneDatabase) {
+  std::unique_ptr<ResultsStore> coordinator = OpenStore();
+  ASSERT_NE(coordinator, nullptr);
+  const int64_t sweep = MakeSweep(*coordinator);
+  std::unique_ptr<ResultsStore> standalone = OpenStore();  // e.g. a concurrent `mmrl run`
+  ASSERT_NE(standalone, nullptr);
+  ASSERT_TRUE(standalone->InsertCompletedRun(Plan("solo", 2), Result(0, 2, 1)).ok());
+  absl::StatusOr<std::vector<RunRow>> rows = coordinator->ListRuns(sweep);
+  ASSERT_TRUE(rows.ok()) << rows.status();
+  const std::vector<RunResult> results = {Result((*rows)[0].run_id, 2, 1)};
+  ASSERT_TRUE(coordinator->CommitRuns(results).ok());
+  RawDb raw(path_);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM runs WHERE status = 'done'"), 2);
+  EXPECT_EQ(raw.Int("PRAGMA user_version"), 1);
+}
+
+TEST_F(ResultsStoreTest, InMemoryDatabaseWorks) {
+  absl::StatusOr<std::unique_ptr<ResultsStore>> store = ResultsStore::Open(":memory:");
+  ASSERT_TRUE(store.ok()) << store.status();
+  absl::StatusOr<int64_t> id = (*store)->InsertCompletedRun(Plan("solo", 2), Result(0, 2, 3));
+  EXPECT_TRUE(id.ok()) << id.status();
 }
 
 TEST_F(ResultsStoreTest, ReaderReadsWhileWriteTransactionIsOpen) {
