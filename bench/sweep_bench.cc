@@ -26,7 +26,8 @@ double Seconds(Clock::time_point since) {
 
 int main(int argc, char** argv) {
   using namespace mmrl;
-  const std::string path = argc > 1 ? argv[1] : std::string(MMRL_SOURCE_DIR) + "/sweeps/figure2.json";
+  const std::string path =
+      argc > 1 ? argv[1] : std::string(MMRL_SOURCE_DIR) + "/sweeps/figure2.json";
   const std::string dir = argc > 2 ? argv[2] : std::filesystem::temp_directory_path().string();
   auto sweep = runner::ReadSweepFile(path);
   if (!sweep.ok()) {
@@ -39,20 +40,22 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::vector<worker::RunJob> jobs;
-  for (size_t i = 0; i < runs->size(); ++i) jobs.push_back({static_cast<int64_t>(i + 1), (*runs)[i].spec});
+  for (size_t i = 0; i < runs->size(); ++i)
+    jobs.push_back({static_cast<int64_t>(i + 1), (*runs)[i].spec});
 
   double compute[3] = {}, stored[3] = {};
   long long trials = 0;
   for (int threads : {1, 2}) {
     trials = 0;
     auto t0 = Clock::now();
-    absl::Status s = worker::ExecuteBatch(jobs, threads, [&](std::vector<worker::RunOutcome>& batch) {
-      for (auto& o : batch) {
-        if (!o.result.ok()) return o.result.status();
-        trials += static_cast<long long>(o.result->trials.size());
-      }
-      return absl::OkStatus();
-    });
+    absl::Status s =
+        worker::ExecuteBatch(jobs, threads, [&](std::vector<worker::RunOutcome>& batch) {
+          for (auto& o : batch) {
+            if (!o.result.ok()) return o.result.status();
+            trials += static_cast<long long>(o.result->trials.size());
+          }
+          return absl::OkStatus();
+        });
     compute[threads] = Seconds(t0);
     if (!s.ok()) {
       std::fprintf(stderr, "%s\n", s.ToString().c_str());
@@ -67,18 +70,20 @@ int main(int argc, char** argv) {
     auto db = store::ResultsStore::Open(db_path);
     std::vector<store::PlannedRun> plans;
     for (const auto& r : *runs) {
-      plans.push_back({r.run_key, r.spec.experiment(), r.spec.agent(), r.spec.seed(), r.spec.trials(),
-                       runner::ToJson(r.spec)});
+      plans.push_back({r.run_key, r.spec.experiment(), r.spec.agent(), r.spec.seed(),
+                       r.spec.trials(), runner::ToJson(r.spec)});
     }
-    auto sweep_id = db.ok() ? (*db)->EnsureSweep(sweep->name(), runner::CanonicalSweepJson(*sweep), plans)
-                            : absl::StatusOr<int64_t>(db.status());
+    auto sweep_id =
+        db.ok() ? (*db)->EnsureSweep(sweep->name(), runner::CanonicalSweepJson(*sweep), plans)
+                : absl::StatusOr<int64_t>(db.status());
     if (!sweep_id.ok()) {
       std::fprintf(stderr, "%s\n", sweep_id.status().ToString().c_str());
       return 1;
     }
     auto listed = (*db)->ListRuns(*sweep_id);
     std::vector<worker::RunJob> db_jobs;
-    for (size_t i = 0; i < listed->size(); ++i) db_jobs.push_back({(*listed)[i].run_id, (*runs)[i].spec});
+    for (size_t i = 0; i < listed->size(); ++i)
+      db_jobs.push_back({(*listed)[i].run_id, (*runs)[i].spec});
     s = worker::ExecuteBatch(db_jobs, threads, [&](std::vector<worker::RunOutcome>& batch) {
       std::vector<store::RunResult> ok;
       for (auto& o : batch) {

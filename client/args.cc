@@ -39,13 +39,16 @@ absl::StatusOr<ParsedArgs> ParseArgs(const std::vector<std::string>& args,
     for (const FlagSpec& s : specs) {
       if (s.name == name) spec = &s;
     }
-    if (spec == nullptr) return absl::InvalidArgumentError(absl::StrCat("unknown option '--", name, "'"));
+    if (spec == nullptr)
+      return absl::InvalidArgumentError(absl::StrCat("unknown option '--", name, "'"));
     if (spec->value.empty()) {
-      if (value) return absl::InvalidArgumentError(absl::StrCat("option '--", name, "' takes no value"));
+      if (value)
+        return absl::InvalidArgumentError(absl::StrCat("option '--", name, "' takes no value"));
       value = "";
     } else if (!value) {
       if (i + 1 >= args.size()) {
-        return absl::InvalidArgumentError(absl::StrCat("option '--", name, "' needs a value (", spec->value, ")"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("option '--", name, "' needs a value (", spec->value, ")"));
       }
       value = args[++i];
     }
@@ -62,8 +65,10 @@ std::string FlagHelp(const std::vector<FlagSpec>& specs) {
   std::string out;
   for (const FlagSpec& s : specs) {
     std::string left = "  --" + s.name + (s.value.empty() ? "" : " " + s.value);
-    if (left.size() < 26) left.resize(26, ' ');
-    else left += "  ";
+    if (left.size() < 26)
+      left.resize(26, ' ');
+    else
+      left += "  ";
     absl::StrAppend(&out, left, s.help, s.repeated ? " (repeatable)" : "", "\n");
   }
   return out;

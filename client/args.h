@@ -12,8 +12,8 @@
 namespace mmrl::cli {
 
 struct FlagSpec {
-  std::string name;       // without dashes: "seed"
-  std::string value;      // placeholder for the help text: "N"; empty for a switch
+  std::string name;   // without dashes: "seed"
+  std::string value;  // placeholder for the help text: "N"; empty for a switch
   std::string help;
   bool repeated = false;
 };

@@ -24,7 +24,8 @@
 namespace mmrl::cli {
 namespace {
 
-constexpr const char* kUsage = R"(mmrl: the mmrl-farm command line (Doya et al. 2002, multiple model-based RL)
+constexpr const char* kUsage =
+    R"(mmrl: the mmrl-farm command line (Doya et al. 2002, multiple model-based RL)
 
 usage: mmrl COMMAND [options]
 
@@ -65,7 +66,10 @@ double FinalMeanSteps(const std::vector<TrialMetrics>& trials, int* first_trial)
 class Progress {
  public:
   Progress(std::ostream& err, std::string what, long long total)
-      : err_(err), what_(std::move(what)), total_(total), tty_(isatty(STDERR_FILENO) != 0),
+      : err_(err),
+        what_(std::move(what)),
+        total_(total),
+        tty_(isatty(STDERR_FILENO) != 0),
         start_(Clock::now()) {}
 
   void Update(long long done) {
@@ -135,15 +139,19 @@ int CmdRun(const std::vector<std::string>& argv, std::ostream& out, std::ostream
         << FlagHelp(kRunFlags);
     return kExitOk;
   }
-  if (!args->positional.empty()) return Usage(err, "run", "unexpected argument '" + args->positional[0] + "'");
+  if (!args->positional.empty())
+    return Usage(err, "run", "unexpected argument '" + args->positional[0] + "'");
   for (const char* required : {"experiment", "agent", "seed", "trials", "db"}) {
-    if (!args->Get(required)) return Usage(err, "run", absl::StrCat("--", required, " is required"));
+    if (!args->Get(required))
+      return Usage(err, "run", absl::StrCat("--", required, " is required"));
   }
-  absl::StatusOr<v1::RunSpec> spec = runner::NewRunSpec(*args->Get("experiment"), *args->Get("agent"));
+  absl::StatusOr<v1::RunSpec> spec =
+      runner::NewRunSpec(*args->Get("experiment"), *args->Get("agent"));
   if (!spec.ok()) return Usage(err, "run", std::string(spec.status().message()));
   absl::StatusOr<long long> seed = ParseInt("seed", *args->Get("seed"), 0, INT64_MAX);
   if (!seed.ok()) return Usage(err, "run", std::string(seed.status().message()));
-  absl::StatusOr<long long> trials = ParseInt("trials", *args->Get("trials"), 1, runner::kMaxTrialsPerRun);
+  absl::StatusOr<long long> trials =
+      ParseInt("trials", *args->Get("trials"), 1, runner::kMaxTrialsPerRun);
   if (!trials.ok()) return Usage(err, "run", std::string(trials.status().message()));
   spec->set_seed(static_cast<uint64_t>(*seed));
   spec->set_trials(static_cast<int>(*trials));
@@ -154,8 +162,10 @@ int CmdRun(const std::vector<std::string>& argv, std::ostream& out, std::ostream
       spec->add_snapshot_trials(static_cast<int>(*v));
     }
   }
-  if (absl::Status s = ApplySets(*args, &*spec); !s.ok()) return Usage(err, "run", std::string(s.message()));
-  if (absl::Status s = runner::Resolve(&*spec); !s.ok()) return Usage(err, "run", std::string(s.message()));
+  if (absl::Status s = ApplySets(*args, &*spec); !s.ok())
+    return Usage(err, "run", std::string(s.message()));
+  if (absl::Status s = runner::Resolve(&*spec); !s.ok())
+    return Usage(err, "run", std::string(s.message()));
 
   // Everything is valid: only now touch the database (so bad usage writes nothing).
   const std::string db_path = *args->Get("db");
@@ -164,8 +174,9 @@ int CmdRun(const std::vector<std::string>& argv, std::ostream& out, std::ostream
 
   Progress progress(err, "trials", spec->trials());
   const bool quiet = args->Has("quiet");
-  absl::StatusOr<store::RunResult> result =
-      runner::ExecuteRun(*spec, [&](int done) { if (!quiet) progress.Update(done); });
+  absl::StatusOr<store::RunResult> result = runner::ExecuteRun(*spec, [&](int done) {
+    if (!quiet) progress.Update(done);
+  });
   if (!result.ok()) return Failure(err, "run", std::string(result.status().message()));
 
   store::PlannedRun plan;
@@ -183,7 +194,8 @@ int CmdRun(const std::vector<std::string>& argv, std::ostream& out, std::ostream
   out << absl::StrFormat("run %d: %s/%s seed %d, %d trials -> %s\n", *run_id, plan.experiment,
                          plan.agent, plan.seed, plan.trials, db_path);
   if (plan.experiment == "hunting") {
-    const double optimum = hunting::ComputeOptimum(runner::FromProto(spec->hunting())).expected_steps;
+    const double optimum =
+        hunting::ComputeOptimum(runner::FromProto(spec->hunting())).expected_steps;
     out << absl::StrFormat("mean steps over trials %d-%d: %.3f (optimum %.4f)\n", first,
                            plan.trials, final_steps, optimum);
   }
@@ -209,7 +221,8 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
         << FlagHelp(kSweepFlags);
     return kExitOk;
   }
-  if (args->positional.size() != 1) return Usage(err, "run-sweep", "expected exactly one sweep file");
+  if (args->positional.size() != 1)
+    return Usage(err, "run-sweep", "expected exactly one sweep file");
   if (!args->Get("db")) return Usage(err, "run-sweep", "--db is required");
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   if (args->Get("threads")) {
@@ -220,7 +233,9 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
   absl::StatusOr<v1::Sweep> sweep = runner::ReadSweepFile(args->positional[0]);
   if (!sweep.ok()) return Usage(err, "run-sweep", std::string(sweep.status().message()));
   absl::StatusOr<std::vector<runner::ExpandedRun>> runs = runner::ExpandSweep(*sweep);
-  if (!runs.ok()) return Usage(err, "run-sweep", args->positional[0] + ": " + std::string(runs.status().message()));
+  if (!runs.ok())
+    return Usage(err, "run-sweep",
+                 args->positional[0] + ": " + std::string(runs.status().message()));
 
   const std::string db_path = *args->Get("db");
   absl::StatusOr<std::unique_ptr<store::ResultsStore>> db = store::ResultsStore::Open(db_path);
@@ -240,7 +255,8 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
   absl::StatusOr<int64_t> sweep_id =
       (*db)->EnsureSweep(sweep->name(), runner::CanonicalSweepJson(*sweep), plans);
   if (!sweep_id.ok()) {
-    const bool usage = absl::IsFailedPrecondition(sweep_id.status()) || absl::IsInvalidArgument(sweep_id.status());
+    const bool usage =
+        absl::IsFailedPrecondition(sweep_id.status()) || absl::IsInvalidArgument(sweep_id.status());
     return usage ? Usage(err, "run-sweep", std::string(sweep_id.status().message()))
                  : Failure(err, "run-sweep", std::string(sweep_id.status().message()));
   }
@@ -256,7 +272,8 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
       continue;
     }
     auto it = by_key.find(row.plan.run_key);
-    if (it == by_key.end()) return Failure(err, "run-sweep", "stored run '" + row.plan.run_key + "' is not in the sweep");
+    if (it == by_key.end())
+      return Failure(err, "run-sweep", "stored run '" + row.plan.run_key + "' is not in the sweep");
     jobs.push_back({row.run_id, it->second->spec});
   }
   out << absl::StrFormat("sweep %s: %d runs (%d already done, %d to run) on %d threads -> %s\n",
@@ -269,25 +286,28 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
   std::map<std::string, std::vector<double>> finals;
   std::map<int64_t, std::string> key_of;
   for (const store::RunRow& row : *all) key_of[row.run_id] = row.plan.run_key;
-  const absl::Status status = worker::ExecuteBatch(jobs, threads, [&](std::vector<worker::RunOutcome>& batch) {
-    std::vector<store::RunResult> ok;
-    for (worker::RunOutcome& o : batch) {
-      if (o.result.ok()) {
-        int first = 0;
-        std::string key = key_of[o.run_id];
-        key = key.substr(0, key.rfind("/seed="));
-        finals[key].push_back(FinalMeanSteps(o.result->trials, &first));
-        ok.push_back(std::move(*o.result));
-      } else {
-        ++failed;
-        if (absl::Status s = (*db)->FailRun(o.run_id, std::string(o.result.status().message())); !s.ok()) return s;
-      }
-    }
-    if (absl::Status s = (*db)->CommitRuns(ok); !s.ok()) return s;
-    finished += static_cast<long long>(batch.size());
-    if (!quiet) progress.Update(finished);
-    return absl::OkStatus();
-  });
+  const absl::Status status =
+      worker::ExecuteBatch(jobs, threads, [&](std::vector<worker::RunOutcome>& batch) {
+        std::vector<store::RunResult> ok;
+        for (worker::RunOutcome& o : batch) {
+          if (o.result.ok()) {
+            int first = 0;
+            std::string key = key_of[o.run_id];
+            key = key.substr(0, key.rfind("/seed="));
+            finals[key].push_back(FinalMeanSteps(o.result->trials, &first));
+            ok.push_back(std::move(*o.result));
+          } else {
+            ++failed;
+            if (absl::Status s = (*db)->FailRun(o.run_id, std::string(o.result.status().message()));
+                !s.ok())
+              return s;
+          }
+        }
+        if (absl::Status s = (*db)->CommitRuns(ok); !s.ok()) return s;
+        finished += static_cast<long long>(batch.size());
+        if (!quiet) progress.Update(finished);
+        return absl::OkStatus();
+      });
   if (!status.ok()) return Failure(err, "run-sweep", std::string(status.message()));
   if (!finals.empty()) {
     out << "final mean steps (last fifth of the trials), over the seeds run now:\n";
@@ -300,7 +320,8 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
       out << absl::StrFormat("  %-48s %8.3f +- %.3f (n=%d)\n", key, mean, sd, values.size());
     }
   }
-  if (failed > 0) return Failure(err, "run-sweep", absl::StrCat(failed, " run(s) failed; see runs.error"));
+  if (failed > 0)
+    return Failure(err, "run-sweep", absl::StrCat(failed, " run(s) failed; see runs.error"));
   return kExitOk;
 }
 
@@ -320,9 +341,11 @@ int CmdOptimum(const std::vector<std::string>& argv, std::ostream& out, std::ost
         << FlagHelp(kOptimumFlags);
     return kExitOk;
   }
-  if (!args->positional.empty()) return Usage(err, "optimum", "unexpected argument '" + args->positional[0] + "'");
+  if (!args->positional.empty())
+    return Usage(err, "optimum", "unexpected argument '" + args->positional[0] + "'");
   absl::StatusOr<v1::RunSpec> spec = runner::NewRunSpec("hunting", "mmrl");
-  if (absl::Status s = ApplySets(*args, &*spec); !s.ok()) return Usage(err, "optimum", std::string(s.message()));
+  if (absl::Status s = ApplySets(*args, &*spec); !s.ok())
+    return Usage(err, "optimum", std::string(s.message()));
   const hunting::HuntingOptions env = runner::FromProto(spec->hunting());
   if (std::string e = env.Validate(); !e.empty()) return Usage(err, "optimum", e);
   const hunting::Optimum opt = hunting::ComputeOptimum(env);

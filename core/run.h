@@ -34,8 +34,8 @@ struct TrialMetrics {
 
 // A learned quantity of one module after a given trial (Figure 3 and friends).
 struct ModuleSnapshot {
-  int trial = 0;   // snapshot taken after this trial (1-based)
-  int module = 0;  // 0-based module index
+  int trial = 0;     // snapshot taken after this trial (1-based)
+  int module = 0;    // 0-based module index
   std::string kind;  // what `values` holds, e.g. "value", "prediction"
   std::vector<double> values;
 };

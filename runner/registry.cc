@@ -143,8 +143,8 @@ absl::StatusOr<std::pair<Message*, const FieldDescriptor*>> Locate(const Entry& 
   std::vector<std::string> known;
   for (const std::string& n : FieldNames(*env)) known.push_back("env." + n);
   for (const std::string& n : FieldNames(*agent)) known.push_back("agent." + n);
-  return absl::InvalidArgumentError(absl::StrCat("unknown parameter '", key, "' for ",
-                                                 e.experiment, "/", e.agent,
+  return absl::InvalidArgumentError(absl::StrCat("unknown parameter '", key, "' for ", e.experiment,
+                                                 "/", e.agent,
                                                  "; known: ", absl::StrJoin(known, ", ")));
 }
 
@@ -265,9 +265,8 @@ absl::Status Resolve(v1::RunSpec* spec) {
   v1::RunSpec probe;
   (*e)->init(&probe);
   if (spec->env_case() != v1::RunSpec::ENV_NOT_SET && spec->env_case() != probe.env_case()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("the env configuration does not belong to experiment '", spec->experiment(),
-                     "'"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "the env configuration does not belong to experiment '", spec->experiment(), "'"));
   }
   if (spec->agent_config_case() != v1::RunSpec::AGENT_CONFIG_NOT_SET &&
       spec->agent_config_case() != probe.agent_config_case()) {
@@ -284,8 +283,8 @@ absl::Status Resolve(v1::RunSpec* spec) {
   }
   for (int t : spec->snapshot_trials()) {
     if (t < 1 || t > spec->trials()) {
-      return absl::InvalidArgumentError(absl::StrCat("snapshot trial ", t, " is outside 1..",
-                                                     spec->trials()));
+      return absl::InvalidArgumentError(
+          absl::StrCat("snapshot trial ", t, " is outside 1..", spec->trials()));
     }
   }
   if (std::string err = (*e)->resolve(spec); !err.empty()) {

@@ -55,7 +55,8 @@ absl::Status ApplyMap(const std::string& where,
   std::map<std::string, google::protobuf::Value> sorted(set.begin(), set.end());
   for (const auto& [key, value] : sorted) {
     absl::StatusOr<std::string> text = ValueText(value);
-    if (!text.ok()) return Invalid(absl::StrCat(where, ".set[\"", key, "\"]"), text.status().ToString());
+    if (!text.ok())
+      return Invalid(absl::StrCat(where, ".set[\"", key, "\"]"), text.status().ToString());
     if (absl::Status s = ApplyOverride(spec, key, *text); !s.ok()) {
       return Invalid(absl::StrCat(where, ".set"), std::string(s.message()));
     }
@@ -99,7 +100,8 @@ std::string CanonicalSweepJson(const v1::Sweep& sweep) {
 
 absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep) {
   if (!ValidName(sweep.name())) {
-    return Invalid("name", "'" + sweep.name() + "' is not a valid sweep name ([A-Za-z0-9_.-], 1 to 64 characters)");
+    return Invalid("name", "'" + sweep.name() +
+                               "' is not a valid sweep name ([A-Za-z0-9_.-], 1 to 64 characters)");
   }
   if (sweep.studies().empty()) return Invalid("studies", "a sweep needs at least one study");
   std::vector<ExpandedRun> runs;
@@ -108,15 +110,19 @@ absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep) {
     const v1::Study& study = sweep.studies(si);
     const std::string where = absl::StrCat("studies[", si, "]");
     const auto& experiments = KnownExperiments();
-    if (std::find(experiments.begin(), experiments.end(), study.experiment()) == experiments.end()) {
+    if (std::find(experiments.begin(), experiments.end(), study.experiment()) ==
+        experiments.end()) {
       return Invalid(where + ".experiment", "unknown experiment '" + study.experiment() + "'");
     }
-    if (study.agents().empty()) return Invalid(where + ".agents", "a study needs at least one agent");
+    if (study.agents().empty())
+      return Invalid(where + ".agents", "a study needs at least one agent");
     if (study.seeds() < 1 || study.seeds() > kMaxSeedsPerStudy) {
-      return Invalid(where + ".seeds", absl::StrCat("must be in [1, ", kMaxSeedsPerStudy, "], got ", study.seeds()));
+      return Invalid(where + ".seeds",
+                     absl::StrCat("must be in [1, ", kMaxSeedsPerStudy, "], got ", study.seeds()));
     }
     if (study.trials() < 1 || study.trials() > kMaxTrialsPerRun) {
-      return Invalid(where + ".trials", absl::StrCat("must be in [1, ", kMaxTrialsPerRun, "], got ", study.trials()));
+      return Invalid(where + ".trials",
+                     absl::StrCat("must be in [1, ", kMaxTrialsPerRun, "], got ", study.trials()));
     }
     const uint64_t first_seed = study.has_first_seed() ? study.first_seed() : 1;
     if (first_seed > static_cast<uint64_t>(INT64_MAX) - kMaxSeedsPerStudy) {
@@ -141,7 +147,8 @@ absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep) {
           const v1::Axis& axis = grid[xi];
           const std::string aw = absl::StrCat(w, ".grid[", xi, "]");
           if (axis.key().empty()) return Invalid(aw + ".key", "empty key");
-          if (axis.values().empty()) return Invalid(aw + ".values", "an axis needs at least one value");
+          if (axis.values().empty())
+            return Invalid(aw + ".values", "an axis needs at least one value");
           if (!axis_keys.insert(BareKey(axis.key())).second) {
             return Invalid(aw + ".key", "parameter '" + axis.key() + "' appears on two axes");
           }
@@ -164,7 +171,8 @@ absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep) {
       for (bool more = true; more;) {
         v1::RunSpec point = *base;
         for (size_t x = 0; x < axes.size(); ++x) {
-          if (absl::Status s = ApplyOverride(&point, axes[x].first, axes[x].second[at[x]]); !s.ok()) {
+          if (absl::Status s = ApplyOverride(&point, axes[x].first, axes[x].second[at[x]]);
+              !s.ok()) {
             return Invalid(arm_where + ".grid", std::string(s.message()));
           }
         }
@@ -187,7 +195,8 @@ absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep) {
           }
           runs.push_back(std::move(run));
           if (runs.size() > kMaxRunsPerSweep) {
-            return Invalid("studies", absl::StrCat("the sweep expands to more than ", kMaxRunsPerSweep, " runs"));
+            return Invalid("studies", absl::StrCat("the sweep expands to more than ",
+                                                   kMaxRunsPerSweep, " runs"));
           }
         }
         more = false;

@@ -69,7 +69,7 @@ void CqlAgent::Update(const Transition& t) {
   const double inv_two_var = 1.0 / (2 * options_.sigma * options_.sigma);
   double e[kMaxModules];
   for (int i = 0; i < options_.modules; ++i) {
-    e[i] = target - q_[Index(i, t.state, t.action)];       // eq 52
+    e[i] = target - q_[Index(i, t.state, t.action)];            // eq 52
     log_lambda_[i] = log_gate_[i] - e[i] * e[i] * inv_two_var;  // eqs 53-54
     likelihood_[i] = std::exp(-e[i] * e[i] * inv_two_var);
   }

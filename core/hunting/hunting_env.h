@@ -27,10 +27,10 @@
 
 namespace mmrl::hunting {
 
-inline constexpr int kSize = 7;           // torus side
-inline constexpr int kCells = 49;         // relative positions
-inline constexpr int kNumActions = 5;     // N, E, S, W, stay
-inline constexpr int kNumPreyKinds = 4;   // NE, NW, SE, SW
+inline constexpr int kSize = 7;          // torus side
+inline constexpr int kCells = 49;        // relative positions
+inline constexpr int kNumActions = 5;    // N, E, S, W, stay
+inline constexpr int kNumPreyKinds = 4;  // NE, NW, SE, SW
 
 struct Move {
   int dx;
@@ -38,13 +38,12 @@ struct Move {
 };
 
 // Hunter actions, index order [A] (SPEC 1): N=(0,+1), E=(+1,0), S=(0,-1), W=(-1,0), stay.
-inline constexpr std::array<Move, kNumActions> kActions = {
-    Move{0, 1}, Move{1, 0}, Move{0, -1}, Move{-1, 0}, Move{0, 0}};
-inline constexpr std::array<const char*, kNumActions> kActionNames = {"N", "E", "S", "W",
-                                                                      "stay"};
+inline constexpr std::array<Move, kNumActions> kActions = {Move{0, 1}, Move{1, 0}, Move{0, -1},
+                                                           Move{-1, 0}, Move{0, 0}};
+inline constexpr std::array<const char*, kNumActions> kActionNames = {"N", "E", "S", "W", "stay"};
 // Prey kinds: NE=(+1,+1), NW=(-1,+1), SE=(+1,-1), SW=(-1,-1).
-inline constexpr std::array<Move, kNumPreyKinds> kPreyMoves = {Move{1, 1}, Move{-1, 1},
-                                                               Move{1, -1}, Move{-1, -1}};
+inline constexpr std::array<Move, kNumPreyKinds> kPreyMoves = {Move{1, 1}, Move{-1, 1}, Move{1, -1},
+                                                               Move{-1, -1}};
 inline constexpr std::array<const char*, kNumPreyKinds> kPreyNames = {"NE", "NW", "SE", "SW"};
 
 constexpr int Wrap(int v) { return ((v % kSize) + kSize) % kSize; }
@@ -60,9 +59,9 @@ struct HuntingOptions {
   CatchRule catch_rule = CatchRule::kSimultaneous;
   // [A] SPEC 1: the prey never starts on the hunter (no trial starts already caught).
   StartRule start_rule = StartRule::kExcludeHunter;
-  int max_steps = 100;        // hunter actions before a trial is truncated [P]
-  double catch_reward = 10;   // reward of the catching step [P]; [A] not 10 - 1
-  double step_reward = -1;    // reward of every other step [P]
+  int max_steps = 100;       // hunter actions before a trial is truncated [P]
+  double catch_reward = 10;  // reward of the catching step [P]; [A] not 10 - 1
+  double step_reward = -1;   // reward of every other step [P]
 
   // An empty string if the options are usable, else what is wrong.
   std::string Validate() const;
@@ -79,8 +78,8 @@ class HuntingDynamics {
   explicit HuntingDynamics(CatchRule rule);
 
   CatchRule rule() const { return rule_; }
-  int num_states() const { return num_states_; }   // 49, or 50 under HUNTER_FIRST
-  int caught_state() const { return caught_; }     // 0, or 49 under HUNTER_FIRST
+  int num_states() const { return num_states_; }  // 49, or 50 under HUNTER_FIRST
+  int caught_state() const { return caught_; }    // 0, or 49 under HUNTER_FIRST
   bool IsCaught(int state) const { return state == caught_; }
 
   Outcome Next(int state, int action, int prey_kind) const {
@@ -101,7 +100,7 @@ class HuntingDynamics {
 class HuntingEnv {
  public:
   struct StepResult {
-    int state;        // next observation
+    int state;  // next observation
     double reward;
     bool terminated;  // caught: the next state is terminal, V = 0
     bool truncated;   // time limit reached without a catch: bootstrap through it

@@ -79,7 +79,7 @@ void MmrlAgent::ActionValues(int state, double* q) const {
     const double* ri = &r_[(static_cast<size_t>(i) * num_states_ + state) * kNumActions];
     for (int u = 0; u < kNumActions; ++u) {
       const double* fi = &f_[Row(i, state, u)];
-      const double ev = Dot(fi, vi, num_states_);  // sum_s' F_i(s'|s,u) V_i(s')
+      const double ev = Dot(fi, vi, num_states_);          // sum_s' F_i(s'|s,u) V_i(s')
       q[u] += lambda_[i] * (ri[u] + options_.gamma * ev);  // eq 32
     }
   }

@@ -21,7 +21,7 @@ namespace mmrl::hunting {
 std::vector<int> MinStepsToCatch(const HuntingDynamics& dynamics, int prey_kind);
 
 struct Optimum {
-  double expected_steps = 0;                  // over prey kinds and starts
+  double expected_steps = 0;                     // over prey kinds and starts
   std::array<double, kNumPreyKinds> per_kind{};  // over starts, per prey kind
 };
 

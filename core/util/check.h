@@ -20,9 +20,9 @@ namespace mmrl::internal {
 }  // namespace mmrl::internal
 
 // MMRL_CHECK(cond) or MMRL_CHECK(cond, "message " + std::to_string(value)).
-#define MMRL_CHECK(cond, ...)                                                          \
-  do {                                                                                 \
-    if (!(cond)) [[unlikely]] {                                                        \
+#define MMRL_CHECK(cond, ...)                                                             \
+  do {                                                                                    \
+    if (!(cond)) [[unlikely]] {                                                           \
       ::mmrl::internal::CheckFailed(#cond, __FILE__, __LINE__, std::string{__VA_ARGS__}); \
-    }                                                                                  \
+    }                                                                                     \
   } while (0)

@@ -83,8 +83,8 @@ TEST_F(CliTest, HelpAndUsage) {
 
 TEST_F(CliTest, BadRunArgumentsExitTwoAndWriteNothing) {
   const std::string db = Path("r.db");
-  const std::vector<std::string> base = {"run", "--experiment", "hunting", "--agent", "mmrl",
-                                         "--trials", "20", "--db", db};
+  const std::vector<std::string> base = {"run",      "--experiment", "hunting", "--agent", "mmrl",
+                                         "--trials", "20",           "--db",    db};
   struct Case {
     std::vector<std::string> extra;
     std::string message;
@@ -105,7 +105,8 @@ TEST_F(CliTest, BadRunArgumentsExitTwoAndWriteNothing) {
     args.insert(args.end(), c.extra.begin(), c.extra.end());
     const Result r = Cli(args);
     EXPECT_EQ(r.code, kExitUsage) << c.message;
-    EXPECT_NE(r.err.find(c.message), std::string::npos) << "expected '" << c.message << "' in " << r.err;
+    EXPECT_NE(r.err.find(c.message), std::string::npos)
+        << "expected '" << c.message << "' in " << r.err;
     EXPECT_FALSE(fs::exists(db)) << c.message << ": the database was created";
   }
   const Result agent = Cli({"run", "--experiment", "hunting", "--agent", "dqn", "--seed", "1",
@@ -129,8 +130,9 @@ TEST_F(CliTest, RunRecordsOneCompleteRun) {
   EXPECT_EQ(Query(db, "SELECT json_extract(config, '$.mmrl.eta_f') FROM runs"),
             std::vector<std::string>{"0.1"});
   // Steps are consistent with the rewards (+10 on the catch, -1 otherwise).
-  EXPECT_EQ(Query(db, "SELECT count(*) FROM trials WHERE reward != "
-                      "CASE terminated WHEN 1 THEN 11 - steps ELSE -steps END"),
+  EXPECT_EQ(Query(db,
+                  "SELECT count(*) FROM trials WHERE reward != "
+                  "CASE terminated WHEN 1 THEN 11 - steps ELSE -steps END"),
             std::vector<std::string>{"0"});
 }
 
@@ -142,13 +144,15 @@ TEST_F(CliTest, RunSweepResumesAndRefusesAChangedSweep) {
   EXPECT_NE(first.out.find("6 runs (0 already done, 6 to run)"), std::string::npos) << first.out;
   EXPECT_EQ(Query(db, "SELECT count(*), sum(status = 'done') FROM runs"),
             std::vector<std::string>{"6|6"});
-  const auto trials_before = Query(db, "SELECT run_id, trial, steps, reward FROM trials ORDER BY 1, 2");
+  const auto trials_before =
+      Query(db, "SELECT run_id, trial, steps, reward FROM trials ORDER BY 1, 2");
   ASSERT_EQ(trials_before.size(), 360u);
 
   const Result again = Cli({"run-sweep", sweep, "--db", db, "--quiet"});
   ASSERT_EQ(again.code, kExitOk) << again.err;
   EXPECT_NE(again.out.find("6 runs (6 already done, 0 to run)"), std::string::npos) << again.out;
-  EXPECT_EQ(Query(db, "SELECT run_id, trial, steps, reward FROM trials ORDER BY 1, 2"), trials_before);
+  EXPECT_EQ(Query(db, "SELECT run_id, trial, steps, reward FROM trials ORDER BY 1, 2"),
+            trials_before);
 
   std::string changed = kSmallSweep;
   changed.replace(changed.find("\"seeds\": 3"), 10, "\"seeds\": 4");
@@ -160,24 +164,32 @@ TEST_F(CliTest, RunSweepResumesAndRefusesAChangedSweep) {
 
 TEST_F(CliTest, RunSweepGivesTheSameTrialsForAnyThreadCountAndAsRun) {
   const std::string sweep = Write("small.json", kSmallSweep);
-  ASSERT_EQ(Cli({"run-sweep", sweep, "--db", Path("one.db"), "--threads", "1", "--quiet"}).code, kExitOk);
-  ASSERT_EQ(Cli({"run-sweep", sweep, "--db", Path("two.db"), "--threads", "2", "--quiet"}).code, kExitOk);
+  ASSERT_EQ(Cli({"run-sweep", sweep, "--db", Path("one.db"), "--threads", "1", "--quiet"}).code,
+            kExitOk);
+  ASSERT_EQ(Cli({"run-sweep", sweep, "--db", Path("two.db"), "--threads", "2", "--quiet"}).code,
+            kExitOk);
   const std::string q =
-      "SELECT r.run_key, t.trial, t.steps, t.reward, t.condition FROM trials t JOIN runs r USING (run_id) "
+      "SELECT r.run_key, t.trial, t.steps, t.reward, t.condition FROM trials t JOIN runs r USING "
+      "(run_id) "
       "ORDER BY r.run_key, t.trial";
   const auto one = Query(Path("one.db"), q);
   EXPECT_EQ(one.size(), 360u);
   EXPECT_EQ(one, Query(Path("two.db"), q));
   // `mmrl run` with the same agent and seed gives the same trials.
-  ASSERT_EQ(Cli({"run", "--experiment", "hunting", "--agent", "mmrl", "--seed", "2", "--trials", "60",
-                 "--db", Path("run.db"), "--quiet"}).code,
+  ASSERT_EQ(Cli({"run", "--experiment", "hunting", "--agent", "mmrl", "--seed", "2", "--trials",
+                 "60", "--db", Path("run.db"), "--quiet"})
+                .code,
             kExitOk);
-  const std::string q2 = "SELECT t.trial, t.steps, t.reward FROM trials t JOIN runs r USING (run_id) "
-                         "WHERE r.agent = 'mmrl' AND r.seed = 2 ORDER BY t.trial";
+  const std::string q2 =
+      "SELECT t.trial, t.steps, t.reward FROM trials t JOIN runs r USING (run_id) "
+      "WHERE r.agent = 'mmrl' AND r.seed = 2 ORDER BY t.trial";
   EXPECT_EQ(Query(Path("run.db"), q2), Query(Path("one.db"), q2));
-  EXPECT_EQ(Query(Path("run.db"), "SELECT module, responsibility, likelihood FROM module_trials ORDER BY trial, module"),
-            Query(Path("one.db"), "SELECT module, responsibility, likelihood FROM module_trials m JOIN runs r "
-                                  "USING (run_id) WHERE r.agent = 'mmrl' AND r.seed = 2 ORDER BY trial, module"));
+  EXPECT_EQ(
+      Query(Path("run.db"),
+            "SELECT module, responsibility, likelihood FROM module_trials ORDER BY trial, module"),
+      Query(Path("one.db"),
+            "SELECT module, responsibility, likelihood FROM module_trials m JOIN runs r "
+            "USING (run_id) WHERE r.agent = 'mmrl' AND r.seed = 2 ORDER BY trial, module"));
 }
 
 TEST_F(CliTest, BadSweepFilesExitTwoAndWriteNothing) {
@@ -199,7 +211,8 @@ TEST_F(CliTest, BadSweepFilesExitTwoAndWriteNothing) {
   }
   EXPECT_EQ(Cli({"run-sweep", Path("missing.json"), "--db", db}).code, kExitUsage);
   EXPECT_EQ(Cli({"run-sweep", "--db", db}).code, kExitUsage);
-  EXPECT_EQ(Cli({"run-sweep", Write("ok.json", kSmallSweep), "--db", db, "--threads", "0"}).code, kExitUsage);
+  EXPECT_EQ(Cli({"run-sweep", Write("ok.json", kSmallSweep), "--db", db, "--threads", "0"}).code,
+            kExitUsage);
   EXPECT_FALSE(fs::exists(db));
 }
 

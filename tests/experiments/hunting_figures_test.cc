@@ -36,14 +36,16 @@ SweepRuns RunSweepFile(const std::string& name) {
   out.runs = *runs;
   out.results.resize(out.runs.size());
   std::vector<worker::RunJob> jobs;
-  for (size_t i = 0; i < out.runs.size(); ++i) jobs.push_back({static_cast<int64_t>(i), out.runs[i].spec});
-  const absl::Status status = worker::ExecuteBatch(jobs, 2, [&](std::vector<worker::RunOutcome>& batch) {
-    for (auto& o : batch) {
-      if (!o.result.ok()) return o.result.status();
-      out.results[o.run_id] = std::move(*o.result);
-    }
-    return absl::OkStatus();
-  });
+  for (size_t i = 0; i < out.runs.size(); ++i)
+    jobs.push_back({static_cast<int64_t>(i), out.runs[i].spec});
+  const absl::Status status =
+      worker::ExecuteBatch(jobs, 2, [&](std::vector<worker::RunOutcome>& batch) {
+        for (auto& o : batch) {
+          if (!o.result.ok()) return o.result.status();
+          out.results[o.run_id] = std::move(*o.result);
+        }
+        return absl::OkStatus();
+      });
   EXPECT_TRUE(status.ok()) << status;
   return out;
 }
@@ -82,11 +84,12 @@ TEST(HuntingFiguresTest, Figure2BandsAndSpecialisation) {
   const double f_cql = mean(final_steps["cql"]);
   const double f_mmrl = mean(final_steps["mmrl"]);
   const double optimum = hunting::ComputeOptimum(hunting::HuntingOptions{}).expected_steps;
-  std::printf("Figure 2 (trials 4001-5000, mean over %zu seeds): flat-q %.3f, cql %.3f, mmrl %.3f, "
-              "optimum %.4f; mmrl epoch 2 %.3f; one-to-one specialisation %d/%d (lowest own-kind "
-              "likelihood among them %.3f)\n",
-              final_steps["mmrl"].size(), f_flat, f_cql, f_mmrl, optimum, mean(mmrl_epoch2),
-              specialised, mmrl_runs, min_own_fit);
+  std::printf(
+      "Figure 2 (trials 4001-5000, mean over %zu seeds): flat-q %.3f, cql %.3f, mmrl %.3f, "
+      "optimum %.4f; mmrl epoch 2 %.3f; one-to-one specialisation %d/%d (lowest own-kind "
+      "likelihood among them %.3f)\n",
+      final_steps["mmrl"].size(), f_flat, f_cql, f_mmrl, optimum, mean(mmrl_epoch2), specialised,
+      mmrl_runs, min_own_fit);
 
   ASSERT_EQ(mmrl_runs, 10);
   // SPEC 8, Figure 2 bands.
@@ -130,11 +133,13 @@ TEST(HuntingFiguresTest, Figure3ModulesMatchTheirPreyKind) {
       // the five cells -p_i + h.
       std::array<int, hunting::kNumActions> one_step{};
       for (int a = 0; a < hunting::kNumActions; ++a) {
-        one_step[a] = hunting::CellIndex(-p.dx + hunting::kActions[a].dx, -p.dy + hunting::kActions[a].dy);
+        one_step[a] =
+            hunting::CellIndex(-p.dx + hunting::kActions[a].dx, -p.dy + hunting::kActions[a].dy);
       }
       std::vector<int> order(hunting::kCells);
       std::iota(order.begin(), order.end(), 0);
-      std::sort(order.begin(), order.end(), [&](int a, int b) { return snap.values[a] > snap.values[b]; });
+      std::sort(order.begin(), order.end(),
+                [&](int a, int b) { return snap.values[a] > snap.values[b]; });
       int in_top5 = 0;
       for (int k = 0; k < 5; ++k) {
         in_top5 += std::count(one_step.begin(), one_step.end(), order[k]) > 0;

@@ -18,7 +18,8 @@ std::vector<RunJob> SmallSweep() {
   auto runs = runner::ExpandSweep(*sweep);
   EXPECT_TRUE(runs.ok());
   std::vector<RunJob> jobs;
-  for (size_t i = 0; i < runs->size(); ++i) jobs.push_back({static_cast<int64_t>(100 + i), (*runs)[i].spec});
+  for (size_t i = 0; i < runs->size(); ++i)
+    jobs.push_back({static_cast<int64_t>(100 + i), (*runs)[i].spec});
   return jobs;
 }
 

@@ -84,14 +84,19 @@ TEST(SweepTest, BadSweepsAreRejectedWithTheFieldNamed) {
        "unknown parameter 'eta_q'"},
       {Study(R"("agents": [{"agent": "mmrl", "set": {"eta_f": [1]}}], "seeds": 2, "trials": 5)"),
        "a number, a string or a boolean"},
-      {Study(R"("agents": [{"agent": "mmrl", "grid": [{"key": "eta_f", "values": ["x"]}]}], "seeds": 1, "trials": 5)"),
+      {Study(
+           R"("agents": [{"agent": "mmrl", "grid": [{"key": "eta_f", "values": ["x"]}]}], "seeds": 1, "trials": 5)"),
        "bad value 'x'"},
-      {Study(R"("agents": [{"agent": "mmrl", "grid": [{"key": "eta_f", "values": [0]}]}], "seeds": 1, "trials": 5)"),
+      {Study(
+           R"("agents": [{"agent": "mmrl", "grid": [{"key": "eta_f", "values": [0]}]}], "seeds": 1, "trials": 5)"),
        "eta_f must be in (0, 1]"},
-      {Study(R"("agents": [{"agent": "mmrl", "grid": [{"key": "eta_f", "values": []}]}], "seeds": 1, "trials": 5)"),
+      {Study(
+           R"("agents": [{"agent": "mmrl", "grid": [{"key": "eta_f", "values": []}]}], "seeds": 1, "trials": 5)"),
        "at least one value"},
-      {Study(R"("agents": [{"agent": "mmrl"}, {"agent": "mmrl"}], "seeds": 1, "trials": 5)"), "twice"},
-      {Study(R"("agents": [{"agent": "mmrl", "grid": [{"key": "eta_f", "values": [0.1]}, {"key": "agent.eta_f", "values": [0.2]}]}], "seeds": 1, "trials": 5)"),
+      {Study(R"("agents": [{"agent": "mmrl"}, {"agent": "mmrl"}], "seeds": 1, "trials": 5)"),
+       "twice"},
+      {Study(
+           R"("agents": [{"agent": "mmrl", "grid": [{"key": "eta_f", "values": [0.1]}, {"key": "agent.eta_f", "values": [0.2]}]}], "seeds": 1, "trials": 5)"),
        "two axes"},
       {R"({"name": "bad name!", "studies": [{"experiment": "hunting", "agents": [{"agent": "mmrl"}], "seeds": 1, "trials": 5}]})",
        "not a valid sweep name"},
@@ -115,7 +120,8 @@ TEST(SweepTest, MissingFileIsNamed) {
 }
 
 TEST(SweepTest, SweepRunEqualsTheSameRunBuiltByHand) {
-  auto runs = Expand(Study(R"("agents": [{"agent": "mmrl", "set": {"eta_f": 0.1}}], "seeds": 3, "trials": 40)"));
+  auto runs = Expand(
+      Study(R"("agents": [{"agent": "mmrl", "set": {"eta_f": 0.1}}], "seeds": 3, "trials": 40)"));
   ASSERT_TRUE(runs.ok()) << runs.status();
   const ExpandedRun& third = runs->back();
   auto by_hand = NewRunSpec("hunting", "mmrl");
