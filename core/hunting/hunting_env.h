@@ -95,7 +95,7 @@ class HuntingDynamics {
 };
 
 // One run's episodes. Each trial draws the prey kind, then the start cell, from
-// the env's own engine: exactly two draws per trial, so trial k of two runs
+// the env's own engine, which nothing else draws from, so trial k of two runs
 // with the same seed has the same prey and start whatever the agent does.
 class HuntingEnv {
  public:
