@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/util/check.h"
+#include "core/util/det_math.h"
 #include "core/util/gibbs.h"
 
 namespace mmrl::hunting {
@@ -36,7 +37,7 @@ void CqlAgent::BeginTrial() {
   const int n = options_.modules;
   for (int i = 0; i < n; ++i) {
     lambda_[i] = 1.0 / n;
-    log_lambda_[i] = -std::log(static_cast<double>(n));
+    log_lambda_[i] = -DetLog(static_cast<double>(n));
     likelihood_[i] = 0;
   }
 }
@@ -71,7 +72,7 @@ void CqlAgent::Update(const Transition& t) {
   for (int i = 0; i < options_.modules; ++i) {
     e[i] = target - q_[Index(i, t.state, t.action)];            // eq 52
     log_lambda_[i] = log_gate_[i] - e[i] * e[i] * inv_two_var;  // eqs 53-54
-    likelihood_[i] = std::exp(-e[i] * e[i] * inv_two_var);
+    likelihood_[i] = DetExp(-e[i] * e[i] * inv_two_var);
   }
   NormaliseLog(log_lambda_, lambda_, options_.modules);
   for (int i = 0; i < options_.modules; ++i) {

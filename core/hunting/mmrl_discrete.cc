@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/util/check.h"
+#include "core/util/det_math.h"
 #include "core/util/gibbs.h"
 
 namespace mmrl::hunting {
@@ -67,7 +68,7 @@ void MmrlAgent::BeginTrial() {
   const int n = options_.modules;
   for (int i = 0; i < n; ++i) {
     lambda_[i] = 1.0 / n;
-    log_lambda_[i] = -std::log(static_cast<double>(n));
+    log_lambda_[i] = -DetLog(static_cast<double>(n));
     likelihood_[i] = 0;
   }
 }
@@ -97,7 +98,7 @@ void MmrlAgent::Update(const Transition& t) {
   for (int i = 0; i < n; ++i) {
     const double p = f_[Row(i, t.state, t.action) + t.next_state];
     likelihood_[i] = p;
-    log_lambda_[i] = options_.alpha * log_lambda_[i] + std::log(std::max(p, options_.epsilon));
+    log_lambda_[i] = options_.alpha * log_lambda_[i] + DetLog(std::max(p, options_.epsilon));
   }
   NormaliseLog(log_lambda_, lambda_, n);
 

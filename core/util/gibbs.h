@@ -2,9 +2,8 @@
 // sampling, eq 33 / eq 51, and normalisation of log-probabilities.
 #pragma once
 
-#include <cmath>
-
 #include "core/util/check.h"
+#include "core/util/det_math.h"
 #include "core/util/rng.h"
 
 namespace mmrl {
@@ -20,7 +19,7 @@ inline int SampleGibbs(const double* q, int n, double beta, Rng& rng) {
   double w[kMaxGibbsActions];
   double sum = 0;
   for (int k = 0; k < n; ++k) {
-    w[k] = std::exp(beta * (q[k] - qmax));
+    w[k] = DetExp(beta * (q[k] - qmax));
     sum += w[k];
   }
   double u = rng.Uniform() * sum;
@@ -39,10 +38,10 @@ inline void NormaliseLog(double* log_p, double* p, int n) {
   for (int k = 1; k < n; ++k) lmax = log_p[k] > lmax ? log_p[k] : lmax;
   double sum = 0;
   for (int k = 0; k < n; ++k) {
-    p[k] = std::exp(log_p[k] - lmax);
+    p[k] = DetExp(log_p[k] - lmax);
     sum += p[k];
   }
-  const double lse = lmax + std::log(sum);
+  const double lse = lmax + DetLog(sum);
   const double inv = 1.0 / sum;
   for (int k = 0; k < n; ++k) {
     log_p[k] -= lse;

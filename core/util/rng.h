@@ -14,6 +14,8 @@
 #include <cmath>
 #include <cstdint>
 
+#include "core/util/det_math.h"
+
 namespace mmrl {
 
 // One step of SplitMix64 (Steele, Lea & Flood 2014): a bijective 64-bit mixer.
@@ -74,12 +76,17 @@ class Rng {
     return static_cast<uint32_t>(m >> 32);
   }
 
-  // Standard normal variate (Box-Muller, one variate per call so that the
-  // engine state alone determines the sequence).
+  // Standard normal variate: Marsaglia's polar method, which needs only log
+  // and sqrt (DetLog, and the correctly rounded std::sqrt), so it gives the
+  // same bits on every CPU. One variate per call (the second of the pair is
+  // dropped) so that the engine state alone determines the sequence.
   double Normal() {
-    const double u1 = 1.0 - Uniform();  // (0, 1]
-    const double u2 = Uniform();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+    for (;;) {
+      const double u = 2.0 * Uniform() - 1.0;
+      const double v = 2.0 * Uniform() - 1.0;
+      const double s = u * u + v * v;
+      if (s > 0 && s < 1) return u * std::sqrt(-2.0 * DetLog(s) / s);
+    }
   }
 
  private:

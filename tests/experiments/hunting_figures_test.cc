@@ -60,7 +60,7 @@ TEST(HuntingFiguresTest, Figure2BandsAndSpecialisation) {
   const SweepRuns sweep = RunSweepFile("figure2.json");
   std::map<std::string, std::vector<double>> final_steps;  // F_k: trials 4001-5000
   std::vector<double> mmrl_epoch2;
-  int specialised = 0, mmrl_runs = 0;
+  int specialised = 0, specialised_at_09 = 0, mmrl_runs = 0;
   double min_own_fit = 1;
   for (size_t i = 0; i < sweep.runs.size(); ++i) {
     const std::string& agent = sweep.runs[i].spec.agent();
@@ -71,8 +71,12 @@ TEST(HuntingFiguresTest, Figure2BandsAndSpecialisation) {
       ++mmrl_runs;
       mmrl_epoch2.push_back(MeanSteps(trials, 201, 400));
       const hunting::Specialisation s = hunting::MeasureSpecialisation(trials, 4001, 5000);
+      std::printf("mmrl seed %llu: one-to-one %s, own-kind likelihood min %.3f\n",
+                  static_cast<unsigned long long>(sweep.runs[i].spec.seed()),
+                  s.one_to_one ? "yes" : "no", s.min_own_likelihood);
       if (s.one_to_one) {
         ++specialised;
+        specialised_at_09 += s.min_own_likelihood >= 0.9;
         min_own_fit = std::min(min_own_fit, s.min_own_likelihood);
       }
     }
@@ -87,9 +91,9 @@ TEST(HuntingFiguresTest, Figure2BandsAndSpecialisation) {
   std::printf(
       "Figure 2 (trials 4001-5000, mean over %zu seeds): flat-q %.3f, cql %.3f, mmrl %.3f, "
       "optimum %.4f; mmrl epoch 2 %.3f; one-to-one specialisation %d/%d (lowest own-kind "
-      "likelihood among them %.3f)\n",
+      "likelihood among them %.3f; %d with every module >= 0.9)\n",
       final_steps["mmrl"].size(), f_flat, f_cql, f_mmrl, optimum, mean(mmrl_epoch2), specialised,
-      mmrl_runs, min_own_fit);
+      mmrl_runs, min_own_fit, specialised_at_09);
 
   ASSERT_EQ(mmrl_runs, 10);
   // SPEC 8, Figure 2 bands.
