@@ -51,6 +51,7 @@ add_subdirectory(server)
 add_subdirectory(runner)
 add_subdirectory(worker)
 add_subdirectory(client)
+add_subdirectory(dashboard)
 
 if(MMRL_BUILD_TESTS)
   enable_testing()

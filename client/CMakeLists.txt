@@ -1,7 +1,11 @@
 # client/: the `mmrl` command line.
-add_library(mmrl_cli STATIC cli.cc args.cc)
+# The flag parser on its own, so that commands outside client/ (dashboard/) share it.
+add_library(mmrl_args STATIC args.cc)
+target_link_libraries(mmrl_args PUBLIC absl::statusor PRIVATE absl::strings mmrl_flags)
+target_include_directories(mmrl_args PUBLIC ${PROJECT_SOURCE_DIR})
+add_library(mmrl_cli STATIC cli.cc)
 target_link_libraries(mmrl_cli
-  PUBLIC mmrl_runner mmrl_worker mmrl_store
-  PRIVATE mmrl_flags)
+  PUBLIC mmrl_runner mmrl_worker mmrl_store mmrl_args
+  PRIVATE mmrl_dashboard mmrl_flags)
 add_executable(mmrl main.cc)
 target_link_libraries(mmrl PRIVATE mmrl_cli mmrl_flags)

@@ -14,6 +14,7 @@
 #include "absl/strings/str_format.h"
 #include "client/args.h"
 #include "core/hunting/optimum.h"
+#include "dashboard/report_command.h"
 #include "runner/config.h"
 #include "runner/execute.h"
 #include "runner/hunting_config.h"
@@ -33,6 +34,7 @@ commands:
   run        run one run in-process and record it in a results database
   run-sweep  run every run of a sweep file in-process (TBB, N threads)
   optimum    print the hunting task's theoretical optimum (Figure 2's dash-dotted line)
+  report     write the static HTML report of a results database
   help       show this text, or `mmrl help COMMAND` for a command's options
 
 exit codes: 0 success, 1 the command failed, 2 bad usage (nothing was written)
@@ -374,6 +376,7 @@ int Main(const std::vector<std::string>& args, std::ostream& out, std::ostream& 
   if (command == "run") return CmdRun(rest, out, err);
   if (command == "run-sweep") return CmdRunSweep(rest, out, err);
   if (command == "optimum") return CmdOptimum(rest, out, err);
+  if (command == "report") return dashboard::ReportCommand(rest, out, err);
   return Usage(err, "", "unknown command '" + command + "'");
 }
 

@@ -1,0 +1,402 @@
+#include "dashboard/analysis.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <set>
+#include <tuple>
+
+#include "absl/strings/str_format.h"
+#include "core/hunting/hunting_env.h"
+#include "core/hunting/optimum.h"
+#include "runner/config.h"
+#include "runner/hunting_config.h"
+
+namespace mmrl::dashboard {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+std::string Fmt(double v, int digits = 3) {
+  if (std::isnan(v)) return "n/a";
+  if (std::isinf(v)) return v > 0 ? "never" : "-inf";
+  return absl::StrFormat("%.*f", digits, v);
+}
+
+std::string MeanCi(const GroupStats& s, int digits = 2) {
+  if (s.t.n == 0) return "no runs";
+  if (s.t.n < 2) return absl::StrFormat("%s (n=1, no interval)", Fmt(s.t.mean, digits));
+  return absl::StrFormat("%s [%s, %s] (n=%d)", Fmt(s.t.mean, digits), Fmt(s.t.lo, digits),
+                         Fmt(s.t.hi, digits), s.t.n);
+}
+
+const GroupStats* StatsOf(const std::vector<GroupStats>& stats, int group) {
+  for (const GroupStats& s : stats) {
+    if (s.group == group) return &s;
+  }
+  return nullptr;
+}
+
+// Mean over a group's runs of one bin of the learning curve.
+double MeanOfBin(const ReportData& data, int group, int bin, int* n) {
+  double sum = 0;
+  *n = 0;
+  for (int r : data.groups[group].runs) {
+    const RunAggregate& a = data.aggregates[r];
+    if (bin < static_cast<int>(a.bin_steps.size()) && !std::isnan(a.bin_steps[bin])) {
+      sum += a.bin_steps[bin];
+      ++*n;
+    }
+  }
+  return *n > 0 ? sum / *n : kNaN;
+}
+
+}  // namespace
+
+Metric MetricOf(const std::string& experiment) {
+  if (experiment == "hunting") return {"mean steps per trial", true};
+  return {"mean reward per trial", false};
+}
+
+double FinalValue(const RunInfo& run, const RunAggregate& agg) {
+  return run.experiment == "hunting" ? agg.final_steps : agg.final_reward;
+}
+
+bool IsMmrlAgent(const std::string& agent) {
+  return agent == "mmrl" || agent.rfind("mlqc", 0) == 0;
+}
+
+const char* VerdictText(Verdict v) {
+  switch (v) {
+    case Verdict::kHeld:
+      return "held";
+    case Verdict::kNotHeld:
+      return "did not hold";
+    case Verdict::kNotRun:
+      return "not run";
+    case Verdict::kNotMeasurable:
+      return "not measurable";
+  }
+  return "?";
+}
+
+double OptimumOf(const RunInfo& run) {
+  if (run.experiment != "hunting") return kNaN;
+  absl::StatusOr<v1::RunSpec> spec = runner::FromJson(run.config_json);
+  if (!spec.ok() || !spec->has_hunting()) return kNaN;
+  const hunting::HuntingOptions env = runner::FromProto(spec->hunting());
+  if (!env.Validate().empty()) return kNaN;
+  return hunting::ComputeOptimum(env).expected_steps;
+}
+
+std::vector<GroupStats> ComputeGroupStats(const ReportData& data) {
+  std::vector<GroupStats> out;
+  for (size_t g = 0; g < data.groups.size(); ++g) {
+    const Group& group = data.groups[g];
+    GroupStats s;
+    s.group = static_cast<int>(g);
+    std::vector<double> criterion;
+    int spec_one_to_one = 0, spec_n = 0;
+    for (int r : group.runs) {
+      const RunInfo& run = data.runs[r];
+      const RunAggregate& agg = data.aggregates[r];
+      const double v = FinalValue(run, agg);
+      if (!std::isnan(v)) s.finals.push_back(v);
+      if (!std::isnan(agg.trials_to_criterion)) {
+        criterion.push_back(agg.trials_to_criterion);
+        if (std::isfinite(agg.trials_to_criterion)) ++s.criterion_reached;
+      }
+      if (agg.specialisation) {
+        ++spec_n;
+        spec_one_to_one += agg.specialisation->one_to_one ? 1 : 0;
+      }
+    }
+    s.t = StudentTInterval(s.finals);
+    s.bootstrap = BootstrapMeanInterval(s.finals);
+    s.has_criterion = !criterion.empty();
+    if (s.has_criterion) s.criterion = MedianWithInterval(criterion);
+    s.n = static_cast<int>(group.runs.size());
+    if (data.has_t_up && group.experiment != "hunting") {
+      s.success_rule = "learned within 100 trials (3 consecutive trials with t_up >= 10 s)";
+      for (int r : group.runs) {
+        s.success += data.aggregates[r].trials_to_criterion <= kLearnedWithinTrials ? 1 : 0;
+      }
+    } else if (group.experiment == "hunting") {
+      s.success_rule = "final mean steps <= 6.0";
+      for (int r : group.runs) s.success += data.aggregates[r].final_steps <= kHuntingSuccessSteps;
+    } else {
+      s.success_rule = "";
+      s.n = 0;
+    }
+    if (s.n > 0) s.success_ci = WilsonInterval(s.success, s.n);
+    if (spec_n > 0) {
+      s.specialised = spec_one_to_one;
+      s.spec_n = spec_n;
+      s.spec_ci = WilsonInterval(spec_one_to_one, spec_n);
+    }
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+std::vector<Comparison> ComputeComparisons(const ReportData& data,
+                                           const std::vector<GroupStats>& stats) {
+  std::vector<Comparison> out;
+  for (const GroupStats& m : stats) {
+    const Group& mg = data.groups[m.group];
+    if (!IsMmrlAgent(mg.agent) || m.finals.empty()) continue;
+    const bool lower = MetricOf(mg.experiment).lower_is_better;
+    for (const GroupStats& b : stats) {
+      const Group& bg = data.groups[b.group];
+      if (IsMmrlAgent(bg.agent) || b.finals.empty() || bg.sweep != mg.sweep ||
+          bg.experiment != mg.experiment || bg.trials != mg.trials) {
+        continue;
+      }
+      Comparison c;
+      c.mmrl_group = m.group;
+      c.baseline_group = b.group;
+      c.test = MannWhitneyU(m.finals, b.finals);
+      c.p_mmrl_better = lower ? 1.0 - c.test.a : c.test.a;
+      out.push_back(c);
+    }
+  }
+  return out;
+}
+
+Figure2Groups PickFigure2Groups(const ReportData& data) {
+  Figure2Groups f;
+  auto better = [&](int a, int b) {  // is group a a better pick than b?
+    if (b < 0) return true;
+    const Group &ga = data.groups[a], &gb = data.groups[b];
+    if (ga.runs.size() != gb.runs.size()) return ga.runs.size() > gb.runs.size();
+    if ((ga.trials == 5000) != (gb.trials == 5000)) return ga.trials == 5000;
+    return ga.trials > gb.trials;
+  };
+  for (size_t g = 0; g < data.groups.size(); ++g) {
+    const Group& group = data.groups[g];
+    if (group.experiment != "hunting" || !group.params.empty()) continue;
+    int* slot = group.agent == "flat-q" ? &f.flat_q
+                : group.agent == "cql"  ? &f.cql
+                : group.agent == "mmrl" ? &f.mmrl
+                                        : nullptr;
+    if (slot != nullptr && better(static_cast<int>(g), *slot)) *slot = static_cast<int>(g);
+  }
+  return f;
+}
+
+Figure3Check CheckFigure3(const ReportData& data) {
+  Figure3Check c;
+  if (data.fig3_run < 0) return c;
+  const RunAggregate& agg = data.aggregates[data.fig3_run];
+  if (!agg.specialisation) return c;
+  const hunting::Specialisation& s = *agg.specialisation;
+  std::map<int, const SnapshotArray*> value, prediction;
+  for (const SnapshotArray& a : data.fig3) {
+    if (a.values.size() != static_cast<size_t>(hunting::kCells)) continue;
+    if (a.kind == "value") value[a.module] = &a;
+    if (a.kind == "prediction") prediction[a.module] = &a;
+  }
+  if (static_cast<int>(prediction.size()) != s.modules ||
+      static_cast<int>(value.size()) != s.modules)
+    return c;
+  c.available = true;
+  for (int i = 0; i < s.modules; ++i) {
+    const int kind = s.kind_of_module[i];
+    const hunting::Move p = hunting::kPreyMoves[kind];
+    const std::vector<double>& f = prediction[i]->values;
+    const int peak = static_cast<int>(std::max_element(f.begin(), f.end()) - f.begin());
+    c.kind_of_module.push_back(kind);
+    c.prediction_peak.push_back(peak);
+    c.peak_mass.push_back(f[peak]);
+    c.peak_ok.push_back(peak == hunting::CellIndex(2 + p.dx, 1 + p.dy) && f[peak] >= 0.9);
+    // The five cells from which module i's prey is caught in one step: d = h - p.
+    std::set<int> expected;
+    for (const hunting::Move& h : hunting::kActions)
+      expected.insert(hunting::CellIndex(h.dx - p.dx, h.dy - p.dy));
+    std::vector<int> order(hunting::kCells);
+    for (int k = 0; k < hunting::kCells; ++k) order[k] = k;
+    const std::vector<double>& v = value[i]->values;
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return v[a] > v[b]; });
+    c.value_ok.push_back(std::set<int>(order.begin(), order.begin() + 5) == expected);
+  }
+  return c;
+}
+
+std::vector<ClaimResult> ComputeScorecard(const ReportData& data,
+                                          const std::vector<GroupStats>& stats) {
+  std::vector<ClaimResult> out;
+  const Figure2Groups f2 = PickFigure2Groups(data);
+  const GroupStats* mmrl = f2.mmrl >= 0 ? StatsOf(stats, f2.mmrl) : nullptr;
+  const GroupStats* flat = f2.flat_q >= 0 ? StatsOf(stats, f2.flat_q) : nullptr;
+  const GroupStats* cql = f2.cql >= 0 ? StatsOf(stats, f2.cql) : nullptr;
+  auto verdict = [](bool ok) { return ok ? Verdict::kHeld : Verdict::kNotHeld; };
+  auto usable = [](const GroupStats* s) { return s != nullptr && s->t.n > 0; };
+
+  {
+    ClaimResult c{"Fig. 2",
+                  "MMRL learns to catch the prey in close to the minimal number of steps.",
+                  "optimum <= F_MMRL <= 6.0 (F: mean steps over the last fifth of the trials)", "",
+                  Verdict::kNotRun};
+    if (usable(mmrl)) {
+      const double opt = OptimumOf(data.runs[data.groups[f2.mmrl].runs.front()]);
+      c.measured = absl::StrFormat("F_MMRL = %s; optimum %s", MeanCi(*mmrl), Fmt(opt, 4));
+      c.band = absl::StrFormat("%s <= F_MMRL <= 6.0 (F: mean steps over trials %d-%d)", Fmt(opt, 2),
+                               data.aggregates[data.groups[f2.mmrl].runs.front()].final_first,
+                               data.groups[f2.mmrl].trials);
+      c.verdict = verdict(mmrl->t.mean >= opt - 1e-9 && mmrl->t.mean <= 6.0);
+    }
+    out.push_back(c);
+  }
+  {
+    ClaimResult c{"Fig. 2",
+                  "MMRL learns fast: its curve drops within the first few hundred trials.",
+                  "epoch 2 (trials 201-400) mean steps <= 10", "", Verdict::kNotRun};
+    if (usable(mmrl) && data.groups[f2.mmrl].trials >= 2 * kHuntingEpoch) {
+      int n = 0;
+      const double e2 = MeanOfBin(data, f2.mmrl, 1, &n);
+      c.measured = absl::StrFormat("epoch 2 mean = %s (n=%d)", Fmt(e2, 2), n);
+      c.verdict = verdict(e2 <= 10);
+    }
+    out.push_back(c);
+  }
+  for (const auto& [base, name] : {std::make_pair(flat, "flat Q"), std::make_pair(cql, "CQ-L")}) {
+    ClaimResult c{
+        "Fig. 2", absl::StrFormat("%s stays far from the optimum, well above MMRL.", name),
+        absl::StrFormat("F_%s >= 2 F_MMRL", std::string(name) == "flat Q" ? "flatQ" : "CQL"), "",
+        Verdict::kNotRun};
+    if (usable(mmrl) && usable(base)) {
+      c.measured = absl::StrFormat("F = %s vs F_MMRL = %s; ratio %s", MeanCi(*base),
+                                   Fmt(mmrl->t.mean, 2), Fmt(base->t.mean / mmrl->t.mean, 2));
+      c.verdict = verdict(base->t.mean >= 2 * mmrl->t.mean);
+    }
+    out.push_back(c);
+  }
+  {
+    ClaimResult c{"Fig. 2", "CQ-L is not significantly better than flat Q-learning.",
+                  "0.5 <= F_CQL / F_flatQ <= 1.5", "", Verdict::kNotRun};
+    if (usable(flat) && usable(cql)) {
+      const double ratio = cql->t.mean / flat->t.mean;
+      const MannWhitney mw = MannWhitneyU(cql->finals, flat->finals);
+      c.measured = absl::StrFormat("ratio %s; Mann-Whitney p = %.3g", Fmt(ratio, 2), mw.p);
+      c.verdict = verdict(ratio >= 0.5 && ratio <= 1.5);
+    }
+    out.push_back(c);
+  }
+  {
+    ClaimResult c{"Sec. 4.1", "The four MMRL modules specialise one-to-one in the four prey kinds.",
+                  ">= 80% of MMRL runs one-to-one (SPEC 8: 8/10)", "", Verdict::kNotRun};
+    if (usable(mmrl) && mmrl->spec_n > 0) {
+      c.measured =
+          absl::StrFormat("%d/%d runs one-to-one (Wilson 95%% [%s, %s])", mmrl->specialised,
+                          mmrl->spec_n, Fmt(mmrl->spec_ci.lo, 2), Fmt(mmrl->spec_ci.hi, 2));
+      c.verdict = verdict(mmrl->specialised >= 0.8 * mmrl->spec_n);
+    }
+    out.push_back(c);
+  }
+  const Figure3Check f3 = CheckFigure3(data);
+  {
+    ClaimResult c{"Fig. 3b",
+                  "Each module's prediction model F_i(.|(2,1), stay) puts the prey one "
+                  "diagonal step along its own kind.",
+                  "every module: argmax at (2,1) + p_i with probability >= 0.9", "",
+                  Verdict::kNotRun};
+    if (f3.available) {
+      int ok = 0;
+      std::string masses;
+      for (size_t i = 0; i < f3.peak_ok.size(); ++i) {
+        ok += f3.peak_ok[i] ? 1 : 0;
+        masses += absl::StrFormat("%s%s %.2f", i ? ", " : "",
+                                  hunting::kPreyNames[f3.kind_of_module[i]], f3.peak_mass[i]);
+      }
+      c.measured = absl::StrFormat("%d/%d modules (peak mass: %s), run seed %d after trial %d", ok,
+                                   f3.peak_ok.size(), masses, data.runs[data.fig3_run].seed,
+                                   data.fig3_trial);
+      c.verdict = verdict(ok == static_cast<int>(f3.peak_ok.size()));
+    }
+    out.push_back(c);
+  }
+  {
+    ClaimResult c{"Fig. 3a",
+                  "Each module's value function peaks where its prey is caught in one "
+                  "step.",
+                  "every module: top-5 cells of V_i = {h - p_i : h in actions}", "",
+                  Verdict::kNotRun};
+    if (f3.available) {
+      int ok = 0;
+      for (bool b : f3.value_ok) ok += b ? 1 : 0;
+      c.measured = absl::StrFormat("%d/%d modules", ok, f3.value_ok.size());
+      c.verdict = verdict(ok == static_cast<int>(f3.value_ok.size()));
+    }
+    out.push_back(c);
+  }
+
+  // Pendulum (Figures 4-8): evaluated from generic columns when they exist.
+  bool any_pendulum = false;
+  for (const Group& g : data.groups) any_pendulum |= g.experiment != "hunting";
+  {
+    ClaimResult c{"Fig. 7", "MLQC learns the swing-up within 100 trials in most seeds.",
+                  "every MLQC group: >= 50% of seeds learned by trial 100 (SPEC 8 floor)", "",
+                  Verdict::kNotRun};
+    ClaimResult ac{"Fig. 7", "The non-modular actor-critic is much slower than MLQC.",
+                   "actor-critic: <= 20% of seeds learned by trial 100", "", Verdict::kNotRun};
+    if (any_pendulum && !data.has_t_up) {
+      c.measured = ac.measured = "pendulum runs exist, but the store has no trials.t_up column";
+      c.verdict = ac.verdict = Verdict::kNotMeasurable;
+    } else if (any_pendulum) {
+      int mlqc_groups = 0, mlqc_ok = 0, ac_groups = 0, ac_ok = 0;
+      std::string m_text, a_text;
+      for (const GroupStats& s : stats) {
+        const Group& g = data.groups[s.group];
+        if (g.experiment == "hunting" || s.n == 0) continue;
+        const std::string line =
+            absl::StrFormat("%s%s %s: %d/%d", "", g.agent, g.label, s.success, s.n);
+        if (IsMmrlAgent(g.agent)) {
+          ++mlqc_groups;
+          mlqc_ok += s.success >= 0.5 * s.n ? 1 : 0;
+          m_text += (m_text.empty() ? "" : "; ") + line;
+        } else if (g.agent.find("actor") != std::string::npos) {
+          ++ac_groups;
+          ac_ok += s.success <= 0.2 * s.n ? 1 : 0;
+          a_text += (a_text.empty() ? "" : "; ") + line;
+        }
+      }
+      if (mlqc_groups > 0) {
+        c.measured = m_text;
+        c.verdict = verdict(mlqc_ok == mlqc_groups);
+      }
+      if (ac_groups > 0) {
+        ac.measured = a_text;
+        ac.verdict = verdict(ac_ok == ac_groups);
+      }
+    }
+    for (const char* fig : {"Fig. 4", "Fig. 5", "Fig. 6", "Fig. 8"}) {
+      ClaimResult p{fig, "", "see SPEC 8", "", Verdict::kNotRun};
+      const std::string f = fig;
+      if (f == "Fig. 4")
+        p.claim =
+            "A trained 2-module MLQC swings up with a handover of responsibility from the bottom "
+            "to the top module.";
+      if (f == "Fig. 5")
+        p.claim =
+            "With 2 modules, one learns the bottom (a21 in [-12,-4]) and one the top (a21 in "
+            "[+4,+12]) linear model.";
+      if (f == "Fig. 6") p.claim = "With 8 modules the linear models tile the state space.";
+      if (f == "Fig. 8")
+        p.claim =
+            "In the non-stationary task the modules split 2+2 between the pendulum lengths and "
+            "regimes.";
+      if (any_pendulum) {
+        p.measured = "pendulum data present: shown below, not scored by this report version";
+        p.verdict = Verdict::kNotMeasurable;
+      }
+      out.push_back(p);
+    }
+    // Figure order 4, 5, 6, 7, 7, 8: both Fig. 7 rows go before Fig. 8.
+    out.insert(out.end() - 1, c);
+    out.insert(out.end() - 1, ac);
+  }
+  return out;
+}
+
+}  // namespace mmrl::dashboard

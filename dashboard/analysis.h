@@ -1,0 +1,102 @@
+// The report's statistics, computed from ReportData: per group (runs that
+// differ only by seed) the final performance with its intervals, trials to
+// criterion, success and specialisation rates; rank tests of MMRL against the
+// baselines; and the scorecard of the paper's claims (SPEC 8), every verdict
+// computed from the data.
+//
+// Pure functions, thread-safe.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "dashboard/report_data.h"
+#include "dashboard/stats.h"
+
+namespace mmrl::dashboard {
+
+// How an experiment's final performance is measured.
+struct Metric {
+  std::string name;  // "mean steps per trial"
+  bool lower_is_better = true;
+};
+Metric MetricOf(const std::string& experiment);
+// The final-window value of a run under MetricOf(its experiment).
+double FinalValue(const RunInfo& run, const RunAggregate& agg);
+
+// [A] Success of a hunting run: final mean steps within the band SPEC 8 sets
+// for MMRL (<= 6.0). With a t_up column: the run learned (trials to criterion
+// <= 100, SPEC 8 Fig. 7).
+inline constexpr double kHuntingSuccessSteps = 6.0;
+inline constexpr double kLearnedWithinTrials = 100;
+
+struct GroupStats {
+  int group = -1;
+  std::vector<double> finals;  // per run, seed order
+  MeanInterval t;              // Student-t, n - 1 df
+  Interval bootstrap;          // percentile bootstrap of the mean, fixed seed
+  bool has_criterion = false;
+  MedianInterval criterion;  // trials to criterion (inf = never)
+  int criterion_reached = 0;
+  int success = 0, n = 0;
+  Interval success_ci;
+  std::string success_rule;
+  int specialised = -1, spec_n = 0;  // -1: not a modular hunting agent
+  Interval spec_ci;
+};
+std::vector<GroupStats> ComputeGroupStats(const ReportData& data);
+
+// True for the model-based modular agent(s) the paper proposes.
+bool IsMmrlAgent(const std::string& agent);
+
+struct Comparison {
+  int mmrl_group = -1, baseline_group = -1;
+  MannWhitney test;          // x = MMRL finals, y = baseline finals
+  double p_mmrl_better = 0;  // P(an MMRL run beats a baseline run), ties 1/2
+};
+// MMRL groups against every baseline group of the same sweep, experiment and
+// trial count.
+std::vector<Comparison> ComputeComparisons(const ReportData& data,
+                                           const std::vector<GroupStats>& stats);
+
+// The group of each paper agent that Figure 2 shows: hunting, default
+// configuration (no swept parameter), most seeds, then 5000 trials, then most
+// trials. -1 where there is none.
+struct Figure2Groups {
+  int flat_q = -1, cql = -1, mmrl = -1;
+};
+Figure2Groups PickFigure2Groups(const ReportData& data);
+
+enum class Verdict { kHeld, kNotHeld, kNotRun, kNotMeasurable };
+const char* VerdictText(Verdict v);
+
+struct ClaimResult {
+  std::string figure;    // "Fig. 2"
+  std::string claim;     // the paper's claim, one sentence
+  std::string band;      // the acceptance band (SPEC 8)
+  std::string measured;  // what the data says
+  Verdict verdict = Verdict::kNotRun;
+};
+
+// Figure 3 checks on the snapshot of ReportData::fig3.
+struct Figure3Check {
+  bool available = false;
+  std::vector<int> kind_of_module;   // from the run's specialisation
+  std::vector<int> prediction_peak;  // argmax cell of each module's prediction map
+  std::vector<double> peak_mass;     // the map's value there
+  std::vector<bool> peak_ok;         // peak at (2,1) + p_kind and mass >= 0.9
+  std::vector<bool> value_ok;        // top-5 cells of V_i = {h - p_kind}
+};
+Figure3Check CheckFigure3(const ReportData& data);
+
+std::vector<ClaimResult> ComputeScorecard(const ReportData& data,
+                                          const std::vector<GroupStats>& stats);
+
+}  // namespace mmrl::dashboard
+
+namespace mmrl::dashboard {
+// The hunting task's optimum (core/hunting/optimum.h) for the environment in
+// a run's stored configuration; NaN if the run is not a hunting run or its
+// configuration does not parse.
+double OptimumOf(const RunInfo& run);
+}  // namespace mmrl::dashboard

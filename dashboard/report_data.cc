@@ -1,0 +1,487 @@
+#include "dashboard/report_data.h"
+
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+#include <map>
+#include <set>
+#include <string_view>
+#include <tuple>
+
+#include "absl/strings/str_cat.h"
+#include "core/run.h"
+#include "server/store/sqlite.h"
+#include "server/store/status_macros.h"
+
+namespace mmrl::dashboard {
+namespace {
+
+using store::Db;
+using store::ScopedReset;
+using store::Stmt;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+absl::StatusOr<std::set<std::string>> Columns(Db& db, const std::string& table) {
+  MMRL_ASSIGN_OR_RETURN(Stmt stmt, db.Prepare("SELECT name FROM pragma_table_info(?1)", false));
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, std::string_view(table)));
+  std::set<std::string> names;
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    names.insert(stmt.ColumnText(0));
+  }
+  return names;
+}
+
+// The k=v segments of a run key after "experiment/agent/", without trials and seed.
+std::vector<std::pair<std::string, std::string>> ParamsOfKey(const std::string& key) {
+  std::vector<std::pair<std::string, std::string>> params;
+  size_t start = 0;
+  int segment = 0;
+  while (start <= key.size()) {
+    size_t end = key.find('/', start);
+    if (end == std::string::npos) end = key.size();
+    const std::string part = key.substr(start, end - start);
+    if (segment >= 2) {
+      const size_t eq = part.find('=');
+      if (eq != std::string::npos && eq > 0) {
+        std::string k = part.substr(0, eq);
+        if (k != "trials" && k != "seed") params.emplace_back(std::move(k), part.substr(eq + 1));
+      }
+    }
+    ++segment;
+    start = end + 1;
+  }
+  return params;
+}
+
+// A number as written in a run key ("0.10000000000000001") in short form.
+std::string ShortValue(const std::string& text) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (end == text.c_str() || *end != '\0') return text;
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.6g", v);
+  return buf;
+}
+
+std::string LabelOf(const std::vector<std::pair<std::string, std::string>>& params, int trials) {
+  std::string label;
+  for (const auto& [k, v] : params) absl::StrAppend(&label, k, "=", ShortValue(v), " ");
+  if (label.empty()) label = "default ";
+  absl::StrAppend(&label, "trials=", trials);
+  return label;
+}
+
+absl::Status LoadRuns(Db& db, ReportData* data) {
+  const char* kSql =
+      "SELECT r.run_id, coalesce(s.name, ''), r.run_key, r.experiment, r.agent, r.seed, r.trials, "
+      "r.config, CASE WHEN json_valid(r.config) THEN json_remove(r.config, '$.seed', "
+      "'$.snapshot_trials', '$.snapshotTrials') ELSE r.config END "
+      "FROM runs r LEFT JOIN sweeps s ON s.sweep_id = r.sweep_id "
+      "WHERE r.status = 'done' AND (?1 IS NULL OR s.name = ?1) ORDER BY r.run_id";
+  MMRL_ASSIGN_OR_RETURN(Stmt stmt, db.Prepare(kSql, false));
+  if (data->sweep_filter) {
+    MMRL_RETURN_IF_ERROR(stmt.Bind(1, std::string_view(*data->sweep_filter)));
+  } else {
+    MMRL_RETURN_IF_ERROR(stmt.BindNull(1));
+  }
+  std::map<std::tuple<std::string, std::string, std::string, std::string>, int> group_of;
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    RunInfo r;
+    r.run_id = stmt.ColumnInt64(0);
+    r.sweep = stmt.ColumnText(1);
+    r.run_key = stmt.ColumnText(2);
+    r.experiment = stmt.ColumnText(3);
+    r.agent = stmt.ColumnText(4);
+    r.seed = stmt.ColumnInt64(5);
+    r.trials = static_cast<int>(stmt.ColumnInt64(6));
+    r.config_json = stmt.ColumnText(7);
+    r.params = ParamsOfKey(r.run_key);
+    const auto key = std::make_tuple(r.sweep, r.experiment, r.agent, stmt.ColumnText(8));
+    auto [it, inserted] = group_of.emplace(key, static_cast<int>(data->groups.size()));
+    if (inserted) {
+      Group g;
+      g.sweep = r.sweep;
+      g.experiment = r.experiment;
+      g.agent = r.agent;
+      g.params = r.params;
+      g.trials = r.trials;
+      g.label = LabelOf(r.params, r.trials);
+      data->groups.push_back(std::move(g));
+    }
+    r.group = it->second;
+    data->groups[r.group].runs.push_back(static_cast<int>(data->runs.size()));
+    data->runs.push_back(std::move(r));
+  }
+  // Two groups of one agent in one sweep with the same label (standalone runs
+  // with different --set): make the labels distinct.
+  std::map<std::tuple<std::string, std::string, std::string, std::string>, int> seen;
+  for (Group& g : data->groups) {
+    const int n = ++seen[std::make_tuple(g.sweep, g.experiment, g.agent, g.label)];
+    if (n > 1) absl::StrAppend(&g.label, " (config ", n, ")");
+  }
+  for (Group& g : data->groups) {
+    std::stable_sort(g.runs.begin(), g.runs.end(),
+                     [&](int a, int b) { return data->runs[a].seed < data->runs[b].seed; });
+  }
+  return absl::OkStatus();
+}
+
+// One pass over a run's trials, in trial order.
+absl::Status AggregateRun(Stmt& trials_stmt, Stmt& modules_stmt, bool has_t_up, const RunInfo& run,
+                          RunAggregate* agg) {
+  const bool hunting = run.experiment == "hunting";
+  const int T = std::max(1, run.trials);
+  agg->bin = hunting ? kHuntingEpoch : std::max(1, (T + kMaxBinsPerRun - 1) / kMaxBinsPerRun);
+  const int bins = (T + agg->bin - 1) / agg->bin;
+  std::vector<double> steps_sum(bins, 0), reward_sum(bins, 0);
+  std::vector<int> count(bins, 0), reward_count(bins, 0);
+  agg->final_first = T - std::max(1, T / 5) + 1;
+  double final_steps = 0, final_reward = 0;
+  int final_n = 0, final_reward_n = 0;
+  // The final window as TrialMetrics, for MeasureSpecialisation.
+  std::vector<TrialMetrics> window_trials;
+  if (hunting) window_trials.resize(static_cast<size_t>(T));
+  int streak = 0, streak_start = 0, criterion_trial = -1;
+  if (has_t_up) agg->successes_t_up = 0;
+
+  ScopedReset reset(&trials_stmt);
+  MMRL_RETURN_IF_ERROR(trials_stmt.Bind(1, run.run_id));
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, trials_stmt.Step());
+    if (!row) break;
+    const int trial = static_cast<int>(trials_stmt.ColumnInt64(0));
+    if (trial < 1 || trial > T) continue;
+    const int steps = static_cast<int>(trials_stmt.ColumnInt64(1));
+    const bool reward_null = trials_stmt.ColumnIsNull(2);
+    const double reward = trials_stmt.ColumnDouble(2);
+    const int b = (trial - 1) / agg->bin;
+    steps_sum[b] += steps;
+    ++count[b];
+    if (!reward_null) {
+      reward_sum[b] += reward;
+      ++reward_count[b];
+    }
+    if (trial >= agg->final_first) {
+      final_steps += steps;
+      ++final_n;
+      if (!reward_null) {
+        final_reward += reward;
+        ++final_reward_n;
+      }
+      if (hunting) {
+        TrialMetrics& m = window_trials[trial - 1];
+        m.trial = trial;
+        m.steps = steps;
+        m.condition = static_cast<int>(trials_stmt.ColumnInt64(3));
+      }
+    }
+    if (has_t_up) {
+      const bool success =
+          !trials_stmt.ColumnIsNull(4) && trials_stmt.ColumnDouble(4) >= kTupSuccessSeconds;
+      agg->successes_t_up += success ? 1 : 0;
+      if (success) {
+        if (streak++ == 0) streak_start = trial;
+        if (streak >= kTupStreak && criterion_trial < 0) criterion_trial = streak_start;
+      } else {
+        streak = 0;
+      }
+    }
+  }
+  agg->bin_steps.resize(bins);
+  agg->bin_reward.resize(bins);
+  for (int b = 0; b < bins; ++b) {
+    agg->bin_steps[b] = count[b] > 0 ? steps_sum[b] / count[b] : kNaN;
+    agg->bin_reward[b] = reward_count[b] > 0 ? reward_sum[b] / reward_count[b] : kNaN;
+  }
+  agg->final_steps = final_n > 0 ? final_steps / final_n : kNaN;
+  agg->final_reward = final_reward_n > 0 ? final_reward / final_reward_n : kNaN;
+  if (has_t_up) {
+    agg->trials_to_criterion = criterion_trial > 0 ? criterion_trial : kInf;
+  } else if (hunting) {
+    agg->trials_to_criterion = kInf;
+    for (int b = 0; b < bins; ++b) {
+      if (count[b] == agg->bin && agg->bin_steps[b] <= kHuntingCriterionSteps) {
+        agg->trials_to_criterion = std::min(T, (b + 1) * agg->bin);
+        break;
+      }
+    }
+  } else {
+    agg->trials_to_criterion = kNaN;
+  }
+
+  if (hunting) {
+    ScopedReset reset_modules(&modules_stmt);
+    MMRL_RETURN_IF_ERROR(modules_stmt.Bind(1, run.run_id));
+    MMRL_RETURN_IF_ERROR(modules_stmt.Bind(2, agg->final_first));
+    bool any = false;
+    for (;;) {
+      MMRL_ASSIGN_OR_RETURN(const bool row, modules_stmt.Step());
+      if (!row) break;
+      const int trial = static_cast<int>(modules_stmt.ColumnInt64(0));
+      const int module = static_cast<int>(modules_stmt.ColumnInt64(1));
+      if (trial < agg->final_first || trial > T || module < 0 || module > 1024) continue;
+      std::vector<double>& lik = window_trials[trial - 1].likelihood;
+      if (static_cast<int>(lik.size()) <= module) lik.resize(module + 1, 0.0);
+      lik[module] = modules_stmt.ColumnIsNull(2) ? 0.0 : modules_stmt.ColumnDouble(2);
+      any = true;
+    }
+    if (any) {
+      hunting::Specialisation s =
+          hunting::MeasureSpecialisation(window_trials, agg->final_first, T);
+      if (s.modules > 0) agg->specialisation = std::move(s);
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status LoadSnapshotArrays(Stmt& stmt, int64_t run_id, int trial,
+                                std::vector<SnapshotArray>* out) {
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, run_id));
+  MMRL_RETURN_IF_ERROR(stmt.Bind(2, trial));
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    SnapshotArray a;
+    a.module = static_cast<int>(stmt.ColumnInt64(0));
+    a.kind = stmt.ColumnText(1);
+    absl::StatusOr<std::vector<double>> values = ParseNumberArray(stmt.ColumnText(2));
+    if (!values.ok()) {
+      return absl::DataLossError(absl::StrCat("run ", run_id, " snapshot '", a.kind, "' module ",
+                                              a.module, ": ", values.status().message()));
+    }
+    a.values = std::move(*values);
+    out->push_back(std::move(a));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<std::vector<double>> ParseNumberArray(const std::string& json) {
+  std::vector<double> values;
+  const char* p = json.c_str();
+  auto skip = [&] {
+    while (*p == ' ' || *p == '\n' || *p == '\t' || *p == '\r') ++p;
+  };
+  skip();
+  if (*p != '[') return absl::InvalidArgumentError("not a JSON array");
+  ++p;
+  skip();
+  if (*p == ']') return values;
+  for (;;) {
+    skip();
+    if (std::string_view(p).substr(0, 4) == "null") {
+      values.push_back(kNaN);
+      p += 4;
+    } else {
+      char* end = nullptr;
+      const double v = std::strtod(p, &end);
+      if (end == p) return absl::InvalidArgumentError("not a number in a JSON array");
+      values.push_back(v);
+      p = end;
+    }
+    skip();
+    if (*p == ',') {
+      ++p;
+      continue;
+    }
+    if (*p == ']') break;
+    return absl::InvalidArgumentError("malformed JSON array");
+  }
+  return values;
+}
+
+absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
+                                          const std::optional<std::string>& sweep) {
+  ReportData data;
+  data.db_path = db_path;
+  data.sweep_filter = sweep;
+  MMRL_ASSIGN_OR_RETURN(Db db, Db::Open(db_path, SQLITE_OPEN_READONLY));
+  absl::StatusOr<int64_t> version = db.QueryInt64("PRAGMA user_version");
+  if (!version.ok()) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "'", db_path, "' is not a readable SQLite database: ", version.status().message()));
+  }
+  data.schema_version = *version;
+  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> run_cols, Columns(db, "runs"));
+  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> trial_cols, Columns(db, "trials"));
+  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> module_cols, Columns(db, "module_trials"));
+  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> snapshot_cols, Columns(db, "snapshots"));
+  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> sweep_cols, Columns(db, "sweeps"));
+  for (const auto& [table, cols, need] :
+       {std::make_tuple("runs", &run_cols,
+                        std::vector<std::string>{"run_id", "sweep_id", "run_key", "experiment",
+                                                 "agent", "seed", "trials", "config", "status"}),
+        std::make_tuple(
+            "trials", &trial_cols,
+            std::vector<std::string>{"run_id", "trial", "steps", "reward", "condition"}),
+        std::make_tuple("module_trials", &module_cols,
+                        std::vector<std::string>{"run_id", "trial", "module", "likelihood"}),
+        std::make_tuple("snapshots", &snapshot_cols,
+                        std::vector<std::string>{"run_id", "trial", "module", "kind", "data"}),
+        std::make_tuple("sweeps", &sweep_cols, std::vector<std::string>{"sweep_id", "name"})}) {
+    for (const std::string& c : need) {
+      if (cols->count(c) == 0) {
+        return absl::FailedPreconditionError(
+            absl::StrCat("'", db_path, "' is not an mmrl-farm results store (schema version ",
+                         data.schema_version, "): table ", table, " has no column ", c));
+      }
+    }
+  }
+  data.has_t_up = trial_cols.count("t_up") > 0;
+  data.has_a21 = module_cols.count("a21") > 0;
+
+  if (sweep) {
+    MMRL_ASSIGN_OR_RETURN(Stmt find, db.Prepare("SELECT 1 FROM sweeps WHERE name = ?1", false));
+    MMRL_RETURN_IF_ERROR(find.Bind(1, std::string_view(*sweep)));
+    MMRL_ASSIGN_OR_RETURN(const bool found, find.Step());
+    if (!found) return absl::NotFoundError(absl::StrCat("no sweep named '", *sweep, "'"));
+  }
+  {
+    MMRL_ASSIGN_OR_RETURN(
+        Stmt names,
+        db.Prepare("SELECT name FROM sweeps WHERE (?1 IS NULL OR name = ?1) ORDER BY sweep_id",
+                   false));
+    if (sweep) {
+      MMRL_RETURN_IF_ERROR(names.Bind(1, std::string_view(*sweep)));
+    } else {
+      MMRL_RETURN_IF_ERROR(names.BindNull(1));
+    }
+    for (;;) {
+      MMRL_ASSIGN_OR_RETURN(const bool row, names.Step());
+      if (!row) break;
+      data.sweeps.push_back(names.ColumnText(0));
+    }
+    MMRL_ASSIGN_OR_RETURN(
+        Stmt not_done,
+        db.Prepare("SELECT count(*) FROM runs r LEFT JOIN sweeps s ON s.sweep_id = r.sweep_id "
+                   "WHERE r.status <> 'done' AND (?1 IS NULL OR s.name = ?1)",
+                   false));
+    if (sweep) {
+      MMRL_RETURN_IF_ERROR(not_done.Bind(1, std::string_view(*sweep)));
+    } else {
+      MMRL_RETURN_IF_ERROR(not_done.BindNull(1));
+    }
+    MMRL_ASSIGN_OR_RETURN(const bool row, not_done.Step());
+    if (row) data.runs_not_done = not_done.ColumnInt64(0);
+  }
+
+  // Everything below reads one consistent snapshot of the file.
+  MMRL_RETURN_IF_ERROR(db.Exec("BEGIN"));
+  MMRL_RETURN_IF_ERROR(LoadRuns(db, &data));
+
+  MMRL_ASSIGN_OR_RETURN(Stmt trials_stmt,
+                        db.Prepare(absl::StrCat("SELECT trial, steps, reward, condition",
+                                                data.has_t_up ? ", t_up" : "",
+                                                " FROM trials WHERE run_id = ?1 ORDER BY trial")));
+  MMRL_ASSIGN_OR_RETURN(
+      Stmt modules_stmt,
+      db.Prepare("SELECT trial, module, likelihood FROM module_trials WHERE run_id = ?1 AND "
+                 "trial >= ?2 ORDER BY trial, module"));
+  data.aggregates.resize(data.runs.size());
+  for (size_t i = 0; i < data.runs.size(); ++i) {
+    MMRL_RETURN_IF_ERROR(
+        AggregateRun(trials_stmt, modules_stmt, data.has_t_up, data.runs[i], &data.aggregates[i]));
+  }
+
+  MMRL_ASSIGN_OR_RETURN(
+      Stmt snapshot_stmt,
+      db.Prepare("SELECT module, kind, data FROM snapshots WHERE run_id = ?1 AND trial = ?2 "
+                 "ORDER BY kind, module"));
+  MMRL_ASSIGN_OR_RETURN(Stmt last_snapshot,
+                        db.Prepare("SELECT max(trial) FROM snapshots WHERE run_id = ?1"));
+  // Figure 3: the MMRL hunting run with the latest value/prediction snapshot.
+  {
+    MMRL_ASSIGN_OR_RETURN(
+        Stmt latest,
+        db.Prepare("SELECT max(trial) FROM snapshots WHERE run_id = ?1 AND kind = 'prediction'"));
+    int best_trial = 0;
+    for (size_t i = 0; i < data.runs.size(); ++i) {
+      const RunInfo& r = data.runs[i];
+      if (r.experiment != "hunting" || r.agent != "mmrl") continue;
+      ScopedReset reset(&latest);
+      MMRL_RETURN_IF_ERROR(latest.Bind(1, r.run_id));
+      MMRL_ASSIGN_OR_RETURN(const bool row, latest.Step());
+      if (!row || latest.ColumnIsNull(0)) continue;
+      const int t = static_cast<int>(latest.ColumnInt64(0));
+      if (t > best_trial) {
+        best_trial = t;
+        data.fig3_run = static_cast<int>(i);
+      }
+    }
+    if (data.fig3_run >= 0) {
+      data.fig3_trial = best_trial;
+      MMRL_RETURN_IF_ERROR(LoadSnapshotArrays(snapshot_stmt, data.runs[data.fig3_run].run_id,
+                                              best_trial, &data.fig3));
+    }
+  }
+  // Figures 4-6 and 8: non-hunting groups.
+  MMRL_ASSIGN_OR_RETURN(Stmt a21_stmt,
+                        db.Prepare(data.has_a21 ? "SELECT trial, module, a21 FROM module_trials "
+                                                  "WHERE run_id = ?1 ORDER BY trial, module"
+                                                : "SELECT 1 WHERE ?1 IS NULL"));
+  for (size_t g = 0; g < data.groups.size(); ++g) {
+    const Group& group = data.groups[g];
+    if (group.experiment == "hunting" || group.runs.empty()) continue;
+    const RunInfo& first = data.runs[group.runs.front()];
+    {
+      ScopedReset reset(&last_snapshot);
+      MMRL_RETURN_IF_ERROR(last_snapshot.Bind(1, first.run_id));
+      MMRL_ASSIGN_OR_RETURN(const bool row, last_snapshot.Step());
+      if (row && !last_snapshot.ColumnIsNull(0)) {
+        ReportData::GroupSnapshots gs;
+        gs.group = static_cast<int>(g);
+        gs.trial = static_cast<int>(last_snapshot.ColumnInt64(0));
+        MMRL_RETURN_IF_ERROR(LoadSnapshotArrays(snapshot_stmt, first.run_id, gs.trial, &gs.arrays));
+        data.other_snapshots.push_back(std::move(gs));
+      }
+    }
+    if (data.has_a21) {
+      ReportData::A21Series s;
+      s.group = static_cast<int>(g);
+      s.run = group.runs.front();
+      s.bin = data.aggregates[s.run].bin;
+      std::vector<std::vector<double>> sum;
+      std::vector<std::vector<int>> n;
+      const int bins = static_cast<int>(data.aggregates[s.run].bin_steps.size());
+      ScopedReset reset(&a21_stmt);
+      MMRL_RETURN_IF_ERROR(a21_stmt.Bind(1, first.run_id));
+      for (;;) {
+        MMRL_ASSIGN_OR_RETURN(const bool row, a21_stmt.Step());
+        if (!row) break;
+        if (a21_stmt.ColumnIsNull(2)) continue;
+        const int trial = static_cast<int>(a21_stmt.ColumnInt64(0));
+        const int module = static_cast<int>(a21_stmt.ColumnInt64(1));
+        const int b = (trial - 1) / s.bin;
+        if (trial < 1 || b >= bins || module < 0 || module > 64) continue;
+        if (static_cast<int>(sum.size()) <= module) {
+          sum.resize(module + 1, std::vector<double>(bins, 0.0));
+          n.resize(module + 1, std::vector<int>(bins, 0));
+        }
+        sum[module][b] += a21_stmt.ColumnDouble(2);
+        ++n[module][b];
+      }
+      for (size_t m = 0; m < sum.size(); ++m) {
+        std::vector<double>& out = s.per_module.emplace_back(bins, kNaN);
+        for (int b = 0; b < bins; ++b) {
+          if (n[m][b] > 0) out[b] = sum[m][b] / n[m][b];
+        }
+      }
+      if (!s.per_module.empty()) data.a21.push_back(std::move(s));
+    }
+  }
+  MMRL_RETURN_IF_ERROR(db.Exec("COMMIT"));
+  return data;
+}
+
+}  // namespace mmrl::dashboard

@@ -1,0 +1,125 @@
+// Reads what the report needs from a results database, opened read-only, and
+// reduces it to per-run aggregates in one streaming pass over each run's
+// trials: the report's size and time then depend on the number of runs, not
+// on the number of trials.
+//
+// Schema tolerance: the columns of schema version 1 (README.md) are read by
+// name; optional columns that other experiments add are used when present and
+// ignored when absent:
+//   trials.t_up          seconds near upright in a pendulum trial (success: >= 10 s)
+//   module_trials.a21    a module's learned slope a21 (Figure 8)
+// A database of a newer schema version is read as long as these tables and
+// columns exist.
+//
+// Thread safety: LoadReportData is a pure function of the file's contents.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/hunting/specialisation.h"
+
+namespace mmrl::dashboard {
+
+// Trials per epoch in the hunting task's learning curves (Figure 2).
+inline constexpr int kHuntingEpoch = 200;
+// Other experiments' curves are cut into at most this many bins per run.
+inline constexpr int kMaxBinsPerRun = 250;
+
+struct RunInfo {
+  int64_t run_id = 0;
+  std::string sweep;  // "" for a standalone `mmrl run`
+  std::string experiment, agent, run_key;
+  int64_t seed = 0;
+  int trials = 0;           // requested (= stored, the run is done)
+  std::string config_json;  // runs.config
+  // key=value segments of the run key other than trials and seed (the swept
+  // parameters), in key order.
+  std::vector<std::pair<std::string, std::string>> params;
+  int group = -1;  // index into ReportData::groups
+};
+
+// Per-run reduction of the trials table.
+struct RunAggregate {
+  int bin = 1;                                // trials per bin
+  std::vector<double> bin_steps, bin_reward;  // means per bin (reward NaN if all NULL)
+  int final_first = 0;                        // first trial of the final window (last fifth)
+  double final_steps = 0, final_reward = 0;   // means over the final window
+  // Trials to criterion (hunting: last trial of the first epoch whose mean steps
+  // <= kHuntingCriterionSteps; with t_up: the first trial that starts 3
+  // consecutive successes); +inf if never reached, NaN if not measurable.
+  double trials_to_criterion = 0;
+  int successes_t_up = -1;  // trials with t_up >= 10 s; -1 without a t_up column
+  // Module specialisation over the final window (hunting runs with modules).
+  std::optional<hunting::Specialisation> specialisation;
+};
+
+// Runs that differ only by their seed.
+struct Group {
+  std::string sweep, experiment, agent;
+  std::string label;  // "eta_f=0.1 trials=5000", "default trials=5000"
+  std::vector<std::pair<std::string, std::string>> params;
+  int trials = 0;
+  std::vector<int> runs;  // indices into ReportData::runs, by seed order
+};
+
+struct SnapshotArray {
+  int module = 0;
+  std::string kind;
+  std::vector<double> values;  // NaN for a JSON null
+};
+
+struct ReportData {
+  std::string db_path;
+  std::optional<std::string> sweep_filter;
+  int64_t schema_version = 0;
+  std::vector<std::string> sweeps;       // names of the sweeps read, in id order
+  std::vector<RunInfo> runs;             // done runs only
+  std::vector<RunAggregate> aggregates;  // parallel to runs
+  std::vector<Group> groups;
+  int64_t runs_not_done = 0;  // pending, running, failed or cancelled: left out
+  bool has_t_up = false, has_a21 = false;
+
+  // Figure 3: the MMRL run with the latest 'value'/'prediction' snapshot.
+  int fig3_run = -1;  // index into runs
+  int fig3_trial = 0;
+  std::vector<SnapshotArray> fig3;
+
+  // Figures 4-6 (non-hunting experiments): the last snapshots of the first run
+  // of each group that has any.
+  struct GroupSnapshots {
+    int group = -1;
+    int trial = 0;
+    std::vector<SnapshotArray> arrays;
+  };
+  std::vector<GroupSnapshots> other_snapshots;
+
+  // Figure 8: a21 per module and trial of the first run of each non-hunting
+  // group (when module_trials.a21 exists), downsampled like the curves.
+  struct A21Series {
+    int group = -1;
+    int run = -1;
+    int bin = 1;
+    std::vector<std::vector<double>> per_module;  // [module][bin] mean a21
+  };
+  std::vector<A21Series> a21;
+};
+
+inline constexpr double kHuntingCriterionSteps = 10;  // SPEC 8: "epoch 2 <= 10"
+inline constexpr double kTupSuccessSeconds = 10;      // SPEC 8, Fig. 7
+inline constexpr int kTupStreak = 3;                  // SPEC 8: 3 consecutive successes
+
+// Reads `db_path` read-only (SQLITE_OPEN_READONLY); with `sweep`, only that
+// sweep's runs. NOT_FOUND if the sweep does not exist; FAILED_PRECONDITION if
+// the file is not an mmrl-farm results store.
+absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
+                                          const std::optional<std::string>& sweep);
+
+// Parses a snapshot's JSON array of numbers (null -> NaN).
+absl::StatusOr<std::vector<double>> ParseNumberArray(const std::string& json);
+
+}  // namespace mmrl::dashboard

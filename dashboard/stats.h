@@ -1,0 +1,84 @@
+// Small-sample statistics for the report: intervals that stay honest for the
+// 5-10 seeds a sweep usually has (never a normal z for a mean of few runs),
+// and a rank test for "MMRL beats the baseline".
+//
+// Pure functions, thread-safe. NaN marks an interval that does not exist
+// (fewer than 2 values for a mean, too few for a median interval).
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace mmrl::dashboard {
+
+// Distribution functions.
+double NormalCdf(double x);
+double NormalQuantile(double p);  // 0 < p < 1
+// Student-t with `df` > 0 degrees of freedom.
+double StudentTCdf(double t, double df);
+double StudentTQuantile(double p, double df);  // 0 < p < 1
+// Regularised incomplete beta I_x(a, b), 0 <= x <= 1, a, b > 0.
+double RegularizedBeta(double x, double a, double b);
+
+struct MeanInterval {
+  int n = 0;
+  double mean = 0;  // NaN when n == 0
+  double sd = 0;    // sample sd (n - 1); NaN when n < 2
+  double lo = 0;    // NaN when n < 2
+  double hi = 0;
+};
+
+// mean +- t_{(1+level)/2, n-1} * sd / sqrt(n).
+MeanInterval StudentTInterval(std::span<const double> x, double level = 0.95);
+
+struct Interval {
+  double lo = 0;
+  double hi = 0;
+};
+
+// Percentile bootstrap interval of the mean: `resamples` resamples of size n
+// drawn with replacement by Rng(seed) (core/util/rng.h), so a fixed seed gives
+// the same interval on every machine; the interval is the (1-level)/2 and
+// (1+level)/2 quantiles (linear interpolation) of the resampled means.
+// NaN for n == 0.
+Interval BootstrapMeanInterval(std::span<const double> x, double level = 0.95,
+                               int resamples = 10000, uint64_t seed = 20020601);
+
+// Wilson score interval of a binomial proportion k/n (0 <= k <= n, n >= 1).
+Interval WilsonInterval(int k, int n, double level = 0.95);
+
+// Median with its distribution-free interval [x_(j), x_(n+1-j)] (order
+// statistics, binomial(n, 1/2)), the largest j whose coverage
+// 1 - 2 P(B <= j-1) is still >= level. Infinite values are allowed (a run that
+// never reached a criterion) and sort last. lo/hi are NaN when n is too small
+// for any such interval (n < 6 at 95%).
+struct MedianInterval {
+  int n = 0;
+  double median = 0;  // NaN when n == 0
+  double lo = 0;
+  double hi = 0;
+  double coverage = 0;  // the interval's exact coverage
+};
+MedianInterval MedianWithInterval(std::vector<double> x, double level = 0.95);
+
+// Mann-Whitney U test of x against y (two-sided).
+//   u      = #{(i,j): x_i > y_j} + 0.5 #{x_i == y_j}   (scipy's U1)
+//   p      = exact (the null distribution of U by the Gaussian-binomial
+//            recurrence) when there are no ties and n1 + n2 <= 60; otherwise
+//            the normal approximation with tie correction and a 0.5
+//            continuity correction.
+//   a      = u / (n1 n2): the probability that an x exceeds a y (ties count
+//            1/2), the common-language effect size; r = 2a - 1 is the
+//            rank-biserial correlation.
+struct MannWhitney {
+  int n1 = 0, n2 = 0;
+  double u = 0;
+  double p = 1;
+  double a = 0.5;
+  double r = 0;
+  bool exact = false;
+};
+MannWhitney MannWhitneyU(std::span<const double> x, std::span<const double> y);
+
+}  // namespace mmrl::dashboard
