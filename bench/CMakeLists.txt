@@ -6,3 +6,15 @@ target_link_libraries(hunting_bench PRIVATE mmrl_core benchmark::benchmark_main 
 add_executable(sweep_bench sweep_bench.cc)
 target_link_libraries(sweep_bench PRIVATE mmrl_worker mmrl_runner mmrl_store mmrl_flags)
 target_compile_definitions(sweep_bench PRIVATE MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Synthetic results databases (also used by tests/dashboard), and the report benchmark.
+# (tests/CMakeLists.txt defines the same target when it comes first.)
+if(NOT TARGET mmrl_synthetic)
+  add_library(mmrl_synthetic STATIC synthetic_store.cc)
+  target_link_libraries(mmrl_synthetic PUBLIC mmrl_store mmrl_runner
+    PRIVATE SQLite::SQLite3 mmrl_flags)
+endif()
+add_executable(report_bench report_bench.cc)
+target_link_libraries(report_bench PRIVATE mmrl_synthetic SQLite::SQLite3 mmrl_flags)
+target_compile_definitions(report_bench PRIVATE MMRL_BIN_DIR="${PROJECT_BINARY_DIR}/bin")
+add_dependencies(report_bench mmrl)

@@ -11,10 +11,18 @@ gtest_discover_tests(core_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 file(GLOB farm_test_sources CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/server/*_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/runner/*_test.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/client/*_test.cc)
+  ${CMAKE_CURRENT_SOURCE_DIR}/client/*_test.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/*_test.cc)
+# Synthetic stores for the report tests (bench/CMakeLists.txt defines the same
+# target when it comes first).
+if(NOT TARGET mmrl_synthetic)
+  add_library(mmrl_synthetic STATIC ${PROJECT_SOURCE_DIR}/bench/synthetic_store.cc)
+  target_link_libraries(mmrl_synthetic PUBLIC mmrl_store mmrl_runner
+    PRIVATE SQLite::SQLite3 mmrl_flags)
+endif()
 add_executable(farm_tests ${farm_test_sources})
-target_link_libraries(farm_tests PRIVATE mmrl_store mmrl_runner mmrl_worker mmrl_cli SQLite::SQLite3
-  GTest::gtest_main mmrl_flags)
+target_link_libraries(farm_tests PRIVATE mmrl_store mmrl_runner mmrl_worker mmrl_cli mmrl_dashboard
+  mmrl_synthetic SQLite::SQLite3 GTest::gtest_main mmrl_flags)
 target_compile_definitions(farm_tests PRIVATE
   MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MMRL_BIN_DIR="${PROJECT_BINARY_DIR}/bin")
 add_dependencies(farm_tests mmrl)

@@ -1,0 +1,311 @@
+// The report end to end on synthetic stores (bench/synthetic_store.h): the
+// per-run reduction against direct SQL, the scorecard's verdicts, escaping of
+// hostile names, read-only access, schema tolerance, and the `mmrl report`
+// command's exit codes.
+#include "dashboard/report.h"
+
+#include <sqlite3.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "bench/synthetic_store.h"
+#include "client/cli.h"
+#include "dashboard/analysis.h"
+#include "dashboard/html.h"
+#include "dashboard/report_data.h"
+
+namespace mmrl::dashboard {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr char kAttack[] = "</script><img src=x onerror=alert(1)>";
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void Sql(const std::string& db, const std::string& sql) {
+  sqlite3* h = nullptr;
+  ASSERT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
+  char* message = nullptr;
+  EXPECT_EQ(sqlite3_exec(h, sql.c_str(), nullptr, nullptr, &message), SQLITE_OK)
+      << (message ? message : "") << " in " << sql;
+  sqlite3_free(message);
+  sqlite3_close(h);
+}
+
+double SqlDouble(const std::string& db, const std::string& sql) {
+  sqlite3* h = nullptr;
+  EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr), SQLITE_OK) << sqlite3_errmsg(h);
+  EXPECT_EQ(sqlite3_step(st), SQLITE_ROW);
+  const double v = sqlite3_column_double(st, 0);
+  sqlite3_finalize(st);
+  sqlite3_close(h);
+  return v;
+}
+
+class ReportTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ =
+        fs::path(::testing::TempDir()) /
+        ("report_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+  std::string Make(const bench::SyntheticOptions& options, const std::string& name = "s.db") {
+    const std::string path = Path(name);
+    const absl::Status s = bench::WriteSyntheticStore(path, options);
+    EXPECT_TRUE(s.ok()) << s;
+    return path;
+  }
+  static const ClaimResult* Claim(const std::vector<ClaimResult>& claims, const std::string& text) {
+    for (const ClaimResult& c : claims) {
+      if (c.claim.find(text) != std::string::npos) return &c;
+    }
+    return nullptr;
+  }
+  fs::path dir_;
+};
+
+bench::SyntheticOptions PaperLike() {
+  bench::SyntheticOptions o;
+  o.sweep_name = "figure2";
+  o.runs = 30;  // 10 seeds of each agent
+  o.trials = 1000;
+  return o;
+}
+
+TEST_F(ReportTest, AggregatesMatchDirectSql) {
+  const std::string db = Make(PaperLike());
+  absl::StatusOr<ReportData> data = LoadReportData(db, std::nullopt);
+  ASSERT_TRUE(data.ok()) << data.status();
+  ASSERT_EQ(data->runs.size(), 30u);
+  ASSERT_EQ(data->groups.size(), 3u);
+  for (const Group& g : data->groups) EXPECT_EQ(g.runs.size(), 10u) << g.agent;
+  for (size_t i = 0; i < data->runs.size(); i += 7) {
+    const RunInfo& r = data->runs[i];
+    const RunAggregate& a = data->aggregates[i];
+    const std::string id = std::to_string(r.run_id);
+    EXPECT_EQ(a.final_first, 801);
+    EXPECT_NEAR(a.final_steps,
+                SqlDouble(db, "SELECT avg(steps) FROM trials WHERE trial > 800 AND run_id = " + id),
+                1e-12);
+    EXPECT_NEAR(
+        a.final_reward,
+        SqlDouble(db, "SELECT avg(reward) FROM trials WHERE trial > 800 AND run_id = " + id), 1e-9);
+    ASSERT_EQ(a.bin_steps.size(), 5u);  // 200-trial epochs
+    EXPECT_NEAR(a.bin_steps[1],
+                SqlDouble(db,
+                          "SELECT avg(steps) FROM trials WHERE trial BETWEEN 201 AND 400 AND "
+                          "run_id = " +
+                              id),
+                1e-12);
+    EXPECT_EQ(a.specialisation.has_value(), r.agent != "flat-q") << r.agent;
+  }
+}
+
+TEST_F(ReportTest, ScorecardVerdictsComeFromTheData) {
+  const std::string db = Make(PaperLike());
+  absl::StatusOr<ReportData> data = LoadReportData(db, std::nullopt);
+  ASSERT_TRUE(data.ok()) << data.status();
+  std::vector<GroupStats> stats = ComputeGroupStats(*data);
+  std::vector<ClaimResult> claims = ComputeScorecard(*data, stats);
+  const ClaimResult* near_optimal = Claim(claims, "close to the minimal number of steps");
+  ASSERT_NE(near_optimal, nullptr);
+  EXPECT_EQ(near_optimal->verdict, Verdict::kHeld) << near_optimal->measured;
+  EXPECT_NE(near_optimal->band.find("3.04"), std::string::npos) << near_optimal->band;
+  EXPECT_EQ(Claim(claims, "flat Q stays far")->verdict, Verdict::kHeld);
+  EXPECT_EQ(Claim(claims, "prediction model")->verdict, Verdict::kHeld);
+  EXPECT_EQ(Claim(claims, "swing-up within 100 trials")->verdict, Verdict::kNotRun);
+
+  // The specialisation claim counts exactly the runs MeasureSpecialisation calls one-to-one.
+  int one_to_one = 0, mmrl_runs = 0;
+  for (size_t i = 0; i < data->runs.size(); ++i) {
+    if (data->runs[i].agent != "mmrl") continue;
+    ++mmrl_runs;
+    one_to_one += data->aggregates[i].specialisation->one_to_one ? 1 : 0;
+  }
+  const ClaimResult* spec = Claim(claims, "specialise one-to-one");
+  EXPECT_NE(spec->measured.find(std::to_string(one_to_one) + "/" + std::to_string(mmrl_runs)),
+            std::string::npos)
+      << spec->measured;
+  EXPECT_EQ(spec->verdict, one_to_one >= 0.8 * mmrl_runs ? Verdict::kHeld : Verdict::kNotHeld);
+
+  // Make MMRL as slow as flat Q: the same claims now fail.
+  Sql(db,
+      "UPDATE trials SET steps = 50 WHERE run_id IN (SELECT run_id FROM runs WHERE agent = "
+      "'mmrl')");
+  data = LoadReportData(db, std::nullopt);
+  ASSERT_TRUE(data.ok()) << data.status();
+  stats = ComputeGroupStats(*data);
+  claims = ComputeScorecard(*data, stats);
+  EXPECT_EQ(Claim(claims, "close to the minimal number of steps")->verdict, Verdict::kNotHeld);
+  EXPECT_EQ(Claim(claims, "MMRL learns fast")->verdict, Verdict::kNotHeld);
+  EXPECT_EQ(Claim(claims, "flat Q stays far")->verdict, Verdict::kNotHeld);
+}
+
+TEST_F(ReportTest, HostileSweepNameIsEscapedEverywhere) {
+  bench::SyntheticOptions o = PaperLike();
+  o.sweep_name = kAttack;
+  o.runs = 9;
+  o.trials = 400;
+  const std::string db = Make(o);
+  absl::StatusOr<ReportData> data = LoadReportData(db, std::string(kAttack));
+  ASSERT_TRUE(data.ok()) << data.status();
+  ReportSummary summary;
+  const std::string html = RenderReport(*data, &summary);
+  EXPECT_EQ(html.find(kAttack), std::string::npos);
+  // No markup from the database before the inlined libraries (vega-embed's own
+  // code holds an "<img" template string).
+  const std::string page = html.substr(0, html.find("<p class=\"meta\">Generated by"));
+  EXPECT_EQ(page.find("<img"), std::string::npos);
+  EXPECT_NE(html.find(EscapeHtml(kAttack)), std::string::npos);  // shown as text
+  EXPECT_GE(summary.charts, 4);
+  // Every <script> that opens is closed by our own markup: one per chart spec,
+  // one per inlined library, and the page script.
+  size_t opens = 0, closes = 0;
+  for (size_t p = html.find("<script"); p != std::string::npos; p = html.find("<script", p + 1))
+    ++opens;
+  for (size_t p = html.find("</script"); p != std::string::npos; p = html.find("</script", p + 1))
+    ++closes;
+  EXPECT_EQ(opens, closes);
+  EXPECT_EQ(opens, static_cast<size_t>(summary.charts) + 3 + 1);
+}
+
+TEST_F(ReportTest, OpensTheDatabaseReadOnly) {
+  const std::string db = Make(PaperLike());
+  const std::string before = ReadFile(db);
+  absl::StatusOr<ReportData> data = LoadReportData(db, std::nullopt);
+  ASSERT_TRUE(data.ok()) << data.status();
+  EXPECT_EQ(ReadFile(db), before);
+  // A missing file is an error, and is not created.
+  EXPECT_FALSE(LoadReportData(Path("missing.db"), std::nullopt).ok());
+  EXPECT_FALSE(fs::exists(Path("missing.db")));
+  // An unknown sweep is NOT_FOUND.
+  EXPECT_TRUE(absl::IsNotFound(LoadReportData(db, std::string("nope")).status()));
+}
+
+TEST_F(ReportTest, RefusesADatabaseThatIsNotAStore) {
+  Sql(Path("other.db"), "CREATE TABLE runs(x INTEGER)");
+  const absl::StatusOr<ReportData> data = LoadReportData(Path("other.db"), std::nullopt);
+  EXPECT_TRUE(absl::IsFailedPrecondition(data.status())) << data.status();
+  std::ofstream(Path("text.db")) << "not a database at all, just some text padding it out\n";
+  EXPECT_FALSE(LoadReportData(Path("text.db"), std::nullopt).ok());
+}
+
+TEST_F(ReportTest, PendulumColumnsAreUsedWhenPresent) {
+  bench::SyntheticOptions o = PaperLike();
+  o.runs = 9;
+  o.trials = 400;
+  o.pendulum_runs = 8;
+  o.pendulum_trials = 60;
+  const std::string db = Make(o);
+  absl::StatusOr<ReportData> data = LoadReportData(db, std::nullopt);
+  ASSERT_TRUE(data.ok()) << data.status();
+  EXPECT_TRUE(data->has_t_up);
+  EXPECT_TRUE(data->has_a21);
+  EXPECT_FALSE(data->a21.empty());
+  EXPECT_FALSE(data->other_snapshots.empty());
+  // Trials to criterion from t_up: the first trial of 3 successes in a row.
+  for (size_t i = 0; i < data->runs.size(); ++i) {
+    if (data->runs[i].experiment != "pendulum") continue;
+    const std::string id = std::to_string(data->runs[i].run_id);
+    const double first_success = SqlDouble(
+        db, "SELECT coalesce(min(trial), -1) FROM trials WHERE t_up >= 10 AND run_id = " + id);
+    const double L = data->aggregates[i].trials_to_criterion;
+    if (first_success < 0) {
+      EXPECT_TRUE(std::isinf(L));
+    } else {
+      EXPECT_GE(L, first_success);  // the synthetic runs never fall back once learned
+      EXPECT_EQ(L, first_success);
+    }
+  }
+  const std::vector<GroupStats> stats = ComputeGroupStats(*data);
+  const std::vector<ClaimResult> claims = ComputeScorecard(*data, stats);
+  EXPECT_NE(Claim(claims, "swing-up within 100 trials")->verdict, Verdict::kNotRun);
+  EXPECT_NE(Claim(claims, "actor-critic is much slower")->verdict, Verdict::kNotRun);
+  ReportSummary with;
+  RenderReport(*data, &with);
+
+  // The same hunting data without pendulum runs draws fewer charts.
+  o.pendulum_runs = 0;
+  absl::StatusOr<ReportData> hunting_only = LoadReportData(Make(o, "h.db"), std::nullopt);
+  ASSERT_TRUE(hunting_only.ok());
+  ReportSummary without;
+  RenderReport(*hunting_only, &without);
+  EXPECT_GT(with.charts, without.charts);
+  EXPECT_GE(without.not_run, 6);  // Figures 4-8
+}
+
+TEST_F(ReportTest, SensitivityChartsForSweptParameters) {
+  bench::SyntheticOptions o = PaperLike();
+  o.param_values = 3;
+  o.runs = 27;
+  o.trials = 400;
+  absl::StatusOr<ReportData> data = LoadReportData(Make(o), std::nullopt);
+  ASSERT_TRUE(data.ok());
+  EXPECT_EQ(data->groups.size(), 9u);
+  const std::string html = RenderReport(*data);
+  EXPECT_NE(html.find("\"title\":\"eta_f (figure2, hunting)\""), std::string::npos);
+  EXPECT_NE(html.find("\"title\":\"eta (figure2, hunting)\""), std::string::npos);
+  // No default-configuration groups: Figure 2 says so instead of drawing.
+  EXPECT_NE(html.find("<b>not run</b>: no hunting runs of flat Q"), std::string::npos);
+}
+
+// ---- mmrl report ------------------------------------------------------------
+
+struct CliResult {
+  int code;
+  std::string out, err;
+};
+
+CliResult Report(const std::vector<std::string>& args) {
+  std::vector<std::string> full = {"report"};
+  full.insert(full.end(), args.begin(), args.end());
+  std::ostringstream out, err;
+  const int code = cli::Main(full, out, err);
+  return {code, out.str(), err.str()};
+}
+
+TEST_F(ReportTest, CommandExitCodes) {
+  const std::string db = Make(PaperLike());
+  const std::string out = Path("r.html");
+  EXPECT_EQ(Report({"--help"}).code, cli::kExitOk);
+  EXPECT_EQ(Report({"--db", db}).code, cli::kExitUsage);
+  EXPECT_EQ(Report({"--out", out}).code, cli::kExitUsage);
+  EXPECT_EQ(Report({"--db", db, "--out", out, "--frobnicate"}).code, cli::kExitUsage);
+  EXPECT_EQ(Report({"--db", db, "--out", out, "extra"}).code, cli::kExitUsage);
+  EXPECT_FALSE(fs::exists(out));
+  CliResult r = Report({"--db", Path("missing.db"), "--out", out});
+  EXPECT_EQ(r.code, cli::kExitFailure);
+  EXPECT_FALSE(fs::exists(Path("missing.db")));
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_EQ(Report({"--db", db, "--out", out, "--sweep", "nope"}).code, cli::kExitFailure);
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_EQ(Report({"--db", db, "--out", Path("no/such/dir/r.html")}).code, cli::kExitFailure);
+  r = Report({"--db", db, "--out", out, "--sweep", "figure2"});
+  EXPECT_EQ(r.code, cli::kExitOk) << r.err;
+  EXPECT_NE(r.out.find("30 runs"), std::string::npos) << r.out;
+  const std::string html = ReadFile(out);
+  EXPECT_EQ(html.rfind("<!DOCTYPE html>", 0), 0u);
+  EXPECT_NE(html.find("vega-embed"), std::string::npos);
+  EXPECT_FALSE(fs::exists(out + ".tmp"));
+  // Deterministic: the same database gives the same bytes.
+  ASSERT_EQ(Report({"--db", db, "--out", Path("r2.html"), "--sweep", "figure2"}).code, 0);
+  EXPECT_EQ(ReadFile(Path("r2.html")), html);
+}
+
+}  // namespace
+}  // namespace mmrl::dashboard
