@@ -142,21 +142,29 @@ std::vector<GroupStats> ComputeGroupStats(const ReportData& data) {
 
 std::vector<Comparison> ComputeComparisons(const ReportData& data,
                                            const std::vector<GroupStats>& stats) {
+  // The best configuration of each baseline agent per (sweep, experiment, trials).
+  std::map<std::tuple<std::string, std::string, int, std::string>, const GroupStats*> best;
+  for (const GroupStats& b : stats) {
+    const Group& bg = data.groups[b.group];
+    if (IsMmrlAgent(bg.agent) || b.finals.empty()) continue;
+    const bool lower = MetricOf(bg.experiment).lower_is_better;
+    const GroupStats*& slot = best[{bg.sweep, bg.experiment, bg.trials, bg.agent}];
+    if (slot == nullptr || (lower ? b.t.mean < slot->t.mean : b.t.mean > slot->t.mean)) slot = &b;
+  }
   std::vector<Comparison> out;
   for (const GroupStats& m : stats) {
     const Group& mg = data.groups[m.group];
     if (!IsMmrlAgent(mg.agent) || m.finals.empty()) continue;
     const bool lower = MetricOf(mg.experiment).lower_is_better;
-    for (const GroupStats& b : stats) {
-      const Group& bg = data.groups[b.group];
-      if (IsMmrlAgent(bg.agent) || b.finals.empty() || bg.sweep != mg.sweep ||
-          bg.experiment != mg.experiment || bg.trials != mg.trials) {
+    for (const auto& [key, b] : best) {
+      if (std::get<0>(key) != mg.sweep || std::get<1>(key) != mg.experiment ||
+          std::get<2>(key) != mg.trials) {
         continue;
       }
       Comparison c;
       c.mmrl_group = m.group;
-      c.baseline_group = b.group;
-      c.test = MannWhitneyU(m.finals, b.finals);
+      c.baseline_group = b->group;
+      c.test = MannWhitneyU(m.finals, b->finals);
       c.p_mmrl_better = lower ? 1.0 - c.test.a : c.test.a;
       out.push_back(c);
     }
@@ -175,7 +183,10 @@ Figure2Groups PickFigure2Groups(const ReportData& data) {
   };
   for (size_t g = 0; g < data.groups.size(); ++g) {
     const Group& group = data.groups[g];
-    if (group.experiment != "hunting" || !group.params.empty()) continue;
+    const bool is_default = std::any_of(
+        group.aliases.begin(), group.aliases.end(),
+        [](const std::vector<std::pair<std::string, std::string>>& p) { return p.empty(); });
+    if (group.experiment != "hunting" || !is_default) continue;
     int* slot = group.agent == "flat-q" ? &f.flat_q
                 : group.agent == "cql"  ? &f.cql
                 : group.agent == "mmrl" ? &f.mmrl

@@ -54,8 +54,9 @@ struct Comparison {
   MannWhitney test;          // x = MMRL finals, y = baseline finals
   double p_mmrl_better = 0;  // P(an MMRL run beats a baseline run), ties 1/2
 };
-// MMRL groups against every baseline group of the same sweep, experiment and
-// trial count.
+// Every MMRL group against the best configuration (best mean final
+// performance) of each baseline agent in the same sweep, experiment and trial
+// count: the comparison a sceptic would ask for.
 std::vector<Comparison> ComputeComparisons(const ReportData& data,
                                            const std::vector<GroupStats>& stats);
 

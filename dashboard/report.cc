@@ -540,8 +540,9 @@ void RenderRobustness(const ReportData& data, const std::vector<GroupStats>& sta
 
   page->Add(
       "<h3>MMRL against each baseline (Mann-Whitney U, two-sided)</h3>\n<p>Within each sweep and "
-      "experiment, the final performance of every MMRL configuration against every baseline "
-      "configuration with the same number of trials. U counts the (MMRL, baseline) pairs in "
+      "experiment, the final performance of every MMRL configuration against the best "
+      "configuration (best mean) of each baseline agent with the same number of trials. U counts "
+      "the (MMRL, baseline) pairs in "
       "which the MMRL run has the larger value (ties 1/2); p is exact when there are no ties and "
       "at most 60 runs, otherwise normal with tie and continuity corrections. Effect size: "
       "P(MMRL better) = probability that a random MMRL run beats a random baseline run (ties 1/2), "
@@ -642,16 +643,18 @@ void RenderSensitivity(const ReportData& data, const std::vector<GroupStats>& st
       panels;
   for (const GroupStats& s : stats) {
     const Group& g = data.groups[s.group];
-    for (const auto& [key, value] : g.params) {
-      std::string others;
-      for (const auto& [k2, v2] : g.params) {
-        if (k2 != key) absl::StrAppend(&others, " ", k2, "=", v2);
+    for (const auto& params : g.aliases) {
+      for (const auto& [key, value] : params) {
+        std::string others;
+        for (const auto& [k2, v2] : params) {
+          if (k2 != key) absl::StrAppend(&others, " ", k2, "=", v2);
+        }
+        Point p;
+        p.label = value;
+        p.numeric = ParseDouble(value, &p.x);
+        p.s = &s;
+        panels[{g.sweep, g.experiment, key}][absl::StrCat(AgentName(g.agent), others)].push_back(p);
       }
-      Point p;
-      p.label = value;
-      p.numeric = ParseDouble(value, &p.x);
-      p.s = &s;
-      panels[{g.sweep, g.experiment, key}][absl::StrCat(AgentName(g.agent), others)].push_back(p);
     }
   }
   int drawn = 0;
@@ -764,6 +767,11 @@ std::string RenderReport(const ReportData& data, ReportSummary* summary) {
                                             " runs not finished (pending, running, failed or "
                                             "cancelled) are left out")
                              : "",
+      data.duplicate_runs > 0
+          ? absl::StrCat("; ", data.duplicate_runs,
+                         " runs left out as exact repeats (same configuration and seed as a run "
+                         "already counted, keyed under another parameter name)")
+          : "",
       ".</p>\n"));
   RenderScorecard(claims, &page, sum);
   RenderFigure2(data, stats, &page);

@@ -92,6 +92,7 @@ absl::Status LoadRuns(Db& db, ReportData* data) {
     MMRL_RETURN_IF_ERROR(stmt.BindNull(1));
   }
   std::map<std::tuple<std::string, std::string, std::string, std::string>, int> group_of;
+  std::vector<std::set<int64_t>> seeds_of;  // per group
   for (;;) {
     MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
     if (!row) break;
@@ -114,12 +115,25 @@ absl::Status LoadRuns(Db& db, ReportData* data) {
       g.agent = r.agent;
       g.params = r.params;
       g.trials = r.trials;
-      g.label = LabelOf(r.params, r.trials);
       data->groups.push_back(std::move(g));
+      seeds_of.emplace_back();
+    }
+    Group& g = data->groups[it->second];
+    if (std::find(g.aliases.begin(), g.aliases.end(), r.params) == g.aliases.end()) {
+      g.aliases.push_back(r.params);
+    }
+    if (!seeds_of[it->second].insert(r.seed).second) {
+      ++data->duplicate_runs;
+      continue;
     }
     r.group = it->second;
-    data->groups[r.group].runs.push_back(static_cast<int>(data->runs.size()));
+    g.runs.push_back(static_cast<int>(data->runs.size()));
     data->runs.push_back(std::move(r));
+  }
+  for (Group& g : data->groups) {
+    for (size_t a = 0; a < g.aliases.size(); ++a) {
+      absl::StrAppend(&g.label, a ? " = " : "", LabelOf(g.aliases[a], g.trials));
+    }
   }
   // Two groups of one agent in one sweep with the same label (standalone runs
   // with different --set): make the labels distinct.

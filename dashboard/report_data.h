@@ -62,7 +62,11 @@ struct RunAggregate {
 struct Group {
   std::string sweep, experiment, agent;
   std::string label;  // "eta_f=0.1 trials=5000", "default trials=5000"
-  std::vector<std::pair<std::string, std::string>> params;
+  std::vector<std::pair<std::string, std::string>> params;  // of the first run key
+  // Every distinct parameter set under which this configuration was keyed (a
+  // sweep that varies one parameter at a time keys the default configuration
+  // once per axis, e.g. eta=0.1 and sigma=1).
+  std::vector<std::vector<std::pair<std::string, std::string>>> aliases;
   int trials = 0;
   std::vector<int> runs;  // indices into ReportData::runs, by seed order
 };
@@ -82,6 +86,10 @@ struct ReportData {
   std::vector<RunAggregate> aggregates;  // parallel to runs
   std::vector<Group> groups;
   int64_t runs_not_done = 0;  // pending, running, failed or cancelled: left out
+  // Runs left out because their group already holds a run with the same seed:
+  // a run is a pure function of (configuration, seed), so such a run is an
+  // exact copy and counting it again would be pseudo-replication.
+  int64_t duplicate_runs = 0;
   bool has_t_up = false, has_a21 = false;
 
   // Figure 3: the MMRL run with the latest 'value'/'prediction' snapshot.

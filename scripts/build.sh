@@ -5,5 +5,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 dir=$1
 shift
+scripts/npm.sh  # the report's chart libraries, embedded at build time
 cmake -S . -B "$dir" -G Ninja "$@" >/dev/null
 cmake --build "$dir" -j "$(nproc)"

@@ -2,6 +2,9 @@
 # Installs the Debian bookworm packages mmrl-farm needs, and only those that
 # are missing: `apt-get` runs only when something is not installed, so a
 # second call does nothing. Run as root (or with sudo available).
+# Extra package names on the command line are installed too (scripts/test.sh
+# passes `chromium` for the report's browser test). Node and npm come from
+# Debian only when no `npm` is on the PATH.
 set -euo pipefail
 
 packages=(
@@ -11,7 +14,11 @@ packages=(
   libsqlite3-dev sqlite3
   libgtest-dev libbenchmark-dev
   clang-format
+  "$@"
 )
+if ! command -v npm >/dev/null 2>&1; then
+  packages+=(nodejs npm)
+fi
 
 missing=()
 for p in "${packages[@]}"; do

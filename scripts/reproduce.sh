@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# The main job: installs what is missing, builds Release, and reproduces the
-# paper's discrete experiments (Figures 2 and 3) into results/paper.db.
+# The main job: installs what is missing, builds Release, reproduces the
+# paper's discrete experiments (Figures 2 and 3) into results/paper.db, runs
+# the robustness sweep over the assumptions the paper leaves open, and writes
+# the report, results/report.html (one self-contained file; open it in a browser).
 # Re-running resumes: runs already in the database are not run again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -11,9 +13,11 @@ scripts/build.sh build -DCMAKE_BUILD_TYPE=Release -DMMRL_BUILD_TESTS=OFF -DMMRL_
 
 mkdir -p results
 db=results/paper.db
-for sweep in figure2 figure3; do
+for sweep in figure2 figure3 robustness; do
   echo "== sweep $sweep =="
   build/bin/mmrl run-sweep "sweeps/$sweep.json" --db "$db"
 done
 build/bin/mmrl optimum
-echo "== done: results in $db (query it with sqlite3; schema in README.md) =="
+echo "== report =="
+build/bin/mmrl report --db "$db" --out results/report.html
+echo "== done: results in $db (query it with sqlite3; schema in README.md), report in results/report.html =="

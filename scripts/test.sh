@@ -3,11 +3,18 @@
 # failure. `.ci/run` calls exactly this script.
 #   1. Release build with warnings as errors: unit tests, then the experiment
 #      tests (paper reproduction bands), then a formatting check.
-#   2. AddressSanitizer + UBSan build: the unit tests again.
+#   2. The report (dashboard/): generated from a small fixture sweep whose name
+#      is hostile markup and from a synthetic store with pendulum columns, each
+#      loaded in headless Debian Chromium (tests/dashboard/browser_test.mjs:
+#      every chart drawn, no console error, nothing injected); screenshots in
+#      build/report-test/. Then the size test: 1000 runs x 5000 trials must give
+#      a report in < 5 s and < 10 MB (bench/report_bench.cc).
+#   3. AddressSanitizer + UBSan build: the unit tests again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-scripts/deps.sh
+scripts/deps.sh chromium  # chromium: the report's browser test
+scripts/npm.sh
 
 echo "== Release build (-Werror) =="
 scripts/build.sh build -DCMAKE_BUILD_TYPE=Release -DMMRL_WERROR=ON
@@ -15,6 +22,24 @@ echo "== unit tests =="
 ctest --test-dir build -L unit --output-on-failure -j "$(nproc)"
 echo "== experiment tests =="
 ctest --test-dir build -L experiment --output-on-failure
+
+echo "== report: browser test =="
+rdir=build/report-test
+rm -rf "$rdir"
+mkdir -p "$rdir"
+build/bin/mmrl run-sweep tests/dashboard/fixture_sweep.json --db "$rdir/fixture.db" --threads 2 --quiet
+# Sweep names from run-sweep are restricted; other writers of the store are not.
+hostile='</script><img src=x onerror=alert(1)>'
+sqlite3 "$rdir/fixture.db" "UPDATE sweeps SET name = '$hostile';
+  UPDATE runs SET run_key = run_key || '/<script>alert(2)</script>' WHERE agent = 'mmrl';"
+build/bin/mmrl report --db "$rdir/fixture.db" --out "$rdir/fixture.html"
+node tests/dashboard/browser_test.mjs "$rdir/fixture.html" "$rdir/fixture.png" --min-charts 5 \
+  --expect-text "$hostile"
+build/bin/report_bench --runs 30 --trials 1000 --values 3 --pendulum 12 --keep --dir "$rdir/synthetic"
+node tests/dashboard/browser_test.mjs "$rdir/synthetic/bench_report.html" "$rdir/synthetic.png" \
+  --min-charts 10
+echo "== report: 1000 runs x 5000 trials in < 5 s and < 10 MB =="
+build/bin/report_bench --runs 1000 --trials 5000 --dir "$rdir/bench" --max-seconds 5 --max-mb 10
 
 echo "== formatting =="
 git ls-files '*.cc' '*.h' | xargs clang-format --dry-run --Werror

@@ -10,7 +10,8 @@
 // Saves a full-page screenshot.
 //
 //   node tests/dashboard/browser_test.mjs REPORT.html SCREENSHOT.png
-//        [--min-charts N] [--expect-text TEXT]
+//        [--min-charts N] [--expect-text TEXT] [--sections DIR]
+// --sections DIR also saves one screenshot per <section> (DIR/ID.png).
 import { chromium } from 'playwright-core';
 import fs from 'node:fs';
 import os from 'node:os';
@@ -29,6 +30,7 @@ const opt = (name) => {
 };
 const minCharts = Number(opt('--min-charts') ?? 1);
 const expectText = opt('--expect-text');
+const sectionsDir = opt('--sections');
 const executablePath = process.env.CHROMIUM ?? '/usr/bin/chromium';
 
 const failures = [];
@@ -94,6 +96,12 @@ try {
     if (!sections.includes(id)) failures.push(`section ${id} is missing`);
   }
   await page.screenshot({ path: screenshot, fullPage: true });
+  if (sectionsDir !== undefined) {
+    fs.mkdirSync(sectionsDir, { recursive: true });
+    for (const id of sections) {
+      await page.locator(`section#${id}`).screenshot({ path: path.join(sectionsDir, `${id}.png`) });
+    }
+  }
   console.log(`browser: ${charts.length} charts rendered (${charts.map((c) => c.marks).join(' ')} marks), ` +
               `screenshot ${screenshot}`);
 } finally {
