@@ -9,6 +9,7 @@ packages=(
   libeigen3-dev libtbb-dev libabsl-dev
   libprotobuf-dev protobuf-compiler
   libsqlite3-dev sqlite3
+  libgrpc++-dev protobuf-compiler-grpc
   libgtest-dev libbenchmark-dev
   clang-format
 )

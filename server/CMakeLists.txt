@@ -1,7 +1,29 @@
-# server/: what the coordinator owns. For now the SQLite results store.
+# server/: what the coordinator owns: the SQLite results store, and the farm
+# (scheduler, single store writer, gRPC services, the coordinator binary).
 add_library(mmrl_store STATIC
   store/results_store.cc
   store/sqlite.cc)
 target_link_libraries(mmrl_store
   PUBLIC mmrl_core absl::status absl::statusor
   PRIVATE SQLite::SQLite3 mmrl_flags)
+
+# What workers and coordinator share: the metrics codec and the token check.
+add_library(mmrl_farm_common STATIC
+  farm/auth.cc
+  farm/channel.cc
+  farm/codec.cc)
+target_link_libraries(mmrl_farm_common
+  PUBLIC mmrl_core mmrl_farm_proto absl::status absl::statusor absl::strings
+  PRIVATE mmrl_flags)
+
+add_library(mmrl_coordinator STATIC
+  farm/coordinator.cc
+  farm/scheduler.cc
+  farm/store_writer.cc)
+target_link_libraries(mmrl_coordinator
+  PUBLIC mmrl_farm_common mmrl_store mmrl_proto mmrl_runner
+  PRIVATE mmrl_flags)
+
+# Flag parsing is the CLI's (client/args.h).
+add_executable(mmrl-coordinator farm/coordinator_main.cc)
+target_link_libraries(mmrl-coordinator PRIVATE mmrl_coordinator mmrl_cli mmrl_flags)

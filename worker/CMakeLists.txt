@@ -1,6 +1,15 @@
-# worker/: executes runs in parallel on TBB. Today the in-process executor;
-# the gRPC worker binary builds on it.
+# worker/: executes runs in parallel on TBB: the in-process executor
+# (ExecuteBatch, used by `mmrl run-sweep`) and the farm worker
+# (RunFarmWorker, used by mmrl-worker and `mmrl local`).
 add_library(mmrl_worker STATIC executor.cc)
 target_link_libraries(mmrl_worker
   PUBLIC mmrl_runner mmrl_proto mmrl_store absl::status absl::statusor
   PRIVATE TBB::tbb mmrl_flags)
+
+add_library(mmrl_farm_worker STATIC farm_worker.cc)
+target_link_libraries(mmrl_farm_worker
+  PUBLIC mmrl_farm_common mmrl_runner absl::status
+  PRIVATE TBB::tbb mmrl_flags)
+
+add_executable(mmrl-worker worker_main.cc)
+target_link_libraries(mmrl-worker PRIVATE mmrl_farm_worker mmrl_cli mmrl_flags)

@@ -86,6 +86,12 @@ CREATE TABLE snapshots(
 ) WITHOUT ROWID;
 )sql";
 
+// v2, the farm: per-run fencing epoch and count of expired leases.
+constexpr std::string_view kSchemaV2 = R"sql(
+ALTER TABLE runs ADD COLUMN lease_epoch INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE runs ADD COLUMN attempts INTEGER NOT NULL DEFAULT 0;
+)sql";
+
 struct Migration {
   int to_version;
   std::string_view sql;
@@ -93,6 +99,7 @@ struct Migration {
 
 constexpr Migration kMigrations[] = {
     {1, kSchemaV1},
+    {2, kSchemaV2},
 };
 
 constexpr bool MigrationsAreComplete() {
@@ -277,6 +284,11 @@ struct ResultsStore::Impl {
   Stmt insert_snapshot;        // ?1 run_id, ?2 trial, ?3 module, ?4 kind, ?5 data
   Stmt list_runs;              // ?1 sweep_id
   Stmt list_runs_with_status;  // ?1 sweep_id, ?2 status
+  Stmt list_sweeps;
+  Stmt record_lease;     // ?1 run_id, ?2 epoch
+  Stmt requeue_run;      // ?1 run_id, ?2 attempts
+  Stmt requeue_running;
+  Stmt cancel_runs;      // ?1 sweep_id
 
   std::string json;  // scratch buffer for snapshot data
 
@@ -289,7 +301,8 @@ struct ResultsStore::Impl {
 
 absl::Status ResultsStore::Impl::PrepareStatements() {
   static constexpr char kRunColumns[] =
-      "run_id, sweep_id, run_key, experiment, agent, seed, trials, config, status, error";
+      "run_id, sweep_id, run_key, experiment, agent, seed, trials, config, status, error, "
+      "lease_epoch, attempts";
   const struct {
     Stmt* stmt;
     std::string sql;
@@ -324,6 +337,18 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
       {&list_runs_with_status, absl::StrCat("SELECT ", kRunColumns,
                                             " FROM runs WHERE sweep_id = ?1 AND status = ?2 "
                                             "ORDER BY run_id")},
+      {&list_sweeps, "SELECT sweep_id, name, spec FROM sweeps ORDER BY sweep_id"},
+      {&record_lease,
+       "UPDATE runs SET status = 'running', lease_epoch = ?2 "
+       "WHERE run_id = ?1 AND status IN ('pending', 'running')"},
+      {&requeue_run,
+       "UPDATE runs SET status = 'pending', attempts = ?2 "
+       "WHERE run_id = ?1 AND status IN ('pending', 'running')"},
+      {&requeue_running, "UPDATE runs SET status = 'pending' WHERE status = 'running'"},
+      {&cancel_runs,
+       "UPDATE runs SET status = 'cancelled', "
+       "finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') "
+       "WHERE sweep_id = ?1 AND status IN ('pending', 'running')"},
   };
   for (const auto& s : statements) {
     MMRL_ASSIGN_OR_RETURN(*s.stmt, db.Prepare(s.sql));
@@ -487,6 +512,8 @@ absl::StatusOr<std::vector<RunRow>> ResultsStore::ListRuns(int64_t sweep_id,
     r.plan.config_json = query.ColumnText(7);
     r.status = query.ColumnText(8);
     r.error = query.ColumnText(9);
+    r.lease_epoch = query.ColumnInt64(10);
+    r.attempts = static_cast<int>(query.ColumnInt64(11));
   }
   MMRL_RETURN_IF_ERROR(txn.Commit());
   return rows;
@@ -560,6 +587,71 @@ absl::Status ResultsStore::FailRun(int64_t run_id, const std::string& error) {
   MMRL_RETURN_IF_ERROR(s.mark_failed.Bind(1, run_id));
   MMRL_RETURN_IF_ERROR(s.mark_failed.Bind(2, std::string_view(error)));
   MMRL_RETURN_IF_ERROR(s.mark_failed.Run());
+  return txn.Commit();
+}
+
+absl::StatusOr<std::vector<SweepRow>> ResultsStore::ListSweeps() {
+  Impl& s = *impl_;
+  ScopedReset reset(&s.list_sweeps);
+  std::vector<SweepRow> rows;
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, s.list_sweeps.Step());
+    if (!row) break;
+    rows.push_back({s.list_sweeps.ColumnInt64(0), s.list_sweeps.ColumnText(1),
+                    s.list_sweeps.ColumnText(2)});
+  }
+  return rows;
+}
+
+absl::Status ResultsStore::RecordLeases(std::span<const LeaseRecord> leases) {
+  if (leases.empty()) return absl::OkStatus();
+  Impl& s = *impl_;
+  Transaction txn(&s.db);
+  MMRL_RETURN_IF_ERROR(txn.Begin());
+  for (const LeaseRecord& lease : leases) {
+    MMRL_RETURN_IF_ERROR(s.record_lease.Bind(1, lease.run_id));
+    MMRL_RETURN_IF_ERROR(s.record_lease.Bind(2, lease.epoch));
+    MMRL_RETURN_IF_ERROR(s.record_lease.Run());
+    if (s.db.Changes() != 1) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("run ", lease.run_id, " is not pending or running; cannot lease it"));
+    }
+  }
+  return txn.Commit();
+}
+
+absl::Status ResultsStore::RequeueRun(int64_t run_id, int attempts) {
+  Impl& s = *impl_;
+  MMRL_RETURN_IF_ERROR(s.requeue_run.Bind(1, run_id));
+  MMRL_RETURN_IF_ERROR(s.requeue_run.Bind(2, attempts));
+  return s.requeue_run.Run();
+}
+
+absl::StatusOr<int64_t> ResultsStore::RequeueInterrupted() {
+  Impl& s = *impl_;
+  MMRL_RETURN_IF_ERROR(s.requeue_running.Run());
+  return s.db.Changes();
+}
+
+absl::StatusOr<int64_t> ResultsStore::CancelRuns(int64_t sweep_id) {
+  Impl& s = *impl_;
+  MMRL_RETURN_IF_ERROR(s.cancel_runs.Bind(1, sweep_id));
+  MMRL_RETURN_IF_ERROR(s.cancel_runs.Run());
+  return s.db.Changes();
+}
+
+absl::Status ResultsStore::RunBatch(std::span<const Op> ops, std::vector<absl::Status>* results) {
+  results->clear();
+  Impl& s = *impl_;
+  Transaction txn(&s.db);
+  MMRL_RETURN_IF_ERROR(txn.Begin());
+  for (const Op& op : ops) {
+    Transaction savepoint(&s.db);
+    absl::Status status = savepoint.Begin();
+    if (status.ok()) status = op(*this);
+    if (status.ok()) status = savepoint.Commit();
+    results->push_back(status);  // on failure `savepoint` rolls back to its start
+  }
   return txn.Commit();
 }
 

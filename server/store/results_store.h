@@ -11,7 +11,7 @@
 // trials, module rows and snapshots, and its status becoming 'done') commit
 // together or not at all, so a crash never leaves a half-written run.
 //
-// Schema (version 1, in PRAGMA user_version; documented in README.md):
+// Schema (version 2, in PRAGMA user_version; documented in README.md):
 //   sweeps(sweep_id INTEGER PRIMARY KEY, name TEXT UNIQUE NOT NULL,
 //          spec TEXT NOT NULL /* the sweep, JSON */, created_at TEXT NOT NULL)
 //   runs(run_id INTEGER PRIMARY KEY, sweep_id INTEGER NULL REFERENCES sweeps,
@@ -20,6 +20,8 @@
 //        config TEXT NOT NULL /* resolved RunSpec, JSON */,
 //        status TEXT NOT NULL /* pending|running|done|failed|cancelled */,
 //        error TEXT, created_at TEXT NOT NULL, finished_at TEXT,
+//        lease_epoch INTEGER NOT NULL DEFAULT 0 /* v2: farm fencing epoch */,
+//        attempts INTEGER NOT NULL DEFAULT 0 /* v2: leases that expired */,
 //        UNIQUE(sweep_id, run_key))
 //   trials(run_id, trial /* 1-based */, steps INTEGER, reward REAL,
 //          terminated INTEGER /* 0|1 */, condition INTEGER,
@@ -32,6 +34,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <functional>
 #include <optional>
 #include <span>
 #include <string>
@@ -43,7 +46,7 @@
 
 namespace mmrl::store {
 
-inline constexpr int kSchemaVersion = 1;
+inline constexpr int kSchemaVersion = 2;
 
 // A run as planned, before it has results.
 struct PlannedRun {
@@ -62,6 +65,21 @@ struct RunRow {
   PlannedRun plan;
   std::string status;  // pending|running|done|failed|cancelled
   std::string error;   // set when status is failed
+  int64_t lease_epoch = 0;  // the farm's fencing epoch of the latest lease (0: never leased)
+  int attempts = 0;         // leases of this run that expired
+};
+
+// A sweep as stored.
+struct SweepRow {
+  int64_t sweep_id = 0;
+  std::string name;
+  std::string spec_json;
+};
+
+// The farm leased run `run_id` under fencing epoch `epoch`.
+struct LeaseRecord {
+  int64_t run_id = 0;
+  int64_t epoch = 0;
 };
 
 // What a finished run produced.
@@ -103,6 +121,34 @@ class ResultsStore {
 
   // Marks a run 'failed' with a reason.
   absl::Status FailRun(int64_t run_id, const std::string& error);
+
+  // ---- For the farm's coordinator (the one writer) ----
+
+  // Every sweep, in sweep_id order.
+  absl::StatusOr<std::vector<SweepRow>> ListSweeps();
+
+  // Marks leased runs 'running' with their new epoch, in one transaction. A
+  // run that is not pending or running is refused (FAILED_PRECONDITION) and
+  // nothing is written.
+  absl::Status RecordLeases(std::span<const LeaseRecord> leases);
+
+  // Puts a run whose lease expired back to 'pending' with its attempt count.
+  // A run that is done, failed or cancelled is left alone.
+  absl::Status RequeueRun(int64_t run_id, int attempts);
+
+  // At coordinator start: every 'running' run (its lease died with the last
+  // coordinator) goes back to 'pending'. Returns how many.
+  absl::StatusOr<int64_t> RequeueInterrupted();
+
+  // Marks the pending and running runs of a sweep 'cancelled'; returns how many.
+  absl::StatusOr<int64_t> CancelRuns(int64_t sweep_id);
+
+  // Runs several writes in one transaction, each in a savepoint of its own:
+  // (*results)[i] is ops[i]'s status, and a failed op leaves no trace while
+  // the others still commit. Returns the commit's status; when it fails,
+  // nothing of the batch is written (whatever *results says).
+  using Op = std::function<absl::Status(ResultsStore&)>;
+  absl::Status RunBatch(std::span<const Op> ops, std::vector<absl::Status>* results);
 
  private:
   struct Impl;

@@ -258,20 +258,24 @@ Transaction::~Transaction() {
   if (active_ && !db_->InAutocommit()) {
     // Nothing useful can be done with a failed ROLLBACK in a destructor; the
     // connection reports it on its next use.
-    (void)db_->Exec("ROLLBACK");
+    (void)db_->Exec(nested_ ? "ROLLBACK TO mmrl_nested; RELEASE mmrl_nested" : "ROLLBACK");
   }
 }
 
 absl::Status Transaction::Begin(Mode mode) {
   if (active_) return absl::FailedPreconditionError("transaction already begun");
-  absl::Status status = db_->Exec(mode == Mode::kImmediate ? "BEGIN IMMEDIATE" : "BEGIN");
+  // Inside an open transaction (a writer's batch), nest as a savepoint.
+  nested_ = !db_->InAutocommit();
+  absl::Status status = db_->Exec(nested_                      ? "SAVEPOINT mmrl_nested"
+                                  : mode == Mode::kImmediate ? "BEGIN IMMEDIATE"
+                                                             : "BEGIN");
   if (status.ok()) active_ = true;
   return status;
 }
 
 absl::Status Transaction::Commit() {
   if (!active_) return absl::FailedPreconditionError("commit without an active transaction");
-  absl::Status status = db_->Exec("COMMIT");
+  absl::Status status = db_->Exec(nested_ ? "RELEASE mmrl_nested" : "COMMIT");
   // On failure (e.g. SQLITE_BUSY) the transaction stays open: the destructor
   // rolls it back.
   if (status.ok()) active_ = false;

@@ -6,7 +6,9 @@
 //   ScopedReset  resets a Stmt when it leaves scope, so an early return never
 //                leaves a statement half-stepped (holding a read snapshot).
 //   Transaction  BEGIN IMMEDIATE in Begin(), COMMIT in Commit(), ROLLBACK in
-//                the destructor if it was begun and not committed.
+//                the destructor if it was begun and not committed. Begun while
+//                the connection is already in a transaction, it is a savepoint
+//                (SAVEPOINT / RELEASE / ROLLBACK TO) inside that transaction.
 //
 // Every SQLite return code other than OK/ROW/DONE becomes an absl::Status that
 // carries SQLite's own message (sqlite3_errmsg), the result code and the
@@ -161,6 +163,7 @@ class Transaction {
  private:
   Db* db_;
   bool active_ = false;
+  bool nested_ = false;  // a savepoint inside an enclosing transaction
 };
 
 }  // namespace mmrl::store

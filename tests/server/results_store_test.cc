@@ -22,6 +22,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
 #include "gtest/gtest.h"
 
 namespace mmrl::store {
@@ -164,10 +165,10 @@ class ResultsStoreTest : public ::testing::Test {
   std::string path_;
 };
 
-TEST_F(ResultsStoreTest, OpenCreatesSchemaVersion1) {
+TEST_F(ResultsStoreTest, OpenCreatesCurrentSchema) {
   ASSERT_NE(OpenStore(), nullptr);
   RawDb raw(path_);
-  EXPECT_EQ(raw.Int("PRAGMA user_version"), 1);
+  EXPECT_EQ(raw.Int("PRAGMA user_version"), kSchemaVersion);
   std::set<std::string> tables;
   raw.ForEachRow("SELECT name FROM sqlite_schema WHERE type = 'table'",
                  [&](sqlite3_stmt* s) { tables.insert(RawDb::ColumnText(s, 0)); });
@@ -192,7 +193,7 @@ TEST_F(ResultsStoreTest, OpenCreatesSchemaVersion1) {
 
   // Reopening an up-to-date database changes nothing.
   ASSERT_NE(OpenStore(), nullptr);
-  EXPECT_EQ(raw.Int("PRAGMA user_version"), 1);
+  EXPECT_EQ(raw.Int("PRAGMA user_version"), kSchemaVersion);
   EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'table'"), 5);
 }
 
@@ -579,7 +580,8 @@ TEST_F(ResultsStoreTest, RefusesNewerSchemaVersion) {
   EXPECT_EQ(store.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_TRUE(absl::StrContains(store.status().message(), path_)) << store.status().message();
   EXPECT_TRUE(absl::StrContains(store.status().message(),
-                                "schema version 99, newer than this mmrl-farm (1)"))
+                                absl::StrCat("schema version 99, newer than this mmrl-farm (",
+                                             kSchemaVersion, ")")))
       << store.status().message();
   RawDb raw(path_);
   EXPECT_EQ(raw.Int("PRAGMA user_version"), 99);
@@ -620,7 +622,7 @@ TEST_F(ResultsStoreTest, TwoStoresShareOneDatabase) {
   ASSERT_TRUE(coordinator->CommitRuns(results).ok());
   RawDb raw(path_);
   EXPECT_EQ(raw.Int("SELECT count(*) FROM runs WHERE status = 'done'"), 2);
-  EXPECT_EQ(raw.Int("PRAGMA user_version"), 1);
+  EXPECT_EQ(raw.Int("PRAGMA user_version"), kSchemaVersion);
 }
 
 TEST_F(ResultsStoreTest, InMemoryDatabaseWorks) {
@@ -673,6 +675,92 @@ TEST_F(ResultsStoreTest, WriterIsNotBlockedByOpenReader) {
   EXPECT_EQ(reader.Text(status_of_a), "pending");  // its snapshot is unchanged
   ASSERT_EQ(reader.Exec("COMMIT"), SQLITE_OK);
   EXPECT_EQ(reader.Text(status_of_a), "done");
+}
+
+}  // namespace
+}  // namespace mmrl::store
+
+// ---- Schema v2 and the farm's writes ----------------------------------------
+
+namespace mmrl::store {
+namespace {
+
+TEST_F(ResultsStoreTest, MigratesVersion1DatabaseKeepingItsRows) {
+  {
+    std::unique_ptr<ResultsStore> store = OpenStore();
+    ASSERT_NE(store, nullptr);
+    MakeSweep(*store);
+  }
+  {
+    // Turn it back into a version-1 file: the v2 columns gone.
+    RawDb raw(path_);
+    ASSERT_EQ(raw.Exec("ALTER TABLE runs DROP COLUMN lease_epoch; ALTER TABLE runs DROP COLUMN "
+                       "attempts; PRAGMA user_version = 1"),
+              SQLITE_OK);
+  }
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  RawDb raw(path_);
+  EXPECT_EQ(raw.Int("PRAGMA user_version"), 2);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM runs WHERE lease_epoch = 0 AND attempts = 0"), 3);
+}
+
+TEST_F(ResultsStoreTest, LeaseRequeueAndCancelUpdateRuns) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  const int64_t sweep = MakeSweep(*store);
+  RawDb raw(path_);
+  const int64_t a = RunId(raw, "a"), b = RunId(raw, "b");
+  const std::vector<LeaseRecord> leases = {{a, 7}, {b, 3}};
+  ASSERT_TRUE(store->RecordLeases(leases).ok());
+  EXPECT_EQ(raw.Int("SELECT lease_epoch FROM runs WHERE run_key = 'a' AND status = 'running'"), 7);
+  ASSERT_TRUE(store->RequeueRun(a, 1).ok());
+  EXPECT_EQ(raw.Text("SELECT status || attempts FROM runs WHERE run_key = 'a'"), "pending1");
+  absl::StatusOr<int64_t> requeued = store->RequeueInterrupted();
+  ASSERT_TRUE(requeued.ok());
+  EXPECT_EQ(*requeued, 1);  // b
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM runs WHERE status = 'pending'"), 3);
+  const std::vector<RunResult> done = {Result(a, 2, 1)};
+  ASSERT_TRUE(store->CommitRuns(done).ok());
+  // A done run cannot be leased; nothing of the batch is written.
+  const std::vector<LeaseRecord> bad = {{b, 9}, {a, 9}};
+  EXPECT_TRUE(absl::IsFailedPrecondition(store->RecordLeases(bad)));
+  EXPECT_EQ(raw.Int("SELECT lease_epoch FROM runs WHERE run_key = 'b'"), 3);
+  absl::StatusOr<int64_t> cancelled = store->CancelRuns(sweep);
+  ASSERT_TRUE(cancelled.ok());
+  EXPECT_EQ(*cancelled, 2);
+  EXPECT_EQ(raw.Text("SELECT status FROM runs WHERE run_key = 'a'"), "done");
+  absl::StatusOr<std::vector<SweepRow>> sweeps = store->ListSweeps();
+  ASSERT_TRUE(sweeps.ok());
+  ASSERT_EQ(sweeps->size(), 1u);
+  EXPECT_EQ((*sweeps)[0].name, "s");
+  absl::StatusOr<std::vector<RunRow>> rows = store->ListRuns(sweep);
+  ASSERT_TRUE(rows.ok());
+  EXPECT_EQ((*rows)[1].lease_epoch, 3);
+  EXPECT_EQ((*rows)[0].attempts, 1);
+}
+
+TEST_F(ResultsStoreTest, RunBatchIsolatesFailedOps) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  MakeSweep(*store);
+  RawDb raw(path_);
+  const int64_t a = RunId(raw, "a"), b = RunId(raw, "b");
+  const std::vector<RunResult> ra = {Result(a, 2, 1)};
+  const std::vector<RunResult> rb_wrong = {Result(b, 5, 1)};  // b requested 2 trials
+  const std::vector<ResultsStore::Op> ops = {
+      [&](ResultsStore& s) { return s.CommitRuns(ra); },
+      [&](ResultsStore& s) { return s.CommitRuns(rb_wrong); },
+      [&](ResultsStore& s) { return s.CommitRuns(ra); },  // already done in this batch
+  };
+  std::vector<absl::Status> results;
+  ASSERT_TRUE(store->RunBatch(ops, &results).ok());
+  ASSERT_EQ(results.size(), 3u);
+  EXPECT_TRUE(results[0].ok()) << results[0];
+  EXPECT_TRUE(absl::IsInvalidArgument(results[1])) << results[1];
+  EXPECT_TRUE(absl::IsFailedPrecondition(results[2])) << results[2];
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM trials"), 2);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM runs WHERE status = 'done'"), 1);
 }
 
 }  // namespace

@@ -1,0 +1,37 @@
+#include "server/farm/channel.h"
+
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/security/credentials.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "absl/strings/str_cat.h"
+
+namespace mmrl::farm {
+
+absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const std::string& target,
+                                                           const std::string& tls_ca_file) {
+  if (target.empty() || target.find(':') == std::string::npos) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("coordinator address must be HOST:PORT, got '", target, "'"));
+  }
+  std::shared_ptr<grpc::ChannelCredentials> creds = grpc::InsecureChannelCredentials();
+  if (!tls_ca_file.empty()) {
+    std::ifstream in(tls_ca_file, std::ios::binary);
+    if (!in) return absl::InvalidArgumentError(absl::StrCat("cannot read '", tls_ca_file, "'"));
+    std::ostringstream pem;
+    pem << in.rdbuf();
+    grpc::SslCredentialsOptions ssl;
+    ssl.pem_root_certs = pem.str();
+    creds = grpc::SslCredentials(ssl);
+  }
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(-1);
+  // Reconnect quickly when a coordinator comes back.
+  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 1000);
+  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 100);
+  return grpc::CreateCustomChannel(target, creds, args);
+}
+
+}  // namespace mmrl::farm

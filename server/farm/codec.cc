@@ -1,0 +1,179 @@
+#include "server/farm/codec.h"
+
+#include <cmath>
+#include <limits>
+#include <type_traits>
+
+#include "absl/strings/str_cat.h"
+
+namespace mmrl::farm {
+namespace {
+
+template <typename T>
+bool FromDouble(double v, T* out) {
+  if constexpr (std::is_same_v<T, bool>) {
+    if (v != 0 && v != 1) return false;
+    *out = v == 1;
+  } else if constexpr (std::is_integral_v<T>) {
+    if (!(v == std::floor(v)) || v < static_cast<double>(std::numeric_limits<T>::min()) ||
+        v > static_cast<double>(std::numeric_limits<T>::max())) {
+      return false;
+    }
+    *out = static_cast<T>(v);
+  } else {
+    static_assert(std::is_same_v<T, double>, "scalar trial fields are int, bool or double");
+    *out = v;
+  }
+  return true;
+}
+
+}  // namespace
+
+const std::vector<std::string>& TrialScalarFields() {
+#define MMRL_FIELD_NAME_(m) #m,
+  static const std::vector<std::string> names = {MMRL_TRIAL_SCALAR_FIELDS(MMRL_FIELD_NAME_)};
+  return names;
+}
+
+const std::vector<std::string>& TrialModuleFields() {
+  static const std::vector<std::string> names = {MMRL_TRIAL_MODULE_FIELDS(MMRL_FIELD_NAME_)};
+#undef MMRL_FIELD_NAME_
+  return names;
+}
+
+void EncodeTrials(std::span<const TrialMetrics> trials, v1::RunMetrics* out) {
+  out->set_first_trial(trials.empty() ? 0 : trials.front().trial);
+  out->set_num_trials(static_cast<int>(trials.size()));
+  out->clear_scalars();
+  out->clear_modules();
+#define MMRL_ENCODE_SCALAR_(m)                                                \
+  {                                                                           \
+    auto* values = out->add_scalars()->mutable_values();                      \
+    values->Reserve(static_cast<int>(trials.size()));                         \
+    for (const TrialMetrics& t : trials) values->Add(static_cast<double>(t.m)); \
+  }
+  MMRL_TRIAL_SCALAR_FIELDS(MMRL_ENCODE_SCALAR_)
+#undef MMRL_ENCODE_SCALAR_
+#define MMRL_ENCODE_MODULE_(m)                                       \
+  {                                                                  \
+    v1::ModuleColumn* column = out->add_modules();                   \
+    column->mutable_counts()->Reserve(static_cast<int>(trials.size())); \
+    for (const TrialMetrics& t : trials) {                           \
+      column->add_counts(static_cast<uint32_t>(t.m.size()));         \
+      column->mutable_values()->Add(t.m.begin(), t.m.end());         \
+    }                                                                \
+  }
+  MMRL_TRIAL_MODULE_FIELDS(MMRL_ENCODE_MODULE_)
+#undef MMRL_ENCODE_MODULE_
+}
+
+void EncodeSnapshot(const ModuleSnapshot& snapshot, v1::Snapshot* out) {
+  out->set_trial(snapshot.trial);
+  out->set_module(snapshot.module);
+  out->set_kind(snapshot.kind);
+  out->mutable_values()->Assign(snapshot.values.begin(), snapshot.values.end());
+}
+
+absl::Status DecodeTrials(const v1::RunMetrics& in, std::vector<TrialMetrics>* out) {
+  const int n = in.num_trials();
+  if (n < 0 || n > kMaxTrialsPerMessage) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("num_trials must be in [0, ", kMaxTrialsPerMessage, "], got ", n));
+  }
+  if (n == 0) {  // a message of snapshots only
+    if (in.scalars_size() != 0 || in.modules_size() != 0) {
+      return absl::InvalidArgumentError("num_trials is 0 but columns are present");
+    }
+    return absl::OkStatus();
+  }
+  if (in.first_trial() < 1 || in.first_trial() > std::numeric_limits<int>::max() - n) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("first_trial must be >= 1, got ", in.first_trial()));
+  }
+  const size_t scalars = TrialScalarFields().size();
+  const size_t modules = TrialModuleFields().size();
+  if (static_cast<size_t>(in.scalars_size()) != scalars ||
+      static_cast<size_t>(in.modules_size()) != modules) {
+    return absl::InvalidArgumentError(absl::StrCat("expected ", scalars, " scalar and ", modules,
+                                                   " module columns, got ", in.scalars_size(),
+                                                   " and ", in.modules_size()));
+  }
+  for (size_t c = 0; c < scalars; ++c) {
+    if (in.scalars(static_cast<int>(c)).values_size() != n) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("scalar column '", TrialScalarFields()[c], "' has ",
+                       in.scalars(static_cast<int>(c)).values_size(), " values for ", n, " trials"));
+    }
+  }
+  for (size_t c = 0; c < modules; ++c) {
+    const v1::ModuleColumn& column = in.modules(static_cast<int>(c));
+    if (column.counts_size() != n) {
+      return absl::InvalidArgumentError(absl::StrCat("module column '", TrialModuleFields()[c],
+                                                     "' has ", column.counts_size(),
+                                                     " counts for ", n, " trials"));
+    }
+    int64_t total = 0;
+    for (uint32_t k : column.counts()) {
+      if (k > static_cast<uint32_t>(kMaxModules)) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("module count ", k, " exceeds the limit ", kMaxModules));
+      }
+      total += k;
+    }
+    if (total != column.values_size()) {
+      return absl::InvalidArgumentError(absl::StrCat("module column '", TrialModuleFields()[c],
+                                                     "': counts sum to ", total, " but it has ",
+                                                     column.values_size(), " values"));
+    }
+  }
+
+  std::vector<TrialMetrics> decoded(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) decoded[static_cast<size_t>(i)].trial = in.first_trial() + i;
+  int column_index = 0;
+#define MMRL_DECODE_SCALAR_(m)                                                          \
+  {                                                                                     \
+    const v1::Column& column = in.scalars(column_index++);                              \
+    for (int i = 0; i < n; ++i) {                                                       \
+      if (!FromDouble(column.values(i), &decoded[static_cast<size_t>(i)].m)) {          \
+        return absl::InvalidArgumentError(absl::StrCat(                                 \
+            "trial ", in.first_trial() + i, ": value ", column.values(i), " of '" #m    \
+            "' does not fit the field's type"));                                        \
+      }                                                                                 \
+    }                                                                                   \
+  }
+  MMRL_TRIAL_SCALAR_FIELDS(MMRL_DECODE_SCALAR_)
+#undef MMRL_DECODE_SCALAR_
+  column_index = 0;
+#define MMRL_DECODE_MODULE_(m)                                                   \
+  {                                                                              \
+    const v1::ModuleColumn& column = in.modules(column_index++);                 \
+    int offset = 0;                                                              \
+    for (int i = 0; i < n; ++i) {                                                \
+      const int k = static_cast<int>(column.counts(i));                          \
+      decoded[static_cast<size_t>(i)].m.assign(column.values().begin() + offset, \
+                                               column.values().begin() + offset + k); \
+      offset += k;                                                               \
+    }                                                                            \
+  }
+  MMRL_TRIAL_MODULE_FIELDS(MMRL_DECODE_MODULE_)
+#undef MMRL_DECODE_MODULE_
+  out->insert(out->end(), std::make_move_iterator(decoded.begin()),
+              std::make_move_iterator(decoded.end()));
+  return absl::OkStatus();
+}
+
+absl::Status DecodeSnapshot(const v1::Snapshot& in, ModuleSnapshot* out) {
+  if (in.trial() < 1 || in.module() < 0 || in.module() >= kMaxModules || in.kind().empty() ||
+      in.kind().size() > 64 || in.values_size() > kMaxSnapshotValues) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "invalid snapshot (trial ", in.trial(), ", module ", in.module(), ", kind of ",
+        in.kind().size(), " bytes, ", in.values_size(), " values)"));
+  }
+  out->trial = in.trial();
+  out->module = in.module();
+  out->kind = in.kind();
+  out->values.assign(in.values().begin(), in.values().end());
+  return absl::OkStatus();
+}
+
+}  // namespace mmrl::farm

@@ -1,0 +1,108 @@
+// mmrl-coordinator --listen 127.0.0.1:PORT --db FILE [--token-file FILE]
+//     [--tls-cert FILE --tls-key FILE] [--lease-ms MS] [--max-attempts N]
+// Prints "listening on HOST:PORT" on stdout once it serves; SIGTERM or SIGINT
+// stops it cleanly. Exit codes: 0 stopped by a signal, 1 failure, 2 bad usage.
+#include <signal.h>
+
+#include <iostream>
+
+#include "client/args.h"
+#include "client/cli.h"
+#include "server/farm/auth.h"
+#include "server/farm/coordinator.h"
+
+namespace {
+
+const std::vector<mmrl::cli::FlagSpec> kFlags = {
+    {"listen", "HOST:PORT", "address to serve on (default 127.0.0.1:0; port 0 picks one)"},
+    {"db", "FILE", "results database (created if missing)"},
+    {"token-file", "FILE", "shared token (else $MMRL_TOKEN_FILE); required off loopback"},
+    {"tls-cert", "FILE", "PEM certificate: serve TLS"},
+    {"tls-key", "FILE", "PEM private key of --tls-cert"},
+    {"lease-ms", "MS", "lease time of a run, 10..3600000 (default 10000)"},
+    {"max-attempts", "N", "expired leases before a run fails, 1..100 (default 3)"},
+    {"max-message-bytes", "B", "largest request accepted (default 67108864)"},
+};
+
+int Usage(const std::string& message) {
+  std::cerr << "mmrl-coordinator: " << message << "\ntry 'mmrl-coordinator --help'\n";
+  return mmrl::cli::kExitUsage;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using mmrl::cli::ParseInt;
+  const std::vector<std::string> argv_vec(argv + 1, argv + argc);
+  absl::StatusOr<mmrl::cli::ParsedArgs> args = mmrl::cli::ParseArgs(argv_vec, kFlags);
+  if (!args.ok()) return Usage(std::string(args.status().message()));
+  if (args->help) {
+    std::cout << "usage: mmrl-coordinator --db FILE [--listen HOST:PORT] [options]\n\n"
+                 "Serves the farm: owns the results database, leases runs to workers.\n\n"
+                 "options:\n"
+              << mmrl::cli::FlagHelp(kFlags);
+    return 0;
+  }
+  if (!args->positional.empty()) return Usage("unexpected argument '" + args->positional[0] + "'");
+  if (!args->Get("db")) return Usage("--db is required");
+  mmrl::farm::CoordinatorOptions options;
+  options.db_path = *args->Get("db");
+  if (args->Get("listen")) options.listen = *args->Get("listen");
+  if (options.listen.find(':') == std::string::npos) return Usage("--listen needs HOST:PORT");
+  absl::StatusOr<std::optional<std::string>> token = mmrl::farm::LoadToken(args->Get("token-file"));
+  if (!token.ok()) return Usage(std::string(token.status().message()));
+  if (*token) options.token = **token;
+  if (args->Get("tls-cert").has_value() != args->Get("tls-key").has_value()) {
+    return Usage("--tls-cert and --tls-key go together");
+  }
+  if (args->Get("tls-cert")) {
+    options.tls_cert_file = *args->Get("tls-cert");
+    options.tls_key_file = *args->Get("tls-key");
+  }
+  if (args->Get("lease-ms")) {
+    absl::StatusOr<long long> v = ParseInt("lease-ms", *args->Get("lease-ms"), 10, 3600000);
+    if (!v.ok()) return Usage(std::string(v.status().message()));
+    options.scheduler.lease_ms = *v;
+  }
+  if (args->Get("max-attempts")) {
+    absl::StatusOr<long long> v = ParseInt("max-attempts", *args->Get("max-attempts"), 1, 100);
+    if (!v.ok()) return Usage(std::string(v.status().message()));
+    options.scheduler.max_attempts = static_cast<int>(*v);
+  }
+  if (args->Get("max-message-bytes")) {
+    absl::StatusOr<long long> v =
+        ParseInt("max-message-bytes", *args->Get("max-message-bytes"), 1024, 1 << 30);
+    if (!v.ok()) return Usage(std::string(v.status().message()));
+    options.max_message_bytes = static_cast<int>(*v);
+  }
+  if (options.token.empty() && !mmrl::farm::IsLoopbackAddress(options.listen)) {
+    return Usage("refusing to listen on a non-loopback address without a token");
+  }
+
+  // Signals are taken by sigwait below; block them before any thread starts.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  static const mmrl::farm::SteadyClock clock;
+  const std::string listen = options.listen;
+  absl::StatusOr<std::unique_ptr<mmrl::farm::Coordinator>> coordinator =
+      mmrl::farm::Coordinator::Open(std::move(options), &clock);
+  if (!coordinator.ok()) {
+    std::cerr << "mmrl-coordinator: " << coordinator.status().message() << "\n";
+    return mmrl::cli::kExitFailure;
+  }
+  absl::StatusOr<int> port = (*coordinator)->Start();
+  if (!port.ok()) {
+    std::cerr << "mmrl-coordinator: " << port.status().message() << "\n";
+    return mmrl::cli::kExitFailure;
+  }
+  std::cout << "listening on " << listen.substr(0, listen.rfind(':')) << ":" << *port << std::endl;
+  int sig = 0;
+  sigwait(&signals, &sig);
+  std::cerr << "mmrl-coordinator: signal " << sig << ", shutting down\n";
+  (*coordinator)->Shutdown();
+  return 0;
+}

@@ -1,0 +1,350 @@
+#include "server/farm/scheduler.h"
+
+#include <algorithm>
+#include <random>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+
+namespace mmrl::farm {
+
+Scheduler::Scheduler(const Clock* clock, SchedulerOptions options)
+    : clock_(clock), options_(options) {
+  std::random_device rd;
+  incarnation_ = absl::StrFormat("%08x", rd());
+}
+
+void Scheduler::AddSweep(const store::SweepRow& sweep, const std::vector<store::RunRow>& rows,
+                         std::vector<v1::RunSpec> specs) {
+  SweepState& s = sweeps_[sweep.sweep_id];
+  s.name = sweep.name;
+  sweep_by_name_[sweep.name] = sweep.sweep_id;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const store::RunRow& row = rows[i];
+    RunState& r = runs_[row.run_id];
+    r.sweep_id = sweep.sweep_id;
+    r.run_key = row.plan.run_key;
+    r.trials = row.plan.trials;
+    r.epoch = row.lease_epoch;
+    r.attempts = row.attempts;
+    r.error = row.error;
+    if (row.status == "done") {
+      r.phase = RunPhase::kDone;
+    } else if (row.status == "failed") {
+      r.phase = RunPhase::kFailed;
+    } else if (row.status == "cancelled") {
+      r.phase = RunPhase::kCancelled;
+    } else {
+      r.phase = RunPhase::kPending;
+      if (i < specs.size()) r.spec = std::move(specs[i]);
+      queue_.push_back(row.run_id);
+    }
+    s.run_ids.push_back(row.run_id);
+  }
+}
+
+bool Scheduler::HasSweep(const std::string& name) const { return sweep_by_name_.count(name) > 0; }
+
+std::optional<int64_t> Scheduler::SweepId(const std::string& name) const {
+  auto it = sweep_by_name_.find(name);
+  if (it == sweep_by_name_.end()) return std::nullopt;
+  return it->second;
+}
+
+std::string Scheduler::RegisterWorker(const std::string& name) {
+  const std::string id = absl::StrCat("w", next_worker_++, ".", incarnation_);
+  workers_[id] = {name, clock_->NowMs()};
+  return id;
+}
+
+bool Scheduler::KnowsWorker(const std::string& worker_id) const {
+  return workers_.count(worker_id) > 0;
+}
+
+int64_t Scheduler::LiveWorkers() const {
+  const int64_t now = clock_->NowMs();
+  int64_t n = 0;
+  for (const auto& [id, w] : workers_) n += now - w.last_seen_ms <= options_.lease_ms ? 1 : 0;
+  return n;
+}
+
+void Scheduler::Touch(const std::string& worker_id) {
+  auto it = workers_.find(worker_id);
+  if (it != workers_.end()) it->second.last_seen_ms = clock_->NowMs();
+}
+
+std::vector<LeaseGrant> Scheduler::Lease(const std::string& worker_id, int max_runs) {
+  Touch(worker_id);
+  std::vector<LeaseGrant> grants;
+  const int64_t expires = clock_->NowMs() + options_.lease_ms;
+  while (static_cast<int>(grants.size()) < max_runs && !queue_.empty()) {
+    const int64_t run_id = queue_.front();
+    queue_.pop_front();
+    auto it = runs_.find(run_id);
+    if (it == runs_.end() || it->second.phase != RunPhase::kPending) continue;  // stale entry
+    RunState& r = it->second;
+    r.phase = RunPhase::kLeased;
+    r.epoch += 1;
+    r.worker_id = worker_id;
+    r.expires_ms = expires;
+    r.buffer.clear();
+    r.snapshots.clear();
+    grants.push_back({run_id, r.epoch, r.run_key, &r.spec});
+  }
+  return grants;
+}
+
+void Scheduler::UndoLease(const std::vector<LeaseGrant>& grants) {
+  for (auto g = grants.rbegin(); g != grants.rend(); ++g) {
+    auto it = runs_.find(g->run_id);
+    if (it == runs_.end() || it->second.phase != RunPhase::kLeased ||
+        it->second.epoch != g->epoch) {
+      continue;
+    }
+    // The epoch stays incremented: it may have reached the database.
+    it->second.phase = RunPhase::kPending;
+    it->second.worker_id.clear();
+    queue_.push_front(g->run_id);
+  }
+}
+
+absl::Status Scheduler::CheckLease(const std::string& worker_id, int64_t run_id,
+                                   int64_t epoch) const {
+  auto it = runs_.find(run_id);
+  if (it == runs_.end()) return absl::NotFoundError(absl::StrCat("run ", run_id, " is unknown"));
+  const RunState& r = it->second;
+  if (r.phase != RunPhase::kLeased) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("run ", run_id, " is not leased (stale attempt, epoch ", epoch, ")"));
+  }
+  if (r.epoch != epoch || r.worker_id != worker_id) {
+    return absl::FailedPreconditionError(absl::StrCat("run ", run_id, ": epoch ", epoch,
+                                                      " is stale (current lease epoch ", r.epoch,
+                                                      ")"));
+  }
+  if (r.expires_ms <= clock_->NowMs()) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("run ", run_id, ": lease epoch ", epoch, " has expired"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status Scheduler::AppendMetrics(const std::string& worker_id, int64_t run_id, int64_t epoch,
+                                      std::vector<TrialMetrics> trials,
+                                      std::vector<ModuleSnapshot> snapshots) {
+  if (absl::Status s = CheckLease(worker_id, run_id, epoch); !s.ok()) return s;
+  RunState& r = runs_.at(run_id);
+  if (!trials.empty()) {
+    const int first = trials.front().trial;
+    if (first == 1) {
+      r.buffer.clear();  // a resent stream starts the run over
+      r.snapshots.clear();
+    } else if (static_cast<size_t>(first) != r.buffer.size() + 1) {
+      return absl::InvalidArgumentError(absl::StrCat("run ", run_id, ": trials start at ", first,
+                                                     " but ", r.buffer.size(),
+                                                     " are buffered"));
+    }
+    if (static_cast<int64_t>(first - 1) + static_cast<int64_t>(trials.size()) > r.trials) {
+      return absl::InvalidArgumentError(absl::StrCat("run ", run_id, " has ", r.trials,
+                                                     " trials; got trials up to ",
+                                                     first - 1 + trials.size()));
+    }
+  }
+  for (const ModuleSnapshot& s : snapshots) {
+    if (s.trial > r.trials) {
+      return absl::InvalidArgumentError(absl::StrCat("run ", run_id, ": snapshot after trial ",
+                                                     s.trial, " of ", r.trials));
+    }
+  }
+  r.buffer.insert(r.buffer.end(), std::make_move_iterator(trials.begin()),
+                  std::make_move_iterator(trials.end()));
+  r.snapshots.insert(r.snapshots.end(), std::make_move_iterator(snapshots.begin()),
+                     std::make_move_iterator(snapshots.end()));
+  return absl::OkStatus();
+}
+
+absl::StatusOr<store::RunResult> Scheduler::BeginCommit(const std::string& worker_id,
+                                                        int64_t run_id, int64_t epoch) {
+  Touch(worker_id);
+  if (absl::Status s = CheckLease(worker_id, run_id, epoch); !s.ok()) return s;
+  RunState& r = runs_.at(run_id);
+  if (static_cast<int>(r.buffer.size()) != r.trials) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "run ", run_id, " has ", r.trials, " trials but ", r.buffer.size(), " were streamed"));
+  }
+  store::RunResult result;
+  result.run_id = run_id;
+  result.trials = std::move(r.buffer);
+  result.snapshots = std::move(r.snapshots);
+  r.buffer.clear();
+  r.snapshots.clear();
+  r.phase = RunPhase::kCommitting;
+  return result;
+}
+
+void Scheduler::FinishCommit(int64_t run_id, bool committed) {
+  auto it = runs_.find(run_id);
+  if (it == runs_.end() || it->second.phase != RunPhase::kCommitting) return;
+  RunState& r = it->second;
+  r.worker_id.clear();
+  if (committed) {
+    r.phase = RunPhase::kDone;
+    r.spec.Clear();
+  } else {
+    r.phase = RunPhase::kPending;
+    queue_.push_front(run_id);
+  }
+}
+
+absl::Status Scheduler::BeginFail(const std::string& worker_id, int64_t run_id, int64_t epoch) {
+  Touch(worker_id);
+  if (absl::Status s = CheckLease(worker_id, run_id, epoch); !s.ok()) return s;
+  runs_.at(run_id).phase = RunPhase::kCommitting;
+  return absl::OkStatus();
+}
+
+void Scheduler::FinishFail(int64_t run_id, bool recorded, const std::string& reason) {
+  auto it = runs_.find(run_id);
+  if (it == runs_.end() || it->second.phase != RunPhase::kCommitting) return;
+  RunState& r = it->second;
+  r.worker_id.clear();
+  r.buffer.clear();
+  r.snapshots.clear();
+  if (recorded) {
+    r.phase = RunPhase::kFailed;
+    r.error = reason;
+  } else {
+    r.phase = RunPhase::kPending;
+    queue_.push_front(run_id);
+  }
+}
+
+std::vector<int64_t> Scheduler::Heartbeat(const std::string& worker_id,
+                                          const std::vector<std::pair<int64_t, int64_t>>& held) {
+  Touch(worker_id);
+  std::vector<int64_t> lost;
+  const int64_t expires = clock_->NowMs() + options_.lease_ms;
+  for (const auto& [run_id, epoch] : held) {
+    auto it = runs_.find(run_id);
+    if (it != runs_.end() && it->second.phase == RunPhase::kCommitting &&
+        it->second.epoch == epoch && it->second.worker_id == worker_id) {
+      continue;  // being committed: still the worker's
+    }
+    if (!CheckLease(worker_id, run_id, epoch).ok()) {
+      lost.push_back(run_id);
+      continue;
+    }
+    it->second.expires_ms = expires;
+  }
+  return lost;
+}
+
+std::vector<Expiry> Scheduler::ExpireLeases() {
+  const int64_t now = clock_->NowMs();
+  std::vector<Expiry> expired;
+  for (auto& [run_id, r] : runs_) {
+    if (r.phase != RunPhase::kLeased || r.expires_ms > now) continue;
+    Expiry e;
+    e.run_id = run_id;
+    e.attempts = ++r.attempts;
+    r.buffer.clear();
+    r.snapshots.clear();
+    const std::string worker = r.worker_id;
+    r.worker_id.clear();
+    if (r.attempts >= options_.max_attempts) {
+      r.phase = RunPhase::kFailed;
+      r.error = absl::StrCat("lease expired ", r.attempts, " time(s) (max_attempts ",
+                             options_.max_attempts, "); last held by worker ", worker,
+                             " (epoch ", r.epoch, ")");
+      e.failed = true;
+      e.error = r.error;
+    } else {
+      r.phase = RunPhase::kPending;
+      queue_.push_back(run_id);
+    }
+    expired.push_back(std::move(e));
+  }
+  std::sort(expired.begin(), expired.end(),
+            [](const Expiry& a, const Expiry& b) { return a.run_id < b.run_id; });
+  return expired;
+}
+
+int64_t Scheduler::Cancel(int64_t sweep_id) {
+  auto it = sweeps_.find(sweep_id);
+  if (it == sweeps_.end()) return 0;
+  int64_t n = 0;
+  for (int64_t run_id : it->second.run_ids) {
+    RunState& r = runs_.at(run_id);
+    if (r.phase == RunPhase::kPending || r.phase == RunPhase::kLeased) {
+      r.phase = RunPhase::kCancelled;
+      r.worker_id.clear();
+      r.buffer.clear();
+      r.snapshots.clear();
+      ++n;
+    }
+  }
+  return n;
+}
+
+std::optional<SweepProgress> Scheduler::Progress(int64_t sweep_id) const {
+  auto it = sweeps_.find(sweep_id);
+  if (it == sweeps_.end()) return std::nullopt;
+  SweepProgress p;
+  p.sweep_id = sweep_id;
+  p.name = it->second.name;
+  for (int64_t run_id : it->second.run_ids) {
+    const RunState& r = runs_.at(run_id);
+    ++p.total;
+    p.trials_total += r.trials;
+    switch (r.phase) {
+      case RunPhase::kPending:
+        ++p.pending;
+        break;
+      case RunPhase::kLeased:
+      case RunPhase::kCommitting:
+        ++p.running;
+        break;
+      case RunPhase::kDone:
+        ++p.done;
+        p.trials_done += r.trials;
+        break;
+      case RunPhase::kFailed:
+        ++p.failed;
+        if (p.failures.size() < 10) p.failures.push_back(absl::StrCat(r.run_key, ": ", r.error));
+        break;
+      case RunPhase::kCancelled:
+        ++p.cancelled;
+        break;
+    }
+  }
+  return p;
+}
+
+std::vector<SweepProgress> Scheduler::Progress() const {
+  std::vector<SweepProgress> all;
+  for (const auto& [id, s] : sweeps_) all.push_back(*Progress(id));
+  return all;
+}
+
+bool Scheduler::Idle() const {
+  for (const auto& [id, r] : runs_) {
+    if (r.phase == RunPhase::kPending || r.phase == RunPhase::kLeased ||
+        r.phase == RunPhase::kCommitting) {
+      return false;
+    }
+  }
+  return true;
+}
+
+std::optional<RunPhase> Scheduler::PhaseOf(int64_t run_id) const {
+  auto it = runs_.find(run_id);
+  if (it == runs_.end()) return std::nullopt;
+  return it->second.phase;
+}
+
+int64_t Scheduler::EpochOf(int64_t run_id) const {
+  auto it = runs_.find(run_id);
+  return it == runs_.end() ? 0 : it->second.epoch;
+}
+
+}  // namespace mmrl::farm

@@ -1,0 +1,61 @@
+// A farm worker: registers with a coordinator, leases runs, executes them
+// concurrently and reports their metrics back. Stateless: everything it
+// holds is a lease, and a lost lease only costs the run's recomputation.
+//
+//   LeaseRuns (batched) -> tbb::task_arena(threads), one task per run
+//     (runner::ExecuteRun, the same code as `mmrl run`: results are bit-identical)
+//   -> BoundedQueue (capacity = runs held, so a task never blocks on it)
+//   -> network thread: StreamMetrics (many trials per message), then one
+//      CompleteRun / FailRun per group of finished runs
+//   heartbeat thread: renews the held leases every heartbeat_ms, learns of lost ones
+//
+// No TBB task touches the network. Transient RPC failures (the coordinator
+// restarting, UNAVAILABLE, DEADLINE_EXCEEDED) are retried with exponential
+// backoff; an unknown-worker answer (the coordinator restarted) makes it
+// register again and drop its now-invalid leases. When *stop becomes true it
+// leases nothing more, finishes and reports the runs it holds, and returns.
+//
+// Thread safety: Run() once, from one thread.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "absl/status/status.h"
+
+namespace grpc {
+class Channel;
+}  // namespace grpc
+
+namespace mmrl::worker {
+
+struct FarmWorkerOptions {
+  int threads = 1;           // TBB arena size, 1..256
+  int max_leased = 0;        // runs held at once (leased, running or reporting); 0: threads
+  std::string name;          // shown by the coordinator; default "host:pid"
+  std::string token;         // shared token; empty: none
+  int trials_per_message = 8192;   // rows per StreamMetrics message, about
+  int64_t rpc_timeout_ms = 30000;  // deadline of every call
+  int64_t max_backoff_ms = 2000;   // backoff cap after failed calls
+  // Give up after this long without reaching the coordinator (ms); 0: never.
+  int64_t give_up_after_ms = 0;
+  const std::atomic<bool>* stop = nullptr;  // set to stop (finish held runs, then return)
+};
+
+struct FarmWorkerStats {
+  int64_t runs_completed = 0;  // acknowledged as committed
+  int64_t runs_failed = 0;     // reported as failed and recorded
+  int64_t runs_rejected = 0;   // results refused (lost lease)
+  int64_t trials_sent = 0;
+};
+
+// Runs until options.stop is set (or the coordinator is unreachable for
+// give_up_after_ms). FAILED_PRECONDITION / UNAUTHENTICATED / INVALID_ARGUMENT
+// from Register (version skew, wrong token) are returned at once.
+absl::Status RunFarmWorker(std::shared_ptr<grpc::Channel> channel, const FarmWorkerOptions& options,
+                           FarmWorkerStats* stats = nullptr);
+
+}  // namespace mmrl::worker

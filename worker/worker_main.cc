@@ -1,0 +1,93 @@
+// mmrl-worker --coordinator HOST:PORT --threads N [--token-file FILE]
+//     [--tls-ca FILE] [--max-leased N] [--name NAME]
+// Leases runs from a coordinator and runs them on N threads until SIGTERM or
+// SIGINT, on which it finishes and reports the runs it holds, then exits 0.
+// Exit codes: 0 stopped by a signal, 1 failure, 2 bad usage.
+#include <signal.h>
+
+#include <atomic>
+#include <iostream>
+#include <thread>
+
+#include "client/args.h"
+#include "client/cli.h"
+#include "server/farm/auth.h"
+#include "server/farm/channel.h"
+#include "worker/farm_worker.h"
+
+namespace {
+
+const std::vector<mmrl::cli::FlagSpec> kFlags = {
+    {"coordinator", "HOST:PORT", "the coordinator's address"},
+    {"threads", "N", "threads to run runs on, 1..256 (default: all cores)"},
+    {"max-leased", "N", "runs held at once, 1..1024 (default: --threads)"},
+    {"token-file", "FILE", "shared token (else $MMRL_TOKEN_FILE)"},
+    {"tls-ca", "FILE", "PEM CA bundle: connect with TLS"},
+    {"name", "NAME", "name shown by the coordinator (default host:pid)"},
+};
+
+int Usage(const std::string& message) {
+  std::cerr << "mmrl-worker: " << message << "\ntry 'mmrl-worker --help'\n";
+  return mmrl::cli::kExitUsage;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using mmrl::cli::ParseInt;
+  const std::vector<std::string> argv_vec(argv + 1, argv + argc);
+  absl::StatusOr<mmrl::cli::ParsedArgs> args = mmrl::cli::ParseArgs(argv_vec, kFlags);
+  if (!args.ok()) return Usage(std::string(args.status().message()));
+  if (args->help) {
+    std::cout << "usage: mmrl-worker --coordinator HOST:PORT [--threads N] [options]\n\n"
+                 "Runs leased runs until SIGTERM.\n\noptions:\n"
+              << mmrl::cli::FlagHelp(kFlags);
+    return 0;
+  }
+  if (!args->positional.empty()) return Usage("unexpected argument '" + args->positional[0] + "'");
+  if (!args->Get("coordinator")) return Usage("--coordinator is required");
+  mmrl::worker::FarmWorkerOptions options;
+  options.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  if (args->Get("threads")) {
+    absl::StatusOr<long long> v = ParseInt("threads", *args->Get("threads"), 1, 256);
+    if (!v.ok()) return Usage(std::string(v.status().message()));
+    options.threads = static_cast<int>(*v);
+  }
+  if (args->Get("max-leased")) {
+    absl::StatusOr<long long> v = ParseInt("max-leased", *args->Get("max-leased"), 1, 1024);
+    if (!v.ok()) return Usage(std::string(v.status().message()));
+    options.max_leased = static_cast<int>(*v);
+  }
+  if (args->Get("name")) options.name = *args->Get("name");
+  absl::StatusOr<std::optional<std::string>> token = mmrl::farm::LoadToken(args->Get("token-file"));
+  if (!token.ok()) return Usage(std::string(token.status().message()));
+  if (*token) options.token = **token;
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel =
+      mmrl::farm::MakeChannel(*args->Get("coordinator"), args->Get("tls-ca").value_or(""));
+  if (!channel.ok()) return Usage(std::string(channel.status().message()));
+
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  static std::atomic<bool> stop{false};
+  std::thread([signals] {
+    int sig = 0;
+    sigwait(&signals, &sig);
+    stop.store(true);
+  }).detach();
+  options.stop = &stop;
+
+  mmrl::worker::FarmWorkerStats stats;
+  const absl::Status status = mmrl::worker::RunFarmWorker(*channel, options, &stats);
+  std::cerr << "mmrl-worker: " << stats.runs_completed << " run(s) committed, "
+            << stats.runs_failed << " failed, " << stats.runs_rejected << " rejected\n";
+  if (!status.ok()) {
+    std::cerr << "mmrl-worker: " << status << "\n";
+    return absl::IsUnauthenticated(status) || absl::IsInvalidArgument(status)
+               ? mmrl::cli::kExitUsage
+               : mmrl::cli::kExitFailure;
+  }
+  return 0;
+}
