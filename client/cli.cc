@@ -13,6 +13,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "client/args.h"
+#include "client/farm_commands.h"
 #include "core/hunting/optimum.h"
 #include "runner/config.h"
 #include "runner/execute.h"
@@ -33,6 +34,13 @@ commands:
   run        run one run in-process and record it in a results database
   run-sweep  run every run of a sweep file in-process (TBB, N threads)
   optimum    print the hunting task's theoretical optimum (Figure 2's dash-dotted line)
+  local      run a sweep on an in-process coordinator and workers (the farm, no ports)
+  submit     submit a sweep to a coordinator (--wait to wait for it)
+  status     progress of one or all sweeps on a coordinator
+  list       the sweeps a coordinator knows
+  cancel     cancel the unfinished runs of a sweep
+  watch      a live progress line for a sweep until it finishes
+  query      run a read-only SQL query on a results database
   help       show this text, or `mmrl help COMMAND` for a command's options
 
 exit codes: 0 success, 1 the command failed, 2 bad usage (nothing was written)
@@ -374,6 +382,13 @@ int Main(const std::vector<std::string>& args, std::ostream& out, std::ostream& 
   if (command == "run") return CmdRun(rest, out, err);
   if (command == "run-sweep") return CmdRunSweep(rest, out, err);
   if (command == "optimum") return CmdOptimum(rest, out, err);
+  if (command == "local") return CmdLocal(rest, out, err);
+  if (command == "submit") return CmdSubmit(rest, out, err);
+  if (command == "status") return CmdStatus(rest, out, err);
+  if (command == "list") return CmdList(rest, out, err);
+  if (command == "cancel") return CmdCancel(rest, out, err);
+  if (command == "watch") return CmdWatch(rest, out, err);
+  if (command == "query") return CmdQuery(rest, out, err);
   return Usage(err, "", "unknown command '" + command + "'");
 }
 

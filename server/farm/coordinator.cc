@@ -480,7 +480,8 @@ absl::Status Coordinator::Load() {
 }
 
 absl::StatusOr<int> Coordinator::Start() {
-  if (options_.token.empty() && !IsLoopbackAddress(options_.listen)) {
+  const bool in_process_only = options_.listen.empty();
+  if (!in_process_only && options_.token.empty() && !IsLoopbackAddress(options_.listen)) {
     return absl::FailedPreconditionError(
         absl::StrCat("refusing to listen on non-loopback address ", options_.listen,
                      " without a token (--token-file or MMRL_TOKEN_FILE)"));
@@ -495,12 +496,12 @@ absl::StatusOr<int> Coordinator::Start() {
   }
   grpc::ServerBuilder builder;
   int port = 0;
-  builder.AddListeningPort(options_.listen, creds, &port);
+  if (!in_process_only) builder.AddListeningPort(options_.listen, creds, &port);
   builder.SetMaxReceiveMessageSize(options_.max_message_bytes);
   builder.RegisterService(client_service_.get());
   builder.RegisterService(worker_service_.get());
   server_ = builder.BuildAndStart();
-  if (!server_ || port == 0) {
+  if (!server_ || (port == 0 && !in_process_only)) {
     server_.reset();
     return absl::UnavailableError(absl::StrCat("cannot listen on ", options_.listen));
   }

@@ -36,7 +36,7 @@ namespace mmrl::farm {
 
 struct CoordinatorOptions {
   std::string db_path;                    // results database (created if missing); required
-  std::string listen = "127.0.0.1:0";     // HOST:PORT; port 0 picks a free port
+  std::string listen = "127.0.0.1:0";     // HOST:PORT; port 0 picks a free port; "": in-process only
   std::string token;                      // shared token; empty: none (loopback only)
   std::string tls_cert_file;              // PEM server certificate; empty: plaintext
   std::string tls_key_file;               // PEM private key of tls_cert_file
@@ -57,7 +57,8 @@ class Coordinator {
   Coordinator& operator=(const Coordinator&) = delete;
 
   // Listens on options.listen (refused: a non-loopback address without a
-  // token) and starts the ticker. Returns the bound port.
+  // token) and starts the ticker. Returns the bound port (0 when listen is
+  // empty: in-process channels only).
   absl::StatusOr<int> Start();
   // An in-process channel to the running server (for `mmrl local` and tests).
   std::shared_ptr<grpc::Channel> InProcessChannel();
