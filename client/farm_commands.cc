@@ -81,8 +81,8 @@ bool Finished(const v1::SweepStatus& s) { return s.runs_pending() == 0 && s.runs
 std::string StatusLine(const v1::SweepStatus& s) {
   return absl::StrFormat(
       "%-24s %6d/%d runs done, %d running, %d pending, %d failed, %d cancelled; %d/%d trials",
-      s.name(), s.runs_done(), s.runs_total(), s.runs_running(), s.runs_pending(),
-      s.runs_failed(), s.runs_cancelled(), s.trials_done(), s.trials_total());
+      s.name(), s.runs_done(), s.runs_total(), s.runs_running(), s.runs_pending(), s.runs_failed(),
+      s.runs_cancelled(), s.trials_done(), s.trials_total());
 }
 
 // Polls a sweep until it has no pending or running run, printing a live
@@ -151,7 +151,9 @@ absl::StatusOr<std::string> LoadSweep(const std::string& path, std::string* name
 // ---- mmrl submit ------------------------------------------------------------
 
 int CmdSubmit(const std::vector<std::string>& argv, std::ostream& out, std::ostream& err) {
-  const std::vector<FlagSpec> flags = {kCoordinatorFlag, kTokenFlag, kTlsFlag,
+  const std::vector<FlagSpec> flags = {kCoordinatorFlag,
+                                       kTokenFlag,
+                                       kTlsFlag,
                                        {"wait", "", "wait until every run finished"},
                                        {"quiet", "", "no progress on stderr"}};
   absl::StatusOr<ParsedArgs> args = ParseArgs(argv, flags);
@@ -174,8 +176,8 @@ int CmdSubmit(const std::vector<std::string>& argv, std::ostream& out, std::ostr
   v1::SubmitSweepResponse resp;
   grpc::Status s = remote->stub->SubmitSweep(remote->Context().get(), req, &resp);
   if (!s.ok()) return RpcError(err, "submit", s);
-  out << absl::StrFormat("sweep %s (id %d): %d runs%s\n", resp.name(), resp.sweep_id(),
-                         resp.runs(), resp.created() ? "" : " (already submitted; nothing new)");
+  out << absl::StrFormat("sweep %s (id %d): %d runs%s\n", resp.name(), resp.sweep_id(), resp.runs(),
+                         resp.created() ? "" : " (already submitted; nothing new)");
   if (!args->Has("wait")) return kExitOk;
   v1::SweepStatus last;
   s = WaitFor(*remote, resp.name(), err, args->Has("quiet"), &last);
@@ -318,13 +320,15 @@ int CmdQuery(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   }
   if (args->positional.size() != 1) return Usage(err, "query", "expected one SQL statement");
   if (!args->Get("db")) return Usage(err, "query", "--db is required");
-  if (args->Has("csv") && args->Has("json")) return Usage(err, "query", "--csv or --json, not both");
+  if (args->Has("csv") && args->Has("json"))
+    return Usage(err, "query", "--csv or --json, not both");
   const std::string path = *args->Get("db");
   if (access(path.c_str(), R_OK) != 0) return Usage(err, "query", "cannot read '" + path + "'");
   sqlite3* db = nullptr;
   int rc = sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
   std::unique_ptr<sqlite3, int (*)(sqlite3*)> closer(db, sqlite3_close);
-  if (rc != SQLITE_OK) return Failure(err, "query", absl::StrCat("open ", path, ": ", sqlite3_errmsg(db)));
+  if (rc != SQLITE_OK)
+    return Failure(err, "query", absl::StrCat("open ", path, ": ", sqlite3_errmsg(db)));
   sqlite3_busy_timeout(db, 5000);
   const std::string& sql = args->positional[0];
   sqlite3_stmt* raw = nullptr;
@@ -372,7 +376,7 @@ int CmdQuery(const std::vector<std::string>& argv, std::ostream& out, std::ostre
       }
       if (json) {
         out << (c ? "," : "") << JsonString(sqlite3_column_name(raw, c)) << ":"
-            << (type == SQLITE_NULL                               ? "null"
+            << (type == SQLITE_NULL                              ? "null"
                 : type == SQLITE_INTEGER || type == SQLITE_FLOAT ? v
                                                                  : JsonString(v));
       } else {

@@ -10,10 +10,12 @@ gtest_discover_tests(core_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 file(GLOB farm_test_sources CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/server/*_test.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/server/farm/*_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/runner/*_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/client/*_test.cc)
 add_executable(farm_tests ${farm_test_sources})
-target_link_libraries(farm_tests PRIVATE mmrl_store mmrl_runner mmrl_worker mmrl_cli SQLite::SQLite3
+target_link_libraries(farm_tests PRIVATE mmrl_store mmrl_runner mmrl_worker mmrl_cli
+  mmrl_coordinator mmrl_farm_worker SQLite::SQLite3
   GTest::gtest_main mmrl_flags)
 target_compile_definitions(farm_tests PRIVATE
   MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MMRL_BIN_DIR="${PROJECT_BINARY_DIR}/bin")

@@ -141,9 +141,8 @@ bool Worker::HandleFailure(const absl::Status& s) {
     return true;
   }
   if (!Transient(s)) return false;
-  if (options_.give_up_after_ms > 0 &&
-      std::chrono::steady_clock::now() - last_contact_ >
-          std::chrono::milliseconds(options_.give_up_after_ms)) {
+  if (options_.give_up_after_ms > 0 && std::chrono::steady_clock::now() - last_contact_ >
+                                           std::chrono::milliseconds(options_.give_up_after_ms)) {
     return false;
   }
   backoff_.Sleep();
@@ -224,9 +223,10 @@ absl::Status Worker::StreamAndComplete(std::vector<Outcome*>& ok, std::set<int64
         v1::RunMetrics* m = msg.add_runs();
         m->set_run_id(o->run_id);
         m->set_epoch(o->epoch);
-        const size_t end =
-            std::min(r.snapshots.size(), begin + static_cast<size_t>(farm::kMaxSnapshotsPerMessage));
-        for (size_t k = begin; k < end; ++k) farm::EncodeSnapshot(r.snapshots[k], m->add_snapshots());
+        const size_t end = std::min(r.snapshots.size(),
+                                    begin + static_cast<size_t>(farm::kMaxSnapshotsPerMessage));
+        for (size_t k = begin; k < end; ++k)
+          farm::EncodeSnapshot(r.snapshots[k], m->add_snapshots());
         flush();
       }
     }
@@ -309,7 +309,8 @@ void Worker::Report(std::vector<Outcome>& batch) {
     v1::FailRunResponse resp;
     const absl::Status s = FromGrpc(stub_->FailRun(Context().get(), req, &resp));
     if (s.ok()) {
-      for (const v1::RunAck& ack : resp.acks()) (ack.ok() ? stats_.runs_failed : stats_.runs_rejected)++;
+      for (const v1::RunAck& ack : resp.acks())
+        (ack.ok() ? stats_.runs_failed : stats_.runs_rejected)++;
       break;
     }
     if (!HandleFailure(s)) break;

@@ -33,10 +33,10 @@ class Channel;
 namespace mmrl::worker {
 
 struct FarmWorkerOptions {
-  int threads = 1;           // TBB arena size, 1..256
-  int max_leased = 0;        // runs held at once (leased, running or reporting); 0: threads
-  std::string name;          // shown by the coordinator; default "host:pid"
-  std::string token;         // shared token; empty: none
+  int threads = 1;                 // TBB arena size, 1..256
+  int max_leased = 0;              // runs held at once (leased, running or reporting); 0: threads
+  std::string name;                // shown by the coordinator; default "host:pid"
+  std::string token;               // shared token; empty: none
   int trials_per_message = 8192;   // rows per StreamMetrics message, about
   int64_t rpc_timeout_ms = 30000;  // deadline of every call
   int64_t max_backoff_ms = 2000;   // backoff cap after failed calls

@@ -81,8 +81,8 @@ int main(int argc, char** argv) {
 
   mmrl::worker::FarmWorkerStats stats;
   const absl::Status status = mmrl::worker::RunFarmWorker(*channel, options, &stats);
-  std::cerr << "mmrl-worker: " << stats.runs_completed << " run(s) committed, "
-            << stats.runs_failed << " failed, " << stats.runs_rejected << " rejected\n";
+  std::cerr << "mmrl-worker: " << stats.runs_completed << " run(s) committed, " << stats.runs_failed
+            << " failed, " << stats.runs_rejected << " rejected\n";
   if (!status.ok()) {
     std::cerr << "mmrl-worker: " << status << "\n";
     return absl::IsUnauthenticated(status) || absl::IsInvalidArgument(status)

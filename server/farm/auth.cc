@@ -21,13 +21,13 @@ absl::StatusOr<std::string> ReadTokenFile(const std::string& path) {
   std::ostringstream text;
   text << in.rdbuf();
   std::string token = text.str();
-  while (!token.empty() && (token.back() == '\n' || token.back() == '\r' ||
-                            token.back() == ' ' || token.back() == '\t')) {
+  while (!token.empty() && (token.back() == '\n' || token.back() == '\r' || token.back() == ' ' ||
+                            token.back() == '\t')) {
     token.pop_back();
   }
   if (token.empty() || token.size() > kMaxTokenBytes) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "token file '", path, "' must hold 1..", kMaxTokenBytes, " bytes, has ", token.size()));
+    return absl::InvalidArgumentError(absl::StrCat("token file '", path, "' must hold 1..",
+                                                   kMaxTokenBytes, " bytes, has ", token.size()));
   }
   for (char c : token) {
     if (c < 0x21 || c > 0x7e) {
@@ -81,7 +81,8 @@ bool IsLoopbackAddress(const std::string& host_port) {
     host = host.substr(1, host.find(']') - 1);
   }
   if (host == "localhost" || host == "::1") return true;
-  return absl::StartsWith(host, "127.") && host.find_first_not_of("0123456789.") == std::string::npos;
+  return absl::StartsWith(host, "127.") &&
+         host.find_first_not_of("0123456789.") == std::string::npos;
 }
 
 }  // namespace mmrl::farm

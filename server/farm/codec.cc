@@ -46,22 +46,22 @@ void EncodeTrials(std::span<const TrialMetrics> trials, v1::RunMetrics* out) {
   out->set_num_trials(static_cast<int>(trials.size()));
   out->clear_scalars();
   out->clear_modules();
-#define MMRL_ENCODE_SCALAR_(m)                                                \
-  {                                                                           \
-    auto* values = out->add_scalars()->mutable_values();                      \
-    values->Reserve(static_cast<int>(trials.size()));                         \
+#define MMRL_ENCODE_SCALAR_(m)                                                  \
+  {                                                                             \
+    auto* values = out->add_scalars()->mutable_values();                        \
+    values->Reserve(static_cast<int>(trials.size()));                           \
     for (const TrialMetrics& t : trials) values->Add(static_cast<double>(t.m)); \
   }
   MMRL_TRIAL_SCALAR_FIELDS(MMRL_ENCODE_SCALAR_)
 #undef MMRL_ENCODE_SCALAR_
-#define MMRL_ENCODE_MODULE_(m)                                       \
-  {                                                                  \
-    v1::ModuleColumn* column = out->add_modules();                   \
+#define MMRL_ENCODE_MODULE_(m)                                          \
+  {                                                                     \
+    v1::ModuleColumn* column = out->add_modules();                      \
     column->mutable_counts()->Reserve(static_cast<int>(trials.size())); \
-    for (const TrialMetrics& t : trials) {                           \
-      column->add_counts(static_cast<uint32_t>(t.m.size()));         \
-      column->mutable_values()->Add(t.m.begin(), t.m.end());         \
-    }                                                                \
+    for (const TrialMetrics& t : trials) {                              \
+      column->add_counts(static_cast<uint32_t>(t.m.size()));            \
+      column->mutable_values()->Add(t.m.begin(), t.m.end());            \
+    }                                                                   \
   }
   MMRL_TRIAL_MODULE_FIELDS(MMRL_ENCODE_MODULE_)
 #undef MMRL_ENCODE_MODULE_
@@ -100,17 +100,17 @@ absl::Status DecodeTrials(const v1::RunMetrics& in, std::vector<TrialMetrics>* o
   }
   for (size_t c = 0; c < scalars; ++c) {
     if (in.scalars(static_cast<int>(c)).values_size() != n) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("scalar column '", TrialScalarFields()[c], "' has ",
-                       in.scalars(static_cast<int>(c)).values_size(), " values for ", n, " trials"));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "scalar column '", TrialScalarFields()[c], "' has ",
+          in.scalars(static_cast<int>(c)).values_size(), " values for ", n, " trials"));
     }
   }
   for (size_t c = 0; c < modules; ++c) {
     const v1::ModuleColumn& column = in.modules(static_cast<int>(c));
     if (column.counts_size() != n) {
       return absl::InvalidArgumentError(absl::StrCat("module column '", TrialModuleFields()[c],
-                                                     "' has ", column.counts_size(),
-                                                     " counts for ", n, " trials"));
+                                                     "' has ", column.counts_size(), " counts for ",
+                                                     n, " trials"));
     }
     int64_t total = 0;
     for (uint32_t k : column.counts()) {
@@ -130,30 +130,30 @@ absl::Status DecodeTrials(const v1::RunMetrics& in, std::vector<TrialMetrics>* o
   std::vector<TrialMetrics> decoded(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) decoded[static_cast<size_t>(i)].trial = in.first_trial() + i;
   int column_index = 0;
-#define MMRL_DECODE_SCALAR_(m)                                                          \
-  {                                                                                     \
-    const v1::Column& column = in.scalars(column_index++);                              \
-    for (int i = 0; i < n; ++i) {                                                       \
-      if (!FromDouble(column.values(i), &decoded[static_cast<size_t>(i)].m)) {          \
-        return absl::InvalidArgumentError(absl::StrCat(                                 \
-            "trial ", in.first_trial() + i, ": value ", column.values(i), " of '" #m    \
-            "' does not fit the field's type"));                                        \
-      }                                                                                 \
-    }                                                                                   \
+#define MMRL_DECODE_SCALAR_(m)                                                         \
+  {                                                                                    \
+    const v1::Column& column = in.scalars(column_index++);                             \
+    for (int i = 0; i < n; ++i) {                                                      \
+      if (!FromDouble(column.values(i), &decoded[static_cast<size_t>(i)].m)) {         \
+        return absl::InvalidArgumentError(                                             \
+            absl::StrCat("trial ", in.first_trial() + i, ": value ", column.values(i), \
+                         " of '" #m "' does not fit the field's type"));               \
+      }                                                                                \
+    }                                                                                  \
   }
   MMRL_TRIAL_SCALAR_FIELDS(MMRL_DECODE_SCALAR_)
 #undef MMRL_DECODE_SCALAR_
   column_index = 0;
-#define MMRL_DECODE_MODULE_(m)                                                   \
-  {                                                                              \
-    const v1::ModuleColumn& column = in.modules(column_index++);                 \
-    int offset = 0;                                                              \
-    for (int i = 0; i < n; ++i) {                                                \
-      const int k = static_cast<int>(column.counts(i));                          \
-      decoded[static_cast<size_t>(i)].m.assign(column.values().begin() + offset, \
+#define MMRL_DECODE_MODULE_(m)                                                        \
+  {                                                                                   \
+    const v1::ModuleColumn& column = in.modules(column_index++);                      \
+    int offset = 0;                                                                   \
+    for (int i = 0; i < n; ++i) {                                                     \
+      const int k = static_cast<int>(column.counts(i));                               \
+      decoded[static_cast<size_t>(i)].m.assign(column.values().begin() + offset,      \
                                                column.values().begin() + offset + k); \
-      offset += k;                                                               \
-    }                                                                            \
+      offset += k;                                                                    \
+    }                                                                                 \
   }
   MMRL_TRIAL_MODULE_FIELDS(MMRL_DECODE_MODULE_)
 #undef MMRL_DECODE_MODULE_
@@ -165,9 +165,9 @@ absl::Status DecodeTrials(const v1::RunMetrics& in, std::vector<TrialMetrics>* o
 absl::Status DecodeSnapshot(const v1::Snapshot& in, ModuleSnapshot* out) {
   if (in.trial() < 1 || in.module() < 0 || in.module() >= kMaxModules || in.kind().empty() ||
       in.kind().size() > 64 || in.values_size() > kMaxSnapshotValues) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "invalid snapshot (trial ", in.trial(), ", module ", in.module(), ", kind of ",
-        in.kind().size(), " bytes, ", in.values_size(), " values)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("invalid snapshot (trial ", in.trial(), ", module ", in.module(), ", kind of ",
+                     in.kind().size(), " bytes, ", in.values_size(), " values)"));
   }
   out->trial = in.trial();
   out->module = in.module();

@@ -87,14 +87,14 @@ class Coordinator::ClientService final : public v1::FarmClient::Service {
     std::lock_guard<std::mutex> submit_lock(c_->submit_mu_);
     int64_t sweep_id = 0;
     std::vector<store::RunRow> rows;
-    absl::Status status = c_->writer_
-                              ->Submit([&](store::ResultsStore& s) -> absl::Status {
-                                MMRL_ASSIGN_OR_RETURN(
-                                    sweep_id, s.EnsureSweep(sweep->name(), canonical, plans));
-                                MMRL_ASSIGN_OR_RETURN(rows, s.ListRuns(sweep_id));
-                                return absl::OkStatus();
-                              })
-                              .get();
+    absl::Status status =
+        c_->writer_
+            ->Submit([&](store::ResultsStore& s) -> absl::Status {
+              MMRL_ASSIGN_OR_RETURN(sweep_id, s.EnsureSweep(sweep->name(), canonical, plans));
+              MMRL_ASSIGN_OR_RETURN(rows, s.ListRuns(sweep_id));
+              return absl::OkStatus();
+            })
+            .get();
     if (!status.ok()) return ToGrpc(status);
     bool created = false;
     {
@@ -210,8 +210,8 @@ class Coordinator::WorkerService final : public v1::FarmWorker::Service {
                          v1::LeaseRunsResponse* resp) override {
     if (grpc::Status s = CheckWorker(*ctx, req->worker_id()); !s.ok()) return s;
     if (req->max_runs() < 1 || req->max_runs() > kMaxRunsPerCall) {
-      return Invalid(absl::StrCat("max_runs must be in [1, ", kMaxRunsPerCall, "], got ",
-                                  req->max_runs()));
+      return Invalid(
+          absl::StrCat("max_runs must be in [1, ", kMaxRunsPerCall, "], got ", req->max_runs()));
     }
     std::vector<LeaseGrant> grants;
     std::vector<store::LeaseRecord> records;
@@ -269,8 +269,8 @@ class Coordinator::WorkerService final : public v1::FarmWorker::Service {
           return Invalid(absl::StrCat("run ", run.run_id(), ": ", s.message()));
         }
         if (run.snapshots_size() > kMaxSnapshotsPerMessage) {
-          return Invalid(absl::StrCat("run ", run.run_id(), ": more than ",
-                                      kMaxSnapshotsPerMessage, " snapshots in one message"));
+          return Invalid(absl::StrCat("run ", run.run_id(), ": more than ", kMaxSnapshotsPerMessage,
+                                      " snapshots in one message"));
         }
         for (const v1::Snapshot& snap : run.snapshots()) {
           ModuleSnapshot& out = snapshots.emplace_back();
@@ -282,8 +282,8 @@ class Coordinator::WorkerService final : public v1::FarmWorker::Service {
         absl::Status s;
         {
           std::lock_guard<std::mutex> lock(c_->mu_);
-          s = c_->scheduler_.AppendMetrics(worker_id, run.run_id(), run.epoch(),
-                                           std::move(trials), std::move(snapshots));
+          s = c_->scheduler_.AppendMetrics(worker_id, run.run_id(), run.epoch(), std::move(trials),
+                                           std::move(snapshots));
         }
         if (absl::IsInvalidArgument(s)) return ToGrpc(s);
         if (!s.ok()) {
@@ -354,8 +354,8 @@ class Coordinator::WorkerService final : public v1::FarmWorker::Service {
     }
     for (const v1::RunFailure& f : req->runs()) {
       if (f.reason().size() > kMaxReasonBytes) {
-        return Invalid(absl::StrCat("run ", f.run_id(), ": reason longer than ", kMaxReasonBytes,
-                                    " bytes"));
+        return Invalid(
+            absl::StrCat("run ", f.run_id(), ": reason longer than ", kMaxReasonBytes, " bytes"));
       }
     }
     std::vector<std::future<absl::Status>> pending(static_cast<size_t>(req->runs_size()));
@@ -468,9 +468,8 @@ absl::Status Coordinator::Load() {
       if (rows[i].status != "pending") continue;
       absl::StatusOr<v1::RunSpec> spec = runner::FromJson(rows[i].plan.config_json);
       if (!spec.ok()) {
-        return absl::DataLossError(absl::StrCat("run ", rows[i].run_id,
-                                                ": stored config does not parse: ",
-                                                spec.status().message()));
+        return absl::DataLossError(absl::StrCat(
+            "run ", rows[i].run_id, ": stored config does not parse: ", spec.status().message()));
       }
       specs[i] = std::move(*spec);
     }

@@ -35,15 +35,15 @@ class Service;
 namespace mmrl::farm {
 
 struct CoordinatorOptions {
-  std::string db_path;                    // results database (created if missing); required
-  std::string listen = "127.0.0.1:0";     // HOST:PORT; port 0 picks a free port; "": in-process only
-  std::string token;                      // shared token; empty: none (loopback only)
-  std::string tls_cert_file;              // PEM server certificate; empty: plaintext
-  std::string tls_key_file;               // PEM private key of tls_cert_file
-  SchedulerOptions scheduler;             // lease time and retry limit
-  int64_t tick_ms = 100;                  // how often expired leases are collected (ms)
-  int64_t idle_retry_ms = 50;             // a worker with nothing to lease asks again after (ms)
-  int max_message_bytes = 64 << 20;       // largest request accepted (bytes)
+  std::string db_path;                 // results database (created if missing); required
+  std::string listen = "127.0.0.1:0";  // HOST:PORT; port 0 picks a free port; "": in-process only
+  std::string token;                   // shared token; empty: none (loopback only)
+  std::string tls_cert_file;           // PEM server certificate; empty: plaintext
+  std::string tls_key_file;            // PEM private key of tls_cert_file
+  SchedulerOptions scheduler;          // lease time and retry limit
+  int64_t tick_ms = 100;               // how often expired leases are collected (ms)
+  int64_t idle_retry_ms = 50;          // a worker with nothing to lease asks again after (ms)
+  int max_message_bytes = 64 << 20;    // largest request accepted (bytes)
 };
 
 class Coordinator {
@@ -76,8 +76,7 @@ class Coordinator {
   class ClientService;
   class WorkerService;
 
-  Coordinator(CoordinatorOptions options, const Clock* clock,
-              std::unique_ptr<StoreWriter> writer);
+  Coordinator(CoordinatorOptions options, const Clock* clock, std::unique_ptr<StoreWriter> writer);
   absl::Status Load();
 
   CoordinatorOptions options_;

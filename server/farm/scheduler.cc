@@ -118,9 +118,8 @@ absl::Status Scheduler::CheckLease(const std::string& worker_id, int64_t run_id,
         absl::StrCat("run ", run_id, " is not leased (stale attempt, epoch ", epoch, ")"));
   }
   if (r.epoch != epoch || r.worker_id != worker_id) {
-    return absl::FailedPreconditionError(absl::StrCat("run ", run_id, ": epoch ", epoch,
-                                                      " is stale (current lease epoch ", r.epoch,
-                                                      ")"));
+    return absl::FailedPreconditionError(absl::StrCat(
+        "run ", run_id, ": epoch ", epoch, " is stale (current lease epoch ", r.epoch, ")"));
   }
   if (r.expires_ms <= clock_->NowMs()) {
     return absl::FailedPreconditionError(
@@ -141,8 +140,7 @@ absl::Status Scheduler::AppendMetrics(const std::string& worker_id, int64_t run_
       r.snapshots.clear();
     } else if (static_cast<size_t>(first) != r.buffer.size() + 1) {
       return absl::InvalidArgumentError(absl::StrCat("run ", run_id, ": trials start at ", first,
-                                                     " but ", r.buffer.size(),
-                                                     " are buffered"));
+                                                     " but ", r.buffer.size(), " are buffered"));
     }
     if (static_cast<int64_t>(first - 1) + static_cast<int64_t>(trials.size()) > r.trials) {
       return absl::InvalidArgumentError(absl::StrCat("run ", run_id, " has ", r.trials,
@@ -152,8 +150,8 @@ absl::Status Scheduler::AppendMetrics(const std::string& worker_id, int64_t run_
   }
   for (const ModuleSnapshot& s : snapshots) {
     if (s.trial > r.trials) {
-      return absl::InvalidArgumentError(absl::StrCat("run ", run_id, ": snapshot after trial ",
-                                                     s.trial, " of ", r.trials));
+      return absl::InvalidArgumentError(
+          absl::StrCat("run ", run_id, ": snapshot after trial ", s.trial, " of ", r.trials));
     }
   }
   r.buffer.insert(r.buffer.end(), std::make_move_iterator(trials.begin()),
@@ -254,8 +252,8 @@ std::vector<Expiry> Scheduler::ExpireLeases() {
     if (r.attempts >= options_.max_attempts) {
       r.phase = RunPhase::kFailed;
       r.error = absl::StrCat("lease expired ", r.attempts, " time(s) (max_attempts ",
-                             options_.max_attempts, "); last held by worker ", worker,
-                             " (epoch ", r.epoch, ")");
+                             options_.max_attempts, "); last held by worker ", worker, " (epoch ",
+                             r.epoch, ")");
       e.failed = true;
       e.error = r.error;
     } else {

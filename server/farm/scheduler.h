@@ -50,7 +50,7 @@ struct LeaseGrant {
 // What ExpireLeases decided for one run (to be persisted).
 struct Expiry {
   int64_t run_id = 0;
-  int attempts = 0;   // expired leases so far, this one included
+  int attempts = 0;  // expired leases so far, this one included
   bool failed = false;
   std::string error;  // when failed
 };

@@ -8,7 +8,9 @@ StoreWriter::StoreWriter(std::unique_ptr<store::ResultsStore> store) : store_(st
 
 StoreWriter::~StoreWriter() { Stop(); }
 
-void StoreWriter::Start() { thread_ = std::thread([this] { Loop(); }); }
+void StoreWriter::Start() {
+  thread_ = std::thread([this] { Loop(); });
+}
 
 void StoreWriter::Stop() {
   {

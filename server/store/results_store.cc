@@ -285,10 +285,10 @@ struct ResultsStore::Impl {
   Stmt list_runs;              // ?1 sweep_id
   Stmt list_runs_with_status;  // ?1 sweep_id, ?2 status
   Stmt list_sweeps;
-  Stmt record_lease;     // ?1 run_id, ?2 epoch
-  Stmt requeue_run;      // ?1 run_id, ?2 attempts
+  Stmt record_lease;  // ?1 run_id, ?2 epoch
+  Stmt requeue_run;   // ?1 run_id, ?2 attempts
   Stmt requeue_running;
-  Stmt cancel_runs;      // ?1 sweep_id
+  Stmt cancel_runs;  // ?1 sweep_id
 
   std::string json;  // scratch buffer for snapshot data
 
@@ -597,8 +597,8 @@ absl::StatusOr<std::vector<SweepRow>> ResultsStore::ListSweeps() {
   for (;;) {
     MMRL_ASSIGN_OR_RETURN(const bool row, s.list_sweeps.Step());
     if (!row) break;
-    rows.push_back({s.list_sweeps.ColumnInt64(0), s.list_sweeps.ColumnText(1),
-                    s.list_sweeps.ColumnText(2)});
+    rows.push_back(
+        {s.list_sweeps.ColumnInt64(0), s.list_sweeps.ColumnText(1), s.list_sweeps.ColumnText(2)});
   }
   return rows;
 }

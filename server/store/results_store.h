@@ -33,8 +33,8 @@
 #pragma once
 
 #include <cstdint>
-#include <memory>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -63,8 +63,8 @@ struct RunRow {
   int64_t run_id = 0;
   std::optional<int64_t> sweep_id;  // empty for a standalone `mmrl run`
   PlannedRun plan;
-  std::string status;  // pending|running|done|failed|cancelled
-  std::string error;   // set when status is failed
+  std::string status;       // pending|running|done|failed|cancelled
+  std::string error;        // set when status is failed
   int64_t lease_epoch = 0;  // the farm's fencing epoch of the latest lease (0: never leased)
   int attempts = 0;         // leases of this run that expired
 };

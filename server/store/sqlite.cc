@@ -266,7 +266,7 @@ absl::Status Transaction::Begin(Mode mode) {
   if (active_) return absl::FailedPreconditionError("transaction already begun");
   // Inside an open transaction (a writer's batch), nest as a savepoint.
   nested_ = !db_->InAutocommit();
-  absl::Status status = db_->Exec(nested_                      ? "SAVEPOINT mmrl_nested"
+  absl::Status status = db_->Exec(nested_                    ? "SAVEPOINT mmrl_nested"
                                   : mode == Mode::kImmediate ? "BEGIN IMMEDIATE"
                                                              : "BEGIN");
   if (status.ok()) active_ = true;

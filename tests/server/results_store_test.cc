@@ -579,9 +579,9 @@ TEST_F(ResultsStoreTest, RefusesNewerSchemaVersion) {
   ASSERT_FALSE(store.ok());
   EXPECT_EQ(store.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_TRUE(absl::StrContains(store.status().message(), path_)) << store.status().message();
-  EXPECT_TRUE(absl::StrContains(store.status().message(),
-                                absl::StrCat("schema version 99, newer than this mmrl-farm (",
-                                             kSchemaVersion, ")")))
+  EXPECT_TRUE(absl::StrContains(
+      store.status().message(),
+      absl::StrCat("schema version 99, newer than this mmrl-farm (", kSchemaVersion, ")")))
       << store.status().message();
   RawDb raw(path_);
   EXPECT_EQ(raw.Int("PRAGMA user_version"), 99);

@@ -1,0 +1,130 @@
+// The metrics codec (server/farm/codec.h) and the token helpers (auth.h).
+#include "server/farm/codec.h"
+
+#include <grpcpp/grpcpp.h>
+
+#include <bit>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+
+#include "gtest/gtest.h"
+#include "server/farm/auth.h"
+
+namespace mmrl::farm {
+namespace {
+
+std::vector<TrialMetrics> SomeTrials() {
+  std::vector<TrialMetrics> trials;
+  for (int t = 1; t <= 5; ++t) {
+    TrialMetrics m;
+    m.trial = t;
+    m.steps = 100 - t;
+    m.reward = 0.1 * t - 1e-17;
+    m.terminated = t % 2 == 1;
+    m.condition = t % 4;
+    for (int i = 0; i < t % 3; ++i) m.responsibility.push_back(1.0 / (i + 7));
+    if (t == 2) m.likelihood = {std::numeric_limits<double>::quiet_NaN()};
+    trials.push_back(m);
+  }
+  trials[3].reward = -std::numeric_limits<double>::infinity();
+  return trials;
+}
+
+TEST(FarmCodecTest, TrialsRoundTripBitExactly) {
+  const std::vector<TrialMetrics> in = SomeTrials();
+  v1::RunMetrics msg;
+  EncodeTrials(in, &msg);
+  EXPECT_EQ(msg.scalars_size(), static_cast<int>(TrialScalarFields().size()));
+  std::vector<TrialMetrics> out;
+  ASSERT_TRUE(DecodeTrials(msg, &out).ok());
+  ASSERT_EQ(out.size(), in.size());
+  for (size_t i = 0; i < in.size(); ++i) {
+    EXPECT_EQ(out[i].trial, in[i].trial);
+    EXPECT_EQ(out[i].steps, in[i].steps);
+    EXPECT_EQ(std::bit_cast<uint64_t>(out[i].reward), std::bit_cast<uint64_t>(in[i].reward));
+    EXPECT_EQ(out[i].terminated, in[i].terminated);
+    EXPECT_EQ(out[i].condition, in[i].condition);
+    ASSERT_EQ(out[i].responsibility.size(), in[i].responsibility.size());
+    for (size_t k = 0; k < in[i].responsibility.size(); ++k) {
+      EXPECT_EQ(std::bit_cast<uint64_t>(out[i].responsibility[k]),
+                std::bit_cast<uint64_t>(in[i].responsibility[k]));
+    }
+    ASSERT_EQ(out[i].likelihood.size(), in[i].likelihood.size());
+  }
+  EXPECT_TRUE(std::isnan(out[1].likelihood[0]));
+}
+
+TEST(FarmCodecTest, SnapshotRoundTrips) {
+  const ModuleSnapshot in{10, 2, "value", {1.0 / 3, -0.0, 5e300}};
+  v1::Snapshot msg;
+  EncodeSnapshot(in, &msg);
+  ModuleSnapshot out;
+  ASSERT_TRUE(DecodeSnapshot(msg, &out).ok());
+  EXPECT_EQ(out.trial, 10);
+  EXPECT_EQ(out.module, 2);
+  EXPECT_EQ(out.kind, "value");
+  EXPECT_EQ(out.values, in.values);
+  msg.set_kind("");
+  EXPECT_TRUE(absl::IsInvalidArgument(DecodeSnapshot(msg, &out)));
+}
+
+TEST(FarmCodecTest, RejectsMalformedColumnsAndLeavesOutputUnchanged) {
+  v1::RunMetrics good;
+  EncodeTrials(SomeTrials(), &good);
+  std::vector<std::function<void(v1::RunMetrics*)>> corruptions = {
+      [](v1::RunMetrics* m) { m->set_num_trials(6); },
+      [](v1::RunMetrics* m) { m->set_num_trials(-1); },
+      [](v1::RunMetrics* m) { m->set_first_trial(0); },
+      [](v1::RunMetrics* m) { m->mutable_scalars()->RemoveLast(); },
+      [](v1::RunMetrics* m) { m->mutable_scalars(0)->add_values(1); },
+      [](v1::RunMetrics* m) { m->mutable_scalars(0)->set_values(0, 1.5); },    // steps not integral
+      [](v1::RunMetrics* m) { m->mutable_scalars(2)->set_values(0, 2); },      // terminated not 0/1
+      [](v1::RunMetrics* m) { m->mutable_scalars(3)->set_values(0, 1e300); },  // int overflow
+      [](v1::RunMetrics* m) { m->mutable_modules(0)->set_counts(0, 7); },
+      [](v1::RunMetrics* m) { m->mutable_modules(0)->set_counts(0, 100000); },
+      [](v1::RunMetrics* m) { m->mutable_modules()->RemoveLast(); },
+  };
+  for (size_t i = 0; i < corruptions.size(); ++i) {
+    v1::RunMetrics bad = good;
+    corruptions[i](&bad);
+    std::vector<TrialMetrics> out(1);
+    EXPECT_TRUE(absl::IsInvalidArgument(DecodeTrials(bad, &out))) << "corruption " << i;
+    EXPECT_EQ(out.size(), 1u) << "corruption " << i;
+  }
+}
+
+TEST(FarmAuthTest, LoopbackAddresses) {
+  EXPECT_TRUE(IsLoopbackAddress("127.0.0.1:0"));
+  EXPECT_TRUE(IsLoopbackAddress("127.1.2.3:80"));
+  EXPECT_TRUE(IsLoopbackAddress("localhost:5"));
+  EXPECT_TRUE(IsLoopbackAddress("[::1]:5"));
+  EXPECT_FALSE(IsLoopbackAddress("0.0.0.0:5"));
+  EXPECT_FALSE(IsLoopbackAddress("[::]:5"));
+  EXPECT_FALSE(IsLoopbackAddress("10.0.0.1:5"));
+  EXPECT_FALSE(IsLoopbackAddress("127.evil.com:5"));
+  EXPECT_FALSE(IsLoopbackAddress(""));
+}
+
+TEST(FarmAuthTest, TokenFileIsTrimmedAndValidated) {
+  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) / "mmrl_auth_test";
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "token").string();
+  std::ofstream(path) << "s3cret-token\n";
+  absl::StatusOr<std::string> token = ReadTokenFile(path);
+  ASSERT_TRUE(token.ok()) << token.status();
+  EXPECT_EQ(*token, "s3cret-token");
+  std::ofstream(path) << "two words\n";
+  token = ReadTokenFile(path);
+  EXPECT_FALSE(token.ok());
+  EXPECT_EQ(std::string(token.status().message()).find("two"), std::string::npos);  // not echoed
+  std::ofstream(path) << "\n";
+  EXPECT_FALSE(ReadTokenFile(path).ok());
+  EXPECT_FALSE(ReadTokenFile((dir / "missing").string()).ok());
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace mmrl::farm

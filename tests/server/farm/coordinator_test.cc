@@ -1,0 +1,423 @@
+// The coordinator's gRPC services end to end, in-process: real server on
+// 127.0.0.1 port 0, real workers, a fake clock for lease expiry. What was
+// written is read back through a separate raw sqlite3 connection.
+#include "server/farm/coordinator.h"
+
+#include <grpcpp/grpcpp.h>
+#include <sqlite3.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <bit>
+#include <filesystem>
+#include <thread>
+
+#include "gtest/gtest.h"
+#include "mmrl/v1/farm.grpc.pb.h"
+#include "runner/config.h"
+#include "runner/execute.h"
+#include "server/farm/auth.h"
+#include "server/farm/codec.h"
+#include "worker/farm_worker.h"
+
+namespace mmrl::farm {
+namespace {
+
+constexpr char kToken[] = "test-token-123";
+constexpr char kSweep[] = R"({"name":"e2e","studies":[{"experiment":"hunting",
+  "agents":[{"agent":"flat-q"},{"agent":"cql"},{"agent":"mmrl"}],"seeds":2,"trials":60,
+  "snapshot_trials":[30]}]})";
+
+int64_t Count(const std::string& path, const std::string& sql) {
+  sqlite3* db = nullptr;
+  EXPECT_EQ(sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  sqlite3_stmt* stmt = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(db, sql.c_str(), -1, &stmt, nullptr), SQLITE_OK) << sql;
+  int64_t v = -1;
+  if (sqlite3_step(stmt) == SQLITE_ROW) v = sqlite3_column_int64(stmt, 0);
+  sqlite3_finalize(stmt);
+  sqlite3_close(db);
+  return v;
+}
+
+class CoordinatorTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = std::filesystem::path(::testing::TempDir()) /
+           ("mmrl_coord_" + std::string(info->name()) + "_" + std::to_string(getpid()));
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    path_ = (dir_ / "farm.db").string();
+  }
+  void TearDown() override {
+    coordinator_.reset();
+    std::filesystem::remove_all(dir_);
+  }
+
+  void StartCoordinator(int max_message_bytes = 64 << 20) {
+    CoordinatorOptions o;
+    o.db_path = path_;
+    o.token = kToken;
+    o.tick_ms = 5;
+    o.scheduler.lease_ms = 1000;
+    o.scheduler.max_attempts = 3;
+    o.max_message_bytes = max_message_bytes;
+    absl::StatusOr<std::unique_ptr<Coordinator>> c = Coordinator::Open(o, &clock_);
+    ASSERT_TRUE(c.ok()) << c.status();
+    coordinator_ = std::move(*c);
+    absl::StatusOr<int> port = coordinator_->Start();
+    ASSERT_TRUE(port.ok()) << port.status();
+    channel_ = grpc::CreateChannel("127.0.0.1:" + std::to_string(*port),
+                                   grpc::InsecureChannelCredentials());
+    client_ = v1::FarmClient::NewStub(channel_);
+    worker_ = v1::FarmWorker::NewStub(channel_);
+  }
+
+  std::unique_ptr<grpc::ClientContext> Ctx(const std::string& token = kToken) {
+    auto ctx = std::make_unique<grpc::ClientContext>();
+    ctx->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+    AttachToken(ctx.get(), token);
+    return ctx;
+  }
+
+  grpc::Status Submit(const std::string& json, v1::SubmitSweepResponse* resp,
+                      const std::string& token = kToken) {
+    v1::SubmitSweepRequest req;
+    req.set_sweep_json(json);
+    return client_->SubmitSweep(Ctx(token).get(), req, resp);
+  }
+
+  std::string Register() {
+    v1::RegisterRequest req;
+    req.set_threads(1);
+    for (const std::string& f : TrialScalarFields()) req.add_trial_scalar_fields(f);
+    for (const std::string& f : TrialModuleFields()) req.add_trial_module_fields(f);
+    v1::RegisterResponse resp;
+    EXPECT_TRUE(worker_->Register(Ctx().get(), req, &resp).ok());
+    return resp.worker_id();
+  }
+
+  // Streams the full, correct result of a leased run under (worker, epoch).
+  grpc::Status StreamRun(const std::string& worker_id, const v1::Lease& lease,
+                         v1::StreamMetricsResponse* resp) {
+    absl::StatusOr<store::RunResult> r = runner::ExecuteRun(lease.spec());
+    EXPECT_TRUE(r.ok());
+    auto ctx = Ctx();
+    auto writer = worker_->StreamMetrics(ctx.get(), resp);
+    v1::MetricsBatch msg;
+    msg.set_worker_id(worker_id);
+    v1::RunMetrics* m = msg.add_runs();
+    m->set_run_id(lease.run_id());
+    m->set_epoch(lease.epoch());
+    EncodeTrials(r->trials, m);
+    for (const ModuleSnapshot& s : r->snapshots) EncodeSnapshot(s, m->add_snapshots());
+    writer->Write(msg);
+    writer->WritesDone();
+    return writer->Finish();
+  }
+
+  v1::CompleteRunResponse Complete(const std::string& worker_id, const v1::Lease& lease) {
+    v1::CompleteRunRequest req;
+    req.set_worker_id(worker_id);
+    v1::RunRef* ref = req.add_runs();
+    ref->set_run_id(lease.run_id());
+    ref->set_epoch(lease.epoch());
+    v1::CompleteRunResponse resp;
+    EXPECT_TRUE(worker_->CompleteRun(Ctx().get(), req, &resp).ok());
+    return resp;
+  }
+
+  std::vector<v1::Lease> Lease(const std::string& worker_id, int n) {
+    v1::LeaseRunsRequest req;
+    req.set_worker_id(worker_id);
+    req.set_max_runs(n);
+    v1::LeaseRunsResponse resp;
+    EXPECT_TRUE(worker_->LeaseRuns(Ctx().get(), req, &resp).ok());
+    return {resp.leases().begin(), resp.leases().end()};
+  }
+
+  FakeClock clock_;
+  std::filesystem::path dir_;
+  std::string path_;
+  std::unique_ptr<Coordinator> coordinator_;
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::FarmClient::Stub> client_;
+  std::unique_ptr<v1::FarmWorker::Stub> worker_;
+};
+
+TEST_F(CoordinatorTest, WorkersProduceExactlyWhatExecuteRunProduces) {
+  StartCoordinator();
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(Submit(kSweep, &resp).ok());
+  EXPECT_EQ(resp.runs(), 6);
+  EXPECT_TRUE(resp.created());
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'pending'"), 6);
+
+  std::atomic<bool> stop{false};
+  std::vector<std::thread> workers;
+  for (int w = 0; w < 2; ++w) {
+    workers.emplace_back([&] {
+      worker::FarmWorkerOptions o;
+      o.threads = 2;
+      o.token = kToken;
+      o.stop = &stop;
+      o.trials_per_message = 7;  // many messages per run
+      EXPECT_TRUE(worker::RunFarmWorker(channel_, o).ok());
+    });
+  }
+  for (int i = 0; i < 2000 && !coordinator_->Idle(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  stop = true;
+  for (std::thread& t : workers) t.join();
+  ASSERT_TRUE(coordinator_->Idle());
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'done'"), 6);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM trials"), 6 * 60);
+
+  // Every stored value equals a fresh in-process ExecuteRun, bit for bit.
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open_v2(path_.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  sqlite3_stmt* runs = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT run_id, config FROM runs", -1, &runs, nullptr),
+            SQLITE_OK);
+  int checked = 0;
+  while (sqlite3_step(runs) == SQLITE_ROW) {
+    const int64_t run_id = sqlite3_column_int64(runs, 0);
+    absl::StatusOr<v1::RunSpec> spec =
+        runner::FromJson(reinterpret_cast<const char*>(sqlite3_column_text(runs, 1)));
+    ASSERT_TRUE(spec.ok());
+    absl::StatusOr<store::RunResult> want = runner::ExecuteRun(*spec);
+    ASSERT_TRUE(want.ok());
+    sqlite3_stmt* t = nullptr;
+    ASSERT_EQ(sqlite3_prepare_v2(db,
+                                 "SELECT trial, steps, reward, terminated, condition FROM trials "
+                                 "WHERE run_id = ?1 ORDER BY trial",
+                                 -1, &t, nullptr),
+              SQLITE_OK);
+    sqlite3_bind_int64(t, 1, run_id);
+    size_t k = 0;
+    while (sqlite3_step(t) == SQLITE_ROW) {
+      ASSERT_LT(k, want->trials.size());
+      const TrialMetrics& m = want->trials[k++];
+      EXPECT_EQ(sqlite3_column_int(t, 0), m.trial);
+      EXPECT_EQ(sqlite3_column_int(t, 1), m.steps);
+      EXPECT_EQ(std::bit_cast<uint64_t>(sqlite3_column_double(t, 2)),
+                std::bit_cast<uint64_t>(m.reward));
+      EXPECT_EQ(sqlite3_column_int(t, 3), m.terminated ? 1 : 0);
+      EXPECT_EQ(sqlite3_column_int(t, 4), m.condition);
+    }
+    sqlite3_finalize(t);
+    EXPECT_EQ(k, want->trials.size());
+    size_t modules = 0;
+    for (const TrialMetrics& m : want->trials) modules += m.responsibility.size();
+    EXPECT_EQ(
+        Count(path_, "SELECT count(*) FROM module_trials WHERE run_id = " + std::to_string(run_id)),
+        static_cast<int64_t>(modules));
+    EXPECT_EQ(
+        Count(path_, "SELECT count(*) FROM snapshots WHERE run_id = " + std::to_string(run_id)),
+        static_cast<int64_t>(want->snapshots.size()));
+    ++checked;
+  }
+  sqlite3_finalize(runs);
+  sqlite3_close(db);
+  EXPECT_EQ(checked, 6);
+}
+
+TEST_F(CoordinatorTest, ResubmitCreatesNothingAndChangedSweepIsRefused) {
+  StartCoordinator();
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(Submit(kSweep, &resp).ok());
+  ASSERT_TRUE(Submit(kSweep, &resp).ok());
+  EXPECT_FALSE(resp.created());
+  std::string changed = kSweep;
+  changed.replace(changed.find("\"seeds\":2"), 9, "\"seeds\":3");
+  grpc::Status s = Submit(changed, &resp);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << s.error_message();
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs"), 6);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM sweeps"), 1);
+}
+
+TEST_F(CoordinatorTest, WrongOrMissingTokenIsUnauthenticatedAndWritesNothing) {
+  StartCoordinator();
+  v1::SubmitSweepResponse resp;
+  EXPECT_EQ(Submit(kSweep, &resp, "").error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(Submit(kSweep, &resp, "test-token-124").error_code(),
+            grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(Submit(kSweep, &resp, "test-token-1234").error_code(),
+            grpc::StatusCode::UNAUTHENTICATED);
+  v1::RegisterRequest reg;
+  reg.set_threads(1);
+  v1::RegisterResponse reg_resp;
+  EXPECT_EQ(worker_->Register(Ctx("nope").get(), reg, &reg_resp).error_code(),
+            grpc::StatusCode::UNAUTHENTICATED);
+  v1::GetStatusResponse status;
+  EXPECT_EQ(client_->GetStatus(Ctx("").get(), v1::GetStatusRequest(), &status).error_code(),
+            grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM sweeps"), 0);
+}
+
+TEST_F(CoordinatorTest, StaleAttemptIsRejectedAndNewLeaseCommits) {
+  StartCoordinator();
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(Submit(R"({"name":"one","studies":[{"experiment":"hunting",
+      "agents":[{"agent":"mmrl"}],"seeds":1,"trials":20}]})",
+                     &resp)
+                  .ok());
+  const std::string zombie = Register();
+  const std::vector<v1::Lease> first = Lease(zombie, 4);
+  ASSERT_EQ(first.size(), 1u);
+  clock_.Advance(1001);  // the lease expires; the ticker re-queues it
+  std::vector<v1::Lease> second;
+  const std::string fresh = Register();
+  for (int i = 0; i < 200 && second.empty(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    second = Lease(fresh, 4);
+  }
+  ASSERT_EQ(second.size(), 1u);
+  EXPECT_EQ(second[0].epoch(), first[0].epoch() + 1);
+
+  v1::StreamMetricsResponse stream;
+  ASSERT_TRUE(StreamRun(zombie, first[0], &stream).ok());
+  EXPECT_EQ(stream.rejected_size(), 1);
+  EXPECT_EQ(stream.trials_accepted(), 0);
+  v1::CompleteRunResponse done = Complete(zombie, first[0]);
+  ASSERT_EQ(done.acks_size(), 1);
+  EXPECT_FALSE(done.acks(0).ok());
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM trials"), 0);
+
+  ASSERT_TRUE(StreamRun(fresh, second[0], &stream).ok());
+  EXPECT_EQ(stream.trials_accepted(), 20);
+  done = Complete(fresh, second[0]);
+  EXPECT_TRUE(done.acks(0).ok()) << done.acks(0).error();
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM trials"), 20);
+  EXPECT_EQ(Count(path_, "SELECT attempts FROM runs"), 1);
+  // A late duplicate completion changes nothing.
+  done = Complete(fresh, second[0]);
+  EXPECT_FALSE(done.acks(0).ok());
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM trials"), 20);
+}
+
+TEST_F(CoordinatorTest, BadInputIsInvalidArgumentAndWritesNothing) {
+  StartCoordinator(/*max_message_bytes=*/256 * 1024);
+  v1::SubmitSweepResponse resp;
+  EXPECT_EQ(Submit("{", &resp).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(Submit(R"({"name":"x","studies":[]})", &resp).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(Submit(std::string(300 * 1024, ' '), &resp).error_code(),
+            grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM sweeps"), 0);
+
+  ASSERT_TRUE(Submit(R"({"name":"one","studies":[{"experiment":"hunting",
+      "agents":[{"agent":"flat-q"}],"seeds":1,"trials":10}]})",
+                     &resp)
+                  .ok());
+  const std::string w = Register();
+  v1::LeaseRunsRequest lease_req;
+  lease_req.set_worker_id(w);
+  lease_req.set_max_runs(0);
+  v1::LeaseRunsResponse lease_resp;
+  EXPECT_EQ(worker_->LeaseRuns(Ctx().get(), lease_req, &lease_resp).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  lease_req.set_worker_id("w999.unknown");
+  lease_req.set_max_runs(1);
+  EXPECT_EQ(worker_->LeaseRuns(Ctx().get(), lease_req, &lease_resp).error_code(),
+            grpc::StatusCode::NOT_FOUND);
+  v1::RegisterRequest reg;
+  reg.set_threads(1);
+  reg.add_trial_scalar_fields("steps");  // a version skew
+  v1::RegisterResponse reg_resp;
+  EXPECT_EQ(worker_->Register(Ctx().get(), reg, &reg_resp).error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);
+
+  const std::vector<v1::Lease> leases = Lease(w, 1);
+  ASSERT_EQ(leases.size(), 1u);
+  {  // a malformed batch: a column too short
+    v1::StreamMetricsResponse stream;
+    auto ctx = Ctx();
+    auto writer = worker_->StreamMetrics(ctx.get(), &stream);
+    v1::MetricsBatch msg;
+    msg.set_worker_id(w);
+    v1::RunMetrics* m = msg.add_runs();
+    m->set_run_id(leases[0].run_id());
+    m->set_epoch(leases[0].epoch());
+    std::vector<TrialMetrics> trials(10);
+    for (int i = 0; i < 10; ++i) trials[static_cast<size_t>(i)].trial = i + 1;
+    EncodeTrials(trials, m);
+    m->mutable_scalars(1)->mutable_values()->RemoveLast();
+    writer->Write(msg);
+    writer->WritesDone();
+    EXPECT_EQ(writer->Finish().error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  v1::CompleteRunResponse done = Complete(w, leases[0]);
+  EXPECT_FALSE(done.acks(0).ok());  // nothing was buffered: incomplete
+  {                                 // an oversized message
+    v1::StreamMetricsResponse stream;
+    auto ctx = Ctx();
+    auto writer = worker_->StreamMetrics(ctx.get(), &stream);
+    v1::MetricsBatch msg;
+    msg.set_worker_id(std::string(300 * 1024, 'x'));
+    writer->Write(msg);
+    writer->WritesDone();
+    EXPECT_EQ(writer->Finish().error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  }
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM trials"), 0);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'done'"), 0);
+}
+
+TEST_F(CoordinatorTest, RestartRequeuesLeasedRunsWithHigherEpochs) {
+  StartCoordinator();
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(Submit(kSweep, &resp).ok());
+  const std::string w = Register();
+  const std::vector<v1::Lease> before = Lease(w, 3);
+  ASSERT_EQ(before.size(), 3u);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'running'"), 3);
+  coordinator_.reset();
+  StartCoordinator();
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'running'"), 0);
+  // The old worker id is unknown now.
+  v1::LeaseRunsRequest req;
+  req.set_worker_id(w);
+  req.set_max_runs(1);
+  v1::LeaseRunsResponse lr;
+  EXPECT_EQ(worker_->LeaseRuns(Ctx().get(), req, &lr).error_code(), grpc::StatusCode::NOT_FOUND);
+  const std::vector<v1::Lease> after = Lease(Register(), 6);
+  ASSERT_EQ(after.size(), 6u);
+  for (const v1::Lease& a : after) {
+    for (const v1::Lease& b : before) {
+      if (a.run_id() == b.run_id()) {
+        EXPECT_GT(a.epoch(), b.epoch());
+      }
+    }
+  }
+}
+
+TEST_F(CoordinatorTest, CancelStopsASweep) {
+  StartCoordinator();
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(Submit(kSweep, &resp).ok());
+  v1::CancelSweepRequest req;
+  req.set_name("e2e");
+  v1::CancelSweepResponse cancel;
+  ASSERT_TRUE(client_->CancelSweep(Ctx().get(), req, &cancel).ok());
+  EXPECT_EQ(cancel.runs_cancelled(), 6);
+  EXPECT_TRUE(Lease(Register(), 6).empty());
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'cancelled'"), 6);
+  req.set_name("nope");
+  EXPECT_EQ(client_->CancelSweep(Ctx().get(), req, &cancel).error_code(),
+            grpc::StatusCode::NOT_FOUND);
+}
+
+TEST_F(CoordinatorTest, NonLoopbackWithoutTokenIsRefused) {
+  CoordinatorOptions o;
+  o.db_path = path_;
+  o.listen = "0.0.0.0:0";
+  absl::StatusOr<std::unique_ptr<Coordinator>> c = Coordinator::Open(o, &clock_);
+  ASSERT_TRUE(c.ok());
+  absl::StatusOr<int> port = (*c)->Start();
+  EXPECT_TRUE(absl::IsFailedPrecondition(port.status())) << port.status();
+}
+
+}  // namespace
+}  // namespace mmrl::farm
