@@ -42,7 +42,8 @@ int RpcError(std::ostream& err, const std::string& command, const grpc::Status& 
   const bool usage = s.error_code() == grpc::StatusCode::INVALID_ARGUMENT ||
                      s.error_code() == grpc::StatusCode::FAILED_PRECONDITION ||
                      s.error_code() == grpc::StatusCode::NOT_FOUND;
-  err << "mmrl " << command << ": " << s.error_message() << " (" << s.error_code() << ")\n";
+  err << "mmrl " << command << ": " << s.error_message() << " ("
+      << absl::StatusCodeToString(static_cast<absl::StatusCode>(s.error_code())) << ")\n";
   return usage ? kExitUsage : kExitFailure;
 }
 

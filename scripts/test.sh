@@ -2,7 +2,9 @@
 # Installs what is missing, builds, and runs every test; exits non-zero on any
 # failure. `.ci/run` calls exactly this script.
 #   1. Release build with warnings as errors: unit tests, then the experiment
-#      tests (paper reproduction bands), then a formatting check.
+#      tests (paper reproduction bands), then the farm's integration tests
+#      (real coordinator and worker processes, faults injected), then a
+#      formatting check.
 #   2. AddressSanitizer + UBSan build: the unit tests again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,6 +17,8 @@ echo "== unit tests =="
 ctest --test-dir build -L unit --output-on-failure -j "$(nproc)"
 echo "== experiment tests =="
 ctest --test-dir build -L experiment --output-on-failure
+echo "== farm integration tests =="
+ctest --test-dir build -L integration --output-on-failure
 
 echo "== formatting =="
 git ls-files '*.cc' '*.h' | xargs clang-format --dry-run --Werror

@@ -28,3 +28,10 @@ target_link_libraries(experiment_tests PRIVATE mmrl_worker mmrl_runner mmrl_core
   mmrl_flags)
 target_compile_definitions(experiment_tests PRIVATE MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(experiment_tests PROPERTIES LABELS experiment DISCOVERY_TIMEOUT 60)
+
+# The farm with real processes on 127.0.0.1 (label "integration", Release
+# only): worker and coordinator kills, a paused worker, malformed input,
+# tokens, queries during ingestion. Needs the sqlite3 command-line shell.
+add_test(NAME farm_integration
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/farm_integration.sh ${PROJECT_BINARY_DIR}/bin)
+set_tests_properties(farm_integration PROPERTIES LABELS integration TIMEOUT 900)

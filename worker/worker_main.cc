@@ -35,6 +35,13 @@ int Usage(const std::string& message) {
 
 int main(int argc, char** argv) {
   using mmrl::cli::ParseInt;
+  // Signals are taken by a sigwait thread; block them before any thread
+  // (gRPC's included) starts, so that none of them gets the default action.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   const std::vector<std::string> argv_vec(argv + 1, argv + argc);
   absl::StatusOr<mmrl::cli::ParsedArgs> args = mmrl::cli::ParseArgs(argv_vec, kFlags);
   if (!args.ok()) return Usage(std::string(args.status().message()));
@@ -66,11 +73,6 @@ int main(int argc, char** argv) {
       mmrl::farm::MakeChannel(*args->Get("coordinator"), args->Get("tls-ca").value_or(""));
   if (!channel.ok()) return Usage(std::string(channel.status().message()));
 
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGTERM);
-  sigaddset(&signals, SIGINT);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   static std::atomic<bool> stop{false};
   std::thread([signals] {
     int sig = 0;

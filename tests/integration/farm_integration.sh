@@ -1,0 +1,413 @@
+#!/usr/bin/env bash
+# Integration tests of the farm with real processes on 127.0.0.1 (port 0 for
+# the first start; a restarted coordinator reuses its port). Each scenario is
+# bounded in time. Usage: farm_integration.sh BIN_DIR [SCENARIO...]
+#   workers-killed  kill -9 a worker 10 times during a 60-run sweep
+#   coord-killed    kill -9 the coordinator at ~25/50/75% and restart it
+#   sigstop         a worker paused past its lease: its late writes are rejected
+#   malformed       >= 30 malformed sweeps and bad invocations: exit 2, DB unchanged
+#   auth            wrong/no token, oversized message: rejected, nothing written
+# `mmrl query` runs in a loop during workers-killed and coord-killed: any
+# "database is locked" or a query slower than 5 s fails the test.
+set -euo pipefail
+
+bin=$(cd "$1" && pwd)
+shift
+scenarios=("$@")
+[ ${#scenarios[@]} -eq 0 ] && scenarios=(malformed auth sigstop workers-killed coord-killed)
+mmrl=$bin/mmrl
+work=$(mktemp -d /tmp/mmrl_farm_it.XXXXXX)
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+  [ -n "${KEEP:-}" ] || rm -rf "$work"
+}
+trap cleanup EXIT
+
+fail() {
+  echo "FAIL: $*" >&2
+  exit 1
+}
+log() { echo "[$(date +%T)] $*"; }
+
+# start_coordinator DB LISTEN [args...]: sets COORD_PID and PORT.
+start_coordinator() {
+  local db=$1 listen=$2
+  shift 2
+  local out=$work/coord.$RANDOM.out
+  "$bin/mmrl-coordinator" --listen "$listen" --db "$db" "$@" >"$out" 2>>"$work/coord.err" &
+  COORD_PID=$!
+  pids+=("$COORD_PID")
+  for _ in $(seq 200); do
+    if grep -q "listening on" "$out" 2>/dev/null; then
+      PORT=$(sed -n 's/^listening on .*:\([0-9]*\)$/\1/p' "$out")
+      return 0
+    fi
+    kill -0 "$COORD_PID" 2>/dev/null || fail "coordinator exited: $(cat "$work/coord.err")"
+    sleep 0.05
+  done
+  fail "coordinator did not start"
+}
+
+start_worker() {  # start_worker LOG [args...]: sets WORKER_PID
+  local logf=$1
+  shift
+  "$bin/mmrl-worker" --coordinator "127.0.0.1:$PORT" "$@" 2>>"$logf" &
+  WORKER_PID=$!
+  pids+=("$WORKER_PID")
+}
+
+q() { "$mmrl" query "$1" --db "$2" | tail -n +2; }
+
+# The content of every results table, canonical, keyed by run key (not run id).
+digest() {
+  sqlite3 "$1" "
+    SELECT r.run_key, t.trial, t.steps, quote(t.reward), t.terminated, t.condition
+      FROM trials t JOIN runs r USING(run_id) ORDER BY 1, 2;
+    SELECT r.run_key, m.trial, m.module, quote(m.responsibility), quote(m.likelihood)
+      FROM module_trials m JOIN runs r USING(run_id) ORDER BY 1, 2, 3;
+    SELECT r.run_key, s.trial, s.module, s.kind, s.data
+      FROM snapshots s JOIN runs r USING(run_id) ORDER BY 1, 2, 3, 4;" | sha256sum | cut -d' ' -f1
+}
+
+db_checksum() {  # the database's logical content (any file, even a missing one)
+  if [ -f "$1" ]; then sqlite3 "$1" .dump | sha256sum | cut -d' ' -f1; else echo missing; fi
+}
+
+wait_done() {  # wait_done DB TOTAL SECONDS
+  local deadline=$((SECONDS + $3))
+  while [ "$SECONDS" -lt "$deadline" ]; do
+    local done_
+    done_=$(q "SELECT count(*) FROM runs WHERE status = 'done'" "$1")
+    [ "$done_" -ge "$2" ] && return 0
+    sleep 0.2
+  done
+  fail "only $(q "SELECT count(*) FROM runs WHERE status = 'done'" "$1")/$2 runs done after $3 s"
+}
+
+# A loop of read-only queries during ingestion; its log is checked afterwards.
+start_query_loop() {  # start_query_loop DB LOG
+  (
+    while :; do
+      start=$(date +%s%N)
+      if ! out=$("$mmrl" query "SELECT count(*), sum(steps) FROM trials" --db "$1" 2>&1); then
+        echo "query failed: $out"
+      fi
+      ms=$((($(date +%s%N) - start) / 1000000))
+      [ "$ms" -gt 5000 ] && echo "query took $ms ms"
+      echo "ok" >>"$2.count"
+      sleep 0.05
+    done
+  ) >>"$2" 2>&1 &
+  QUERY_PID=$!
+  pids+=("$QUERY_PID")
+}
+
+check_query_loop() {  # check_query_loop LOG
+  kill "$QUERY_PID" 2>/dev/null || true
+  wait "$QUERY_PID" 2>/dev/null || true
+  local n
+  n=$(wc -l <"$1.count" 2>/dev/null || echo 0)
+  [ "$n" -ge 10 ] || fail "query loop ran only $n queries"
+  if grep -qi "locked\|failed\|took" "$1"; then fail "query loop: $(head -3 "$1")"; fi
+  log "  $n concurrent queries, none locked or slow"
+}
+
+# ---- the sweep of the fault tests, and its fault-free reference ---------------
+sweep60=$work/sweep60.json
+cat >"$sweep60" <<'JSON'
+{"name": "faults60", "studies": [{"experiment": "hunting",
+  "agents": [{"agent": "flat-q"}, {"agent": "cql"}, {"agent": "mmrl"}],
+  "seeds": 20, "trials": 10000, "snapshot_trials": [5000]}]}
+JSON
+ref=$work/ref.db
+reference() {
+  if [ ! -f "$ref" ]; then
+    log "reference: mmrl run-sweep (in-process, fault-free)"
+    "$mmrl" run-sweep "$sweep60" --db "$ref" --threads 2 --quiet >/dev/null
+    REF_DIGEST=$(digest "$ref")
+  fi
+}
+
+expect_complete() {  # expect_complete DB: 60 runs done, exact rows, equal to the reference
+  local db=$1
+  [ "$(q "SELECT count(*) FROM runs WHERE status = 'done'" "$db")" = 60 ] || fail "not all done"
+  [ "$(q "SELECT count(*) FROM trials" "$db")" = 600000 ] || fail "trial rows"
+  [ "$(q "SELECT count(*) FROM (SELECT DISTINCT run_id, trial FROM trials)" "$db")" = 600000 ] ||
+    fail "duplicate trials"
+  [ "$(q "SELECT count(*) FROM module_trials" "$db")" = "$(q "SELECT count(*) FROM module_trials" "$ref")" ] ||
+    fail "module rows"
+  [ "$(sqlite3 "$db" "PRAGMA integrity_check")" = ok ] || fail "integrity_check"
+  [ "$(digest "$db")" = "$REF_DIGEST" ] || fail "metrics differ from the fault-free run"
+}
+
+scenario_workers_killed() {
+  reference
+  local db=$work/wk.db
+  start_coordinator "$db" 127.0.0.1:0 --lease-ms 1000 --max-attempts 50
+  "$mmrl" submit "$sweep60" --coordinator "127.0.0.1:$PORT" >/dev/null
+  start_query_loop "$db" "$work/wk.queries"
+  local w=()
+  for i in 0 1 2; do
+    start_worker "$work/wk.worker.log" --threads 1
+    w[$i]=$WORKER_PID
+  done
+  local kills=0 deadline=$((SECONDS + 120))
+  while [ "$kills" -lt 10 ] && [ "$SECONDS" -lt "$deadline" ]; do
+    sleep 0.5
+    local running
+    running=$(q "SELECT count(*) FROM runs WHERE status = 'running'" "$db")
+    [ "$running" -gt 0 ] || continue
+    local i=$((kills % 3))
+    kill -9 "${w[$i]}"
+    wait "${w[$i]}" 2>/dev/null || true
+    kills=$((kills + 1))
+    start_worker "$work/wk.worker.log" --threads 1
+    w[$i]=$WORKER_PID
+  done
+  [ "$kills" -ge 10 ] || fail "only $kills kills"
+  local done_at_last_kill
+  done_at_last_kill=$(q "SELECT count(*) FROM runs WHERE status = 'done'" "$db")
+  [ "$done_at_last_kill" -lt 60 ] || fail "sweep finished before the 10th kill: kills not mid-run"
+  wait_done "$db" 60 120
+  check_query_loop "$work/wk.queries"
+  for p in "${w[@]}"; do kill -TERM "$p"; done
+  for p in "${w[@]}"; do wait "$p" || fail "worker did not exit cleanly on SIGTERM"; done
+  kill -TERM "$COORD_PID"
+  wait "$COORD_PID" || fail "coordinator did not exit cleanly"
+  expect_complete "$db"
+  local retried
+  retried=$(q "SELECT count(*) FROM runs WHERE attempts > 0" "$db")
+  [ "$retried" -ge 1 ] || fail "no run was ever re-leased"
+  log "  $kills worker kills (done at last kill: $done_at_last_kill/60), $retried run(s) re-leased; rows exact, equal to fault-free"
+}
+
+scenario_coord_killed() {
+  reference
+  local db=$work/ck.db
+  start_coordinator "$db" 127.0.0.1:0 --lease-ms 2000 --max-attempts 50
+  local port=$PORT
+  "$mmrl" submit "$sweep60" --coordinator "127.0.0.1:$port" >/dev/null
+  start_query_loop "$db" "$work/ck.queries"
+  local w=()
+  for i in 0 1; do
+    start_worker "$work/ck.worker.log" --threads 1
+    w[$i]=$WORKER_PID
+  done
+  for pct in 25 50 75; do
+    local target=$((60 * pct / 100)) deadline=$((SECONDS + 120))
+    while [ "$(q "SELECT count(*) FROM runs WHERE status = 'done'" "$db")" -lt "$target" ]; do
+      [ "$SECONDS" -lt "$deadline" ] || fail "stuck before $pct%"
+      sleep 0.1
+    done
+    kill -9 "$COORD_PID"
+    wait "$COORD_PID" 2>/dev/null || true
+    # What was acknowledged (committed) before the kill.
+    local acked
+    acked=$(sqlite3 "$db" "SELECT group_concat(run_key) FROM (SELECT run_key FROM runs WHERE status = 'done' ORDER BY 1)")
+    local n_acked
+    n_acked=$(q "SELECT count(*) FROM runs WHERE status = 'done'" "$db")
+    sleep 0.5
+    start_coordinator "$db" "127.0.0.1:$port" --lease-ms 2000 --max-attempts 50
+    local still
+    still=$(sqlite3 "$db" "SELECT count(*) FROM runs WHERE status = 'done' AND instr(',' || '$acked' || ',', ',' || run_key || ',') > 0")
+    [ "$still" = "$n_acked" ] || fail "acknowledged runs lost across the restart at $pct%"
+    [ "$(q "SELECT count(*) FROM runs WHERE status = 'running'" "$db")" = 0 ] ||
+      fail "leased runs not re-queued on restart"
+    log "  killed the coordinator at $n_acked/60 done ($pct%); restarted on port $port"
+  done
+  wait_done "$db" 60 180
+  check_query_loop "$work/ck.queries"
+  for p in "${w[@]}"; do kill -TERM "$p"; done
+  for p in "${w[@]}"; do wait "$p" || fail "worker did not exit cleanly on SIGTERM"; done
+  kill -TERM "$COORD_PID"
+  wait "$COORD_PID" || true
+  expect_complete "$db"
+  log "  sweep finished after 3 coordinator kills; integrity ok, equal to fault-free"
+}
+
+scenario_sigstop() {
+  local db=$work/ss.db sweep=$work/one.json
+  echo '{"name": "one", "studies": [{"experiment": "hunting", "agents": [{"agent": "mmrl"}],
+    "seeds": 1, "trials": 60000}]}' >"$sweep"
+  start_coordinator "$db" 127.0.0.1:0 --lease-ms 500 --max-attempts 5
+  "$mmrl" submit "$sweep" --coordinator "127.0.0.1:$PORT" >/dev/null
+  start_worker "$work/ss.a.log" --threads 1 --name paused
+  local a=$WORKER_PID
+  for _ in $(seq 100); do
+    [ "$(q "SELECT count(*) FROM runs WHERE status = 'running'" "$db")" = 1 ] && break
+    sleep 0.02
+  done
+  kill -STOP "$a"
+  sleep 1.5  # three lease times: expired and re-queued
+  start_worker "$work/ss.b.log" --threads 1 --name fresh
+  local b=$WORKER_PID
+  wait_done "$db" 1 60
+  local before
+  before=$(db_checksum "$db")
+  kill -CONT "$a"
+  # The paused worker finishes its stale run and reports it: it must be rejected.
+  local deadline=$((SECONDS + 60))
+  kill -TERM "$a"
+  wait "$a" || fail "paused worker did not exit cleanly"
+  grep -q "1 rejected" "$work/ss.a.log" || fail "stale result not rejected: $(cat "$work/ss.a.log")"
+  [ "$SECONDS" -lt "$deadline" ] || fail "too slow"
+  [ "$(db_checksum "$db")" = "$before" ] || fail "late writes changed the database"
+  [ "$(q "SELECT attempts || ',' || lease_epoch FROM runs" "$db")" = "1,2" ] || fail "attempts/epoch"
+  kill -TERM "$b" "$COORD_PID"
+  wait "$b" "$COORD_PID" || true
+  log "  paused worker's late result rejected; rows unchanged (attempts 1, epoch 2)"
+}
+
+scenario_malformed() {
+  local db=$work/mf.db dir=$work/bad
+  mkdir -p "$dir"
+  start_coordinator "$db" 127.0.0.1:0
+  local c="--coordinator 127.0.0.1:$PORT"
+  "$mmrl" submit "$sweep60" $c >/dev/null  # a valid sweep, so that the DB has content
+  local n=0
+  bad() {  # bad NAME JSON
+    printf '%s' "$2" >"$dir/$1.json"
+  }
+  local s='"experiment": "hunting", "agents": [{"agent": "flat-q"}]'
+  bad empty ''
+  bad brace '{'
+  bad array '[]'
+  bad garbage $'\x01\x02\xff'
+  bad trailing "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 5}]} x"
+  bad no_name "{\"studies\": [{$s, \"seeds\": 1, \"trials\": 5}]}"
+  bad bad_name "{\"name\": \"a b\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 5}]}"
+  bad long_name "{\"name\": \"$(printf 'x%.0s' $(seq 80))\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 5}]}"
+  bad no_studies '{"name": "a", "studies": []}'
+  bad studies_object '{"name": "a", "studies": {}}'
+  bad unknown_field "{\"name\": \"a\", \"colour\": 1, \"studies\": [{$s, \"seeds\": 1, \"trials\": 5}]}"
+  bad unknown_experiment '{"name": "a", "studies": [{"experiment": "chess", "agents": [{"agent": "flat-q"}], "seeds": 1, "trials": 5}]}'
+  bad unknown_agent '{"name": "a", "studies": [{"experiment": "hunting", "agents": [{"agent": "sarsa"}], "seeds": 1, "trials": 5}]}'
+  bad no_agents '{"name": "a", "studies": [{"experiment": "hunting", "agents": [], "seeds": 1, "trials": 5}]}'
+  bad seeds_zero "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 0, \"trials\": 5}]}"
+  bad seeds_negative "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": -3, \"trials\": 5}]}"
+  bad seeds_huge "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 999999999, \"trials\": 5}]}"
+  bad seeds_string "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": \"many\", \"trials\": 5}]}"
+  bad trials_zero "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 0}]}"
+  bad trials_huge "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 2000000000}]}"
+  bad trials_float "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 2.5}]}"
+  bad snapshot_past "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 5, \"snapshot_trials\": [6]}]}"
+  bad snapshot_zero "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 5, \"snapshot_trials\": [0]}]}"
+  bad unknown_param "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 5, \"set\": {\"eta_q\": 0.1}}]}"
+  bad wrong_agent_param "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 5, \"set\": {\"eta_f\": 0.1}}]}"
+  bad bad_enum "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 5, \"set\": {\"catch_rule\": \"sideways\"}}]}"
+  bad param_type "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 5, \"set\": {\"gamma\": \"high\"}}]}"
+  bad param_range "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 5, \"set\": {\"gamma\": 7}}]}"
+  bad grid_empty "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 5, \"grid\": [{\"key\": \"gamma\", \"values\": []}]}]}"
+  bad grid_unknown "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 5, \"grid\": [{\"key\": \"nope\", \"values\": [1]}]}]}"
+  bad grid_dup_values "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 5, \"grid\": [{\"key\": \"gamma\", \"values\": [0.5, 0.5]}]}]}"
+  bad srv_changed_same_name '{"name": "faults60", "studies": [{"experiment": "hunting", "agents": [{"agent": "flat-q"}], "seeds": 2, "trials": 10}]}'
+  local before
+  before=$(db_checksum "$db")
+  for f in "$dir"/*.json; do
+    local rc=0
+    "$mmrl" submit "$f" $c >/dev/null 2>"$work/err" || rc=$?
+    [ "$rc" = 2 ] || fail "submit $(basename "$f"): exit $rc, expected 2: $(cat "$work/err")"
+    [ -s "$work/err" ] || fail "submit $(basename "$f"): no message"
+    case $(basename "$f") in srv_*) n=$((n + 1)); continue ;; esac  # invalid only against this DB
+    local rc2=0
+    "$mmrl" local "$f" --db "$work/never.db" >/dev/null 2>&1 || rc2=$?
+    [ "$rc2" = 2 ] || fail "local $(basename "$f"): exit $rc2, expected 2"
+    n=$((n + 1))
+  done
+  # Bad invocations.
+  invocations=(
+    "submit"
+    "submit $sweep60 $sweep60 $c"
+    "submit $sweep60"
+    "submit $sweep60 $c --bogus"
+    "submit $dir/missing.json $c"
+    "status a b $c"
+    "cancel $c"
+    "cancel no-such-sweep $c"
+    "status no-such-sweep $c"
+    "watch $c"
+    "list extra $c"
+    "frobnicate"
+    "local $sweep60"
+    "local $sweep60 --db $work/never.db --workers 0"
+    "local $sweep60 --db $work/never.db --workers abc"
+    "query --db $db"
+    "query 'DELETE FROM runs' --db $db"
+    "query 'SELECT 1; DROP TABLE runs' --db $db"
+    "query 'UPDATE runs SET seed = 0' --db $db"
+    "query 'PRAGMA user_version = 7' --db $db"
+    "query 'INSERT INTO sweeps(name, spec) VALUES(1, 2)' --db $db"
+    "query 'SELECT * FROM no_such_table' --db $db"
+    "query 'SELECT 1' --db $db --csv --json"
+    "query 'SELECT 1' --db $work/never.db"
+  )
+  for inv in "${invocations[@]}"; do
+    local rc=0
+    eval "\"$mmrl\" $inv" >/dev/null 2>"$work/err" || rc=$?
+    [ "$rc" = 2 ] || fail "mmrl $inv: exit $rc, expected 2: $(cat "$work/err")"
+    n=$((n + 1))
+  done
+  for inv in "--db $db --listen 0.0.0.0:0" "--listen 127.0.0.1:0" "--db $db --lease-ms 1" \
+    "--db $db --tls-cert x"; do
+    local rc=0
+    eval "\"$bin/mmrl-coordinator\" $inv" >/dev/null 2>&1 || rc=$?
+    [ "$rc" = 2 ] || fail "mmrl-coordinator $inv: exit $rc, expected 2"
+    n=$((n + 1))
+  done
+  for inv in "--threads 0 $c" "--threads 1" "$c --max-leased 0"; do
+    local rc=0
+    eval "\"$bin/mmrl-worker\" $inv" >/dev/null 2>&1 || rc=$?
+    [ "$rc" = 2 ] || fail "mmrl-worker $inv: exit $rc, expected 2"
+    n=$((n + 1))
+  done
+  [ "$(db_checksum "$db")" = "$before" ] || fail "the database changed"
+  [ ! -e "$work/never.db" ] || fail "a database was created by bad usage"
+  [ "$n" -ge 30 ] || fail "corpus too small ($n)"
+  kill -TERM "$COORD_PID"
+  wait "$COORD_PID" || true
+  log "  $n malformed inputs and invocations: exit 2 with a message, database unchanged"
+}
+
+scenario_auth() {
+  local db=$work/au.db token=$work/token wrong=$work/wrong
+  echo "correct-horse-battery-staple" >"$token"
+  echo "correct-horse-battery-stapler" >"$wrong"
+  start_coordinator "$db" 127.0.0.1:0 --token-file "$token" --max-message-bytes 65536
+  local c="--coordinator 127.0.0.1:$PORT"
+  local small=$work/small.json
+  echo '{"name": "small", "studies": [{"experiment": "hunting", "agents": [{"agent": "flat-q"}], "seeds": 2, "trials": 50}]}' >"$small"
+  local before rc
+  before=$(db_checksum "$db")
+  rc=0; "$mmrl" submit "$small" $c 2>"$work/err" >/dev/null || rc=$?
+  [ "$rc" = 1 ] && grep -q UNAUTHENTICATED "$work/err" || fail "no token: exit $rc $(cat "$work/err")"
+  rc=0; "$mmrl" submit "$small" $c --token-file "$wrong" 2>"$work/err" >/dev/null || rc=$?
+  [ "$rc" = 1 ] && grep -q UNAUTHENTICATED "$work/err" || fail "wrong token: exit $rc"
+  grep -q "correct-horse" "$work/err" "$work/coord.err" && fail "a token was logged"
+  rc=0; MMRL_TOKEN_FILE=$wrong "$mmrl" list $c 2>/dev/null >/dev/null || rc=$?
+  [ "$rc" = 1 ] || fail "wrong token via MMRL_TOKEN_FILE: exit $rc"
+  rc=0; timeout 20 "$bin/mmrl-worker" $c --threads 1 --token-file "$wrong" 2>/dev/null || rc=$?
+  [ "$rc" = 2 ] || fail "worker with a wrong token: exit $rc"
+  # Oversized: a valid sweep with a 100 kB description, over the 64 kB limit.
+  local big=$work/big.json
+  printf '{"name": "big", "description": "%s", "studies": [{"experiment": "hunting", "agents": [{"agent": "flat-q"}], "seeds": 1, "trials": 5}]}' \
+    "$(head -c 100000 /dev/zero | tr '\0' x)" >"$big"
+  rc=0; "$mmrl" submit "$big" $c --token-file "$token" 2>"$work/err" >/dev/null || rc=$?
+  [ "$rc" = 1 ] && grep -q RESOURCE_EXHAUSTED "$work/err" || fail "oversized: exit $rc $(cat "$work/err")"
+  [ "$(db_checksum "$db")" = "$before" ] || fail "a rejected call wrote something"
+  # With the token everything works, end to end.
+  MMRL_TOKEN_FILE=$token "$mmrl" submit "$small" $c >/dev/null
+  start_worker "$work/au.worker.log" --threads 1 --token-file "$token"
+  wait_done "$db" 2 30
+  kill -TERM "$WORKER_PID" "$COORD_PID"
+  wait "$WORKER_PID" "$COORD_PID" || true
+  grep -q "correct-horse" "$work"/*.log "$work/coord.err" && fail "a token was logged"
+  log "  no token / wrong token: UNAUTHENTICATED; oversized: RESOURCE_EXHAUSTED; nothing written"
+}
+
+for s in "${scenarios[@]}"; do
+  log "== $s =="
+  "scenario_${s//-/_}"
+done
+log "== all farm integration scenarios passed =="
