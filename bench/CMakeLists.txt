@@ -6,3 +6,7 @@ target_link_libraries(hunting_bench PRIVATE mmrl_core benchmark::benchmark_main 
 add_executable(sweep_bench sweep_bench.cc)
 target_link_libraries(sweep_bench PRIVATE mmrl_worker mmrl_runner mmrl_store mmrl_flags)
 target_compile_definitions(sweep_bench PRIVATE MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(farm_bench farm_bench.cc)
+target_link_libraries(farm_bench PRIVATE mmrl_coordinator mmrl_farm_worker mmrl_cli mmrl_flags)
+target_compile_definitions(farm_bench PRIVATE MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <ostream>
 #include <sstream>
 #include <thread>
@@ -145,6 +146,44 @@ absl::StatusOr<std::string> LoadSweep(const std::string& path, std::string* name
   }
   *name = sweep->name();
   return text;
+}
+
+// Final mean steps (the last fifth of the trials) per run key without its
+// seed, mean +- sd over seeds, as `mmrl run-sweep` prints them; read from the
+// database read-only.
+void PrintFinalSteps(const std::string& db_path, const std::string& sweep, std::ostream& out) {
+  sqlite3* db = nullptr;
+  if (sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
+    sqlite3_close(db);
+    return;
+  }
+  sqlite3_busy_timeout(db, 5000);
+  sqlite3_stmt* stmt = nullptr;
+  const char* sql =
+      "SELECT r.run_key, avg(t.steps) FROM runs r JOIN sweeps s USING(sweep_id) "
+      "JOIN trials t USING(run_id) WHERE s.name = ?1 AND r.status = 'done' "
+      "AND t.trial > r.trials - max(1, r.trials / 5) GROUP BY r.run_id ORDER BY r.run_key";
+  std::map<std::string, std::vector<double>> finals;
+  if (sqlite3_prepare_v2(db, sql, -1, &stmt, nullptr) == SQLITE_OK) {
+    sqlite3_bind_text(stmt, 1, sweep.c_str(), -1, SQLITE_TRANSIENT);
+    while (sqlite3_step(stmt) == SQLITE_ROW) {
+      std::string key = reinterpret_cast<const char*>(sqlite3_column_text(stmt, 0));
+      key = key.substr(0, key.rfind("/seed="));
+      finals[key].push_back(sqlite3_column_double(stmt, 1));
+    }
+  }
+  sqlite3_finalize(stmt);
+  sqlite3_close(db);
+  if (finals.empty()) return;
+  out << "final mean steps (last fifth of the trials), over seeds:\n";
+  for (const auto& [key, values] : finals) {
+    double mean = 0, var = 0;
+    for (double v : values) mean += v;
+    mean /= static_cast<double>(values.size());
+    for (double v : values) var += (v - mean) * (v - mean);
+    const double sd = values.size() > 1 ? std::sqrt(var / static_cast<double>(values.size() - 1)) : 0.0;
+    out << absl::StrFormat("  %-48s %8.3f +- %.3f (n=%d)\n", key, mean, sd, values.size());
+  }
 }
 
 }  // namespace
@@ -440,8 +479,9 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   v1::SubmitSweepResponse resp;
   grpc::Status s = remote.stub->SubmitSweep(remote.Context().get(), req, &resp);
   if (!s.ok()) return RpcError(err, "local", s);
-  out << absl::StrFormat("sweep %s: %d runs on %d local worker(s) -> %s\n", resp.name(),
-                         resp.runs(), workers, options.db_path);
+  out << absl::StrFormat("sweep %s: %d runs%s on %d local worker(s) -> %s\n", resp.name(),
+                         resp.runs(), resp.created() ? "" : " (already submitted; resuming)",
+                         workers, options.db_path);
 
   std::atomic<bool> stop{false};
   std::vector<std::thread> threads;
@@ -466,6 +506,7 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   }
   out << StatusLine(last) << "\n";
   for (const std::string& f : last.failures()) out << "  failed: " << f << "\n";
+  PrintFinalSteps(options.db_path, resp.name(), out);
   return last.runs_failed() > 0 ? kExitFailure : kExitOk;
 }
 

@@ -10,6 +10,7 @@ packages=(
   libprotobuf-dev protobuf-compiler
   libsqlite3-dev sqlite3
   libgrpc++-dev protobuf-compiler-grpc
+  slurm-wlm munge
   libgtest-dev libbenchmark-dev
   clang-format
 )

@@ -13,7 +13,8 @@ mkdir -p results
 db=results/paper.db
 for sweep in figure2 figure3; do
   echo "== sweep $sweep =="
-  build/bin/mmrl run-sweep "sweeps/$sweep.json" --db "$db"
+  # The farm's embedded mode: a coordinator and workers in this process.
+  build/bin/mmrl local "sweeps/$sweep.json" --db "$db"
 done
 build/bin/mmrl optimum
 echo "== done: results in $db (query it with sqlite3; schema in README.md) =="

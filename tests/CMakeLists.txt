@@ -35,3 +35,9 @@ gtest_discover_tests(experiment_tests PROPERTIES LABELS experiment DISCOVERY_TIM
 add_test(NAME farm_integration
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/farm_integration.sh ${PROJECT_BINARY_DIR}/bin)
 set_tests_properties(farm_integration PROPERTIES LABELS integration TIMEOUT 900)
+
+# deploy/slurm/mmrl-workers.sbatch on a single-node Slurm brought up for the
+# test (root, slurm-wlm and munge; skipped without them).
+add_test(NAME slurm_integration
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/slurm_integration.sh ${PROJECT_BINARY_DIR}/bin)
+set_tests_properties(slurm_integration PROPERTIES LABELS integration TIMEOUT 600 SKIP_RETURN_CODE 77)

@@ -1,0 +1,280 @@
+// The farm's costs, each as a ratio against its baseline measured in the same
+// run (plain main, like sweep_bench):
+//
+//   1. ingest: trial rows per second end to end (a client streams synthetic
+//      trials over loopback TCP gRPC, 8192 rows per message, into a
+//      coordinator that commits them through its single writer), against the
+//      raw ResultsStore::CommitRuns alone on the same rows. One item = one
+//      trial row (with `modules` module rows, 0 and 4).
+//   2. paper: wall time of sweeps/figure2.json + figure3.json through
+//      `mmrl local` (coordinator + 2 workers in-process) against
+//      `mmrl run-sweep --threads 2`, same results.
+//   3. scheduling: trivial runs (1 trial of flat Q) per second through one
+//      coordinator over loopback TCP, 2 worker processes' worth of threads
+//      (two RunFarmWorker, 1 thread, up to 1024 runs held each).
+//
+// usage: farm_bench [ingest|paper|scheduling ...] [--dir DIR]
+#include <grpcpp/grpcpp.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "client/cli.h"
+#include "mmrl/v1/farm.grpc.pb.h"
+#include "server/farm/codec.h"
+#include "server/farm/coordinator.h"
+#include "server/store/results_store.h"
+#include "worker/farm_worker.h"
+
+namespace {
+
+using namespace mmrl;
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+std::string dir;
+
+std::string FreshDb(const std::string& name) {
+  const std::string path = dir + "/" + name;
+  for (const char* suffix : {"", "-wal", "-shm"}) std::filesystem::remove(path + suffix);
+  return path;
+}
+
+store::RunResult Synthetic(int64_t run_id, int trials, int modules) {
+  store::RunResult r;
+  r.run_id = run_id;
+  r.trials.resize(static_cast<size_t>(trials));
+  for (int t = 0; t < trials; ++t) {
+    TrialMetrics& m = r.trials[static_cast<size_t>(t)];
+    m.trial = t + 1;
+    m.steps = (t * 7) % 100;
+    m.reward = 10.0 - m.steps;
+    m.terminated = m.steps < 100;
+    m.condition = t % 4;
+    for (int k = 0; k < modules; ++k) {
+      m.responsibility.push_back(0.25 + 1e-3 * k);
+      m.likelihood.push_back(0.5 / (k + 1));
+    }
+  }
+  return r;
+}
+
+std::string SweepJson(const std::string& name, int runs, int trials) {
+  return absl::StrCat(R"({"name":")", name,
+                      R"(","studies":[{"experiment":"hunting","agents":[{"agent":"flat-q"}],"seeds":)",
+                      runs, R"(,"trials":)", trials, "}]}");
+}
+
+std::unique_ptr<grpc::ClientContext> Ctx() {
+  auto ctx = std::make_unique<grpc::ClientContext>();
+  ctx->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+  return ctx;
+}
+
+void BenchIngest(int modules) {
+  const int kRuns = 100, kTrials = 10000;  // 1 M trial rows
+  const double rows = static_cast<double>(kRuns) * kTrials;
+
+  // Baseline: the raw store writer, 10 runs (100 000 rows) per transaction.
+  double raw_s = 0;
+  {
+    auto s = store::ResultsStore::Open(FreshDb("ingest_raw.db"));
+    std::vector<store::PlannedRun> plans;
+    for (int i = 0; i < kRuns; ++i) {
+      plans.push_back({absl::StrCat("r", i), "hunting", "flat-q", static_cast<uint64_t>(i + 1),
+                       kTrials, "{}"});
+    }
+    const int64_t sweep = *(*s)->EnsureSweep("raw", "{}", plans);
+    auto listed = (*s)->ListRuns(sweep);
+    std::vector<store::RunResult> results;
+    for (const store::RunRow& row : *listed) results.push_back(Synthetic(row.run_id, kTrials, modules));
+    const auto start = Clock::now();
+    for (size_t i = 0; i < results.size(); i += 10) {
+      if (!(*s)->CommitRuns(std::span(results).subspan(i, 10)).ok()) std::abort();
+    }
+    raw_s = Seconds(start);
+  }
+
+  // End to end: loopback TCP gRPC -> coordinator -> writer thread -> SQLite.
+  double e2e_s = 0;
+  {
+    static const farm::SteadyClock clock;
+    farm::CoordinatorOptions o;
+    o.db_path = FreshDb("ingest_e2e.db");
+    o.scheduler.lease_ms = 600000;
+    auto c = farm::Coordinator::Open(o, &clock);
+    const int port = *(*c)->Start();
+    auto channel = grpc::CreateChannel(absl::StrCat("127.0.0.1:", port),
+                                       grpc::InsecureChannelCredentials());
+    auto client = v1::FarmClient::NewStub(channel);
+    auto worker = v1::FarmWorker::NewStub(channel);
+    v1::SubmitSweepRequest submit;
+    submit.set_sweep_json(SweepJson("ingest", kRuns, kTrials));
+    v1::SubmitSweepResponse submitted;
+    if (!client->SubmitSweep(Ctx().get(), submit, &submitted).ok()) std::abort();
+    v1::RegisterRequest reg;
+    reg.set_threads(1);
+    for (const auto& f : farm::TrialScalarFields()) reg.add_trial_scalar_fields(f);
+    for (const auto& f : farm::TrialModuleFields()) reg.add_trial_module_fields(f);
+    v1::RegisterResponse registered;
+    if (!worker->Register(Ctx().get(), reg, &registered).ok()) std::abort();
+    v1::LeaseRunsRequest lease;
+    lease.set_worker_id(registered.worker_id());
+    lease.set_max_runs(kRuns);
+    v1::LeaseRunsResponse leased;
+    if (!worker->LeaseRuns(Ctx().get(), lease, &leased).ok()) std::abort();
+    std::vector<store::RunResult> results;
+    for (const v1::Lease& l : leased.leases()) results.push_back(Synthetic(l.run_id(), kTrials, modules));
+
+    const auto start = Clock::now();
+    // Ten groups of ten runs: one stream and one CompleteRun per group.
+    for (int g = 0; g < kRuns; g += 10) {
+      v1::StreamMetricsResponse streamed;
+      auto ctx = Ctx();
+      auto writer = worker->StreamMetrics(ctx.get(), &streamed);
+      v1::CompleteRunRequest complete;
+      complete.set_worker_id(registered.worker_id());
+      for (int i = g; i < g + 10; ++i) {
+        const v1::Lease& l = leased.leases(i);
+        for (int b = 0; b < kTrials; b += 8192) {
+          v1::MetricsBatch msg;
+          msg.set_worker_id(registered.worker_id());
+          v1::RunMetrics* m = msg.add_runs();
+          m->set_run_id(l.run_id());
+          m->set_epoch(l.epoch());
+          farm::EncodeTrials(std::span(results[static_cast<size_t>(i)].trials)
+                                 .subspan(static_cast<size_t>(b),
+                                          static_cast<size_t>(std::min(8192, kTrials - b))),
+                             m);
+          writer->Write(msg);
+        }
+        v1::RunRef* ref = complete.add_runs();
+        ref->set_run_id(l.run_id());
+        ref->set_epoch(l.epoch());
+      }
+      writer->WritesDone();
+      if (!writer->Finish().ok()) std::abort();
+      v1::CompleteRunResponse acks;
+      if (!worker->CompleteRun(Ctx().get(), complete, &acks).ok()) std::abort();
+      for (const v1::RunAck& a : acks.acks()) {
+        if (!a.ok()) {
+          std::fprintf(stderr, "not committed: %s\n", a.error().c_str());
+          std::abort();
+        }
+      }
+    }
+    e2e_s = Seconds(start);
+    (*c)->Shutdown();
+  }
+  std::printf(
+      "ingest, %d module rows per trial: raw store %.0f rows/s, end to end (gRPC + writer) %.0f "
+      "rows/s, ratio %.2f\n",
+      modules, rows / raw_s, rows / e2e_s, raw_s / e2e_s);
+}
+
+double TimeCli(const std::vector<std::string>& args) {
+  std::ostringstream out, err;
+  const auto start = Clock::now();
+  const int rc = cli::Main(args, out, err);
+  const double s = Seconds(start);
+  if (rc != 0) {
+    std::fprintf(stderr, "mmrl %s failed: %s\n", args[0].c_str(), err.str().c_str());
+    std::abort();
+  }
+  return s;
+}
+
+void BenchPaper() {
+  const std::string sweeps = std::string(MMRL_SOURCE_DIR) + "/sweeps/";
+  const std::string in_process = FreshDb("paper_run_sweep.db"), farm = FreshDb("paper_local.db");
+  double run_sweep_s = 0, local_s = 0;
+  for (const char* s : {"figure2.json", "figure3.json"}) {
+    run_sweep_s += TimeCli({"run-sweep", sweeps + s, "--db", in_process, "--threads", "2", "--quiet"});
+    local_s += TimeCli({"local", sweeps + s, "--db", farm, "--workers", "2", "--quiet"});
+  }
+  std::printf("paper sweep (figure2 + figure3): run-sweep --threads 2 %.2f s, local --workers 2 "
+              "%.2f s, farm overhead %+.1f%%\n",
+              run_sweep_s, local_s, 100.0 * (local_s / run_sweep_s - 1.0));
+}
+
+void BenchScheduling() {
+  const int kRuns = 20000;
+  static const farm::SteadyClock clock;
+  farm::CoordinatorOptions o;
+  o.db_path = FreshDb("scheduling.db");
+  o.idle_retry_ms = 5;
+  auto c = farm::Coordinator::Open(o, &clock);
+  const int port = *(*c)->Start();
+  auto channel =
+      grpc::CreateChannel(absl::StrCat("127.0.0.1:", port), grpc::InsecureChannelCredentials());
+  auto client = v1::FarmClient::NewStub(channel);
+  v1::SubmitSweepRequest submit;
+  submit.set_sweep_json(SweepJson("trivial", kRuns, 1));
+  v1::SubmitSweepResponse submitted;
+  const auto submit_start = Clock::now();
+  if (!client->SubmitSweep(Ctx().get(), submit, &submitted).ok()) std::abort();
+  const double submit_s = Seconds(submit_start);
+  std::atomic<bool> stop{false};
+  const auto start = Clock::now();
+  std::vector<std::thread> workers;
+  for (int w = 0; w < 2; ++w) {
+    workers.emplace_back([&] {
+      worker::FarmWorkerOptions wo;
+      wo.threads = 1;
+      wo.max_leased = 1024;
+      wo.stop = &stop;
+      // Its own channel: like a separate worker process.
+      auto ch = grpc::CreateChannel(absl::StrCat("127.0.0.1:", port),
+                                    grpc::InsecureChannelCredentials());
+      if (!worker::RunFarmWorker(ch, wo).ok()) std::abort();
+    });
+  }
+  while (!(*c)->Idle()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  const double run_s = Seconds(start);
+  stop = true;
+  for (auto& t : workers) t.join();
+  std::printf("scheduling: %d trivial runs in %.2f s = %.0f runs/s through one coordinator "
+              "(submit + expansion + persistence: %.2f s = %.0f runs/s; %lld transactions)\n",
+              kRuns, run_s, kRuns / run_s, submit_s, kRuns / submit_s,
+              static_cast<long long>((*c)->transactions()));
+  (*c)->Shutdown();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> which;
+  dir = std::filesystem::temp_directory_path().string();
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--dir" && i + 1 < argc) {
+      dir = argv[++i];
+    } else {
+      which.push_back(a);
+    }
+  }
+  if (which.empty()) which = {"ingest", "scheduling", "paper"};
+  for (const std::string& w : which) {
+    if (w == "ingest") {
+      BenchIngest(0);
+      BenchIngest(4);
+    } else if (w == "scheduling") {
+      BenchScheduling();
+    } else if (w == "paper") {
+      BenchPaper();
+    } else {
+      std::fprintf(stderr, "usage: farm_bench [ingest|paper|scheduling ...] [--dir DIR]\n");
+      return 2;
+    }
+  }
+  return 0;
+}

@@ -1,0 +1,124 @@
+// The farm's `mmrl` commands, in-process: `local` (same results as
+// `run-sweep`, resumes, refuses a changed sweep) and `query` (read-only).
+#include <sqlite3.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "client/cli.h"
+
+namespace mmrl::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int code;
+  std::string out, err;
+};
+
+Result Cli(const std::vector<std::string>& args) {
+  std::ostringstream out, err;
+  const int code = Main(args, out, err);
+  return {code, out.str(), err.str()};
+}
+
+// Every stored trial, module row and snapshot, keyed by run key, as text
+// with full precision (quote() prints doubles exactly).
+std::string Digest(const std::string& db) {
+  sqlite3* h = nullptr;
+  EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  std::string all;
+  for (const char* sql :
+       {"SELECT r.run_key, t.trial, t.steps, quote(t.reward), t.terminated, t.condition FROM "
+        "trials t JOIN runs r USING(run_id) ORDER BY 1, 2",
+        "SELECT r.run_key, m.trial, m.module, quote(m.responsibility), quote(m.likelihood) FROM "
+        "module_trials m JOIN runs r USING(run_id) ORDER BY 1, 2, 3",
+        "SELECT r.run_key, s.trial, s.module, s.kind, s.data FROM snapshots s JOIN runs r "
+        "USING(run_id) ORDER BY 1, 2, 3, 4"}) {
+    sqlite3_stmt* st = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(h, sql, -1, &st, nullptr), SQLITE_OK);
+    while (sqlite3_step(st) == SQLITE_ROW) {
+      for (int c = 0; c < sqlite3_column_count(st); ++c) {
+        const unsigned char* t = sqlite3_column_text(st, c);
+        all += t ? reinterpret_cast<const char*>(t) : "NULL";
+        all += '|';
+      }
+      all += '\n';
+    }
+    sqlite3_finalize(st);
+  }
+  sqlite3_close(h);
+  return all;
+}
+
+class FarmCliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::path(::testing::TempDir()) /
+           ("farm_cli_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    sweep_ = Path("s.json");
+    std::ofstream(sweep_) << R"({"name": "small", "studies": [{"experiment": "hunting",
+        "agents": [{"agent": "flat-q"}, {"agent": "cql"}, {"agent": "mmrl"}],
+        "seeds": 2, "trials": 80, "snapshot_trials": [40]}]})";
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+
+  fs::path dir_;
+  std::string sweep_;
+};
+
+TEST_F(FarmCliTest, LocalEqualsRunSweepAndResumes) {
+  const Result local = Cli({"local", sweep_, "--db", Path("local.db"), "--workers", "2", "--quiet"});
+  ASSERT_EQ(local.code, 0) << local.err;
+  EXPECT_NE(local.out.find("6/6 runs done"), std::string::npos) << local.out;
+  EXPECT_NE(local.out.find("final mean steps"), std::string::npos) << local.out;
+  const Result sweep = Cli({"run-sweep", sweep_, "--db", Path("in_process.db"), "--quiet"});
+  ASSERT_EQ(sweep.code, 0) << sweep.err;
+  const std::string digest = Digest(Path("local.db"));
+  EXPECT_GT(digest.size(), 1000u);
+  EXPECT_EQ(digest, Digest(Path("in_process.db")));
+
+  // Again: nothing new is run or written.
+  const Result again = Cli({"local", sweep_, "--db", Path("local.db"), "--quiet"});
+  ASSERT_EQ(again.code, 0) << again.err;
+  EXPECT_NE(again.out.find("already submitted"), std::string::npos);
+  EXPECT_EQ(Digest(Path("local.db")), digest);
+
+  // A changed sweep under the same name: bad usage, nothing written.
+  std::ofstream(Path("changed.json")) << R"({"name": "small", "studies": [{"experiment":
+      "hunting", "agents": [{"agent": "flat-q"}], "seeds": 1, "trials": 80}]})";
+  const Result changed = Cli({"local", Path("changed.json"), "--db", Path("local.db")});
+  EXPECT_EQ(changed.code, kExitUsage);
+  EXPECT_NE(changed.err.find("different specification"), std::string::npos) << changed.err;
+  EXPECT_EQ(Digest(Path("local.db")), digest);
+}
+
+TEST_F(FarmCliTest, QueryPrintsCsvAndJsonAndRefusesWrites) {
+  ASSERT_EQ(Cli({"local", sweep_, "--db", Path("q.db"), "--quiet"}).code, 0);
+  Result r = Cli({"query", "SELECT agent, count(*) AS n FROM runs GROUP BY 1 ORDER BY 1", "--db",
+                  Path("q.db"), "--csv"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out, "agent,n\ncql,2\nflat-q,2\nmmrl,2\n");
+  r = Cli({"query", "SELECT 'a\"b' AS s, 1.5 AS x, NULL AS z", "--db", Path("q.db"), "--json"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out, "[\n{\"s\":\"a\\\"b\",\"x\":1.5,\"z\":null}\n]\n");
+  for (const std::string sql : {"DELETE FROM trials", "UPDATE runs SET seed = 1",
+                                "SELECT 1; DELETE FROM trials", "CREATE TABLE x(y)",
+                                "PRAGMA user_version = 3", "ATTACH 'x.db' AS x", "VACUUM"}) {
+    r = Cli({"query", sql, "--db", Path("q.db")});
+    EXPECT_EQ(r.code, kExitUsage) << sql << ": " << r.out;
+  }
+  r = Cli({"query", "SELECT count(*) FROM trials", "--db", Path("q.db")});
+  EXPECT_EQ(r.out, "count(*)\n480\n");
+}
+
+}  // namespace
+}  // namespace mmrl::cli
