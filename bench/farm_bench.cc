@@ -69,9 +69,10 @@ store::RunResult Synthetic(int64_t run_id, int trials, int modules) {
 }
 
 std::string SweepJson(const std::string& name, int runs, int trials) {
-  return absl::StrCat(R"({"name":")", name,
-                      R"(","studies":[{"experiment":"hunting","agents":[{"agent":"flat-q"}],"seeds":)",
-                      runs, R"(,"trials":)", trials, "}]}");
+  return absl::StrCat(
+      R"({"name":")", name,
+      R"(","studies":[{"experiment":"hunting","agents":[{"agent":"flat-q"}],"seeds":)", runs,
+      R"(,"trials":)", trials, "}]}");
 }
 
 std::unique_ptr<grpc::ClientContext> Ctx() {
@@ -90,13 +91,14 @@ void BenchIngest(int modules) {
     auto s = store::ResultsStore::Open(FreshDb("ingest_raw.db"));
     std::vector<store::PlannedRun> plans;
     for (int i = 0; i < kRuns; ++i) {
-      plans.push_back({absl::StrCat("r", i), "hunting", "flat-q", static_cast<uint64_t>(i + 1),
-                       kTrials, "{}"});
+      plans.push_back(
+          {absl::StrCat("r", i), "hunting", "flat-q", static_cast<uint64_t>(i + 1), kTrials, "{}"});
     }
     const int64_t sweep = *(*s)->EnsureSweep("raw", "{}", plans);
     auto listed = (*s)->ListRuns(sweep);
     std::vector<store::RunResult> results;
-    for (const store::RunRow& row : *listed) results.push_back(Synthetic(row.run_id, kTrials, modules));
+    for (const store::RunRow& row : *listed)
+      results.push_back(Synthetic(row.run_id, kTrials, modules));
     const auto start = Clock::now();
     for (size_t i = 0; i < results.size(); i += 10) {
       if (!(*s)->CommitRuns(std::span(results).subspan(i, 10)).ok()) std::abort();
@@ -113,8 +115,8 @@ void BenchIngest(int modules) {
     o.scheduler.lease_ms = 600000;
     auto c = farm::Coordinator::Open(o, &clock);
     const int port = *(*c)->Start();
-    auto channel = grpc::CreateChannel(absl::StrCat("127.0.0.1:", port),
-                                       grpc::InsecureChannelCredentials());
+    auto channel =
+        grpc::CreateChannel(absl::StrCat("127.0.0.1:", port), grpc::InsecureChannelCredentials());
     auto client = v1::FarmClient::NewStub(channel);
     auto worker = v1::FarmWorker::NewStub(channel);
     v1::SubmitSweepRequest submit;
@@ -133,7 +135,8 @@ void BenchIngest(int modules) {
     v1::LeaseRunsResponse leased;
     if (!worker->LeaseRuns(Ctx().get(), lease, &leased).ok()) std::abort();
     std::vector<store::RunResult> results;
-    for (const v1::Lease& l : leased.leases()) results.push_back(Synthetic(l.run_id(), kTrials, modules));
+    for (const v1::Lease& l : leased.leases())
+      results.push_back(Synthetic(l.run_id(), kTrials, modules));
 
     const auto start = Clock::now();
     // Ten groups of ten runs: one stream and one CompleteRun per group.
@@ -198,12 +201,14 @@ void BenchPaper() {
   const std::string in_process = FreshDb("paper_run_sweep.db"), farm = FreshDb("paper_local.db");
   double run_sweep_s = 0, local_s = 0;
   for (const char* s : {"figure2.json", "figure3.json"}) {
-    run_sweep_s += TimeCli({"run-sweep", sweeps + s, "--db", in_process, "--threads", "2", "--quiet"});
+    run_sweep_s +=
+        TimeCli({"run-sweep", sweeps + s, "--db", in_process, "--threads", "2", "--quiet"});
     local_s += TimeCli({"local", sweeps + s, "--db", farm, "--workers", "2", "--quiet"});
   }
-  std::printf("paper sweep (figure2 + figure3): run-sweep --threads 2 %.2f s, local --workers 2 "
-              "%.2f s, farm overhead %+.1f%%\n",
-              run_sweep_s, local_s, 100.0 * (local_s / run_sweep_s - 1.0));
+  std::printf(
+      "paper sweep (figure2 + figure3): run-sweep --threads 2 %.2f s, local --workers 2 "
+      "%.2f s, farm overhead %+.1f%%\n",
+      run_sweep_s, local_s, 100.0 * (local_s / run_sweep_s - 1.0));
 }
 
 void BenchScheduling() {
@@ -233,8 +238,8 @@ void BenchScheduling() {
       wo.max_leased = 1024;
       wo.stop = &stop;
       // Its own channel: like a separate worker process.
-      auto ch = grpc::CreateChannel(absl::StrCat("127.0.0.1:", port),
-                                    grpc::InsecureChannelCredentials());
+      auto ch =
+          grpc::CreateChannel(absl::StrCat("127.0.0.1:", port), grpc::InsecureChannelCredentials());
       if (!worker::RunFarmWorker(ch, wo).ok()) std::abort();
     });
   }
@@ -242,10 +247,11 @@ void BenchScheduling() {
   const double run_s = Seconds(start);
   stop = true;
   for (auto& t : workers) t.join();
-  std::printf("scheduling: %d trivial runs in %.2f s = %.0f runs/s through one coordinator "
-              "(submit + expansion + persistence: %.2f s = %.0f runs/s; %lld transactions)\n",
-              kRuns, run_s, kRuns / run_s, submit_s, kRuns / submit_s,
-              static_cast<long long>((*c)->transactions()));
+  std::printf(
+      "scheduling: %d trivial runs in %.2f s = %.0f runs/s through one coordinator "
+      "(submit + expansion + persistence: %.2f s = %.0f runs/s; %lld transactions)\n",
+      kRuns, run_s, kRuns / run_s, submit_s, kRuns / submit_s,
+      static_cast<long long>((*c)->transactions()));
   (*c)->Shutdown();
 }
 

@@ -90,7 +90,7 @@ std::string StatusLine(const v1::SweepStatus& s) {
 // Polls a sweep until it has no pending or running run, printing a live
 // progress line (runs done/total, trials/s, ETA, failures) on `err`.
 grpc::Status WaitFor(const Remote& remote, const std::string& name, std::ostream& err, bool quiet,
-                     v1::SweepStatus* last) {
+                     v1::SweepStatus* last, int poll_ms = 100) {
   const bool tty = isatty(STDERR_FILENO) != 0;
   const auto start = std::chrono::steady_clock::now();
   int64_t first_trials = -1;
@@ -120,7 +120,7 @@ grpc::Status WaitFor(const Remote& remote, const std::string& name, std::ostream
       err.flush();
     }
     if (done) return grpc::Status::OK;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    std::this_thread::sleep_for(std::chrono::milliseconds(poll_ms));
   }
 }
 
@@ -181,7 +181,8 @@ void PrintFinalSteps(const std::string& db_path, const std::string& sweep, std::
     for (double v : values) mean += v;
     mean /= static_cast<double>(values.size());
     for (double v : values) var += (v - mean) * (v - mean);
-    const double sd = values.size() > 1 ? std::sqrt(var / static_cast<double>(values.size() - 1)) : 0.0;
+    const double sd =
+        values.size() > 1 ? std::sqrt(var / static_cast<double>(values.size() - 1)) : 0.0;
     out << absl::StrFormat("  %-48s %8.3f +- %.3f (n=%d)\n", key, mean, sd, values.size());
   }
 }
@@ -436,13 +437,13 @@ int CmdQuery(const std::vector<std::string>& argv, std::ostream& out, std::ostre
 int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostream& err) {
   const std::vector<FlagSpec> flags = {
       {"db", "FILE", "results database (created if missing)"},
-      {"workers", "N", "worker threads, 1..256 (default: all cores)"},
+      {"workers", "N", "worker threads (one in-process worker), 1..256 (default: all cores)"},
       {"quiet", "", "no progress on stderr"}};
   absl::StatusOr<ParsedArgs> args = ParseArgs(argv, flags);
   if (!args.ok()) return Usage(err, "local", std::string(args.status().message()));
   if (args->help) {
     out << "usage: mmrl local SWEEP.json --db FILE [--workers N]\n\nRuns a sweep on a"
-           " coordinator and N single-threaded workers inside this process (an in-process gRPC"
+           " coordinator and a worker of N threads inside this process (an in-process gRPC"
            " channel, no port), on the same code paths as mmrl-coordinator and mmrl-worker."
            "\nRe-running resumes; a changed sweep under the same name is refused.\n\noptions:\n"
         << FlagHelp(flags);
@@ -479,30 +480,30 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   v1::SubmitSweepResponse resp;
   grpc::Status s = remote.stub->SubmitSweep(remote.Context().get(), req, &resp);
   if (!s.ok()) return RpcError(err, "local", s);
-  out << absl::StrFormat("sweep %s: %d runs%s on %d local worker(s) -> %s\n", resp.name(),
+  out << absl::StrFormat("sweep %s: %d runs%s on %d local worker thread(s) -> %s\n", resp.name(),
                          resp.runs(), resp.created() ? "" : " (already submitted; resuming)",
                          workers, options.db_path);
 
+  // One worker with an arena of N threads, holding two runs more than it
+  // runs, so that reporting a finished run never leaves a thread idle.
   std::atomic<bool> stop{false};
-  std::vector<std::thread> threads;
-  std::vector<absl::Status> results(static_cast<size_t>(workers));
-  for (int w = 0; w < workers; ++w) {
-    threads.emplace_back([&, w] {
-      worker::FarmWorkerOptions wo;
-      wo.threads = 1;
-      wo.name = absl::StrCat("local-", w);
-      wo.stop = &stop;
-      results[static_cast<size_t>(w)] = worker::RunFarmWorker(channel, wo);
-    });
-  }
+  absl::Status worker_status;
+  std::thread worker_thread([&] {
+    worker::FarmWorkerOptions wo;
+    wo.threads = workers;
+    wo.max_leased = workers + 2;
+    wo.name = "local";
+    wo.stop = &stop;
+    worker_status = worker::RunFarmWorker(channel, wo);
+  });
   v1::SweepStatus last;
-  s = WaitFor(remote, resp.name(), err, args->Has("quiet"), &last);
+  s = WaitFor(remote, resp.name(), err, args->Has("quiet"), &last, /*poll_ms=*/5);
   stop.store(true);
-  for (std::thread& t : threads) t.join();
+  worker_thread.join();
   (*coordinator)->Shutdown();
   if (!s.ok()) return RpcError(err, "local", s);
-  for (const absl::Status& r : results) {
-    if (!r.ok()) return Failure(err, "local", absl::StrCat("worker: ", r.message()));
+  if (!worker_status.ok()) {
+    return Failure(err, "local", absl::StrCat("worker: ", worker_status.message()));
   }
   out << StatusLine(last) << "\n";
   for (const std::string& f : last.failures()) out << "  failed: " << f << "\n";

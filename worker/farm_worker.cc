@@ -381,11 +381,12 @@ absl::Status Worker::Run(FarmWorkerStats* stats) {
         if (held == 0) break;
       }
     }
-    int64_t wait_ms = 200;
+    // Short waits: a stop request is noticed within 20 ms.
+    int64_t wait_ms = 20;
     if (!Stopping() && status.ok() && held < static_cast<size_t>(cap_)) {
       absl::StatusOr<int64_t> retry = LeaseAndStart(cap_ - static_cast<int>(held));
       if (retry.ok()) {
-        wait_ms = *retry;
+        wait_ms = std::min<int64_t>(*retry, 20);
       } else if (!HandleFailure(retry.status())) {
         status = retry.status();
         if (held == 0) break;

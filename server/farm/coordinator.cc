@@ -505,9 +505,12 @@ absl::StatusOr<int> Coordinator::Start() {
     return absl::UnavailableError(absl::StrCat("cannot listen on ", options_.listen));
   }
   ticker_ = std::thread([this] {
-    while (!stopping_.load()) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(options_.tick_ms));
-      if (!stopping_.load()) Tick();
+    std::unique_lock<std::mutex> lock(ticker_mu_);
+    while (!ticker_cv_.wait_for(lock, std::chrono::milliseconds(options_.tick_ms),
+                                [this] { return stopping_.load(); })) {
+      lock.unlock();
+      Tick();
+      lock.lock();
     }
   });
   return port;
@@ -546,7 +549,11 @@ void Coordinator::Shutdown() {
   std::lock_guard<std::mutex> lock(shutdown_mu_);
   if (shut_down_) return;
   shut_down_ = true;
-  stopping_.store(true);
+  {
+    std::lock_guard<std::mutex> ticker_lock(ticker_mu_);
+    stopping_.store(true);
+  }
+  ticker_cv_.notify_all();
   if (server_) server_->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
   if (ticker_.joinable()) ticker_.join();
   writer_->Stop();

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -89,6 +90,8 @@ class Coordinator {
   std::unique_ptr<grpc::Server> server_;
   std::atomic<bool> stopping_{false};
   std::thread ticker_;
+  std::mutex ticker_mu_;
+  std::condition_variable ticker_cv_;
   std::mutex shutdown_mu_;
   bool shut_down_ = false;
   const int64_t started_ms_;

@@ -76,7 +76,8 @@ class FarmCliTest : public ::testing::Test {
 };
 
 TEST_F(FarmCliTest, LocalEqualsRunSweepAndResumes) {
-  const Result local = Cli({"local", sweep_, "--db", Path("local.db"), "--workers", "2", "--quiet"});
+  const Result local =
+      Cli({"local", sweep_, "--db", Path("local.db"), "--workers", "2", "--quiet"});
   ASSERT_EQ(local.code, 0) << local.err;
   EXPECT_NE(local.out.find("6/6 runs done"), std::string::npos) << local.out;
   EXPECT_NE(local.out.find("final mean steps"), std::string::npos) << local.out;
@@ -110,9 +111,9 @@ TEST_F(FarmCliTest, QueryPrintsCsvAndJsonAndRefusesWrites) {
   r = Cli({"query", "SELECT 'a\"b' AS s, 1.5 AS x, NULL AS z", "--db", Path("q.db"), "--json"});
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.out, "[\n{\"s\":\"a\\\"b\",\"x\":1.5,\"z\":null}\n]\n");
-  for (const std::string sql : {"DELETE FROM trials", "UPDATE runs SET seed = 1",
-                                "SELECT 1; DELETE FROM trials", "CREATE TABLE x(y)",
-                                "PRAGMA user_version = 3", "ATTACH 'x.db' AS x", "VACUUM"}) {
+  for (const std::string sql :
+       {"DELETE FROM trials", "UPDATE runs SET seed = 1", "SELECT 1; DELETE FROM trials",
+        "CREATE TABLE x(y)", "PRAGMA user_version = 3", "ATTACH 'x.db' AS x", "VACUUM"}) {
     r = Cli({"query", sql, "--db", Path("q.db")});
     EXPECT_EQ(r.code, kExitUsage) << sql << ": " << r.out;
   }
