@@ -1,9 +1,9 @@
 // The farm's costs, each as a ratio against its baseline measured in the same
 // run (plain main, like sweep_bench):
 //
-//   1. ingest: trial rows per second end to end (a client streams synthetic
-//      trials over loopback TCP gRPC, 8192 rows per message, into a
-//      coordinator that commits them through its single writer), against the
+//   1. ingest: trial rows per second end to end (two concurrent clients
+//      stream synthetic trials over loopback TCP gRPC, 8192 rows per message,
+//      into a coordinator that commits them through its single writer), against the
 //      raw ResultsStore::CommitRuns alone on the same rows. One item = one
 //      trial row (with `modules` module rows, 0 and 4).
 //   2. paper: wall time of sweeps/figure2.json + figure3.json through
@@ -138,9 +138,10 @@ void BenchIngest(int modules) {
     for (const v1::Lease& l : leased.leases())
       results.push_back(Synthetic(l.run_id(), kTrials, modules));
 
-    const auto start = Clock::now();
-    // Ten groups of ten runs: one stream and one CompleteRun per group.
-    for (int g = 0; g < kRuns; g += 10) {
+    // Ten groups of ten runs, one stream and one CompleteRun per group, sent
+    // by two concurrent clients (like two workers) so that streaming one
+    // group overlaps committing another.
+    auto send_group = [&](int g) {
       v1::StreamMetricsResponse streamed;
       auto ctx = Ctx();
       auto writer = worker->StreamMetrics(ctx.get(), &streamed);
@@ -174,7 +175,13 @@ void BenchIngest(int modules) {
           std::abort();
         }
       }
-    }
+    };
+    const auto start = Clock::now();
+    std::thread second([&] {
+      for (int g = 10; g < kRuns; g += 20) send_group(g);
+    });
+    for (int g = 0; g < kRuns; g += 20) send_group(g);
+    second.join();
     e2e_s = Seconds(start);
     (*c)->Shutdown();
   }
