@@ -12,6 +12,8 @@ packages=(
   libeigen3-dev libtbb-dev libabsl-dev
   libprotobuf-dev protobuf-compiler
   libsqlite3-dev sqlite3
+  libgrpc++-dev protobuf-compiler-grpc
+  slurm-wlm munge
   libgtest-dev libbenchmark-dev
   clang-format
   "$@"

@@ -2,13 +2,14 @@
 # Installs what is missing, builds, and runs every test; exits non-zero on any
 # failure. `.ci/run` calls exactly this script.
 #   1. Release build with warnings as errors: unit tests, then the experiment
-#      tests (paper reproduction bands), then a formatting check.
+#      tests (paper reproduction bands), then the farm's integration tests
+#      (real coordinator and worker processes, faults injected).
 #   2. The report (dashboard/): generated from a small fixture sweep whose name
 #      is hostile markup and from a synthetic store with pendulum columns, each
 #      loaded in headless Debian Chromium (tests/dashboard/browser_test.mjs:
 #      every chart drawn, no console error, nothing injected); screenshots in
 #      build/report-test/. Then the size test: 1000 runs x 5000 trials must give
-#      a report in < 5 s and < 10 MB (bench/report_bench.cc).
+#      a report in < 5 s and < 10 MB (bench/report_bench.cc). Then a formatting check.
 #   3. AddressSanitizer + UBSan build: the unit tests again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -22,6 +23,8 @@ echo "== unit tests =="
 ctest --test-dir build -L unit --output-on-failure -j "$(nproc)"
 echo "== experiment tests =="
 ctest --test-dir build -L experiment --output-on-failure
+echo "== farm integration tests =="
+ctest --test-dir build -L integration --output-on-failure
 
 echo "== report: browser test =="
 rdir=build/report-test

@@ -10,6 +10,7 @@ gtest_discover_tests(core_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 file(GLOB farm_test_sources CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/server/*_test.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/server/farm/*_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/runner/*_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/client/*_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/*_test.cc)
@@ -22,7 +23,7 @@ if(NOT TARGET mmrl_synthetic)
 endif()
 add_executable(farm_tests ${farm_test_sources})
 target_link_libraries(farm_tests PRIVATE mmrl_store mmrl_runner mmrl_worker mmrl_cli mmrl_dashboard
-  mmrl_synthetic SQLite::SQLite3 GTest::gtest_main mmrl_flags)
+  mmrl_synthetic mmrl_coordinator mmrl_farm_worker SQLite::SQLite3 GTest::gtest_main mmrl_flags)
 target_compile_definitions(farm_tests PRIVATE
   MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MMRL_BIN_DIR="${PROJECT_BINARY_DIR}/bin")
 add_dependencies(farm_tests mmrl)
@@ -34,3 +35,16 @@ target_link_libraries(experiment_tests PRIVATE mmrl_worker mmrl_runner mmrl_core
   mmrl_flags)
 target_compile_definitions(experiment_tests PRIVATE MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(experiment_tests PROPERTIES LABELS experiment DISCOVERY_TIMEOUT 60)
+
+# The farm with real processes on 127.0.0.1 (label "integration", Release
+# only): worker and coordinator kills, a paused worker, malformed input,
+# tokens, queries during ingestion. Needs the sqlite3 command-line shell.
+add_test(NAME farm_integration
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/farm_integration.sh ${PROJECT_BINARY_DIR}/bin)
+set_tests_properties(farm_integration PROPERTIES LABELS integration TIMEOUT 900)
+
+# deploy/slurm/mmrl-workers.sbatch on a single-node Slurm brought up for the
+# test (root, slurm-wlm and munge; skipped without them).
+add_test(NAME slurm_integration
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/slurm_integration.sh ${PROJECT_BINARY_DIR}/bin)
+set_tests_properties(slurm_integration PROPERTIES LABELS integration TIMEOUT 600 SKIP_RETURN_CODE 77)
