@@ -3,7 +3,8 @@
 # are missing: `apt-get` runs only when something is not installed, so a
 # second call does nothing. Run as root (or with sudo available).
 # Extra package names on the command line are installed too (scripts/test.sh
-# passes `chromium` for the report's browser test). Node and npm come from
+# passes `chromium` for the report's browser test and `slurm-wlm munge` for the
+# single-node Slurm test). Node and npm come from
 # Debian only when no `npm` is on the PATH.
 set -euo pipefail
 
@@ -13,7 +14,6 @@ packages=(
   libprotobuf-dev protobuf-compiler
   libsqlite3-dev sqlite3
   libgrpc++-dev protobuf-compiler-grpc
-  slurm-wlm munge
   libgtest-dev libbenchmark-dev
   clang-format
   "$@"

@@ -14,7 +14,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-scripts/deps.sh chromium  # chromium: the report's browser test
+scripts/deps.sh chromium slurm-wlm munge  # the report's browser test, the Slurm test
 scripts/npm.sh
 
 echo "== Release build (-Werror) =="
@@ -47,9 +47,10 @@ build/bin/report_bench --runs 1000 --trials 5000 --dir "$rdir/bench" --max-secon
 echo "== formatting =="
 git ls-files '*.cc' '*.h' | xargs clang-format --dry-run --Werror
 
-echo "== ASan + UBSan build =="
-scripts/build.sh build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMMRL_SANITIZE=ON -DMMRL_WERROR=ON \
-  -DMMRL_BUILD_BENCH=OFF
+echo "== ASan + UBSan build (the unit-test binaries only, -O1) =="
+cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG=-O1 \
+  -DMMRL_SANITIZE=ON -DMMRL_WERROR=ON -DMMRL_BUILD_BENCH=OFF >/dev/null
+cmake --build build-asan -j "$(nproc)" --target core_tests farm_tests
 echo "== unit tests under ASan + UBSan =="
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest --test-dir build-asan -L unit --output-on-failure -j "$(nproc)"
