@@ -229,7 +229,10 @@ Figure3Check CheckFigure3(const ReportData& data) {
     for (int k = 0; k < hunting::kCells; ++k) order[k] = k;
     const std::vector<double>& v = value[i]->values;
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return v[a] > v[b]; });
-    c.value_ok.push_back(std::set<int>(order.begin(), order.begin() + 5) == expected);
+    int in_top5 = 0;
+    for (int k = 0; k < 5; ++k) in_top5 += static_cast<int>(expected.count(order[k]));
+    c.value_top5.push_back(in_top5);
+    c.value_ok.push_back(in_top5 == 5);
   }
   return c;
 }
@@ -335,8 +338,14 @@ std::vector<ClaimResult> ComputeScorecard(const ReportData& data,
                   Verdict::kNotRun};
     if (f3.available) {
       int ok = 0;
-      for (bool b : f3.value_ok) ok += b ? 1 : 0;
-      c.measured = absl::StrFormat("%d/%d modules", ok, f3.value_ok.size());
+      std::string counts;
+      for (size_t i = 0; i < f3.value_ok.size(); ++i) {
+        ok += f3.value_ok[i] ? 1 : 0;
+        counts += absl::StrFormat("%s%s %d", i ? ", " : "",
+                                  hunting::kPreyNames[f3.kind_of_module[i]], f3.value_top5[i]);
+      }
+      c.measured = absl::StrFormat("%d/%d modules (one-step cells among the 5 highest: %s)", ok,
+                                   f3.value_ok.size(), counts);
       c.verdict = verdict(ok == static_cast<int>(f3.value_ok.size()));
     }
     out.push_back(c);
