@@ -20,6 +20,9 @@ namespace {
 
 // Most seeds drawn as thin lines per group in Figure 7; the mean uses all.
 constexpr int kMaxSeedLines = 20;
+// Most per-run points per group in the final-performance chart (the mean and
+// its interval always use every run).
+constexpr size_t kMaxRunPoints = 100;
 // Longest snapshot array drawn (longer ones are strided).
 constexpr size_t kMaxSnapshotPoints = 1000;
 
@@ -569,7 +572,8 @@ void RenderRobustness(const ReportData& data, const std::vector<GroupStats>& sta
     page->Add("</table></div>\n");
   }
 
-  // One chart per experiment: every run's final value, the mean and its t interval.
+  // One chart per experiment: each run's final value (at most kMaxRunPoints per
+  // group), the mean and its t interval.
   std::vector<std::string> experiments;
   for (const Group& g : data.groups) {
     if (std::find(experiments.begin(), experiments.end(), g.experiment) == experiments.end())
@@ -584,7 +588,8 @@ void RenderRobustness(const ReportData& data, const std::vector<GroupStats>& sta
       if (g.experiment != experiment || s.finals.empty()) continue;
       ++groups;
       const std::string name = GroupName(data, s.group);
-      for (double v : s.finals) {
+      for (size_t k = 0; k < s.finals.size() && k < kMaxRunPoints; ++k) {
+        const double v = s.finals[k];
         rows.BeginObject().Key("kind").String("seed").Key("group").String(name);
         rows.Key("agent").String(AgentName(g.agent)).Key("v").Number(v, 4).EndObject();
       }

@@ -6,6 +6,7 @@
 
 #include <sqlite3.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -262,6 +263,20 @@ TEST_F(ReportTest, SensitivityChartsForSweptParameters) {
   EXPECT_NE(html.find("\"title\":\"eta (figure2, hunting)\""), std::string::npos);
   // No default-configuration groups: Figure 2 says so instead of drawing.
   EXPECT_NE(html.find("<b>not run</b>: no hunting runs of flat Q"), std::string::npos);
+}
+
+TEST(SnapshotParseTest, NumberArrays) {
+  absl::StatusOr<std::vector<double>> v = ParseNumberArray("[1, null,2.5e-1 ,-3]");
+  ASSERT_TRUE(v.ok()) << v.status();
+  ASSERT_EQ(v->size(), 4u);
+  EXPECT_EQ((*v)[0], 1.0);
+  EXPECT_TRUE(std::isnan((*v)[1]));
+  EXPECT_EQ((*v)[2], 0.25);
+  EXPECT_EQ((*v)[3], -3.0);
+  EXPECT_TRUE(ParseNumberArray("[]").ok());
+  EXPECT_FALSE(ParseNumberArray("{}").ok());
+  EXPECT_FALSE(ParseNumberArray("[1,,2]").ok());
+  EXPECT_FALSE(ParseNumberArray("[1 2]").ok());
 }
 
 // ---- mmrl report ------------------------------------------------------------
