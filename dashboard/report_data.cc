@@ -9,6 +9,7 @@
 #include <map>
 #include <set>
 #include <string_view>
+#include <thread>
 #include <tuple>
 
 #include "absl/strings/str_cat.h"
@@ -25,6 +26,8 @@ using store::Stmt;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
+// Connections that read the runs' trials in parallel (the machines have 2 cores).
+constexpr int kReadThreads = 2;
 
 absl::StatusOr<std::set<std::string>> Columns(Db& db, const std::string& table) {
   MMRL_ASSIGN_OR_RETURN(Stmt stmt, db.Prepare("SELECT name FROM pragma_table_info(?1)", false));
@@ -279,6 +282,25 @@ absl::Status LoadSnapshotArrays(Stmt& stmt, int64_t run_id, int trial,
   return absl::OkStatus();
 }
 
+// Aggregates runs first, first + stride, ... on its own read-only connection.
+absl::Status AggregateRuns(const std::string& db_path, bool has_t_up, int first, int stride,
+                           const std::vector<RunInfo>& runs, std::vector<RunAggregate>* out) {
+  MMRL_ASSIGN_OR_RETURN(Db db, Db::Open(db_path, SQLITE_OPEN_READONLY));
+  MMRL_ASSIGN_OR_RETURN(
+      Stmt trials_stmt,
+      db.Prepare(absl::StrCat("SELECT trial, steps, reward, condition", has_t_up ? ", t_up" : "",
+                              " FROM trials WHERE run_id = ?1 ORDER BY trial")));
+  MMRL_ASSIGN_OR_RETURN(
+      Stmt modules_stmt,
+      db.Prepare("SELECT trial, module, likelihood FROM module_trials WHERE run_id = ?1 AND "
+                 "trial >= ?2 ORDER BY trial, module"));
+  MMRL_RETURN_IF_ERROR(db.Exec("BEGIN"));
+  for (size_t i = static_cast<size_t>(first); i < runs.size(); i += static_cast<size_t>(stride)) {
+    MMRL_RETURN_IF_ERROR(AggregateRun(trials_stmt, modules_stmt, has_t_up, runs[i], &(*out)[i]));
+  }
+  return db.Exec("COMMIT");
+}
+
 }  // namespace
 
 absl::StatusOr<std::vector<double>> ParseNumberArray(const std::string& json) {
@@ -394,19 +416,20 @@ absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
   MMRL_RETURN_IF_ERROR(db.Exec("BEGIN"));
   MMRL_RETURN_IF_ERROR(LoadRuns(db, &data));
 
-  MMRL_ASSIGN_OR_RETURN(Stmt trials_stmt,
-                        db.Prepare(absl::StrCat("SELECT trial, steps, reward, condition",
-                                                data.has_t_up ? ", t_up" : "",
-                                                " FROM trials WHERE run_id = ?1 ORDER BY trial")));
-  MMRL_ASSIGN_OR_RETURN(
-      Stmt modules_stmt,
-      db.Prepare("SELECT trial, module, likelihood FROM module_trials WHERE run_id = ?1 AND "
-                 "trial >= ?2 ORDER BY trial, module"));
+  // The per-run pass, the bulk of the work, on kReadThreads connections of
+  // their own (each run is written in one transaction and never changed once
+  // done, so every connection sees the same rows of the runs listed above).
   data.aggregates.resize(data.runs.size());
-  for (size_t i = 0; i < data.runs.size(); ++i) {
-    MMRL_RETURN_IF_ERROR(
-        AggregateRun(trials_stmt, modules_stmt, data.has_t_up, data.runs[i], &data.aggregates[i]));
+  std::vector<absl::Status> results(kReadThreads);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kReadThreads; ++t) {
+    threads.emplace_back([&, t] {
+      results[t] =
+          AggregateRuns(db_path, data.has_t_up, t, kReadThreads, data.runs, &data.aggregates);
+    });
   }
+  for (std::thread& th : threads) th.join();
+  for (const absl::Status& s : results) MMRL_RETURN_IF_ERROR(s);
 
   MMRL_ASSIGN_OR_RETURN(
       Stmt snapshot_stmt,

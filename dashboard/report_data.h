@@ -11,7 +11,8 @@
 // A database of a newer schema version is read as long as these tables and
 // columns exist.
 //
-// Thread safety: LoadReportData is a pure function of the file's contents.
+// Thread safety: LoadReportData is a pure function of the file's contents; it
+// reads the runs' trials on two connections of its own in two threads.
 #pragma once
 
 #include <cstdint>
