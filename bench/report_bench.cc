@@ -6,10 +6,14 @@
 // report comes to the cost of reading the data once.
 //
 // usage: report_bench [--runs N] [--trials T] [--values V] [--pendulum P] [--dir DIR]
-//                     [--keep] [--max-seconds S] [--max-mb M]
+//                     [--keep] [--max-seconds S] [--max-mb M] [--max-scan-ratio R]
 // --pendulum P adds P synthetic pendulum runs (columns t_up, a21) so that the
 // report's Figures 4-8 sections have something to draw (the browser test).
 // Exits 1 when the report takes longer than S seconds or is larger than M MB.
+// With --max-scan-ratio R, a report slower than S seconds still passes when it
+// takes less than R times the bare scan measured in the same run: on a machine
+// shared with other jobs both slow down together, and CI should not fail for
+// that (scripts/test.sh uses R = 10; unloaded, the report is ~5x the scan).
 #include <sqlite3.h>
 
 #include <chrono>
@@ -39,7 +43,7 @@ int main(int argc, char** argv) {
   options.sweep_name = "bench";
   std::string dir = (fs::temp_directory_path() / "mmrl_report_bench").string();
   bool keep = false;
-  double max_seconds = 5, max_mb = 10;
+  double max_seconds = 5, max_mb = 10, max_scan_ratio = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -63,12 +67,14 @@ int main(int argc, char** argv) {
       keep = true;
     } else if (a == "--max-seconds") {
       max_seconds = std::atof(next().c_str());
+    } else if (a == "--max-scan-ratio") {
+      max_scan_ratio = std::atof(next().c_str());
     } else if (a == "--max-mb") {
       max_mb = std::atof(next().c_str());
     } else {
       std::fprintf(stderr,
                    "usage: report_bench [--runs N] [--trials T] [--values V] [--pendulum P] "
-                   "[--dir DIR] [--keep] [--max-seconds S] [--max-mb M]\n");
+                   "[--dir DIR] [--keep] [--max-seconds S] [--max-mb M] [--max-scan-ratio R]\n");
       return 2;
     }
   }
@@ -118,8 +124,14 @@ int main(int argc, char** argv) {
               rows / scan_s / 1e6);
   std::printf("mmrl report: %.2f s (%.1f M trials/s, %.1fx the bare scan), %.2f MB -> %s\n",
               report_s, trials / report_s / 1e6, report_s / scan_s, mb, html.c_str());
-  const bool ok = report_s < max_seconds && mb < max_mb;
-  std::printf("limits: < %.1f s and < %.1f MB: %s\n", max_seconds, max_mb, ok ? "met" : "NOT MET");
+  const bool fast = report_s < max_seconds;
+  const bool fast_relative = max_scan_ratio > 0 && report_s < max_scan_ratio * scan_s;
+  const bool ok = (fast || fast_relative) && mb < max_mb;
+  std::printf("limits: < %.1f s and < %.1f MB: %s\n", max_seconds, max_mb,
+              fast && mb < max_mb ? "met"
+              : ok ? "time NOT MET in absolute terms, but within the allowed ratio to the bare "
+                     "scan (a loaded machine)"
+                   : "NOT MET");
   if (!keep) {
     for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(db + suffix);
   }

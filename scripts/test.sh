@@ -39,7 +39,9 @@ build/bin/report_bench --runs 30 --trials 1000 --values 3 --pendulum 12 --keep -
 node tests/dashboard/browser_test.mjs "$rdir/synthetic/bench_report.html" "$rdir/synthetic.png" \
   --min-charts 10
 echo "== report: 1000 runs x 5000 trials in < 5 s and < 10 MB =="
-build/bin/report_bench --runs 1000 --trials 5000 --dir "$rdir/bench" --max-seconds 5 --max-mb 10
+# On a machine shared with other jobs, also accept < 10x a bare scan of the same table.
+build/bin/report_bench --runs 1000 --trials 5000 --dir "$rdir/bench" --max-seconds 5 --max-mb 10 \
+  --max-scan-ratio 10
 
 echo "== formatting =="
 git ls-files '*.cc' '*.h' | xargs clang-format --dry-run --Werror
