@@ -5,6 +5,8 @@ add_library(mmrl_core STATIC
   hunting/hunting_env.cc
   hunting/mmrl_discrete.cc
   hunting/optimum.cc
-  hunting/specialisation.cc)
+  hunting/specialisation.cc
+  pendulum/pendulum_env.cc
+  pendulum/riccati.cc)
 target_link_libraries(mmrl_core PUBLIC Eigen3::Eigen PRIVATE mmrl_flags)
 target_include_directories(mmrl_core PUBLIC ${PROJECT_SOURCE_DIR})

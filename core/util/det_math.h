@@ -1,4 +1,4 @@
-// exp and log that give the same bits on every x86-64 CPU.
+// exp, log, sin and cos that give the same bits on every x86-64 CPU.
 //
 // glibc picks its exp/log/cos implementation at load time from the CPU's
 // features (an FMA variant on newer CPUs), and the variants may round the
@@ -73,6 +73,97 @@ inline double DetLog(double x) {
   constexpr double kLn2Lo = 1.90821492927058770002e-10;
   const double de = static_cast<double>(e);
   return de * kLn2Hi + (log_m + de * kLn2Lo);
+}
+
+namespace internal {
+
+// sin r and cos r for |r| <= pi/4 (plus a little): Taylor series to r^21 and
+// r^20, truncation below 1e-20.
+inline double SinKernel(double r) {
+  const double r2 = r * r;
+  double p = -1.0 / 51090942171709440000.0;
+  p = p * r2 + 1.0 / 121645100408832000.0;
+  p = p * r2 - 1.0 / 355687428096000.0;
+  p = p * r2 + 1.0 / 1307674368000.0;
+  p = p * r2 - 1.0 / 6227020800.0;
+  p = p * r2 + 1.0 / 39916800.0;
+  p = p * r2 - 1.0 / 362880.0;
+  p = p * r2 + 1.0 / 5040.0;
+  p = p * r2 - 1.0 / 120.0;
+  p = p * r2 + 1.0 / 6.0;
+  return r - r * r2 * p;
+}
+inline double CosKernel(double r) {
+  const double r2 = r * r;
+  double p = 1.0 / 2432902008176640000.0;
+  p = p * r2 - 1.0 / 6402373705728000.0;
+  p = p * r2 + 1.0 / 20922789888000.0;
+  p = p * r2 - 1.0 / 87178291200.0;
+  p = p * r2 + 1.0 / 479001600.0;
+  p = p * r2 - 1.0 / 3628800.0;
+  p = p * r2 + 1.0 / 40320.0;
+  p = p * r2 - 1.0 / 720.0;
+  p = p * r2 + 1.0 / 24.0;
+  // 1 - r2/2 + r2^2 p, ordered so that the leading 1 is added last.
+  const double h = 0.5 * r2;
+  return 1.0 - (h - r2 * r2 * p);
+}
+
+// x = k pi/2 + r with |r| <= pi/4 (Cody-Waite, pi/2 in three parts; the
+// first has 33 significant bits, so k * kPio2_1 is exact for |k| < 2^20).
+// Returns k mod 4. Accurate for |x| < 1e5, which is all a pendulum needs.
+inline int ReduceHalfPi(double x, double* r) {
+  constexpr double kTwoOverPi = 6.36619772367581382433e-01;
+  constexpr double kPio2_1 = 1.57079632673412561417e+00;
+  constexpr double kPio2_2 = 6.07710050630396597660e-11;
+  constexpr double kPio2_3 = 2.02226624871116645580e-21;
+  const double k = std::nearbyint(x * kTwoOverPi);
+  *r = ((x - k * kPio2_1) - k * kPio2_2) - k * kPio2_3;
+  const long long ki = static_cast<long long>(k);
+  return static_cast<int>(((ki % 4) + 4) % 4);
+}
+
+}  // namespace internal
+
+// sin x and cos x, within 2 ulp of glibc for |x| < 1e5 (tests/core/det_math_test.cc).
+// Larger |x| loses accuracy (no Payne-Hanek reduction); NaN and inf give NaN.
+inline void DetSinCos(double x, double* s, double* c) {
+  if (!std::isfinite(x)) {
+    *s = *c = std::numeric_limits<double>::quiet_NaN();
+    return;
+  }
+  double r = 0;
+  const int q = internal::ReduceHalfPi(x, &r);
+  const double sr = internal::SinKernel(r);
+  const double cr = internal::CosKernel(r);
+  switch (q) {
+    case 0:
+      *s = sr;
+      *c = cr;
+      break;
+    case 1:
+      *s = cr;
+      *c = -sr;
+      break;
+    case 2:
+      *s = -sr;
+      *c = -cr;
+      break;
+    default:
+      *s = -cr;
+      *c = sr;
+      break;
+  }
+}
+inline double DetSin(double x) {
+  double s, c;
+  DetSinCos(x, &s, &c);
+  return s;
+}
+inline double DetCos(double x) {
+  double s, c;
+  DetSinCos(x, &s, &c);
+  return c;
 }
 
 }  // namespace mmrl

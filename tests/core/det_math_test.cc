@@ -66,5 +66,18 @@ TEST(DetMathTest, ExpAndLogAreInverses) {
   }
 }
 
+TEST(DetMathTest, SinCosMatchLibmWithinTwoUlps) {
+  Rng rng(14);
+  for (int i = 0; i < 200000; ++i) {
+    const double x = i % 2 ? (2 * rng.Uniform() - 1) * 100 : (2 * rng.Uniform() - 1) * 4;
+    ASSERT_LE(UlpDistance(DetSin(x), std::sin(x)), kMaxUlps) << "x = " << x;
+    ASSERT_LE(UlpDistance(DetCos(x), std::cos(x)), kMaxUlps) << "x = " << x;
+  }
+  EXPECT_EQ(DetSin(0.0), 0.0);
+  EXPECT_EQ(DetCos(0.0), 1.0);
+  EXPECT_TRUE(std::isnan(DetSin(std::numeric_limits<double>::infinity())));
+  EXPECT_TRUE(std::isnan(DetCos(std::nan(""))));
+}
+
 }  // namespace
 }  // namespace mmrl

@@ -1,0 +1,77 @@
+#include "core/pendulum/pendulum_env.h"
+
+#include <cmath>
+
+#include "core/util/det_math.h"
+
+namespace mmrl::pendulum {
+
+std::string PendulumOptions::Validate() const {
+  if (!(m > 0) || !(l > 0) || !(m2 > 0) || !(l2 > 0)) return "m, l, m2, l2 must be positive";
+  if (!(g >= 0) || !(mu >= 0)) return "g and mu must be non-negative";
+  if (!(t_max > 0)) return "t_max must be positive";
+  if (!(R >= 0)) return "R must be non-negative";
+  if (!(dt > 0) || dt > 0.1) return "dt must be in (0, 0.1]";
+  if (!(trial_time >= dt) || trial_time > 1e5) return "trial_time must be in [dt, 1e5]";
+  if (!(start_range >= 0) || start_range > kPi) return "start_range must be in [0, pi]";
+  if (!std::isfinite(start_theta) || !std::isfinite(start_omega)) return "start must be finite";
+  if (switch_trial < 0) return "switch_trial must be >= 0";
+  return "";
+}
+
+PendulumEnv::PendulumEnv(const PendulumOptions& options, uint64_t seed)
+    : o_(options), rng_(seed), m_(options.m), l_(options.l) {}
+
+PendulumState PendulumEnv::Reset(int trial) {
+  condition_ = 0;
+  if (o_.switch_trial > 0 && trial > o_.switch_trial) {
+    condition_ = (trial - o_.switch_trial) % 2 == 1 ? 1 : 0;  // trial 51: second set [A]
+  }
+  m_ = condition_ == 0 ? o_.m : o_.m2;
+  l_ = condition_ == 0 ? o_.l : o_.l2;
+  inv_ml2_ = 1.0 / (m_ * l_ * l_);
+  mgl_ = m_ * o_.g * l_;
+  mu_ = o_.mu;
+  // The start draw happens every trial whatever the rule, so that the
+  // sequence of starts does not depend on the rule of earlier trials.
+  const double u = rng_.Uniform();
+  if (o_.start_rule == StartRule::kSmallAngle) {
+    x_.theta = (2 * u - 1) * o_.start_range;
+    x_.omega = 0;
+  } else {
+    x_.theta = WrapAngle(o_.start_theta);
+    x_.omega = o_.start_omega;
+  }
+  unwrapped_ = x_.theta;
+  return x_;
+}
+
+double PendulumEnv::Acceleration(double theta, double omega, double torque) const {
+  return (-mgl_ * DetSin(theta) - mu_ * omega + Clip(torque)) * inv_ml2_;
+}
+
+double PendulumEnv::Reward(double torque) const {
+  const double t = Clip(torque);
+  return -DetCos(x_.theta) - 0.5 * o_.R * t * t;
+}
+
+double PendulumEnv::Energy() const {
+  return 0.5 * m_ * l_ * l_ * x_.omega * x_.omega - mgl_ * DetCos(x_.theta);
+}
+
+PendulumState PendulumEnv::Step(double torque) {
+  const double t = Clip(torque);
+  const double h = o_.dt;
+  const double th = x_.theta, w = x_.omega;
+  const double k1t = w, k1w = Acceleration(th, w, t);
+  const double k2t = w + 0.5 * h * k1w, k2w = Acceleration(th + 0.5 * h * k1t, k2t, t);
+  const double k3t = w + 0.5 * h * k2w, k3w = Acceleration(th + 0.5 * h * k2t, k3t, t);
+  const double k4t = w + h * k3w, k4w = Acceleration(th + h * k3t, k4t, t);
+  const double dth = h / 6 * (k1t + 2 * k2t + 2 * k3t + k4t);
+  unwrapped_ += dth;
+  x_.omega = w + h / 6 * (k1w + 2 * k2w + 2 * k3w + k4w);
+  x_.theta = WrapAngle(th + dth);
+  return x_;
+}
+
+}  // namespace mmrl::pendulum
