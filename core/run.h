@@ -9,9 +9,17 @@
 #pragma once
 
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace mmrl {
+
+// A named scalar. `name` points to a string with static storage duration (a
+// literal), so that filling metrics per trial allocates nothing.
+struct NamedValue {
+  const char* name;
+  double value;
+};
 
 // What one trial produced.
 struct TrialMetrics {
@@ -30,7 +38,27 @@ struct TrialMetrics {
   // trial of 0 steps; empty for a non-modular agent. A module has specialised
   // in a prey kind when its mean likelihood on that kind's trials is high.
   std::vector<double> likelihood;
+  // Further per-trial scalars of the experiment, in a fixed order per run
+  // (pendulum: "upright_time" in s, "sigma", "riccati_fail_fraction", ...).
+  std::vector<NamedValue> scalars;
+  // Further per-module scalars: module_scalars[i] for module i, in a fixed
+  // order per run (pendulum MLQC: "a21", "b", ...). Empty if there are none.
+  std::vector<std::vector<NamedValue>> module_scalars;
+  // A per-step trace, only for the trials a run was asked to trace (else
+  // empty): trace_columns names the columns, trace holds the rows
+  // concatenated (steps x columns).
+  std::vector<const char*> trace_columns;
+  std::vector<double> trace;
 };
+
+// The value of the scalar `name` in `values`, or `fallback` if absent.
+inline double FindValue(const std::vector<NamedValue>& values, std::string_view name,
+                        double fallback = 0) {
+  for (const NamedValue& v : values) {
+    if (name == v.name) return v.value;
+  }
+  return fallback;
+}
 
 // A learned quantity of one module after a given trial (Figure 3 and friends).
 struct ModuleSnapshot {

@@ -1,0 +1,352 @@
+#include "core/pendulum/mlqc.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/util/check.h"
+#include "core/util/det_math.h"
+
+namespace mmrl::pendulum {
+
+std::string MlqcOptions::Validate() const {
+  if (modules < 1 || modules > 64) return "modules must be in 1..64";
+  if (!(tau > 0)) return "tau must be positive";
+  if (!(riccati_interval > 0)) return "riccati_interval must be positive";
+  if (!(dyn_eta >= 0) || !(rew_eta >= 0)) return "learning rates must be non-negative";
+  if (!(forget_time > 0) || !(init_cov > 0)) return "forget_time and init_cov must be positive";
+  if (!(b_floor >= 0) || !(torque_scale > 0)) return "b_floor >= 0 and torque_scale > 0 required";
+  if (!(a21_range >= 0) || !(torque_noise >= 0)) return "a21_range and torque_noise must be >= 0";
+  if (!(tau_p > 0) || !(sigma0 > 0)) return "tau_p and sigma0 must be positive";
+  if (!(anneal_eta >= 0 && anneal_eta <= 1) || !(anneal_a >= 0)) return "bad annealing";
+  if (!(tau_c > 0) || !(tau_M > 0)) return "tau_c and tau_M must be positive";
+  if (!(init_M_theta > 0) || !(init_M_omega > 0) || !(M_floor > 0)) return "M must be positive";
+  if (learned_streak < 1 || !(learned_rate_scale >= 0)) return "bad learning-rate schedule";
+  return "";
+}
+
+MlqcOptions B1Options() { return MlqcOptions{}; }
+
+MlqcOptions B0Options() {
+  MlqcOptions o;
+  o.init_M_theta = 1.0;
+  o.prior_angle_only = false;
+  o.learned_rate_scale = 1.0;
+  return o;
+}
+
+MlqcOptions PaperOptions() {
+  MlqcOptions o;
+  o.tau = 1.0;
+  o.dyn_rule = LearningRule::kRlsForget;
+  o.rew_rule = LearningRule::kRlsForget;
+  o.learn_b = true;
+  o.learn_R = true;
+  o.error_filter = ErrorFilter::kLiteral;
+  o.init_M_theta = kPi * kPi;
+  o.init_M_omega = 16.0;
+  o.prior_angle_only = false;
+  o.learned_rate_scale = 1.0;
+  return o;
+}
+
+TaskInfo TaskInfoOf(const PendulumOptions& env) {
+  return TaskInfo{env.dt, env.t_max, env.R, 1.0 / (env.m * env.l * env.l)};
+}
+
+MlqcAgent::MlqcAgent(const MlqcOptions& options, const TaskInfo& task, uint64_t seed)
+    : o_(options), task_(task), rng_(seed), sigma_(options.sigma0) {
+  MMRL_CHECK(o_.Validate().empty(), o_.Validate());
+  const int n = o_.modules;
+  mods_.resize(n);
+  lambda_.assign(n, 1.0 / n);
+  lambda_act_.assign(n, 1.0 / n);
+  scratch_.assign(n, 0.0);
+  const LearnerOptions dyn{o_.dyn_rule, o_.dyn_eta, o_.forget_time, o_.init_cov};
+  const LearnerOptions rew{o_.rew_rule, o_.rew_eta, o_.forget_time, o_.init_cov};
+  for (int i = 0; i < n; ++i) {
+    MlqcModule& m = mods_[i];
+    // Draw order is fixed: centre angle, a21, b.
+    m.c = Eigen::Vector2d((2 * rng_.Uniform() - 1) * kPi, 0.0);
+    m.theta_c = m.c(0);
+    m.M << o_.init_M_theta, 0, 0, o_.init_M_omega;
+    const double a21 = (2 * rng_.Uniform() - 1) * o_.a21_range;
+    const double ub = rng_.Uniform();
+    const double b = o_.b_init_random ? 0.5 + ub : task_.b;
+    m.wd = Eigen::Vector4d(a21, 0.0, b / o_.torque_scale, 0.0);
+    m.wr.setZero();
+    m.wr(6) = -0.5 * task_.R;
+    dyn_.emplace_back(dyn, m.wd);
+    rew_.emplace_back(rew, m.wr);
+  }
+  solve_every_ = std::max(1, static_cast<int>(o_.riccati_interval / task_.dt + 0.5));
+}
+
+double MlqcAgent::b(int i) const {
+  return o_.learn_b ? std::max(mods_[i].wd(2) * o_.torque_scale, o_.b_floor) : task_.b;
+}
+
+Eigen::Matrix2d MlqcAgent::Q(int i) const {
+  const auto& w = mods_[i].wr;
+  Eigen::Matrix2d q;
+  q << -2 * w(3), -w(4), -w(4), -2 * w(5);
+  return q;
+}
+
+Eigen::Vector2d MlqcAgent::q(int i) const { return {mods_[i].wr(1), mods_[i].wr(2)}; }
+
+double MlqcAgent::Ri(int i) const {
+  return o_.learn_R ? std::max(-2 * mods_[i].wr(6), 1e-3) : task_.R;
+}
+
+Eigen::Vector4d MlqcAgent::Phi(int i, double theta, double omega, double torque) const {
+  return {LocalTheta(i, theta), omega, o_.learn_b ? torque * o_.torque_scale : 0.0, 1.0};
+}
+
+Eigen::Matrix<double, 7, 1> MlqcAgent::Psi(int i, double theta, double omega, double torque) const {
+  const double t = LocalTheta(i, theta);
+  Eigen::Matrix<double, 7, 1> psi;
+  psi << 1, t, omega, t * t, t * omega, omega * omega, o_.learn_R ? torque * torque : 0.0;
+  return psi;
+}
+
+double MlqcAgent::PredictAccel(int i, double theta, double omega, double torque) const {
+  const auto& w = mods_[i].wd;
+  return w(0) * LocalTheta(i, theta) + w(1) * omega + b(i) * torque + w(3);
+}
+
+double MlqcAgent::PredictReward(int i, double theta, double omega, double torque) const {
+  Eigen::Matrix<double, 7, 1> psi = Psi(i, theta, omega, torque);
+  psi(6) = torque * torque;
+  Eigen::Matrix<double, 7, 1> w = mods_[i].wr;
+  if (!o_.learn_R) w(6) = -0.5 * task_.R;
+  return w.dot(psi);
+}
+
+void MlqcAgent::SetModel(int i, double theta_c, double a21, double a22, double bb, double kk,
+                         const Eigen::Matrix<double, 7, 1>& wr) {
+  MlqcModule& m = mods_[i];
+  m.theta_c = theta_c;
+  m.c(0) = theta_c;
+  m.wd = Eigen::Vector4d(a21, a22, bb / o_.torque_scale, kk);
+  m.wr = wr;
+  dyn_[i].mutable_w() = m.wd;
+  rew_[i].mutable_w() = m.wr;
+}
+
+// Re-centring by the wrapped shift D = wrap(new - old) (SPEC 5.8 pitfalls):
+// old local angle t = t' + D, so phi = T phi' with T the affine map below.
+void MlqcAgent::Recentre(int i, double new_centre) {
+  MlqcModule& m = mods_[i];
+  const double d = WrapAngle(new_centre - m.theta_c);
+  if (d == 0) return;
+  Eigen::Matrix4d td = Eigen::Matrix4d::Identity();
+  td(0, 3) = d;  // t = t' + d * 1
+  dyn_[i].Transform(td);
+  // psi = (1, t, w, t^2, t w, w^2, T^2) with t = t' + d.
+  Eigen::Matrix<double, 7, 7> tr = Eigen::Matrix<double, 7, 7>::Identity();
+  tr(1, 0) = d;      // t = t' + d
+  tr(3, 0) = d * d;  // t^2 = t'^2 + 2 d t' + d^2
+  tr(3, 1) = 2 * d;
+  tr(4, 2) = d;  // t w = t' w + d w
+  rew_[i].Transform(tr);
+  m.wd = dyn_[i].w();
+  m.wr = rew_[i].w();
+  m.xv(0) -= d;
+  m.theta_c = WrapAngle(m.theta_c + d);
+}
+
+bool MlqcAgent::SolveModule(int i) {
+  MlqcModule& m = mods_[i];
+  Care2Problem p;
+  p.a21 = m.wd(0);
+  p.a22 = m.wd(1);
+  p.b = b(i);
+  p.Q = Q(i);
+  p.R = Ri(i);
+  p.tau = o_.tau;
+  const Care2Solution s = SolveCare2(p);
+  Eigen::Vector2d xv;
+  Eigen::Matrix2d A;
+  A << 0, 1, p.a21, p.a22;
+  if (s.status != CareStatus::kOk ||
+      !ValueCentre(A, s.P, p.Q, q(i), Eigen::Vector2d(0, m.wd(3)), &xv)) {
+    if (o_.fallback_zero) m.ctrl_valid = false;
+    return false;
+  }
+  m.P = s.P;
+  m.xv = xv;
+  m.R_used = p.R;
+  m.b_used = p.b;
+  m.ctrl_valid = true;
+  return true;
+}
+
+void MlqcAgent::SolveAll() {
+  for (int i = 0; i < o_.modules; ++i) {
+    ++solves_;
+    if (!SolveModule(i)) ++failures_;
+  }
+  steps_since_solve_ = 0;
+}
+
+void MlqcAgent::BeginTrial(int /*trial*/) {
+  solves_ = failures_ = 0;
+  err_sum_ = 0;
+  steps_ = 0;
+  for (int i = 0; i < o_.modules; ++i) {
+    mods_[i].E = 0;  // [A] the error filter restarts with every trial
+    Recentre(i, mods_[i].c(0));
+  }
+  SolveAll();
+}
+
+void MlqcAgent::Responsibilities(const PendulumState& x, double* lambda) const {
+  const int n = o_.modules;
+  const double inv2s2 = 1.0 / (2 * sigma_ * sigma_);
+  double mx = -1e300;
+  for (int i = 0; i < n; ++i) {
+    const MlqcModule& m = mods_[i];
+    const double d0 = WrapAngle(x.theta - m.c(0));
+    double lp;
+    if (o_.prior_angle_only) {
+      lp = -0.5 * d0 * d0 / m.M(0, 0);
+    } else {
+      const double d1 = x.omega - m.c(1);
+      const double det = m.M(0, 0) * m.M(1, 1) - m.M(0, 1) * m.M(1, 0);
+      lp = -0.5 * (m.M(1, 1) * d0 * d0 - 2 * m.M(0, 1) * d0 * d1 + m.M(0, 0) * d1 * d1) / det;
+    }
+    lambda[i] = lp - m.E * inv2s2;  // eq 21 with the prior of eq 28 [A]
+    mx = std::max(mx, lambda[i]);
+  }
+  double sum = 0;
+  for (int i = 0; i < n; ++i) {
+    lambda[i] = DetExp(lambda[i] - mx);
+    sum += lambda[i];
+  }
+  for (int i = 0; i < n; ++i) lambda[i] /= sum;
+}
+
+double MlqcAgent::Act(const PendulumState& x) {
+  if (steps_since_solve_ >= solve_every_) SolveAll();
+  Responsibilities(x, lambda_act_.data());
+  double u = 0;
+  for (int i = 0; i < o_.modules; ++i) {
+    const MlqcModule& m = mods_[i];
+    if (!m.ctrl_valid) continue;
+    const double e0 = LocalTheta(i, x.theta) - m.xv(0);  // xv may lie outside (-pi, pi]
+    const double e1 = x.omega - m.xv(1);
+    const double ui = -(m.b_used / m.R_used) * (m.P(1, 0) * e0 + m.P(1, 1) * e1);  // eq 45
+    u += lambda_act_[i] * ui;                                                      // eq 46
+  }
+  if (o_.torque_noise > 0) u += o_.torque_noise * rng_.Normal();
+  return std::clamp(u, -task_.t_max, task_.t_max);
+}
+
+void MlqcAgent::Observe(const PendulumState& x, double torque, double thdd, double reward) {
+  const int n = o_.modules;
+  const double dt = task_.dt;
+  // Prediction errors and the error filter (eqs 26-27).
+  for (int i = 0; i < n; ++i) {
+    const double e = thdd - PredictAccel(i, x.theta, x.omega, torque);
+    scratch_[i] = e;
+    MlqcModule& m = mods_[i];
+    if (o_.error_filter == ErrorFilter::kLiteral) {
+      m.E += dt * (-m.E / o_.tau_p + e * e);
+    } else {
+      m.E += dt / o_.tau_p * (-m.E + e * e);
+    }
+  }
+  Responsibilities(x, lambda_.data());  // posterior
+  double mix = 0;
+  for (int i = 0; i < n; ++i) mix += lambda_[i] * (thdd - scratch_[i]);
+  err_sum_ += std::abs(thdd - mix);
+  ++steps_;
+  ++steps_since_solve_;
+  if (frozen_) return;
+  const double rate = learned_ ? o_.learned_rate_scale : 1.0;
+  for (int i = 0; i < n; ++i) {
+    MlqcModule& m = mods_[i];
+    const double lam = lambda_[i];
+    // Dynamics (SPEC 5.2): a held b moves its term into the target.
+    const double y = o_.learn_b ? thdd : thdd - task_.b * torque;
+    dyn_[i].Update(Phi(i, x.theta, x.omega, torque), y, lam, dt, rate);
+    m.wd = dyn_[i].w();
+    // A learned b is floored where it is used (b()), not in the estimate:
+    // clipping an RLS estimate biases every later fit.
+    if (!o_.learn_b) m.wd(2) = task_.b / o_.torque_scale;
+    // Reward (SPEC 5.3).
+    const double yr = o_.learn_R ? reward : reward + 0.5 * task_.R * torque * torque;
+    rew_[i].Update(Psi(i, x.theta, x.omega, torque), yr, lam, dt);
+    m.wr = rew_[i].w();
+    if (!o_.learn_R) m.wr(6) = -0.5 * task_.R;
+    // Centre and shape (eqs 29-30).
+    const double d0 = WrapAngle(x.theta - m.c(0));
+    const double d1 = x.omega - m.c(1);
+    m.c(0) = WrapAngle(m.c(0) + dt / o_.tau_c * lam * d0);
+    m.c(1) += dt / o_.tau_c * lam * d1;
+    const double g = dt / o_.tau_M * lam;
+    m.M(0, 0) += g * (d0 * d0 - m.M(0, 0));
+    m.M(0, 1) += g * (d0 * d1 - m.M(0, 1));
+    m.M(1, 1) += g * (d1 * d1 - m.M(1, 1));
+    m.M(1, 0) = m.M(0, 1);
+    // Eigenvalue floor of the symmetric 2x2 M.
+    const double tr = m.M(0, 0) + m.M(1, 1);
+    const double det = m.M(0, 0) * m.M(1, 1) - m.M(0, 1) * m.M(0, 1);
+    const double half = 0.5 * tr;
+    const double lo = half - std::sqrt(std::max(0.0, half * half - det));
+    if (lo < o_.M_floor) {
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es;
+      es.computeDirect(m.M);
+      const Eigen::Vector2d ev = es.eigenvalues().cwiseMax(o_.M_floor);
+      m.M = es.eigenvectors() * ev.asDiagonal() * es.eigenvectors().transpose();
+      m.M(1, 0) = m.M(0, 1);
+    }
+  }
+}
+
+void MlqcAgent::EndTrial(double upright_time) {
+  // Eq 48: sigma_{k+1} = eta a E_k + (1 - eta) sigma_k, E_k the mean |error| [A].
+  const double ek = steps_ > 0 ? err_sum_ / steps_ : 0.0;
+  sigma_ = o_.anneal_eta * o_.anneal_a * ek + (1 - o_.anneal_eta) * sigma_;
+  sigma_ = std::max(sigma_, 1e-6);  // keeps 1/sigma^2 finite (never binding in practice)
+  streak_ = upright_time >= o_.success_time ? streak_ + 1 : 0;
+  if (streak_ >= o_.learned_streak) learned_ = true;
+}
+
+}  // namespace mmrl::pendulum
+
+namespace mmrl::pendulum {
+
+void MlqcAgent::TrialScalars(std::vector<NamedValue>* out) const {
+  out->push_back({"sigma", sigma_});
+  out->push_back(
+      {"riccati_fail_fraction", solves_ > 0 ? static_cast<double>(failures_) / solves_ : 0.0});
+  out->push_back({"learned", learned_ ? 1.0 : 0.0});
+}
+
+void MlqcAgent::ModuleScalars(int i, std::vector<NamedValue>* out) const {
+  const MlqcModule& m = mods_[i];
+  out->push_back({"a21", a21(i)});
+  out->push_back({"a22", a22(i)});
+  out->push_back({"b", b(i)});
+  out->push_back({"k", k(i)});
+  out->push_back({"R", Ri(i)});
+  out->push_back({"centre_theta", m.c(0)});
+  out->push_back({"Q_tt", Q(i)(0, 0)});
+  out->push_back({"ctrl_valid", m.ctrl_valid ? 1.0 : 0.0});
+}
+
+void MlqcAgent::Snapshot(int trial, std::vector<ModuleSnapshot>* out) const {
+  for (int i = 0; i < o_.modules; ++i) {
+    const MlqcModule& m = mods_[i];
+    ModuleSnapshot s{trial, i, "model", {}};
+    s.values = {m.theta_c, a21(i), a22(i), b(i), k(i)};
+    for (int j = 0; j < 7; ++j) s.values.push_back(m.wr(j));
+    s.values.insert(s.values.end(),
+                    {m.c(0), m.c(1), m.M(0, 0), m.M(0, 1), m.M(1, 1), m.ctrl_valid ? 1.0 : 0.0,
+                     m.P(0, 0), m.P(0, 1), m.P(1, 1), m.xv(0), m.xv(1)});
+    out->push_back(std::move(s));
+  }
+}
+
+}  // namespace mmrl::pendulum

@@ -1,0 +1,199 @@
+// MLQC: continuous multiple model-based RL with linear-quadratic modules
+// (Secs. 2.1-2.3, 3.2-3.3; SPEC section 5).
+//
+// Module i works in local coordinates xt = (wrap(th - thc_i), w) (SPEC 5.1)
+// and holds
+//   a dynamic model   thdd_i = a21 xt_th + a22 w + b T + k             (eq 39, SPEC 5.2)
+//   a reward model    r_i = w'psi, psi = (1, xt, w, xt^2, xt w, w^2, T^2)  (eq 40, SPEC 5.3)
+//                     Q_i = -[[2 w_tt, w_tw], [w_tw, 2 w_ww]], q_i = (w_t, w_w), R_i = -2 w_TT
+//   a value/controller from the discounted Riccati equation (eq 42), the
+//   value centre (eq 43) and u_i = -R_i^-1 B_i'P_i (xt - xv_i)        (eq 45)
+// The torque is u = sum_i lambda_i u_i, clipped after mixing             (eq 46) [A]
+// The responsibility combines the spatial prior (eq 28) with the low-pass
+// filtered prediction error (eqs 26-27, 13) in log space:
+//   log lambda_i = -d'M_i^-1 d / 2 - E_i / (2 sigma^2) - logsumexp,  d = x - c_i (angle wrapped)
+// The centres and shapes follow eqs 29-30; sigma is annealed per trial (eq 48).
+//
+// Timing within a step (SPEC 5.8 pitfalls): the control at t uses lambda from
+// the errors up to t - dt and the prior at x(t) (the "prior" lambda); after
+// the step's derivative is observed, E_i includes the current error and the
+// posterior lambda weights learning, the centre updates and E_k.
+//
+// Presets (SPEC 5.8): MlqcOptions{} is B1 (the Figure 7 default); PaperOptions()
+// is the literal reading of SPEC 5.2-5.5; B0Options() is B0. Not thread-safe.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "core/pendulum/learner.h"
+#include "core/pendulum/pendulum_env.h"
+#include "core/pendulum/riccati.h"
+#include "core/run.h"
+#include "core/util/rng.h"
+
+namespace mmrl::pendulum {
+
+enum class ErrorFilter {
+  kLiteral = 0,   // dE/dt = -E/tau_p + e^2 (eq 27 read literally) [P]
+  kUnitGain = 1,  // tau_p dE/dt = -E + e^2 [A] SPEC 5.5
+};
+
+struct MlqcOptions {
+  int modules = 2;  // n [P] (2, 4, 8)
+  // Value and controller (eqs 41-46).
+  double tau = 0.75;              // discount time constant of eq 42, s [A] B0/B1 (paper reading: 1)
+  double riccati_interval = 1.0;  // s between Riccati solves (also at every trial start) [A]
+  bool fallback_zero = false;     // no solution: u_i = 0 instead of the last valid P_i [A]
+  // Dynamic model (eq 39).
+  LearningRule dyn_rule = LearningRule::kNlms;  // [A] B0: normalised LMS
+  double dyn_eta = 10.0;                        // LMS/NLMS rate [A] B0
+  LearningRule rew_rule = LearningRule::kRls;   // [A] B0: RLS without forgetting
+  double rew_eta = 1.0;                         // LMS/NLMS rate of the reward model [A]
+  double forget_time = 20.0;                    // s, RLS forgetting [A] SPEC 5.2
+  double init_cov = 100.0;                      // RLS initial covariance [A] SPEC 5.2
+  bool learn_b = false;        // learn the torque gain b [A] B0: held at the task value
+  bool learn_R = false;        // learn R_i from the T^2 feature [A] B0: held at the task value
+  double b_floor = 0.02;       // floor of a learned b [A] SPEC 5.8
+  double torque_scale = 1.0;   // the T regressor is T * torque_scale [A] (Figure 8: 1/Tmax)
+  double a21_range = 12.0;     // a21 ~ U[-a21_range, a21_range] [A] SPEC 5.2
+  bool b_init_random = false;  // b ~ U[0.5, 1.5] instead of the task's 1/(m l^2) [A]
+  double torque_noise = 0.0;   // sd of white Gaussian torque noise added before clipping [A]
+  // Responsibility (eqs 13, 26-30).
+  ErrorFilter error_filter = ErrorFilter::kUnitGain;  // [A] B0
+  double tau_p = 0.1;                                 // error filter time constant, s [P, Sec. 5.2]
+  double sigma0 = 4.0;                                // initial sigma [P, Sec. 5.1]
+  double anneal_eta = 0.25;                           // eq 48 eta [P, Sec. 5.1]
+  double anneal_a = 2.0;                              // eq 48 a [P]
+  double tau_c = 50.0;                                // 1/eta_c of eq 29, s [P, Sec. 5.2]
+  double tau_M = 200.0;                               // 1/eta_M of eq 30, s [P, Sec. 5.2]
+  double init_M_theta = 0.25;    // initial M_i theta-theta, rad^2 [A] B1 (B0: 1, paper: pi^2)
+  double init_M_omega = 4.0;     // initial M_i omega-omega, (rad/s)^2 [A] B0 (paper: 16)
+  bool prior_angle_only = true;  // eq 28 on the angle only [A] B1
+  double M_floor = 1e-2;         // eigenvalue floor of M_i [A] SPEC 5.5
+  // Learning-rate schedule [A] B1: once `learned_streak` consecutive trials
+  // had upright time >= success_time, the dynamics rate is multiplied by
+  // learned_rate_scale for the rest of the run (1 = off).
+  int learned_streak = 3;
+  double success_time = 10.0;  // s [SPEC 8]
+  double learned_rate_scale = 0.1;
+
+  std::string Validate() const;
+};
+
+MlqcOptions PaperOptions();  // SPEC 5.2-5.5 read literally (does not learn, SPEC 5.8)
+MlqcOptions B0Options();     // SPEC 5.8 B0
+MlqcOptions B1Options();     // SPEC 5.8 B1 (== MlqcOptions{})
+
+// What the agent knows about the task (the "task values" b and R are held at).
+struct TaskInfo {
+  double dt = 0.01;
+  double t_max = 5.0;
+  double R = 0.1;  // control cost of eq 47
+  double b = 1.0;  // 1/(m l^2) of the first condition
+};
+TaskInfo TaskInfoOf(const PendulumOptions& env);
+
+// One module's parameters (read access for snapshots, figures and tests).
+struct MlqcModule {
+  double theta_c = 0;              // linearisation angle (SPEC 5.1)
+  Eigen::Vector4d wd;              // dynamics (a21, a22, b * torque_scale^-1 ..., k): see b()
+  Eigen::Matrix<double, 7, 1> wr;  // reward weights on psi
+  Eigen::Vector2d c;               // spatial centre (eq 29)
+  Eigen::Matrix2d M;               // spatial shape (eq 30)
+  double E = 0;                    // filtered prediction error (eq 27)
+  bool ctrl_valid = false;         // a valid Riccati solution is in use
+  Eigen::Matrix2d P = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d xv = Eigen::Vector2d::Zero();
+  double R_used = 0.1;  // R_i of the controller in use
+  double b_used = 1.0;  // b_i of the controller in use
+};
+
+class MlqcAgent {
+ public:
+  using Options = MlqcOptions;
+
+  MlqcAgent(const MlqcOptions& options, const TaskInfo& task, uint64_t seed);
+
+  void BeginTrial(int trial);
+  // Torque for state x (before clipping by the env; already clipped to Tmax).
+  double Act(const PendulumState& x);
+  // The step's observation: state x, applied torque T, observed thdd = f_w(x, T), reward r.
+  void Observe(const PendulumState& x, double torque, double thdd, double reward);
+  // upright_time of the finished trial, s.
+  void EndTrial(double upright_time);
+
+  // Metrics of the trial in progress (PendulumRun calls these before EndTrial):
+  // sigma, riccati_fail_fraction, learned; per module a21, a22, b, k, R,
+  // centre_theta, Q_tt (reward curvature), ctrl_valid.
+  void TrialScalars(std::vector<NamedValue>* out) const;
+  void ModuleScalars(int i, std::vector<NamedValue>* out) const;
+  // Snapshot kind "model", per module, 23 values: theta_c, a21, a22, b, k,
+  // w_r[0..6] (psi = 1, t, w, t^2, t w, w^2, T^2), c_theta, c_omega, M00, M01,
+  // M11, ctrl_valid, P00, P01, P11, xv_theta, xv_omega (Figures 5, 6, 8c-e).
+  void Snapshot(int trial, std::vector<ModuleSnapshot>* out) const;
+
+  int num_modules() const { return o_.modules; }
+  std::span<const double> responsibilities() const {  // posterior of the last step
+    return {lambda_.data(), static_cast<size_t>(o_.modules)};
+  }
+  const MlqcModule& module(int i) const { return mods_[i]; }
+  // Model coefficients in physical units.
+  double a21(int i) const { return mods_[i].wd(0); }
+  double a22(int i) const { return mods_[i].wd(1); }
+  double b(int i) const;
+  double k(int i) const { return mods_[i].wd(3); }
+  Eigen::Matrix2d Q(int i) const;
+  Eigen::Vector2d q(int i) const;
+  double Ri(int i) const;
+  // Predicted thdd_i at (th, w, T) (th global, wrapped into module coordinates).
+  double PredictAccel(int i, double theta, double omega, double torque) const;
+  double PredictReward(int i, double theta, double omega, double torque) const;
+
+  double sigma() const { return sigma_; }
+  bool learned() const { return learned_; }
+  // Riccati solves and failures (no stabilising solution or singular eq 43) this trial.
+  int solves() const { return solves_; }
+  int failures() const { return failures_; }
+  // Test hooks: set a module's models exactly (and freeze learning).
+  void SetModel(int i, double theta_c, double a21, double a22, double b, double k,
+                const Eigen::Matrix<double, 7, 1>& wr);
+  void set_frozen(bool frozen) { frozen_ = frozen; }
+  void set_centre(int i, double theta) { mods_[i].c(0) = theta; }
+  void set_error(int i, double e) { mods_[i].E = e; }
+  // lambda at x from the current E_i and the spatial prior (eqs 21, 28).
+  void Responsibilities(const PendulumState& x, double* lambda) const;
+  void set_sigma(double s) { sigma_ = s; }
+
+ private:
+  void SolveAll();
+  bool SolveModule(int i);
+  void Recentre(int i, double new_centre);
+  double LocalTheta(int i, double theta) const { return WrapAngle(theta - mods_[i].theta_c); }
+  Eigen::Vector4d Phi(int i, double theta, double omega, double torque) const;
+  Eigen::Matrix<double, 7, 1> Psi(int i, double theta, double omega, double torque) const;
+
+  MlqcOptions o_;
+  TaskInfo task_;
+  Rng rng_;
+  std::vector<MlqcModule> mods_;
+  std::vector<WeightedLearner<4>> dyn_;
+  std::vector<WeightedLearner<7>> rew_;
+  std::vector<double> lambda_;      // posterior of the last step
+  std::vector<double> lambda_act_;  // prior used for the last control
+  std::vector<double> scratch_;
+  double sigma_;
+  double err_sum_ = 0;  // sum over the trial of |thdd - mixture prediction|
+  int steps_ = 0;
+  int steps_since_solve_ = 0;
+  int solve_every_ = 100;
+  int solves_ = 0, failures_ = 0;
+  int streak_ = 0;
+  bool learned_ = false;
+  bool frozen_ = false;
+};
+
+}  // namespace mmrl::pendulum

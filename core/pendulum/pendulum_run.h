@@ -1,0 +1,128 @@
+// One run of the pendulum task (SPEC 4-7): the trial loop that couples a
+// PendulumEnv to a continuous agent (MlqcAgent, ActorCriticAgent). Templated
+// on the agent so that the per-step calls inline.
+//
+// Per step: x = state; u = agent.Act(x) (clipped to Tmax); the agent observes
+// the true derivative thdd = f_w(x, u) at the start of the step [A] SPEC 4
+// and the reward r(x, u) of eq 47; then RK4 integrates the step.
+//
+// Per-trial metrics: reward = integral of r dt over the trial; steps; the
+// condition (0: {m, l}, 1: {m2, l2}); scalars
+//   upright_time          s with |wrap(th - pi)| < pi/4 (SPEC 8)
+//   spinning              1 if the net rotation over the second half of the trial is >= 2 turns [A]
+//   at_rest_bottom        1 if max |th| over the last 5 s is < 0.3 rad [A] SPEC 5.8
+// followed by the agent's own (MLQC: sigma, riccati_fail_fraction, learned;
+// per module a21, a22, b, k, centre, mean responsibility is `responsibility`).
+// Traces (t, theta, omega, torque, lambda_i...) only for the trials listed in
+// trace_trials.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/pendulum/pendulum_env.h"
+#include "core/run.h"
+#include "core/util/rng.h"
+
+namespace mmrl::pendulum {
+
+// "lambda_0", "lambda_1", ... with static storage (trace column names).
+inline const char* LambdaColumn(int i) {
+  static const std::array<std::string, 64> names = [] {
+    std::array<std::string, 64> a;
+    for (int k = 0; k < 64; ++k) a[k] = "lambda_" + std::to_string(k);
+    return a;
+  }();
+  return names[i].c_str();
+}
+
+template <class Agent>
+class PendulumRun final : public Run {
+ public:
+  PendulumRun(const PendulumOptions& env, const typename Agent::Options& agent, uint64_t seed,
+              std::vector<int> trace_trials = {})
+      : env_(env, DeriveSeed(seed, kStreamEnv)),
+        agent_(agent, TaskInfoOf(env), DeriveSeed(seed, kStreamAgent)),
+        trace_trials_(std::move(trace_trials)) {}
+
+  void RunTrial(TrialMetrics* out) override {
+    const int n = agent_.num_modules();
+    const int trial = trials_ + 1;
+    const PendulumOptions& o = env_.options();
+    const int steps = o.steps_per_trial();
+    const bool trace =
+        std::find(trace_trials_.begin(), trace_trials_.end(), trial) != trace_trials_.end();
+    out->responsibility.assign(n, 0.0);
+    out->likelihood.clear();
+    out->trace_columns.clear();
+    out->trace.clear();
+    if (trace) {
+      out->trace_columns = {"t", "theta", "omega", "torque"};
+      for (int i = 0; i < n; ++i) out->trace_columns.push_back(LambdaColumn(i));
+      out->trace.reserve(static_cast<size_t>(steps) * out->trace_columns.size());
+    }
+    env_.Reset(trial);
+    agent_.BeginTrial(trial);
+    double reward = 0, upright = 0, rest_max = 0, mid_unwrapped = env_.unwrapped_theta();
+    const int rest_from = steps - std::min(steps, static_cast<int>(5.0 / o.dt + 0.5));
+    for (int k = 0; k < steps; ++k) {
+      const PendulumState x = env_.state();
+      const double u = env_.Clip(agent_.Act(x));
+      const double thdd = env_.Acceleration(x.theta, x.omega, u);
+      const double r = env_.Reward(u);
+      agent_.Observe(x, u, thdd, r);
+      reward += r * o.dt;
+      if (std::abs(WrapAngle(x.theta - kPi)) < kPi / 4) upright += o.dt;
+      if (k >= rest_from) rest_max = std::max(rest_max, std::abs(x.theta));
+      if (k == steps / 2) mid_unwrapped = env_.unwrapped_theta();
+      if (n > 0) {
+        const auto lambda = agent_.responsibilities();
+        for (int i = 0; i < n; ++i) out->responsibility[i] += lambda[i];
+      }
+      if (trace) {
+        out->trace.insert(out->trace.end(), {k * o.dt, x.theta, x.omega, u});
+        const auto lambda = agent_.responsibilities();
+        out->trace.insert(out->trace.end(), lambda.begin(), lambda.end());
+      }
+      env_.Step(u);
+    }
+    const bool spinning = std::abs(env_.unwrapped_theta() - mid_unwrapped) >= 4 * kPi;
+    ++trials_;
+    out->trial = trials_;
+    out->steps = steps;
+    out->reward = reward;
+    out->terminated = false;
+    out->condition = env_.condition();
+    for (int i = 0; i < n; ++i) out->responsibility[i] /= steps;
+    out->scalars.clear();
+    out->scalars.push_back({"upright_time", upright});
+    out->scalars.push_back({"spinning", spinning ? 1.0 : 0.0});
+    out->scalars.push_back({"at_rest_bottom", rest_max < 0.3 ? 1.0 : 0.0});
+    agent_.TrialScalars(&out->scalars);  // before EndTrial: the values in force this trial
+    out->module_scalars.resize(n);
+    for (int i = 0; i < n; ++i) {
+      out->module_scalars[i].clear();
+      agent_.ModuleScalars(i, &out->module_scalars[i]);
+    }
+    agent_.EndTrial(upright);
+  }
+
+  int trials_done() const override { return trials_; }
+  int num_modules() const override { return agent_.num_modules(); }
+  void Snapshot(std::vector<ModuleSnapshot>* out) const override { agent_.Snapshot(trials_, out); }
+
+  const PendulumEnv& env() const { return env_; }
+  Agent& agent() { return agent_; }
+
+ private:
+  PendulumEnv env_;
+  Agent agent_;
+  std::vector<int> trace_trials_;
+  int trials_ = 0;
+};
+
+}  // namespace mmrl::pendulum
