@@ -126,6 +126,7 @@ const std::vector<FlagSpec> kRunFlags = {
     {"db", "FILE", "results database (created if missing)"},
     {"set", "KEY=VALUE", "override a configuration field, e.g. eta_f=0.1", true},
     {"snapshot-trial", "T", "also snapshot the modules after trial T", true},
+    {"trace-trial", "T", "record a per-step trace of trial T (pendulum)", true},
     {"quiet", "", "no progress on stderr"},
 };
 
@@ -160,6 +161,13 @@ int CmdRun(const std::vector<std::string>& argv, std::ostream& out, std::ostream
       absl::StatusOr<long long> v = ParseInt("snapshot-trial", t, 1, *trials);
       if (!v.ok()) return Usage(err, "run", std::string(v.status().message()));
       spec->add_snapshot_trials(static_cast<int>(*v));
+    }
+  }
+  if (args->Has("trace-trial")) {
+    for (const std::string& t : args->flags.at("trace-trial")) {
+      absl::StatusOr<long long> v = ParseInt("trace-trial", t, 1, *trials);
+      if (!v.ok()) return Usage(err, "run", std::string(v.status().message()));
+      spec->add_trace_trials(static_cast<int>(*v));
     }
   }
   if (absl::Status s = ApplySets(*args, &*spec); !s.ok())

@@ -7,6 +7,7 @@ add_library(mmrl_core STATIC
   hunting/optimum.cc
   hunting/specialisation.cc
   pendulum/pendulum_env.cc
+  pendulum/actor_critic.cc
   pendulum/mlqc.cc
   pendulum/riccati.cc)
 target_link_libraries(mmrl_core PUBLIC Eigen3::Eigen PRIVATE mmrl_flags)

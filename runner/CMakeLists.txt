@@ -3,6 +3,7 @@
 add_library(mmrl_runner STATIC
   execute.cc
   hunting_config.cc
+  pendulum_config.cc
   registry.cc
   sweep.cc)
 target_link_libraries(mmrl_runner

@@ -10,11 +10,15 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "core/hunting/hunting_run.h"
+#include "core/pendulum/actor_critic.h"
+#include "core/pendulum/mlqc.h"
+#include "core/pendulum/pendulum_run.h"
 #include "core/util/check.h"
 #include "google/protobuf/descriptor.h"
 #include "google/protobuf/util/json_util.h"
 #include "runner/config.h"
 #include "runner/hunting_config.h"
+#include "runner/pendulum_config.h"
 
 namespace mmrl::runner {
 namespace {
@@ -53,6 +57,35 @@ std::unique_ptr<Run> MakeHunting(const v1::RunSpec& spec, const Config& agent_co
                                                       FromProto(agent_config), spec.seed());
 }
 
+// The mlqc preset also picks the task's control cost when the env leaves it unset.
+std::string ResolveMlqc(v1::RunSpec* spec) {
+  pendulum::PendulumOptions env = FromProto(spec->pendulum());
+  if (!spec->pendulum().has_control_cost()) env.R = PresetControlCost(spec->mlqc().preset());
+  const pendulum::MlqcOptions agent = FromProto(spec->mlqc());
+  if (std::string err = env.Validate(); !err.empty()) return "env: " + err;
+  if (std::string err = agent.Validate(); !err.empty()) return "agent: " + err;
+  ToProto(env, spec->mutable_pendulum());
+  ToProto(agent, spec->mutable_mlqc());
+  return "";
+}
+
+std::string ResolveActorCritic(v1::RunSpec* spec) {
+  const pendulum::PendulumOptions env = FromProto(spec->pendulum());
+  const pendulum::ActorCriticOptions agent = FromProto(spec->actor_critic());
+  if (std::string err = env.Validate(); !err.empty()) return "env: " + err;
+  if (std::string err = agent.Validate(); !err.empty()) return "agent: " + err;
+  ToProto(env, spec->mutable_pendulum());
+  ToProto(agent, spec->mutable_actor_critic());
+  return "";
+}
+
+template <class Agent, class Config>
+std::unique_ptr<Run> MakePendulum(const v1::RunSpec& spec, const Config& agent_config) {
+  return std::make_unique<pendulum::PendulumRun<Agent>>(
+      FromProto(spec.pendulum()), FromProto(agent_config), spec.seed(),
+      std::vector<int>(spec.trace_trials().begin(), spec.trace_trials().end()));
+}
+
 const Entry kEntries[] = {
     {"hunting", "flat-q",
      [](v1::RunSpec* s) {
@@ -87,6 +120,28 @@ const Entry kEntries[] = {
      [](v1::RunSpec* s) -> Message* { return s->mutable_mmrl(); },
      [](v1::RunSpec* s) { return ResolveHunting<hunting::MmrlAgent>(s, s->mutable_mmrl()); },
      [](const v1::RunSpec& s) { return MakeHunting<hunting::MmrlAgent>(s, s.mmrl()); }},
+    {"pendulum", "mlqc",
+     [](v1::RunSpec* s) {
+       s->mutable_pendulum();
+       s->mutable_mlqc();
+     },
+     [](const v1::RunSpec& s) -> const Message& { return s.pendulum(); },
+     [](v1::RunSpec* s) -> Message* { return s->mutable_pendulum(); },
+     [](const v1::RunSpec& s) -> const Message& { return s.mlqc(); },
+     [](v1::RunSpec* s) -> Message* { return s->mutable_mlqc(); }, ResolveMlqc,
+     [](const v1::RunSpec& s) { return MakePendulum<pendulum::MlqcAgent>(s, s.mlqc()); }},
+    {"pendulum", "actor-critic",
+     [](v1::RunSpec* s) {
+       s->mutable_pendulum();
+       s->mutable_actor_critic();
+     },
+     [](const v1::RunSpec& s) -> const Message& { return s.pendulum(); },
+     [](v1::RunSpec* s) -> Message* { return s->mutable_pendulum(); },
+     [](const v1::RunSpec& s) -> const Message& { return s.actor_critic(); },
+     [](v1::RunSpec* s) -> Message* { return s->mutable_actor_critic(); }, ResolveActorCritic,
+     [](const v1::RunSpec& s) {
+       return MakePendulum<pendulum::ActorCriticAgent>(s, s.actor_critic());
+     }},
 };
 
 const Entry* Find(const std::string& experiment, const std::string& agent) {
@@ -161,14 +216,15 @@ absl::Status BadValue(const std::string& key, const std::string& value, const st
 }  // namespace
 
 const std::vector<std::string>& KnownExperiments() {
-  static const std::vector<std::string> names = {"hunting"};
+  static const std::vector<std::string> names = {"hunting", "pendulum"};
   return names;
 }
 
 const std::vector<std::string>& KnownAgents(const std::string& experiment) {
   static const std::vector<std::string> hunting = {"flat-q", "cql", "mmrl"};
+  static const std::vector<std::string> pendulum = {"mlqc", "actor-critic"};
   static const std::vector<std::string> none;
-  return experiment == "hunting" ? hunting : none;
+  return experiment == "hunting" ? hunting : experiment == "pendulum" ? pendulum : none;
 }
 
 absl::StatusOr<v1::RunSpec> NewRunSpec(const std::string& experiment, const std::string& agent) {
@@ -285,6 +341,12 @@ absl::Status Resolve(v1::RunSpec* spec) {
     if (t < 1 || t > spec->trials()) {
       return absl::InvalidArgumentError(
           absl::StrCat("snapshot trial ", t, " is outside 1..", spec->trials()));
+    }
+  }
+  for (int t : spec->trace_trials()) {
+    if (t < 1 || t > spec->trials()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("trace trial ", t, " is outside 1..", spec->trials()));
     }
   }
   if (std::string err = (*e)->resolve(spec); !err.empty()) {

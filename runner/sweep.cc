@@ -135,6 +135,7 @@ absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep) {
       if (!base.ok()) return Invalid(arm_where + ".agent", std::string(base.status().message()));
       base->set_trials(study.trials());
       *base->mutable_snapshot_trials() = study.snapshot_trials();
+      *base->mutable_trace_trials() = study.trace_trials();
       std::set<std::string> keys;
       if (absl::Status s = ApplyMap(where, study.set(), &*base, &keys); !s.ok()) return s;
       if (absl::Status s = ApplyMap(arm_where, arm.set(), &*base, &keys); !s.ok()) return s;

@@ -18,8 +18,8 @@ std::string MlqcOptions::Validate() const {
   if (!(a21_range >= 0) || !(torque_noise >= 0)) return "a21_range and torque_noise must be >= 0";
   if (!(tau_p > 0) || !(sigma0 > 0)) return "tau_p and sigma0 must be positive";
   if (!(anneal_eta >= 0 && anneal_eta <= 1) || !(anneal_a >= 0)) return "bad annealing";
-  if (!(tau_c > 0) || !(tau_M > 0)) return "tau_c and tau_M must be positive";
-  if (!(init_M_theta > 0) || !(init_M_omega > 0) || !(M_floor > 0)) return "M must be positive";
+  if (!(tau_c > 0) || !(tau_m > 0)) return "tau_c and tau_m must be positive";
+  if (!(init_m_theta > 0) || !(init_m_omega > 0) || !(m_floor > 0)) return "M must be positive";
   if (learned_streak < 1 || !(learned_rate_scale >= 0)) return "bad learning-rate schedule";
   return "";
 }
@@ -28,7 +28,7 @@ MlqcOptions B1Options() { return MlqcOptions{}; }
 
 MlqcOptions B0Options() {
   MlqcOptions o;
-  o.init_M_theta = 1.0;
+  o.init_m_theta = 1.0;
   o.prior_angle_only = false;
   o.learned_rate_scale = 1.0;
   return o;
@@ -40,10 +40,10 @@ MlqcOptions PaperOptions() {
   o.dyn_rule = LearningRule::kRlsForget;
   o.rew_rule = LearningRule::kRlsForget;
   o.learn_b = true;
-  o.learn_R = true;
+  o.learn_r = true;
   o.error_filter = ErrorFilter::kLiteral;
-  o.init_M_theta = kPi * kPi;
-  o.init_M_omega = 16.0;
+  o.init_m_theta = kPi * kPi;
+  o.init_m_omega = 16.0;
   o.prior_angle_only = false;
   o.learned_rate_scale = 1.0;
   return o;
@@ -68,7 +68,7 @@ MlqcAgent::MlqcAgent(const MlqcOptions& options, const TaskInfo& task, uint64_t 
     // Draw order is fixed: centre angle, a21, b.
     m.c = Eigen::Vector2d((2 * rng_.Uniform() - 1) * kPi, 0.0);
     m.theta_c = m.c(0);
-    m.M << o_.init_M_theta, 0, 0, o_.init_M_omega;
+    m.M << o_.init_m_theta, 0, 0, o_.init_m_omega;
     const double a21 = (2 * rng_.Uniform() - 1) * o_.a21_range;
     const double ub = rng_.Uniform();
     const double b = o_.b_init_random ? 0.5 + ub : task_.b;
@@ -95,7 +95,7 @@ Eigen::Matrix2d MlqcAgent::Q(int i) const {
 Eigen::Vector2d MlqcAgent::q(int i) const { return {mods_[i].wr(1), mods_[i].wr(2)}; }
 
 double MlqcAgent::Ri(int i) const {
-  return o_.learn_R ? std::max(-2 * mods_[i].wr(6), 1e-3) : task_.R;
+  return o_.learn_r ? std::max(-2 * mods_[i].wr(6), 1e-3) : task_.R;
 }
 
 Eigen::Vector4d MlqcAgent::Phi(int i, double theta, double omega, double torque) const {
@@ -105,7 +105,7 @@ Eigen::Vector4d MlqcAgent::Phi(int i, double theta, double omega, double torque)
 Eigen::Matrix<double, 7, 1> MlqcAgent::Psi(int i, double theta, double omega, double torque) const {
   const double t = LocalTheta(i, theta);
   Eigen::Matrix<double, 7, 1> psi;
-  psi << 1, t, omega, t * t, t * omega, omega * omega, o_.learn_R ? torque * torque : 0.0;
+  psi << 1, t, omega, t * t, t * omega, omega * omega, o_.learn_r ? torque * torque : 0.0;
   return psi;
 }
 
@@ -118,7 +118,7 @@ double MlqcAgent::PredictReward(int i, double theta, double omega, double torque
   Eigen::Matrix<double, 7, 1> psi = Psi(i, theta, omega, torque);
   psi(6) = torque * torque;
   Eigen::Matrix<double, 7, 1> w = mods_[i].wr;
-  if (!o_.learn_R) w(6) = -0.5 * task_.R;
+  if (!o_.learn_r) w(6) = -0.5 * task_.R;
   return w.dot(psi);
 }
 
@@ -275,16 +275,16 @@ void MlqcAgent::Observe(const PendulumState& x, double torque, double thdd, doub
     // clipping an RLS estimate biases every later fit.
     if (!o_.learn_b) m.wd(2) = task_.b / o_.torque_scale;
     // Reward (SPEC 5.3).
-    const double yr = o_.learn_R ? reward : reward + 0.5 * task_.R * torque * torque;
+    const double yr = o_.learn_r ? reward : reward + 0.5 * task_.R * torque * torque;
     rew_[i].Update(Psi(i, x.theta, x.omega, torque), yr, lam, dt);
     m.wr = rew_[i].w();
-    if (!o_.learn_R) m.wr(6) = -0.5 * task_.R;
+    if (!o_.learn_r) m.wr(6) = -0.5 * task_.R;
     // Centre and shape (eqs 29-30).
     const double d0 = WrapAngle(x.theta - m.c(0));
     const double d1 = x.omega - m.c(1);
     m.c(0) = WrapAngle(m.c(0) + dt / o_.tau_c * lam * d0);
     m.c(1) += dt / o_.tau_c * lam * d1;
-    const double g = dt / o_.tau_M * lam;
+    const double g = dt / o_.tau_m * lam;
     m.M(0, 0) += g * (d0 * d0 - m.M(0, 0));
     m.M(0, 1) += g * (d0 * d1 - m.M(0, 1));
     m.M(1, 1) += g * (d1 * d1 - m.M(1, 1));
@@ -294,10 +294,10 @@ void MlqcAgent::Observe(const PendulumState& x, double torque, double thdd, doub
     const double det = m.M(0, 0) * m.M(1, 1) - m.M(0, 1) * m.M(0, 1);
     const double half = 0.5 * tr;
     const double lo = half - std::sqrt(std::max(0.0, half * half - det));
-    if (lo < o_.M_floor) {
+    if (lo < o_.m_floor) {
       Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es;
       es.computeDirect(m.M);
-      const Eigen::Vector2d ev = es.eigenvalues().cwiseMax(o_.M_floor);
+      const Eigen::Vector2d ev = es.eigenvalues().cwiseMax(o_.m_floor);
       m.M = es.eigenvectors() * ev.asDiagonal() * es.eigenvectors().transpose();
       m.M(1, 0) = m.M(0, 1);
     }

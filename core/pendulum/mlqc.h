@@ -56,7 +56,7 @@ struct MlqcOptions {
   double forget_time = 20.0;                    // s, RLS forgetting [A] SPEC 5.2
   double init_cov = 100.0;                      // RLS initial covariance [A] SPEC 5.2
   bool learn_b = false;        // learn the torque gain b [A] B0: held at the task value
-  bool learn_R = false;        // learn R_i from the T^2 feature [A] B0: held at the task value
+  bool learn_r = false;        // learn R_i from the T^2 feature [A] B0: held at the task value
   double b_floor = 0.02;       // floor of a learned b [A] SPEC 5.8
   double torque_scale = 1.0;   // the T regressor is T * torque_scale [A] (Figure 8: 1/Tmax)
   double a21_range = 12.0;     // a21 ~ U[-a21_range, a21_range] [A] SPEC 5.2
@@ -69,11 +69,11 @@ struct MlqcOptions {
   double anneal_eta = 0.25;                           // eq 48 eta [P, Sec. 5.1]
   double anneal_a = 2.0;                              // eq 48 a [P]
   double tau_c = 50.0;                                // 1/eta_c of eq 29, s [P, Sec. 5.2]
-  double tau_M = 200.0;                               // 1/eta_M of eq 30, s [P, Sec. 5.2]
-  double init_M_theta = 0.25;    // initial M_i theta-theta, rad^2 [A] B1 (B0: 1, paper: pi^2)
-  double init_M_omega = 4.0;     // initial M_i omega-omega, (rad/s)^2 [A] B0 (paper: 16)
+  double tau_m = 200.0;                               // 1/eta_M of eq 30, s [P, Sec. 5.2]
+  double init_m_theta = 0.25;    // initial M_i theta-theta, rad^2 [A] B1 (B0: 1, paper: pi^2)
+  double init_m_omega = 4.0;     // initial M_i omega-omega, (rad/s)^2 [A] B0 (paper: 16)
   bool prior_angle_only = true;  // eq 28 on the angle only [A] B1
-  double M_floor = 1e-2;         // eigenvalue floor of M_i [A] SPEC 5.5
+  double m_floor = 1e-2;         // eigenvalue floor of M_i [A] SPEC 5.5
   // Learning-rate schedule [A] B1: once `learned_streak` consecutive trials
   // had upright time >= success_time, the dynamics rate is multiplied by
   // learned_rate_scale for the rest of the run (1 = off).
@@ -123,6 +123,10 @@ class MlqcAgent {
   double Act(const PendulumState& x);
   // The step's observation: state x, applied torque T, observed thdd = f_w(x, T), reward r.
   void Observe(const PendulumState& x, double torque, double thdd, double reward);
+  void Observe(const PendulumState& x, double torque, double thdd, double reward,
+               const PendulumState& /*next*/) {
+    Observe(x, torque, thdd, reward);
+  }
   // upright_time of the finished trial, s.
   void EndTrial(double upright_time);
 

@@ -74,12 +74,13 @@ class PendulumRun final : public Run {
       const double u = env_.Clip(agent_.Act(x));
       const double thdd = env_.Acceleration(x.theta, x.omega, u);
       const double r = env_.Reward(u);
-      agent_.Observe(x, u, thdd, r);
       reward += r * o.dt;
       if (std::abs(WrapAngle(x.theta - kPi)) < kPi / 4) upright += o.dt;
       if (k >= rest_from) rest_max = std::max(rest_max, std::abs(x.theta));
       if (k == steps / 2) mid_unwrapped = env_.unwrapped_theta();
-      if (n > 0) {
+      const PendulumState next = env_.Step(u);
+      agent_.Observe(x, u, thdd, r, next);
+      if (n > 0) {  // this step's posterior responsibilities
         const auto lambda = agent_.responsibilities();
         for (int i = 0; i < n; ++i) out->responsibility[i] += lambda[i];
       }
@@ -88,7 +89,6 @@ class PendulumRun final : public Run {
         const auto lambda = agent_.responsibilities();
         out->trace.insert(out->trace.end(), lambda.begin(), lambda.end());
       }
-      env_.Step(u);
     }
     const bool spinning = std::abs(env_.unwrapped_theta() - mid_unwrapped) >= 4 * kPi;
     ++trials_;

@@ -166,4 +166,28 @@ inline double DetCos(double x) {
   return c;
 }
 
+// arctan x, within 2 ulp of glibc (tests/core/det_math_test.cc). Reduction:
+// |x| > 1 -> pi/2 - atan(1/|x|); |x| > tan(pi/8) -> pi/4 + atan((x-1)/(x+1));
+// then the odd Taylor series on |t| <= 0.4143 to t^61.
+inline double DetAtan(double x) {
+  if (!(x == x)) return x;
+  constexpr double kPio2Hi = 1.57079632679489655800e+00;
+  constexpr double kPio2Lo = 6.12323399573676603587e-17;
+  constexpr double kPio4Hi = 7.85398163397448278999e-01;
+  constexpr double kPio4Lo = 3.06161699786838301793e-17;
+  const bool neg = x < 0;
+  double a = neg ? -x : x;
+  const bool inv = a > 1;
+  if (inv) a = 1 / a;
+  const bool shift = a > 0.41421356237309503;
+  const double t = shift ? (a - 1) / (a + 1) : a;
+  const double t2 = t * t;
+  double p = 1.0 / 61;
+  for (int k = 59; k >= 3; k -= 2) p = p * (-t2) + 1.0 / k;
+  double r = t - t * t2 * p;  // t - t^3/3 + t^5/5 - ...
+  if (shift) r = kPio4Hi + (r + kPio4Lo);
+  if (inv) r = kPio2Hi - (r - kPio2Lo);
+  return neg ? -r : r;
+}
+
 }  // namespace mmrl

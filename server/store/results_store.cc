@@ -86,6 +86,42 @@ CREATE TABLE snapshots(
 ) WITHOUT ROWID;
 )sql";
 
+// Version 2: the continuous experiments (pendulum). One self-contained step.
+constexpr std::string_view kSchemaV2 = R"sql(
+ALTER TABLE trials ADD COLUMN upright_time REAL;  -- pendulum: s with |wrap(th - pi)| < pi/4
+
+-- Further named per-trial scalars (TrialMetrics::scalars), e.g. sigma.
+CREATE TABLE trial_metrics(
+  run_id INTEGER NOT NULL,
+  trial  INTEGER NOT NULL,
+  name   TEXT NOT NULL,
+  value  REAL,  -- NULL if it was NaN
+  PRIMARY KEY(run_id, trial, name),
+  FOREIGN KEY(run_id) REFERENCES runs(run_id)
+) WITHOUT ROWID;
+
+-- Further named per-module scalars (TrialMetrics::module_scalars), e.g. a21.
+CREATE TABLE module_metrics(
+  run_id INTEGER NOT NULL,
+  trial  INTEGER NOT NULL,
+  module INTEGER NOT NULL,
+  name   TEXT NOT NULL,
+  value  REAL,
+  PRIMARY KEY(run_id, trial, module, name),
+  FOREIGN KEY(run_id) REFERENCES runs(run_id)
+) WITHOUT ROWID;
+
+-- Per-step traces of the trials a run was asked to trace.
+CREATE TABLE traces(
+  run_id  INTEGER NOT NULL,
+  trial   INTEGER NOT NULL,
+  columns TEXT NOT NULL,  -- JSON array of column names
+  data    TEXT NOT NULL,  -- JSON array of numbers, the rows concatenated
+  PRIMARY KEY(run_id, trial),
+  FOREIGN KEY(run_id) REFERENCES runs(run_id)
+) WITHOUT ROWID;
+)sql";
+
 struct Migration {
   int to_version;
   std::string_view sql;
@@ -93,6 +129,7 @@ struct Migration {
 
 constexpr Migration kMigrations[] = {
     {1, kSchemaV1},
+    {2, kSchemaV2},
 };
 
 constexpr bool MigrationsAreComplete() {
@@ -217,6 +254,10 @@ absl::Status ValidateResult(const RunResult& result, std::string_view what) {
           absl::StrCat(Sv(what), ": trials must be numbered 1..n in order, but entry ", k,
                        " holds trial ", t.trial, " (expected ", k + 1, ")"));
     }
+    if (!t.trace_columns.empty() && t.trace.size() % t.trace_columns.size() != 0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(Sv(what), ": trial ", t.trial, " has a ragged trace"));
+    }
     if (t.likelihood.size() > t.responsibility.size()) {
       return absl::InvalidArgumentError(absl::StrCat(Sv(what), ": trial ", t.trial, " has ",
                                                      t.likelihood.size(), " likelihoods but only ",
@@ -275,6 +316,9 @@ struct ResultsStore::Impl {
   Stmt insert_trial;        // ?1 run_id, ?2 trial, ?3 steps, ?4 reward, ?5 terminated, ?6 condition
   Stmt insert_module_trial;    // ?1 run_id, ?2 trial, ?3 module, ?4 responsibility, ?5 likelihood
   Stmt insert_snapshot;        // ?1 run_id, ?2 trial, ?3 module, ?4 kind, ?5 data
+  Stmt insert_trial_metric;    // ?1 run_id, ?2 trial, ?3 name, ?4 value
+  Stmt insert_module_metric;   // ?1 run_id, ?2 trial, ?3 module, ?4 name, ?5 value
+  Stmt insert_trace;           // ?1 run_id, ?2 trial, ?3 columns, ?4 data
   Stmt list_runs;              // ?1 sweep_id
   Stmt list_runs_with_status;  // ?1 sweep_id, ?2 status
 
@@ -312,8 +356,14 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
        "UPDATE runs SET status = 'failed', error = ?2, "
        "finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE run_id = ?1"},
       {&insert_trial,
-       "INSERT INTO trials(run_id, trial, steps, reward, terminated, condition) "
-       "VALUES(?1, ?2, ?3, ?4, ?5, ?6)"},
+       "INSERT INTO trials(run_id, trial, steps, reward, terminated, condition, upright_time) "
+       "VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7)"},
+      {&insert_trial_metric,
+       "INSERT INTO trial_metrics(run_id, trial, name, value) VALUES(?1, ?2, ?3, ?4)"},
+      {&insert_module_metric,
+       "INSERT INTO module_metrics(run_id, trial, module, name, value) "
+       "VALUES(?1, ?2, ?3, ?4, ?5)"},
+      {&insert_trace, "INSERT INTO traces(run_id, trial, columns, data) VALUES(?1, ?2, ?3, ?4)"},
       {&insert_module_trial,
        "INSERT INTO module_trials(run_id, trial, module, responsibility, likelihood) "
        "VALUES(?1, ?2, ?3, ?4, ?5)"},
@@ -345,13 +395,54 @@ absl::Status ResultsStore::Impl::InsertResults(int64_t run_id, const RunResult& 
   MMRL_RETURN_IF_ERROR(insert_trial.Bind(1, run_id));
   MMRL_RETURN_IF_ERROR(insert_module_trial.Bind(1, run_id));
   MMRL_RETURN_IF_ERROR(insert_snapshot.Bind(1, run_id));
+  MMRL_RETURN_IF_ERROR(insert_trial_metric.Bind(1, run_id));
+  MMRL_RETURN_IF_ERROR(insert_module_metric.Bind(1, run_id));
+  MMRL_RETURN_IF_ERROR(insert_trace.Bind(1, run_id));
   for (const TrialMetrics& t : result.trials) {
     MMRL_RETURN_IF_ERROR(insert_trial.Bind(2, t.trial));
     MMRL_RETURN_IF_ERROR(insert_trial.Bind(3, t.steps));
     MMRL_RETURN_IF_ERROR(insert_trial.Bind(4, t.reward));
     MMRL_RETURN_IF_ERROR(insert_trial.Bind(5, t.terminated ? 1 : 0));
     MMRL_RETURN_IF_ERROR(insert_trial.Bind(6, t.condition));
+    // upright_time has its own column; the other scalars go to trial_metrics.
+    bool has_upright = false;
+    for (const NamedValue& v : t.scalars) {
+      if (std::string_view(v.name) == "upright_time") {
+        MMRL_RETURN_IF_ERROR(insert_trial.Bind(7, v.value));
+        has_upright = true;
+      }
+    }
+    if (!has_upright) MMRL_RETURN_IF_ERROR(insert_trial.BindNull(7));
     MMRL_RETURN_IF_ERROR(insert_trial.Run());
+    MMRL_RETURN_IF_ERROR(insert_trial_metric.Bind(2, t.trial));
+    for (const NamedValue& v : t.scalars) {
+      if (std::string_view(v.name) == "upright_time") continue;
+      MMRL_RETURN_IF_ERROR(insert_trial_metric.Bind(3, std::string_view(v.name)));
+      MMRL_RETURN_IF_ERROR(insert_trial_metric.Bind(4, v.value));
+      MMRL_RETURN_IF_ERROR(insert_trial_metric.Run());
+    }
+    MMRL_RETURN_IF_ERROR(insert_module_metric.Bind(2, t.trial));
+    for (size_t m = 0; m < t.module_scalars.size(); ++m) {
+      MMRL_RETURN_IF_ERROR(insert_module_metric.Bind(3, static_cast<int64_t>(m)));
+      for (const NamedValue& v : t.module_scalars[m]) {
+        MMRL_RETURN_IF_ERROR(insert_module_metric.Bind(4, std::string_view(v.name)));
+        MMRL_RETURN_IF_ERROR(insert_module_metric.Bind(5, v.value));
+        MMRL_RETURN_IF_ERROR(insert_module_metric.Run());
+      }
+    }
+    if (!t.trace_columns.empty()) {
+      std::string columns = "[";
+      for (size_t c = 0; c < t.trace_columns.size(); ++c) {
+        if (c > 0) columns += ',';
+        absl::StrAppend(&columns, "\"", t.trace_columns[c], "\"");  // names are identifiers
+      }
+      columns += ']';
+      FormatJsonArray(t.trace, &json);
+      MMRL_RETURN_IF_ERROR(insert_trace.Bind(2, t.trial));
+      MMRL_RETURN_IF_ERROR(insert_trace.Bind(3, std::string_view(columns)));
+      MMRL_RETURN_IF_ERROR(insert_trace.Bind(4, std::string_view(json)));
+      MMRL_RETURN_IF_ERROR(insert_trace.Run());
+    }
 
     MMRL_RETURN_IF_ERROR(insert_module_trial.Bind(2, t.trial));
     for (size_t m = 0; m < t.responsibility.size(); ++m) {

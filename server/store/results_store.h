@@ -43,7 +43,7 @@
 
 namespace mmrl::store {
 
-inline constexpr int kSchemaVersion = 1;
+inline constexpr int kSchemaVersion = 2;
 
 // A run as planned, before it has results.
 struct PlannedRun {

@@ -79,5 +79,16 @@ TEST(DetMathTest, SinCosMatchLibmWithinTwoUlps) {
   EXPECT_TRUE(std::isnan(DetCos(std::nan(""))));
 }
 
+TEST(DetMathTest, AtanMatchesLibmWithinTwoUlps) {
+  Rng rng(15);
+  for (int i = 0; i < 200000; ++i) {
+    const double x = i % 3 == 0 ? (2 * rng.Uniform() - 1) * 1e4 : (2 * rng.Uniform() - 1) * 3;
+    ASSERT_LE(UlpDistance(DetAtan(x), std::atan(x)), kMaxUlps) << "x = " << x;
+  }
+  EXPECT_EQ(DetAtan(0.0), 0.0);
+  EXPECT_EQ(DetAtan(1e300), std::atan(1e300));
+  EXPECT_TRUE(std::isnan(DetAtan(std::nan(""))));
+}
+
 }  // namespace
 }  // namespace mmrl

@@ -90,7 +90,7 @@ TEST(MlqcTest, ExactlyFittedModuleLearnsTheLinearisation) {
 TEST(MlqcTest, RecentringPreservesPredictions) {
   MlqcOptions o;
   o.modules = 1;
-  o.learn_R = true;
+  o.learn_r = true;
   MlqcAgent agent(o, TaskInfo{}, 1);
   W7 w;
   w << 0.3, -0.2, 0.1, 0.4, -0.05, 0.02, -0.06;

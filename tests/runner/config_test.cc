@@ -5,6 +5,9 @@
 #include "google/protobuf/descriptor.h"
 #include "google/protobuf/util/message_differencer.h"
 #include "runner/hunting_config.h"
+#include "runner/pendulum_config.h"
+
+#include <type_traits>
 
 namespace mmrl::runner {
 namespace {
@@ -25,6 +28,9 @@ void FillDistinct(Message* m) {
       case FieldDescriptor::CPPTYPE_INT32:
         r->SetInt32(m, f, 7 + i);
         break;
+      case FieldDescriptor::CPPTYPE_BOOL:
+        r->SetBool(m, f, i % 2 == 0);
+        break;
       case FieldDescriptor::CPPTYPE_ENUM:
         r->SetEnum(m, f, f->enum_type()->value(f->enum_type()->value_count() - 1));
         break;
@@ -40,6 +46,10 @@ void ExpectRoundTrip() {
   FillDistinct(&in);
   Config out;
   ToProto(FromProto(in), &out);
+  if constexpr (std::is_same_v<Config, v1::MlqcConfig>) {
+    EXPECT_EQ(out.preset(), v1::MlqcConfig::B1);  // ToProto leaves the preset to the caller
+    out.set_preset(in.preset());
+  }
   EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals(in, out))
       << "a field is lost between proto and core: " << in.DebugString() << " vs "
       << out.DebugString();
@@ -50,6 +60,40 @@ TEST(ConfigTest, EveryFieldSurvivesProtoCoreRoundTrip) {
   ExpectRoundTrip<v1::FlatQConfig>();
   ExpectRoundTrip<v1::CqlConfig>();
   ExpectRoundTrip<v1::MmrlConfig>();
+  ExpectRoundTrip<v1::PendulumConfig>();
+  ExpectRoundTrip<v1::MlqcConfig>();
+  ExpectRoundTrip<v1::ActorCriticConfig>();
+}
+
+TEST(ConfigTest, PendulumPresetsResolve) {
+  auto spec = NewRunSpec("pendulum", "mlqc");
+  ASSERT_TRUE(spec.ok()) << spec.status();
+  spec->set_trials(3);
+  ASSERT_TRUE(Resolve(&*spec).ok());
+  EXPECT_EQ(spec->mlqc().preset(), v1::MlqcConfig::B1);
+  EXPECT_EQ(spec->mlqc().modules(), 2);
+  EXPECT_EQ(spec->mlqc().init_m_theta(), 0.25);
+  EXPECT_EQ(spec->pendulum().control_cost(), 0.05);
+  auto paper = NewRunSpec("pendulum", "mlqc");
+  paper->set_trials(3);
+  ASSERT_TRUE(ApplyOverride(&*paper, "preset", "paper").ok());
+  ASSERT_TRUE(ApplyOverride(&*paper, "modules", "4").ok());
+  ASSERT_TRUE(Resolve(&*paper).ok());
+  EXPECT_EQ(paper->mlqc().preset(), v1::MlqcConfig::PAPER);
+  EXPECT_EQ(paper->mlqc().dyn_rule(), v1::RLS_FORGET);
+  EXPECT_EQ(paper->mlqc().tau(), 1.0);
+  EXPECT_EQ(paper->mlqc().modules(), 4);  // the user's override beats the preset
+  EXPECT_EQ(paper->pendulum().control_cost(), 0.1);
+  // Resolving again is a no-op (the resolved form is a fixed point).
+  v1::RunSpec again = *paper;
+  ASSERT_TRUE(Resolve(&again).ok());
+  EXPECT_EQ(ToJson(again), ToJson(*paper));
+  auto ac = NewRunSpec("pendulum", "actor-critic");
+  ac->set_trials(2);
+  ASSERT_TRUE(Resolve(&*ac).ok());
+  EXPECT_EQ(ac->actor_critic().grid_theta(), 15);
+  ac->add_trace_trials(3);
+  EXPECT_FALSE(Resolve(&*ac).ok());
 }
 
 TEST(ConfigTest, ResolveSetsEveryFieldToTheSpecDefaults) {

@@ -164,21 +164,22 @@ class ResultsStoreTest : public ::testing::Test {
   std::string path_;
 };
 
-TEST_F(ResultsStoreTest, OpenCreatesSchemaVersion1) {
+TEST_F(ResultsStoreTest, OpenCreatesTheCurrentSchema) {
   ASSERT_NE(OpenStore(), nullptr);
   RawDb raw(path_);
-  EXPECT_EQ(raw.Int("PRAGMA user_version"), 1);
+  EXPECT_EQ(raw.Int("PRAGMA user_version"), kSchemaVersion);
   std::set<std::string> tables;
   raw.ForEachRow("SELECT name FROM sqlite_schema WHERE type = 'table'",
                  [&](sqlite3_stmt* s) { tables.insert(RawDb::ColumnText(s, 0)); });
-  EXPECT_EQ(tables,
-            (std::set<std::string>{"module_trials", "runs", "snapshots", "sweeps", "trials"}));
+  EXPECT_EQ(tables, (std::set<std::string>{"module_metrics", "module_trials", "runs", "snapshots",
+                                           "sweeps", "traces", "trial_metrics", "trials"}));
   EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'index' AND "
                     "name = 'runs_by_sweep_status'"),
             1);
   EXPECT_EQ(raw.Text("SELECT group_concat(name) FROM pragma_index_info('runs_by_sweep_status')"),
             "sweep_id,status");
-  for (const std::string table : {"trials", "module_trials", "snapshots"}) {
+  for (const std::string table :
+       {"trials", "module_trials", "snapshots", "trial_metrics", "module_metrics", "traces"}) {
     EXPECT_EQ(
         raw.Text("SELECT \"table\" || '.' || \"to\" FROM pragma_foreign_key_list('" + table + "')"),
         "runs.run_id")
@@ -192,8 +193,48 @@ TEST_F(ResultsStoreTest, OpenCreatesSchemaVersion1) {
 
   // Reopening an up-to-date database changes nothing.
   ASSERT_NE(OpenStore(), nullptr);
-  EXPECT_EQ(raw.Int("PRAGMA user_version"), 1);
-  EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'table'"), 5);
+  EXPECT_EQ(raw.Int("PRAGMA user_version"), kSchemaVersion);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'table'"), 8);
+}
+
+TEST_F(ResultsStoreTest, MigratesAVersion1Database) {
+  // Turn a fresh database back into version 1 (undo step 2), with one trial row.
+  ASSERT_NE(OpenStore(), nullptr);
+  {
+    RawDb raw(path_);
+    ASSERT_EQ(raw.Exec("DROP TABLE traces; DROP TABLE module_metrics; DROP TABLE trial_metrics; "
+                       "ALTER TABLE trials DROP COLUMN upright_time; "
+                       "INSERT INTO trials VALUES(1, 1, 5, 1.0, 0, 0); PRAGMA user_version = 1"),
+              SQLITE_OK);
+  }
+  ASSERT_NE(OpenStore(), nullptr);
+  RawDb raw(path_);
+  EXPECT_EQ(raw.Int("PRAGMA user_version"), kSchemaVersion);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM trials WHERE upright_time IS NULL"), 1);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE name = 'traces'"), 1);
+}
+
+TEST_F(ResultsStoreTest, StoresNamedScalarsAndTraces) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  RunResult result = Result(0, 2, 2);
+  for (TrialMetrics& t : result.trials) {
+    t.scalars = {{"upright_time", 3.5 + t.trial}, {"sigma", 0.25}};
+    t.module_scalars = {{{"a21", -9.0}}, {{"a21", 9.0}}};
+  }
+  result.trials[1].trace_columns = {"t", "theta"};
+  result.trials[1].trace = {0.0, 0.1, 0.01, 0.2};
+  ASSERT_TRUE(store->InsertCompletedRun(Plan("p", 2), result).ok());
+  RawDb raw(path_);
+  EXPECT_EQ(raw.Text("SELECT group_concat(upright_time) FROM trials"), "4.5,5.5");
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM trial_metrics WHERE name = 'sigma'"), 2);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM trial_metrics WHERE name = 'upright_time'"), 0);
+  EXPECT_EQ(raw.Text("SELECT group_concat(value) FROM module_metrics WHERE trial = 2"), "-9.0,9.0");
+  EXPECT_EQ(raw.Text("SELECT columns || data FROM traces"),
+            "[\"t\",\"theta\"][0,0.10000000000000001,0.01,0.20000000000000001]");
+  // A ragged trace is refused.
+  result.trials[1].trace.push_back(1.0);
+  EXPECT_FALSE(store->InsertCompletedRun(Plan("q", 2), result).ok());
 }
 
 TEST_F(ResultsStoreTest, OpenEnablesWal) {
@@ -211,9 +252,10 @@ TEST_F(ResultsStoreTest, InsertCompletedRunRoundTripsBitExactly) {
   RunResult result;
   result.run_id = 12345;  // ignored: the store assigns the id
   result.trials = {
-      {1, 17, kPointThree, true, 2, {kPointThree, 0.7}, {1.0 / 3.0, 2.0 / 3.0}},
-      {2, 0, -1.5e-300, false, 3, {0.5, 0.5}, {0.0, 0.0}},
-      {3, 200, 1e22, false, 0, {0.25, 0.75}, {0.125}},  // likelihood of module 1 missing
+      {1, 17, kPointThree, true, 2, {kPointThree, 0.7}, {1.0 / 3.0, 2.0 / 3.0}, {}, {}, {}, {}},
+      {2, 0, -1.5e-300, false, 3, {0.5, 0.5}, {0.0, 0.0}, {}, {}, {}, {}},
+      {3, 200, 1e22, false, 0, {0.25, 0.75}, {0.125}, {}, {}, {}, {}},  // likelihood of module 1
+                                                                        // missing
   };
   const std::vector<double> values = {
       kPointThree,    1.0 / 3.0,    -0.0, 5e-324, std::numeric_limits<double>::max(),
@@ -497,7 +539,8 @@ TEST_F(ResultsStoreTest, CommitRunsIsAtomic) {
 
   EXPECT_EQ(raw.Int("PRAGMA data_version"), version);
   EXPECT_EQ(raw.Int("SELECT count(*) FROM runs WHERE status = 'pending'"), 3);
-  for (const std::string table : {"trials", "module_trials", "snapshots"}) {
+  for (const std::string table :
+       {"trials", "module_trials", "snapshots", "trial_metrics", "module_metrics", "traces"}) {
     EXPECT_EQ(raw.Int("SELECT count(*) FROM " + table), 0) << table;
   }
 }
@@ -578,8 +621,9 @@ TEST_F(ResultsStoreTest, RefusesNewerSchemaVersion) {
   ASSERT_FALSE(store.ok());
   EXPECT_EQ(store.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_TRUE(absl::StrContains(store.status().message(), path_)) << store.status().message();
-  EXPECT_TRUE(absl::StrContains(store.status().message(),
-                                "schema version 99, newer than this mmrl-farm (1)"))
+  EXPECT_TRUE(absl::StrContains(
+      store.status().message(),
+      absl::StrCat("schema version 99, newer than this mmrl-farm (", kSchemaVersion, ")")))
       << store.status().message();
   RawDb raw(path_);
   EXPECT_EQ(raw.Int("PRAGMA user_version"), 99);
@@ -620,7 +664,7 @@ TEST_F(ResultsStoreTest, TwoStoresShareOneDatabase) {
   ASSERT_TRUE(coordinator->CommitRuns(results).ok());
   RawDb raw(path_);
   EXPECT_EQ(raw.Int("SELECT count(*) FROM runs WHERE status = 'done'"), 2);
-  EXPECT_EQ(raw.Int("PRAGMA user_version"), 1);
+  EXPECT_EQ(raw.Int("PRAGMA user_version"), kSchemaVersion);
 }
 
 TEST_F(ResultsStoreTest, InMemoryDatabaseWorks) {
