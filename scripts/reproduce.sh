@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The main job: installs what is missing, builds Release, and reproduces the
-# paper's discrete experiments (Figures 2 and 3) into results/paper.db.
+# paper's experiments (Figures 2-8) into results/paper.db.
 # Re-running resumes: runs already in the database are not run again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -11,7 +11,7 @@ scripts/build.sh build -DCMAKE_BUILD_TYPE=Release -DMMRL_BUILD_TESTS=OFF -DMMRL_
 
 mkdir -p results
 db=results/paper.db
-for sweep in figure2 figure3; do
+for sweep in figure2 figure3 figure4-6 figure7 figure8; do
   echo "== sweep $sweep =="
   build/bin/mmrl run-sweep "sweeps/$sweep.json" --db "$db"
 done
