@@ -119,8 +119,9 @@ inline int ReduceHalfPi(double x, double* r) {
   constexpr double kPio2_3 = 2.02226624871116645580e-21;
   const double k = std::nearbyint(x * kTwoOverPi);
   *r = ((x - k * kPio2_1) - k * kPio2_2) - k * kPio2_3;
-  const long long ki = static_cast<long long>(k);
-  return static_cast<int>(((ki % 4) + 4) % 4);
+  double q = std::fmod(k, 4.0);  // exact; no integer conversion of a huge k
+  if (q < 0) q += 4;
+  return static_cast<int>(q);
 }
 
 }  // namespace internal

@@ -1,0 +1,267 @@
+// Experiment tests: the paper's continuous claims (Section 5, Figures 5, 7
+// and 8) against SPEC section 8's *floor* tier, on the shipped sweep files.
+// The goal tier (the paper's own claims) is printed, not asserted, where it
+// does not hold; see the closing note of issue 4. Label "experiment".
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "core/pendulum/mlqc.h"
+#include "core/pendulum/pendulum_run.h"
+#include "runner/sweep.h"
+#include "worker/executor.h"
+
+namespace mmrl {
+namespace {
+
+using pendulum::kPi;
+
+struct SweepRuns {
+  std::vector<runner::ExpandedRun> runs;
+  std::vector<store::RunResult> results;
+};
+
+SweepRuns RunSweep(const std::string& name) {
+  SweepRuns out;
+  auto sweep = runner::ReadSweepFile(std::string(MMRL_SOURCE_DIR) + "/sweeps/" + name);
+  EXPECT_TRUE(sweep.ok()) << sweep.status();
+  auto runs = runner::ExpandSweep(*sweep);
+  EXPECT_TRUE(runs.ok()) << runs.status();
+  out.runs = *runs;
+  out.results.resize(out.runs.size());
+  std::vector<worker::RunJob> jobs;
+  for (size_t i = 0; i < out.runs.size(); ++i)
+    jobs.push_back({static_cast<int64_t>(i), out.runs[i].spec});
+  const absl::Status status =
+      worker::ExecuteBatch(jobs, 2, [&](std::vector<worker::RunOutcome>& batch) {
+        for (auto& o : batch) {
+          if (!o.result.ok()) return o.result.status();
+          out.results[o.run_id] = std::move(*o.result);
+        }
+        return absl::OkStatus();
+      });
+  EXPECT_TRUE(status.ok()) << status;
+  return out;
+}
+
+double Upright(const TrialMetrics& t) { return FindValue(t.scalars, "upright_time", -1); }
+
+// SPEC 8: the first trial k that starts 3 consecutive successes (t_up >= 10 s); 0 if none.
+int LearningTrial(const std::vector<TrialMetrics>& trials) {
+  for (size_t k = 0; k + 2 < trials.size(); ++k) {
+    if (Upright(trials[k]) >= 10 && Upright(trials[k + 1]) >= 10 && Upright(trials[k + 2]) >= 10)
+      return static_cast<int>(k + 1);
+  }
+  return 0;
+}
+
+// Fraction of trials 91-100 with t_up >= 10 s.
+double Retention(const std::vector<TrialMetrics>& trials) {
+  int n = 0;
+  for (int t = 91; t <= 100; ++t) n += Upright(trials[t - 1]) >= 10;
+  return n / 10.0;
+}
+
+double Median(std::vector<int> v) {
+  std::sort(v.begin(), v.end());
+  if (v.empty()) return -1;
+  const size_t m = v.size() / 2;
+  return v.size() % 2 ? v[m] : 0.5 * (v[m - 1] + v[m]);
+}
+
+TEST(PendulumFiguresTest, FrozenExactModelsSwingUp) {
+  // SPEC 8 floor: exact local models, no learning, tau = 1, R = 0.1, sigma = 0.5.
+  pendulum::PendulumOptions env;
+  env.R = 0.1;
+  pendulum::MlqcOptions o;
+  o.tau = 1.0;
+  o.sigma0 = 0.5;
+  o.anneal_eta = 0;      // sigma stays at 0.5
+  o.init_m_theta = 1e6;  // no spatial prior: prediction errors alone decide
+  int swung = 0;
+  double mean_j = 0;
+  for (uint64_t seed = 1; seed <= 10; ++seed) {
+    pendulum::PendulumRun<pendulum::MlqcAgent> run(env, o, seed);
+    auto& agent = run.agent();
+    agent.set_frozen(true);
+    Eigen::Matrix<double, 7, 1> bottom, top;
+    bottom << -1, 0, 0, 0.5, 0, 0, -0.05;  // r = -cos t ~ -1 + t^2/2
+    top << 1, 0, 0, -0.5, 0, 0, -0.05;     // r = cos t ~ 1 - t^2/2 around pi
+    agent.SetModel(0, 0.0, -9.8, -0.1, 1.0, 0.0, bottom);
+    agent.SetModel(1, kPi, 9.8, -0.1, 1.0, 0.0, top);
+    TrialMetrics m;
+    bool up = false;
+    double j = 0;
+    for (int t = 1; t <= 30; ++t) {
+      run.RunTrial(&m);
+      up = up || Upright(m) >= 10;
+      if (t > 20) j += m.reward / 10;
+    }
+    swung += up;
+    mean_j += j / 10;
+    std::printf("frozen exact seed %2d: J(21-30) = %+.2f\n", static_cast<int>(seed), j);
+  }
+  EXPECT_EQ(swung, 10);
+  EXPECT_GE(mean_j, 3.0);
+  EXPECT_LE(mean_j, 10.0);
+}
+
+struct ModuleView {
+  double a21, Qtt, peak, cl_max;
+};
+
+// Figure 5 quantities of module i from its final "model" snapshot and R.
+ModuleView View(const std::vector<double>& s, double R) {
+  ModuleView v;
+  v.a21 = s[1];
+  const double a22 = s[2], b = s[3];
+  const double w_t = s[6], w_tt = s[8];
+  v.Qtt = -2 * w_tt;
+  v.peak = w_tt < 0 ? pendulum::WrapAngle(s[0] - w_t / (2 * w_tt)) : std::nan("");
+  const double k0 = b / R * s[19], k1 = b / R * s[20];  // K = R^-1 B'P, P01 and P11
+  // eig of [[0, 1], [a21 - b k0, a22 - b k1]].
+  const double tr = a22 - b * k1, det = -(v.a21 - b * k0);
+  const std::complex<double> disc = std::sqrt(std::complex<double>(tr * tr / 4 - det));
+  v.cl_max = std::max((tr / 2 + disc).real(), (tr / 2 - disc).real());
+  return v;
+}
+
+TEST(PendulumFiguresTest, Figure7AndFigure5) {
+  const SweepRuns sweep = RunSweep("figure7.json");
+  std::map<std::string, std::vector<int>> learned_at;  // arm -> L of learned seeds
+  std::map<std::string, int> seeds, learned;
+  std::map<std::string, std::vector<double>> retention;
+  int fig5_ok = 0, fig5_n = 0;
+  for (size_t r = 0; r < sweep.runs.size(); ++r) {
+    const v1::RunSpec& spec = sweep.runs[r].spec;
+    const auto& trials = sweep.results[r].trials;
+    char name[64];  // snprintf: g++ 12 -Wrestrict misfires on string concatenation here
+    if (spec.agent() == "mlqc") {
+      std::snprintf(name, sizeof name, "mlqc(%d)/%d", spec.mlqc().modules(), spec.trials());
+    } else {
+      std::snprintf(name, sizeof name, "%s/%d", spec.agent().c_str(), spec.trials());
+    }
+    const std::string arm = name;
+    const int L = LearningTrial(trials);
+    ++seeds[arm];
+    std::printf("%-20s seed %2d: L = %s", arm.c_str(), static_cast<int>(spec.seed()),
+                L ? std::to_string(L).c_str() : "none");
+    if (L) {
+      ++learned[arm];
+      learned_at[arm].push_back(L);
+      if (spec.trials() >= 100) retention[arm].push_back(Retention(trials));
+      std::printf(", retention %.1f", Retention(trials));
+    }
+    std::printf("\n");
+    // Figure 5 (SPEC 8) for the learned MLQC(2) seeds.
+    if (arm == "mlqc(2)/100" && L) {
+      ++fig5_n;
+      const double tau = spec.mlqc().tau();
+      std::vector<ModuleView> v;
+      for (const ModuleSnapshot& s : sweep.results[r].snapshots) {
+        if (s.kind == "model" && s.trial == 100) {
+          v.push_back(View(s.values, FindValue(trials.back().module_scalars[s.module], "R")));
+        }
+      }
+      if (v.size() == 2) {
+        if (v[0].a21 > v[1].a21) std::swap(v[0], v[1]);
+        const bool ok = v[0].a21 >= -12 && v[0].a21 <= -4 && v[0].Qtt < 0 && v[1].a21 >= 4 &&
+                        v[1].a21 <= 12 && v[1].Qtt > 0 &&
+                        std::abs(std::abs(v[1].peak) - kPi) <= 0.5 && v[0].cl_max > 0 &&
+                        v[1].cl_max < 1 / (2 * tau);
+        fig5_ok += ok;
+        std::printf(
+            "  fig5: bottom a21 %+.2f Qtt %+.2f maxRe %+.2f | top a21 %+.2f Qtt %+.2f peak %+.2f "
+            "maxRe %+.2f -> %s\n",
+            v[0].a21, v[0].Qtt, v[0].cl_max, v[1].a21, v[1].Qtt, v[1].peak, v[1].cl_max,
+            ok ? "ok" : "no");
+      }
+    }
+  }
+  for (const auto& [arm, n] : seeds) {
+    double ret = 0;
+    for (double x : retention[arm]) ret += x;
+    ret = retention[arm].empty() ? 0 : ret / retention[arm].size();
+    std::printf("%-20s learned %d/%d, median L %.1f, retention %.2f\n", arm.c_str(), learned[arm],
+                n, Median(learned_at[arm]), ret);
+  }
+  std::printf("Figure 5 check holds in %d of %d learned MLQC(2) seeds\n", fig5_ok, fig5_n);
+  // Floor tier (SPEC 8).
+  EXPECT_GE(learned["mlqc(2)/100"], 5);
+  EXPECT_LE(Median(learned_at["mlqc(2)/100"]), 40);
+  double ret2 = 0;
+  for (double x : retention["mlqc(2)/100"]) ret2 += x;
+  EXPECT_GE(ret2 / std::max<size_t>(1, retention["mlqc(2)/100"].size()), 0.5);
+  EXPECT_GE(learned["mlqc(4)/100"], 8);
+  EXPECT_GE(learned["mlqc(8)/100"], 8);
+  EXPECT_LE(learned["actor-critic/100"], 2);
+  // What holds beyond the floor in this implementation (measured 10/10, median L ~160).
+  EXPECT_GE(learned["actor-critic/1000"], 8);
+  EXPECT_GT(Median(learned_at["actor-critic/1000"]), Median(learned_at["mlqc(2)/100"]));
+}
+
+TEST(PendulumFiguresTest, Figure8FirstPhase) {
+  const SweepRuns sweep = RunSweep("figure8.json");
+  int both_sides = 0, two_two = 0, b_ok = 0;
+  double short_reward = 0;
+  for (size_t r = 0; r < sweep.runs.size(); ++r) {
+    const auto& trials = sweep.results[r].trials;
+    const TrialMetrics& t50 = trials[49];
+    int neg = 0;
+    double b_max = 0;
+    for (const auto& m : t50.module_scalars) {
+      neg += FindValue(m, "a21") < 0;
+      b_max = std::max(b_max, FindValue(m, "b"));
+    }
+    const int n = static_cast<int>(t50.module_scalars.size());
+    both_sides += neg > 0 && neg < n;
+    two_two += neg == 2 && n == 4;
+    b_ok += b_max >= 0.5;  // the torque gain has not collapsed towards its floor (0.02)
+    double r4150 = 0;
+    for (int t = 41; t <= 50; ++t) r4150 += trials[t - 1].reward / 40 / 10;
+    short_reward += r4150 / sweep.runs.size();
+    // Second phase (goal tier, reported only).
+    double short_late = 0, long_late = 0, long_up = 0;
+    int ns = 0, nl = 0;
+    for (int t = 181; t <= 200; ++t) {
+      const TrialMetrics& m = trials[t - 1];
+      if (m.condition == 0) {
+        short_late += m.reward / 40;
+        ++ns;
+      } else {
+        long_late += m.reward / 40;
+        long_up += Upright(m) >= 10;
+        ++nl;
+      }
+    }
+    std::printf(
+        "figure8 seed %2d: split %d-%d, b_max %.2f, reward 41-50 %+.3f | trials 181-200: short "
+        "%+.3f, long %+.3f, long swing-ups %.0f%%\n",
+        static_cast<int>(sweep.runs[r].spec.seed()), neg, n - neg, b_max, r4150, short_late / ns,
+        long_late / nl, 100 * long_up / nl);
+  }
+  std::printf("figure8: both sides %d/10, 2+2 %d/10, mean reward 41-50 %+.3f, b ok %d/10\n",
+              both_sides, two_two, short_reward, b_ok);
+  EXPECT_GE(both_sides, 9);
+  EXPECT_GE(two_two, 4);
+  EXPECT_GE(short_reward, 0.2);
+  EXPECT_GE(b_ok, 9);
+}
+
+TEST(PendulumFiguresTest, Figure4To6SweepExpands) {
+  auto sweep = runner::ReadSweepFile(std::string(MMRL_SOURCE_DIR) + "/sweeps/figure4-6.json");
+  ASSERT_TRUE(sweep.ok()) << sweep.status();
+  auto runs = runner::ExpandSweep(*sweep);
+  ASSERT_TRUE(runs.ok()) << runs.status();
+  EXPECT_EQ(runs->size(), 20u);
+  EXPECT_EQ((*runs)[0].spec.trace_trials_size(), 1);
+}
+
+}  // namespace
+}  // namespace mmrl
