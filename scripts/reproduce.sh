@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The main job: installs what is missing, builds Release, reproduces the
-# paper's discrete experiments (Figures 2 and 3) into results/paper.db, runs
-# the robustness sweep over the assumptions the paper leaves open, and writes
-# the report, results/report.html (one self-contained file; open it in a browser).
+# paper's experiments (Figures 2-8) into results/paper.db on the embedded farm,
+# runs the robustness sweep over the assumptions the paper leaves open, and
+# writes the report, results/report.html (one self-contained file; open it in a browser).
 # Re-running resumes: runs already in the database are not run again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,7 +13,7 @@ scripts/build.sh build -DCMAKE_BUILD_TYPE=Release -DMMRL_BUILD_TESTS=OFF -DMMRL_
 
 mkdir -p results
 db=results/paper.db
-for sweep in figure2 figure3 robustness; do
+for sweep in figure2 figure3 figure4-6 figure7 figure8 robustness; do
   echo "== sweep $sweep =="
   # The farm's embedded mode: a coordinator and workers in this process.
   build/bin/mmrl local "sweeps/$sweep.json" --db "$db"

@@ -66,5 +66,29 @@ TEST(DetMathTest, ExpAndLogAreInverses) {
   }
 }
 
+TEST(DetMathTest, SinCosMatchLibmWithinTwoUlps) {
+  Rng rng(14);
+  for (int i = 0; i < 200000; ++i) {
+    const double x = i % 2 ? (2 * rng.Uniform() - 1) * 100 : (2 * rng.Uniform() - 1) * 4;
+    ASSERT_LE(UlpDistance(DetSin(x), std::sin(x)), kMaxUlps) << "x = " << x;
+    ASSERT_LE(UlpDistance(DetCos(x), std::cos(x)), kMaxUlps) << "x = " << x;
+  }
+  EXPECT_EQ(DetSin(0.0), 0.0);
+  EXPECT_EQ(DetCos(0.0), 1.0);
+  EXPECT_TRUE(std::isnan(DetSin(std::numeric_limits<double>::infinity())));
+  EXPECT_TRUE(std::isnan(DetCos(std::nan(""))));
+}
+
+TEST(DetMathTest, AtanMatchesLibmWithinTwoUlps) {
+  Rng rng(15);
+  for (int i = 0; i < 200000; ++i) {
+    const double x = i % 3 == 0 ? (2 * rng.Uniform() - 1) * 1e4 : (2 * rng.Uniform() - 1) * 3;
+    ASSERT_LE(UlpDistance(DetAtan(x), std::atan(x)), kMaxUlps) << "x = " << x;
+  }
+  EXPECT_EQ(DetAtan(0.0), 0.0);
+  EXPECT_EQ(DetAtan(1e300), std::atan(1e300));
+  EXPECT_TRUE(std::isnan(DetAtan(std::nan(""))));
+}
+
 }  // namespace
 }  // namespace mmrl
