@@ -1,10 +1,16 @@
 #include "server/farm/codec.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstring>
 #include <limits>
+#include <mutex>
+#include <set>
 #include <type_traits>
 
 #include "absl/strings/str_cat.h"
+#include "core/util/check.h"
 
 namespace mmrl::farm {
 namespace {
@@ -27,7 +33,161 @@ bool FromDouble(double v, T* out) {
   return true;
 }
 
+bool SameNames(const std::vector<NamedValue>& a, const std::vector<NamedValue>& b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (std::strcmp(a[i].name, b[i].name) != 0) return false;
+  }
+  return true;
+}
+
+void EncodeNamed(std::span<const TrialMetrics> trials, v1::RunMetrics* out) {
+  out->clear_named_scalars();
+  out->clear_named_module_scalars();
+  out->clear_traces();
+  if (trials.empty()) return;
+  const std::vector<NamedValue>& names = trials.front().scalars;
+  for (size_t j = 0; j < names.size(); ++j) {
+    v1::NamedColumn* column = out->add_named_scalars();
+    column->set_name(names[j].name);
+    column->mutable_values()->Reserve(static_cast<int>(trials.size()));
+    for (const TrialMetrics& t : trials) {
+      MMRL_CHECK(SameNames(t.scalars, names), "trial " + std::to_string(t.trial) +
+                                                  ": named scalars differ from the batch's first");
+      column->add_values(t.scalars[j].value);
+    }
+  }
+  const std::vector<NamedValue>* module_names = nullptr;
+  for (const TrialMetrics& t : trials) {
+    if (!t.module_scalars.empty()) {
+      module_names = &t.module_scalars.front();
+      break;
+    }
+  }
+  if (module_names != nullptr) {
+    for (size_t j = 0; j < module_names->size(); ++j) {
+      v1::NamedModuleColumn* column = out->add_named_module_scalars();
+      column->set_name((*module_names)[j].name);
+      for (const TrialMetrics& t : trials) {
+        column->add_counts(static_cast<uint32_t>(t.module_scalars.size()));
+        for (const std::vector<NamedValue>& m : t.module_scalars) {
+          MMRL_CHECK(SameNames(m, *module_names), "trial " + std::to_string(t.trial) +
+                                                      ": module scalars differ between modules");
+          column->add_values(m[j].value);
+        }
+      }
+    }
+  }
+  for (const TrialMetrics& t : trials) {
+    if (t.trace_columns.empty()) continue;
+    v1::Trace* trace = out->add_traces();
+    trace->set_trial(t.trial);
+    for (const char* c : t.trace_columns) trace->add_columns(c);
+    trace->mutable_values()->Assign(t.trace.begin(), t.trace.end());
+  }
+}
+
+absl::Status DecodeNamed(const v1::RunMetrics& in, std::vector<TrialMetrics>* decoded) {
+  const int n = static_cast<int>(decoded->size());
+  if (in.named_scalars_size() > kMaxNamedColumns ||
+      in.named_module_scalars_size() > kMaxNamedColumns) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("more than ", kMaxNamedColumns, " named columns"));
+  }
+  for (const v1::NamedColumn& column : in.named_scalars()) {
+    absl::StatusOr<const char*> name = InternName(column.name());
+    if (!name.ok()) return name.status();
+    if (column.values_size() != n) {
+      return absl::InvalidArgumentError(absl::StrCat("named column '", column.name(), "' has ",
+                                                     column.values_size(), " values for ", n,
+                                                     " trials"));
+    }
+    for (int i = 0; i < n; ++i) (*decoded)[i].scalars.push_back({*name, column.values(i)});
+  }
+  for (const v1::NamedModuleColumn& column : in.named_module_scalars()) {
+    absl::StatusOr<const char*> name = InternName(column.name());
+    if (!name.ok()) return name.status();
+    if (column.counts_size() != n) {
+      return absl::InvalidArgumentError(absl::StrCat("named module column '", column.name(),
+                                                     "' has ", column.counts_size(), " counts for ",
+                                                     n, " trials"));
+    }
+    int64_t total = 0;
+    for (uint32_t k : column.counts()) {
+      if (k > static_cast<uint32_t>(kMaxModules)) {
+        return absl::InvalidArgumentError(absl::StrCat("module count ", k, " exceeds the limit"));
+      }
+      total += k;
+    }
+    if (total != column.values_size()) {
+      return absl::InvalidArgumentError(absl::StrCat("named module column '", column.name(),
+                                                     "': counts sum to ", total, " but it has ",
+                                                     column.values_size(), " values"));
+    }
+    int offset = 0;
+    for (int i = 0; i < n; ++i) {
+      std::vector<std::vector<NamedValue>>& modules = (*decoded)[i].module_scalars;
+      const int k = static_cast<int>(column.counts(i));
+      if (modules.empty()) modules.resize(k);
+      if (static_cast<int>(modules.size()) != k) {
+        return absl::InvalidArgumentError(absl::StrCat("trial ", (*decoded)[i].trial,
+                                                       ": named module columns disagree on the "
+                                                       "number of modules"));
+      }
+      for (int m = 0; m < k; ++m) modules[m].push_back({*name, column.values(offset + m)});
+      offset += k;
+    }
+  }
+  for (const v1::Trace& trace : in.traces()) {
+    const int index = trace.trial() - in.first_trial();
+    if (index < 0 || index >= n) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("trace of trial ", trace.trial(), " is outside the batch"));
+    }
+    if (trace.columns_size() < 1 || trace.columns_size() > kMaxNamedColumns ||
+        trace.values_size() > kMaxTraceValues || trace.values_size() % trace.columns_size() != 0) {
+      return absl::InvalidArgumentError(absl::StrCat("trace of trial ", trace.trial(), ": ",
+                                                     trace.columns_size(), " columns and ",
+                                                     trace.values_size(), " values"));
+    }
+    TrialMetrics& t = (*decoded)[index];
+    if (!t.trace_columns.empty()) {
+      return absl::InvalidArgumentError(absl::StrCat("two traces for trial ", trace.trial()));
+    }
+    for (const std::string& c : trace.columns()) {
+      absl::StatusOr<const char*> name = InternName(c);
+      if (!name.ok()) return name.status();
+      t.trace_columns.push_back(*name);
+    }
+    t.trace.assign(trace.values().begin(), trace.values().end());
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
+
+absl::StatusOr<const char*> InternName(const std::string& name) {
+  constexpr size_t kMaxNames = 4096;
+  const bool valid =
+      !name.empty() && name.size() <= 64 && std::all_of(name.begin(), name.end(), [](char c) {
+        return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-';
+      });
+  if (!valid) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("invalid metric name '", name.substr(0, 64), "' (1 to 64 of [A-Za-z0-9_.-])"));
+  }
+  static std::mutex mu;
+  static auto* names = new std::set<std::string>();  // never freed: the pointers must stay valid
+  std::lock_guard<std::mutex> lock(mu);
+  auto it = names->find(name);
+  if (it == names->end()) {
+    if (names->size() >= kMaxNames) {
+      return absl::InvalidArgumentError("too many distinct metric names");
+    }
+    it = names->insert(name).first;
+  }
+  return it->c_str();
+}
 
 const std::vector<std::string>& TrialScalarFields() {
 #define MMRL_FIELD_NAME_(m) #m,
@@ -65,6 +225,7 @@ void EncodeTrials(std::span<const TrialMetrics> trials, v1::RunMetrics* out) {
   }
   MMRL_TRIAL_MODULE_FIELDS(MMRL_ENCODE_MODULE_)
 #undef MMRL_ENCODE_MODULE_
+  EncodeNamed(trials, out);
 }
 
 void EncodeSnapshot(const ModuleSnapshot& snapshot, v1::Snapshot* out) {
@@ -81,7 +242,8 @@ absl::Status DecodeTrials(const v1::RunMetrics& in, std::vector<TrialMetrics>* o
         absl::StrCat("num_trials must be in [0, ", kMaxTrialsPerMessage, "], got ", n));
   }
   if (n == 0) {  // a message of snapshots only
-    if (in.scalars_size() != 0 || in.modules_size() != 0) {
+    if (in.scalars_size() != 0 || in.modules_size() != 0 || in.named_scalars_size() != 0 ||
+        in.named_module_scalars_size() != 0 || in.traces_size() != 0) {
       return absl::InvalidArgumentError("num_trials is 0 but columns are present");
     }
     return absl::OkStatus();
@@ -157,6 +319,7 @@ absl::Status DecodeTrials(const v1::RunMetrics& in, std::vector<TrialMetrics>* o
   }
   MMRL_TRIAL_MODULE_FIELDS(MMRL_DECODE_MODULE_)
 #undef MMRL_DECODE_MODULE_
+  if (absl::Status s = DecodeNamed(in, &decoded); !s.ok()) return s;
   out->insert(out->end(), std::make_move_iterator(decoded.begin()),
               std::make_move_iterator(decoded.end()));
   return absl::OkStatus();

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "absl/status/statusor.h"
 #include "core/run.h"
 #include "mmrl/v1/farm.pb.h"
 
@@ -39,11 +40,21 @@ inline constexpr int kMaxTrialsPerMessage = 100000;
 inline constexpr int kMaxModules = 1024;
 inline constexpr int kMaxSnapshotsPerMessage = 4096;
 inline constexpr int kMaxSnapshotValues = 1 << 20;
+inline constexpr int kMaxNamedColumns = 64;  // named scalars per trial / per module, trace columns
+inline constexpr int kMaxTraceValues = 1 << 20;
 
 // Writes `trials` (consecutive, trial numbers first..) into *out's
-// first_trial, num_trials, scalars and modules (run_id and epoch untouched).
+// first_trial, num_trials, scalars, modules, named scalars and traces (run_id
+// and epoch untouched). The named scalars of every trial (and module) must
+// have the names of the first trial's, in the same order (a Run reports them
+// in a fixed order); anything else is a bug and aborts.
 void EncodeTrials(std::span<const TrialMetrics> trials, v1::RunMetrics* out);
 void EncodeSnapshot(const ModuleSnapshot& snapshot, v1::Snapshot* out);
+
+// Names decoded from the wire, with the static storage that NamedValue and
+// trace_columns need: interned in a process-wide table (at most 4096 distinct
+// names). INVALID_ARGUMENT for a bad name or a full table.
+absl::StatusOr<const char*> InternName(const std::string& name);
 
 // Appends the trials of `in` to *out (none when num_trials is 0: a message
 // that carries only snapshots, and then no columns). INVALID_ARGUMENT (and *out unchanged)

@@ -57,6 +57,83 @@ TEST(FarmCodecTest, TrialsRoundTripBitExactly) {
   EXPECT_TRUE(std::isnan(out[1].likelihood[0]));
 }
 
+std::vector<TrialMetrics> PendulumTrials() {
+  std::vector<TrialMetrics> trials;
+  for (int t = 1; t <= 3; ++t) {
+    TrialMetrics m;
+    m.trial = t;
+    m.steps = 2000;
+    m.reward = -1.5 * t;
+    m.responsibility = {0.25, 0.75};
+    m.scalars = {{"upright_time", 0.01 * t}, {"sigma", 1.0 / t}};
+    m.module_scalars = {{{"a21", -9.8 + t}, {"b", 1.0}}, {{"a21", 9.8 - t}, {"b", 0.5}}};
+    if (t == 2) {
+      m.trace_columns = {"t", "theta", "torque"};
+      m.trace = {0.0, 0.1, -5.0, 0.01, 0.11, 5.0};
+    }
+    trials.push_back(m);
+  }
+  return trials;
+}
+
+TEST(FarmCodecTest, NamedScalarsAndTracesRoundTrip) {
+  const std::vector<TrialMetrics> in = PendulumTrials();
+  v1::RunMetrics msg;
+  EncodeTrials(in, &msg);
+  EXPECT_EQ(msg.named_scalars_size(), 2);
+  EXPECT_EQ(msg.named_module_scalars_size(), 2);
+  EXPECT_EQ(msg.traces_size(), 1);
+  std::vector<TrialMetrics> out;
+  ASSERT_TRUE(DecodeTrials(msg, &out).ok());
+  ASSERT_EQ(out.size(), in.size());
+  for (size_t i = 0; i < in.size(); ++i) {
+    ASSERT_EQ(out[i].scalars.size(), 2u);
+    for (size_t j = 0; j < 2; ++j) {
+      EXPECT_STREQ(out[i].scalars[j].name, in[i].scalars[j].name);
+      EXPECT_EQ(out[i].scalars[j].value, in[i].scalars[j].value);
+    }
+    ASSERT_EQ(out[i].module_scalars.size(), 2u);
+    for (size_t m = 0; m < 2; ++m) {
+      ASSERT_EQ(out[i].module_scalars[m].size(), 2u);
+      for (size_t j = 0; j < 2; ++j) {
+        EXPECT_STREQ(out[i].module_scalars[m][j].name, in[i].module_scalars[m][j].name);
+        EXPECT_EQ(out[i].module_scalars[m][j].value, in[i].module_scalars[m][j].value);
+      }
+    }
+    ASSERT_EQ(out[i].trace_columns.size(), in[i].trace_columns.size());
+    for (size_t c = 0; c < in[i].trace_columns.size(); ++c) {
+      EXPECT_STREQ(out[i].trace_columns[c], in[i].trace_columns[c]);
+    }
+    EXPECT_EQ(out[i].trace, in[i].trace);
+  }
+  // Interned names are stable: the same pointer for the same name.
+  EXPECT_EQ(*InternName("upright_time"), out[0].scalars[0].name);
+}
+
+TEST(FarmCodecTest, RejectsMalformedNamedColumnsAndTraces) {
+  v1::RunMetrics good;
+  EncodeTrials(PendulumTrials(), &good);
+  std::vector<std::function<void(v1::RunMetrics*)>> corruptions = {
+      [](v1::RunMetrics* m) { m->mutable_named_scalars(0)->add_values(1); },
+      [](v1::RunMetrics* m) { m->mutable_named_scalars(0)->set_name(""); },
+      [](v1::RunMetrics* m) { m->mutable_named_scalars(0)->set_name("bad name\n"); },
+      [](v1::RunMetrics* m) { m->mutable_named_scalars(0)->set_name(std::string(65, 'x')); },
+      [](v1::RunMetrics* m) { m->mutable_named_module_scalars(0)->set_counts(0, 3); },
+      [](v1::RunMetrics* m) { m->mutable_named_module_scalars(1)->set_counts(0, 1); },
+      [](v1::RunMetrics* m) { m->mutable_traces(0)->set_trial(9); },
+      [](v1::RunMetrics* m) { m->mutable_traces(0)->add_values(1); },
+      [](v1::RunMetrics* m) { m->mutable_traces(0)->clear_columns(); },
+      [](v1::RunMetrics* m) { *m->add_traces() = m->traces(0); },
+  };
+  for (size_t i = 0; i < corruptions.size(); ++i) {
+    v1::RunMetrics bad = good;
+    corruptions[i](&bad);
+    std::vector<TrialMetrics> out(1);
+    EXPECT_TRUE(absl::IsInvalidArgument(DecodeTrials(bad, &out))) << "corruption " << i;
+    EXPECT_EQ(out.size(), 1u) << "corruption " << i;
+  }
+}
+
 TEST(FarmCodecTest, SnapshotRoundTrips) {
   const ModuleSnapshot in{10, 2, "value", {1.0 / 3, -0.0, 5e300}};
   v1::Snapshot msg;
