@@ -61,13 +61,16 @@ int Failure(std::ostream& err, const std::string& command, const std::string& me
   return kExitFailure;
 }
 
-// Mean steps over the last fifth of the trials (Figure 2's F_k is trials
-// 4001-5000 of 5000).
-double FinalMeanSteps(const std::vector<TrialMetrics>& trials, int* first_trial) {
+// Mean steps (hunting) or reward (other experiments) over the last fifth of
+// the trials (Figure 2's F_k is trials 4001-5000 of 5000).
+double FinalMean(const std::string& experiment, const std::vector<TrialMetrics>& trials,
+                 int* first_trial) {
   const size_t n = trials.size();
   const size_t tail = std::max<size_t>(1, n / 5);
   double sum = 0;
-  for (size_t i = n - tail; i < n; ++i) sum += trials[i].steps;
+  for (size_t i = n - tail; i < n; ++i) {
+    sum += experiment == "hunting" ? trials[i].steps : trials[i].reward;
+  }
   *first_trial = static_cast<int>(n - tail + 1);
   return sum / static_cast<double>(tail);
 }
@@ -208,14 +211,16 @@ int CmdRun(const std::vector<std::string>& argv, std::ostream& out, std::ostream
   if (!run_id.ok()) return Failure(err, "run", std::string(run_id.status().message()));
 
   int first = 0;
-  const double final_steps = FinalMeanSteps(result->trials, &first);
+  const double final_mean = FinalMean(plan.experiment, result->trials, &first);
   out << absl::StrFormat("run %d: %s/%s seed %d, %d trials -> %s\n", *run_id, plan.experiment,
                          plan.agent, plan.seed, plan.trials, db_path);
   if (plan.experiment == "hunting") {
     const double optimum =
         hunting::ComputeOptimum(runner::FromProto(spec->hunting())).expected_steps;
     out << absl::StrFormat("mean steps over trials %d-%d: %.3f (optimum %.4f)\n", first,
-                           plan.trials, final_steps, optimum);
+                           plan.trials, final_mean, optimum);
+  } else {
+    out << absl::StrFormat("mean reward over trials %d-%d: %.3f\n", first, plan.trials, final_mean);
   }
   return kExitOk;
 }
@@ -312,7 +317,8 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
             int first = 0;
             std::string key = key_of[o.run_id];
             key = key.substr(0, key.rfind("/seed="));
-            finals[key].push_back(FinalMeanSteps(o.result->trials, &first));
+            finals[key].push_back(
+                FinalMean(key.substr(0, key.find('/')), o.result->trials, &first));
             ok.push_back(std::move(*o.result));
           } else {
             ++failed;
@@ -328,7 +334,8 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
       });
   if (!status.ok()) return Failure(err, "run-sweep", std::string(status.message()));
   if (!finals.empty()) {
-    out << "final mean steps (last fifth of the trials), over the seeds run now:\n";
+    out << "final mean steps (hunting) or reward (pendulum) over the last fifth of the trials, "
+           "over the seeds run now:\n";
     for (const auto& [key, values] : finals) {
       double mean = 0, var = 0;
       for (double v : values) mean += v;

@@ -160,7 +160,8 @@ void PrintFinalSteps(const std::string& db_path, const std::string& sweep, std::
   sqlite3_busy_timeout(db, 5000);
   sqlite3_stmt* stmt = nullptr;
   const char* sql =
-      "SELECT r.run_key, avg(t.steps) FROM runs r JOIN sweeps s USING(sweep_id) "
+      "SELECT r.run_key, CASE r.experiment WHEN 'hunting' THEN avg(t.steps) ELSE avg(t.reward) END "
+      "FROM runs r JOIN sweeps s USING(sweep_id) "
       "JOIN trials t USING(run_id) WHERE s.name = ?1 AND r.status = 'done' "
       "AND t.trial > r.trials - max(1, r.trials / 5) GROUP BY r.run_id ORDER BY r.run_key";
   std::map<std::string, std::vector<double>> finals;
@@ -175,7 +176,8 @@ void PrintFinalSteps(const std::string& db_path, const std::string& sweep, std::
   sqlite3_finalize(stmt);
   sqlite3_close(db);
   if (finals.empty()) return;
-  out << "final mean steps (last fifth of the trials), over seeds:\n";
+  out << "final mean steps (hunting) or reward (pendulum) over the last fifth of the trials, over "
+         "seeds:\n";
   for (const auto& [key, values] : finals) {
     double mean = 0, var = 0;
     for (double v : values) mean += v;
