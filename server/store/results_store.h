@@ -11,7 +11,7 @@
 // trials, module rows and snapshots, and its status becoming 'done') commit
 // together or not at all, so a crash never leaves a half-written run.
 //
-// Schema (version 2, in PRAGMA user_version; documented in README.md):
+// Schema (version 3, in PRAGMA user_version; documented in README.md):
 //   sweeps(sweep_id INTEGER PRIMARY KEY, name TEXT UNIQUE NOT NULL,
 //          spec TEXT NOT NULL /* the sweep, JSON */, created_at TEXT NOT NULL)
 //   runs(run_id INTEGER PRIMARY KEY, sweep_id INTEGER NULL REFERENCES sweeps,
@@ -25,11 +25,15 @@
 //        UNIQUE(sweep_id, run_key))
 //   trials(run_id, trial /* 1-based */, steps INTEGER, reward REAL,
 //          terminated INTEGER /* 0|1 */, condition INTEGER,
+//          upright_time REAL /* v3: pendulum, s */,
 //          PRIMARY KEY(run_id, trial)) WITHOUT ROWID
 //   module_trials(run_id, trial, module /* 0-based */, responsibility REAL,
 //          likelihood REAL, PRIMARY KEY(run_id, trial, module)) WITHOUT ROWID
 //   snapshots(run_id, trial, module, kind TEXT, data TEXT /* JSON array */,
 //          PRIMARY KEY(run_id, trial, module, kind)) WITHOUT ROWID
+//   v3: trial_metrics(run_id, trial, name, value), module_metrics(run_id,
+//          trial, module, name, value): further named scalars;
+//          traces(run_id, trial, columns /* JSON */, data /* JSON */)
 #pragma once
 
 #include <cstdint>
@@ -46,7 +50,7 @@
 
 namespace mmrl::store {
 
-inline constexpr int kSchemaVersion = 2;
+inline constexpr int kSchemaVersion = 3;
 
 // A run as planned, before it has results.
 struct PlannedRun {
