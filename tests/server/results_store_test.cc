@@ -736,16 +736,18 @@ TEST_F(ResultsStoreTest, MigratesVersion1DatabaseKeepingItsRows) {
     MakeSweep(*store);
   }
   {
-    // Turn it back into a version-1 file: the v2 columns gone.
+    // Turn it back into a version-1 file: the v2 and v3 columns and tables gone.
     RawDb raw(path_);
     ASSERT_EQ(raw.Exec("ALTER TABLE runs DROP COLUMN lease_epoch; ALTER TABLE runs DROP COLUMN "
-                       "attempts; PRAGMA user_version = 1"),
+                       "attempts; DROP TABLE traces; DROP TABLE module_metrics; "
+                       "DROP TABLE trial_metrics; ALTER TABLE trials DROP COLUMN upright_time; "
+                       "PRAGMA user_version = 1"),
               SQLITE_OK);
   }
   std::unique_ptr<ResultsStore> store = OpenStore();
   ASSERT_NE(store, nullptr);
   RawDb raw(path_);
-  EXPECT_EQ(raw.Int("PRAGMA user_version"), 2);
+  EXPECT_EQ(raw.Int("PRAGMA user_version"), kSchemaVersion);
   EXPECT_EQ(raw.Int("SELECT count(*) FROM runs WHERE lease_epoch = 0 AND attempts = 0"), 3);
 }
 
