@@ -154,8 +154,10 @@ scenario_workers_killed() {
     w[$i]=$WORKER_PID
   done
   local kills=0 deadline=$((SECONDS + 120))
+  # Kill often enough that the 10 kills land while the sweep runs, however
+  # fast this machine is: every kill holds a run back by its 1 s lease.
   while [ "$kills" -lt 10 ] && [ "$SECONDS" -lt "$deadline" ]; do
-    sleep 0.5
+    sleep 0.2
     local running
     running=$(q "SELECT count(*) FROM runs WHERE status = 'running'" "$db")
     [ "$running" -gt 0 ] || continue
