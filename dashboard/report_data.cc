@@ -14,6 +14,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/run.h"
+#include "runner/config.h"
 #include "server/store/sqlite.h"
 #include "server/store/status_macros.h"
 
@@ -109,6 +110,26 @@ absl::Status LoadRuns(Db& db, ReportData* data) {
     r.trials = static_cast<int>(stmt.ColumnInt64(6));
     r.config_json = stmt.ColumnText(7);
     r.params = ParamsOfKey(r.run_key);
+    if (r.experiment != "hunting") {
+      absl::StatusOr<v1::RunSpec> spec = runner::FromJson(r.config_json);
+      if (spec.ok() && spec->has_pendulum()) {
+        const v1::PendulumConfig& p = spec->pendulum();
+        if (p.has_dt() && p.dt() > 0) r.dt = p.dt();
+        if (p.has_trial_time() && p.trial_time() > 0) r.trial_time = p.trial_time();
+        if (p.has_g()) r.g = p.g();
+        if (p.has_m()) r.m = p.m();
+        if (p.has_l() && p.l() > 0) r.l = p.l();
+        if (p.has_m2()) r.m2 = p.m2();
+        if (p.has_l2() && p.l2() > 0) r.l2 = p.l2();
+        if (p.has_switch_trial()) r.switch_trial = p.switch_trial();
+      }
+      if (spec.ok() && spec->has_mlqc()) {
+        r.modules = spec->mlqc().has_modules() ? spec->mlqc().modules() : 2;
+      }
+      for (const auto& [k, v] : r.params) {  // a run key's modules=N wins
+        if (k == "modules") r.modules = std::atoi(v.c_str());
+      }
+    }
     const auto key = std::make_tuple(r.sweep, r.experiment, r.agent, stmt.ColumnText(8));
     auto [it, inserted] = group_of.emplace(key, static_cast<int>(data->groups.size()));
     if (inserted) {
@@ -169,6 +190,11 @@ absl::Status AggregateRun(Stmt& trials_stmt, Stmt& modules_stmt, bool has_t_up, 
   if (hunting) window_trials.resize(static_cast<size_t>(T));
   int streak = 0, streak_start = 0, criterion_trial = -1;
   if (has_t_up) agg->successes_t_up = 0;
+  if (!hunting) {
+    agg->trial_reward.assign(static_cast<size_t>(T), kNaN);
+    agg->trial_steps.assign(static_cast<size_t>(T), 0);
+    agg->trial_condition.assign(static_cast<size_t>(T), -1);
+  }
 
   ScopedReset reset(&trials_stmt);
   MMRL_RETURN_IF_ERROR(trials_stmt.Bind(1, run.run_id));
@@ -181,6 +207,11 @@ absl::Status AggregateRun(Stmt& trials_stmt, Stmt& modules_stmt, bool has_t_up, 
     const bool reward_null = trials_stmt.ColumnIsNull(2);
     const double reward = trials_stmt.ColumnDouble(2);
     const int b = (trial - 1) / agg->bin;
+    if (!hunting) {
+      agg->trial_reward[trial - 1] = reward_null ? kNaN : reward;
+      agg->trial_steps[trial - 1] = steps;
+      agg->trial_condition[trial - 1] = static_cast<int>(trials_stmt.ColumnInt64(3));
+    }
     steps_sum[b] += steps;
     ++count[b];
     if (!reward_null) {
@@ -283,13 +314,15 @@ absl::Status LoadSnapshotArrays(Stmt& stmt, int64_t run_id, int trial,
 }
 
 // Aggregates runs first, first + stride, ... on its own read-only connection.
-absl::Status AggregateRuns(const std::string& db_path, bool has_t_up, int first, int stride,
-                           const std::vector<RunInfo>& runs, std::vector<RunAggregate>* out) {
+absl::Status AggregateRuns(const std::string& db_path, const std::string& upright_column, int first,
+                           int stride, const std::vector<RunInfo>& runs,
+                           std::vector<RunAggregate>* out) {
   MMRL_ASSIGN_OR_RETURN(Db db, Db::Open(db_path, SQLITE_OPEN_READONLY));
-  MMRL_ASSIGN_OR_RETURN(
-      Stmt trials_stmt,
-      db.Prepare(absl::StrCat("SELECT trial, steps, reward, condition", has_t_up ? ", t_up" : "",
-                              " FROM trials WHERE run_id = ?1 ORDER BY trial")));
+  MMRL_ASSIGN_OR_RETURN(Stmt trials_stmt,
+                        db.Prepare(absl::StrCat("SELECT trial, steps, reward, condition",
+                                                upright_column.empty() ? "" : ", ", upright_column,
+                                                " FROM trials WHERE run_id = ?1 ORDER BY trial")));
+  const bool has_t_up = !upright_column.empty();
   MMRL_ASSIGN_OR_RETURN(
       Stmt modules_stmt,
       db.Prepare("SELECT trial, module, likelihood FROM module_trials WHERE run_id = ?1 AND "
@@ -337,6 +370,48 @@ absl::StatusOr<std::vector<double>> ParseNumberArray(const std::string& json) {
   return values;
 }
 
+absl::StatusOr<std::vector<std::string>> ParseStringArray(const std::string& json) {
+  std::vector<std::string> out;
+  size_t i = 0;
+  auto skip = [&] {
+    while (i < json.size() &&
+           (json[i] == ' ' || json[i] == '\n' || json[i] == '\t' || json[i] == '\r'))
+      ++i;
+  };
+  skip();
+  if (i >= json.size() || json[i] != '[') return absl::InvalidArgumentError("not a JSON array");
+  ++i;
+  skip();
+  if (i < json.size() && json[i] == ']') return out;
+  for (;;) {
+    skip();
+    if (i >= json.size() || json[i] != '"') return absl::InvalidArgumentError("not a string");
+    ++i;
+    std::string s;
+    for (;;) {
+      if (i >= json.size()) return absl::InvalidArgumentError("unterminated string");
+      const char c = json[i++];
+      if (c == '"') break;
+      if (c == '\\') {
+        if (i >= json.size() || (json[i] != '"' && json[i] != '\\'))
+          return absl::InvalidArgumentError("unsupported escape in a string");
+        s += json[i++];
+      } else {
+        s += c;
+      }
+    }
+    out.push_back(std::move(s));
+    skip();
+    if (i < json.size() && json[i] == ',') {
+      ++i;
+      continue;
+    }
+    if (i < json.size() && json[i] == ']') break;
+    return absl::InvalidArgumentError("malformed JSON array");
+  }
+  return out;
+}
+
 absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
                                           const std::optional<std::string>& sweep) {
   ReportData data;
@@ -374,8 +449,25 @@ absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
       }
     }
   }
-  data.has_t_up = trial_cols.count("t_up") > 0;
-  data.has_a21 = module_cols.count("a21") > 0;
+  data.upright_column = trial_cols.count("upright_time") > 0 ? "upright_time"
+                        : trial_cols.count("t_up") > 0       ? "t_up"
+                                                             : "";
+  data.has_t_up = !data.upright_column.empty();
+  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> metric_cols, Columns(db, "module_metrics"));
+  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> trace_cols, Columns(db, "traces"));
+  const auto has_all = [](const std::set<std::string>& cols, std::vector<std::string> need) {
+    for (const std::string& c : need) {
+      if (cols.count(c) == 0) return false;
+    }
+    return true;
+  };
+  if (has_all(metric_cols, {"run_id", "trial", "module", "name", "value"})) {
+    data.a21_source = "module_metrics";
+  } else if (module_cols.count("a21") > 0) {
+    data.a21_source = "module_trials.a21";
+  }
+  data.has_a21 = !data.a21_source.empty();
+  data.has_traces = has_all(trace_cols, {"run_id", "trial", "columns", "data"});
 
   if (sweep) {
     MMRL_ASSIGN_OR_RETURN(Stmt find, db.Prepare("SELECT 1 FROM sweeps WHERE name = ?1", false));
@@ -425,7 +517,7 @@ absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
   for (int t = 0; t < kReadThreads; ++t) {
     threads.emplace_back([&, t] {
       results[t] =
-          AggregateRuns(db_path, data.has_t_up, t, kReadThreads, data.runs, &data.aggregates);
+          AggregateRuns(db_path, data.upright_column, t, kReadThreads, data.runs, &data.aggregates);
     });
   }
   for (std::thread& th : threads) th.join();
@@ -435,8 +527,6 @@ absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
       Stmt snapshot_stmt,
       db.Prepare("SELECT module, kind, data FROM snapshots WHERE run_id = ?1 AND trial = ?2 "
                  "ORDER BY kind, module"));
-  MMRL_ASSIGN_OR_RETURN(Stmt last_snapshot,
-                        db.Prepare("SELECT max(trial) FROM snapshots WHERE run_id = ?1"));
   // Figure 3: the MMRL hunting run with the latest value/prediction snapshot.
   {
     MMRL_ASSIGN_OR_RETURN(
@@ -462,59 +552,132 @@ absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
                                               best_trial, &data.fig3));
     }
   }
-  // Figures 4-6 and 8: non-hunting groups.
-  MMRL_ASSIGN_OR_RETURN(Stmt a21_stmt,
-                        db.Prepare(data.has_a21 ? "SELECT trial, module, a21 FROM module_trials "
-                                                  "WHERE run_id = ?1 ORDER BY trial, module"
-                                                : "SELECT 1 WHERE ?1 IS NULL"));
+  // Figures 5, 6, 8c-e: every snapshot trial of the first run of each
+  // non-hunting group.
+  MMRL_ASSIGN_OR_RETURN(
+      Stmt snapshot_trials,
+      db.Prepare("SELECT DISTINCT trial FROM snapshots WHERE run_id = ?1 ORDER BY trial"));
   for (size_t g = 0; g < data.groups.size(); ++g) {
     const Group& group = data.groups[g];
     if (group.experiment == "hunting" || group.runs.empty()) continue;
     const RunInfo& first = data.runs[group.runs.front()];
+    std::vector<int> trials;
     {
-      ScopedReset reset(&last_snapshot);
-      MMRL_RETURN_IF_ERROR(last_snapshot.Bind(1, first.run_id));
-      MMRL_ASSIGN_OR_RETURN(const bool row, last_snapshot.Step());
-      if (row && !last_snapshot.ColumnIsNull(0)) {
-        ReportData::GroupSnapshots gs;
-        gs.group = static_cast<int>(g);
-        gs.trial = static_cast<int>(last_snapshot.ColumnInt64(0));
-        MMRL_RETURN_IF_ERROR(LoadSnapshotArrays(snapshot_stmt, first.run_id, gs.trial, &gs.arrays));
-        data.other_snapshots.push_back(std::move(gs));
+      ScopedReset reset(&snapshot_trials);
+      MMRL_RETURN_IF_ERROR(snapshot_trials.Bind(1, first.run_id));
+      for (;;) {
+        MMRL_ASSIGN_OR_RETURN(const bool row, snapshot_trials.Step());
+        if (!row) break;
+        trials.push_back(static_cast<int>(snapshot_trials.ColumnInt64(0)));
       }
     }
-    if (data.has_a21) {
-      ReportData::A21Series s;
-      s.group = static_cast<int>(g);
-      s.run = group.runs.front();
-      s.bin = data.aggregates[s.run].bin;
-      std::vector<std::vector<double>> sum;
-      std::vector<std::vector<int>> n;
-      const int bins = static_cast<int>(data.aggregates[s.run].bin_steps.size());
+    for (int trial : trials) {
+      ReportData::GroupSnapshots gs;
+      gs.group = static_cast<int>(g);
+      gs.trial = trial;
+      MMRL_RETURN_IF_ERROR(LoadSnapshotArrays(snapshot_stmt, first.run_id, trial, &gs.arrays));
+      data.other_snapshots.push_back(std::move(gs));
+    }
+  }
+  // Figure 8: a21 per module and trial of every non-hunting run.
+  if (data.has_a21) {
+    MMRL_ASSIGN_OR_RETURN(
+        Stmt a21_stmt,
+        db.Prepare(data.a21_source == "module_metrics"
+                       ? "SELECT trial, module, value FROM module_metrics WHERE run_id = ?1 AND "
+                         "name = 'a21' ORDER BY trial, module"
+                       : "SELECT trial, module, a21 FROM module_trials WHERE run_id = ?1 ORDER BY "
+                         "trial, module"));
+    for (size_t i = 0; i < data.runs.size(); ++i) {
+      const RunInfo& run = data.runs[i];
+      if (run.experiment == "hunting") continue;
+      RunAggregate& agg = data.aggregates[i];
+      const int T = std::max(1, run.trials);
       ScopedReset reset(&a21_stmt);
-      MMRL_RETURN_IF_ERROR(a21_stmt.Bind(1, first.run_id));
+      MMRL_RETURN_IF_ERROR(a21_stmt.Bind(1, run.run_id));
       for (;;) {
         MMRL_ASSIGN_OR_RETURN(const bool row, a21_stmt.Step());
         if (!row) break;
         if (a21_stmt.ColumnIsNull(2)) continue;
         const int trial = static_cast<int>(a21_stmt.ColumnInt64(0));
         const int module = static_cast<int>(a21_stmt.ColumnInt64(1));
-        const int b = (trial - 1) / s.bin;
-        if (trial < 1 || b >= bins || module < 0 || module > 64) continue;
-        if (static_cast<int>(sum.size()) <= module) {
-          sum.resize(module + 1, std::vector<double>(bins, 0.0));
-          n.resize(module + 1, std::vector<int>(bins, 0));
+        if (trial < 1 || trial > T || module < 0 || module > 64) continue;
+        if (static_cast<int>(agg.a21.size()) <= module) {
+          agg.a21.resize(module + 1, std::vector<double>(static_cast<size_t>(T), kNaN));
         }
-        sum[module][b] += a21_stmt.ColumnDouble(2);
-        ++n[module][b];
+        agg.a21[module][trial - 1] = a21_stmt.ColumnDouble(2);
       }
-      for (size_t m = 0; m < sum.size(); ++m) {
+    }
+    // The first run of each group, downsampled like the curves.
+    for (size_t g = 0; g < data.groups.size(); ++g) {
+      const Group& group = data.groups[g];
+      if (group.experiment == "hunting" || group.runs.empty()) continue;
+      ReportData::A21Series s;
+      s.group = static_cast<int>(g);
+      s.run = group.runs.front();
+      const RunAggregate& agg = data.aggregates[s.run];
+      s.bin = agg.bin;
+      const int bins = static_cast<int>(agg.bin_steps.size());
+      for (const std::vector<double>& per_trial : agg.a21) {
         std::vector<double>& out = s.per_module.emplace_back(bins, kNaN);
         for (int b = 0; b < bins; ++b) {
-          if (n[m][b] > 0) out[b] = sum[m][b] / n[m][b];
+          double sum = 0;
+          int n = 0;
+          for (int t = b * s.bin; t < std::min<int>((b + 1) * s.bin, per_trial.size()); ++t) {
+            if (!std::isnan(per_trial[t])) {
+              sum += per_trial[t];
+              ++n;
+            }
+          }
+          if (n > 0) out[b] = sum / n;
         }
       }
       if (!s.per_module.empty()) data.a21.push_back(std::move(s));
+    }
+  }
+  // Figure 4: a trace of an MLQC run with 2 modules (its latest traced
+  // trial), else of the first run with any.
+  if (data.has_traces) {
+    MMRL_ASSIGN_OR_RETURN(Stmt latest,
+                          db.Prepare("SELECT max(trial) FROM traces WHERE run_id = ?1"));
+    int pick = -1, pick_trial = 0;
+    for (size_t i = 0; i < data.runs.size(); ++i) {
+      const RunInfo& r = data.runs[i];
+      if (r.experiment == "hunting") continue;
+      ScopedReset reset(&latest);
+      MMRL_RETURN_IF_ERROR(latest.Bind(1, r.run_id));
+      MMRL_ASSIGN_OR_RETURN(const bool row, latest.Step());
+      if (!row || latest.ColumnIsNull(0)) continue;
+      const bool preferred = r.agent == "mlqc" && r.modules == 2;
+      if (pick < 0 ||
+          (preferred && !(data.runs[pick].agent == "mlqc" && data.runs[pick].modules == 2))) {
+        pick = static_cast<int>(i);
+        pick_trial = static_cast<int>(latest.ColumnInt64(0));
+      }
+    }
+    if (pick >= 0) {
+      MMRL_ASSIGN_OR_RETURN(
+          Stmt read,
+          db.Prepare("SELECT columns, data FROM traces WHERE run_id = ?1 AND trial = ?2"));
+      MMRL_RETURN_IF_ERROR(read.Bind(1, data.runs[pick].run_id));
+      MMRL_RETURN_IF_ERROR(read.Bind(2, pick_trial));
+      MMRL_ASSIGN_OR_RETURN(const bool row, read.Step());
+      if (row) {
+        ReportData::Trace t;
+        t.run = pick;
+        t.trial = pick_trial;
+        absl::StatusOr<std::vector<std::string>> columns = ParseStringArray(read.ColumnText(0));
+        absl::StatusOr<std::vector<double>> values = ParseNumberArray(read.ColumnText(1));
+        if (!columns.ok() || !values.ok() || columns->empty() ||
+            values->size() % columns->size() != 0) {
+          return absl::DataLossError(absl::StrCat("run ", data.runs[pick].run_id,
+                                                  " trace of trial ", pick_trial,
+                                                  ": malformed columns or data"));
+        }
+        t.columns = std::move(*columns);
+        t.data = std::move(*values);
+        data.trace = std::move(t);
+      }
     }
   }
   MMRL_RETURN_IF_ERROR(db.Exec("COMMIT"));

@@ -4,10 +4,16 @@
 // on the number of trials.
 //
 // Schema tolerance: the columns of schema version 1 (README.md) are read by
-// name; optional columns that other experiments add are used when present and
-// ignored when absent:
-//   trials.t_up          seconds near upright in a pendulum trial (success: >= 10 s)
-//   module_trials.a21    a module's learned slope a21 (Figure 8)
+// name; what the pendulum adds (schema version 3) is used when present and
+// ignored when absent (an older database):
+//   trials.upright_time      s with |wrap(th - pi)| < pi/4 in a pendulum trial
+//                            (success: >= 10 s); trials.t_up is read instead
+//                            when a store has that column and not upright_time
+//   module_metrics 'a21'     a module's learned slope a21 per trial (Figure 8);
+//                            module_trials.a21 where a store has that column
+//   traces                   per-step traces (Figure 4)
+//   snapshots kind 'model'   MLQC module models (Figures 5, 6, 8c-e; the 23-value
+//                            layout of core/pendulum/mlqc.h)
 // A database of a newer schema version is read as long as these tables and
 // columns exist.
 //
@@ -42,6 +48,11 @@ struct RunInfo {
   // parameters), in key order.
   std::vector<std::pair<std::string, std::string>> params;
   int group = -1;  // index into ReportData::groups
+  // Pendulum runs, from the stored (resolved) configuration: trial length,
+  // physics for the true section curve, the non-stationary schedule, and the
+  // number of modules (0: not modular).
+  double dt = 0.01, trial_time = 20, g = 9.8, m = 1, l = 1, m2 = 0.2, l2 = 10;
+  int switch_trial = 0, modules = 0;
 };
 
 // Per-run reduction of the trials table.
@@ -57,6 +68,12 @@ struct RunAggregate {
   int successes_t_up = -1;  // trials with t_up >= 10 s; -1 without a t_up column
   // Module specialisation over the final window (hunting runs with modules).
   std::optional<hunting::Specialisation> specialisation;
+  // Non-hunting runs only, indexed by trial - 1: the stored reward (NaN if
+  // NULL), steps and condition of every trial, and each module's a21 (NaN
+  // where not stored; empty without an a21 source).
+  std::vector<double> trial_reward;
+  std::vector<int> trial_steps, trial_condition;
+  std::vector<std::vector<double>> a21;  // [module][trial - 1]
 };
 
 // Runs that differ only by their seed.
@@ -92,14 +109,27 @@ struct ReportData {
   // exact copy and counting it again would be pseudo-replication.
   int64_t duplicate_runs = 0;
   bool has_t_up = false, has_a21 = false;
+  std::string upright_column;  // "upright_time", "t_up" or "" (has_t_up: not "")
+  std::string a21_source;      // "module_metrics", "module_trials.a21" or ""
+  bool has_traces = false;
+
+  // Figure 4: one stored per-step trace (of an MLQC run with 2 modules if
+  // there is one, its latest traced trial; else the first trace found).
+  struct Trace {
+    int run = -1;  // index into runs
+    int trial = 0;
+    std::vector<std::string> columns;
+    std::vector<double> data;  // rows concatenated
+  };
+  std::optional<Trace> trace;
 
   // Figure 3: the MMRL run with the latest 'value'/'prediction' snapshot.
   int fig3_run = -1;  // index into runs
   int fig3_trial = 0;
   std::vector<SnapshotArray> fig3;
 
-  // Figures 4-6 (non-hunting experiments): the last snapshots of the first run
-  // of each group that has any.
+  // Figures 5, 6, 8c-e (non-hunting experiments): every snapshot trial of the
+  // first run of each group that has any, in trial order.
   struct GroupSnapshots {
     int group = -1;
     int trial = 0;
@@ -130,5 +160,8 @@ absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
 
 // Parses a snapshot's JSON array of numbers (null -> NaN).
 absl::StatusOr<std::vector<double>> ParseNumberArray(const std::string& json);
+// Parses a JSON array of strings (a trace's column names; escapes other than
+// \" and \\ are refused).
+absl::StatusOr<std::vector<std::string>> ParseStringArray(const std::string& json);
 
 }  // namespace mmrl::dashboard
