@@ -7,7 +7,7 @@
 //
 // usage: report_bench [--runs N] [--trials T] [--values V] [--pendulum P] [--dir DIR]
 //                     [--keep] [--max-seconds S] [--max-mb M] [--max-scan-ratio R]
-// --pendulum P adds P synthetic pendulum runs (columns t_up, a21) so that the
+// --pendulum P adds P synthetic pendulum runs (upright_time, a21, traces) so that the
 // report's Figures 4-8 sections have something to draw (the browser test).
 // Exits 1 when the report takes longer than S seconds or is larger than M MB.
 // With --max-scan-ratio R, a report slower than S seconds still passes when it

@@ -106,7 +106,10 @@ absl::Status Exec(sqlite3* db, const std::string& sql) {
   return absl::OkStatus();
 }
 
-// Pendulum runs, written with SQL the current store does not know (extra columns).
+// Pendulum runs in the store's schema (version 3): trials.upright_time,
+// module_metrics 'a21', 'model' snapshots in the layout of core/pendulum/mlqc.h
+// and a per-step trace of the last trial of the first MLQC(2) run. Synthetic:
+// the numbers only exercise the report, they are no simulation.
 absl::Status WritePendulum(const std::string& path, int64_t sweep_id,
                            const SyntheticOptions& options) {
   sqlite3* db = nullptr;
@@ -116,8 +119,6 @@ absl::Status WritePendulum(const std::string& path, int64_t sweep_id,
   }
   auto close = [&] { sqlite3_close(db); };
   absl::Status status = [&]() -> absl::Status {
-    MMRL_RETURN_IF_ERROR(Exec(db, "ALTER TABLE trials ADD COLUMN t_up REAL"));
-    MMRL_RETURN_IF_ERROR(Exec(db, "ALTER TABLE module_trials ADD COLUMN a21 REAL"));
     MMRL_RETURN_IF_ERROR(Exec(db, "BEGIN"));
     Rng rng(DeriveSeed(options.seed, 99));
     const char* agents[] = {"mlqc", "mlqc", "mlqc", "actor-critic"};
@@ -150,29 +151,51 @@ absl::Status WritePendulum(const std::string& path, int64_t sweep_id,
         const double reward = (up ? 5.0 : -15.0) + 3 * rng.Uniform();
         MMRL_RETURN_IF_ERROR(
             Exec(db, absl::StrFormat("INSERT INTO trials(run_id, trial, steps, reward, terminated, "
-                                     "condition, t_up) VALUES(%d, %d, 2000, %.6f, 0, 0, %.4f)",
+                                     "condition, upright_time) VALUES(%d, %d, 2000, %.6f, 0, 0, "
+                                     "%.4f)",
                                      run_id, t, reward, t_up)));
         for (int i = 0; i < modules[arm]; ++i) {
           const double target = i % 2 == 0 ? -9.8 : 9.8;
           a21[i] += 0.1 * (target - a21[i]);
+          MMRL_RETURN_IF_ERROR(
+              Exec(db, absl::StrFormat("INSERT INTO module_trials(run_id, trial, module, "
+                                       "responsibility, likelihood) VALUES(%d, %d, %d, %.4f, NULL)",
+                                       run_id, t, i, 1.0 / modules[arm])));
           MMRL_RETURN_IF_ERROR(Exec(
-              db, absl::StrFormat("INSERT INTO module_trials(run_id, trial, module, "
-                                  "responsibility, likelihood, a21) VALUES(%d, %d, %d, %.4f, NULL, "
-                                  "%.5f)",
-                                  run_id, t, i, 1.0 / modules[arm], a21[i])));
+              db, absl::StrFormat("INSERT INTO module_metrics(run_id, trial, module, name, value) "
+                                  "VALUES(%d, %d, %d, 'a21', %.5f)",
+                                  run_id, t, i, a21[i])));
         }
       }
       for (int i = 0; i < modules[arm]; ++i) {
-        std::string data = "[";
-        for (int k = 0; k < 50; ++k) {
-          const double theta = -M_PI + 2 * M_PI * k / 49;
-          absl::StrAppend(&data, k ? "," : "", absl::StrFormat("%.5f", a21[i] * theta));
-        }
-        data += "]";
+        // theta_c, a21, a22, b, k, w_r[0..6], c_theta, c_omega, M00, M01, M11,
+        // ctrl_valid, P00, P01, P11, xv_theta, xv_omega.
+        const double theta_c = i % 2 == 0 ? 0.0 : M_PI;
+        std::string data = absl::StrFormat("[%.5f,%.5f,-0.1,1,0", theta_c, a21[i]);
+        for (int k = 0; k < 7; ++k) data += ",0";
+        absl::StrAppend(&data, absl::StrFormat(",%.5f,0,0.25,0,4,1,1,0,1,0,0]", theta_c));
         MMRL_RETURN_IF_ERROR(
             Exec(db, absl::StrFormat("INSERT INTO snapshots(run_id, trial, module, kind, data) "
-                                     "VALUES(%d, %d, %d, 'section_prediction', '%s')",
+                                     "VALUES(%d, %d, %d, 'model', '%s')",
                                      run_id, options.pendulum_trials, i, data)));
+      }
+      if (arm == 0 && seed == 1) {  // a swing-up-shaped trace of the last trial
+        std::string data = "[";
+        for (int k = 0; k < 2000; ++k) {
+          const double t = 0.01 * k;
+          const double up = 1 / (1 + std::exp(-(t - 6)));
+          const double theta = M_PI * up * (1 + 0.1 * std::sin(3 * t) * (1 - up));
+          const double omega = 0.5 * M_PI * up * (1 - up);
+          absl::StrAppend(&data, k ? "," : "",
+                          absl::StrFormat("%.2f,%.4f,%.4f,%.3f,%.4f,%.4f", t, theta, omega,
+                                          5 * std::cos(2 * t) * (1 - up), 1 - up, up));
+        }
+        data += "]";
+        MMRL_RETURN_IF_ERROR(Exec(
+            db, absl::StrFormat("INSERT INTO traces(run_id, trial, columns, data) VALUES(%d, %d, "
+                                "'[\"t\",\"theta\",\"omega\",\"torque\",\"lambda_0\","
+                                "\"lambda_1\"]', '%s')",
+                                run_id, options.pendulum_trials, data)));
       }
     }
     return Exec(db, "COMMIT");

@@ -9,8 +9,8 @@
 // whose likelihoods favour one prey kind each, and MMRL runs get 'value' and
 // 'prediction' snapshots after the last trial.
 // Pendulum runs (with_pendulum): experiment "pendulum", agents mlqc (modules
-// 2/4/8) and actor-critic; the trials table gains a t_up column and
-// module_trials an a21 column, as a later schema might add them.
+// 2/4/8) and actor-critic, in the store's schema: trials.upright_time,
+// module_metrics 'a21', 'model' snapshots and one per-step trace.
 #pragma once
 
 #include <cstdint>

@@ -129,7 +129,7 @@ TEST_F(ReportTest, ScorecardVerdictsComeFromTheData) {
   EXPECT_NE(near_optimal->band.find("3.04"), std::string::npos) << near_optimal->band;
   EXPECT_EQ(Claim(claims, "flat Q stays far")->verdict, Verdict::kHeld);
   EXPECT_EQ(Claim(claims, "prediction model")->verdict, Verdict::kHeld);
-  EXPECT_EQ(Claim(claims, "swing-up within 100 trials")->verdict, Verdict::kNotRun);
+  EXPECT_EQ(Claim(claims, "MLQC(2) learns the swing-up")->verdict, Verdict::kNotRun);
 
   // The specialisation claim counts exactly the runs MeasureSpecialisation calls one-to-one.
   int one_to_one = 0, mmrl_runs = 0;
@@ -219,12 +219,13 @@ TEST_F(ReportTest, PendulumColumnsAreUsedWhenPresent) {
   EXPECT_TRUE(data->has_a21);
   EXPECT_FALSE(data->a21.empty());
   EXPECT_FALSE(data->other_snapshots.empty());
-  // Trials to criterion from t_up: the first trial of 3 successes in a row.
+  // Trials to criterion from upright_time: the first trial of 3 successes in a row.
   for (size_t i = 0; i < data->runs.size(); ++i) {
     if (data->runs[i].experiment != "pendulum") continue;
     const std::string id = std::to_string(data->runs[i].run_id);
     const double first_success = SqlDouble(
-        db, "SELECT coalesce(min(trial), -1) FROM trials WHERE t_up >= 10 AND run_id = " + id);
+        db,
+        "SELECT coalesce(min(trial), -1) FROM trials WHERE upright_time >= 10 AND run_id = " + id);
     const double L = data->aggregates[i].trials_to_criterion;
     if (first_success < 0) {
       EXPECT_TRUE(std::isinf(L));
@@ -235,7 +236,7 @@ TEST_F(ReportTest, PendulumColumnsAreUsedWhenPresent) {
   }
   const std::vector<GroupStats> stats = ComputeGroupStats(*data);
   const std::vector<ClaimResult> claims = ComputeScorecard(*data, stats);
-  EXPECT_NE(Claim(claims, "swing-up within 100 trials")->verdict, Verdict::kNotRun);
+  EXPECT_NE(Claim(claims, "MLQC(2) learns the swing-up")->verdict, Verdict::kNotRun);
   EXPECT_NE(Claim(claims, "actor-critic is much slower")->verdict, Verdict::kNotRun);
   ReportSummary with;
   RenderReport(*data, &with);

@@ -1,0 +1,176 @@
+// The report on a small *real* pendulum store: short MLQC and actor-critic
+// runs executed and recorded by `mmrl run` (schema version 3: upright_time,
+// module_metrics, traces, 'model' snapshots), then read back by the report.
+#include <sqlite3.h>
+
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "client/cli.h"
+#include "dashboard/analysis.h"
+#include "dashboard/report.h"
+#include "dashboard/report_data.h"
+
+namespace mmrl::dashboard {
+namespace {
+
+namespace fs = std::filesystem;
+
+int Cli(const std::vector<std::string>& args, std::string* err) {
+  std::ostringstream out, e;
+  const int code = cli::Main(args, out, e);
+  *err = e.str();
+  return code;
+}
+
+double SqlDouble(const std::string& db, const std::string& sql) {
+  sqlite3* h = nullptr;
+  EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr), SQLITE_OK) << sqlite3_errmsg(h);
+  EXPECT_EQ(sqlite3_step(st), SQLITE_ROW);
+  const double v = sqlite3_column_double(st, 0);
+  sqlite3_finalize(st);
+  sqlite3_close(h);
+  return v;
+}
+
+const ClaimResult* Claim(const std::vector<ClaimResult>& claims, const std::string& text) {
+  for (const ClaimResult& c : claims) {
+    if (c.claim.find(text) != std::string::npos) return &c;
+  }
+  return nullptr;
+}
+
+// The HTML of one <section id="...">.
+std::string Section(const std::string& html, const std::string& id) {
+  const size_t start = html.find("<section id=\"" + id + "\">");
+  if (start == std::string::npos) return "";
+  return html.substr(start, html.find("</section>", start) - start);
+}
+
+class PendulumReportTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const fs::path dir = fs::path(::testing::TempDir()) / "pendulum_report";
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    db_ = new std::string((dir / "p.db").string());
+    const std::vector<std::vector<std::string>> runs = {
+        {"--agent", "mlqc", "--set", "modules=2", "--trials", "4", "--trace-trial", "4",
+         "--snapshot-trial", "1"},
+        {"--agent", "mlqc", "--set", "modules=4", "--trials", "3"},
+        {"--agent", "mlqc", "--set", "modules=8", "--trials", "3"},
+        {"--agent", "actor-critic", "--trials", "3"},
+        // Figure 8: a switch after trial 50 (1-s trials keep it short).
+        {"--agent", "mlqc", "--set", "modules=4", "--set", "switch_trial=50", "--set",
+         "trial_time=1", "--trials", "52", "--snapshot-trial", "50"},
+    };
+    for (const auto& extra : runs) {
+      std::vector<std::string> args = {"run",  "--experiment", "pendulum", "--seed",      "1",
+                                       "--db", *db_,           "--set",    "trial_time=5"};
+      args.insert(args.end(), extra.begin(), extra.end());
+      std::string err;
+      ASSERT_EQ(Cli(args, &err), cli::kExitOk) << err;
+    }
+  }
+  static void TearDownTestSuite() { delete db_; }
+  static std::string* db_;
+};
+std::string* PendulumReportTest::db_ = nullptr;
+
+TEST_F(PendulumReportTest, ReadsTheRealSchema) {
+  absl::StatusOr<ReportData> data = LoadReportData(*db_, std::nullopt);
+  ASSERT_TRUE(data.ok()) << data.status();
+  EXPECT_EQ(data->upright_column, "upright_time");
+  EXPECT_EQ(data->a21_source, "module_metrics");
+  ASSERT_EQ(data->runs.size(), 5u);
+  for (size_t i = 0; i < data->runs.size(); ++i) {
+    const RunInfo& r = data->runs[i];
+    const RunAggregate& a = data->aggregates[i];
+    EXPECT_EQ(r.experiment, "pendulum");
+    EXPECT_FALSE(std::isnan(a.trials_to_criterion)) << r.run_key;
+    EXPECT_EQ(a.successes_t_up,
+              SqlDouble(*db_, "SELECT count(*) FROM trials WHERE upright_time >= 10 AND run_id = " +
+                                  std::to_string(r.run_id)));
+    ASSERT_EQ(a.trial_reward.size(), static_cast<size_t>(r.trials));
+    EXPECT_DOUBLE_EQ(a.trial_reward[0],
+                     SqlDouble(*db_, "SELECT reward FROM trials WHERE trial = 1 AND run_id = " +
+                                         std::to_string(r.run_id)));
+    if (r.agent == "mlqc") {
+      ASSERT_EQ(static_cast<int>(a.a21.size()), r.modules) << r.run_key;
+      EXPECT_DOUBLE_EQ(
+          a.a21[0][r.trials - 1],
+          SqlDouble(*db_,
+                    "SELECT value FROM module_metrics WHERE name = 'a21' AND "
+                    "module = 0 AND trial = " +
+                        std::to_string(r.trials) + " AND run_id = " + std::to_string(r.run_id)));
+    } else {
+      EXPECT_TRUE(a.a21.empty());
+    }
+  }
+  ASSERT_TRUE(data->trace.has_value());
+  EXPECT_EQ(data->runs[data->trace->run].modules, 2);
+  EXPECT_EQ(data->trace->trial, 4);
+  ASSERT_EQ(data->trace->columns.size(), 6u);
+  EXPECT_EQ(data->trace->columns[5], "lambda_1");
+  EXPECT_EQ(data->trace->data.size(), 6u * 500u);  // 5 s at dt = 0.01
+  int models = 0;
+  for (const ReportData::GroupSnapshots& gs : data->other_snapshots) {
+    for (const SnapshotArray& s : gs.arrays) {
+      if (s.kind == "model") {
+        EXPECT_EQ(s.values.size(), 23u);
+        ++models;
+      }
+    }
+  }
+  EXPECT_GT(models, 0);
+  const Figure7Groups f7 = PickFigure7Groups(*data);
+  for (int g : f7.mlqc) EXPECT_GE(g, 0);
+  EXPECT_GE(f7.ac, 0);
+  const int f8 = PickFigure8Group(*data);
+  ASSERT_GE(f8, 0);
+  const Figure8Split split = MeasureFigure8(*data, f8);
+  EXPECT_EQ(split.switch_trial, 50);
+  EXPECT_EQ(split.n, 1);
+  EXPECT_EQ(split.reward.n, 1);
+  EXPECT_EQ(split.reward_first, 41);
+}
+
+TEST_F(PendulumReportTest, PendulumSectionsAndScorecardArePopulated) {
+  absl::StatusOr<ReportData> data = LoadReportData(*db_, std::nullopt);
+  ASSERT_TRUE(data.ok()) << data.status();
+  const std::vector<GroupStats> stats = ComputeGroupStats(*data);
+  const std::vector<ClaimResult> claims = ComputeScorecard(*data, stats);
+  for (const char* text :
+       {"MLQC(2) learns the swing-up", "MLQC(4) learns the swing-up", "MLQC(8) learns the swing-up",
+        "MLQC(2) learns fastest", "actor-critic is much slower", "faster than the actor-critic",
+        "take both signs of a21", "split 2+2", "short pendulum {1,1}"}) {
+    const ClaimResult* c = Claim(claims, text);
+    ASSERT_NE(c, nullptr) << text;
+    EXPECT_TRUE(c->verdict == Verdict::kHeld || c->verdict == Verdict::kNotHeld)
+        << text << ": " << VerdictText(c->verdict) << " " << c->measured;
+    EXPECT_FALSE(c->measured.empty()) << text;
+  }
+  // 5-s trials cannot reach 10 s upright: nobody learns, L = never.
+  EXPECT_NE(Claim(claims, "MLQC(2) learns the swing-up")->measured.find("0/1 learned"),
+            std::string::npos);
+  ReportSummary summary;
+  const std::string html = RenderReport(*data, &summary);
+  for (const char* id : {"fig4", "fig5", "fig7", "fig8"}) {
+    const std::string section = Section(html, id);
+    ASSERT_FALSE(section.empty()) << id;
+    EXPECT_EQ(section.find("not run"), std::string::npos) << id << ": " << section.substr(0, 600);
+    EXPECT_NE(section.find("class=\"chart\""), std::string::npos) << id;
+  }
+  // Figure 4: 2 charts; 5/6: 3 groups; 7: 1; 8: a21, average reward, sections.
+  EXPECT_GE(summary.charts, 2 + 3 + 1 + 3);
+}
+
+}  // namespace
+}  // namespace mmrl::dashboard
