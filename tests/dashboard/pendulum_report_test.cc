@@ -158,8 +158,9 @@ TEST_F(PendulumReportTest, PendulumSectionsAndScorecardArePopulated) {
     EXPECT_FALSE(c->measured.empty()) << text;
   }
   // 5-s trials cannot reach 10 s upright: nobody learns, L = never.
-  EXPECT_NE(Claim(claims, "MLQC(2) learns the swing-up")->measured.find("0/1 learned"),
-            std::string::npos);
+  const ClaimResult* mlqc2 = Claim(claims, "MLQC(2) learns the swing-up");
+  ASSERT_NE(mlqc2, nullptr);
+  EXPECT_NE(mlqc2->measured.find("0/1 learned"), std::string::npos) << mlqc2->measured;
   ReportSummary summary;
   const std::string html = RenderReport(*data, &summary);
   for (const char* id : {"fig4", "fig5", "fig7", "fig8"}) {
