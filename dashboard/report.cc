@@ -388,11 +388,15 @@ constexpr char kSectionSpec[] = R"vl("title":@TITLE@,
 
 constexpr char kPhaseSpec[] = R"vl("width":300,"height":260,"title":@TITLE@,
 "data":{"values":@DATA@},
-"mark":{"type":"line","strokeWidth":1,"point":false},
-"encoding":{"x":{"field":"theta","type":"quantitative","title":"theta (rad)"},
- "y":{"field":"omega","type":"quantitative","title":"omega (rad/s)"},
- "order":{"field":"t","type":"quantitative"},
- "color":{"field":"t","type":"quantitative","title":"t (s)","scale":{"scheme":"viridis"}}})vl";
+"layer":[
+ {"mark":{"type":"line","strokeWidth":1,"color":"#999"},
+  "encoding":{"x":{"field":"theta","type":"quantitative","title":"theta (rad)"},
+   "y":{"field":"omega","type":"quantitative","title":"omega (rad/s)"},
+   "order":{"field":"t","type":"quantitative"}}},
+ {"mark":{"type":"point","filled":true,"size":8},
+  "encoding":{"x":{"field":"theta","type":"quantitative"},"y":{"field":"omega","type":"quantitative"},
+   "color":{"field":"t","type":"quantitative","title":"t (s)","scale":{"scheme":"viridis"}}}}
+])vl";
 
 constexpr char kTimeSpec[] = R"vl("title":@TITLE@,
 "data":{"values":@DATA@},

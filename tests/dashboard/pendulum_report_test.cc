@@ -56,8 +56,13 @@ std::string Section(const std::string& html, const std::string& id) {
 
 class PendulumReportTest : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    const fs::path dir = fs::path(::testing::TempDir()) / "pendulum_report";
+  // A store of its own per test: ctest runs the tests of this suite as
+  // separate processes in parallel.
+  void SetUp() override {
+    const fs::path dir =
+        fs::path(::testing::TempDir()) /
+        ("pendulum_report_" +
+         std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir);
     fs::create_directories(dir);
     db_ = new std::string((dir / "p.db").string());
@@ -79,10 +84,9 @@ class PendulumReportTest : public ::testing::Test {
       ASSERT_EQ(Cli(args, &err), cli::kExitOk) << err;
     }
   }
-  static void TearDownTestSuite() { delete db_; }
-  static std::string* db_;
+  void TearDown() override { delete db_; }
+  std::string* db_ = nullptr;
 };
-std::string* PendulumReportTest::db_ = nullptr;
 
 TEST_F(PendulumReportTest, ReadsTheRealSchema) {
   absl::StatusOr<ReportData> data = LoadReportData(*db_, std::nullopt);
