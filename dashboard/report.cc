@@ -339,7 +339,7 @@ constexpr char kCurvesSpec[] = R"vl("width":620,"height":300,"title":@TITLE@,
     {"field":"v","type":"quantitative","format":".3f"}]}}
 ])vl";
 
-constexpr char kA21Spec[] = R"vl("width":620,"height":260,"title":@TITLE@,
+constexpr char kA21Spec[] = R"vl("width":440,"height":260,"title":@TITLE@,
 "layer":[
  {"data":{"values":@DATA@},"mark":{"type":"line","strokeWidth":1.5},
   "encoding":{"x":{"field":"trial","type":"quantitative","title":"trial"},
@@ -352,7 +352,7 @@ constexpr char kA21Spec[] = R"vl("width":620,"height":260,"title":@TITLE@,
   "encoding":{"x":{"field":"x","type":"quantitative"}}}
 ])vl";
 
-constexpr char kAvgRewardSpec[] = R"vl("width":620,"height":260,"title":@TITLE@,
+constexpr char kAvgRewardSpec[] = R"vl("width":440,"height":260,"title":@TITLE@,
 "layer":[
  {"data":{"values":@DATA@},"layer":[
   {"transform":[{"filter":"datum.kind == 'seed'"}],
@@ -372,7 +372,8 @@ constexpr char kAvgRewardSpec[] = R"vl("width":620,"height":260,"title":@TITLE@,
 
 constexpr char kSectionSpec[] = R"vl("title":@TITLE@,
 "data":{"values":@DATA@},
-"facet":{"column":{"field":"panel","type":"nominal","title":null,"sort":null}},
+"facet":{"column":{"field":"panel","type":"nominal","title":null,
+ "sort":{"field":"order","op":"min"}}},
 "spec":{"width":300,"height":220,"layer":[
  {"transform":[{"filter":"datum.kind == 'model'"}],"mark":{"type":"line","strokeWidth":1.6},
   "encoding":{"x":{"field":"theta","type":"quantitative","title":"theta (rad)","scale":{"domain":[-3.1416,3.1416]}},
@@ -416,11 +417,21 @@ double WrapPi(double a) {
   return a - M_PI;
 }
 
+// "MLQC(2), 10 seeds x 100 trials [figure7]": a pendulum group in a legend.
+std::string ShortGroupName(const ReportData& data, int g) {
+  const Group& group = data.groups[g];
+  const int modules = data.runs[group.runs.front()].modules;
+  return absl::StrCat(group.agent == "mlqc" ? absl::StrCat("MLQC(", modules, ")") : group.agent,
+                      ", ", group.runs.size(), " seeds x ", group.trials, " trials",
+                      group.sweep.empty() ? "" : " [", group.sweep, group.sweep.empty() ? "" : "]");
+}
+
 // Section lines thdd_i(th) = a21 wrap(th - theta_c) + k of every module, over
 // |wrap(th - theta_c)| <= pi/2, with the true -g/l sin th (both lengths for a
 // non-stationary run). Returns the number of modules drawn.
 int SectionRows(const ReportData& data, const ReportData::GroupSnapshots& gs,
                 const std::string& panel, JsonWriter* rows) {
+  const int order = gs.trial;
   const RunInfo& run = data.runs[data.groups[gs.group].runs.front()];
   int modules = 0;
   for (const SnapshotArray& a : gs.arrays) {
@@ -435,11 +446,13 @@ int SectionRows(const ReportData& data, const ReportData::GroupSnapshots& gs,
       const double th = WrapPi(raw);
       // A new segment where the line wraps around +-pi.
       const int segment = raw > M_PI ? 1 : raw < -M_PI ? -1 : 0;
-      rows->BeginObject().Key("panel").String(panel).Key("kind").String("model");
+      rows->BeginObject().Key("panel").String(panel).Key("order").Int(order).Key("kind").String(
+          "model");
       rows->Key("module").String(module).Key("segment").String(absl::StrCat(module, "/", segment));
       rows->Key("theta").Number(th, 4).Key("v").Number(a21 * local + k, 4).EndObject();
     }
-    rows->BeginObject().Key("panel").String(panel).Key("kind").String("centre");
+    rows->BeginObject().Key("panel").String(panel).Key("order").Int(order).Key("kind").String(
+        "centre");
     rows->Key("module").String(module).Key("theta").Number(WrapPi(theta_c), 4);
     rows->Key("v").Number(k, 4).EndObject();
   }
@@ -451,7 +464,8 @@ int SectionRows(const ReportData& data, const ReportData::GroupSnapshots& gs,
   for (const auto& [name, gl] : truths) {
     for (int j = 0; j <= 60; ++j) {
       const double th = -M_PI + 2 * M_PI * j / 60;
-      rows->BeginObject().Key("panel").String(panel).Key("kind").String("true");
+      rows->BeginObject().Key("panel").String(panel).Key("order").Int(order).Key("kind").String(
+          "true");
       rows->Key("module").String(name).Key("theta").Number(th, 4);
       rows->Key("v").Number(-gl * std::sin(th), 4).EndObject();
     }
@@ -490,7 +504,7 @@ std::string CurveRows(const ReportData& data, const std::vector<int>& groups) {
   for (int g : groups) {
     const Group& group = data.groups[g];
     if (group.runs.empty()) continue;
-    const std::string series = GroupName(data, g);
+    const std::string series = ShortGroupName(data, g);
     const int bin = data.aggregates[group.runs.front()].bin;
     const size_t bins = data.aggregates[group.runs.front()].bin_reward.size();
     for (size_t k = 0; k < group.runs.size(); ++k) {
