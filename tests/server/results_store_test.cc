@@ -203,11 +203,12 @@ TEST_F(ResultsStoreTest, MigratesAVersion1Database) {
   ASSERT_NE(OpenStore(), nullptr);
   {
     RawDb raw(path_);
-    ASSERT_EQ(raw.Exec("DROP TABLE traces; DROP TABLE module_metrics; DROP TABLE trial_metrics; "
-                       "ALTER TABLE trials DROP COLUMN upright_time; "
-                       "ALTER TABLE runs DROP COLUMN lease_epoch; ALTER TABLE runs DROP COLUMN attempts; "
-                       "INSERT INTO trials VALUES(1, 1, 5, 1.0, 0, 0); PRAGMA user_version = 1"),
-              SQLITE_OK);
+    ASSERT_EQ(
+        raw.Exec("DROP TABLE traces; DROP TABLE module_metrics; DROP TABLE trial_metrics; "
+                 "ALTER TABLE trials DROP COLUMN upright_time; "
+                 "ALTER TABLE runs DROP COLUMN lease_epoch; ALTER TABLE runs DROP COLUMN attempts; "
+                 "INSERT INTO trials VALUES(1, 1, 5, 1.0, 0, 0); PRAGMA user_version = 1"),
+        SQLITE_OK);
   }
   ASSERT_NE(OpenStore(), nullptr);
   RawDb raw(path_);
