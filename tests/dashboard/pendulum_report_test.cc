@@ -177,5 +177,33 @@ TEST_F(PendulumReportTest, PendulumSectionsAndScorecardArePopulated) {
   EXPECT_GE(summary.charts, 2 + 3 + 1 + 3);
 }
 
+// An older store (before schema version 3) has no upright_time, module_metrics
+// or traces: the report still loads, and says so instead of guessing.
+TEST_F(PendulumReportTest, OlderStoreWithoutPendulumTablesIsToleratedAndSaysSo) {
+  sqlite3* h = nullptr;
+  ASSERT_EQ(sqlite3_open(db_->c_str(), &h), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(h,
+                         "DROP TABLE traces; DROP TABLE module_metrics; DROP TABLE trial_metrics; "
+                         "ALTER TABLE trials DROP COLUMN upright_time;",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK)
+      << sqlite3_errmsg(h);
+  sqlite3_close(h);
+  absl::StatusOr<ReportData> data = LoadReportData(*db_, std::nullopt);
+  ASSERT_TRUE(data.ok()) << data.status();
+  EXPECT_EQ(data->upright_column, "");
+  EXPECT_EQ(data->a21_source, "");
+  EXPECT_FALSE(data->trace.has_value());
+  const std::vector<ClaimResult> claims = ComputeScorecard(*data, ComputeGroupStats(*data));
+  const ClaimResult* c = Claim(claims, "MLQC(2) learns the swing-up");
+  ASSERT_NE(c, nullptr);
+  EXPECT_EQ(c->verdict, Verdict::kNotMeasurable);
+  const ClaimResult* split = Claim(claims, "split 2+2");
+  ASSERT_NE(split, nullptr);
+  EXPECT_EQ(split->verdict, Verdict::kNotMeasurable);
+  const std::string html = RenderReport(*data, nullptr);
+  EXPECT_NE(Section(html, "fig4").find("no traces table"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace mmrl::dashboard
