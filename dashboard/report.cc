@@ -393,7 +393,7 @@ constexpr char kPhaseSpec[] = R"vl("width":300,"height":260,"title":@TITLE@,
  {"mark":{"type":"line","strokeWidth":1,"color":"#999"},
   "encoding":{"x":{"field":"theta","type":"quantitative","title":"theta (rad)"},
    "y":{"field":"omega","type":"quantitative","title":"omega (rad/s)"},
-   "order":{"field":"t","type":"quantitative"}}},
+   "order":{"field":"t","type":"quantitative"},"detail":{"field":"seg","type":"nominal"}}},
  {"mark":{"type":"point","filled":true,"size":8},
   "encoding":{"x":{"field":"theta","type":"quantitative"},"y":{"field":"omega","type":"quantitative"},
    "color":{"field":"t","type":"quantitative","title":"t (s)","scale":{"scheme":"viridis"}}}}
@@ -487,12 +487,12 @@ int RenderSections(const ReportData& data, const std::vector<int>& groups, Page*
     rows.EndArray();
     if (panels == 0) continue;
     ++drawn;
-    page->Chart(Fill(
-        kSectionSpec,
-        {{"TITLE", JsonString(absl::StrCat(
-                       GroupName(data, g), ", seed ", data.runs[data.groups[g].runs.front()].seed,
-                       ": learned section lines (dashed: true -g/l sin theta)"))},
-         {"DATA", rows.Take()}}));
+    page->Chart(Fill(kSectionSpec,
+                     {{"TITLE", JsonString(absl::StrCat(
+                                    ShortGroupName(data, g), ", seed ",
+                                    data.runs[data.groups[g].runs.front()].seed,
+                                    ": learned section lines (dashed: true -g/l sin theta)"))},
+                      {"DATA", rows.Take()}}));
   }
   return drawn;
 }
@@ -579,9 +579,14 @@ void RenderFigure4(const ReportData& data, Page* page) {
   JsonWriter phase, time;
   phase.BeginArray();
   time.BeginArray();
+  int seg = 0;  // a new line segment where theta wraps around +-pi
+  double last_theta = tr.data.empty() ? 0.0 : tr.data[cth];
   for (size_t k = 0; k < steps; k += stride) {
     const double* row = &tr.data[k * cols];
+    if (std::abs(row[cth] - last_theta) > M_PI) ++seg;
+    last_theta = row[cth];
     phase.BeginObject().Key("t").Number(row[ct], 4).Key("theta").Number(row[cth], 4);
+    phase.Key("seg").Int(seg);
     phase.Key("omega").Number(row[com], 4).EndObject();
     time.BeginObject().Key("panel").String("theta (rad)").Key("series").String("theta");
     time.Key("t").Number(row[ct], 4).Key("v").Number(row[cth], 4).EndObject();
