@@ -14,41 +14,15 @@
 #include "core/hunting/hunting_env.h"
 #include "core/hunting/optimum.h"
 #include "core/hunting/specialisation.h"
-#include "runner/sweep.h"
-#include "worker/executor.h"
+#include "tests/experiments/sweep_runs.h"
 
 namespace mmrl {
 namespace {
 
 using hunting::kNumPreyKinds;
 
-struct SweepRuns {
-  std::vector<runner::ExpandedRun> runs;
-  std::vector<store::RunResult> results;  // by index into runs
-};
-
-SweepRuns RunSweepFile(const std::string& name) {
-  SweepRuns out;
-  auto sweep = runner::ReadSweepFile(std::string(MMRL_SOURCE_DIR) + "/sweeps/" + name);
-  EXPECT_TRUE(sweep.ok()) << sweep.status();
-  auto runs = runner::ExpandSweep(*sweep);
-  EXPECT_TRUE(runs.ok()) << runs.status();
-  out.runs = *runs;
-  out.results.resize(out.runs.size());
-  std::vector<worker::RunJob> jobs;
-  for (size_t i = 0; i < out.runs.size(); ++i)
-    jobs.push_back({static_cast<int64_t>(i), out.runs[i].spec});
-  const absl::Status status =
-      worker::ExecuteBatch(jobs, 2, [&](std::vector<worker::RunOutcome>& batch) {
-        for (auto& o : batch) {
-          if (!o.result.ok()) return o.result.status();
-          out.results[o.run_id] = std::move(*o.result);
-        }
-        return absl::OkStatus();
-      });
-  EXPECT_TRUE(status.ok()) << status;
-  return out;
-}
+using exptest::RunSweepFile;
+using exptest::SweepRuns;
 
 double MeanSteps(const std::vector<TrialMetrics>& trials, int first, int last) {
   double sum = 0;

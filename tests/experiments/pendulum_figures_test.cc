@@ -14,41 +14,15 @@
 
 #include "core/pendulum/mlqc.h"
 #include "core/pendulum/pendulum_run.h"
-#include "runner/sweep.h"
-#include "worker/executor.h"
+#include "tests/experiments/sweep_runs.h"
 
 namespace mmrl {
 namespace {
 
 using pendulum::kPi;
 
-struct SweepRuns {
-  std::vector<runner::ExpandedRun> runs;
-  std::vector<store::RunResult> results;
-};
-
-SweepRuns RunSweep(const std::string& name) {
-  SweepRuns out;
-  auto sweep = runner::ReadSweepFile(std::string(MMRL_SOURCE_DIR) + "/sweeps/" + name);
-  EXPECT_TRUE(sweep.ok()) << sweep.status();
-  auto runs = runner::ExpandSweep(*sweep);
-  EXPECT_TRUE(runs.ok()) << runs.status();
-  out.runs = *runs;
-  out.results.resize(out.runs.size());
-  std::vector<worker::RunJob> jobs;
-  for (size_t i = 0; i < out.runs.size(); ++i)
-    jobs.push_back({static_cast<int64_t>(i), out.runs[i].spec});
-  const absl::Status status =
-      worker::ExecuteBatch(jobs, 2, [&](std::vector<worker::RunOutcome>& batch) {
-        for (auto& o : batch) {
-          if (!o.result.ok()) return o.result.status();
-          out.results[o.run_id] = std::move(*o.result);
-        }
-        return absl::OkStatus();
-      });
-  EXPECT_TRUE(status.ok()) << status;
-  return out;
-}
+using exptest::RunSweepFile;
+using exptest::SweepRuns;
 
 double Upright(const TrialMetrics& t) { return FindValue(t.scalars, "upright_time", -1); }
 
@@ -133,7 +107,7 @@ ModuleView View(const std::vector<double>& s, double R) {
 }
 
 TEST(PendulumFiguresTest, Figure7AndFigure5) {
-  const SweepRuns sweep = RunSweep("figure7.json");
+  const SweepRuns sweep = RunSweepFile("figure7.json");
   std::map<std::string, std::vector<int>> learned_at;  // arm -> L of learned seeds
   std::map<std::string, int> seeds, learned;
   std::map<std::string, std::vector<double>> retention;
@@ -207,7 +181,7 @@ TEST(PendulumFiguresTest, Figure7AndFigure5) {
 }
 
 TEST(PendulumFiguresTest, Figure8FirstPhase) {
-  const SweepRuns sweep = RunSweep("figure8.json");
+  const SweepRuns sweep = RunSweepFile("figure8.json");
   int both_sides = 0, two_two = 0, b_ok = 0;
   double short_reward = 0;
   for (size_t r = 0; r < sweep.runs.size(); ++r) {
