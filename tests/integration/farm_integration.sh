@@ -59,10 +59,13 @@ start_worker() {  # start_worker LOG [args...]: sets WORKER_PID
 }
 
 q() { "$mmrl" query "$1" --db "$2" | tail -n +2; }
+# The harness's own reads with the sqlite3 shell wait for locks like every
+# reader should (after a kill -9 the first opener recovers the WAL, briefly
+# holding a lock); without a timeout the shell fails at once with "locked".
 
 # The content of every results table, canonical, keyed by run key (not run id).
 digest() {
-  sqlite3 "$1" "
+  sqlite3 -cmd ".timeout 10000" "$1" "
     SELECT r.run_key, t.trial, t.steps, quote(t.reward), t.terminated, t.condition
       FROM trials t JOIN runs r USING(run_id) ORDER BY 1, 2;
     SELECT r.run_key, m.trial, m.module, quote(m.responsibility), quote(m.likelihood)
@@ -72,7 +75,7 @@ digest() {
 }
 
 db_checksum() {  # the database's logical content (any file, even a missing one)
-  if [ -f "$1" ]; then sqlite3 "$1" .dump | sha256sum | cut -d' ' -f1; else echo missing; fi
+  if [ -f "$1" ]; then sqlite3 -cmd ".timeout 10000" "$1" .dump | sha256sum | cut -d' ' -f1; else echo missing; fi
 }
 
 wait_done() {  # wait_done DB TOTAL SECONDS
@@ -138,7 +141,7 @@ expect_complete() {  # expect_complete DB: 60 runs done, exact rows, equal to th
     fail "duplicate trials"
   [ "$(q "SELECT count(*) FROM module_trials" "$db")" = "$(q "SELECT count(*) FROM module_trials" "$ref")" ] ||
     fail "module rows"
-  [ "$(sqlite3 "$db" "PRAGMA integrity_check")" = ok ] || fail "integrity_check"
+  [ "$(sqlite3 -cmd ".timeout 10000" "$db" "PRAGMA integrity_check")" = ok ] || fail "integrity_check"
   [ "$(digest "$db")" = "$REF_DIGEST" ] || fail "metrics differ from the fault-free run"
 }
 
@@ -207,13 +210,13 @@ scenario_coord_killed() {
     wait "$COORD_PID" 2>/dev/null || true
     # What was acknowledged (committed) before the kill.
     local acked
-    acked=$(sqlite3 "$db" "SELECT group_concat(run_key) FROM (SELECT run_key FROM runs WHERE status = 'done' ORDER BY 1)")
+    acked=$(sqlite3 -cmd ".timeout 10000" "$db" "SELECT group_concat(run_key) FROM (SELECT run_key FROM runs WHERE status = 'done' ORDER BY 1)")
     local n_acked
     n_acked=$(q "SELECT count(*) FROM runs WHERE status = 'done'" "$db")
     sleep 0.5
     start_coordinator "$db" "127.0.0.1:$port" --lease-ms 2000 --max-attempts 50
     local still
-    still=$(sqlite3 "$db" "SELECT count(*) FROM runs WHERE status = 'done' AND instr(',' || '$acked' || ',', ',' || run_key || ',') > 0")
+    still=$(sqlite3 -cmd ".timeout 10000" "$db" "SELECT count(*) FROM runs WHERE status = 'done' AND instr(',' || '$acked' || ',', ',' || run_key || ',') > 0")
     [ "$still" = "$n_acked" ] || fail "acknowledged runs lost across the restart at $pct%"
     [ "$(q "SELECT count(*) FROM runs WHERE status = 'running'" "$db")" = 0 ] ||
       fail "leased runs not re-queued on restart"
