@@ -10,21 +10,15 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/client/cli_harness.h"
+
 namespace mmrl::cli {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int code;
-  std::string out, err;
-};
-
-Result Cli(const std::vector<std::string>& args) {
-  std::ostringstream out, err;
-  const int code = Main(args, out, err);
-  return {code, out.str(), err.str()};
-}
+using test_support::Cli;
+using test_support::Result;
 
 class CliTest : public ::testing::Test {
  protected:

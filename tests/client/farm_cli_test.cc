@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/client/cli_harness.h"
+
 #include "client/cli.h"
 
 namespace mmrl::cli {
@@ -15,16 +17,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int code;
-  std::string out, err;
-};
-
-Result Cli(const std::vector<std::string>& args) {
-  std::ostringstream out, err;
-  const int code = Main(args, out, err);
-  return {code, out.str(), err.str()};
-}
+using test_support::Cli;
+using test_support::Result;
 
 // Every stored trial, module row and snapshot, keyed by run key, as text
 // with full precision (quote() prints doubles exactly).
