@@ -44,8 +44,13 @@ target_include_directories(mmrl_chart_assets PRIVATE ${PROJECT_SOURCE_DIR})
 
 add_library(mmrl_dashboard STATIC
   analysis.cc
+  pendulum_analysis.cc
   html.cc
+  page.cc
   report.cc
+  report_hunting.cc
+  report_pendulum.cc
+  report_robustness.cc
   report_command.cc
   report_data.cc
   stats.cc)

@@ -95,42 +95,12 @@ Figure3Check CheckFigure3(const ReportData& data);
 std::vector<ClaimResult> ComputeScorecard(const ReportData& data,
                                           const std::vector<GroupStats>& stats);
 
-// Figure 7's groups: stationary pendulum groups of MLQC with 2, 4 and 8
-// modules and of the actor-critic. Preference: the sweep "figure7", then most
-// seeds, then the trial count closest to 100 (at least 100). ac_long: the
-// actor-critic group with the most trials (its L over the longest study).
-inline constexpr int kFigure7Modules[3] = {2, 4, 8};
-struct Figure7Groups {
-  int mlqc[3] = {-1, -1, -1};
-  int ac = -1, ac_long = -1;
-};
-Figure7Groups PickFigure7Groups(const ReportData& data);
-
-// The learning trial L (SPEC 8: the first trial that starts 3 consecutive
-// trials with upright_time >= 10 s, inf if none) of each seed of a group.
-struct LearningSummary {
-  std::vector<double> per_seed;                                      // seed order
-  int n = 0, learned = 0;                                            // learned: L <= within
-  Interval learned_ci;                                               // Wilson 95%
-  double median_learned = std::numeric_limits<double>::quiet_NaN();  // median L, learned seeds
-  double median_all = std::numeric_limits<double>::quiet_NaN();      // never = inf
-};
-LearningSummary SummariseLearning(const ReportData& data, int group, double within);
-
-// Figure 8: the non-stationary MLQC group (switch_trial > 0; the sweep
-// "figure8" first, then most seeds), -1 if none.
-int PickFigure8Group(const ReportData& data);
-struct Figure8Split {
-  int switch_trial = 0;
-  int n = 0;  // runs with a21 of every module at the switch trial
-  int both_sides = 0, two_two = 0;
-  std::string splits;  // "1+3 x2, 2+2 x5, ..." (modules with a21 < 0 + a21 > 0)
-  // Per run, the mean over trials reward_first..reward_last on condition 0 of
-  // the average reward reward / (steps dt); then over runs.
-  int reward_first = 0, reward_last = 0;
-  MeanInterval reward;
-};
-Figure8Split MeasureFigure8(const ReportData& data, int group);
+// A value for the scorecard: "n/a" for NaN, "never" for +inf.
+std::string FormatValue(double v, int digits = 3);
+// "mean [lo, hi] (n=N)" of a Student-t interval.
+std::string FormatMeanInterval(const MeanInterval& m, int digits = 2);
+// "mlqc modules=2 trials=100 in figure4-6".
+std::string GroupLabel(const ReportData& data, int g);
 
 }  // namespace mmrl::dashboard
 

@@ -124,7 +124,11 @@ absl::Status LoadRuns(Db& db, ReportData* data) {
         if (p.has_switch_trial()) r.switch_trial = p.switch_trial();
       }
       if (spec.ok() && spec->has_mlqc()) {
-        r.modules = spec->mlqc().has_modules() ? spec->mlqc().modules() : 2;
+        const v1::MlqcConfig& q = spec->mlqc();
+        r.modules = q.has_modules() ? q.modules() : 2;
+        if (q.has_tau() && q.tau() > 0) r.tau = q.tau();
+        if (q.has_b_floor()) r.b_floor = q.b_floor();
+        r.learn_b = q.learn_b();
       }
       for (const auto& [k, v] : r.params) {  // a run key's modules=N wins
         if (k == "modules") r.modules = std::atoi(v.c_str());
@@ -194,6 +198,7 @@ absl::Status AggregateRun(Stmt& trials_stmt, Stmt& modules_stmt, bool has_t_up, 
     agg->trial_reward.assign(static_cast<size_t>(T), kNaN);
     agg->trial_steps.assign(static_cast<size_t>(T), 0);
     agg->trial_condition.assign(static_cast<size_t>(T), -1);
+    agg->trial_upright.assign(static_cast<size_t>(T), kNaN);
   }
 
   ScopedReset reset(&trials_stmt);
@@ -236,6 +241,8 @@ absl::Status AggregateRun(Stmt& trials_stmt, Stmt& modules_stmt, bool has_t_up, 
       const bool success =
           !trials_stmt.ColumnIsNull(4) && trials_stmt.ColumnDouble(4) >= kTupSuccessSeconds;
       agg->successes_t_up += success ? 1 : 0;
+      if (!hunting && !trials_stmt.ColumnIsNull(4))
+        agg->trial_upright[trial - 1] = trials_stmt.ColumnDouble(4);
       if (success) {
         if (streak++ == 0) streak_start = trial;
         if (streak >= kTupStreak && criterion_trial < 0) criterion_trial = streak_start;
@@ -579,15 +586,34 @@ absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
       data.other_snapshots.push_back(std::move(gs));
     }
   }
-  // Figure 8: a21 per module and trial of every non-hunting run.
+  // Figures 5 and 6 over all seeds: the latest snapshot of every MLQC run.
+  {
+    MMRL_ASSIGN_OR_RETURN(
+        Stmt latest,
+        db.Prepare("SELECT max(trial) FROM snapshots WHERE run_id = ?1 AND kind = 'model'"));
+    for (size_t i = 0; i < data.runs.size(); ++i) {
+      const RunInfo& r = data.runs[i];
+      if (r.experiment != "pendulum" || r.agent != "mlqc") continue;
+      ScopedReset reset(&latest);
+      MMRL_RETURN_IF_ERROR(latest.Bind(1, r.run_id));
+      MMRL_ASSIGN_OR_RETURN(const bool row, latest.Step());
+      if (!row || latest.ColumnIsNull(0)) continue;
+      ReportData::RunSnapshots rs;
+      rs.run = static_cast<int>(i);
+      rs.trial = static_cast<int>(latest.ColumnInt64(0));
+      MMRL_RETURN_IF_ERROR(LoadSnapshotArrays(snapshot_stmt, r.run_id, rs.trial, &rs.arrays));
+      data.latest_models.push_back(std::move(rs));
+    }
+  }
+  // Figure 8: a21 (and b) per module and trial of every non-hunting run.
   if (data.has_a21) {
     MMRL_ASSIGN_OR_RETURN(
         Stmt a21_stmt,
         db.Prepare(data.a21_source == "module_metrics"
-                       ? "SELECT trial, module, value FROM module_metrics WHERE run_id = ?1 AND "
-                         "name = 'a21' ORDER BY trial, module"
-                       : "SELECT trial, module, a21 FROM module_trials WHERE run_id = ?1 ORDER BY "
-                         "trial, module"));
+                       ? "SELECT trial, module, value, name = 'b' FROM module_metrics WHERE "
+                         "run_id = ?1 AND name IN ('a21', 'b') ORDER BY trial, module"
+                       : "SELECT trial, module, a21, 0 FROM module_trials WHERE run_id = ?1 ORDER "
+                         "BY trial, module"));
     for (size_t i = 0; i < data.runs.size(); ++i) {
       const RunInfo& run = data.runs[i];
       if (run.experiment == "hunting") continue;
@@ -602,10 +628,11 @@ absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
         const int trial = static_cast<int>(a21_stmt.ColumnInt64(0));
         const int module = static_cast<int>(a21_stmt.ColumnInt64(1));
         if (trial < 1 || trial > T || module < 0 || module > 64) continue;
-        if (static_cast<int>(agg.a21.size()) <= module) {
-          agg.a21.resize(module + 1, std::vector<double>(static_cast<size_t>(T), kNaN));
+        std::vector<std::vector<double>>& series = a21_stmt.ColumnInt64(3) ? agg.b : agg.a21;
+        if (static_cast<int>(series.size()) <= module) {
+          series.resize(module + 1, std::vector<double>(static_cast<size_t>(T), kNaN));
         }
-        agg.a21[module][trial - 1] = a21_stmt.ColumnDouble(2);
+        series[module][trial - 1] = a21_stmt.ColumnDouble(2);
       }
     }
     // The first run of each group, downsampled like the curves.

@@ -53,6 +53,10 @@ struct RunInfo {
   // number of modules (0: not modular).
   double dt = 0.01, trial_time = 20, g = 9.8, m = 1, l = 1, m2 = 0.2, l2 = 10;
   int switch_trial = 0, modules = 0;
+  // MLQC runs: the discount time constant tau of eq 42 (s), whether b is
+  // learned, and its floor.
+  double tau = 1, b_floor = 0.02;
+  bool learn_b = false;
 };
 
 // Per-run reduction of the trials table.
@@ -73,7 +77,9 @@ struct RunAggregate {
   // where not stored; empty without an a21 source).
   std::vector<double> trial_reward;
   std::vector<int> trial_steps, trial_condition;
+  std::vector<double> trial_upright;     // s upright (NaN where NULL or without the column)
   std::vector<std::vector<double>> a21;  // [module][trial - 1]
+  std::vector<std::vector<double>> b;    // [module][trial - 1] learned b (module_metrics 'b')
 };
 
 // Runs that differ only by their seed.
@@ -136,6 +142,13 @@ struct ReportData {
     std::vector<SnapshotArray> arrays;
   };
   std::vector<GroupSnapshots> other_snapshots;
+  // Figures 5 and 6 over all seeds: the latest snapshot of every MLQC run.
+  struct RunSnapshots {
+    int run = -1;  // index into runs
+    int trial = 0;
+    std::vector<SnapshotArray> arrays;
+  };
+  std::vector<RunSnapshots> latest_models;
 
   // Figure 8: a21 per module and trial of the first run of each non-hunting
   // group (when module_trials.a21 exists), downsampled like the curves.

@@ -13,6 +13,7 @@
 
 #include "client/cli.h"
 #include "dashboard/analysis.h"
+#include "dashboard/pendulum_analysis.h"
 #include "dashboard/report.h"
 #include "dashboard/report_data.h"
 

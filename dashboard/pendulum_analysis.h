@@ -1,0 +1,143 @@
+// The pendulum half of the report's analysis (Figures 5-8; SPEC 8): which
+// groups each figure shows, the learning trial L and retention, the learned
+// models of Figures 5 and 6 checked against SPEC 8's bands, and Figure 8's
+// split, floor and goals; their scorecard rows (AppendPendulumClaims).
+//
+// Pure functions of ReportData, thread-safe.
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "dashboard/analysis.h"
+#include "dashboard/report_data.h"
+#include "dashboard/stats.h"
+
+namespace mmrl::dashboard {
+
+// Figure 7's groups: stationary pendulum groups of MLQC with 2, 4 and 8
+// modules and of the actor-critic. Preference: the sweep "figure7", then most
+// seeds, then the trial count closest to 100 (at least 100). ac_long: the
+// actor-critic group with the most trials (its L over the longest study).
+inline constexpr int kFigure7Modules[3] = {2, 4, 8};
+struct Figure7Groups {
+  int mlqc[3] = {-1, -1, -1};
+  int ac = -1, ac_long = -1;
+};
+Figure7Groups PickFigure7Groups(const ReportData& data);
+
+// The learning trial L (SPEC 8: the first trial that starts 3 consecutive
+// trials with upright_time >= 10 s, inf if none) of each seed of a group.
+struct LearningSummary {
+  std::vector<double> per_seed;                                      // seed order
+  int n = 0, learned = 0;                                            // learned: L <= within
+  Interval learned_ci;                                               // Wilson 95%
+  double median_learned = std::numeric_limits<double>::quiet_NaN();  // median L, learned seeds
+  double median_all = std::numeric_limits<double>::quiet_NaN();      // never = inf
+  // Retention (SPEC 5.8, 8): per learned seed, the fraction of its last 10
+  // trials (91-100 of a 100-trial run) with upright_time >= 10 s; their mean
+  // with a Student-t interval over the learned seeds.
+  int retention_first = 0, retention_last = 0;
+  std::vector<double> retention_per_seed;  // learned seeds, seed order
+  MeanInterval retention;
+};
+LearningSummary SummariseLearning(const ReportData& data, int group, double within);
+
+// Figure 8: the non-stationary MLQC group (switch_trial > 0; the sweep
+// "figure8" first, then most seeds), -1 if none.
+int PickFigure8Group(const ReportData& data);
+struct Figure8Split {
+  int switch_trial = 0;
+  int n = 0;  // runs with a21 of every module at the switch trial
+  int both_sides = 0, two_two = 0;
+  std::string splits;  // "1+3 x2, 2+2 x5, ..." (modules with a21 < 0 + a21 > 0)
+  // Per run, the mean over trials reward_first..reward_last on condition 0 of
+  // the average reward reward / (steps dt); then over runs.
+  int reward_first = 0, reward_last = 0;
+  MeanInterval reward;
+  // Floor (SPEC 8): "a learned b does not collapse to its floor". [A] As in
+  // tests/experiments/pendulum_figures_test.cc: a run passes when the largest
+  // b of its modules at the switch trial is >= kBNotCollapsed.
+  bool learn_b = false;
+  int b_n = 0, b_ok = 0;                                        // runs with b of every module
+  double b_floor = 0;                                           // of the first run
+  double b_max_min = std::numeric_limits<double>::quiet_NaN();  // min over runs of max_i b_i
+  // Goals at the last trial (SPEC 8: "at trial 200"), over the last 20 trials
+  // (181-200) against the first 20 after the switch (51-70).
+  int last_trial = 0, late_first = 0, early_last = 0;
+  // Coverage: a21 of the modules covers the 4 regimes, short |a21| in
+  // [4, 14], long |a21| in [0.3, 2.5], one of each sign.
+  int cover_n = 0, covered = 0;
+  std::string cover_detail;  // per run: the a21 at the last trial, "ok" or what is missing
+  // Per run, means over the window of the short ({m, l}, condition 0) and long
+  // (condition 1) trials: average reward (1/trial time) of r dt, and the
+  // fraction with upright_time >= 10 s.
+  MeanInterval short_reward_late, short_success_late;
+  MeanInterval long_success_late, long_reward_early, long_reward_late, long_reward_change;
+};
+inline constexpr double kBNotCollapsed = 0.5;
+Figure8Split MeasureFigure8(const ReportData& data, int group);
+
+// One module's model from a 'model' snapshot (the 23-value layout of
+// core/pendulum/mlqc.h: theta_c, a21, a22, b, k, w_r[0..6], c_theta, c_omega,
+// M00, M01, M11, ctrl_valid, P00, P01, P11, xv_theta, xv_omega).
+struct ModuleModel {
+  int module = 0;
+  double theta_c = 0, a21 = 0, a22 = 0, b = 0, k = 0;
+  double w[7] = {0, 0, 0, 0, 0, 0, 0};  // reward weights on (1, t, w, t^2, t w, w^2, T^2)
+  double centre_theta = 0;
+  bool ctrl_valid = false;
+  double p01 = 0, p11 = 0;
+  double R = 0;     // R_i = max(-2 w_TT, 1e-3) (w_TT = -R/2 when R is not learned)
+  double q_tt = 0;  // Q_i theta-theta = -2 w_tt: < 0 bottom, > 0 top (SPEC 5.3)
+  // The reward model's peak in the section omega = 0, T = 0, as a global
+  // angle in (-pi, pi]: theta_c - w_t / (2 w_tt); NaN unless q_tt > 0.
+  double peak = std::numeric_limits<double>::quiet_NaN();
+  // max Re eig(A - B K) of the controller in use, K = (b / R_i) (P01, P11),
+  // A = [[0, 1], [a21, a22]]; NaN without a valid controller.
+  double cl_max_re = std::numeric_limits<double>::quiet_NaN();
+};
+std::optional<ModuleModel> ParseModuleModel(const SnapshotArray& a);
+
+// SPEC 8, Figure 5: a bottom module has a21 in [-12, -4], Q_tt < 0 and a
+// destabilising controller (max Re eig > 0); a top module has a21 in [4, 12],
+// Q_tt > 0, a reward peak within 0.5 rad of pi and max Re eig < 1/(2 tau).
+bool IsBottomModule(const ModuleModel& m);
+bool IsTopModule(const ModuleModel& m, double tau);
+
+// Figures 5 and 6: the stationary MLQC groups with 2 and 8 modules (the sweep
+// "figure4-6" first, then the most snapshot trials of the first run, then
+// most seeds), -1 where none has 'model' snapshots.
+struct Figure56Groups {
+  int fig5 = -1, fig6 = -1;
+};
+Figure56Groups PickFigure56Groups(const ReportData& data);
+
+// The Figure 5 check on every seed of a group, at its latest 'model'
+// snapshot: a seed holds when it has a bottom and a top module.
+struct Figure56Seed {
+  int run = -1;
+  int64_t seed = 0;
+  double L = 0;  // learning trial (inf: never)
+  bool learned = false;
+  int snapshot_trial = 0;
+  int modules = 0, bottom = 0, top = 0;  // modules parsed, of them bottom / top
+  bool ok = false;
+  std::string why;  // what fails, e.g. "top: a21 +3.1 < 4"
+};
+struct Figure56Check {
+  int group = -1;
+  std::vector<Figure56Seed> seeds;  // seed order; seeds with a snapshot only
+  int learned = 0, learned_ok = 0;  // learned seeds, of them holding
+  int all_ok = 0;                   // holding among all seeds
+};
+Figure56Check CheckFigure56(const ReportData& data, int group);
+
+// Appends the pendulum rows (Figures 4-8) to the scorecard.
+void AppendPendulumClaims(const ReportData& data, const std::vector<GroupStats>& stats,
+                          std::vector<ClaimResult>* out);
+
+}  // namespace mmrl::dashboard

@@ -1,0 +1,273 @@
+// The robustness and sensitivity sections of the report page.
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <map>
+#include <set>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "dashboard/analysis.h"
+#include "dashboard/html.h"
+#include "dashboard/page.h"
+#include "dashboard/stats.h"
+
+namespace mmrl::dashboard {
+// ---- Robustness --------------------------------------------------------------
+
+namespace {
+
+constexpr char kFinalsSpec[] = R"vl("width":520,"title":@TITLE@,
+"data":{"values":@DATA@},
+"encoding":{"y":{"field":"group","type":"nominal","title":null,"sort":null}},
+"layer":[
+ {"transform":[{"filter":"datum.kind == 'seed'"}],"mark":{"type":"point","opacity":0.45,"size":20},
+  "encoding":{"x":{"field":"v","type":"quantitative","title":@XTITLE@,"scale":{"zero":false}},
+   "color":{"field":"agent","type":"nominal"}}},
+ {"transform":[{"filter":"datum.kind == 'mean'"}],"mark":{"type":"rule","strokeWidth":2},
+  "encoding":{"x":{"field":"lo","type":"quantitative"},"x2":{"field":"hi"},"color":{"value":"black"}}},
+ {"transform":[{"filter":"datum.kind == 'mean'"}],"mark":{"type":"tick","thickness":3,"color":"black"},
+  "encoding":{"x":{"field":"v","type":"quantitative"},
+   "tooltip":[{"field":"group","type":"nominal"},{"field":"v","type":"quantitative","format":".3f"},
+    {"field":"lo","type":"quantitative","format":".3f"},{"field":"hi","type":"quantitative","format":".3f"}]}}
+])vl";
+
+}  // namespace
+
+void RenderRobustness(const ReportData& data, const std::vector<GroupStats>& stats,
+                      const std::vector<Comparison>& comparisons, Page* page) {
+  page->Add(
+      "<section id=\"robustness\"><h2>Robustness across seeds</h2>\n<p>One row per (sweep, "
+      "experiment, agent, configuration): the runs in it differ only by their seed. Final "
+      "performance is the mean over the last fifth of each run's trials, then the mean over seeds "
+      "with a 95% Student-t interval (n&minus;1 degrees of freedom) and a 95% percentile bootstrap "
+      "interval (10 000 resamples, fixed seed). Trials to criterion: hunting, the end of the first "
+      "200-trial epoch with mean steps &le; 10; pendulum, the first trial that starts 3 "
+      "consecutive trials with upright_time &ge; 10 s. Its interval is the distribution-free "
+      "order-statistic "
+      "interval of the median (&ldquo;never&rdquo; when runs did not reach it). Rates k/n carry "
+      "95% Wilson intervals. Specialised: the modules' prey kinds over the final window are a "
+      "permutation of the four kinds (core/hunting/specialisation.h).</p>\n");
+  if (stats.empty()) {
+    page->Add("<p><b>not run</b>: no finished runs.</p></section>\n");
+    return;
+  }
+  page->Add(
+      "<div class=\"scroll\"><table><tr><th>sweep</th><th>experiment</th><th>agent</th>"
+      "<th>configuration</th><th>n</th><th>final performance: mean [t 95%]</th>"
+      "<th>bootstrap 95%</th><th>median trials to criterion [95%] (reached)</th>"
+      "<th>success k/n [Wilson 95%]</th><th>specialised k/n [Wilson 95%]</th></tr>\n");
+  for (const GroupStats& s : stats) {
+    const Group& g = data.groups[s.group];
+    const Metric metric = MetricOf(g.experiment);
+    std::string criterion = "&ndash;";
+    if (s.has_criterion) {
+      criterion = absl::StrCat(Num(s.criterion.median, 0), " ",
+                               IntervalText(s.criterion.lo, s.criterion.hi, 0), " (",
+                               s.criterion_reached, "/", s.criterion.n, ")");
+    }
+    std::string success = "&ndash;";
+    if (s.n > 0) {
+      success =
+          absl::StrCat(s.success, "/", s.n, " ", IntervalText(s.success_ci.lo, s.success_ci.hi),
+                       "<br><small>", H(s.success_rule), "</small>");
+    }
+    std::string spec = "&ndash;";
+    if (s.specialised >= 0) {
+      spec =
+          absl::StrCat(s.specialised, "/", s.spec_n, " ", IntervalText(s.spec_ci.lo, s.spec_ci.hi));
+    }
+    page->Add(absl::StrCat(
+        "<tr><td>", H(g.sweep.empty() ? "(mmrl run)" : g.sweep), "</td><td>", H(g.experiment),
+        "</td><td>", H(AgentName(g.agent)), "</td><td>", H(g.label), "</td><td>", g.runs.size(),
+        "</td><td>", Num(s.t.mean), " ", IntervalText(s.t.lo, s.t.hi, 3), "<br><small>",
+        H(metric.name), metric.lower_is_better ? " (lower is better)" : " (higher is better)",
+        "</small></td><td>", IntervalText(s.bootstrap.lo, s.bootstrap.hi, 3), "</td><td>",
+        criterion, "</td><td>", success, "</td><td>", spec, "</td></tr>\n"));
+  }
+  page->Add("</table></div>\n");
+
+  page->Add(
+      "<h3>MMRL against each baseline (Mann-Whitney U, two-sided)</h3>\n<p>Within each sweep and "
+      "experiment, the final performance of every MMRL configuration against the best "
+      "configuration (best mean) of each baseline agent with the same number of trials. U counts "
+      "the (MMRL, baseline) pairs in "
+      "which the MMRL run has the larger value (ties 1/2); p is exact when there are no ties and "
+      "at most 60 runs, otherwise normal with tie and continuity corrections. Effect size: "
+      "P(MMRL better) = probability that a random MMRL run beats a random baseline run (ties 1/2), "
+      "and the rank-biserial correlation r = 2 P(MMRL better) &minus; 1 (+1: every MMRL run is "
+      "better than every baseline run).</p>\n");
+  if (comparisons.empty()) {
+    page->Add("<p>No sweep holds both MMRL and a baseline.</p>\n");
+  } else {
+    page->Add(
+        "<div class=\"scroll\"><table><tr><th>sweep</th><th>experiment</th><th>MMRL</th>"
+        "<th>baseline</th><th>n1, n2</th><th>U</th><th>p</th><th>P(MMRL better)</th><th>r</th>"
+        "</tr>\n");
+    for (const Comparison& c : comparisons) {
+      const Group& m = data.groups[c.mmrl_group];
+      page->Add(absl::StrCat("<tr><td>", H(m.sweep.empty() ? "(mmrl run)" : m.sweep), "</td><td>",
+                             H(m.experiment), "</td><td>", H(GroupName(data, c.mmrl_group, false)),
+                             "</td><td>", H(GroupName(data, c.baseline_group, false)), "</td><td>",
+                             c.test.n1, ", ", c.test.n2, "</td><td>", Num(c.test.u, 1), "</td><td>",
+                             std::isnan(c.test.p) ? "&ndash;" : absl::StrFormat("%.3g", c.test.p),
+                             c.test.exact ? " (exact)" : " (normal)", "</td><td>",
+                             Num(c.p_mmrl_better, 2), "</td><td>", Num(2 * c.p_mmrl_better - 1, 2),
+                             "</td></tr>\n"));
+    }
+    page->Add("</table></div>\n");
+  }
+
+  // One chart per experiment: each run's final value (at most kMaxRunPoints per
+  // group), the mean and its t interval.
+  std::vector<std::string> experiments;
+  for (const Group& g : data.groups) {
+    if (std::find(experiments.begin(), experiments.end(), g.experiment) == experiments.end())
+      experiments.push_back(g.experiment);
+  }
+  for (const std::string& experiment : experiments) {
+    JsonWriter rows;
+    rows.BeginArray();
+    int groups = 0;
+    for (const GroupStats& s : stats) {
+      const Group& g = data.groups[s.group];
+      if (g.experiment != experiment || s.finals.empty()) continue;
+      ++groups;
+      const std::string name = GroupName(data, s.group);
+      for (size_t k = 0; k < s.finals.size() && k < kMaxRunPoints; ++k) {
+        const double v = s.finals[k];
+        rows.BeginObject().Key("kind").String("seed").Key("group").String(name);
+        rows.Key("agent").String(AgentName(g.agent)).Key("v").Number(v, 4).EndObject();
+      }
+      rows.BeginObject().Key("kind").String("mean").Key("group").String(name);
+      rows.Key("agent").String(AgentName(g.agent)).Key("v").Number(s.t.mean, 5);
+      rows.Key("lo").Number(s.t.n > 1 ? s.t.lo : s.t.mean, 5);
+      rows.Key("hi").Number(s.t.n > 1 ? s.t.hi : s.t.mean, 5).EndObject();
+    }
+    rows.EndArray();
+    if (groups == 0) continue;
+    page->Chart(Fill(kFinalsSpec,
+                     {{"TITLE", JsonString(absl::StrCat("Final performance per run (", experiment,
+                                                        "), mean and 95% t interval"))},
+                      {"XTITLE", JsonString(MetricOf(experiment).name)},
+                      {"DATA", rows.Take()}}));
+  }
+  page->Add("</section>\n");
+}
+
+// ---- Sensitivity ------------------------------------------------------------
+
+namespace {
+
+constexpr char kSensitivitySpec[] = R"vl("width":420,"height":240,"title":@TITLE@,
+"data":{"values":@DATA@},
+"encoding":{"x":{"field":"x","type":@XTYPE@,"title":@XTITLE@,"scale":@XSCALE@},
+ "color":{"field":"series","type":"nominal","title":"agent / other settings","sort":null}},
+"layer":[
+ {"mark":{"type":"line","point":true},"encoding":{"y":{"field":"mean","type":"quantitative","title":@YTITLE@,"scale":{"zero":false}},
+  "tooltip":[{"field":"series","type":"nominal"},{"field":"label","type":"nominal","title":"value"},
+   {"field":"mean","type":"quantitative","format":".3f"},{"field":"lo","type":"quantitative","format":".3f"},
+   {"field":"hi","type":"quantitative","format":".3f"},{"field":"n","type":"quantitative"}]}},
+ {"mark":{"type":"rule"},"encoding":{"y":{"field":"lo","type":"quantitative"},"y2":{"field":"hi"}}}
+])vl";
+
+bool ParseDouble(const std::string& text, double* out) {
+  char* end = nullptr;
+  *out = std::strtod(text.c_str(), &end);
+  return end != text.c_str() && *end == '\0' && std::isfinite(*out);
+}
+
+}  // namespace
+
+void RenderSensitivity(const ReportData& data, const std::vector<GroupStats>& stats, Page* page) {
+  page->Add(
+      "<section id=\"sensitivity\"><h2>Sensitivity to the readings of the paper</h2>\n<p>For every "
+      "parameter that a sweep varies, the final performance (mean over seeds, 95% Student-t "
+      "interval) against its value, one line per agent and setting of the other parameters. "
+      "These are the assumptions the paper does not fix (SPEC [A]); a claim that holds across "
+      "them does not hang on one reading.</p>\n");
+  // (sweep, experiment, key) -> series -> points
+  struct Point {
+    std::string label;
+    double x = 0;
+    bool numeric = false;
+    const GroupStats* s = nullptr;
+  };
+  std::map<std::tuple<std::string, std::string, std::string>,
+           std::map<std::string, std::vector<Point>>>
+      panels;
+  for (const GroupStats& s : stats) {
+    const Group& g = data.groups[s.group];
+    for (const auto& params : g.aliases) {
+      for (const auto& [key, value] : params) {
+        std::string others;
+        for (const auto& [k2, v2] : params) {
+          if (k2 != key) absl::StrAppend(&others, " ", k2, "=", v2);
+        }
+        Point p;
+        p.label = value;
+        p.numeric = ParseDouble(value, &p.x);
+        p.s = &s;
+        panels[{g.sweep, g.experiment, key}][absl::StrCat(AgentName(g.agent), others)].push_back(p);
+      }
+    }
+  }
+  int drawn = 0;
+  for (auto& [panel, series] : panels) {
+    const auto& [sweep, experiment, key] = panel;
+    std::set<std::string> values;
+    bool numeric = true, positive = true;
+    double lo = INFINITY, hi = -INFINITY;
+    for (const auto& [name, points] : series) {
+      for (const Point& p : points) {
+        values.insert(p.label);
+        numeric &= p.numeric;
+        positive &= p.numeric && p.x > 0;
+        if (p.numeric) {
+          lo = std::min(lo, p.x);
+          hi = std::max(hi, p.x);
+        }
+      }
+    }
+    if (values.size() < 2) continue;
+    JsonWriter rows;
+    rows.BeginArray();
+    for (auto& [name, points] : series) {
+      std::sort(points.begin(), points.end(), [](const Point& a, const Point& b) {
+        return a.numeric && b.numeric ? a.x < b.x : a.label < b.label;
+      });
+      for (const Point& p : points) {
+        rows.BeginObject().Key("series").String(name).Key("label").String(p.label);
+        if (numeric) {
+          rows.Key("x").Number(p.x, 8);
+        } else {
+          rows.Key("x").String(p.label);
+        }
+        rows.Key("mean").Number(p.s->t.mean, 5);
+        rows.Key("lo").Number(p.s->t.n > 1 ? p.s->t.lo : p.s->t.mean, 5);
+        rows.Key("hi").Number(p.s->t.n > 1 ? p.s->t.hi : p.s->t.mean, 5);
+        rows.Key("n").Int(p.s->t.n).EndObject();
+      }
+    }
+    rows.EndArray();
+    const bool log = numeric && positive && hi / lo >= 10;
+    ++drawn;
+    page->Chart(
+        Fill(kSensitivitySpec,
+             {{"TITLE", JsonString(absl::StrCat(key, " (", sweep.empty() ? "mmrl run" : sweep, ", ",
+                                                experiment, ")"))},
+              {"XTYPE", numeric ? "\"quantitative\"" : "\"ordinal\""},
+              {"XTITLE", JsonString(key)},
+              {"XSCALE", log ? R"({"type":"log"})" : R"({"zero":false})"},
+              {"YTITLE", JsonString(MetricOf(experiment).name)},
+              {"DATA", rows.Take()}}));
+  }
+  if (drawn == 0) {
+    page->Add(
+        "<p><b>not run</b>: no sweep in this database varies a parameter (run "
+        "sweeps/robustness.json).</p>\n");
+  }
+  page->Add("</section>\n");
+}
+
+}  // namespace mmrl::dashboard
