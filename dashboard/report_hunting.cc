@@ -63,11 +63,11 @@ constexpr char kFigure2Spec[] = R"vl("width":620,"height":320,
   {"mark":{"type":"area","opacity":0.18},"encoding":{
    "x":{"field":"trial","type":"quantitative","title":"trial (end of each 200-trial epoch)"},
    "y":{"field":"lo","type":"quantitative","title":"steps per trial"},"y2":{"field":"hi"},
-   "color":{"field":"series","type":"nominal","title":"agent","sort":null}}},
+   "color":{"field":"series","type":"nominal","title":"agent","sort":null,"scale":@COLOURS@}}},
   {"mark":{"type":"line","point":{"size":18}},"encoding":{
    "x":{"field":"trial","type":"quantitative"},
    "y":{"field":"mean","type":"quantitative"},
-   "color":{"field":"series","type":"nominal","sort":null},
+   "color":{"field":"series","type":"nominal","sort":null,"scale":@COLOURS@},
    "tooltip":[{"field":"series","type":"nominal"},{"field":"trial","type":"quantitative"},
     {"field":"mean","type":"quantitative","format":".2f"},{"field":"lo","type":"quantitative","format":".2f"},
     {"field":"hi","type":"quantitative","format":".2f"},{"field":"n","type":"quantitative"}]}}]},
@@ -99,13 +99,14 @@ void RenderFigure2(const ReportData& data, const std::vector<GroupStats>& stats,
   JsonWriter rows;
   rows.BeginArray();
   std::string note = "Series (default configuration, one curve per agent): ";
+  std::vector<std::string> keys;
   std::set<std::string> optimum_labels;
   JsonWriter opt;
   opt.BeginArray();
   for (int g : groups) {
     const Group& group = data.groups[g];
-    const std::string series =
-        absl::StrFormat("%s (n=%d)", AgentName(group.agent), group.runs.size());
+    const std::string series = AgentKey(data, g);
+    keys.push_back(series);
     absl::StrAppend(&note, H(GroupName(data, g)), "; ");
     const int bins = (group.trials + kHuntingEpoch - 1) / kHuntingEpoch;
     for (int b = 0; b < bins; ++b) {
@@ -145,7 +146,8 @@ void RenderFigure2(const ReportData& data, const std::vector<GroupStats>& stats,
     }
   }
   page->FigureStart(claim, note);
-  page->Chart(Fill(kFigure2Spec, {{"DATA", rows.Take()}, {"OPT", opt.Take()}}));
+  page->Chart(Fill(kFigure2Spec,
+                   {{"DATA", rows.Take()}, {"OPT", opt.Take()}, {"COLOURS", ColourScale(keys)}}));
   page->FigureEnd();
   page->Add("</section>\n");
 }

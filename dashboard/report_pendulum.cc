@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <map>
+#include <optional>
 #include <set>
 
 #include "absl/strings/str_cat.h"
@@ -25,12 +26,13 @@ constexpr char kCurvesSpec[] = R"vl("width":620,"height":300,"title":@TITLE@,
   "mark":{"type":"line","strokeWidth":0.8,"opacity":0.35},
   "encoding":{"x":{"field":"trial","type":"quantitative","title":"trial"},
    "y":{"field":"v","type":"quantitative","title":@YTITLE@},
-   "color":{"field":"series","type":"nominal","title":"agent","sort":null},
+   "color":{"field":"agent","type":"nominal","title":"agent","sort":null,"scale":@COLOURS@},
    "detail":{"field":"run","type":"nominal"}}},
  {"transform":[{"filter":"datum.kind == 'mean'"}],
   "mark":{"type":"line","strokeWidth":2.5},
   "encoding":{"x":{"field":"trial","type":"quantitative"},"y":{"field":"v","type":"quantitative"},
-   "color":{"field":"series","type":"nominal","sort":null},
+   "color":{"field":"agent","type":"nominal","sort":null,"scale":@COLOURS@},
+   "detail":{"field":"series","type":"nominal"},
    "tooltip":[{"field":"series","type":"nominal"},{"field":"trial","type":"quantitative"},
     {"field":"v","type":"quantitative","format":".3f"}]}}
 ])vl";
@@ -40,7 +42,7 @@ constexpr char kA21Spec[] = R"vl("width":440,"height":260,"title":@TITLE@,
  {"data":{"values":@DATA@},"mark":{"type":"line","strokeWidth":1.5},
   "encoding":{"x":{"field":"trial","type":"quantitative","title":"trial"},
    "y":{"field":"a21","type":"quantitative","title":"a21 (learned slope, 1/s^2)"},
-   "color":{"field":"module","type":"nominal","sort":null},
+   "color":{"field":"module","type":"nominal","sort":null,"scale":@MODULES@},
    "detail":{"field":"run","type":"nominal"},
    "tooltip":[{"field":"module","type":"nominal"},{"field":"trial","type":"quantitative"},
     {"field":"a21","type":"quantitative","format":".3f"}]}},
@@ -73,15 +75,32 @@ constexpr char kSectionSpec[] = R"vl("title":@TITLE@,
 "spec":{"width":300,"height":220,"layer":[
  {"transform":[{"filter":"datum.kind == 'model'"}],"mark":{"type":"line","strokeWidth":1.6},
   "encoding":{"x":{"field":"theta","type":"quantitative","title":"theta (rad)","scale":{"domain":[-3.1416,3.1416]}},
-   "y":{"field":"v","type":"quantitative","title":"predicted thdd at omega = 0, T = 0"},
-   "color":{"field":"module","type":"nominal","sort":null},
+   "y":{"field":"v","type":"quantitative","title":@YTITLE@},
+   "color":{"field":"module","type":"nominal","sort":null,"title":"module","scale":@MODULES@},
    "detail":{"field":"segment","type":"nominal"}}},
  {"transform":[{"filter":"datum.kind == 'true'"}],"mark":{"type":"line","strokeDash":[5,3],"color":"black"},
   "encoding":{"x":{"field":"theta","type":"quantitative"},"y":{"field":"v","type":"quantitative"},
    "detail":{"field":"module","type":"nominal"}}},
  {"transform":[{"filter":"datum.kind == 'centre'"}],"mark":{"type":"point","filled":true,"size":50},
   "encoding":{"x":{"field":"theta","type":"quantitative"},"y":{"field":"v","type":"quantitative"},
-   "color":{"field":"module","type":"nominal","sort":null}}}]})vl";
+   "color":{"field":"module","type":"nominal","sort":null,"scale":@MODULES@}}}]})vl";
+
+// Figures 5 and 6 over all seeds: each module's (theta_c, a21) at the latest
+// snapshot, coloured by its role under SPEC 8's Fig. 5 band.
+constexpr char kModelsSpec[] = R"vl("width":420,"height":240,"title":@TITLE@,
+"layer":[
+ {"data":{"values":[{"lo":4,"hi":12},{"lo":-12,"hi":-4}]},"mark":{"type":"rect","color":"#eee"},
+  "encoding":{"y":{"field":"lo","type":"quantitative"},"y2":{"field":"hi"}}},
+ {"data":{"values":@DATA@},"mark":{"type":"point","filled":true,"size":46,"opacity":0.85},
+  "encoding":{"x":{"field":"theta","type":"quantitative","title":"module centre theta_c (rad)","scale":{"domain":[-3.1416,3.1416]}},
+   "y":{"field":"a21","type":"quantitative","title":"learned a21 (1/s^2)"},
+   "color":{"field":"role","type":"nominal","title":"role (SPEC 8 band)","scale":{"domain":["bottom","top","neither"],"range":["#2b83ba","#d7191c","#999999"]}},
+   "shape":{"field":"learned","type":"nominal","title":"seed","scale":{"domain":["learned","not learned"],"range":["circle","cross"]}},
+   "tooltip":[{"field":"seed","type":"quantitative"},{"field":"module","type":"nominal"},
+    {"field":"a21","type":"quantitative","format":".2f"},{"field":"q_tt","type":"quantitative","format":".2f","title":"Q_tt"},
+    {"field":"peak","type":"quantitative","format":".2f","title":"reward peak"},
+    {"field":"cl","type":"quantitative","format":".2f","title":"max Re eig(A-BK)"},{"field":"role","type":"nominal"}]}}
+])vl";
 
 constexpr char kPhaseSpec[] = R"vl("width":300,"height":260,"title":@TITLE@,
 "data":{"values":@DATA@},
@@ -104,84 +123,148 @@ constexpr char kTimeSpec[] = R"vl("title":@TITLE@,
   "color":{"field":"series","type":"nominal","sort":null}}},
 "resolve":{"scale":{"y":"independent"}})vl";
 
-// Snapshot kind "model" (core/pendulum/mlqc.h): theta_c, a21, a22, b, k, ...
-constexpr size_t kModelValues = 23;
-
 double WrapPi(double a) {
   a = std::fmod(a + M_PI, 2 * M_PI);
   if (a < 0) a += 2 * M_PI;
   return a - M_PI;
 }
 
-// Section lines thdd_i(th) = a21 wrap(th - theta_c) + k of every module, over
-// |wrap(th - theta_c)| <= pi/2, with the true -g/l sin th (both lengths for a
-// non-stationary run). Returns the number of modules drawn.
+// Section lines of every module over |wrap(th - theta_c)| <= pi/2 (the model
+// is local), with the true curves, in the section omega = 0, T = 0:
+//   prediction  thdd_i = a21 wrap(th - theta_c) + k, true -g/l sin th (both
+//               lengths for a non-stationary run)
+//   reward      r_i = w0 + w_t t + w_tt t^2 (eq 40), true -cos th (eq 47 at T = 0)
+// Returns the number of modules drawn.
 int SectionRows(const ReportData& data, const ReportData::GroupSnapshots& gs,
-                const std::string& panel, JsonWriter* rows) {
+                const std::string& panel, bool reward, JsonWriter* rows, int* max_module) {
   const int order = gs.trial;
   const RunInfo& run = data.runs[data.groups[gs.group].runs.front()];
   int modules = 0;
   for (const SnapshotArray& a : gs.arrays) {
-    if (a.kind != "model" || a.values.size() != kModelValues) continue;
+    const std::optional<ModuleModel> m = ParseModuleModel(a);
+    if (!m) continue;
     ++modules;
-    const double theta_c = a.values[0], a21 = a.values[1], k = a.values[4];
-    const std::string module = absl::StrCat("module ", a.module + 1);
+    *max_module = std::max(*max_module, m->module + 1);
+    const std::string module = ModuleName(m->module);
+    auto value = [&](double t) {
+      return reward ? m->w[0] + m->w[1] * t + m->w[3] * t * t : m->a21 * t + m->k;
+    };
     constexpr int kPoints = 41;
     for (int j = 0; j < kPoints; ++j) {
       const double local = -M_PI / 2 + M_PI * j / (kPoints - 1);
-      const double raw = theta_c + local;
+      const double raw = m->theta_c + local;
       const double th = WrapPi(raw);
       // A new segment where the line wraps around +-pi.
       const int segment = raw > M_PI ? 1 : raw < -M_PI ? -1 : 0;
       rows->BeginObject().Key("panel").String(panel).Key("order").Int(order).Key("kind").String(
           "model");
       rows->Key("module").String(module).Key("segment").String(absl::StrCat(module, "/", segment));
-      rows->Key("theta").Number(th, 4).Key("v").Number(a21 * local + k, 4).EndObject();
+      rows->Key("theta").Number(th, 4).Key("v").Number(value(local), 4).EndObject();
     }
     rows->BeginObject().Key("panel").String(panel).Key("order").Int(order).Key("kind").String(
         "centre");
-    rows->Key("module").String(module).Key("theta").Number(WrapPi(theta_c), 4);
-    rows->Key("v").Number(k, 4).EndObject();
+    rows->Key("module").String(module).Key("theta").Number(WrapPi(m->theta_c), 4);
+    rows->Key("v").Number(value(0), 4).EndObject();
   }
   if (modules == 0) return 0;
   std::vector<std::pair<std::string, double>> truths = {
       {absl::StrFormat("true l=%g", run.l), run.g / run.l}};
-  if (run.switch_trial > 0)
+  if (run.switch_trial > 0 && !reward)
     truths.emplace_back(absl::StrFormat("true l=%g", run.l2), run.g / run.l2);
+  if (reward) truths = {{"true -cos theta", 0}};
   for (const auto& [name, gl] : truths) {
     for (int j = 0; j <= 60; ++j) {
       const double th = -M_PI + 2 * M_PI * j / 60;
       rows->BeginObject().Key("panel").String(panel).Key("order").Int(order).Key("kind").String(
           "true");
       rows->Key("module").String(name).Key("theta").Number(th, 4);
-      rows->Key("v").Number(-gl * std::sin(th), 4).EndObject();
+      rows->Key("v").Number(reward ? -std::cos(th) : -gl * std::sin(th), 4).EndObject();
     }
   }
   return modules;
 }
 
-// One faceted chart per group: the section lines at each snapshot trial.
-int RenderSections(const ReportData& data, const std::vector<int>& groups, Page* page) {
+// One faceted chart per group (the section lines at each snapshot trial of
+// its first run): the prediction models, and with `reward` the reward models.
+int RenderSections(const ReportData& data, const std::vector<int>& groups, bool reward,
+                   Page* page) {
   int drawn = 0;
   for (int g : groups) {
-    JsonWriter rows;
-    rows.BeginArray();
-    int panels = 0;
-    for (const ReportData::GroupSnapshots& gs : data.other_snapshots) {
-      if (gs.group != g) continue;
-      panels += SectionRows(data, gs, absl::StrCat("after trial ", gs.trial), &rows) > 0 ? 1 : 0;
+    for (const bool rew : {false, true}) {
+      if (rew && !reward) continue;
+      JsonWriter rows;
+      rows.BeginArray();
+      int panels = 0, max_module = 0;
+      for (const ReportData::GroupSnapshots& gs : data.other_snapshots) {
+        if (gs.group != g) continue;
+        panels += SectionRows(data, gs, absl::StrCat("after trial ", gs.trial), rew, &rows,
+                              &max_module) > 0
+                      ? 1
+                      : 0;
+      }
+      rows.EndArray();
+      if (panels == 0) continue;
+      ++drawn;
+      const int64_t seed = data.runs[data.groups[g].runs.front()].seed;
+      page->Chart(
+          Fill(kSectionSpec,
+               {{"TITLE",
+                 JsonString(absl::StrCat(
+                     ShortGroupName(data, g), ", seed ", seed,
+                     rew ? ": learned reward models r_i (dashed: true -cos theta)"
+                         : ": learned prediction models thdd_i (dashed: true -g/l sin theta)"))},
+                {"YTITLE", JsonString(rew ? "predicted reward at omega = 0, T = 0"
+                                          : "predicted thdd at omega = 0, T = 0")},
+                {"MODULES", ModuleColourScale(max_module)},
+                {"DATA", rows.Take()}}));
     }
-    rows.EndArray();
-    if (panels == 0) continue;
-    ++drawn;
-    page->Chart(Fill(kSectionSpec,
-                     {{"TITLE", JsonString(absl::StrCat(
-                                    ShortGroupName(data, g), ", seed ",
-                                    data.runs[data.groups[g].runs.front()].seed,
-                                    ": learned section lines (dashed: true -g/l sin theta)"))},
-                      {"DATA", rows.Take()}}));
   }
   return drawn;
+}
+
+// Every seed of a Figure 5/6 group at its latest snapshot: (theta_c, a21) of
+// each module, coloured by role. Returns the number of modules drawn.
+int RenderAllSeeds(const ReportData& data, int g, Page* page) {
+  const Figure56Check check = CheckFigure56(data, g);
+  JsonWriter rows;
+  rows.BeginArray();
+  int points = 0, snapshot = 0;
+  for (const Figure56Seed& s : check.seeds) {
+    snapshot = s.snapshot_trial;
+    const double tau = data.runs[s.run].tau;
+    for (const ReportData::RunSnapshots& rs : data.latest_models) {
+      if (rs.run != s.run) continue;
+      for (const SnapshotArray& a : rs.arrays) {
+        const std::optional<ModuleModel> m = ParseModuleModel(a);
+        if (!m) continue;
+        ++points;
+        rows.BeginObject().Key("seed").Int(s.seed).Key("module").String(ModuleName(m->module));
+        rows.Key("theta").Number(WrapPi(m->theta_c), 4).Key("a21").Number(m->a21, 4);
+        rows.Key("q_tt").Number(m->q_tt, 4).Key("peak").Number(m->peak, 4);
+        rows.Key("cl").Number(m->cl_max_re, 4);
+        rows.Key("role").String(IsBottomModule(*m)     ? "bottom"
+                                : IsTopModule(*m, tau) ? "top"
+                                                       : "neither");
+        rows.Key("learned").String(s.learned ? "learned" : "not learned").EndObject();
+      }
+    }
+  }
+  rows.EndArray();
+  if (points == 0) return 0;
+  page->Chart(
+      Fill(kModelsSpec,
+           {{"TITLE", JsonString(absl::StrCat(ShortGroupName(data, g), ": every seed after trial ",
+                                              snapshot, " (grey bands: |a21| in [4, 12])"))},
+            {"DATA", rows.Take()}}));
+  return points;
+}
+
+std::string CurveColours(const ReportData& data, const std::vector<int>& groups) {
+  std::vector<std::string> keys;
+  for (int g : groups) {
+    if (!data.groups[g].runs.empty()) keys.push_back(AgentKey(data, g));
+  }
+  return ColourScale(keys);
 }
 
 // Reward-per-trial curves (one thin line per seed, the mean bold) of `groups`.
@@ -192,6 +275,7 @@ std::string CurveRows(const ReportData& data, const std::vector<int>& groups) {
     const Group& group = data.groups[g];
     if (group.runs.empty()) continue;
     const std::string series = ShortGroupName(data, g);
+    const std::string key = AgentKey(data, g);
     const int bin = data.aggregates[group.runs.front()].bin;
     const size_t bins = data.aggregates[group.runs.front()].bin_reward.size();
     for (size_t k = 0; k < group.runs.size(); ++k) {
@@ -199,6 +283,7 @@ std::string CurveRows(const ReportData& data, const std::vector<int>& groups) {
       const RunAggregate& a = data.aggregates[group.runs[k]];
       for (size_t b = 0; b < a.bin_reward.size(); ++b) {
         rows.BeginObject().Key("kind").String("seed").Key("series").String(series);
+        rows.Key("agent").String(key);
         rows.Key("run").Int(data.runs[group.runs[k]].run_id);
         rows.Key("trial").Int(static_cast<long long>(b) * a.bin + 1);
         rows.Key("v").Number(a.bin_reward[b], 4).EndObject();
@@ -215,6 +300,7 @@ std::string CurveRows(const ReportData& data, const std::vector<int>& groups) {
         }
       }
       rows.BeginObject().Key("kind").String("mean").Key("series").String(series);
+      rows.Key("agent").String(key);
       rows.Key("trial").Int(static_cast<long long>(b) * bin + 1);
       rows.Key("v").Number(n > 0 ? sum / n : std::nan(""), 4).EndObject();
     }
@@ -312,28 +398,55 @@ void RenderPendulum(const ReportData& data, Page* page) {
   }
   page->Add("</section>\n");
 
-  page->Add("<section id=\"fig5\"><h2>Figures 5 and 6: learned prediction models</h2>\n");
-  std::vector<int> stationary_model_groups;
-  for (size_t g = 0; g < data.groups.size(); ++g) {
-    const Group& group = data.groups[g];
-    if (group.experiment != "pendulum" || group.agent != "mlqc" || group.runs.empty() ||
-        data.runs[group.runs.front()].switch_trial > 0)
-      continue;
-    stationary_model_groups.push_back(static_cast<int>(g));
+  page->Add(
+      "<section id=\"fig5\"><h2>Figures 5 and 6: learned prediction and reward "
+      "models</h2>\n");
+  const Figure56Groups f56 = PickFigure56Groups(data);
+  for (const int n : {2, 8}) {
+    const int g = n == 2 ? f56.fig5 : f56.fig6;
+    const std::string claim =
+        n == 2 ? "Fig. 5, 2 modules, before and after learning: the two linear prediction models "
+                 "approximate the gravity term, one the negative feedback around the bottom and "
+                 "one the positive feedback around the top; the two quadratic reward models "
+                 "approximate the cosine reward with parabolas."
+               : "Fig. 6, 8 modules: two modules specialise at the bottom, three near the top and "
+                 "two in between; modularisation works with redundant modules.";
+    std::string note;
+    if (none) {
+      note = kNotRun;
+    } else if (g < 0) {
+      note = absl::StrFormat(
+          "<b>not run</b>: no stationary MLQC group with %d modules stored 'model' snapshots "
+          "(sweeps/figure4-6.json).",
+          n);
+    } else {
+      const Group& group = data.groups[g];
+      const RunInfo& first = data.runs[group.runs.front()];
+      const double L = data.aggregates[group.runs.front()].trials_to_criterion;
+      note = absl::StrCat(
+          "Group ", H(GroupName(data, g)), ". The line charts show one run, the lowest seed (seed ",
+          first.seed, ", learning trial L = ", Num(L, 0),
+          "), at each of its snapshot trials (the earliest stands for &ldquo;before "
+          "learning&rdquo;), from "
+          "the 'model' snapshots (layout: core/pendulum/mlqc.h), in the section omega = 0, T = 0: "
+          "a21 wrap(theta &minus; theta_c) + k and w0 + w_t t + w_tt t^2 (t = wrap(theta &minus; "
+          "theta_c)), drawn over |t| &le; pi/2 (the models are local); dots: each model at its "
+          "centre theta_c. The scatter shows every seed at its latest snapshot: each module's "
+          "(theta_c, a21), coloured by the role SPEC 8's Fig. 5 band gives it (bottom: a21 in "
+          "[&minus;12, &minus;4], Q_tt &lt; 0, max Re eig(A &minus; BK) &gt; 0; top: a21 in [4, "
+          "12], Q_tt &gt; 0, reward peak within 0.5 rad of pi, max Re eig(A &minus; BK) &lt; "
+          "1/(2 tau)); the controller is the stored P with K = (b / R_i)(P01, P11).");
+      if (n == 8) {
+        absl::StrAppend(&note, " Other stationary MLQC groups are summarised under Robustness.");
+      }
+    }
+    page->FigureStart(claim, note);
+    if (g >= 0) {
+      RenderSections(data, {g}, /*reward=*/true, page);
+      RenderAllSeeds(data, g, page);
+    }
+    page->FigureEnd();
   }
-  page->FigureStart(
-      "Before and after learning, each module's predicted acceleration thdd_i(theta) in the "
-      "section omega = 0, T = 0 against the true -g/l sin theta: with 2 modules (Fig. 5) one "
-      "module fits the bottom and one the top; with 8 (Fig. 6) the lines tile the circle.",
-      none ? kNotRun
-           : "From the stored 'model' snapshots of the first run (lowest seed) of each "
-             "stationary MLQC group (layout: core/pendulum/mlqc.h): line a21 wrap(theta - "
-             "theta_c) + k, drawn over |wrap(theta - theta_c)| &le; pi/2 (the model is local); "
-             "dots: (theta_c, k). The reward models r_i are not drawn by this report version.");
-  if (!none && RenderSections(data, stationary_model_groups, page) == 0) {
-    page->Add("<p><b>not run</b>: no stationary MLQC run stored 'model' snapshots.</p>");
-  }
-  page->FigureEnd();
   page->Add("</section>\n");
 
   page->Add("<section id=\"fig7\"><h2>Figure 7: cumulative reward per trial</h2>\n");
@@ -357,11 +470,13 @@ void RenderPendulum(const ReportData& data, Page* page) {
   if (!short_groups.empty()) {
     page->Chart(Fill(kCurvesSpec, {{"TITLE", JsonString("MLQC(2, 4, 8) and the actor-critic")},
                                    {"YTITLE", JsonString("J = integral of r dt per trial")},
+                                   {"COLOURS", CurveColours(data, short_groups)},
                                    {"DATA", CurveRows(data, short_groups)}}));
   }
   if (!long_groups.empty()) {
     page->Chart(Fill(kCurvesSpec, {{"TITLE", JsonString("actor-critic, longest study")},
                                    {"YTITLE", JsonString("J = integral of r dt per trial")},
+                                   {"COLOURS", CurveColours(data, long_groups)},
                                    {"DATA", CurveRows(data, long_groups)}}));
   }
   page->FigureEnd();
@@ -403,13 +518,14 @@ void RenderPendulum(const ReportData& data, Page* page) {
     const std::string rule_json = rules.Take();
     JsonWriter a21;
     a21.BeginArray();
-    int points = 0;
+    int points = 0, max_modules = 0;
     for (size_t k = 0; k < group.runs.size() && static_cast<int>(k) < kMaxSeedLines; ++k) {
       const RunAggregate& agg = data.aggregates[group.runs[k]];
       for (size_t m = 0; m < agg.a21.size(); ++m) {
         for (size_t t = 0; t < agg.a21[m].size(); ++t) {
           if (std::isnan(agg.a21[m][t])) continue;
-          a21.BeginObject().Key("module").String(absl::StrCat("module ", m + 1));
+          max_modules = std::max(max_modules, static_cast<int>(m) + 1);
+          a21.BeginObject().Key("module").String(ModuleName(static_cast<int>(m)));
           a21.Key("run").String(absl::StrCat(data.runs[group.runs[k]].run_id, "/", m));
           a21.Key("trial").Int(static_cast<long long>(t) + 1);
           a21.Key("a21").Number(agg.a21[m][t], 4).EndObject();
@@ -421,6 +537,7 @@ void RenderPendulum(const ReportData& data, Page* page) {
     if (points > 0) {
       page->Chart(Fill(kA21Spec, {{"TITLE", JsonString("(a) a21 of every module and run")},
                                   {"DATA", a21.Take()},
+                                  {"MODULES", ModuleColourScale(max_modules)},
                                   {"RULES", rule_json}}));
     }
     JsonWriter avg;
@@ -450,7 +567,7 @@ void RenderPendulum(const ReportData& data, Page* page) {
     page->Chart(Fill(kAvgRewardSpec, {{"TITLE", JsonString("(b) average reward per trial")},
                                       {"DATA", avg.Take()},
                                       {"RULES", rule_json}}));
-    RenderSections(data, {f8}, page);
+    RenderSections(data, {f8}, /*reward=*/false, page);
   }
   page->FigureEnd();
   page->Add("</section>\n");

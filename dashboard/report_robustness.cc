@@ -23,7 +23,7 @@ constexpr char kFinalsSpec[] = R"vl("width":520,"title":@TITLE@,
 "layer":[
  {"transform":[{"filter":"datum.kind == 'seed'"}],"mark":{"type":"point","opacity":0.45,"size":20},
   "encoding":{"x":{"field":"v","type":"quantitative","title":@XTITLE@,"scale":{"zero":false}},
-   "color":{"field":"agent","type":"nominal"}}},
+   "color":{"field":"agent","type":"nominal","scale":@COLOURS@}}},
  {"transform":[{"filter":"datum.kind == 'mean'"}],"mark":{"type":"rule","strokeWidth":2},
   "encoding":{"x":{"field":"lo","type":"quantitative"},"x2":{"field":"hi"},"color":{"value":"black"}}},
  {"transform":[{"filter":"datum.kind == 'mean'"}],"mark":{"type":"tick","thickness":3,"color":"black"},
@@ -129,18 +129,21 @@ void RenderRobustness(const ReportData& data, const std::vector<GroupStats>& sta
     JsonWriter rows;
     rows.BeginArray();
     int groups = 0;
+    std::vector<std::string> keys;
     for (const GroupStats& s : stats) {
       const Group& g = data.groups[s.group];
       if (g.experiment != experiment || s.finals.empty()) continue;
       ++groups;
       const std::string name = GroupName(data, s.group);
+      const std::string key = AgentKey(data, s.group);
+      if (std::find(keys.begin(), keys.end(), key) == keys.end()) keys.push_back(key);
       for (size_t k = 0; k < s.finals.size() && k < kMaxRunPoints; ++k) {
         const double v = s.finals[k];
         rows.BeginObject().Key("kind").String("seed").Key("group").String(name);
-        rows.Key("agent").String(AgentName(g.agent)).Key("v").Number(v, 4).EndObject();
+        rows.Key("agent").String(key).Key("v").Number(v, 4).EndObject();
       }
       rows.BeginObject().Key("kind").String("mean").Key("group").String(name);
-      rows.Key("agent").String(AgentName(g.agent)).Key("v").Number(s.t.mean, 5);
+      rows.Key("agent").String(key).Key("v").Number(s.t.mean, 5);
       rows.Key("lo").Number(s.t.n > 1 ? s.t.lo : s.t.mean, 5);
       rows.Key("hi").Number(s.t.n > 1 ? s.t.hi : s.t.mean, 5).EndObject();
     }
@@ -150,6 +153,7 @@ void RenderRobustness(const ReportData& data, const std::vector<GroupStats>& sta
                      {{"TITLE", JsonString(absl::StrCat("Final performance per run (", experiment,
                                                         "), mean and 95% t interval"))},
                       {"XTITLE", JsonString(MetricOf(experiment).name)},
+                      {"COLOURS", ColourScale(keys)},
                       {"DATA", rows.Take()}}));
   }
   page->Add("</section>\n");
@@ -162,9 +166,10 @@ namespace {
 constexpr char kSensitivitySpec[] = R"vl("width":420,"height":240,"title":@TITLE@,
 "data":{"values":@DATA@},
 "encoding":{"x":{"field":"x","type":@XTYPE@,"title":@XTITLE@,"scale":@XSCALE@},
- "color":{"field":"series","type":"nominal","title":"agent / other settings","sort":null}},
+ "color":{"field":"agent","type":"nominal","title":"agent","sort":null,"scale":@COLOURS@},
+ "detail":{"field":"series","type":"nominal"}},
 "layer":[
- {"mark":{"type":"line","point":true},"encoding":{"y":{"field":"mean","type":"quantitative","title":@YTITLE@,"scale":{"zero":false}},
+ {"mark":{"type":"line","point":true},"encoding":{"y":{"field":"mean","type":"quantitative","title":@YTITLE@,"scale":@YSCALE@},
   "tooltip":[{"field":"series","type":"nominal"},{"field":"label","type":"nominal","title":"value"},
    {"field":"mean","type":"quantitative","format":".3f"},{"field":"lo","type":"quantitative","format":".3f"},
    {"field":"hi","type":"quantitative","format":".3f"},{"field":"n","type":"quantitative"}]}},
@@ -183,7 +188,9 @@ void RenderSensitivity(const ReportData& data, const std::vector<GroupStats>& st
   page->Add(
       "<section id=\"sensitivity\"><h2>Sensitivity to the readings of the paper</h2>\n<p>For every "
       "parameter that a sweep varies, the final performance (mean over seeds, 95% Student-t "
-      "interval) against its value, one line per agent and setting of the other parameters. "
+      "interval) against its value, one line per agent and setting of the other parameters; "
+      "for the pendulum also the fraction of seeds that learned within 100 trials (3 consecutive "
+      "trials with upright_time &ge; 10 s) with its Wilson 95% interval. "
       "These are the assumptions the paper does not fix (SPEC [A]); a claim that holds across "
       "them does not hang on one reading.</p>\n");
   // (sweep, experiment, key) -> series -> points
@@ -192,6 +199,7 @@ void RenderSensitivity(const ReportData& data, const std::vector<GroupStats>& st
     double x = 0;
     bool numeric = false;
     const GroupStats* s = nullptr;
+    std::string agent;  // palette key
   };
   std::map<std::tuple<std::string, std::string, std::string>,
            std::map<std::string, std::vector<Point>>>
@@ -208,6 +216,7 @@ void RenderSensitivity(const ReportData& data, const std::vector<GroupStats>& st
         p.label = value;
         p.numeric = ParseDouble(value, &p.x);
         p.s = &s;
+        p.agent = AgentKey(data, s.group, /*by_modules=*/false);
         panels[{g.sweep, g.experiment, key}][absl::StrCat(AgentName(g.agent), others)].push_back(p);
       }
     }
@@ -230,37 +239,56 @@ void RenderSensitivity(const ReportData& data, const std::vector<GroupStats>& st
       }
     }
     if (values.size() < 2) continue;
-    JsonWriter rows;
-    rows.BeginArray();
-    for (auto& [name, points] : series) {
-      std::sort(points.begin(), points.end(), [](const Point& a, const Point& b) {
-        return a.numeric && b.numeric ? a.x < b.x : a.label < b.label;
-      });
-      for (const Point& p : points) {
-        rows.BeginObject().Key("series").String(name).Key("label").String(p.label);
-        if (numeric) {
-          rows.Key("x").Number(p.x, 8);
-        } else {
-          rows.Key("x").String(p.label);
+    // Final performance; for the pendulum also the rate of learned seeds.
+    const bool rates = experiment == "pendulum";
+    for (const bool rate : {false, true}) {
+      if (rate && !rates) continue;
+      JsonWriter rows;
+      rows.BeginArray();
+      std::vector<std::string> keys;
+      for (auto& [name, points] : series) {
+        std::sort(points.begin(), points.end(), [](const Point& a, const Point& b) {
+          return a.numeric && b.numeric ? a.x < b.x : a.label < b.label;
+        });
+        for (const Point& p : points) {
+          if (std::find(keys.begin(), keys.end(), p.agent) == keys.end()) keys.push_back(p.agent);
+          rows.BeginObject().Key("series").String(name).Key("label").String(p.label);
+          rows.Key("agent").String(p.agent);
+          if (numeric) {
+            rows.Key("x").Number(p.x, 8);
+          } else {
+            rows.Key("x").String(p.label);
+          }
+          if (rate) {
+            const double k = p.s->n > 0 ? static_cast<double>(p.s->success) / p.s->n : NAN;
+            rows.Key("mean").Number(k, 5);
+            rows.Key("lo").Number(p.s->n > 0 ? p.s->success_ci.lo : k, 5);
+            rows.Key("hi").Number(p.s->n > 0 ? p.s->success_ci.hi : k, 5);
+            rows.Key("n").Int(p.s->n).EndObject();
+          } else {
+            rows.Key("mean").Number(p.s->t.mean, 5);
+            rows.Key("lo").Number(p.s->t.n > 1 ? p.s->t.lo : p.s->t.mean, 5);
+            rows.Key("hi").Number(p.s->t.n > 1 ? p.s->t.hi : p.s->t.mean, 5);
+            rows.Key("n").Int(p.s->t.n).EndObject();
+          }
         }
-        rows.Key("mean").Number(p.s->t.mean, 5);
-        rows.Key("lo").Number(p.s->t.n > 1 ? p.s->t.lo : p.s->t.mean, 5);
-        rows.Key("hi").Number(p.s->t.n > 1 ? p.s->t.hi : p.s->t.mean, 5);
-        rows.Key("n").Int(p.s->t.n).EndObject();
       }
+      rows.EndArray();
+      const bool log = numeric && positive && hi / lo >= 10;
+      ++drawn;
+      page->Chart(Fill(kSensitivitySpec,
+                       {{"TITLE", JsonString(absl::StrCat(
+                                      key, " (", sweep.empty() ? "mmrl run" : sweep, ", ",
+                                      experiment, ")", rate ? ": learned seeds, Wilson 95%" : ""))},
+                        {"XTYPE", numeric ? "\"quantitative\"" : "\"ordinal\""},
+                        {"XTITLE", JsonString(key)},
+                        {"XSCALE", log ? R"({"type":"log"})" : R"({"zero":false})"},
+                        {"YTITLE", JsonString(rate ? "learned within 100 trials (k/n)"
+                                                   : MetricOf(experiment).name)},
+                        {"YSCALE", rate ? R"({"domain":[0,1]})" : R"({"zero":false})"},
+                        {"COLOURS", ColourScale(keys)},
+                        {"DATA", rows.Take()}}));
     }
-    rows.EndArray();
-    const bool log = numeric && positive && hi / lo >= 10;
-    ++drawn;
-    page->Chart(
-        Fill(kSensitivitySpec,
-             {{"TITLE", JsonString(absl::StrCat(key, " (", sweep.empty() ? "mmrl run" : sweep, ", ",
-                                                experiment, ")"))},
-              {"XTYPE", numeric ? "\"quantitative\"" : "\"ordinal\""},
-              {"XTITLE", JsonString(key)},
-              {"XSCALE", log ? R"({"type":"log"})" : R"({"zero":false})"},
-              {"YTITLE", JsonString(MetricOf(experiment).name)},
-              {"DATA", rows.Take()}}));
   }
   if (drawn == 0) {
     page->Add(
