@@ -154,13 +154,15 @@ std::vector<GroupStats> ComputeGroupStats(const ReportData& data) {
 
 std::vector<Comparison> ComputeComparisons(const ReportData& data,
                                            const std::vector<GroupStats>& stats) {
-  // The best configuration of each baseline agent per (sweep, experiment, trials).
-  std::map<std::tuple<std::string, std::string, int, std::string>, const GroupStats*> best;
+  // The best configuration of each baseline agent per (sweep, experiment,
+  // trials, control cost): a pendulum reward is on one scale only at one R.
+  auto cost = [&](const Group& g) { return data.runs[g.runs.front()].control_cost; };
+  std::map<std::tuple<std::string, std::string, int, double, std::string>, const GroupStats*> best;
   for (const GroupStats& b : stats) {
     const Group& bg = data.groups[b.group];
     if (IsMmrlAgent(bg.agent) || b.finals.empty()) continue;
     const bool lower = MetricOf(bg.experiment).lower_is_better;
-    const GroupStats*& slot = best[{bg.sweep, bg.experiment, bg.trials, bg.agent}];
+    const GroupStats*& slot = best[{bg.sweep, bg.experiment, bg.trials, cost(bg), bg.agent}];
     if (slot == nullptr || (lower ? b.t.mean < slot->t.mean : b.t.mean > slot->t.mean)) slot = &b;
   }
   std::vector<Comparison> out;
@@ -170,7 +172,7 @@ std::vector<Comparison> ComputeComparisons(const ReportData& data,
     const bool lower = MetricOf(mg.experiment).lower_is_better;
     for (const auto& [key, b] : best) {
       if (std::get<0>(key) != mg.sweep || std::get<1>(key) != mg.experiment ||
-          std::get<2>(key) != mg.trials) {
+          std::get<2>(key) != mg.trials || std::get<3>(key) != cost(mg)) {
         continue;
       }
       Comparison c;

@@ -56,8 +56,8 @@ struct Comparison {
   double p_mmrl_better = 0;  // P(an MMRL run beats a baseline run), ties 1/2
 };
 // Every MMRL group against the best configuration (best mean final
-// performance) of each baseline agent in the same sweep, experiment and trial
-// count: the comparison a sceptic would ask for.
+// performance) of each baseline agent in the same sweep, experiment, trial
+// count and control cost (pendulum R): the comparison a sceptic would ask for.
 std::vector<Comparison> ComputeComparisons(const ReportData& data,
                                            const std::vector<GroupStats>& stats);
 

@@ -122,6 +122,7 @@ absl::Status LoadRuns(Db& db, ReportData* data) {
         if (p.has_m2()) r.m2 = p.m2();
         if (p.has_l2() && p.l2() > 0) r.l2 = p.l2();
         if (p.has_switch_trial()) r.switch_trial = p.switch_trial();
+        if (p.has_control_cost()) r.control_cost = p.control_cost();
       }
       if (spec.ok() && spec->has_mlqc()) {
         const v1::MlqcConfig& q = spec->mlqc();

@@ -52,6 +52,7 @@ struct RunInfo {
   // physics for the true section curve, the non-stationary schedule, and the
   // number of modules (0: not modular).
   double dt = 0.01, trial_time = 20, g = 9.8, m = 1, l = 1, m2 = 0.2, l2 = 10;
+  double control_cost = 0;  // R of eq 47 (0: not stored)
   int switch_trial = 0, modules = 0;
   // MLQC runs: the discount time constant tau of eq 42 (s), whether b is
   // learned, and its floor.

@@ -90,7 +90,10 @@ void RenderRobustness(const ReportData& data, const std::vector<GroupStats>& sta
   page->Add(
       "<h3>MMRL against each baseline (Mann-Whitney U, two-sided)</h3>\n<p>Within each sweep and "
       "experiment, the final performance of every MMRL configuration against the best "
-      "configuration (best mean) of each baseline agent with the same number of trials. U counts "
+      "configuration (best mean) of each baseline agent with the same number of trials (for the "
+      "pendulum also "
+      "the same control cost R, as the reward r = &minus;cos theta &minus; R T^2/2 is on one "
+      "scale only at one R; the success rates above compare across R). U counts "
       "the (MMRL, baseline) pairs in "
       "which the MMRL run has the larger value (ties 1/2); p is exact when there are no ties and "
       "at most 60 runs, otherwise normal with tie and continuity corrections. Effect size: "

@@ -39,8 +39,10 @@ build/bin/mmrl report --db "$rdir/fixture.db" --out "$rdir/fixture.html"
 node tests/dashboard/browser_test.mjs "$rdir/fixture.html" "$rdir/fixture.png" --min-charts 5 \
   --expect-text "$hostile"
 build/bin/report_bench --runs 30 --trials 1000 --values 3 --pendulum 12 --keep --dir "$rdir/synthetic"
+# 17 charts: Fig. 2, Fig. 3 (2), Fig. 4 (2), Figs. 5 and 6 (prediction, reward and all seeds:
+# 6), Fig. 7, Fig. 8 (3), robustness (one per experiment: 2).
 node tests/dashboard/browser_test.mjs "$rdir/synthetic/bench_report.html" "$rdir/synthetic.png" \
-  --min-charts 10
+  --min-charts 17
 echo "== report: 1000 runs x 5000 trials in < 5 s and < 10 MB =="
 # On a machine shared with other jobs, also accept < 10x a bare scan of the same table.
 build/bin/report_bench --runs 1000 --trials 5000 --dir "$rdir/bench" --max-seconds 5 --max-mb 10 \
