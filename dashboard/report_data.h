@@ -10,10 +10,12 @@
 //                            (success: >= 10 s); trials.t_up is read instead
 //                            when a store has that column and not upright_time
 //   module_metrics 'a21'     a module's learned slope a21 per trial (Figure 8);
-//                            module_trials.a21 where a store has that column
+//                            module_trials.a21 where a store has that column;
+//                            'b', its torque gain (Figure 8's floor), when present
 //   traces                   per-step traces (Figure 4)
 //   snapshots kind 'model'   MLQC module models (Figures 5, 6, 8c-e; the 23-value
-//                            layout of core/pendulum/mlqc.h)
+//                            layout of core/pendulum/mlqc.h): every snapshot trial
+//                            of each group's first run, and the latest of every run
 // A database of a newer schema version is read as long as these tables and
 // columns exist.
 //
