@@ -407,6 +407,12 @@ void AppendPendulumClaims(const ReportData& data, const std::vector<GroupStats>&
   }
   // Figures 5 and 6 (SPEC 8, Fig. 5): the learned models of every learned seed.
   const Figure56Groups f56 = PickFigure56Groups(data);
+  const ClaimResult exact{
+      "Fig. 5", "From exact initial models plus learning, the Fig. 5 decomposition holds.",
+      "the Fig. 5 check in >= 6/10 seeds (SPEC 8)",
+      "no MLQC configuration in this store (nor an option of the registry) "
+      "starts from exact local models",
+      Verdict::kNotRun};
   for (const int n : {2, 8}) {
     const int g = n == 2 ? f56.fig5 : f56.fig6;
     ClaimResult c{
@@ -424,6 +430,7 @@ void AppendPendulumClaims(const ReportData& data, const std::vector<GroupStats>&
         "", Verdict::kNotRun};
     if (g < 0) {
       out.push_back(c);
+      if (n == 2) out.push_back(exact);
       continue;
     }
     const Figure56Check check = CheckFigure56(data, g);
@@ -449,15 +456,7 @@ void AppendPendulumClaims(const ReportData& data, const std::vector<GroupStats>&
       c.verdict = verdict(check.learned_ok == check.learned);
     }
     out.push_back(c);
-  }
-  {
-    ClaimResult c{"Fig. 5",
-                  "From exact initial models plus learning, the Fig. 5 decomposition holds.",
-                  "the Fig. 5 check in >= 6/10 seeds (SPEC 8)",
-                  "no MLQC configuration in this store (nor an option of the registry) starts "
-                  "from exact local models",
-                  Verdict::kNotRun};
-    out.push_back(c);
+    if (n == 2) out.push_back(exact);
   }
 
   // Figure 7 (SPEC 8): learning trial L per seed.
