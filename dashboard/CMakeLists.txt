@@ -45,6 +45,7 @@ target_include_directories(mmrl_chart_assets PRIVATE ${PROJECT_SOURCE_DIR})
 add_library(mmrl_dashboard STATIC
   analysis.cc
   pendulum_analysis.cc
+  pendulum_scorecard.cc
   html.cc
   page.cc
   report.cc
@@ -53,6 +54,7 @@ add_library(mmrl_dashboard STATIC
   report_robustness.cc
   report_command.cc
   report_data.cc
+  snapshot_json.cc
   stats.cc)
 target_link_libraries(mmrl_dashboard
   PUBLIC mmrl_core mmrl_store absl::status absl::statusor
