@@ -101,11 +101,16 @@ std::string ColourScale(const std::vector<std::string>& keys) {
 
 std::string ModuleName(int module) { return absl::StrCat("module ", module + 1); }
 
-std::string ModuleColourScale(int modules) {
+std::string ModuleColourScale(int modules, const std::string& prefix,
+                              const std::vector<std::pair<std::string, std::string>>& extra) {
   std::vector<std::string> domain, range;
+  for (const auto& [name, colour] : extra) {
+    domain.push_back(name);
+    range.push_back(colour);
+  }
   constexpr int kColours = sizeof(kModuleColours) / sizeof(kModuleColours[0]);
   for (int i = 0; i < modules; ++i) {
-    domain.push_back(ModuleName(i));
+    domain.push_back(prefix + ModuleName(i));
     range.push_back(kModuleColours[i % kColours]);
   }
   return ScaleJson(domain, range);

@@ -60,7 +60,11 @@ std::string ColourScale(const std::vector<std::string>& keys);
 // "module 1" .. "module n" in fixed colours (the same module index has the
 // same colour in Figures 4, 5, 6 and 8).
 std::string ModuleName(int module);  // 0-based -> "module 1"
-std::string ModuleColourScale(int modules);
+// With a prefix the names are prefix + "module i"; `extra` (name, colour)
+// entries come first (theta and the torque beside the responsibilities of
+// Figure 4).
+std::string ModuleColourScale(int modules, const std::string& prefix = "",
+                              const std::vector<std::pair<std::string, std::string>>& extra = {});
 
 // Replaces @NAME@ placeholders of a constant template with JSON values.
 std::string Fill(std::string_view tmpl, const std::vector<std::pair<std::string, std::string>>& kv);

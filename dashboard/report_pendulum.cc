@@ -120,7 +120,7 @@ constexpr char kTimeSpec[] = R"vl("title":@TITLE@,
 "spec":{"width":560,"height":110,"mark":{"type":"line","strokeWidth":1.2},
  "encoding":{"x":{"field":"t","type":"quantitative","title":"t (s)"},
   "y":{"field":"v","type":"quantitative","title":null},
-  "color":{"field":"series","type":"nominal","sort":null}}},
+  "color":{"field":"series","type":"nominal","sort":null,"title":null,"scale":@COLOURS@}}},
 "resolve":{"scale":{"y":"independent"}})vl";
 
 double WrapPi(double a) {
@@ -353,6 +353,7 @@ void RenderFigure4(const ReportData& data, Page* page) {
   phase.BeginArray();
   time.BeginArray();
   int seg = 0;  // a new line segment where theta wraps around +-pi
+  int lambdas = 0;
   double last_theta = tr.data.empty() ? 0.0 : tr.data[cth];
   for (size_t k = 0; k < steps; k += stride) {
     const double* row = &tr.data[k * cols];
@@ -371,14 +372,19 @@ void RenderFigure4(const ReportData& data, Page* page) {
       if (tr.columns[c].rfind("lambda_", 0) != 0) continue;
       const int i = std::atoi(tr.columns[c].c_str() + 7);
       time.BeginObject().Key("panel").String("responsibility lambda_i");
-      time.Key("series").String(absl::StrCat("lambda module ", i + 1));
+      time.Key("series").String(absl::StrCat("lambda, ", ModuleName(i)));
+      lambdas = std::max(lambdas, i + 1);
       time.Key("t").Number(row[ct], 4).Key("v").Number(row[c], 4).EndObject();
     }
   }
   phase.EndArray();
   time.EndArray();
   page->Chart(Fill(kPhaseSpec, {{"TITLE", JsonString("(a) trajectory")}, {"DATA", phase.Take()}}));
-  page->Chart(Fill(kTimeSpec, {{"TITLE", JsonString("(b) time courses")}, {"DATA", time.Take()}}));
+  page->Chart(Fill(kTimeSpec,
+                   {{"TITLE", JsonString("(b) time courses")},
+                    {"COLOURS", ModuleColourScale(lambdas, "lambda, ",
+                                                  {{"theta", "#333333"}, {"torque", "#8c8c8c"}})},
+                    {"DATA", time.Take()}}));
   page->FigureEnd();
 }
 
