@@ -3,7 +3,10 @@
 # paper's experiments (Figures 2-8) into results/paper.db on the embedded farm,
 # runs the robustness sweep over the assumptions the paper leaves open, and
 # writes the report, results/report.html (one self-contained file; open it in a browser).
-# Re-running resumes: runs already in the database are not run again.
+# Re-running resumes: runs already in the database are not run again. A sweep
+# file that changed since the database was written (sweeps/robustness.json
+# gained its pendulum studies) is refused under its old name: move the old
+# results/paper.db aside first.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
