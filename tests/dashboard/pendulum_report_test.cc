@@ -162,6 +162,18 @@ TEST_F(PendulumReportTest, PendulumSectionsAndScorecardArePopulated) {
         << text << ": " << VerdictText(c->verdict) << " " << c->measured;
     EXPECT_FALSE(c->measured.empty()) << text;
   }
+  // The rows added for Figures 5, 6 and 8's goals exist on a real store; with
+  // nobody learning (below), Figures 5 and 6 are not measurable, and the
+  // 52-trial Figure 8 run has trials after its switch to measure.
+  for (const char* text :
+       {"With 2 modules", "With 8 modules", "keeps the swing-up", "torque gain b",
+        "cover the 4 regimes", "keeps swinging up after", "long pendulum {0.2,10}"}) {
+    const ClaimResult* c = Claim(claims, text);
+    ASSERT_NE(c, nullptr) << text;
+    EXPECT_NE(c->verdict, Verdict::kNotRun) << text << ": " << c->measured;
+    EXPECT_FALSE(c->measured.empty()) << text;
+  }
+  EXPECT_EQ(Claim(claims, "With 2 modules")->verdict, Verdict::kNotMeasurable);
   // 5-s trials cannot reach 10 s upright: nobody learns, L = never.
   const ClaimResult* mlqc2 = Claim(claims, "MLQC(2) learns the swing-up");
   ASSERT_NE(mlqc2, nullptr);
