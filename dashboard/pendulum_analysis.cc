@@ -360,6 +360,18 @@ Figure56Check CheckFigure56(const ReportData& data, int group) {
       s.top += IsTopModule(m, run.tau) ? 1 : 0;
     }
     s.ok = s.bottom > 0 && s.top > 0;
+    if (s.ok && s.learned) {
+      for (const ModuleModel& m : models) {
+        if (IsBottomModule(m)) {
+          c.bottom_a21.Add(m.a21);
+          c.bottom_cl.Add(m.cl_max_re);
+        } else if (IsTopModule(m, run.tau)) {
+          c.top_a21.Add(m.a21);
+          c.top_cl.Add(m.cl_max_re);
+          c.top_peak_off.Add(std::abs(WrapPi(m.peak - M_PI)));
+        }
+      }
+    }
     if (!s.ok && !models.empty()) {
       // What fails: the module closest to each role (lowest / highest a21).
       const auto [lo, hi] = std::minmax_element(

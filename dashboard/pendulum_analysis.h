@@ -133,6 +133,17 @@ struct Figure56Check {
   std::vector<Figure56Seed> seeds;  // seed order; seeds with a snapshot only
   int learned = 0, learned_ok = 0;  // learned seeds, of them holding
   int all_ok = 0;                   // holding among all seeds
+  // Ranges over the bottom / top modules of the learned seeds that hold:
+  // a21, max Re eig(A - BK), and the top's |wrap(peak - pi)|.
+  struct Range {
+    double lo = std::numeric_limits<double>::infinity();
+    double hi = -std::numeric_limits<double>::infinity();
+    void Add(double v) {
+      lo = v < lo ? v : lo;
+      hi = v > hi ? v : hi;
+    }
+  };
+  Range bottom_a21, bottom_cl, top_a21, top_cl, top_peak_off;
 };
 Figure56Check CheckFigure56(const ReportData& data, int group);
 

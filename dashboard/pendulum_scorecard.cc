@@ -79,10 +79,21 @@ void AppendPendulumClaims(const ReportData& data, const std::vector<GroupStats>&
       c.verdict = Verdict::kNotMeasurable;
     } else {
       const Interval ci = WilsonInterval(check.learned_ok, check.learned);
+      std::string ranges;
+      if (check.learned_ok > 0) {
+        const auto r = [](const Figure56Check::Range& x) {
+          return absl::StrFormat("[%+.2f, %+.2f]", x.lo, x.hi);
+        };
+        ranges = absl::StrFormat(
+            "; over them, bottom a21 %s, max Re %s; top a21 %s, max Re %s, peak off pi by "
+            "%s rad",
+            r(check.bottom_a21), r(check.bottom_cl), r(check.top_a21), r(check.top_cl),
+            absl::StrFormat("[%.2f, %.2f]", check.top_peak_off.lo, check.top_peak_off.hi));
+      }
       c.measured = absl::StrFormat(
-          "%d/%d learned seeds hold (Wilson 95%% [%s, %s]); all seeds %d/%d; snapshot after "
+          "%d/%d learned seeds hold (Wilson 95%% [%s, %s])%s; all seeds %d/%d; snapshot after "
           "trial %d%s [%s]",
-          check.learned_ok, check.learned, Fmt(ci.lo, 2), Fmt(ci.hi, 2), check.all_ok,
+          check.learned_ok, check.learned, Fmt(ci.lo, 2), Fmt(ci.hi, 2), ranges, check.all_ok,
           check.seeds.size(), snap, failures, GroupLabel(data, g));
       c.verdict = verdict(check.learned_ok == check.learned);
     }

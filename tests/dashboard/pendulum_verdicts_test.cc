@@ -139,6 +139,12 @@ TEST(PendulumVerdictsTest, Figure5FlipsWithTheTopModule) {
     EXPECT_NE(c.measured.find(good ? "10/10 learned seeds hold" : "0/10 learned seeds hold"),
               std::string::npos)
         << c.measured;
+    if (good) {
+      EXPECT_NE(c.measured.find("bottom a21 [-7.00, -7.00]"), std::string::npos) << c.measured;
+      EXPECT_NE(c.measured.find("top a21 [+7.50, +7.50]"), std::string::npos) << c.measured;
+    } else {
+      EXPECT_NE(c.measured.find("no top (highest a21 +3.00"), std::string::npos) << c.measured;
+    }
   }
 }
 
