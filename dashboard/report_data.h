@@ -10,10 +10,12 @@
 //                            (success: >= 10 s); trials.t_up is read instead
 //                            when a store has that column and not upright_time
 //   module_metrics 'a21'     a module's learned slope a21 per trial (Figure 8);
-//                            module_trials.a21 where a store has that column
+//                            module_trials.a21 where a store has that column;
+//                            'b', its torque gain (Figure 8's floor), when present
 //   traces                   per-step traces (Figure 4)
 //   snapshots kind 'model'   MLQC module models (Figures 5, 6, 8c-e; the 23-value
-//                            layout of core/pendulum/mlqc.h)
+//                            layout of core/pendulum/mlqc.h): every snapshot trial
+//                            of each group's first run, and the latest of every run
 // A database of a newer schema version is read as long as these tables and
 // columns exist.
 //
@@ -52,7 +54,12 @@ struct RunInfo {
   // physics for the true section curve, the non-stationary schedule, and the
   // number of modules (0: not modular).
   double dt = 0.01, trial_time = 20, g = 9.8, m = 1, l = 1, m2 = 0.2, l2 = 10;
+  double control_cost = 0;  // R of eq 47 (0: not stored)
   int switch_trial = 0, modules = 0;
+  // MLQC runs: the discount time constant tau of eq 42 (s), whether b is
+  // learned, and its floor.
+  double tau = 1, b_floor = 0.02;
+  bool learn_b = false;
 };
 
 // Per-run reduction of the trials table.
@@ -73,7 +80,9 @@ struct RunAggregate {
   // where not stored; empty without an a21 source).
   std::vector<double> trial_reward;
   std::vector<int> trial_steps, trial_condition;
+  std::vector<double> trial_upright;     // s upright (NaN where NULL or without the column)
   std::vector<std::vector<double>> a21;  // [module][trial - 1]
+  std::vector<std::vector<double>> b;    // [module][trial - 1] learned b (module_metrics 'b')
 };
 
 // Runs that differ only by their seed.
@@ -136,6 +145,13 @@ struct ReportData {
     std::vector<SnapshotArray> arrays;
   };
   std::vector<GroupSnapshots> other_snapshots;
+  // Figures 5 and 6 over all seeds: the latest snapshot of every MLQC run.
+  struct RunSnapshots {
+    int run = -1;  // index into runs
+    int trial = 0;
+    std::vector<SnapshotArray> arrays;
+  };
+  std::vector<RunSnapshots> latest_models;
 
   // Figure 8: a21 per module and trial of the first run of each non-hunting
   // group (when module_trials.a21 exists), downsampled like the curves.

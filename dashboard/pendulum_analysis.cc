@@ -1,0 +1,401 @@
+#include "dashboard/pendulum_analysis.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <string>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+
+namespace mmrl::dashboard {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+std::string Fmt(double v, int digits = 3) { return FormatValue(v, digits); }
+
+double WrapPi(double a) {
+  a = std::fmod(a + M_PI, 2 * M_PI);
+  if (a < 0) a += 2 * M_PI;
+  return a - M_PI;
+}
+
+// Mean of per-trial values over trials first..last (1-based) on `condition`
+// (-1: any); NaN if none.
+double WindowMean(const RunInfo& run, const RunAggregate& agg, int first, int last, int condition,
+                  bool success) {
+  double sum = 0;
+  int n = 0;
+  for (int k = std::max(1, first); k <= last && k <= static_cast<int>(agg.trial_reward.size());
+       ++k) {
+    if (condition >= 0 && agg.trial_condition[k - 1] != condition) continue;
+    if (success) {
+      if (k > static_cast<int>(agg.trial_upright.size()) || std::isnan(agg.trial_upright[k - 1]))
+        continue;
+      sum += agg.trial_upright[k - 1] >= kTupSuccessSeconds ? 1 : 0;
+    } else {
+      if (std::isnan(agg.trial_reward[k - 1]) || agg.trial_steps[k - 1] <= 0) continue;
+      sum += agg.trial_reward[k - 1] / (agg.trial_steps[k - 1] * run.dt);
+    }
+    ++n;
+  }
+  return n > 0 ? sum / n : kNaN;
+}
+
+bool Stationary(const ReportData& data, const Group& g) {
+  for (int r : g.runs) {
+    if (data.runs[r].switch_trial > 0) return false;
+  }
+  return true;
+}
+}  // namespace
+
+Figure7Groups PickFigure7Groups(const ReportData& data) {
+  Figure7Groups f;
+  // Is group a a better pick than b? The figure7 sweep, then most seeds, then
+  // the trial count closest to 100 (at least 100), then the first.
+  auto better = [&](int a, int b, bool longest) {
+    if (b < 0) return true;
+    const Group &ga = data.groups[a], &gb = data.groups[b];
+    if (longest && ga.trials != gb.trials) return ga.trials > gb.trials;
+    if ((ga.sweep == "figure7") != (gb.sweep == "figure7")) return ga.sweep == "figure7";
+    if (ga.runs.size() != gb.runs.size()) return ga.runs.size() > gb.runs.size();
+    const bool a100 = ga.trials >= 100, b100 = gb.trials >= 100;
+    if (a100 != b100) return a100;
+    return a100 ? ga.trials < gb.trials : ga.trials > gb.trials;
+  };
+  for (size_t i = 0; i < data.groups.size(); ++i) {
+    const Group& g = data.groups[i];
+    const int gi = static_cast<int>(i);
+    if (g.experiment != "pendulum" || g.runs.empty() || !Stationary(data, g)) continue;
+    if (g.agent == "mlqc") {
+      for (int k = 0; k < 3; ++k) {
+        if (data.runs[g.runs.front()].modules == kFigure7Modules[k] && better(gi, f.mlqc[k], false))
+          f.mlqc[k] = gi;
+      }
+    } else if (g.agent == "actor-critic") {
+      if (better(gi, f.ac, false)) f.ac = gi;
+      if (better(gi, f.ac_long, true)) f.ac_long = gi;
+    }
+  }
+  return f;
+}
+
+LearningSummary SummariseLearning(const ReportData& data, int group, double within) {
+  LearningSummary s;
+  std::vector<double> learned_l;
+  for (int r : data.groups[group].runs) {
+    const double L = data.aggregates[r].trials_to_criterion;
+    if (std::isnan(L)) continue;
+    s.per_seed.push_back(L);
+    if (L <= within) learned_l.push_back(L);
+  }
+  s.n = static_cast<int>(s.per_seed.size());
+  s.learned = static_cast<int>(learned_l.size());
+  if (s.n > 0) {
+    s.learned_ci = WilsonInterval(s.learned, s.n);
+    s.median_all = MedianWithInterval(s.per_seed).median;
+  }
+  if (!learned_l.empty()) s.median_learned = MedianWithInterval(learned_l).median;
+  const int T = data.groups[group].trials;
+  s.retention_last = T;
+  s.retention_first = std::max(1, T - 9);
+  for (int r : data.groups[group].runs) {
+    const RunAggregate& agg = data.aggregates[r];
+    if (!(agg.trials_to_criterion <= within) || agg.trial_upright.empty()) continue;
+    const double f =
+        WindowMean(data.runs[r], agg, s.retention_first, s.retention_last, -1, /*success=*/true);
+    if (!std::isnan(f)) s.retention_per_seed.push_back(f);
+  }
+  s.retention = StudentTInterval(s.retention_per_seed);
+  return s;
+}
+
+int PickFigure8Group(const ReportData& data) {
+  int best = -1;
+  for (size_t i = 0; i < data.groups.size(); ++i) {
+    const Group& g = data.groups[i];
+    if (g.experiment != "pendulum" || g.agent != "mlqc" || g.runs.empty() ||
+        data.runs[g.runs.front()].switch_trial <= 0)
+      continue;
+    if (best < 0) {
+      best = static_cast<int>(i);
+      continue;
+    }
+    const Group& b = data.groups[best];
+    if ((g.sweep == "figure8") != (b.sweep == "figure8")) {
+      if (g.sweep == "figure8") best = static_cast<int>(i);
+    } else if (g.runs.size() > b.runs.size()) {
+      best = static_cast<int>(i);
+    }
+  }
+  return best;
+}
+
+Figure8Split MeasureFigure8(const ReportData& data, int group) {
+  Figure8Split s;
+  const Group& g = data.groups[group];
+  s.switch_trial = data.runs[g.runs.front()].switch_trial;
+  s.reward_last = s.switch_trial;
+  s.reward_first = std::max(1, s.switch_trial - 9);
+  std::vector<double> rewards;
+  std::map<std::string, int> splits;
+  for (int r : g.runs) {
+    const RunInfo& run = data.runs[r];
+    const RunAggregate& agg = data.aggregates[r];
+    const int t = s.switch_trial;
+    if (!agg.a21.empty() && t >= 1) {
+      int neg = 0, pos = 0;
+      bool complete = true;
+      for (const std::vector<double>& m : agg.a21) {
+        if (t > static_cast<int>(m.size()) || std::isnan(m[t - 1])) {
+          complete = false;
+          break;
+        }
+        neg += m[t - 1] < 0 ? 1 : 0;
+        pos += m[t - 1] > 0 ? 1 : 0;
+      }
+      if (complete) {
+        ++s.n;
+        s.both_sides += (neg > 0 && pos > 0) ? 1 : 0;
+        s.two_two += (neg == 2 && pos == 2) ? 1 : 0;
+        ++splits[absl::StrFormat("%d+%d", neg, pos)];
+      }
+    }
+    double sum = 0;
+    int n = 0;
+    for (int k = s.reward_first; k <= s.reward_last; ++k) {
+      if (k > static_cast<int>(agg.trial_reward.size()) || agg.trial_condition[k - 1] != 0 ||
+          std::isnan(agg.trial_reward[k - 1]) || agg.trial_steps[k - 1] <= 0)
+        continue;
+      sum += agg.trial_reward[k - 1] / (agg.trial_steps[k - 1] * run.dt);
+      ++n;
+    }
+    if (n > 0) rewards.push_back(sum / n);
+  }
+  for (const auto& [k, v] : splits)
+    absl::StrAppend(&s.splits, s.splits.empty() ? "" : ", ", k, " x", v);
+  s.reward = StudentTInterval(rewards);
+
+  // The learned b at the switch trial (floor).
+  const RunInfo& first = data.runs[g.runs.front()];
+  s.learn_b = first.learn_b;
+  s.b_floor = first.b_floor;
+  for (int r : g.runs) {
+    const RunAggregate& agg = data.aggregates[r];
+    const int t = s.switch_trial;
+    if (agg.b.empty() || t < 1) continue;
+    double b_max = -INFINITY;
+    bool complete = true;
+    for (const std::vector<double>& m : agg.b) {
+      if (t > static_cast<int>(m.size()) || std::isnan(m[t - 1])) {
+        complete = false;
+        break;
+      }
+      b_max = std::max(b_max, m[t - 1]);
+    }
+    if (!complete) continue;
+    ++s.b_n;
+    s.b_ok += b_max >= kBNotCollapsed ? 1 : 0;
+    s.b_max_min = std::isnan(s.b_max_min) ? b_max : std::min(s.b_max_min, b_max);
+  }
+
+  // Goals at the last trial.
+  s.last_trial = g.trials;
+  s.late_first = std::max(s.switch_trial + 1, s.last_trial - 19);
+  s.early_last = std::min(s.last_trial, s.switch_trial + 20);
+  std::vector<double> short_reward, short_success, long_success, long_early, long_late, change;
+  for (int r : g.runs) {
+    const RunInfo& run = data.runs[r];
+    const RunAggregate& agg = data.aggregates[r];
+    const int T = s.last_trial;
+    if (!agg.a21.empty()) {
+      // Regimes: short bottom, short top, long bottom, long top.
+      bool has[4] = {false, false, false, false};
+      std::string values;
+      bool complete = true;
+      for (const std::vector<double>& m : agg.a21) {
+        if (T > static_cast<int>(m.size()) || std::isnan(m[T - 1])) {
+          complete = false;
+          break;
+        }
+        const double a = m[T - 1], abs_a = std::abs(a);
+        const int sign = a > 0 ? 1 : 0;
+        if (abs_a >= 4 && abs_a <= 14) has[sign] = true;
+        if (abs_a >= 0.3 && abs_a <= 2.5) has[2 + sign] = true;
+        absl::StrAppend(&values, values.empty() ? "" : " ", absl::StrFormat("%+.2f", a));
+      }
+      if (complete) {
+        ++s.cover_n;
+        const bool ok = has[0] && has[1] && has[2] && has[3];
+        s.covered += ok ? 1 : 0;
+        std::string missing;
+        const char* names[4] = {"short bottom", "short top", "long bottom", "long top"};
+        for (int k = 0; k < 4; ++k) {
+          if (!has[k]) absl::StrAppend(&missing, missing.empty() ? "" : ", ", names[k]);
+        }
+        absl::StrAppend(&s.cover_detail, s.cover_detail.empty() ? "" : "; ", "seed ", run.seed,
+                        " (", values, ") ", ok ? "ok" : absl::StrCat("no ", missing));
+      }
+    }
+    const auto push = [](std::vector<double>* v, double x) {
+      if (!std::isnan(x)) v->push_back(x);
+    };
+    push(&short_reward, WindowMean(run, agg, s.late_first, T, 0, false));
+    push(&long_early, WindowMean(run, agg, s.switch_trial + 1, s.early_last, 1, false));
+    push(&long_late, WindowMean(run, agg, s.late_first, T, 1, false));
+    const double e = WindowMean(run, agg, s.switch_trial + 1, s.early_last, 1, false);
+    const double l = WindowMean(run, agg, s.late_first, T, 1, false);
+    if (!std::isnan(e) && !std::isnan(l)) change.push_back(l - e);
+    if (!agg.trial_upright.empty()) {
+      push(&short_success, WindowMean(run, agg, s.late_first, T, 0, true));
+      push(&long_success, WindowMean(run, agg, s.late_first, T, 1, true));
+    }
+  }
+  s.short_reward_late = StudentTInterval(short_reward);
+  s.short_success_late = StudentTInterval(short_success);
+  s.long_success_late = StudentTInterval(long_success);
+  s.long_reward_early = StudentTInterval(long_early);
+  s.long_reward_late = StudentTInterval(long_late);
+  s.long_reward_change = StudentTInterval(change);
+  return s;
+}
+
+std::optional<ModuleModel> ParseModuleModel(const SnapshotArray& a) {
+  constexpr size_t kModelValues = 23;
+  if (a.kind != "model" || a.values.size() != kModelValues) return std::nullopt;
+  const std::vector<double>& v = a.values;
+  for (int i : {0, 1, 2, 3, 4, 5, 6, 8, 11}) {
+    if (!std::isfinite(v[i])) return std::nullopt;
+  }
+  ModuleModel m;
+  m.module = a.module;
+  m.theta_c = v[0];
+  m.a21 = v[1];
+  m.a22 = v[2];
+  m.b = v[3];
+  m.k = v[4];
+  for (int j = 0; j < 7; ++j) m.w[j] = v[5 + j];
+  m.centre_theta = v[12];
+  m.ctrl_valid = v[17] > 0.5;
+  m.p01 = v[19];
+  m.p11 = v[20];
+  m.R = std::max(-2 * m.w[6], 1e-3);
+  m.q_tt = -2 * m.w[3];
+  if (m.q_tt > 0) m.peak = WrapPi(m.theta_c - m.w[1] / (2 * m.w[3]));
+  if (m.ctrl_valid && std::isfinite(m.p01) && std::isfinite(m.p11)) {
+    // A - B K = [[0, 1], [c, d]]: lambda^2 - d lambda - c = 0.
+    const double c = m.a21 - m.b * m.b / m.R * m.p01;
+    const double d = m.a22 - m.b * m.b / m.R * m.p11;
+    const double disc = d * d + 4 * c;
+    m.cl_max_re = disc > 0 ? 0.5 * (d + std::sqrt(disc)) : 0.5 * d;
+  }
+  return m;
+}
+
+bool IsBottomModule(const ModuleModel& m) {
+  return m.a21 >= -12 && m.a21 <= -4 && m.q_tt < 0 && m.cl_max_re > 0;
+}
+
+bool IsTopModule(const ModuleModel& m, double tau) {
+  return m.a21 >= 4 && m.a21 <= 12 && m.q_tt > 0 && std::abs(WrapPi(m.peak - M_PI)) <= 0.5 &&
+         m.cl_max_re < 1 / (2 * tau);
+}
+
+Figure56Groups PickFigure56Groups(const ReportData& data) {
+  std::map<int, int> snapshot_trials;  // group -> snapshot trials of its first run
+  for (const ReportData::GroupSnapshots& gs : data.other_snapshots) {
+    for (const SnapshotArray& a : gs.arrays) {
+      if (a.kind == "model") {
+        ++snapshot_trials[gs.group];
+        break;
+      }
+    }
+  }
+  Figure56Groups f;
+  auto better = [&](int a, int b) {
+    if (b < 0) return true;
+    const Group &ga = data.groups[a], &gb = data.groups[b];
+    if ((ga.sweep == "figure4-6") != (gb.sweep == "figure4-6")) return ga.sweep == "figure4-6";
+    if (snapshot_trials[a] != snapshot_trials[b]) return snapshot_trials[a] > snapshot_trials[b];
+    return ga.runs.size() > gb.runs.size();
+  };
+  for (const auto& [g, n] : snapshot_trials) {
+    const Group& group = data.groups[g];
+    if (group.experiment != "pendulum" || group.agent != "mlqc" || group.runs.empty() ||
+        !Stationary(data, group) || n == 0)
+      continue;
+    const int modules = data.runs[group.runs.front()].modules;
+    int* slot = modules == 2 ? &f.fig5 : modules == 8 ? &f.fig6 : nullptr;
+    if (slot != nullptr && better(g, *slot)) *slot = g;
+  }
+  return f;
+}
+
+Figure56Check CheckFigure56(const ReportData& data, int group) {
+  Figure56Check c;
+  c.group = group;
+  for (int r : data.groups[group].runs) {
+    const ReportData::RunSnapshots* latest = nullptr;
+    for (const ReportData::RunSnapshots& rs : data.latest_models) {
+      if (rs.run == r) latest = &rs;
+    }
+    if (latest == nullptr) continue;
+    const RunInfo& run = data.runs[r];
+    Figure56Seed s;
+    s.run = r;
+    s.seed = run.seed;
+    s.L = data.aggregates[r].trials_to_criterion;
+    s.learned = s.L <= kLearnedWithinTrials;
+    s.snapshot_trial = latest->trial;
+    std::vector<ModuleModel> models;
+    for (const SnapshotArray& a : latest->arrays) {
+      if (std::optional<ModuleModel> m = ParseModuleModel(a)) models.push_back(*m);
+    }
+    s.modules = static_cast<int>(models.size());
+    for (const ModuleModel& m : models) {
+      s.bottom += IsBottomModule(m) ? 1 : 0;
+      s.top += IsTopModule(m, run.tau) ? 1 : 0;
+    }
+    s.ok = s.bottom > 0 && s.top > 0;
+    if (s.ok && s.learned) {
+      for (const ModuleModel& m : models) {
+        if (IsBottomModule(m)) {
+          c.bottom_a21.Add(m.a21);
+          c.bottom_cl.Add(m.cl_max_re);
+        } else if (IsTopModule(m, run.tau)) {
+          c.top_a21.Add(m.a21);
+          c.top_cl.Add(m.cl_max_re);
+          c.top_peak_off.Add(std::abs(WrapPi(m.peak - M_PI)));
+        }
+      }
+    }
+    if (!s.ok && !models.empty()) {
+      // What fails: the module closest to each role (lowest / highest a21).
+      const auto [lo, hi] = std::minmax_element(
+          models.begin(), models.end(),
+          [](const ModuleModel& a, const ModuleModel& b) { return a.a21 < b.a21; });
+      if (s.bottom == 0) {
+        absl::StrAppend(&s.why, absl::StrFormat("no bottom (lowest a21 %+.2f, Q_tt %+.2f, max Re "
+                                                "%s)",
+                                                lo->a21, lo->q_tt, Fmt(lo->cl_max_re, 2)));
+      }
+      if (s.top == 0) {
+        absl::StrAppend(&s.why, s.why.empty() ? "" : "; ",
+                        absl::StrFormat("no top (highest a21 %+.2f, Q_tt %+.2f, peak %s, max Re "
+                                        "%s vs 1/(2 tau) %.2f)",
+                                        hi->a21, hi->q_tt, Fmt(hi->peak, 2), Fmt(hi->cl_max_re, 2),
+                                        1 / (2 * run.tau)));
+      }
+    }
+    c.learned += s.learned ? 1 : 0;
+    c.learned_ok += (s.learned && s.ok) ? 1 : 0;
+    c.all_ok += s.ok ? 1 : 0;
+    c.seeds.push_back(std::move(s));
+  }
+  return c;
+}
+
+}  // namespace mmrl::dashboard
