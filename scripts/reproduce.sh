@@ -12,7 +12,9 @@ cd "$(dirname "$0")/.."
 
 scripts/deps.sh
 echo "== build (Release) =="
-scripts/build.sh build -DCMAKE_BUILD_TYPE=Release -DMMRL_BUILD_TESTS=OFF -DMMRL_BUILD_BENCH=OFF
+# Only the CLI is built, in the same tree (and configuration) as scripts/test.sh
+# uses, so that running one after the other rebuilds nothing twice.
+MMRL_TARGETS=mmrl scripts/build.sh build -DCMAKE_BUILD_TYPE=Release
 
 mkdir -p results
 db=results/paper.db
