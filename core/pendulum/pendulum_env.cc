@@ -59,11 +59,15 @@ double PendulumEnv::Energy() const {
   return 0.5 * m_ * l_ * l_ * x_.omega * x_.omega - mgl_ * DetCos(x_.theta);
 }
 
-PendulumState PendulumEnv::Step(double torque) {
+PendulumState PendulumEnv::Step(double torque, StartValues* at_start) {
   const double t = Clip(torque);
   const double h = o_.dt;
   const double th = x_.theta, w = x_.omega;
-  const double k1t = w, k1w = Acceleration(th, w, t);
+  double sin_th, cos_th;
+  DetSinCos(th, &sin_th, &cos_th);  // the bits of DetSin and DetCos
+  const double k1t = w,
+               k1w = (-mgl_ * sin_th - mu_ * w + t) * inv_ml2_;   // == Acceleration(th, w, t)
+  if (at_start) *at_start = {k1w, -cos_th - 0.5 * o_.R * t * t};  // == Reward(t), eq 47
   const double k2t = w + 0.5 * h * k1w, k2w = Acceleration(th + 0.5 * h * k1t, k2t, t);
   const double k3t = w + 0.5 * h * k2w, k3w = Acceleration(th + 0.5 * h * k2t, k3t, t);
   const double k4t = w + h * k3w, k4w = Acceleration(th + h * k3t, k4t, t);

@@ -75,8 +75,15 @@ class PendulumEnv {
   double Acceleration(double theta, double omega, double torque) const;
   // Reward of eq 47 at the current state for torque T (clipped).
   double Reward(double torque) const;
-  // Integrates one step with torque T (clipped); returns the new state.
-  PendulumState Step(double torque);
+  // Integrates one step with torque T (clipped); returns the new state. If
+  // `at_start` is given, it receives f_w(x, T) and r(x, T) at the state the
+  // step started from: the same values as Acceleration and Reward, computed
+  // from the RK4 step's first stage (one sin/cos evaluation fewer).
+  struct StartValues {
+    double thdd = 0;
+    double reward = 0;
+  };
+  PendulumState Step(double torque, StartValues* at_start = nullptr);
 
   double Clip(double torque) const {
     return torque > o_.t_max ? o_.t_max : (torque < -o_.t_max ? -o_.t_max : torque);

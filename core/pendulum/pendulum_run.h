@@ -72,13 +72,14 @@ class PendulumRun final : public Run {
     for (int k = 0; k < steps; ++k) {
       const PendulumState x = env_.state();
       const double u = env_.Clip(agent_.Act(x));
-      const double thdd = env_.Acceleration(x.theta, x.omega, u);
-      const double r = env_.Reward(u);
+      if (k == steps / 2) mid_unwrapped = env_.unwrapped_theta();
+      PendulumEnv::StartValues start;  // f_w(x, u) and r(x, u) at the step's start
+      const PendulumState next = env_.Step(u, &start);
+      const double thdd = start.thdd;
+      const double r = start.reward;
       reward += r * o.dt;
       if (std::abs(WrapAngle(x.theta - kPi)) < kPi / 4) upright += o.dt;
       if (k >= rest_from) rest_max = std::max(rest_max, std::abs(x.theta));
-      if (k == steps / 2) mid_unwrapped = env_.unwrapped_theta();
-      const PendulumState next = env_.Step(u);
       agent_.Observe(x, u, thdd, r, next);
       if (n > 0) {  // this step's posterior responsibilities
         const auto lambda = agent_.responsibilities();

@@ -10,10 +10,38 @@
 // accurate to about 1 ulp. std::sqrt is exact (correctly rounded) and safe.
 #pragma once
 
+#include <array>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 
 namespace mmrl {
+
+namespace internal {
+
+// std::nearbyint(y) in the default rounding mode (round half to even), without
+// the library call: adding and subtracting 1.5 * 2^52 rounds y to an integer
+// exactly as nearbyint does for |y| < 2^51 (the project never changes the
+// rounding mode, and -ffp-contract=off keeps the two operations apart).
+inline double RoundHalfEven(double y) {
+  constexpr double kMagic = 6755399441055744.0;                        // 1.5 * 2^52
+  if (!(std::fabs(y) < 2251799813685248.0)) return std::nearbyint(y);  // 2^51; NaN too
+  return (y + kMagic) - kMagic;
+}
+
+// std::ldexp(p, k) for p in [0.5, 2): a product by 2^k built from its bits
+// when the result stays normal (so the product is exact and equal to ldexp's),
+// std::ldexp otherwise (subnormal or overflowing results).
+inline double ScaleByPow2(double p, int k) {
+  if (k < -1020 || k > 1022) return std::ldexp(p, k);
+  const uint64_t bits = static_cast<uint64_t>(k + 1023) << 52;
+  double two_k;
+  std::memcpy(&two_k, &bits, sizeof two_k);
+  return p * two_k;
+}
+
+}  // namespace internal
 
 // e^x. Overflows to +inf above 709.78, underflows to 0 below -745.13.
 inline double DetExp(double x) {
@@ -24,7 +52,7 @@ inline double DetExp(double x) {
   constexpr double kInvLn2 = 1.4426950408889634;
   constexpr double kLn2Hi = 6.93147180369123816490e-01;
   constexpr double kLn2Lo = 1.90821492927058770002e-10;
-  const double k = std::nearbyint(x * kInvLn2);
+  const double k = internal::RoundHalfEven(x * kInvLn2);
   const double r = (x - k * kLn2Hi) - k * kLn2Lo;
   // Taylor series of e^r to r^13 / 13!: truncation < 2e-17 for |r| <= 0.347.
   double p = 1.0 / 6227020800.0;
@@ -41,7 +69,7 @@ inline double DetExp(double x) {
   p = p * r + 0.5;
   p = p * r + 1.0;
   p = p * r + 1.0;
-  return std::ldexp(p, static_cast<int>(k));  // exact scaling by 2^k
+  return internal::ScaleByPow2(p, static_cast<int>(k));  // exact scaling by 2^k
 }
 
 // Natural logarithm. log(0) = -inf, log(x < 0) = NaN, log(inf) = inf.
@@ -117,8 +145,9 @@ inline int ReduceHalfPi(double x, double* r) {
   constexpr double kPio2_1 = 1.57079632673412561417e+00;
   constexpr double kPio2_2 = 6.07710050630396597660e-11;
   constexpr double kPio2_3 = 2.02226624871116645580e-21;
-  const double k = std::nearbyint(x * kTwoOverPi);
+  const double k = RoundHalfEven(x * kTwoOverPi);
   *r = ((x - k * kPio2_1) - k * kPio2_2) - k * kPio2_3;
+  if (std::fabs(k) < 1e9) return static_cast<int>(static_cast<int64_t>(k) & 3);  // k mod 4
   double q = std::fmod(k, 4.0);  // exact; no integer conversion of a huge k
   if (q < 0) q += 4;
   return static_cast<int>(q);
@@ -156,20 +185,41 @@ inline void DetSinCos(double x, double* s, double* c) {
       break;
   }
 }
+// DetSin and DetCos evaluate only the kernel they need: the same bits as DetSinCos.
 inline double DetSin(double x) {
-  double s, c;
-  DetSinCos(x, &s, &c);
-  return s;
+  if (!std::isfinite(x)) return std::numeric_limits<double>::quiet_NaN();
+  double r = 0;
+  const int q = internal::ReduceHalfPi(x, &r);
+  switch (q) {
+    case 0:
+      return internal::SinKernel(r);
+    case 1:
+      return internal::CosKernel(r);
+    case 2:
+      return -internal::SinKernel(r);
+    default:
+      return -internal::CosKernel(r);
+  }
 }
 inline double DetCos(double x) {
-  double s, c;
-  DetSinCos(x, &s, &c);
-  return c;
+  if (!std::isfinite(x)) return std::numeric_limits<double>::quiet_NaN();
+  double r = 0;
+  const int q = internal::ReduceHalfPi(x, &r);
+  switch (q) {
+    case 0:
+      return internal::CosKernel(r);
+    case 1:
+      return -internal::SinKernel(r);
+    case 2:
+      return -internal::CosKernel(r);
+    default:
+      return internal::SinKernel(r);
+  }
 }
 
 // arctan x, within 2 ulp of glibc (tests/core/det_math_test.cc). Reduction:
 // |x| > 1 -> pi/2 - atan(1/|x|); |x| > tan(pi/8) -> pi/4 + atan((x-1)/(x+1));
-// then the odd Taylor series on |t| <= 0.4143 to t^61.
+// then the odd Taylor series on |t| <= 0.4143 to t^49.
 inline double DetAtan(double x) {
   if (!(x == x)) return x;
   constexpr double kPio2Hi = 1.57079632679489655800e+00;
@@ -183,8 +233,22 @@ inline double DetAtan(double x) {
   const bool shift = a > 0.41421356237309503;
   const double t = shift ? (a - 1) / (a + 1) : a;
   const double t2 = t * t;
-  double p = 1.0 / 61;
-  for (int k = 59; k >= 3; k -= 2) p = p * (-t2) + 1.0 / k;
+  // p(s) = sum_k s^k / (2k + 3), s = -t^2, to k = 23 (|s| <= 0.1716: the
+  // rest is below 1e-19 of p), as four interleaved Horner chains in s^4
+  // (the chains are independent, so the latency is about a quarter of one).
+  const double s1 = -t2, s2 = s1 * s1, s4 = s2 * s2;
+  static constexpr auto kInv = [] {  // 1 / (2k + 3), correctly rounded
+    std::array<double, 24> table{};
+    for (int k = 0; k < 24; ++k) table[k] = 1.0 / (2 * k + 3);
+    return table;
+  }();
+  double h[4];
+  for (int j = 0; j < 4; ++j) {
+    double c = kInv[j + 20];
+    for (int k = j + 16; k >= 0; k -= 4) c = c * s4 + kInv[k];
+    h[j] = c;
+  }
+  const double p = (h[0] + s1 * h[1]) + s2 * (h[2] + s1 * h[3]);
   double r = t - t * t2 * p;  // t - t^3/3 + t^5/5 - ...
   if (shift) r = kPio4Hi + (r + kPio4Lo);
   if (inv) r = kPio2Hi - (r - kPio2Lo);
