@@ -23,60 +23,101 @@ ActorCriticAgent::ActorCriticAgent(const ActorCriticOptions& options, const Task
                                    uint64_t seed)
     : o_(options), dt_(task.dt), t_max_(task.t_max), rng_(seed) {
   MMRL_CHECK(o_.Validate().empty(), o_.Validate());
-  const size_t k = static_cast<size_t>(o_.grid_theta) * o_.grid_omega;
-  w_.assign(k, 0.0);
+  width_ = 2 * o_.window + 1;
+  stride_ = o_.grid_omega + 2 * o_.window;
+  const size_t k = static_cast<size_t>(o_.grid_theta) * stride_;
+  u_.assign(k, 0.0);
   wa_.assign(k, 0.0);
   e_.assign(k, 0.0);
+  decay_e_ = 1 - dt_ / o_.kappa;
+  for (int d = 0; d <= o_.window; ++d) exp_d2_[d] = DetExp(-static_cast<double>(d * d));
   decay_n_ = DetExp(-dt_ / o_.tau_n);
   gain_n_ = std::sqrt(1 - decay_n_ * decay_n_);
 }
+
+// Along one axis with centres at c0 + j h: a_d = exp(-(z - d)^2),
+// z = (x - c_j0) / h, d = -win..win, up to the common factor exp(-z^2)
+// (which the normalisation cancels): exp(2 z d - d^2) = q^d exp(-d^2),
+// q = exp(2 z), one exponential per axis.
+namespace {
+inline void AxisGaussians(double z, int win, const double* exp_d2, double* a) {
+  const double q = DetExp(2 * z), qi = 1 / q;
+  a[win] = 1;
+  double up = 1, down = 1;
+  for (int d = 1; d <= win; ++d) {
+    up *= q;
+    down *= qi;
+    a[win + d] = up * exp_d2[d];
+    a[win - d] = down * exp_d2[d];
+  }
+}
+}  // namespace
 
 void ActorCriticAgent::Features(const PendulumState& x, Basis* out) const {
   const int gt = o_.grid_theta, gw = o_.grid_omega, win = o_.window;
   const double st = 2 * kPi / gt;                   // th spacing, centres at -pi + j st
   const double sw = 2 * o_.omega_range / (gw - 1);  // w spacing, centres at -range + j sw
   const double w = std::clamp(x.omega, -o_.omega_range, o_.omega_range);  // [A]
-  const int it = static_cast<int>(std::lround((x.theta + kPi) / st));
-  const int iw = static_cast<int>(std::lround((w + o_.omega_range) / sw));
-  double at[7], aw[7];
-  int jt[7], jw[7], nw = 0;
-  for (int d = -win; d <= win; ++d) {
-    const int j = it + d;
-    const double c = -kPi + j * st;
-    const double z = WrapAngle(x.theta - c) / st;
-    at[d + win] = DetExp(-z * z);
-    jt[d + win] = ((j % gt) + gt) % gt;
+  // Nearest centres (both arguments are >= 0, so + 0.5 and truncation round).
+  const int it = static_cast<int>((x.theta + kPi) / st + 0.5);
+  const int iw = static_cast<int>((w + o_.omega_range) / sw + 0.5);
+  // th periodic: the offsets of the window are d st from the nearest centre
+  // (win st < pi, so no second wrap).
+  AxisGaussians(WrapAngle(x.theta - (-kPi + it * st)) / st, win, exp_d2_, out->at);
+  AxisGaussians((w - (-o_.omega_range + iw * sw)) / sw, win, exp_d2_, out->aw);
+  double sum_t = 0, sum_w = 0;
+  for (int a = 0; a < width_; ++a) {
+    sum_t += out->at[a];
+    out->row[a] = ((((it + a - win) % gt) + gt) % gt) * stride_;
   }
-  for (int d = -win; d <= win; ++d) {
-    const int j = iw + d;
-    if (j < 0 || j >= gw) continue;
-    const double z = (w - (-o_.omega_range + j * sw)) / sw;
-    aw[nw] = DetExp(-z * z);
-    jw[nw++] = j;
+  for (int b = 0; b < width_; ++b) {
+    const int j = iw + b - win;
+    if (j < 0 || j >= gw) out->aw[b] = 0;  // outside the grid: the zero padding
+    sum_w += out->aw[b];
   }
-  out->n = 0;
-  double sum = 0;
-  for (int a = 0; a < 2 * win + 1; ++a) {
-    for (int b = 0; b < nw; ++b) {
-      const double v = at[a] * aw[b];
-      out->index[out->n] = jt[a] + gt * jw[b];
-      out->value[out->n++] = v;
-      sum += v;
-    }
-  }
-  for (int k = 0; k < out->n; ++k) out->value[k] /= sum;
+  out->col = iw;  // padded column of j = iw - win
+  // The normalisation sum over the window factorises: b = (at / sum_t)(aw / sum_w).
+  const double it_sum = 1 / sum_t, iw_sum = 1 / sum_w;
+  for (int a = 0; a < width_; ++a) out->at[a] *= it_sum;
+  for (int b = 0; b < width_; ++b) out->aw[b] *= iw_sum;
 }
 
-double ActorCriticAgent::Dot(const std::vector<double>& w, const Basis& b) {
+double ActorCriticAgent::Dot(const std::vector<double>& w, const Basis& b) const {
   double s = 0;
-  for (int k = 0; k < b.n; ++k) s += w[b.index[k]] * b.value[k];
+  for (int a = 0; a < width_; ++a) {
+    const double* r = &w[b.row[a] + b.col];
+    double inner = 0;
+    for (int j = 0; j < width_; ++j) inner += r[j] * b.aw[j];
+    s += b.at[a] * inner;
+  }
   return s;
+}
+
+double ActorCriticAgent::CriticDot(const Basis& b) const {
+  double s = 0;
+  for (int a = 0; a < width_; ++a) {
+    const double* u = &u_[b.row[a] + b.col];
+    const double* e = &e_[b.row[a] + b.col];
+    double inner = 0;
+    for (int j = 0; j < width_; ++j) inner += (u[j] + c_ * e[j]) * b.aw[j];
+    s += b.at[a] * inner;
+  }
+  return s;
+}
+
+void ActorCriticAgent::FlushAll() {
+  for (size_t k = 0; k < u_.size(); ++k) {
+    u_[k] += c_ * e_[k];
+    e_[k] *= s_;
+  }
+  s_ = 1;
+  c_ = 0;
 }
 
 double ActorCriticAgent::Value(const PendulumState& x) const {
   Basis b;
   Features(x, &b);
-  return Dot(w_, b);
+  return CriticDot(b);
 }
 
 double ActorCriticAgent::ActorOutput(const PendulumState& x) const {
@@ -86,37 +127,58 @@ double ActorCriticAgent::ActorOutput(const PendulumState& x) const {
 }
 
 void ActorCriticAgent::BeginTrial(int /*trial*/) {
+  FlushAll();
   std::fill(e_.begin(), e_.end(), 0.0);
+  next_valid_ = false;
   noise_ = rng_.Normal();  // [A] a stationary draw at every trial start
   sigma_sum_ = 0;
   steps_ = 0;
 }
 
 double ActorCriticAgent::Act(const PendulumState& x) {
-  Features(x, &cur_);
-  const double v = Dot(w_, cur_);
-  sigma_ = o_.sigma0 * std::clamp((o_.v1 - v) / (o_.v1 - o_.v0), 0.0, 1.0);
+  if (next_valid_ && x.theta == next_x_.theta && x.omega == next_x_.omega) {
+    std::swap(cur_, next_);
+  } else {
+    Features(x, cur_);
+  }
+  next_valid_ = false;
+  v_cur_ = CriticDot(*cur_);
+  sigma_ = o_.sigma0 * std::clamp((o_.v1 - v_cur_) / (o_.v1 - o_.v0), 0.0, 1.0);
   sigma_sum_ += sigma_;
   ++steps_;
-  const double z = Dot(wa_, cur_) + sigma_ * noise_;
+  const double z = Dot(wa_, *cur_) + sigma_ * noise_;
   return t_max_ * (2 / kPi) * DetAtan(kPi * z / 2);
 }
 
 void ActorCriticAgent::Observe(const PendulumState& /*x*/, double /*torque*/, double /*thdd*/,
                                double reward, const PendulumState& next) {
-  // cur_ holds the features of x (from Act).
-  const double v = Dot(w_, cur_);
-  Basis nb;
-  Features(next, &nb);
-  const double v_next = Dot(w_, nb);
-  const double delta = reward + ((1 - dt_ / o_.tau) * v_next - v) / dt_;
-  const double decay = 1 - dt_ / o_.kappa;
-  for (double& e : e_) e *= decay;
-  for (int k = 0; k < cur_.n; ++k) e_[cur_.index[k]] += dt_ * cur_.value[k];
-  const double g = o_.eta * delta * dt_;
-  for (size_t k = 0; k < w_.size(); ++k) w_[k] += g * e_[k];
+  // cur_ and v_cur_ hold the features and V of x (from Act; w unchanged since).
+  Features(next, next_);
+  next_x_ = next;
+  next_valid_ = true;
+  const double v_next = CriticDot(*next_);
+  const double delta = reward + ((1 - dt_ / o_.tau) * v_next - v_cur_) / dt_;
+  // de/dt = -e/kappa + b(x), Euler: e <- (1 - dt/kappa) e + dt b(x) (e = s e_hat).
+  s_ *= decay_e_;
+  const double add = dt_ / s_, shift = -c_;
+  // dwA/dt = eta_A delta n b(x).
   const double ga = o_.eta_actor * delta * noise_ * dt_;
-  for (int k = 0; k < cur_.n; ++k) wa_[cur_.index[k]] += ga * cur_.value[k];
+  const Basis& b = *cur_;
+  for (int a = 0; a < width_; ++a) {
+    double* er = &e_[b.row[a] + b.col];
+    double* ur = &u_[b.row[a] + b.col];
+    double* ar = &wa_[b.row[a] + b.col];
+    const double ea = add * b.at[a], aa = ga * b.at[a];
+    for (int j = 0; j < width_; ++j) {
+      const double de = ea * b.aw[j];
+      er[j] += de;
+      ur[j] += shift * de;  // w = u + C e_hat unchanged by the trace's change
+      ar[j] += aa * b.aw[j];
+    }
+  }
+  // dw/dt = eta delta e for every k: w += g s e_hat, i.e. C += g s.
+  c_ += o_.eta * delta * dt_ * s_;
+  if (s_ < kRenormScale) FlushAll();
   noise_ = decay_n_ * noise_ + gain_n_ * rng_.Normal();
 }
 
@@ -127,8 +189,18 @@ void ActorCriticAgent::TrialScalars(std::vector<NamedValue>* out) const {
 }
 
 void ActorCriticAgent::Snapshot(int trial, std::vector<ModuleSnapshot>* out) const {
-  out->push_back({trial, 0, "critic", w_});
-  out->push_back({trial, 0, "actor", wa_});
+  // Index i_th + grid_theta i_w, without the padding.
+  const int gt = o_.grid_theta, gw = o_.grid_omega;
+  std::vector<double> w(static_cast<size_t>(gt) * gw), wa(w.size());
+  for (int i = 0; i < gt; ++i) {
+    for (int j = 0; j < gw; ++j) {
+      const int k = Index(i, j);
+      w[i + gt * j] = u_[k] + c_ * e_[k];
+      wa[i + gt * j] = wa_[k];
+    }
+  }
+  out->push_back({trial, 0, "critic", std::move(w)});
+  out->push_back({trial, 0, "actor", std::move(wa)});
 }
 
 }  // namespace mmrl::pendulum

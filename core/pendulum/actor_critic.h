@@ -12,8 +12,24 @@
 //   noise   tau_n dn/dt = -n + N(t), simulated as an exact OU process with unit
 //           stationary variance [A];  sigma = sigma0 min(1, max(0, (V1 - V)/(V1 - V0)))
 // Only the basis functions within `window` grid cells of the state are
-// evaluated (7 x 7 by default; the ones left out weigh < 1e-5 of the sum) [A];
-// the exponentials are separable, so a step costs 14 exponentials.
+// evaluated (7 x 7 by default; the ones left out weigh < 1e-5 of the sum) [A].
+// The Gaussians are separable and the centres uniform, so along each axis
+//   a_d = exp(-(z - d)^2) = exp(-z^2) exp(2 z)^d exp(-d^2),  d = -window..window,
+// where exp(-z^2) cancels in the normalisation (which factorises by axis):
+// one exponential per axis.
+//
+// The critic's update touches only those basis functions too, exactly (up to
+// rounding): the trace is stored as e = s * e_hat with one global scale s
+// (the decay multiplies s), and w is kept as w = u + C e_hat, where C sums
+// g_t s_t over the steps (g_t = eta delta_t dt): "w += g e for every k" is
+// then C += g s, and a change of e_hat_k by x moves u_k by -C x. Every
+// kRenormScale of decay, u absorbs C e_hat and e_hat absorbs s (s = 1, C = 0),
+// which keeps C e_hat within a few orders of w.
+// Weights are stored by th row, with the w columns padded by `window` zeros
+// on each side, so that every window is a dense (2 window + 1)^2 block; the
+// padding's basis values are 0, so it stays 0.
+// Features are computed once per step: Observe's features of x(t + dt) are
+// the next Act's features of the same state.
 // Not thread-safe.
 #pragma once
 
@@ -69,24 +85,40 @@ class ActorCriticAgent {
   double ActorOutput(const PendulumState& x) const;
 
  private:
+  static constexpr double kRenormScale = 1.0 / 256;
+  // The window around a state: rows (th) and the first padded column (w), and
+  // the normalised per-axis Gaussians; b(row[i], col + j) = at[i] aw[j].
   struct Basis {
-    int n = 0;
-    int index[64];
-    double value[64];
+    int row[7];  // offset of each th row in the weight arrays
+    int col = 0;
+    double at[7], aw[7];
   };
   void Features(const PendulumState& x, Basis* out) const;
-  static double Dot(const std::vector<double>& w, const Basis& b);
+  double Dot(const std::vector<double>& w, const Basis& b) const;
+  double CriticDot(const Basis& b) const;  // sum_k (u_k + C e_hat_k) b_k
+  void FlushAll();                         // u absorbs C e_hat, e_hat absorbs s
+  int Index(int i_theta, int i_omega) const { return i_theta * stride_ + i_omega + o_.window; }
 
   ActorCriticOptions o_;
   double dt_, t_max_;
   Rng rng_;
-  std::vector<double> w_, wa_, e_;
-  double noise_ = 0;      // n(t)
-  double sigma_ = 0;      // sigma in force at the last action
-  double sigma_sum_ = 0;  // over the trial
+  int width_ = 7, stride_ = 0;  // window width 2 win + 1; padded row length
+  std::vector<double> u_, wa_;  // critic w = u + C e_hat; actor weights
+  std::vector<double> e_;       // e_hat: the trace is s_ * e_hat
+  double s_ = 1, c_ = 0;        // trace scale s and C
+  double decay_e_;              // 1 - dt / kappa
+  double exp_d2_[8];            // exp(-d^2), d = 0..window
+  double noise_ = 0;            // n(t)
+  double sigma_ = 0;            // sigma in force at the last action
+  double sigma_sum_ = 0;        // over the trial
   int steps_ = 0;
   double decay_n_, gain_n_;
-  Basis cur_;
+  Basis buf_[2];
+  Basis* cur_ = &buf_[0];    // features of the state of the last Act
+  Basis* next_ = &buf_[1];   // features of the last Observe's next state
+  double v_cur_ = 0;         // V(x) at the last Act
+  PendulumState next_x_;     // that state
+  bool next_valid_ = false;  // next_ may be reused by Act
 };
 
 }  // namespace mmrl::pendulum

@@ -1,11 +1,14 @@
 #include "core/pendulum/actor_critic.h"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "core/pendulum/mlqc.h"
 #include "core/pendulum/pendulum_run.h"
+#include "core/util/rng.h"
 
 namespace mmrl::pendulum {
 namespace {
@@ -67,6 +70,117 @@ TEST(ActorCriticTest, RunsAreDeterministicAndNonModular) {
   a.Snapshot(&snaps);
   ASSERT_EQ(snaps.size(), 2u);
   EXPECT_EQ(snaps[0].values.size(), 225u);
+}
+
+// A dense, literal implementation of SPEC 7 on the same 7 x 7 window: every
+// Gaussian from its own exponential, the trace decayed and the critic updated
+// over all 225 weights at every step.
+class DenseActorCritic {
+ public:
+  DenseActorCritic(const ActorCriticOptions& o, uint64_t seed) : o_(o), rng_(seed) {
+    w_.assign(225, 0.0);
+    wa_.assign(225, 0.0);
+    e_.assign(225, 0.0);
+  }
+  void BeginTrial() {
+    std::fill(e_.begin(), e_.end(), 0.0);
+    n_ = rng_.Normal();
+  }
+  std::vector<double> Basis(const PendulumState& x) const {
+    const double st = 2 * kPi / 15, sw = 2 * o_.omega_range / 14;
+    const double w = std::clamp(x.omega, -o_.omega_range, o_.omega_range);
+    const int it = static_cast<int>(std::lround((x.theta + kPi) / st));
+    const int iw = static_cast<int>(std::lround((w + o_.omega_range) / sw));
+    std::vector<double> b(225, 0.0);
+    double sum = 0;
+    for (int dt = -3; dt <= 3; ++dt) {
+      for (int dw = -3; dw <= 3; ++dw) {
+        const int jw = iw + dw;
+        if (jw < 0 || jw >= 15) continue;
+        const int jt = ((it + dt) % 15 + 15) % 15;
+        const double zt = WrapAngle(x.theta - (-kPi + (it + dt) * st)) / st;
+        const double zw = (w - (-o_.omega_range + jw * sw)) / sw;
+        const double a = std::exp(-zt * zt - zw * zw);
+        b[jt + 15 * jw] = a;
+        sum += a;
+      }
+    }
+    for (double& v : b) v /= sum;
+    return b;
+  }
+  static double Dot(const std::vector<double>& w, const std::vector<double>& b) {
+    double s = 0;
+    for (size_t k = 0; k < w.size(); ++k) s += w[k] * b[k];
+    return s;
+  }
+  double Value(const PendulumState& x) const { return Dot(w_, Basis(x)); }
+  double Act(const PendulumState& x) {
+    const double v = Value(x);
+    const double sigma = o_.sigma0 * std::clamp((o_.v1 - v) / (o_.v1 - o_.v0), 0.0, 1.0);
+    const double z = Dot(wa_, Basis(x)) + sigma * n_;
+    return 5.0 * (2 / kPi) * std::atan(kPi * z / 2);
+  }
+  void Observe(const PendulumState& x, double r, const PendulumState& next) {
+    const double dt = 0.01;
+    const std::vector<double> b = Basis(x);
+    const double delta = r + ((1 - dt / o_.tau) * Value(next) - Value(x)) / dt;
+    for (size_t k = 0; k < 225; ++k) {
+      e_[k] = (1 - dt / o_.kappa) * e_[k] + dt * b[k];
+      w_[k] += o_.eta * delta * dt * e_[k];
+      wa_[k] += o_.eta_actor * delta * n_ * dt * b[k];
+    }
+    const double decay = std::exp(-dt / o_.tau_n);
+    n_ = decay * n_ + std::sqrt(1 - decay * decay) * rng_.Normal();
+  }
+  const std::vector<double>& w() const { return w_; }
+
+ private:
+  ActorCriticOptions o_;
+  Rng rng_;
+  std::vector<double> w_, wa_, e_;
+  double n_ = 0;
+};
+
+TEST(ActorCriticTest, SparseLazyUpdateEqualsTheDenseAlgorithm) {
+  // The agent's local trace with a global scale and lazily updated critic is
+  // exact: fed the same states, rewards and noise it matches the dense
+  // algorithm to rounding over three 20-s trials, through many
+  // renormalisations of the trace scale and across trial starts.
+  ActorCriticOptions o;
+  PendulumOptions env_o;
+  env_o.R = 0.05;
+  PendulumEnv env(env_o, 7);
+  ActorCriticAgent agent(o, TaskInfo{0.01, 5.0, 0.05, 1.0}, 3);
+  DenseActorCritic dense(o, 3);
+  double max_du = 0;
+  for (int trial = 1; trial <= 3; ++trial) {
+    env.Reset(trial);
+    agent.BeginTrial(trial);
+    dense.BeginTrial();
+    for (int k = 0; k < 2000; ++k) {
+      const PendulumState x = env.state();
+      const double u = agent.Act(x);
+      max_du = std::max(max_du, std::abs(u - dense.Act(x)));
+      PendulumEnv::StartValues start;
+      const PendulumState next = env.Step(u, &start);
+      agent.Observe(x, u, start.thdd, start.reward, next);
+      dense.Observe(x, start.reward, next);
+    }
+  }
+  EXPECT_LT(max_du, 1e-8);
+  std::vector<ModuleSnapshot> snaps;
+  agent.Snapshot(3, &snaps);
+  ASSERT_EQ(snaps[0].kind, "critic");
+  double max_w = 0, max_dw = 0;
+  for (size_t k = 0; k < 225; ++k) {
+    max_w = std::max(max_w, std::abs(dense.w()[k]));
+    max_dw = std::max(max_dw, std::abs(snaps[0].values[k] - dense.w()[k]));
+  }
+  EXPECT_GT(max_w, 0.1);  // the critic has learned something
+  EXPECT_LT(max_dw, 1e-9 * std::max(1.0, max_w));
+  for (const PendulumState x : {PendulumState{0.1, 0.2}, PendulumState{3.0, -2.0}}) {
+    EXPECT_NEAR(agent.Value(x), dense.Value(x), 1e-9);
+  }
 }
 
 }  // namespace
