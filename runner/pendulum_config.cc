@@ -25,6 +25,9 @@ pendulum::PendulumOptions FromProto(const v1::PendulumConfig& m) {
   MMRL_FROM(switch_trial);
   MMRL_FROM(m2);
   MMRL_FROM(l2);
+  if (m.has_observed_derivative()) {
+    o.observed_derivative = static_cast<pendulum::ObservedDerivative>(m.observed_derivative());
+  }
   return o;
 }
 
@@ -44,6 +47,8 @@ void ToProto(const pendulum::PendulumOptions& o, v1::PendulumConfig* m) {
   MMRL_TO(switch_trial);
   MMRL_TO(m2);
   MMRL_TO(l2);
+  m->set_observed_derivative(
+      static_cast<v1::PendulumConfig::ObservedDerivative>(o.observed_derivative));
 }
 
 double PresetControlCost(v1::MlqcConfig::Preset preset) {

@@ -54,8 +54,18 @@ class WeightedLearner {
         const double denom = f + lambda * phi.dot(pphi);
         const Vec k = (lambda / denom) * pphi;
         w_ += k * e;
-        P_ = (P_ - k * pphi.transpose()) / f;
-        P_ = 0.5 * (P_ + P_.transpose()).eval();
+        // P <- sym((P - k pphi') / f), sym(A) = (A + A') / 2, one triangle
+        // at a time (the same operations as the matrix expression; x / 1 == x).
+        for (int j = 0; j < N; ++j) {
+          for (int i = 0; i <= j; ++i) {
+            double a = P_(i, j) - k(i) * pphi(j), b = P_(j, i) - k(j) * pphi(i);
+            if (f != 1.0) {
+              a /= f;
+              b /= f;
+            }
+            P_(i, j) = P_(j, i) = 0.5 * (a + b);
+          }
+        }
         break;
       }
     }

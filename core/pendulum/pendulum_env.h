@@ -38,6 +38,12 @@ enum class StartRule {
   kFixed,       // (start_theta, start_omega) every trial (Figure 4b: (0, 0.1))
 };
 
+// What the agent observes as thdd (SPEC 4, table "observed xdot" [A]).
+enum class ObservedDerivative {
+  kTrue = 0,              // f_w(x, T) at the start of the step (eq 2 with nu = 0) [A] default
+  kFiniteDifference = 1,  // (w(t + dt) - w(t)) / dt, the mean over the RK4 step [A] option
+};
+
 struct PendulumOptions {
   double m = 1.0;            // mass [P]
   double l = 1.0;            // length [P]
@@ -55,6 +61,7 @@ struct PendulumOptions {
   int switch_trial = 0;
   double m2 = 0.2;   // second parameter set [P]
   double l2 = 10.0;  // [P]
+  ObservedDerivative observed_derivative = ObservedDerivative::kTrue;
 
   int steps_per_trial() const { return static_cast<int>(trial_time / dt + 0.5); }
   std::string Validate() const;

@@ -2,9 +2,10 @@
 // PendulumEnv to a continuous agent (MlqcAgent, ActorCriticAgent). Templated
 // on the agent so that the per-step calls inline.
 //
-// Per step: x = state; u = agent.Act(x) (clipped to Tmax); the agent observes
-// the true derivative thdd = f_w(x, u) at the start of the step [A] SPEC 4
-// and the reward r(x, u) of eq 47; then RK4 integrates the step.
+// Per step: x = state; u = agent.Act(x) (clipped to Tmax); RK4 integrates
+// the step; the agent observes x, u, the reward r(x, u) of eq 47 and thdd:
+// by default the true derivative f_w(x, u) at the start of the step [A]
+// SPEC 4, optionally the finite difference (w(t + dt) - w(t)) / dt [A].
 //
 // Per-trial metrics: reward = integral of r dt over the trial; steps; the
 // condition (0: {m, l}, 1: {m2, l2}); scalars
@@ -75,7 +76,10 @@ class PendulumRun final : public Run {
       if (k == steps / 2) mid_unwrapped = env_.unwrapped_theta();
       PendulumEnv::StartValues start;  // f_w(x, u) and r(x, u) at the step's start
       const PendulumState next = env_.Step(u, &start);
-      const double thdd = start.thdd;
+      // SPEC 4 [A]: the true f_w(x, u), or the finite difference over the step.
+      const double thdd = o.observed_derivative == ObservedDerivative::kTrue
+                              ? start.thdd
+                              : (next.omega - x.omega) / o.dt;
       const double r = start.reward;
       reward += r * o.dt;
       if (std::abs(WrapAngle(x.theta - kPi)) < kPi / 4) upright += o.dt;

@@ -1,8 +1,14 @@
 #include "core/pendulum/pendulum_env.h"
 
+#include <algorithm>
 #include <cmath>
+#include <span>
+#include <vector>
 
 #include <gtest/gtest.h>
+
+#include "core/pendulum/mlqc.h"
+#include "core/pendulum/pendulum_run.h"
 
 namespace mmrl::pendulum {
 namespace {
@@ -124,6 +130,60 @@ TEST(PendulumEnvTest, ValidateRejectsBadOptions) {
   o = {};
   o.t_max = -1;
   EXPECT_NE(o.Validate(), "");
+}
+
+// Records what PendulumRun shows an agent at each step (a constant torque).
+struct RecordingAgent {
+  struct Options {};
+  RecordingAgent(const Options&, const TaskInfo&, uint64_t) {}
+  void BeginTrial(int) {}
+  double Act(const PendulumState&) { return 2.0; }
+  void Observe(const PendulumState& x, double u, double thdd, double r, const PendulumState& next) {
+    seen.push_back({x, next, u, thdd, r});
+  }
+  void EndTrial(double) {}
+  int num_modules() const { return 0; }
+  std::span<const double> responsibilities() const { return {}; }
+  void TrialScalars(std::vector<NamedValue>*) const {}
+  void ModuleScalars(int, std::vector<NamedValue>*) const {}
+  void Snapshot(int, std::vector<ModuleSnapshot>*) const {}
+  struct Step {
+    PendulumState x, next;
+    double u, thdd, r;
+  };
+  std::vector<Step> seen;
+};
+
+TEST(PendulumEnvTest, ObservedDerivativeIsTrueByDefaultOrTheFiniteDifference) {
+  PendulumOptions o;
+  o.trial_time = 3.0;
+  PendulumEnv ref(o, 0);
+  ref.Reset(1);
+  // Default (SPEC 4 [A]): f_w(x, u) at the start of the step, and r(x, u) of eq 47.
+  PendulumRun<RecordingAgent> run(o, {}, 5);
+  TrialMetrics m;
+  run.RunTrial(&m);
+  const auto& seen = run.agent().seen;
+  ASSERT_EQ(seen.size(), 300u);
+  for (const auto& s : seen) {
+    EXPECT_EQ(s.thdd, ref.Acceleration(s.x.theta, s.x.omega, s.u));
+    EXPECT_DOUBLE_EQ(s.r, -std::cos(s.x.theta) - 0.5 * o.R * s.u * s.u);
+  }
+  // The option: (w(t + dt) - w(t)) / dt, which differs from f_w(x, u) by about
+  // dt/2 times the jerk (the mean acceleration over the step).
+  o.observed_derivative = ObservedDerivative::kFiniteDifference;
+  PendulumRun<RecordingAgent> fd(o, {}, 5);
+  fd.RunTrial(&m);
+  double max_diff = 0;
+  for (size_t k = 0; k < fd.agent().seen.size(); ++k) {
+    const auto& s = fd.agent().seen[k];
+    EXPECT_EQ(s.x.theta, seen[k].x.theta);  // same trajectory: the agent is open loop
+    EXPECT_EQ(s.thdd, (s.next.omega - s.x.omega) / o.dt);
+    const double jerk = -9.8 * std::cos(s.x.theta) * s.x.omega - 0.1 * seen[k].thdd;
+    EXPECT_NEAR(s.thdd, seen[k].thdd + 0.5 * o.dt * jerk, 1e-3);
+    max_diff = std::max(max_diff, std::abs(s.thdd - seen[k].thdd));
+  }
+  EXPECT_GT(max_diff, 1e-3);  // it is a different observation
 }
 
 }  // namespace
