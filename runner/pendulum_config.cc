@@ -64,6 +64,9 @@ pendulum::MlqcOptions FromProto(const v1::MlqcConfig& m) {
     case v1::MlqcConfig::PAPER:
       o = pendulum::PaperOptions();
       break;
+    case v1::MlqcConfig::B2:
+      o = pendulum::B2Options();
+      break;
     default:
       o = pendulum::B1Options();
       break;

@@ -1,6 +1,6 @@
 // Conversion between the pendulum configuration messages (proto/mmrl/v1/
 // config.proto) and the core Options structs, as in hunting_config.h.
-// MlqcConfig.preset picks the base Options (b1, b0, paper) before the set
+// MlqcConfig.preset picks the base Options (b1, b2, b0, paper) before the set
 // fields override it; the presets also choose the task's control cost R when
 // PendulumConfig.control_cost is unset (b1/b0: 0.05, paper: 0.1; SPEC 5.8).
 #pragma once

@@ -26,6 +26,13 @@ std::string MlqcOptions::Validate() const {
 
 MlqcOptions B1Options() { return MlqcOptions{}; }
 
+MlqcOptions B2Options() {
+  MlqcOptions o;
+  o.dyn_rule = LearningRule::kRlsForget;  // eq 39 by RLS, forgetting 1 - dt/20 s [A] SPEC 5.2
+  o.tau_p = 0.05;                         // eq 27, Sec. 5.1's task [A] SPEC 5.5
+  return o;
+}
+
 MlqcOptions B0Options() {
   MlqcOptions o;
   o.init_m_theta = 1.0;

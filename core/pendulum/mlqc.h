@@ -20,7 +20,8 @@
 // posterior lambda weights learning, the centre updates and E_k.
 //
 // Presets (SPEC 5.8): MlqcOptions{} is B1 (the Figure 7 default); PaperOptions()
-// is the literal reading of SPEC 5.2-5.5; B0Options() is B0. Not thread-safe.
+// is the literal reading of SPEC 5.2-5.5; B0Options() is B0; B2Options() is
+// B1 with RLS-with-forgetting dynamics and tau_p = 0.05 s. Not thread-safe.
 #pragma once
 
 #include <array>
@@ -87,6 +88,13 @@ struct MlqcOptions {
 MlqcOptions PaperOptions();  // SPEC 5.2-5.5 read literally (does not learn, SPEC 5.8)
 MlqcOptions B0Options();     // SPEC 5.8 B0
 MlqcOptions B1Options();     // SPEC 5.8 B1 (== MlqcOptions{})
+// B2 = B1 with (i) the dynamics (eq 39) learned by weighted RLS with
+// forgetting 1 - dt/20 s and initial covariance 100 I, SPEC 5.2's own [A]
+// reading (B0/B1's NLMS came from the literal "scaling the error by lambda"),
+// so B1's learning-rate cut has no effect; (ii) tau_p = 0.05 s in eq 27 for
+// Sec. 5.1's task (SPEC 5.5 [A]: the paper gives 0.1 s for Sec. 5.2 only).
+// Found by the search of sweeps/search/ (issue 4): MLQC(2) 38/40 seeds.
+MlqcOptions B2Options();
 
 // What the agent knows about the task (the "task values" b and R are held at).
 struct TaskInfo {

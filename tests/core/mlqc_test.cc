@@ -162,6 +162,10 @@ TEST(MlqcTest, PresetsValidate) {
   EXPECT_EQ(B0Options().Validate(), "");
   EXPECT_EQ(PaperOptions().Validate(), "");
   EXPECT_EQ(PaperOptions().dyn_rule, LearningRule::kRlsForget);
+  EXPECT_EQ(B2Options().Validate(), "");
+  EXPECT_EQ(B2Options().dyn_rule, LearningRule::kRlsForget);
+  EXPECT_EQ(B2Options().tau_p, 0.05);
+  EXPECT_EQ(B2Options().init_m_theta, B1Options().init_m_theta);
   MlqcOptions bad;
   bad.modules = 0;
   EXPECT_NE(bad.Validate(), "");

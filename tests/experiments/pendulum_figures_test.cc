@@ -180,6 +180,58 @@ TEST(PendulumFiguresTest, Figure7AndFigure5) {
   EXPECT_GT(Median(learned_at["actor-critic/1000"]), Median(learned_at["mlqc(2)/100"]));
 }
 
+// The b2 preset (B1 with RLS-with-forgetting dynamics and tau_p = 0.05 s),
+// the reading the search of sweeps/search/ found: SPEC 8's *goal* tier for
+// MLQC(2) holds on seeds 1-10 (measured 10/10, median L 2, retention 0.88;
+// 38/40 over seeds 1-40). "MLQC(2) fastest" does not: every n has median L 2.
+TEST(PendulumFiguresTest, Figure7B2GoalTier) {
+  const SweepRuns sweep = RunSweepFile("figure7-b2.json");
+  std::map<int, std::vector<int>> learned_at;
+  std::map<int, std::vector<double>> retention;
+  int fig5_ok = 0;
+  for (size_t r = 0; r < sweep.runs.size(); ++r) {
+    const v1::RunSpec& spec = sweep.runs[r].spec;
+    const auto& trials = sweep.results[r].trials;
+    const int n = spec.mlqc().modules();
+    const int L = LearningTrial(trials);
+    std::printf("b2 mlqc(%d) seed %2d: L = %s, retention %.1f\n", n, static_cast<int>(spec.seed()),
+                L ? std::to_string(L).c_str() : "none", Retention(trials));
+    if (!L) continue;
+    learned_at[n].push_back(L);
+    retention[n].push_back(Retention(trials));
+    if (n != 2) continue;
+    std::vector<ModuleView> v;
+    for (const ModuleSnapshot& s : sweep.results[r].snapshots) {
+      if (s.kind == "model" && s.trial == 100) {
+        v.push_back(View(s.values, FindValue(trials.back().module_scalars[s.module], "R")));
+      }
+    }
+    ASSERT_EQ(v.size(), 2u);
+    if (v[0].a21 > v[1].a21) std::swap(v[0], v[1]);
+    fig5_ok += v[0].a21 >= -12 && v[0].a21 <= -4 && v[0].Qtt < 0 && v[1].a21 >= 4 &&
+               v[1].a21 <= 12 && v[1].Qtt > 0 && std::abs(std::abs(v[1].peak) - kPi) <= 0.5 &&
+               v[0].cl_max > 0 && v[1].cl_max < 1 / (2 * spec.mlqc().tau());
+  }
+  auto mean = [](const std::vector<double>& x) {
+    double s = 0;
+    for (double v : x) s += v;
+    return x.empty() ? 0.0 : s / x.size();
+  };
+  for (int n : {2, 4, 8}) {
+    std::printf("b2 mlqc(%d): learned %zu/10, median L %.1f, retention %.2f\n", n,
+                learned_at[n].size(), Median(learned_at[n]), mean(retention[n]));
+  }
+  std::printf("b2 Figure 5 check holds in %d of %zu learned MLQC(2) seeds\n", fig5_ok,
+              learned_at[2].size());
+  // Goal tier (SPEC 8) for MLQC(2).
+  EXPECT_GE(learned_at[2].size(), 8u);
+  EXPECT_LE(Median(learned_at[2]), 40);
+  EXPECT_GE(mean(retention[2]), 0.8);
+  EXPECT_GE(learned_at[4].size(), 8u);
+  EXPECT_GE(learned_at[8].size(), 8u);
+  EXPECT_GE(fig5_ok, 6);  // SPEC 8's Figure 5 band (>= 6/10 seeds)
+}
+
 TEST(PendulumFiguresTest, Figure8FirstPhase) {
   const SweepRuns sweep = RunSweepFile("figure8.json");
   int both_sides = 0, two_two = 0, b_ok = 0;

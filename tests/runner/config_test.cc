@@ -84,6 +84,15 @@ TEST(ConfigTest, PendulumPresetsResolve) {
   EXPECT_EQ(paper->mlqc().tau(), 1.0);
   EXPECT_EQ(paper->mlqc().modules(), 4);  // the user's override beats the preset
   EXPECT_EQ(paper->pendulum().control_cost(), 0.1);
+  auto b2 = NewRunSpec("pendulum", "mlqc");
+  b2->set_trials(3);
+  ASSERT_TRUE(ApplyOverride(&*b2, "preset", "b2").ok());
+  ASSERT_TRUE(Resolve(&*b2).ok());
+  EXPECT_EQ(b2->mlqc().preset(), v1::MlqcConfig::B2);
+  EXPECT_EQ(b2->mlqc().dyn_rule(), v1::RLS_FORGET);
+  EXPECT_EQ(b2->mlqc().tau_p(), 0.05);
+  EXPECT_EQ(b2->mlqc().init_m_theta(), 0.25);
+  EXPECT_EQ(b2->pendulum().control_cost(), 0.05);
   // Resolving again is a no-op (the resolved form is a fixed point).
   v1::RunSpec again = *paper;
   ASSERT_TRUE(Resolve(&again).ok());
