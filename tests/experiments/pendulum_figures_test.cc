@@ -1,7 +1,8 @@
 // Experiment tests: the paper's continuous claims (Section 5, Figures 5, 7
 // and 8) against SPEC section 8's *floor* tier, on the shipped sweep files.
-// The goal tier (the paper's own claims) is printed, not asserted, where it
-// does not hold; see the closing note of issue 4. Label "experiment".
+// The goal tier (the paper's own claims) is asserted where it holds (MLQC(2)
+// under the b2 preset; Figure 8's short pendulum after the switch) and
+// printed where it does not; see the notes of issue 4. Label "experiment".
 #include <algorithm>
 #include <cmath>
 #include <complex>
@@ -235,7 +236,7 @@ TEST(PendulumFiguresTest, Figure7B2GoalTier) {
 TEST(PendulumFiguresTest, Figure8FirstPhase) {
   const SweepRuns sweep = RunSweepFile("figure8.json");
   int both_sides = 0, two_two = 0, b_ok = 0;
-  double short_reward = 0;
+  double short_reward = 0, short_up_all = 0, long_up_all = 0;
   for (size_t r = 0; r < sweep.runs.size(); ++r) {
     const auto& trials = sweep.results[r].trials;
     const TrialMetrics& t50 = trials[49];
@@ -253,13 +254,14 @@ TEST(PendulumFiguresTest, Figure8FirstPhase) {
     for (int t = 41; t <= 50; ++t) r4150 += trials[t - 1].reward / 40 / 10;
     short_reward += r4150 / sweep.runs.size();
     // Second phase (goal tier, reported only).
-    double short_late = 0, long_late = 0, long_up = 0;
+    double short_late = 0, long_late = 0, long_up = 0, short_up = 0;
     int ns = 0, nl = 0;
     for (int t = 181; t <= 200; ++t) {
       const TrialMetrics& m = trials[t - 1];
       if (m.condition == 0) {
         short_late += m.reward / 40;
         ++ns;
+        short_up += Upright(m) >= 10;
       } else {
         long_late += m.reward / 40;
         long_up += Upright(m) >= 10;
@@ -271,13 +273,23 @@ TEST(PendulumFiguresTest, Figure8FirstPhase) {
         "%+.3f, long %+.3f, long swing-ups %.0f%%\n",
         static_cast<int>(sweep.runs[r].spec.seed()), neg, n - neg, b_max, r4150, short_late / ns,
         long_late / nl, 100 * long_up / nl);
+    short_up_all += short_up / ns;
+    long_up_all += long_up / nl;
   }
   std::printf("figure8: both sides %d/10, 2+2 %d/10, mean reward 41-50 %+.3f, b ok %d/10\n",
               both_sides, two_two, short_reward, b_ok);
+  std::printf("figure8 trials 181-200: short swing-ups %.0f%%, long swing-ups %.0f%%\n",
+              100 * short_up_all / sweep.runs.size(), 100 * long_up_all / sweep.runs.size());
   EXPECT_GE(both_sides, 9);
   EXPECT_GE(two_two, 4);
   EXPECT_GE(short_reward, 0.2);
   EXPECT_GE(b_ok, 9);
+  // Second phase (goal tier): the short pendulum keeps swinging up after the
+  // switch (measured 90% of short trials 181-200 with RLS forgetting over 10 s;
+  // 54% with B1's NLMS). The long pendulum's swing-up and the regime coverage
+  // at trial 200 do not hold under any reading tried (issue 4), so they are
+  // printed above, not asserted.
+  EXPECT_GE(short_up_all / sweep.runs.size(), 0.75);
 }
 
 TEST(PendulumFiguresTest, Figure4To6SweepExpands) {
