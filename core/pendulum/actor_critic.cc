@@ -82,27 +82,58 @@ void ActorCriticAgent::Features(const PendulumState& x, Basis* out) const {
   for (int b = 0; b < width_; ++b) out->aw[b] *= iw_sum;
 }
 
-double ActorCriticAgent::Dot(const std::vector<double>& w, const Basis& b) const {
+template <int W>
+double ActorCriticAgent::DotW(const std::vector<double>& w, const Basis& b) const {
+  const int width = W > 0 ? W : width_;
   double s = 0;
-  for (int a = 0; a < width_; ++a) {
+  for (int a = 0; a < width; ++a) {
     const double* r = &w[b.row[a] + b.col];
     double inner = 0;
-    for (int j = 0; j < width_; ++j) inner += r[j] * b.aw[j];
+    for (int j = 0; j < width; ++j) inner += r[j] * b.aw[j];
     s += b.at[a] * inner;
   }
   return s;
 }
 
-double ActorCriticAgent::CriticDot(const Basis& b) const {
+template <int W>
+double ActorCriticAgent::CriticDotW(const Basis& b) const {
+  const int width = W > 0 ? W : width_;
   double s = 0;
-  for (int a = 0; a < width_; ++a) {
+  for (int a = 0; a < width; ++a) {
     const double* u = &u_[b.row[a] + b.col];
     const double* e = &e_[b.row[a] + b.col];
     double inner = 0;
-    for (int j = 0; j < width_; ++j) inner += (u[j] + c_ * e[j]) * b.aw[j];
+    for (int j = 0; j < width; ++j) inner += (u[j] + c_ * e[j]) * b.aw[j];
     s += b.at[a] * inner;
   }
   return s;
+}
+
+// The trace's change at the window of x (cur_) and the actor's update there.
+template <int W>
+void ActorCriticAgent::UpdateW(double add, double shift, double ga) {
+  const int width = W > 0 ? W : width_;
+  const Basis& b = *cur_;
+  for (int a = 0; a < width; ++a) {
+    double* er = &e_[b.row[a] + b.col];
+    double* ur = &u_[b.row[a] + b.col];
+    double* ar = &wa_[b.row[a] + b.col];
+    const double ea = add * b.at[a], aa = ga * b.at[a];
+    for (int j = 0; j < width; ++j) {
+      const double de = ea * b.aw[j];
+      er[j] += de;
+      ur[j] += shift * de;  // w = u + C e_hat unchanged by the trace's change
+      ar[j] += aa * b.aw[j];
+    }
+  }
+}
+
+double ActorCriticAgent::Dot(const std::vector<double>& w, const Basis& b) const {
+  return width_ == 7 ? DotW<7>(w, b) : DotW<0>(w, b);
+}
+
+double ActorCriticAgent::CriticDot(const Basis& b) const {
+  return width_ == 7 ? CriticDotW<7>(b) : CriticDotW<0>(b);
 }
 
 void ActorCriticAgent::FlushAll() {
@@ -112,6 +143,26 @@ void ActorCriticAgent::FlushAll() {
   }
   s_ = 1;
   c_ = 0;
+}
+
+// Marsaglia's polar method as Rng::Normal, keeping the pair's second variate
+// (half the logarithms); the noise is the agent's own stream.
+double ActorCriticAgent::NextNormal() {
+  if (has_spare_) {
+    has_spare_ = false;
+    return spare_normal_;
+  }
+  for (;;) {
+    const double u = 2.0 * rng_.Uniform() - 1.0;
+    const double v = 2.0 * rng_.Uniform() - 1.0;
+    const double s = u * u + v * v;
+    if (s > 0 && s < 1) {
+      const double f = std::sqrt(-2.0 * DetLog(s) / s);
+      spare_normal_ = v * f;
+      has_spare_ = true;
+      return u * f;
+    }
+  }
 }
 
 double ActorCriticAgent::Value(const PendulumState& x) const {
@@ -130,7 +181,7 @@ void ActorCriticAgent::BeginTrial(int /*trial*/) {
   FlushAll();
   std::fill(e_.begin(), e_.end(), 0.0);
   next_valid_ = false;
-  noise_ = rng_.Normal();  // [A] a stationary draw at every trial start
+  noise_ = NextNormal();  // [A] a stationary draw at every trial start
   sigma_sum_ = 0;
   steps_ = 0;
 }
@@ -163,23 +214,15 @@ void ActorCriticAgent::Observe(const PendulumState& /*x*/, double /*torque*/, do
   const double add = dt_ / s_, shift = -c_;
   // dwA/dt = eta_A delta n b(x).
   const double ga = o_.eta_actor * delta * noise_ * dt_;
-  const Basis& b = *cur_;
-  for (int a = 0; a < width_; ++a) {
-    double* er = &e_[b.row[a] + b.col];
-    double* ur = &u_[b.row[a] + b.col];
-    double* ar = &wa_[b.row[a] + b.col];
-    const double ea = add * b.at[a], aa = ga * b.at[a];
-    for (int j = 0; j < width_; ++j) {
-      const double de = ea * b.aw[j];
-      er[j] += de;
-      ur[j] += shift * de;  // w = u + C e_hat unchanged by the trace's change
-      ar[j] += aa * b.aw[j];
-    }
+  if (width_ == 7) {
+    UpdateW<7>(add, shift, ga);
+  } else {
+    UpdateW<0>(add, shift, ga);
   }
   // dw/dt = eta delta e for every k: w += g s e_hat, i.e. C += g s.
   c_ += o_.eta * delta * dt_ * s_;
   if (s_ < kRenormScale) FlushAll();
-  noise_ = decay_n_ * noise_ + gain_n_ * rng_.Normal();
+  noise_ = decay_n_ * noise_ + gain_n_ * NextNormal();
 }
 
 void ActorCriticAgent::EndTrial(double /*upright_time*/) {}

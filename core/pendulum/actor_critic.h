@@ -96,7 +96,14 @@ class ActorCriticAgent {
   void Features(const PendulumState& x, Basis* out) const;
   double Dot(const std::vector<double>& w, const Basis& b) const;
   double CriticDot(const Basis& b) const;  // sum_k (u_k + C e_hat_k) b_k
-  void FlushAll();                         // u absorbs C e_hat, e_hat absorbs s
+  // The same with the window width W known at compile time (W = 0: width_).
+  template <int W>
+  double DotW(const std::vector<double>& w, const Basis& b) const;
+  template <int W>
+  double CriticDotW(const Basis& b) const;
+  template <int W>
+  void UpdateW(double add, double shift, double ga);
+  void FlushAll();  // u absorbs C e_hat, e_hat absorbs s
   int Index(int i_theta, int i_omega) const { return i_theta * stride_ + i_omega + o_.window; }
 
   ActorCriticOptions o_;
@@ -113,6 +120,9 @@ class ActorCriticAgent {
   double sigma_sum_ = 0;        // over the trial
   int steps_ = 0;
   double decay_n_, gain_n_;
+  double spare_normal_ = 0;  // the second variate of the last polar pair
+  bool has_spare_ = false;
+  double NextNormal();  // N(0, 1), both variates of each polar pair used
   Basis buf_[2];
   Basis* cur_ = &buf_[0];    // features of the state of the last Act
   Basis* next_ = &buf_[1];   // features of the last Observe's next state

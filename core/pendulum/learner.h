@@ -54,17 +54,16 @@ class WeightedLearner {
         const double denom = f + lambda * phi.dot(pphi);
         const Vec k = (lambda / denom) * pphi;
         w_ += k * e;
-        // P <- sym((P - k pphi') / f), sym(A) = (A + A') / 2, one triangle
-        // at a time (the same operations as the matrix expression; x / 1 == x).
-        for (int j = 0; j < N; ++j) {
-          for (int i = 0; i <= j; ++i) {
-            double a = P_(i, j) - k(i) * pphi(j), b = P_(j, i) - k(j) * pphi(i);
-            if (f != 1.0) {
-              a /= f;
-              b /= f;
-            }
-            P_(i, j) = P_(j, i) = 0.5 * (a + b);
-          }
+        // P <- sym((P - k pphi') / f), sym(A) = (A + A') / 2, the symmetric
+        // part one triangle at a time (the same operations as the matrix
+        // expression; x / 1 == x, so f = 1 skips the division).
+        if (f != 1.0) {
+          P_ = (P_ - k * pphi.transpose()) / f;
+        } else {
+          P_ -= k * pphi.transpose();
+        }
+        for (int j = 1; j < N; ++j) {
+          for (int i = 0; i < j; ++i) P_(i, j) = P_(j, i) = 0.5 * (P_(i, j) + P_(j, i));
         }
         break;
       }

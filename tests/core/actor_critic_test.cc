@@ -84,7 +84,23 @@ class DenseActorCritic {
   }
   void BeginTrial() {
     std::fill(e_.begin(), e_.end(), 0.0);
-    n_ = rng_.Normal();
+    n_ = Normal();
+  }
+  double Normal() {  // the polar method, both variates of each pair in turn
+    if (spare_) {
+      spare_ = false;
+      return v_;
+    }
+    for (;;) {
+      const double u = 2.0 * rng_.Uniform() - 1.0, v = 2.0 * rng_.Uniform() - 1.0;
+      const double s = u * u + v * v;
+      if (s > 0 && s < 1) {
+        const double f = std::sqrt(-2.0 * std::log(s) / s);
+        v_ = v * f;
+        spare_ = true;
+        return u * f;
+      }
+    }
   }
   std::vector<double> Basis(const PendulumState& x) const {
     const double st = 2 * kPi / 15, sw = 2 * o_.omega_range / 14;
@@ -130,7 +146,7 @@ class DenseActorCritic {
       wa_[k] += o_.eta_actor * delta * n_ * dt * b[k];
     }
     const double decay = std::exp(-dt / o_.tau_n);
-    n_ = decay * n_ + std::sqrt(1 - decay * decay) * rng_.Normal();
+    n_ = decay * n_ + std::sqrt(1 - decay * decay) * Normal();
   }
   const std::vector<double>& w() const { return w_; }
 
@@ -138,7 +154,8 @@ class DenseActorCritic {
   ActorCriticOptions o_;
   Rng rng_;
   std::vector<double> w_, wa_, e_;
-  double n_ = 0;
+  double n_ = 0, v_ = 0;
+  bool spare_ = false;
 };
 
 TEST(ActorCriticTest, SparseLazyUpdateEqualsTheDenseAlgorithm) {
