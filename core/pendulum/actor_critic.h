@@ -10,7 +10,8 @@
 //   actor   u = Tmax s(A(x) + sigma n(t)), s(z) = (2/pi) atan(pi z / 2),
 //           A(x) = sum_k wA_k b_k(x),  dwA_k/dt = eta_A delta n b_k(x)
 //   noise   tau_n dn/dt = -n + N(t), simulated as an exact OU process with unit
-//           stationary variance [A];  sigma = sigma0 min(1, max(0, (V1 - V)/(V1 - V0)))
+//           stationary variance [A], N(t) by Marsaglia's polar method using
+//           both variates of each pair;  sigma = sigma0 min(1, max(0, (V1 - V)/(V1 - V0)))
 // Only the basis functions within `window` grid cells of the state are
 // evaluated (7 x 7 by default; the ones left out weigh < 1e-5 of the sum) [A].
 // The Gaussians are separable and the centres uniform, so along each axis
