@@ -54,8 +54,17 @@ class WeightedLearner {
         const double denom = f + lambda * phi.dot(pphi);
         const Vec k = (lambda / denom) * pphi;
         w_ += k * e;
-        P_ = (P_ - k * pphi.transpose()) / f;
-        P_ = 0.5 * (P_ + P_.transpose()).eval();
+        // P <- sym((P - k pphi') / f), sym(A) = (A + A') / 2, the symmetric
+        // part one triangle at a time (the same operations as the matrix
+        // expression; x / 1 == x, so f = 1 skips the division).
+        if (f != 1.0) {
+          P_ = (P_ - k * pphi.transpose()) / f;
+        } else {
+          P_ -= k * pphi.transpose();
+        }
+        for (int j = 1; j < N; ++j) {
+          for (int i = 0; i < j; ++i) P_(i, j) = P_(j, i) = 0.5 * (P_(i, j) + P_(j, i));
+        }
         break;
       }
     }

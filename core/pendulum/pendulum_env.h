@@ -38,6 +38,12 @@ enum class StartRule {
   kFixed,       // (start_theta, start_omega) every trial (Figure 4b: (0, 0.1))
 };
 
+// What the agent observes as thdd (SPEC 4, table "observed xdot" [A]).
+enum class ObservedDerivative {
+  kTrue = 0,              // f_w(x, T) at the start of the step (eq 2 with nu = 0) [A] default
+  kFiniteDifference = 1,  // (w(t + dt) - w(t)) / dt, the mean over the RK4 step [A] option
+};
+
 struct PendulumOptions {
   double m = 1.0;            // mass [P]
   double l = 1.0;            // length [P]
@@ -55,6 +61,7 @@ struct PendulumOptions {
   int switch_trial = 0;
   double m2 = 0.2;   // second parameter set [P]
   double l2 = 10.0;  // [P]
+  ObservedDerivative observed_derivative = ObservedDerivative::kTrue;
 
   int steps_per_trial() const { return static_cast<int>(trial_time / dt + 0.5); }
   std::string Validate() const;
@@ -75,8 +82,15 @@ class PendulumEnv {
   double Acceleration(double theta, double omega, double torque) const;
   // Reward of eq 47 at the current state for torque T (clipped).
   double Reward(double torque) const;
-  // Integrates one step with torque T (clipped); returns the new state.
-  PendulumState Step(double torque);
+  // Integrates one step with torque T (clipped); returns the new state. If
+  // `at_start` is given, it receives f_w(x, T) and r(x, T) at the state the
+  // step started from: the same values as Acceleration and Reward, computed
+  // from the RK4 step's first stage (one sin/cos evaluation fewer).
+  struct StartValues {
+    double thdd = 0;
+    double reward = 0;
+  };
+  PendulumState Step(double torque, StartValues* at_start = nullptr);
 
   double Clip(double torque) const {
     return torque > o_.t_max ? o_.t_max : (torque < -o_.t_max ? -o_.t_max : torque);

@@ -1,7 +1,8 @@
 // Experiment tests: the paper's continuous claims (Section 5, Figures 5, 7
 // and 8) against SPEC section 8's *floor* tier, on the shipped sweep files.
-// The goal tier (the paper's own claims) is printed, not asserted, where it
-// does not hold; see the closing note of issue 4. Label "experiment".
+// The goal tier (the paper's own claims) is asserted where it holds (MLQC(2)
+// under the b2 preset; Figure 8's short pendulum after the switch) and
+// printed where it does not; see the notes of issue 4. Label "experiment".
 #include <algorithm>
 #include <cmath>
 #include <complex>
@@ -180,10 +181,62 @@ TEST(PendulumFiguresTest, Figure7AndFigure5) {
   EXPECT_GT(Median(learned_at["actor-critic/1000"]), Median(learned_at["mlqc(2)/100"]));
 }
 
+// The b2 preset (B1 with RLS-with-forgetting dynamics and tau_p = 0.05 s),
+// the reading the search of sweeps/search/ found: SPEC 8's *goal* tier for
+// MLQC(2) holds on seeds 1-10 (measured 10/10, median L 2, retention 0.88;
+// 38/40 over seeds 1-40). "MLQC(2) fastest" does not: every n has median L 2.
+TEST(PendulumFiguresTest, Figure7B2GoalTier) {
+  const SweepRuns sweep = RunSweepFile("figure7-b2.json");
+  std::map<int, std::vector<int>> learned_at;
+  std::map<int, std::vector<double>> retention;
+  int fig5_ok = 0;
+  for (size_t r = 0; r < sweep.runs.size(); ++r) {
+    const v1::RunSpec& spec = sweep.runs[r].spec;
+    const auto& trials = sweep.results[r].trials;
+    const int n = spec.mlqc().modules();
+    const int L = LearningTrial(trials);
+    std::printf("b2 mlqc(%d) seed %2d: L = %s, retention %.1f\n", n, static_cast<int>(spec.seed()),
+                L ? std::to_string(L).c_str() : "none", Retention(trials));
+    if (!L) continue;
+    learned_at[n].push_back(L);
+    retention[n].push_back(Retention(trials));
+    if (n != 2) continue;
+    std::vector<ModuleView> v;
+    for (const ModuleSnapshot& s : sweep.results[r].snapshots) {
+      if (s.kind == "model" && s.trial == 100) {
+        v.push_back(View(s.values, FindValue(trials.back().module_scalars[s.module], "R")));
+      }
+    }
+    ASSERT_EQ(v.size(), 2u);
+    if (v[0].a21 > v[1].a21) std::swap(v[0], v[1]);
+    fig5_ok += v[0].a21 >= -12 && v[0].a21 <= -4 && v[0].Qtt < 0 && v[1].a21 >= 4 &&
+               v[1].a21 <= 12 && v[1].Qtt > 0 && std::abs(std::abs(v[1].peak) - kPi) <= 0.5 &&
+               v[0].cl_max > 0 && v[1].cl_max < 1 / (2 * spec.mlqc().tau());
+  }
+  auto mean = [](const std::vector<double>& x) {
+    double s = 0;
+    for (double v : x) s += v;
+    return x.empty() ? 0.0 : s / x.size();
+  };
+  for (int n : {2, 4, 8}) {
+    std::printf("b2 mlqc(%d): learned %zu/10, median L %.1f, retention %.2f\n", n,
+                learned_at[n].size(), Median(learned_at[n]), mean(retention[n]));
+  }
+  std::printf("b2 Figure 5 check holds in %d of %zu learned MLQC(2) seeds\n", fig5_ok,
+              learned_at[2].size());
+  // Goal tier (SPEC 8) for MLQC(2).
+  EXPECT_GE(learned_at[2].size(), 8u);
+  EXPECT_LE(Median(learned_at[2]), 40);
+  EXPECT_GE(mean(retention[2]), 0.8);
+  EXPECT_GE(learned_at[4].size(), 8u);
+  EXPECT_GE(learned_at[8].size(), 8u);
+  EXPECT_GE(fig5_ok, 6);  // SPEC 8's Figure 5 band (>= 6/10 seeds)
+}
+
 TEST(PendulumFiguresTest, Figure8FirstPhase) {
   const SweepRuns sweep = RunSweepFile("figure8.json");
   int both_sides = 0, two_two = 0, b_ok = 0;
-  double short_reward = 0;
+  double short_reward = 0, short_up_all = 0, long_up_all = 0;
   for (size_t r = 0; r < sweep.runs.size(); ++r) {
     const auto& trials = sweep.results[r].trials;
     const TrialMetrics& t50 = trials[49];
@@ -201,13 +254,14 @@ TEST(PendulumFiguresTest, Figure8FirstPhase) {
     for (int t = 41; t <= 50; ++t) r4150 += trials[t - 1].reward / 40 / 10;
     short_reward += r4150 / sweep.runs.size();
     // Second phase (goal tier, reported only).
-    double short_late = 0, long_late = 0, long_up = 0;
+    double short_late = 0, long_late = 0, long_up = 0, short_up = 0;
     int ns = 0, nl = 0;
     for (int t = 181; t <= 200; ++t) {
       const TrialMetrics& m = trials[t - 1];
       if (m.condition == 0) {
         short_late += m.reward / 40;
         ++ns;
+        short_up += Upright(m) >= 10;
       } else {
         long_late += m.reward / 40;
         long_up += Upright(m) >= 10;
@@ -219,13 +273,23 @@ TEST(PendulumFiguresTest, Figure8FirstPhase) {
         "%+.3f, long %+.3f, long swing-ups %.0f%%\n",
         static_cast<int>(sweep.runs[r].spec.seed()), neg, n - neg, b_max, r4150, short_late / ns,
         long_late / nl, 100 * long_up / nl);
+    short_up_all += short_up / ns;
+    long_up_all += long_up / nl;
   }
   std::printf("figure8: both sides %d/10, 2+2 %d/10, mean reward 41-50 %+.3f, b ok %d/10\n",
               both_sides, two_two, short_reward, b_ok);
+  std::printf("figure8 trials 181-200: short swing-ups %.0f%%, long swing-ups %.0f%%\n",
+              100 * short_up_all / sweep.runs.size(), 100 * long_up_all / sweep.runs.size());
   EXPECT_GE(both_sides, 9);
   EXPECT_GE(two_two, 4);
   EXPECT_GE(short_reward, 0.2);
   EXPECT_GE(b_ok, 9);
+  // Second phase (goal tier): the short pendulum keeps swinging up after the
+  // switch (measured 90% of short trials 181-200 with RLS forgetting over 10 s;
+  // 54% with B1's NLMS). The long pendulum's swing-up and the regime coverage
+  // at trial 200 do not hold under any reading tried (issue 4), so they are
+  // printed above, not asserted.
+  EXPECT_GE(short_up_all / sweep.runs.size(), 0.75);
 }
 
 TEST(PendulumFiguresTest, Figure4To6SweepExpands) {
