@@ -14,6 +14,7 @@
 //      (two RunFarmWorker, 1 thread, up to 1024 runs held each).
 //
 // usage: farm_bench [ingest|paper|scheduling ...] [--dir DIR]
+// (ingest-raw and ingest-e2e run one half of `ingest`, for profiling.)
 #include <grpcpp/grpcpp.h>
 
 #include <atomic>
@@ -81,11 +82,10 @@ std::unique_ptr<grpc::ClientContext> Ctx() {
   return ctx;
 }
 
-void BenchIngest(int modules) {
-  const int kRuns = 100, kTrials = 10000;  // 1 M trial rows
-  const double rows = static_cast<double>(kRuns) * kTrials;
+constexpr int kRuns = 100, kTrials = 10000;  // 1 M trial rows
 
-  // Baseline: the raw store writer, 10 runs (100 000 rows) per transaction.
+// Baseline: the raw store writer, 10 runs (100 000 rows) per transaction.
+double RawIngestSeconds(int modules) {
   double raw_s = 0;
   {
     auto s = store::ResultsStore::Open(FreshDb("ingest_raw.db"));
@@ -105,8 +105,11 @@ void BenchIngest(int modules) {
     }
     raw_s = Seconds(start);
   }
+  return raw_s;
+}
 
-  // End to end: loopback TCP gRPC -> coordinator -> writer thread -> SQLite.
+// End to end: loopback TCP gRPC -> coordinator -> writer thread -> SQLite.
+double EndToEndIngestSeconds(int modules) {
   double e2e_s = 0;
   {
     static const farm::SteadyClock clock;
@@ -185,10 +188,23 @@ void BenchIngest(int modules) {
     e2e_s = Seconds(start);
     (*c)->Shutdown();
   }
-  std::printf(
-      "ingest, %d module rows per trial: raw store %.0f rows/s, end to end (gRPC + writer) %.0f "
-      "rows/s, ratio %.2f\n",
-      modules, rows / raw_s, rows / e2e_s, raw_s / e2e_s);
+  return e2e_s;
+}
+
+// `raw`, `e2e`: which halves to run (both for the ratio; one to profile it).
+void BenchIngest(int modules, bool raw, bool e2e) {
+  const double rows = static_cast<double>(kRuns) * kTrials;
+  const double raw_s = raw ? RawIngestSeconds(modules) : 0;
+  const double e2e_s = e2e ? EndToEndIngestSeconds(modules) : 0;
+  if (raw && e2e) {
+    std::printf(
+        "ingest, %d module rows per trial: raw store %.0f rows/s, end to end (gRPC + writer) "
+        "%.0f rows/s, ratio %.2f\n",
+        modules, rows / raw_s, rows / e2e_s, raw_s / e2e_s);
+  } else {
+    std::printf("ingest, %d module rows per trial: %s %.0f rows/s\n", modules,
+                raw ? "raw store" : "end to end (gRPC + writer)", rows / (raw ? raw_s : e2e_s));
+  }
 }
 
 double TimeCli(const std::vector<std::string>& args) {
@@ -219,7 +235,7 @@ void BenchPaper() {
 }
 
 void BenchScheduling() {
-  const int kRuns = 20000;
+  const int kTrivialRuns = 20000;
   static const farm::SteadyClock clock;
   farm::CoordinatorOptions o;
   o.db_path = FreshDb("scheduling.db");
@@ -230,7 +246,7 @@ void BenchScheduling() {
       grpc::CreateChannel(absl::StrCat("127.0.0.1:", port), grpc::InsecureChannelCredentials());
   auto client = v1::FarmClient::NewStub(channel);
   v1::SubmitSweepRequest submit;
-  submit.set_sweep_json(SweepJson("trivial", kRuns, 1));
+  submit.set_sweep_json(SweepJson("trivial", kTrivialRuns, 1));
   v1::SubmitSweepResponse submitted;
   const auto submit_start = Clock::now();
   if (!client->SubmitSweep(Ctx().get(), submit, &submitted).ok()) std::abort();
@@ -257,7 +273,7 @@ void BenchScheduling() {
   std::printf(
       "scheduling: %d trivial runs in %.2f s = %.0f runs/s through one coordinator "
       "(submit + expansion + persistence: %.2f s = %.0f runs/s; %lld transactions)\n",
-      kRuns, run_s, kRuns / run_s, submit_s, kRuns / submit_s,
+      kTrivialRuns, run_s, kTrivialRuns / run_s, submit_s, kTrivialRuns / submit_s,
       static_cast<long long>((*c)->transactions()));
   (*c)->Shutdown();
 }
@@ -277,15 +293,17 @@ int main(int argc, char** argv) {
   }
   if (which.empty()) which = {"ingest", "scheduling", "paper"};
   for (const std::string& w : which) {
-    if (w == "ingest") {
-      BenchIngest(0);
-      BenchIngest(4);
+    if (w == "ingest" || w == "ingest-raw" || w == "ingest-e2e") {
+      BenchIngest(0, w != "ingest-e2e", w != "ingest-raw");
+      BenchIngest(4, w != "ingest-e2e", w != "ingest-raw");
     } else if (w == "scheduling") {
       BenchScheduling();
     } else if (w == "paper") {
       BenchPaper();
     } else {
-      std::fprintf(stderr, "usage: farm_bench [ingest|paper|scheduling ...] [--dir DIR]\n");
+      std::fprintf(
+          stderr,
+          "usage: farm_bench [ingest|ingest-raw|ingest-e2e|paper|scheduling ...] [--dir DIR]\n");
       return 2;
     }
   }

@@ -303,6 +303,92 @@ void FormatJsonArray(std::span<const double> values, std::string* out) {
   out->push_back(']');
 }
 
+// ---- Bulk inserts ------------------------------------------------------------
+//
+// The trials and module_trials rows are most of what a store writes. They go
+// in through multi-row INSERTs of kRowsPerInsert rows, (?1, ...), (?1, ...),
+// with ?1 the run id: one statement execution per kRowsPerInsert rows, so that
+// SQLite's per-execution cost (opening and closing cursors, the foreign-key
+// probe of runs, VDBE setup) is paid once per group rather than once per row.
+
+constexpr size_t kRowsPerInsert = 64;
+
+// "HEAD VALUES(?1, ?2, .., ?k+1), (?1, ?k+2, ..), ..": kRowsPerInsert rows of
+// ?1 and `columns` further parameters each.
+std::string MultiRowInsert(std::string_view head, int columns) {
+  std::string sql = absl::StrCat(Sv(head), " VALUES");
+  int next = 2;
+  for (size_t r = 0; r < kRowsPerInsert; ++r) {
+    absl::StrAppend(&sql, r == 0 ? "" : ",", "(?1");
+    for (int c = 0; c < columns; ++c) absl::StrAppend(&sql, ", ?", next++);
+    sql += ')';
+  }
+  return sql;
+}
+
+// Binds a statement's parameters in order, from `first` on, and keeps the
+// first failure: one check per group of rows rather than one per value.
+class Params {
+ public:
+  Params(Stmt& stmt, int first) : stmt_(&stmt), next_(first) {}
+
+  void Int(int64_t v) { Note(sqlite3_bind_int64(stmt_->get(), next_, v)); }
+  void Double(double v) { Note(sqlite3_bind_double(stmt_->get(), next_, v)); }  // NaN: NULL
+  void Null() { Note(sqlite3_bind_null(stmt_->get(), next_)); }
+
+  absl::Status status() const {
+    if (rc_ == SQLITE_OK) return absl::OkStatus();
+    return SqliteError(
+        sqlite3_db_handle(stmt_->get()), rc_,
+        absl::StrCat("bind parameter ", failed_, " of '", Sv(stmt_->sql().substr(0, 200)), "'"));
+  }
+
+ private:
+  void Note(int rc) {
+    if (rc != SQLITE_OK && rc_ == SQLITE_OK) {
+      rc_ = rc;
+      failed_ = next_;
+    }
+    ++next_;
+  }
+
+  Stmt* stmt_;
+  int next_;
+  int rc_ = SQLITE_OK;
+  int failed_ = 0;
+};
+
+// trial, steps, reward, terminated, condition, upright_time (NULL if absent).
+void BindTrialRow(const TrialMetrics& t, Params& p) {
+  p.Int(t.trial);
+  p.Int(t.steps);
+  p.Double(t.reward);
+  p.Int(t.terminated ? 1 : 0);
+  p.Int(t.condition);
+  // upright_time has its own column; the other scalars go to trial_metrics.
+  const NamedValue* upright = nullptr;
+  for (const NamedValue& v : t.scalars) {
+    if (std::string_view(v.name) == "upright_time") upright = &v;
+  }
+  if (upright != nullptr) {
+    p.Double(upright->value);
+  } else {
+    p.Null();
+  }
+}
+
+// trial, module, responsibility, likelihood (NULL if the agent reports none).
+void BindModuleRow(const TrialMetrics& t, size_t m, Params& p) {
+  p.Int(t.trial);
+  p.Int(static_cast<int64_t>(m));
+  p.Double(t.responsibility[m]);
+  if (m < t.likelihood.size()) {
+    p.Double(t.likelihood[m]);
+  } else {
+    p.Null();
+  }
+}
+
 }  // namespace
 
 // ---- Impl ------------------------------------------------------------------
@@ -320,8 +406,11 @@ struct ResultsStore::Impl {
   Stmt run_state;           // ?1 run_id -> status, trials
   Stmt mark_done;           // ?1 run_id
   Stmt mark_failed;         // ?1 run_id, ?2 error
-  Stmt insert_trial;        // ?1 run_id, ?2 trial, ?3 steps, ?4 reward, ?5 terminated, ?6 condition
+  Stmt insert_trial;   // ?1 run_id, ?2 trial, ?3 steps, ?4 reward, ?5 terminated, ?6 condition,
+                       // ?7 upright_time
+  Stmt insert_trials;  // kRowsPerInsert rows of insert_trial: ?1 run_id, then 6 per row
   Stmt insert_module_trial;    // ?1 run_id, ?2 trial, ?3 module, ?4 responsibility, ?5 likelihood
+  Stmt insert_module_trials;   // kRowsPerInsert rows of insert_module_trial: ?1, then 4 per row
   Stmt insert_snapshot;        // ?1 run_id, ?2 trial, ?3 module, ?4 kind, ?5 data
   Stmt insert_trial_metric;    // ?1 run_id, ?2 trial, ?3 name, ?4 value
   Stmt insert_module_metric;   // ?1 run_id, ?2 trial, ?3 module, ?4 name, ?5 value
@@ -377,9 +466,16 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
        "INSERT INTO module_metrics(run_id, trial, module, name, value) "
        "VALUES(?1, ?2, ?3, ?4, ?5)"},
       {&insert_trace, "INSERT INTO traces(run_id, trial, columns, data) VALUES(?1, ?2, ?3, ?4)"},
+      {&insert_trials,
+       MultiRowInsert(
+           "INSERT INTO trials(run_id, trial, steps, reward, terminated, condition, upright_time)",
+           6)},
       {&insert_module_trial,
        "INSERT INTO module_trials(run_id, trial, module, responsibility, likelihood) "
        "VALUES(?1, ?2, ?3, ?4, ?5)"},
+      {&insert_module_trials,
+       MultiRowInsert(
+           "INSERT INTO module_trials(run_id, trial, module, responsibility, likelihood)", 4)},
       {&insert_snapshot,
        "INSERT INTO snapshots(run_id, trial, module, kind, data) VALUES(?1, ?2, ?3, ?4, ?5)"},
       {&list_runs,
@@ -416,32 +512,60 @@ absl::Status ResultsStore::Impl::BindPlan(Stmt& stmt, int first, const PlannedRu
 }
 
 absl::Status ResultsStore::Impl::InsertResults(int64_t run_id, const RunResult& result) {
-  // Bindings survive a reset: the run id is bound once per statement.
-  MMRL_RETURN_IF_ERROR(insert_trial.Bind(1, run_id));
-  MMRL_RETURN_IF_ERROR(insert_module_trial.Bind(1, run_id));
-  MMRL_RETURN_IF_ERROR(insert_snapshot.Bind(1, run_id));
-  MMRL_RETURN_IF_ERROR(insert_trial_metric.Bind(1, run_id));
-  MMRL_RETURN_IF_ERROR(insert_module_metric.Bind(1, run_id));
-  MMRL_RETURN_IF_ERROR(insert_trace.Bind(1, run_id));
-  for (const TrialMetrics& t : result.trials) {
-    MMRL_RETURN_IF_ERROR(insert_trial.Bind(2, t.trial));
-    MMRL_RETURN_IF_ERROR(insert_trial.Bind(3, t.steps));
-    MMRL_RETURN_IF_ERROR(insert_trial.Bind(4, t.reward));
-    MMRL_RETURN_IF_ERROR(insert_trial.Bind(5, t.terminated ? 1 : 0));
-    MMRL_RETURN_IF_ERROR(insert_trial.Bind(6, t.condition));
-    // upright_time has its own column; the other scalars go to trial_metrics.
-    bool has_upright = false;
-    for (const NamedValue& v : t.scalars) {
-      if (std::string_view(v.name) == "upright_time") {
-        MMRL_RETURN_IF_ERROR(insert_trial.Bind(7, v.value));
-        has_upright = true;
+  // Bindings survive a reset: the run id (?1 of every statement) is bound once.
+  for (Stmt* stmt :
+       {&insert_trial, &insert_trials, &insert_module_trial, &insert_module_trials,
+        &insert_snapshot, &insert_trial_metric, &insert_module_metric, &insert_trace}) {
+    MMRL_RETURN_IF_ERROR(stmt->Bind(1, run_id));
+  }
+  const std::span<const TrialMetrics> trials(result.trials);
+
+  // The trials rows: kRowsPerInsert per execution, the rest one by one.
+  size_t next = 0;
+  for (; next + kRowsPerInsert <= trials.size(); next += kRowsPerInsert) {
+    Params p(insert_trials, 2);
+    for (size_t i = next; i < next + kRowsPerInsert; ++i) BindTrialRow(trials[i], p);
+    MMRL_RETURN_IF_ERROR(p.status());
+    MMRL_RETURN_IF_ERROR(insert_trials.Run());
+  }
+  for (; next < trials.size(); ++next) {
+    Params p(insert_trial, 2);
+    BindTrialRow(trials[next], p);
+    MMRL_RETURN_IF_ERROR(p.status());
+    MMRL_RETURN_IF_ERROR(insert_trial.Run());
+  }
+
+  // The module_trials rows, gathered kRowsPerInsert at a time.
+  int gathered = 0;
+  Params many(insert_module_trials, 2);
+  for (const TrialMetrics& t : trials) {
+    for (size_t m = 0; m < t.responsibility.size(); ++m) {
+      BindModuleRow(t, m, many);
+      if (++gathered == kRowsPerInsert) {
+        MMRL_RETURN_IF_ERROR(many.status());
+        MMRL_RETURN_IF_ERROR(insert_module_trials.Run());
+        many = Params(insert_module_trials, 2);
+        gathered = 0;
       }
     }
-    if (!has_upright) MMRL_RETURN_IF_ERROR(insert_trial.BindNull(7));
-    MMRL_RETURN_IF_ERROR(insert_trial.Run());
+  }
+  if (gathered > 0) {
+    // The last, partial group: one by one, from the back of the trials.
+    for (auto t = trials.rbegin(); gathered > 0; ++t) {
+      for (size_t m = t->responsibility.size(); m-- > 0 && gathered > 0; --gathered) {
+        Params p(insert_module_trial, 2);
+        BindModuleRow(*t, m, p);
+        MMRL_RETURN_IF_ERROR(p.status());
+        MMRL_RETURN_IF_ERROR(insert_module_trial.Run());
+      }
+    }
+  }
+
+  // The rarer rows (named scalars, traces, snapshots), one by one.
+  for (const TrialMetrics& t : trials) {
     MMRL_RETURN_IF_ERROR(insert_trial_metric.Bind(2, t.trial));
     for (const NamedValue& v : t.scalars) {
-      if (std::string_view(v.name) == "upright_time") continue;
+      if (std::string_view(v.name) == "upright_time") continue;  // a column of trials
       MMRL_RETURN_IF_ERROR(insert_trial_metric.Bind(3, std::string_view(v.name)));
       MMRL_RETURN_IF_ERROR(insert_trial_metric.Bind(4, v.value));
       MMRL_RETURN_IF_ERROR(insert_trial_metric.Run());
@@ -467,18 +591,6 @@ absl::Status ResultsStore::Impl::InsertResults(int64_t run_id, const RunResult& 
       MMRL_RETURN_IF_ERROR(insert_trace.Bind(3, std::string_view(columns)));
       MMRL_RETURN_IF_ERROR(insert_trace.Bind(4, std::string_view(json)));
       MMRL_RETURN_IF_ERROR(insert_trace.Run());
-    }
-
-    MMRL_RETURN_IF_ERROR(insert_module_trial.Bind(2, t.trial));
-    for (size_t m = 0; m < t.responsibility.size(); ++m) {
-      MMRL_RETURN_IF_ERROR(insert_module_trial.Bind(3, static_cast<int64_t>(m)));
-      MMRL_RETURN_IF_ERROR(insert_module_trial.Bind(4, t.responsibility[m]));
-      if (m < t.likelihood.size()) {
-        MMRL_RETURN_IF_ERROR(insert_module_trial.Bind(5, t.likelihood[m]));
-      } else {
-        MMRL_RETURN_IF_ERROR(insert_module_trial.BindNull(5));
-      }
-      MMRL_RETURN_IF_ERROR(insert_module_trial.Run());
     }
   }
   for (const ModuleSnapshot& s : result.snapshots) {

@@ -516,6 +516,78 @@ TEST_F(ResultsStoreTest, CommitRunsMarksRunsDone) {
   EXPECT_TRUE(store->CommitRuns({}).ok());
 }
 
+// The bulk paths: trials go in 64 rows per INSERT and module rows 64 at a
+// time across trials, the remainders one by one. 130 trials of 0..4 modules
+// (some without a likelihood, some with an upright_time) cover full groups,
+// groups that span trials and both remainders; every row must read back.
+TEST_F(ResultsStoreTest, CommitRunsStoresEveryRowOfLargeRuns) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  constexpr int kTrials = 130;
+  MakeSweep(*store, kTrials);
+  RawDb raw(path_);
+  RunResult result;
+  result.run_id = RunId(raw, "a");
+  int module_rows = 0;
+  for (int t = 1; t <= kTrials; ++t) {
+    TrialMetrics m;
+    m.trial = t;
+    m.steps = t * 3;
+    m.reward = 0.1 * t;
+    m.terminated = t % 3 == 0;
+    m.condition = t % 4;
+    const int modules = t % 5;
+    for (int i = 0; i < modules; ++i) {
+      m.responsibility.push_back(1.0 / (t + i));
+      if (t % 7 != 0) m.likelihood.push_back(1.0 / (2 * t + i));
+    }
+    if (t % 2 == 0) m.scalars.push_back({"upright_time", 0.5 * t});
+    module_rows += modules;
+    result.trials.push_back(m);
+  }
+  ASSERT_TRUE(store->CommitRuns(std::span(&result, 1)).ok());
+
+  const std::string id = std::to_string(result.run_id);
+  int rows = 0;
+  raw.ForEachRow(
+      "SELECT trial, steps, reward, terminated, condition, upright_time FROM trials WHERE run_id "
+      "= " +
+          id + " ORDER BY trial",
+      [&](sqlite3_stmt* s) {
+        const TrialMetrics& want = result.trials[rows++];
+        EXPECT_EQ(sqlite3_column_int(s, 0), want.trial);
+        EXPECT_EQ(sqlite3_column_int(s, 1), want.steps);
+        EXPECT_EQ(Bits(sqlite3_column_double(s, 2)), Bits(want.reward));
+        EXPECT_EQ(sqlite3_column_int(s, 3), want.terminated ? 1 : 0);
+        EXPECT_EQ(sqlite3_column_int(s, 4), want.condition);
+        if (want.scalars.empty()) {
+          EXPECT_EQ(sqlite3_column_type(s, 5), SQLITE_NULL) << want.trial;
+        } else {
+          EXPECT_EQ(Bits(sqlite3_column_double(s, 5)), Bits(want.scalars[0].value));
+        }
+      });
+  EXPECT_EQ(rows, kTrials);
+  rows = 0;
+  raw.ForEachRow(
+      "SELECT trial, module, responsibility, likelihood FROM module_trials WHERE run_id = " + id +
+          " ORDER BY trial, module",
+      [&](sqlite3_stmt* s) {
+        const TrialMetrics& want = result.trials[sqlite3_column_int(s, 0) - 1];
+        const size_t m = static_cast<size_t>(sqlite3_column_int(s, 1));
+        ASSERT_LT(m, want.responsibility.size());
+        EXPECT_EQ(Bits(sqlite3_column_double(s, 2)), Bits(want.responsibility[m]));
+        if (m < want.likelihood.size()) {
+          EXPECT_EQ(Bits(sqlite3_column_double(s, 3)), Bits(want.likelihood[m]));
+        } else {
+          EXPECT_EQ(sqlite3_column_type(s, 3), SQLITE_NULL);
+        }
+        ++rows;
+      });
+  EXPECT_EQ(rows, module_rows);
+  EXPECT_NE(module_rows % 64, 0);                               // a remainder exists
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM trial_metrics"), 0);  // upright_time is a column
+}
+
 TEST_F(ResultsStoreTest, CommitRunsIsAtomic) {
   std::unique_ptr<ResultsStore> store = OpenStore();
   ASSERT_NE(store, nullptr);
