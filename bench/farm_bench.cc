@@ -20,6 +20,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <sstream>
 #include <string>
@@ -31,6 +32,7 @@
 #include "server/farm/codec.h"
 #include "server/farm/coordinator.h"
 #include "server/store/results_store.h"
+#include "server/store/wal_checkpointer.h"
 #include "worker/farm_worker.h"
 
 namespace {
@@ -41,6 +43,19 @@ using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
 }
+
+// CPU time of the whole process (every thread), s: less sensitive than wall
+// time to other work on a shared machine.
+double ProcessCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+struct Timing {
+  double wall_s = 0;
+  double cpu_s = 0;  // process CPU time over the same interval
+};
 
 std::string dir;
 
@@ -85,10 +100,14 @@ std::unique_ptr<grpc::ClientContext> Ctx() {
 constexpr int kRuns = 100, kTrials = 10000;  // 1 M trial rows
 
 // Baseline: the raw store writer, 10 runs (100 000 rows) per transaction.
-double RawIngestSeconds(int modules) {
-  double raw_s = 0;
+Timing RawIngest(int modules) {
+  Timing raw;
   {
-    auto s = store::ResultsStore::Open(FreshDb("ingest_raw.db"));
+    const std::string path = FreshDb("ingest_raw.db");
+    auto s = store::ResultsStore::Open(path);
+    // As the coordinator's writer: checkpoints on a thread of their own.
+    auto checkpointer = store::WalCheckpointer::Start(path);
+    (*s)->DelegateCheckpoints(checkpointer->get());
     std::vector<store::PlannedRun> plans;
     for (int i = 0; i < kRuns; ++i) {
       plans.push_back(
@@ -100,17 +119,19 @@ double RawIngestSeconds(int modules) {
     for (const store::RunRow& row : *listed)
       results.push_back(Synthetic(row.run_id, kTrials, modules));
     const auto start = Clock::now();
+    const double cpu = ProcessCpuSeconds();
     for (size_t i = 0; i < results.size(); i += 10) {
       if (!(*s)->CommitRuns(std::span(results).subspan(i, 10)).ok()) std::abort();
     }
-    raw_s = Seconds(start);
+    raw = {Seconds(start), ProcessCpuSeconds() - cpu};
+    s->reset();  // before the checkpointer it delegates to
   }
-  return raw_s;
+  return raw;
 }
 
 // End to end: loopback TCP gRPC -> coordinator -> writer thread -> SQLite.
-double EndToEndIngestSeconds(int modules) {
-  double e2e_s = 0;
+Timing EndToEndIngest(int modules) {
+  Timing e2e;
   {
     static const farm::SteadyClock clock;
     farm::CoordinatorOptions o;
@@ -180,31 +201,31 @@ double EndToEndIngestSeconds(int modules) {
       }
     };
     const auto start = Clock::now();
+    const double cpu = ProcessCpuSeconds();
     std::thread second([&] {
       for (int g = 10; g < kRuns; g += 20) send_group(g);
     });
     for (int g = 0; g < kRuns; g += 20) send_group(g);
     second.join();
-    e2e_s = Seconds(start);
+    e2e = {Seconds(start), ProcessCpuSeconds() - cpu};
     (*c)->Shutdown();
   }
-  return e2e_s;
+  return e2e;
 }
 
 // `raw`, `e2e`: which halves to run (both for the ratio; one to profile it).
 void BenchIngest(int modules, bool raw, bool e2e) {
   const double rows = static_cast<double>(kRuns) * kTrials;
-  const double raw_s = raw ? RawIngestSeconds(modules) : 0;
-  const double e2e_s = e2e ? EndToEndIngestSeconds(modules) : 0;
-  if (raw && e2e) {
-    std::printf(
-        "ingest, %d module rows per trial: raw store %.0f rows/s, end to end (gRPC + writer) "
-        "%.0f rows/s, ratio %.2f\n",
-        modules, rows / raw_s, rows / e2e_s, raw_s / e2e_s);
-  } else {
-    std::printf("ingest, %d module rows per trial: %s %.0f rows/s\n", modules,
-                raw ? "raw store" : "end to end (gRPC + writer)", rows / (raw ? raw_s : e2e_s));
+  const Timing r = raw ? RawIngest(modules) : Timing{};
+  const Timing e = e2e ? EndToEndIngest(modules) : Timing{};
+  std::printf("ingest, %d module rows per trial:", modules);
+  if (raw) std::printf(" raw store %.0f rows/s (%.2f CPU-s)", rows / r.wall_s, r.cpu_s);
+  if (e2e) {
+    std::printf("%s end to end (gRPC + writer) %.0f rows/s (%.2f CPU-s)", raw ? "," : "",
+                rows / e.wall_s, e.cpu_s);
   }
+  if (raw && e2e) std::printf(", ratio %.2f", r.wall_s / e.wall_s);
+  std::printf("\n");
 }
 
 double TimeCli(const std::vector<std::string>& args) {

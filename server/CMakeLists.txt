@@ -2,7 +2,8 @@
 # (scheduler, single store writer, gRPC services, the coordinator binary).
 add_library(mmrl_store STATIC
   store/results_store.cc
-  store/sqlite.cc)
+  store/sqlite.cc
+  store/wal_checkpointer.cc)
 target_link_libraries(mmrl_store
   PUBLIC mmrl_core absl::status absl::statusor
   PRIVATE SQLite::SQLite3 mmrl_flags)

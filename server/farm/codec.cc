@@ -320,8 +320,12 @@ absl::Status DecodeTrials(const v1::RunMetrics& in, std::vector<TrialMetrics>* o
   MMRL_TRIAL_MODULE_FIELDS(MMRL_DECODE_MODULE_)
 #undef MMRL_DECODE_MODULE_
   if (absl::Status s = DecodeNamed(in, &decoded); !s.ok()) return s;
-  out->insert(out->end(), std::make_move_iterator(decoded.begin()),
-              std::make_move_iterator(decoded.end()));
+  if (out->empty()) {
+    *out = std::move(decoded);
+  } else {
+    out->insert(out->end(), std::make_move_iterator(decoded.begin()),
+                std::make_move_iterator(decoded.end()));
+  }
   return absl::OkStatus();
 }
 

@@ -450,7 +450,13 @@ absl::StatusOr<std::unique_ptr<Coordinator>> Coordinator::Open(CoordinatorOption
   }
   MMRL_ASSIGN_OR_RETURN(std::unique_ptr<store::ResultsStore> store,
                         store::ResultsStore::Open(options.db_path));
-  auto writer = std::make_unique<StoreWriter>(std::move(store));
+  // The writer's WAL checkpoints run on a thread of their own.
+  std::unique_ptr<store::WalCheckpointer> checkpointer;
+  if (options.db_path != ":memory:") {
+    MMRL_ASSIGN_OR_RETURN(checkpointer, store::WalCheckpointer::Start(options.db_path));
+    store->DelegateCheckpoints(checkpointer.get());
+  }
+  auto writer = std::make_unique<StoreWriter>(std::move(store), std::move(checkpointer));
   std::unique_ptr<Coordinator> c(new Coordinator(std::move(options), clock, std::move(writer)));
   MMRL_RETURN_IF_ERROR(c->Load());
   c->writer_->Start();

@@ -154,8 +154,17 @@ absl::Status Scheduler::AppendMetrics(const std::string& worker_id, int64_t run_
           absl::StrCat("run ", run_id, ": snapshot after trial ", s.trial, " of ", r.trials));
     }
   }
-  r.buffer.insert(r.buffer.end(), std::make_move_iterator(trials.begin()),
-                  std::make_move_iterator(trials.end()));
+  if (r.buffer.empty()) {
+    // The first message of a run: take its vector, and make room for the
+    // rest once (r.trials, the sweep's count, bounds the buffer).
+    r.buffer = std::move(trials);
+    if (r.buffer.size() < static_cast<size_t>(r.trials)) {
+      r.buffer.reserve(static_cast<size_t>(r.trials));
+    }
+  } else {
+    r.buffer.insert(r.buffer.end(), std::make_move_iterator(trials.begin()),
+                    std::make_move_iterator(trials.end()));
+  }
   r.snapshots.insert(r.snapshots.end(), std::make_move_iterator(snapshots.begin()),
                      std::make_move_iterator(snapshots.end()));
   return absl::OkStatus();

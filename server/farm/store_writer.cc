@@ -1,15 +1,22 @@
 #include "server/farm/store_writer.h"
 
+#include <pthread.h>
+
 #include <vector>
 
 namespace mmrl::farm {
 
-StoreWriter::StoreWriter(std::unique_ptr<store::ResultsStore> store) : store_(std::move(store)) {}
+StoreWriter::StoreWriter(std::unique_ptr<store::ResultsStore> store,
+                         std::unique_ptr<store::WalCheckpointer> checkpointer)
+    : checkpointer_(std::move(checkpointer)), store_(std::move(store)) {}
 
 StoreWriter::~StoreWriter() { Stop(); }
 
 void StoreWriter::Start() {
-  thread_ = std::thread([this] { Loop(); });
+  thread_ = std::thread([this] {
+    pthread_setname_np(pthread_self(), "mmrl-writer");  // for profiles and top -H
+    Loop();
+  });
 }
 
 void StoreWriter::Stop() {

@@ -20,6 +20,7 @@
 #include <thread>
 
 #include "server/store/results_store.h"
+#include "server/store/wal_checkpointer.h"
 
 namespace mmrl::farm {
 
@@ -28,7 +29,10 @@ class StoreWriter {
   // Operations per transaction, at most.
   static constexpr size_t kMaxBatch = 512;
 
-  explicit StoreWriter(std::unique_ptr<store::ResultsStore> store);
+  // `checkpointer`, if given, is the one `store` delegates its checkpoints to
+  // (ResultsStore::DelegateCheckpoints); it is destroyed after the store.
+  explicit StoreWriter(std::unique_ptr<store::ResultsStore> store,
+                       std::unique_ptr<store::WalCheckpointer> checkpointer = nullptr);
   ~StoreWriter();  // Stop()s
   StoreWriter(const StoreWriter&) = delete;
   StoreWriter& operator=(const StoreWriter&) = delete;
@@ -48,6 +52,7 @@ class StoreWriter {
  private:
   void Loop();
 
+  std::unique_ptr<store::WalCheckpointer> checkpointer_;  // outlives store_
   std::unique_ptr<store::ResultsStore> store_;
   mutable std::mutex mu_;
   std::condition_variable cv_;

@@ -13,6 +13,7 @@
 #include "absl/strings/str_cat.h"
 #include "server/store/sqlite.h"
 #include "server/store/status_macros.h"
+#include "server/store/wal_checkpointer.h"
 
 namespace mmrl::store {
 namespace {
@@ -222,12 +223,16 @@ absl::Status ConfigureConnection(Db& db) {
                      mode, "' mode); readers would block the writer"));
   }
   MMRL_RETURN_IF_ERROR(db.Exec("PRAGMA synchronous = NORMAL"));
-  MMRL_RETURN_IF_ERROR(db.Exec("PRAGMA foreign_keys = ON"));
-  MMRL_ASSIGN_OR_RETURN(const int64_t foreign_keys, db.QueryInt64("PRAGMA foreign_keys"));
-  if (foreign_keys != 1) {
-    return absl::FailedPreconditionError("this SQLite build does not enforce foreign keys");
-  }
-  return absl::OkStatus();
+  // Statement journals and savepoint sub-journals (RunBatch) in memory rather
+  // than in files under /var/tmp: they only matter until the transaction ends.
+  MMRL_RETURN_IF_ERROR(db.Exec("PRAGMA temp_store = MEMORY"));
+  // The schema's REFERENCES are kept by the store itself, not by SQLite: every
+  // row that names a run is written in a transaction that checked the run
+  // exists (CommitRuns' RunState) or has just inserted it (InsertCompletedRun,
+  // EnsureSweep for runs -> sweeps), and nothing is ever deleted. SQLite's
+  // per-row probe of the parent table cost ~20% of the bulk insert rate.
+  // The tests check PRAGMA foreign_key_check after every kind of write.
+  return db.Exec("PRAGMA foreign_keys = OFF");
 }
 
 // ---- Validation (before any transaction) -----------------------------------
@@ -308,8 +313,15 @@ void FormatJsonArray(std::span<const double> values, std::string* out) {
 // The trials and module_trials rows are most of what a store writes. They go
 // in through multi-row INSERTs of kRowsPerInsert rows, (?1, ...), (?1, ...),
 // with ?1 the run id: one statement execution per kRowsPerInsert rows, so that
-// SQLite's per-execution cost (opening and closing cursors, the foreign-key
-// probe of runs, VDBE setup) is paid once per group rather than once per row.
+// SQLite's per-execution cost (opening and closing cursors, VDBE setup) is
+// paid once per group rather than once per row.
+//
+// They are INSERT OR FAIL: a multi-row INSERT OR ABORT (the default) keeps a
+// statement journal to undo its own earlier rows on a failure, a copy of
+// every page it touches; under the writer's per-op savepoint (RunBatch) those
+// copies pile up until the op ends and spill to a temporary file. OR FAIL
+// needs no statement journal, and loses nothing: any failure fails the whole
+// write, whose transaction (or savepoint) rolls back every row of it.
 
 constexpr size_t kRowsPerInsert = 64;
 
@@ -468,14 +480,16 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
       {&insert_trace, "INSERT INTO traces(run_id, trial, columns, data) VALUES(?1, ?2, ?3, ?4)"},
       {&insert_trials,
        MultiRowInsert(
-           "INSERT INTO trials(run_id, trial, steps, reward, terminated, condition, upright_time)",
+           "INSERT OR FAIL INTO trials(run_id, trial, steps, reward, terminated, condition, "
+           "upright_time)",
            6)},
       {&insert_module_trial,
        "INSERT INTO module_trials(run_id, trial, module, responsibility, likelihood) "
        "VALUES(?1, ?2, ?3, ?4, ?5)"},
       {&insert_module_trials,
        MultiRowInsert(
-           "INSERT INTO module_trials(run_id, trial, module, responsibility, likelihood)", 4)},
+           "INSERT OR FAIL INTO module_trials(run_id, trial, module, responsibility, likelihood)",
+           4)},
       {&insert_snapshot,
        "INSERT INTO snapshots(run_id, trial, module, kind, data) VALUES(?1, ?2, ?3, ?4, ?5)"},
       {&list_runs,
@@ -856,6 +870,21 @@ absl::Status ResultsStore::RunBatch(std::span<const Op> ops, std::vector<absl::S
     results->push_back(status);  // on failure `savepoint` rolls back to its start
   }
   return txn.Commit();
+}
+
+void ResultsStore::DelegateCheckpoints(WalCheckpointer* checkpointer) {
+  // Called by SQLite after each commit with the WAL's size in pages.
+  auto hook = [](void* arg, sqlite3* db, const char* name, int pages) -> int {
+    if (pages >= WalCheckpointer::kInlinePages) {
+      // As SQLite's default hook: errors (BUSY while the checkpointer runs)
+      // are left for the next commit.
+      (void)sqlite3_wal_checkpoint_v2(db, name, SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr);
+    } else if (pages >= WalCheckpointer::kRequestPages) {
+      static_cast<WalCheckpointer*>(arg)->Request();
+    }
+    return SQLITE_OK;
+  };
+  sqlite3_wal_hook(impl_->db.get(), hook, checkpointer);
 }
 
 }  // namespace mmrl::store

@@ -50,6 +50,8 @@
 
 namespace mmrl::store {
 
+class WalCheckpointer;
+
 inline constexpr int kSchemaVersion = 3;
 
 // A run as planned, before it has results.
@@ -95,8 +97,8 @@ struct RunResult {
 
 class ResultsStore {
  public:
-  // Opens (creating if missing) a database for writing, enables WAL and
-  // foreign keys, and creates or migrates the schema. Refuses a database whose
+  // Opens (creating if missing) a database for writing, enables WAL, and
+  // creates or migrates the schema. Refuses a database whose
   // user_version is newer than kSchemaVersion, or a file that is not SQLite.
   static absl::StatusOr<std::unique_ptr<ResultsStore>> Open(const std::string& path);
 
@@ -153,6 +155,12 @@ class ResultsStore {
   // nothing of the batch is written (whatever *results says).
   using Op = std::function<absl::Status(ResultsStore&)>;
   absl::Status RunBatch(std::span<const Op> ops, std::vector<absl::Status>* results);
+
+  // Hands this connection's WAL checkpoints to `checkpointer` (which must
+  // outlive the store): after a commit that leaves kRequestPages in the WAL
+  // it is asked for one; at kInlinePages the store checkpoints inline.
+  // Without this, SQLite checkpoints on the writer's thread (the default).
+  void DelegateCheckpoints(WalCheckpointer* checkpointer);
 
  private:
   struct Impl;

@@ -361,6 +361,7 @@ TEST_F(ResultsStoreTest, InsertCompletedRunRoundTripsBitExactly) {
                      "'prediction'"),
             "[]");
   EXPECT_EQ(raw.Int("SELECT count(*) FROM snapshots"), 2);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM pragma_foreign_key_check"), 0);
 }
 
 TEST_F(ResultsStoreTest, InsertCompletedRunRejectsBadTrialsAndWritesNothing) {
@@ -586,6 +587,8 @@ TEST_F(ResultsStoreTest, CommitRunsStoresEveryRowOfLargeRuns) {
   EXPECT_EQ(rows, module_rows);
   EXPECT_NE(module_rows % 64, 0);                               // a remainder exists
   EXPECT_EQ(raw.Int("SELECT count(*) FROM trial_metrics"), 0);  // upright_time is a column
+  // The store keeps the references SQLite does not enforce on its connection.
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM pragma_foreign_key_check"), 0);
 }
 
 TEST_F(ResultsStoreTest, CommitRunsIsAtomic) {
