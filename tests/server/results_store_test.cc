@@ -18,12 +18,14 @@
 #include <memory>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "absl/status/status.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "gtest/gtest.h"
+#include "server/store/wal_checkpointer.h"
 
 namespace mmrl::store {
 namespace {
@@ -589,6 +591,36 @@ TEST_F(ResultsStoreTest, CommitRunsStoresEveryRowOfLargeRuns) {
   EXPECT_EQ(raw.Int("SELECT count(*) FROM trial_metrics"), 0);  // upright_time is a column
   // The store keeps the references SQLite does not enforce on its connection.
   EXPECT_EQ(raw.Int("SELECT count(*) FROM pragma_foreign_key_check"), 0);
+}
+
+// Delegated checkpoints: the WAL hook asks the checkpointer, which copies the
+// WAL back on its own connection; every row is still there afterwards.
+TEST_F(ResultsStoreTest, DelegatedCheckpointsRunOnTheCheckpointer) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  absl::StatusOr<std::unique_ptr<WalCheckpointer>> checkpointer = WalCheckpointer::Start(path_);
+  ASSERT_TRUE(checkpointer.ok()) << checkpointer.status();
+  store->DelegateCheckpoints(checkpointer->get());
+  constexpr int kTrials = 20000;  // ~2 000 WAL pages with 4 module rows each
+  const std::vector<PlannedRun> plans = {Plan("a", kTrials), Plan("b", kTrials)};
+  absl::StatusOr<int64_t> sweep = store->EnsureSweep("big", "{}", plans);
+  ASSERT_TRUE(sweep.ok()) << sweep.status();
+  absl::StatusOr<std::vector<RunRow>> rows = store->ListRuns(*sweep);
+  ASSERT_TRUE(rows.ok()) << rows.status();
+  for (const RunRow& row : *rows) {
+    const RunResult result = Result(row.run_id, kTrials, 4);
+    ASSERT_TRUE(store->CommitRuns(std::span(&result, 1)).ok());
+  }
+  for (int i = 0; i < 1000 && (*checkpointer)->checkpoints() == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_GT((*checkpointer)->checkpoints(), 0);
+  store.reset();  // before the checkpointer it delegates to
+  checkpointer->reset();
+  RawDb raw(path_);
+  EXPECT_EQ(raw.Text("PRAGMA integrity_check"), "ok");
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM trials"), 2 * kTrials);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM module_trials"), 8 * kTrials);
 }
 
 TEST_F(ResultsStoreTest, CommitRunsIsAtomic) {
