@@ -228,31 +228,38 @@ void BenchIngest(int modules, bool raw, bool e2e) {
   std::printf("\n");
 }
 
-double TimeCli(const std::vector<std::string>& args) {
+Timing TimeCli(const std::vector<std::string>& args) {
   std::ostringstream out, err;
   const auto start = Clock::now();
+  const double cpu = ProcessCpuSeconds();
   const int rc = cli::Main(args, out, err);
-  const double s = Seconds(start);
+  const Timing t{Seconds(start), ProcessCpuSeconds() - cpu};
   if (rc != 0) {
     std::fprintf(stderr, "mmrl %s failed: %s\n", args[0].c_str(), err.str().c_str());
     std::abort();
   }
-  return s;
+  return t;
 }
 
 void BenchPaper() {
   const std::string sweeps = std::string(MMRL_SOURCE_DIR) + "/sweeps/";
   const std::string in_process = FreshDb("paper_run_sweep.db"), farm = FreshDb("paper_local.db");
-  double run_sweep_s = 0, local_s = 0;
+  Timing run_sweep, local;
   for (const char* s : {"figure2.json", "figure3.json"}) {
-    run_sweep_s +=
+    const Timing a =
         TimeCli({"run-sweep", sweeps + s, "--db", in_process, "--threads", "2", "--quiet"});
-    local_s += TimeCli({"local", sweeps + s, "--db", farm, "--workers", "2", "--quiet"});
+    const Timing b = TimeCli({"local", sweeps + s, "--db", farm, "--workers", "2", "--quiet"});
+    run_sweep.wall_s += a.wall_s;
+    run_sweep.cpu_s += a.cpu_s;
+    local.wall_s += b.wall_s;
+    local.cpu_s += b.cpu_s;
   }
   std::printf(
-      "paper sweep (figure2 + figure3): run-sweep --threads 2 %.2f s, local --workers 2 "
-      "%.2f s, farm overhead %+.1f%%\n",
-      run_sweep_s, local_s, 100.0 * (local_s / run_sweep_s - 1.0));
+      "paper sweep (figure2 + figure3): run-sweep --threads 2 %.2f s (%.2f CPU-s), local "
+      "--workers 2 %.2f s (%.2f CPU-s), farm overhead %+.1f%% wall, %+.1f%% CPU\n",
+      run_sweep.wall_s, run_sweep.cpu_s, local.wall_s, local.cpu_s,
+      100.0 * (local.wall_s / run_sweep.wall_s - 1.0),
+      100.0 * (local.cpu_s / run_sweep.cpu_s - 1.0));
 }
 
 void BenchScheduling() {

@@ -14,7 +14,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-scripts/deps.sh chromium slurm-wlm munge  # the report's browser test, the Slurm test
+scripts/deps.sh chromium slurm-wlm munge openssl  # the report's browser test, the Slurm test, test certificates (TLS)
 scripts/npm.sh
 
 echo "== Release build (-Werror) =="
