@@ -3,7 +3,8 @@
 add_library(mmrl_args STATIC args.cc)
 target_link_libraries(mmrl_args PUBLIC absl::statusor PRIVATE absl::strings mmrl_flags)
 target_include_directories(mmrl_args PUBLIC ${PROJECT_SOURCE_DIR})
-add_library(mmrl_cli STATIC cli.cc farm_commands.cc)
+add_library(mmrl_cli STATIC cli.cc farm_commands.cc farm_commands_util.cc farm_commands_query.cc
+  farm_commands_local.cc)
 target_link_libraries(mmrl_cli
   PUBLIC mmrl_runner mmrl_worker mmrl_store mmrl_args
   PRIVATE mmrl_dashboard mmrl_coordinator mmrl_farm_worker SQLite::SQLite3 mmrl_flags)

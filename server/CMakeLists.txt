@@ -18,9 +18,11 @@ target_link_libraries(mmrl_farm_common
   PRIVATE mmrl_flags)
 
 add_library(mmrl_coordinator STATIC
+  farm/client_service.cc
   farm/coordinator.cc
   farm/scheduler.cc
-  farm/store_writer.cc)
+  farm/store_writer.cc
+  farm/worker_service.cc)
 target_link_libraries(mmrl_coordinator
   PUBLIC mmrl_farm_common mmrl_store mmrl_proto mmrl_runner
   PRIVATE mmrl_flags)

@@ -1,0 +1,105 @@
+// mmrl local: a coordinator and a worker in this process, over an in-process
+// channel, on the same code paths as mmrl-coordinator and mmrl-worker.
+#include <grpcpp/grpcpp.h>
+
+#include <algorithm>
+#include <atomic>
+#include <memory>
+#include <ostream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "client/args.h"
+#include "client/cli.h"
+#include "client/farm_commands.h"
+#include "client/farm_commands_util.h"
+#include "mmrl/v1/farm.grpc.pb.h"
+#include "server/farm/clock.h"
+#include "server/farm/coordinator.h"
+#include "worker/farm_worker.h"
+
+namespace mmrl::cli {
+
+// ---- mmrl local ---------------------------------------------------------------
+
+int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostream& err) {
+  const std::vector<FlagSpec> flags = {
+      {"db", "FILE", "results database (created if missing)"},
+      {"workers", "N", "worker threads (one in-process worker), 1..256 (default: all cores)"},
+      {"quiet", "", "no progress on stderr"}};
+  absl::StatusOr<ParsedArgs> args = ParseArgs(argv, flags);
+  if (!args.ok()) return Usage(err, "local", std::string(args.status().message()));
+  if (args->help) {
+    out << "usage: mmrl local SWEEP.json --db FILE [--workers N]\n\nRuns a sweep on a"
+           " coordinator and a worker of N threads inside this process (an in-process gRPC"
+           " channel, no port), on the same code paths as mmrl-coordinator and mmrl-worker."
+           "\nRe-running resumes; a changed sweep under the same name is refused.\n\noptions:\n"
+        << FlagHelp(flags);
+    return kExitOk;
+  }
+  if (args->positional.size() != 1) return Usage(err, "local", "expected exactly one sweep file");
+  if (!args->Get("db")) return Usage(err, "local", "--db is required");
+  int workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  if (args->Get("workers")) {
+    absl::StatusOr<long long> v = ParseInt("workers", *args->Get("workers"), 1, 256);
+    if (!v.ok()) return Usage(err, "local", std::string(v.status().message()));
+    workers = static_cast<int>(*v);
+  }
+  std::string name;
+  absl::StatusOr<std::string> text = LoadSweep(args->positional[0], &name);
+  if (!text.ok()) return Usage(err, "local", std::string(text.status().message()));
+
+  static const farm::SteadyClock clock;
+  farm::CoordinatorOptions options;
+  options.db_path = *args->Get("db");
+  options.listen = "";  // in-process only
+  options.idle_retry_ms = 10;
+  absl::StatusOr<std::unique_ptr<farm::Coordinator>> coordinator =
+      farm::Coordinator::Open(options, &clock);
+  if (!coordinator.ok()) return Failure(err, "local", std::string(coordinator.status().message()));
+  if (absl::StatusOr<int> port = (*coordinator)->Start(); !port.ok()) {
+    return Failure(err, "local", std::string(port.status().message()));
+  }
+  std::shared_ptr<grpc::Channel> channel = (*coordinator)->InProcessChannel();
+  Remote remote;
+  remote.stub = v1::FarmClient::NewStub(channel);
+  v1::SubmitSweepRequest req;
+  req.set_sweep_json(*text);
+  v1::SubmitSweepResponse resp;
+  grpc::Status s = remote.stub->SubmitSweep(remote.Context().get(), req, &resp);
+  if (!s.ok()) return RpcError(err, "local", s);
+  out << absl::StrFormat("sweep %s: %d runs%s on %d local worker thread(s) -> %s\n", resp.name(),
+                         resp.runs(), resp.created() ? "" : " (already submitted; resuming)",
+                         workers, options.db_path);
+
+  // One worker with an arena of N threads, holding two runs more than it
+  // runs, so that reporting a finished run never leaves a thread idle.
+  std::atomic<bool> stop{false};
+  absl::Status worker_status;
+  std::thread worker_thread([&] {
+    worker::FarmWorkerOptions wo;
+    wo.threads = workers;
+    wo.max_leased = workers + 2;
+    wo.name = "local";
+    wo.stop = &stop;
+    worker_status = worker::RunFarmWorker(channel, wo);
+  });
+  v1::SweepStatus last;
+  s = WaitFor(remote, resp.name(), err, args->Has("quiet"), &last, /*poll_ms=*/5);
+  stop.store(true);
+  worker_thread.join();
+  (*coordinator)->Shutdown();
+  if (!s.ok()) return RpcError(err, "local", s);
+  if (!worker_status.ok()) {
+    return Failure(err, "local", absl::StrCat("worker: ", worker_status.message()));
+  }
+  out << StatusLine(last) << "\n";
+  for (const std::string& f : last.failures()) out << "  failed: " << f << "\n";
+  PrintFinalSteps(options.db_path, resp.name(), out);
+  return last.runs_failed() > 0 ? kExitFailure : kExitOk;
+}
+
+}  // namespace mmrl::cli

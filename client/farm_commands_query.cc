@@ -1,0 +1,135 @@
+// mmrl query: read-only SQL on a results database, for scripts.
+#include <sqlite3.h>
+
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "client/args.h"
+#include "client/cli.h"
+#include "client/farm_commands.h"
+#include "client/farm_commands_util.h"
+
+namespace mmrl::cli {
+
+// ---- mmrl query ---------------------------------------------------------------
+
+namespace {
+
+std::string CsvField(const std::string& v) {
+  if (v.find_first_of(",\"\n\r") == std::string::npos) return v;
+  std::string quoted = "\"";
+  for (char c : v) {
+    if (c == '"') quoted += '"';
+    quoted += c;
+  }
+  return quoted + "\"";
+}
+
+std::string JsonString(const std::string& v) {
+  std::string s = "\"";
+  for (unsigned char c : v) {
+    if (c == '"' || c == '\\') {
+      s += '\\';
+      s += static_cast<char>(c);
+    } else if (c < 0x20) {
+      s += absl::StrFormat("\\u%04x", c);
+    } else {
+      s += static_cast<char>(c);
+    }
+  }
+  return s + "\"";
+}
+
+}  // namespace
+
+int CmdQuery(const std::vector<std::string>& argv, std::ostream& out, std::ostream& err) {
+  const std::vector<FlagSpec> flags = {{"db", "FILE", "results database (opened read-only)"},
+                                       {"csv", "", "CSV with a header line"},
+                                       {"json", "", "a JSON array of objects"}};
+  absl::StatusOr<ParsedArgs> args = ParseArgs(argv, flags);
+  if (!args.ok()) return Usage(err, "query", std::string(args.status().message()));
+  if (args->help) {
+    out << "usage: mmrl query \"SELECT ...\" --db FILE [--csv|--json]\n\nRuns one read-only"
+           " statement on a results database opened read-only (it never blocks the writer);"
+           " anything that is not a query is refused.\nDefault output: tab-separated with a"
+           " header line.\n\noptions:\n"
+        << FlagHelp(flags);
+    return kExitOk;
+  }
+  if (args->positional.size() != 1) return Usage(err, "query", "expected one SQL statement");
+  if (!args->Get("db")) return Usage(err, "query", "--db is required");
+  if (args->Has("csv") && args->Has("json"))
+    return Usage(err, "query", "--csv or --json, not both");
+  const std::string path = *args->Get("db");
+  if (access(path.c_str(), R_OK) != 0) return Usage(err, "query", "cannot read '" + path + "'");
+  sqlite3* db = nullptr;
+  int rc = sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
+  std::unique_ptr<sqlite3, int (*)(sqlite3*)> closer(db, sqlite3_close);
+  if (rc != SQLITE_OK)
+    return Failure(err, "query", absl::StrCat("open ", path, ": ", sqlite3_errmsg(db)));
+  sqlite3_busy_timeout(db, 5000);
+  const std::string& sql = args->positional[0];
+  sqlite3_stmt* raw = nullptr;
+  const char* tail = nullptr;
+  rc = sqlite3_prepare_v2(db, sql.c_str(), static_cast<int>(sql.size()), &raw, &tail);
+  std::unique_ptr<sqlite3_stmt, int (*)(sqlite3_stmt*)> stmt(raw, sqlite3_finalize);
+  if (rc != SQLITE_OK) return Usage(err, "query", sqlite3_errmsg(db));
+  if (raw == nullptr) return Usage(err, "query", "empty statement");
+  for (const char* p = tail; p != nullptr && *p != '\0'; ++p) {
+    if (!std::isspace(static_cast<unsigned char>(*p)) && *p != ';') {
+      return Usage(err, "query", "exactly one statement, please");
+    }
+  }
+  if (!sqlite3_stmt_readonly(raw) || sqlite3_column_count(raw) == 0) {
+    return Usage(err, "query", "only queries (SELECT, WITH ... SELECT) are allowed");
+  }
+  const int cols = sqlite3_column_count(raw);
+  const bool json = args->Has("json"), csv = args->Has("csv");
+  auto header = [&] {
+    for (int c = 0; c < cols; ++c) {
+      const std::string name = sqlite3_column_name(raw, c);
+      out << (c ? (csv ? "," : "\t") : "") << (csv ? CsvField(name) : name);
+    }
+    out << "\n";
+  };
+  if (json) {
+    out << "[";
+  } else {
+    header();
+  }
+  bool first = true;
+  while ((rc = sqlite3_step(raw)) == SQLITE_ROW) {
+    if (json) out << (first ? "\n" : ",\n") << "{";
+    first = false;
+    for (int c = 0; c < cols; ++c) {
+      const int type = sqlite3_column_type(raw, c);
+      std::string v;
+      if (type == SQLITE_INTEGER) {
+        v = absl::StrCat(sqlite3_column_int64(raw, c));
+      } else if (type == SQLITE_FLOAT) {
+        v = absl::StrFormat("%.17g", sqlite3_column_double(raw, c));
+      } else if (type != SQLITE_NULL) {
+        const unsigned char* t = sqlite3_column_text(raw, c);
+        v = t ? reinterpret_cast<const char*>(t) : "";
+      }
+      if (json) {
+        out << (c ? "," : "") << JsonString(sqlite3_column_name(raw, c)) << ":"
+            << (type == SQLITE_NULL                              ? "null"
+                : type == SQLITE_INTEGER || type == SQLITE_FLOAT ? v
+                                                                 : JsonString(v));
+      } else {
+        out << (c ? (csv ? "," : "\t") : "") << (csv ? CsvField(v) : v);
+      }
+    }
+    if (json) out << "}";
+    if (!json) out << "\n";
+  }
+  if (json) out << (first ? "]\n" : "\n]\n");
+  if (rc != SQLITE_DONE) return Failure(err, "query", sqlite3_errmsg(db));
+  return kExitOk;
+}
+
+}  // namespace mmrl::cli

@@ -1,0 +1,166 @@
+#include "client/farm_commands_util.h"
+
+#include <sqlite3.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <thread>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "client/cli.h"
+#include "runner/sweep.h"
+#include "server/farm/channel.h"
+
+namespace mmrl::cli {
+
+int Usage(std::ostream& err, const std::string& command, const std::string& message) {
+  err << "mmrl " << command << ": " << message << "\ntry 'mmrl " << command << " --help'\n";
+  return kExitUsage;
+}
+
+int Failure(std::ostream& err, const std::string& command, const std::string& message) {
+  err << "mmrl " << command << ": " << message << "\n";
+  return kExitFailure;
+}
+
+// A coordinator's answer: refusals of the request itself are bad usage (2),
+// anything else a failure (1).
+int RpcError(std::ostream& err, const std::string& command, const grpc::Status& s) {
+  const bool usage = s.error_code() == grpc::StatusCode::INVALID_ARGUMENT ||
+                     s.error_code() == grpc::StatusCode::FAILED_PRECONDITION ||
+                     s.error_code() == grpc::StatusCode::NOT_FOUND;
+  err << "mmrl " << command << ": " << s.error_message() << " ("
+      << absl::StatusCodeToString(static_cast<absl::StatusCode>(s.error_code())) << ")\n";
+  return usage ? kExitUsage : kExitFailure;
+}
+
+absl::StatusOr<Remote> Connect(const ParsedArgs& args) {
+  if (!args.Get("coordinator")) return absl::InvalidArgumentError("--coordinator is required");
+  absl::StatusOr<std::optional<std::string>> token = farm::LoadToken(args.Get("token-file"));
+  if (!token.ok()) return token.status();
+  absl::StatusOr<std::shared_ptr<grpc::Channel>> channel =
+      farm::MakeChannel(*args.Get("coordinator"), args.Get("tls-ca").value_or(""));
+  if (!channel.ok()) return channel.status();
+  Remote r;
+  r.stub = v1::FarmClient::NewStub(*channel);
+  r.token = token->value_or("");
+  return r;
+}
+
+bool Finished(const v1::SweepStatus& s) { return s.runs_pending() == 0 && s.runs_running() == 0; }
+
+std::string StatusLine(const v1::SweepStatus& s) {
+  return absl::StrFormat(
+      "%-24s %6d/%d runs done, %d running, %d pending, %d failed, %d cancelled; %d/%d trials",
+      s.name(), s.runs_done(), s.runs_total(), s.runs_running(), s.runs_pending(), s.runs_failed(),
+      s.runs_cancelled(), s.trials_done(), s.trials_total());
+}
+
+// Polls a sweep until it has no pending or running run, printing a live
+// progress line (runs done/total, trials/s, ETA, failures) on `err`.
+grpc::Status WaitFor(const Remote& remote, const std::string& name, std::ostream& err, bool quiet,
+                     v1::SweepStatus* last, int poll_ms) {
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  const auto start = std::chrono::steady_clock::now();
+  int64_t first_trials = -1;
+  auto last_print = start - std::chrono::seconds(10);
+  for (;;) {
+    v1::GetStatusRequest req;
+    req.set_name(name);
+    v1::GetStatusResponse resp;
+    grpc::Status s = remote.stub->GetStatus(remote.Context().get(), req, &resp);
+    if (!s.ok()) return s;
+    if (resp.sweeps_size() != 1) return grpc::Status(grpc::StatusCode::INTERNAL, "no status");
+    *last = resp.sweeps(0);
+    const auto now = std::chrono::steady_clock::now();
+    const double elapsed = std::chrono::duration<double>(now - start).count();
+    if (first_trials < 0) first_trials = last->trials_done();
+    const double rate = elapsed > 0 ? (last->trials_done() - first_trials) / elapsed : 0;
+    const int64_t left = last->trials_total() - last->trials_done();
+    const bool done = Finished(*last);
+    if (!quiet && (done || now - last_print >= std::chrono::milliseconds(tty ? 200 : 5000))) {
+      last_print = now;
+      err << (tty ? "\r" : "")
+          << absl::StrFormat("%s: %d/%d runs, %.0f trials/s, ETA %s, %d failed", name,
+                             last->runs_done(), last->runs_total(), rate,
+                             rate > 0 ? absl::StrFormat("%.1f s", left / rate) : "?",
+                             last->runs_failed())
+          << (tty && !done ? "" : "\n");
+      err.flush();
+    }
+    if (done) return grpc::Status::OK;
+    std::this_thread::sleep_for(std::chrono::milliseconds(poll_ms));
+  }
+}
+
+absl::StatusOr<std::string> ReadText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return absl::InvalidArgumentError(absl::StrCat("cannot read '", path, "'"));
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+// Reads and validates a sweep file exactly as the coordinator will.
+absl::StatusOr<std::string> LoadSweep(const std::string& path, std::string* name) {
+  absl::StatusOr<std::string> text = ReadText(path);
+  if (!text.ok()) return text.status();
+  absl::StatusOr<v1::Sweep> sweep = runner::ParseSweepJson(*text);
+  if (!sweep.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": ", sweep.status().message()));
+  }
+  absl::StatusOr<std::vector<runner::ExpandedRun>> runs = runner::ExpandSweep(*sweep);
+  if (!runs.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": ", runs.status().message()));
+  }
+  *name = sweep->name();
+  return text;
+}
+
+// Final mean steps (the last fifth of the trials) per run key without its
+// seed, mean +- sd over seeds, as `mmrl run-sweep` prints them; read from the
+// database read-only.
+void PrintFinalSteps(const std::string& db_path, const std::string& sweep, std::ostream& out) {
+  sqlite3* db = nullptr;
+  if (sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
+    sqlite3_close(db);
+    return;
+  }
+  sqlite3_busy_timeout(db, 5000);
+  sqlite3_stmt* stmt = nullptr;
+  const char* sql =
+      "SELECT r.run_key, CASE r.experiment WHEN 'hunting' THEN avg(t.steps) ELSE avg(t.reward) END "
+      "FROM runs r JOIN sweeps s USING(sweep_id) "
+      "JOIN trials t USING(run_id) WHERE s.name = ?1 AND r.status = 'done' "
+      "AND t.trial > r.trials - max(1, r.trials / 5) GROUP BY r.run_id ORDER BY r.run_key";
+  std::map<std::string, std::vector<double>> finals;
+  if (sqlite3_prepare_v2(db, sql, -1, &stmt, nullptr) == SQLITE_OK) {
+    sqlite3_bind_text(stmt, 1, sweep.c_str(), -1, SQLITE_TRANSIENT);
+    while (sqlite3_step(stmt) == SQLITE_ROW) {
+      std::string key = reinterpret_cast<const char*>(sqlite3_column_text(stmt, 0));
+      key = key.substr(0, key.rfind("/seed="));
+      finals[key].push_back(sqlite3_column_double(stmt, 1));
+    }
+  }
+  sqlite3_finalize(stmt);
+  sqlite3_close(db);
+  if (finals.empty()) return;
+  out << "final mean steps (hunting) or reward (pendulum) over the last fifth of the trials, over "
+         "seeds:\n";
+  for (const auto& [key, values] : finals) {
+    double mean = 0, var = 0;
+    for (double v : values) mean += v;
+    mean /= static_cast<double>(values.size());
+    for (double v : values) var += (v - mean) * (v - mean);
+    const double sd =
+        values.size() > 1 ? std::sqrt(var / static_cast<double>(values.size() - 1)) : 0.0;
+    out << absl::StrFormat("  %-48s %8.3f +- %.3f (n=%d)\n", key, mean, sd, values.size());
+  }
+}
+
+}  // namespace mmrl::cli

@@ -1,0 +1,146 @@
+// The coordinator's client service: submit a sweep, status, list, cancel.
+#include <map>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "runner/config.h"
+#include "runner/sweep.h"
+#include "server/farm/auth.h"
+#include "server/farm/coordinator_services.h"
+#include "server/store/status_macros.h"
+
+namespace mmrl::farm {
+namespace {
+
+void ToProto(const SweepProgress& p, v1::SweepStatus* out) {
+  out->set_sweep_id(p.sweep_id);
+  out->set_name(p.name);
+  out->set_runs_total(p.total);
+  out->set_runs_pending(p.pending);
+  out->set_runs_running(p.running);
+  out->set_runs_done(p.done);
+  out->set_runs_failed(p.failed);
+  out->set_runs_cancelled(p.cancelled);
+  out->set_trials_total(p.trials_total);
+  out->set_trials_done(p.trials_done);
+  for (const std::string& f : p.failures) out->add_failures(f);
+}
+
+}  // namespace
+
+grpc::Status Coordinator::ClientService::SubmitSweep(grpc::ServerContext* ctx,
+                                                     const v1::SubmitSweepRequest* req,
+                                                     v1::SubmitSweepResponse* resp) {
+  if (absl::Status s = CheckToken(*ctx, c_->options_.token); !s.ok()) return ToGrpc(s);
+  if (req->sweep_json().size() > kMaxSweepJsonBytes) {
+    return Invalid(absl::StrCat("sweep_json has ", req->sweep_json().size(),
+                                " bytes; the limit is ", kMaxSweepJsonBytes));
+  }
+  absl::StatusOr<v1::Sweep> sweep = runner::ParseSweepJson(req->sweep_json());
+  if (!sweep.ok()) return Invalid(std::string(sweep.status().message()));
+  absl::StatusOr<std::vector<runner::ExpandedRun>> runs = runner::ExpandSweep(*sweep);
+  if (!runs.ok()) return Invalid(std::string(runs.status().message()));
+  std::vector<store::PlannedRun> plans;
+  plans.reserve(runs->size());
+  for (const runner::ExpandedRun& r : *runs) {
+    plans.push_back({r.run_key, r.spec.experiment(), r.spec.agent(), r.spec.seed(), r.spec.trials(),
+                     runner::ToJson(r.spec)});
+  }
+  const std::string canonical = runner::CanonicalSweepJson(*sweep);
+
+  std::lock_guard<std::mutex> submit_lock(c_->submit_mu_);
+  int64_t sweep_id = 0;
+  std::vector<store::RunRow> rows;
+  absl::Status status =
+      c_->writer_
+          ->Submit([&](store::ResultsStore& s) -> absl::Status {
+            MMRL_ASSIGN_OR_RETURN(sweep_id, s.EnsureSweep(sweep->name(), canonical, plans));
+            MMRL_ASSIGN_OR_RETURN(rows, s.ListRuns(sweep_id));
+            return absl::OkStatus();
+          })
+          .get();
+  if (!status.ok()) return ToGrpc(status);
+  bool created = false;
+  {
+    std::lock_guard<std::mutex> lock(c_->mu_);
+    if (!c_->scheduler_.HasSweep(sweep->name())) {
+      std::map<std::string, const v1::RunSpec*> by_key;
+      for (const runner::ExpandedRun& r : *runs) by_key[r.run_key] = &r.spec;
+      std::vector<v1::RunSpec> specs;
+      specs.reserve(rows.size());
+      for (const store::RunRow& row : rows) specs.push_back(*by_key.at(row.plan.run_key));
+      c_->scheduler_.AddSweep({sweep_id, sweep->name(), canonical}, rows, std::move(specs));
+      created = true;
+    }
+  }
+  resp->set_sweep_id(sweep_id);
+  resp->set_name(sweep->name());
+  resp->set_runs(static_cast<int64_t>(rows.size()));
+  resp->set_created(created);
+  return grpc::Status::OK;
+}
+
+grpc::Status Coordinator::ClientService::GetStatus(grpc::ServerContext* ctx,
+                                                   const v1::GetStatusRequest* req,
+                                                   v1::GetStatusResponse* resp) {
+  if (absl::Status s = CheckToken(*ctx, c_->options_.token); !s.ok()) return ToGrpc(s);
+  if (req->name().size() > kMaxNameBytes) return Invalid("sweep name too long");
+  std::lock_guard<std::mutex> lock(c_->mu_);
+  if (req->name().empty()) {
+    for (const SweepProgress& p : c_->scheduler_.Progress()) ToProto(p, resp->add_sweeps());
+  } else {
+    std::optional<int64_t> id = c_->scheduler_.SweepId(req->name());
+    if (!id) {
+      return grpc::Status(grpc::StatusCode::NOT_FOUND,
+                          absl::StrCat("no sweep named '", req->name(), "'"));
+    }
+    ToProto(*c_->scheduler_.Progress(*id), resp->add_sweeps());
+  }
+  resp->set_workers(c_->scheduler_.LiveWorkers());
+  resp->set_uptime_s(static_cast<double>(c_->clock_->NowMs() - c_->started_ms_) / 1000.0);
+  return grpc::Status::OK;
+}
+
+grpc::Status Coordinator::ClientService::ListSweeps(grpc::ServerContext* ctx,
+                                                    const v1::ListSweepsRequest*,
+                                                    v1::ListSweepsResponse* resp) {
+  if (absl::Status s = CheckToken(*ctx, c_->options_.token); !s.ok()) return ToGrpc(s);
+  std::lock_guard<std::mutex> lock(c_->mu_);
+  for (const SweepProgress& p : c_->scheduler_.Progress()) ToProto(p, resp->add_sweeps());
+  return grpc::Status::OK;
+}
+
+grpc::Status Coordinator::ClientService::CancelSweep(grpc::ServerContext* ctx,
+                                                     const v1::CancelSweepRequest* req,
+                                                     v1::CancelSweepResponse* resp) {
+  if (absl::Status s = CheckToken(*ctx, c_->options_.token); !s.ok()) return ToGrpc(s);
+  if (req->name().empty() || req->name().size() > kMaxNameBytes) {
+    return Invalid("a sweep name of 1..128 bytes is required");
+  }
+  int64_t sweep_id = 0;
+  {
+    std::lock_guard<std::mutex> lock(c_->mu_);
+    std::optional<int64_t> id = c_->scheduler_.SweepId(req->name());
+    if (!id) {
+      return grpc::Status(grpc::StatusCode::NOT_FOUND,
+                          absl::StrCat("no sweep named '", req->name(), "'"));
+    }
+    sweep_id = *id;
+    c_->scheduler_.Cancel(sweep_id);
+  }
+  int64_t cancelled = 0;
+  absl::Status status = c_->writer_
+                            ->Submit([&](store::ResultsStore& s) -> absl::Status {
+                              MMRL_ASSIGN_OR_RETURN(cancelled, s.CancelRuns(sweep_id));
+                              return absl::OkStatus();
+                            })
+                            .get();
+  if (!status.ok()) return ToGrpc(status);
+  resp->set_runs_cancelled(cancelled);
+  return grpc::Status::OK;
+}
+
+}  // namespace mmrl::farm

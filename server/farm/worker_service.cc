@@ -1,0 +1,268 @@
+// The coordinator's worker service: register, lease runs, stream metrics,
+// complete or fail runs, heartbeat. Every write is fenced by the caller's
+// lease (worker id and epoch) and acknowledged only after its commit.
+#include <algorithm>
+#include <future>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "server/farm/auth.h"
+#include "server/farm/codec.h"
+#include "server/farm/coordinator_services.h"
+#include "server/store/status_macros.h"
+
+namespace mmrl::farm {
+
+grpc::Status Coordinator::WorkerService::Register(grpc::ServerContext* ctx,
+                                                  const v1::RegisterRequest* req,
+                                                  v1::RegisterResponse* resp) {
+  if (absl::Status s = CheckToken(*ctx, c_->options_.token); !s.ok()) return ToGrpc(s);
+  if (req->name().size() > kMaxNameBytes) return Invalid("worker name longer than 128 bytes");
+  if (req->threads() < 1 || req->threads() > 256) {
+    return Invalid(absl::StrCat("threads must be in [1, 256], got ", req->threads()));
+  }
+  const std::vector<std::string> scalars(req->trial_scalar_fields().begin(),
+                                         req->trial_scalar_fields().end());
+  const std::vector<std::string> modules(req->trial_module_fields().begin(),
+                                         req->trial_module_fields().end());
+  if (scalars != TrialScalarFields() || modules != TrialModuleFields()) {
+    return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
+                        "the worker's metric fields differ from the coordinator's; run the "
+                        "same mmrl-farm version on both");
+  }
+  std::lock_guard<std::mutex> lock(c_->mu_);
+  resp->set_worker_id(c_->scheduler_.RegisterWorker(req->name()));
+  resp->set_lease_ms(c_->options_.scheduler.lease_ms);
+  resp->set_heartbeat_ms(std::max<int64_t>(1, c_->options_.scheduler.lease_ms / 4));
+  return grpc::Status::OK;
+}
+
+grpc::Status Coordinator::WorkerService::LeaseRuns(grpc::ServerContext* ctx,
+                                                   const v1::LeaseRunsRequest* req,
+                                                   v1::LeaseRunsResponse* resp) {
+  if (grpc::Status s = CheckWorker(*ctx, req->worker_id()); !s.ok()) return s;
+  if (req->max_runs() < 1 || req->max_runs() > kMaxRunsPerCall) {
+    return Invalid(
+        absl::StrCat("max_runs must be in [1, ", kMaxRunsPerCall, "], got ", req->max_runs()));
+  }
+  std::vector<LeaseGrant> grants;
+  std::vector<store::LeaseRecord> records;
+  {
+    std::lock_guard<std::mutex> lock(c_->mu_);
+    grants = c_->scheduler_.Lease(req->worker_id(), req->max_runs());
+    for (const LeaseGrant& g : grants) {
+      v1::Lease* lease = resp->add_leases();
+      lease->set_run_id(g.run_id);
+      lease->set_epoch(g.epoch);
+      lease->set_run_key(g.run_key);
+      *lease->mutable_spec() = *g.spec;
+      records.push_back({g.run_id, g.epoch});
+    }
+  }
+  if (grants.empty()) {
+    resp->set_retry_after_ms(c_->options_.idle_retry_ms);
+    return grpc::Status::OK;
+  }
+  // The epochs are durable before any worker can use them.
+  const absl::Status status =
+      c_->writer_->Submit([&](store::ResultsStore& s) { return s.RecordLeases(records); }).get();
+  if (!status.ok()) {
+    std::lock_guard<std::mutex> lock(c_->mu_);
+    c_->scheduler_.UndoLease(grants);
+    resp->Clear();
+    return ToGrpc(status);
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status Coordinator::WorkerService::StreamMetrics(grpc::ServerContext* ctx,
+                                                       grpc::ServerReader<v1::MetricsBatch>* reader,
+                                                       v1::StreamMetricsResponse* resp) {
+  if (absl::Status s = CheckToken(*ctx, c_->options_.token); !s.ok()) return ToGrpc(s);
+  v1::MetricsBatch batch;
+  std::string worker_id;
+  std::map<int64_t, bool> rejected;
+  int64_t accepted = 0;
+  std::vector<TrialMetrics> trials;
+  std::vector<ModuleSnapshot> snapshots;
+  while (reader->Read(&batch)) {
+    if (worker_id.empty()) {
+      if (grpc::Status s = CheckWorker(*ctx, batch.worker_id()); !s.ok()) return s;
+      worker_id = batch.worker_id();
+    } else if (batch.worker_id() != worker_id) {
+      return Invalid("worker_id changed within one stream");
+    }
+    if (batch.runs_size() > kMaxRunsPerCall) {
+      return Invalid(absl::StrCat("at most ", kMaxRunsPerCall, " runs per message"));
+    }
+    for (const v1::RunMetrics& run : batch.runs()) {
+      trials.clear();
+      snapshots.clear();
+      if (absl::Status s = DecodeTrials(run, &trials); !s.ok()) {
+        return Invalid(absl::StrCat("run ", run.run_id(), ": ", s.message()));
+      }
+      if (run.snapshots_size() > kMaxSnapshotsPerMessage) {
+        return Invalid(absl::StrCat("run ", run.run_id(), ": more than ", kMaxSnapshotsPerMessage,
+                                    " snapshots in one message"));
+      }
+      for (const v1::Snapshot& snap : run.snapshots()) {
+        ModuleSnapshot& out = snapshots.emplace_back();
+        if (absl::Status s = DecodeSnapshot(snap, &out); !s.ok()) {
+          return Invalid(absl::StrCat("run ", run.run_id(), ": ", s.message()));
+        }
+      }
+      const int n = static_cast<int>(trials.size());
+      absl::Status s;
+      {
+        std::lock_guard<std::mutex> lock(c_->mu_);
+        s = c_->scheduler_.AppendMetrics(worker_id, run.run_id(), run.epoch(), std::move(trials),
+                                         std::move(snapshots));
+      }
+      if (absl::IsInvalidArgument(s)) return ToGrpc(s);
+      if (!s.ok()) {
+        if (!rejected[run.run_id()]) {
+          rejected[run.run_id()] = true;
+          v1::RunAck* ack = resp->add_rejected();
+          ack->set_run_id(run.run_id());
+          ack->set_error(std::string(s.message()));
+        }
+        continue;
+      }
+      accepted += n;
+    }
+  }
+  resp->set_trials_accepted(accepted);
+  return grpc::Status::OK;
+}
+
+grpc::Status Coordinator::WorkerService::CompleteRun(grpc::ServerContext* ctx,
+                                                     const v1::CompleteRunRequest* req,
+                                                     v1::CompleteRunResponse* resp) {
+  if (grpc::Status s = CheckWorker(*ctx, req->worker_id()); !s.ok()) return s;
+  if (req->runs_size() < 1 || req->runs_size() > kMaxRunsPerCall) {
+    return Invalid(absl::StrCat("runs must hold 1..", kMaxRunsPerCall, " entries"));
+  }
+  std::vector<std::future<absl::Status>> pending(static_cast<size_t>(req->runs_size()));
+  std::vector<std::shared_ptr<store::RunResult>> results(pending.size());
+  {
+    std::lock_guard<std::mutex> lock(c_->mu_);
+    for (int i = 0; i < req->runs_size(); ++i) {
+      const v1::RunRef& ref = req->runs(i);
+      v1::RunAck* ack = resp->add_acks();
+      ack->set_run_id(ref.run_id());
+      absl::StatusOr<store::RunResult> result =
+          c_->scheduler_.BeginCommit(req->worker_id(), ref.run_id(), ref.epoch());
+      if (!result.ok()) {
+        ack->set_error(std::string(result.status().message()));
+        continue;
+      }
+      results[static_cast<size_t>(i)] = std::make_shared<store::RunResult>(std::move(*result));
+    }
+  }
+  // One op per run, queued together so that they share a transaction.
+  for (size_t i = 0; i < results.size(); ++i) {
+    if (!results[i]) continue;
+    std::shared_ptr<store::RunResult> r = results[i];
+    pending[i] = c_->writer_->Submit(
+        [r](store::ResultsStore& s) { return s.CommitRuns(std::span(r.get(), 1)); });
+  }
+  for (size_t i = 0; i < results.size(); ++i) {
+    if (!results[i]) continue;
+    const absl::Status status = pending[i].get();
+    {
+      std::lock_guard<std::mutex> lock(c_->mu_);
+      c_->scheduler_.FinishCommit(results[i]->run_id, status.ok());
+    }
+    v1::RunAck* ack = resp->mutable_acks(static_cast<int>(i));
+    ack->set_ok(status.ok());
+    if (!status.ok()) ack->set_error(std::string(status.message()));
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status Coordinator::WorkerService::FailRun(grpc::ServerContext* ctx,
+                                                 const v1::FailRunRequest* req,
+                                                 v1::FailRunResponse* resp) {
+  if (grpc::Status s = CheckWorker(*ctx, req->worker_id()); !s.ok()) return s;
+  if (req->runs_size() < 1 || req->runs_size() > kMaxRunsPerCall) {
+    return Invalid(absl::StrCat("runs must hold 1..", kMaxRunsPerCall, " entries"));
+  }
+  for (const v1::RunFailure& f : req->runs()) {
+    if (f.reason().size() > kMaxReasonBytes) {
+      return Invalid(
+          absl::StrCat("run ", f.run_id(), ": reason longer than ", kMaxReasonBytes, " bytes"));
+    }
+  }
+  std::vector<std::future<absl::Status>> pending(static_cast<size_t>(req->runs_size()));
+  std::vector<bool> begun(pending.size(), false);
+  {
+    std::lock_guard<std::mutex> lock(c_->mu_);
+    for (int i = 0; i < req->runs_size(); ++i) {
+      const v1::RunFailure& f = req->runs(i);
+      v1::RunAck* ack = resp->add_acks();
+      ack->set_run_id(f.run_id());
+      absl::Status s = c_->scheduler_.BeginFail(req->worker_id(), f.run_id(), f.epoch());
+      if (!s.ok()) {
+        ack->set_error(std::string(s.message()));
+        continue;
+      }
+      begun[static_cast<size_t>(i)] = true;
+    }
+  }
+  for (int i = 0; i < req->runs_size(); ++i) {
+    if (!begun[static_cast<size_t>(i)]) continue;
+    const int64_t run_id = req->runs(i).run_id();
+    const std::string reason = absl::StrCat("worker: ", req->runs(i).reason());
+    pending[static_cast<size_t>(i)] = c_->writer_->Submit(
+        [run_id, reason](store::ResultsStore& s) { return s.FailRun(run_id, reason); });
+  }
+  for (int i = 0; i < req->runs_size(); ++i) {
+    if (!begun[static_cast<size_t>(i)]) continue;
+    const absl::Status status = pending[static_cast<size_t>(i)].get();
+    {
+      std::lock_guard<std::mutex> lock(c_->mu_);
+      c_->scheduler_.FinishFail(req->runs(i).run_id(), status.ok(),
+                                absl::StrCat("worker: ", req->runs(i).reason()));
+    }
+    resp->mutable_acks(i)->set_ok(status.ok());
+    if (!status.ok()) resp->mutable_acks(i)->set_error(std::string(status.message()));
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status Coordinator::WorkerService::Heartbeat(grpc::ServerContext* ctx,
+                                                   const v1::HeartbeatRequest* req,
+                                                   v1::HeartbeatResponse* resp) {
+  if (grpc::Status s = CheckWorker(*ctx, req->worker_id()); !s.ok()) return s;
+  if (req->held_size() > kMaxHeldPerHeartbeat) {
+    return Invalid(absl::StrCat("at most ", kMaxHeldPerHeartbeat, " held leases per heartbeat"));
+  }
+  std::vector<std::pair<int64_t, int64_t>> held;
+  for (const v1::RunRef& ref : req->held()) held.emplace_back(ref.run_id(), ref.epoch());
+  std::lock_guard<std::mutex> lock(c_->mu_);
+  for (int64_t lost : c_->scheduler_.Heartbeat(req->worker_id(), held)) {
+    resp->add_lost_run_ids(lost);
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status Coordinator::WorkerService::CheckWorker(const grpc::ServerContext& ctx,
+                                                     const std::string& worker_id) {
+  if (absl::Status s = CheckToken(ctx, c_->options_.token); !s.ok()) return ToGrpc(s);
+  if (worker_id.empty() || worker_id.size() > kMaxNameBytes) {
+    return Invalid("worker_id of 1..128 bytes is required");
+  }
+  std::lock_guard<std::mutex> lock(c_->mu_);
+  if (!c_->scheduler_.KnowsWorker(worker_id)) {
+    return grpc::Status(grpc::StatusCode::NOT_FOUND,
+                        absl::StrCat("unknown worker '", worker_id, "'; register again"));
+  }
+  return grpc::Status::OK;
+}
+
+}  // namespace mmrl::farm
