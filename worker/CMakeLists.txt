@@ -6,7 +6,7 @@ target_link_libraries(mmrl_worker
   PUBLIC mmrl_runner mmrl_proto mmrl_store absl::status absl::statusor
   PRIVATE TBB::tbb mmrl_flags)
 
-add_library(mmrl_farm_worker STATIC farm_worker.cc)
+add_library(mmrl_farm_worker STATIC farm_worker.cc farm_worker_report.cc)
 target_link_libraries(mmrl_farm_worker
   PUBLIC mmrl_farm_common mmrl_runner absl::status
   PRIVATE TBB::tbb mmrl_flags)

@@ -1,3 +1,5 @@
+// RunFarmWorker and the Worker main loop: register, lease and start runs on
+// the TBB arena, heartbeat; reporting is in farm_worker_report.cc.
 #include "worker/farm_worker.h"
 
 #include <grpcpp/grpcpp.h>
@@ -20,95 +22,10 @@
 #include "server/farm/auth.h"
 #include "server/farm/codec.h"
 #include "worker/bounded_queue.h"
+#include "worker/farm_worker_impl.h"
 
 namespace mmrl::worker {
-namespace {
-
-using SteadyTime = std::chrono::steady_clock::time_point;
-
-struct Outcome {
-  int64_t run_id = 0;
-  int64_t epoch = 0;
-  absl::StatusOr<store::RunResult> result;
-};
-
-absl::Status FromGrpc(const grpc::Status& s) {
-  if (s.ok()) return absl::OkStatus();
-  return absl::Status(static_cast<absl::StatusCode>(s.error_code()), s.error_message());
-}
-
-bool Transient(const absl::Status& s) {
-  return absl::IsUnavailable(s) || absl::IsDeadlineExceeded(s) || absl::IsAborted(s) ||
-         absl::IsCancelled(s) || absl::IsInternal(s) || absl::IsUnknown(s);
-}
-
-class Backoff {
- public:
-  explicit Backoff(int64_t max_ms) : max_ms_(max_ms), rng_(std::random_device{}()) {}
-  void Reset() { ms_ = 0; }
-  // Sleeps 25 ms, then doubling up to the cap, with +-25% jitter.
-  void Sleep() {
-    ms_ = ms_ == 0 ? 25 : std::min(max_ms_, 2 * ms_);
-    std::uniform_int_distribution<int64_t> jitter(-ms_ / 4, ms_ / 4);
-    std::this_thread::sleep_for(std::chrono::milliseconds(ms_ + jitter(rng_)));
-  }
-
- private:
-  int64_t max_ms_;
-  int64_t ms_ = 0;
-  std::mt19937_64 rng_;
-};
-
-class Worker {
- public:
-  Worker(std::shared_ptr<grpc::Channel> channel, const FarmWorkerOptions& options)
-      : stub_(v1::FarmWorker::NewStub(channel)),
-        options_(options),
-        cap_(options.max_leased > 0 ? options.max_leased : options.threads),
-        outcomes_(static_cast<size_t>(cap_)),
-        backoff_(options.max_backoff_ms) {}
-
-  absl::Status Run(FarmWorkerStats* stats);
-
- private:
-  bool Stopping() const { return options_.stop != nullptr && options_.stop->load(); }
-  std::unique_ptr<grpc::ClientContext> Context() const {
-    auto ctx = std::make_unique<grpc::ClientContext>();
-    ctx->set_deadline(std::chrono::system_clock::now() +
-                      std::chrono::milliseconds(options_.rpc_timeout_ms));
-    farm::AttachToken(ctx.get(), options_.token);
-    return ctx;
-  }
-  // Registers (retrying transient failures); a fatal answer is returned.
-  absl::Status Register();
-  // Leases up to n runs and starts them; returns the retry hint when none.
-  absl::StatusOr<int64_t> LeaseAndStart(int n);
-  // Reports finished runs; retries transient failures.
-  void Report(std::vector<Outcome>& batch);
-  absl::Status StreamAndComplete(std::vector<Outcome*>& ok, std::set<int64_t>* rejected,
-                                 std::set<int64_t>* acked);
-  void HeartbeatLoop();
-  // Called on every failed RPC: true when the caller should retry.
-  bool HandleFailure(const absl::Status& s);
-
-  std::unique_ptr<v1::FarmWorker::Stub> stub_;
-  const FarmWorkerOptions options_;
-  const int cap_;
-  std::unique_ptr<tbb::task_arena> arena_;
-  BoundedQueue<Outcome> outcomes_;
-  Backoff backoff_;
-  SteadyTime last_contact_ = std::chrono::steady_clock::now();
-  FarmWorkerStats stats_;
-
-  std::mutex mu_;  // guards the fields below
-  std::condition_variable cv_;
-  std::string worker_id_;
-  int64_t heartbeat_ms_ = 1000;
-  std::map<int64_t, int64_t> held_;  // run id -> epoch, for every run not yet reported
-  std::set<int64_t> lost_;           // held runs whose lease the coordinator took back
-  bool need_register_ = false;
-  bool finished_ = false;  // tells the heartbeat thread to exit
-};
+namespace internal {
 
 absl::Status Worker::Register() {
   for (;;) {
@@ -178,157 +95,6 @@ absl::StatusOr<int64_t> Worker::LeaseAndStart(int n) {
     });
   }
   return resp.leases().empty() ? std::max<int64_t>(1, resp.retry_after_ms()) : 0;
-}
-
-absl::Status Worker::StreamAndComplete(std::vector<Outcome*>& ok, std::set<int64_t>* rejected,
-                                       std::set<int64_t>* acked) {
-  std::string worker_id;
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    worker_id = worker_id_;
-  }
-  // Stream every trial, many per message.
-  {
-    auto ctx = Context();
-    v1::StreamMetricsResponse resp;
-    std::unique_ptr<grpc::ClientWriter<v1::MetricsBatch>> writer =
-        stub_->StreamMetrics(ctx.get(), &resp);
-    v1::MetricsBatch msg;
-    msg.set_worker_id(worker_id);
-    int rows = 0;
-    bool write_ok = true;
-    auto flush = [&] {
-      if (msg.runs_size() == 0) return;
-      write_ok = write_ok && writer->Write(msg);
-      msg.clear_runs();
-      rows = 0;
-    };
-    for (Outcome* o : ok) {
-      const store::RunResult& r = *o->result;
-      const size_t n = r.trials.size();
-      const size_t chunk = static_cast<size_t>(std::max(1, options_.trials_per_message));
-      for (size_t begin = 0; begin < n && write_ok; begin += chunk) {
-        const size_t end = std::min(n, begin + chunk);
-        v1::RunMetrics* m = msg.add_runs();
-        m->set_run_id(o->run_id);
-        m->set_epoch(o->epoch);
-        farm::EncodeTrials(std::span(r.trials).subspan(begin, end - begin), m);
-        rows += static_cast<int>(end - begin);
-        stats_.trials_sent += static_cast<int64_t>(end - begin);
-        if (rows >= options_.trials_per_message) flush();
-      }
-      // Snapshots after the trials, in snapshot-only entries.
-      for (size_t begin = 0; begin < r.snapshots.size();
-           begin += static_cast<size_t>(farm::kMaxSnapshotsPerMessage)) {
-        v1::RunMetrics* m = msg.add_runs();
-        m->set_run_id(o->run_id);
-        m->set_epoch(o->epoch);
-        const size_t end = std::min(r.snapshots.size(),
-                                    begin + static_cast<size_t>(farm::kMaxSnapshotsPerMessage));
-        for (size_t k = begin; k < end; ++k)
-          farm::EncodeSnapshot(r.snapshots[k], m->add_snapshots());
-        flush();
-      }
-    }
-    flush();
-    if (write_ok) writer->WritesDone();
-    const absl::Status s = FromGrpc(writer->Finish());
-    if (!s.ok()) return s;
-    for (const v1::RunAck& ack : resp.rejected()) rejected->insert(ack.run_id());
-  }
-  // Then commit them, acknowledged only once durable.
-  v1::CompleteRunRequest req;
-  req.set_worker_id(worker_id);
-  for (Outcome* o : ok) {
-    if (rejected->count(o->run_id) > 0) continue;
-    v1::RunRef* ref = req.add_runs();
-    ref->set_run_id(o->run_id);
-    ref->set_epoch(o->epoch);
-  }
-  if (req.runs_size() == 0) return absl::OkStatus();
-  v1::CompleteRunResponse resp;
-  const absl::Status s = FromGrpc(stub_->CompleteRun(Context().get(), req, &resp));
-  if (!s.ok()) return s;
-  for (const v1::RunAck& ack : resp.acks()) {
-    (ack.ok() ? acked : rejected)->insert(ack.run_id());
-  }
-  return absl::OkStatus();
-}
-
-void Worker::Report(std::vector<Outcome>& batch) {
-  std::vector<Outcome*> ok, failed;
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    for (Outcome& o : batch) {
-      if (lost_.count(o.run_id) > 0) {
-        ++stats_.runs_rejected;  // the coordinator already took it back
-        continue;
-      }
-      (o.result.ok() ? ok : failed).push_back(&o);
-    }
-  }
-  std::set<int64_t> rejected, acked;
-  while (!ok.empty()) {
-    rejected.clear();
-    acked.clear();
-    const absl::Status s = StreamAndComplete(ok, &rejected, &acked);
-    if (s.ok()) {
-      backoff_.Reset();
-      last_contact_ = std::chrono::steady_clock::now();
-      stats_.runs_completed += static_cast<int64_t>(acked.size());
-      stats_.runs_rejected += static_cast<int64_t>(rejected.size());
-      break;
-    }
-    if (!HandleFailure(s)) {
-      std::cerr << "mmrl-worker: dropping " << ok.size() << " finished run(s): " << s << "\n";
-      break;
-    }
-    bool reregister = false;
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      reregister = need_register_;
-    }
-    if (reregister) {
-      if (!Register().ok()) break;
-      stats_.runs_rejected += static_cast<int64_t>(ok.size());
-      break;  // the leases died with the old registration
-    }
-  }
-  while (!failed.empty()) {
-    v1::FailRunRequest req;
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      req.set_worker_id(worker_id_);
-    }
-    for (Outcome* o : failed) {
-      v1::RunFailure* f = req.add_runs();
-      f->set_run_id(o->run_id);
-      f->set_epoch(o->epoch);
-      f->set_reason(std::string(o->result.status().message()).substr(0, 4000));
-    }
-    v1::FailRunResponse resp;
-    const absl::Status s = FromGrpc(stub_->FailRun(Context().get(), req, &resp));
-    if (s.ok()) {
-      for (const v1::RunAck& ack : resp.acks())
-        (ack.ok() ? stats_.runs_failed : stats_.runs_rejected)++;
-      break;
-    }
-    if (!HandleFailure(s)) break;
-    bool reregister = false;
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      reregister = need_register_;
-    }
-    if (reregister) {
-      if (Register().ok()) stats_.runs_rejected += static_cast<int64_t>(failed.size());
-      break;
-    }
-  }
-  std::lock_guard<std::mutex> lock(mu_);
-  for (const Outcome& o : batch) {
-    held_.erase(o.run_id);
-    lost_.erase(o.run_id);
-  }
 }
 
 void Worker::HeartbeatLoop() {
@@ -413,7 +179,7 @@ absl::Status Worker::Run(FarmWorkerStats* stats) {
   return status;
 }
 
-}  // namespace
+}  // namespace internal
 
 absl::Status RunFarmWorker(std::shared_ptr<grpc::Channel> channel, const FarmWorkerOptions& options,
                            FarmWorkerStats* stats) {
@@ -423,7 +189,7 @@ absl::Status RunFarmWorker(std::shared_ptr<grpc::Channel> channel, const FarmWor
     gethostname(host, sizeof(host) - 1);
     o.name = absl::StrCat(host, ":", getpid());
   }
-  Worker worker(std::move(channel), o);
+  internal::Worker worker(std::move(channel), o);
   return worker.Run(stats);
 }
 

@@ -1,0 +1,121 @@
+// The farm worker's internals (worker/farm_worker.h is the interface): the
+// Worker class behind RunFarmWorker, shared by farm_worker.cc (register,
+// lease and start runs, heartbeat, the main loop) and farm_worker_report.cc
+// (stream a group of finished runs' metrics, then complete or fail them).
+//
+// Thread safety: as documented on the members; `mu_` guards the lease state
+// shared with the heartbeat thread.
+#pragma once
+
+#include <grpcpp/grpcpp.h>
+#include <tbb/task_arena.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <random>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "mmrl/v1/farm.grpc.pb.h"
+#include "server/farm/auth.h"
+#include "server/store/results_store.h"
+#include "worker/bounded_queue.h"
+#include "worker/farm_worker.h"
+
+namespace mmrl::worker::internal {
+
+using SteadyTime = std::chrono::steady_clock::time_point;
+
+struct Outcome {
+  int64_t run_id = 0;
+  int64_t epoch = 0;
+  absl::StatusOr<store::RunResult> result;
+};
+
+inline absl::Status FromGrpc(const grpc::Status& s) {
+  if (s.ok()) return absl::OkStatus();
+  return absl::Status(static_cast<absl::StatusCode>(s.error_code()), s.error_message());
+}
+
+inline bool Transient(const absl::Status& s) {
+  return absl::IsUnavailable(s) || absl::IsDeadlineExceeded(s) || absl::IsAborted(s) ||
+         absl::IsCancelled(s) || absl::IsInternal(s) || absl::IsUnknown(s);
+}
+
+class Backoff {
+ public:
+  explicit Backoff(int64_t max_ms) : max_ms_(max_ms), rng_(std::random_device{}()) {}
+  void Reset() { ms_ = 0; }
+  // Sleeps 25 ms, then doubling up to the cap, with +-25% jitter.
+  void Sleep() {
+    ms_ = ms_ == 0 ? 25 : std::min(max_ms_, 2 * ms_);
+    std::uniform_int_distribution<int64_t> jitter(-ms_ / 4, ms_ / 4);
+    std::this_thread::sleep_for(std::chrono::milliseconds(ms_ + jitter(rng_)));
+  }
+
+ private:
+  int64_t max_ms_;
+  int64_t ms_ = 0;
+  std::mt19937_64 rng_;
+};
+
+class Worker {
+ public:
+  Worker(std::shared_ptr<grpc::Channel> channel, const FarmWorkerOptions& options)
+      : stub_(v1::FarmWorker::NewStub(channel)),
+        options_(options),
+        cap_(options.max_leased > 0 ? options.max_leased : options.threads),
+        outcomes_(static_cast<size_t>(cap_)),
+        backoff_(options.max_backoff_ms) {}
+
+  absl::Status Run(FarmWorkerStats* stats);
+
+ private:
+  bool Stopping() const { return options_.stop != nullptr && options_.stop->load(); }
+  std::unique_ptr<grpc::ClientContext> Context() const {
+    auto ctx = std::make_unique<grpc::ClientContext>();
+    ctx->set_deadline(std::chrono::system_clock::now() +
+                      std::chrono::milliseconds(options_.rpc_timeout_ms));
+    farm::AttachToken(ctx.get(), options_.token);
+    return ctx;
+  }
+  // Registers (retrying transient failures); a fatal answer is returned.
+  absl::Status Register();
+  // Leases up to n runs and starts them; returns the retry hint when none.
+  absl::StatusOr<int64_t> LeaseAndStart(int n);
+  // Reports finished runs; retries transient failures.
+  void Report(std::vector<Outcome>& batch);
+  absl::Status StreamAndComplete(std::vector<Outcome*>& ok, std::set<int64_t>* rejected,
+                                 std::set<int64_t>* acked);
+  void HeartbeatLoop();
+  // Called on every failed RPC: true when the caller should retry.
+  bool HandleFailure(const absl::Status& s);
+
+  std::unique_ptr<v1::FarmWorker::Stub> stub_;
+  const FarmWorkerOptions options_;
+  const int cap_;
+  std::unique_ptr<tbb::task_arena> arena_;
+  BoundedQueue<Outcome> outcomes_;
+  Backoff backoff_;
+  SteadyTime last_contact_ = std::chrono::steady_clock::now();
+  FarmWorkerStats stats_;
+
+  std::mutex mu_;  // guards the fields below
+  std::condition_variable cv_;
+  std::string worker_id_;
+  int64_t heartbeat_ms_ = 1000;
+  std::map<int64_t, int64_t> held_;  // run id -> epoch, for every run not yet reported
+  std::set<int64_t> lost_;           // held runs whose lease the coordinator took back
+  bool need_register_ = false;
+  bool finished_ = false;  // tells the heartbeat thread to exit
+};
+
+}  // namespace mmrl::worker::internal
