@@ -31,6 +31,7 @@
 #include "mmrl/v1/farm.grpc.pb.h"
 #include "server/farm/codec.h"
 #include "server/farm/coordinator.h"
+#include "server/farm/malloc_tuning.h"
 #include "server/store/results_store.h"
 #include "server/store/wal_checkpointer.h"
 #include "worker/farm_worker.h"
@@ -309,6 +310,8 @@ void BenchScheduling() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // As mmrl-coordinator, mmrl-worker and `mmrl local` do (for every baseline too).
+  farm::TuneMallocForBulkBuffers();
   std::vector<std::string> which;
   dir = std::filesystem::temp_directory_path().string();
   for (int i = 1; i < argc; ++i) {

@@ -12,7 +12,8 @@ target_link_libraries(mmrl_store
 add_library(mmrl_farm_common STATIC
   farm/auth.cc
   farm/channel.cc
-  farm/codec.cc)
+  farm/codec.cc
+  farm/malloc_tuning.cc)
 target_link_libraries(mmrl_farm_common
   PUBLIC mmrl_core mmrl_farm_proto absl::status absl::statusor absl::strings
   PRIVATE mmrl_flags)

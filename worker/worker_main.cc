@@ -13,6 +13,7 @@
 #include "client/cli.h"
 #include "server/farm/auth.h"
 #include "server/farm/channel.h"
+#include "server/farm/malloc_tuning.h"
 #include "worker/farm_worker.h"
 
 namespace {
@@ -34,6 +35,7 @@ int Usage(const std::string& message) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  mmrl::farm::TuneMallocForBulkBuffers();
   using mmrl::cli::ParseInt;
   // Signals are taken by a sigwait thread; block them before any thread
   // (gRPC's included) starts, so that none of them gets the default action.

@@ -10,6 +10,7 @@
 #include "client/cli.h"
 #include "server/farm/auth.h"
 #include "server/farm/coordinator.h"
+#include "server/farm/malloc_tuning.h"
 
 namespace {
 
@@ -32,6 +33,7 @@ int Usage(const std::string& message) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  mmrl::farm::TuneMallocForBulkBuffers();
   using mmrl::cli::ParseInt;
   const std::vector<std::string> argv_vec(argv + 1, argv + argc);
   absl::StatusOr<mmrl::cli::ParsedArgs> args = mmrl::cli::ParseArgs(argv_vec, kFlags);
