@@ -19,6 +19,7 @@
 #include "mmrl/v1/farm.grpc.pb.h"
 #include "server/farm/clock.h"
 #include "server/farm/coordinator.h"
+#include "server/farm/malloc_tuning.h"
 #include "worker/farm_worker.h"
 
 namespace mmrl::cli {
@@ -52,6 +53,7 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   absl::StatusOr<std::string> text = LoadSweep(args->positional[0], &name);
   if (!text.ok()) return Usage(err, "local", std::string(text.status().message()));
 
+  farm::TuneMallocForBulkBuffers();
   static const farm::SteadyClock clock;
   farm::CoordinatorOptions options;
   options.db_path = *args->Get("db");
@@ -75,14 +77,15 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
                          resp.runs(), resp.created() ? "" : " (already submitted; resuming)",
                          workers, options.db_path);
 
-  // One worker with an arena of N threads, holding two runs more than it
-  // runs, so that reporting a finished run never leaves a thread idle.
+  // One worker with an arena of N threads, holding N + 2 runs more than it
+  // runs, so that reporting a finished run (stream, then wait for its commit)
+  // never leaves a thread idle, even when runs are short.
   std::atomic<bool> stop{false};
   absl::Status worker_status;
   std::thread worker_thread([&] {
     worker::FarmWorkerOptions wo;
     wo.threads = workers;
-    wo.max_leased = workers + 2;
+    wo.max_leased = 2 * workers + 2;
     wo.name = "local";
     wo.stop = &stop;
     worker_status = worker::RunFarmWorker(channel, wo);

@@ -3,6 +3,8 @@
 #include "worker/farm_worker.h"
 
 #include <grpcpp/grpcpp.h>
+#include <tbb/global_control.h>
+#include <tbb/info.h>
 #include <tbb/task_arena.h>
 #include <unistd.h>
 
@@ -128,7 +130,15 @@ absl::Status Worker::Run(FarmWorkerStats* stats) {
         absl::StrCat("threads must be in [1, 256], got ", options_.threads));
   }
   if (absl::Status s = Register(); !s.ok()) return s;
-  arena_ = std::make_unique<tbb::task_arena>(options_.threads);
+  // Runs are enqueue()d from this thread, which never joins the arena: no slot
+  // may be reserved for it (the default reserves one, which left a 2-thread
+  // worker running one run at a time), and TBB's worker pool (by default one
+  // thread fewer than the cores) must hold `threads` workers.
+  const tbb::global_control parallelism(
+      tbb::global_control::max_allowed_parallelism,
+      std::max<size_t>(static_cast<size_t>(options_.threads) + 1,
+                       static_cast<size_t>(tbb::info::default_concurrency())));
+  arena_ = std::make_unique<tbb::task_arena>(options_.threads, /*reserved_for_masters=*/0);
   std::thread heartbeat([this] { HeartbeatLoop(); });
   absl::Status status = absl::OkStatus();
   std::vector<Outcome> batch;

@@ -170,8 +170,8 @@ grpc::Status Coordinator::WorkerService::CompleteRun(grpc::ServerContext* ctx,
     // By pointer: this handler waits for every op below, so `results` outlives
     // them, and the run's rows are freed here rather than on the writer thread.
     const store::RunResult* r = results[i].get();
-    pending[i] = c_->writer_->Submit(
-        [r](store::ResultsStore& s) { return s.CommitRuns(std::span(r, 1)); });
+    pending[i] =
+        c_->writer_->Submit([r](store::ResultsStore& s) { return s.CommitRuns(std::span(r, 1)); });
   }
   for (size_t i = 0; i < results.size(); ++i) {
     if (!results[i]) continue;
