@@ -2,6 +2,7 @@
 # (scheduler, single store writer, gRPC services, the coordinator binary).
 add_library(mmrl_store STATIC
   store/results_store.cc
+  store/schema.cc
   store/sqlite.cc
   store/wal_checkpointer.cc)
 target_link_libraries(mmrl_store
