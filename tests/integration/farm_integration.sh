@@ -156,14 +156,17 @@ scenario_workers_killed() {
     start_worker "$work/wk.worker.log" --threads 1
     w[$i]=$WORKER_PID
   done
-  local kills=0 deadline=$((SECONDS + 120))
+  local kills=0 deadline=$((SECONDS + 120)) done_at_last_kill=0
   # Kill often enough that the 10 kills land while the sweep runs, however
-  # fast this machine is: every kill holds a run back by its 1 s lease.
+  # fast this machine is: every kill holds a run back by its 1 s lease. A kill
+  # happens only while runs are leased (read just before it); the victim is
+  # the worker started longest ago, so it has had time to lease.
   while [ "$kills" -lt 10 ] && [ "$SECONDS" -lt "$deadline" ]; do
-    sleep 0.2
-    local running
-    running=$(q "SELECT count(*) FROM runs WHERE status = 'running'" "$db")
-    [ "$running" -gt 0 ] || continue
+    sleep 0.1
+    local state
+    state=$(q "SELECT sum(status = 'running') || ' ' || sum(status = 'done') FROM runs" "$db")
+    [ "${state% *}" -gt 0 ] || continue
+    done_at_last_kill=${state#* }
     local i=$((kills % 3))
     kill -9 "${w[$i]}"
     wait "${w[$i]}" 2>/dev/null || true
@@ -171,9 +174,7 @@ scenario_workers_killed() {
     start_worker "$work/wk.worker.log" --threads 1
     w[$i]=$WORKER_PID
   done
-  [ "$kills" -ge 10 ] || fail "only $kills kills"
-  local done_at_last_kill
-  done_at_last_kill=$(q "SELECT count(*) FROM runs WHERE status = 'done'" "$db")
+  [ "$kills" -ge 10 ] || fail "only $kills kills while runs were leased"
   [ "$done_at_last_kill" -lt 60 ] || fail "sweep finished before the 10th kill: kills not mid-run"
   wait_done "$db" 60 120
   check_query_loop "$work/wk.queries"
