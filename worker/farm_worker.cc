@@ -3,9 +3,6 @@
 #include "worker/farm_worker.h"
 
 #include <grpcpp/grpcpp.h>
-#include <tbb/global_control.h>
-#include <tbb/info.h>
-#include <tbb/task_arena.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -87,7 +84,7 @@ absl::StatusOr<int64_t> Worker::LeaseAndStart(int n) {
     }
     auto spec = std::make_shared<v1::RunSpec>(std::move(*lease.mutable_spec()));
     const int64_t run_id = lease.run_id(), epoch = lease.epoch();
-    arena_->enqueue([this, spec, run_id, epoch] {
+    arena_->Enqueue([this, spec, run_id, epoch] {
       Outcome out;
       out.run_id = run_id;
       out.epoch = epoch;
@@ -130,15 +127,7 @@ absl::Status Worker::Run(FarmWorkerStats* stats) {
         absl::StrCat("threads must be in [1, 256], got ", options_.threads));
   }
   if (absl::Status s = Register(); !s.ok()) return s;
-  // Runs are enqueue()d from this thread, which never joins the arena: no slot
-  // may be reserved for it (the default reserves one, which left a 2-thread
-  // worker running one run at a time), and TBB's worker pool (by default one
-  // thread fewer than the cores) must hold `threads` workers.
-  const tbb::global_control parallelism(
-      tbb::global_control::max_allowed_parallelism,
-      std::max<size_t>(static_cast<size_t>(options_.threads) + 1,
-                       static_cast<size_t>(tbb::info::default_concurrency())));
-  arena_ = std::make_unique<tbb::task_arena>(options_.threads, /*reserved_for_masters=*/0);
+  arena_ = std::make_unique<RunArena>(options_.threads);
   std::thread heartbeat([this] { HeartbeatLoop(); });
   absl::Status status = absl::OkStatus();
   std::vector<Outcome> batch;
