@@ -8,7 +8,7 @@
 //      trial row (with `modules` module rows, 0 and 4).
 //   2. paper: wall time of sweeps/figure2.json + figure3.json through
 //      `mmrl local` (coordinator + 2 workers in-process) against
-//      `mmrl run-sweep --threads 2`, same results.
+//      `mmrl run-sweep --threads 2`, same results; best of 3 alternating runs.
 //   3. scheduling: trivial runs (1 trial of flat Q) per second through one
 //      coordinator over loopback TCP, 2 worker processes' worth of threads
 //      (two RunFarmWorker, 1 thread, up to 1024 runs held each).
@@ -17,6 +17,7 @@
 // (ingest-raw and ingest-e2e run one half of `ingest`, for profiling.)
 #include <grpcpp/grpcpp.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -242,23 +243,29 @@ Timing TimeCli(const std::vector<std::string>& args) {
   return t;
 }
 
+// Best of kRepeats alternating runs of each (fresh databases every time): on a
+// shared machine the minimum is the least disturbed measurement.
 void BenchPaper() {
+  constexpr int kRepeats = 3;
   const std::string sweeps = std::string(MMRL_SOURCE_DIR) + "/sweeps/";
-  const std::string in_process = FreshDb("paper_run_sweep.db"), farm = FreshDb("paper_local.db");
-  Timing run_sweep, local;
-  for (const char* s : {"figure2.json", "figure3.json"}) {
-    const Timing a =
-        TimeCli({"run-sweep", sweeps + s, "--db", in_process, "--threads", "2", "--quiet"});
-    const Timing b = TimeCli({"local", sweeps + s, "--db", farm, "--workers", "2", "--quiet"});
-    run_sweep.wall_s += a.wall_s;
-    run_sweep.cpu_s += a.cpu_s;
-    local.wall_s += b.wall_s;
-    local.cpu_s += b.cpu_s;
+  Timing run_sweep{1e9, 1e9}, local{1e9, 1e9};
+  for (int r = 0; r < kRepeats; ++r) {
+    const std::string in_process = FreshDb("paper_run_sweep.db"), farm = FreshDb("paper_local.db");
+    Timing a_sum, b_sum;
+    for (const char* s : {"figure2.json", "figure3.json"}) {
+      const Timing a =
+          TimeCli({"run-sweep", sweeps + s, "--db", in_process, "--threads", "2", "--quiet"});
+      const Timing b = TimeCli({"local", sweeps + s, "--db", farm, "--workers", "2", "--quiet"});
+      a_sum = {a_sum.wall_s + a.wall_s, a_sum.cpu_s + a.cpu_s};
+      b_sum = {b_sum.wall_s + b.wall_s, b_sum.cpu_s + b.cpu_s};
+    }
+    run_sweep = {std::min(run_sweep.wall_s, a_sum.wall_s), std::min(run_sweep.cpu_s, a_sum.cpu_s)};
+    local = {std::min(local.wall_s, b_sum.wall_s), std::min(local.cpu_s, b_sum.cpu_s)};
   }
   std::printf(
-      "paper sweep (figure2 + figure3): run-sweep --threads 2 %.2f s (%.2f CPU-s), local "
-      "--workers 2 %.2f s (%.2f CPU-s), farm overhead %+.1f%% wall, %+.1f%% CPU\n",
-      run_sweep.wall_s, run_sweep.cpu_s, local.wall_s, local.cpu_s,
+      "paper sweep (figure2 + figure3, best of %d): run-sweep --threads 2 %.2f s (%.2f CPU-s), "
+      "local --workers 2 %.2f s (%.2f CPU-s), farm overhead %+.1f%% wall, %+.1f%% CPU\n",
+      kRepeats, run_sweep.wall_s, run_sweep.cpu_s, local.wall_s, local.cpu_s,
       100.0 * (local.wall_s / run_sweep.wall_s - 1.0),
       100.0 * (local.cpu_s / run_sweep.cpu_s - 1.0));
 }

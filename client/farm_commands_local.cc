@@ -58,7 +58,7 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   farm::CoordinatorOptions options;
   options.db_path = *args->Get("db");
   options.listen = "";  // in-process only
-  options.idle_retry_ms = 10;
+  options.idle_retry_ms = 2;  // in-process: an idle poll costs ~0.1 ms; the tail ends sooner
   absl::StatusOr<std::unique_ptr<farm::Coordinator>> coordinator =
       farm::Coordinator::Open(options, &clock);
   if (!coordinator.ok()) return Failure(err, "local", std::string(coordinator.status().message()));
@@ -91,7 +91,7 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
     worker_status = worker::RunFarmWorker(channel, wo);
   });
   v1::SweepStatus last;
-  s = WaitFor(remote, resp.name(), err, args->Has("quiet"), &last, /*poll_ms=*/5);
+  s = WaitFor(remote, resp.name(), err, args->Has("quiet"), &last, /*poll_ms=*/2);
   stop.store(true);
   worker_thread.join();
   (*coordinator)->Shutdown();
