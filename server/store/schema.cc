@@ -213,7 +213,8 @@ absl::Status ConfigureConnection(Db& db) {
   // exists (CommitRuns' RunState) or has just inserted it (InsertCompletedRun,
   // EnsureSweep for runs -> sweeps), and nothing is ever deleted. SQLite's
   // per-row probe of the parent table cost ~20% of the bulk insert rate.
-  // The tests check PRAGMA foreign_key_check after every kind of write.
+  // tests/server/results_store_test.cc checks PRAGMA foreign_key_check after sweeps,
+  // standalone runs and commits.
   return db.Exec("PRAGMA foreign_keys = OFF");
 }
 
