@@ -8,17 +8,20 @@
 //      trial row (with `modules` module rows, 0 and 4).
 //   2. paper: wall time of sweeps/figure2.json + figure3.json through
 //      `mmrl local` (coordinator + 2 workers in-process) against
-//      `mmrl run-sweep --threads 2`, same results.
+//      `mmrl run-sweep --threads 2`, same results; best of 3 alternating runs.
 //   3. scheduling: trivial runs (1 trial of flat Q) per second through one
 //      coordinator over loopback TCP, 2 worker processes' worth of threads
 //      (two RunFarmWorker, 1 thread, up to 1024 runs held each).
 //
 // usage: farm_bench [ingest|paper|scheduling ...] [--dir DIR]
+// (ingest-raw and ingest-e2e run one half of `ingest`, for profiling.)
 #include <grpcpp/grpcpp.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <sstream>
 #include <string>
@@ -29,7 +32,9 @@
 #include "mmrl/v1/farm.grpc.pb.h"
 #include "server/farm/codec.h"
 #include "server/farm/coordinator.h"
+#include "server/farm/malloc_tuning.h"
 #include "server/store/results_store.h"
+#include "server/store/wal_checkpointer.h"
 #include "worker/farm_worker.h"
 
 namespace {
@@ -40,6 +45,19 @@ using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
 }
+
+// CPU time of the whole process (every thread), s: less sensitive than wall
+// time to other work on a shared machine.
+double ProcessCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+struct Timing {
+  double wall_s = 0;
+  double cpu_s = 0;  // process CPU time over the same interval
+};
 
 std::string dir;
 
@@ -81,14 +99,17 @@ std::unique_ptr<grpc::ClientContext> Ctx() {
   return ctx;
 }
 
-void BenchIngest(int modules) {
-  const int kRuns = 100, kTrials = 10000;  // 1 M trial rows
-  const double rows = static_cast<double>(kRuns) * kTrials;
+constexpr int kRuns = 100, kTrials = 10000;  // 1 M trial rows
 
-  // Baseline: the raw store writer, 10 runs (100 000 rows) per transaction.
-  double raw_s = 0;
+// Baseline: the raw store writer, 10 runs (100 000 rows) per transaction.
+Timing RawIngest(int modules) {
+  Timing raw;
   {
-    auto s = store::ResultsStore::Open(FreshDb("ingest_raw.db"));
+    const std::string path = FreshDb("ingest_raw.db");
+    auto s = store::ResultsStore::Open(path);
+    // As the coordinator's writer: checkpoints on a thread of their own.
+    auto checkpointer = store::WalCheckpointer::Start(path);
+    (*s)->DelegateCheckpoints(checkpointer->get());
     std::vector<store::PlannedRun> plans;
     for (int i = 0; i < kRuns; ++i) {
       plans.push_back(
@@ -100,14 +121,19 @@ void BenchIngest(int modules) {
     for (const store::RunRow& row : *listed)
       results.push_back(Synthetic(row.run_id, kTrials, modules));
     const auto start = Clock::now();
+    const double cpu = ProcessCpuSeconds();
     for (size_t i = 0; i < results.size(); i += 10) {
       if (!(*s)->CommitRuns(std::span(results).subspan(i, 10)).ok()) std::abort();
     }
-    raw_s = Seconds(start);
+    raw = {Seconds(start), ProcessCpuSeconds() - cpu};
+    s->reset();  // before the checkpointer it delegates to
   }
+  return raw;
+}
 
-  // End to end: loopback TCP gRPC -> coordinator -> writer thread -> SQLite.
-  double e2e_s = 0;
+// End to end: loopback TCP gRPC -> coordinator -> writer thread -> SQLite.
+Timing EndToEndIngest(int modules) {
+  Timing e2e;
   {
     static const farm::SteadyClock clock;
     farm::CoordinatorOptions o;
@@ -177,49 +203,75 @@ void BenchIngest(int modules) {
       }
     };
     const auto start = Clock::now();
+    const double cpu = ProcessCpuSeconds();
     std::thread second([&] {
       for (int g = 10; g < kRuns; g += 20) send_group(g);
     });
     for (int g = 0; g < kRuns; g += 20) send_group(g);
     second.join();
-    e2e_s = Seconds(start);
+    e2e = {Seconds(start), ProcessCpuSeconds() - cpu};
     (*c)->Shutdown();
   }
-  std::printf(
-      "ingest, %d module rows per trial: raw store %.0f rows/s, end to end (gRPC + writer) %.0f "
-      "rows/s, ratio %.2f\n",
-      modules, rows / raw_s, rows / e2e_s, raw_s / e2e_s);
+  return e2e;
 }
 
-double TimeCli(const std::vector<std::string>& args) {
+// `raw`, `e2e`: which halves to run (both for the ratio; one to profile it).
+void BenchIngest(int modules, bool raw, bool e2e) {
+  const double rows = static_cast<double>(kRuns) * kTrials;
+  const Timing r = raw ? RawIngest(modules) : Timing{};
+  const Timing e = e2e ? EndToEndIngest(modules) : Timing{};
+  std::printf("ingest, %d module rows per trial:", modules);
+  if (raw) std::printf(" raw store %.0f rows/s (%.2f CPU-s)", rows / r.wall_s, r.cpu_s);
+  if (e2e) {
+    std::printf("%s end to end (gRPC + writer) %.0f rows/s (%.2f CPU-s)", raw ? "," : "",
+                rows / e.wall_s, e.cpu_s);
+  }
+  if (raw && e2e) std::printf(", ratio %.2f", r.wall_s / e.wall_s);
+  std::printf("\n");
+}
+
+Timing TimeCli(const std::vector<std::string>& args) {
   std::ostringstream out, err;
   const auto start = Clock::now();
+  const double cpu = ProcessCpuSeconds();
   const int rc = cli::Main(args, out, err);
-  const double s = Seconds(start);
+  const Timing t{Seconds(start), ProcessCpuSeconds() - cpu};
   if (rc != 0) {
     std::fprintf(stderr, "mmrl %s failed: %s\n", args[0].c_str(), err.str().c_str());
     std::abort();
   }
-  return s;
+  return t;
 }
 
+// Best of kRepeats alternating runs of each (fresh databases every time): on a
+// shared machine the minimum is the least disturbed measurement.
 void BenchPaper() {
+  constexpr int kRepeats = 3;
   const std::string sweeps = std::string(MMRL_SOURCE_DIR) + "/sweeps/";
-  const std::string in_process = FreshDb("paper_run_sweep.db"), farm = FreshDb("paper_local.db");
-  double run_sweep_s = 0, local_s = 0;
-  for (const char* s : {"figure2.json", "figure3.json"}) {
-    run_sweep_s +=
-        TimeCli({"run-sweep", sweeps + s, "--db", in_process, "--threads", "2", "--quiet"});
-    local_s += TimeCli({"local", sweeps + s, "--db", farm, "--workers", "2", "--quiet"});
+  Timing run_sweep{1e9, 1e9}, local{1e9, 1e9};
+  for (int r = 0; r < kRepeats; ++r) {
+    const std::string in_process = FreshDb("paper_run_sweep.db"), farm = FreshDb("paper_local.db");
+    Timing a_sum, b_sum;
+    for (const char* s : {"figure2.json", "figure3.json"}) {
+      const Timing a =
+          TimeCli({"run-sweep", sweeps + s, "--db", in_process, "--threads", "2", "--quiet"});
+      const Timing b = TimeCli({"local", sweeps + s, "--db", farm, "--workers", "2", "--quiet"});
+      a_sum = {a_sum.wall_s + a.wall_s, a_sum.cpu_s + a.cpu_s};
+      b_sum = {b_sum.wall_s + b.wall_s, b_sum.cpu_s + b.cpu_s};
+    }
+    run_sweep = {std::min(run_sweep.wall_s, a_sum.wall_s), std::min(run_sweep.cpu_s, a_sum.cpu_s)};
+    local = {std::min(local.wall_s, b_sum.wall_s), std::min(local.cpu_s, b_sum.cpu_s)};
   }
   std::printf(
-      "paper sweep (figure2 + figure3): run-sweep --threads 2 %.2f s, local --workers 2 "
-      "%.2f s, farm overhead %+.1f%%\n",
-      run_sweep_s, local_s, 100.0 * (local_s / run_sweep_s - 1.0));
+      "paper sweep (figure2 + figure3, best of %d): run-sweep --threads 2 %.2f s (%.2f CPU-s), "
+      "local --workers 2 %.2f s (%.2f CPU-s), farm overhead %+.1f%% wall, %+.1f%% CPU\n",
+      kRepeats, run_sweep.wall_s, run_sweep.cpu_s, local.wall_s, local.cpu_s,
+      100.0 * (local.wall_s / run_sweep.wall_s - 1.0),
+      100.0 * (local.cpu_s / run_sweep.cpu_s - 1.0));
 }
 
 void BenchScheduling() {
-  const int kRuns = 20000;
+  const int kTrivialRuns = 20000;
   static const farm::SteadyClock clock;
   farm::CoordinatorOptions o;
   o.db_path = FreshDb("scheduling.db");
@@ -230,7 +282,7 @@ void BenchScheduling() {
       grpc::CreateChannel(absl::StrCat("127.0.0.1:", port), grpc::InsecureChannelCredentials());
   auto client = v1::FarmClient::NewStub(channel);
   v1::SubmitSweepRequest submit;
-  submit.set_sweep_json(SweepJson("trivial", kRuns, 1));
+  submit.set_sweep_json(SweepJson("trivial", kTrivialRuns, 1));
   v1::SubmitSweepResponse submitted;
   const auto submit_start = Clock::now();
   if (!client->SubmitSweep(Ctx().get(), submit, &submitted).ok()) std::abort();
@@ -257,7 +309,7 @@ void BenchScheduling() {
   std::printf(
       "scheduling: %d trivial runs in %.2f s = %.0f runs/s through one coordinator "
       "(submit + expansion + persistence: %.2f s = %.0f runs/s; %lld transactions)\n",
-      kRuns, run_s, kRuns / run_s, submit_s, kRuns / submit_s,
+      kTrivialRuns, run_s, kTrivialRuns / run_s, submit_s, kTrivialRuns / submit_s,
       static_cast<long long>((*c)->transactions()));
   (*c)->Shutdown();
 }
@@ -265,6 +317,8 @@ void BenchScheduling() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // As mmrl-coordinator, mmrl-worker and `mmrl local` do (for every baseline too).
+  farm::TuneMallocForBulkBuffers();
   std::vector<std::string> which;
   dir = std::filesystem::temp_directory_path().string();
   for (int i = 1; i < argc; ++i) {
@@ -277,15 +331,17 @@ int main(int argc, char** argv) {
   }
   if (which.empty()) which = {"ingest", "scheduling", "paper"};
   for (const std::string& w : which) {
-    if (w == "ingest") {
-      BenchIngest(0);
-      BenchIngest(4);
+    if (w == "ingest" || w == "ingest-raw" || w == "ingest-e2e") {
+      BenchIngest(0, w != "ingest-e2e", w != "ingest-raw");
+      BenchIngest(4, w != "ingest-e2e", w != "ingest-raw");
     } else if (w == "scheduling") {
       BenchScheduling();
     } else if (w == "paper") {
       BenchPaper();
     } else {
-      std::fprintf(stderr, "usage: farm_bench [ingest|paper|scheduling ...] [--dir DIR]\n");
+      std::fprintf(
+          stderr,
+          "usage: farm_bench [ingest|ingest-raw|ingest-e2e|paper|scheduling ...] [--dir DIR]\n");
       return 2;
     }
   }

@@ -2,7 +2,9 @@
 # (scheduler, single store writer, gRPC services, the coordinator binary).
 add_library(mmrl_store STATIC
   store/results_store.cc
-  store/sqlite.cc)
+  store/schema.cc
+  store/sqlite.cc
+  store/wal_checkpointer.cc)
 target_link_libraries(mmrl_store
   PUBLIC mmrl_core absl::status absl::statusor
   PRIVATE SQLite::SQLite3 mmrl_flags)
@@ -11,15 +13,18 @@ target_link_libraries(mmrl_store
 add_library(mmrl_farm_common STATIC
   farm/auth.cc
   farm/channel.cc
-  farm/codec.cc)
+  farm/codec.cc
+  farm/malloc_tuning.cc)
 target_link_libraries(mmrl_farm_common
   PUBLIC mmrl_core mmrl_farm_proto absl::status absl::statusor absl::strings
   PRIVATE mmrl_flags)
 
 add_library(mmrl_coordinator STATIC
+  farm/client_service.cc
   farm/coordinator.cc
   farm/scheduler.cc
-  farm/store_writer.cc)
+  farm/store_writer.cc
+  farm/worker_service.cc)
 target_link_libraries(mmrl_coordinator
   PUBLIC mmrl_farm_common mmrl_store mmrl_proto mmrl_runner
   PRIVATE mmrl_flags)

@@ -11,8 +11,10 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "server/store/schema.h"
 #include "server/store/sqlite.h"
 #include "server/store/status_macros.h"
+#include "server/store/wal_checkpointer.h"
 
 namespace mmrl::store {
 namespace {
@@ -20,215 +22,9 @@ namespace {
 // How long a write waits for another connection's write lock, in ms.
 constexpr int kBusyTimeoutMs = 5000;
 
-// ---- Schema and migrations -------------------------------------------------
-//
-// kMigrations[i] takes the schema from version i to version i + 1. A database
-// at version v gets steps v+1..kSchemaVersion applied in one transaction, and
-// PRAGMA user_version set to kSchemaVersion in the same transaction. To change
-// the schema: append a step, bump kSchemaVersion in results_store.h, and
-// document it in README.md. Never edit a step that has shipped.
-
-constexpr std::string_view kSchemaV1 = R"sql(
-CREATE TABLE sweeps(
-  sweep_id   INTEGER PRIMARY KEY,
-  name       TEXT UNIQUE NOT NULL,
-  spec       TEXT NOT NULL,  -- the sweep, JSON
-  created_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
-);
-
-CREATE TABLE runs(
-  run_id      INTEGER PRIMARY KEY,
-  sweep_id    INTEGER NULL REFERENCES sweeps(sweep_id),  -- NULL: a standalone `mmrl run`
-  run_key     TEXT NOT NULL,
-  experiment  TEXT NOT NULL,
-  agent       TEXT NOT NULL,
-  seed        INTEGER NOT NULL CHECK(seed >= 0),
-  trials      INTEGER NOT NULL CHECK(trials >= 1),  -- requested
-  config      TEXT NOT NULL,  -- resolved RunSpec, JSON
-  status      TEXT NOT NULL
-              CHECK(status IN ('pending', 'running', 'done', 'failed', 'cancelled')),
-  error       TEXT,
-  created_at  TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
-  finished_at TEXT,
-  UNIQUE(sweep_id, run_key)
-);
-CREATE INDEX runs_by_sweep_status ON runs(sweep_id, status);
-
-CREATE TABLE trials(
-  run_id     INTEGER NOT NULL,
-  trial      INTEGER NOT NULL,  -- 1-based
-  steps      INTEGER NOT NULL,
-  reward     REAL,              -- NULL if it was NaN
-  terminated INTEGER NOT NULL CHECK(terminated IN (0, 1)),
-  condition  INTEGER NOT NULL,
-  PRIMARY KEY(run_id, trial),
-  FOREIGN KEY(run_id) REFERENCES runs(run_id)
-) WITHOUT ROWID;
-
-CREATE TABLE module_trials(
-  run_id         INTEGER NOT NULL,
-  trial          INTEGER NOT NULL,
-  module         INTEGER NOT NULL,  -- 0-based
-  responsibility REAL,
-  likelihood     REAL,              -- NULL when the agent reports none
-  PRIMARY KEY(run_id, trial, module),
-  FOREIGN KEY(run_id) REFERENCES runs(run_id)
-) WITHOUT ROWID;
-
-CREATE TABLE snapshots(
-  run_id INTEGER NOT NULL,
-  trial  INTEGER NOT NULL,
-  module INTEGER NOT NULL,
-  kind   TEXT NOT NULL,
-  data   TEXT NOT NULL,  -- JSON array of numbers ("%.17g"), null for a non-finite value
-  PRIMARY KEY(run_id, trial, module, kind),
-  FOREIGN KEY(run_id) REFERENCES runs(run_id)
-) WITHOUT ROWID;
-)sql";
-
-// v2, the farm: per-run fencing epoch and count of expired leases.
-constexpr std::string_view kSchemaV2 = R"sql(
-ALTER TABLE runs ADD COLUMN lease_epoch INTEGER NOT NULL DEFAULT 0;
-ALTER TABLE runs ADD COLUMN attempts INTEGER NOT NULL DEFAULT 0;
-)sql";
-
-// v3, the continuous experiments (pendulum). One self-contained step.
-constexpr std::string_view kSchemaV3 = R"sql(
-ALTER TABLE trials ADD COLUMN upright_time REAL;  -- pendulum: s with |wrap(th - pi)| < pi/4
-
--- Further named per-trial scalars (TrialMetrics::scalars), e.g. sigma.
-CREATE TABLE trial_metrics(
-  run_id INTEGER NOT NULL,
-  trial  INTEGER NOT NULL,
-  name   TEXT NOT NULL,
-  value  REAL,  -- NULL if it was NaN
-  PRIMARY KEY(run_id, trial, name),
-  FOREIGN KEY(run_id) REFERENCES runs(run_id)
-) WITHOUT ROWID;
-
--- Further named per-module scalars (TrialMetrics::module_scalars), e.g. a21.
-CREATE TABLE module_metrics(
-  run_id INTEGER NOT NULL,
-  trial  INTEGER NOT NULL,
-  module INTEGER NOT NULL,
-  name   TEXT NOT NULL,
-  value  REAL,
-  PRIMARY KEY(run_id, trial, module, name),
-  FOREIGN KEY(run_id) REFERENCES runs(run_id)
-) WITHOUT ROWID;
-
--- Per-step traces of the trials a run was asked to trace.
-CREATE TABLE traces(
-  run_id  INTEGER NOT NULL,
-  trial   INTEGER NOT NULL,
-  columns TEXT NOT NULL,  -- JSON array of column names
-  data    TEXT NOT NULL,  -- JSON array of numbers, the rows concatenated
-  PRIMARY KEY(run_id, trial),
-  FOREIGN KEY(run_id) REFERENCES runs(run_id)
-) WITHOUT ROWID;
-)sql";
-
-struct Migration {
-  int to_version;
-  std::string_view sql;
-};
-
-constexpr Migration kMigrations[] = {
-    {1, kSchemaV1},
-    {2, kSchemaV2},
-    {3, kSchemaV3},
-};
-
-constexpr bool MigrationsAreComplete() {
-  int expected = 1;
-  for (const Migration& m : kMigrations) {
-    if (m.to_version != expected++) return false;
-  }
-  return expected - 1 == kSchemaVersion;
-}
-static_assert(MigrationsAreComplete(), "kMigrations must hold steps 1..kSchemaVersion in order");
-
 // Debian's Abseil is built with its own absl::string_view (not std's), so
 // std::string_view has to be adapted before it goes into absl::StrCat.
 absl::string_view Sv(std::string_view s) { return absl::string_view(s.data(), s.size()); }
-
-// What an existing file holds, read before anything is changed.
-struct SchemaState {
-  int64_t user_version = 0;
-  int64_t objects = 0;  // tables, indexes, ... in sqlite_schema
-};
-
-absl::StatusOr<SchemaState> ReadSchemaState(Db& db) {
-  SchemaState state;
-  // The first statement that reads the file: a file that is not SQLite fails
-  // here (already when the statement is prepared) with SQLITE_NOTADB.
-  absl::StatusOr<int64_t> objects = db.QueryInt64("SELECT count(*) FROM sqlite_schema");
-  if (!objects.ok()) {
-    if ((sqlite3_errcode(db.get()) & 0xff) == SQLITE_NOTADB) {
-      return absl::FailedPreconditionError(
-          absl::StrCat("'", db.path(), "' is not an SQLite database (", sqlite3_errmsg(db.get()),
-                       "); refusing to open it as a results store"));
-    }
-    return objects.status();
-  }
-  state.objects = *objects;
-  MMRL_ASSIGN_OR_RETURN(state.user_version, db.QueryInt64("PRAGMA user_version"));
-  return state;
-}
-
-absl::Status CheckSchemaState(const SchemaState& state, const std::string& path) {
-  if (state.user_version > kSchemaVersion) {
-    return absl::FailedPreconditionError(
-        absl::StrCat("database ", path, " has schema version ", state.user_version,
-                     ", newer than this mmrl-farm (", kSchemaVersion, "); upgrade mmrl-farm"));
-  }
-  if (state.user_version < 0) {
-    return absl::FailedPreconditionError(
-        absl::StrCat("database ", path, " has an invalid schema version ", state.user_version));
-  }
-  if (state.user_version == 0 && state.objects > 0) {
-    return absl::FailedPreconditionError(
-        absl::StrCat("database ", path, " already holds ", state.objects,
-                     " schema objects but no mmrl-farm schema version (PRAGMA user_version "
-                     "is 0); refusing to modify a database that is not an mmrl-farm store"));
-  }
-  return absl::OkStatus();
-}
-
-// Brings the schema from `before` (checked) to kSchemaVersion, in one
-// transaction that re-reads the version under the write lock: another process
-// may have migrated the file since we looked.
-absl::Status Migrate(Db& db, const SchemaState& before) {
-  if (before.user_version == kSchemaVersion) return absl::OkStatus();
-  Transaction txn(&db);
-  MMRL_RETURN_IF_ERROR(txn.Begin(Transaction::Mode::kImmediate));
-  MMRL_ASSIGN_OR_RETURN(const SchemaState state, ReadSchemaState(db));
-  MMRL_RETURN_IF_ERROR(CheckSchemaState(state, db.path()));
-  if (state.user_version == kSchemaVersion) return absl::OkStatus();  // rolls back a no-op
-  for (const Migration& m : kMigrations) {
-    if (m.to_version > state.user_version) MMRL_RETURN_IF_ERROR(db.Exec(m.sql));
-  }
-  MMRL_RETURN_IF_ERROR(db.Exec(absl::StrCat("PRAGMA user_version = ", kSchemaVersion)));
-  return txn.Commit();
-}
-
-absl::Status ConfigureConnection(Db& db) {
-  MMRL_ASSIGN_OR_RETURN(const std::string mode, db.QueryText("PRAGMA journal_mode = WAL"));
-  // An in-memory database (tests) has no WAL and no other readers.
-  const bool in_memory = db.path() == ":memory:" || db.path().empty();
-  if (mode != "wal" && !(in_memory && mode == "memory")) {
-    return absl::FailedPreconditionError(
-        absl::StrCat("database ", db.path(), " could not be put in WAL journal mode (it is in '",
-                     mode, "' mode); readers would block the writer"));
-  }
-  MMRL_RETURN_IF_ERROR(db.Exec("PRAGMA synchronous = NORMAL"));
-  MMRL_RETURN_IF_ERROR(db.Exec("PRAGMA foreign_keys = ON"));
-  MMRL_ASSIGN_OR_RETURN(const int64_t foreign_keys, db.QueryInt64("PRAGMA foreign_keys"));
-  if (foreign_keys != 1) {
-    return absl::FailedPreconditionError("this SQLite build does not enforce foreign keys");
-  }
-  return absl::OkStatus();
-}
 
 // ---- Validation (before any transaction) -----------------------------------
 
@@ -303,6 +99,99 @@ void FormatJsonArray(std::span<const double> values, std::string* out) {
   out->push_back(']');
 }
 
+// ---- Bulk inserts ------------------------------------------------------------
+//
+// The trials and module_trials rows are most of what a store writes. They go
+// in through multi-row INSERTs of kRowsPerInsert rows, (?1, ...), (?1, ...),
+// with ?1 the run id: one statement execution per kRowsPerInsert rows, so that
+// SQLite's per-execution cost (opening and closing cursors, VDBE setup) is
+// paid once per group rather than once per row.
+//
+// They are INSERT OR FAIL: a multi-row INSERT OR ABORT (the default) keeps a
+// statement journal to undo its own earlier rows on a failure, a copy of
+// every page it touches; under the writer's per-op savepoint (RunBatch) those
+// copies pile up until the op ends and spill to a temporary file. OR FAIL
+// needs no statement journal, and loses nothing: any failure fails the whole
+// write, whose transaction (or savepoint) rolls back every row of it.
+
+constexpr size_t kRowsPerInsert = 64;
+
+// "HEAD VALUES(?1, ?2, .., ?k+1), (?1, ?k+2, ..), ..": kRowsPerInsert rows of
+// ?1 and `columns` further parameters each.
+std::string MultiRowInsert(std::string_view head, int columns) {
+  std::string sql = absl::StrCat(Sv(head), " VALUES");
+  int next = 2;
+  for (size_t r = 0; r < kRowsPerInsert; ++r) {
+    absl::StrAppend(&sql, r == 0 ? "" : ",", "(?1");
+    for (int c = 0; c < columns; ++c) absl::StrAppend(&sql, ", ?", next++);
+    sql += ')';
+  }
+  return sql;
+}
+
+// Binds a statement's parameters in order, from `first` on, and keeps the
+// first failure: one check per group of rows rather than one per value.
+class Params {
+ public:
+  Params(Stmt& stmt, int first) : stmt_(&stmt), next_(first) {}
+
+  void Int(int64_t v) { Note(sqlite3_bind_int64(stmt_->get(), next_, v)); }
+  void Double(double v) { Note(sqlite3_bind_double(stmt_->get(), next_, v)); }  // NaN: NULL
+  void Null() { Note(sqlite3_bind_null(stmt_->get(), next_)); }
+
+  absl::Status status() const {
+    if (rc_ == SQLITE_OK) return absl::OkStatus();
+    return SqliteError(
+        sqlite3_db_handle(stmt_->get()), rc_,
+        absl::StrCat("bind parameter ", failed_, " of '", Sv(stmt_->sql().substr(0, 200)), "'"));
+  }
+
+ private:
+  void Note(int rc) {
+    if (rc != SQLITE_OK && rc_ == SQLITE_OK) {
+      rc_ = rc;
+      failed_ = next_;
+    }
+    ++next_;
+  }
+
+  Stmt* stmt_;
+  int next_;
+  int rc_ = SQLITE_OK;
+  int failed_ = 0;
+};
+
+// trial, steps, reward, terminated, condition, upright_time (NULL if absent).
+void BindTrialRow(const TrialMetrics& t, Params& p) {
+  p.Int(t.trial);
+  p.Int(t.steps);
+  p.Double(t.reward);
+  p.Int(t.terminated ? 1 : 0);
+  p.Int(t.condition);
+  // upright_time has its own column; the other scalars go to trial_metrics.
+  const NamedValue* upright = nullptr;
+  for (const NamedValue& v : t.scalars) {
+    if (std::string_view(v.name) == "upright_time") upright = &v;
+  }
+  if (upright != nullptr) {
+    p.Double(upright->value);
+  } else {
+    p.Null();
+  }
+}
+
+// trial, module, responsibility, likelihood (NULL if the agent reports none).
+void BindModuleRow(const TrialMetrics& t, size_t m, Params& p) {
+  p.Int(t.trial);
+  p.Int(static_cast<int64_t>(m));
+  p.Double(t.responsibility[m]);
+  if (m < t.likelihood.size()) {
+    p.Double(t.likelihood[m]);
+  } else {
+    p.Null();
+  }
+}
+
 }  // namespace
 
 // ---- Impl ------------------------------------------------------------------
@@ -320,8 +209,11 @@ struct ResultsStore::Impl {
   Stmt run_state;           // ?1 run_id -> status, trials
   Stmt mark_done;           // ?1 run_id
   Stmt mark_failed;         // ?1 run_id, ?2 error
-  Stmt insert_trial;        // ?1 run_id, ?2 trial, ?3 steps, ?4 reward, ?5 terminated, ?6 condition
+  Stmt insert_trial;   // ?1 run_id, ?2 trial, ?3 steps, ?4 reward, ?5 terminated, ?6 condition,
+                       // ?7 upright_time
+  Stmt insert_trials;  // kRowsPerInsert rows of insert_trial: ?1 run_id, then 6 per row
   Stmt insert_module_trial;    // ?1 run_id, ?2 trial, ?3 module, ?4 responsibility, ?5 likelihood
+  Stmt insert_module_trials;   // kRowsPerInsert rows of insert_module_trial: ?1, then 4 per row
   Stmt insert_snapshot;        // ?1 run_id, ?2 trial, ?3 module, ?4 kind, ?5 data
   Stmt insert_trial_metric;    // ?1 run_id, ?2 trial, ?3 name, ?4 value
   Stmt insert_module_metric;   // ?1 run_id, ?2 trial, ?3 module, ?4 name, ?5 value
@@ -377,9 +269,18 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
        "INSERT INTO module_metrics(run_id, trial, module, name, value) "
        "VALUES(?1, ?2, ?3, ?4, ?5)"},
       {&insert_trace, "INSERT INTO traces(run_id, trial, columns, data) VALUES(?1, ?2, ?3, ?4)"},
+      {&insert_trials,
+       MultiRowInsert(
+           "INSERT OR FAIL INTO trials(run_id, trial, steps, reward, terminated, condition, "
+           "upright_time)",
+           6)},
       {&insert_module_trial,
        "INSERT INTO module_trials(run_id, trial, module, responsibility, likelihood) "
        "VALUES(?1, ?2, ?3, ?4, ?5)"},
+      {&insert_module_trials,
+       MultiRowInsert(
+           "INSERT OR FAIL INTO module_trials(run_id, trial, module, responsibility, likelihood)",
+           4)},
       {&insert_snapshot,
        "INSERT INTO snapshots(run_id, trial, module, kind, data) VALUES(?1, ?2, ?3, ?4, ?5)"},
       {&list_runs,
@@ -416,32 +317,60 @@ absl::Status ResultsStore::Impl::BindPlan(Stmt& stmt, int first, const PlannedRu
 }
 
 absl::Status ResultsStore::Impl::InsertResults(int64_t run_id, const RunResult& result) {
-  // Bindings survive a reset: the run id is bound once per statement.
-  MMRL_RETURN_IF_ERROR(insert_trial.Bind(1, run_id));
-  MMRL_RETURN_IF_ERROR(insert_module_trial.Bind(1, run_id));
-  MMRL_RETURN_IF_ERROR(insert_snapshot.Bind(1, run_id));
-  MMRL_RETURN_IF_ERROR(insert_trial_metric.Bind(1, run_id));
-  MMRL_RETURN_IF_ERROR(insert_module_metric.Bind(1, run_id));
-  MMRL_RETURN_IF_ERROR(insert_trace.Bind(1, run_id));
-  for (const TrialMetrics& t : result.trials) {
-    MMRL_RETURN_IF_ERROR(insert_trial.Bind(2, t.trial));
-    MMRL_RETURN_IF_ERROR(insert_trial.Bind(3, t.steps));
-    MMRL_RETURN_IF_ERROR(insert_trial.Bind(4, t.reward));
-    MMRL_RETURN_IF_ERROR(insert_trial.Bind(5, t.terminated ? 1 : 0));
-    MMRL_RETURN_IF_ERROR(insert_trial.Bind(6, t.condition));
-    // upright_time has its own column; the other scalars go to trial_metrics.
-    bool has_upright = false;
-    for (const NamedValue& v : t.scalars) {
-      if (std::string_view(v.name) == "upright_time") {
-        MMRL_RETURN_IF_ERROR(insert_trial.Bind(7, v.value));
-        has_upright = true;
+  // Bindings survive a reset: the run id (?1 of every statement) is bound once.
+  for (Stmt* stmt :
+       {&insert_trial, &insert_trials, &insert_module_trial, &insert_module_trials,
+        &insert_snapshot, &insert_trial_metric, &insert_module_metric, &insert_trace}) {
+    MMRL_RETURN_IF_ERROR(stmt->Bind(1, run_id));
+  }
+  const std::span<const TrialMetrics> trials(result.trials);
+
+  // The trials rows: kRowsPerInsert per execution, the rest one by one.
+  size_t next = 0;
+  for (; next + kRowsPerInsert <= trials.size(); next += kRowsPerInsert) {
+    Params p(insert_trials, 2);
+    for (size_t i = next; i < next + kRowsPerInsert; ++i) BindTrialRow(trials[i], p);
+    MMRL_RETURN_IF_ERROR(p.status());
+    MMRL_RETURN_IF_ERROR(insert_trials.Run());
+  }
+  for (; next < trials.size(); ++next) {
+    Params p(insert_trial, 2);
+    BindTrialRow(trials[next], p);
+    MMRL_RETURN_IF_ERROR(p.status());
+    MMRL_RETURN_IF_ERROR(insert_trial.Run());
+  }
+
+  // The module_trials rows, gathered kRowsPerInsert at a time.
+  int gathered = 0;
+  Params many(insert_module_trials, 2);
+  for (const TrialMetrics& t : trials) {
+    for (size_t m = 0; m < t.responsibility.size(); ++m) {
+      BindModuleRow(t, m, many);
+      if (++gathered == kRowsPerInsert) {
+        MMRL_RETURN_IF_ERROR(many.status());
+        MMRL_RETURN_IF_ERROR(insert_module_trials.Run());
+        many = Params(insert_module_trials, 2);
+        gathered = 0;
       }
     }
-    if (!has_upright) MMRL_RETURN_IF_ERROR(insert_trial.BindNull(7));
-    MMRL_RETURN_IF_ERROR(insert_trial.Run());
+  }
+  if (gathered > 0) {
+    // The last, partial group: one by one, from the back of the trials.
+    for (auto t = trials.rbegin(); gathered > 0; ++t) {
+      for (size_t m = t->responsibility.size(); m-- > 0 && gathered > 0; --gathered) {
+        Params p(insert_module_trial, 2);
+        BindModuleRow(*t, m, p);
+        MMRL_RETURN_IF_ERROR(p.status());
+        MMRL_RETURN_IF_ERROR(insert_module_trial.Run());
+      }
+    }
+  }
+
+  // The rarer rows (named scalars, traces, snapshots), one by one.
+  for (const TrialMetrics& t : trials) {
     MMRL_RETURN_IF_ERROR(insert_trial_metric.Bind(2, t.trial));
     for (const NamedValue& v : t.scalars) {
-      if (std::string_view(v.name) == "upright_time") continue;
+      if (std::string_view(v.name) == "upright_time") continue;  // a column of trials
       MMRL_RETURN_IF_ERROR(insert_trial_metric.Bind(3, std::string_view(v.name)));
       MMRL_RETURN_IF_ERROR(insert_trial_metric.Bind(4, v.value));
       MMRL_RETURN_IF_ERROR(insert_trial_metric.Run());
@@ -467,18 +396,6 @@ absl::Status ResultsStore::Impl::InsertResults(int64_t run_id, const RunResult& 
       MMRL_RETURN_IF_ERROR(insert_trace.Bind(3, std::string_view(columns)));
       MMRL_RETURN_IF_ERROR(insert_trace.Bind(4, std::string_view(json)));
       MMRL_RETURN_IF_ERROR(insert_trace.Run());
-    }
-
-    MMRL_RETURN_IF_ERROR(insert_module_trial.Bind(2, t.trial));
-    for (size_t m = 0; m < t.responsibility.size(); ++m) {
-      MMRL_RETURN_IF_ERROR(insert_module_trial.Bind(3, static_cast<int64_t>(m)));
-      MMRL_RETURN_IF_ERROR(insert_module_trial.Bind(4, t.responsibility[m]));
-      if (m < t.likelihood.size()) {
-        MMRL_RETURN_IF_ERROR(insert_module_trial.Bind(5, t.likelihood[m]));
-      } else {
-        MMRL_RETURN_IF_ERROR(insert_module_trial.BindNull(5));
-      }
-      MMRL_RETURN_IF_ERROR(insert_module_trial.Run());
     }
   }
   for (const ModuleSnapshot& s : result.snapshots) {
@@ -744,6 +661,21 @@ absl::Status ResultsStore::RunBatch(std::span<const Op> ops, std::vector<absl::S
     results->push_back(status);  // on failure `savepoint` rolls back to its start
   }
   return txn.Commit();
+}
+
+void ResultsStore::DelegateCheckpoints(WalCheckpointer* checkpointer) {
+  // Called by SQLite after each commit with the WAL's size in pages.
+  auto hook = [](void* arg, sqlite3* db, const char* name, int pages) -> int {
+    if (pages >= WalCheckpointer::kInlinePages) {
+      // As SQLite's default hook: errors (BUSY while the checkpointer runs)
+      // are left for the next commit.
+      (void)sqlite3_wal_checkpoint_v2(db, name, SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr);
+    } else if (pages >= WalCheckpointer::kRequestPages) {
+      static_cast<WalCheckpointer*>(arg)->Request();
+    }
+    return SQLITE_OK;
+  };
+  sqlite3_wal_hook(impl_->db.get(), hook, checkpointer);
 }
 
 }  // namespace mmrl::store

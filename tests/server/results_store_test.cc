@@ -18,12 +18,14 @@
 #include <memory>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "absl/status/status.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "gtest/gtest.h"
+#include "server/store/wal_checkpointer.h"
 
 namespace mmrl::store {
 namespace {
@@ -361,6 +363,7 @@ TEST_F(ResultsStoreTest, InsertCompletedRunRoundTripsBitExactly) {
                      "'prediction'"),
             "[]");
   EXPECT_EQ(raw.Int("SELECT count(*) FROM snapshots"), 2);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM pragma_foreign_key_check"), 0);
 }
 
 TEST_F(ResultsStoreTest, InsertCompletedRunRejectsBadTrialsAndWritesNothing) {
@@ -514,6 +517,110 @@ TEST_F(ResultsStoreTest, CommitRunsMarksRunsDone) {
   ASSERT_EQ(pending->size(), 1u);
   EXPECT_EQ((*pending)[0].plan.run_key, "c");
   EXPECT_TRUE(store->CommitRuns({}).ok());
+}
+
+// The bulk paths: trials go in 64 rows per INSERT and module rows 64 at a
+// time across trials, the remainders one by one. 130 trials of 0..4 modules
+// (some without a likelihood, some with an upright_time) cover full groups,
+// groups that span trials and both remainders; every row must read back.
+TEST_F(ResultsStoreTest, CommitRunsStoresEveryRowOfLargeRuns) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  constexpr int kTrials = 130;
+  MakeSweep(*store, kTrials);
+  RawDb raw(path_);
+  RunResult result;
+  result.run_id = RunId(raw, "a");
+  int module_rows = 0;
+  for (int t = 1; t <= kTrials; ++t) {
+    TrialMetrics m;
+    m.trial = t;
+    m.steps = t * 3;
+    m.reward = 0.1 * t;
+    m.terminated = t % 3 == 0;
+    m.condition = t % 4;
+    const int modules = t % 5;
+    for (int i = 0; i < modules; ++i) {
+      m.responsibility.push_back(1.0 / (t + i));
+      if (t % 7 != 0) m.likelihood.push_back(1.0 / (2 * t + i));
+    }
+    if (t % 2 == 0) m.scalars.push_back({"upright_time", 0.5 * t});
+    module_rows += modules;
+    result.trials.push_back(m);
+  }
+  ASSERT_TRUE(store->CommitRuns(std::span(&result, 1)).ok());
+
+  const std::string id = std::to_string(result.run_id);
+  int rows = 0;
+  raw.ForEachRow(
+      "SELECT trial, steps, reward, terminated, condition, upright_time FROM trials WHERE run_id "
+      "= " +
+          id + " ORDER BY trial",
+      [&](sqlite3_stmt* s) {
+        const TrialMetrics& want = result.trials[rows++];
+        EXPECT_EQ(sqlite3_column_int(s, 0), want.trial);
+        EXPECT_EQ(sqlite3_column_int(s, 1), want.steps);
+        EXPECT_EQ(Bits(sqlite3_column_double(s, 2)), Bits(want.reward));
+        EXPECT_EQ(sqlite3_column_int(s, 3), want.terminated ? 1 : 0);
+        EXPECT_EQ(sqlite3_column_int(s, 4), want.condition);
+        if (want.scalars.empty()) {
+          EXPECT_EQ(sqlite3_column_type(s, 5), SQLITE_NULL) << want.trial;
+        } else {
+          EXPECT_EQ(Bits(sqlite3_column_double(s, 5)), Bits(want.scalars[0].value));
+        }
+      });
+  EXPECT_EQ(rows, kTrials);
+  rows = 0;
+  raw.ForEachRow(
+      "SELECT trial, module, responsibility, likelihood FROM module_trials WHERE run_id = " + id +
+          " ORDER BY trial, module",
+      [&](sqlite3_stmt* s) {
+        const TrialMetrics& want = result.trials[sqlite3_column_int(s, 0) - 1];
+        const size_t m = static_cast<size_t>(sqlite3_column_int(s, 1));
+        ASSERT_LT(m, want.responsibility.size());
+        EXPECT_EQ(Bits(sqlite3_column_double(s, 2)), Bits(want.responsibility[m]));
+        if (m < want.likelihood.size()) {
+          EXPECT_EQ(Bits(sqlite3_column_double(s, 3)), Bits(want.likelihood[m]));
+        } else {
+          EXPECT_EQ(sqlite3_column_type(s, 3), SQLITE_NULL);
+        }
+        ++rows;
+      });
+  EXPECT_EQ(rows, module_rows);
+  EXPECT_NE(module_rows % 64, 0);                               // a remainder exists
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM trial_metrics"), 0);  // upright_time is a column
+  // The store keeps the references SQLite does not enforce on its connection.
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM pragma_foreign_key_check"), 0);
+}
+
+// Delegated checkpoints: the WAL hook asks the checkpointer, which copies the
+// WAL back on its own connection; every row is still there afterwards.
+TEST_F(ResultsStoreTest, DelegatedCheckpointsRunOnTheCheckpointer) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  absl::StatusOr<std::unique_ptr<WalCheckpointer>> checkpointer = WalCheckpointer::Start(path_);
+  ASSERT_TRUE(checkpointer.ok()) << checkpointer.status();
+  store->DelegateCheckpoints(checkpointer->get());
+  constexpr int kTrials = 20000;  // ~2 000 WAL pages with 4 module rows each
+  const std::vector<PlannedRun> plans = {Plan("a", kTrials), Plan("b", kTrials)};
+  absl::StatusOr<int64_t> sweep = store->EnsureSweep("big", "{}", plans);
+  ASSERT_TRUE(sweep.ok()) << sweep.status();
+  absl::StatusOr<std::vector<RunRow>> rows = store->ListRuns(*sweep);
+  ASSERT_TRUE(rows.ok()) << rows.status();
+  for (const RunRow& row : *rows) {
+    const RunResult result = Result(row.run_id, kTrials, 4);
+    ASSERT_TRUE(store->CommitRuns(std::span(&result, 1)).ok());
+  }
+  for (int i = 0; i < 1000 && (*checkpointer)->checkpoints() == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_GT((*checkpointer)->checkpoints(), 0);
+  store.reset();  // before the checkpointer it delegates to
+  checkpointer->reset();
+  RawDb raw(path_);
+  EXPECT_EQ(raw.Text("PRAGMA integrity_check"), "ok");
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM trials"), 2 * kTrials);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM module_trials"), 8 * kTrials);
 }
 
 TEST_F(ResultsStoreTest, CommitRunsIsAtomic) {
