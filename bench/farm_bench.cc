@@ -9,11 +9,13 @@
 //   2. paper: wall time of sweeps/figure2.json + figure3.json through
 //      `mmrl local` (coordinator + 2 workers in-process) against
 //      `mmrl run-sweep --threads 2`, same results; best of 3 alternating runs.
+//      paper-all: the same over the whole paper sweep (figure2, figure3,
+//      figure4-6, figure7, figure8), best of 2.
 //   3. scheduling: trivial runs (1 trial of flat Q) per second through one
 //      coordinator over loopback TCP, 2 worker processes' worth of threads
 //      (two RunFarmWorker, 1 thread, up to 1024 runs held each).
 //
-// usage: farm_bench [ingest|paper|scheduling ...] [--dir DIR]
+// usage: farm_bench [ingest|paper|paper-all|scheduling ...] [--dir DIR]
 // (ingest-raw and ingest-e2e run one half of `ingest`, for profiling.)
 #include <grpcpp/grpcpp.h>
 
@@ -243,16 +245,17 @@ Timing TimeCli(const std::vector<std::string>& args) {
   return t;
 }
 
-// Best of kRepeats alternating runs of each (fresh databases every time): on a
+// Best of `repeats` alternating runs of each (fresh databases every time): on a
 // shared machine the minimum is the least disturbed measurement.
-void BenchPaper() {
-  constexpr int kRepeats = 3;
+void BenchPaper(const std::vector<std::string>& files, int repeats) {
   const std::string sweeps = std::string(MMRL_SOURCE_DIR) + "/sweeps/";
   Timing run_sweep{1e9, 1e9}, local{1e9, 1e9};
-  for (int r = 0; r < kRepeats; ++r) {
+  std::string names;
+  for (const std::string& f : files) absl::StrAppend(&names, names.empty() ? "" : " + ", f);
+  for (int r = 0; r < repeats; ++r) {
     const std::string in_process = FreshDb("paper_run_sweep.db"), farm = FreshDb("paper_local.db");
     Timing a_sum, b_sum;
-    for (const char* s : {"figure2.json", "figure3.json"}) {
+    for (const std::string& s : files) {
       const Timing a =
           TimeCli({"run-sweep", sweeps + s, "--db", in_process, "--threads", "2", "--quiet"});
       const Timing b = TimeCli({"local", sweeps + s, "--db", farm, "--workers", "2", "--quiet"});
@@ -263,9 +266,9 @@ void BenchPaper() {
     local = {std::min(local.wall_s, b_sum.wall_s), std::min(local.cpu_s, b_sum.cpu_s)};
   }
   std::printf(
-      "paper sweep (figure2 + figure3, best of %d): run-sweep --threads 2 %.2f s (%.2f CPU-s), "
+      "paper sweep (%s, best of %d): run-sweep --threads 2 %.2f s (%.2f CPU-s), "
       "local --workers 2 %.2f s (%.2f CPU-s), farm overhead %+.1f%% wall, %+.1f%% CPU\n",
-      kRepeats, run_sweep.wall_s, run_sweep.cpu_s, local.wall_s, local.cpu_s,
+      names.c_str(), repeats, run_sweep.wall_s, run_sweep.cpu_s, local.wall_s, local.cpu_s,
       100.0 * (local.wall_s / run_sweep.wall_s - 1.0),
       100.0 * (local.cpu_s / run_sweep.cpu_s - 1.0));
 }
@@ -337,11 +340,15 @@ int main(int argc, char** argv) {
     } else if (w == "scheduling") {
       BenchScheduling();
     } else if (w == "paper") {
-      BenchPaper();
+      BenchPaper({"figure2.json", "figure3.json"}, 3);
+    } else if (w == "paper-all") {
+      BenchPaper({"figure2.json", "figure3.json", "figure4-6.json", "figure7.json", "figure8.json"},
+                 2);
     } else {
       std::fprintf(
           stderr,
-          "usage: farm_bench [ingest|ingest-raw|ingest-e2e|paper|scheduling ...] [--dir DIR]\n");
+          "usage: farm_bench [ingest|ingest-raw|ingest-e2e|paper|paper-all|scheduling ...] "
+          "[--dir DIR]\n");
       return 2;
     }
   }

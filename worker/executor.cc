@@ -4,8 +4,8 @@
 #include <thread>
 
 #include <tbb/concurrent_queue.h>
-#include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
+#include <tbb/task_group.h>
 
 #include "absl/strings/str_cat.h"
 #include "runner/execute.h"
@@ -24,25 +24,31 @@ absl::Status ExecuteBatch(std::span<const RunJob> jobs, int threads, const Outco
   done.set_capacity(static_cast<std::ptrdiff_t>(4 * threads + 4));
   std::atomic<bool> stop{false};
 
+  // Runs start in the order given (a sweep lists its longest runs first, so
+  // that none of them is left to run alone at the end): `threads` tasks each
+  // take the next job until none is left. A parallel_for would split the
+  // range, and one thread could start the longest run last.
+  std::atomic<size_t> next{0};
   std::thread producer([&] {
     tbb::task_arena arena(threads);
     arena.execute([&] {
-      tbb::parallel_for(
-          tbb::blocked_range<size_t>(0, jobs.size(), 1),
-          [&](const tbb::blocked_range<size_t>& range) {
-            for (size_t i = range.begin(); i != range.end(); ++i) {
-              RunOutcome out;
-              out.run_id = jobs[i].run_id;
-              if (stop.load(std::memory_order_relaxed)) {
-                out.result = absl::CancelledError("batch stopped");
-              } else {
-                out.result = runner::ExecuteRun(jobs[i].spec);
-                if (out.result.ok()) out.result->run_id = jobs[i].run_id;
-              }
-              done.push(std::move(out));
+      tbb::task_group group;
+      for (int t = 0; t < threads; ++t) {
+        group.run([&] {
+          for (size_t i; (i = next.fetch_add(1, std::memory_order_relaxed)) < jobs.size();) {
+            RunOutcome out;
+            out.run_id = jobs[i].run_id;
+            if (stop.load(std::memory_order_relaxed)) {
+              out.result = absl::CancelledError("batch stopped");
+            } else {
+              out.result = runner::ExecuteRun(jobs[i].spec);
+              if (out.result.ok()) out.result->run_id = jobs[i].run_id;
             }
-          },
-          tbb::simple_partitioner());
+            done.push(std::move(out));
+          }
+        });
+      }
+      group.wait();
     });
   });
 
