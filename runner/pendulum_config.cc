@@ -102,6 +102,7 @@ pendulum::MlqcOptions FromProto(const v1::MlqcConfig& m) {
   MMRL_FROM(learned_streak);
   MMRL_FROM(success_time);
   MMRL_FROM(learned_rate_scale);
+  MMRL_FROM(exact_init);
   return o;
 }
 
@@ -138,6 +139,7 @@ void ToProto(const pendulum::MlqcOptions& o, v1::MlqcConfig* m) {
   MMRL_TO(learned_streak);
   MMRL_TO(success_time);
   MMRL_TO(learned_rate_scale);
+  MMRL_TO(exact_init);
 }
 
 pendulum::ActorCriticOptions FromProto(const v1::ActorCriticConfig& m) {

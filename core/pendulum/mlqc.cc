@@ -57,7 +57,8 @@ MlqcOptions PaperOptions() {
 }
 
 TaskInfo TaskInfoOf(const PendulumOptions& env) {
-  return TaskInfo{env.dt, env.t_max, env.R, 1.0 / (env.m * env.l * env.l)};
+  const double ml2 = env.m * env.l * env.l;
+  return TaskInfo{env.dt, env.t_max, env.R, 1.0 / ml2, env.g / env.l, env.mu / ml2};
 }
 
 MlqcAgent::MlqcAgent(const MlqcOptions& options, const TaskInfo& task, uint64_t seed)
@@ -82,6 +83,18 @@ MlqcAgent::MlqcAgent(const MlqcOptions& options, const TaskInfo& task, uint64_t 
     m.wd = Eigen::Vector4d(a21, 0.0, b / o_.torque_scale, 0.0);
     m.wr.setZero();
     m.wr(6) = -0.5 * task_.R;
+    if (o_.exact_init) {
+      // SPEC 5.7's exact local models (SPEC 8, Fig. 5) [A]: even i bottom, odd i top.
+      // The random draws above still happen, so every later draw is unchanged.
+      const bool top = i % 2 == 1;
+      m.theta_c = top ? kPi : 0.0;
+      m.c = Eigen::Vector2d(m.theta_c, 0.0);
+      m.wd = Eigen::Vector4d(top ? task_.g_over_l : -task_.g_over_l, -task_.damping,
+                             task_.b / o_.torque_scale, 0.0);
+      // r = -cos th - R T^2 / 2 (eq 47) to second order in t = th - theta_c.
+      m.wr(0) = top ? 1.0 : -1.0;
+      m.wr(3) = top ? -0.5 : 0.5;
+    }
     dyn_.emplace_back(dyn, m.wd);
     rew_.emplace_back(rew, m.wr);
   }

@@ -81,6 +81,14 @@ struct MlqcOptions {
   int learned_streak = 3;
   double success_time = 10.0;  // s [SPEC 8]
   double learned_rate_scale = 0.1;
+  // Initial models [A] SPEC 8 (Fig. 5, "exact initial models plus learning"):
+  // instead of SPEC 5.2's random a21 and SPEC 5.3's zero reward weights, start
+  // from the exact local models of SPEC 5.7 -- even modules the bottom
+  // (theta_c = 0: a21 = -g/l, a22 = -mu/(m l^2), b = 1/(m l^2), k = 0; reward
+  // -cos t ~ -1 + t^2/2), odd modules the top (theta_c = pi: a21 = +g/l;
+  // reward cos t ~ 1 - t^2/2), of the first condition; centres c_i =
+  // (theta_c, 0). Learning then proceeds as usual. false: random models.
+  bool exact_init = false;
 
   std::string Validate() const;
 };
@@ -102,6 +110,9 @@ struct TaskInfo {
   double t_max = 5.0;
   double R = 0.1;  // control cost of eq 47
   double b = 1.0;  // 1/(m l^2) of the first condition
+  // The first condition's exact linearisation (SPEC 5.7; used by exact_init):
+  double g_over_l = 9.8;  // |a21| = g / l at the bottom and the top
+  double damping = 0.1;   // -a22 = mu / (m l^2)
 };
 TaskInfo TaskInfoOf(const PendulumOptions& env);
 

@@ -12,6 +12,37 @@ namespace {
 
 using W7 = Eigen::Matrix<double, 7, 1>;
 
+// exact_init (SPEC 8, Fig. 5): SPEC 5.7's local models of the task, bottom
+// then top; the reward models are -cos th to second order around each.
+TEST(MlqcTest, ExactInitStartsFromTheLocalModels) {
+  MlqcOptions o;
+  o.exact_init = true;
+  PendulumOptions env;
+  env.m = 0.5;
+  env.l = 2.0;
+  MlqcAgent agent(o, TaskInfoOf(env), 7);
+  const double ml2 = env.m * env.l * env.l;
+  for (int i = 0; i < 2; ++i) {
+    const double sign = i == 0 ? -1 : 1;
+    EXPECT_DOUBLE_EQ(agent.module(i).theta_c, i == 0 ? 0.0 : kPi);
+    EXPECT_DOUBLE_EQ(agent.module(i).c(0), agent.module(i).theta_c);
+    EXPECT_DOUBLE_EQ(agent.a21(i), sign * env.g / env.l);
+    EXPECT_DOUBLE_EQ(agent.a22(i), -env.mu / ml2);
+    EXPECT_DOUBLE_EQ(agent.b(i), 1 / ml2);
+    EXPECT_DOUBLE_EQ(agent.k(i), 0.0);
+    EXPECT_DOUBLE_EQ(agent.Q(i)(0, 0), sign);  // Q = diag(-1, 0) bottom, diag(1, 0) top
+    EXPECT_DOUBLE_EQ(agent.Q(i)(1, 1), 0.0);
+    // Near its centre the module's prediction matches the pendulum and eq 47.
+    const double th = agent.module(i).theta_c + 0.01;
+    const double true_thdd = (-env.m * env.g * env.l * std::sin(th) - env.mu * 0.2 + 0.3) / ml2;
+    EXPECT_NEAR(agent.PredictAccel(i, th, 0.2, 0.3), true_thdd, 1e-4);
+    EXPECT_NEAR(agent.PredictReward(i, th, 0.0, 0.0), -std::cos(th), 1e-8);
+  }
+  // Off by default: random a21 (SPEC 5.2).
+  MlqcAgent random(MlqcOptions{}, TaskInfoOf(env), 7);
+  EXPECT_NE(random.a21(0), -env.g / env.l);
+}
+
 TEST(MlqcTest, ResponsibilitiesNormaliseAndFollowEq21) {
   MlqcOptions o;
   o.modules = 2;

@@ -233,6 +233,42 @@ TEST(PendulumFiguresTest, Figure7B2GoalTier) {
   EXPECT_GE(fig5_ok, 6);  // SPEC 8's Figure 5 band (>= 6/10 seeds)
 }
 
+// SPEC 8, Fig. 5: "with exact initial models plus learning, this holds in
+// >= 6/10 seeds". MLQC(2) (B1) started from SPEC 5.7's exact local models
+// (exact_init) learns for 100 trials; the Figure 5 check is applied to every
+// seed (learned or not) at its trial-100 snapshot. Measured: 10/10 hold.
+TEST(PendulumFiguresTest, Figure5FromExactInitialModels) {
+  const SweepRuns sweep = RunSweepFile("figure5-exact.json");
+  ASSERT_EQ(sweep.runs.size(), 10u);
+  int fig5_ok = 0;
+  for (size_t r = 0; r < sweep.runs.size(); ++r) {
+    const v1::RunSpec& spec = sweep.runs[r].spec;
+    ASSERT_TRUE(spec.mlqc().exact_init());
+    ASSERT_EQ(spec.mlqc().modules(), 2);
+    const auto& trials = sweep.results[r].trials;
+    std::vector<ModuleView> v;
+    for (const ModuleSnapshot& s : sweep.results[r].snapshots) {
+      if (s.kind == "model" && s.trial == 100) {
+        v.push_back(View(s.values, FindValue(trials.back().module_scalars[s.module], "R")));
+      }
+    }
+    ASSERT_EQ(v.size(), 2u);
+    if (v[0].a21 > v[1].a21) std::swap(v[0], v[1]);
+    const bool ok = v[0].a21 >= -12 && v[0].a21 <= -4 && v[0].Qtt < 0 && v[1].a21 >= 4 &&
+                    v[1].a21 <= 12 && v[1].Qtt > 0 && std::abs(std::abs(v[1].peak) - kPi) <= 0.5 &&
+                    v[0].cl_max > 0 && v[1].cl_max < 1 / (2 * spec.mlqc().tau());
+    fig5_ok += ok;
+    const int L = LearningTrial(trials);
+    std::printf(
+        "exact-init seed %2d: L = %s | bottom a21 %+.2f Qtt %+.2f maxRe %+.2f | top a21 %+.2f Qtt "
+        "%+.2f peak %+.2f maxRe %+.2f -> %s\n",
+        static_cast<int>(spec.seed()), L ? std::to_string(L).c_str() : "none", v[0].a21, v[0].Qtt,
+        v[0].cl_max, v[1].a21, v[1].Qtt, v[1].peak, v[1].cl_max, ok ? "ok" : "no");
+  }
+  std::printf("exact-init Figure 5 check holds in %d of 10 seeds\n", fig5_ok);
+  EXPECT_GE(fig5_ok, 6);  // SPEC 8's band
+}
+
 TEST(PendulumFiguresTest, Figure8FirstPhase) {
   const SweepRuns sweep = RunSweepFile("figure8.json");
   int both_sides = 0, two_two = 0, b_ok = 0;
