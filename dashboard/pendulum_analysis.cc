@@ -56,11 +56,14 @@ Figure7Groups PickFigure7Groups(const ReportData& data) {
   Figure7Groups f;
   // Is group a a better pick than b? The figure7 sweep, then most seeds, then
   // the trial count closest to 100 (at least 100), then the first.
-  auto better = [&](int a, int b, bool longest) {
+  auto better = [&](int a, int b, bool longest, const char* sweep = "figure7") {
     if (b < 0) return true;
     const Group &ga = data.groups[a], &gb = data.groups[b];
     if (longest && ga.trials != gb.trials) return ga.trials > gb.trials;
-    if ((ga.sweep == "figure7") != (gb.sweep == "figure7")) return ga.sweep == "figure7";
+    if ((ga.sweep == sweep) != (gb.sweep == sweep)) return ga.sweep == sweep;
+    const bool a_b1 = data.runs[ga.runs.front()].preset == "b1";
+    const bool b_b1 = data.runs[gb.runs.front()].preset == "b1";
+    if (a_b1 != b_b1) return a_b1;
     if (ga.runs.size() != gb.runs.size()) return ga.runs.size() > gb.runs.size();
     const bool a100 = ga.trials >= 100, b100 = gb.trials >= 100;
     if (a100 != b100) return a100;
@@ -71,9 +74,12 @@ Figure7Groups PickFigure7Groups(const ReportData& data) {
     const int gi = static_cast<int>(i);
     if (g.experiment != "pendulum" || g.runs.empty() || !Stationary(data, g)) continue;
     if (g.agent == "mlqc") {
+      const RunInfo& run = data.runs[g.runs.front()];
+      if (run.exact_init) continue;
       for (int k = 0; k < 3; ++k) {
-        if (data.runs[g.runs.front()].modules == kFigure7Modules[k] && better(gi, f.mlqc[k], false))
-          f.mlqc[k] = gi;
+        if (run.modules != kFigure7Modules[k]) continue;
+        if (better(gi, f.mlqc[k], false)) f.mlqc[k] = gi;
+        if (run.preset == "b2" && better(gi, f.b2[k], false, "figure7-b2")) f.b2[k] = gi;
       }
     } else if (g.agent == "actor-critic") {
       if (better(gi, f.ac, false)) f.ac = gi;
@@ -315,10 +321,10 @@ Figure56Groups PickFigure56Groups(const ReportData& data) {
     }
   }
   Figure56Groups f;
-  auto better = [&](int a, int b) {
+  auto better = [&](int a, int b, const char* sweep = "figure4-6") {
     if (b < 0) return true;
     const Group &ga = data.groups[a], &gb = data.groups[b];
-    if ((ga.sweep == "figure4-6") != (gb.sweep == "figure4-6")) return ga.sweep == "figure4-6";
+    if ((ga.sweep == sweep) != (gb.sweep == sweep)) return ga.sweep == sweep;
     if (snapshot_trials[a] != snapshot_trials[b]) return snapshot_trials[a] > snapshot_trials[b];
     return ga.runs.size() > gb.runs.size();
   };
@@ -327,8 +333,12 @@ Figure56Groups PickFigure56Groups(const ReportData& data) {
     if (group.experiment != "pendulum" || group.agent != "mlqc" || group.runs.empty() ||
         !Stationary(data, group) || n == 0)
       continue;
-    const int modules = data.runs[group.runs.front()].modules;
-    int* slot = modules == 2 ? &f.fig5 : modules == 8 ? &f.fig6 : nullptr;
+    const RunInfo& run = data.runs[group.runs.front()];
+    if (run.exact_init) {
+      if (run.modules == 2 && better(g, f.exact, "figure5-exact")) f.exact = g;
+      continue;
+    }
+    int* slot = run.modules == 2 ? &f.fig5 : run.modules == 8 ? &f.fig6 : nullptr;
     if (slot != nullptr && better(g, *slot)) *slot = g;
   }
   return f;

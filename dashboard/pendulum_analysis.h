@@ -19,13 +19,18 @@
 namespace mmrl::dashboard {
 
 // Figure 7's groups: stationary pendulum groups of MLQC with 2, 4 and 8
-// modules and of the actor-critic. Preference: the sweep "figure7", then most
-// seeds, then the trial count closest to 100 (at least 100). ac_long: the
-// actor-critic group with the most trials (its L over the longest study).
+// modules and of the actor-critic. Preference: the sweep "figure7", then the
+// preset b1 (the default, SPEC 5.8), then most seeds, then the trial count
+// closest to 100 (at least 100). MLQC groups from exact initial models
+// (exact_init) are never picked: Figure 7 learns from random models. ac_long:
+// the actor-critic group with the most trials (its L over the longest study).
+// b2: the same picks among MLQC groups of the preset b2 (the revised reading
+// of core/pendulum/mlqc.h), the sweep "figure7-b2" first; -1 where none.
 inline constexpr int kFigure7Modules[3] = {2, 4, 8};
 struct Figure7Groups {
   int mlqc[3] = {-1, -1, -1};
   int ac = -1, ac_long = -1;
+  int b2[3] = {-1, -1, -1};
 };
 Figure7Groups PickFigure7Groups(const ReportData& data);
 
@@ -110,9 +115,13 @@ bool IsTopModule(const ModuleModel& m, double tau);
 
 // Figures 5 and 6: the stationary MLQC groups with 2 and 8 modules (the sweep
 // "figure4-6" first, then the most snapshot trials of the first run, then
-// most seeds), -1 where none has 'model' snapshots.
+// most seeds), -1 where none has 'model' snapshots; groups from exact initial
+// models are left out. exact: the stationary MLQC(2) group with exact_init
+// (SPEC 8, Fig. 5: "with exact initial models plus learning"; the sweep
+// "figure5-exact" first, then the same preferences).
 struct Figure56Groups {
   int fig5 = -1, fig6 = -1;
+  int exact = -1;
 };
 Figure56Groups PickFigure56Groups(const ReportData& data);
 

@@ -16,6 +16,35 @@ constexpr char kNoUprightText[] = "pendulum runs exist, but the store has no upr
 
 std::string Fmt(double v, int digits = 3) { return FormatValue(v, digits); }
 
+// "retention m [lo, hi] over trials a-b (per learned seed: ...)" (SPEC 5.8, 8).
+std::string RetentionText(const LearningSummary& ls) {
+  std::string ret_seeds;
+  for (double f : ls.retention_per_seed)
+    absl::StrAppend(&ret_seeds, ret_seeds.empty() ? "" : ", ", Fmt(f, 1));
+  return ls.retention.n == 0
+             ? "retention n/a (no learned seed)"
+             : absl::StrFormat("retention %s over trials %d-%d (per learned seed: %s)",
+                               FormatMeanInterval(ls.retention, 2), ls.retention_first,
+                               ls.retention_last, ret_seeds);
+}
+
+// SPEC 8's goal tier for MLQC(2): >= 8/10 learned, median L <= 40, retention >= 0.8.
+bool Mlqc2GoalHolds(const LearningSummary& ls) {
+  return ls.n > 0 && ls.learned >= 0.8 * ls.n && ls.median_learned <= 40 && ls.retention.n > 0 &&
+         ls.retention.mean >= 0.8;
+}
+
+// SPEC 8's "MLQC(2) fastest": median L (all seeds) of n = 2 <= those of n = 4 and 8.
+void ScoreFastest(const ReportData& data, const int (&groups)[3], ClaimResult* c) {
+  if (groups[0] < 0 || groups[1] < 0 || groups[2] < 0 || !data.has_t_up) return;
+  double med[3];
+  for (int k = 0; k < 3; ++k) med[k] = SummariseLearning(data, groups[k], 100).median_all;
+  c->measured =
+      absl::StrFormat("median L: n=2 %s, n=4 %s, n=8 %s%s", Fmt(med[0], 1), Fmt(med[1], 1),
+                      Fmt(med[2], 1), med[0] == med[1] || med[0] == med[2] ? " (n=2 ties)" : "");
+  c->verdict = med[0] <= med[1] && med[0] <= med[2] ? Verdict::kHeld : Verdict::kNotHeld;
+}
+
 }  // namespace
 
 void AppendPendulumClaims(const ReportData& data, const std::vector<GroupStats>& /*stats*/,
@@ -38,12 +67,39 @@ void AppendPendulumClaims(const ReportData& data, const std::vector<GroupStats>&
   }
   // Figures 5 and 6 (SPEC 8, Fig. 5): the learned models of every learned seed.
   const Figure56Groups f56 = PickFigure56Groups(data);
-  const ClaimResult exact{
-      "Fig. 5", "From exact initial models plus learning, the Fig. 5 decomposition holds.",
-      "the Fig. 5 check in >= 6/10 seeds (SPEC 8)",
-      "no MLQC configuration in this store (nor an option of the registry) "
-      "starts from exact local models",
-      Verdict::kNotRun};
+  // SPEC 8, Fig. 5: "with exact initial models plus learning, this holds in
+  // >= 6/10 seeds": the same check on every seed (learned or not) of the
+  // MLQC(2) group with exact_init, at its latest snapshot.
+  ClaimResult exact{"Fig. 5",
+                    "From exact initial models plus learning, the Fig. 5 decomposition holds.",
+                    "the Fig. 5 check (as above) in >= 6/10 seeds, every seed counted, of MLQC(2) "
+                    "started from SPEC 5.7's exact local models (exact_init) (SPEC 8)",
+                    "", Verdict::kNotRun};
+  if (f56.exact >= 0) {
+    const Figure56Check check = CheckFigure56(data, f56.exact);
+    const int n = static_cast<int>(check.seeds.size());
+    std::string failures;
+    for (const Figure56Seed& s : check.seeds) {
+      if (!s.ok) absl::StrAppend(&failures, "; seed ", s.seed, ": ", s.why);
+    }
+    const Interval ci = WilsonInterval(check.all_ok, n);
+    std::string ranges;
+    if (check.learned_ok > 0) {
+      const auto r = [](const Figure56Check::Range& x) {
+        return absl::StrFormat("[%+.2f, %+.2f]", x.lo, x.hi);
+      };
+      ranges = absl::StrFormat("; over the learned seeds that hold, bottom a21 %s, top a21 %s",
+                               r(check.bottom_a21), r(check.top_a21));
+    }
+    exact.measured = absl::StrFormat(
+        "%d/%d seeds hold (Wilson 95%% [%s, %s]); %d/%d learned (L <= 100)%s; snapshot after "
+        "trial %d%s [%s]",
+        check.all_ok, n, Fmt(ci.lo, 2), Fmt(ci.hi, 2), check.learned, n, ranges,
+        n > 0 ? check.seeds.front().snapshot_trial : 0, failures, GroupLabel(data, f56.exact));
+    exact.verdict = n == 0                    ? Verdict::kNotMeasurable
+                    : check.all_ok >= 0.6 * n ? Verdict::kHeld
+                                              : Verdict::kNotHeld;
+  }
   for (const int n : {2, 8}) {
     const int g = n == 2 ? f56.fig5 : f56.fig6;
     ClaimResult c{
@@ -140,22 +196,13 @@ void AppendPendulumClaims(const ReportData& data, const std::vector<GroupStats>&
           Fmt(ls.median_learned, 1), per_seed, GroupLabel(data, g));
       const bool rate = n == 2 ? ls.learned >= 0.5 * ls.n : ls.learned >= 0.8 * ls.n;
       if (n == 2) {
-        std::string ret_seeds;
-        for (double f : ls.retention_per_seed)
-          absl::StrAppend(&ret_seeds, ret_seeds.empty() ? "" : ", ", Fmt(f, 1));
-        const std::string ret =
-            ls.retention.n == 0
-                ? "retention n/a (no learned seed)"
-                : absl::StrFormat("retention %s over trials %d-%d (per learned seed: %s)",
-                                  FormatMeanInterval(ls.retention, 2), ls.retention_first,
-                                  ls.retention_last, ret_seeds);
+        const std::string ret = RetentionText(ls);
         absl::StrAppend(&c.measured, "; ", ret);
         const bool ret_floor = ls.retention.n > 0 && ls.retention.mean >= 0.5;
         c.verdict = verdict(ls.n > 0 && rate && ls.median_learned <= 40 && ret_floor);
         goal.measured = absl::StrFormat("%d/%d learned; median L %s; %s", ls.learned, ls.n,
                                         Fmt(ls.median_learned, 1), ret);
-        goal.verdict = verdict(ls.n > 0 && ls.learned >= 0.8 * ls.n && ls.median_learned <= 40 &&
-                               ls.retention.n > 0 && ls.retention.mean >= 0.8);
+        goal.verdict = verdict(Mlqc2GoalHolds(ls));
       } else {
         c.verdict = verdict(ls.n > 0 && rate);
       }
@@ -167,14 +214,40 @@ void AppendPendulumClaims(const ReportData& data, const std::vector<GroupStats>&
     ClaimResult c{"Fig. 7", "MLQC(2) learns fastest of n = 2, 4, 8.",
                   "goal: median L (all seeds, never = inf) of n = 2 <= those of n = 4 and 8", "",
                   Verdict::kNotRun};
-    if (f7.mlqc[0] >= 0 && f7.mlqc[1] >= 0 && f7.mlqc[2] >= 0 && data.has_t_up) {
-      double med[3];
-      for (int k = 0; k < 3; ++k) med[k] = SummariseLearning(data, f7.mlqc[k], 100).median_all;
-      c.measured = absl::StrFormat("median L: n=2 %s, n=4 %s, n=8 %s", Fmt(med[0], 1),
-                                   Fmt(med[1], 1), Fmt(med[2], 1));
-      c.verdict = verdict(med[0] <= med[1] && med[0] <= med[2]);
-    }
+    ScoreFastest(data, f7.mlqc, &c);
     out.push_back(c);
+  }
+  // The revised reading b2 (core/pendulum/mlqc.h: B1 with RLS-with-forgetting
+  // dynamics, SPEC 5.2, and tau_p = 0.05 s, SPEC 5.5 [A]), when the store has
+  // it: SPEC 8's MLQC(2) goal tier and "MLQC(2) fastest", beside B1's rows.
+  if (f7.b2[0] >= 0 || f7.b2[1] >= 0 || f7.b2[2] >= 0) {
+    ClaimResult goal{"Fig. 7",
+                     "Revised reading b2: MLQC(2) learns reliably and keeps the swing-up (the "
+                     "paper's claim).",
+                     "goal: >= 8/10 seeds with L <= 100, median L of learned seeds <= 40 and "
+                     "retention >= 0.8, under the preset b2 (B1 + RLS-with-forgetting dynamics + "
+                     "tau_p = 0.05 s)",
+                     "", Verdict::kNotRun};
+    const int g = f7.b2[0];
+    if (g >= 0 && !data.has_t_up) {
+      goal.measured = kNoUprightText;
+      goal.verdict = Verdict::kNotMeasurable;
+    } else if (g >= 0) {
+      const auto [ls, per_seed] = l_text(g);
+      goal.measured = absl::StrFormat(
+          "%d/%d learned (Wilson 95%% [%s, %s]); median L %s; L per "
+          "seed: %s; %s [%s]",
+          ls.learned, ls.n, Fmt(ls.learned_ci.lo, 2), Fmt(ls.learned_ci.hi, 2),
+          Fmt(ls.median_learned, 1), per_seed, RetentionText(ls), GroupLabel(data, g));
+      goal.verdict = verdict(Mlqc2GoalHolds(ls));
+    }
+    out.push_back(goal);
+    ClaimResult fast{"Fig. 7", "Revised reading b2: MLQC(2) learns fastest of n = 2, 4, 8.",
+                     "goal: median L (all seeds, never = inf) of n = 2 <= those of n = 4 and 8, "
+                     "under the preset b2",
+                     "", Verdict::kNotRun};
+    ScoreFastest(data, f7.b2, &fast);
+    out.push_back(fast);
   }
   {
     ClaimResult c{"Fig. 7", "The non-modular actor-critic is much slower than MLQC.",

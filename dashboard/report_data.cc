@@ -12,6 +12,7 @@
 #include <thread>
 #include <tuple>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "core/run.h"
 #include "runner/config.h"
@@ -130,6 +131,8 @@ absl::Status LoadRuns(Db& db, ReportData* data) {
         if (q.has_tau() && q.tau() > 0) r.tau = q.tau();
         if (q.has_b_floor()) r.b_floor = q.b_floor();
         r.learn_b = q.learn_b();
+        r.preset = absl::AsciiStrToLower(v1::MlqcConfig::Preset_Name(q.preset()));
+        r.exact_init = q.exact_init();
       }
       for (const auto& [k, v] : r.params) {  // a run key's modules=N wins
         if (k == "modules") r.modules = std::atoi(v.c_str());

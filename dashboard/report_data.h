@@ -60,6 +60,10 @@ struct RunInfo {
   // learned, and its floor.
   double tau = 1, b_floor = 0.02;
   bool learn_b = false;
+  // MLQC runs: the preset ("b1", "b0", "paper", "b2"; "" otherwise) and
+  // whether the modules started from exact local models (exact_init).
+  std::string preset;
+  bool exact_init = false;
 };
 
 // Per-run reduction of the trials table.

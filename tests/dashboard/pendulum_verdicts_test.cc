@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include "absl/strings/str_cat.h"
+
 #include "dashboard/analysis.h"
 #include "dashboard/pendulum_analysis.h"
 #include "dashboard/report.h"
@@ -163,6 +165,46 @@ TEST(PendulumVerdictsTest, Figure5WithoutALearnedSeedIsNotMeasurable) {
   EXPECT_EQ(c.verdict, Verdict::kNotMeasurable) << c.measured;
 }
 
+// MLQC(2) from exact initial models (sweep figure5-exact, exact_init): the
+// first `holding` seeds have a bottom and a top module, the others no top.
+ReportData ExactInitData(int holding) {
+  ReportData d = Figure56Data(2, true);
+  d.groups[0].sweep = "figure5-exact";
+  for (RunInfo& r : d.runs) {
+    r.sweep = "figure5-exact";
+    r.exact_init = true;
+  }
+  for (size_t i = 0; i < d.latest_models.size(); ++i) {
+    if (static_cast<int>(i) >= holding) d.latest_models[i].arrays[1] = Top(1, /*a21=*/3.0);
+  }
+  return d;
+}
+
+TEST(PendulumVerdictsTest, Figure5FromExactInitialModelsFlipsAtSixOfTen) {
+  struct Case {
+    int holding;
+    Verdict want;
+  };
+  for (const Case& k : {Case{10, Verdict::kHeld}, Case{6, Verdict::kHeld},
+                        Case{5, Verdict::kNotHeld}, Case{0, Verdict::kNotHeld}}) {
+    const ReportData d = ExactInitData(k.holding);
+    const std::vector<ClaimResult> claims = ComputeScorecard(d, ComputeGroupStats(d));
+    const ClaimResult c = Find(claims, "From exact initial models plus learning");
+    EXPECT_EQ(c.verdict, k.want) << k.holding << ": " << c.measured;
+    EXPECT_NE(c.measured.find(absl::StrCat(k.holding, "/10 seeds hold")), std::string::npos)
+        << c.measured;
+    // The exact-init group is not the random-models Figure 5 (nor Figure 7) group.
+    EXPECT_EQ(Find(claims, "With 2 modules").verdict, Verdict::kNotRun);
+    EXPECT_EQ(Find(claims, "MLQC(2) learns the swing-up").verdict, Verdict::kNotRun);
+  }
+  // Without such a group the row is not run, and a random-models group does not fill it.
+  const ReportData random = Figure56Data(2, true);
+  EXPECT_EQ(Find(ComputeScorecard(random, ComputeGroupStats(random)),
+                 "From exact initial models plus learning")
+                .verdict,
+            Verdict::kNotRun);
+}
+
 // MLQC(2) in the sweep figure7, every seed learned at trial 10; `kept` of
 // trials 91-100 swung up in every seed.
 ReportData RetentionData(int kept) {
@@ -196,6 +238,67 @@ TEST(PendulumVerdictsTest, Mlqc2RetentionFloorAndGoalFlip) {
   for (int i = 0; i < 3; ++i) d.aggregates[i].trials_to_criterion = INFINITY;
   EXPECT_EQ(Find(ComputeScorecard(d, ComputeGroupStats(d)), "MLQC(2) learns reliably").verdict,
             Verdict::kNotHeld);
+}
+
+// B1 (figure7, preset b1) and b2 (figure7-b2, preset b2) MLQC(2/4/8)
+// groups: every seed learned at trial `L[preset][k]` of MLQC(kFigure7Modules[k]),
+// `kept[preset]` of trials 91-100 swung up.
+ReportData B1AndB2Data(const int (&kept)[2], const double (&L)[2][3]) {
+  ReportData d;
+  d.has_t_up = true;
+  for (int p = 0; p < 2; ++p) {
+    for (int k = 0; k < 3; ++k) {
+      const int g =
+          AddGroup(&d, p == 0 ? "figure7" : "figure7-b2", "mlqc", kFigure7Modules[k], 10, 100);
+      for (int r : d.groups[g].runs) {
+        d.runs[r].preset = p == 0 ? "b1" : "b2";
+        d.aggregates[r].trials_to_criterion = L[p][k];
+        for (int t = 91; t < 91 + kept[p]; ++t) d.aggregates[r].trial_upright[t - 1] = 15;
+      }
+    }
+  }
+  return d;
+}
+
+TEST(PendulumVerdictsTest, B2GoalRowsFlipAndLeaveTheB1RowsAlone) {
+  struct Case {
+    int kept[2];
+    double L[2][3];
+    Verdict b1_goal, b2_goal, b1_fast, b2_fast;
+  };
+  const Case cases[] = {
+      {{3, 9},
+       {{10, 5, 5}, {2, 2, 3}},
+       Verdict::kNotHeld,
+       Verdict::kHeld,
+       Verdict::kNotHeld,
+       Verdict::kHeld},
+      {{9, 3},
+       {{5, 10, 10}, {4, 2, 2}},
+       Verdict::kHeld,
+       Verdict::kNotHeld,
+       Verdict::kHeld,
+       Verdict::kNotHeld},
+  };
+  for (const Case& k : cases) {
+    const ReportData d = B1AndB2Data(k.kept, k.L);
+    const std::vector<ClaimResult> claims = ComputeScorecard(d, ComputeGroupStats(d));
+    const ClaimResult b1_goal = Find(claims, "MLQC(2) learns reliably and keeps");
+    const ClaimResult b2_goal = Find(claims, "Revised reading b2: MLQC(2) learns reliably");
+    const ClaimResult b1_fast = Find(claims, "MLQC(2) learns fastest");
+    const ClaimResult b2_fast = Find(claims, "Revised reading b2: MLQC(2) learns fastest");
+    EXPECT_EQ(b1_goal.verdict, k.b1_goal) << b1_goal.measured;
+    EXPECT_EQ(b2_goal.verdict, k.b2_goal) << b2_goal.measured;
+    EXPECT_EQ(b1_fast.verdict, k.b1_fast) << b1_fast.measured;
+    EXPECT_EQ(b2_fast.verdict, k.b2_fast) << b2_fast.measured;
+    EXPECT_NE(b2_goal.measured.find("in figure7-b2"), std::string::npos) << b2_goal.measured;
+    EXPECT_EQ(b1_goal.measured.find("figure7-b2"), std::string::npos) << b1_goal.measured;
+  }
+  // Without a b2 group there are no b2 rows; the B1 rows are unchanged.
+  ReportData d = RetentionData(9);
+  const std::vector<ClaimResult> claims = ComputeScorecard(d, ComputeGroupStats(d));
+  for (const ClaimResult& c : claims) EXPECT_EQ(c.claim.find("b2"), std::string::npos) << c.claim;
+  EXPECT_EQ(Find(claims, "MLQC(2) learns reliably and keeps").verdict, Verdict::kHeld);
 }
 
 // Figure 8: 4 modules, switch after trial 50, 200 trials of 40 s.
