@@ -57,7 +57,7 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   static const farm::SteadyClock clock;
   farm::CoordinatorOptions options;
   options.db_path = *args->Get("db");
-  options.listen = "";  // in-process only
+  options.listen = "";        // in-process only
   options.idle_retry_ms = 2;  // in-process: an idle poll costs ~0.1 ms; the tail ends sooner
   absl::StatusOr<std::unique_ptr<farm::Coordinator>> coordinator =
       farm::Coordinator::Open(options, &clock);

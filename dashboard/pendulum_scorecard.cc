@@ -34,7 +34,8 @@ bool Mlqc2GoalHolds(const LearningSummary& ls) {
          ls.retention.mean >= 0.8;
 }
 
-// SPEC 8's "MLQC(2) fastest": median L (all seeds) of n = 2 <= those of n = 4 and 8.
+// SPEC 8's "MLQC(2) fastest": median L (all seeds) of n = 2 below those of
+// n = 4 and 8. A tie is not "fastest" (under b2 all three medians are 2).
 void ScoreFastest(const ReportData& data, const int (&groups)[3], ClaimResult* c) {
   if (groups[0] < 0 || groups[1] < 0 || groups[2] < 0 || !data.has_t_up) return;
   double med[3];
@@ -42,7 +43,7 @@ void ScoreFastest(const ReportData& data, const int (&groups)[3], ClaimResult* c
   c->measured =
       absl::StrFormat("median L: n=2 %s, n=4 %s, n=8 %s%s", Fmt(med[0], 1), Fmt(med[1], 1),
                       Fmt(med[2], 1), med[0] == med[1] || med[0] == med[2] ? " (n=2 ties)" : "");
-  c->verdict = med[0] <= med[1] && med[0] <= med[2] ? Verdict::kHeld : Verdict::kNotHeld;
+  c->verdict = med[0] < med[1] && med[0] < med[2] ? Verdict::kHeld : Verdict::kNotHeld;
 }
 
 }  // namespace
@@ -212,7 +213,7 @@ void AppendPendulumClaims(const ReportData& data, const std::vector<GroupStats>&
   }
   {
     ClaimResult c{"Fig. 7", "MLQC(2) learns fastest of n = 2, 4, 8.",
-                  "goal: median L (all seeds, never = inf) of n = 2 <= those of n = 4 and 8", "",
+                  "goal: median L (all seeds, never = inf) of n = 2 < those of n = 4 and 8", "",
                   Verdict::kNotRun};
     ScoreFastest(data, f7.mlqc, &c);
     out.push_back(c);
@@ -243,7 +244,7 @@ void AppendPendulumClaims(const ReportData& data, const std::vector<GroupStats>&
     }
     out.push_back(goal);
     ClaimResult fast{"Fig. 7", "Revised reading b2: MLQC(2) learns fastest of n = 2, 4, 8.",
-                     "goal: median L (all seeds, never = inf) of n = 2 <= those of n = 4 and 8, "
+                     "goal: median L (all seeds, never = inf) of n = 2 < those of n = 4 and 8, "
                      "under the preset b2",
                      "", Verdict::kNotRun};
     ScoreFastest(data, f7.b2, &fast);

@@ -268,7 +268,7 @@ TEST(PendulumVerdictsTest, B2GoalRowsFlipAndLeaveTheB1RowsAlone) {
   };
   const Case cases[] = {
       {{3, 9},
-       {{10, 5, 5}, {2, 2, 3}},
+       {{10, 5, 5}, {1, 2, 3}},
        Verdict::kNotHeld,
        Verdict::kHeld,
        Verdict::kNotHeld,
@@ -278,6 +278,13 @@ TEST(PendulumVerdictsTest, B2GoalRowsFlipAndLeaveTheB1RowsAlone) {
        Verdict::kHeld,
        Verdict::kNotHeld,
        Verdict::kHeld,
+       Verdict::kNotHeld},
+      // A tie of the medians is not "fastest".
+      {{9, 9},
+       {{5, 5, 10}, {2, 2, 2}},
+       Verdict::kHeld,
+       Verdict::kHeld,
+       Verdict::kNotHeld,
        Verdict::kNotHeld},
   };
   for (const Case& k : cases) {
