@@ -22,6 +22,18 @@ double WrapPi(double a) {
   return a - M_PI;
 }
 
+// The mean of per-seed fractions (retention, share of trials swung up) with
+// its Student-t interval clipped to [0, 1], where a fraction lives: with a
+// few seeds near 1 the unclipped interval would claim more than every trial.
+MeanInterval FractionInterval(std::span<const double> fractions) {
+  MeanInterval m = StudentTInterval(fractions);
+  if (m.n >= 2) {
+    m.lo = std::clamp(m.lo, 0.0, 1.0);
+    m.hi = std::clamp(m.hi, 0.0, 1.0);
+  }
+  return m;
+}
+
 // Mean of per-trial values over trials first..last (1-based) on `condition`
 // (-1: any); NaN if none.
 double WindowMean(const RunInfo& run, const RunAggregate& agg, int first, int last, int condition,
@@ -115,7 +127,7 @@ LearningSummary SummariseLearning(const ReportData& data, int group, double with
         WindowMean(data.runs[r], agg, s.retention_first, s.retention_last, -1, /*success=*/true);
     if (!std::isnan(f)) s.retention_per_seed.push_back(f);
   }
-  s.retention = StudentTInterval(s.retention_per_seed);
+  s.retention = FractionInterval(s.retention_per_seed);
   return s;
 }
 
@@ -261,8 +273,8 @@ Figure8Split MeasureFigure8(const ReportData& data, int group) {
     }
   }
   s.short_reward_late = StudentTInterval(short_reward);
-  s.short_success_late = StudentTInterval(short_success);
-  s.long_success_late = StudentTInterval(long_success);
+  s.short_success_late = FractionInterval(short_success);
+  s.long_success_late = FractionInterval(long_success);
   s.long_reward_early = StudentTInterval(long_early);
   s.long_reward_late = StudentTInterval(long_late);
   s.long_reward_change = StudentTInterval(change);

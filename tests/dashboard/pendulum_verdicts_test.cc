@@ -240,6 +240,19 @@ TEST(PendulumVerdictsTest, Mlqc2RetentionFloorAndGoalFlip) {
             Verdict::kNotHeld);
 }
 
+// Retention is a fraction: its interval stays in [0, 1]. Nine seeds keep all
+// of trials 91-100 and one keeps 6: the t interval's upper end, 0.96 + 2.26 *
+// 0.126 / sqrt(10) = 1.05, is clipped to 1; the mean is unchanged.
+TEST(PendulumVerdictsTest, RetentionIntervalStaysWithinZeroAndOne) {
+  ReportData d = RetentionData(10);
+  for (int t = 97; t <= 100; ++t) d.aggregates[0].trial_upright[t - 1] = 0;
+  const LearningSummary ls = SummariseLearning(d, 0, kLearnedWithinTrials);
+  ASSERT_EQ(ls.retention.n, 10);
+  EXPECT_DOUBLE_EQ(ls.retention.mean, 0.96);
+  EXPECT_DOUBLE_EQ(ls.retention.hi, 1.0);
+  EXPECT_NEAR(ls.retention.lo, 0.96 - 2.2621571628 * std::sqrt(0.016) / std::sqrt(10.0), 1e-9);
+}
+
 // B1 (figure7, preset b1) and b2 (figure7-b2, preset b2) MLQC(2/4/8)
 // groups: every seed learned at trial `L[preset][k]` of MLQC(kFigure7Modules[k]),
 // `kept[preset]` of trials 91-100 swung up.
