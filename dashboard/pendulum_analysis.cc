@@ -8,6 +8,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "core/pendulum/pendulum_env.h"
 
 namespace mmrl::dashboard {
 namespace {
@@ -15,12 +16,6 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 std::string Fmt(double v, int digits = 3) { return FormatValue(v, digits); }
-
-double WrapPi(double a) {
-  a = std::fmod(a + M_PI, 2 * M_PI);
-  if (a < 0) a += 2 * M_PI;
-  return a - M_PI;
-}
 
 // The mean of per-seed fractions (retention, share of trials swung up) with
 // its Student-t interval clipped to [0, 1], where a fraction lives: with a
@@ -302,7 +297,7 @@ std::optional<ModuleModel> ParseModuleModel(const SnapshotArray& a) {
   m.p11 = v[20];
   m.R = std::max(-2 * m.w[6], 1e-3);
   m.q_tt = -2 * m.w[3];
-  if (m.q_tt > 0) m.peak = WrapPi(m.theta_c - m.w[1] / (2 * m.w[3]));
+  if (m.q_tt > 0) m.peak = pendulum::WrapAngle(m.theta_c - m.w[1] / (2 * m.w[3]));
   if (m.ctrl_valid && std::isfinite(m.p01) && std::isfinite(m.p11)) {
     // A - B K = [[0, 1], [c, d]]: lambda^2 - d lambda - c = 0.
     const double c = m.a21 - m.b * m.b / m.R * m.p01;
@@ -318,8 +313,8 @@ bool IsBottomModule(const ModuleModel& m) {
 }
 
 bool IsTopModule(const ModuleModel& m, double tau) {
-  return m.a21 >= 4 && m.a21 <= 12 && m.q_tt > 0 && std::abs(WrapPi(m.peak - M_PI)) <= 0.5 &&
-         m.cl_max_re < 1 / (2 * tau);
+  return m.a21 >= 4 && m.a21 <= 12 && m.q_tt > 0 &&
+         std::abs(pendulum::WrapAngle(m.peak - M_PI)) <= 0.5 && m.cl_max_re < 1 / (2 * tau);
 }
 
 Figure56Groups PickFigure56Groups(const ReportData& data) {
@@ -390,7 +385,7 @@ Figure56Check CheckFigure56(const ReportData& data, int group) {
         } else if (IsTopModule(m, run.tau)) {
           c.top_a21.Add(m.a21);
           c.top_cl.Add(m.cl_max_re);
-          c.top_peak_off.Add(std::abs(WrapPi(m.peak - M_PI)));
+          c.top_peak_off.Add(std::abs(pendulum::WrapAngle(m.peak - M_PI)));
         }
       }
     }

@@ -8,6 +8,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "core/pendulum/pendulum_env.h"
 #include "dashboard/analysis.h"
 #include "dashboard/html.h"
 #include "dashboard/page.h"
@@ -123,12 +124,6 @@ constexpr char kTimeSpec[] = R"vl("title":@TITLE@,
   "color":{"field":"series","type":"nominal","sort":null,"title":null,"scale":@COLOURS@}}},
 "resolve":{"scale":{"y":"independent"}})vl";
 
-double WrapPi(double a) {
-  a = std::fmod(a + M_PI, 2 * M_PI);
-  if (a < 0) a += 2 * M_PI;
-  return a - M_PI;
-}
-
 // Section lines of every module over |wrap(th - theta_c)| <= pi/2 (the model
 // is local), with the true curves, in the section omega = 0, T = 0:
 //   prediction  thdd_i = a21 wrap(th - theta_c) + k, true -g/l sin th (both
@@ -153,7 +148,7 @@ int SectionRows(const ReportData& data, const ReportData::GroupSnapshots& gs,
     for (int j = 0; j < kPoints; ++j) {
       const double local = -M_PI / 2 + M_PI * j / (kPoints - 1);
       const double raw = m->theta_c + local;
-      const double th = WrapPi(raw);
+      const double th = pendulum::WrapAngle(raw);
       // A new segment where the line wraps around +-pi.
       const int segment = raw > M_PI ? 1 : raw < -M_PI ? -1 : 0;
       rows->BeginObject().Key("panel").String(panel).Key("order").Int(order).Key("kind").String(
@@ -163,7 +158,7 @@ int SectionRows(const ReportData& data, const ReportData::GroupSnapshots& gs,
     }
     rows->BeginObject().Key("panel").String(panel).Key("order").Int(order).Key("kind").String(
         "centre");
-    rows->Key("module").String(module).Key("theta").Number(WrapPi(m->theta_c), 4);
+    rows->Key("module").String(module).Key("theta").Number(pendulum::WrapAngle(m->theta_c), 4);
     rows->Key("v").Number(value(0), 4).EndObject();
   }
   if (modules == 0) return 0;
@@ -239,7 +234,7 @@ int RenderAllSeeds(const ReportData& data, int g, Page* page) {
         if (!m) continue;
         ++points;
         rows.BeginObject().Key("seed").Int(s.seed).Key("module").String(ModuleName(m->module));
-        rows.Key("theta").Number(WrapPi(m->theta_c), 4).Key("a21").Number(m->a21, 4);
+        rows.Key("theta").Number(pendulum::WrapAngle(m->theta_c), 4).Key("a21").Number(m->a21, 4);
         rows.Key("q_tt").Number(m->q_tt, 4).Key("peak").Number(m->peak, 4);
         rows.Key("cl").Number(m->cl_max_re, 4);
         rows.Key("role").String(IsBottomModule(*m)     ? "bottom"
