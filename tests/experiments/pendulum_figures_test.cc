@@ -107,6 +107,35 @@ ModuleView View(const std::vector<double>& s, double R) {
   return v;
 }
 
+// SPEC 8's Figure 5 check on a 2-module run at its trial-`trial` "model"
+// snapshot: the module with the lower a21 is the bottom one (a21 in [-12, -4],
+// Q_tt < 0, destabilising controller), the other the top one (a21 in [4, 12],
+// Q_tt > 0, reward peak within 0.5 rad of pi, max Re eig < 1/(2 tau)).
+struct Figure5Check {
+  bool present = false;  // both modules have a snapshot at `trial`
+  bool ok = false;
+  ModuleView bottom{}, top{};
+};
+
+Figure5Check CheckFigure5(const v1::RunSpec& spec, const store::RunResult& result, int trial) {
+  std::vector<ModuleView> v;
+  for (const ModuleSnapshot& s : result.snapshots) {
+    if (s.kind == "model" && s.trial == trial) {
+      v.push_back(View(s.values, FindValue(result.trials.back().module_scalars[s.module], "R")));
+    }
+  }
+  Figure5Check c;
+  if (v.size() != 2) return c;
+  if (v[0].a21 > v[1].a21) std::swap(v[0], v[1]);
+  c.present = true;
+  c.bottom = v[0];
+  c.top = v[1];
+  c.ok = v[0].a21 >= -12 && v[0].a21 <= -4 && v[0].Qtt < 0 && v[1].a21 >= 4 && v[1].a21 <= 12 &&
+         v[1].Qtt > 0 && std::abs(std::abs(v[1].peak) - kPi) <= 0.5 && v[0].cl_max > 0 &&
+         v[1].cl_max < 1 / (2 * spec.mlqc().tau());
+  return c;
+}
+
 TEST(PendulumFiguresTest, Figure7AndFigure5) {
   const SweepRuns sweep = RunSweepFile("figure7.json");
   std::map<std::string, std::vector<int>> learned_at;  // arm -> L of learned seeds
@@ -137,25 +166,14 @@ TEST(PendulumFiguresTest, Figure7AndFigure5) {
     // Figure 5 (SPEC 8) for the learned MLQC(2) seeds.
     if (arm == "mlqc(2)/100" && L) {
       ++fig5_n;
-      const double tau = spec.mlqc().tau();
-      std::vector<ModuleView> v;
-      for (const ModuleSnapshot& s : sweep.results[r].snapshots) {
-        if (s.kind == "model" && s.trial == 100) {
-          v.push_back(View(s.values, FindValue(trials.back().module_scalars[s.module], "R")));
-        }
-      }
-      if (v.size() == 2) {
-        if (v[0].a21 > v[1].a21) std::swap(v[0], v[1]);
-        const bool ok = v[0].a21 >= -12 && v[0].a21 <= -4 && v[0].Qtt < 0 && v[1].a21 >= 4 &&
-                        v[1].a21 <= 12 && v[1].Qtt > 0 &&
-                        std::abs(std::abs(v[1].peak) - kPi) <= 0.5 && v[0].cl_max > 0 &&
-                        v[1].cl_max < 1 / (2 * tau);
-        fig5_ok += ok;
+      const Figure5Check c = CheckFigure5(spec, sweep.results[r], 100);
+      if (c.present) {
+        fig5_ok += c.ok;
         std::printf(
             "  fig5: bottom a21 %+.2f Qtt %+.2f maxRe %+.2f | top a21 %+.2f Qtt %+.2f peak %+.2f "
             "maxRe %+.2f -> %s\n",
-            v[0].a21, v[0].Qtt, v[0].cl_max, v[1].a21, v[1].Qtt, v[1].peak, v[1].cl_max,
-            ok ? "ok" : "no");
+            c.bottom.a21, c.bottom.Qtt, c.bottom.cl_max, c.top.a21, c.top.Qtt, c.top.peak,
+            c.top.cl_max, c.ok ? "ok" : "no");
       }
     }
   }
@@ -201,17 +219,9 @@ TEST(PendulumFiguresTest, Figure7B2GoalTier) {
     learned_at[n].push_back(L);
     retention[n].push_back(Retention(trials));
     if (n != 2) continue;
-    std::vector<ModuleView> v;
-    for (const ModuleSnapshot& s : sweep.results[r].snapshots) {
-      if (s.kind == "model" && s.trial == 100) {
-        v.push_back(View(s.values, FindValue(trials.back().module_scalars[s.module], "R")));
-      }
-    }
-    ASSERT_EQ(v.size(), 2u);
-    if (v[0].a21 > v[1].a21) std::swap(v[0], v[1]);
-    fig5_ok += v[0].a21 >= -12 && v[0].a21 <= -4 && v[0].Qtt < 0 && v[1].a21 >= 4 &&
-               v[1].a21 <= 12 && v[1].Qtt > 0 && std::abs(std::abs(v[1].peak) - kPi) <= 0.5 &&
-               v[0].cl_max > 0 && v[1].cl_max < 1 / (2 * spec.mlqc().tau());
+    const Figure5Check c = CheckFigure5(spec, sweep.results[r], 100);
+    ASSERT_TRUE(c.present);
+    fig5_ok += c.ok;
   }
   auto mean = [](const std::vector<double>& x) {
     double s = 0;
@@ -246,24 +256,16 @@ TEST(PendulumFiguresTest, Figure5FromExactInitialModels) {
     ASSERT_TRUE(spec.mlqc().exact_init());
     ASSERT_EQ(spec.mlqc().modules(), 2);
     const auto& trials = sweep.results[r].trials;
-    std::vector<ModuleView> v;
-    for (const ModuleSnapshot& s : sweep.results[r].snapshots) {
-      if (s.kind == "model" && s.trial == 100) {
-        v.push_back(View(s.values, FindValue(trials.back().module_scalars[s.module], "R")));
-      }
-    }
-    ASSERT_EQ(v.size(), 2u);
-    if (v[0].a21 > v[1].a21) std::swap(v[0], v[1]);
-    const bool ok = v[0].a21 >= -12 && v[0].a21 <= -4 && v[0].Qtt < 0 && v[1].a21 >= 4 &&
-                    v[1].a21 <= 12 && v[1].Qtt > 0 && std::abs(std::abs(v[1].peak) - kPi) <= 0.5 &&
-                    v[0].cl_max > 0 && v[1].cl_max < 1 / (2 * spec.mlqc().tau());
-    fig5_ok += ok;
+    const Figure5Check c = CheckFigure5(spec, sweep.results[r], 100);
+    ASSERT_TRUE(c.present);
+    fig5_ok += c.ok;
     const int L = LearningTrial(trials);
     std::printf(
         "exact-init seed %2d: L = %s | bottom a21 %+.2f Qtt %+.2f maxRe %+.2f | top a21 %+.2f Qtt "
         "%+.2f peak %+.2f maxRe %+.2f -> %s\n",
-        static_cast<int>(spec.seed()), L ? std::to_string(L).c_str() : "none", v[0].a21, v[0].Qtt,
-        v[0].cl_max, v[1].a21, v[1].Qtt, v[1].peak, v[1].cl_max, ok ? "ok" : "no");
+        static_cast<int>(spec.seed()), L ? std::to_string(L).c_str() : "none", c.bottom.a21,
+        c.bottom.Qtt, c.bottom.cl_max, c.top.a21, c.top.Qtt, c.top.peak, c.top.cl_max,
+        c.ok ? "ok" : "no");
   }
   std::printf("exact-init Figure 5 check holds in %d of 10 seeds\n", fig5_ok);
   EXPECT_GE(fig5_ok, 6);  // SPEC 8's band
