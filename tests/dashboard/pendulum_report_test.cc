@@ -16,36 +16,20 @@
 #include "dashboard/pendulum_analysis.h"
 #include "dashboard/report.h"
 #include "dashboard/report_data.h"
+#include "tests/dashboard/report_test_util.h"
 
 namespace mmrl::dashboard {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::Claim;
+using testing::SqlDouble;
 
 int Cli(const std::vector<std::string>& args, std::string* err) {
   std::ostringstream out, e;
   const int code = cli::Main(args, out, e);
   *err = e.str();
   return code;
-}
-
-double SqlDouble(const std::string& db, const std::string& sql) {
-  sqlite3* h = nullptr;
-  EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
-  sqlite3_stmt* st = nullptr;
-  EXPECT_EQ(sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr), SQLITE_OK) << sqlite3_errmsg(h);
-  EXPECT_EQ(sqlite3_step(st), SQLITE_ROW);
-  const double v = sqlite3_column_double(st, 0);
-  sqlite3_finalize(st);
-  sqlite3_close(h);
-  return v;
-}
-
-const ClaimResult* Claim(const std::vector<ClaimResult>& claims, const std::string& text) {
-  for (const ClaimResult& c : claims) {
-    if (c.claim.find(text) != std::string::npos) return &c;
-  }
-  return nullptr;
 }
 
 // The HTML of one <section id="...">.

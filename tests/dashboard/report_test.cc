@@ -18,42 +18,18 @@
 #include "dashboard/analysis.h"
 #include "dashboard/html.h"
 #include "dashboard/report_data.h"
+#include "tests/dashboard/report_test_util.h"
 
 namespace mmrl::dashboard {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::Claim;
+using testing::ReadFile;
+using testing::Sql;
+using testing::SqlDouble;
 
 constexpr char kAttack[] = "</script><img src=x onerror=alert(1)>";
-
-std::string ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-void Sql(const std::string& db, const std::string& sql) {
-  sqlite3* h = nullptr;
-  ASSERT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
-  char* message = nullptr;
-  EXPECT_EQ(sqlite3_exec(h, sql.c_str(), nullptr, nullptr, &message), SQLITE_OK)
-      << (message ? message : "") << " in " << sql;
-  sqlite3_free(message);
-  sqlite3_close(h);
-}
-
-double SqlDouble(const std::string& db, const std::string& sql) {
-  sqlite3* h = nullptr;
-  EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
-  sqlite3_stmt* st = nullptr;
-  EXPECT_EQ(sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr), SQLITE_OK) << sqlite3_errmsg(h);
-  EXPECT_EQ(sqlite3_step(st), SQLITE_ROW);
-  const double v = sqlite3_column_double(st, 0);
-  sqlite3_finalize(st);
-  sqlite3_close(h);
-  return v;
-}
 
 class ReportTest : public ::testing::Test {
  protected:
@@ -70,12 +46,6 @@ class ReportTest : public ::testing::Test {
     const absl::Status s = bench::WriteSyntheticStore(path, options);
     EXPECT_TRUE(s.ok()) << s;
     return path;
-  }
-  static const ClaimResult* Claim(const std::vector<ClaimResult>& claims, const std::string& text) {
-    for (const ClaimResult& c : claims) {
-      if (c.claim.find(text) != std::string::npos) return &c;
-    }
-    return nullptr;
   }
   fs::path dir_;
 };
