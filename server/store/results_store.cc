@@ -340,27 +340,25 @@ absl::Status ResultsStore::Impl::InsertResults(int64_t run_id, const RunResult& 
     MMRL_RETURN_IF_ERROR(insert_trial.Run());
   }
 
-  // The module_trials rows, gathered kRowsPerInsert at a time.
-  int gathered = 0;
+  // The module_trials rows in order: kRowsPerInsert per execution while a
+  // whole group is left, the last total % kRowsPerInsert one by one.
+  size_t total = 0;
+  for (const TrialMetrics& t : trials) total += t.responsibility.size();
+  const size_t bulk = total - total % kRowsPerInsert;
+  size_t row = 0;
   Params many(insert_module_trials, 2);
   for (const TrialMetrics& t : trials) {
     for (size_t m = 0; m < t.responsibility.size(); ++m) {
-      BindModuleRow(t, m, many);
-      if (++gathered == kRowsPerInsert) {
+      if (row++ < bulk) {
+        BindModuleRow(t, m, many);
+        if (row % kRowsPerInsert != 0) continue;
         MMRL_RETURN_IF_ERROR(many.status());
         MMRL_RETURN_IF_ERROR(insert_module_trials.Run());
         many = Params(insert_module_trials, 2);
-        gathered = 0;
-      }
-    }
-  }
-  if (gathered > 0) {
-    // The last, partial group: one by one, from the back of the trials.
-    for (auto t = trials.rbegin(); gathered > 0; ++t) {
-      for (size_t m = t->responsibility.size(); m-- > 0 && gathered > 0; --gathered) {
-        Params p(insert_module_trial, 2);
-        BindModuleRow(*t, m, p);
-        MMRL_RETURN_IF_ERROR(p.status());
+      } else {
+        Params one(insert_module_trial, 2);
+        BindModuleRow(t, m, one);
+        MMRL_RETURN_IF_ERROR(one.status());
         MMRL_RETURN_IF_ERROR(insert_module_trial.Run());
       }
     }
