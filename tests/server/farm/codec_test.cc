@@ -33,6 +33,19 @@ std::vector<TrialMetrics> SomeTrials() {
   return trials;
 }
 
+// Each corruption of `good` is INVALID_ARGUMENT and leaves the output as it was.
+void ExpectEveryCorruptionRejected(
+    const v1::RunMetrics& good,
+    const std::vector<std::function<void(v1::RunMetrics*)>>& corruptions) {
+  for (size_t i = 0; i < corruptions.size(); ++i) {
+    v1::RunMetrics bad = good;
+    corruptions[i](&bad);
+    std::vector<TrialMetrics> out(1);
+    EXPECT_TRUE(absl::IsInvalidArgument(DecodeTrials(bad, &out))) << "corruption " << i;
+    EXPECT_EQ(out.size(), 1u) << "corruption " << i;
+  }
+}
+
 TEST(FarmCodecTest, TrialsRoundTripBitExactly) {
   const std::vector<TrialMetrics> in = SomeTrials();
   v1::RunMetrics msg;
@@ -125,13 +138,7 @@ TEST(FarmCodecTest, RejectsMalformedNamedColumnsAndTraces) {
       [](v1::RunMetrics* m) { m->mutable_traces(0)->clear_columns(); },
       [](v1::RunMetrics* m) { *m->add_traces() = m->traces(0); },
   };
-  for (size_t i = 0; i < corruptions.size(); ++i) {
-    v1::RunMetrics bad = good;
-    corruptions[i](&bad);
-    std::vector<TrialMetrics> out(1);
-    EXPECT_TRUE(absl::IsInvalidArgument(DecodeTrials(bad, &out))) << "corruption " << i;
-    EXPECT_EQ(out.size(), 1u) << "corruption " << i;
-  }
+  ExpectEveryCorruptionRejected(good, corruptions);
 }
 
 TEST(FarmCodecTest, SnapshotRoundTrips) {
@@ -164,13 +171,7 @@ TEST(FarmCodecTest, RejectsMalformedColumnsAndLeavesOutputUnchanged) {
       [](v1::RunMetrics* m) { m->mutable_modules(0)->set_counts(0, 100000); },
       [](v1::RunMetrics* m) { m->mutable_modules()->RemoveLast(); },
   };
-  for (size_t i = 0; i < corruptions.size(); ++i) {
-    v1::RunMetrics bad = good;
-    corruptions[i](&bad);
-    std::vector<TrialMetrics> out(1);
-    EXPECT_TRUE(absl::IsInvalidArgument(DecodeTrials(bad, &out))) << "corruption " << i;
-    EXPECT_EQ(out.size(), 1u) << "corruption " << i;
-  }
+  ExpectEveryCorruptionRejected(good, corruptions);
 }
 
 TEST(FarmAuthTest, LoopbackAddresses) {
