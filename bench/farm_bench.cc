@@ -30,6 +30,7 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "bench/bench_clock.h"
 #include "client/cli.h"
 #include "mmrl/v1/farm.grpc.pb.h"
 #include "server/farm/codec.h"
@@ -42,11 +43,8 @@
 namespace {
 
 using namespace mmrl;
-using Clock = std::chrono::steady_clock;
-
-double Seconds(Clock::time_point since) {
-  return std::chrono::duration<double>(Clock::now() - since).count();
-}
+using mmrl::bench::Clock;
+using mmrl::bench::Seconds;
 
 // CPU time of the whole process (every thread), s: less sensitive than wall
 // time to other work on a shared machine.

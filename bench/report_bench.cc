@@ -22,17 +22,11 @@
 #include <filesystem>
 #include <string>
 
+#include "bench/bench_clock.h"
 #include "bench/synthetic_store.h"
 
-namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double Seconds(Clock::time_point since) {
-  return std::chrono::duration<double>(Clock::now() - since).count();
-}
-
-}  // namespace
+using mmrl::bench::Clock;
+using mmrl::bench::Seconds;
 
 int main(int argc, char** argv) {
   namespace fs = std::filesystem;

@@ -9,20 +9,14 @@
 #include <filesystem>
 #include <string>
 
+#include "bench/bench_clock.h"
 #include "runner/config.h"
 #include "runner/sweep.h"
 #include "server/store/results_store.h"
 #include "worker/executor.h"
 
-namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double Seconds(Clock::time_point since) {
-  return std::chrono::duration<double>(Clock::now() - since).count();
-}
-
-}  // namespace
+using mmrl::bench::Clock;
+using mmrl::bench::Seconds;
 
 int main(int argc, char** argv) {
   using namespace mmrl;
