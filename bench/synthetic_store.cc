@@ -37,8 +37,9 @@ const Arm kArms[] = {{"flat-q", "eta", 21.0, 300, false},
                      {"mmrl", "eta_f", 4.3, 60, true}};
 
 absl::StatusOr<std::string> ResolvedConfig(const std::string& agent, const std::string& param,
-                                           const std::string& value, uint64_t seed, int trials) {
-  MMRL_ASSIGN_OR_RETURN(v1::RunSpec spec, runner::NewRunSpec("hunting", agent));
+                                           const std::string& value, uint64_t seed, int trials,
+                                           const std::string& experiment = "hunting") {
+  MMRL_ASSIGN_OR_RETURN(v1::RunSpec spec, runner::NewRunSpec(experiment, agent));
   if (!param.empty()) MMRL_RETURN_IF_ERROR(runner::ApplyOverride(&spec, param, value));
   spec.set_seed(seed);
   spec.set_trials(trials);
@@ -132,9 +133,10 @@ absl::Status WritePendulum(const std::string& path, int64_t sweep_id,
                                              modules[arm], options.pendulum_trials, seed)
                            : absl::StrFormat("pendulum/%s/trials=%d/seed=%d", agent,
                                              options.pendulum_trials, seed);
-      const std::string config =
-          absl::StrFormat(R"({"experiment":"pendulum","agent":"%s","modules":%d,"seed":%d})", agent,
-                          modules[arm], seed);
+      MMRL_ASSIGN_OR_RETURN(
+          const std::string config,
+          ResolvedConfig(agent, modules[arm] > 0 ? "modules" : "", std::to_string(modules[arm]),
+                         static_cast<uint64_t>(seed), options.pendulum_trials, "pendulum"));
       MMRL_RETURN_IF_ERROR(
           Exec(db, absl::StrFormat("INSERT INTO runs(sweep_id, run_key, experiment, agent, seed, "
                                    "trials, config, status) VALUES(%d, '%s', 'pendulum', '%s', %d, "

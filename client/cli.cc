@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <map>
 #include <ostream>
+#include <set>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
@@ -188,6 +189,14 @@ int CmdRun(const std::vector<std::string>& argv, std::ostream& out, std::ostream
   if (absl::Status s = runner::Resolve(&*spec); !s.ok())
     return Usage(err, "run", std::string(s.message()));
 
+  // The key a sweep would give this run: its --set keys and their resolved
+  // values, so two runs with different overrides never share a key.
+  std::set<std::string> set_keys;
+  if (args->Has("set")) {
+    for (const std::string& kv : args->flags.at("set")) set_keys.insert(kv.substr(0, kv.find('=')));
+  }
+  absl::StatusOr<std::string> run_key = runner::RunKey(*spec, set_keys);
+  if (!run_key.ok()) return Usage(err, "run", std::string(run_key.status().message()));
   // Everything is valid: only now touch the database (so bad usage writes nothing).
   const std::string db_path = *args->Get("db");
   absl::StatusOr<std::unique_ptr<store::ResultsStore>> db = store::ResultsStore::Open(db_path);
@@ -206,7 +215,7 @@ int CmdRun(const std::vector<std::string>& argv, std::ostream& out, std::ostream
   plan.seed = spec->seed();
   plan.trials = spec->trials();
   plan.config_json = runner::ToJson(*spec);
-  plan.run_key = absl::StrCat(plan.experiment, "/", plan.agent, "/seed=", plan.seed);
+  plan.run_key = *std::move(run_key);
   absl::StatusOr<int64_t> run_id = (*db)->InsertCompletedRun(plan, *result);
   if (!run_id.ok()) return Failure(err, "run", std::string(run_id.status().message()));
 

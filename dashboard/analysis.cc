@@ -152,33 +152,76 @@ std::vector<GroupStats> ComputeGroupStats(const ReportData& data) {
   return out;
 }
 
+std::map<int64_t, double> FinalsBySeed(const ReportData& data, int group) {
+  std::map<int64_t, double> out;
+  for (int r : data.groups[group].runs) {
+    const double v = FinalValue(data.runs[r], data.aggregates[r]);
+    if (!std::isnan(v)) out.emplace(data.runs[r].seed, v);
+  }
+  return out;
+}
+
+std::string RankTest::Describe() const {
+  if (paired) {
+    return absl::StrFormat("Wilcoxon signed-rank, %d seed pairs: p = %.3g%s", signed_rank.n, p,
+                           signed_rank.exact ? " (exact)" : " (normal)");
+  }
+  return absl::StrFormat("Mann-Whitney, n = %d, %d (unpaired): p = %.3g%s", mann_whitney.n1,
+                         mann_whitney.n2, p, mann_whitney.exact ? " (exact)" : " (normal)");
+}
+
+RankTest CompareGroups(const ReportData& data, int x, int y) {
+  const std::map<int64_t, double> fx = FinalsBySeed(data, x), fy = FinalsBySeed(data, y);
+  std::vector<double> px, py;
+  for (const auto& [seed, v] : fx) {
+    auto it = fy.find(seed);
+    if (it == fy.end()) continue;
+    px.push_back(v);
+    py.push_back(it->second);
+  }
+  RankTest t;
+  if (static_cast<int>(px.size()) >= kMinPairs) {
+    t.paired = true;
+    t.signed_rank = WilcoxonSignedRank(px, py);
+    t.p = t.signed_rank.p;
+    t.a = t.signed_rank.a;
+    return t;
+  }
+  std::vector<double> ax, ay;
+  for (const auto& [seed, v] : fx) ax.push_back(v);
+  for (const auto& [seed, v] : fy) ay.push_back(v);
+  t.mann_whitney = MannWhitneyU(ax, ay);
+  t.p = t.mann_whitney.p;
+  t.a = t.mann_whitney.a;
+  return t;
+}
+
 std::vector<Comparison> ComputeComparisons(const ReportData& data,
                                            const std::vector<GroupStats>& stats) {
-  // The best configuration of each baseline agent per (sweep, experiment,
-  // trials, control cost): a pendulum reward is on one scale only at one R.
-  auto cost = [&](const Group& g) { return data.runs[g.runs.front()].control_cost; };
-  std::map<std::tuple<std::string, std::string, int, double, std::string>, const GroupStats*> best;
+  // The best configuration of each baseline agent per (sweep, environment,
+  // trials): agents are compared only where they face the same task.
+  std::map<std::tuple<std::string, std::string, int, std::string>, const GroupStats*> best;
   for (const GroupStats& b : stats) {
     const Group& bg = data.groups[b.group];
-    if (IsMmrlAgent(bg.agent) || b.finals.empty()) continue;
+    if (IsMmrlAgent(bg.agent) || b.finals.empty() || bg.env_key.empty()) continue;
     const bool lower = MetricOf(bg.experiment).lower_is_better;
-    const GroupStats*& slot = best[{bg.sweep, bg.experiment, bg.trials, cost(bg), bg.agent}];
+    const GroupStats*& slot = best[{bg.sweep, bg.env_key, bg.trials, bg.agent}];
     if (slot == nullptr || (lower ? b.t.mean < slot->t.mean : b.t.mean > slot->t.mean)) slot = &b;
   }
   std::vector<Comparison> out;
   for (const GroupStats& m : stats) {
     const Group& mg = data.groups[m.group];
-    if (!IsMmrlAgent(mg.agent) || m.finals.empty()) continue;
+    if (!IsMmrlAgent(mg.agent) || m.finals.empty() || mg.env_key.empty()) continue;
     const bool lower = MetricOf(mg.experiment).lower_is_better;
     for (const auto& [key, b] : best) {
-      if (std::get<0>(key) != mg.sweep || std::get<1>(key) != mg.experiment ||
-          std::get<2>(key) != mg.trials || std::get<3>(key) != cost(mg)) {
+      if (std::get<0>(key) != mg.sweep || std::get<1>(key) != mg.env_key ||
+          std::get<2>(key) != mg.trials) {
         continue;
       }
       Comparison c;
       c.mmrl_group = m.group;
       c.baseline_group = b->group;
-      c.test = MannWhitneyU(m.finals, b->finals);
+      c.test = CompareGroups(data, m.group, b->group);
       c.p_mmrl_better = lower ? 1.0 - c.test.a : c.test.a;
       out.push_back(c);
     }
@@ -197,10 +240,7 @@ Figure2Groups PickFigure2Groups(const ReportData& data) {
   };
   for (size_t g = 0; g < data.groups.size(); ++g) {
     const Group& group = data.groups[g];
-    const bool is_default = std::any_of(
-        group.aliases.begin(), group.aliases.end(),
-        [](const std::vector<std::pair<std::string, std::string>>& p) { return p.empty(); });
-    if (group.experiment != "hunting" || !is_default) continue;
+    if (group.experiment != "hunting" || !group.is_default) continue;
     int* slot = group.agent == "flat-q" ? &f.flat_q
                 : group.agent == "cql"  ? &f.cql
                 : group.agent == "mmrl" ? &f.mmrl
@@ -301,12 +341,29 @@ std::vector<ClaimResult> ComputeScorecard(const ReportData& data,
     out.push_back(c);
   }
   {
+    // SPEC 8 (revised): a ratio band cannot show "not significantly better";
+    // the verdict is the two-sided rank test at the study's seeds.
     ClaimResult c{"Fig. 2", "CQ-L is not significantly better than flat Q-learning.",
-                  "0.5 <= F_CQL / F_flatQ <= 1.5", "", Verdict::kNotRun};
+                  "two-sided rank test of the per-seed F, paired by seed where the seeds match "
+                  "(Wilcoxon 1945 signed-rank; else Mann-Whitney 1947): held only if p >= 0.05",
+                  "", Verdict::kNotRun};
+    if (usable(flat) && usable(cql)) {
+      const RankTest t = CompareGroups(data, f2.cql, f2.flat_q);
+      c.measured = absl::StrFormat("%s; F_CQL %s F_flatQ on %.0f%% of %s", t.Describe(),
+                                   t.a < 0.5 ? "<" : ">=", 100 * (t.a < 0.5 ? 1 - t.a : t.a),
+                                   t.paired ? "seeds" : "run pairs");
+      c.verdict = std::isnan(t.p) ? Verdict::kNotMeasurable : verdict(t.p >= 0.05);
+    }
+    out.push_back(c);
+  }
+  {
+    ClaimResult c{"Fig. 2", "CQ-L and flat Q-learning perform on the same order.",
+                  "0.5 <= F_CQL / F_flatQ <= 1.5 (\"same order of magnitude\")", "",
+                  Verdict::kNotRun};
     if (usable(flat) && usable(cql)) {
       const double ratio = cql->t.mean / flat->t.mean;
-      const MannWhitney mw = MannWhitneyU(cql->finals, flat->finals);
-      c.measured = absl::StrFormat("ratio %s; Mann-Whitney p = %.3g", Fmt(ratio, 2), mw.p);
+      c.measured = absl::StrFormat("ratio %s (F_CQL = %s, F_flatQ = %s)", Fmt(ratio, 2),
+                                   Fmt(cql->t.mean, 2), Fmt(flat->t.mean, 2));
       c.verdict = verdict(ratio >= 0.5 && ratio <= 1.5);
     }
     out.push_back(c);

@@ -7,7 +7,9 @@
 // Pure functions, thread-safe.
 #pragma once
 
+#include <cstdint>
 #include <limits>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -50,20 +52,45 @@ std::vector<GroupStats> ComputeGroupStats(const ReportData& data);
 // True for the model-based modular agent(s) the paper proposes.
 bool IsMmrlAgent(const std::string& agent);
 
+// The fewest seed pairs with which a two-sided signed-rank test can reach
+// p < 0.05 (2 / 2^6 = 0.031; with 5 pairs its floor is 0.0625).
+inline constexpr int kMinPairs = 6;
+
+// A group's final values by seed (the runs whose final value is a number).
+std::map<int64_t, double> FinalsBySeed(const ReportData& data, int group);
+
+// The two-sided rank test of group x against group y. Paired by seed (agents
+// run with one seed face the same prey kinds, starts and noise: common random
+// numbers) when the groups share at least kMinPairs seeds: the Wilcoxon
+// signed-rank test over those seeds. Otherwise the unpaired Mann-Whitney test
+// over every run of both.
+struct RankTest {
+  bool paired = false;
+  SignedRank signed_rank;        // when paired: x = group x, y = group y, per common seed
+  MannWhitney mann_whitney;      // when not paired
+  double p = 1;                  // of the test used
+  double a = 0.5;                // P(x larger): share of seed pairs, or U / (n1 n2); ties 1/2
+  std::string Describe() const;  // "Wilcoxon signed-rank, 10 seed pairs: p = 0.002 (exact)"
+};
+RankTest CompareGroups(const ReportData& data, int x, int y);
+
 struct Comparison {
   int mmrl_group = -1, baseline_group = -1;
-  MannWhitney test;          // x = MMRL finals, y = baseline finals
-  double p_mmrl_better = 0;  // P(an MMRL run beats a baseline run), ties 1/2
+  RankTest test;             // x = MMRL, y = the baseline
+  double p_mmrl_better = 0;  // test.a or 1 - test.a, whichever direction is better
 };
 // Every MMRL group against the best configuration (best mean final
-// performance) of each baseline agent in the same sweep, experiment, trial
-// count and control cost (pendulum R): the comparison a sceptic would ask for.
+// performance) of each baseline agent that faces the same environment
+// (Group::env_key: every env field equal, the pendulum's R among them, as the
+// reward's scale depends on it) in the same sweep with the same number of
+// trials: the comparison a sceptic would ask for.
 std::vector<Comparison> ComputeComparisons(const ReportData& data,
                                            const std::vector<GroupStats>& stats);
 
-// The group of each paper agent that Figure 2 shows: hunting, default
-// configuration (no swept parameter), most seeds, then 5000 trials, then most
-// trials. -1 where there is none.
+// The group of each paper agent that Figure 2 shows: hunting, the default
+// configuration (Group::is_default: its stored resolved configuration is the
+// default, whatever its run key says), most seeds, then 5000 trials, then
+// most trials. -1 where there is none.
 struct Figure2Groups {
   int flat_q = -1, cql = -1, mmrl = -1;
 };

@@ -16,6 +16,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/run.h"
 #include "runner/config.h"
+#include "runner/config_diff.h"
 #include "server/store/sqlite.h"
 #include "server/store/status_macros.h"
 
@@ -147,6 +148,18 @@ absl::Status LoadRuns(Db& db, ReportData* data) {
       g.agent = r.agent;
       g.params = r.params;
       g.trials = r.trials;
+      absl::StatusOr<v1::RunSpec> spec = runner::FromJson(r.config_json);
+      absl::StatusOr<runner::ConfigDiff> diff =
+          spec.ok() ? runner::DifferencesFromDefault(*std::move(spec))
+                    : absl::StatusOr<runner::ConfigDiff>(spec.status());
+      if (diff.ok()) {
+        g.is_default = diff->is_default();
+        g.config_diff = diff->all();
+        g.env_diff = diff->env;
+        g.env_key = diff->env_key;
+      } else {
+        g.config_diff = {{"config", "unresolved"}};
+      }
       data->groups.push_back(std::move(g));
       seeds_of.emplace_back();
     }
@@ -164,7 +177,11 @@ absl::Status LoadRuns(Db& db, ReportData* data) {
   }
   for (Group& g : data->groups) {
     for (size_t a = 0; a < g.aliases.size(); ++a) {
-      absl::StrAppend(&g.label, a ? " = " : "", LabelOf(g.aliases[a], g.trials));
+      // A key without parameters says "default" only of a configuration that
+      // is the default; otherwise (an `mmrl run --set` stored by an older
+      // build, whose keys omitted the overrides) the label shows what differs.
+      const auto& params = g.aliases[a].empty() && !g.is_default ? g.config_diff : g.aliases[a];
+      absl::StrAppend(&g.label, a ? " = " : "", LabelOf(params, g.trials));
     }
   }
   // Two groups of one agent in one sweep with the same label (standalone runs
@@ -197,7 +214,11 @@ absl::Status AggregateRun(Stmt& trials_stmt, Stmt& modules_stmt, bool has_t_up, 
   std::vector<TrialMetrics> window_trials;
   if (hunting) window_trials.resize(static_cast<size_t>(T));
   int streak = 0, streak_start = 0, criterion_trial = -1;
-  if (has_t_up) agg->successes_t_up = 0;
+  // The criterion follows the run's experiment, never the columns the store
+  // happens to have: every store of schema 3+ has trials.upright_time, NULL in
+  // a hunting run.
+  const bool use_t_up = has_t_up && !hunting;
+  if (use_t_up) agg->successes_t_up = 0;
   if (!hunting) {
     agg->trial_reward.assign(static_cast<size_t>(T), kNaN);
     agg->trial_steps.assign(static_cast<size_t>(T), 0);
@@ -241,12 +262,11 @@ absl::Status AggregateRun(Stmt& trials_stmt, Stmt& modules_stmt, bool has_t_up, 
         m.condition = static_cast<int>(trials_stmt.ColumnInt64(3));
       }
     }
-    if (has_t_up) {
+    if (use_t_up) {
       const bool success =
           !trials_stmt.ColumnIsNull(4) && trials_stmt.ColumnDouble(4) >= kTupSuccessSeconds;
       agg->successes_t_up += success ? 1 : 0;
-      if (!hunting && !trials_stmt.ColumnIsNull(4))
-        agg->trial_upright[trial - 1] = trials_stmt.ColumnDouble(4);
+      if (!trials_stmt.ColumnIsNull(4)) agg->trial_upright[trial - 1] = trials_stmt.ColumnDouble(4);
       if (success) {
         if (streak++ == 0) streak_start = trial;
         if (streak >= kTupStreak && criterion_trial < 0) criterion_trial = streak_start;
@@ -263,9 +283,7 @@ absl::Status AggregateRun(Stmt& trials_stmt, Stmt& modules_stmt, bool has_t_up, 
   }
   agg->final_steps = final_n > 0 ? final_steps / final_n : kNaN;
   agg->final_reward = final_reward_n > 0 ? final_reward / final_reward_n : kNaN;
-  if (has_t_up) {
-    agg->trials_to_criterion = criterion_trial > 0 ? criterion_trial : kInf;
-  } else if (hunting) {
+  if (hunting) {
     agg->trials_to_criterion = kInf;
     for (int b = 0; b < bins; ++b) {
       if (count[b] == agg->bin && agg->bin_steps[b] <= kHuntingCriterionSteps) {
@@ -273,6 +291,8 @@ absl::Status AggregateRun(Stmt& trials_stmt, Stmt& modules_stmt, bool has_t_up, 
         break;
       }
     }
+  } else if (use_t_up) {
+    agg->trials_to_criterion = criterion_trial > 0 ? criterion_trial : kInf;
   } else {
     agg->trials_to_criterion = kNaN;
   }

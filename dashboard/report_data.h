@@ -100,6 +100,14 @@ struct Group {
   std::vector<std::vector<std::pair<std::string, std::string>>> aliases;
   int trials = 0;
   std::vector<int> runs;  // indices into ReportData::runs, by seed order
+  // From the stored resolved configuration (runner/config_diff.h), never from
+  // the run key: the env and agent fields that differ from the default of
+  // (experiment, agent), and whether there are none. A configuration that
+  // does not resolve is not the default.
+  std::vector<std::pair<std::string, std::string>> config_diff;
+  std::vector<std::pair<std::string, std::string>> env_diff;  // the env part of config_diff
+  std::string env_key;  // equal iff two groups face the same environment ("" unresolved)
+  bool is_default = false;
 };
 
 struct SnapshotArray {

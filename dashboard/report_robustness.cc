@@ -88,35 +88,53 @@ void RenderRobustness(const ReportData& data, const std::vector<GroupStats>& sta
   page->Add("</table></div>\n");
 
   page->Add(
-      "<h3>MMRL against each baseline (Mann-Whitney U, two-sided)</h3>\n<p>Within each sweep and "
-      "experiment, the final performance of every MMRL configuration against the best "
-      "configuration (best mean) of each baseline agent with the same number of trials (for the "
-      "pendulum also "
-      "the same control cost R, as the reward r = &minus;cos theta &minus; R T^2/2 is on one "
-      "scale only at one R; the success rates above compare across R). U counts "
-      "the (MMRL, baseline) pairs in "
-      "which the MMRL run has the larger value (ties 1/2); p is exact when there are no ties and "
-      "at most 60 runs, otherwise normal with tie and continuity corrections. Effect size: "
-      "P(MMRL better) = probability that a random MMRL run beats a random baseline run (ties 1/2), "
-      "and the rank-biserial correlation r = 2 P(MMRL better) &minus; 1 (+1: every MMRL run is "
-      "better than every baseline run).</p>\n");
+      "<h3>MMRL against each baseline (rank tests, two-sided)</h3>\n<p>Within each sweep, the "
+      "final performance of every MMRL configuration against the best configuration (best mean) "
+      "of each baseline agent that faces the same environment (every environment field equal; "
+      "for the pendulum this includes the control cost R, as the reward r = &minus;cos theta "
+      "&minus; R T^2/2 is on one scale only at one R) with the same number of trials. Runs with "
+      "the same seed face the same prey kinds, starts and noise, so when the two configurations "
+      "share at least 6 seeds the test is paired by seed: the Wilcoxon signed-rank test "
+      "(Wilcoxon 1945) of the per-seed differences, zero differences dropped, exact when no "
+      "|difference| ties, otherwise normal with tie and continuity corrections; P(MMRL better) is "
+      "the share of seeds on which the MMRL run is the better (ties 1/2) and r the matched-pairs "
+      "rank-biserial correlation. With fewer common seeds the test is the unpaired Mann-Whitney U "
+      "test (Mann and Whitney 1947) over all runs, exact when there are no ties and at most 60 "
+      "runs; P(MMRL better) is then the probability that a random MMRL run beats a random "
+      "baseline run (ties 1/2) and r = 2 P(MMRL better) &minus; 1. (6 pairs are the fewest with "
+      "which a two-sided signed-rank test can reach p &lt; 0.05.)</p>\n");
   if (comparisons.empty()) {
-    page->Add("<p>No sweep holds both MMRL and a baseline.</p>\n");
+    page->Add("<p>No sweep holds both MMRL and a baseline on the same environment.</p>\n");
   } else {
     page->Add(
-        "<div class=\"scroll\"><table><tr><th>sweep</th><th>experiment</th><th>MMRL</th>"
-        "<th>baseline</th><th>n1, n2</th><th>U</th><th>p</th><th>P(MMRL better)</th><th>r</th>"
-        "</tr>\n");
+        "<div class=\"scroll\"><table><tr><th>sweep</th><th>experiment</th><th>environment</th>"
+        "<th>MMRL</th><th>baseline</th><th>test</th><th>n</th><th>statistic</th><th>p</th>"
+        "<th>P(MMRL better)</th><th>r</th></tr>\n");
     for (const Comparison& c : comparisons) {
       const Group& m = data.groups[c.mmrl_group];
-      page->Add(absl::StrCat("<tr><td>", H(m.sweep.empty() ? "(mmrl run)" : m.sweep), "</td><td>",
-                             H(m.experiment), "</td><td>", H(GroupName(data, c.mmrl_group, false)),
-                             "</td><td>", H(GroupName(data, c.baseline_group, false)), "</td><td>",
-                             c.test.n1, ", ", c.test.n2, "</td><td>", Num(c.test.u, 1), "</td><td>",
-                             std::isnan(c.test.p) ? "&ndash;" : absl::StrFormat("%.3g", c.test.p),
-                             c.test.exact ? " (exact)" : " (normal)", "</td><td>",
-                             Num(c.p_mmrl_better, 2), "</td><td>", Num(2 * c.p_mmrl_better - 1, 2),
-                             "</td></tr>\n"));
+      std::string env;
+      for (const auto& [k, v] : m.env_diff)
+        absl::StrAppend(&env, env.empty() ? "" : " ", k, "=", v);
+      const RankTest& t = c.test;
+      const bool exact = t.paired ? t.signed_rank.exact : t.mann_whitney.exact;
+      // The rank-biserial r, signed so that +1 means MMRL always better.
+      const bool lower = MetricOf(m.experiment).lower_is_better;
+      const double r =
+          t.paired ? (lower ? -t.signed_rank.r : t.signed_rank.r) : 2 * c.p_mmrl_better - 1;
+      page->Add(absl::StrCat(
+          "<tr><td>", H(m.sweep.empty() ? "(mmrl run)" : m.sweep), "</td><td>", H(m.experiment),
+          "</td><td>", H(env.empty() ? "default" : env), "</td><td>",
+          H(GroupName(data, c.mmrl_group, false)), "</td><td>",
+          H(GroupName(data, c.baseline_group, false)), "</td><td>",
+          t.paired ? "signed-rank (paired by seed)" : "Mann-Whitney (unpaired)", "</td><td>",
+          t.paired ? absl::StrCat(t.signed_rank.n, " pairs")
+                   : absl::StrCat(t.mann_whitney.n1, ", ", t.mann_whitney.n2),
+          "</td><td>",
+          t.paired ? absl::StrCat("W+ = ", Num(t.signed_rank.w_plus, 1))
+                   : absl::StrCat("U = ", Num(t.mann_whitney.u, 1)),
+          "</td><td>", std::isnan(t.p) ? "&ndash;" : absl::StrFormat("%.3g", t.p),
+          exact ? " (exact)" : " (normal)", "</td><td>", Num(c.p_mmrl_better, 2), "</td><td>",
+          Num(r, 2), "</td></tr>\n"));
     }
     page->Add("</table></div>\n");
   }

@@ -257,4 +257,72 @@ MannWhitney MannWhitneyU(std::span<const double> x, std::span<const double> y) {
   return r;
 }
 
+SignedRank WilcoxonSignedRank(std::span<const double> x, std::span<const double> y) {
+  SignedRank r;
+  r.n = static_cast<int>(std::min(x.size(), y.size()));
+  if (r.n == 0 || x.size() != y.size()) {
+    r.w_plus = r.p = r.a = r.r = kNaN;
+    return r;
+  }
+  std::vector<double> d;  // the nonzero differences
+  int positive = 0, zero = 0;
+  for (int i = 0; i < r.n; ++i) {
+    const double v = x[i] - y[i];
+    if (v == 0) {
+      ++zero;
+      continue;
+    }
+    positive += v > 0 ? 1 : 0;
+    d.push_back(v);
+  }
+  r.a = (positive + 0.5 * zero) / r.n;
+  r.nonzero = static_cast<int>(d.size());
+  if (d.empty()) {
+    r.r = 0;
+    return r;  // p = 1: no pair tells the two apart
+  }
+  std::sort(d.begin(), d.end(), [](double a, double b) { return std::abs(a) < std::abs(b); });
+  double tie_term = 0;
+  bool ties = false;
+  for (size_t i = 0; i < d.size();) {
+    size_t j = i;
+    while (j < d.size() && std::abs(d[j]) == std::abs(d[i])) ++j;
+    const double t = static_cast<double>(j - i);
+    const double mid_rank = 0.5 * (static_cast<double>(i + 1) + static_cast<double>(j));
+    for (size_t k = i; k < j; ++k) {
+      if (d[k] > 0) r.w_plus += mid_rank;
+    }
+    if (t > 1) {
+      ties = true;
+      tie_term += t * t * t - t;
+    }
+    i = j;
+  }
+  const int n = r.nonzero;
+  const double total = n * (n + 1) / 2.0;
+  r.r = (2 * r.w_plus - total) / total;
+  const double w_max = std::max(r.w_plus, total - r.w_plus);
+  if (!ties && n <= 60) {
+    // Null distribution: each rank 1..n is in W+ with probability 1/2, so
+    // P(W+ = w) = #{subsets of {1..n} summing to w} / 2^n.
+    const int top = n * (n + 1) / 2;
+    std::vector<double> c{1.0};
+    c.resize(static_cast<size_t>(top + 1), 0.0);
+    for (int k = 1; k <= n; ++k) {
+      for (int w = top; w >= k; --w) c[w] += c[w - k];
+    }
+    double upper = 0;  // P(W+ >= w_max)
+    for (int w = static_cast<int>(std::ceil(w_max)); w <= top; ++w) upper += c[w];
+    r.p = std::min(1.0, 2.0 * upper / std::ldexp(1.0, n));
+    r.exact = true;
+    return r;
+  }
+  const double mu = total / 2;
+  const double var = n * (n + 1.0) * (2.0 * n + 1) / 24 - tie_term / 48;
+  if (!(var > 0)) return r;  // p = 1
+  const double z = (w_max - mu - 0.5) / std::sqrt(var);
+  r.p = std::min(1.0, std::erfc(z / std::sqrt(2.0)));
+  return r;
+}
+
 }  // namespace mmrl::dashboard

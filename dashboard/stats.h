@@ -1,6 +1,6 @@
 // Small-sample statistics for the report: intervals that stay honest for the
 // 5-10 seeds a sweep usually has (never a normal z for a mean of few runs),
-// and a rank test for "MMRL beats the baseline".
+// and rank tests for "MMRL beats the baseline" (unpaired and paired by seed).
 //
 // Pure functions, thread-safe. NaN marks an interval that does not exist
 // (fewer than 2 values for a mean, too few for a median interval).
@@ -80,5 +80,33 @@ struct MannWhitney {
   bool exact = false;
 };
 MannWhitney MannWhitneyU(std::span<const double> x, std::span<const double> y);
+
+// Wilcoxon signed-rank test of paired samples (Wilcoxon 1945, "Individual
+// comparisons by ranking methods"), two-sided: x[i] and y[i] are one pair
+// (here: two agents run with the same seed, which face the same prey kinds,
+// starts and noise streams).
+//   d_i = x_i - y_i; zero differences are dropped (Wilcoxon's own rule), the
+//   rest ranked by |d_i| with mid-ranks for ties.
+//   w_plus = sum of the ranks of d_i > 0 (scipy's statistic is min(w+, w-)).
+//   p      = exact (the null distribution of W+ over the nonzero pairs, by
+//            counting subsets of ranks) when no |d_i| tie and at most 60
+//            pairs are nonzero; otherwise the
+//            normal approximation with tie correction and a 0.5 continuity
+//            correction.
+//   a      = (#{d_i > 0} + 0.5 #{d_i == 0}) / n: the share of pairs in which
+//            x is the larger (ties 1/2), over all n pairs.
+//   r      = (w+ - w-) / (w+ + w-): the matched-pairs rank-biserial correlation.
+// x and y must have the same length. NaN statistics for n == 0; p = 1 when
+// every difference is zero.
+struct SignedRank {
+  int n = 0;        // pairs
+  int nonzero = 0;  // pairs with d_i != 0
+  double w_plus = 0;
+  double p = 1;
+  double a = 0.5;
+  double r = 0;
+  bool exact = false;
+};
+SignedRank WilcoxonSignedRank(std::span<const double> x, std::span<const double> y);
 
 }  // namespace mmrl::dashboard

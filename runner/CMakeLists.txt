@@ -1,6 +1,7 @@
 # runner/: builds runs from their configuration (proto -> core), expands
 # sweeps, executes a run in the calling thread.
 add_library(mmrl_runner STATIC
+  config_diff.cc
   execute.cc
   hunting_config.cc
   pendulum_config.cc

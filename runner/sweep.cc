@@ -98,6 +98,19 @@ std::string CanonicalSweepJson(const v1::Sweep& sweep) {
   return status.ok() ? out : std::string();
 }
 
+absl::StatusOr<std::string> RunKey(const v1::RunSpec& spec, const std::set<std::string>& keys) {
+  std::set<std::string> bare;
+  for (const std::string& key : keys) bare.insert(BareKey(key));
+  std::string run_key = absl::StrCat(spec.experiment(), "/", spec.agent());
+  for (const std::string& key : bare) {
+    absl::StatusOr<std::string> text = ParameterText(spec, key);
+    if (!text.ok()) return text.status();
+    absl::StrAppend(&run_key, "/", key, "=", *text);
+  }
+  absl::StrAppend(&run_key, "/trials=", spec.trials(), "/seed=", spec.seed());
+  return run_key;
+}
+
 absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep) {
   if (!ValidName(sweep.name())) {
     return Invalid("name", "'" + sweep.name() +
@@ -184,13 +197,9 @@ absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep) {
           if (absl::Status s = Resolve(&run.spec); !s.ok()) {
             return Invalid(arm_where, std::string(s.message()));
           }
-          run.run_key = absl::StrCat(study.experiment(), "/", arm.agent());
-          for (const std::string& key : keys) {
-            absl::StatusOr<std::string> text = ParameterText(run.spec, key);
-            if (!text.ok()) return Invalid(arm_where, std::string(text.status().message()));
-            absl::StrAppend(&run.run_key, "/", key, "=", *text);
-          }
-          absl::StrAppend(&run.run_key, "/trials=", study.trials(), "/seed=", run.spec.seed());
+          absl::StatusOr<std::string> run_key = RunKey(run.spec, keys);
+          if (!run_key.ok()) return Invalid(arm_where, std::string(run_key.status().message()));
+          run.run_key = *std::move(run_key);
           if (!seen.insert(run.run_key).second) {
             return Invalid(arm_where, "the sweep expands to the run '" + run.run_key + "' twice");
           }

@@ -8,6 +8,7 @@
 // agent, parameters and seed reproduces a sweep run bit for bit.
 #pragma once
 
+#include <set>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,12 @@ absl::StatusOr<v1::Sweep> ReadSweepFile(const std::string& path);
 
 // The canonical JSON of a sweep (what the store compares on resume).
 std::string CanonicalSweepJson(const v1::Sweep& sweep);
+
+// The run key of a resolved spec: "experiment/agent/k=v/.../trials=T/seed=S",
+// one k=v for each of `keys` (the parameters set or swept; an "env." or
+// "agent." prefix is dropped) in key order, each value as ParameterText
+// prints it. The one format of run keys: sweeps and `mmrl run` both use it.
+absl::StatusOr<std::string> RunKey(const v1::RunSpec& spec, const std::set<std::string>& keys);
 
 // Validates a sweep and expands it into resolved runs, in a deterministic
 // order. INVALID_ARGUMENT, naming the study and field, for any problem: bad

@@ -386,12 +386,13 @@ TEST(PendulumVerdictsTest, Figure8BHeldAtItsTaskValueIsNotMeasurable) {
   EXPECT_EQ(c.verdict, Verdict::kNotMeasurable) << c.measured;
 }
 
-TEST(PendulumVerdictsTest, RankTestsCompareMlqcAndTheActorCriticAtOneControlCost) {
+TEST(PendulumVerdictsTest, RankTestsCompareMlqcAndTheActorCriticOnOneEnvironment) {
   ReportData d;
   d.has_t_up = true;
   const int mlqc = AddGroup(&d, "robustness", "mlqc", 2, 5, 100);
   const int ac = AddGroup(&d, "robustness", "actor-critic", 0, 5, 100);
   for (int g : {mlqc, ac}) {
+    d.groups[g].env_key = "control_cost=0.05;";
     for (int r : d.groups[g].runs) {
       d.runs[r].control_cost = 0.05;
       d.aggregates[r].final_reward = g == mlqc ? 5.0 + r : -10.0 - r;
@@ -402,8 +403,10 @@ TEST(PendulumVerdictsTest, RankTestsCompareMlqcAndTheActorCriticAtOneControlCost
   EXPECT_EQ(c[0].mmrl_group, mlqc);
   EXPECT_EQ(c[0].baseline_group, ac);
   EXPECT_DOUBLE_EQ(c[0].p_mmrl_better, 1.0);
-  // At another R the rewards are on another scale: no comparison.
-  for (int r : d.groups[mlqc].runs) d.runs[r].control_cost = 0.1;
+  EXPECT_FALSE(c[0].test.paired) << "5 seeds are too few pairs";
+  // At another R (another environment) the rewards are on another scale: no
+  // comparison.
+  d.groups[mlqc].env_key = "control_cost=0.1;";
   c = ComputeComparisons(d, ComputeGroupStats(d));
   EXPECT_TRUE(c.empty());
 }

@@ -232,8 +232,18 @@ TEST_F(ReportTest, SensitivityChartsForSweptParameters) {
   const std::string html = RenderReport(*data);
   EXPECT_NE(html.find("\"title\":\"eta_f (figure2, hunting)\""), std::string::npos);
   EXPECT_NE(html.find("\"title\":\"eta (figure2, hunting)\""), std::string::npos);
-  // No default-configuration groups: Figure 2 says so instead of drawing.
-  EXPECT_NE(html.find("<b>not run</b>: no hunting runs of flat Q"), std::string::npos);
+  // eta = 0.1 is flat Q's and CQ-L's default: those groups are the default
+  // configuration (their keys name eta) and Figure 2 draws them; MMRL's
+  // eta_f values (0.05-0.15) all differ from its default 0.2.
+  const Figure2Groups f2 = PickFigure2Groups(*data);
+  ASSERT_GE(f2.flat_q, 0);
+  ASSERT_GE(f2.cql, 0);
+  EXPECT_EQ(f2.mmrl, -1);
+  EXPECT_EQ(data->groups[f2.flat_q].label, "eta=0.1 trials=400");
+  EXPECT_TRUE(data->groups[f2.cql].is_default);
+  for (const Group& g : data->groups) {
+    EXPECT_EQ(g.is_default, g.agent != "mmrl" && g.label == "eta=0.1 trials=400") << g.label;
+  }
 }
 
 TEST(SnapshotParseTest, NumberArrays) {

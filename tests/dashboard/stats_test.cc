@@ -2,6 +2,8 @@
 // comments) or taken from standard tables.
 #include "dashboard/stats.h"
 
+#include "dashboard/analysis.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -229,6 +231,90 @@ TEST(MannWhitneyTest, LargeSamplesUseTheNormalApproximation) {
   // sd = sqrt(1600 * 81 / 12) = 103.923; z = (820 - 800 - 0.5) / 103.923 = 0.18764;
   // p = 2 (1 - Phi(0.18764)) = 0.85116.
   EXPECT_NEAR(r.p, 0.85116, 1e-4);
+}
+
+TEST(WilcoxonSignedRankTest, DarwinsPlantsMatchTheExactReference) {
+  // Darwin's cross- minus self-fertilised heights (Fisher 1935), the example of
+  // scipy.stats.wilcoxon: W- = ranks of 48 and 67 = 10 + 14 = 24, W+ = 96,
+  // exact two-sided p = 0.041259765625 (= 1352 / 32768).
+  const std::vector<double> d = {6, 8, 14, 16, 23, 24, 28, 29, 41, -48, 49, 56, 60, -67, 75};
+  const std::vector<double> zero(d.size(), 0.0);
+  const SignedRank r = WilcoxonSignedRank(d, zero);
+  EXPECT_TRUE(r.exact);
+  EXPECT_EQ(r.n, 15);
+  EXPECT_EQ(r.nonzero, 15);
+  EXPECT_DOUBLE_EQ(r.w_plus, 96.0);
+  EXPECT_DOUBLE_EQ(r.p, 0.041259765625);
+  EXPECT_DOUBLE_EQ(r.a, 13.0 / 15);
+  EXPECT_DOUBLE_EQ(r.r, (96.0 - 24.0) / 120.0);
+  // Swapping the pairs mirrors the statistic, not p.
+  const SignedRank s = WilcoxonSignedRank(zero, d);
+  EXPECT_DOUBLE_EQ(s.w_plus, 24.0);
+  EXPECT_DOUBLE_EQ(s.p, r.p);
+  EXPECT_DOUBLE_EQ(s.a, 2.0 / 15);
+}
+
+TEST(WilcoxonSignedRankTest, ExactMatchesBruteForceSignFlips) {
+  // Under H0 every one of the 2^n sign patterns is equally likely.
+  const std::vector<double> x = {3.1, 0.4, 2.2, 5.0, 1.7, 4.6, 0.9, 6.3};
+  const std::vector<double> y = {1.0, 1.5, 0.2, 0.1, 2.5, 1.1, 0.0, 0.3};
+  const SignedRank r = WilcoxonSignedRank(x, y);
+  ASSERT_TRUE(r.exact);
+  std::vector<double> d;
+  for (size_t i = 0; i < x.size(); ++i) d.push_back(x[i] - y[i]);
+  std::vector<double> abs_sorted;
+  for (double v : d) abs_sorted.push_back(std::abs(v));
+  std::sort(abs_sorted.begin(), abs_sorted.end());
+  auto rank = [&](double v) {
+    return static_cast<double>(std::find(abs_sorted.begin(), abs_sorted.end(), std::abs(v)) -
+                               abs_sorted.begin() + 1);
+  };
+  double w_obs = 0;
+  for (double v : d) w_obs += v > 0 ? rank(v) : 0;
+  EXPECT_DOUBLE_EQ(r.w_plus, w_obs);
+  const double total = 36, w_max = std::max(w_obs, total - w_obs);
+  int extreme = 0;
+  for (int mask = 0; mask < 256; ++mask) {
+    double w = 0;
+    for (int k = 0; k < 8; ++k) w += (mask >> k & 1) ? k + 1 : 0;
+    if (std::max(w, total - w) >= w_max) ++extreme;
+  }
+  EXPECT_NEAR(r.p, extreme / 256.0, 1e-12);
+}
+
+TEST(WilcoxonSignedRankTest, ZerosAreDroppedAndTiesUseTheNormalApproximation) {
+  // Every pair equal: no evidence either way.
+  const std::vector<double> same = {1, 2, 3, 4, 5, 6};
+  const SignedRank none = WilcoxonSignedRank(same, same);
+  EXPECT_EQ(none.nonzero, 0);
+  EXPECT_DOUBLE_EQ(none.p, 1.0);
+  EXPECT_DOUBLE_EQ(none.a, 0.5);
+  // d = {0, 1, 1, 2, -3, 4, 4, 4}: the zero is dropped (n' = 7); |d| ranks:
+  // 1,1 -> 1.5; 2 -> 3; 3 -> 4; 4,4,4 -> 6. W+ = 1.5 + 1.5 + 3 + 18 = 24,
+  // W- = 4, total 28. var = 7 * 8 * 15 / 24 - (6 + 24) / 48 = 35 - 0.625 = 34.375;
+  // z = (24 - 14 - 0.5) / sqrt(34.375) = 1.620325; p = erfc(z / sqrt 2) = 0.105162.
+  const std::vector<double> x = {5, 6, 6, 7, 2, 9, 9, 9};
+  const std::vector<double> y = {5, 5, 5, 5, 5, 5, 5, 5};
+  const SignedRank r = WilcoxonSignedRank(x, y);
+  EXPECT_FALSE(r.exact);
+  EXPECT_EQ(r.n, 8);
+  EXPECT_EQ(r.nonzero, 7);
+  EXPECT_DOUBLE_EQ(r.w_plus, 24.0);
+  EXPECT_NEAR(r.p, 0.105162, 1e-6);
+  EXPECT_DOUBLE_EQ(r.a, 6.5 / 8);  // 6 larger, 1 tie (1/2), of 8 pairs
+  // Mismatched lengths are not a test.
+  EXPECT_TRUE(std::isnan(WilcoxonSignedRank(x, std::vector<double>{1, 2}).p));
+}
+
+TEST(WilcoxonSignedRankTest, SixPairsAreTheFewestThatCanReachFivePercent) {
+  // All differences positive: p = 2 / 2^n, the floor of the exact test.
+  for (int n = 4; n <= 7; ++n) {
+    std::vector<double> x, y(static_cast<size_t>(n), 0.0);
+    for (int i = 1; i <= n; ++i) x.push_back(i);
+    const SignedRank r = WilcoxonSignedRank(x, y);
+    EXPECT_DOUBLE_EQ(r.p, std::ldexp(2.0, -n)) << n;
+    EXPECT_EQ(r.p < 0.05, n >= kMinPairs) << n;
+  }
 }
 
 }  // namespace
