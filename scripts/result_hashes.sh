@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# Prints one line per finished run of a results database: its sweep, run key
+# and a SHA3-256 of every row it owns (trials, module_trials, snapshots,
+# trial_metrics, module_metrics, traces), in key order. Two databases hold the
+# same results exactly when the outputs are equal, whatever their run ids:
+#   diff <(scripts/result_hashes.sh a.db) <(scripts/result_hashes.sh b.db)
+# Used to show that a change of the code leaves the paper's numbers alone.
+set -euo pipefail
+db=${1:?usage: scripts/result_hashes.sh DB}
+tables="trials module_trials snapshots trial_metrics module_metrics traces"
+parts=""
+for t in $tables; do
+  # Every column but run_id, in the table's own order; a table an older store lacks is skipped.
+  cols=$(sqlite3 -readonly "$db" "SELECT group_concat(name, ', ') FROM pragma_table_info('$t') WHERE name <> 'run_id'")
+  [ -n "$cols" ] || continue
+  pk=$(sqlite3 -readonly "$db" "SELECT group_concat(name, ', ') FROM (SELECT name FROM pragma_table_info('$t') WHERE pk > 0 AND name <> 'run_id' ORDER BY pk)")
+  parts="$parts || hex(sha3_query(printf('SELECT $cols FROM $t WHERE run_id = %d ORDER BY ${pk:-rowid}', r.run_id)))"
+done
+sqlite3 -readonly -separator ' ' "$db" \
+  "SELECT coalesce(s.name, '(mmrl run)'), r.run_key, hex(sha3(''$parts, 256))
+   FROM runs r LEFT JOIN sweeps s ON s.sweep_id = r.sweep_id WHERE r.status = 'done'
+   ORDER BY 1, 2"
