@@ -112,32 +112,31 @@ absl::Status LoadRuns(Db& db, ReportData* data) {
     r.trials = static_cast<int>(stmt.ColumnInt64(6));
     r.config_json = stmt.ColumnText(7);
     r.params = ParamsOfKey(r.run_key);
-    if (r.experiment != "hunting") {
-      absl::StatusOr<v1::RunSpec> spec = runner::FromJson(r.config_json);
-      if (spec.ok() && spec->has_pendulum()) {
-        const v1::PendulumConfig& p = spec->pendulum();
-        if (p.has_dt() && p.dt() > 0) r.dt = p.dt();
-        if (p.has_trial_time() && p.trial_time() > 0) r.trial_time = p.trial_time();
-        if (p.has_g()) r.g = p.g();
-        if (p.has_m()) r.m = p.m();
-        if (p.has_l() && p.l() > 0) r.l = p.l();
-        if (p.has_m2()) r.m2 = p.m2();
-        if (p.has_l2() && p.l2() > 0) r.l2 = p.l2();
-        if (p.has_switch_trial()) r.switch_trial = p.switch_trial();
-        if (p.has_control_cost()) r.control_cost = p.control_cost();
-      }
-      if (spec.ok() && spec->has_mlqc()) {
-        const v1::MlqcConfig& q = spec->mlqc();
-        r.modules = q.has_modules() ? q.modules() : 2;
-        if (q.has_tau() && q.tau() > 0) r.tau = q.tau();
-        if (q.has_b_floor()) r.b_floor = q.b_floor();
-        r.learn_b = q.learn_b();
-        r.preset = absl::AsciiStrToLower(v1::MlqcConfig::Preset_Name(q.preset()));
-        r.exact_init = q.exact_init();
-      }
-      for (const auto& [k, v] : r.params) {  // a run key's modules=N wins
-        if (k == "modules") r.modules = std::atoi(v.c_str());
-      }
+    // Configuration comes from the stored resolved configuration only
+    // (resolved again, so that a field an older build did not store takes
+    // core's default, not one restated here); never from the run key.
+    absl::StatusOr<v1::RunSpec> spec = runner::FromJson(r.config_json);
+    if (spec.ok() && !runner::Resolve(&*spec).ok()) spec = absl::InvalidArgumentError("unresolved");
+    if (spec.ok() && spec->has_pendulum()) {
+      const v1::PendulumConfig& p = spec->pendulum();
+      r.dt = p.dt();
+      r.trial_time = p.trial_time();
+      r.g = p.g();
+      r.m = p.m();
+      r.l = p.l();
+      r.m2 = p.m2();
+      r.l2 = p.l2();
+      r.switch_trial = p.switch_trial();
+      r.control_cost = p.control_cost();
+    }
+    if (spec.ok() && spec->has_mlqc()) {
+      const v1::MlqcConfig& q = spec->mlqc();
+      r.modules = q.modules();
+      r.tau = q.tau();
+      r.b_floor = q.b_floor();
+      r.learn_b = q.learn_b();
+      r.preset = absl::AsciiStrToLower(v1::MlqcConfig::Preset_Name(q.preset()));
+      r.exact_init = q.exact_init();
     }
     const auto key = std::make_tuple(r.sweep, r.experiment, r.agent, stmt.ColumnText(8));
     auto [it, inserted] = group_of.emplace(key, static_cast<int>(data->groups.size()));
@@ -148,9 +147,8 @@ absl::Status LoadRuns(Db& db, ReportData* data) {
       g.agent = r.agent;
       g.params = r.params;
       g.trials = r.trials;
-      absl::StatusOr<v1::RunSpec> spec = runner::FromJson(r.config_json);
       absl::StatusOr<runner::ConfigDiff> diff =
-          spec.ok() ? runner::DifferencesFromDefault(*std::move(spec))
+          spec.ok() ? runner::DifferencesFromDefault(*spec)
                     : absl::StatusOr<runner::ConfigDiff>(spec.status());
       if (diff.ok()) {
         g.is_default = diff->is_default();

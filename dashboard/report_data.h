@@ -50,15 +50,16 @@ struct RunInfo {
   // parameters), in key order.
   std::vector<std::pair<std::string, std::string>> params;
   int group = -1;  // index into ReportData::groups
-  // Pendulum runs, from the stored (resolved) configuration: trial length,
-  // physics for the true section curve, the non-stationary schedule, and the
-  // number of modules (0: not modular).
-  double dt = 0.01, trial_time = 20, g = 9.8, m = 1, l = 1, m2 = 0.2, l2 = 10;
-  double control_cost = 0;  // R of eq 47 (0: not stored)
+  // Pendulum runs, from the stored resolved configuration (never re-defaulted
+  // here; a configuration that does not resolve leaves these zero): trial
+  // length, physics for the true section curve, the non-stationary schedule,
+  // and the number of modules (0: not modular).
+  double dt = 0, trial_time = 0, g = 0, m = 0, l = 0, m2 = 0, l2 = 0;
+  double control_cost = 0;  // R of eq 47
   int switch_trial = 0, modules = 0;
   // MLQC runs: the discount time constant tau of eq 42 (s), whether b is
   // learned, and its floor.
-  double tau = 1, b_floor = 0.02;
+  double tau = 0, b_floor = 0;
   bool learn_b = false;
   // MLQC runs: the preset ("b1", "b0", "paper", "b2"; "" otherwise) and
   // whether the modules started from exact local models (exact_init).

@@ -69,6 +69,15 @@ int AddGroup(ReportData* d, const std::string& sweep, const std::string& agent, 
     r.trials = trials;
     r.modules = modules;
     r.switch_trial = switch_trial;
+    // What a resolved configuration holds (SPEC 4 physics, SPEC 5.8 b1).
+    r.dt = 0.01;
+    r.g = 9.8;
+    r.m = 1;
+    r.l = 1;
+    r.m2 = 0.2;
+    r.l2 = 10;
+    r.control_cost = 0.05;
+    r.b_floor = 0.02;
     r.tau = 0.75;
     r.trial_time = switch_trial > 0 ? 40 : 20;
     r.learn_b = switch_trial > 0;
