@@ -12,6 +12,7 @@ file(GLOB farm_test_sources CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/server/*_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/server/farm/*_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/runner/*_test.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/worker/*_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/client/*_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/*_test.cc)
 # Synthetic stores for the report tests (bench/CMakeLists.txt defines the same
@@ -23,7 +24,7 @@ if(NOT TARGET mmrl_synthetic)
 endif()
 add_executable(farm_tests ${farm_test_sources})
 target_link_libraries(farm_tests PRIVATE mmrl_store mmrl_runner mmrl_worker mmrl_cli mmrl_dashboard
-  mmrl_synthetic mmrl_coordinator mmrl_farm_worker SQLite::SQLite3 GTest::gtest_main mmrl_flags)
+  mmrl_synthetic mmrl_coordinator mmrl_farm_worker mmrl_run_pool SQLite::SQLite3 GTest::gtest_main mmrl_flags)
 target_compile_definitions(farm_tests PRIVATE
   MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MMRL_BIN_DIR="${PROJECT_BINARY_DIR}/bin")
 add_dependencies(farm_tests mmrl)

@@ -1,19 +1,17 @@
 #include "worker/executor.h"
 
-#include <atomic>
-#include <thread>
-
 #include <tbb/concurrent_queue.h>
-#include <tbb/task_arena.h>
-#include <tbb/task_group.h>
+
+#include <atomic>
 
 #include "absl/strings/str_cat.h"
 #include "runner/execute.h"
+#include "worker/run_pool.h"
 
 namespace mmrl::worker {
 
 absl::Status ExecuteBatch(std::span<const RunJob> jobs, int threads, const OutcomeSink& sink) {
-  if (threads < 1 || threads > 256) {
+  if (threads < 1 || threads > kMaxPoolThreads) {
     return absl::InvalidArgumentError(absl::StrCat("threads must be in [1, 256], got ", threads));
   }
   if (jobs.empty()) return absl::OkStatus();
@@ -25,31 +23,19 @@ absl::Status ExecuteBatch(std::span<const RunJob> jobs, int threads, const Outco
   std::atomic<bool> stop{false};
 
   // Runs start in the order given (a sweep lists its longest runs first, so
-  // that none of them is left to run alone at the end): `threads` tasks each
-  // take the next job until none is left. A parallel_for would split the
-  // range, and one thread could start the longest run last.
-  std::atomic<size_t> next{0};
-  std::thread producer([&] {
-    tbb::task_arena arena(threads);
-    arena.execute([&] {
-      tbb::task_group group;
-      for (int t = 0; t < threads; ++t) {
-        group.run([&] {
-          for (size_t i; (i = next.fetch_add(1, std::memory_order_relaxed)) < jobs.size();) {
-            RunOutcome out;
-            out.run_id = jobs[i].run_id;
-            if (stop.load(std::memory_order_relaxed)) {
-              out.result = absl::CancelledError("batch stopped");
-            } else {
-              out.result = runner::ExecuteRun(jobs[i].spec);
-              if (out.result.ok()) out.result->run_id = jobs[i].run_id;
-            }
-            done.push(std::move(out));
-          }
-        });
-      }
-      group.wait();
-    });
+  // that none of them is left to run alone at the end): the pool's `threads`
+  // tasks each take the next job until none is left.
+  RunPool pool(threads);  // after `done` and `stop`: destroyed first, waiting for every job
+  pool.StartEach(jobs.size(), [&](size_t i) {
+    RunOutcome out;
+    out.run_id = jobs[i].run_id;
+    if (stop.load(std::memory_order_relaxed)) {
+      out.result = absl::CancelledError("batch stopped");
+    } else {
+      out.result = runner::ExecuteRun(jobs[i].spec);
+      if (out.result.ok()) out.result->run_id = jobs[i].run_id;
+    }
+    done.push(std::move(out));
   });
 
   absl::Status status = absl::OkStatus();
@@ -62,11 +48,11 @@ absl::Status ExecuteBatch(std::span<const RunJob> jobs, int threads, const Outco
     RunOutcome more;
     while (batch.size() < kMaxSinkBatch && done.try_pop(more)) batch.push_back(std::move(more));
     received += batch.size();
-    if (!status.ok()) continue;  // drain only, so that the producer can finish
+    if (!status.ok()) continue;  // drain only, so that the pool's jobs can finish
     status = sink(batch);
     if (!status.ok()) stop.store(true, std::memory_order_relaxed);
   }
-  producer.join();
+  pool.Wait();
   return status;
 }
 

@@ -1,14 +1,16 @@
 // Runs a batch of independent runs concurrently on an explicit number of
 // threads, and hands every finished run to a sink on the calling thread.
 //
-//   jobs -> tbb::task_arena(threads) (one task per run) -> bounded queue
-//        -> calling thread -> sink (e.g. the results-store writer)
+//   jobs -> RunPool(threads) (worker/run_pool.h: `threads` tasks take the
+//        runs in the order given) -> bounded queue -> calling thread
+//        -> sink (e.g. the results-store writer)
 //
 // Each run is a pure function of its spec, so outcomes do not depend on the
 // thread count; only their completion order does, and the sink receives each
 // outcome with its run id. The sink runs on the calling thread only, so it may
 // own a single-threaded resource such as a ResultsStore connection. The
-// in-process `mmrl run-sweep` uses this today; the farm's workers will too.
+// in-process `mmrl run-sweep` and the benches use this; the farm worker runs
+// on a RunPool of its own.
 #pragma once
 
 #include <cstdint>

@@ -1,5 +1,5 @@
 // RunFarmWorker and the Worker main loop: register, lease and start runs on
-// the TBB arena, heartbeat; reporting is in farm_worker_report.cc.
+// the run pool, heartbeat; reporting is in farm_worker_report.cc.
 #include "worker/farm_worker.h"
 
 #include <grpcpp/grpcpp.h>
@@ -84,7 +84,7 @@ absl::StatusOr<int64_t> Worker::LeaseAndStart(int n) {
     }
     auto spec = std::make_shared<v1::RunSpec>(std::move(*lease.mutable_spec()));
     const int64_t run_id = lease.run_id(), epoch = lease.epoch();
-    arena_->Enqueue([this, spec, run_id, epoch] {
+    pool_->Enqueue([this, spec, run_id, epoch] {
       Outcome out;
       out.run_id = run_id;
       out.epoch = epoch;
@@ -122,12 +122,12 @@ void Worker::HeartbeatLoop() {
 }
 
 absl::Status Worker::Run(FarmWorkerStats* stats) {
-  if (options_.threads < 1 || options_.threads > 256) {
+  if (options_.threads < 1 || options_.threads > kMaxPoolThreads) {
     return absl::InvalidArgumentError(
         absl::StrCat("threads must be in [1, 256], got ", options_.threads));
   }
   if (absl::Status s = Register(); !s.ok()) return s;
-  arena_ = std::make_unique<RunArena>(options_.threads);
+  pool_ = std::make_unique<RunPool>(options_.threads);
   std::thread heartbeat([this] { HeartbeatLoop(); });
   absl::Status status = absl::OkStatus();
   std::vector<Outcome> batch;
@@ -173,7 +173,7 @@ absl::Status Worker::Run(FarmWorkerStats* stats) {
   }
   cv_.notify_all();
   heartbeat.join();
-  arena_.reset();
+  pool_.reset();
   if (stats != nullptr) *stats = stats_;
   return status;
 }

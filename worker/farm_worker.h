@@ -2,7 +2,7 @@
 // concurrently and reports their metrics back. Stateless: everything it
 // holds is a lease, and a lost lease only costs the run's recomputation.
 //
-//   LeaseRuns (batched) -> tbb::task_arena(threads), one task per run
+//   LeaseRuns (batched) -> RunPool(threads) (worker/run_pool.h), one job per run
 //     (runner::ExecuteRun, the same code as `mmrl run`: results are bit-identical)
 //   -> BoundedQueue (capacity = runs held, so a task never blocks on it)
 //   -> network thread: StreamMetrics (many trials per message), then one
@@ -33,7 +33,7 @@ class Channel;
 namespace mmrl::worker {
 
 struct FarmWorkerOptions {
-  int threads = 1;                 // TBB arena size, 1..256
+  int threads = 1;                 // RunPool size: runs at once, 1..256
   int max_leased = 0;              // runs held at once (leased, running or reporting); 0: threads
   std::string name;                // shown by the coordinator; default "host:pid"
   std::string token;               // shared token; empty: none

@@ -8,9 +8,6 @@
 #pragma once
 
 #include <grpcpp/grpcpp.h>
-#include <tbb/global_control.h>
-#include <tbb/info.h>
-#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <chrono>
@@ -34,6 +31,7 @@
 #include "server/store/results_store.h"
 #include "worker/bounded_queue.h"
 #include "worker/farm_worker.h"
+#include "worker/run_pool.h"
 
 namespace mmrl::worker::internal {
 
@@ -72,30 +70,6 @@ class Backoff {
   std::mt19937_64 rng_;
 };
 
-// The TBB arena a worker executes its runs in, `threads` at a time. Runs are
-// enqueue()d from the worker's own thread, which never joins the arena, so no
-// slot is reserved for it (task_arena reserves one by default: a 2-thread
-// worker then ran one run at a time), and a global_control lets TBB keep
-// `threads` workers even where that exceeds its default pool (one thread
-// fewer than the cores).
-class RunArena {
- public:
-  explicit RunArena(int threads)
-      : parallelism_(tbb::global_control::max_allowed_parallelism,
-                     std::max<size_t>(static_cast<size_t>(threads) + 1,
-                                      static_cast<size_t>(tbb::info::default_concurrency()))),
-        arena_(threads, /*reserved_for_masters=*/0) {}
-
-  template <typename F>
-  void Enqueue(F&& task) {
-    arena_.enqueue(std::forward<F>(task));
-  }
-
- private:
-  tbb::global_control parallelism_;
-  tbb::task_arena arena_;
-};
-
 class Worker {
  public:
   Worker(std::shared_ptr<grpc::Channel> channel, const FarmWorkerOptions& options)
@@ -131,7 +105,7 @@ class Worker {
   std::unique_ptr<v1::FarmWorker::Stub> stub_;
   const FarmWorkerOptions options_;
   const int cap_;
-  std::unique_ptr<RunArena> arena_;
+  std::unique_ptr<RunPool> pool_;  // runs the leased runs, `threads` at a time
   BoundedQueue<Outcome> outcomes_;
   Backoff backoff_;
   SteadyTime last_contact_ = std::chrono::steady_clock::now();
