@@ -9,6 +9,13 @@ target_link_libraries(mmrl_store
   PUBLIC mmrl_core absl::status absl::statusor
   PRIVATE SQLite::SQLite3 mmrl_flags)
 
+# The planner (store/sweep_plan.h): a sweep's runs, their ids in a store and
+# which are still to do; `mmrl run-sweep`, the coordinator and the benches.
+add_library(mmrl_sweep_plan STATIC store/sweep_plan.cc)
+target_link_libraries(mmrl_sweep_plan
+  PUBLIC mmrl_store mmrl_runner mmrl_proto absl::status absl::statusor
+  PRIVATE absl::strings mmrl_flags)
+
 # What workers and coordinator share: the metrics codec and the token check.
 add_library(mmrl_farm_common STATIC
   farm/auth.cc
@@ -27,7 +34,7 @@ add_library(mmrl_coordinator STATIC
   farm/worker_service.cc)
 target_link_libraries(mmrl_coordinator
   PUBLIC mmrl_farm_common mmrl_store mmrl_proto mmrl_runner
-  PRIVATE mmrl_flags)
+  PRIVATE mmrl_sweep_plan mmrl_flags)
 
 # Flag parsing is the CLI's (client/args.h).
 add_executable(mmrl-coordinator farm/coordinator_main.cc)

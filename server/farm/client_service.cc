@@ -1,16 +1,15 @@
 // The coordinator's client service: submit a sweep, status, list, cancel.
-#include <map>
 #include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
-#include "runner/config.h"
 #include "runner/sweep.h"
 #include "server/farm/auth.h"
 #include "server/farm/coordinator_services.h"
 #include "server/store/status_macros.h"
+#include "server/store/sweep_plan.h"
 
 namespace mmrl::farm {
 namespace {
@@ -41,43 +40,37 @@ grpc::Status Coordinator::ClientService::SubmitSweep(grpc::ServerContext* ctx,
   }
   absl::StatusOr<v1::Sweep> sweep = runner::ParseSweepJson(req->sweep_json());
   if (!sweep.ok()) return Invalid(std::string(sweep.status().message()));
-  absl::StatusOr<std::vector<runner::ExpandedRun>> runs = runner::ExpandSweep(*sweep);
-  if (!runs.ok()) return Invalid(std::string(runs.status().message()));
-  std::vector<store::PlannedRun> plans;
-  plans.reserve(runs->size());
-  for (const runner::ExpandedRun& r : *runs) {
-    plans.push_back({r.run_key, r.spec.experiment(), r.spec.agent(), r.spec.seed(), r.spec.trials(),
-                     runner::ToJson(r.spec)});
-  }
-  const std::string canonical = runner::CanonicalSweepJson(*sweep);
+  absl::StatusOr<store::SweepPlan> plan = store::SweepPlan::Expand(*sweep);
+  if (!plan.ok()) return Invalid(std::string(plan.status().message()));
 
   std::lock_guard<std::mutex> submit_lock(c_->submit_mu_);
-  int64_t sweep_id = 0;
-  std::vector<store::RunRow> rows;
-  absl::Status status =
-      c_->writer_
-          ->Submit([&](store::ResultsStore& s) -> absl::Status {
-            MMRL_ASSIGN_OR_RETURN(sweep_id, s.EnsureSweep(sweep->name(), canonical, plans));
-            MMRL_ASSIGN_OR_RETURN(rows, s.ListRuns(sweep_id));
-            return absl::OkStatus();
-          })
-          .get();
+  absl::StatusOr<store::RecordedPlan> recorded;
+  absl::Status status = c_->writer_
+                            ->Submit([&](store::ResultsStore& s) -> absl::Status {
+                              recorded = store::RecordPlan(s, *plan);
+                              return recorded.status();
+                            })
+                            .get();
   if (!status.ok()) return ToGrpc(status);
+  const int64_t sweep_id = recorded->sweep_id;
+  const std::vector<store::RunRow>& rows = recorded->rows;
   bool created = false;
   {
     std::lock_guard<std::mutex> lock(c_->mu_);
-    if (!c_->scheduler_.HasSweep(sweep->name())) {
-      std::map<std::string, const v1::RunSpec*> by_key;
-      for (const runner::ExpandedRun& r : *runs) by_key[r.run_key] = &r.spec;
+    if (!c_->scheduler_.HasSweep(plan->name())) {
       std::vector<v1::RunSpec> specs;
       specs.reserve(rows.size());
-      for (const store::RunRow& row : rows) specs.push_back(*by_key.at(row.plan.run_key));
-      c_->scheduler_.AddSweep({sweep_id, sweep->name(), canonical}, rows, std::move(specs));
+      for (size_t i : recorded->plan_index) {
+        // A done run needs no spec (as for the runs Coordinator::Load reads).
+        specs.push_back(i == store::RecordedPlan::kNotPlanned ? v1::RunSpec()
+                                                              : plan->runs()[i].spec);
+      }
+      c_->scheduler_.AddSweep({sweep_id, plan->name(), plan->spec_json()}, rows, std::move(specs));
       created = true;
     }
   }
   resp->set_sweep_id(sweep_id);
-  resp->set_name(sweep->name());
+  resp->set_name(plan->name());
   resp->set_runs(static_cast<int64_t>(rows.size()));
   resp->set_created(created);
   return grpc::Status::OK;

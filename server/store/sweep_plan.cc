@@ -1,0 +1,75 @@
+#include "server/store/sweep_plan.h"
+
+#include <string_view>
+#include <unordered_map>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "runner/config.h"
+#include "server/store/status_macros.h"
+
+namespace mmrl::store {
+
+absl::StatusOr<SweepPlan> SweepPlan::Expand(const v1::Sweep& sweep) {
+  MMRL_ASSIGN_OR_RETURN(std::vector<runner::ExpandedRun> runs, runner::ExpandSweep(sweep));
+  SweepPlan plan;
+  plan.name_ = sweep.name();
+  plan.spec_json_ = runner::CanonicalSweepJson(sweep);
+  plan.planned_.reserve(runs.size());
+  for (const runner::ExpandedRun& r : runs) {
+    plan.planned_.push_back({r.run_key, r.spec.experiment(), r.spec.agent(), r.spec.seed(),
+                             r.spec.trials(), runner::ToJson(r.spec)});
+  }
+  plan.runs_ = std::move(runs);
+  return plan;
+}
+
+std::vector<size_t> RecordedPlan::ToDo() const {
+  std::vector<size_t> to_do;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    if (rows[i].status != "done") to_do.push_back(i);
+  }
+  return to_do;
+}
+
+absl::StatusOr<RecordedPlan> RecordPlan(ResultsStore& store, const std::string& name,
+                                        const std::string& spec_json,
+                                        std::span<const PlannedRun> runs) {
+  RecordedPlan recorded;
+  MMRL_ASSIGN_OR_RETURN(recorded.sweep_id, store.EnsureSweep(name, spec_json, runs));
+  MMRL_ASSIGN_OR_RETURN(recorded.rows, store.ListRuns(recorded.sweep_id));
+  // The stored rows are in run_id order, which is the order the plan was
+  // first recorded in: row i is almost always planned run i. Only where that
+  // fails is the join by run key done through a map.
+  const std::vector<RunRow>& rows = recorded.rows;
+  recorded.plan_index.reserve(rows.size());
+  bool by_position = true;
+  std::unordered_map<std::string_view, size_t> by_key;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const std::string& key = rows[i].plan.run_key;
+    if (by_position && i < runs.size() && runs[i].run_key == key) {
+      recorded.plan_index.push_back(i);
+      continue;
+    }
+    if (by_position) {
+      by_position = false;
+      by_key.reserve(runs.size());
+      for (size_t k = 0; k < runs.size(); ++k) by_key.emplace(runs[k].run_key, k);
+    }
+    auto it = by_key.find(key);
+    if (it != by_key.end()) {
+      recorded.plan_index.push_back(it->second);
+    } else if (rows[i].status == "done") {
+      recorded.plan_index.push_back(RecordedPlan::kNotPlanned);  // nothing left to run
+    } else {
+      return absl::DataLossError(absl::StrCat("stored run '", key, "' is not in the sweep"));
+    }
+  }
+  return recorded;
+}
+
+absl::StatusOr<RecordedPlan> RecordPlan(ResultsStore& store, const SweepPlan& plan) {
+  return RecordPlan(store, plan.name(), plan.spec_json(), plan.planned());
+}
+
+}  // namespace mmrl::store

@@ -1,0 +1,84 @@
+// The planner: a sweep's runs, their run ids in a store and which of them are
+// still to do. `mmrl run-sweep`, the coordinator's SubmitSweep (so `mmrl
+// submit` and `mmrl local`), the client's check of a sweep file and the
+// benches plan through it:
+//
+//   v1::Sweep --SweepPlan::Expand (runner::ExpandSweep)--> runs (run key,
+//     resolved RunSpec) and their PlannedRuns          [no store touched yet]
+//   --RecordPlan: ResultsStore::EnsureSweep (the plan is durable first; a
+//     resubmission writes nothing) --ListRuns--> the stored rows, joined to
+//     the planned runs by run key --> RecordedPlan: ids, status, ToDo()
+//
+// Errors (the callers' messages and exit codes rest on them):
+//   Expand: runner::ExpandSweep's INVALID_ARGUMENT, naming study and field.
+//   RecordPlan: the store's. A changed sweep (a sweep of this name stored
+//   with another spec) is EnsureSweep's FAILED_PRECONDITION "sweep 'NAME'
+//   already exists in this database with a different specification; use a
+//   new name or a new database", and nothing is written; a bad plan (empty
+//   or duplicate run key, bad seed or trials) is INVALID_ARGUMENT. A stored
+//   run whose key the plan lacks is DATA_LOSS "stored run 'KEY' is not in
+//   the sweep" unless that run is done.
+//
+// Thread safety: a SweepPlan is an immutable value. RecordPlan uses the store
+// on the calling thread, so the store's one-thread rule applies.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "mmrl/v1/sweep.pb.h"
+#include "runner/sweep.h"
+#include "server/store/results_store.h"
+
+namespace mmrl::store {
+
+// A sweep expanded into its runs, before any store is touched.
+class SweepPlan {
+ public:
+  // Validates and expands `sweep` (runner::ExpandSweep).
+  static absl::StatusOr<SweepPlan> Expand(const v1::Sweep& sweep);
+
+  const std::string& name() const { return name_; }
+  // The canonical JSON of the sweep: what the store compares on resume.
+  const std::string& spec_json() const { return spec_json_; }
+  // The runs in expansion order (the sweep's longest runs first).
+  const std::vector<runner::ExpandedRun>& runs() const { return runs_; }
+  // planned()[i] is runs()[i] as the store records it.
+  const std::vector<PlannedRun>& planned() const { return planned_; }
+
+ private:
+  SweepPlan() = default;
+  std::string name_;
+  std::string spec_json_;
+  std::vector<runner::ExpandedRun> runs_;
+  std::vector<PlannedRun> planned_;
+};
+
+// A plan as a store holds it.
+struct RecordedPlan {
+  // plan_index of a done run that the plan lacks (the sweep's expansion
+  // changed since it ran): it has nothing left to run.
+  static constexpr size_t kNotPlanned = static_cast<size_t>(-1);
+
+  int64_t sweep_id = 0;
+  std::vector<RunRow> rows;        // every run of the sweep as stored, in run_id order
+  std::vector<size_t> plan_index;  // rows[i] is planned run plan_index[i] (same run key)
+
+  // Indexes into rows of the runs not 'done' (each has a plan_index), in
+  // run_id order (for a sweep recorded by this planner: the plan's order).
+  std::vector<size_t> ToDo() const;
+};
+
+// Records sweep `name` with its canonical spec and planned runs
+// (EnsureSweep), lists its runs and joins them to `runs` by run key.
+absl::StatusOr<RecordedPlan> RecordPlan(ResultsStore& store, const std::string& name,
+                                        const std::string& spec_json,
+                                        std::span<const PlannedRun> runs);
+// The same for an expanded sweep: rows[i] runs plan.runs()[plan_index[i]].
+absl::StatusOr<RecordedPlan> RecordPlan(ResultsStore& store, const SweepPlan& plan);
+
+}  // namespace mmrl::store

@@ -1,0 +1,209 @@
+// Tests of the planner (server/store/sweep_plan.h): a fresh sweep is all to
+// do, a resubmission gives the same ids and writes nothing, a partly done
+// sweep leaves only its undone runs to do, and a changed sweep is refused with
+// the store's error (whose message and code the CLI and the farm pass on).
+#include "server/store/sweep_plan.h"
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "gtest/gtest.h"
+#include "runner/config.h"
+#include "runner/sweep.h"
+
+namespace mmrl::store {
+namespace {
+
+constexpr const char* kSweep = R"({"name": "plan", "studies": [{"experiment": "hunting",
+    "agents": [{"agent": "flat-q"}, {"agent": "mmrl"}], "seeds": 3, "trials": 4}]})";
+constexpr const char* kChangedSweep = R"({"name": "plan", "studies": [{"experiment": "hunting",
+    "agents": [{"agent": "flat-q"}, {"agent": "mmrl"}], "seeds": 4, "trials": 4}]})";
+
+SweepPlan Expand(const std::string& json) {
+  absl::StatusOr<v1::Sweep> sweep = runner::ParseSweepJson(json);
+  EXPECT_TRUE(sweep.ok()) << sweep.status();
+  absl::StatusOr<SweepPlan> plan = SweepPlan::Expand(*sweep);
+  EXPECT_TRUE(plan.ok()) << plan.status();
+  return *std::move(plan);
+}
+
+std::unique_ptr<ResultsStore> OpenStore() {
+  absl::StatusOr<std::unique_ptr<ResultsStore>> store = ResultsStore::Open(":memory:");
+  EXPECT_TRUE(store.ok()) << store.status();
+  return store.ok() ? *std::move(store) : nullptr;
+}
+
+// A result with `trials` empty trials, numbered 1..trials.
+RunResult Result(int64_t run_id, int trials) {
+  RunResult r;
+  r.run_id = run_id;
+  r.trials.resize(static_cast<size_t>(trials));
+  for (int t = 1; t <= trials; ++t) r.trials[static_cast<size_t>(t - 1)].trial = t;
+  return r;
+}
+
+std::vector<int64_t> Ids(const RecordedPlan& recorded) {
+  std::vector<int64_t> ids;
+  for (const RunRow& row : recorded.rows) ids.push_back(row.run_id);
+  return ids;
+}
+
+TEST(SweepPlanTest, ExpandGivesTheRunsAndTheirPlannedRows) {
+  const SweepPlan plan = Expand(kSweep);
+  absl::StatusOr<std::vector<runner::ExpandedRun>> runs =
+      runner::ExpandSweep(*runner::ParseSweepJson(kSweep));
+  ASSERT_TRUE(runs.ok());
+  EXPECT_EQ(plan.name(), "plan");
+  EXPECT_EQ(plan.spec_json(), runner::CanonicalSweepJson(*runner::ParseSweepJson(kSweep)));
+  ASSERT_EQ(plan.runs().size(), 6u);
+  ASSERT_EQ(plan.planned().size(), 6u);
+  for (size_t i = 0; i < plan.runs().size(); ++i) {
+    const runner::ExpandedRun& r = plan.runs()[i];
+    EXPECT_EQ(r.run_key, (*runs)[i].run_key);
+    const PlannedRun& p = plan.planned()[i];
+    EXPECT_EQ(p.run_key, r.run_key);
+    EXPECT_EQ(p.experiment, "hunting");
+    EXPECT_EQ(p.agent, r.spec.agent());
+    EXPECT_EQ(p.seed, r.spec.seed());
+    EXPECT_EQ(p.trials, 4);
+    EXPECT_EQ(p.config_json, runner::ToJson(r.spec));
+  }
+}
+
+TEST(SweepPlanTest, ExpandPassesOnTheExpansionsError) {
+  absl::StatusOr<v1::Sweep> sweep = runner::ParseSweepJson(
+      R"({"name": "bad", "studies": [{"experiment": "hunting", "agents": [{"agent": "nope"}],
+          "seeds": 1, "trials": 1}]})");
+  ASSERT_TRUE(sweep.ok());
+  const absl::Status expected = runner::ExpandSweep(*sweep).status();
+  ASSERT_FALSE(expected.ok());
+  EXPECT_EQ(SweepPlan::Expand(*sweep).status(), expected);
+}
+
+TEST(SweepPlanTest, AFreshSweepIsAllToDo) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  const SweepPlan plan = Expand(kSweep);
+  absl::StatusOr<RecordedPlan> recorded = RecordPlan(*store, plan);
+  ASSERT_TRUE(recorded.ok()) << recorded.status();
+  ASSERT_EQ(recorded->rows.size(), plan.runs().size());
+  ASSERT_EQ(recorded->plan_index.size(), plan.runs().size());
+  for (size_t i = 0; i < recorded->rows.size(); ++i) {
+    const RunRow& row = recorded->rows[i];
+    EXPECT_EQ(row.status, "pending");
+    EXPECT_EQ(row.sweep_id, recorded->sweep_id);
+    EXPECT_EQ(recorded->plan_index[i], i) << "a fresh sweep is stored in the plan's order";
+    EXPECT_EQ(row.plan.run_key, plan.runs()[i].run_key);
+    EXPECT_EQ(row.plan.config_json, plan.planned()[i].config_json);
+  }
+  EXPECT_EQ(recorded->ToDo(), (std::vector<size_t>{0, 1, 2, 3, 4, 5}));
+}
+
+TEST(SweepPlanTest, AResubmissionGivesTheSameIdsAndWritesNothing) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  absl::StatusOr<RecordedPlan> first = RecordPlan(*store, Expand(kSweep));
+  ASSERT_TRUE(first.ok()) << first.status();
+  absl::StatusOr<RecordedPlan> again = RecordPlan(*store, Expand(kSweep));
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(again->sweep_id, first->sweep_id);
+  EXPECT_EQ(Ids(*again), Ids(*first));
+  EXPECT_EQ(again->plan_index, first->plan_index);
+  EXPECT_EQ(again->ToDo(), first->ToDo());
+  absl::StatusOr<std::vector<SweepRow>> sweeps = store->ListSweeps();
+  ASSERT_TRUE(sweeps.ok());
+  EXPECT_EQ(sweeps->size(), 1u);
+}
+
+TEST(SweepPlanTest, APartlyDoneSweepLeavesOnlyItsUndoneRunsToDo) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  absl::StatusOr<RecordedPlan> first = RecordPlan(*store, Expand(kSweep));
+  ASSERT_TRUE(first.ok()) << first.status();
+  const std::vector<RunResult> done = {Result(first->rows[1].run_id, 4),
+                                       Result(first->rows[4].run_id, 4)};
+  ASSERT_TRUE(store->CommitRuns(done).ok());
+  ASSERT_TRUE(store->FailRun(first->rows[2].run_id, "crashed").ok());
+
+  absl::StatusOr<RecordedPlan> again = RecordPlan(*store, Expand(kSweep));
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(Ids(*again), Ids(*first));
+  // A failed run is not done: it runs again.
+  EXPECT_EQ(again->ToDo(), (std::vector<size_t>{0, 2, 3, 5}));
+  EXPECT_EQ(again->rows[1].status, "done");
+  EXPECT_EQ(again->rows[2].status, "failed");
+}
+
+TEST(SweepPlanTest, AChangedSweepIsRefusedWithTheStoresErrorAndNothingIsWritten) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  absl::StatusOr<RecordedPlan> first = RecordPlan(*store, Expand(kSweep));
+  ASSERT_TRUE(first.ok()) << first.status();
+  absl::StatusOr<RecordedPlan> changed = RecordPlan(*store, Expand(kChangedSweep));
+  EXPECT_EQ(changed.status(),
+            absl::FailedPreconditionError(
+                "sweep 'plan' already exists in this database with a different specification; "
+                "use a new name or a new database"));
+  absl::StatusOr<std::vector<RunRow>> rows = store->ListRuns(first->sweep_id);
+  ASSERT_TRUE(rows.ok());
+  EXPECT_EQ(rows->size(), 6u);
+}
+
+TEST(SweepPlanTest, StoredRunsAreJoinedByRunKeyWhateverTheirOrder) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  const SweepPlan plan = Expand(kSweep);
+  std::vector<PlannedRun> reversed(plan.planned().rbegin(), plan.planned().rend());
+  absl::StatusOr<RecordedPlan> stored = RecordPlan(*store, plan.name(), plan.spec_json(), reversed);
+  ASSERT_TRUE(stored.ok()) << stored.status();
+  // Resumed with the plan in expansion order: row i (stored from reversed[i])
+  // is planned run 5 - i.
+  absl::StatusOr<RecordedPlan> resumed = RecordPlan(*store, plan);
+  ASSERT_TRUE(resumed.ok()) << resumed.status();
+  EXPECT_EQ(resumed->plan_index, (std::vector<size_t>{5, 4, 3, 2, 1, 0}));
+  for (size_t i = 0; i < resumed->rows.size(); ++i) {
+    EXPECT_EQ(resumed->rows[i].plan.run_key, plan.runs()[resumed->plan_index[i]].run_key);
+  }
+}
+
+TEST(SweepPlanTest, AStoredRunTheSweepLacksIsDataLossUnlessItIsDone) {
+  // The same spec stored with other runs (as if the expansion had changed).
+  const SweepPlan plan = Expand(kSweep);
+  std::vector<PlannedRun> other = plan.planned();
+  other[3].run_key = "hunting/flat-q/old";
+  {
+    std::unique_ptr<ResultsStore> store = OpenStore();
+    ASSERT_NE(store, nullptr);
+    ASSERT_TRUE(RecordPlan(*store, plan.name(), plan.spec_json(), other).ok());
+    EXPECT_EQ(RecordPlan(*store, plan).status(),
+              absl::DataLossError("stored run 'hunting/flat-q/old' is not in the sweep"));
+  }
+  // Done, it has nothing left to run; planned run 3, never stored, is not run.
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  absl::StatusOr<RecordedPlan> first = RecordPlan(*store, plan.name(), plan.spec_json(), other);
+  ASSERT_TRUE(first.ok()) << first.status();
+  const std::vector<RunResult> done = {Result(first->rows[3].run_id, 4)};
+  ASSERT_TRUE(store->CommitRuns(done).ok());
+  absl::StatusOr<RecordedPlan> resumed = RecordPlan(*store, plan);
+  ASSERT_TRUE(resumed.ok()) << resumed.status();
+  EXPECT_EQ(resumed->plan_index, (std::vector<size_t>{0, 1, 2, RecordedPlan::kNotPlanned, 4, 5}));
+  EXPECT_EQ(resumed->ToDo(), (std::vector<size_t>{0, 1, 2, 4, 5}));
+}
+
+TEST(SweepPlanTest, AnInvalidPlanIsInvalidArgumentAndWritesNothing) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  std::vector<PlannedRun> runs = Expand(kSweep).planned();
+  runs[2].run_key = runs[1].run_key;
+  EXPECT_EQ(RecordPlan(*store, "dup", "{}", runs).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  absl::StatusOr<std::vector<SweepRow>> sweeps = store->ListSweeps();
+  ASSERT_TRUE(sweeps.ok());
+  EXPECT_TRUE(sweeps->empty());
+}
+
+}  // namespace
+}  // namespace mmrl::store
