@@ -7,6 +7,7 @@ add_library(mmrl_cli STATIC cli.cc farm_commands.cc farm_commands_util.cc farm_c
   farm_commands_local.cc)
 target_link_libraries(mmrl_cli
   PUBLIC mmrl_runner mmrl_worker mmrl_store mmrl_args
-  PRIVATE mmrl_dashboard mmrl_coordinator mmrl_farm_worker SQLite::SQLite3 mmrl_flags)
+  PRIVATE mmrl_dashboard mmrl_coordinator mmrl_farm_worker mmrl_sweep_plan SQLite::SQLite3
+  mmrl_flags)
 add_executable(mmrl main.cc)
 target_link_libraries(mmrl PRIVATE mmrl_cli mmrl_flags)

@@ -22,6 +22,7 @@
 #include "runner/hunting_config.h"
 #include "runner/sweep.h"
 #include "server/store/results_store.h"
+#include "server/store/sweep_plan.h"
 #include "worker/executor.h"
 
 namespace mmrl::cli {
@@ -264,52 +265,30 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
   }
   absl::StatusOr<v1::Sweep> sweep = runner::ReadSweepFile(args->positional[0]);
   if (!sweep.ok()) return Usage(err, "run-sweep", std::string(sweep.status().message()));
-  absl::StatusOr<std::vector<runner::ExpandedRun>> runs = runner::ExpandSweep(*sweep);
-  if (!runs.ok())
+  absl::StatusOr<store::SweepPlan> plan = store::SweepPlan::Expand(*sweep);
+  if (!plan.ok())
     return Usage(err, "run-sweep",
-                 args->positional[0] + ": " + std::string(runs.status().message()));
+                 args->positional[0] + ": " + std::string(plan.status().message()));
 
   const std::string db_path = *args->Get("db");
   absl::StatusOr<std::unique_ptr<store::ResultsStore>> db = store::ResultsStore::Open(db_path);
   if (!db.ok()) return Failure(err, "run-sweep", std::string(db.status().message()));
-  std::vector<store::PlannedRun> plans;
-  plans.reserve(runs->size());
-  for (const runner::ExpandedRun& r : *runs) {
-    store::PlannedRun p;
-    p.run_key = r.run_key;
-    p.experiment = r.spec.experiment();
-    p.agent = r.spec.agent();
-    p.seed = r.spec.seed();
-    p.trials = r.spec.trials();
-    p.config_json = runner::ToJson(r.spec);
-    plans.push_back(std::move(p));
-  }
-  absl::StatusOr<int64_t> sweep_id =
-      (*db)->EnsureSweep(sweep->name(), runner::CanonicalSweepJson(*sweep), plans);
-  if (!sweep_id.ok()) {
+  absl::StatusOr<store::RecordedPlan> recorded = store::RecordPlan(**db, *plan);
+  if (!recorded.ok()) {
+    // A changed sweep (FAILED_PRECONDITION) or a bad plan is bad usage.
     const bool usage =
-        absl::IsFailedPrecondition(sweep_id.status()) || absl::IsInvalidArgument(sweep_id.status());
-    return usage ? Usage(err, "run-sweep", std::string(sweep_id.status().message()))
-                 : Failure(err, "run-sweep", std::string(sweep_id.status().message()));
+        absl::IsFailedPrecondition(recorded.status()) || absl::IsInvalidArgument(recorded.status());
+    return usage ? Usage(err, "run-sweep", std::string(recorded.status().message()))
+                 : Failure(err, "run-sweep", std::string(recorded.status().message()));
   }
-  absl::StatusOr<std::vector<store::RunRow>> all = (*db)->ListRuns(*sweep_id);
-  if (!all.ok()) return Failure(err, "run-sweep", std::string(all.status().message()));
-  std::map<std::string, const runner::ExpandedRun*> by_key;
-  for (const runner::ExpandedRun& r : *runs) by_key[r.run_key] = &r;
+  const std::vector<store::RunRow>& all = recorded->rows;
   std::vector<worker::RunJob> jobs;
-  size_t already = 0;
-  for (const store::RunRow& row : *all) {
-    if (row.status == "done") {
-      ++already;
-      continue;
-    }
-    auto it = by_key.find(row.plan.run_key);
-    if (it == by_key.end())
-      return Failure(err, "run-sweep", "stored run '" + row.plan.run_key + "' is not in the sweep");
-    jobs.push_back({row.run_id, it->second->spec});
+  for (size_t i : recorded->ToDo()) {
+    jobs.push_back({all[i].run_id, plan->runs()[recorded->plan_index[i]].spec});
   }
+  const size_t already = all.size() - jobs.size();
   out << absl::StrFormat("sweep %s: %d runs (%d already done, %d to run) on %d threads -> %s\n",
-                         sweep->name(), all->size(), already, jobs.size(), threads, db_path);
+                         plan->name(), all.size(), already, jobs.size(), threads, db_path);
 
   Progress progress(err, "runs", static_cast<long long>(jobs.size()));
   const bool quiet = args->Has("quiet");
@@ -317,7 +296,7 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
   // Summary of this invocation: final mean steps per (run key without seed).
   std::map<std::string, std::vector<double>> finals;
   std::map<int64_t, std::string> key_of;
-  for (const store::RunRow& row : *all) key_of[row.run_id] = row.plan.run_key;
+  for (const store::RunRow& row : all) key_of[row.run_id] = row.plan.run_key;
   const absl::Status status =
       worker::ExecuteBatch(jobs, threads, [&](std::vector<worker::RunOutcome>& batch) {
         std::vector<store::RunResult> ok;

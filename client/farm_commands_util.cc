@@ -15,6 +15,7 @@
 #include "client/cli.h"
 #include "runner/sweep.h"
 #include "server/farm/channel.h"
+#include "server/store/sweep_plan.h"
 
 namespace mmrl::cli {
 
@@ -114,9 +115,8 @@ absl::StatusOr<std::string> LoadSweep(const std::string& path, std::string* name
   if (!sweep.ok()) {
     return absl::InvalidArgumentError(absl::StrCat(path, ": ", sweep.status().message()));
   }
-  absl::StatusOr<std::vector<runner::ExpandedRun>> runs = runner::ExpandSweep(*sweep);
-  if (!runs.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat(path, ": ", runs.status().message()));
+  if (absl::Status s = store::SweepPlan::Expand(*sweep).status(); !s.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": ", s.message()));
   }
   *name = sweep->name();
   return text;
