@@ -4,7 +4,8 @@ add_executable(hunting_bench hunting_bench.cc)
 target_link_libraries(hunting_bench PRIVATE mmrl_core benchmark::benchmark_main mmrl_flags)
 
 add_executable(sweep_bench sweep_bench.cc)
-target_link_libraries(sweep_bench PRIVATE mmrl_worker mmrl_runner mmrl_store mmrl_flags)
+target_link_libraries(sweep_bench PRIVATE mmrl_worker mmrl_runner mmrl_store mmrl_sweep_plan
+  mmrl_flags)
 target_compile_definitions(sweep_bench PRIVATE MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Synthetic results databases (also used by tests/dashboard), and the report benchmark.
@@ -12,14 +13,15 @@ target_compile_definitions(sweep_bench PRIVATE MMRL_SOURCE_DIR="${PROJECT_SOURCE
 if(NOT TARGET mmrl_synthetic)
   add_library(mmrl_synthetic STATIC synthetic_store.cc)
   target_link_libraries(mmrl_synthetic PUBLIC mmrl_store mmrl_runner
-    PRIVATE SQLite::SQLite3 mmrl_flags)
+    PRIVATE mmrl_sweep_plan SQLite::SQLite3 mmrl_flags)
 endif()
 add_executable(report_bench report_bench.cc)
 target_link_libraries(report_bench PRIVATE mmrl_synthetic SQLite::SQLite3 mmrl_flags)
 target_compile_definitions(report_bench PRIVATE MMRL_BIN_DIR="${PROJECT_BINARY_DIR}/bin")
 add_dependencies(report_bench mmrl)
 add_executable(farm_bench farm_bench.cc)
-target_link_libraries(farm_bench PRIVATE mmrl_coordinator mmrl_farm_worker mmrl_cli mmrl_flags)
+target_link_libraries(farm_bench PRIVATE mmrl_coordinator mmrl_farm_worker mmrl_cli mmrl_sweep_plan
+  mmrl_flags)
 target_compile_definitions(farm_bench PRIVATE MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_executable(pendulum_bench pendulum_bench.cc)
 target_link_libraries(pendulum_bench PRIVATE mmrl_core benchmark::benchmark_main mmrl_flags)

@@ -37,6 +37,7 @@
 #include "server/farm/coordinator.h"
 #include "server/farm/malloc_tuning.h"
 #include "server/store/results_store.h"
+#include "server/store/sweep_plan.h"
 #include "server/store/wal_checkpointer.h"
 #include "worker/farm_worker.h"
 
@@ -115,10 +116,9 @@ Timing RawIngest(int modules) {
       plans.push_back(
           {absl::StrCat("r", i), "hunting", "flat-q", static_cast<uint64_t>(i + 1), kTrials, "{}"});
     }
-    const int64_t sweep = *(*s)->EnsureSweep("raw", "{}", plans);
-    auto listed = (*s)->ListRuns(sweep);
+    auto recorded = store::RecordPlan(**s, "raw", "{}", plans);
     std::vector<store::RunResult> results;
-    for (const store::RunRow& row : *listed)
+    for (const store::RunRow& row : recorded->rows)
       results.push_back(Synthetic(row.run_id, kTrials, modules));
     const auto start = Clock::now();
     const double cpu = ProcessCpuSeconds();

@@ -10,9 +10,9 @@
 #include <string>
 
 #include "bench/bench_clock.h"
-#include "runner/config.h"
 #include "runner/sweep.h"
 #include "server/store/results_store.h"
+#include "server/store/sweep_plan.h"
 #include "worker/executor.h"
 
 using mmrl::bench::Clock;
@@ -28,14 +28,14 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", sweep.status().ToString().c_str());
     return 1;
   }
-  auto runs = runner::ExpandSweep(*sweep);
-  if (!runs.ok()) {
-    std::fprintf(stderr, "%s\n", runs.status().ToString().c_str());
+  auto plan = store::SweepPlan::Expand(*sweep);
+  if (!plan.ok()) {
+    std::fprintf(stderr, "%s\n", plan.status().ToString().c_str());
     return 1;
   }
   std::vector<worker::RunJob> jobs;
-  for (size_t i = 0; i < runs->size(); ++i)
-    jobs.push_back({static_cast<int64_t>(i + 1), (*runs)[i].spec});
+  for (size_t i = 0; i < plan->runs().size(); ++i)
+    jobs.push_back({static_cast<int64_t>(i + 1), plan->runs()[i].spec});
 
   double compute[3] = {}, stored[3] = {};
   long long trials = 0;
@@ -62,22 +62,15 @@ int main(int argc, char** argv) {
     std::filesystem::remove(db_path + "-shm");
     t0 = Clock::now();
     auto db = store::ResultsStore::Open(db_path);
-    std::vector<store::PlannedRun> plans;
-    for (const auto& r : *runs) {
-      plans.push_back({r.run_key, r.spec.experiment(), r.spec.agent(), r.spec.seed(),
-                       r.spec.trials(), runner::ToJson(r.spec)});
-    }
-    auto sweep_id =
-        db.ok() ? (*db)->EnsureSweep(sweep->name(), runner::CanonicalSweepJson(*sweep), plans)
-                : absl::StatusOr<int64_t>(db.status());
-    if (!sweep_id.ok()) {
-      std::fprintf(stderr, "%s\n", sweep_id.status().ToString().c_str());
+    auto recorded =
+        db.ok() ? store::RecordPlan(**db, *plan) : absl::StatusOr<store::RecordedPlan>(db.status());
+    if (!recorded.ok()) {
+      std::fprintf(stderr, "%s\n", recorded.status().ToString().c_str());
       return 1;
     }
-    auto listed = (*db)->ListRuns(*sweep_id);
     std::vector<worker::RunJob> db_jobs;
-    for (size_t i = 0; i < listed->size(); ++i)
-      db_jobs.push_back({(*listed)[i].run_id, (*runs)[i].spec});
+    for (size_t i : recorded->ToDo())
+      db_jobs.push_back({recorded->rows[i].run_id, plan->runs()[recorded->plan_index[i]].spec});
     s = worker::ExecuteBatch(db_jobs, threads, [&](std::vector<worker::RunOutcome>& batch) {
       std::vector<store::RunResult> ok;
       for (auto& o : batch) {
@@ -92,7 +85,7 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
-  std::printf("sweep %s: %zu runs, %lld trials\n", sweep->name().c_str(), jobs.size(), trials);
+  std::printf("sweep %s: %zu runs, %lld trials\n", plan->name().c_str(), jobs.size(), trials);
   std::printf("compute only : 1 thread %.3f s, 2 threads %.3f s, speed-up %.2fx\n", compute[1],
               compute[2], compute[1] / compute[2]);
   std::printf("with SQLite  : 1 thread %.3f s, 2 threads %.3f s, speed-up %.2fx\n", stored[1],

@@ -16,6 +16,7 @@
 #include "server/store/results_store.h"
 #include "server/store/sqlite.h"
 #include "server/store/status_macros.h"
+#include "server/store/sweep_plan.h"
 
 namespace mmrl::bench {
 namespace {
@@ -242,13 +243,15 @@ absl::Status WriteSyntheticStore(const std::string& path, const SyntheticOptions
     plans.push_back(std::move(p));
     which.push_back({arm, value});
   }
-  MMRL_ASSIGN_OR_RETURN(const int64_t sweep_id,
-                        db->EnsureSweep(options.sweep_name, "{\"synthetic\":true}", plans));
-  MMRL_ASSIGN_OR_RETURN(const std::vector<store::RunRow> rows, db->ListRuns(sweep_id));
+  MMRL_ASSIGN_OR_RETURN(const store::RecordedPlan recorded,
+                        store::RecordPlan(*db, options.sweep_name, "{\"synthetic\":true}", plans));
+  const int64_t sweep_id = recorded.sweep_id;
+  const std::vector<store::RunRow>& rows = recorded.rows;
   std::vector<store::RunResult> batch;
   for (size_t i = 0; i < rows.size(); ++i) {
-    store::RunResult r = HuntingResult(kArms[which[i].arm], which[i].value, values, options.trials,
-                                       DeriveSeed(options.seed, i));
+    const size_t p = recorded.plan_index[i];  // == i: a new store
+    store::RunResult r = HuntingResult(kArms[which[p].arm], which[p].value, values, options.trials,
+                                       DeriveSeed(options.seed, p));
     r.run_id = rows[i].run_id;
     batch.push_back(std::move(r));
     if (batch.size() == 20 || i + 1 == rows.size()) {
