@@ -293,8 +293,9 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
   Progress progress(err, "runs", static_cast<long long>(jobs.size()));
   const bool quiet = args->Has("quiet");
   long long finished = 0, failed = 0;
-  // Summary of this invocation: final mean steps per (run key without seed).
-  std::map<std::string, std::vector<double>> finals;
+  // Summary of this invocation: final mean steps per run, by run id, so that
+  // the sums below do not depend on the order in which the runs finished.
+  std::map<int64_t, double> final_of;
   std::map<int64_t, std::string> key_of;
   for (const store::RunRow& row : all) key_of[row.run_id] = row.plan.run_key;
   const absl::Status status =
@@ -303,10 +304,8 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
         for (worker::RunOutcome& o : batch) {
           if (o.result.ok()) {
             int first = 0;
-            std::string key = key_of[o.run_id];
-            key = key.substr(0, key.rfind("/seed="));
-            finals[key].push_back(
-                FinalMean(key.substr(0, key.find('/')), o.result->trials, &first));
+            const std::string& key = key_of[o.run_id];
+            final_of[o.run_id] = FinalMean(key.substr(0, key.find('/')), o.result->trials, &first);
             ok.push_back(std::move(*o.result));
           } else {
             ++failed;
@@ -321,6 +320,12 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
         return absl::OkStatus();
       });
   if (!status.ok()) return Failure(err, "run-sweep", std::string(status.message()));
+  // Per run key without its seed, the runs in run id order.
+  std::map<std::string, std::vector<double>> finals;
+  for (const auto& [run_id, value] : final_of) {
+    const std::string& key = key_of[run_id];
+    finals[key.substr(0, key.rfind("/seed="))].push_back(value);
+  }
   if (!finals.empty()) {
     out << "final mean steps (hunting) or reward (pendulum) over the last fifth of the trials, "
            "over the seeds run now:\n";

@@ -158,10 +158,16 @@ TEST_F(CliTest, RunSweepResumesAndRefusesAChangedSweep) {
 
 TEST_F(CliTest, RunSweepGivesTheSameTrialsForAnyThreadCountAndAsRun) {
   const std::string sweep = Write("small.json", kSmallSweep);
-  ASSERT_EQ(Cli({"run-sweep", sweep, "--db", Path("one.db"), "--threads", "1", "--quiet"}).code,
-            kExitOk);
-  ASSERT_EQ(Cli({"run-sweep", sweep, "--db", Path("two.db"), "--threads", "2", "--quiet"}).code,
-            kExitOk);
+  const Result one_thread =
+      Cli({"run-sweep", sweep, "--db", Path("one.db"), "--threads", "1", "--quiet"});
+  ASSERT_EQ(one_thread.code, kExitOk) << one_thread.err;
+  const Result two_threads =
+      Cli({"run-sweep", sweep, "--db", Path("two.db"), "--threads", "2", "--quiet"});
+  ASSERT_EQ(two_threads.code, kExitOk) << two_threads.err;
+  // The summary (after the plan's line) is summed in run id order, not in
+  // the order the runs finished: the same text for any thread count.
+  auto summary = [](const std::string& out) { return out.substr(out.find('\n') + 1); };
+  EXPECT_EQ(summary(two_threads.out), summary(one_thread.out));
   const std::string q =
       "SELECT r.run_key, t.trial, t.steps, t.reward, t.condition FROM trials t JOIN runs r USING "
       "(run_id) "
