@@ -45,6 +45,7 @@ if(MMRL_WERROR)
 endif()
 target_include_directories(mmrl_flags INTERFACE ${PROJECT_SOURCE_DIR})
 
+add_subdirectory(base)
 add_subdirectory(proto)
 add_subdirectory(core)
 add_subdirectory(server)

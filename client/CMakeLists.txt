@@ -1,12 +1,8 @@
 # client/: the `mmrl` command line (in-process commands, the farm's, the report).
-# The flag parser on its own, so that commands outside client/ (dashboard/) share it.
-add_library(mmrl_args STATIC args.cc)
-target_link_libraries(mmrl_args PUBLIC absl::statusor PRIVATE absl::strings mmrl_flags)
-target_include_directories(mmrl_args PUBLIC ${PROJECT_SOURCE_DIR})
 add_library(mmrl_cli STATIC cli.cc farm_commands.cc farm_commands_util.cc farm_commands_query.cc
   farm_commands_local.cc)
 target_link_libraries(mmrl_cli
-  PUBLIC mmrl_runner mmrl_worker mmrl_store mmrl_args
+  PUBLIC mmrl_runner mmrl_worker mmrl_store mmrl_base
   PRIVATE mmrl_dashboard mmrl_coordinator mmrl_farm_worker mmrl_sweep_plan SQLite::SQLite3
   mmrl_flags)
 add_executable(mmrl main.cc)

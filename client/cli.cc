@@ -13,7 +13,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "client/args.h"
+#include "base/exit_codes.h"
+#include "base/flags.h"
 #include "client/farm_commands.h"
 #include "core/hunting/optimum.h"
 #include "dashboard/report_command.h"

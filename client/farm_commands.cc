@@ -9,8 +9,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "client/args.h"
-#include "client/cli.h"
+#include "base/exit_codes.h"
+#include "base/flags.h"
 #include "client/farm_commands_util.h"
 #include "mmrl/v1/farm.grpc.pb.h"
 

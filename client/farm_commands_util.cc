@@ -12,7 +12,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "client/cli.h"
+#include "base/exit_codes.h"
 #include "runner/sweep.h"
 #include "server/farm/channel.h"
 #include "server/store/sweep_plan.h"

@@ -12,7 +12,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
-#include "client/args.h"
+#include "base/flags.h"
 #include "mmrl/v1/farm.grpc.pb.h"
 #include "server/farm/auth.h"
 

@@ -7,18 +7,15 @@
 #include <ostream>
 
 #include "absl/strings/str_format.h"
-#include "client/args.h"
+#include "base/exit_codes.h"
+#include "base/flags.h"
 #include "dashboard/report.h"
 #include "dashboard/report_data.h"
 
 namespace mmrl::dashboard {
 namespace {
 
-constexpr int kExitOk = 0;
-constexpr int kExitFailure = 1;
-constexpr int kExitUsage = 2;
-
-const std::vector<cli::FlagSpec> kFlags = {
+const std::vector<FlagSpec> kFlags = {
     {"db", "FILE", "results database to read (opened read-only)"},
     {"out", "FILE", "the HTML file to write (replaced if it exists)"},
     {"sweep", "NAME", "only this sweep's runs (default: every finished run)"},
@@ -38,14 +35,14 @@ int Failure(std::ostream& err, const std::string& message) {
 }  // namespace
 
 int ReportCommand(const std::vector<std::string>& argv, std::ostream& out, std::ostream& err) {
-  absl::StatusOr<cli::ParsedArgs> args = cli::ParseArgs(argv, kFlags);
+  absl::StatusOr<ParsedArgs> args = ParseArgs(argv, kFlags);
   if (!args.ok()) return Usage(err, std::string(args.status().message()));
   if (args->help) {
     out << "usage: mmrl report --db FILE --out report.html [--sweep NAME]\n\nWrites one "
            "self-contained HTML file (no server, no network needed to open it): the scorecard of "
            "the paper's claims, Figures 2-8, robustness statistics across seeds and the "
            "sensitivity to swept parameters, computed from the database.\n\noptions:\n"
-        << cli::FlagHelp(kFlags);
+        << FlagHelp(kFlags);
     return kExitOk;
   }
   if (!args->positional.empty())

@@ -36,6 +36,5 @@ target_link_libraries(mmrl_coordinator
   PUBLIC mmrl_farm_common mmrl_store mmrl_proto mmrl_runner
   PRIVATE mmrl_sweep_plan mmrl_flags)
 
-# Flag parsing is the CLI's (client/args.h).
 add_executable(mmrl-coordinator farm/coordinator_main.cc)
-target_link_libraries(mmrl-coordinator PRIVATE mmrl_coordinator mmrl_cli mmrl_flags)
+target_link_libraries(mmrl-coordinator PRIVATE mmrl_coordinator mmrl_base mmrl_flags)

@@ -15,4 +15,4 @@ target_link_libraries(mmrl_farm_worker
   PRIVATE mmrl_run_pool mmrl_flags)
 
 add_executable(mmrl-worker worker_main.cc)
-target_link_libraries(mmrl-worker PRIVATE mmrl_farm_worker mmrl_cli mmrl_flags)
+target_link_libraries(mmrl-worker PRIVATE mmrl_farm_worker mmrl_base mmrl_flags)

@@ -9,8 +9,8 @@
 #include <iostream>
 #include <thread>
 
-#include "client/args.h"
-#include "client/cli.h"
+#include "base/exit_codes.h"
+#include "base/flags.h"
 #include "server/farm/auth.h"
 #include "server/farm/channel.h"
 #include "server/farm/malloc_tuning.h"
@@ -18,7 +18,7 @@
 
 namespace {
 
-const std::vector<mmrl::cli::FlagSpec> kFlags = {
+const std::vector<mmrl::FlagSpec> kFlags = {
     {"coordinator", "HOST:PORT", "the coordinator's address"},
     {"threads", "N", "threads to run runs on, 1..256 (default: all cores)"},
     {"max-leased", "N", "runs held at once, 1..1024 (default: --threads)"},
@@ -29,14 +29,14 @@ const std::vector<mmrl::cli::FlagSpec> kFlags = {
 
 int Usage(const std::string& message) {
   std::cerr << "mmrl-worker: " << message << "\ntry 'mmrl-worker --help'\n";
-  return mmrl::cli::kExitUsage;
+  return mmrl::kExitUsage;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   mmrl::farm::TuneMallocForBulkBuffers();
-  using mmrl::cli::ParseInt;
+  using mmrl::ParseInt;
   // Signals are taken by a sigwait thread; block them before any thread
   // (gRPC's included) starts, so that none of them gets the default action.
   sigset_t signals;
@@ -45,12 +45,12 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGINT);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   const std::vector<std::string> argv_vec(argv + 1, argv + argc);
-  absl::StatusOr<mmrl::cli::ParsedArgs> args = mmrl::cli::ParseArgs(argv_vec, kFlags);
+  absl::StatusOr<mmrl::ParsedArgs> args = mmrl::ParseArgs(argv_vec, kFlags);
   if (!args.ok()) return Usage(std::string(args.status().message()));
   if (args->help) {
     std::cout << "usage: mmrl-worker --coordinator HOST:PORT [--threads N] [options]\n\n"
                  "Runs leased runs until SIGTERM.\n\noptions:\n"
-              << mmrl::cli::FlagHelp(kFlags);
+              << mmrl::FlagHelp(kFlags);
     return 0;
   }
   if (!args->positional.empty()) return Usage("unexpected argument '" + args->positional[0] + "'");
@@ -89,9 +89,8 @@ int main(int argc, char** argv) {
             << " failed, " << stats.runs_rejected << " rejected\n";
   if (!status.ok()) {
     std::cerr << "mmrl-worker: " << status << "\n";
-    return absl::IsUnauthenticated(status) || absl::IsInvalidArgument(status)
-               ? mmrl::cli::kExitUsage
-               : mmrl::cli::kExitFailure;
+    return absl::IsUnauthenticated(status) || absl::IsInvalidArgument(status) ? mmrl::kExitUsage
+                                                                              : mmrl::kExitFailure;
   }
   return 0;
 }

@@ -6,15 +6,15 @@
 
 #include <iostream>
 
-#include "client/args.h"
-#include "client/cli.h"
+#include "base/exit_codes.h"
+#include "base/flags.h"
 #include "server/farm/auth.h"
 #include "server/farm/coordinator.h"
 #include "server/farm/malloc_tuning.h"
 
 namespace {
 
-const std::vector<mmrl::cli::FlagSpec> kFlags = {
+const std::vector<mmrl::FlagSpec> kFlags = {
     {"listen", "HOST:PORT", "address to serve on (default 127.0.0.1:0; port 0 picks one)"},
     {"db", "FILE", "results database (created if missing)"},
     {"token-file", "FILE", "shared token (else $MMRL_TOKEN_FILE); required off loopback"},
@@ -27,22 +27,22 @@ const std::vector<mmrl::cli::FlagSpec> kFlags = {
 
 int Usage(const std::string& message) {
   std::cerr << "mmrl-coordinator: " << message << "\ntry 'mmrl-coordinator --help'\n";
-  return mmrl::cli::kExitUsage;
+  return mmrl::kExitUsage;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   mmrl::farm::TuneMallocForBulkBuffers();
-  using mmrl::cli::ParseInt;
+  using mmrl::ParseInt;
   const std::vector<std::string> argv_vec(argv + 1, argv + argc);
-  absl::StatusOr<mmrl::cli::ParsedArgs> args = mmrl::cli::ParseArgs(argv_vec, kFlags);
+  absl::StatusOr<mmrl::ParsedArgs> args = mmrl::ParseArgs(argv_vec, kFlags);
   if (!args.ok()) return Usage(std::string(args.status().message()));
   if (args->help) {
     std::cout << "usage: mmrl-coordinator --db FILE [--listen HOST:PORT] [options]\n\n"
                  "Serves the farm: owns the results database, leases runs to workers.\n\n"
                  "options:\n"
-              << mmrl::cli::FlagHelp(kFlags);
+              << mmrl::FlagHelp(kFlags);
     return 0;
   }
   if (!args->positional.empty()) return Usage("unexpected argument '" + args->positional[0] + "'");
@@ -94,12 +94,12 @@ int main(int argc, char** argv) {
       mmrl::farm::Coordinator::Open(std::move(options), &clock);
   if (!coordinator.ok()) {
     std::cerr << "mmrl-coordinator: " << coordinator.status().message() << "\n";
-    return mmrl::cli::kExitFailure;
+    return mmrl::kExitFailure;
   }
   absl::StatusOr<int> port = (*coordinator)->Start();
   if (!port.ok()) {
     std::cerr << "mmrl-coordinator: " << port.status().message() << "\n";
-    return mmrl::cli::kExitFailure;
+    return mmrl::kExitFailure;
   }
   std::cout << "listening on " << listen.substr(0, listen.rfind(':')) << ":" << *port << std::endl;
   int sig = 0;

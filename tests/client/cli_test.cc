@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include "base/exit_codes.h"
 #include "tests/client/cli_harness.h"
 
 namespace mmrl::cli {

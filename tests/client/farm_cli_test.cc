@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "base/exit_codes.h"
 #include "tests/client/cli_harness.h"
 
 #include "client/cli.h"

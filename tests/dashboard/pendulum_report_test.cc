@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include "base/exit_codes.h"
 #include "client/cli.h"
 #include "dashboard/analysis.h"
 #include "dashboard/pendulum_analysis.h"
@@ -66,7 +67,7 @@ class PendulumReportTest : public ::testing::Test {
                                        "--db", *db_,           "--set",    "trial_time=5"};
       args.insert(args.end(), extra.begin(), extra.end());
       std::string err;
-      ASSERT_EQ(Cli(args, &err), cli::kExitOk) << err;
+      ASSERT_EQ(Cli(args, &err), kExitOk) << err;
     }
   }
   void TearDown() override { delete db_; }

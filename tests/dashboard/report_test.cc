@@ -13,6 +13,7 @@
 
 #include <gtest/gtest.h>
 
+#include "base/exit_codes.h"
 #include "bench/synthetic_store.h"
 #include "client/cli.h"
 #include "dashboard/analysis.h"
@@ -278,21 +279,21 @@ CliResult Report(const std::vector<std::string>& args) {
 TEST_F(ReportTest, CommandExitCodes) {
   const std::string db = Make(PaperLike());
   const std::string out = Path("r.html");
-  EXPECT_EQ(Report({"--help"}).code, cli::kExitOk);
-  EXPECT_EQ(Report({"--db", db}).code, cli::kExitUsage);
-  EXPECT_EQ(Report({"--out", out}).code, cli::kExitUsage);
-  EXPECT_EQ(Report({"--db", db, "--out", out, "--frobnicate"}).code, cli::kExitUsage);
-  EXPECT_EQ(Report({"--db", db, "--out", out, "extra"}).code, cli::kExitUsage);
+  EXPECT_EQ(Report({"--help"}).code, kExitOk);
+  EXPECT_EQ(Report({"--db", db}).code, kExitUsage);
+  EXPECT_EQ(Report({"--out", out}).code, kExitUsage);
+  EXPECT_EQ(Report({"--db", db, "--out", out, "--frobnicate"}).code, kExitUsage);
+  EXPECT_EQ(Report({"--db", db, "--out", out, "extra"}).code, kExitUsage);
   EXPECT_FALSE(fs::exists(out));
   CliResult r = Report({"--db", Path("missing.db"), "--out", out});
-  EXPECT_EQ(r.code, cli::kExitFailure);
+  EXPECT_EQ(r.code, kExitFailure);
   EXPECT_FALSE(fs::exists(Path("missing.db")));
   EXPECT_FALSE(fs::exists(out));
-  EXPECT_EQ(Report({"--db", db, "--out", out, "--sweep", "nope"}).code, cli::kExitFailure);
+  EXPECT_EQ(Report({"--db", db, "--out", out, "--sweep", "nope"}).code, kExitFailure);
   EXPECT_FALSE(fs::exists(out));
-  EXPECT_EQ(Report({"--db", db, "--out", Path("no/such/dir/r.html")}).code, cli::kExitFailure);
+  EXPECT_EQ(Report({"--db", db, "--out", Path("no/such/dir/r.html")}).code, kExitFailure);
   r = Report({"--db", db, "--out", out, "--sweep", "figure2"});
-  EXPECT_EQ(r.code, cli::kExitOk) << r.err;
+  EXPECT_EQ(r.code, kExitOk) << r.err;
   EXPECT_NE(r.out.find("30 runs"), std::string::npos) << r.out;
   const std::string html = ReadFile(out);
   EXPECT_EQ(html.rfind("<!DOCTYPE html>", 0), 0u);

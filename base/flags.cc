@@ -1,11 +1,11 @@
-#include "client/args.h"
+#include "base/flags.h"
 
 #include <cerrno>
 #include <cstdlib>
 
 #include "absl/strings/str_cat.h"
 
-namespace mmrl::cli {
+namespace mmrl {
 
 std::optional<std::string> ParsedArgs::Get(const std::string& name) const {
   auto it = flags.find(name);
@@ -86,4 +86,4 @@ absl::StatusOr<long long> ParseInt(const std::string& flag, const std::string& t
   return v;
 }
 
-}  // namespace mmrl::cli
+}  // namespace mmrl

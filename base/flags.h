@@ -1,5 +1,7 @@
 // A small command-line flag parser: `--name value`, `--name=value`, repeated
 // flags, positional arguments, and `--help`. Errors are messages for the user.
+// Shared by every binary (`mmrl` and its commands, mmrl-coordinator,
+// mmrl-worker); stateless, so safe from any thread.
 #pragma once
 
 #include <map>
@@ -9,7 +11,7 @@
 
 #include "absl/status/statusor.h"
 
-namespace mmrl::cli {
+namespace mmrl {
 
 struct FlagSpec {
   std::string name;   // without dashes: "seed"
@@ -40,4 +42,4 @@ std::string FlagHelp(const std::vector<FlagSpec>& specs);
 absl::StatusOr<long long> ParseInt(const std::string& flag, const std::string& text, long long min,
                                    long long max);
 
-}  // namespace mmrl::cli
+}  // namespace mmrl
