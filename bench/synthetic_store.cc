@@ -10,12 +10,12 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "base/status_macros.h"
 #include "core/hunting/hunting_env.h"
 #include "core/util/rng.h"
 #include "runner/config.h"
 #include "server/store/results_store.h"
 #include "server/store/sqlite.h"
-#include "server/store/status_macros.h"
 #include "server/store/sweep_plan.h"
 
 namespace mmrl::bench {

@@ -14,11 +14,11 @@
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "core/run.h"
 #include "runner/config.h"
 #include "runner/config_diff.h"
 #include "server/store/sqlite.h"
-#include "server/store/status_macros.h"
 
 namespace mmrl::dashboard {
 namespace {

@@ -5,10 +5,10 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "runner/sweep.h"
 #include "server/farm/auth.h"
 #include "server/farm/coordinator_services.h"
-#include "server/store/status_macros.h"
 #include "server/store/sweep_plan.h"
 
 namespace mmrl::farm {

@@ -8,11 +8,11 @@
 #include <sstream>
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "mmrl/v1/farm.grpc.pb.h"
 #include "runner/config.h"
 #include "server/farm/auth.h"
 #include "server/farm/coordinator_services.h"
-#include "server/store/status_macros.h"
 
 namespace mmrl::farm {
 namespace {

@@ -11,10 +11,10 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "server/farm/auth.h"
 #include "server/farm/codec.h"
 #include "server/farm/coordinator_services.h"
-#include "server/store/status_macros.h"
 
 namespace mmrl::farm {
 

@@ -11,9 +11,9 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "server/store/schema.h"
 #include "server/store/sqlite.h"
-#include "server/store/status_macros.h"
 #include "server/store/wal_checkpointer.h"
 
 namespace mmrl::store {

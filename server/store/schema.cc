@@ -5,8 +5,8 @@
 #include <string_view>
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "server/store/results_store.h"
-#include "server/store/status_macros.h"
 
 namespace mmrl::store {
 namespace {

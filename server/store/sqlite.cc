@@ -5,7 +5,7 @@
 #include <climits>
 
 #include "absl/strings/str_cat.h"
-#include "server/store/status_macros.h"
+#include "base/status_macros.h"
 
 namespace mmrl::store {
 namespace {

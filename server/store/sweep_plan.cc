@@ -5,8 +5,8 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
 #include "runner/config.h"
-#include "server/store/status_macros.h"
 
 namespace mmrl::store {
 
