@@ -4,15 +4,14 @@
 #include <unistd.h>
 
 #include <cmath>
-#include <fstream>
 #include <map>
-#include <sstream>
 #include <thread>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "base/exit_codes.h"
+#include "base/file.h"
 #include "runner/sweep.h"
 #include "server/farm/channel.h"
 #include "server/store/sweep_plan.h"
@@ -99,17 +98,9 @@ grpc::Status WaitFor(const Remote& remote, const std::string& name, std::ostream
   }
 }
 
-absl::StatusOr<std::string> ReadText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::InvalidArgumentError(absl::StrCat("cannot read '", path, "'"));
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
 // Reads and validates a sweep file exactly as the coordinator will.
 absl::StatusOr<std::string> LoadSweep(const std::string& path, std::string* name) {
-  absl::StatusOr<std::string> text = ReadText(path);
+  absl::StatusOr<std::string> text = ReadFile(path);
   if (!text.ok()) return text.status();
   absl::StatusOr<v1::Sweep> sweep = runner::ParseSweepJson(*text);
   if (!sweep.ok()) {

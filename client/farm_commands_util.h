@@ -55,7 +55,6 @@ std::string StatusLine(const v1::SweepStatus& s);
 grpc::Status WaitFor(const Remote& remote, const std::string& name, std::ostream& err, bool quiet,
                      v1::SweepStatus* last, int poll_ms = 100);
 
-absl::StatusOr<std::string> ReadText(const std::string& path);
 // Reads and validates a sweep file exactly as the coordinator will; *name is
 // the sweep's name.
 absl::StatusOr<std::string> LoadSweep(const std::string& path, std::string* name);

@@ -9,4 +9,4 @@ add_library(mmrl_runner STATIC
   sweep.cc)
 target_link_libraries(mmrl_runner
   PUBLIC mmrl_core mmrl_proto mmrl_store absl::status absl::statusor absl::strings
-  PRIVATE mmrl_flags)
+  PRIVATE mmrl_base mmrl_flags)

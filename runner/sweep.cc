@@ -1,12 +1,11 @@
 #include "runner/sweep.h"
 
 #include <algorithm>
-#include <fstream>
 #include <map>
 #include <set>
-#include <sstream>
 
 #include "absl/strings/str_cat.h"
+#include "base/file.h"
 #include "google/protobuf/util/json_util.h"
 #include "runner/config.h"
 
@@ -79,11 +78,9 @@ absl::StatusOr<v1::Sweep> ParseSweepJson(const std::string& json) {
 }
 
 absl::StatusOr<v1::Sweep> ReadSweepFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat("cannot read sweep file '", path, "'"));
-  std::stringstream text;
-  text << in.rdbuf();
-  absl::StatusOr<v1::Sweep> sweep = ParseSweepJson(text.str());
+  absl::StatusOr<std::string> text = ReadFile(path, "sweep file");
+  if (!text.ok()) return absl::NotFoundError(text.status().message());
+  absl::StatusOr<v1::Sweep> sweep = ParseSweepJson(*text);
   if (!sweep.ok()) {
     return absl::InvalidArgumentError(absl::StrCat(path, ": ", sweep.status().message()));
   }

@@ -30,7 +30,8 @@ struct ExpandedRun {
 
 // Parses the JSON text of a sweep. INVALID_ARGUMENT names the bad field.
 absl::StatusOr<v1::Sweep> ParseSweepJson(const std::string& json);
-// Reads and parses a sweep file; the error names the file.
+// Reads and parses a sweep file; the error names the file (NOT_FOUND if it
+// cannot be read).
 absl::StatusOr<v1::Sweep> ReadSweepFile(const std::string& path);
 
 // The canonical JSON of a sweep (what the store compares on resume).

@@ -24,7 +24,7 @@ add_library(mmrl_farm_common STATIC
   farm/malloc_tuning.cc)
 target_link_libraries(mmrl_farm_common
   PUBLIC mmrl_core mmrl_farm_proto absl::status absl::statusor absl::strings
-  PRIVATE mmrl_flags)
+  PRIVATE mmrl_base mmrl_flags)
 
 add_library(mmrl_coordinator STATIC
   farm/client_service.cc

@@ -23,9 +23,9 @@ if(NOT TARGET mmrl_synthetic)
     PRIVATE mmrl_base mmrl_sweep_plan SQLite::SQLite3 mmrl_flags)
 endif()
 add_executable(farm_tests ${farm_test_sources})
-target_link_libraries(farm_tests PRIVATE mmrl_store mmrl_runner mmrl_worker mmrl_cli mmrl_dashboard
-  mmrl_synthetic mmrl_coordinator mmrl_farm_worker mmrl_run_pool mmrl_sweep_plan SQLite::SQLite3
-  GTest::gtest_main mmrl_flags)
+target_link_libraries(farm_tests PRIVATE mmrl_base mmrl_store mmrl_runner mmrl_worker mmrl_cli
+  mmrl_dashboard mmrl_synthetic mmrl_coordinator mmrl_farm_worker mmrl_run_pool mmrl_sweep_plan
+  SQLite::SQLite3 GTest::gtest_main mmrl_flags)
 target_compile_definitions(farm_tests PRIVATE
   MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MMRL_BIN_DIR="${PROJECT_BINARY_DIR}/bin")
 add_dependencies(farm_tests mmrl)

@@ -4,11 +4,10 @@
 #include <grpcpp/server_context.h>
 
 #include <cstdlib>
-#include <fstream>
-#include <sstream>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "base/file.h"
 
 namespace mmrl::farm {
 namespace {
@@ -16,11 +15,9 @@ constexpr char kBearer[] = "Bearer ";
 }  // namespace
 
 absl::StatusOr<std::string> ReadTokenFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::InvalidArgumentError(absl::StrCat("cannot read token file '", path, "'"));
-  std::ostringstream text;
-  text << in.rdbuf();
-  std::string token = text.str();
+  absl::StatusOr<std::string> text = ReadFile(path, "token file");
+  if (!text.ok()) return text.status();
+  std::string token = *text;
   while (!token.empty() && (token.back() == '\n' || token.back() == '\r' || token.back() == ' ' ||
                             token.back() == '\t')) {
     token.pop_back();

@@ -3,10 +3,8 @@
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/security/credentials.h>
 
-#include <fstream>
-#include <sstream>
-
 #include "absl/strings/str_cat.h"
+#include "base/file.h"
 
 namespace mmrl::farm {
 
@@ -18,12 +16,10 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const std::string& ta
   }
   std::shared_ptr<grpc::ChannelCredentials> creds = grpc::InsecureChannelCredentials();
   if (!tls_ca_file.empty()) {
-    std::ifstream in(tls_ca_file, std::ios::binary);
-    if (!in) return absl::InvalidArgumentError(absl::StrCat("cannot read '", tls_ca_file, "'"));
-    std::ostringstream pem;
-    pem << in.rdbuf();
+    absl::StatusOr<std::string> pem = ReadFile(tls_ca_file);
+    if (!pem.ok()) return pem.status();
     grpc::SslCredentialsOptions ssl;
-    ssl.pem_root_certs = pem.str();
+    ssl.pem_root_certs = *pem;
     creds = grpc::SslCredentials(ssl);
   }
   grpc::ChannelArguments args;

@@ -4,10 +4,9 @@
 #include <grpcpp/security/server_credentials.h>
 
 #include <chrono>
-#include <fstream>
-#include <sstream>
 
 #include "absl/strings/str_cat.h"
+#include "base/file.h"
 #include "base/status_macros.h"
 #include "mmrl/v1/farm.grpc.pb.h"
 #include "runner/config.h"
@@ -15,17 +14,6 @@
 #include "server/farm/coordinator_services.h"
 
 namespace mmrl::farm {
-namespace {
-
-absl::StatusOr<std::string> ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::InvalidArgumentError(absl::StrCat("cannot read '", path, "'"));
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-}  // namespace
 
 // ---- Coordinator --------------------------------------------------------------
 

@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include "base/exit_codes.h"
+#include "base/file.h"
 #include "bench/synthetic_store.h"
 #include "client/cli.h"
 #include "dashboard/analysis.h"
@@ -26,7 +27,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using testing::Claim;
-using testing::ReadFile;
 using testing::Sql;
 using testing::SqlDouble;
 
@@ -158,10 +158,10 @@ TEST_F(ReportTest, HostileSweepNameIsEscapedEverywhere) {
 
 TEST_F(ReportTest, OpensTheDatabaseReadOnly) {
   const std::string db = Make(PaperLike());
-  const std::string before = ReadFile(db);
+  const std::string before = ReadFile(db).value();
   absl::StatusOr<ReportData> data = LoadReportData(db, std::nullopt);
   ASSERT_TRUE(data.ok()) << data.status();
-  EXPECT_EQ(ReadFile(db), before);
+  EXPECT_EQ(ReadFile(db).value(), before);
   // A missing file is an error, and is not created.
   EXPECT_FALSE(LoadReportData(Path("missing.db"), std::nullopt).ok());
   EXPECT_FALSE(fs::exists(Path("missing.db")));
@@ -295,13 +295,13 @@ TEST_F(ReportTest, CommandExitCodes) {
   r = Report({"--db", db, "--out", out, "--sweep", "figure2"});
   EXPECT_EQ(r.code, kExitOk) << r.err;
   EXPECT_NE(r.out.find("30 runs"), std::string::npos) << r.out;
-  const std::string html = ReadFile(out);
+  const std::string html = ReadFile(out).value();
   EXPECT_EQ(html.rfind("<!DOCTYPE html>", 0), 0u);
   EXPECT_NE(html.find("vega-embed"), std::string::npos);
   EXPECT_FALSE(fs::exists(out + ".tmp"));
   // Deterministic: the same database gives the same bytes.
   ASSERT_EQ(Report({"--db", db, "--out", Path("r2.html"), "--sweep", "figure2"}).code, 0);
-  EXPECT_EQ(ReadFile(Path("r2.html")), html);
+  EXPECT_EQ(ReadFile(Path("r2.html")).value(), html);
 }
 
 }  // namespace

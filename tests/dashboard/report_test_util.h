@@ -1,11 +1,9 @@
 // Helpers shared by the report tests that read a real SQLite store:
-// one-value SQL queries, a file's bytes, a scorecard row by its claim text.
+// one-value SQL queries, a scorecard row by its claim text.
 #pragma once
 
 #include <sqlite3.h>
 
-#include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -14,13 +12,6 @@
 #include "dashboard/analysis.h"
 
 namespace mmrl::dashboard::testing {
-
-inline std::string ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // Runs `sql` (any statements) on `db`; a failure is a test failure.
 inline void Sql(const std::string& db, const std::string& sql) {

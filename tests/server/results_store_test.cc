@@ -24,6 +24,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "base/file.h"
 #include "gtest/gtest.h"
 #include "server/store/wal_checkpointer.h"
 
@@ -714,10 +715,7 @@ TEST_F(ResultsStoreTest, RefusesFileThatIsNotADatabase) {
     EXPECT_TRUE(absl::StrContains(store.status().message(), "not an SQLite database"))
         << store.status().message();
     // The file is left exactly as it was, and no WAL was created beside it.
-    std::string after(std::filesystem::file_size(path_), '\0');
-    std::ifstream in(path_, std::ios::binary);
-    in.read(after.data(), static_cast<std::streamsize>(after.size()));
-    EXPECT_EQ(after, garbage) << size;
+    EXPECT_EQ(ReadFile(path_).value(), garbage) << size;
     EXPECT_FALSE(std::filesystem::exists(path_ + "-wal"));
   }
 }
