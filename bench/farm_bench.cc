@@ -68,8 +68,8 @@ std::string FreshDb(const std::string& name) {
   return path;
 }
 
-store::RunResult Synthetic(int64_t run_id, int trials, int modules) {
-  store::RunResult r;
+RunResult Synthetic(int64_t run_id, int trials, int modules) {
+  RunResult r;
   r.run_id = run_id;
   r.trials.resize(static_cast<size_t>(trials));
   for (int t = 0; t < trials; ++t) {
@@ -117,7 +117,7 @@ Timing RawIngest(int modules) {
           {absl::StrCat("r", i), "hunting", "flat-q", static_cast<uint64_t>(i + 1), kTrials, "{}"});
     }
     auto recorded = store::RecordPlan(**s, "raw", "{}", plans);
-    std::vector<store::RunResult> results;
+    std::vector<RunResult> results;
     for (const store::RunRow& row : recorded->rows)
       results.push_back(Synthetic(row.run_id, kTrials, modules));
     const auto start = Clock::now();
@@ -160,7 +160,7 @@ Timing EndToEndIngest(int modules) {
     lease.set_max_runs(kRuns);
     v1::LeaseRunsResponse leased;
     if (!worker->LeaseRuns(Ctx().get(), lease, &leased).ok()) std::abort();
-    std::vector<store::RunResult> results;
+    std::vector<RunResult> results;
     for (const v1::Lease& l : leased.leases())
       results.push_back(Synthetic(l.run_id(), kTrials, modules));
 

@@ -72,7 +72,7 @@ int main(int argc, char** argv) {
     for (size_t i : recorded->ToDo())
       db_jobs.push_back({recorded->rows[i].run_id, plan->runs()[recorded->plan_index[i]].spec});
     s = worker::ExecuteBatch(db_jobs, threads, [&](std::vector<worker::RunOutcome>& batch) {
-      std::vector<store::RunResult> ok;
+      std::vector<RunResult> ok;
       for (auto& o : batch) {
         if (!o.result.ok()) return o.result.status();
         ok.push_back(std::move(*o.result));

@@ -51,10 +51,9 @@ absl::StatusOr<std::string> ResolvedConfig(const std::string& agent, const std::
 std::string ParamValue(int i) { return absl::StrFormat("%g", 0.05 * (i + 1)); }
 
 // A hunting run's results, drawn from the arm's curve model.
-store::RunResult HuntingResult(const Arm& arm, int value_index, int values, int trials,
-                               uint64_t seed) {
+RunResult HuntingResult(const Arm& arm, int value_index, int values, int trials, uint64_t seed) {
   Rng rng(DeriveSeed(seed, 77));
-  store::RunResult result;
+  RunResult result;
   result.trials.resize(static_cast<size_t>(trials));
   const double shift = values > 1 ? 0.25 * (value_index - 0.5 * (values - 1)) / values : 0.0;
   const double floor = arm.floor * (1.0 + shift);
@@ -247,11 +246,11 @@ absl::Status WriteSyntheticStore(const std::string& path, const SyntheticOptions
                         store::RecordPlan(*db, options.sweep_name, "{\"synthetic\":true}", plans));
   const int64_t sweep_id = recorded.sweep_id;
   const std::vector<store::RunRow>& rows = recorded.rows;
-  std::vector<store::RunResult> batch;
+  std::vector<RunResult> batch;
   for (size_t i = 0; i < rows.size(); ++i) {
     const size_t p = recorded.plan_index[i];  // == i: a new store
-    store::RunResult r = HuntingResult(kArms[which[p].arm], which[p].value, values, options.trials,
-                                       DeriveSeed(options.seed, p));
+    RunResult r = HuntingResult(kArms[which[p].arm], which[p].value, values, options.trials,
+                                DeriveSeed(options.seed, p));
     r.run_id = rows[i].run_id;
     batch.push_back(std::move(r));
     if (batch.size() == 20 || i + 1 == rows.size()) {

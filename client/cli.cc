@@ -206,7 +206,7 @@ int CmdRun(const std::vector<std::string>& argv, std::ostream& out, std::ostream
 
   Progress progress(err, "trials", spec->trials());
   const bool quiet = args->Has("quiet");
-  absl::StatusOr<store::RunResult> result = runner::ExecuteRun(*spec, [&](int done) {
+  absl::StatusOr<RunResult> result = runner::ExecuteRun(*spec, [&](int done) {
     if (!quiet) progress.Update(done);
   });
   if (!result.ok()) return Failure(err, "run", std::string(result.status().message()));
@@ -301,7 +301,7 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
   for (const store::RunRow& row : all) key_of[row.run_id] = row.plan.run_key;
   const absl::Status status =
       worker::ExecuteBatch(jobs, threads, [&](std::vector<worker::RunOutcome>& batch) {
-        std::vector<store::RunResult> ok;
+        std::vector<RunResult> ok;
         for (worker::RunOutcome& o : batch) {
           if (o.result.ok()) {
             int first = 0;

@@ -8,5 +8,5 @@ add_library(mmrl_runner STATIC
   registry.cc
   sweep.cc)
 target_link_libraries(mmrl_runner
-  PUBLIC mmrl_core mmrl_proto mmrl_store absl::status absl::statusor absl::strings
+  PUBLIC mmrl_core mmrl_proto absl::status absl::statusor absl::strings
   PRIVATE mmrl_base mmrl_flags)

@@ -7,12 +7,12 @@
 
 namespace mmrl::runner {
 
-absl::StatusOr<store::RunResult> ExecuteRun(const v1::RunSpec& spec,
-                                            const std::function<void(int)>& on_trial) {
+absl::StatusOr<RunResult> ExecuteRun(const v1::RunSpec& spec,
+                                     const std::function<void(int)>& on_trial) {
   absl::StatusOr<std::unique_ptr<Run>> run = MakeRun(spec);
   if (!run.ok()) return run.status();
   const std::set<int> snapshot_at(spec.snapshot_trials().begin(), spec.snapshot_trials().end());
-  store::RunResult result;
+  RunResult result;
   result.trials.resize(spec.trials());
   for (int t = 0; t < spec.trials(); ++t) {
     (*run)->RunTrial(&result.trials[t]);

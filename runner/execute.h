@@ -6,14 +6,14 @@
 #include <functional>
 
 #include "absl/status/statusor.h"
+#include "core/run_result.h"
 #include "mmrl/v1/config.pb.h"
-#include "server/store/results_store.h"
 
 namespace mmrl::runner {
 
 // `on_trial`, if set, is called after every trial with the number of trials
 // done (for progress reports); it must be cheap.
-absl::StatusOr<store::RunResult> ExecuteRun(const v1::RunSpec& spec,
-                                            const std::function<void(int)>& on_trial = {});
+absl::StatusOr<RunResult> ExecuteRun(const v1::RunSpec& spec,
+                                     const std::function<void(int)>& on_trial = {});
 
 }  // namespace mmrl::runner

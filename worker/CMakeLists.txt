@@ -6,7 +6,7 @@ target_link_libraries(mmrl_run_pool PRIVATE TBB::tbb mmrl_flags)
 
 add_library(mmrl_worker STATIC executor.cc)
 target_link_libraries(mmrl_worker
-  PUBLIC mmrl_runner mmrl_proto mmrl_store absl::status absl::statusor
+  PUBLIC mmrl_runner mmrl_proto absl::status absl::statusor
   PRIVATE mmrl_run_pool TBB::tbb mmrl_flags)
 
 add_library(mmrl_farm_worker STATIC farm_worker.cc farm_worker_report.cc)

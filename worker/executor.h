@@ -20,8 +20,8 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/run_result.h"
 #include "mmrl/v1/config.pb.h"
-#include "server/store/results_store.h"
 
 namespace mmrl::worker {
 
@@ -32,7 +32,7 @@ struct RunJob {
 
 struct RunOutcome {
   int64_t run_id = 0;
-  absl::StatusOr<store::RunResult> result;  // result->run_id == run_id when ok
+  absl::StatusOr<RunResult> result;  // result->run_id == run_id when ok
 };
 
 // Receives finished runs, several at a time when they complete together (so a

@@ -26,9 +26,9 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/run_result.h"
 #include "mmrl/v1/farm.grpc.pb.h"
 #include "server/farm/auth.h"
-#include "server/store/results_store.h"
 #include "worker/bounded_queue.h"
 #include "worker/farm_worker.h"
 #include "worker/run_pool.h"
@@ -40,7 +40,7 @@ using SteadyTime = std::chrono::steady_clock::time_point;
 struct Outcome {
   int64_t run_id = 0;
   int64_t epoch = 0;
-  absl::StatusOr<store::RunResult> result;
+  absl::StatusOr<RunResult> result;
 };
 
 inline absl::Status FromGrpc(const grpc::Status& s) {

@@ -36,7 +36,7 @@ absl::Status Worker::StreamAndComplete(std::vector<Outcome*>& ok, std::set<int64
       rows = 0;
     };
     for (Outcome* o : ok) {
-      const store::RunResult& r = *o->result;
+      const RunResult& r = *o->result;
       const size_t n = r.trials.size();
       const size_t chunk = static_cast<size_t>(std::max(1, options_.trials_per_message));
       for (size_t begin = 0; begin < n && write_ok; begin += chunk) {

@@ -170,8 +170,8 @@ absl::Status Scheduler::AppendMetrics(const std::string& worker_id, int64_t run_
   return absl::OkStatus();
 }
 
-absl::StatusOr<store::RunResult> Scheduler::BeginCommit(const std::string& worker_id,
-                                                        int64_t run_id, int64_t epoch) {
+absl::StatusOr<RunResult> Scheduler::BeginCommit(const std::string& worker_id, int64_t run_id,
+                                                 int64_t epoch) {
   Touch(worker_id);
   if (absl::Status s = CheckLease(worker_id, run_id, epoch); !s.ok()) return s;
   RunState& r = runs_.at(run_id);
@@ -179,7 +179,7 @@ absl::StatusOr<store::RunResult> Scheduler::BeginCommit(const std::string& worke
     return absl::FailedPreconditionError(absl::StrCat(
         "run ", run_id, " has ", r.trials, " trials but ", r.buffer.size(), " were streamed"));
   }
-  store::RunResult result;
+  RunResult result;
   result.run_id = run_id;
   result.trials = std::move(r.buffer);
   result.snapshots = std::move(r.snapshots);

@@ -27,6 +27,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "core/run.h"
+#include "core/run_result.h"
 #include "mmrl/v1/config.pb.h"
 #include "server/farm/clock.h"
 #include "server/store/results_store.h"
@@ -102,8 +103,8 @@ class Scheduler {
 
   // Takes the buffered results of a complete lease for committing; the run
   // is 'committing' (it cannot expire) until FinishCommit.
-  absl::StatusOr<store::RunResult> BeginCommit(const std::string& worker_id, int64_t run_id,
-                                               int64_t epoch);
+  absl::StatusOr<RunResult> BeginCommit(const std::string& worker_id, int64_t run_id,
+                                        int64_t epoch);
   void FinishCommit(int64_t run_id, bool committed);
 
   // A worker reports that the run failed (the run returned an error).

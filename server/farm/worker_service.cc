@@ -148,20 +148,20 @@ grpc::Status Coordinator::WorkerService::CompleteRun(grpc::ServerContext* ctx,
     return Invalid(absl::StrCat("runs must hold 1..", kMaxRunsPerCall, " entries"));
   }
   std::vector<std::future<absl::Status>> pending(static_cast<size_t>(req->runs_size()));
-  std::vector<std::shared_ptr<store::RunResult>> results(pending.size());
+  std::vector<std::shared_ptr<RunResult>> results(pending.size());
   {
     std::lock_guard<std::mutex> lock(c_->mu_);
     for (int i = 0; i < req->runs_size(); ++i) {
       const v1::RunRef& ref = req->runs(i);
       v1::RunAck* ack = resp->add_acks();
       ack->set_run_id(ref.run_id());
-      absl::StatusOr<store::RunResult> result =
+      absl::StatusOr<RunResult> result =
           c_->scheduler_.BeginCommit(req->worker_id(), ref.run_id(), ref.epoch());
       if (!result.ok()) {
         ack->set_error(std::string(result.status().message()));
         continue;
       }
-      results[static_cast<size_t>(i)] = std::make_shared<store::RunResult>(std::move(*result));
+      results[static_cast<size_t>(i)] = std::make_shared<RunResult>(std::move(*result));
     }
   }
   // One op per run, queued together so that they share a transaction.
@@ -169,7 +169,7 @@ grpc::Status Coordinator::WorkerService::CompleteRun(grpc::ServerContext* ctx,
     if (!results[i]) continue;
     // By pointer: this handler waits for every op below, so `results` outlives
     // them, and the run's rows are freed here rather than on the writer thread.
-    const store::RunResult* r = results[i].get();
+    const RunResult* r = results[i].get();
     pending[i] =
         c_->writer_->Submit([r](store::ResultsStore& s) { return s.CommitRuns(std::span(r, 1)); });
   }

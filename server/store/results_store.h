@@ -46,7 +46,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
-#include "core/run.h"
+#include "core/run_result.h"
 
 namespace mmrl::store {
 
@@ -86,13 +86,6 @@ struct SweepRow {
 struct LeaseRecord {
   int64_t run_id = 0;
   int64_t epoch = 0;
-};
-
-// What a finished run produced.
-struct RunResult {
-  int64_t run_id = 0;
-  std::vector<TrialMetrics> trials;  // trial numbers 1..n, in order
-  std::vector<ModuleSnapshot> snapshots;
 };
 
 class ResultsStore {

@@ -87,7 +87,7 @@ TEST(HuntingFiguresTest, Figure2BandsAndSpecialisation) {
 TEST(HuntingFiguresTest, Figure3ModulesMatchTheirPreyKind) {
   const SweepRuns sweep = RunSweepFile("figure3.json");
   ASSERT_EQ(sweep.runs.size(), 1u);
-  const store::RunResult& run = sweep.results[0];
+  const RunResult& run = sweep.results[0];
   ASSERT_EQ(run.trials.size(), 10000u);
   const hunting::Specialisation s = hunting::MeasureSpecialisation(run.trials, 9001, 10000);
   ASSERT_TRUE(s.one_to_one) << "the 4 modules do not map one-to-one onto the prey kinds";

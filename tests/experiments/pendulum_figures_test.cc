@@ -117,7 +117,7 @@ struct Figure5Check {
   ModuleView bottom{}, top{};
 };
 
-Figure5Check CheckFigure5(const v1::RunSpec& spec, const store::RunResult& result, int trial) {
+Figure5Check CheckFigure5(const v1::RunSpec& spec, const RunResult& result, int trial) {
   std::vector<ModuleView> v;
   for (const ModuleSnapshot& s : result.snapshots) {
     if (s.kind == "model" && s.trial == trial) {

@@ -15,7 +15,7 @@ namespace mmrl::exptest {
 
 struct SweepRuns {
   std::vector<runner::ExpandedRun> runs;
-  std::vector<store::RunResult> results;  // by index into runs
+  std::vector<RunResult> results;  // by index into runs
 };
 
 // Runs sweeps/<name>; a bad file or a failed run is a test failure.

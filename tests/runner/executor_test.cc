@@ -23,8 +23,8 @@ std::vector<RunJob> SmallSweep() {
   return jobs;
 }
 
-std::map<int64_t, store::RunResult> RunAll(const std::vector<RunJob>& jobs, int threads) {
-  std::map<int64_t, store::RunResult> out;
+std::map<int64_t, RunResult> RunAll(const std::vector<RunJob>& jobs, int threads) {
+  std::map<int64_t, RunResult> out;
   const absl::Status s = ExecuteBatch(jobs, threads, [&](std::vector<RunOutcome>& batch) {
     for (RunOutcome& o : batch) {
       if (!o.result.ok()) return o.result.status();
@@ -46,7 +46,7 @@ TEST(ExecutorTest, ResultsAreBitIdenticalForAnyThreadCount) {
   for (const auto* other : {&two, &four}) {
     ASSERT_EQ(other->size(), jobs.size());
     for (const auto& [id, a] : one) {
-      const store::RunResult& b = other->at(id);
+      const RunResult& b = other->at(id);
       ASSERT_EQ(a.trials.size(), b.trials.size());
       for (size_t t = 0; t < a.trials.size(); ++t) {
         EXPECT_EQ(a.trials[t].steps, b.trials[t].steps);
@@ -62,7 +62,7 @@ TEST(ExecutorTest, ResultsAreBitIdenticalForAnyThreadCount) {
     }
   }
   // Snapshots after trial 75 and after the last trial.
-  const store::RunResult& mmrl = one.rbegin()->second;
+  const RunResult& mmrl = one.rbegin()->second;
   std::set<int> snapshot_trials;
   for (const ModuleSnapshot& s : mmrl.snapshots) snapshot_trials.insert(s.trial);
   EXPECT_EQ(snapshot_trials, (std::set<int>{75, 150}));

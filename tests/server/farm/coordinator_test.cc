@@ -101,7 +101,7 @@ class CoordinatorTest : public ::testing::Test {
   // Streams the full, correct result of a leased run under (worker, epoch).
   grpc::Status StreamRun(const std::string& worker_id, const v1::Lease& lease,
                          v1::StreamMetricsResponse* resp) {
-    absl::StatusOr<store::RunResult> r = runner::ExecuteRun(lease.spec());
+    absl::StatusOr<RunResult> r = runner::ExecuteRun(lease.spec());
     EXPECT_TRUE(r.ok());
     auto ctx = Ctx();
     auto writer = worker_->StreamMetrics(ctx.get(), resp);
@@ -187,7 +187,7 @@ TEST_F(CoordinatorTest, WorkersProduceExactlyWhatExecuteRunProduces) {
     absl::StatusOr<v1::RunSpec> spec =
         runner::FromJson(reinterpret_cast<const char*>(sqlite3_column_text(runs, 1)));
     ASSERT_TRUE(spec.ok());
-    absl::StatusOr<store::RunResult> want = runner::ExecuteRun(*spec);
+    absl::StatusOr<RunResult> want = runner::ExecuteRun(*spec);
     ASSERT_TRUE(want.ok());
     sqlite3_stmt* t = nullptr;
     ASSERT_EQ(sqlite3_prepare_v2(db,

@@ -77,7 +77,7 @@ TEST_F(SchedulerTest, ExpiredLeaseIsRequeuedWithNewEpochAndOldOneIsFenced) {
   // Same epoch from another worker: refused too.
   EXPECT_TRUE(absl::IsFailedPrecondition(scheduler_.CheckLease(a, 1, second.epoch)));
   ASSERT_TRUE(scheduler_.AppendMetrics(b, 1, second.epoch, Trials(1, 2), {}).ok());
-  absl::StatusOr<store::RunResult> r = scheduler_.BeginCommit(b, 1, second.epoch);
+  absl::StatusOr<RunResult> r = scheduler_.BeginCommit(b, 1, second.epoch);
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_EQ(r->trials.size(), 2u);
   scheduler_.FinishCommit(1, true);
@@ -130,7 +130,7 @@ TEST_F(SchedulerTest, MetricsMustBeContiguousAndWithinTheRun) {
   EXPECT_TRUE(absl::IsFailedPrecondition(scheduler_.BeginCommit(w, 1, g.epoch).status()));
   // A resent stream starts over from trial 1 without duplicating.
   ASSERT_TRUE(scheduler_.AppendMetrics(w, 1, g.epoch, Trials(1, 4), {}).ok());
-  absl::StatusOr<store::RunResult> r = scheduler_.BeginCommit(w, 1, g.epoch);
+  absl::StatusOr<RunResult> r = scheduler_.BeginCommit(w, 1, g.epoch);
   ASSERT_TRUE(r.ok()) << r.status();
   ASSERT_EQ(r->trials.size(), 4u);
   EXPECT_EQ(r->trials[3].trial, 4);
