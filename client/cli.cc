@@ -16,8 +16,8 @@
 #include "base/exit_codes.h"
 #include "base/flags.h"
 #include "client/farm_commands.h"
+#include "client/report_command.h"
 #include "core/hunting/optimum.h"
-#include "dashboard/report_command.h"
 #include "runner/config.h"
 #include "runner/execute.h"
 #include "runner/hunting_config.h"
@@ -393,7 +393,7 @@ int Main(const std::vector<std::string>& args, std::ostream& out, std::ostream& 
   if (command == "run") return CmdRun(rest, out, err);
   if (command == "run-sweep") return CmdRunSweep(rest, out, err);
   if (command == "optimum") return CmdOptimum(rest, out, err);
-  if (command == "report") return dashboard::ReportCommand(rest, out, err);
+  if (command == "report") return CmdReport(rest, out, err);
   if (command == "local") return CmdLocal(rest, out, err);
   if (command == "submit") return CmdSubmit(rest, out, err);
   if (command == "status") return CmdStatus(rest, out, err);

@@ -2,7 +2,7 @@
 // talk to a coordinator over gRPC), query (read-only SQL on a results
 // database) and local (a coordinator and workers in this process, over an
 // in-process channel, on the same code paths as the separate binaries).
-// Exit codes as in client/cli.h; bad usage writes nothing.
+// Exit codes as in base/exit_codes.h; bad usage writes nothing.
 #pragma once
 
 #include <iosfwd>

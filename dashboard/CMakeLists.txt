@@ -1,6 +1,7 @@
-# dashboard/: `mmrl report`, the static HTML report generated from a results
-# database. The chart libraries are npm packages pinned in the repository
-# root's package.json / package-lock.json (`npm ci`), embedded at build time.
+# dashboard/: the report library behind `mmrl report` (client/report_command.cc):
+# the static HTML report generated from a results database. The chart
+# libraries are npm packages pinned in the repository root's package.json /
+# package-lock.json (`npm ci`), embedded at build time.
 set(MMRL_NODE_MODULES "${PROJECT_SOURCE_DIR}/node_modules" CACHE PATH
     "node_modules holding vega, vega-lite and vega-embed (npm ci in the repository root)")
 set(vega_files
@@ -52,7 +53,6 @@ add_library(mmrl_dashboard STATIC
   report_hunting.cc
   report_pendulum.cc
   report_robustness.cc
-  report_command.cc
   report_data.cc
   snapshot_json.cc
   stats.cc)

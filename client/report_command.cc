@@ -1,4 +1,4 @@
-#include "dashboard/report_command.h"
+#include "client/report_command.h"
 
 #include <chrono>
 #include <cstdio>
@@ -12,7 +12,7 @@
 #include "dashboard/report.h"
 #include "dashboard/report_data.h"
 
-namespace mmrl::dashboard {
+namespace mmrl::cli {
 namespace {
 
 const std::vector<FlagSpec> kFlags = {
@@ -34,7 +34,7 @@ int Failure(std::ostream& err, const std::string& message) {
 
 }  // namespace
 
-int ReportCommand(const std::vector<std::string>& argv, std::ostream& out, std::ostream& err) {
+int CmdReport(const std::vector<std::string>& argv, std::ostream& out, std::ostream& err) {
   absl::StatusOr<ParsedArgs> args = ParseArgs(argv, kFlags);
   if (!args.ok()) return Usage(err, std::string(args.status().message()));
   if (args->help) {
@@ -58,10 +58,10 @@ int ReportCommand(const std::vector<std::string>& argv, std::ostream& out, std::
   const auto start = std::chrono::steady_clock::now();
   // A missing file would be created by a read-write open; read-only open fails.
   if (!std::filesystem::exists(db)) return Failure(err, "no database at '" + db + "'");
-  absl::StatusOr<ReportData> data = LoadReportData(db, sweep);
+  absl::StatusOr<dashboard::ReportData> data = dashboard::LoadReportData(db, sweep);
   if (!data.ok()) return Failure(err, std::string(data.status().message()));
-  ReportSummary summary;
-  const std::string html = RenderReport(*data, &summary);
+  dashboard::ReportSummary summary;
+  const std::string html = dashboard::RenderReport(*data, &summary);
 
   // Write next to the target, then rename: a reader never sees half a report.
   const std::string tmp = path + ".tmp";
@@ -92,4 +92,4 @@ int ReportCommand(const std::vector<std::string>& argv, std::ostream& out, std::
   return kExitOk;
 }
 
-}  // namespace mmrl::dashboard
+}  // namespace mmrl::cli
