@@ -9,7 +9,8 @@
 #      loaded in headless Debian Chromium (tests/dashboard/browser_test.mjs:
 #      every chart drawn, no console error, nothing injected); screenshots in
 #      build/report-test/. Then the size test: 1000 runs x 5000 trials must give
-#      a report in < 5 s and < 10 MB (bench/report_bench.cc). Then a formatting check.
+#      a report in < 5 s and < 10 MB (bench/report_bench.cc). Then a formatting
+#      check, and the include rules (scripts/check_includes.sh).
 #   3. AddressSanitizer + UBSan build: the unit tests again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -50,6 +51,8 @@ build/bin/report_bench --runs 1000 --trials 5000 --dir "$rdir/bench" --max-secon
 
 echo "== formatting =="
 git ls-files '*.cc' '*.h' | xargs clang-format --dry-run --Werror
+echo "== include rules (ARCHITECTURE.md) =="
+scripts/check_includes.sh
 
 echo "== ASan + UBSan build (the unit-test binaries only, -O1) =="
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG=-O1 \
