@@ -17,10 +17,12 @@
 
 #include <cstdint>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "core/hunting/agent.h"
 #include "core/hunting/hunting_env.h"
+#include "core/util/params.h"
 #include "core/util/rng.h"
 
 namespace mmrl::hunting {
@@ -35,6 +37,14 @@ struct CqlOptions {
   double init_sd = 0.01;  // Q_i initialised N(0, init_sd^2) to break symmetry [A]
 
   std::string Validate() const;
+  // The parameters by configuration name (core/util/params.h).
+  static constexpr auto Params() {
+    using O = CqlOptions;
+    return std::tuple{Param("modules", &O::modules), Param("gamma", &O::gamma),
+                      Param("beta", &O::beta),       Param("alpha", &O::alpha),
+                      Param("sigma", &O::sigma),     Param("eta", &O::eta),
+                      Param("init_sd", &O::init_sd)};
+  }
 };
 
 class CqlAgent final : public HuntingAgent {

@@ -4,10 +4,12 @@
 
 #include <cstdint>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "core/hunting/agent.h"
 #include "core/hunting/hunting_env.h"
+#include "core/util/params.h"
 #include "core/util/rng.h"
 
 namespace mmrl::hunting {
@@ -18,6 +20,11 @@ struct FlatQOptions {
   double eta = 0.1;    // learning rate [A] (SPEC 2.1: sweep {0.05, 0.1, 0.3})
 
   std::string Validate() const;
+  // The parameters by configuration name (core/util/params.h).
+  static constexpr auto Params() {
+    using O = FlatQOptions;
+    return std::tuple{Param("gamma", &O::gamma), Param("beta", &O::beta), Param("eta", &O::eta)};
+  }
 };
 
 class FlatQAgent final : public HuntingAgent {

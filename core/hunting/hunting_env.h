@@ -21,8 +21,11 @@
 
 #include <array>
 #include <cstdint>
+#include <span>
 #include <string>
+#include <tuple>
 
+#include "core/util/params.h"
 #include "core/util/rng.h"
 
 namespace mmrl::hunting {
@@ -54,6 +57,15 @@ constexpr int CellY(int cell) { return cell / kSize; }
 enum class CatchRule { kSimultaneous, kHunterFirst, kHunterFirstAny };
 enum class StartRule { kExcludeHunter, kAnyCell };
 
+inline constexpr EnumName<CatchRule> kCatchRuleNames[] = {
+    {CatchRule::kSimultaneous, "SIMULTANEOUS"},
+    {CatchRule::kHunterFirst, "HUNTER_FIRST"},
+    {CatchRule::kHunterFirstAny, "HUNTER_FIRST_ANY"}};
+inline constexpr EnumName<StartRule> kStartRuleNames[] = {
+    {StartRule::kExcludeHunter, "EXCLUDE_HUNTER"}, {StartRule::kAnyCell, "ANY_CELL"}};
+constexpr std::span<const EnumName<CatchRule>> EnumNames(CatchRule) { return kCatchRuleNames; }
+constexpr std::span<const EnumName<StartRule>> EnumNames(StartRule) { return kStartRuleNames; }
+
 struct HuntingOptions {
   // [A] SPEC 1: "simultaneous" is the literal reading of "stepping into the same grid".
   CatchRule catch_rule = CatchRule::kSimultaneous;
@@ -65,6 +77,13 @@ struct HuntingOptions {
 
   // An empty string if the options are usable, else what is wrong.
   std::string Validate() const;
+  // The parameters by configuration name (core/util/params.h).
+  static constexpr auto Params() {
+    using O = HuntingOptions;
+    return std::tuple{Param("catch_rule", &O::catch_rule), Param("start_rule", &O::start_rule),
+                      Param("max_steps", &O::max_steps), Param("catch_reward", &O::catch_reward),
+                      Param("step_reward", &O::step_reward)};
+  }
 };
 
 // The deterministic transition structure for a known prey kind.

@@ -18,10 +18,12 @@
 
 #include <cstdint>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "core/hunting/agent.h"
 #include "core/hunting/hunting_env.h"
+#include "core/util/params.h"
 #include "core/util/rng.h"
 
 namespace mmrl::hunting {
@@ -39,6 +41,19 @@ struct MmrlOptions {
                              // essential: identical F_i never differentiate (SPEC 2.3.7)
 
   std::string Validate() const;
+  // The parameters by configuration name (core/util/params.h).
+  static constexpr auto Params() {
+    using O = MmrlOptions;
+    return std::tuple{Param("modules", &O::modules),
+                      Param("gamma", &O::gamma),
+                      Param("beta", &O::beta),
+                      Param("alpha", &O::alpha),
+                      Param("eta_f", &O::eta_f),
+                      Param("eta_r", &O::eta_r),
+                      Param("eta_v", &O::eta_v),
+                      Param("epsilon", &O::epsilon),
+                      Param("init_floor", &O::init_floor)};
+  }
 };
 
 class MmrlAgent final : public HuntingAgent {

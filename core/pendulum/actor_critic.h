@@ -37,10 +37,12 @@
 #include <cstdint>
 #include <span>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "core/pendulum/pendulum_env.h"
 #include "core/run.h"
+#include "core/util/params.h"
 #include "core/util/rng.h"
 
 namespace mmrl::pendulum {
@@ -60,6 +62,22 @@ struct ActorCriticOptions {
   double v1 = 1.0;
 
   std::string Validate() const;
+  // The parameters by configuration name (core/util/params.h).
+  static constexpr auto Params() {
+    using O = ActorCriticOptions;
+    return std::tuple{Param("grid_theta", &O::grid_theta),
+                      Param("grid_omega", &O::grid_omega),
+                      Param("omega_range", &O::omega_range),
+                      Param("window", &O::window),
+                      Param("tau", &O::tau),
+                      Param("kappa", &O::kappa),
+                      Param("eta", &O::eta),
+                      Param("eta_actor", &O::eta_actor),
+                      Param("tau_n", &O::tau_n),
+                      Param("sigma0", &O::sigma0),
+                      Param("v0", &O::v0),
+                      Param("v1", &O::v1)};
+  }
 };
 
 struct TaskInfo;

@@ -11,11 +11,24 @@
 // Not thread-safe; one per module and model.
 #pragma once
 
+#include <span>
+
 #include <Eigen/Dense>
+
+#include "core/util/params.h"
 
 namespace mmrl::pendulum {
 
 enum class LearningRule { kLms = 0, kNlms = 1, kRls = 2, kRlsForget = 3 };
+
+inline constexpr EnumName<LearningRule> kLearningRuleNames[] = {
+    {LearningRule::kLms, "LMS"},
+    {LearningRule::kNlms, "NLMS"},
+    {LearningRule::kRls, "RLS"},
+    {LearningRule::kRlsForget, "RLS_FORGET"}};
+constexpr std::span<const EnumName<LearningRule>> EnumNames(LearningRule) {
+  return kLearningRuleNames;
+}
 
 struct LearnerOptions {
   LearningRule rule = LearningRule::kRls;

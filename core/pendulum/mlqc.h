@@ -28,12 +28,14 @@
 #include <cstdint>
 #include <span>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "core/pendulum/learner.h"
 #include "core/pendulum/pendulum_env.h"
 #include "core/pendulum/riccati.h"
 #include "core/run.h"
+#include "core/util/params.h"
 #include "core/util/rng.h"
 
 namespace mmrl::pendulum {
@@ -42,6 +44,12 @@ enum class ErrorFilter {
   kLiteral = 0,   // dE/dt = -E/tau_p + e^2 (eq 27 read literally) [P]
   kUnitGain = 1,  // tau_p dE/dt = -E + e^2 [A] SPEC 5.5
 };
+
+inline constexpr EnumName<ErrorFilter> kErrorFilterNames[] = {
+    {ErrorFilter::kLiteral, "LITERAL"}, {ErrorFilter::kUnitGain, "UNIT_GAIN"}};
+constexpr std::span<const EnumName<ErrorFilter>> EnumNames(ErrorFilter) {
+  return kErrorFilterNames;
+}
 
 struct MlqcOptions {
   int modules = 2;  // n [P] (2, 4, 8)
@@ -91,6 +99,43 @@ struct MlqcOptions {
   bool exact_init = false;
 
   std::string Validate() const;
+  // The parameters by configuration name (core/util/params.h). The preset
+  // (PaperOptions() ... below) is not a parameter: it picks the base values.
+  static constexpr auto Params() {
+    using O = MlqcOptions;
+    return std::tuple{Param("modules", &O::modules),
+                      Param("tau", &O::tau),
+                      Param("riccati_interval", &O::riccati_interval),
+                      Param("fallback_zero", &O::fallback_zero),
+                      Param("dyn_rule", &O::dyn_rule),
+                      Param("dyn_eta", &O::dyn_eta),
+                      Param("rew_rule", &O::rew_rule),
+                      Param("rew_eta", &O::rew_eta),
+                      Param("forget_time", &O::forget_time),
+                      Param("init_cov", &O::init_cov),
+                      Param("learn_b", &O::learn_b),
+                      Param("learn_r", &O::learn_r),
+                      Param("b_floor", &O::b_floor),
+                      Param("torque_scale", &O::torque_scale),
+                      Param("a21_range", &O::a21_range),
+                      Param("b_init_random", &O::b_init_random),
+                      Param("torque_noise", &O::torque_noise),
+                      Param("error_filter", &O::error_filter),
+                      Param("tau_p", &O::tau_p),
+                      Param("sigma0", &O::sigma0),
+                      Param("anneal_eta", &O::anneal_eta),
+                      Param("anneal_a", &O::anneal_a),
+                      Param("tau_c", &O::tau_c),
+                      Param("tau_m", &O::tau_m),
+                      Param("init_m_theta", &O::init_m_theta),
+                      Param("init_m_omega", &O::init_m_omega),
+                      Param("prior_angle_only", &O::prior_angle_only),
+                      Param("m_floor", &O::m_floor),
+                      Param("learned_streak", &O::learned_streak),
+                      Param("success_time", &O::success_time),
+                      Param("learned_rate_scale", &O::learned_rate_scale),
+                      Param("exact_init", &O::exact_init)};
+  }
 };
 
 MlqcOptions PaperOptions();  // SPEC 5.2-5.5 read literally (does not learn, SPEC 5.8)

@@ -17,8 +17,11 @@
 
 #include <cmath>
 #include <cstdint>
+#include <span>
 #include <string>
+#include <tuple>
 
+#include "core/util/params.h"
 #include "core/util/rng.h"
 
 namespace mmrl::pendulum {
@@ -44,6 +47,16 @@ enum class ObservedDerivative {
   kFiniteDifference = 1,  // (w(t + dt) - w(t)) / dt, the mean over the RK4 step [A] option
 };
 
+inline constexpr EnumName<StartRule> kStartRuleNames[] = {{StartRule::kSmallAngle, "SMALL_ANGLE"},
+                                                          {StartRule::kFixed, "FIXED"}};
+inline constexpr EnumName<ObservedDerivative> kObservedDerivativeNames[] = {
+    {ObservedDerivative::kTrue, "TRUE_DERIVATIVE"},
+    {ObservedDerivative::kFiniteDifference, "FINITE_DIFFERENCE"}};
+constexpr std::span<const EnumName<StartRule>> EnumNames(StartRule) { return kStartRuleNames; }
+constexpr std::span<const EnumName<ObservedDerivative>> EnumNames(ObservedDerivative) {
+  return kObservedDerivativeNames;
+}
+
 struct PendulumOptions {
   double m = 1.0;            // mass [P]
   double l = 1.0;            // length [P]
@@ -65,6 +78,26 @@ struct PendulumOptions {
 
   int steps_per_trial() const { return static_cast<int>(trial_time / dt + 0.5); }
   std::string Validate() const;
+  // The parameters by configuration name (core/util/params.h); R is "control_cost".
+  static constexpr auto Params() {
+    using O = PendulumOptions;
+    return std::tuple{Param("m", &O::m),
+                      Param("l", &O::l),
+                      Param("g", &O::g),
+                      Param("mu", &O::mu),
+                      Param("t_max", &O::t_max),
+                      Param("control_cost", &O::R),
+                      Param("dt", &O::dt),
+                      Param("trial_time", &O::trial_time),
+                      Param("start_rule", &O::start_rule),
+                      Param("start_range", &O::start_range),
+                      Param("start_theta", &O::start_theta),
+                      Param("start_omega", &O::start_omega),
+                      Param("switch_trial", &O::switch_trial),
+                      Param("m2", &O::m2),
+                      Param("l2", &O::l2),
+                      Param("observed_derivative", &O::observed_derivative)};
+  }
 };
 
 struct PendulumState {
