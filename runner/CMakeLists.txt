@@ -3,8 +3,6 @@
 add_library(mmrl_runner STATIC
   config_diff.cc
   execute.cc
-  hunting_config.cc
-  pendulum_config.cc
   registry.cc
   sweep.cc)
 target_link_libraries(mmrl_runner

@@ -1,25 +1,17 @@
-// Conversion between the hunting configuration messages (proto/mmrl/v1/
-// config.proto) and the core Options structs. FromProto takes a field's value
-// where it is set and the core default where it is not; ToProto sets every
-// field, so ToProto(FromProto(m)) is the resolved form of m.
+// The hunting task's Options of a configuration message, for the callers
+// that read the env of a stored run (the optimum in client/ and dashboard/).
+// The conversion itself is runner/options_codec.h, over the parameter table
+// of core/hunting/hunting_env.h.
 #pragma once
 
-#include "core/hunting/cql.h"
-#include "core/hunting/flat_q.h"
 #include "core/hunting/hunting_env.h"
-#include "core/hunting/mmrl_discrete.h"
 #include "mmrl/v1/config.pb.h"
+#include "runner/options_codec.h"
 
 namespace mmrl::runner {
 
-hunting::HuntingOptions FromProto(const v1::HuntingConfig& m);
-hunting::FlatQOptions FromProto(const v1::FlatQConfig& m);
-hunting::CqlOptions FromProto(const v1::CqlConfig& m);
-hunting::MmrlOptions FromProto(const v1::MmrlConfig& m);
-
-void ToProto(const hunting::HuntingOptions& o, v1::HuntingConfig* m);
-void ToProto(const hunting::FlatQOptions& o, v1::FlatQConfig* m);
-void ToProto(const hunting::CqlOptions& o, v1::CqlConfig* m);
-void ToProto(const hunting::MmrlOptions& o, v1::MmrlConfig* m);
+inline hunting::HuntingOptions FromProto(const v1::HuntingConfig& m) {
+  return FromProto<hunting::HuntingOptions>(m);
+}
 
 }  // namespace mmrl::runner

@@ -6,10 +6,16 @@
 #include <climits>
 #include <cmath>
 #include <cstdlib>
+#include <map>
+#include <string>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/hunting/cql.h"
+#include "core/hunting/flat_q.h"
 #include "core/hunting/hunting_run.h"
+#include "core/hunting/mmrl_discrete.h"
 #include "core/pendulum/actor_critic.h"
 #include "core/pendulum/mlqc.h"
 #include "core/pendulum/pendulum_run.h"
@@ -17,8 +23,7 @@
 #include "google/protobuf/descriptor.h"
 #include "google/protobuf/util/json_util.h"
 #include "runner/config.h"
-#include "runner/hunting_config.h"
-#include "runner/pendulum_config.h"
+#include "runner/options_codec.h"
 
 namespace mmrl::runner {
 namespace {
@@ -26,126 +31,151 @@ namespace {
 using google::protobuf::FieldDescriptor;
 using google::protobuf::Message;
 
+// One registered (experiment, agent): the RunSpec fields (members of the
+// oneofs `env` and `agent_config`) that hold its configuration, and how to
+// resolve and build it.
 struct Entry {
   const char* experiment;
   const char* agent;
-  // Sets the oneofs of *spec to this pair's (empty) messages if unset.
-  void (*init)(v1::RunSpec*);
-  const Message& (*env)(const v1::RunSpec&);
-  Message* (*mutable_env)(v1::RunSpec*);
-  const Message& (*agent_config)(const v1::RunSpec&);
-  Message* (*mutable_agent_config)(v1::RunSpec*);
+  const FieldDescriptor* env_field;    // e.g. RunSpec.hunting
+  const FieldDescriptor* agent_field;  // e.g. RunSpec.flat_q
   // Fills unset fields with core defaults; returns "" or what is invalid.
-  std::string (*resolve)(v1::RunSpec*);
-  std::unique_ptr<Run> (*make)(const v1::RunSpec&);
+  std::string (*resolve)(const Entry&, v1::RunSpec*);
+  std::unique_ptr<Run> (*make)(const Entry&, const v1::RunSpec&);
 };
 
-template <class Agent, class Config>
-std::string ResolveHunting(v1::RunSpec* spec, Config* agent_config) {
-  const hunting::HuntingOptions env = FromProto(spec->hunting());
-  const typename Agent::Options agent = FromProto(*agent_config);
-  if (std::string err = env.Validate(); !err.empty()) return "env: " + err;
-  if (std::string err = agent.Validate(); !err.empty()) return "agent: " + err;
-  ToProto(env, spec->mutable_hunting());
-  ToProto(agent, agent_config);
-  return "";
+const Message& EnvOf(const Entry& e, const v1::RunSpec& s) {
+  return s.GetReflection()->GetMessage(s, e.env_field);
+}
+const Message& AgentOf(const Entry& e, const v1::RunSpec& s) {
+  return s.GetReflection()->GetMessage(s, e.agent_field);
+}
+// These set the oneof to this pair's message (empty if it was unset).
+Message* MutableEnvOf(const Entry& e, v1::RunSpec* s) {
+  return s->GetReflection()->MutableMessage(s, e.env_field);
+}
+Message* MutableAgentOf(const Entry& e, v1::RunSpec* s) {
+  return s->GetReflection()->MutableMessage(s, e.agent_field);
 }
 
-template <class Agent, class Config>
-std::unique_ptr<Run> MakeHunting(const v1::RunSpec& spec, const Config& agent_config) {
-  return std::make_unique<hunting::HuntingRun<Agent>>(FromProto(spec.hunting()),
-                                                      FromProto(agent_config), spec.seed());
-}
-
-// The mlqc preset also picks the task's control cost when the env leaves it unset.
-std::string ResolveMlqc(v1::RunSpec* spec) {
-  pendulum::PendulumOptions env = FromProto(spec->pendulum());
-  if (!spec->pendulum().has_control_cost()) env.R = PresetControlCost(spec->mlqc().preset());
-  const pendulum::MlqcOptions agent = FromProto(spec->mlqc());
-  if (std::string err = env.Validate(); !err.empty()) return "env: " + err;
-  if (std::string err = agent.Validate(); !err.empty()) return "agent: " + err;
-  ToProto(env, spec->mutable_pendulum());
-  ToProto(agent, spec->mutable_mlqc());
-  return "";
-}
-
-std::string ResolveActorCritic(v1::RunSpec* spec) {
-  const pendulum::PendulumOptions env = FromProto(spec->pendulum());
-  const pendulum::ActorCriticOptions agent = FromProto(spec->actor_critic());
-  if (std::string err = env.Validate(); !err.empty()) return "env: " + err;
-  if (std::string err = agent.Validate(); !err.empty()) return "agent: " + err;
-  ToProto(env, spec->mutable_pendulum());
-  ToProto(agent, spec->mutable_actor_critic());
-  return "";
-}
-
-template <class Agent, class Config>
-std::unique_ptr<Run> MakePendulum(const v1::RunSpec& spec, const Config& agent_config) {
-  return std::make_unique<pendulum::PendulumRun<Agent>>(
-      FromProto(spec.pendulum()), FromProto(agent_config), spec.seed(),
-      std::vector<int>(spec.trace_trials().begin(), spec.trace_trials().end()));
-}
-
-const Entry kEntries[] = {
-    {"hunting", "flat-q",
-     [](v1::RunSpec* s) {
-       s->mutable_hunting();
-       s->mutable_flat_q();
-     },
-     [](const v1::RunSpec& s) -> const Message& { return s.hunting(); },
-     [](v1::RunSpec* s) -> Message* { return s->mutable_hunting(); },
-     [](const v1::RunSpec& s) -> const Message& { return s.flat_q(); },
-     [](v1::RunSpec* s) -> Message* { return s->mutable_flat_q(); },
-     [](v1::RunSpec* s) { return ResolveHunting<hunting::FlatQAgent>(s, s->mutable_flat_q()); },
-     [](const v1::RunSpec& s) { return MakeHunting<hunting::FlatQAgent>(s, s.flat_q()); }},
-    {"hunting", "cql",
-     [](v1::RunSpec* s) {
-       s->mutable_hunting();
-       s->mutable_cql();
-     },
-     [](const v1::RunSpec& s) -> const Message& { return s.hunting(); },
-     [](v1::RunSpec* s) -> Message* { return s->mutable_hunting(); },
-     [](const v1::RunSpec& s) -> const Message& { return s.cql(); },
-     [](v1::RunSpec* s) -> Message* { return s->mutable_cql(); },
-     [](v1::RunSpec* s) { return ResolveHunting<hunting::CqlAgent>(s, s->mutable_cql()); },
-     [](const v1::RunSpec& s) { return MakeHunting<hunting::CqlAgent>(s, s.cql()); }},
-    {"hunting", "mmrl",
-     [](v1::RunSpec* s) {
-       s->mutable_hunting();
-       s->mutable_mmrl();
-     },
-     [](const v1::RunSpec& s) -> const Message& { return s.hunting(); },
-     [](v1::RunSpec* s) -> Message* { return s->mutable_hunting(); },
-     [](const v1::RunSpec& s) -> const Message& { return s.mmrl(); },
-     [](v1::RunSpec* s) -> Message* { return s->mutable_mmrl(); },
-     [](v1::RunSpec* s) { return ResolveHunting<hunting::MmrlAgent>(s, s->mutable_mmrl()); },
-     [](const v1::RunSpec& s) { return MakeHunting<hunting::MmrlAgent>(s, s.mmrl()); }},
-    {"pendulum", "mlqc",
-     [](v1::RunSpec* s) {
-       s->mutable_pendulum();
-       s->mutable_mlqc();
-     },
-     [](const v1::RunSpec& s) -> const Message& { return s.pendulum(); },
-     [](v1::RunSpec* s) -> Message* { return s->mutable_pendulum(); },
-     [](const v1::RunSpec& s) -> const Message& { return s.mlqc(); },
-     [](v1::RunSpec* s) -> Message* { return s->mutable_mlqc(); }, ResolveMlqc,
-     [](const v1::RunSpec& s) { return MakePendulum<pendulum::MlqcAgent>(s, s.mlqc()); }},
-    {"pendulum", "actor-critic",
-     [](v1::RunSpec* s) {
-       s->mutable_pendulum();
-       s->mutable_actor_critic();
-     },
-     [](const v1::RunSpec& s) -> const Message& { return s.pendulum(); },
-     [](v1::RunSpec* s) -> Message* { return s->mutable_pendulum(); },
-     [](const v1::RunSpec& s) -> const Message& { return s.actor_critic(); },
-     [](v1::RunSpec* s) -> Message* { return s->mutable_actor_critic(); }, ResolveActorCritic,
-     [](const v1::RunSpec& s) {
-       return MakePendulum<pendulum::ActorCriticAgent>(s, s.actor_critic());
-     }},
+// The experiments: the RunSpec field of the env configuration, its Options,
+// and the Run that couples the env to an agent.
+struct Hunting {
+  static constexpr const char* kName = "hunting";
+  using EnvOptions = hunting::HuntingOptions;
+  template <class Agent>
+  static std::unique_ptr<Run> Make(const v1::RunSpec& s, const EnvOptions& env,
+                                   const typename Agent::Options& agent) {
+    return std::make_unique<hunting::HuntingRun<Agent>>(env, agent, s.seed());
+  }
 };
+
+struct Pendulum {
+  static constexpr const char* kName = "pendulum";
+  using EnvOptions = pendulum::PendulumOptions;
+  template <class Agent>
+  static std::unique_ptr<Run> Make(const v1::RunSpec& s, const EnvOptions& env,
+                                   const typename Agent::Options& agent) {
+    return std::make_unique<pendulum::PendulumRun<Agent>>(
+        env, agent, s.seed(), std::vector<int>(s.trace_trials().begin(), s.trace_trials().end()));
+  }
+};
+
+// What a registered agent may customise beyond its parameter tables (most
+// need nothing): the values its unset fields take, the env defaults it
+// implies, and the fields of its message that are not parameters.
+template <class EnvOptions, class AgentOptions>
+struct NoPreset {
+  static EnvOptions EnvBase(const v1::RunSpec&) { return EnvOptions{}; }
+  static AgentOptions AgentBase(const v1::RunSpec&) { return AgentOptions{}; }
+  static std::vector<std::string> NotParameters() { return {}; }
+  static void AfterResolve(v1::RunSpec*) {}
+};
+
+// MlqcConfig.preset picks the base Options (b1, b2, b0, paper) before the set
+// fields override it; the presets also choose the task's control cost R when
+// PendulumConfig.control_cost is unset (b1, b2, b0: 0.05; paper: 0.1; SPEC 5.8).
+// The resolved form keeps the preset as given (b1 if unset).
+struct MlqcPreset {
+  static pendulum::PendulumOptions EnvBase(const v1::RunSpec& s) {
+    pendulum::PendulumOptions o;
+    o.R = s.mlqc().preset() == v1::MlqcConfig::PAPER ? 0.1 : 0.05;
+    return o;
+  }
+  static pendulum::MlqcOptions AgentBase(const v1::RunSpec& s) {
+    switch (s.mlqc().preset()) {
+      case v1::MlqcConfig::B0:
+        return pendulum::B0Options();
+      case v1::MlqcConfig::PAPER:
+        return pendulum::PaperOptions();
+      case v1::MlqcConfig::B2:
+        return pendulum::B2Options();
+      default:
+        return pendulum::B1Options();
+    }
+  }
+  static std::vector<std::string> NotParameters() { return {"preset"}; }
+  static void AfterResolve(v1::RunSpec* s) { s->mutable_mlqc()->set_preset(s->mlqc().preset()); }
+};
+
+template <class Experiment, class Agent, class Preset>
+std::string ResolveEntry(const Entry& e, v1::RunSpec* spec) {
+  const auto env = FromProto(EnvOf(e, *spec), Preset::EnvBase(*spec));
+  const auto agent = FromProto(AgentOf(e, *spec), Preset::AgentBase(*spec));
+  if (std::string err = env.Validate(); !err.empty()) return "env: " + err;
+  if (std::string err = agent.Validate(); !err.empty()) return "agent: " + err;
+  ToProto(env, MutableEnvOf(e, spec));
+  ToProto(agent, MutableAgentOf(e, spec));
+  Preset::AfterResolve(spec);
+  return "";
+}
+
+template <class Experiment, class Agent, class Preset>
+std::unique_ptr<Run> MakeEntry(const Entry& e, const v1::RunSpec& spec) {
+  return Experiment::template Make<Agent>(spec, FromProto(EnvOf(e, spec), Preset::EnvBase(spec)),
+                                          FromProto(AgentOf(e, spec), Preset::AgentBase(spec)));
+}
+
+// An entry for Agent in Experiment, its configuration in RunSpec field
+// `config_field`. Checks (always, once) that the parameter tables of the env
+// and agent Options match their messages field for field.
+template <class Experiment, class Agent,
+          class Preset = NoPreset<typename Experiment::EnvOptions, typename Agent::Options>>
+Entry Register(const char* agent, const char* config_field) {
+  const auto* d = v1::RunSpec::descriptor();
+  const Entry e{Experiment::kName,
+                agent,
+                d->FindFieldByName(Experiment::kName),
+                d->FindFieldByName(config_field),
+                &ResolveEntry<Experiment, Agent, Preset>,
+                &MakeEntry<Experiment, Agent, Preset>};
+  MMRL_CHECK(e.env_field != nullptr && e.env_field->containing_oneof() == d->FindOneofByName("env"),
+             absl::StrCat("RunSpec has no env message '", Experiment::kName, "'"));
+  MMRL_CHECK(e.agent_field != nullptr &&
+                 e.agent_field->containing_oneof() == d->FindOneofByName("agent_config"),
+             absl::StrCat("RunSpec has no agent_config message '", config_field, "'"));
+  const std::string err =
+      CheckParamTable<typename Experiment::EnvOptions>(e.env_field->message_type()) +
+      CheckParamTable<typename Agent::Options>(e.agent_field->message_type(),
+                                               Preset::NotParameters());
+  MMRL_CHECK(err.empty(), absl::StrCat(Experiment::kName, "/", agent, ": ", err));
+  return e;
+}
+
+// The registry: one line per (experiment, agent).
+const std::vector<Entry>& Entries() {
+  static const std::vector<Entry> entries = {
+      Register<Hunting, hunting::FlatQAgent>("flat-q", "flat_q"),
+      Register<Hunting, hunting::CqlAgent>("cql", "cql"),
+      Register<Hunting, hunting::MmrlAgent>("mmrl", "mmrl"),
+      Register<Pendulum, pendulum::MlqcAgent, MlqcPreset>("mlqc", "mlqc"),
+      Register<Pendulum, pendulum::ActorCriticAgent>("actor-critic", "actor_critic"),
+  };
+  return entries;
+}
 
 const Entry* Find(const std::string& experiment, const std::string& agent) {
-  for (const Entry& e : kEntries) {
+  for (const Entry& e : Entries()) {
     if (experiment == e.experiment && agent == e.agent) return &e;
   }
   return nullptr;
@@ -187,8 +217,8 @@ absl::StatusOr<std::pair<Message*, const FieldDescriptor*>> Locate(const Entry& 
                                                                    v1::RunSpec* spec,
                                                                    const std::string& key) {
   const auto [scope, name] = SplitKey(key);
-  Message* env = e.mutable_env(spec);
-  Message* agent = e.mutable_agent_config(spec);
+  Message* env = MutableEnvOf(e, spec);
+  Message* agent = MutableAgentOf(e, spec);
   for (Message* m : {env, agent}) {
     if (!scope.empty() && (scope == "env") != (m == env)) continue;
     if (const FieldDescriptor* f = m->GetDescriptor()->FindFieldByName(name)) {
@@ -216,15 +246,25 @@ absl::Status BadValue(const std::string& key, const std::string& value, const st
 }  // namespace
 
 const std::vector<std::string>& KnownExperiments() {
-  static const std::vector<std::string> names = {"hunting", "pendulum"};
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> out;
+    for (const Entry& e : Entries()) {
+      if (std::find(out.begin(), out.end(), e.experiment) == out.end()) out.push_back(e.experiment);
+    }
+    return out;
+  }();
   return names;
 }
 
 const std::vector<std::string>& KnownAgents(const std::string& experiment) {
-  static const std::vector<std::string> hunting = {"flat-q", "cql", "mmrl"};
-  static const std::vector<std::string> pendulum = {"mlqc", "actor-critic"};
+  static const std::map<std::string, std::vector<std::string>> agents = [] {
+    std::map<std::string, std::vector<std::string>> out;
+    for (const Entry& e : Entries()) out[e.experiment].push_back(e.agent);
+    return out;
+  }();
   static const std::vector<std::string> none;
-  return experiment == "hunting" ? hunting : experiment == "pendulum" ? pendulum : none;
+  const auto it = agents.find(experiment);
+  return it == agents.end() ? none : it->second;
 }
 
 absl::StatusOr<v1::RunSpec> NewRunSpec(const std::string& experiment, const std::string& agent) {
@@ -233,7 +273,8 @@ absl::StatusOr<v1::RunSpec> NewRunSpec(const std::string& experiment, const std:
   v1::RunSpec spec;
   spec.set_experiment(experiment);
   spec.set_agent(agent);
-  (*e)->init(&spec);
+  MutableEnvOf(**e, &spec);
+  MutableAgentOf(**e, &spec);
   return spec;
 }
 
@@ -318,18 +359,21 @@ absl::Status Resolve(v1::RunSpec* spec) {
   if (!e.ok()) return e.status();
   // The env and agent messages must be this pair's (a JSON config naming
   // another agent's message is an error, not something to ignore).
-  v1::RunSpec probe;
-  (*e)->init(&probe);
-  if (spec->env_case() != v1::RunSpec::ENV_NOT_SET && spec->env_case() != probe.env_case()) {
+  const auto* refl = spec->GetReflection();
+  const FieldDescriptor* env_set =
+      refl->GetOneofFieldDescriptor(*spec, (*e)->env_field->containing_oneof());
+  if (env_set != nullptr && env_set != (*e)->env_field) {
     return absl::InvalidArgumentError(absl::StrCat(
         "the env configuration does not belong to experiment '", spec->experiment(), "'"));
   }
-  if (spec->agent_config_case() != v1::RunSpec::AGENT_CONFIG_NOT_SET &&
-      spec->agent_config_case() != probe.agent_config_case()) {
+  const FieldDescriptor* agent_set =
+      refl->GetOneofFieldDescriptor(*spec, (*e)->agent_field->containing_oneof());
+  if (agent_set != nullptr && agent_set != (*e)->agent_field) {
     return absl::InvalidArgumentError(
         absl::StrCat("the agent configuration does not belong to agent '", spec->agent(), "'"));
   }
-  (*e)->init(spec);
+  MutableEnvOf(**e, spec);
+  MutableAgentOf(**e, spec);
   if (spec->trials() < 1) {
     return absl::InvalidArgumentError(
         absl::StrCat("trials must be at least 1, got ", spec->trials()));
@@ -349,7 +393,7 @@ absl::Status Resolve(v1::RunSpec* spec) {
           absl::StrCat("trace trial ", t, " is outside 1..", spec->trials()));
     }
   }
-  if (std::string err = (*e)->resolve(spec); !err.empty()) {
+  if (std::string err = (*e)->resolve(**e, spec); !err.empty()) {
     return absl::InvalidArgumentError(
         absl::StrCat(spec->experiment(), "/", spec->agent(), " configuration: ", err));
   }
@@ -382,7 +426,7 @@ absl::StatusOr<std::unique_ptr<Run>> MakeRun(const v1::RunSpec& spec) {
   if (!e.ok()) return e.status();
   v1::RunSpec resolved = spec;
   if (absl::Status s = Resolve(&resolved); !s.ok()) return s;
-  return (*e)->make(resolved);
+  return (*e)->make(**e, resolved);
 }
 
 }  // namespace mmrl::runner

@@ -2,12 +2,18 @@
 
 #include <gtest/gtest.h>
 
+#include <type_traits>
+
+#include "core/hunting/cql.h"
+#include "core/hunting/flat_q.h"
+#include "core/hunting/hunting_env.h"
+#include "core/hunting/mmrl_discrete.h"
+#include "core/pendulum/actor_critic.h"
+#include "core/pendulum/mlqc.h"
+#include "core/pendulum/pendulum_env.h"
 #include "google/protobuf/descriptor.h"
 #include "google/protobuf/util/message_differencer.h"
-#include "runner/hunting_config.h"
-#include "runner/pendulum_config.h"
-
-#include <type_traits>
+#include "runner/options_codec.h"
 
 namespace mmrl::runner {
 namespace {
@@ -40,14 +46,14 @@ void FillDistinct(Message* m) {
   }
 }
 
-template <class Config>
+template <class Options, class Config>
 void ExpectRoundTrip() {
   Config in;
   FillDistinct(&in);
   Config out;
-  ToProto(FromProto(in), &out);
+  ToProto(FromProto<Options>(in), &out);
   if constexpr (std::is_same_v<Config, v1::MlqcConfig>) {
-    EXPECT_EQ(out.preset(), v1::MlqcConfig::B1);  // ToProto leaves the preset to the caller
+    EXPECT_FALSE(out.has_preset());  // the preset is not a parameter: the registry keeps it
     out.set_preset(in.preset());
   }
   EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals(in, out))
@@ -56,13 +62,61 @@ void ExpectRoundTrip() {
 }
 
 TEST(ConfigTest, EveryFieldSurvivesProtoCoreRoundTrip) {
-  ExpectRoundTrip<v1::HuntingConfig>();
-  ExpectRoundTrip<v1::FlatQConfig>();
-  ExpectRoundTrip<v1::CqlConfig>();
-  ExpectRoundTrip<v1::MmrlConfig>();
-  ExpectRoundTrip<v1::PendulumConfig>();
-  ExpectRoundTrip<v1::MlqcConfig>();
-  ExpectRoundTrip<v1::ActorCriticConfig>();
+  ExpectRoundTrip<hunting::HuntingOptions, v1::HuntingConfig>();
+  ExpectRoundTrip<hunting::FlatQOptions, v1::FlatQConfig>();
+  ExpectRoundTrip<hunting::CqlOptions, v1::CqlConfig>();
+  ExpectRoundTrip<hunting::MmrlOptions, v1::MmrlConfig>();
+  ExpectRoundTrip<pendulum::PendulumOptions, v1::PendulumConfig>();
+  ExpectRoundTrip<pendulum::MlqcOptions, v1::MlqcConfig>();
+  ExpectRoundTrip<pendulum::ActorCriticOptions, v1::ActorCriticConfig>();
+}
+
+// Every enum value, each way, by name.
+TEST(ConfigTest, EnumsConvertByName) {
+  v1::HuntingConfig h;
+  h.set_catch_rule(v1::HuntingConfig::HUNTER_FIRST_ANY);
+  EXPECT_EQ(FromProto<hunting::HuntingOptions>(h).catch_rule, hunting::CatchRule::kHunterFirstAny);
+  for (const auto& e : hunting::kCatchRuleNames) {
+    hunting::HuntingOptions o;
+    o.catch_rule = e.value;
+    ToProto(o, &h);
+    EXPECT_EQ(v1::HuntingConfig::CatchRule_Name(h.catch_rule()), e.name);
+  }
+  v1::MlqcConfig m;
+  for (const auto& e : pendulum::kLearningRuleNames) {
+    pendulum::MlqcOptions o;
+    o.dyn_rule = e.value;
+    ToProto(o, &m);
+    EXPECT_EQ(v1::LearningRule_Name(m.dyn_rule()), e.name);
+    EXPECT_EQ(FromProto<pendulum::MlqcOptions>(m).dyn_rule, e.value);
+  }
+}
+
+// A parameter table that disagrees with its message is reported field by field.
+struct PartialFlatQ {
+  double gamma = 0.9;
+  int beta = 1;       // the proto field is a double
+  double zeta = 0.1;  // no such field
+  static constexpr auto Params() {
+    return std::tuple{Param("gamma", &PartialFlatQ::gamma), Param("beta", &PartialFlatQ::beta),
+                      Param("zeta", &PartialFlatQ::zeta)};
+  }
+};
+
+TEST(ConfigTest, CheckParamTableNamesEveryDisagreement) {
+  EXPECT_EQ(CheckParamTable<hunting::FlatQOptions>(v1::FlatQConfig::descriptor()), "");
+  EXPECT_EQ(CheckParamTable<pendulum::MlqcOptions>(v1::MlqcConfig::descriptor(), {"preset"}), "");
+  EXPECT_NE(CheckParamTable<pendulum::MlqcOptions>(v1::MlqcConfig::descriptor())
+                .find("mmrl.v1.MlqcConfig.preset is not in the parameter table"),
+            std::string::npos);
+  const std::string err = CheckParamTable<PartialFlatQ>(v1::FlatQConfig::descriptor());
+  EXPECT_NE(err.find("mmrl.v1.FlatQConfig.beta is a double, not an optional field"),
+            std::string::npos)
+      << err;
+  EXPECT_NE(err.find("parameter 'zeta' has no field"), std::string::npos) << err;
+  EXPECT_NE(err.find("mmrl.v1.FlatQConfig.eta is not in the parameter table"), std::string::npos)
+      << err;
+  EXPECT_EQ(CheckParamTable<hunting::HuntingOptions>(v1::HuntingConfig::descriptor()), "");
 }
 
 TEST(ConfigTest, PendulumPresetsResolve) {
