@@ -68,6 +68,14 @@ struct ModuleSnapshot {
   std::vector<double> values;
 };
 
+// A kind of snapshot an agent declares (core/agent.h): every ModuleSnapshot
+// it emits has one of its declared kinds and that kind's length.
+struct SnapshotKind {
+  const char* kind;    // ModuleSnapshot::kind, e.g. "value"
+  int length;          // ModuleSnapshot::values.size()
+  const char* layout;  // what values[k] holds (and the figure it is for)
+};
+
 class Run {
  public:
   virtual ~Run() = default;
@@ -78,8 +86,12 @@ class Run {
   virtual int trials_done() const = 0;
   // Number of modules of the agent (0 if non-modular).
   virtual int num_modules() const = 0;
-  // Appends the snapshots of the current state (after trials_done()) to *out.
+  // Appends the snapshots of the current state (after trials_done()) to *out:
+  // for each module (module 0 alone if non-modular), one of each kind that
+  // snapshot_kinds() declares, in that order.
   virtual void Snapshot(std::vector<ModuleSnapshot>* out) const = 0;
+  // The kinds Snapshot() emits, declared by the agent.
+  virtual std::vector<SnapshotKind> snapshot_kinds() const = 0;
 };
 
 }  // namespace mmrl

@@ -67,6 +67,12 @@ class CqlAgent final : public HuntingAgent {
     return {likelihood_, static_cast<size_t>(options_.modules)};
   }
   double ModuleValue(int module, int state) const override;
+  // "value" per module: max_u Q_i(s,u).
+  std::vector<SnapshotKind> snapshot_kinds() const override { return {kValueSnapshot}; }
+  void Snapshot(const HuntingDynamics& task, int trial,
+                std::vector<ModuleSnapshot>* out) const override {
+    for (int i = 0; i < options_.modules; ++i) out->push_back(ValueSnapshot(*this, task, trial, i));
+  }
 
   double q(int module, int state, int action) const { return q_[Index(module, state, action)]; }
   std::span<const double> gate() const { return {gate_, static_cast<size_t>(options_.modules)}; }
@@ -88,5 +94,6 @@ class CqlAgent final : public HuntingAgent {
   double log_gate_[kMaxModules];
   double gate_[kMaxModules];
 };
+static_assert(HuntingAgentType<CqlAgent>);
 
 }  // namespace mmrl::hunting

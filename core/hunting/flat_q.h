@@ -41,6 +41,12 @@ class FlatQAgent final : public HuntingAgent {
   std::span<const double> responsibilities() const override { return {}; }
   std::span<const double> likelihoods() const override { return {}; }
   double ModuleValue(int module, int state) const override;
+  // "value" (module 0).
+  std::vector<SnapshotKind> snapshot_kinds() const override { return {kValueSnapshot}; }
+  void Snapshot(const HuntingDynamics& task, int trial,
+                std::vector<ModuleSnapshot>* out) const override {
+    out->push_back(ValueSnapshot(*this, task, trial, 0));
+  }
 
   double q(int state, int action) const { return q_[state * kNumActions + action]; }
 
@@ -52,5 +58,6 @@ class FlatQAgent final : public HuntingAgent {
   Rng rng_;
   std::vector<double> q_;  // [state][action], initialised to 0
 };
+static_assert(HuntingAgentType<FlatQAgent>);
 
 }  // namespace mmrl::hunting

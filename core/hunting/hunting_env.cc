@@ -8,9 +8,8 @@ std::string HuntingOptions::Validate() const {
   if (max_steps < 1 || max_steps > 1000000) {
     return "max_steps must be in [1, 1000000], got " + std::to_string(max_steps);
   }
-  if (!(catch_reward == catch_reward) || !(step_reward == step_reward)) {
-    return "catch_reward and step_reward must be numbers";
-  }
+  if (!(catch_reward == catch_reward)) return "catch_reward must be a number";
+  if (!(step_reward == step_reward)) return "step_reward must be a number";
   return "";
 }
 

@@ -1,28 +1,21 @@
 // One run of the hunting task: the trial loop that couples a HuntingEnv to a
 // hunting agent. Templated on the concrete (final) agent class so that the
 // per-step calls inline; the Run interface hides the type from callers.
-//
-// Snapshot kinds (values indexed by cell dx + 7 dy, 49 entries unless noted):
-//   "value"          every agent: the module's value, V_i(s) or max_u Q_i(s,u);
-//                    0 on the caught cell (Figure 3a).
-//   "prediction"     MMRL: F_i(.| s = (2,1), u = stay), Figure 3b [A] SPEC 3.
-
+// The snapshots are the agent's own (core/hunting/agent.h): "value" for
+// every agent, "prediction" for MMRL (core/hunting/mmrl_discrete.h).
 #pragma once
 
 #include <cstdint>
-#include <type_traits>
+#include <vector>
 
+#include "core/hunting/agent.h"
 #include "core/hunting/hunting_env.h"
-#include "core/hunting/mmrl_discrete.h"
 #include "core/run.h"
 #include "core/util/rng.h"
 
 namespace mmrl::hunting {
 
-inline constexpr int kFigure3State = CellIndex(2, 1);  // "current prey position (2,1)"
-inline constexpr int kStay = 4;
-
-template <class Agent>
+template <HuntingAgentType Agent>
 class HuntingRun final : public Run {
  public:
   HuntingRun(const HuntingOptions& env, const typename Agent::Options& agent, uint64_t seed)
@@ -70,21 +63,9 @@ class HuntingRun final : public Run {
   int num_modules() const override { return agent_.num_modules(); }
 
   void Snapshot(std::vector<ModuleSnapshot>* out) const override {
-    const HuntingDynamics& dyn = env_.dynamics();
-    const int modules = agent_.num_modules() > 0 ? agent_.num_modules() : 1;
-    for (int i = 0; i < modules; ++i) {
-      ModuleSnapshot value{trials_, i, "value", std::vector<double>(kCells, 0.0)};
-      for (int c = 0; c < kCells; ++c) {
-        value.values[c] = dyn.IsCaught(c) ? 0.0 : agent_.ModuleValue(i, c);
-      }
-      out->push_back(std::move(value));
-      if constexpr (std::is_same_v<Agent, MmrlAgent>) {
-        ModuleSnapshot pred{trials_, i, "prediction", std::vector<double>(kCells, 0.0)};
-        for (int c = 0; c < kCells; ++c) pred.values[c] = agent_.F(i, kFigure3State, kStay, c);
-        out->push_back(std::move(pred));
-      }
-    }
+    agent_.Snapshot(env_.dynamics(), trials_, out);
   }
+  std::vector<SnapshotKind> snapshot_kinds() const override { return agent_.snapshot_kinds(); }
 
   const HuntingEnv& env() const { return env_; }
   const Agent& agent() const { return agent_; }

@@ -124,4 +124,14 @@ void MmrlAgent::Update(const Transition& t) {
   }
 }
 
+void MmrlAgent::Snapshot(const HuntingDynamics& task, int trial,
+                         std::vector<ModuleSnapshot>* out) const {
+  for (int i = 0; i < options_.modules; ++i) {
+    out->push_back(ValueSnapshot(*this, task, trial, i));
+    ModuleSnapshot pred{trial, i, kPredictionSnapshot.kind, std::vector<double>(kCells, 0.0)};
+    for (int c = 0; c < kCells; ++c) pred.values[c] = F(i, kFigure3State, kStay, c);
+    out->push_back(std::move(pred));
+  }
+}
+
 }  // namespace mmrl::hunting

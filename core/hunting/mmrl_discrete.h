@@ -28,6 +28,12 @@
 
 namespace mmrl::hunting {
 
+inline constexpr int kFigure3State = CellIndex(2, 1);  // "current prey position (2,1)"
+inline constexpr int kStay = 4;
+// [A] SPEC 3: Figure 3b's prediction map.
+inline constexpr SnapshotKind kPredictionSnapshot = {
+    "prediction", kCells, "F_i(s'| s = (2,1), u = stay) by next cell s' (Figure 3b)"};
+
 struct MmrlOptions {
   int modules = 4;           // n [P]
   double gamma = 0.9;        // discount factor [P, appendix]
@@ -76,6 +82,12 @@ class MmrlAgent final : public HuntingAgent {
     return {likelihood_, static_cast<size_t>(options_.modules)};
   }
   double ModuleValue(int module, int state) const override { return V(module, state); }
+  // Per module "value" (V_i) and "prediction".
+  std::vector<SnapshotKind> snapshot_kinds() const override {
+    return {kValueSnapshot, kPredictionSnapshot};
+  }
+  void Snapshot(const HuntingDynamics& task, int trial,
+                std::vector<ModuleSnapshot>* out) const override;
 
   // Read access to the learned models (Figure 3, tests).
   double F(int module, int state, int action, int next) const {
@@ -106,5 +118,6 @@ class MmrlAgent final : public HuntingAgent {
   double lambda_[kMaxModules];
   double likelihood_[kMaxModules];  // F_i(s'|s,u) before the update, eq 21
 };
+static_assert(HuntingAgentType<MmrlAgent>);
 
 }  // namespace mmrl::hunting

@@ -10,11 +10,20 @@
 namespace mmrl::pendulum {
 
 std::string ActorCriticOptions::Validate() const {
-  if (grid_theta < 2 || grid_omega < 2 || grid_theta * grid_omega > 10000) return "bad grid";
+  // Each message names the one field it is about.
+  if (grid_theta < 2 || grid_theta > 10000) return "grid_theta must be in 2..10000";
+  if (grid_omega < 2 || grid_omega > 10000 / grid_theta) {  // grid_theta * grid_omega <= 10000
+    return "grid_omega must be at least 2 and grid_theta * grid_omega at most 10000";
+  }
   if (window < 1 || (2 * window + 1) * (2 * window + 1) > 64) return "window must be in 1..3";
   if (!(omega_range > 0)) return "omega_range must be positive";
-  if (!(tau > 0) || !(kappa > 0) || !(tau_n > 0)) return "time constants must be positive";
-  if (!(eta >= 0) || !(eta_actor >= 0) || !(sigma0 >= 0)) return "rates must be non-negative";
+  if (!(tau > 0)) return "tau must be positive";
+  if (!(kappa > 0)) return "kappa must be positive";
+  if (!(tau_n > 0)) return "tau_n must be positive";
+  if (!(eta >= 0)) return "eta must be non-negative";
+  if (!(eta_actor >= 0)) return "eta_actor must be non-negative";
+  if (!(sigma0 >= 0)) return "sigma0 must be non-negative";
+  if (std::isnan(v0)) return "v0 must be a number";
   if (!(v1 > v0)) return "v1 must exceed v0";
   return "";
 }
@@ -229,6 +238,12 @@ void ActorCriticAgent::EndTrial(double /*upright_time*/) {}
 
 void ActorCriticAgent::TrialScalars(std::vector<NamedValue>* out) const {
   out->push_back({"sigma", steps_ > 0 ? sigma_sum_ / steps_ : 0.0});
+}
+
+std::vector<SnapshotKind> ActorCriticAgent::snapshot_kinds() const {
+  const int cells = o_.grid_theta * o_.grid_omega;
+  return {{"critic", cells, "critic weights w_k by centre i_th + grid_theta i_w"},
+          {"actor", cells, "actor weights wA_k by centre i_th + grid_theta i_w"}};
 }
 
 void ActorCriticAgent::Snapshot(int trial, std::vector<ModuleSnapshot>* out) const {

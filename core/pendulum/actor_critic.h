@@ -40,6 +40,7 @@
 #include <tuple>
 #include <vector>
 
+#include "core/pendulum/agent.h"
 #include "core/pendulum/pendulum_env.h"
 #include "core/run.h"
 #include "core/util/params.h"
@@ -80,8 +81,6 @@ struct ActorCriticOptions {
   }
 };
 
-struct TaskInfo;
-
 class ActorCriticAgent {
  public:
   using Options = ActorCriticOptions;
@@ -97,7 +96,9 @@ class ActorCriticAgent {
   std::span<const double> responsibilities() const { return {}; }
   void TrialScalars(std::vector<NamedValue>* out) const;
   void ModuleScalars(int, std::vector<NamedValue>*) const {}
-  // Kinds "critic" and "actor" (module 0): the grid weights, index i_th + 15 i_w.
+  // Kinds "critic" and "actor" (module 0): the grid weights, index
+  // i_th + grid_theta i_w (Figure 7's baseline).
+  std::vector<SnapshotKind> snapshot_kinds() const;
   void Snapshot(int trial, std::vector<ModuleSnapshot>* out) const;
 
   double Value(const PendulumState& x) const;
@@ -149,5 +150,6 @@ class ActorCriticAgent {
   PendulumState next_x_;     // that state
   bool next_valid_ = false;  // next_ may be reused by Act
 };
+static_assert(PendulumAgentType<ActorCriticAgent>);
 
 }  // namespace mmrl::pendulum

@@ -9,18 +9,30 @@
 namespace mmrl::pendulum {
 
 std::string MlqcOptions::Validate() const {
+  // Each message names the one field it is about.
   if (modules < 1 || modules > 64) return "modules must be in 1..64";
   if (!(tau > 0)) return "tau must be positive";
   if (!(riccati_interval > 0)) return "riccati_interval must be positive";
-  if (!(dyn_eta >= 0) || !(rew_eta >= 0)) return "learning rates must be non-negative";
-  if (!(forget_time > 0) || !(init_cov > 0)) return "forget_time and init_cov must be positive";
-  if (!(b_floor >= 0) || !(torque_scale > 0)) return "b_floor >= 0 and torque_scale > 0 required";
-  if (!(a21_range >= 0) || !(torque_noise >= 0)) return "a21_range and torque_noise must be >= 0";
-  if (!(tau_p > 0) || !(sigma0 > 0)) return "tau_p and sigma0 must be positive";
-  if (!(anneal_eta >= 0 && anneal_eta <= 1) || !(anneal_a >= 0)) return "bad annealing";
-  if (!(tau_c > 0) || !(tau_m > 0)) return "tau_c and tau_m must be positive";
-  if (!(init_m_theta > 0) || !(init_m_omega > 0) || !(m_floor > 0)) return "M must be positive";
-  if (learned_streak < 1 || !(learned_rate_scale >= 0)) return "bad learning-rate schedule";
+  if (!(dyn_eta >= 0)) return "dyn_eta must be non-negative";
+  if (!(rew_eta >= 0)) return "rew_eta must be non-negative";
+  if (!(forget_time > 0)) return "forget_time must be positive";
+  if (!(init_cov > 0)) return "init_cov must be positive";
+  if (!(b_floor >= 0)) return "b_floor must be non-negative";
+  if (!(torque_scale > 0)) return "torque_scale must be positive";
+  if (!(a21_range >= 0)) return "a21_range must be non-negative";
+  if (!(torque_noise >= 0)) return "torque_noise must be non-negative";
+  if (!(tau_p > 0)) return "tau_p must be positive";
+  if (!(sigma0 > 0)) return "sigma0 must be positive";
+  if (!(anneal_eta >= 0 && anneal_eta <= 1)) return "anneal_eta must be in [0, 1]";
+  if (!(anneal_a >= 0)) return "anneal_a must be non-negative";
+  if (!(tau_c > 0)) return "tau_c must be positive";
+  if (!(tau_m > 0)) return "tau_m must be positive";
+  if (!(init_m_theta > 0)) return "init_m_theta must be positive";
+  if (!(init_m_omega > 0)) return "init_m_omega must be positive";
+  if (!(m_floor > 0)) return "m_floor must be positive";
+  if (learned_streak < 1) return "learned_streak must be at least 1";
+  if (std::isnan(success_time)) return "success_time must be a number";
+  if (!(learned_rate_scale >= 0)) return "learned_rate_scale must be non-negative";
   return "";
 }
 
@@ -54,11 +66,6 @@ MlqcOptions PaperOptions() {
   o.prior_angle_only = false;
   o.learned_rate_scale = 1.0;
   return o;
-}
-
-TaskInfo TaskInfoOf(const PendulumOptions& env) {
-  const double ml2 = env.m * env.l * env.l;
-  return TaskInfo{env.dt, env.t_max, env.R, 1.0 / ml2, env.g / env.l, env.mu / ml2};
 }
 
 MlqcAgent::MlqcAgent(const MlqcOptions& options, const TaskInfo& task, uint64_t seed)
@@ -359,12 +366,26 @@ void MlqcAgent::ModuleScalars(int i, std::vector<NamedValue>* out) const {
 void MlqcAgent::Snapshot(int trial, std::vector<ModuleSnapshot>* out) const {
   for (int i = 0; i < o_.modules; ++i) {
     const MlqcModule& m = mods_[i];
-    ModuleSnapshot s{trial, i, "model", {}};
-    s.values = {m.theta_c, a21(i), a22(i), b(i), k(i)};
-    for (int j = 0; j < 7; ++j) s.values.push_back(m.wr(j));
-    s.values.insert(s.values.end(),
-                    {m.c(0), m.c(1), m.M(0, 0), m.M(0, 1), m.M(1, 1), m.ctrl_valid ? 1.0 : 0.0,
-                     m.P(0, 0), m.P(0, 1), m.P(1, 1), m.xv(0), m.xv(1)});
+    ModuleSnapshot s{trial, i, kModelSnapshot.kind, std::vector<double>(mlqc_model::kLength)};
+    namespace mm = mlqc_model;
+    double* v = s.values.data();
+    v[mm::kThetaC] = m.theta_c;
+    v[mm::kA21] = a21(i);
+    v[mm::kA22] = a22(i);
+    v[mm::kB] = b(i);
+    v[mm::kK] = k(i);
+    for (int j = 0; j < mm::kRewardWeights; ++j) v[mm::kWr + j] = m.wr(j);
+    v[mm::kCentreTheta] = m.c(0);
+    v[mm::kCentreOmega] = m.c(1);
+    v[mm::kM00] = m.M(0, 0);
+    v[mm::kM01] = m.M(0, 1);
+    v[mm::kM11] = m.M(1, 1);
+    v[mm::kCtrlValid] = m.ctrl_valid ? 1.0 : 0.0;
+    v[mm::kP00] = m.P(0, 0);
+    v[mm::kP01] = m.P(0, 1);
+    v[mm::kP11] = m.P(1, 1);
+    v[mm::kXvTheta] = m.xv(0);
+    v[mm::kXvOmega] = m.xv(1);
     out->push_back(std::move(s));
   }
 }

@@ -31,7 +31,9 @@
 #include <tuple>
 #include <vector>
 
+#include "core/pendulum/agent.h"
 #include "core/pendulum/learner.h"
+#include "core/pendulum/mlqc_snapshot.h"
 #include "core/pendulum/pendulum_env.h"
 #include "core/pendulum/riccati.h"
 #include "core/run.h"
@@ -149,18 +151,6 @@ MlqcOptions B1Options();     // SPEC 5.8 B1 (== MlqcOptions{})
 // Found by the search of sweeps/search/ (issue 4): MLQC(2) 38/40 seeds.
 MlqcOptions B2Options();
 
-// What the agent knows about the task (the "task values" b and R are held at).
-struct TaskInfo {
-  double dt = 0.01;
-  double t_max = 5.0;
-  double R = 0.1;  // control cost of eq 47
-  double b = 1.0;  // 1/(m l^2) of the first condition
-  // The first condition's exact linearisation (SPEC 5.7; used by exact_init):
-  double g_over_l = 9.8;  // |a21| = g / l at the bottom and the top
-  double damping = 0.1;   // -a22 = mu / (m l^2)
-};
-TaskInfo TaskInfoOf(const PendulumOptions& env);
-
 // One module's parameters (read access for snapshots, figures and tests).
 struct MlqcModule {
   double theta_c = 0;              // linearisation angle (SPEC 5.1)
@@ -199,9 +189,8 @@ class MlqcAgent {
   // centre_theta, Q_tt (reward curvature), ctrl_valid.
   void TrialScalars(std::vector<NamedValue>* out) const;
   void ModuleScalars(int i, std::vector<NamedValue>* out) const;
-  // Snapshot kind "model", per module, 23 values: theta_c, a21, a22, b, k,
-  // w_r[0..6] (psi = 1, t, w, t^2, t w, w^2, T^2), c_theta, c_omega, M00, M01,
-  // M11, ctrl_valid, P00, P01, P11, xv_theta, xv_omega (Figures 5, 6, 8c-e).
+  // Snapshot kind "model" per module, in the layout of core/pendulum/mlqc_snapshot.h.
+  std::vector<SnapshotKind> snapshot_kinds() const { return {kModelSnapshot}; }
   void Snapshot(int trial, std::vector<ModuleSnapshot>* out) const;
 
   int num_modules() const { return o_.modules; }
@@ -263,5 +252,6 @@ class MlqcAgent {
   bool learned_ = false;
   bool frozen_ = false;
 };
+static_assert(PendulumAgentType<MlqcAgent>);
 
 }  // namespace mmrl::pendulum

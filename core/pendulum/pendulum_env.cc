@@ -2,21 +2,33 @@
 
 #include <cmath>
 
+#include "core/pendulum/agent.h"
 #include "core/util/det_math.h"
 
 namespace mmrl::pendulum {
 
 std::string PendulumOptions::Validate() const {
-  if (!(m > 0) || !(l > 0) || !(m2 > 0) || !(l2 > 0)) return "m, l, m2, l2 must be positive";
-  if (!(g >= 0) || !(mu >= 0)) return "g and mu must be non-negative";
+  // Each message names the one field (configuration name) it is about.
+  if (!(m > 0)) return "m must be positive";
+  if (!(l > 0)) return "l must be positive";
+  if (!(m2 > 0)) return "m2 must be positive";
+  if (!(l2 > 0)) return "l2 must be positive";
+  if (!(g >= 0)) return "g must be non-negative";
+  if (!(mu >= 0)) return "mu must be non-negative";
   if (!(t_max > 0)) return "t_max must be positive";
-  if (!(R >= 0)) return "R must be non-negative";
+  if (!(R >= 0)) return "control_cost (R of eq 47) must be non-negative";
   if (!(dt > 0) || dt > 0.1) return "dt must be in (0, 0.1]";
   if (!(trial_time >= dt) || trial_time > 1e5) return "trial_time must be in [dt, 1e5]";
   if (!(start_range >= 0) || start_range > kPi) return "start_range must be in [0, pi]";
-  if (!std::isfinite(start_theta) || !std::isfinite(start_omega)) return "start must be finite";
+  if (!std::isfinite(start_theta)) return "start_theta must be finite";
+  if (!std::isfinite(start_omega)) return "start_omega must be finite";
   if (switch_trial < 0) return "switch_trial must be >= 0";
   return "";
+}
+
+TaskInfo TaskInfoOf(const PendulumOptions& env) {
+  const double ml2 = env.m * env.l * env.l;
+  return TaskInfo{env.dt, env.t_max, env.R, 1.0 / ml2, env.g / env.l, env.mu / ml2};
 }
 
 PendulumEnv::PendulumEnv(const PendulumOptions& options, uint64_t seed)

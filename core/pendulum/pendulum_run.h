@@ -1,6 +1,7 @@
 // One run of the pendulum task (SPEC 4-7): the trial loop that couples a
-// PendulumEnv to a continuous agent (MlqcAgent, ActorCriticAgent). Templated
-// on the agent so that the per-step calls inline.
+// PendulumEnv to a continuous agent (MlqcAgent, ActorCriticAgent; the
+// contract is core/pendulum/agent.h). Templated on the agent so that the
+// per-step calls inline; the snapshots are the agent's own.
 //
 // Per step: x = state; u = agent.Act(x) (clipped to Tmax); RK4 integrates
 // the step; the agent observes x, u, the reward r(x, u) of eq 47 and thdd:
@@ -25,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "core/pendulum/agent.h"
 #include "core/pendulum/pendulum_env.h"
 #include "core/run.h"
 #include "core/util/rng.h"
@@ -41,7 +43,7 @@ inline const char* LambdaColumn(int i) {
   return names[i].c_str();
 }
 
-template <class Agent>
+template <PendulumAgentType Agent>
 class PendulumRun final : public Run {
  public:
   PendulumRun(const PendulumOptions& env, const typename Agent::Options& agent, uint64_t seed,
@@ -119,6 +121,7 @@ class PendulumRun final : public Run {
   int trials_done() const override { return trials_; }
   int num_modules() const override { return agent_.num_modules(); }
   void Snapshot(std::vector<ModuleSnapshot>* out) const override { agent_.Snapshot(trials_, out); }
+  std::vector<SnapshotKind> snapshot_kinds() const override { return agent_.snapshot_kinds(); }
 
   const PendulumEnv& env() const { return env_; }
   Agent& agent() { return agent_; }

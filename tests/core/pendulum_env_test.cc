@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <span>
+#include <string>
+#include <tuple>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -134,7 +136,10 @@ TEST(PendulumEnvTest, ValidateRejectsBadOptions) {
 
 // Records what PendulumRun shows an agent at each step (a constant torque).
 struct RecordingAgent {
-  struct Options {};
+  struct Options {
+    std::string Validate() const { return ""; }
+    static constexpr auto Params() { return std::tuple{}; }
+  };
   RecordingAgent(const Options&, const TaskInfo&, uint64_t) {}
   void BeginTrial(int) {}
   double Act(const PendulumState&) { return 2.0; }
@@ -146,6 +151,7 @@ struct RecordingAgent {
   std::span<const double> responsibilities() const { return {}; }
   void TrialScalars(std::vector<NamedValue>*) const {}
   void ModuleScalars(int, std::vector<NamedValue>*) const {}
+  std::vector<SnapshotKind> snapshot_kinds() const { return {}; }
   void Snapshot(int, std::vector<ModuleSnapshot>*) const {}
   struct Step {
     PendulumState x, next;
