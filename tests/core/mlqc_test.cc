@@ -185,6 +185,7 @@ TEST(MlqcTest, TracesOnlyForRequestedTrials) {
   std::vector<ModuleSnapshot> snaps;
   run.Snapshot(&snaps);
   ASSERT_EQ(snaps.size(), 2u);
+  EXPECT_TRUE(MlqcModelView::Is(snaps[0]));
   EXPECT_EQ(snaps[0].values.size(), 23u);
 }
 

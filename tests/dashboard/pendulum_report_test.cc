@@ -13,6 +13,7 @@
 
 #include "base/exit_codes.h"
 #include "client/cli.h"
+#include "core/pendulum/mlqc_snapshot.h"
 #include "dashboard/analysis.h"
 #include "dashboard/pendulum_analysis.h"
 #include "dashboard/report.h"
@@ -113,8 +114,8 @@ TEST_F(PendulumReportTest, ReadsTheRealSchema) {
   int models = 0;
   for (const ReportData::GroupSnapshots& gs : data->other_snapshots) {
     for (const SnapshotArray& s : gs.arrays) {
-      if (s.kind == "model") {
-        EXPECT_EQ(s.values.size(), 23u);
+      if (s.kind == pendulum::kModelSnapshot.kind) {
+        EXPECT_EQ(s.values.size(), static_cast<size_t>(pendulum::mlqc_model::kLength));
         ++models;
       }
     }

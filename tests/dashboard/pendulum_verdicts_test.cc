@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "absl/strings/str_cat.h"
+#include "core/pendulum/mlqc_snapshot.h"
 
 #include "dashboard/analysis.h"
 #include "dashboard/pendulum_analysis.h"
@@ -20,16 +21,27 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// A 'model' snapshot array in the layout of core/pendulum/mlqc.h.
+// A 'model' snapshot array in the layout of core/pendulum/mlqc_snapshot.h.
 SnapshotArray Model(int module, double theta_c, double a21, double a22, double w0, double w_tt,
                     double p01, double p11, double R = 0.05) {
+  namespace mm = pendulum::mlqc_model;
   SnapshotArray a;
   a.module = module;
-  a.kind = "model";
-  a.values = {theta_c, a21, a22,  1.0,  0.0,               // theta_c, a21, a22, b, k
-              w0,      0.0, 0.0,  w_tt, 0.0, 0.0, -R / 2,  // w_r (1, t, w, t^2, t w, w^2, T^2)
-              theta_c, 0.0, 0.25, 0.0,  4.0,               // c, M
-              1.0,     0.0, p01,  p11,  0.0, 0.0};         // ctrl_valid, P, xv
+  a.kind = pendulum::kModelSnapshot.kind;
+  a.values.assign(mm::kLength, 0.0);
+  a.values[mm::kThetaC] = theta_c;
+  a.values[mm::kA21] = a21;
+  a.values[mm::kA22] = a22;
+  a.values[mm::kB] = 1.0;
+  a.values[mm::kWr + 0] = w0;      // psi = (1, t, w, t^2, t w, w^2, T^2)
+  a.values[mm::kWr + 3] = w_tt;    //
+  a.values[mm::kWr + 6] = -R / 2;  //
+  a.values[mm::kCentreTheta] = theta_c;
+  a.values[mm::kM00] = 0.25;
+  a.values[mm::kM11] = 4.0;
+  a.values[mm::kCtrlValid] = 1.0;
+  a.values[mm::kP01] = p01;
+  a.values[mm::kP11] = p11;
   return a;
 }
 // SPEC 5.7-like controllers: a destabilising bottom, a stabilising top.

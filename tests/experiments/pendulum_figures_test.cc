@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include "core/pendulum/mlqc.h"
+#include "core/pendulum/mlqc_snapshot.h"
 #include "core/pendulum/pendulum_run.h"
 #include "tests/experiments/sweep_runs.h"
 
@@ -92,14 +93,15 @@ struct ModuleView {
 };
 
 // Figure 5 quantities of module i from its final "model" snapshot and R.
-ModuleView View(const std::vector<double>& s, double R) {
+ModuleView View(const std::vector<double>& values, double R) {
+  const pendulum::MlqcModelView s(values);
   ModuleView v;
-  v.a21 = s[1];
-  const double a22 = s[2], b = s[3];
-  const double w_t = s[6], w_tt = s[8];
+  v.a21 = s.a21();
+  const double a22 = s.a22(), b = s.b();
+  const double w_t = s.w_r(1), w_tt = s.w_r(3);  // psi = (1, t, w, t^2, ...)
   v.Qtt = -2 * w_tt;
-  v.peak = w_tt < 0 ? pendulum::WrapAngle(s[0] - w_t / (2 * w_tt)) : std::nan("");
-  const double k0 = b / R * s[19], k1 = b / R * s[20];  // K = R^-1 B'P, P01 and P11
+  v.peak = w_tt < 0 ? pendulum::WrapAngle(s.theta_c() - w_t / (2 * w_tt)) : std::nan("");
+  const double k0 = b / R * s.p01(), k1 = b / R * s.p11();  // K = R^-1 B'P
   // eig of [[0, 1], [a21 - b k0, a22 - b k1]].
   const double tr = a22 - b * k1, det = -(v.a21 - b * k0);
   const std::complex<double> disc = std::sqrt(std::complex<double>(tr * tr / 4 - det));
