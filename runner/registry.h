@@ -1,6 +1,8 @@
 // The registry of runnable (experiment, agent) pairs: how to resolve their
-// configuration and how to build their Run. Adding an agent means adding one
-// entry in registry.cc; the CLI, the sweep runner and the workers then run it
+// configuration and how to build their Run. Adding an agent means one
+// Register<Experiment, Agent>("name", "config_field") line in registry.cc
+// (the agent satisfying core/agent.h, its message in config.proto); the
+// CLI, the sweep runner, the workers and the conformance suite then take it
 // without knowing what it is.
 #pragma once
 
