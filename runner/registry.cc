@@ -58,8 +58,8 @@ Message* MutableAgentOf(const Entry& e, v1::RunSpec* s) {
   return s->GetReflection()->MutableMessage(s, e.agent_field);
 }
 
-// The experiments: the RunSpec field of the env configuration, its Options,
-// and the Run that couples the env to an agent.
+// The experiments: the name (also that of the RunSpec field holding the env
+// configuration), the env Options, and the Run that couples the env to an agent.
 struct Hunting {
   static constexpr const char* kName = "hunting";
   using EnvOptions = hunting::HuntingOptions;
