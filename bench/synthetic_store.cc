@@ -174,7 +174,10 @@ absl::Status WritePendulum(const std::string& path, int64_t sweep_id,
         // ctrl_valid, P00, P01, P11, xv_theta, xv_omega.
         const double theta_c = i % 2 == 0 ? 0.0 : M_PI;
         std::string data = absl::StrFormat("[%.5f,%.5f,-0.1,1,0", theta_c, a21[i]);
-        for (int k = 0; k < 7; ++k) data += ",0";
+        // w_TT = -R/2 (R = 0.05, the resolved configuration's control_cost), as
+        // MLQC holds it when R is not learned.
+        for (int k = 0; k < 6; ++k) data += ",0";
+        data += ",-0.025";
         absl::StrAppend(&data, absl::StrFormat(",%.5f,0,0.25,0,4,1,1,0,1,0,0]", theta_c));
         MMRL_RETURN_IF_ERROR(
             Exec(db, absl::StrFormat("INSERT INTO snapshots(run_id, trial, module, kind, data) "

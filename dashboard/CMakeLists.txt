@@ -57,6 +57,6 @@ add_library(mmrl_dashboard STATIC
   snapshot_json.cc
   stats.cc)
 target_link_libraries(mmrl_dashboard
-  PUBLIC mmrl_core mmrl_store absl::status absl::statusor
+  PUBLIC mmrl_core mmrl_checks mmrl_store absl::status absl::statusor
   PRIVATE mmrl_chart_assets mmrl_runner mmrl_base SQLite::SQLite3 absl::str_format Threads::Threads
   mmrl_flags)

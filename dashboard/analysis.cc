@@ -8,6 +8,7 @@
 #include <tuple>
 
 #include "absl/strings/str_format.h"
+#include "checks/spec8.h"
 #include "core/hunting/hunting_env.h"
 #include "core/hunting/optimum.h"
 #include "dashboard/pendulum_analysis.h"
@@ -268,25 +269,14 @@ Figure3Check CheckFigure3(const ReportData& data) {
   c.available = true;
   for (int i = 0; i < s.modules; ++i) {
     const int kind = s.kind_of_module[i];
-    const hunting::Move p = hunting::kPreyMoves[kind];
-    const std::vector<double>& f = prediction[i]->values;
-    const int peak = static_cast<int>(std::max_element(f.begin(), f.end()) - f.begin());
+    const checks::PredictionPeak peak = checks::CheckPredictionMap(kind, prediction[i]->values);
     c.kind_of_module.push_back(kind);
-    c.prediction_peak.push_back(peak);
-    c.peak_mass.push_back(f[peak]);
-    c.peak_ok.push_back(peak == hunting::CellIndex(2 + p.dx, 1 + p.dy) && f[peak] >= 0.9);
-    // The five cells from which module i's prey is caught in one step: d = h - p.
-    std::set<int> expected;
-    for (const hunting::Move& h : hunting::kActions)
-      expected.insert(hunting::CellIndex(h.dx - p.dx, h.dy - p.dy));
-    std::vector<int> order(hunting::kCells);
-    for (int k = 0; k < hunting::kCells; ++k) order[k] = k;
-    const std::vector<double>& v = value[i]->values;
-    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return v[a] > v[b]; });
-    int in_top5 = 0;
-    for (int k = 0; k < 5; ++k) in_top5 += static_cast<int>(expected.count(order[k]));
-    c.value_top5.push_back(in_top5);
-    c.value_ok.push_back(in_top5 == 5);
+    c.prediction_peak.push_back(peak.cell);
+    c.peak_mass.push_back(peak.mass);
+    c.peak_ok.push_back(peak.ok());
+    const checks::ValueTop5 top = checks::CheckValueMap(kind, value[i]->values);
+    c.value_top5.push_back(top.one_step);
+    c.value_ok.push_back(top.ok());
   }
   return c;
 }

@@ -29,26 +29,38 @@ MeanInterval FractionInterval(std::span<const double> fractions) {
   return m;
 }
 
-// Mean of per-trial values over trials first..last (1-based) on `condition`
-// (-1: any); NaN if none.
+// Mean over trials first..last (1-based) on `condition` (-1: any) of the
+// average reward reward / (steps dt), or with `success` the fraction swung up
+// (checks::SuccessFraction); NaN if none.
 double WindowMean(const RunInfo& run, const RunAggregate& agg, int first, int last, int condition,
                   bool success) {
+  if (success) {
+    const int n = std::min(agg.trial_reward.size(), agg.trial_upright.size());
+    const std::span<const double> upright(agg.trial_upright.data(), n);
+    if (condition < 0) return checks::SuccessFraction(upright, first, last);
+    return checks::SuccessFraction(upright, first, last, agg.trial_condition, condition);
+  }
   double sum = 0;
   int n = 0;
   for (int k = std::max(1, first); k <= last && k <= static_cast<int>(agg.trial_reward.size());
        ++k) {
     if (condition >= 0 && agg.trial_condition[k - 1] != condition) continue;
-    if (success) {
-      if (k > static_cast<int>(agg.trial_upright.size()) || std::isnan(agg.trial_upright[k - 1]))
-        continue;
-      sum += agg.trial_upright[k - 1] >= kTupSuccessSeconds ? 1 : 0;
-    } else {
-      if (std::isnan(agg.trial_reward[k - 1]) || agg.trial_steps[k - 1] <= 0) continue;
-      sum += agg.trial_reward[k - 1] / (agg.trial_steps[k - 1] * run.dt);
-    }
+    if (std::isnan(agg.trial_reward[k - 1]) || agg.trial_steps[k - 1] <= 0) continue;
+    sum += agg.trial_reward[k - 1] / (agg.trial_steps[k - 1] * run.dt);
     ++n;
   }
   return n > 0 ? sum / n : kNaN;
+}
+
+// Every module's value at trial t (1-based) of per-module series; false if
+// one is missing (NaN or too short).
+bool AtTrial(const std::vector<std::vector<double>>& series, int t, std::vector<double>* out) {
+  out->clear();
+  for (const std::vector<double>& m : series) {
+    if (t > static_cast<int>(m.size()) || std::isnan(m[t - 1])) return false;
+    out->push_back(m[t - 1]);
+  }
+  return true;
 }
 
 bool Stationary(const ReportData& data, const Group& g) {
@@ -160,21 +172,13 @@ Figure8Split MeasureFigure8(const ReportData& data, int group) {
     const RunAggregate& agg = data.aggregates[r];
     const int t = s.switch_trial;
     if (!agg.a21.empty() && t >= 1) {
-      int neg = 0, pos = 0;
-      bool complete = true;
-      for (const std::vector<double>& m : agg.a21) {
-        if (t > static_cast<int>(m.size()) || std::isnan(m[t - 1])) {
-          complete = false;
-          break;
-        }
-        neg += m[t - 1] < 0 ? 1 : 0;
-        pos += m[t - 1] > 0 ? 1 : 0;
-      }
-      if (complete) {
+      std::vector<double> at_switch;
+      if (AtTrial(agg.a21, t, &at_switch)) {
+        const checks::SignSplit split = checks::SplitOfA21(at_switch);
         ++s.n;
-        s.both_sides += (neg > 0 && pos > 0) ? 1 : 0;
-        s.two_two += (neg == 2 && pos == 2) ? 1 : 0;
-        ++splits[absl::StrFormat("%d+%d", neg, pos)];
+        s.both_sides += split.both_sides() ? 1 : 0;
+        s.two_two += split.two_two() ? 1 : 0;
+        ++splits[absl::StrFormat("%d+%d", split.negative, split.positive)];
       }
     }
     double sum = 0;
@@ -200,18 +204,12 @@ Figure8Split MeasureFigure8(const ReportData& data, int group) {
     const RunAggregate& agg = data.aggregates[r];
     const int t = s.switch_trial;
     if (agg.b.empty() || t < 1) continue;
+    std::vector<double> b_at_switch;
+    if (!AtTrial(agg.b, t, &b_at_switch)) continue;
     double b_max = -INFINITY;
-    bool complete = true;
-    for (const std::vector<double>& m : agg.b) {
-      if (t > static_cast<int>(m.size()) || std::isnan(m[t - 1])) {
-        complete = false;
-        break;
-      }
-      b_max = std::max(b_max, m[t - 1]);
-    }
-    if (!complete) continue;
+    for (double b : b_at_switch) b_max = std::max(b_max, b);
     ++s.b_n;
-    s.b_ok += b_max >= kBNotCollapsed ? 1 : 0;
+    s.b_ok += checks::BNotCollapsed(b_max) ? 1 : 0;
     s.b_max_min = std::isnan(s.b_max_min) ? b_max : std::min(s.b_max_min, b_max);
   }
 
@@ -225,32 +223,17 @@ Figure8Split MeasureFigure8(const ReportData& data, int group) {
     const RunAggregate& agg = data.aggregates[r];
     const int T = s.last_trial;
     if (!agg.a21.empty()) {
-      // Regimes: short bottom, short top, long bottom, long top.
-      bool has[4] = {false, false, false, false};
-      std::string values;
-      bool complete = true;
-      for (const std::vector<double>& m : agg.a21) {
-        if (T > static_cast<int>(m.size()) || std::isnan(m[T - 1])) {
-          complete = false;
-          break;
-        }
-        const double a = m[T - 1], abs_a = std::abs(a);
-        const int sign = a > 0 ? 1 : 0;
-        if (abs_a >= 4 && abs_a <= 14) has[sign] = true;
-        if (abs_a >= 0.3 && abs_a <= 2.5) has[2 + sign] = true;
-        absl::StrAppend(&values, values.empty() ? "" : " ", absl::StrFormat("%+.2f", a));
-      }
-      if (complete) {
+      std::vector<double> at_last;
+      if (AtTrial(agg.a21, T, &at_last)) {
+        const checks::RegimeCoverage cover = checks::CoverageOfA21(at_last);
+        std::string values;
+        for (double a : at_last)
+          absl::StrAppend(&values, values.empty() ? "" : " ", absl::StrFormat("%+.2f", a));
         ++s.cover_n;
-        const bool ok = has[0] && has[1] && has[2] && has[3];
-        s.covered += ok ? 1 : 0;
-        std::string missing;
-        const char* names[4] = {"short bottom", "short top", "long bottom", "long top"};
-        for (int k = 0; k < 4; ++k) {
-          if (!has[k]) absl::StrAppend(&missing, missing.empty() ? "" : ", ", names[k]);
-        }
+        s.covered += cover.ok() ? 1 : 0;
         absl::StrAppend(&s.cover_detail, s.cover_detail.empty() ? "" : "; ", "seed ", run.seed,
-                        " (", values, ") ", ok ? "ok" : absl::StrCat("no ", missing));
+                        " (", values, ") ",
+                        cover.ok() ? "ok" : absl::StrCat("no ", cover.missing()));
       }
     }
     const auto push = [](std::vector<double>* v, double x) {
@@ -276,45 +259,9 @@ Figure8Split MeasureFigure8(const ReportData& data, int group) {
   return s;
 }
 
-std::optional<ModuleModel> ParseModuleModel(const SnapshotArray& a) {
-  constexpr size_t kModelValues = 23;
-  if (a.kind != "model" || a.values.size() != kModelValues) return std::nullopt;
-  const std::vector<double>& v = a.values;
-  for (int i : {0, 1, 2, 3, 4, 5, 6, 8, 11}) {
-    if (!std::isfinite(v[i])) return std::nullopt;
-  }
-  ModuleModel m;
-  m.module = a.module;
-  m.theta_c = v[0];
-  m.a21 = v[1];
-  m.a22 = v[2];
-  m.b = v[3];
-  m.k = v[4];
-  for (int j = 0; j < 7; ++j) m.w[j] = v[5 + j];
-  m.centre_theta = v[12];
-  m.ctrl_valid = v[17] > 0.5;
-  m.p01 = v[19];
-  m.p11 = v[20];
-  m.R = std::max(-2 * m.w[6], 1e-3);
-  m.q_tt = -2 * m.w[3];
-  if (m.q_tt > 0) m.peak = pendulum::WrapAngle(m.theta_c - m.w[1] / (2 * m.w[3]));
-  if (m.ctrl_valid && std::isfinite(m.p01) && std::isfinite(m.p11)) {
-    // A - B K = [[0, 1], [c, d]]: lambda^2 - d lambda - c = 0.
-    const double c = m.a21 - m.b * m.b / m.R * m.p01;
-    const double d = m.a22 - m.b * m.b / m.R * m.p11;
-    const double disc = d * d + 4 * c;
-    m.cl_max_re = disc > 0 ? 0.5 * (d + std::sqrt(disc)) : 0.5 * d;
-  }
-  return m;
-}
-
-bool IsBottomModule(const ModuleModel& m) {
-  return m.a21 >= -12 && m.a21 <= -4 && m.q_tt < 0 && m.cl_max_re > 0;
-}
-
-bool IsTopModule(const ModuleModel& m, double tau) {
-  return m.a21 >= 4 && m.a21 <= 12 && m.q_tt > 0 &&
-         std::abs(pendulum::WrapAngle(m.peak - M_PI)) <= 0.5 && m.cl_max_re < 1 / (2 * tau);
+std::optional<ModuleModel> ParseModuleModel(const SnapshotArray& a, const RunInfo& run) {
+  if (a.kind != "model") return std::nullopt;
+  return checks::ReadModuleModel(a.module, a.values, {run.control_cost, run.learn_r});
 }
 
 Figure56Groups PickFigure56Groups(const ReportData& data) {
@@ -369,14 +316,13 @@ Figure56Check CheckFigure56(const ReportData& data, int group) {
     s.snapshot_trial = latest->trial;
     std::vector<ModuleModel> models;
     for (const SnapshotArray& a : latest->arrays) {
-      if (std::optional<ModuleModel> m = ParseModuleModel(a)) models.push_back(*m);
+      if (std::optional<ModuleModel> m = ParseModuleModel(a, run)) models.push_back(*m);
     }
-    s.modules = static_cast<int>(models.size());
-    for (const ModuleModel& m : models) {
-      s.bottom += IsBottomModule(m) ? 1 : 0;
-      s.top += IsTopModule(m, run.tau) ? 1 : 0;
-    }
-    s.ok = s.bottom > 0 && s.top > 0;
+    const checks::Figure5Seed band = checks::CheckFigure5(models, run.tau);
+    s.modules = band.modules;
+    s.bottom = band.bottom;
+    s.top = band.top;
+    s.ok = band.ok;
     if (s.ok && s.learned) {
       for (const ModuleModel& m : models) {
         if (IsBottomModule(m)) {
@@ -385,15 +331,14 @@ Figure56Check CheckFigure56(const ReportData& data, int group) {
         } else if (IsTopModule(m, run.tau)) {
           c.top_a21.Add(m.a21);
           c.top_cl.Add(m.cl_max_re);
-          c.top_peak_off.Add(std::abs(pendulum::WrapAngle(m.peak - M_PI)));
+          c.top_peak_off.Add(checks::PeakOffPi(m));
         }
       }
     }
     if (!s.ok && !models.empty()) {
       // What fails: the module closest to each role (lowest / highest a21).
-      const auto [lo, hi] = std::minmax_element(
-          models.begin(), models.end(),
-          [](const ModuleModel& a, const ModuleModel& b) { return a.a21 < b.a21; });
+      const ModuleModel* lo = &models[band.lowest];
+      const ModuleModel* hi = &models[band.highest];
       if (s.bottom == 0) {
         absl::StrAppend(&s.why, absl::StrFormat("no bottom (lowest a21 %+.2f, Q_tt %+.2f, max Re "
                                                 "%s)",

@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "checks/mlqc_model.h"
+#include "checks/spec8.h"
 #include "dashboard/analysis.h"
 #include "dashboard/report_data.h"
 #include "dashboard/stats.h"
@@ -83,35 +85,16 @@ struct Figure8Split {
   MeanInterval short_reward_late, short_success_late;
   MeanInterval long_success_late, long_reward_early, long_reward_late, long_reward_change;
 };
-inline constexpr double kBNotCollapsed = 0.5;
+using checks::kBNotCollapsed;
 Figure8Split MeasureFigure8(const ReportData& data, int group);
 
-// One module's model from a 'model' snapshot (the 23-value layout of
-// core/pendulum/mlqc.h: theta_c, a21, a22, b, k, w_r[0..6], c_theta, c_omega,
-// M00, M01, M11, ctrl_valid, P00, P01, P11, xv_theta, xv_omega).
-struct ModuleModel {
-  int module = 0;
-  double theta_c = 0, a21 = 0, a22 = 0, b = 0, k = 0;
-  double w[7] = {0, 0, 0, 0, 0, 0, 0};  // reward weights on (1, t, w, t^2, t w, w^2, T^2)
-  double centre_theta = 0;
-  bool ctrl_valid = false;
-  double p01 = 0, p11 = 0;
-  double R = 0;     // R_i = max(-2 w_TT, 1e-3) (w_TT = -R/2 when R is not learned)
-  double q_tt = 0;  // Q_i theta-theta = -2 w_tt: < 0 bottom, > 0 top (SPEC 5.3)
-  // The reward model's peak in the section omega = 0, T = 0, as a global
-  // angle in (-pi, pi]: theta_c - w_t / (2 w_tt); NaN unless q_tt > 0.
-  double peak = std::numeric_limits<double>::quiet_NaN();
-  // max Re eig(A - B K) of the controller in use, K = (b / R_i) (P01, P11),
-  // A = [[0, 1], [a21, a22]]; NaN without a valid controller.
-  double cl_max_re = std::numeric_limits<double>::quiet_NaN();
-};
-std::optional<ModuleModel> ParseModuleModel(const SnapshotArray& a);
-
-// SPEC 8, Figure 5: a bottom module has a21 in [-12, -4], Q_tt < 0 and a
-// destabilising controller (max Re eig > 0); a top module has a21 in [4, 12],
-// Q_tt > 0, a reward peak within 0.5 rad of pi and max Re eig < 1/(2 tau).
-bool IsBottomModule(const ModuleModel& m);
-bool IsTopModule(const ModuleModel& m, double tau);
+// One module's model from a 'model' snapshot (the layout and SPEC 8's
+// Figure 5 band live in checks/mlqc_model.h), with R_i from the run's
+// resolved configuration.
+using checks::IsBottomModule;
+using checks::IsTopModule;
+using checks::ModuleModel;
+std::optional<ModuleModel> ParseModuleModel(const SnapshotArray& a, const RunInfo& run);
 
 // Figures 5 and 6: the stationary MLQC groups with 2 and 8 modules (the sweep
 // "figure4-6" first, then the most snapshot trials of the first run, then

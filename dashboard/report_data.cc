@@ -135,6 +135,7 @@ absl::Status LoadRuns(Db& db, ReportData* data) {
       r.tau = q.tau();
       r.b_floor = q.b_floor();
       r.learn_b = q.learn_b();
+      r.learn_r = q.learn_r();
       r.preset = absl::AsciiStrToLower(v1::MlqcConfig::Preset_Name(q.preset()));
       r.exact_init = q.exact_init();
     }

@@ -58,9 +58,9 @@ struct RunInfo {
   double control_cost = 0;  // R of eq 47
   int switch_trial = 0, modules = 0;
   // MLQC runs: the discount time constant tau of eq 42 (s), whether b is
-  // learned, and its floor.
+  // learned, and its floor; whether R_i is learned (else R_i = control_cost).
   double tau = 0, b_floor = 0;
-  bool learn_b = false;
+  bool learn_b = false, learn_r = false;
   // MLQC runs: the preset ("b1", "b0", "paper", "b2"; "" otherwise) and
   // whether the modules started from exact local models (exact_init).
   std::string preset;

@@ -136,7 +136,7 @@ int SectionRows(const ReportData& data, const ReportData::GroupSnapshots& gs,
   const RunInfo& run = data.runs[data.groups[gs.group].runs.front()];
   int modules = 0;
   for (const SnapshotArray& a : gs.arrays) {
-    const std::optional<ModuleModel> m = ParseModuleModel(a);
+    const std::optional<ModuleModel> m = ParseModuleModel(a, run);
     if (!m) continue;
     ++modules;
     *max_module = std::max(*max_module, m->module + 1);
@@ -230,7 +230,7 @@ int RenderAllSeeds(const ReportData& data, int g, Page* page) {
     for (const ReportData::RunSnapshots& rs : data.latest_models) {
       if (rs.run != s.run) continue;
       for (const SnapshotArray& a : rs.arrays) {
-        const std::optional<ModuleModel> m = ParseModuleModel(a);
+        const std::optional<ModuleModel> m = ParseModuleModel(a, data.runs[s.run]);
         if (!m) continue;
         ++points;
         rows.BeginObject().Key("seed").Int(s.seed).Key("module").String(ModuleName(m->module));

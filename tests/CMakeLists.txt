@@ -33,7 +33,7 @@ gtest_discover_tests(farm_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 file(GLOB experiment_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/experiments/*_test.cc)
 add_executable(experiment_tests ${experiment_test_sources})
-target_link_libraries(experiment_tests PRIVATE mmrl_worker mmrl_runner mmrl_core GTest::gtest_main
+target_link_libraries(experiment_tests PRIVATE mmrl_checks mmrl_worker mmrl_runner mmrl_core GTest::gtest_main
   mmrl_flags)
 target_compile_definitions(experiment_tests PRIVATE MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(experiment_tests PROPERTIES LABELS experiment DISCOVERY_TIMEOUT 60)

@@ -129,8 +129,15 @@ ReportData Figure56Data(int modules, bool good) {
   return d;
 }
 
+// A run of the default configuration B1 (R = 0.05, not learned).
+RunInfo B1Run(double R = 0.05) {
+  RunInfo run;
+  run.control_cost = R;
+  return run;
+}
+
 TEST(ModuleModelTest, ParsesTheSnapshotLayout) {
-  const std::optional<ModuleModel> b = ParseModuleModel(Bottom(0));
+  const std::optional<ModuleModel> b = ParseModuleModel(Bottom(0), B1Run());
   ASSERT_TRUE(b.has_value());
   EXPECT_DOUBLE_EQ(b->a21, -7.0);
   EXPECT_DOUBLE_EQ(b->q_tt, -1.0);
@@ -139,19 +146,30 @@ TEST(ModuleModelTest, ParsesTheSnapshotLayout) {
   // A - BK = [[0, 1], [-7 + 20 * 0.0178, 0.3 + 20 * 0.0659]]: complex pair, Re = d / 2.
   EXPECT_NEAR(b->cl_max_re, 0.5 * (0.3 + 20 * 0.0659), 1e-12);
   EXPECT_TRUE(IsBottomModule(*b));
-  const std::optional<ModuleModel> t = ParseModuleModel(Top(1));
+  const std::optional<ModuleModel> t = ParseModuleModel(Top(1), B1Run());
   ASSERT_TRUE(t.has_value());
   EXPECT_NEAR(std::abs(t->peak), kPi, 1e-9);
   EXPECT_LT(t->cl_max_re, 0);
   EXPECT_TRUE(IsTopModule(*t, 0.75));
-  EXPECT_FALSE(IsTopModule(*ParseModuleModel(Top(1, 3.0)), 0.75));
+  EXPECT_FALSE(IsTopModule(*ParseModuleModel(Top(1, 3.0), B1Run()), 0.75));
   // SPEC 5.7's bottom solution (R = 0.1, a21 = -9.8, a22 = -0.1): 0.2796 +- 3.0893i.
   const std::optional<ModuleModel> spec =
-      ParseModuleModel(Model(0, 0, -9.8, -0.1, -1, 0.5, -0.0178, -0.0659, 0.1));
+      ParseModuleModel(Model(0, 0, -9.8, -0.1, -1, 0.5, -0.0178, -0.0659, 0.1), B1Run(0.1));
   EXPECT_NEAR(spec->cl_max_re, 0.2796, 1e-3);
   SnapshotArray short_array = Bottom(0);
   short_array.values.pop_back();
-  EXPECT_FALSE(ParseModuleModel(short_array).has_value());
+  EXPECT_FALSE(ParseModuleModel(short_array, B1Run()).has_value());
+}
+
+// R_i comes from the run's resolved configuration (as core's MlqcAgent::Ri):
+// the task's control cost unless learn_r, then -2 w_TT; a configuration
+// without control_cost falls back to -2 w_TT.
+TEST(ModuleModelTest, ControlCostFromTheConfiguration) {
+  EXPECT_DOUBLE_EQ(ParseModuleModel(Bottom(0), B1Run(0.1))->R, 0.1);  // w_TT = -0.025
+  RunInfo learned = B1Run(0.1);
+  learned.learn_r = true;
+  EXPECT_DOUBLE_EQ(ParseModuleModel(Bottom(0), learned)->R, 0.05);
+  EXPECT_DOUBLE_EQ(ParseModuleModel(Bottom(0), RunInfo())->R, 0.05);
 }
 
 TEST(PendulumVerdictsTest, Figure5FlipsWithTheTopModule) {

@@ -3,7 +3,6 @@
 // whole sweeps (about a second in Release), so they carry the label
 // "experiment" and are kept out of the sanitizer run.
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -11,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include "checks/spec8.h"
 #include "core/hunting/hunting_env.h"
 #include "core/hunting/optimum.h"
 #include "core/hunting/specialisation.h"
@@ -95,38 +95,23 @@ TEST(HuntingFiguresTest, Figure3ModulesMatchTheirPreyKind) {
   for (const ModuleSnapshot& snap : run.snapshots) {
     if (snap.trial != 10000) continue;
     const int kind = s.kind_of_module[snap.module];
-    const hunting::Move p = hunting::kPreyMoves[kind];
     if (snap.kind == "prediction") {
-      // Figure 3b: F_i(.| (2,1), stay) peaks at (2,1) + p_i.
-      const int expected = hunting::CellIndex(2 + p.dx, 1 + p.dy);
-      const int peak = static_cast<int>(std::max_element(snap.values.begin(), snap.values.end()) -
-                                        snap.values.begin());
+      // Figure 3b: F_i(.| (2,1), stay) peaks at (2,1) + p_i (checks/spec8.h).
+      const checks::PredictionPeak peak = checks::CheckPredictionMap(kind, snap.values);
       std::printf("module %d (%s): prediction peak %.3f at cell %d\n", snap.module,
-                  hunting::kPreyNames[kind], snap.values[peak], peak);
-      EXPECT_EQ(peak, expected) << "module " << snap.module;
+                  hunting::kPreyNames[kind], peak.mass, peak.cell);
+      EXPECT_TRUE(peak.at_expected) << "module " << snap.module << ": peak at cell " << peak.cell;
       ++checked;
     }
     if (snap.kind == "value") {
       // Figure 3a: V_i is highest where module i's prey is caught in one step,
       // the five cells -p_i + h.
-      std::array<int, hunting::kNumActions> one_step{};
-      for (int a = 0; a < hunting::kNumActions; ++a) {
-        one_step[a] =
-            hunting::CellIndex(-p.dx + hunting::kActions[a].dx, -p.dy + hunting::kActions[a].dy);
-      }
-      std::vector<int> order(hunting::kCells);
-      std::iota(order.begin(), order.end(), 0);
-      std::sort(order.begin(), order.end(),
-                [&](int a, int b) { return snap.values[a] > snap.values[b]; });
-      int in_top5 = 0;
-      for (int k = 0; k < 5; ++k) {
-        in_top5 += std::count(one_step.begin(), one_step.end(), order[k]) > 0;
-      }
+      const checks::ValueTop5 top = checks::CheckValueMap(kind, snap.values);
       std::printf("module %d (%s): %d of its 5 highest-value cells are one-step catches\n",
-                  snap.module, hunting::kPreyNames[kind], in_top5);
-      EXPECT_TRUE(std::count(one_step.begin(), one_step.end(), order[0]) > 0)
+                  snap.module, hunting::kPreyNames[kind], top.one_step);
+      EXPECT_TRUE(top.top1_one_step)
           << "module " << snap.module << ": the highest value is not a one-step catch";
-      EXPECT_GE(in_top5, 4) << "module " << snap.module;
+      EXPECT_GE(top.one_step, 4) << "module " << snap.module;
       ++checked;
     }
   }

@@ -5,7 +5,6 @@
 // printed where it does not; see the notes of issue 4. Label "experiment".
 #include <algorithm>
 #include <cmath>
-#include <complex>
 #include <cstdio>
 #include <map>
 #include <string>
@@ -13,8 +12,9 @@
 
 #include <gtest/gtest.h>
 
+#include "checks/mlqc_model.h"
+#include "checks/spec8.h"
 #include "core/pendulum/mlqc.h"
-#include "core/pendulum/mlqc_snapshot.h"
 #include "core/pendulum/pendulum_run.h"
 #include "tests/experiments/sweep_runs.h"
 
@@ -28,20 +28,22 @@ using exptest::SweepRuns;
 
 double Upright(const TrialMetrics& t) { return FindValue(t.scalars, "upright_time", -1); }
 
-// SPEC 8: the first trial k that starts 3 consecutive successes (t_up >= 10 s); 0 if none.
-int LearningTrial(const std::vector<TrialMetrics>& trials) {
-  for (size_t k = 0; k + 2 < trials.size(); ++k) {
-    if (Upright(trials[k]) >= 10 && Upright(trials[k + 1]) >= 10 && Upright(trials[k + 2]) >= 10)
-      return static_cast<int>(k + 1);
-  }
-  return 0;
+// Per-trial upright times (NaN where a trial has none), for checks/spec8.h.
+std::vector<double> UprightTimes(const std::vector<TrialMetrics>& trials) {
+  std::vector<double> out;
+  for (const TrialMetrics& t : trials) out.push_back(FindValue(t.scalars, "upright_time", NAN));
+  return out;
 }
 
-// Fraction of trials 91-100 with t_up >= 10 s.
+// SPEC 8's learning trial L (checks::LearningTrial); 0 if none.
+int LearningTrial(const std::vector<TrialMetrics>& trials) {
+  const double L = checks::LearningTrial(UprightTimes(trials));
+  return std::isinf(L) ? 0 : static_cast<int>(L);
+}
+
+// Retention: the fraction of trials 91-100 with t_up >= 10 s.
 double Retention(const std::vector<TrialMetrics>& trials) {
-  int n = 0;
-  for (int t = 91; t <= 100; ++t) n += Upright(trials[t - 1]) >= 10;
-  return n / 10.0;
+  return checks::SuccessFraction(UprightTimes(trials), 91, 100);
 }
 
 double Median(std::vector<int> v) {
@@ -88,53 +90,30 @@ TEST(PendulumFiguresTest, FrozenExactModelsSwingUp) {
   EXPECT_LE(mean_j, 10.0);
 }
 
-struct ModuleView {
-  double a21, Qtt, peak, cl_max;
-};
-
-// Figure 5 quantities of module i from its final "model" snapshot and R.
-ModuleView View(const std::vector<double>& values, double R) {
-  const pendulum::MlqcModelView s(values);
-  ModuleView v;
-  v.a21 = s.a21();
-  const double a22 = s.a22(), b = s.b();
-  const double w_t = s.w_r(1), w_tt = s.w_r(3);  // psi = (1, t, w, t^2, ...)
-  v.Qtt = -2 * w_tt;
-  v.peak = w_tt < 0 ? pendulum::WrapAngle(s.theta_c() - w_t / (2 * w_tt)) : std::nan("");
-  const double k0 = b / R * s.p01(), k1 = b / R * s.p11();  // K = R^-1 B'P
-  // eig of [[0, 1], [a21 - b k0, a22 - b k1]].
-  const double tr = a22 - b * k1, det = -(v.a21 - b * k0);
-  const std::complex<double> disc = std::sqrt(std::complex<double>(tr * tr / 4 - det));
-  v.cl_max = std::max((tr / 2 + disc).real(), (tr / 2 - disc).real());
-  return v;
-}
-
-// SPEC 8's Figure 5 check on a 2-module run at its trial-`trial` "model"
-// snapshot: the module with the lower a21 is the bottom one (a21 in [-12, -4],
-// Q_tt < 0, destabilising controller), the other the top one (a21 in [4, 12],
-// Q_tt > 0, reward peak within 0.5 rad of pi, max Re eig < 1/(2 tau)).
+// SPEC 8's Figure 5 check (checks/mlqc_model.h, the one the report applies)
+// on a 2-module run at its trial-`trial` "model" snapshot, with R_i from the
+// run's resolved configuration: the module with the lower a21 is the bottom
+// one, the other the top one.
 struct Figure5Check {
   bool present = false;  // both modules have a snapshot at `trial`
   bool ok = false;
-  ModuleView bottom{}, top{};
+  checks::ModuleModel bottom{}, top{};
 };
 
 Figure5Check CheckFigure5(const v1::RunSpec& spec, const RunResult& result, int trial) {
-  std::vector<ModuleView> v;
+  const checks::ControlCost cost{spec.pendulum().control_cost(), spec.mlqc().learn_r()};
+  std::vector<checks::ModuleModel> models;
   for (const ModuleSnapshot& s : result.snapshots) {
-    if (s.kind == "model" && s.trial == trial) {
-      v.push_back(View(s.values, FindValue(result.trials.back().module_scalars[s.module], "R")));
-    }
+    if (s.kind != "model" || s.trial != trial) continue;
+    if (auto m = checks::ReadModuleModel(s.module, s.values, cost)) models.push_back(*m);
   }
   Figure5Check c;
-  if (v.size() != 2) return c;
-  if (v[0].a21 > v[1].a21) std::swap(v[0], v[1]);
+  if (models.size() != 2) return c;
   c.present = true;
-  c.bottom = v[0];
-  c.top = v[1];
-  c.ok = v[0].a21 >= -12 && v[0].a21 <= -4 && v[0].Qtt < 0 && v[1].a21 >= 4 && v[1].a21 <= 12 &&
-         v[1].Qtt > 0 && std::abs(std::abs(v[1].peak) - kPi) <= 0.5 && v[0].cl_max > 0 &&
-         v[1].cl_max < 1 / (2 * spec.mlqc().tau());
+  const checks::Figure5Seed band = checks::CheckFigure5(models, spec.mlqc().tau());
+  c.ok = band.ok;
+  c.bottom = models[band.lowest];
+  c.top = models[band.highest];
   return c;
 }
 
@@ -174,8 +153,8 @@ TEST(PendulumFiguresTest, Figure7AndFigure5) {
         std::printf(
             "  fig5: bottom a21 %+.2f Qtt %+.2f maxRe %+.2f | top a21 %+.2f Qtt %+.2f peak %+.2f "
             "maxRe %+.2f -> %s\n",
-            c.bottom.a21, c.bottom.Qtt, c.bottom.cl_max, c.top.a21, c.top.Qtt, c.top.peak,
-            c.top.cl_max, c.ok ? "ok" : "no");
+            c.bottom.a21, c.bottom.q_tt, c.bottom.cl_max_re, c.top.a21, c.top.q_tt, c.top.peak,
+            c.top.cl_max_re, c.ok ? "ok" : "no");
       }
     }
   }
@@ -266,7 +245,7 @@ TEST(PendulumFiguresTest, Figure5FromExactInitialModels) {
         "exact-init seed %2d: L = %s | bottom a21 %+.2f Qtt %+.2f maxRe %+.2f | top a21 %+.2f Qtt "
         "%+.2f peak %+.2f maxRe %+.2f -> %s\n",
         static_cast<int>(spec.seed()), L ? std::to_string(L).c_str() : "none", c.bottom.a21,
-        c.bottom.Qtt, c.bottom.cl_max, c.top.a21, c.top.Qtt, c.top.peak, c.top.cl_max,
+        c.bottom.q_tt, c.bottom.cl_max_re, c.top.a21, c.top.q_tt, c.top.peak, c.top.cl_max_re,
         c.ok ? "ok" : "no");
   }
   std::printf("exact-init Figure 5 check holds in %d of 10 seeds\n", fig5_ok);
@@ -280,41 +259,40 @@ TEST(PendulumFiguresTest, Figure8FirstPhase) {
   for (size_t r = 0; r < sweep.runs.size(); ++r) {
     const auto& trials = sweep.results[r].trials;
     const TrialMetrics& t50 = trials[49];
-    int neg = 0;
-    double b_max = 0;
+    std::vector<double> a21, b;
     for (const auto& m : t50.module_scalars) {
-      neg += FindValue(m, "a21") < 0;
-      b_max = std::max(b_max, FindValue(m, "b"));
+      a21.push_back(FindValue(m, "a21"));
+      b.push_back(FindValue(m, "b"));
     }
-    const int n = static_cast<int>(t50.module_scalars.size());
-    both_sides += neg > 0 && neg < n;
-    two_two += neg == 2 && n == 4;
-    b_ok += b_max >= 0.5;  // the torque gain has not collapsed towards its floor (0.02)
+    const checks::SignSplit split = checks::SplitOfA21(a21);
+    const int neg = split.negative, n = static_cast<int>(a21.size());
+    const double b_max = *std::max_element(b.begin(), b.end());
+    both_sides += split.both_sides();
+    two_two += split.two_two();
+    b_ok += checks::BNotCollapsed(b_max);  // the torque gain has not collapsed to its floor (0.02)
     double r4150 = 0;
     for (int t = 41; t <= 50; ++t) r4150 += trials[t - 1].reward / 40 / 10;
     short_reward += r4150 / sweep.runs.size();
     // Second phase (goal tier, reported only).
-    double short_late = 0, long_late = 0, long_up = 0, short_up = 0;
+    double short_late = 0, long_late = 0;
     int ns = 0, nl = 0;
+    std::vector<int> conditions;
+    for (const TrialMetrics& m : trials) conditions.push_back(m.condition);
     for (int t = 181; t <= 200; ++t) {
       const TrialMetrics& m = trials[t - 1];
-      if (m.condition == 0) {
-        short_late += m.reward / 40;
-        ++ns;
-        short_up += Upright(m) >= 10;
-      } else {
-        long_late += m.reward / 40;
-        long_up += Upright(m) >= 10;
-        ++nl;
-      }
+      (m.condition == 0 ? short_late : long_late) += m.reward / 40;
+      ++(m.condition == 0 ? ns : nl);
     }
+    const std::vector<double> upright = UprightTimes(trials);
+    const double short_up = checks::SuccessFraction(upright, 181, 200, conditions, 0);
+    const double long_up = checks::SuccessFraction(upright, 181, 200, conditions, 1);
     std::printf(
         "figure8 seed %2d: split %d-%d, b_max %.2f, reward 41-50 %+.3f | trials 181-200: short "
         "%+.3f, long %+.3f, long swing-ups %.0f%%\n",
         static_cast<int>(sweep.runs[r].spec.seed()), neg, n - neg, b_max, r4150, short_late / ns,
-        long_late / nl, 100 * long_up / nl);
-    short_up_all += short_up / ns;
-    long_up_all += long_up / nl;
+        long_late / nl, 100 * long_up);
+    short_up_all += short_up;
+    long_up_all += long_up;
   }
   std::printf("figure8: both sides %d/10, 2+2 %d/10, mean reward 41-50 %+.3f, b ok %d/10\n",
               both_sides, two_two, short_reward, b_ok);
