@@ -43,17 +43,22 @@ add_custom_command(
 add_library(mmrl_chart_assets STATIC ${assets_cc})
 target_include_directories(mmrl_chart_assets PRIVATE ${PROJECT_SOURCE_DIR})
 
+# One file per section of the page (sections/*.cc, listed in report.cc).
 add_library(mmrl_dashboard STATIC
   analysis.cc
-  pendulum_analysis.cc
-  pendulum_scorecard.cc
   html.cc
   page.cc
   report.cc
-  report_hunting.cc
-  report_pendulum.cc
-  report_robustness.cc
   report_data.cc
+  sections/fig2.cc
+  sections/fig3.cc
+  sections/fig4.cc
+  sections/fig5_6.cc
+  sections/fig7.cc
+  sections/fig8.cc
+  sections/pendulum.cc
+  sections/robustness.cc
+  sections/sensitivity.cc
   snapshot_json.cc
   stats.cc)
 target_link_libraries(mmrl_dashboard

@@ -8,10 +8,8 @@
 #include <tuple>
 
 #include "absl/strings/str_format.h"
-#include "checks/spec8.h"
 #include "core/hunting/hunting_env.h"
 #include "core/hunting/optimum.h"
-#include "dashboard/pendulum_analysis.h"
 #include "runner/config.h"
 #include "runner/hunting_config.h"
 
@@ -39,31 +37,6 @@ std::string GroupLabel(const ReportData& data, int g) {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-std::string Fmt(double v, int digits = 3) { return FormatValue(v, digits); }
-
-std::string MeanCi(const GroupStats& s, int digits = 2) { return FormatMeanInterval(s.t, digits); }
-
-const GroupStats* StatsOf(const std::vector<GroupStats>& stats, int group) {
-  for (const GroupStats& s : stats) {
-    if (s.group == group) return &s;
-  }
-  return nullptr;
-}
-
-// Mean over a group's runs of one bin of the learning curve.
-double MeanOfBin(const ReportData& data, int group, int bin, int* n) {
-  double sum = 0;
-  *n = 0;
-  for (int r : data.groups[group].runs) {
-    const RunAggregate& a = data.aggregates[r];
-    if (bin < static_cast<int>(a.bin_steps.size()) && !std::isnan(a.bin_steps[bin])) {
-      sum += a.bin_steps[bin];
-      ++*n;
-    }
-  }
-  return *n > 0 ? sum / *n : kNaN;
-}
 
 }  // namespace
 
@@ -230,190 +203,11 @@ std::vector<Comparison> ComputeComparisons(const ReportData& data,
   return out;
 }
 
-Figure2Groups PickFigure2Groups(const ReportData& data) {
-  Figure2Groups f;
-  auto better = [&](int a, int b) {  // is group a a better pick than b?
-    if (b < 0) return true;
-    const Group &ga = data.groups[a], &gb = data.groups[b];
-    if (ga.runs.size() != gb.runs.size()) return ga.runs.size() > gb.runs.size();
-    if ((ga.trials == 5000) != (gb.trials == 5000)) return ga.trials == 5000;
-    return ga.trials > gb.trials;
-  };
-  for (size_t g = 0; g < data.groups.size(); ++g) {
-    const Group& group = data.groups[g];
-    if (group.experiment != "hunting" || !group.is_default) continue;
-    int* slot = group.agent == "flat-q" ? &f.flat_q
-                : group.agent == "cql"  ? &f.cql
-                : group.agent == "mmrl" ? &f.mmrl
-                                        : nullptr;
-    if (slot != nullptr && better(static_cast<int>(g), *slot)) *slot = static_cast<int>(g);
+const GroupStats* StatsOf(const std::vector<GroupStats>& stats, int group) {
+  for (const GroupStats& s : stats) {
+    if (s.group == group) return &s;
   }
-  return f;
-}
-
-Figure3Check CheckFigure3(const ReportData& data) {
-  Figure3Check c;
-  if (data.fig3_run < 0) return c;
-  const RunAggregate& agg = data.aggregates[data.fig3_run];
-  if (!agg.specialisation) return c;
-  const hunting::Specialisation& s = *agg.specialisation;
-  std::map<int, const SnapshotArray*> value, prediction;
-  for (const SnapshotArray& a : data.fig3) {
-    if (a.values.size() != static_cast<size_t>(hunting::kCells)) continue;
-    if (a.kind == "value") value[a.module] = &a;
-    if (a.kind == "prediction") prediction[a.module] = &a;
-  }
-  if (static_cast<int>(prediction.size()) != s.modules ||
-      static_cast<int>(value.size()) != s.modules)
-    return c;
-  c.available = true;
-  for (int i = 0; i < s.modules; ++i) {
-    const int kind = s.kind_of_module[i];
-    const checks::PredictionPeak peak = checks::CheckPredictionMap(kind, prediction[i]->values);
-    c.kind_of_module.push_back(kind);
-    c.prediction_peak.push_back(peak.cell);
-    c.peak_mass.push_back(peak.mass);
-    c.peak_ok.push_back(peak.ok());
-    const checks::ValueTop5 top = checks::CheckValueMap(kind, value[i]->values);
-    c.value_top5.push_back(top.one_step);
-    c.value_ok.push_back(top.ok());
-  }
-  return c;
-}
-
-std::vector<ClaimResult> ComputeScorecard(const ReportData& data,
-                                          const std::vector<GroupStats>& stats) {
-  std::vector<ClaimResult> out;
-  const Figure2Groups f2 = PickFigure2Groups(data);
-  const GroupStats* mmrl = f2.mmrl >= 0 ? StatsOf(stats, f2.mmrl) : nullptr;
-  const GroupStats* flat = f2.flat_q >= 0 ? StatsOf(stats, f2.flat_q) : nullptr;
-  const GroupStats* cql = f2.cql >= 0 ? StatsOf(stats, f2.cql) : nullptr;
-  auto verdict = [](bool ok) { return ok ? Verdict::kHeld : Verdict::kNotHeld; };
-  auto usable = [](const GroupStats* s) { return s != nullptr && s->t.n > 0; };
-
-  {
-    ClaimResult c{"Fig. 2",
-                  "MMRL learns to catch the prey in close to the minimal number of steps.",
-                  "optimum <= F_MMRL <= 6.0 (F: mean steps over the last fifth of the trials)", "",
-                  Verdict::kNotRun};
-    if (usable(mmrl)) {
-      const double opt = OptimumOf(data.runs[data.groups[f2.mmrl].runs.front()]);
-      c.measured = absl::StrFormat("F_MMRL = %s; optimum %s", MeanCi(*mmrl), Fmt(opt, 4));
-      c.band = absl::StrFormat("%s <= F_MMRL <= 6.0 (F: mean steps over trials %d-%d)", Fmt(opt, 2),
-                               data.aggregates[data.groups[f2.mmrl].runs.front()].final_first,
-                               data.groups[f2.mmrl].trials);
-      c.verdict = verdict(mmrl->t.mean >= opt - 1e-9 && mmrl->t.mean <= 6.0);
-    }
-    out.push_back(c);
-  }
-  {
-    ClaimResult c{"Fig. 2",
-                  "MMRL learns fast: its curve drops within the first few hundred trials.",
-                  "epoch 2 (trials 201-400) mean steps <= 10", "", Verdict::kNotRun};
-    if (usable(mmrl) && data.groups[f2.mmrl].trials >= 2 * kHuntingEpoch) {
-      int n = 0;
-      const double e2 = MeanOfBin(data, f2.mmrl, 1, &n);
-      c.measured = absl::StrFormat("epoch 2 mean = %s (n=%d)", Fmt(e2, 2), n);
-      c.verdict = verdict(e2 <= 10);
-    }
-    out.push_back(c);
-  }
-  for (const auto& [base, name] : {std::make_pair(flat, "flat Q"), std::make_pair(cql, "CQ-L")}) {
-    ClaimResult c{
-        "Fig. 2", absl::StrFormat("%s stays far from the optimum, well above MMRL.", name),
-        absl::StrFormat("F_%s >= 2 F_MMRL", std::string(name) == "flat Q" ? "flatQ" : "CQL"), "",
-        Verdict::kNotRun};
-    if (usable(mmrl) && usable(base)) {
-      c.measured = absl::StrFormat("F = %s vs F_MMRL = %s; ratio %s", MeanCi(*base),
-                                   Fmt(mmrl->t.mean, 2), Fmt(base->t.mean / mmrl->t.mean, 2));
-      c.verdict = verdict(base->t.mean >= 2 * mmrl->t.mean);
-    }
-    out.push_back(c);
-  }
-  {
-    // SPEC 8 (revised): a ratio band cannot show "not significantly better";
-    // the verdict is the two-sided rank test at the study's seeds.
-    ClaimResult c{"Fig. 2", "CQ-L is not significantly better than flat Q-learning.",
-                  "two-sided rank test of the per-seed F, paired by seed where the seeds match "
-                  "(Wilcoxon 1945 signed-rank; else Mann-Whitney 1947): held only if p >= 0.05",
-                  "", Verdict::kNotRun};
-    if (usable(flat) && usable(cql)) {
-      const RankTest t = CompareGroups(data, f2.cql, f2.flat_q);
-      c.measured = absl::StrFormat("%s; F_CQL %s F_flatQ on %.0f%% of %s", t.Describe(),
-                                   t.a < 0.5 ? "<" : ">=", 100 * (t.a < 0.5 ? 1 - t.a : t.a),
-                                   t.paired ? "seeds" : "run pairs");
-      c.verdict = std::isnan(t.p) ? Verdict::kNotMeasurable : verdict(t.p >= 0.05);
-    }
-    out.push_back(c);
-  }
-  {
-    ClaimResult c{"Fig. 2", "CQ-L and flat Q-learning perform on the same order.",
-                  "0.5 <= F_CQL / F_flatQ <= 1.5 (\"same order of magnitude\")", "",
-                  Verdict::kNotRun};
-    if (usable(flat) && usable(cql)) {
-      const double ratio = cql->t.mean / flat->t.mean;
-      c.measured = absl::StrFormat("ratio %s (F_CQL = %s, F_flatQ = %s)", Fmt(ratio, 2),
-                                   Fmt(cql->t.mean, 2), Fmt(flat->t.mean, 2));
-      c.verdict = verdict(ratio >= 0.5 && ratio <= 1.5);
-    }
-    out.push_back(c);
-  }
-  {
-    ClaimResult c{"Sec. 4.1", "The four MMRL modules specialise one-to-one in the four prey kinds.",
-                  ">= 80% of MMRL runs one-to-one (SPEC 8: 8/10)", "", Verdict::kNotRun};
-    if (usable(mmrl) && mmrl->spec_n > 0) {
-      c.measured =
-          absl::StrFormat("%d/%d runs one-to-one (Wilson 95%% [%s, %s])", mmrl->specialised,
-                          mmrl->spec_n, Fmt(mmrl->spec_ci.lo, 2), Fmt(mmrl->spec_ci.hi, 2));
-      c.verdict = verdict(mmrl->specialised >= 0.8 * mmrl->spec_n);
-    }
-    out.push_back(c);
-  }
-  const Figure3Check f3 = CheckFigure3(data);
-  {
-    ClaimResult c{"Fig. 3b",
-                  "Each module's prediction model F_i(.|(2,1), stay) puts the prey one "
-                  "diagonal step along its own kind.",
-                  "every module: argmax at (2,1) + p_i with probability >= 0.9", "",
-                  Verdict::kNotRun};
-    if (f3.available) {
-      int ok = 0;
-      std::string masses;
-      for (size_t i = 0; i < f3.peak_ok.size(); ++i) {
-        ok += f3.peak_ok[i] ? 1 : 0;
-        masses += absl::StrFormat("%s%s %.2f", i ? ", " : "",
-                                  hunting::kPreyNames[f3.kind_of_module[i]], f3.peak_mass[i]);
-      }
-      c.measured = absl::StrFormat("%d/%d modules (peak mass: %s), run seed %d after trial %d", ok,
-                                   f3.peak_ok.size(), masses, data.runs[data.fig3_run].seed,
-                                   data.fig3_trial);
-      c.verdict = verdict(ok == static_cast<int>(f3.peak_ok.size()));
-    }
-    out.push_back(c);
-  }
-  {
-    ClaimResult c{"Fig. 3a",
-                  "Each module's value function peaks where its prey is caught in one "
-                  "step.",
-                  "every module: top-5 cells of V_i = {h - p_i : h in actions}", "",
-                  Verdict::kNotRun};
-    if (f3.available) {
-      int ok = 0;
-      std::string counts;
-      for (size_t i = 0; i < f3.value_ok.size(); ++i) {
-        ok += f3.value_ok[i] ? 1 : 0;
-        counts += absl::StrFormat("%s%s %d", i ? ", " : "",
-                                  hunting::kPreyNames[f3.kind_of_module[i]], f3.value_top5[i]);
-      }
-      c.measured = absl::StrFormat("%d/%d modules (one-step cells among the 5 highest: %s)", ok,
-                                   f3.value_ok.size(), counts);
-      c.verdict = verdict(ok == static_cast<int>(f3.value_ok.size()));
-    }
-    out.push_back(c);
-  }
-
-  AppendPendulumClaims(data, stats, &out);
-  return out;
+  return nullptr;
 }
 
 }  // namespace mmrl::dashboard

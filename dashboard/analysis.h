@@ -1,8 +1,9 @@
-// The report's statistics, computed from ReportData: per group (runs that
-// differ only by seed) the final performance with its intervals, trials to
-// criterion, success and specialisation rates; rank tests of MMRL against the
-// baselines; and the scorecard of the paper's claims (SPEC 8), every verdict
-// computed from the data.
+// The report's shared statistics, computed from ReportData: per group (runs
+// that differ only by seed) the final performance with its intervals, trials
+// to criterion, success and specialisation rates; rank tests of MMRL against
+// the baselines; the scorecard's row type and verdicts. Which groups a figure
+// shows and what it checks live in its section (dashboard/sections/); the
+// SPEC 8 checks themselves in checks/.
 //
 // Pure functions, thread-safe.
 #pragma once
@@ -87,15 +88,6 @@ struct Comparison {
 std::vector<Comparison> ComputeComparisons(const ReportData& data,
                                            const std::vector<GroupStats>& stats);
 
-// The group of each paper agent that Figure 2 shows: hunting, the default
-// configuration (Group::is_default: its stored resolved configuration is the
-// default, whatever its run key says), most seeds, then 5000 trials, then
-// most trials. -1 where there is none.
-struct Figure2Groups {
-  int flat_q = -1, cql = -1, mmrl = -1;
-};
-Figure2Groups PickFigure2Groups(const ReportData& data);
-
 enum class Verdict { kHeld, kNotHeld, kNotRun, kNotMeasurable };
 const char* VerdictText(Verdict v);
 
@@ -107,18 +99,13 @@ struct ClaimResult {
   Verdict verdict = Verdict::kNotRun;
 };
 
-// Figure 3 checks on the snapshot of ReportData::fig3.
-struct Figure3Check {
-  bool available = false;
-  std::vector<int> kind_of_module;   // from the run's specialisation
-  std::vector<int> prediction_peak;  // argmax cell of each module's prediction map
-  std::vector<double> peak_mass;     // the map's value there
-  std::vector<bool> peak_ok;         // peak at (2,1) + p_kind and mass >= 0.9
-  std::vector<int> value_top5;       // how many of V_i's 5 highest cells are one-step catches
-  std::vector<bool> value_ok;        // all 5: top-5 cells of V_i = {h - p_kind}
-};
-Figure3Check CheckFigure3(const ReportData& data);
+inline Verdict HeldIf(bool ok) { return ok ? Verdict::kHeld : Verdict::kNotHeld; }
 
+// The stats of `group`, or nullptr.
+const GroupStats* StatsOf(const std::vector<GroupStats>& stats, int group);
+
+// The scorecard: every section's rows (section.h), in the registry's order
+// (report.cc).
 std::vector<ClaimResult> ComputeScorecard(const ReportData& data,
                                           const std::vector<GroupStats>& stats);
 

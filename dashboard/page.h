@@ -1,6 +1,6 @@
-// Building blocks of the report page, shared by the section renderers
-// (report_hunting.cc, report_pendulum.cc, report_robustness.cc) and the page
-// assembly (report.cc). Internal to dashboard/: not part of its interface.
+// Building blocks of the report page, shared by the sections
+// (dashboard/sections/*.cc, section.h) and the page assembly (report.cc).
+// Internal to dashboard/: not part of its interface.
 //
 //   Page          the page body being built: HTML text and chart containers,
 //                 each with its Vega-Lite spec in a JSON <script> element
@@ -96,14 +96,5 @@ class Page {
   std::string body_;
   int charts_ = 0;
 };
-
-// The sections, in page order.
-void RenderScorecard(const std::vector<ClaimResult>& claims, Page* page, ReportSummary* sum);
-void RenderFigure2(const ReportData& data, const std::vector<GroupStats>& stats, Page* page);
-void RenderFigure3(const ReportData& data, Page* page);
-void RenderPendulum(const ReportData& data, Page* page);  // Figures 4-8
-void RenderRobustness(const ReportData& data, const std::vector<GroupStats>& stats,
-                      const std::vector<Comparison>& comparisons, Page* page);
-void RenderSensitivity(const ReportData& data, const std::vector<GroupStats>& stats, Page* page);
 
 }  // namespace mmrl::dashboard

@@ -12,6 +12,7 @@
 #include "dashboard/chart_assets.h"
 #include "dashboard/html.h"
 #include "dashboard/page.h"
+#include "dashboard/section.h"
 
 namespace mmrl::dashboard {
 namespace {
@@ -43,21 +44,55 @@ constexpr char kPageScript[] = R"vl(
 })();
 )vl";
 
-}  // namespace
+// The registry: every section of the page, in page order. The scorecard is
+// their rows in this order.
+constexpr const Section* kSections[] = {
+    &kFigure2Section, &kFigure3Section, &kFigure4Section,    &kFigure56Section,
+    &kFigure7Section, &kFigure8Section, &kRobustnessSection, &kSensitivitySection,
+};
 
-std::string RenderReport(const ReportData& data, ReportSummary* summary) {
-  ReportSummary local;
-  ReportSummary* sum = summary != nullptr ? summary : &local;
-  *sum = ReportSummary();
-  const std::vector<GroupStats> stats = ComputeGroupStats(data);
-  const std::vector<Comparison> comparisons = ComputeComparisons(data, stats);
-  const std::vector<ClaimResult> claims = ComputeScorecard(data, stats);
+void RenderScorecard(const std::vector<ClaimResult>& claims, Page* page, ReportSummary* sum) {
+  page->Add(
+      "<section id=\"scorecard\"><h2>Scorecard</h2><p>Each claim of the paper with the acceptance "
+      "band of the spec (SPEC 8), the value measured in this database and the verdict, all "
+      "computed when this file was generated.</p><table class=\"score\"><tr><th>figure</th>"
+      "<th>claim</th><th>band</th><th>measured</th><th>verdict</th></tr>\n");
+  for (const ClaimResult& c : claims) {
+    const char* cls = c.verdict == Verdict::kHeld      ? "held"
+                      : c.verdict == Verdict::kNotHeld ? "notheld"
+                                                       : "notrun";
+    page->Add(absl::StrCat("<tr><td>", H(c.figure), "</td><td>", H(c.claim), "</td><td>", H(c.band),
+                           "</td><td>", H(c.measured.empty() ? "no data" : c.measured),
+                           "</td><td class=\"", cls, "\">", VerdictText(c.verdict),
+                           "</td></tr>\n"));
+    ++sum->claims;
+    switch (c.verdict) {
+      case Verdict::kHeld:
+        ++sum->held;
+        break;
+      case Verdict::kNotHeld:
+        ++sum->not_held;
+        break;
+      case Verdict::kNotRun:
+        ++sum->not_run;
+        break;
+      case Verdict::kNotMeasurable:
+        ++sum->not_measurable;
+        break;
+    }
+  }
+  page->Add(absl::StrFormat(
+      "</table><p class=\"tally\">%d held, %d did not hold, %d not run, %d not measurable.</p>"
+      "</section>\n",
+      sum->held, sum->not_held, sum->not_run, sum->not_measurable));
+}
 
-  Page page;
+// The page's title and what the database holds.
+std::string Header(const ReportData& data) {
   std::string sweeps;
   for (const std::string& s : data.sweeps)
     absl::StrAppend(&sweeps, sweeps.empty() ? "" : ", ", H(s));
-  page.Add(absl::StrCat(
+  return absl::StrCat(
       "<h1>mmrl-farm report: Doya et al. 2002, multiple model-based RL</h1>\n<p class=\"meta\">"
       "Database <code>",
       H(data.db_path), "</code> (schema version ", data.schema_version, ")",
@@ -73,13 +108,31 @@ std::string RenderReport(const ReportData& data, ReportSummary* summary) {
                          " runs left out as exact repeats (same configuration and seed as a run "
                          "already counted, keyed under another parameter name)")
           : "",
-      ".</p>\n"));
+      ".</p>\n");
+}
+
+}  // namespace
+
+std::vector<ClaimResult> ComputeScorecard(const ReportData& data,
+                                          const std::vector<GroupStats>& stats) {
+  std::vector<ClaimResult> out;
+  for (const Section* s : kSections) {
+    if (s->append_claims != nullptr) s->append_claims(data, stats, &out);
+  }
+  return out;
+}
+
+std::string RenderReport(const ReportData& data, ReportSummary* summary) {
+  ReportSummary local;
+  ReportSummary* sum = summary != nullptr ? summary : &local;
+  *sum = ReportSummary();
+  const std::vector<GroupStats> stats = ComputeGroupStats(data);
+  const std::vector<ClaimResult> claims = ComputeScorecard(data, stats);
+
+  Page page;
+  page.Add(Header(data));
   RenderScorecard(claims, &page, sum);
-  RenderFigure2(data, stats, &page);
-  RenderFigure3(data, &page);
-  RenderPendulum(data, &page);
-  RenderRobustness(data, stats, comparisons, &page);
-  RenderSensitivity(data, stats, &page);
+  for (const Section* s : kSections) s->render(data, stats, &page);
   sum->charts = page.charts();
 
   int count = 0;

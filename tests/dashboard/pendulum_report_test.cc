@@ -15,9 +15,10 @@
 #include "client/cli.h"
 #include "core/pendulum/mlqc_snapshot.h"
 #include "dashboard/analysis.h"
-#include "dashboard/pendulum_analysis.h"
 #include "dashboard/report.h"
 #include "dashboard/report_data.h"
+#include "dashboard/sections/fig7.h"
+#include "dashboard/sections/fig8.h"
 #include "tests/dashboard/report_test_util.h"
 
 namespace mmrl::dashboard {

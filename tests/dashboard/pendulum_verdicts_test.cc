@@ -12,9 +12,12 @@
 #include "core/pendulum/mlqc_snapshot.h"
 
 #include "dashboard/analysis.h"
-#include "dashboard/pendulum_analysis.h"
 #include "dashboard/report.h"
 #include "dashboard/report_data.h"
+#include "dashboard/sections/fig5_6.h"
+#include "dashboard/sections/fig7.h"
+#include "dashboard/sections/fig8.h"
+#include "dashboard/sections/pendulum.h"
 
 namespace mmrl::dashboard {
 namespace {

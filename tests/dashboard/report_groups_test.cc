@@ -18,6 +18,7 @@
 #include "dashboard/analysis.h"
 #include "dashboard/report.h"
 #include "dashboard/report_data.h"
+#include "dashboard/sections/fig2.h"
 #include "runner/config.h"
 #include "runner/config_diff.h"
 #include "runner/sweep.h"

@@ -3,6 +3,7 @@
 // hostile names, read-only access, schema tolerance, and the `mmrl report`
 // command's exit codes.
 #include "dashboard/report.h"
+#include "dashboard/sections/fig2.h"
 
 #include <sqlite3.h>
 
