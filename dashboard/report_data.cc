@@ -364,20 +364,9 @@ absl::Status AggregateRuns(const std::string& db_path, const std::string& uprigh
   return db.Exec("COMMIT");
 }
 
-}  // namespace
-
-absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
-                                          const std::optional<std::string>& sweep) {
-  ReportData data;
-  data.db_path = db_path;
-  data.sweep_filter = sweep;
-  MMRL_ASSIGN_OR_RETURN(Db db, Db::Open(db_path, SQLITE_OPEN_READONLY));
-  absl::StatusOr<int64_t> version = db.QueryInt64("PRAGMA user_version");
-  if (!version.ok()) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "'", db_path, "' is not a readable SQLite database: ", version.status().message()));
-  }
-  data.schema_version = *version;
+// Checks that the file is an mmrl-farm results store and records which of
+// the optional columns and tables (schema version 3) it has.
+absl::Status ReadSchema(Db& db, const std::string& db_path, ReportData* data) {
   MMRL_ASSIGN_OR_RETURN(const std::set<std::string> run_cols, Columns(db, "runs"));
   MMRL_ASSIGN_OR_RETURN(const std::set<std::string> trial_cols, Columns(db, "trials"));
   MMRL_ASSIGN_OR_RETURN(const std::set<std::string> module_cols, Columns(db, "module_trials"));
@@ -399,14 +388,14 @@ absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
       if (cols->count(c) == 0) {
         return absl::FailedPreconditionError(
             absl::StrCat("'", db_path, "' is not an mmrl-farm results store (schema version ",
-                         data.schema_version, "): table ", table, " has no column ", c));
+                         data->schema_version, "): table ", table, " has no column ", c));
       }
     }
   }
-  data.upright_column = trial_cols.count("upright_time") > 0 ? "upright_time"
-                        : trial_cols.count("t_up") > 0       ? "t_up"
-                                                             : "";
-  data.has_t_up = !data.upright_column.empty();
+  data->upright_column = trial_cols.count("upright_time") > 0 ? "upright_time"
+                         : trial_cols.count("t_up") > 0       ? "t_up"
+                                                              : "";
+  data->has_t_up = !data->upright_column.empty();
   MMRL_ASSIGN_OR_RETURN(const std::set<std::string> metric_cols, Columns(db, "module_metrics"));
   MMRL_ASSIGN_OR_RETURN(const std::set<std::string> trace_cols, Columns(db, "traces"));
   const auto has_all = [](const std::set<std::string>& cols, std::vector<std::string> need) {
@@ -416,13 +405,17 @@ absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
     return true;
   };
   if (has_all(metric_cols, {"run_id", "trial", "module", "name", "value"})) {
-    data.a21_source = "module_metrics";
+    data->a21_source = "module_metrics";
   } else if (module_cols.count("a21") > 0) {
-    data.a21_source = "module_trials.a21";
+    data->a21_source = "module_trials.a21";
   }
-  data.has_a21 = !data.a21_source.empty();
-  data.has_traces = has_all(trace_cols, {"run_id", "trial", "columns", "data"});
+  data->has_a21 = !data->a21_source.empty();
+  data->has_traces = has_all(trace_cols, {"run_id", "trial", "columns", "data"});
+  return absl::OkStatus();
+}
 
+// The names of the sweeps read and the count of runs not done.
+absl::Status LoadSweeps(Db& db, const std::optional<std::string>& sweep, ReportData* data) {
   if (sweep) {
     MMRL_ASSIGN_OR_RETURN(Stmt find, db.Prepare("SELECT 1 FROM sweeps WHERE name = ?1", false));
     MMRL_RETURN_IF_ERROR(find.Bind(1, std::string_view(*sweep)));
@@ -442,7 +435,7 @@ absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
     for (;;) {
       MMRL_ASSIGN_OR_RETURN(const bool row, names.Step());
       if (!row) break;
-      data.sweeps.push_back(names.ColumnText(0));
+      data->sweeps.push_back(names.ColumnText(0));
     }
     MMRL_ASSIGN_OR_RETURN(
         Stmt not_done,
@@ -455,66 +448,67 @@ absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
       MMRL_RETURN_IF_ERROR(not_done.BindNull(1));
     }
     MMRL_ASSIGN_OR_RETURN(const bool row, not_done.Step());
-    if (row) data.runs_not_done = not_done.ColumnInt64(0);
+    if (row) data->runs_not_done = not_done.ColumnInt64(0);
   }
+  return absl::OkStatus();
+}
 
-  // Everything below reads one consistent snapshot of the file.
-  MMRL_RETURN_IF_ERROR(db.Exec("BEGIN"));
-  MMRL_RETURN_IF_ERROR(LoadRuns(db, &data));
-
-  // The per-run pass, the bulk of the work, on kReadThreads connections of
-  // their own (each run is written in one transaction and never changed once
-  // done, so every connection sees the same rows of the runs listed above).
-  data.aggregates.resize(data.runs.size());
+// The per-run pass, the bulk of the work, on kReadThreads connections of
+// their own (each run is written in one transaction and never changed once
+// done, so every connection sees the same rows of the runs listed).
+absl::Status AggregateAll(const std::string& db_path, ReportData* data) {
+  data->aggregates.resize(data->runs.size());
   std::vector<absl::Status> results(kReadThreads);
   std::vector<std::thread> threads;
   for (int t = 0; t < kReadThreads; ++t) {
     threads.emplace_back([&, t] {
-      results[t] =
-          AggregateRuns(db_path, data.upright_column, t, kReadThreads, data.runs, &data.aggregates);
+      results[t] = AggregateRuns(db_path, data->upright_column, t, kReadThreads, data->runs,
+                                 &data->aggregates);
     });
   }
   for (std::thread& th : threads) th.join();
   for (const absl::Status& s : results) MMRL_RETURN_IF_ERROR(s);
 
+  return absl::OkStatus();
+}
+
+// Figure 3: the MMRL hunting run with the latest value/prediction snapshot.
+absl::Status LoadFigure3(Db& db, Stmt& snapshot_stmt, ReportData* data) {
   MMRL_ASSIGN_OR_RETURN(
-      Stmt snapshot_stmt,
-      db.Prepare("SELECT module, kind, data FROM snapshots WHERE run_id = ?1 AND trial = ?2 "
-                 "ORDER BY kind, module"));
-  // Figure 3: the MMRL hunting run with the latest value/prediction snapshot.
-  {
-    MMRL_ASSIGN_OR_RETURN(
-        Stmt latest,
-        db.Prepare("SELECT max(trial) FROM snapshots WHERE run_id = ?1 AND kind = 'prediction'"));
-    int best_trial = 0;
-    for (size_t i = 0; i < data.runs.size(); ++i) {
-      const RunInfo& r = data.runs[i];
-      if (r.experiment != "hunting" || r.agent != "mmrl") continue;
-      ScopedReset reset(&latest);
-      MMRL_RETURN_IF_ERROR(latest.Bind(1, r.run_id));
-      MMRL_ASSIGN_OR_RETURN(const bool row, latest.Step());
-      if (!row || latest.ColumnIsNull(0)) continue;
-      const int t = static_cast<int>(latest.ColumnInt64(0));
-      if (t > best_trial) {
-        best_trial = t;
-        data.fig3_run = static_cast<int>(i);
-      }
-    }
-    if (data.fig3_run >= 0) {
-      data.fig3_trial = best_trial;
-      MMRL_RETURN_IF_ERROR(LoadSnapshotArrays(snapshot_stmt, data.runs[data.fig3_run].run_id,
-                                              best_trial, &data.fig3));
+      Stmt latest,
+      db.Prepare("SELECT max(trial) FROM snapshots WHERE run_id = ?1 AND kind = 'prediction'"));
+  int best_trial = 0;
+  for (size_t i = 0; i < data->runs.size(); ++i) {
+    const RunInfo& r = data->runs[i];
+    if (r.experiment != "hunting" || r.agent != "mmrl") continue;
+    ScopedReset reset(&latest);
+    MMRL_RETURN_IF_ERROR(latest.Bind(1, r.run_id));
+    MMRL_ASSIGN_OR_RETURN(const bool row, latest.Step());
+    if (!row || latest.ColumnIsNull(0)) continue;
+    const int t = static_cast<int>(latest.ColumnInt64(0));
+    if (t > best_trial) {
+      best_trial = t;
+      data->fig3_run = static_cast<int>(i);
     }
   }
-  // Figures 5, 6, 8c-e: every snapshot trial of the first run of each
-  // non-hunting group.
+  if (data->fig3_run >= 0) {
+    data->fig3_trial = best_trial;
+    MMRL_RETURN_IF_ERROR(LoadSnapshotArrays(snapshot_stmt, data->runs[data->fig3_run].run_id,
+                                            best_trial, &data->fig3));
+  }
+  return absl::OkStatus();
+}
+
+// Figures 5, 6, 8c-e: every snapshot trial of the first run of each
+// non-hunting group.
+absl::Status LoadGroupSnapshots(Db& db, Stmt& snapshot_stmt, ReportData* data) {
   MMRL_ASSIGN_OR_RETURN(
       Stmt snapshot_trials,
       db.Prepare("SELECT DISTINCT trial FROM snapshots WHERE run_id = ?1 ORDER BY trial"));
-  for (size_t g = 0; g < data.groups.size(); ++g) {
-    const Group& group = data.groups[g];
+  for (size_t g = 0; g < data->groups.size(); ++g) {
+    const Group& group = data->groups[g];
     if (group.experiment == "hunting" || group.runs.empty()) continue;
-    const RunInfo& first = data.runs[group.runs.front()];
+    const RunInfo& first = data->runs[group.runs.front()];
     std::vector<int> trials;
     {
       ScopedReset reset(&snapshot_trials);
@@ -530,130 +524,173 @@ absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
       gs.group = static_cast<int>(g);
       gs.trial = trial;
       MMRL_RETURN_IF_ERROR(LoadSnapshotArrays(snapshot_stmt, first.run_id, trial, &gs.arrays));
-      data.other_snapshots.push_back(std::move(gs));
+      data->other_snapshots.push_back(std::move(gs));
     }
   }
-  // Figures 5 and 6 over all seeds: the latest snapshot of every MLQC run.
-  {
-    MMRL_ASSIGN_OR_RETURN(
-        Stmt latest,
-        db.Prepare("SELECT max(trial) FROM snapshots WHERE run_id = ?1 AND kind = 'model'"));
-    for (size_t i = 0; i < data.runs.size(); ++i) {
-      const RunInfo& r = data.runs[i];
-      if (r.experiment != "pendulum" || r.agent != "mlqc") continue;
-      ScopedReset reset(&latest);
-      MMRL_RETURN_IF_ERROR(latest.Bind(1, r.run_id));
-      MMRL_ASSIGN_OR_RETURN(const bool row, latest.Step());
-      if (!row || latest.ColumnIsNull(0)) continue;
-      ReportData::RunSnapshots rs;
-      rs.run = static_cast<int>(i);
-      rs.trial = static_cast<int>(latest.ColumnInt64(0));
-      MMRL_RETURN_IF_ERROR(LoadSnapshotArrays(snapshot_stmt, r.run_id, rs.trial, &rs.arrays));
-      data.latest_models.push_back(std::move(rs));
-    }
+  return absl::OkStatus();
+}
+
+// Figures 5 and 6 over all seeds: the latest snapshot of every MLQC run.
+absl::Status LoadLatestModels(Db& db, Stmt& snapshot_stmt, ReportData* data) {
+  MMRL_ASSIGN_OR_RETURN(
+      Stmt latest,
+      db.Prepare("SELECT max(trial) FROM snapshots WHERE run_id = ?1 AND kind = 'model'"));
+  for (size_t i = 0; i < data->runs.size(); ++i) {
+    const RunInfo& r = data->runs[i];
+    if (r.experiment != "pendulum" || r.agent != "mlqc") continue;
+    ScopedReset reset(&latest);
+    MMRL_RETURN_IF_ERROR(latest.Bind(1, r.run_id));
+    MMRL_ASSIGN_OR_RETURN(const bool row, latest.Step());
+    if (!row || latest.ColumnIsNull(0)) continue;
+    ReportData::RunSnapshots rs;
+    rs.run = static_cast<int>(i);
+    rs.trial = static_cast<int>(latest.ColumnInt64(0));
+    MMRL_RETURN_IF_ERROR(LoadSnapshotArrays(snapshot_stmt, r.run_id, rs.trial, &rs.arrays));
+    data->latest_models.push_back(std::move(rs));
   }
-  // Figure 8: a21 (and b) per module and trial of every non-hunting run.
-  if (data.has_a21) {
-    MMRL_ASSIGN_OR_RETURN(
-        Stmt a21_stmt,
-        db.Prepare(data.a21_source == "module_metrics"
-                       ? "SELECT trial, module, value, name = 'b' FROM module_metrics WHERE "
-                         "run_id = ?1 AND name IN ('a21', 'b') ORDER BY trial, module"
-                       : "SELECT trial, module, a21, 0 FROM module_trials WHERE run_id = ?1 ORDER "
-                         "BY trial, module"));
-    for (size_t i = 0; i < data.runs.size(); ++i) {
-      const RunInfo& run = data.runs[i];
-      if (run.experiment == "hunting") continue;
-      RunAggregate& agg = data.aggregates[i];
-      const int T = std::max(1, run.trials);
-      ScopedReset reset(&a21_stmt);
-      MMRL_RETURN_IF_ERROR(a21_stmt.Bind(1, run.run_id));
-      for (;;) {
-        MMRL_ASSIGN_OR_RETURN(const bool row, a21_stmt.Step());
-        if (!row) break;
-        if (a21_stmt.ColumnIsNull(2)) continue;
-        const int trial = static_cast<int>(a21_stmt.ColumnInt64(0));
-        const int module = static_cast<int>(a21_stmt.ColumnInt64(1));
-        if (trial < 1 || trial > T || module < 0 || module > 64) continue;
-        std::vector<std::vector<double>>& series = a21_stmt.ColumnInt64(3) ? agg.b : agg.a21;
-        if (static_cast<int>(series.size()) <= module) {
-          series.resize(module + 1, std::vector<double>(static_cast<size_t>(T), kNaN));
-        }
-        series[module][trial - 1] = a21_stmt.ColumnDouble(2);
+  return absl::OkStatus();
+}
+
+// Figure 8: a21 (and b) per module and trial of every non-hunting run.
+absl::Status LoadModuleSeries(Db& db, ReportData* data) {
+  MMRL_ASSIGN_OR_RETURN(
+      Stmt a21_stmt,
+      db.Prepare(data->a21_source == "module_metrics"
+                     ? "SELECT trial, module, value, name = 'b' FROM module_metrics WHERE "
+                       "run_id = ?1 AND name IN ('a21', 'b') ORDER BY trial, module"
+                     : "SELECT trial, module, a21, 0 FROM module_trials WHERE run_id = ?1 ORDER "
+                       "BY trial, module"));
+  for (size_t i = 0; i < data->runs.size(); ++i) {
+    const RunInfo& run = data->runs[i];
+    if (run.experiment == "hunting") continue;
+    RunAggregate& agg = data->aggregates[i];
+    const int T = std::max(1, run.trials);
+    ScopedReset reset(&a21_stmt);
+    MMRL_RETURN_IF_ERROR(a21_stmt.Bind(1, run.run_id));
+    for (;;) {
+      MMRL_ASSIGN_OR_RETURN(const bool row, a21_stmt.Step());
+      if (!row) break;
+      if (a21_stmt.ColumnIsNull(2)) continue;
+      const int trial = static_cast<int>(a21_stmt.ColumnInt64(0));
+      const int module = static_cast<int>(a21_stmt.ColumnInt64(1));
+      if (trial < 1 || trial > T || module < 0 || module > 64) continue;
+      std::vector<std::vector<double>>& series = a21_stmt.ColumnInt64(3) ? agg.b : agg.a21;
+      if (static_cast<int>(series.size()) <= module) {
+        series.resize(module + 1, std::vector<double>(static_cast<size_t>(T), kNaN));
       }
+      series[module][trial - 1] = a21_stmt.ColumnDouble(2);
     }
-    // The first run of each group, downsampled like the curves.
-    for (size_t g = 0; g < data.groups.size(); ++g) {
-      const Group& group = data.groups[g];
-      if (group.experiment == "hunting" || group.runs.empty()) continue;
-      ReportData::A21Series s;
-      s.group = static_cast<int>(g);
-      s.run = group.runs.front();
-      const RunAggregate& agg = data.aggregates[s.run];
-      s.bin = agg.bin;
-      const int bins = static_cast<int>(agg.bin_steps.size());
-      for (const std::vector<double>& per_trial : agg.a21) {
-        std::vector<double>& out = s.per_module.emplace_back(bins, kNaN);
-        for (int b = 0; b < bins; ++b) {
-          double sum = 0;
-          int n = 0;
-          for (int t = b * s.bin; t < std::min<int>((b + 1) * s.bin, per_trial.size()); ++t) {
-            if (!std::isnan(per_trial[t])) {
-              sum += per_trial[t];
-              ++n;
-            }
+  }
+  return absl::OkStatus();
+}
+
+// ReportData::a21: the first run of each non-hunting group, downsampled like
+// the curves.
+void DownsampleA21(ReportData* data) {
+  for (size_t g = 0; g < data->groups.size(); ++g) {
+    const Group& group = data->groups[g];
+    if (group.experiment == "hunting" || group.runs.empty()) continue;
+    ReportData::A21Series s;
+    s.group = static_cast<int>(g);
+    s.run = group.runs.front();
+    const RunAggregate& agg = data->aggregates[s.run];
+    s.bin = agg.bin;
+    const int bins = static_cast<int>(agg.bin_steps.size());
+    for (const std::vector<double>& per_trial : agg.a21) {
+      std::vector<double>& out = s.per_module.emplace_back(bins, kNaN);
+      for (int b = 0; b < bins; ++b) {
+        double sum = 0;
+        int n = 0;
+        for (int t = b * s.bin; t < std::min<int>((b + 1) * s.bin, per_trial.size()); ++t) {
+          if (!std::isnan(per_trial[t])) {
+            sum += per_trial[t];
+            ++n;
           }
-          if (n > 0) out[b] = sum / n;
         }
+        if (n > 0) out[b] = sum / n;
       }
-      if (!s.per_module.empty()) data.a21.push_back(std::move(s));
+    }
+    if (!s.per_module.empty()) data->a21.push_back(std::move(s));
+  }
+}
+
+// Figure 4: a trace of an MLQC run with 2 modules (its latest traced
+// trial), else of the first run with any.
+absl::Status LoadTrace(Db& db, ReportData* data) {
+  MMRL_ASSIGN_OR_RETURN(Stmt latest, db.Prepare("SELECT max(trial) FROM traces WHERE run_id = ?1"));
+  int pick = -1, pick_trial = 0;
+  for (size_t i = 0; i < data->runs.size(); ++i) {
+    const RunInfo& r = data->runs[i];
+    if (r.experiment == "hunting") continue;
+    ScopedReset reset(&latest);
+    MMRL_RETURN_IF_ERROR(latest.Bind(1, r.run_id));
+    MMRL_ASSIGN_OR_RETURN(const bool row, latest.Step());
+    if (!row || latest.ColumnIsNull(0)) continue;
+    const bool preferred = r.agent == "mlqc" && r.modules == 2;
+    if (pick < 0 ||
+        (preferred && !(data->runs[pick].agent == "mlqc" && data->runs[pick].modules == 2))) {
+      pick = static_cast<int>(i);
+      pick_trial = static_cast<int>(latest.ColumnInt64(0));
     }
   }
-  // Figure 4: a trace of an MLQC run with 2 modules (its latest traced
-  // trial), else of the first run with any.
-  if (data.has_traces) {
-    MMRL_ASSIGN_OR_RETURN(Stmt latest,
-                          db.Prepare("SELECT max(trial) FROM traces WHERE run_id = ?1"));
-    int pick = -1, pick_trial = 0;
-    for (size_t i = 0; i < data.runs.size(); ++i) {
-      const RunInfo& r = data.runs[i];
-      if (r.experiment == "hunting") continue;
-      ScopedReset reset(&latest);
-      MMRL_RETURN_IF_ERROR(latest.Bind(1, r.run_id));
-      MMRL_ASSIGN_OR_RETURN(const bool row, latest.Step());
-      if (!row || latest.ColumnIsNull(0)) continue;
-      const bool preferred = r.agent == "mlqc" && r.modules == 2;
-      if (pick < 0 ||
-          (preferred && !(data.runs[pick].agent == "mlqc" && data.runs[pick].modules == 2))) {
-        pick = static_cast<int>(i);
-        pick_trial = static_cast<int>(latest.ColumnInt64(0));
+  if (pick >= 0) {
+    MMRL_ASSIGN_OR_RETURN(
+        Stmt read, db.Prepare("SELECT columns, data FROM traces WHERE run_id = ?1 AND trial = ?2"));
+    MMRL_RETURN_IF_ERROR(read.Bind(1, data->runs[pick].run_id));
+    MMRL_RETURN_IF_ERROR(read.Bind(2, pick_trial));
+    MMRL_ASSIGN_OR_RETURN(const bool row, read.Step());
+    if (row) {
+      ReportData::Trace t;
+      t.run = pick;
+      t.trial = pick_trial;
+      absl::StatusOr<std::vector<std::string>> columns = ParseStringArray(read.ColumnText(0));
+      absl::StatusOr<std::vector<double>> values = ParseNumberArray(read.ColumnText(1));
+      if (!columns.ok() || !values.ok() || columns->empty() ||
+          values->size() % columns->size() != 0) {
+        return absl::DataLossError(absl::StrCat("run ", data->runs[pick].run_id, " trace of trial ",
+                                                pick_trial, ": malformed columns or data"));
       }
-    }
-    if (pick >= 0) {
-      MMRL_ASSIGN_OR_RETURN(
-          Stmt read,
-          db.Prepare("SELECT columns, data FROM traces WHERE run_id = ?1 AND trial = ?2"));
-      MMRL_RETURN_IF_ERROR(read.Bind(1, data.runs[pick].run_id));
-      MMRL_RETURN_IF_ERROR(read.Bind(2, pick_trial));
-      MMRL_ASSIGN_OR_RETURN(const bool row, read.Step());
-      if (row) {
-        ReportData::Trace t;
-        t.run = pick;
-        t.trial = pick_trial;
-        absl::StatusOr<std::vector<std::string>> columns = ParseStringArray(read.ColumnText(0));
-        absl::StatusOr<std::vector<double>> values = ParseNumberArray(read.ColumnText(1));
-        if (!columns.ok() || !values.ok() || columns->empty() ||
-            values->size() % columns->size() != 0) {
-          return absl::DataLossError(absl::StrCat("run ", data.runs[pick].run_id,
-                                                  " trace of trial ", pick_trial,
-                                                  ": malformed columns or data"));
-        }
-        t.columns = std::move(*columns);
-        t.data = std::move(*values);
-        data.trace = std::move(t);
-      }
+      t.columns = std::move(*columns);
+      t.data = std::move(*values);
+      data->trace = std::move(t);
     }
   }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
+                                          const std::optional<std::string>& sweep) {
+  ReportData data;
+  data.db_path = db_path;
+  data.sweep_filter = sweep;
+  MMRL_ASSIGN_OR_RETURN(Db db, Db::Open(db_path, SQLITE_OPEN_READONLY));
+  absl::StatusOr<int64_t> version = db.QueryInt64("PRAGMA user_version");
+  if (!version.ok()) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "'", db_path, "' is not a readable SQLite database: ", version.status().message()));
+  }
+  data.schema_version = *version;
+  MMRL_RETURN_IF_ERROR(ReadSchema(db, db_path, &data));
+  MMRL_RETURN_IF_ERROR(LoadSweeps(db, sweep, &data));
+
+  // Everything below reads one consistent snapshot of the file.
+  MMRL_RETURN_IF_ERROR(db.Exec("BEGIN"));
+  MMRL_RETURN_IF_ERROR(LoadRuns(db, &data));
+  MMRL_RETURN_IF_ERROR(AggregateAll(db_path, &data));
+  MMRL_ASSIGN_OR_RETURN(
+      Stmt snapshot_stmt,
+      db.Prepare("SELECT module, kind, data FROM snapshots WHERE run_id = ?1 AND trial = ?2 "
+                 "ORDER BY kind, module"));
+  MMRL_RETURN_IF_ERROR(LoadFigure3(db, snapshot_stmt, &data));
+  MMRL_RETURN_IF_ERROR(LoadGroupSnapshots(db, snapshot_stmt, &data));
+  MMRL_RETURN_IF_ERROR(LoadLatestModels(db, snapshot_stmt, &data));
+  if (data.has_a21) {
+    MMRL_RETURN_IF_ERROR(LoadModuleSeries(db, &data));
+    DownsampleA21(&data);
+  }
+  if (data.has_traces) MMRL_RETURN_IF_ERROR(LoadTrace(db, &data));
   MMRL_RETURN_IF_ERROR(db.Exec("COMMIT"));
   return data;
 }
