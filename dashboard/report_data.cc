@@ -84,6 +84,87 @@ std::string LabelOf(const std::vector<std::pair<std::string, std::string>>& para
   return label;
 }
 
+// A run's configuration from its stored resolved configuration: the
+// pendulum and MLQC fields of RunInfo. Returns the resolved RunSpec (an error
+// if it does not parse or resolve).
+absl::StatusOr<v1::RunSpec> ReadConfiguration(RunInfo* r) {
+  // Configuration comes from the stored resolved configuration only
+  // (resolved again, so that a field an older build did not store takes
+  // core's default, not one restated here); never from the run key.
+  absl::StatusOr<v1::RunSpec> spec = runner::FromJson(r->config_json);
+  if (spec.ok() && !runner::Resolve(&*spec).ok()) spec = absl::InvalidArgumentError("unresolved");
+  if (spec.ok() && spec->has_pendulum()) {
+    const v1::PendulumConfig& p = spec->pendulum();
+    r->dt = p.dt();
+    r->trial_time = p.trial_time();
+    r->g = p.g();
+    r->m = p.m();
+    r->l = p.l();
+    r->m2 = p.m2();
+    r->l2 = p.l2();
+    r->switch_trial = p.switch_trial();
+    r->control_cost = p.control_cost();
+  }
+  if (spec.ok() && spec->has_mlqc()) {
+    const v1::MlqcConfig& q = spec->mlqc();
+    r->modules = q.modules();
+    r->tau = q.tau();
+    r->b_floor = q.b_floor();
+    r->learn_b = q.learn_b();
+    r->learn_r = q.learn_r();
+    r->preset = absl::AsciiStrToLower(v1::MlqcConfig::Preset_Name(q.preset()));
+    r->exact_init = q.exact_init();
+  }
+  return spec;
+}
+
+// A new group of the runs like `r` (its configuration from `spec`).
+Group NewGroup(const RunInfo& r, const absl::StatusOr<v1::RunSpec>& spec) {
+  Group g;
+  g.sweep = r.sweep;
+  g.experiment = r.experiment;
+  g.agent = r.agent;
+  g.params = r.params;
+  g.trials = r.trials;
+  absl::StatusOr<runner::ConfigDiff> diff = spec.ok()
+                                                ? runner::DifferencesFromDefault(*spec)
+                                                : absl::StatusOr<runner::ConfigDiff>(spec.status());
+  if (diff.ok()) {
+    g.is_default = diff->is_default();
+    g.config_diff = diff->all();
+    g.env_diff = diff->env;
+    g.env_key = diff->env_key;
+  } else {
+    g.config_diff = {{"config", "unresolved"}};
+  }
+  return g;
+}
+
+// The groups' labels (distinct within a sweep and agent) and their runs in
+// seed order.
+void FinishGroups(ReportData* data) {
+  for (Group& g : data->groups) {
+    for (size_t a = 0; a < g.aliases.size(); ++a) {
+      // A key without parameters says "default" only of a configuration that
+      // is the default; otherwise (an `mmrl run --set` stored by an older
+      // build, whose keys omitted the overrides) the label shows what differs.
+      const auto& params = g.aliases[a].empty() && !g.is_default ? g.config_diff : g.aliases[a];
+      absl::StrAppend(&g.label, a ? " = " : "", LabelOf(params, g.trials));
+    }
+  }
+  // Two groups of one agent in one sweep with the same label (standalone runs
+  // with different --set): make the labels distinct.
+  std::map<std::tuple<std::string, std::string, std::string, std::string>, int> seen;
+  for (Group& g : data->groups) {
+    const int n = ++seen[std::make_tuple(g.sweep, g.experiment, g.agent, g.label)];
+    if (n > 1) absl::StrAppend(&g.label, " (config ", n, ")");
+  }
+  for (Group& g : data->groups) {
+    std::stable_sort(g.runs.begin(), g.runs.end(),
+                     [&](int a, int b) { return data->runs[a].seed < data->runs[b].seed; });
+  }
+}
+
 absl::Status LoadRuns(Db& db, ReportData* data) {
   const char* kSql =
       "SELECT r.run_id, coalesce(s.name, ''), r.run_key, r.experiment, r.agent, r.seed, r.trials, "
@@ -112,54 +193,11 @@ absl::Status LoadRuns(Db& db, ReportData* data) {
     r.trials = static_cast<int>(stmt.ColumnInt64(6));
     r.config_json = stmt.ColumnText(7);
     r.params = ParamsOfKey(r.run_key);
-    // Configuration comes from the stored resolved configuration only
-    // (resolved again, so that a field an older build did not store takes
-    // core's default, not one restated here); never from the run key.
-    absl::StatusOr<v1::RunSpec> spec = runner::FromJson(r.config_json);
-    if (spec.ok() && !runner::Resolve(&*spec).ok()) spec = absl::InvalidArgumentError("unresolved");
-    if (spec.ok() && spec->has_pendulum()) {
-      const v1::PendulumConfig& p = spec->pendulum();
-      r.dt = p.dt();
-      r.trial_time = p.trial_time();
-      r.g = p.g();
-      r.m = p.m();
-      r.l = p.l();
-      r.m2 = p.m2();
-      r.l2 = p.l2();
-      r.switch_trial = p.switch_trial();
-      r.control_cost = p.control_cost();
-    }
-    if (spec.ok() && spec->has_mlqc()) {
-      const v1::MlqcConfig& q = spec->mlqc();
-      r.modules = q.modules();
-      r.tau = q.tau();
-      r.b_floor = q.b_floor();
-      r.learn_b = q.learn_b();
-      r.learn_r = q.learn_r();
-      r.preset = absl::AsciiStrToLower(v1::MlqcConfig::Preset_Name(q.preset()));
-      r.exact_init = q.exact_init();
-    }
+    const absl::StatusOr<v1::RunSpec> spec = ReadConfiguration(&r);
     const auto key = std::make_tuple(r.sweep, r.experiment, r.agent, stmt.ColumnText(8));
     auto [it, inserted] = group_of.emplace(key, static_cast<int>(data->groups.size()));
     if (inserted) {
-      Group g;
-      g.sweep = r.sweep;
-      g.experiment = r.experiment;
-      g.agent = r.agent;
-      g.params = r.params;
-      g.trials = r.trials;
-      absl::StatusOr<runner::ConfigDiff> diff =
-          spec.ok() ? runner::DifferencesFromDefault(*spec)
-                    : absl::StatusOr<runner::ConfigDiff>(spec.status());
-      if (diff.ok()) {
-        g.is_default = diff->is_default();
-        g.config_diff = diff->all();
-        g.env_diff = diff->env;
-        g.env_key = diff->env_key;
-      } else {
-        g.config_diff = {{"config", "unresolved"}};
-      }
-      data->groups.push_back(std::move(g));
+      data->groups.push_back(NewGroup(r, spec));
       seeds_of.emplace_back();
     }
     Group& g = data->groups[it->second];
@@ -174,41 +212,81 @@ absl::Status LoadRuns(Db& db, ReportData* data) {
     g.runs.push_back(static_cast<int>(data->runs.size()));
     data->runs.push_back(std::move(r));
   }
-  for (Group& g : data->groups) {
-    for (size_t a = 0; a < g.aliases.size(); ++a) {
-      // A key without parameters says "default" only of a configuration that
-      // is the default; otherwise (an `mmrl run --set` stored by an older
-      // build, whose keys omitted the overrides) the label shows what differs.
-      const auto& params = g.aliases[a].empty() && !g.is_default ? g.config_diff : g.aliases[a];
-      absl::StrAppend(&g.label, a ? " = " : "", LabelOf(params, g.trials));
-    }
-  }
-  // Two groups of one agent in one sweep with the same label (standalone runs
-  // with different --set): make the labels distinct.
-  std::map<std::tuple<std::string, std::string, std::string, std::string>, int> seen;
-  for (Group& g : data->groups) {
-    const int n = ++seen[std::make_tuple(g.sweep, g.experiment, g.agent, g.label)];
-    if (n > 1) absl::StrAppend(&g.label, " (config ", n, ")");
-  }
-  for (Group& g : data->groups) {
-    std::stable_sort(g.runs.begin(), g.runs.end(),
-                     [&](int a, int b) { return data->runs[a].seed < data->runs[b].seed; });
-  }
+  FinishGroups(data);
   return absl::OkStatus();
 }
 
 // One pass over a run's trials, in trial order.
+// Sums over a run's trials, per bin and over the final window.
+struct TrialSums {
+  explicit TrialSums(int bins)
+      : steps(bins, 0), reward(bins, 0), count(bins, 0), reward_count(bins, 0) {}
+  std::vector<double> steps, reward;
+  std::vector<int> count, reward_count;
+  double final_steps = 0, final_reward = 0;
+  int final_n = 0, final_reward_n = 0;
+};
+
+// The bin and final-window means and the trials to criterion.
+void FinishAggregate(const TrialSums& sums, bool hunting, bool use_t_up, int T, int bins,
+                     int criterion_trial, RunAggregate* agg) {
+  agg->bin_steps.resize(bins);
+  agg->bin_reward.resize(bins);
+  for (int b = 0; b < bins; ++b) {
+    agg->bin_steps[b] = sums.count[b] > 0 ? sums.steps[b] / sums.count[b] : kNaN;
+    agg->bin_reward[b] = sums.reward_count[b] > 0 ? sums.reward[b] / sums.reward_count[b] : kNaN;
+  }
+  agg->final_steps = sums.final_n > 0 ? sums.final_steps / sums.final_n : kNaN;
+  agg->final_reward = sums.final_reward_n > 0 ? sums.final_reward / sums.final_reward_n : kNaN;
+  if (hunting) {
+    agg->trials_to_criterion = kInf;
+    for (int b = 0; b < bins; ++b) {
+      if (sums.count[b] == agg->bin && agg->bin_steps[b] <= kHuntingCriterionSteps) {
+        agg->trials_to_criterion = std::min(T, (b + 1) * agg->bin);
+        break;
+      }
+    }
+  } else if (use_t_up) {
+    agg->trials_to_criterion = criterion_trial > 0 ? criterion_trial : kInf;
+  } else {
+    agg->trials_to_criterion = kNaN;
+  }
+}
+
+// A hunting run's module specialisation over the final window
+// (module_trials.likelihood into `window_trials`).
+absl::Status MeasureModules(Stmt& modules_stmt, const RunInfo& run, int T,
+                            std::vector<TrialMetrics>& window_trials, RunAggregate* agg) {
+  ScopedReset reset_modules(&modules_stmt);
+  MMRL_RETURN_IF_ERROR(modules_stmt.Bind(1, run.run_id));
+  MMRL_RETURN_IF_ERROR(modules_stmt.Bind(2, agg->final_first));
+  bool any = false;
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, modules_stmt.Step());
+    if (!row) break;
+    const int trial = static_cast<int>(modules_stmt.ColumnInt64(0));
+    const int module = static_cast<int>(modules_stmt.ColumnInt64(1));
+    if (trial < agg->final_first || trial > T || module < 0 || module > 1024) continue;
+    std::vector<double>& lik = window_trials[trial - 1].likelihood;
+    if (static_cast<int>(lik.size()) <= module) lik.resize(module + 1, 0.0);
+    lik[module] = modules_stmt.ColumnIsNull(2) ? 0.0 : modules_stmt.ColumnDouble(2);
+    any = true;
+  }
+  if (any) {
+    hunting::Specialisation s = hunting::MeasureSpecialisation(window_trials, agg->final_first, T);
+    if (s.modules > 0) agg->specialisation = std::move(s);
+  }
+  return absl::OkStatus();
+}
+
 absl::Status AggregateRun(Stmt& trials_stmt, Stmt& modules_stmt, bool has_t_up, const RunInfo& run,
                           RunAggregate* agg) {
   const bool hunting = run.experiment == "hunting";
   const int T = std::max(1, run.trials);
   agg->bin = hunting ? kHuntingEpoch : std::max(1, (T + kMaxBinsPerRun - 1) / kMaxBinsPerRun);
   const int bins = (T + agg->bin - 1) / agg->bin;
-  std::vector<double> steps_sum(bins, 0), reward_sum(bins, 0);
-  std::vector<int> count(bins, 0), reward_count(bins, 0);
+  TrialSums sums(bins);
   agg->final_first = T - std::max(1, T / 5) + 1;
-  double final_steps = 0, final_reward = 0;
-  int final_n = 0, final_reward_n = 0;
   // The final window as TrialMetrics, for MeasureSpecialisation.
   std::vector<TrialMetrics> window_trials;
   if (hunting) window_trials.resize(static_cast<size_t>(T));
@@ -241,18 +319,18 @@ absl::Status AggregateRun(Stmt& trials_stmt, Stmt& modules_stmt, bool has_t_up, 
       agg->trial_steps[trial - 1] = steps;
       agg->trial_condition[trial - 1] = static_cast<int>(trials_stmt.ColumnInt64(3));
     }
-    steps_sum[b] += steps;
-    ++count[b];
+    sums.steps[b] += steps;
+    ++sums.count[b];
     if (!reward_null) {
-      reward_sum[b] += reward;
-      ++reward_count[b];
+      sums.reward[b] += reward;
+      ++sums.reward_count[b];
     }
     if (trial >= agg->final_first) {
-      final_steps += steps;
-      ++final_n;
+      sums.final_steps += steps;
+      ++sums.final_n;
       if (!reward_null) {
-        final_reward += reward;
-        ++final_reward_n;
+        sums.final_reward += reward;
+        ++sums.final_reward_n;
       }
       if (hunting) {
         TrialMetrics& m = window_trials[trial - 1];
@@ -274,50 +352,8 @@ absl::Status AggregateRun(Stmt& trials_stmt, Stmt& modules_stmt, bool has_t_up, 
       }
     }
   }
-  agg->bin_steps.resize(bins);
-  agg->bin_reward.resize(bins);
-  for (int b = 0; b < bins; ++b) {
-    agg->bin_steps[b] = count[b] > 0 ? steps_sum[b] / count[b] : kNaN;
-    agg->bin_reward[b] = reward_count[b] > 0 ? reward_sum[b] / reward_count[b] : kNaN;
-  }
-  agg->final_steps = final_n > 0 ? final_steps / final_n : kNaN;
-  agg->final_reward = final_reward_n > 0 ? final_reward / final_reward_n : kNaN;
-  if (hunting) {
-    agg->trials_to_criterion = kInf;
-    for (int b = 0; b < bins; ++b) {
-      if (count[b] == agg->bin && agg->bin_steps[b] <= kHuntingCriterionSteps) {
-        agg->trials_to_criterion = std::min(T, (b + 1) * agg->bin);
-        break;
-      }
-    }
-  } else if (use_t_up) {
-    agg->trials_to_criterion = criterion_trial > 0 ? criterion_trial : kInf;
-  } else {
-    agg->trials_to_criterion = kNaN;
-  }
-
-  if (hunting) {
-    ScopedReset reset_modules(&modules_stmt);
-    MMRL_RETURN_IF_ERROR(modules_stmt.Bind(1, run.run_id));
-    MMRL_RETURN_IF_ERROR(modules_stmt.Bind(2, agg->final_first));
-    bool any = false;
-    for (;;) {
-      MMRL_ASSIGN_OR_RETURN(const bool row, modules_stmt.Step());
-      if (!row) break;
-      const int trial = static_cast<int>(modules_stmt.ColumnInt64(0));
-      const int module = static_cast<int>(modules_stmt.ColumnInt64(1));
-      if (trial < agg->final_first || trial > T || module < 0 || module > 1024) continue;
-      std::vector<double>& lik = window_trials[trial - 1].likelihood;
-      if (static_cast<int>(lik.size()) <= module) lik.resize(module + 1, 0.0);
-      lik[module] = modules_stmt.ColumnIsNull(2) ? 0.0 : modules_stmt.ColumnDouble(2);
-      any = true;
-    }
-    if (any) {
-      hunting::Specialisation s =
-          hunting::MeasureSpecialisation(window_trials, agg->final_first, T);
-      if (s.modules > 0) agg->specialisation = std::move(s);
-    }
-  }
+  FinishAggregate(sums, hunting, use_t_up, T, bins, criterion_trial, agg);
+  if (hunting) MMRL_RETURN_IF_ERROR(MeasureModules(modules_stmt, run, T, window_trials, agg));
   return absl::OkStatus();
 }
 
