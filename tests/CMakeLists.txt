@@ -3,9 +3,10 @@
 # "experiment" (paper reproduction checks, Release only).
 include(GoogleTest)
 
-file(GLOB core_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*_test.cc)
+file(GLOB core_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*_test.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/checks/*_test.cc)
 add_executable(core_tests ${core_test_sources})
-target_link_libraries(core_tests PRIVATE mmrl_core GTest::gtest_main mmrl_flags)
+target_link_libraries(core_tests PRIVATE mmrl_checks mmrl_core GTest::gtest_main mmrl_flags)
 gtest_discover_tests(core_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 file(GLOB farm_test_sources CONFIGURE_DEPENDS
