@@ -13,10 +13,10 @@ target_compile_definitions(sweep_bench PRIVATE MMRL_SOURCE_DIR="${PROJECT_SOURCE
 if(NOT TARGET mmrl_synthetic)
   add_library(mmrl_synthetic STATIC synthetic_store.cc)
   target_link_libraries(mmrl_synthetic PUBLIC mmrl_store mmrl_runner
-    PRIVATE mmrl_base mmrl_sweep_plan SQLite::SQLite3 mmrl_flags)
+    PRIVATE mmrl_base mmrl_sweep_plan mmrl_flags)
 endif()
 add_executable(report_bench report_bench.cc)
-target_link_libraries(report_bench PRIVATE mmrl_synthetic SQLite::SQLite3 mmrl_flags)
+target_link_libraries(report_bench PRIVATE mmrl_synthetic mmrl_flags)
 target_compile_definitions(report_bench PRIVATE MMRL_BIN_DIR="${PROJECT_BINARY_DIR}/bin")
 add_dependencies(report_bench mmrl)
 add_executable(farm_bench farm_bench.cc)

@@ -2,8 +2,8 @@
 // (bench/synthetic_store.h): by default 1 000 runs x 5 000 trials, the size the
 // report must handle in under 5 s and 10 MB (issue 3). One item is one stored
 // trial; the baseline, measured in the same run, is a bare SQLite scan of the
-// trials table (SELECT count(*), sum(steps)), so the ratio says how close the
-// report comes to the cost of reading the data once.
+// trials table (ResultsReader::ScanTrials: rows and their steps summed), so the
+// ratio says how close the report comes to the cost of reading the data once.
 //
 // usage: report_bench [--runs N] [--trials T] [--values V] [--pendulum P] [--dir DIR]
 //                     [--keep] [--max-seconds S] [--max-mb M] [--max-scan-ratio R]
@@ -14,8 +14,6 @@
 // takes less than R times the bare scan measured in the same run: on a machine
 // shared with other jobs both slow down together, and CI should not fail for
 // that (scripts/test.sh uses R = 10; unloaded, the report is ~5x the scan).
-#include <sqlite3.h>
-
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -24,6 +22,7 @@
 
 #include "bench/bench_clock.h"
 #include "bench/synthetic_store.h"
+#include "server/store/results_reader.h"
 
 using mmrl::bench::Clock;
 using mmrl::bench::Seconds;
@@ -93,16 +92,21 @@ int main(int argc, char** argv) {
               options.runs, options.trials, trials, fs::file_size(db) / 1e6, write_s);
 
   // Baseline: one bare scan of the trials table (warms the page cache for both).
-  sqlite3* handle = nullptr;
-  sqlite3_open_v2(db.c_str(), &handle, SQLITE_OPEN_READONLY, nullptr);
-  sqlite3_stmt* stmt = nullptr;
-  sqlite3_prepare_v2(handle, "SELECT count(*), sum(steps) FROM trials", -1, &stmt, nullptr);
+  absl::StatusOr<std::unique_ptr<mmrl::store::ResultsReader>> reader =
+      mmrl::store::ResultsReader::Open(db);
+  if (!reader.ok()) {
+    std::fprintf(stderr, "report_bench: %s\n", reader.status().ToString().c_str());
+    return 1;
+  }
   t0 = Clock::now();
-  sqlite3_step(stmt);
+  const absl::StatusOr<mmrl::store::ResultsReader::TrialScan> scan = (*reader)->ScanTrials();
   const double scan_s = Seconds(t0);
-  const long long rows = sqlite3_column_int64(stmt, 0);
-  sqlite3_finalize(stmt);
-  sqlite3_close(handle);
+  if (!scan.ok()) {
+    std::fprintf(stderr, "report_bench: %s\n", scan.status().ToString().c_str());
+    return 1;
+  }
+  const long long rows = scan->rows;
+  reader->reset();
 
   const std::string command =
       std::string(MMRL_BIN_DIR) + "/mmrl report --quiet --db '" + db + "' --out '" + html + "'";

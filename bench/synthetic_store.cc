@@ -1,11 +1,11 @@
 #include "bench/synthetic_store.h"
 
-#include <sqlite3.h>
-
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <utility>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -15,7 +15,6 @@
 #include "core/util/rng.h"
 #include "runner/config.h"
 #include "server/store/results_store.h"
-#include "server/store/sqlite.h"
 #include "server/store/sweep_plan.h"
 
 namespace mmrl::bench {
@@ -97,116 +96,100 @@ RunResult HuntingResult(const Arm& arm, int value_index, int values, int trials,
   return result;
 }
 
-absl::Status Exec(sqlite3* db, const std::string& sql) {
-  char* message = nullptr;
-  if (sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &message) != SQLITE_OK) {
-    absl::Status s = absl::InternalError(absl::StrCat(message ? message : "?", " in ", sql));
-    sqlite3_free(message);
-    return s;
-  }
-  return absl::OkStatus();
+// `v` as it reads back from its decimal text with `digits` decimals (the
+// values of the synthetic pendulum runs are given to that precision).
+double Decimal(double v, int digits) {
+  return std::strtod(absl::StrFormat("%.*f", digits, v).c_str(), nullptr);
 }
 
-// Pendulum runs in the store's schema (version 3): trials.upright_time,
-// module_metrics 'a21', 'model' snapshots in the layout of core/pendulum/mlqc.h
-// and a per-step trace of the last trial of the first MLQC(2) run. Synthetic:
-// the numbers only exercise the report, they are no simulation.
-absl::Status WritePendulum(const std::string& path, int64_t sweep_id,
-                           const SyntheticOptions& options) {
-  sqlite3* db = nullptr;
-  if (sqlite3_open(path.c_str(), &db) != SQLITE_OK) {
-    sqlite3_close(db);
-    return absl::InternalError("cannot open " + path);
+constexpr const char* kPendulumAgents[] = {"mlqc", "mlqc", "mlqc", "actor-critic"};
+constexpr int kPendulumModules[] = {2, 4, 8, 0};
+
+// Pendulum run r (0-based) of the synthetic sweep, planned.
+absl::StatusOr<store::PlannedRun> PendulumPlan(int r, const SyntheticOptions& options) {
+  const int arm = r % 4;
+  const int seed = r / 4 + 1;
+  store::PlannedRun p;
+  p.experiment = "pendulum";
+  p.agent = kPendulumAgents[arm];
+  p.seed = static_cast<uint64_t>(seed);
+  p.trials = options.pendulum_trials;
+  const int modules = kPendulumModules[arm];
+  p.run_key = modules > 0 ? absl::StrFormat("pendulum/%s/modules=%d/trials=%d/seed=%d", p.agent,
+                                            modules, options.pendulum_trials, seed)
+                          : absl::StrFormat("pendulum/%s/trials=%d/seed=%d", p.agent,
+                                            options.pendulum_trials, seed);
+  MMRL_ASSIGN_OR_RETURN(
+      p.config_json, ResolvedConfig(p.agent, modules > 0 ? "modules" : "", std::to_string(modules),
+                                    p.seed, p.trials, "pendulum"));
+  return p;
+}
+
+// Pendulum run r's results, in the store's schema (version 3):
+// trials.upright_time, module_metrics 'a21', 'model' snapshots in the layout of
+// core/pendulum/mlqc.h and a per-step trace of the last trial of the first
+// MLQC(2) run. Synthetic: the numbers only exercise the report, they are no
+// simulation. `rng` is shared by the pendulum runs, drawn in run order.
+RunResult PendulumResult(int r, const SyntheticOptions& options, Rng& rng) {
+  const int arm = r % 4;
+  const int seed = r / 4 + 1;
+  const int modules = kPendulumModules[arm];
+  const int trials = options.pendulum_trials;
+  RunResult result;
+  const bool learns = modules > 0 && rng.UniformInt(10) < 8;
+  const int learn_at = 10 + static_cast<int>(rng.UniformInt(30));
+  std::vector<double> a21(modules);
+  for (double& a : a21) a = -2 + 4 * rng.Uniform();
+  for (int t = 1; t <= trials; ++t) {
+    const bool up = learns && t >= learn_at;
+    const double t_up = up ? 12 + 6 * rng.Uniform() : 3 * rng.Uniform();
+    const double reward = (up ? 5.0 : -15.0) + 3 * rng.Uniform();
+    TrialMetrics& m = result.trials.emplace_back();
+    m.trial = t;
+    m.steps = 2000;
+    m.reward = Decimal(reward, 6);
+    m.terminated = false;
+    m.condition = 0;
+    m.scalars = {{"upright_time", Decimal(t_up, 4)}};
+    // The responsibilities only; no likelihood (NULL).
+    m.responsibility.assign(modules, Decimal(1.0 / modules, 4));
+    m.module_scalars.resize(modules);
+    for (int i = 0; i < modules; ++i) {
+      const double target = i % 2 == 0 ? -9.8 : 9.8;
+      a21[i] += 0.1 * (target - a21[i]);
+      m.module_scalars[i] = {{"a21", Decimal(a21[i], 5)}};
+    }
   }
-  auto close = [&] { sqlite3_close(db); };
-  absl::Status status = [&]() -> absl::Status {
-    MMRL_RETURN_IF_ERROR(Exec(db, "BEGIN"));
-    Rng rng(DeriveSeed(options.seed, 99));
-    const char* agents[] = {"mlqc", "mlqc", "mlqc", "actor-critic"};
-    const int modules[] = {2, 4, 8, 0};
-    for (int r = 0; r < options.pendulum_runs; ++r) {
-      const int arm = r % 4;
-      const int seed = r / 4 + 1;
-      const std::string agent = agents[arm];
-      const std::string key =
-          modules[arm] > 0 ? absl::StrFormat("pendulum/%s/modules=%d/trials=%d/seed=%d", agent,
-                                             modules[arm], options.pendulum_trials, seed)
-                           : absl::StrFormat("pendulum/%s/trials=%d/seed=%d", agent,
-                                             options.pendulum_trials, seed);
-      MMRL_ASSIGN_OR_RETURN(
-          const std::string config,
-          ResolvedConfig(agent, modules[arm] > 0 ? "modules" : "", std::to_string(modules[arm]),
-                         static_cast<uint64_t>(seed), options.pendulum_trials, "pendulum"));
-      MMRL_RETURN_IF_ERROR(
-          Exec(db, absl::StrFormat("INSERT INTO runs(sweep_id, run_key, experiment, agent, seed, "
-                                   "trials, config, status) VALUES(%d, '%s', 'pendulum', '%s', %d, "
-                                   "%d, '%s', 'done')",
-                                   sweep_id, key, agent, seed, options.pendulum_trials, config)));
-      const int64_t run_id = sqlite3_last_insert_rowid(db);
-      const bool learns = modules[arm] > 0 && rng.UniformInt(10) < 8;
-      const int learn_at = 10 + static_cast<int>(rng.UniformInt(30));
-      std::vector<double> a21(modules[arm]);
-      for (double& a : a21) a = -2 + 4 * rng.Uniform();
-      for (int t = 1; t <= options.pendulum_trials; ++t) {
-        const bool up = learns && t >= learn_at;
-        const double t_up = up ? 12 + 6 * rng.Uniform() : 3 * rng.Uniform();
-        const double reward = (up ? 5.0 : -15.0) + 3 * rng.Uniform();
-        MMRL_RETURN_IF_ERROR(
-            Exec(db, absl::StrFormat("INSERT INTO trials(run_id, trial, steps, reward, terminated, "
-                                     "condition, upright_time) VALUES(%d, %d, 2000, %.6f, 0, 0, "
-                                     "%.4f)",
-                                     run_id, t, reward, t_up)));
-        for (int i = 0; i < modules[arm]; ++i) {
-          const double target = i % 2 == 0 ? -9.8 : 9.8;
-          a21[i] += 0.1 * (target - a21[i]);
-          MMRL_RETURN_IF_ERROR(
-              Exec(db, absl::StrFormat("INSERT INTO module_trials(run_id, trial, module, "
-                                       "responsibility, likelihood) VALUES(%d, %d, %d, %.4f, NULL)",
-                                       run_id, t, i, 1.0 / modules[arm])));
-          MMRL_RETURN_IF_ERROR(Exec(
-              db, absl::StrFormat("INSERT INTO module_metrics(run_id, trial, module, name, value) "
-                                  "VALUES(%d, %d, %d, 'a21', %.5f)",
-                                  run_id, t, i, a21[i])));
-        }
-      }
-      for (int i = 0; i < modules[arm]; ++i) {
-        // theta_c, a21, a22, b, k, w_r[0..6], c_theta, c_omega, M00, M01, M11,
-        // ctrl_valid, P00, P01, P11, xv_theta, xv_omega.
-        const double theta_c = i % 2 == 0 ? 0.0 : M_PI;
-        std::string data = absl::StrFormat("[%.5f,%.5f,-0.1,1,0", theta_c, a21[i]);
-        // w_TT = -R/2 (R = 0.05, the resolved configuration's control_cost), as
-        // MLQC holds it when R is not learned.
-        for (int k = 0; k < 6; ++k) data += ",0";
-        data += ",-0.025";
-        absl::StrAppend(&data, absl::StrFormat(",%.5f,0,0.25,0,4,1,1,0,1,0,0]", theta_c));
-        MMRL_RETURN_IF_ERROR(
-            Exec(db, absl::StrFormat("INSERT INTO snapshots(run_id, trial, module, kind, data) "
-                                     "VALUES(%d, %d, %d, 'model', '%s')",
-                                     run_id, options.pendulum_trials, i, data)));
-      }
-      if (arm == 0 && seed == 1) {  // a swing-up-shaped trace of the last trial
-        std::string data = "[";
-        for (int k = 0; k < 2000; ++k) {
-          const double t = 0.01 * k;
-          const double up = 1 / (1 + std::exp(-(t - 6)));
-          const double theta = M_PI * up * (1 + 0.1 * std::sin(3 * t) * (1 - up));
-          const double omega = 0.5 * M_PI * up * (1 - up);
-          absl::StrAppend(&data, k ? "," : "",
-                          absl::StrFormat("%.2f,%.4f,%.4f,%.3f,%.4f,%.4f", t, theta, omega,
-                                          5 * std::cos(2 * t) * (1 - up), 1 - up, up));
-        }
-        data += "]";
-        MMRL_RETURN_IF_ERROR(Exec(
-            db, absl::StrFormat("INSERT INTO traces(run_id, trial, columns, data) VALUES(%d, %d, "
-                                "'[\"t\",\"theta\",\"omega\",\"torque\",\"lambda_0\","
-                                "\"lambda_1\"]', '%s')",
-                                run_id, options.pendulum_trials, data)));
+  for (int i = 0; i < modules; ++i) {
+    // theta_c, a21, a22, b, k, w_r[0..6], c_theta, c_omega, M00, M01, M11,
+    // ctrl_valid, P00, P01, P11, xv_theta, xv_omega.
+    const double theta_c = Decimal(i % 2 == 0 ? 0.0 : M_PI, 5);
+    std::vector<double> model = {theta_c, Decimal(a21[i], 5), -0.1, 1, 0};
+    // w_r[0..5] = 0 and w_TT = -R/2 (R = 0.05, the resolved configuration's
+    // control_cost), as MLQC holds it when R is not learned.
+    model.resize(11, 0.0);
+    model.push_back(-0.025);
+    for (double v : {theta_c, 0.0, 0.25, 0.0, 4.0, 1.0, 1.0, 0.0, 1.0, 0.0, 0.0}) {
+      model.push_back(v);
+    }
+    result.snapshots.push_back({trials, i, "model", std::move(model)});
+  }
+  if (arm == 0 && seed == 1) {  // a swing-up-shaped trace of the last trial
+    TrialMetrics& last = result.trials.back();
+    last.trace_columns = {"t", "theta", "omega", "torque", "lambda_0", "lambda_1"};
+    for (int k = 0; k < 2000; ++k) {
+      const double t = 0.01 * k;
+      const double up = 1 / (1 + std::exp(-(t - 6)));
+      const double theta = M_PI * up * (1 + 0.1 * std::sin(3 * t) * (1 - up));
+      const double omega = 0.5 * M_PI * up * (1 - up);
+      for (const auto& [v, digits] :
+           {std::pair{t, 2}, std::pair{theta, 4}, std::pair{omega, 4},
+            std::pair{5 * std::cos(2 * t) * (1 - up), 3}, std::pair{1 - up, 4}, std::pair{up, 4}}) {
+        last.trace.push_back(Decimal(v, digits));
       }
     }
-    return Exec(db, "COMMIT");
-  }();
-  close();
-  return status;
+  }
+  return result;
 }
 
 }  // namespace
@@ -245,25 +228,37 @@ absl::Status WriteSyntheticStore(const std::string& path, const SyntheticOptions
     plans.push_back(std::move(p));
     which.push_back({arm, value});
   }
+  // The pendulum runs after the hunting runs (run ids in that order).
+  const size_t hunting_runs = plans.size();
+  for (int r = 0; r < options.pendulum_runs; ++r) {
+    MMRL_ASSIGN_OR_RETURN(store::PlannedRun p, PendulumPlan(r, options));
+    plans.push_back(std::move(p));
+  }
   MMRL_ASSIGN_OR_RETURN(const store::RecordedPlan recorded,
                         store::RecordPlan(*db, options.sweep_name, "{\"synthetic\":true}", plans));
-  const int64_t sweep_id = recorded.sweep_id;
   const std::vector<store::RunRow>& rows = recorded.rows;
+  // A new store: rows[i] is plans[i].
+  bool fresh = rows.size() == plans.size();
+  for (size_t i = 0; fresh && i < rows.size(); ++i) fresh = recorded.plan_index[i] == i;
+  if (!fresh) return absl::InternalError(absl::StrCat(path, ": not a new store"));
   std::vector<RunResult> batch;
-  for (size_t i = 0; i < rows.size(); ++i) {
-    const size_t p = recorded.plan_index[i];  // == i: a new store
-    RunResult r = HuntingResult(kArms[which[p].arm], which[p].value, values, options.trials,
-                                DeriveSeed(options.seed, p));
+  for (size_t i = 0; i < hunting_runs; ++i) {
+    RunResult r = HuntingResult(kArms[which[i].arm], which[i].value, values, options.trials,
+                                DeriveSeed(options.seed, i));
     r.run_id = rows[i].run_id;
     batch.push_back(std::move(r));
-    if (batch.size() == 20 || i + 1 == rows.size()) {
+    if (batch.size() == 20 || i + 1 == hunting_runs) {
       MMRL_RETURN_IF_ERROR(db->CommitRuns(batch));
       batch.clear();
     }
   }
-  db.reset();
-  if (options.pendulum_runs > 0) MMRL_RETURN_IF_ERROR(WritePendulum(path, sweep_id, options));
-  return absl::OkStatus();
+  Rng rng(DeriveSeed(options.seed, 99));
+  for (int r = 0; r < options.pendulum_runs; ++r) {
+    RunResult result = PendulumResult(r, options, rng);
+    result.run_id = rows[hunting_runs + r].run_id;
+    batch.push_back(std::move(result));
+  }
+  return db->CommitRuns(batch);
 }
 
 }  // namespace mmrl::bench

@@ -2,7 +2,9 @@
 // the store's real schema and real resolved configurations, but trials drawn
 // from simple learning-curve models instead of running the agents (a
 // 1000-run x 5000-trial database takes ~1 minute to write instead of hours to
-// compute). Never used for the report of a real sweep.
+// compute). Written through ResultsStore like a real sweep (the pendulum values
+// rounded to the decimals they are given with). Never used for the report of a
+// real sweep.
 //
 // Hunting runs: steps per trial decay from ~40 towards an agent-specific floor
 // (flat-q ~21, cql ~14, mmrl ~4.3) with noise; modular agents get 4 modules

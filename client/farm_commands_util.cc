@@ -1,6 +1,5 @@
 #include "client/farm_commands_util.h"
 
-#include <sqlite3.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -14,6 +13,7 @@
 #include "base/file.h"
 #include "runner/sweep.h"
 #include "server/farm/channel.h"
+#include "server/store/results_reader.h"
 #include "server/store/sweep_plan.h"
 
 namespace mmrl::cli {
@@ -117,29 +117,16 @@ absl::StatusOr<std::string> LoadSweep(const std::string& path, std::string* name
 // seed, mean +- sd over seeds, as `mmrl run-sweep` prints them; read from the
 // database read-only.
 void PrintFinalSteps(const std::string& db_path, const std::string& sweep, std::ostream& out) {
-  sqlite3* db = nullptr;
-  if (sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
-    sqlite3_close(db);
-    return;
-  }
-  sqlite3_busy_timeout(db, 5000);
-  sqlite3_stmt* stmt = nullptr;
-  const char* sql =
-      "SELECT r.run_key, CASE r.experiment WHEN 'hunting' THEN avg(t.steps) ELSE avg(t.reward) END "
-      "FROM runs r JOIN sweeps s USING(sweep_id) "
-      "JOIN trials t USING(run_id) WHERE s.name = ?1 AND r.status = 'done' "
-      "AND t.trial > r.trials - max(1, r.trials / 5) GROUP BY r.run_id ORDER BY r.run_key";
+  absl::StatusOr<std::unique_ptr<store::ResultsReader>> reader =
+      store::ResultsReader::Open(db_path);
+  if (!reader.ok()) return;
+  absl::StatusOr<std::vector<store::FinalWindowMean>> means = (*reader)->FinalWindowMeans(sweep);
   std::map<std::string, std::vector<double>> finals;
-  if (sqlite3_prepare_v2(db, sql, -1, &stmt, nullptr) == SQLITE_OK) {
-    sqlite3_bind_text(stmt, 1, sweep.c_str(), -1, SQLITE_TRANSIENT);
-    while (sqlite3_step(stmt) == SQLITE_ROW) {
-      std::string key = reinterpret_cast<const char*>(sqlite3_column_text(stmt, 0));
-      key = key.substr(0, key.rfind("/seed="));
-      finals[key].push_back(sqlite3_column_double(stmt, 1));
+  if (means.ok()) {
+    for (const store::FinalWindowMean& m : *means) {
+      finals[m.run_key.substr(0, m.run_key.rfind("/seed="))].push_back(m.mean);
     }
   }
-  sqlite3_finalize(stmt);
-  sqlite3_close(db);
   if (finals.empty()) return;
   out << "final mean steps (hunting) or reward (pendulum) over the last fifth of the trials, over "
          "seeds:\n";

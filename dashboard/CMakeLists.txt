@@ -63,5 +63,5 @@ add_library(mmrl_dashboard STATIC
   stats.cc)
 target_link_libraries(mmrl_dashboard
   PUBLIC mmrl_core mmrl_checks mmrl_store absl::status absl::statusor
-  PRIVATE mmrl_chart_assets mmrl_runner mmrl_base SQLite::SQLite3 absl::str_format Threads::Threads
+  PRIVATE mmrl_chart_assets mmrl_runner mmrl_base absl::str_format Threads::Threads
   mmrl_flags)

@@ -1,7 +1,5 @@
 #include "dashboard/report_data.h"
 
-#include <sqlite3.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -18,31 +16,17 @@
 #include "core/run.h"
 #include "runner/config.h"
 #include "runner/config_diff.h"
-#include "server/store/sqlite.h"
+#include "server/store/results_reader.h"
 
 namespace mmrl::dashboard {
 namespace {
 
-using store::Db;
-using store::ScopedReset;
-using store::Stmt;
+using store::ResultsReader;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
 // Connections that read the runs' trials in parallel (the machines have 2 cores).
 constexpr int kReadThreads = 2;
-
-absl::StatusOr<std::set<std::string>> Columns(Db& db, const std::string& table) {
-  MMRL_ASSIGN_OR_RETURN(Stmt stmt, db.Prepare("SELECT name FROM pragma_table_info(?1)", false));
-  MMRL_RETURN_IF_ERROR(stmt.Bind(1, std::string_view(table)));
-  std::set<std::string> names;
-  for (;;) {
-    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
-    if (!row) break;
-    names.insert(stmt.ColumnText(0));
-  }
-  return names;
-}
 
 // The k=v segments of a run key after "experiment/agent/", without trials and seed.
 std::vector<std::pair<std::string, std::string>> ParamsOfKey(const std::string& key) {
@@ -165,36 +149,23 @@ void FinishGroups(ReportData* data) {
   }
 }
 
-absl::Status LoadRuns(Db& db, ReportData* data) {
-  const char* kSql =
-      "SELECT r.run_id, coalesce(s.name, ''), r.run_key, r.experiment, r.agent, r.seed, r.trials, "
-      "r.config, CASE WHEN json_valid(r.config) THEN json_remove(r.config, '$.seed', "
-      "'$.snapshot_trials', '$.snapshotTrials') ELSE r.config END "
-      "FROM runs r LEFT JOIN sweeps s ON s.sweep_id = r.sweep_id "
-      "WHERE r.status = 'done' AND (?1 IS NULL OR s.name = ?1) ORDER BY r.run_id";
-  MMRL_ASSIGN_OR_RETURN(Stmt stmt, db.Prepare(kSql, false));
-  if (data->sweep_filter) {
-    MMRL_RETURN_IF_ERROR(stmt.Bind(1, std::string_view(*data->sweep_filter)));
-  } else {
-    MMRL_RETURN_IF_ERROR(stmt.BindNull(1));
-  }
+absl::Status LoadRuns(ResultsReader& reader, ReportData* data) {
+  MMRL_ASSIGN_OR_RETURN(std::vector<store::DoneRunRow> rows, reader.DoneRuns(data->sweep_filter));
   std::map<std::tuple<std::string, std::string, std::string, std::string>, int> group_of;
   std::vector<std::set<int64_t>> seeds_of;  // per group
-  for (;;) {
-    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
-    if (!row) break;
+  for (store::DoneRunRow& row : rows) {
     RunInfo r;
-    r.run_id = stmt.ColumnInt64(0);
-    r.sweep = stmt.ColumnText(1);
-    r.run_key = stmt.ColumnText(2);
-    r.experiment = stmt.ColumnText(3);
-    r.agent = stmt.ColumnText(4);
-    r.seed = stmt.ColumnInt64(5);
-    r.trials = static_cast<int>(stmt.ColumnInt64(6));
-    r.config_json = stmt.ColumnText(7);
+    r.run_id = row.run_id;
+    r.sweep = std::move(row.sweep);
+    r.run_key = std::move(row.run_key);
+    r.experiment = std::move(row.experiment);
+    r.agent = std::move(row.agent);
+    r.seed = row.seed;
+    r.trials = row.trials;
+    r.config_json = std::move(row.config_json);
     r.params = ParamsOfKey(r.run_key);
     const absl::StatusOr<v1::RunSpec> spec = ReadConfiguration(&r);
-    const auto key = std::make_tuple(r.sweep, r.experiment, r.agent, stmt.ColumnText(8));
+    const auto key = std::make_tuple(r.sweep, r.experiment, r.agent, row.config_without_seed);
     auto [it, inserted] = group_of.emplace(key, static_cast<int>(data->groups.size()));
     if (inserted) {
       data->groups.push_back(NewGroup(r, spec));
@@ -255,23 +226,18 @@ void FinishAggregate(const TrialSums& sums, bool hunting, bool use_t_up, int T, 
 
 // A hunting run's module specialisation over the final window
 // (module_trials.likelihood into `window_trials`).
-absl::Status MeasureModules(Stmt& modules_stmt, const RunInfo& run, int T,
+absl::Status MeasureModules(ResultsReader& reader, const RunInfo& run, int T,
                             std::vector<TrialMetrics>& window_trials, RunAggregate* agg) {
-  ScopedReset reset_modules(&modules_stmt);
-  MMRL_RETURN_IF_ERROR(modules_stmt.Bind(1, run.run_id));
-  MMRL_RETURN_IF_ERROR(modules_stmt.Bind(2, agg->final_first));
   bool any = false;
-  for (;;) {
-    MMRL_ASSIGN_OR_RETURN(const bool row, modules_stmt.Step());
-    if (!row) break;
-    const int trial = static_cast<int>(modules_stmt.ColumnInt64(0));
-    const int module = static_cast<int>(modules_stmt.ColumnInt64(1));
-    if (trial < agg->final_first || trial > T || module < 0 || module > 1024) continue;
-    std::vector<double>& lik = window_trials[trial - 1].likelihood;
-    if (static_cast<int>(lik.size()) <= module) lik.resize(module + 1, 0.0);
-    lik[module] = modules_stmt.ColumnIsNull(2) ? 0.0 : modules_stmt.ColumnDouble(2);
-    any = true;
-  }
+  MMRL_RETURN_IF_ERROR(reader.ForEachModuleTrial(
+      run.run_id, agg->final_first, [&](const store::ModuleTrialRow& row) {
+        if (row.trial < agg->final_first || row.trial > T || row.module < 0 || row.module > 1024)
+          return;
+        std::vector<double>& lik = window_trials[row.trial - 1].likelihood;
+        if (static_cast<int>(lik.size()) <= row.module) lik.resize(row.module + 1, 0.0);
+        lik[row.module] = row.likelihood.value_or(0.0);
+        any = true;
+      }));
   if (any) {
     hunting::Specialisation s = hunting::MeasureSpecialisation(window_trials, agg->final_first, T);
     if (s.modules > 0) agg->specialisation = std::move(s);
@@ -279,8 +245,8 @@ absl::Status MeasureModules(Stmt& modules_stmt, const RunInfo& run, int T,
   return absl::OkStatus();
 }
 
-absl::Status AggregateRun(Stmt& trials_stmt, Stmt& modules_stmt, bool has_t_up, const RunInfo& run,
-                          RunAggregate* agg) {
+absl::Status AggregateRun(ResultsReader& reader, const RunInfo& run, RunAggregate* agg) {
+  const bool has_t_up = !reader.layout().upright_column.empty();
   const bool hunting = run.experiment == "hunting";
   const int T = std::max(1, run.trials);
   agg->bin = hunting ? kHuntingEpoch : std::max(1, (T + kMaxBinsPerRun - 1) / kMaxBinsPerRun);
@@ -303,21 +269,18 @@ absl::Status AggregateRun(Stmt& trials_stmt, Stmt& modules_stmt, bool has_t_up, 
     agg->trial_upright.assign(static_cast<size_t>(T), kNaN);
   }
 
-  ScopedReset reset(&trials_stmt);
-  MMRL_RETURN_IF_ERROR(trials_stmt.Bind(1, run.run_id));
-  for (;;) {
-    MMRL_ASSIGN_OR_RETURN(const bool row, trials_stmt.Step());
-    if (!row) break;
-    const int trial = static_cast<int>(trials_stmt.ColumnInt64(0));
-    if (trial < 1 || trial > T) continue;
-    const int steps = static_cast<int>(trials_stmt.ColumnInt64(1));
-    const bool reward_null = trials_stmt.ColumnIsNull(2);
-    const double reward = trials_stmt.ColumnDouble(2);
+  MMRL_RETURN_IF_ERROR(reader.ForEachTrial(run.run_id, [&](const store::TrialRow& row) {
+    const int trial = row.trial();
+    if (trial < 1 || trial > T) return;
+    const int steps = row.steps();
+    const std::optional<double> stored_reward = row.reward();
+    const bool reward_null = !stored_reward.has_value();
+    const double reward = stored_reward.value_or(0.0);
     const int b = (trial - 1) / agg->bin;
     if (!hunting) {
       agg->trial_reward[trial - 1] = reward_null ? kNaN : reward;
       agg->trial_steps[trial - 1] = steps;
-      agg->trial_condition[trial - 1] = static_cast<int>(trials_stmt.ColumnInt64(3));
+      agg->trial_condition[trial - 1] = row.condition();
     }
     sums.steps[b] += steps;
     ++sums.count[b];
@@ -336,14 +299,14 @@ absl::Status AggregateRun(Stmt& trials_stmt, Stmt& modules_stmt, bool has_t_up, 
         TrialMetrics& m = window_trials[trial - 1];
         m.trial = trial;
         m.steps = steps;
-        m.condition = static_cast<int>(trials_stmt.ColumnInt64(3));
+        m.condition = row.condition();
       }
     }
     if (use_t_up) {
-      const bool success =
-          !trials_stmt.ColumnIsNull(4) && trials_stmt.ColumnDouble(4) >= kTupSuccessSeconds;
+      const std::optional<double> upright = row.upright();
+      const bool success = upright.has_value() && *upright >= kTupSuccessSeconds;
       agg->successes_t_up += success ? 1 : 0;
-      if (!trials_stmt.ColumnIsNull(4)) agg->trial_upright[trial - 1] = trials_stmt.ColumnDouble(4);
+      if (upright.has_value()) agg->trial_upright[trial - 1] = *upright;
       if (success) {
         if (streak++ == 0) streak_start = trial;
         if (streak >= kTupStreak && criterion_trial < 0) criterion_trial = streak_start;
@@ -351,24 +314,20 @@ absl::Status AggregateRun(Stmt& trials_stmt, Stmt& modules_stmt, bool has_t_up, 
         streak = 0;
       }
     }
-  }
+  }));
   FinishAggregate(sums, hunting, use_t_up, T, bins, criterion_trial, agg);
-  if (hunting) MMRL_RETURN_IF_ERROR(MeasureModules(modules_stmt, run, T, window_trials, agg));
+  if (hunting) MMRL_RETURN_IF_ERROR(MeasureModules(reader, run, T, window_trials, agg));
   return absl::OkStatus();
 }
 
-absl::Status LoadSnapshotArrays(Stmt& stmt, int64_t run_id, int trial,
+absl::Status LoadSnapshotArrays(ResultsReader& reader, int64_t run_id, int trial,
                                 std::vector<SnapshotArray>* out) {
-  ScopedReset reset(&stmt);
-  MMRL_RETURN_IF_ERROR(stmt.Bind(1, run_id));
-  MMRL_RETURN_IF_ERROR(stmt.Bind(2, trial));
-  for (;;) {
-    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
-    if (!row) break;
+  MMRL_ASSIGN_OR_RETURN(std::vector<store::SnapshotRow> rows, reader.Snapshots(run_id, trial));
+  for (store::SnapshotRow& row : rows) {
     SnapshotArray a;
-    a.module = static_cast<int>(stmt.ColumnInt64(0));
-    a.kind = stmt.ColumnText(1);
-    absl::StatusOr<std::vector<double>> values = ParseNumberArray(stmt.ColumnText(2));
+    a.module = row.module;
+    a.kind = std::move(row.kind);
+    absl::StatusOr<std::vector<double>> values = ParseNumberArray(row.data);
     if (!values.ok()) {
       return absl::DataLossError(absl::StrCat("run ", run_id, " snapshot '", a.kind, "' module ",
                                               a.module, ": ", values.status().message()));
@@ -379,113 +338,35 @@ absl::Status LoadSnapshotArrays(Stmt& stmt, int64_t run_id, int trial,
   return absl::OkStatus();
 }
 
-// Aggregates runs first, first + stride, ... on its own read-only connection.
-absl::Status AggregateRuns(const std::string& db_path, const std::string& upright_column, int first,
-                           int stride, const std::vector<RunInfo>& runs,
-                           std::vector<RunAggregate>* out) {
-  MMRL_ASSIGN_OR_RETURN(Db db, Db::Open(db_path, SQLITE_OPEN_READONLY));
-  MMRL_ASSIGN_OR_RETURN(Stmt trials_stmt,
-                        db.Prepare(absl::StrCat("SELECT trial, steps, reward, condition",
-                                                upright_column.empty() ? "" : ", ", upright_column,
-                                                " FROM trials WHERE run_id = ?1 ORDER BY trial")));
-  const bool has_t_up = !upright_column.empty();
-  MMRL_ASSIGN_OR_RETURN(
-      Stmt modules_stmt,
-      db.Prepare("SELECT trial, module, likelihood FROM module_trials WHERE run_id = ?1 AND "
-                 "trial >= ?2 ORDER BY trial, module"));
-  MMRL_RETURN_IF_ERROR(db.Exec("BEGIN"));
+// Aggregates runs first, first + stride, ... on a read-only connection of its own.
+absl::Status AggregateRuns(const std::string& db_path, int first, int stride,
+                           const std::vector<RunInfo>& runs, std::vector<RunAggregate>* out) {
+  MMRL_ASSIGN_OR_RETURN(std::unique_ptr<ResultsReader> reader, ResultsReader::Open(db_path));
+  MMRL_RETURN_IF_ERROR(reader->BeginRead());
   for (size_t i = static_cast<size_t>(first); i < runs.size(); i += static_cast<size_t>(stride)) {
-    MMRL_RETURN_IF_ERROR(AggregateRun(trials_stmt, modules_stmt, has_t_up, runs[i], &(*out)[i]));
+    MMRL_RETURN_IF_ERROR(AggregateRun(*reader, runs[i], &(*out)[i]));
   }
-  return db.Exec("COMMIT");
+  return reader->EndRead();
 }
 
-// Checks that the file is an mmrl-farm results store and records which of
-// the optional columns and tables (schema version 3) it has.
-absl::Status ReadSchema(Db& db, const std::string& db_path, ReportData* data) {
-  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> run_cols, Columns(db, "runs"));
-  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> trial_cols, Columns(db, "trials"));
-  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> module_cols, Columns(db, "module_trials"));
-  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> snapshot_cols, Columns(db, "snapshots"));
-  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> sweep_cols, Columns(db, "sweeps"));
-  for (const auto& [table, cols, need] :
-       {std::make_tuple("runs", &run_cols,
-                        std::vector<std::string>{"run_id", "sweep_id", "run_key", "experiment",
-                                                 "agent", "seed", "trials", "config", "status"}),
-        std::make_tuple(
-            "trials", &trial_cols,
-            std::vector<std::string>{"run_id", "trial", "steps", "reward", "condition"}),
-        std::make_tuple("module_trials", &module_cols,
-                        std::vector<std::string>{"run_id", "trial", "module", "likelihood"}),
-        std::make_tuple("snapshots", &snapshot_cols,
-                        std::vector<std::string>{"run_id", "trial", "module", "kind", "data"}),
-        std::make_tuple("sweeps", &sweep_cols, std::vector<std::string>{"sweep_id", "name"})}) {
-    for (const std::string& c : need) {
-      if (cols->count(c) == 0) {
-        return absl::FailedPreconditionError(
-            absl::StrCat("'", db_path, "' is not an mmrl-farm results store (schema version ",
-                         data->schema_version, "): table ", table, " has no column ", c));
-      }
-    }
-  }
-  data->upright_column = trial_cols.count("upright_time") > 0 ? "upright_time"
-                         : trial_cols.count("t_up") > 0       ? "t_up"
-                                                              : "";
+// What the store holds (ResultsReader::layout, which also refused a file that
+// is not a results store), the names of the sweeps read and the count of runs
+// not done.
+absl::Status LoadSweeps(ResultsReader& reader, const std::optional<std::string>& sweep,
+                        ReportData* data) {
+  const store::StoreLayout& layout = reader.layout();
+  data->schema_version = layout.schema_version;
+  data->upright_column = layout.upright_column;
   data->has_t_up = !data->upright_column.empty();
-  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> metric_cols, Columns(db, "module_metrics"));
-  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> trace_cols, Columns(db, "traces"));
-  const auto has_all = [](const std::set<std::string>& cols, std::vector<std::string> need) {
-    for (const std::string& c : need) {
-      if (cols.count(c) == 0) return false;
-    }
-    return true;
-  };
-  if (has_all(metric_cols, {"run_id", "trial", "module", "name", "value"})) {
-    data->a21_source = "module_metrics";
-  } else if (module_cols.count("a21") > 0) {
-    data->a21_source = "module_trials.a21";
-  }
+  data->a21_source = layout.a21_source;
   data->has_a21 = !data->a21_source.empty();
-  data->has_traces = has_all(trace_cols, {"run_id", "trial", "columns", "data"});
-  return absl::OkStatus();
-}
-
-// The names of the sweeps read and the count of runs not done.
-absl::Status LoadSweeps(Db& db, const std::optional<std::string>& sweep, ReportData* data) {
+  data->has_traces = layout.has_traces;
   if (sweep) {
-    MMRL_ASSIGN_OR_RETURN(Stmt find, db.Prepare("SELECT 1 FROM sweeps WHERE name = ?1", false));
-    MMRL_RETURN_IF_ERROR(find.Bind(1, std::string_view(*sweep)));
-    MMRL_ASSIGN_OR_RETURN(const bool found, find.Step());
+    MMRL_ASSIGN_OR_RETURN(const bool found, reader.HasSweep(*sweep));
     if (!found) return absl::NotFoundError(absl::StrCat("no sweep named '", *sweep, "'"));
   }
-  {
-    MMRL_ASSIGN_OR_RETURN(
-        Stmt names,
-        db.Prepare("SELECT name FROM sweeps WHERE (?1 IS NULL OR name = ?1) ORDER BY sweep_id",
-                   false));
-    if (sweep) {
-      MMRL_RETURN_IF_ERROR(names.Bind(1, std::string_view(*sweep)));
-    } else {
-      MMRL_RETURN_IF_ERROR(names.BindNull(1));
-    }
-    for (;;) {
-      MMRL_ASSIGN_OR_RETURN(const bool row, names.Step());
-      if (!row) break;
-      data->sweeps.push_back(names.ColumnText(0));
-    }
-    MMRL_ASSIGN_OR_RETURN(
-        Stmt not_done,
-        db.Prepare("SELECT count(*) FROM runs r LEFT JOIN sweeps s ON s.sweep_id = r.sweep_id "
-                   "WHERE r.status <> 'done' AND (?1 IS NULL OR s.name = ?1)",
-                   false));
-    if (sweep) {
-      MMRL_RETURN_IF_ERROR(not_done.Bind(1, std::string_view(*sweep)));
-    } else {
-      MMRL_RETURN_IF_ERROR(not_done.BindNull(1));
-    }
-    MMRL_ASSIGN_OR_RETURN(const bool row, not_done.Step());
-    if (row) data->runs_not_done = not_done.ColumnInt64(0);
-  }
+  MMRL_ASSIGN_OR_RETURN(data->sweeps, reader.SweepNames(sweep));
+  MMRL_ASSIGN_OR_RETURN(data->runs_not_done, reader.CountRunsNotDone(sweep));
   return absl::OkStatus();
 }
 
@@ -498,8 +379,7 @@ absl::Status AggregateAll(const std::string& db_path, ReportData* data) {
   std::vector<std::thread> threads;
   for (int t = 0; t < kReadThreads; ++t) {
     threads.emplace_back([&, t] {
-      results[t] = AggregateRuns(db_path, data->upright_column, t, kReadThreads, data->runs,
-                                 &data->aggregates);
+      results[t] = AggregateRuns(db_path, t, kReadThreads, data->runs, &data->aggregates);
     });
   }
   for (std::thread& th : threads) th.join();
@@ -509,57 +389,39 @@ absl::Status AggregateAll(const std::string& db_path, ReportData* data) {
 }
 
 // Figure 3: the MMRL hunting run with the latest value/prediction snapshot.
-absl::Status LoadFigure3(Db& db, Stmt& snapshot_stmt, ReportData* data) {
-  MMRL_ASSIGN_OR_RETURN(
-      Stmt latest,
-      db.Prepare("SELECT max(trial) FROM snapshots WHERE run_id = ?1 AND kind = 'prediction'"));
+absl::Status LoadFigure3(ResultsReader& reader, ReportData* data) {
   int best_trial = 0;
   for (size_t i = 0; i < data->runs.size(); ++i) {
     const RunInfo& r = data->runs[i];
     if (r.experiment != "hunting" || r.agent != "mmrl") continue;
-    ScopedReset reset(&latest);
-    MMRL_RETURN_IF_ERROR(latest.Bind(1, r.run_id));
-    MMRL_ASSIGN_OR_RETURN(const bool row, latest.Step());
-    if (!row || latest.ColumnIsNull(0)) continue;
-    const int t = static_cast<int>(latest.ColumnInt64(0));
-    if (t > best_trial) {
-      best_trial = t;
+    MMRL_ASSIGN_OR_RETURN(const std::optional<int> latest,
+                          reader.LatestSnapshotTrial(r.run_id, "prediction"));
+    if (latest && *latest > best_trial) {
+      best_trial = *latest;
       data->fig3_run = static_cast<int>(i);
     }
   }
   if (data->fig3_run >= 0) {
     data->fig3_trial = best_trial;
-    MMRL_RETURN_IF_ERROR(LoadSnapshotArrays(snapshot_stmt, data->runs[data->fig3_run].run_id,
-                                            best_trial, &data->fig3));
+    MMRL_RETURN_IF_ERROR(
+        LoadSnapshotArrays(reader, data->runs[data->fig3_run].run_id, best_trial, &data->fig3));
   }
   return absl::OkStatus();
 }
 
 // Figures 5, 6, 8c-e: every snapshot trial of the first run of each
 // non-hunting group.
-absl::Status LoadGroupSnapshots(Db& db, Stmt& snapshot_stmt, ReportData* data) {
-  MMRL_ASSIGN_OR_RETURN(
-      Stmt snapshot_trials,
-      db.Prepare("SELECT DISTINCT trial FROM snapshots WHERE run_id = ?1 ORDER BY trial"));
+absl::Status LoadGroupSnapshots(ResultsReader& reader, ReportData* data) {
   for (size_t g = 0; g < data->groups.size(); ++g) {
     const Group& group = data->groups[g];
     if (group.experiment == "hunting" || group.runs.empty()) continue;
     const RunInfo& first = data->runs[group.runs.front()];
-    std::vector<int> trials;
-    {
-      ScopedReset reset(&snapshot_trials);
-      MMRL_RETURN_IF_ERROR(snapshot_trials.Bind(1, first.run_id));
-      for (;;) {
-        MMRL_ASSIGN_OR_RETURN(const bool row, snapshot_trials.Step());
-        if (!row) break;
-        trials.push_back(static_cast<int>(snapshot_trials.ColumnInt64(0)));
-      }
-    }
+    MMRL_ASSIGN_OR_RETURN(const std::vector<int> trials, reader.SnapshotTrials(first.run_id));
     for (int trial : trials) {
       ReportData::GroupSnapshots gs;
       gs.group = static_cast<int>(g);
       gs.trial = trial;
-      MMRL_RETURN_IF_ERROR(LoadSnapshotArrays(snapshot_stmt, first.run_id, trial, &gs.arrays));
+      MMRL_RETURN_IF_ERROR(LoadSnapshotArrays(reader, first.run_id, trial, &gs.arrays));
       data->other_snapshots.push_back(std::move(gs));
     }
   }
@@ -567,55 +429,38 @@ absl::Status LoadGroupSnapshots(Db& db, Stmt& snapshot_stmt, ReportData* data) {
 }
 
 // Figures 5 and 6 over all seeds: the latest snapshot of every MLQC run.
-absl::Status LoadLatestModels(Db& db, Stmt& snapshot_stmt, ReportData* data) {
-  MMRL_ASSIGN_OR_RETURN(
-      Stmt latest,
-      db.Prepare("SELECT max(trial) FROM snapshots WHERE run_id = ?1 AND kind = 'model'"));
+absl::Status LoadLatestModels(ResultsReader& reader, ReportData* data) {
   for (size_t i = 0; i < data->runs.size(); ++i) {
     const RunInfo& r = data->runs[i];
     if (r.experiment != "pendulum" || r.agent != "mlqc") continue;
-    ScopedReset reset(&latest);
-    MMRL_RETURN_IF_ERROR(latest.Bind(1, r.run_id));
-    MMRL_ASSIGN_OR_RETURN(const bool row, latest.Step());
-    if (!row || latest.ColumnIsNull(0)) continue;
+    MMRL_ASSIGN_OR_RETURN(const std::optional<int> latest,
+                          reader.LatestSnapshotTrial(r.run_id, "model"));
+    if (!latest) continue;
     ReportData::RunSnapshots rs;
     rs.run = static_cast<int>(i);
-    rs.trial = static_cast<int>(latest.ColumnInt64(0));
-    MMRL_RETURN_IF_ERROR(LoadSnapshotArrays(snapshot_stmt, r.run_id, rs.trial, &rs.arrays));
+    rs.trial = *latest;
+    MMRL_RETURN_IF_ERROR(LoadSnapshotArrays(reader, r.run_id, rs.trial, &rs.arrays));
     data->latest_models.push_back(std::move(rs));
   }
   return absl::OkStatus();
 }
 
 // Figure 8: a21 (and b) per module and trial of every non-hunting run.
-absl::Status LoadModuleSeries(Db& db, ReportData* data) {
-  MMRL_ASSIGN_OR_RETURN(
-      Stmt a21_stmt,
-      db.Prepare(data->a21_source == "module_metrics"
-                     ? "SELECT trial, module, value, name = 'b' FROM module_metrics WHERE "
-                       "run_id = ?1 AND name IN ('a21', 'b') ORDER BY trial, module"
-                     : "SELECT trial, module, a21, 0 FROM module_trials WHERE run_id = ?1 ORDER "
-                       "BY trial, module"));
+absl::Status LoadModuleSeries(ResultsReader& reader, ReportData* data) {
   for (size_t i = 0; i < data->runs.size(); ++i) {
     const RunInfo& run = data->runs[i];
     if (run.experiment == "hunting") continue;
     RunAggregate& agg = data->aggregates[i];
     const int T = std::max(1, run.trials);
-    ScopedReset reset(&a21_stmt);
-    MMRL_RETURN_IF_ERROR(a21_stmt.Bind(1, run.run_id));
-    for (;;) {
-      MMRL_ASSIGN_OR_RETURN(const bool row, a21_stmt.Step());
-      if (!row) break;
-      if (a21_stmt.ColumnIsNull(2)) continue;
-      const int trial = static_cast<int>(a21_stmt.ColumnInt64(0));
-      const int module = static_cast<int>(a21_stmt.ColumnInt64(1));
-      if (trial < 1 || trial > T || module < 0 || module > 64) continue;
-      std::vector<std::vector<double>>& series = a21_stmt.ColumnInt64(3) ? agg.b : agg.a21;
-      if (static_cast<int>(series.size()) <= module) {
-        series.resize(module + 1, std::vector<double>(static_cast<size_t>(T), kNaN));
+    MMRL_RETURN_IF_ERROR(reader.ForEachA21AndB(run.run_id, [&](const store::ModuleMetricRow& row) {
+      if (!row.value) return;
+      if (row.trial < 1 || row.trial > T || row.module < 0 || row.module > 64) return;
+      std::vector<std::vector<double>>& series = row.name == "b" ? agg.b : agg.a21;
+      if (static_cast<int>(series.size()) <= row.module) {
+        series.resize(row.module + 1, std::vector<double>(static_cast<size_t>(T), kNaN));
       }
-      series[module][trial - 1] = a21_stmt.ColumnDouble(2);
-    }
+      series[row.module][row.trial - 1] = *row.value;
+    }));
   }
   return absl::OkStatus();
 }
@@ -652,45 +497,36 @@ void DownsampleA21(ReportData* data) {
 
 // Figure 4: a trace of an MLQC run with 2 modules (its latest traced
 // trial), else of the first run with any.
-absl::Status LoadTrace(Db& db, ReportData* data) {
-  MMRL_ASSIGN_OR_RETURN(Stmt latest, db.Prepare("SELECT max(trial) FROM traces WHERE run_id = ?1"));
+absl::Status LoadTrace(ResultsReader& reader, ReportData* data) {
   int pick = -1, pick_trial = 0;
   for (size_t i = 0; i < data->runs.size(); ++i) {
     const RunInfo& r = data->runs[i];
     if (r.experiment == "hunting") continue;
-    ScopedReset reset(&latest);
-    MMRL_RETURN_IF_ERROR(latest.Bind(1, r.run_id));
-    MMRL_ASSIGN_OR_RETURN(const bool row, latest.Step());
-    if (!row || latest.ColumnIsNull(0)) continue;
+    MMRL_ASSIGN_OR_RETURN(const std::optional<int> latest, reader.LatestTraceTrial(r.run_id));
+    if (!latest) continue;
     const bool preferred = r.agent == "mlqc" && r.modules == 2;
     if (pick < 0 ||
         (preferred && !(data->runs[pick].agent == "mlqc" && data->runs[pick].modules == 2))) {
       pick = static_cast<int>(i);
-      pick_trial = static_cast<int>(latest.ColumnInt64(0));
+      pick_trial = *latest;
     }
   }
-  if (pick >= 0) {
-    MMRL_ASSIGN_OR_RETURN(
-        Stmt read, db.Prepare("SELECT columns, data FROM traces WHERE run_id = ?1 AND trial = ?2"));
-    MMRL_RETURN_IF_ERROR(read.Bind(1, data->runs[pick].run_id));
-    MMRL_RETURN_IF_ERROR(read.Bind(2, pick_trial));
-    MMRL_ASSIGN_OR_RETURN(const bool row, read.Step());
-    if (row) {
-      ReportData::Trace t;
-      t.run = pick;
-      t.trial = pick_trial;
-      absl::StatusOr<std::vector<std::string>> columns = ParseStringArray(read.ColumnText(0));
-      absl::StatusOr<std::vector<double>> values = ParseNumberArray(read.ColumnText(1));
-      if (!columns.ok() || !values.ok() || columns->empty() ||
-          values->size() % columns->size() != 0) {
-        return absl::DataLossError(absl::StrCat("run ", data->runs[pick].run_id, " trace of trial ",
-                                                pick_trial, ": malformed columns or data"));
-      }
-      t.columns = std::move(*columns);
-      t.data = std::move(*values);
-      data->trace = std::move(t);
-    }
+  if (pick < 0) return absl::OkStatus();
+  MMRL_ASSIGN_OR_RETURN(const std::optional<store::TraceRow> row,
+                        reader.Trace(data->runs[pick].run_id, pick_trial));
+  if (!row) return absl::OkStatus();
+  ReportData::Trace t;
+  t.run = pick;
+  t.trial = pick_trial;
+  absl::StatusOr<std::vector<std::string>> columns = ParseStringArray(row->columns);
+  absl::StatusOr<std::vector<double>> values = ParseNumberArray(row->data);
+  if (!columns.ok() || !values.ok() || columns->empty() || values->size() % columns->size() != 0) {
+    return absl::DataLossError(absl::StrCat("run ", data->runs[pick].run_id, " trace of trial ",
+                                            pick_trial, ": malformed columns or data"));
   }
+  t.columns = std::move(*columns);
+  t.data = std::move(*values);
+  data->trace = std::move(t);
   return absl::OkStatus();
 }
 
@@ -701,33 +537,22 @@ absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
   ReportData data;
   data.db_path = db_path;
   data.sweep_filter = sweep;
-  MMRL_ASSIGN_OR_RETURN(Db db, Db::Open(db_path, SQLITE_OPEN_READONLY));
-  absl::StatusOr<int64_t> version = db.QueryInt64("PRAGMA user_version");
-  if (!version.ok()) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "'", db_path, "' is not a readable SQLite database: ", version.status().message()));
-  }
-  data.schema_version = *version;
-  MMRL_RETURN_IF_ERROR(ReadSchema(db, db_path, &data));
-  MMRL_RETURN_IF_ERROR(LoadSweeps(db, sweep, &data));
+  MMRL_ASSIGN_OR_RETURN(std::unique_ptr<ResultsReader> reader, ResultsReader::Open(db_path));
+  MMRL_RETURN_IF_ERROR(LoadSweeps(*reader, sweep, &data));
 
   // Everything below reads one consistent snapshot of the file.
-  MMRL_RETURN_IF_ERROR(db.Exec("BEGIN"));
-  MMRL_RETURN_IF_ERROR(LoadRuns(db, &data));
+  MMRL_RETURN_IF_ERROR(reader->BeginRead());
+  MMRL_RETURN_IF_ERROR(LoadRuns(*reader, &data));
   MMRL_RETURN_IF_ERROR(AggregateAll(db_path, &data));
-  MMRL_ASSIGN_OR_RETURN(
-      Stmt snapshot_stmt,
-      db.Prepare("SELECT module, kind, data FROM snapshots WHERE run_id = ?1 AND trial = ?2 "
-                 "ORDER BY kind, module"));
-  MMRL_RETURN_IF_ERROR(LoadFigure3(db, snapshot_stmt, &data));
-  MMRL_RETURN_IF_ERROR(LoadGroupSnapshots(db, snapshot_stmt, &data));
-  MMRL_RETURN_IF_ERROR(LoadLatestModels(db, snapshot_stmt, &data));
+  MMRL_RETURN_IF_ERROR(LoadFigure3(*reader, &data));
+  MMRL_RETURN_IF_ERROR(LoadGroupSnapshots(*reader, &data));
+  MMRL_RETURN_IF_ERROR(LoadLatestModels(*reader, &data));
   if (data.has_a21) {
-    MMRL_RETURN_IF_ERROR(LoadModuleSeries(db, &data));
+    MMRL_RETURN_IF_ERROR(LoadModuleSeries(*reader, &data));
     DownsampleA21(&data);
   }
-  if (data.has_traces) MMRL_RETURN_IF_ERROR(LoadTrace(db, &data));
-  MMRL_RETURN_IF_ERROR(db.Exec("COMMIT"));
+  if (data.has_traces) MMRL_RETURN_IF_ERROR(LoadTrace(*reader, &data));
+  MMRL_RETURN_IF_ERROR(reader->EndRead());
   return data;
 }
 

@@ -3,9 +3,10 @@
 // trials: the report's size and time then depend on the number of runs, not
 // on the number of trials.
 //
-// Schema tolerance: the columns of schema version 1 (README.md) are read by
-// name; what the pendulum adds (schema version 3) is used when present and
-// ignored when absent (an older database):
+// The store is read through store::ResultsReader (server/store/results_reader.h),
+// which keeps the tolerance of older stores: the columns of schema version 1
+// (README.md) are required; what the pendulum adds (schema version 3) is used
+// when present and ignored when absent (an older database):
 //   trials.upright_time      s with |wrap(th - pi)| < pi/4 in a pendulum trial
 //                            (success: >= 10 s); trials.t_up is read instead
 //                            when a store has that column and not upright_time
@@ -20,7 +21,7 @@
 // columns exist.
 //
 // Thread safety: LoadReportData is a pure function of the file's contents; it
-// reads the runs' trials on two connections of its own in two threads.
+// reads the runs' trials on two readers of its own in two threads.
 #pragma once
 
 #include <cstdint>

@@ -1,12 +1,14 @@
 # server/: what the coordinator owns: the SQLite results store, and the farm
 # (scheduler, single store writer, gRPC services, the coordinator binary).
 add_library(mmrl_store STATIC
+  store/results_reader.cc
   store/results_store.cc
   store/schema.cc
+  store/tables.cc
   store/sqlite.cc
   store/wal_checkpointer.cc)
 target_link_libraries(mmrl_store
-  PUBLIC mmrl_core absl::status absl::statusor
+  PUBLIC mmrl_core absl::status absl::statusor absl::function_ref
   PRIVATE mmrl_base SQLite::SQLite3 mmrl_flags)
 
 # The planner (store/sweep_plan.h): a sweep's runs, their ids in a store and

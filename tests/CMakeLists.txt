@@ -21,7 +21,7 @@ file(GLOB farm_test_sources CONFIGURE_DEPENDS
 if(NOT TARGET mmrl_synthetic)
   add_library(mmrl_synthetic STATIC ${PROJECT_SOURCE_DIR}/bench/synthetic_store.cc)
   target_link_libraries(mmrl_synthetic PUBLIC mmrl_store mmrl_runner
-    PRIVATE mmrl_base mmrl_sweep_plan SQLite::SQLite3 mmrl_flags)
+    PRIVATE mmrl_base mmrl_sweep_plan mmrl_flags)
 endif()
 add_executable(farm_tests ${farm_test_sources})
 target_link_libraries(farm_tests PRIVATE mmrl_base mmrl_store mmrl_runner mmrl_worker mmrl_cli

@@ -14,6 +14,7 @@
 #include "base/status_macros.h"
 #include "server/store/schema.h"
 #include "server/store/sqlite.h"
+#include "server/store/tables.h"
 #include "server/store/wal_checkpointer.h"
 
 namespace mmrl::store {
@@ -116,19 +117,6 @@ void FormatJsonArray(std::span<const double> values, std::string* out) {
 
 constexpr size_t kRowsPerInsert = 64;
 
-// "HEAD VALUES(?1, ?2, .., ?k+1), (?1, ?k+2, ..), ..": kRowsPerInsert rows of
-// ?1 and `columns` further parameters each.
-std::string MultiRowInsert(std::string_view head, int columns) {
-  std::string sql = absl::StrCat(Sv(head), " VALUES");
-  int next = 2;
-  for (size_t r = 0; r < kRowsPerInsert; ++r) {
-    absl::StrAppend(&sql, r == 0 ? "" : ",", "(?1");
-    for (int c = 0; c < columns; ++c) absl::StrAppend(&sql, ", ?", next++);
-    sql += ')';
-  }
-  return sql;
-}
-
 // Binds a statement's parameters in order, from `first` on, and keeps the
 // first failure: one check per group of rows rather than one per value.
 class Params {
@@ -161,26 +149,43 @@ class Params {
   int failed_ = 0;
 };
 
-// trial, steps, reward, terminated, condition, upright_time (NULL if absent).
+// The trials columns after condition hold named per-trial scalars of the same
+// name (tables.h), NULL when a trial has none (v3: upright_time); the other
+// scalars go to trial_metrics.
+static_assert(ColumnIndex(kTrials, "condition") == kFirstTrialScalar - 1);
+
+bool IsTrialsColumn(const NamedValue& v) {
+  for (const ColumnDef& c : kTrialScalarColumns) {
+    if (c.name == v.name) return true;
+  }
+  return false;
+}
+
+// The columns after run_id (?1), in the order tables.h declares them: trial,
+// steps, reward, terminated, condition, then the scalar columns.
+static_assert(ColumnIndex(kTrials, "trial") == 1 && ColumnIndex(kTrials, "steps") == 2 &&
+              ColumnIndex(kTrials, "reward") == 3 && ColumnIndex(kTrials, "terminated") == 4);
 void BindTrialRow(const TrialMetrics& t, Params& p) {
   p.Int(t.trial);
   p.Int(t.steps);
   p.Double(t.reward);
   p.Int(t.terminated ? 1 : 0);
   p.Int(t.condition);
-  // upright_time has its own column; the other scalars go to trial_metrics.
-  const NamedValue* upright = nullptr;
-  for (const NamedValue& v : t.scalars) {
-    if (std::string_view(v.name) == "upright_time") upright = &v;
-  }
-  if (upright != nullptr) {
-    p.Double(upright->value);
-  } else {
-    p.Null();
+  for (const ColumnDef& c : kTrialScalarColumns) {
+    const NamedValue* value = nullptr;  // the last of that name
+    for (const NamedValue& v : t.scalars) {
+      if (c.name == v.name) value = &v;
+    }
+    if (value != nullptr) {
+      p.Double(value->value);
+    } else {
+      p.Null();
+    }
   }
 }
 
 // trial, module, responsibility, likelihood (NULL if the agent reports none).
+static_assert(ColumnIndex(kModuleTrials, "likelihood") == 4 && kModuleTrials.columns.size() == 5);
 void BindModuleRow(const TrialMetrics& t, size_t m, Params& p) {
   p.Int(t.trial);
   p.Int(static_cast<int64_t>(m));
@@ -236,7 +241,7 @@ struct ResultsStore::Impl {
 };
 
 absl::Status ResultsStore::Impl::PrepareStatements() {
-  static constexpr char kRunColumns[] =
+  static constexpr char kRunRowColumns[] =
       "run_id, sweep_id, run_key, experiment, agent, seed, trials, config, status, error, "
       "lease_epoch, attempts";
   const struct {
@@ -260,32 +265,19 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
       {&mark_failed,
        "UPDATE runs SET status = 'failed', error = ?2, "
        "finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE run_id = ?1"},
-      {&insert_trial,
-       "INSERT INTO trials(run_id, trial, steps, reward, terminated, condition, upright_time) "
-       "VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7)"},
-      {&insert_trial_metric,
-       "INSERT INTO trial_metrics(run_id, trial, name, value) VALUES(?1, ?2, ?3, ?4)"},
-      {&insert_module_metric,
-       "INSERT INTO module_metrics(run_id, trial, module, name, value) "
-       "VALUES(?1, ?2, ?3, ?4, ?5)"},
-      {&insert_trace, "INSERT INTO traces(run_id, trial, columns, data) VALUES(?1, ?2, ?3, ?4)"},
-      {&insert_trials,
-       MultiRowInsert(
-           "INSERT OR FAIL INTO trials(run_id, trial, steps, reward, terminated, condition, "
-           "upright_time)",
-           6)},
-      {&insert_module_trial,
-       "INSERT INTO module_trials(run_id, trial, module, responsibility, likelihood) "
-       "VALUES(?1, ?2, ?3, ?4, ?5)"},
+      // The result rows: every column, in the order tables.h declares them.
+      {&insert_trial, InsertSql(kTrials)},
+      {&insert_trial_metric, InsertSql(kTrialMetrics)},
+      {&insert_module_metric, InsertSql(kModuleMetrics)},
+      {&insert_trace, InsertSql(kTraces)},
+      {&insert_trials, InsertSql(kTrials, static_cast<int>(kRowsPerInsert), "INSERT OR FAIL")},
+      {&insert_module_trial, InsertSql(kModuleTrials)},
       {&insert_module_trials,
-       MultiRowInsert(
-           "INSERT OR FAIL INTO module_trials(run_id, trial, module, responsibility, likelihood)",
-           4)},
-      {&insert_snapshot,
-       "INSERT INTO snapshots(run_id, trial, module, kind, data) VALUES(?1, ?2, ?3, ?4, ?5)"},
+       InsertSql(kModuleTrials, static_cast<int>(kRowsPerInsert), "INSERT OR FAIL")},
+      {&insert_snapshot, InsertSql(kSnapshots)},
       {&list_runs,
-       absl::StrCat("SELECT ", kRunColumns, " FROM runs WHERE sweep_id = ?1 ORDER BY run_id")},
-      {&list_runs_with_status, absl::StrCat("SELECT ", kRunColumns,
+       absl::StrCat("SELECT ", kRunRowColumns, " FROM runs WHERE sweep_id = ?1 ORDER BY run_id")},
+      {&list_runs_with_status, absl::StrCat("SELECT ", kRunRowColumns,
                                             " FROM runs WHERE sweep_id = ?1 AND status = ?2 "
                                             "ORDER BY run_id")},
       {&list_sweeps, "SELECT sweep_id, name, spec FROM sweeps ORDER BY sweep_id"},
@@ -368,7 +360,7 @@ absl::Status ResultsStore::Impl::InsertResults(int64_t run_id, const RunResult& 
   for (const TrialMetrics& t : trials) {
     MMRL_RETURN_IF_ERROR(insert_trial_metric.Bind(2, t.trial));
     for (const NamedValue& v : t.scalars) {
-      if (std::string_view(v.name) == "upright_time") continue;  // a column of trials
+      if (IsTrialsColumn(v)) continue;  // written to its column of trials
       MMRL_RETURN_IF_ERROR(insert_trial_metric.Bind(3, std::string_view(v.name)));
       MMRL_RETURN_IF_ERROR(insert_trial_metric.Bind(4, v.value));
       MMRL_RETURN_IF_ERROR(insert_trial_metric.Run());

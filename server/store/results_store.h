@@ -11,29 +11,11 @@
 // trials, module rows and snapshots, and its status becoming 'done') commit
 // together or not at all, so a crash never leaves a half-written run.
 //
-// Schema (version 3, in PRAGMA user_version; documented in README.md):
-//   sweeps(sweep_id INTEGER PRIMARY KEY, name TEXT UNIQUE NOT NULL,
-//          spec TEXT NOT NULL /* the sweep, JSON */, created_at TEXT NOT NULL)
-//   runs(run_id INTEGER PRIMARY KEY, sweep_id INTEGER NULL REFERENCES sweeps,
-//        run_key TEXT NOT NULL, experiment TEXT NOT NULL, agent TEXT NOT NULL,
-//        seed INTEGER NOT NULL, trials INTEGER NOT NULL /* requested */,
-//        config TEXT NOT NULL /* resolved RunSpec, JSON */,
-//        status TEXT NOT NULL /* pending|running|done|failed|cancelled */,
-//        error TEXT, created_at TEXT NOT NULL, finished_at TEXT,
-//        lease_epoch INTEGER NOT NULL DEFAULT 0 /* v2: farm fencing epoch */,
-//        attempts INTEGER NOT NULL DEFAULT 0 /* v2: leases that expired */,
-//        UNIQUE(sweep_id, run_key))
-//   trials(run_id, trial /* 1-based */, steps INTEGER, reward REAL,
-//          terminated INTEGER /* 0|1 */, condition INTEGER,
-//          upright_time REAL /* v3: pendulum, s */,
-//          PRIMARY KEY(run_id, trial)) WITHOUT ROWID
-//   module_trials(run_id, trial, module /* 0-based */, responsibility REAL,
-//          likelihood REAL, PRIMARY KEY(run_id, trial, module)) WITHOUT ROWID
-//   snapshots(run_id, trial, module, kind TEXT, data TEXT /* JSON array */,
-//          PRIMARY KEY(run_id, trial, module, kind)) WITHOUT ROWID
-//   v3: trial_metrics(run_id, trial, name, value), module_metrics(run_id,
-//          trial, module, name, value): further named scalars;
-//          traces(run_id, trial, columns /* JSON */, data /* JSON */)
+// Schema: the tables sweeps, runs (one row per planned run, with its status),
+// trials, module_trials, snapshots and, from version 3, trial_metrics,
+// module_metrics and traces; each declared once, with its columns, in
+// tables.h (kSchemaVersion, in PRAGMA user_version), and documented in
+// README.md.
 #pragma once
 
 #include <cstdint>
@@ -47,12 +29,11 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "core/run_result.h"
+#include "server/store/tables.h"
 
 namespace mmrl::store {
 
 class WalCheckpointer;
-
-inline constexpr int kSchemaVersion = 3;
 
 // A run as planned, before it has results.
 struct PlannedRun {

@@ -1,11 +1,10 @@
 // The results database's schema and connection setup, for ResultsStore::Open
 // (the schema itself is documented in results_store.h and README.md).
 //
-// kMigrations (schema.cc) takes the schema from version i to i + 1; a database
-// at version v gets steps v+1..kSchemaVersion in one transaction, with
-// PRAGMA user_version set in the same transaction. To change the schema:
-// append a step, bump kSchemaVersion in results_store.h, document it in
-// README.md. Never edit a step that has shipped.
+// The tables are declared in tables.h, which generates the SQL: a fresh file
+// gets every table at kSchemaVersion, a database at version v >= 1 the steps
+// v+1..kSchemaVersion, in one transaction with PRAGMA user_version set in the
+// same transaction. To change the schema: see tables.h.
 //
 // Thread safety: functions of one connection, used from one thread.
 #pragma once

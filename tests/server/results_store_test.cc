@@ -128,6 +128,66 @@ RunResult Result(int64_t run_id, int trials, int modules) {
   return result;
 }
 
+// The schema steps exactly as versions 1 and 2 shipped them (never edit these:
+// they are what databases in the field were created with).
+constexpr char kShippedV1[] = R"sql(
+CREATE TABLE sweeps(
+  sweep_id   INTEGER PRIMARY KEY,
+  name       TEXT UNIQUE NOT NULL,
+  spec       TEXT NOT NULL,  -- the sweep, JSON
+  created_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
+);
+CREATE TABLE runs(
+  run_id      INTEGER PRIMARY KEY,
+  sweep_id    INTEGER NULL REFERENCES sweeps(sweep_id),  -- NULL: a standalone `mmrl run`
+  run_key     TEXT NOT NULL,
+  experiment  TEXT NOT NULL,
+  agent       TEXT NOT NULL,
+  seed        INTEGER NOT NULL CHECK(seed >= 0),
+  trials      INTEGER NOT NULL CHECK(trials >= 1),  -- requested
+  config      TEXT NOT NULL,  -- resolved RunSpec, JSON
+  status      TEXT NOT NULL
+              CHECK(status IN ('pending', 'running', 'done', 'failed', 'cancelled')),
+  error       TEXT,
+  created_at  TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
+  finished_at TEXT,
+  UNIQUE(sweep_id, run_key)
+);
+CREATE INDEX runs_by_sweep_status ON runs(sweep_id, status);
+CREATE TABLE trials(
+  run_id     INTEGER NOT NULL,
+  trial      INTEGER NOT NULL,  -- 1-based
+  steps      INTEGER NOT NULL,
+  reward     REAL,              -- NULL if it was NaN
+  terminated INTEGER NOT NULL CHECK(terminated IN (0, 1)),
+  condition  INTEGER NOT NULL,
+  PRIMARY KEY(run_id, trial),
+  FOREIGN KEY(run_id) REFERENCES runs(run_id)
+) WITHOUT ROWID;
+CREATE TABLE module_trials(
+  run_id         INTEGER NOT NULL,
+  trial          INTEGER NOT NULL,
+  module         INTEGER NOT NULL,  -- 0-based
+  responsibility REAL,
+  likelihood     REAL,              -- NULL when the agent reports none
+  PRIMARY KEY(run_id, trial, module),
+  FOREIGN KEY(run_id) REFERENCES runs(run_id)
+) WITHOUT ROWID;
+CREATE TABLE snapshots(
+  run_id INTEGER NOT NULL,
+  trial  INTEGER NOT NULL,
+  module INTEGER NOT NULL,
+  kind   TEXT NOT NULL,
+  data   TEXT NOT NULL,  -- JSON array of numbers ("%.17g"), null for a non-finite value
+  PRIMARY KEY(run_id, trial, module, kind),
+  FOREIGN KEY(run_id) REFERENCES runs(run_id)
+) WITHOUT ROWID;
+)sql";
+constexpr char kShippedV2[] = R"sql(
+ALTER TABLE runs ADD COLUMN lease_epoch INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE runs ADD COLUMN attempts INTEGER NOT NULL DEFAULT 0;
+)sql";
+
 class ResultsStoreTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -202,22 +262,92 @@ TEST_F(ResultsStoreTest, OpenCreatesTheCurrentSchema) {
 }
 
 TEST_F(ResultsStoreTest, MigratesAVersion1Database) {
-  // Turn a fresh database back into version 1 (undo steps 2 and 3), with one trial row.
-  ASSERT_NE(OpenStore(), nullptr);
+  // A database as version 1 created it, with one trial row.
   {
-    RawDb raw(path_);
-    ASSERT_EQ(
-        raw.Exec("DROP TABLE traces; DROP TABLE module_metrics; DROP TABLE trial_metrics; "
-                 "ALTER TABLE trials DROP COLUMN upright_time; "
-                 "ALTER TABLE runs DROP COLUMN lease_epoch; ALTER TABLE runs DROP COLUMN attempts; "
-                 "INSERT INTO trials VALUES(1, 1, 5, 1.0, 0, 0); PRAGMA user_version = 1"),
-        SQLITE_OK);
+    RawDb raw(path_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+    ASSERT_EQ(raw.Exec(std::string(kShippedV1) +
+                       "INSERT INTO trials VALUES(1, 1, 5, 1.0, 0, 0); PRAGMA user_version = 1"),
+              SQLITE_OK)
+        << raw.last_error();
   }
   ASSERT_NE(OpenStore(), nullptr);
   RawDb raw(path_);
   EXPECT_EQ(raw.Int("PRAGMA user_version"), kSchemaVersion);
   EXPECT_EQ(raw.Int("SELECT count(*) FROM trials WHERE upright_time IS NULL"), 1);
   EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE name = 'traces'"), 1);
+}
+
+// Every table and index of a database with each table's columns, keys,
+// foreign keys and indexes (PRAGMA table_info, index_list, index_info,
+// foreign_key_list), one line each.
+std::vector<std::string> DescribeSchema(RawDb& raw) {
+  std::vector<std::string> lines;
+  std::vector<std::string> tables;
+  raw.ForEachRow(
+      "SELECT type, name, tbl_name FROM sqlite_schema ORDER BY type, name", [&](sqlite3_stmt* s) {
+        lines.push_back(absl::StrCat(RawDb::ColumnText(s, 0), " ", RawDb::ColumnText(s, 1), " on ",
+                                     RawDb::ColumnText(s, 2)));
+        if (RawDb::ColumnText(s, 0) == "table") tables.push_back(RawDb::ColumnText(s, 1));
+      });
+  for (const std::string& t : tables) {
+    raw.ForEachRow("SELECT cid, name, type, \"notnull\", dflt_value, pk FROM pragma_table_info('" +
+                       t + "') ORDER BY cid",
+                   [&](sqlite3_stmt* s) {
+                     std::string line = t + " column";
+                     for (int c = 0; c < 6; ++c)
+                       absl::StrAppend(&line, " ", RawDb::ColumnText(s, c));
+                     lines.push_back(line);
+                   });
+    raw.ForEachRow("SELECT \"table\", \"from\", \"to\" FROM pragma_foreign_key_list('" + t + "')",
+                   [&](sqlite3_stmt* s) {
+                     lines.push_back(absl::StrCat(t, " references ", RawDb::ColumnText(s, 0), "(",
+                                                  RawDb::ColumnText(s, 2), ") from ",
+                                                  RawDb::ColumnText(s, 1)));
+                   });
+    raw.ForEachRow(
+        "SELECT l.origin, l.\"unique\", (SELECT group_concat(name) FROM pragma_index_info(l.name)) "
+        "FROM pragma_index_list('" +
+            t + "') l ORDER BY 3",
+        [&](sqlite3_stmt* s) {
+          lines.push_back(absl::StrCat(t, " index ", RawDb::ColumnText(s, 0), " unique=",
+                                       RawDb::ColumnText(s, 1), " on ", RawDb::ColumnText(s, 2)));
+        });
+    raw.ForEachRow("SELECT \"wr\" FROM pragma_table_list('" + t + "')", [&](sqlite3_stmt* s) {
+      lines.push_back(absl::StrCat(t, " without_rowid=", RawDb::ColumnText(s, 0)));
+    });
+  }
+  return lines;
+}
+
+TEST_F(ResultsStoreTest, DatabasesOfVersions1And2MigrateToTheTablesOfAFreshOne) {
+  ASSERT_NE(OpenStore(), nullptr);
+  std::vector<std::string> fresh;
+  {
+    RawDb raw(path_);
+    fresh = DescribeSchema(raw);
+  }
+  ASSERT_GT(fresh.size(), 60u);
+  for (const int version : {1, 2}) {
+    const std::string path = (dir_ / absl::StrCat("v", version, ".db")).string();
+    {
+      RawDb raw(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+      std::string sql = kShippedV1;
+      if (version >= 2) sql += kShippedV2;
+      ASSERT_EQ(
+          raw.Exec("BEGIN;" + sql + absl::StrCat("PRAGMA user_version = ", version, ";COMMIT")),
+          SQLITE_OK)
+          << raw.last_error();
+    }
+    absl::StatusOr<std::unique_ptr<ResultsStore>> store = ResultsStore::Open(path);
+    ASSERT_TRUE(store.ok()) << store.status();
+    RawDb raw(path);
+    EXPECT_EQ(raw.Int("PRAGMA user_version"), kSchemaVersion);
+    EXPECT_EQ(DescribeSchema(raw), fresh) << "migrated from version " << version;
+    // The CHECK constraints came along too.
+    EXPECT_EQ(raw.Exec("INSERT INTO runs(run_key, experiment, agent, seed, trials, config, status) "
+                       "VALUES('k', 'hunting', 'mmrl', 1, 1, '{}', 'bogus')"),
+              SQLITE_CONSTRAINT);
+  }
 }
 
 TEST_F(ResultsStoreTest, StoresNamedScalarsAndTraces) {
@@ -837,24 +967,25 @@ namespace {
 
 TEST_F(ResultsStoreTest, MigratesVersion1DatabaseKeepingItsRows) {
   {
-    std::unique_ptr<ResultsStore> store = OpenStore();
-    ASSERT_NE(store, nullptr);
-    MakeSweep(*store);
-  }
-  {
-    // Turn it back into a version-1 file: the v2 and v3 columns and tables gone.
-    RawDb raw(path_);
-    ASSERT_EQ(raw.Exec("ALTER TABLE runs DROP COLUMN lease_epoch; ALTER TABLE runs DROP COLUMN "
-                       "attempts; DROP TABLE traces; DROP TABLE module_metrics; "
-                       "DROP TABLE trial_metrics; ALTER TABLE trials DROP COLUMN upright_time; "
+    // A version-1 file with a sweep of three runs.
+    RawDb raw(path_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+    ASSERT_EQ(raw.Exec(std::string(kShippedV1) +
+                       "INSERT INTO sweeps(name, spec) VALUES('s', '{}'); "
+                       "INSERT INTO runs(sweep_id, run_key, experiment, agent, seed, trials, "
+                       "config, status) VALUES(1, 'a', 'hunting', 'mmrl', 7, 2, '{}', 'pending'), "
+                       "(1, 'b', 'hunting', 'mmrl', 7, 2, '{}', 'pending'), "
+                       "(1, 'c', 'hunting', 'mmrl', 7, 2, '{}', 'done'); "
                        "PRAGMA user_version = 1"),
-              SQLITE_OK);
+              SQLITE_OK)
+        << raw.last_error();
   }
   std::unique_ptr<ResultsStore> store = OpenStore();
   ASSERT_NE(store, nullptr);
   RawDb raw(path_);
   EXPECT_EQ(raw.Int("PRAGMA user_version"), kSchemaVersion);
   EXPECT_EQ(raw.Int("SELECT count(*) FROM runs WHERE lease_epoch = 0 AND attempts = 0"), 3);
+  EXPECT_EQ(raw.Text("SELECT group_concat(run_key || status) FROM runs"),
+            "apending,bpending,cdone");
 }
 
 TEST_F(ResultsStoreTest, LeaseRequeueAndCancelUpdateRuns) {

@@ -1,0 +1,395 @@
+#include "server/store/results_reader.h"
+
+#include <sqlite3.h>
+
+#include <cstddef>
+#include <set>
+#include <tuple>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "base/status_macros.h"
+#include "server/store/sqlite.h"
+#include "server/store/tables.h"
+
+namespace mmrl::store {
+namespace {
+
+// How long a read waits for a lock (WAL recovery by another connection), in ms.
+constexpr int kBusyTimeoutMs = 5000;
+
+absl::string_view Sv(std::string_view s) { return absl::string_view(s.data(), s.size()); }
+
+absl::StatusOr<std::set<std::string>> Columns(Db& db, std::string_view table) {
+  MMRL_ASSIGN_OR_RETURN(Stmt stmt, db.Prepare("SELECT name FROM pragma_table_info(?1)", false));
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, table));
+  std::set<std::string> names;
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    names.insert(stmt.ColumnText(0));
+  }
+  return names;
+}
+
+bool HasAll(const std::set<std::string>& columns, const std::vector<std::string>& need) {
+  for (const std::string& c : need) {
+    if (columns.count(c) == 0) return false;
+  }
+  return true;
+}
+
+// Binds ?1 to `value`, or NULL when empty (the statements' "?1 IS NULL OR ...").
+absl::Status BindOptional(Stmt& stmt, const std::optional<std::string>& value) {
+  if (value) return stmt.Bind(1, std::string_view(*value));
+  return stmt.BindNull(1);
+}
+
+std::optional<double> OptionalDouble(const Stmt& stmt, int col) {
+  if (stmt.ColumnIsNull(col)) return std::nullopt;
+  return stmt.ColumnDouble(col);
+}
+
+// The latest trial a one-row "SELECT max(trial) ... WHERE run_id = ?1" finds.
+absl::StatusOr<std::optional<int>> MaxTrial(Stmt& stmt, int64_t run_id) {
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, run_id));
+  MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+  if (!row || stmt.ColumnIsNull(0)) return std::optional<int>();
+  return std::optional<int>(static_cast<int>(stmt.ColumnInt64(0)));
+}
+
+}  // namespace
+
+struct ResultsReader::Impl {
+  Db db;  // declared first, destroyed last
+  StoreLayout layout;
+  Stmt has_sweep;           // ?1 name
+  Stmt sweep_names;         // ?1 name or NULL
+  Stmt runs_not_done;       // ?1 sweep name or NULL
+  Stmt done_runs;           // ?1 sweep name or NULL
+  Stmt trials;              // ?1 run_id
+  Stmt module_trials;       // ?1 run_id, ?2 first trial
+  Stmt a21_and_b;           // ?1 run_id (only with an a21 source)
+  Stmt latest_snapshot;     // ?1 run_id, ?2 kind
+  Stmt snapshot_trials;     // ?1 run_id
+  Stmt snapshots;           // ?1 run_id, ?2 trial
+  Stmt latest_trace;        // ?1 run_id (only with traces)
+  Stmt trace;               // ?1 run_id, ?2 trial (only with traces)
+  Stmt final_window_means;  // ?1 sweep name
+
+  absl::Status ReadLayout();
+  absl::Status PrepareStatements();
+};
+
+absl::Status ResultsReader::Impl::ReadLayout() {
+  absl::StatusOr<int64_t> version = db.QueryInt64("PRAGMA user_version");
+  if (!version.ok()) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "'", db.path(), "' is not a readable SQLite database: ", version.status().message()));
+  }
+  layout.schema_version = *version;
+  // What the reads need of version 1, by table.
+  const std::tuple<const TableDef*, std::vector<std::string>> required[] = {
+      {&kRuns,
+       {"run_id", "sweep_id", "run_key", "experiment", "agent", "seed", "trials", "config",
+        "status"}},
+      {&kTrials, {"run_id", "trial", "steps", "reward", "condition"}},
+      {&kModuleTrials, {"run_id", "trial", "module", "likelihood"}},
+      {&kSnapshots, {"run_id", "trial", "module", "kind", "data"}},
+      {&kSweeps, {"sweep_id", "name"}},
+  };
+  std::set<std::string> trial_columns, module_columns;
+  for (const auto& [table, need] : required) {
+    MMRL_ASSIGN_OR_RETURN(const std::set<std::string> columns, Columns(db, table->name));
+    for (const std::string& c : need) {
+      if (columns.count(c) == 0) {
+        return absl::FailedPreconditionError(absl::StrCat(
+            "'", db.path(), "' is not an mmrl-farm results store (schema version ",
+            layout.schema_version, "): table ", Sv(table->name), " has no column ", c));
+      }
+    }
+    if (table == &kTrials) trial_columns = columns;
+    if (table == &kModuleTrials) module_columns = columns;
+  }
+  layout.upright_column = trial_columns.count("upright_time") > 0 ? "upright_time"
+                          : trial_columns.count("t_up") > 0       ? "t_up"
+                                                                  : "";
+  for (size_t i = 0; i < kTrialScalarCount; ++i) {
+    layout.has_trial_scalar[i] = trial_columns.count(std::string(kTrialScalarColumns[i].name)) > 0;
+  }
+  layout.has_trial_scalar[TrialScalar("upright_time")] = !layout.upright_column.empty();
+  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> metric_columns,
+                        Columns(db, kModuleMetrics.name));
+  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> trace_columns, Columns(db, kTraces.name));
+  if (HasAll(metric_columns, {"run_id", "trial", "module", "name", "value"})) {
+    layout.a21_source = "module_metrics";
+  } else if (module_columns.count("a21") > 0) {
+    layout.a21_source = "module_trials.a21";
+  }
+  layout.has_traces = HasAll(trace_columns, {"run_id", "trial", "columns", "data"});
+  return absl::OkStatus();
+}
+
+absl::Status ResultsReader::Impl::PrepareStatements() {
+  // The named scalar columns of trials, NULL where the store has none.
+  std::string scalars;
+  for (size_t i = 0; i < kTrialScalarCount; ++i) {
+    const std::string_view name = i == TrialScalar("upright_time") && !layout.upright_column.empty()
+                                      ? std::string_view(layout.upright_column)
+                                      : kTrialScalarColumns[i].name;
+    absl::StrAppend(&scalars, ", ", layout.has_trial_scalar[i] ? Sv(name) : "NULL");
+  }
+  struct Statement {
+    Stmt* stmt;
+    std::string sql;
+  };
+  std::vector<Statement> statements = {
+      {&has_sweep, "SELECT 1 FROM sweeps WHERE name = ?1"},
+      {&sweep_names, "SELECT name FROM sweeps WHERE (?1 IS NULL OR name = ?1) ORDER BY sweep_id"},
+      {&runs_not_done,
+       "SELECT count(*) FROM runs r LEFT JOIN sweeps s ON s.sweep_id = r.sweep_id "
+       "WHERE r.status <> 'done' AND (?1 IS NULL OR s.name = ?1)"},
+      {&done_runs,
+       "SELECT r.run_id, coalesce(s.name, ''), r.run_key, r.experiment, r.agent, r.seed, "
+       "r.trials, r.config, CASE WHEN json_valid(r.config) THEN json_remove(r.config, '$.seed', "
+       "'$.snapshot_trials', '$.snapshotTrials') ELSE r.config END "
+       "FROM runs r LEFT JOIN sweeps s ON s.sweep_id = r.sweep_id "
+       "WHERE r.status = 'done' AND (?1 IS NULL OR s.name = ?1) ORDER BY r.run_id"},
+      {&trials, absl::StrCat("SELECT trial, steps, reward, condition", scalars,
+                             " FROM trials WHERE run_id = ?1 ORDER BY trial")},
+      {&module_trials,
+       "SELECT trial, module, likelihood FROM module_trials WHERE run_id = ?1 AND trial >= ?2 "
+       "ORDER BY trial, module"},
+      {&latest_snapshot, "SELECT max(trial) FROM snapshots WHERE run_id = ?1 AND kind = ?2"},
+      {&snapshot_trials, "SELECT DISTINCT trial FROM snapshots WHERE run_id = ?1 ORDER BY trial"},
+      {&snapshots,
+       "SELECT module, kind, data FROM snapshots WHERE run_id = ?1 AND trial = ?2 "
+       "ORDER BY kind, module"},
+      {&final_window_means,
+       "SELECT r.run_key, CASE r.experiment WHEN 'hunting' THEN avg(t.steps) ELSE avg(t.reward) "
+       "END FROM runs r JOIN sweeps s USING(sweep_id) "
+       "JOIN trials t USING(run_id) WHERE s.name = ?1 AND r.status = 'done' "
+       "AND t.trial > r.trials - max(1, r.trials / 5) GROUP BY r.run_id ORDER BY r.run_key"},
+  };
+  if (layout.a21_source == "module_metrics") {
+    statements.push_back({&a21_and_b,
+                          "SELECT trial, module, value, name = 'b' FROM module_metrics WHERE "
+                          "run_id = ?1 AND name IN ('a21', 'b') ORDER BY trial, module"});
+  } else if (!layout.a21_source.empty()) {
+    statements.push_back(
+        {&a21_and_b,
+         "SELECT trial, module, a21, 0 FROM module_trials WHERE run_id = ?1 ORDER BY trial, "
+         "module"});
+  }
+  if (layout.has_traces) {
+    statements.push_back({&latest_trace, "SELECT max(trial) FROM traces WHERE run_id = ?1"});
+    statements.push_back(
+        {&trace, "SELECT columns, data FROM traces WHERE run_id = ?1 AND trial = ?2"});
+  }
+  for (Statement& s : statements) {
+    MMRL_ASSIGN_OR_RETURN(*s.stmt, db.Prepare(s.sql));
+  }
+  return absl::OkStatus();
+}
+
+ResultsReader::ResultsReader(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+ResultsReader::~ResultsReader() = default;
+
+absl::StatusOr<std::unique_ptr<ResultsReader>> ResultsReader::Open(const std::string& path) {
+  auto impl = std::make_unique<Impl>();
+  MMRL_ASSIGN_OR_RETURN(impl->db, Db::Open(path, SQLITE_OPEN_READONLY));
+  const int rc = sqlite3_busy_timeout(impl->db.get(), kBusyTimeoutMs);
+  if (rc != SQLITE_OK) return impl->db.Error(rc, "set busy timeout");
+  MMRL_RETURN_IF_ERROR(impl->ReadLayout());
+  MMRL_RETURN_IF_ERROR(impl->PrepareStatements());
+  return std::unique_ptr<ResultsReader>(new ResultsReader(std::move(impl)));
+}
+
+const StoreLayout& ResultsReader::layout() const { return impl_->layout; }
+
+absl::Status ResultsReader::BeginRead() { return impl_->db.Exec("BEGIN"); }
+absl::Status ResultsReader::EndRead() { return impl_->db.Exec("COMMIT"); }
+
+absl::StatusOr<bool> ResultsReader::HasSweep(const std::string& name) {
+  Stmt& stmt = impl_->has_sweep;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, std::string_view(name)));
+  return stmt.Step();
+}
+
+absl::StatusOr<std::vector<std::string>> ResultsReader::SweepNames(
+    const std::optional<std::string>& only) {
+  Stmt& stmt = impl_->sweep_names;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(BindOptional(stmt, only));
+  std::vector<std::string> names;
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    names.push_back(stmt.ColumnText(0));
+  }
+  return names;
+}
+
+absl::StatusOr<int64_t> ResultsReader::CountRunsNotDone(const std::optional<std::string>& sweep) {
+  Stmt& stmt = impl_->runs_not_done;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(BindOptional(stmt, sweep));
+  MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+  return row ? stmt.ColumnInt64(0) : 0;
+}
+
+absl::StatusOr<std::vector<DoneRunRow>> ResultsReader::DoneRuns(
+    const std::optional<std::string>& sweep) {
+  Stmt& stmt = impl_->done_runs;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(BindOptional(stmt, sweep));
+  std::vector<DoneRunRow> runs;
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    DoneRunRow& r = runs.emplace_back();
+    r.run_id = stmt.ColumnInt64(0);
+    r.sweep = stmt.ColumnText(1);
+    r.run_key = stmt.ColumnText(2);
+    r.experiment = stmt.ColumnText(3);
+    r.agent = stmt.ColumnText(4);
+    r.seed = stmt.ColumnInt64(5);
+    r.trials = static_cast<int>(stmt.ColumnInt64(6));
+    r.config_json = stmt.ColumnText(7);
+    r.config_without_seed = stmt.ColumnText(8);
+  }
+  return runs;
+}
+
+// The trials statement's columns: trial, steps, reward, condition, then the
+// named scalar columns.
+int TrialRow::trial() const { return static_cast<int>(stmt_->ColumnInt64(0)); }
+int TrialRow::steps() const { return static_cast<int>(stmt_->ColumnInt64(1)); }
+std::optional<double> TrialRow::reward() const { return OptionalDouble(*stmt_, 2); }
+int TrialRow::condition() const { return static_cast<int>(stmt_->ColumnInt64(3)); }
+std::optional<double> TrialRow::scalar(size_t index) const {
+  return OptionalDouble(*stmt_, 4 + static_cast<int>(index));
+}
+
+absl::Status ResultsReader::ForEachTrial(int64_t run_id,
+                                         absl::FunctionRef<void(const TrialRow&)> f) {
+  Stmt& stmt = impl_->trials;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, run_id));
+  const TrialRow row(&stmt);
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool more, stmt.Step());
+    if (!more) break;
+    f(row);
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ResultsReader::ForEachModuleTrial(int64_t run_id, int first_trial,
+                                               absl::FunctionRef<void(const ModuleTrialRow&)> f) {
+  Stmt& stmt = impl_->module_trials;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, run_id));
+  MMRL_RETURN_IF_ERROR(stmt.Bind(2, first_trial));
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    f({static_cast<int>(stmt.ColumnInt64(0)), static_cast<int>(stmt.ColumnInt64(1)),
+       OptionalDouble(stmt, 2)});
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ResultsReader::ForEachA21AndB(int64_t run_id,
+                                           absl::FunctionRef<void(const ModuleMetricRow&)> f) {
+  if (impl_->layout.a21_source.empty()) return absl::OkStatus();
+  Stmt& stmt = impl_->a21_and_b;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, run_id));
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    f({static_cast<int>(stmt.ColumnInt64(0)), static_cast<int>(stmt.ColumnInt64(1)),
+       stmt.ColumnInt64(3) != 0 ? "b" : "a21", OptionalDouble(stmt, 2)});
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::optional<int>> ResultsReader::LatestSnapshotTrial(int64_t run_id,
+                                                                      const std::string& kind) {
+  MMRL_RETURN_IF_ERROR(impl_->latest_snapshot.Bind(2, std::string_view(kind)));
+  return MaxTrial(impl_->latest_snapshot, run_id);
+}
+
+absl::StatusOr<std::vector<int>> ResultsReader::SnapshotTrials(int64_t run_id) {
+  Stmt& stmt = impl_->snapshot_trials;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, run_id));
+  std::vector<int> trials;
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    trials.push_back(static_cast<int>(stmt.ColumnInt64(0)));
+  }
+  return trials;
+}
+
+absl::StatusOr<std::vector<SnapshotRow>> ResultsReader::Snapshots(int64_t run_id, int trial) {
+  Stmt& stmt = impl_->snapshots;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, run_id));
+  MMRL_RETURN_IF_ERROR(stmt.Bind(2, trial));
+  std::vector<SnapshotRow> rows;
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    rows.push_back({static_cast<int>(stmt.ColumnInt64(0)), stmt.ColumnText(1), stmt.ColumnText(2)});
+  }
+  return rows;
+}
+
+absl::StatusOr<std::optional<int>> ResultsReader::LatestTraceTrial(int64_t run_id) {
+  if (!impl_->layout.has_traces) return std::optional<int>();
+  return MaxTrial(impl_->latest_trace, run_id);
+}
+
+absl::StatusOr<std::optional<TraceRow>> ResultsReader::Trace(int64_t run_id, int trial) {
+  if (!impl_->layout.has_traces) return std::optional<TraceRow>();
+  Stmt& stmt = impl_->trace;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, run_id));
+  MMRL_RETURN_IF_ERROR(stmt.Bind(2, trial));
+  MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+  if (!row) return std::optional<TraceRow>();
+  return std::optional<TraceRow>(TraceRow{stmt.ColumnText(0), stmt.ColumnText(1)});
+}
+
+absl::StatusOr<std::vector<FinalWindowMean>> ResultsReader::FinalWindowMeans(
+    const std::string& sweep) {
+  Stmt& stmt = impl_->final_window_means;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, std::string_view(sweep)));
+  std::vector<FinalWindowMean> means;
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    means.push_back({stmt.ColumnText(0), stmt.ColumnDouble(1)});
+  }
+  return means;
+}
+
+absl::StatusOr<ResultsReader::TrialScan> ResultsReader::ScanTrials() {
+  MMRL_ASSIGN_OR_RETURN(Stmt stmt,
+                        impl_->db.Prepare("SELECT count(*), sum(steps) FROM trials", false));
+  MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+  TrialScan scan;
+  if (row) {
+    scan.rows = stmt.ColumnInt64(0);
+    scan.steps = stmt.ColumnInt64(1);
+  }
+  return scan;
+}
+
+}  // namespace mmrl::store

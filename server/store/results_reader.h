@@ -1,0 +1,180 @@
+// Typed reads of a results store, opened read-only: what the report
+// (dashboard/report_data.cc), the CLI's summaries and the benches read, so
+// that no SQL over the store's tables lives outside server/store/ (`mmrl
+// query` passes its user's SQL through and is the one exception).
+//
+// Older stores: what version 1 declared (tables.h) is required, and Open
+// refuses a file without it (FAILED_PRECONDITION, naming the table and the
+// column); what later versions or older builds added is read when present
+// and reported in layout():
+//   upright seconds  trials.upright_time (v3), or trials.t_up where a store
+//                    has that column and not upright_time
+//   a21 and b        module_metrics 'a21' / 'b' (v3), or module_trials.a21
+//                    where a store has that column (a21 only)
+//   traces           the traces table (v3)
+// A database of a newer schema version is read as long as these exist.
+//
+// Thread safety: thread-compatible. A reader is one SQLite connection; use it
+// from one thread at a time (open one per thread: readers never block the
+// writer, nor each other, in WAL mode).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "absl/functional/function_ref.h"
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "server/store/tables.h"
+
+namespace mmrl::store {
+
+// Which optional columns and tables a store has.
+struct StoreLayout {
+  int64_t schema_version = 0;  // PRAGMA user_version
+  std::string upright_column;  // "upright_time", "t_up" or "" (none)
+  // Whether the store has each named scalar column of trials (by TrialScalar;
+  // upright_time also when it is t_up).
+  std::array<bool, kTrialScalarCount> has_trial_scalar{};
+  std::string a21_source;  // "module_metrics", "module_trials.a21" or "" (none)
+  bool has_traces = false;
+};
+
+// A run whose status is 'done'.
+struct DoneRunRow {
+  int64_t run_id = 0;
+  std::string sweep;  // "" for a standalone `mmrl run`
+  std::string run_key, experiment, agent;
+  int64_t seed = 0;
+  int trials = 0;           // requested (= stored: the run is done)
+  std::string config_json;  // runs.config, the resolved RunSpec
+  // runs.config without its seed and snapshot trials (what runs that differ
+  // only by seed share), or runs.config itself when it is not valid JSON.
+  std::string config_without_seed;
+};
+
+class Stmt;  // server/store/sqlite.h
+
+// One row of trials, read from the reader's statement when asked for (a
+// report that needs only steps reads only steps): valid only inside the
+// ForEachTrial callback that hands it out. A NULL value is empty.
+class TrialRow {
+ public:
+  int trial() const;
+  int steps() const;
+  std::optional<double> reward() const;
+  int condition() const;
+  // The named scalar columns (tables.h kTrialScalarColumns) by
+  // TrialScalar(name); empty where NULL or where the store has no such column.
+  std::optional<double> scalar(size_t index) const;
+  // Seconds upright (pendulum), from layout().upright_column.
+  std::optional<double> upright() const { return scalar(TrialScalar("upright_time")); }
+
+ private:
+  friend class ResultsReader;
+  explicit TrialRow(const Stmt* stmt) : stmt_(stmt) {}
+  const Stmt* stmt_;
+};
+
+// One row of module_trials (the columns the report reads).
+struct ModuleTrialRow {
+  int trial = 0;
+  int module = 0;
+  std::optional<double> likelihood;
+};
+
+// A module's learned a21 or b in one trial (module_metrics, or
+// module_trials.a21 in older stores).
+struct ModuleMetricRow {
+  int trial = 0;
+  int module = 0;
+  std::string_view name;  // "a21" or "b"
+  std::optional<double> value;
+};
+
+struct SnapshotRow {
+  int module = 0;
+  std::string kind;
+  std::string data;  // JSON array of numbers
+};
+
+struct TraceRow {
+  std::string columns;  // JSON array of names
+  std::string data;     // JSON array of numbers, the rows concatenated
+};
+
+// A done run's mean over its final window, the last fifth of its trials:
+// of the steps for hunting runs, of the (non-NULL) rewards for the others.
+struct FinalWindowMean {
+  std::string run_key;
+  double mean = 0;
+};
+
+class ResultsReader {
+ public:
+  // Opens `path` read-only (SQLITE_OPEN_READONLY: never creates or migrates).
+  // FAILED_PRECONDITION if it is not a readable SQLite database or lacks a
+  // column of schema version 1.
+  static absl::StatusOr<std::unique_ptr<ResultsReader>> Open(const std::string& path);
+
+  ~ResultsReader();
+  ResultsReader(const ResultsReader&) = delete;
+  ResultsReader& operator=(const ResultsReader&) = delete;
+
+  const StoreLayout& layout() const;
+
+  // Reads between BeginRead() and EndRead() see one snapshot of the file.
+  absl::Status BeginRead();
+  absl::Status EndRead();
+
+  // ---- Sweeps and runs ----
+  absl::StatusOr<bool> HasSweep(const std::string& name);
+  // The sweeps' names in sweep_id order; with `only`, just that sweep's.
+  absl::StatusOr<std::vector<std::string>> SweepNames(const std::optional<std::string>& only);
+  // Runs not done (pending, running, failed, cancelled), of `sweep` if given.
+  absl::StatusOr<int64_t> CountRunsNotDone(const std::optional<std::string>& sweep);
+  // The done runs in run_id order, of `sweep` if given.
+  absl::StatusOr<std::vector<DoneRunRow>> DoneRuns(const std::optional<std::string>& sweep);
+
+  // ---- A run's rows, in key order ----
+  // Every trial of a run, in trial order.
+  absl::Status ForEachTrial(int64_t run_id, absl::FunctionRef<void(const TrialRow&)> f);
+  // The module rows of trials >= first_trial, in (trial, module) order.
+  absl::Status ForEachModuleTrial(int64_t run_id, int first_trial,
+                                  absl::FunctionRef<void(const ModuleTrialRow&)> f);
+  // a21 and b per (trial, module) in (trial, module) order, from
+  // layout().a21_source (nothing without one).
+  absl::Status ForEachA21AndB(int64_t run_id, absl::FunctionRef<void(const ModuleMetricRow&)> f);
+  // The latest trial with a snapshot of `kind`; empty if none.
+  absl::StatusOr<std::optional<int>> LatestSnapshotTrial(int64_t run_id, const std::string& kind);
+  // The trials with any snapshot, ascending.
+  absl::StatusOr<std::vector<int>> SnapshotTrials(int64_t run_id);
+  // The snapshots of (run, trial) in (kind, module) order.
+  absl::StatusOr<std::vector<SnapshotRow>> Snapshots(int64_t run_id, int trial);
+  // The latest traced trial; empty if none (or no traces table).
+  absl::StatusOr<std::optional<int>> LatestTraceTrial(int64_t run_id);
+  absl::StatusOr<std::optional<TraceRow>> Trace(int64_t run_id, int trial);
+
+  // ---- Summaries ----
+  // FinalWindowMean of every done run of `sweep`, in run key order.
+  absl::StatusOr<std::vector<FinalWindowMean>> FinalWindowMeans(const std::string& sweep);
+  // A bare scan of the whole trials table (the benches' baseline): how many
+  // rows and the sum of their steps.
+  struct TrialScan {
+    int64_t rows = 0;
+    int64_t steps = 0;
+  };
+  absl::StatusOr<TrialScan> ScanTrials();
+
+ private:
+  struct Impl;
+  explicit ResultsReader(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace mmrl::store

@@ -1,0 +1,208 @@
+// The results store's tables, each declared once: its columns (name, SQL
+// type, constraint, the schema version that added it), keys and indexes. From
+// these declarations come the CREATE statements of a fresh store, the
+// migration step of every version (CREATE TABLE for a table that version
+// added, ALTER TABLE ADD COLUMN for a column it added to an older table), the
+// prepared INSERTs of the writer (results_store.cc) and the column lists of
+// the reader (results_reader.cc). Nothing outside server/store/ writes SQL.
+//
+// To add a column: append it to its table's columns with `since` the new
+// schema version, bump kSchemaVersion, write it in results_store.cc and read
+// it in results_reader.h, and document it in README.md. Never change or
+// remove what a shipped version declared: a database created by it is brought
+// up to date by the later steps only (tests/server/results_store_test.cc
+// compares the tables of a fresh store with those migrated from hand-made
+// version-1 and version-2 databases).
+//
+// Thread safety: constant data and pure functions.
+#pragma once
+
+#include <cstddef>
+#include <iterator>
+#include <span>
+#include <string>
+#include <string_view>
+
+namespace mmrl::store {
+
+// The schema version of this build, in PRAGMA user_version.
+inline constexpr int kSchemaVersion = 3;
+
+struct ColumnDef {
+  std::string_view name;
+  std::string_view type;        // INTEGER, REAL or TEXT
+  std::string_view constraint;  // e.g. "NOT NULL CHECK(seed >= 0)"; "" for none
+  int since = 1;                // the schema version that added the column
+};
+
+struct IndexDef {
+  std::string_view name;
+  std::string_view columns;  // "sweep_id, status"
+};
+
+// Initialised in field order: {name, since, columns, primary_key, unique,
+// references, without_rowid, indexes}.
+struct TableDef {
+  std::string_view name;
+  int since = 1;  // the schema version that added the table
+  // In on-disk order: a later version's columns come after the earlier ones
+  // (ALTER TABLE ADD COLUMN appends).
+  std::span<const ColumnDef> columns;
+  std::string_view primary_key;  // "run_id, trial"; "" when a column is INTEGER PRIMARY KEY
+  std::string_view unique;       // a table UNIQUE constraint's columns, or ""
+  std::string_view references;   // "run_id REFERENCES runs(run_id)": a FOREIGN KEY, or ""
+  bool without_rowid = false;
+  std::span<const IndexDef> indexes;  // created with the table
+};
+
+// ---- The tables (README.md documents what each column means) ----------------
+
+inline constexpr ColumnDef kSweepColumns[] = {
+    {"sweep_id", "INTEGER", "PRIMARY KEY"},
+    {"name", "TEXT", "UNIQUE NOT NULL"},
+    {"spec", "TEXT", "NOT NULL"},  // the sweep, JSON
+    {"created_at", "TEXT", "NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))"},
+};
+inline constexpr TableDef kSweeps = {"sweeps", 1, kSweepColumns, "", "", "", false, {}};
+
+inline constexpr ColumnDef kRunColumns[] = {
+    {"run_id", "INTEGER", "PRIMARY KEY"},
+    {"sweep_id", "INTEGER", "NULL REFERENCES sweeps(sweep_id)"},  // NULL: a standalone `mmrl run`
+    {"run_key", "TEXT", "NOT NULL"},
+    {"experiment", "TEXT", "NOT NULL"},
+    {"agent", "TEXT", "NOT NULL"},
+    {"seed", "INTEGER", "NOT NULL CHECK(seed >= 0)"},
+    {"trials", "INTEGER", "NOT NULL CHECK(trials >= 1)"},  // requested
+    {"config", "TEXT", "NOT NULL"},                        // resolved RunSpec, JSON
+    {"status", "TEXT",
+     "NOT NULL CHECK(status IN ('pending', 'running', 'done', 'failed', 'cancelled'))"},
+    {"error", "TEXT", ""},
+    {"created_at", "TEXT", "NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))"},
+    {"finished_at", "TEXT", ""},
+    {"lease_epoch", "INTEGER", "NOT NULL DEFAULT 0", 2},  // the farm's fencing epoch
+    {"attempts", "INTEGER", "NOT NULL DEFAULT 0", 2},     // leases that expired
+};
+inline constexpr IndexDef kRunIndexes[] = {{"runs_by_sweep_status", "sweep_id, status"}};
+inline constexpr TableDef kRuns = {"runs", 1,     kRunColumns, "", "sweep_id, run_key",
+                                   "",     false, kRunIndexes};
+
+inline constexpr std::string_view kReferencesRuns = "run_id REFERENCES runs(run_id)";
+
+inline constexpr ColumnDef kTrialColumns[] = {
+    {"run_id", "INTEGER", "NOT NULL"},
+    {"trial", "INTEGER", "NOT NULL"},  // 1-based
+    {"steps", "INTEGER", "NOT NULL"},
+    {"reward", "REAL", ""},  // NULL if it was NaN
+    {"terminated", "INTEGER", "NOT NULL CHECK(terminated IN (0, 1))"},
+    {"condition", "INTEGER", "NOT NULL"},
+    {"upright_time", "REAL", "", 3},  // pendulum: s with |wrap(th - pi)| < pi/4
+};
+inline constexpr TableDef kTrials = {
+    "trials", 1, kTrialColumns, "run_id, trial", "", kReferencesRuns, true, {}};
+
+inline constexpr ColumnDef kModuleTrialColumns[] = {
+    {"run_id", "INTEGER", "NOT NULL"},
+    {"trial", "INTEGER", "NOT NULL"},
+    {"module", "INTEGER", "NOT NULL"},  // 0-based
+    {"responsibility", "REAL", ""},
+    {"likelihood", "REAL", ""},  // NULL when the agent reports none
+};
+inline constexpr TableDef kModuleTrials = {"module_trials",
+                                           1,
+                                           kModuleTrialColumns,
+                                           "run_id, trial, module",
+                                           "",
+                                           kReferencesRuns,
+                                           true,
+                                           {}};
+
+inline constexpr ColumnDef kSnapshotColumns[] = {
+    {"run_id", "INTEGER", "NOT NULL"}, {"trial", "INTEGER", "NOT NULL"},
+    {"module", "INTEGER", "NOT NULL"}, {"kind", "TEXT", "NOT NULL"},
+    {"data", "TEXT", "NOT NULL"},  // JSON array of numbers ("%.17g"), null for a non-finite value
+};
+inline constexpr TableDef kSnapshots = {
+    "snapshots", 1, kSnapshotColumns, "run_id, trial, module, kind", "", kReferencesRuns, true, {}};
+
+// v3: further named per-trial scalars (TrialMetrics::scalars), e.g. sigma.
+inline constexpr ColumnDef kTrialMetricColumns[] = {
+    {"run_id", "INTEGER", "NOT NULL", 3},
+    {"trial", "INTEGER", "NOT NULL", 3},
+    {"name", "TEXT", "NOT NULL", 3},
+    {"value", "REAL", "", 3},  // NULL if it was NaN
+};
+inline constexpr TableDef kTrialMetrics = {
+    "trial_metrics", 3, kTrialMetricColumns, "run_id, trial, name", "", kReferencesRuns, true, {}};
+
+// v3: further named per-module scalars (TrialMetrics::module_scalars), e.g. a21.
+inline constexpr ColumnDef kModuleMetricColumns[] = {
+    {"run_id", "INTEGER", "NOT NULL", 3},
+    {"trial", "INTEGER", "NOT NULL", 3},
+    {"module", "INTEGER", "NOT NULL", 3},
+    {"name", "TEXT", "NOT NULL", 3},
+    {"value", "REAL", "", 3},
+};
+inline constexpr TableDef kModuleMetrics = {"module_metrics",
+                                            3,
+                                            kModuleMetricColumns,
+                                            "run_id, trial, module, name",
+                                            "",
+                                            kReferencesRuns,
+                                            true,
+                                            {}};
+
+// v3: per-step traces of the trials a run was asked to trace.
+inline constexpr ColumnDef kTraceColumns[] = {
+    {"run_id", "INTEGER", "NOT NULL", 3},
+    {"trial", "INTEGER", "NOT NULL", 3},
+    {"columns", "TEXT", "NOT NULL", 3},  // JSON array of column names
+    {"data", "TEXT", "NOT NULL", 3},     // JSON array of numbers, the rows concatenated
+};
+inline constexpr TableDef kTraces = {
+    "traces", 3, kTraceColumns, "run_id, trial", "", kReferencesRuns, true, {}};
+
+// The trials columns after condition hold named per-trial scalars
+// (TrialMetrics::scalars) of the same name: the writer fills them by name and
+// the reader returns them by TrialScalar(name) (TrialRow::scalars).
+inline constexpr size_t kFirstTrialScalar = 6;
+inline constexpr std::span<const ColumnDef> kTrialScalarColumns =
+    kTrials.columns.subspan(kFirstTrialScalar);
+inline constexpr size_t kTrialScalarCount = std::size(kTrialColumns) - kFirstTrialScalar;
+
+// Every table, in creation order (a table's references come before it).
+inline constexpr const TableDef* kTables[] = {&kSweeps,        &kRuns,      &kTrials,
+                                              &kModuleTrials,  &kSnapshots, &kTrialMetrics,
+                                              &kModuleMetrics, &kTraces};
+
+// The index of column `name` in `table` (a compile-time error when used in a
+// constant expression and there is no such column).
+constexpr int ColumnIndex(const TableDef& table, std::string_view name) {
+  for (size_t i = 0; i < table.columns.size(); ++i) {
+    if (table.columns[i].name == name) return static_cast<int>(i);
+  }
+  throw "no such column";  // not a constant expression: fails the build
+}
+
+// The index of the named scalar column `name` of trials in kTrialScalarColumns.
+constexpr size_t TrialScalar(std::string_view name) {
+  return static_cast<size_t>(ColumnIndex(kTrials, name)) - kFirstTrialScalar;
+}
+
+// ---- SQL generated from the declarations --------------------------------------
+
+// CREATE TABLE (and its indexes) with the columns of schema version `version`.
+std::string CreateTableSql(const TableDef& table, int version = kSchemaVersion);
+// The statements that create a fresh store at kSchemaVersion.
+std::string CreateSchemaSql();
+// The step from version `to_version - 1` to `to_version` (1..kSchemaVersion):
+// the tables it adds and the columns it adds to older tables.
+std::string MigrationSql(int to_version);
+// "INSERT INTO t(c1, .., cn) VALUES(?1, .., ?n)" over every column, with
+// `rows` > 1: that many rows, the first column (the run id) bound once as ?1
+// and the others numbered on ("(?1, ?2, ..), (?1, ?k, ..)"). `verb` is
+// "INSERT" or "INSERT OR FAIL".
+std::string InsertSql(const TableDef& table, int rows = 1, std::string_view verb = "INSERT");
+// "c1, c2, .." of `table`'s columns, each prefixed by `prefix` ("t.").
+std::string ColumnList(const TableDef& table, std::string_view prefix = "");
+
+}  // namespace mmrl::store
