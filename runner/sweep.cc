@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "base/file.h"
+#include "base/status_macros.h"
 #include "google/protobuf/util/json_util.h"
 #include "runner/config.h"
 
@@ -108,6 +109,131 @@ absl::StatusOr<std::string> RunKey(const v1::RunSpec& spec, const std::set<std::
   return run_key;
 }
 
+namespace {
+
+using Axes = std::vector<std::pair<std::string, std::vector<std::string>>>;
+
+// The checks of a study that do not depend on its agents.
+absl::Status ValidateStudy(const v1::Study& study, const std::string& where) {
+  const auto& experiments = KnownExperiments();
+  if (std::find(experiments.begin(), experiments.end(), study.experiment()) == experiments.end()) {
+    return Invalid(where + ".experiment", "unknown experiment '" + study.experiment() + "'");
+  }
+  if (study.agents().empty()) return Invalid(where + ".agents", "a study needs at least one agent");
+  if (study.seeds() < 1 || study.seeds() > kMaxSeedsPerStudy) {
+    return Invalid(where + ".seeds",
+                   absl::StrCat("must be in [1, ", kMaxSeedsPerStudy, "], got ", study.seeds()));
+  }
+  if (study.trials() < 1 || study.trials() > kMaxTrialsPerRun) {
+    return Invalid(where + ".trials",
+                   absl::StrCat("must be in [1, ", kMaxTrialsPerRun, "], got ", study.trials()));
+  }
+  const uint64_t first_seed = study.has_first_seed() ? study.first_seed() : 1;
+  if (first_seed > static_cast<uint64_t>(INT64_MAX) - kMaxSeedsPerStudy) {
+    return Invalid(where + ".first_seed", "must be below 2^63 - 100000");
+  }
+  return absl::OkStatus();
+}
+
+// Appends the axes of `grid` to *axes: each needs a key, not already on
+// another axis (*axis_keys), and at least one value.
+absl::Status AddAxes(const google::protobuf::RepeatedPtrField<v1::Axis>& grid,
+                     const std::string& where, std::set<std::string>* axis_keys, Axes* axes) {
+  for (int xi = 0; xi < grid.size(); ++xi) {
+    const v1::Axis& axis = grid[xi];
+    const std::string aw = absl::StrCat(where, ".grid[", xi, "]");
+    if (axis.key().empty()) return Invalid(aw + ".key", "empty key");
+    if (axis.values().empty()) return Invalid(aw + ".values", "an axis needs at least one value");
+    if (!axis_keys->insert(BareKey(axis.key())).second) {
+      return Invalid(aw + ".key", "parameter '" + axis.key() + "' appears on two axes");
+    }
+    std::vector<std::string> values;
+    for (const auto& v : axis.values()) {
+      absl::StatusOr<std::string> text = ValueText(v);
+      if (!text.ok()) return Invalid(aw + ".values", std::string(text.status().message()));
+      values.push_back(*text);
+    }
+    axes->emplace_back(axis.key(), std::move(values));
+  }
+  return absl::OkStatus();
+}
+
+// The runs of one grid point: one per seed, resolved and keyed; a key seen
+// before (*seen) is a duplicate run.
+absl::Status ExpandPoint(const v1::Study& study, const v1::RunSpec& point,
+                         const std::set<std::string>& keys, const std::string& where,
+                         std::set<std::string>* seen, std::vector<ExpandedRun>* runs) {
+  const uint64_t first_seed = study.has_first_seed() ? study.first_seed() : 1;
+  for (int k = 0; k < study.seeds(); ++k) {
+    ExpandedRun run;
+    run.spec = point;
+    run.spec.set_seed(first_seed + static_cast<uint64_t>(k));
+    if (absl::Status s = Resolve(&run.spec); !s.ok())
+      return Invalid(where, std::string(s.message()));
+    absl::StatusOr<std::string> run_key = RunKey(run.spec, keys);
+    if (!run_key.ok()) return Invalid(where, std::string(run_key.status().message()));
+    run.run_key = *std::move(run_key);
+    if (!seen->insert(run.run_key).second) {
+      return Invalid(where, "the sweep expands to the run '" + run.run_key + "' twice");
+    }
+    runs->push_back(std::move(run));
+  }
+  return absl::OkStatus();
+}
+
+// Expands arm `ai` of a study: its base configuration (the study's and the
+// arm's overrides), then every point of the grid (the study's axes, then the
+// arm's; an odometer, the last axis fastest) times every seed.
+absl::Status ExpandArm(const v1::Study& study, int ai, const std::string& where,
+                       std::set<std::string>* seen, std::vector<ExpandedRun>* runs) {
+  const v1::AgentArm& arm = study.agents(ai);
+  const std::string arm_where = absl::StrCat(where, ".agents[", ai, "]");
+  absl::StatusOr<v1::RunSpec> base = NewRunSpec(study.experiment(), arm.agent());
+  if (!base.ok()) return Invalid(arm_where + ".agent", std::string(base.status().message()));
+  base->set_trials(study.trials());
+  *base->mutable_snapshot_trials() = study.snapshot_trials();
+  *base->mutable_trace_trials() = study.trace_trials();
+  std::set<std::string> keys;
+  MMRL_RETURN_IF_ERROR(ApplyMap(where, study.set(), &*base, &keys));
+  MMRL_RETURN_IF_ERROR(ApplyMap(arm_where, arm.set(), &*base, &keys));
+  Axes axes;
+  std::set<std::string> axis_keys;
+  MMRL_RETURN_IF_ERROR(AddAxes(study.grid(), where, &axis_keys, &axes));
+  MMRL_RETURN_IF_ERROR(AddAxes(arm.grid(), arm_where, &axis_keys, &axes));
+  for (const auto& [key, values] : axes) keys.insert(BareKey(key));
+  // Refuse an oversized grid before building any of it.
+  size_t points = 1;
+  for (const auto& [key, values] : axes) {
+    points =
+        values.size() > kMaxRunsPerSweep / points ? kMaxRunsPerSweep + 1 : points * values.size();
+  }
+  if (runs->size() + points * static_cast<size_t>(study.seeds()) > kMaxRunsPerSweep) {
+    return Invalid("studies",
+                   absl::StrCat("the sweep expands to more than ", kMaxRunsPerSweep, " runs"));
+  }
+  std::vector<size_t> at(axes.size(), 0);
+  for (bool more = true; more;) {
+    v1::RunSpec point = *base;
+    for (size_t x = 0; x < axes.size(); ++x) {
+      if (absl::Status s = ApplyOverride(&point, axes[x].first, axes[x].second[at[x]]); !s.ok()) {
+        return Invalid(arm_where + ".grid", std::string(s.message()));
+      }
+    }
+    MMRL_RETURN_IF_ERROR(ExpandPoint(study, point, keys, arm_where, seen, runs));
+    more = false;
+    for (size_t x = axes.size(); x-- > 0;) {
+      if (++at[x] < axes[x].second.size()) {
+        more = true;
+        break;
+      }
+      at[x] = 0;
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
 absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep) {
   if (!ValidName(sweep.name())) {
     return Invalid("name", "'" + sweep.name() +
@@ -119,102 +245,9 @@ absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep) {
   for (int si = 0; si < sweep.studies_size(); ++si) {
     const v1::Study& study = sweep.studies(si);
     const std::string where = absl::StrCat("studies[", si, "]");
-    const auto& experiments = KnownExperiments();
-    if (std::find(experiments.begin(), experiments.end(), study.experiment()) ==
-        experiments.end()) {
-      return Invalid(where + ".experiment", "unknown experiment '" + study.experiment() + "'");
-    }
-    if (study.agents().empty())
-      return Invalid(where + ".agents", "a study needs at least one agent");
-    if (study.seeds() < 1 || study.seeds() > kMaxSeedsPerStudy) {
-      return Invalid(where + ".seeds",
-                     absl::StrCat("must be in [1, ", kMaxSeedsPerStudy, "], got ", study.seeds()));
-    }
-    if (study.trials() < 1 || study.trials() > kMaxTrialsPerRun) {
-      return Invalid(where + ".trials",
-                     absl::StrCat("must be in [1, ", kMaxTrialsPerRun, "], got ", study.trials()));
-    }
-    const uint64_t first_seed = study.has_first_seed() ? study.first_seed() : 1;
-    if (first_seed > static_cast<uint64_t>(INT64_MAX) - kMaxSeedsPerStudy) {
-      return Invalid(where + ".first_seed", "must be below 2^63 - 100000");
-    }
+    MMRL_RETURN_IF_ERROR(ValidateStudy(study, where));
     for (int ai = 0; ai < study.agents_size(); ++ai) {
-      const v1::AgentArm& arm = study.agents(ai);
-      const std::string arm_where = absl::StrCat(where, ".agents[", ai, "]");
-      absl::StatusOr<v1::RunSpec> base = NewRunSpec(study.experiment(), arm.agent());
-      if (!base.ok()) return Invalid(arm_where + ".agent", std::string(base.status().message()));
-      base->set_trials(study.trials());
-      *base->mutable_snapshot_trials() = study.snapshot_trials();
-      *base->mutable_trace_trials() = study.trace_trials();
-      std::set<std::string> keys;
-      if (absl::Status s = ApplyMap(where, study.set(), &*base, &keys); !s.ok()) return s;
-      if (absl::Status s = ApplyMap(arm_where, arm.set(), &*base, &keys); !s.ok()) return s;
-
-      // The grid: the study's axes, then the arm's.
-      std::vector<std::pair<std::string, std::vector<std::string>>> axes;
-      std::set<std::string> axis_keys;
-      auto add_axes = [&](const auto& grid, const std::string& w) -> absl::Status {
-        for (int xi = 0; xi < grid.size(); ++xi) {
-          const v1::Axis& axis = grid[xi];
-          const std::string aw = absl::StrCat(w, ".grid[", xi, "]");
-          if (axis.key().empty()) return Invalid(aw + ".key", "empty key");
-          if (axis.values().empty())
-            return Invalid(aw + ".values", "an axis needs at least one value");
-          if (!axis_keys.insert(BareKey(axis.key())).second) {
-            return Invalid(aw + ".key", "parameter '" + axis.key() + "' appears on two axes");
-          }
-          std::vector<std::string> values;
-          for (const auto& v : axis.values()) {
-            absl::StatusOr<std::string> text = ValueText(v);
-            if (!text.ok()) return Invalid(aw + ".values", std::string(text.status().message()));
-            values.push_back(*text);
-          }
-          axes.emplace_back(axis.key(), std::move(values));
-        }
-        return absl::OkStatus();
-      };
-      if (absl::Status s = add_axes(study.grid(), where); !s.ok()) return s;
-      if (absl::Status s = add_axes(arm.grid(), arm_where); !s.ok()) return s;
-      for (const auto& [key, values] : axes) keys.insert(BareKey(key));
-
-      // Odometer over the grid points.
-      std::vector<size_t> at(axes.size(), 0);
-      for (bool more = true; more;) {
-        v1::RunSpec point = *base;
-        for (size_t x = 0; x < axes.size(); ++x) {
-          if (absl::Status s = ApplyOverride(&point, axes[x].first, axes[x].second[at[x]]);
-              !s.ok()) {
-            return Invalid(arm_where + ".grid", std::string(s.message()));
-          }
-        }
-        for (int k = 0; k < study.seeds(); ++k) {
-          ExpandedRun run;
-          run.spec = point;
-          run.spec.set_seed(first_seed + static_cast<uint64_t>(k));
-          if (absl::Status s = Resolve(&run.spec); !s.ok()) {
-            return Invalid(arm_where, std::string(s.message()));
-          }
-          absl::StatusOr<std::string> run_key = RunKey(run.spec, keys);
-          if (!run_key.ok()) return Invalid(arm_where, std::string(run_key.status().message()));
-          run.run_key = *std::move(run_key);
-          if (!seen.insert(run.run_key).second) {
-            return Invalid(arm_where, "the sweep expands to the run '" + run.run_key + "' twice");
-          }
-          runs.push_back(std::move(run));
-          if (runs.size() > kMaxRunsPerSweep) {
-            return Invalid("studies", absl::StrCat("the sweep expands to more than ",
-                                                   kMaxRunsPerSweep, " runs"));
-          }
-        }
-        more = false;
-        for (size_t x = axes.size(); x-- > 0;) {
-          if (++at[x] < axes[x].second.size()) {
-            more = true;
-            break;
-          }
-          at[x] = 0;
-        }
-      }
+      MMRL_RETURN_IF_ERROR(ExpandArm(study, ai, where, &seen, &runs));
     }
   }
   return runs;
