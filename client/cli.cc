@@ -13,8 +13,10 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "base/exit_codes.h"
 #include "base/flags.h"
+#include "base/status_macros.h"
 #include "client/farm_commands.h"
 #include "client/report_command.h"
 #include "core/hunting/optimum.h"
@@ -135,8 +137,8 @@ absl::Status ApplySets(const ParsedArgs& args, v1::RunSpec* spec) {
 // ---- mmrl run ---------------------------------------------------------------
 
 const std::vector<FlagSpec> kRunFlags = {
-    {"experiment", "NAME", "experiment: hunting"},
-    {"agent", "NAME", "agent: flat-q, cql or mmrl"},
+    {"experiment", "NAME", "the experiment (below)"},
+    {"agent", "NAME", "an agent of the experiment (below)"},
     {"seed", "N", "the run's seed, 0 <= N < 2^63"},
     {"trials", "T", "number of trials, >= 1"},
     {"db", "FILE", "results database (created if missing)"},
@@ -146,14 +148,62 @@ const std::vector<FlagSpec> kRunFlags = {
     {"quiet", "", "no progress on stderr"},
 };
 
+// The resolved spec `mmrl run`'s flags describe; INVALID_ARGUMENT says which
+// flag is wrong.
+absl::StatusOr<v1::RunSpec> RunSpecOf(const ParsedArgs& args) {
+  absl::StatusOr<v1::RunSpec> spec =
+      runner::NewRunSpec(*args.Get("experiment"), *args.Get("agent"));
+  if (!spec.ok()) return spec.status();
+  MMRL_ASSIGN_OR_RETURN(const long long seed, ParseInt("seed", *args.Get("seed"), 0, INT64_MAX));
+  MMRL_ASSIGN_OR_RETURN(const long long trials,
+                        ParseInt("trials", *args.Get("trials"), 1, runner::kMaxTrialsPerRun));
+  spec->set_seed(static_cast<uint64_t>(seed));
+  spec->set_trials(static_cast<int>(trials));
+  for (const char* flag : {"snapshot-trial", "trace-trial"}) {
+    if (!args.Has(flag)) continue;
+    for (const std::string& t : args.flags.at(flag)) {
+      MMRL_ASSIGN_OR_RETURN(const long long v, ParseInt(flag, t, 1, trials));
+      if (std::string(flag) == "snapshot-trial") {
+        spec->add_snapshot_trials(static_cast<int>(v));
+      } else {
+        spec->add_trace_trials(static_cast<int>(v));
+      }
+    }
+  }
+  MMRL_RETURN_IF_ERROR(ApplySets(args, &*spec));
+  MMRL_RETURN_IF_ERROR(runner::Resolve(&*spec));
+  return spec;
+}
+
+// What `mmrl run` prints of a finished run: where it went and its final mean.
+void PrintRunSummary(const v1::RunSpec& spec, int64_t run_id, const RunResult& result,
+                     const std::string& db_path, std::ostream& out) {
+  int first = 0;
+  const double final_mean = FinalMean(spec.experiment(), result.trials, &first);
+  out << absl::StrFormat("run %d: %s/%s seed %d, %d trials -> %s\n", run_id, spec.experiment(),
+                         spec.agent(), spec.seed(), spec.trials(), db_path);
+  if (spec.experiment() == "hunting") {
+    const double optimum =
+        hunting::ComputeOptimum(runner::FromProto(spec.hunting())).expected_steps;
+    out << absl::StrFormat("mean steps over trials %d-%d: %.3f (optimum %.4f)\n", first,
+                           spec.trials(), final_mean, optimum);
+  } else {
+    out << absl::StrFormat("mean reward over trials %d-%d: %.3f\n", first, spec.trials(),
+                           final_mean);
+  }
+}
+
 int CmdRun(const std::vector<std::string>& argv, std::ostream& out, std::ostream& err) {
   absl::StatusOr<ParsedArgs> args = ParseArgs(argv, kRunFlags);
   if (!args.ok()) return Usage(err, "run", std::string(args.status().message()));
   if (args->help) {
-    out << "usage: mmrl run --experiment hunting --agent {flat-q|cql|mmrl} --seed N --trials T"
+    out << "usage: mmrl run --experiment NAME --agent NAME --seed N --trials T"
            " --db FILE [--set KEY=VALUE ...]\n\nRuns one run in-process and records it (status"
            " 'done') with all its trials in one transaction.\n\noptions:\n"
-        << FlagHelp(kRunFlags);
+        << FlagHelp(kRunFlags) << "\nexperiments and their agents:\n";
+    for (const std::string& e : runner::KnownExperiments()) {
+      out << "  " << e << ": " << absl::StrJoin(runner::KnownAgents(e), ", ") << "\n";
+    }
     return kExitOk;
   }
   if (!args->positional.empty())
@@ -162,34 +212,8 @@ int CmdRun(const std::vector<std::string>& argv, std::ostream& out, std::ostream
     if (!args->Get(required))
       return Usage(err, "run", absl::StrCat("--", required, " is required"));
   }
-  absl::StatusOr<v1::RunSpec> spec =
-      runner::NewRunSpec(*args->Get("experiment"), *args->Get("agent"));
+  absl::StatusOr<v1::RunSpec> spec = RunSpecOf(*args);
   if (!spec.ok()) return Usage(err, "run", std::string(spec.status().message()));
-  absl::StatusOr<long long> seed = ParseInt("seed", *args->Get("seed"), 0, INT64_MAX);
-  if (!seed.ok()) return Usage(err, "run", std::string(seed.status().message()));
-  absl::StatusOr<long long> trials =
-      ParseInt("trials", *args->Get("trials"), 1, runner::kMaxTrialsPerRun);
-  if (!trials.ok()) return Usage(err, "run", std::string(trials.status().message()));
-  spec->set_seed(static_cast<uint64_t>(*seed));
-  spec->set_trials(static_cast<int>(*trials));
-  if (args->Has("snapshot-trial")) {
-    for (const std::string& t : args->flags.at("snapshot-trial")) {
-      absl::StatusOr<long long> v = ParseInt("snapshot-trial", t, 1, *trials);
-      if (!v.ok()) return Usage(err, "run", std::string(v.status().message()));
-      spec->add_snapshot_trials(static_cast<int>(*v));
-    }
-  }
-  if (args->Has("trace-trial")) {
-    for (const std::string& t : args->flags.at("trace-trial")) {
-      absl::StatusOr<long long> v = ParseInt("trace-trial", t, 1, *trials);
-      if (!v.ok()) return Usage(err, "run", std::string(v.status().message()));
-      spec->add_trace_trials(static_cast<int>(*v));
-    }
-  }
-  if (absl::Status s = ApplySets(*args, &*spec); !s.ok())
-    return Usage(err, "run", std::string(s.message()));
-  if (absl::Status s = runner::Resolve(&*spec); !s.ok())
-    return Usage(err, "run", std::string(s.message()));
 
   // The key a sweep would give this run: its --set keys and their resolved
   // values, so two runs with different overrides never share a key.
@@ -221,18 +245,7 @@ int CmdRun(const std::vector<std::string>& argv, std::ostream& out, std::ostream
   absl::StatusOr<int64_t> run_id = (*db)->InsertCompletedRun(plan, *result);
   if (!run_id.ok()) return Failure(err, "run", std::string(run_id.status().message()));
 
-  int first = 0;
-  const double final_mean = FinalMean(plan.experiment, result->trials, &first);
-  out << absl::StrFormat("run %d: %s/%s seed %d, %d trials -> %s\n", *run_id, plan.experiment,
-                         plan.agent, plan.seed, plan.trials, db_path);
-  if (plan.experiment == "hunting") {
-    const double optimum =
-        hunting::ComputeOptimum(runner::FromProto(spec->hunting())).expected_steps;
-    out << absl::StrFormat("mean steps over trials %d-%d: %.3f (optimum %.4f)\n", first,
-                           plan.trials, final_mean, optimum);
-  } else {
-    out << absl::StrFormat("mean reward over trials %d-%d: %.3f\n", first, plan.trials, final_mean);
-  }
+  PrintRunSummary(*spec, *run_id, *result, db_path, out);
   return kExitOk;
 }
 
@@ -243,6 +256,30 @@ const std::vector<FlagSpec> kSweepFlags = {
     {"threads", "N", "worker threads, 1..256 (default: all cores)"},
     {"quiet", "", "no progress on stderr"},
 };
+
+// `mmrl run-sweep`'s summary of the runs it ran: per run key without its
+// seed, the mean and sd of their final values, the runs in run id order (so
+// the sums do not depend on the order in which they finished).
+void PrintSweepSummary(const std::map<int64_t, double>& final_of,
+                       std::map<int64_t, std::string>& key_of, std::ostream& out) {
+  std::map<std::string, std::vector<double>> finals;
+  for (const auto& [run_id, value] : final_of) {
+    const std::string& key = key_of[run_id];
+    finals[key.substr(0, key.rfind("/seed="))].push_back(value);
+  }
+  if (!finals.empty()) {
+    out << "final mean steps (hunting) or reward (pendulum) over the last fifth of the trials, "
+           "over the seeds run now:\n";
+    for (const auto& [key, values] : finals) {
+      double mean = 0, var = 0;
+      for (double v : values) mean += v;
+      mean /= values.size();
+      for (double v : values) var += (v - mean) * (v - mean);
+      const double sd = values.size() > 1 ? std::sqrt(var / (values.size() - 1)) : 0.0;
+      out << absl::StrFormat("  %-48s %8.3f +- %.3f (n=%d)\n", key, mean, sd, values.size());
+    }
+  }
+}
 
 int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::ostream& err) {
   absl::StatusOr<ParsedArgs> args = ParseArgs(argv, kSweepFlags);
@@ -321,24 +358,7 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
         return absl::OkStatus();
       });
   if (!status.ok()) return Failure(err, "run-sweep", std::string(status.message()));
-  // Per run key without its seed, the runs in run id order.
-  std::map<std::string, std::vector<double>> finals;
-  for (const auto& [run_id, value] : final_of) {
-    const std::string& key = key_of[run_id];
-    finals[key.substr(0, key.rfind("/seed="))].push_back(value);
-  }
-  if (!finals.empty()) {
-    out << "final mean steps (hunting) or reward (pendulum) over the last fifth of the trials, "
-           "over the seeds run now:\n";
-    for (const auto& [key, values] : finals) {
-      double mean = 0, var = 0;
-      for (double v : values) mean += v;
-      mean /= values.size();
-      for (double v : values) var += (v - mean) * (v - mean);
-      const double sd = values.size() > 1 ? std::sqrt(var / (values.size() - 1)) : 0.0;
-      out << absl::StrFormat("  %-48s %8.3f +- %.3f (n=%d)\n", key, mean, sd, values.size());
-    }
-  }
+  PrintSweepSummary(final_of, key_of, out);
   if (failed > 0)
     return Failure(err, "run-sweep", absl::StrCat(failed, " run(s) failed; see runs.error"));
   return kExitOk;
