@@ -15,7 +15,7 @@
 //                            'b', its torque gain (Figure 8's floor), when present
 //   traces                   per-step traces (Figure 4)
 //   snapshots kind 'model'   MLQC module models (Figures 5, 6, 8c-e; the 23-value
-//                            layout of core/pendulum/mlqc.h): every snapshot trial
+//                            layout of core/pendulum/mlqc_snapshot.h): every snapshot trial
 //                            of each group's first run, and the latest of every run
 // A database of a newer schema version is read as long as these tables and
 // columns exist.

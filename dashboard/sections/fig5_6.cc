@@ -306,7 +306,8 @@ std::string Note(const ReportData& data, int n, int g) {
       first.seed, ", learning trial L = ", Num(L, 0),
       "), at each of its snapshot trials (the earliest stands for &ldquo;before "
       "learning&rdquo;), from "
-      "the 'model' snapshots (layout: core/pendulum/mlqc.h), in the section omega = 0, T = 0: "
+      "the 'model' snapshots (layout: core/pendulum/mlqc_snapshot.h), in the section omega = 0, T "
+      "= 0: "
       "a21 wrap(theta &minus; theta_c) + k and w0 + w_t t + w_tt t^2 (t = wrap(theta &minus; "
       "theta_c)), drawn over |t| &le; pi/2 (the models are local); dots: each model at its "
       "centre theta_c. The scatter shows every seed at its latest snapshot: each module's "
