@@ -305,11 +305,10 @@ std::string Note(const ReportData& data, int n, int g) {
       "Group ", H(GroupName(data, g)), ". The line charts show one run, the lowest seed (seed ",
       first.seed, ", learning trial L = ", Num(L, 0),
       "), at each of its snapshot trials (the earliest stands for &ldquo;before "
-      "learning&rdquo;), from "
-      "the 'model' snapshots (layout: core/pendulum/mlqc_snapshot.h), in the section omega = 0, T "
-      "= 0: "
-      "a21 wrap(theta &minus; theta_c) + k and w0 + w_t t + w_tt t^2 (t = wrap(theta &minus; "
-      "theta_c)), drawn over |t| &le; pi/2 (the models are local); dots: each model at its "
+      "learning&rdquo;), from the 'model' snapshots (layout: core/pendulum/mlqc_snapshot.h), in "
+      "the section omega = 0, T = 0: a21 wrap(theta &minus; theta_c) + k and w0 + w_t t + "
+      "w_tt t^2 (t = wrap(theta &minus; theta_c)), drawn over |t| &le; pi/2 (the models are "
+      "local); dots: each model at its "
       "centre theta_c. The scatter shows every seed at its latest snapshot: each module's "
       "(theta_c, a21), coloured by the role SPEC 8's Fig. 5 band gives it (bottom: a21 in "
       "[&minus;12, &minus;4], Q_tt &lt; 0, max Re eig(A &minus; BK) &gt; 0; top: a21 in [4, "
