@@ -24,6 +24,10 @@ if(NOT TARGET mmrl_synthetic)
     PRIVATE mmrl_base mmrl_sweep_plan mmrl_flags)
 endif()
 add_executable(farm_tests ${farm_test_sources})
+# GCC 12 reports a false -Wmaybe-uninitialized inside <regex>'s std::function
+# under -O1 with AddressSanitizer (GCC bug 105616); only this test uses <regex>.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/server/sql_ownership_test.cc
+  PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 target_link_libraries(farm_tests PRIVATE mmrl_base mmrl_store mmrl_runner mmrl_worker mmrl_cli
   mmrl_dashboard mmrl_synthetic mmrl_coordinator mmrl_farm_worker mmrl_run_pool mmrl_sweep_plan
   SQLite::SQLite3 GTest::gtest_main mmrl_flags)

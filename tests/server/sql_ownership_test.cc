@@ -59,8 +59,8 @@ TEST(SqlOwnershipTest, NoSqlOutsideTheStore) {
   const std::set<std::string> allowed_files = {"client/farm_commands_query.cc"};
   std::vector<std::string> hits;
   int scanned = 0;
-  for (const char* top :
-       {"bench", "client", "core", "dashboard", "proto", "runner", "server", "worker"}) {
+  for (const char* top : {"base", "bench", "checks", "client", "core", "dashboard", "proto",
+                          "runner", "server", "worker"}) {
     for (const auto& entry : std::filesystem::recursive_directory_iterator(root / top)) {
       const std::filesystem::path& p = entry.path();
       if (!entry.is_regular_file() || (p.extension() != ".cc" && p.extension() != ".h")) continue;
