@@ -83,20 +83,21 @@ std::string ComparisonRow(const ReportData& data, const Comparison& c) {
   const bool lower = MetricOf(m.experiment).lower_is_better;
   const double r =
       t.paired ? (lower ? -t.signed_rank.r : t.signed_rank.r) : 2 * c.p_mmrl_better - 1;
-  return absl::StrCat("<tr><td>", H(m.sweep.empty() ? "(mmrl run)" : m.sweep), "</td><td>",
-                      H(m.experiment), "</td><td>", H(env.empty() ? "default" : env), "</td><td>",
-                      H(GroupName(data, c.mmrl_group, false)), "</td><td>",
-                      H(GroupName(data, c.baseline_group, false)), "</td><td>",
-                      t.paired ? "signed-rank (paired by seed)" : "Mann-Whitney (unpaired)",
-                      "</td><td>",
-                      t.paired ? absl::StrCat(t.signed_rank.n, " pairs")
-                               : absl::StrCat(t.mann_whitney.n1, ", ", t.mann_whitney.n2),
-                      "</td><td>",
-                      t.paired ? absl::StrCat("W+ = ", Num(t.signed_rank.w_plus, 1))
-                               : absl::StrCat("U = ", Num(t.mann_whitney.u, 1)),
-                      "</td><td>", std::isnan(t.p) ? "&ndash;" : absl::StrFormat("%.3g", t.p),
-                      exact ? " (exact)" : " (normal)", "</td><td>", Num(c.p_mmrl_better, 2),
-                      "</td><td>", Num(r, 2), "</td></tr>\n");
+  return absl::StrCat(
+      "<tr><td>", H(m.sweep.empty() ? "(mmrl run)" : m.sweep), "</td><td>", H(m.experiment),
+      "</td><td>", H(env.empty() ? "default" : env), "</td><td>",
+      H(GroupName(data, c.mmrl_group, false)), "</td><td>",
+      H(GroupName(data, c.baseline_group, false)), "</td><td>",
+      t.paired ? "signed-rank (paired by seed)" : "Mann-Whitney (unpaired)", "</td><td>",
+      t.paired ? absl::StrCat(t.signed_rank.n, " pairs")
+               : absl::StrCat(t.mann_whitney.n1, ", ", t.mann_whitney.n2),
+      "</td><td>",
+      t.paired ? absl::StrCat("W+ = ", Num(t.signed_rank.w_plus, 1), " of ",
+                              t.signed_rank.nonzero * (t.signed_rank.nonzero + 1) / 2)
+               : absl::StrCat("U = ", Num(t.mann_whitney.u, 1)),
+      "</td><td>", std::isnan(t.p) ? "&ndash;" : absl::StrFormat("%.3g", t.p),
+      exact ? " (exact)" : " (normal)", "</td><td>", Num(c.p_mmrl_better, 2), "</td><td>",
+      Num(r, 2), "</td></tr>\n");
 }
 
 void RenderComparisons(const ReportData& data, const std::vector<Comparison>& comparisons,
@@ -112,8 +113,9 @@ void RenderComparisons(const ReportData& data, const std::vector<Comparison>& co
       "(Wilcoxon 1945) of the per-seed differences, zero differences dropped, exact when no "
       "|difference| ties, otherwise normal with tie and continuity corrections; P(MMRL better) is "
       "the share of seeds on which the MMRL run is the better (ties 1/2) and r the matched-pairs "
-      "rank-biserial correlation. With fewer common seeds the test is the unpaired Mann-Whitney U "
-      "test (Mann and Whitney 1947) over all runs, exact when there are no ties and at most 60 "
+      "rank-biserial correlation; W+ is the sum of the ranks of the seeds on which the MMRL value "
+      "is the larger (of n(n+1)/2 over the n nonzero pairs). With fewer common seeds the test is "
+      "the unpaired Mann-Whitney U test (Mann and Whitney 1947) over all runs, exact when there are no ties and at most 60 "
       "runs; P(MMRL better) is then the probability that a random MMRL run beats a random "
       "baseline run (ties 1/2) and r = 2 P(MMRL better) &minus; 1. (6 pairs are the fewest with "
       "which a two-sided signed-rank test can reach p &lt; 0.05.)</p>\n");
