@@ -115,10 +115,10 @@ void RenderComparisons(const ReportData& data, const std::vector<Comparison>& co
       "the share of seeds on which the MMRL run is the better (ties 1/2) and r the matched-pairs "
       "rank-biserial correlation; W+ is the sum of the ranks of the seeds on which the MMRL value "
       "is the larger (of n(n+1)/2 over the n nonzero pairs). With fewer common seeds the test is "
-      "the unpaired Mann-Whitney U test (Mann and Whitney 1947) over all runs, exact when there are no ties and at most 60 "
-      "runs; P(MMRL better) is then the probability that a random MMRL run beats a random "
-      "baseline run (ties 1/2) and r = 2 P(MMRL better) &minus; 1. (6 pairs are the fewest with "
-      "which a two-sided signed-rank test can reach p &lt; 0.05.)</p>\n");
+      "the unpaired Mann-Whitney U test (Mann and Whitney 1947) over all runs, exact when there "
+      "are no ties and at most 60 runs; P(MMRL better) is then the probability that a random MMRL "
+      "run beats a random baseline run (ties 1/2) and r = 2 P(MMRL better) &minus; 1. (6 pairs "
+      "are the fewest with which a two-sided signed-rank test can reach p &lt; 0.05.)</p>\n");
   if (comparisons.empty()) {
     page->Add("<p>No sweep holds both MMRL and a baseline on the same environment.</p>\n");
   } else {
