@@ -1,6 +1,7 @@
 // mmrl query: read-only SQL on a results database, for scripts.
 #include <sqlite3.h>
 
+#include <cmath>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -43,6 +44,38 @@ std::string JsonString(const std::string& v) {
   return s + "\"";
 }
 
+// A TSV field, escaped as PostgreSQL's COPY text format does: backslash,
+// tab, newline and carriage return become \\, \t, \n and \r.
+std::string TsvField(const std::string& v) {
+  if (v.find_first_of("\\\t\n\r") == std::string::npos) return v;
+  std::string s;
+  for (char c : v) {
+    switch (c) {
+      case '\\':
+        s += "\\\\";
+        break;
+      case '\t':
+        s += "\\t";
+        break;
+      case '\n':
+        s += "\\n";
+        break;
+      case '\r':
+        s += "\\r";
+        break;
+      default:
+        s += c;
+    }
+  }
+  return s;
+}
+
+// A REAL as JSON: 17 significant digits; inf, -inf and nan (which JSON cannot
+// represent) as null.
+std::string JsonNumber(double d) {
+  return std::isfinite(d) ? absl::StrFormat("%.17g", d) : std::string("null");
+}
+
 }  // namespace
 
 int CmdQuery(const std::vector<std::string>& argv, std::ostream& out, std::ostream& err) {
@@ -55,7 +88,9 @@ int CmdQuery(const std::vector<std::string>& argv, std::ostream& out, std::ostre
     out << "usage: mmrl query \"SELECT ...\" --db FILE [--csv|--json]\n\nRuns one read-only"
            " statement on a results database opened read-only (it never blocks the writer);"
            " anything that is not a query is refused.\nDefault output: tab-separated with a"
-           " header line.\n\noptions:\n"
+           " header line; backslash, tab, newline and carriage return escaped as \\\\, \\t, \\n"
+           " and \\r (PostgreSQL's COPY text format). --json prints inf, -inf and nan as "
+           "null.\n\noptions:\n"
         << FlagHelp(flags);
     return kExitOk;
   }
@@ -91,7 +126,7 @@ int CmdQuery(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   auto header = [&] {
     for (int c = 0; c < cols; ++c) {
       const std::string name = sqlite3_column_name(raw, c);
-      out << (c ? (csv ? "," : "\t") : "") << (csv ? CsvField(name) : name);
+      out << (c ? (csv ? "," : "\t") : "") << (csv ? CsvField(name) : TsvField(name));
     }
     out << "\n";
   };
@@ -117,11 +152,12 @@ int CmdQuery(const std::vector<std::string>& argv, std::ostream& out, std::ostre
       }
       if (json) {
         out << (c ? "," : "") << JsonString(sqlite3_column_name(raw, c)) << ":"
-            << (type == SQLITE_NULL                              ? "null"
-                : type == SQLITE_INTEGER || type == SQLITE_FLOAT ? v
-                                                                 : JsonString(v));
+            << (type == SQLITE_NULL      ? "null"
+                : type == SQLITE_INTEGER ? v
+                : type == SQLITE_FLOAT   ? JsonNumber(sqlite3_column_double(raw, c))
+                                         : JsonString(v));
       } else {
-        out << (c ? (csv ? "," : "\t") : "") << (csv ? CsvField(v) : v);
+        out << (c ? (csv ? "," : "\t") : "") << (csv ? CsvField(v) : TsvField(v));
       }
     }
     if (json) out << "}";

@@ -116,5 +116,28 @@ TEST_F(FarmCliTest, QueryPrintsCsvAndJsonAndRefusesWrites) {
   EXPECT_EQ(r.out, "count(*)\n480\n");
 }
 
+TEST_F(FarmCliTest, QueryJsonPrintsNonFiniteNumbersAsNull) {
+  const std::string db = Path("empty.db");
+  std::ofstream(db).close();  // an empty file is an empty SQLite database
+  const Result r = Cli({"query", "SELECT 1e999 AS a, -1e999 AS b, 0.5 AS c", "--db", db, "--json"});
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  EXPECT_EQ(r.out, "[\n{\"a\":null,\"b\":null,\"c\":0.5}\n]\n");
+}
+
+TEST_F(FarmCliTest, QueryTsvEscapesTabsNewlinesAndBackslashes) {
+  const std::string db = Path("empty.db");
+  std::ofstream(db).close();
+  const Result r = Cli({"query",
+                        "SELECT 'a' || char(9) || 'b' || char(10) || 'c\\d' || char(13) AS "
+                        "\"x\ty\", 2 AS n",
+                        "--db", db});
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  EXPECT_EQ(r.out, "x\\ty\tn\na\\tb\\nc\\\\d\\r\t2\n");
+}
+
+
+
+
+
 }  // namespace
 }  // namespace mmrl::cli
