@@ -106,12 +106,24 @@ int CmdQuery(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   if (rc != SQLITE_OK)
     return Failure(err, "query", absl::StrCat("open ", path, ": ", sqlite3_errmsg(db)));
   sqlite3_busy_timeout(db, 5000);
+  // Read the schema now, so that a file that is not a database fails (exit 1)
+  // even for a statement that reads no table.
+  if (sqlite3_exec(db, "SELECT 1 FROM sqlite_schema LIMIT 1", nullptr, nullptr, nullptr) !=
+      SQLITE_OK) {
+    return Failure(err, "query", absl::StrCat(path, ": ", sqlite3_errmsg(db)));
+  }
   const std::string& sql = args->positional[0];
   sqlite3_stmt* raw = nullptr;
   const char* tail = nullptr;
   rc = sqlite3_prepare_v2(db, sql.c_str(), static_cast<int>(sql.size()), &raw, &tail);
   std::unique_ptr<sqlite3_stmt, int (*)(sqlite3_stmt*)> stmt(raw, sqlite3_finalize);
-  if (rc != SQLITE_OK) return Usage(err, "query", sqlite3_errmsg(db));
+  // SQLITE_ERROR is the statement's fault (syntax, no such table): bad usage.
+  // Anything else (not a database, corrupt, I/O, busy) is the command failing.
+  if (rc != SQLITE_OK) {
+    const std::string message = absl::StrCat(path, ": ", sqlite3_errmsg(db));
+    return (rc & 0xff) == SQLITE_ERROR ? Usage(err, "query", message)
+                                       : Failure(err, "query", message);
+  }
   if (raw == nullptr) return Usage(err, "query", "empty statement");
   for (const char* p = tail; p != nullptr && *p != '\0'; ++p) {
     if (!std::isspace(static_cast<unsigned char>(*p)) && *p != ';') {

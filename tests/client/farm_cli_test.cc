@@ -135,6 +135,19 @@ TEST_F(FarmCliTest, QueryTsvEscapesTabsNewlinesAndBackslashes) {
   EXPECT_EQ(r.out, "x\\ty\tn\na\\tb\\nc\\\\d\\r\t2\n");
 }
 
+TEST_F(FarmCliTest, QueryOnAFileThatIsNotADatabaseFailsWithExitOne) {
+  const std::string db = Path("garbage.db");
+  std::ofstream(db) << std::string(4096, 'x');
+  for (const std::string sql : {"SELECT count(*) FROM runs", "SELECT 1"}) {
+    const Result r = Cli({"query", sql, "--db", db});
+    EXPECT_EQ(r.code, kExitFailure) << sql << ": " << r.err;
+    EXPECT_NE(r.err.find("not a database"), std::string::npos) << r.err;
+  }
+  // A bad statement on a good database stays bad usage.
+  std::ofstream(Path("empty.db")).close();
+  EXPECT_EQ(Cli({"query", "SELECT * FROM no_such_table", "--db", Path("empty.db")}).code,
+            kExitUsage);
+}
 
 
 
