@@ -10,7 +10,6 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "base/exit_codes.h"
-#include "base/file.h"
 #include "runner/sweep.h"
 #include "server/farm/channel.h"
 #include "server/store/results_reader.h"
@@ -100,7 +99,7 @@ grpc::Status WaitFor(const Remote& remote, const std::string& name, std::ostream
 
 // Reads and validates a sweep file exactly as the coordinator will.
 absl::StatusOr<std::string> LoadSweep(const std::string& path, std::string* name) {
-  absl::StatusOr<std::string> text = ReadFile(path);
+  absl::StatusOr<std::string> text = runner::ReadSweepText(path);
   if (!text.ok()) return text.status();
   absl::StatusOr<v1::Sweep> sweep = runner::ParseSweepJson(*text);
   if (!sweep.ok()) {

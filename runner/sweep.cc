@@ -1,6 +1,7 @@
 #include "runner/sweep.h"
 
 #include <algorithm>
+#include <fstream>
 #include <map>
 #include <set>
 
@@ -78,9 +79,23 @@ absl::StatusOr<v1::Sweep> ParseSweepJson(const std::string& json) {
   return sweep;
 }
 
+absl::StatusOr<std::string> ReadSweepText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return absl::NotFoundError(absl::StrCat("cannot read sweep file '", path, "'"));
+  std::string text(kMaxSweepFileBytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  if (in.bad()) return absl::NotFoundError(absl::StrCat("cannot read sweep file '", path, "'"));
+  text.resize(static_cast<size_t>(in.gcount()));
+  if (text.size() > kMaxSweepFileBytes) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": a sweep file may hold at most ", kMaxSweepFileBytes, " bytes"));
+  }
+  return text;
+}
+
 absl::StatusOr<v1::Sweep> ReadSweepFile(const std::string& path) {
-  absl::StatusOr<std::string> text = ReadFile(path, "sweep file");
-  if (!text.ok()) return absl::NotFoundError(text.status().message());
+  absl::StatusOr<std::string> text = ReadSweepText(path);
+  if (!text.ok()) return text.status();
   absl::StatusOr<v1::Sweep> sweep = ParseSweepJson(*text);
   if (!sweep.ok()) {
     return absl::InvalidArgumentError(absl::StrCat(path, ": ", sweep.status().message()));

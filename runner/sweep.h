@@ -22,6 +22,9 @@ namespace mmrl::runner {
 inline constexpr int kMaxSeedsPerStudy = 100000;
 inline constexpr int kMaxTrialsPerRun = 10000000;
 inline constexpr size_t kMaxRunsPerSweep = 1000000;
+// The largest sweep file (its JSON text) that run-sweep, local and submit
+// read and the coordinator accepts: 1 MiB.
+inline constexpr size_t kMaxSweepFileBytes = 1 << 20;
 
 struct ExpandedRun {
   std::string run_key;
@@ -30,8 +33,11 @@ struct ExpandedRun {
 
 // Parses the JSON text of a sweep. INVALID_ARGUMENT names the bad field.
 absl::StatusOr<v1::Sweep> ParseSweepJson(const std::string& json);
-// Reads and parses a sweep file; the error names the file (NOT_FOUND if it
-// cannot be read).
+// The text of a sweep file, unparsed: NOT_FOUND if it cannot be read,
+// INVALID_ARGUMENT if it has more than kMaxSweepFileBytes (reads at most one
+// byte more). The error names the file.
+absl::StatusOr<std::string> ReadSweepText(const std::string& path);
+// Reads (as ReadSweepText) and parses a sweep file; the error names the file.
 absl::StatusOr<v1::Sweep> ReadSweepFile(const std::string& path);
 
 // The canonical JSON of a sweep (what the store compares on resume).

@@ -16,12 +16,13 @@
 
 #include "absl/status/status.h"
 #include "mmrl/v1/farm.grpc.pb.h"
+#include "runner/sweep.h"
 #include "server/farm/coordinator.h"
 
 namespace mmrl::farm {
 
 // Limits on what one call may carry.
-inline constexpr size_t kMaxSweepJsonBytes = 1 << 20;
+inline constexpr size_t kMaxSweepJsonBytes = runner::kMaxSweepFileBytes;  // one limit
 inline constexpr int kMaxRunsPerCall = 1024;
 inline constexpr int kMaxHeldPerHeartbeat = 4096;
 inline constexpr size_t kMaxNameBytes = 128;

@@ -149,6 +149,25 @@ TEST_F(FarmCliTest, QueryOnAFileThatIsNotADatabaseFailsWithExitOne) {
             kExitUsage);
 }
 
+TEST_F(FarmCliTest, SweepFilesOverOneMebibyteAreRefusedByLocalAndRunSweepAlike) {
+  // A valid sweep, padded with whitespace past 1 MiB.
+  std::string json = R"({"name": "big", "studies": [{"experiment": "hunting",
+      "agents": [{"agent": "flat-q"}], "seeds": 1, "trials": 5}]})";
+  json += std::string((1 << 20) + 1 - json.size(), ' ');
+  const std::string big = Path("big.json");
+  std::ofstream(big) << json;
+  for (const std::string command : {"local", "run-sweep"}) {
+    const Result r = Cli({command, big, "--db", Path("never.db"), "--quiet"});
+    EXPECT_EQ(r.code, kExitUsage) << command << ": " << r.err;
+    EXPECT_NE(r.err.find("1048576"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(Path("never.db"))) << command;
+  }
+  // One byte less is accepted by both.
+  json.pop_back();
+  std::ofstream(big) << json;
+  EXPECT_EQ(Cli({"run-sweep", big, "--db", Path("a.db")}).code, kExitOk);
+  EXPECT_EQ(Cli({"local", big, "--db", Path("b.db"), "--quiet"}).code, kExitOk);
+}
 
 
 
