@@ -86,4 +86,24 @@ absl::StatusOr<long long> ParseInt(const std::string& flag, const std::string& t
   return v;
 }
 
+absl::Status CheckHostPort(const std::string& flag, const std::string& address) {
+  auto bad = [&](const std::string& why) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--", flag, " must be HOST:PORT (", why, "), got '", address, "'"));
+  };
+  const size_t colon = address.rfind(':');
+  if (colon == std::string::npos) return bad("no port");
+  const std::string host = address.substr(0, colon), port = address.substr(colon + 1);
+  if (host.empty() || host == "[]") return bad("no host");
+  if (host.find_first_of(" \t\n") != std::string::npos) return bad("a space in the host");
+  if (host.front() == '[' ? host.back() != ']' : host.find(':') != std::string::npos) {
+    return bad("an IPv6 host goes in brackets");
+  }
+  if (port.empty() || port.size() > 5 ||
+      port.find_first_not_of("0123456789") != std::string::npos || std::stoi(port) > 65535) {
+    return bad("the port must be 0..65535");
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace mmrl

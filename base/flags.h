@@ -42,4 +42,9 @@ std::string FlagHelp(const std::vector<FlagSpec>& specs);
 absl::StatusOr<long long> ParseInt(const std::string& flag, const std::string& text, long long min,
                                    long long max);
 
+// A listen or connect address "HOST:PORT" ("[IPV6]:PORT" for IPv6): a
+// non-empty host (no spaces) and a port of decimal digits in 0..65535 (port 0
+// lets a server pick one). INVALID_ARGUMENT names the flag and the value.
+absl::Status CheckHostPort(const std::string& flag, const std::string& address);
+
 }  // namespace mmrl

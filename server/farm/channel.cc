@@ -5,15 +5,14 @@
 
 #include "absl/strings/str_cat.h"
 #include "base/file.h"
+#include "base/flags.h"
+#include "base/status_macros.h"
 
 namespace mmrl::farm {
 
 absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(const std::string& target,
                                                            const std::string& tls_ca_file) {
-  if (target.empty() || target.find(':') == std::string::npos) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("coordinator address must be HOST:PORT, got '", target, "'"));
-  }
+  MMRL_RETURN_IF_ERROR(CheckHostPort("coordinator", target));
   std::shared_ptr<grpc::ChannelCredentials> creds = grpc::InsecureChannelCredentials();
   if (!tls_ca_file.empty()) {
     absl::StatusOr<std::string> pem = ReadFile(tls_ca_file);

@@ -50,7 +50,9 @@ int main(int argc, char** argv) {
   mmrl::farm::CoordinatorOptions options;
   options.db_path = *args->Get("db");
   if (args->Get("listen")) options.listen = *args->Get("listen");
-  if (options.listen.find(':') == std::string::npos) return Usage("--listen needs HOST:PORT");
+  if (absl::Status s = mmrl::CheckHostPort("listen", options.listen); !s.ok()) {
+    return Usage(std::string(s.message()));
+  }
   absl::StatusOr<std::optional<std::string>> token = mmrl::farm::LoadToken(args->Get("token-file"));
   if (!token.ok()) return Usage(std::string(token.status().message()));
   if (*token) options.token = **token;

@@ -169,6 +169,13 @@ TEST_F(FarmCliTest, SweepFilesOverOneMebibyteAreRefusedByLocalAndRunSweepAlike) 
   EXPECT_EQ(Cli({"local", big, "--db", Path("b.db"), "--quiet"}).code, kExitOk);
 }
 
+TEST_F(FarmCliTest, CoordinatorAddressesOutOfRangeAreBadUsage) {
+  for (const std::string address : {"127.0.0.1:70000", "127.0.0.1:", "127.0.0.1", "127.0.0.1:x"}) {
+    const Result r = Cli({"status", "--coordinator", address});
+    EXPECT_EQ(r.code, kExitUsage) << address << ": " << r.err;
+    EXPECT_NE(r.err.find("--coordinator"), std::string::npos) << r.err;
+  }
+}
 
 
 }  // namespace

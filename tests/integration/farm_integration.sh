@@ -348,6 +348,7 @@ scenario_malformed() {
     "query 'SELECT * FROM no_such_table' --db $db"
     "query 'SELECT 1' --db $db --csv --json"
     "query 'SELECT 1' --db $work/never.db"
+    "status --coordinator 127.0.0.1:70000"
   )
   for inv in "${invocations[@]}"; do
     local rc=0
@@ -356,13 +357,14 @@ scenario_malformed() {
     n=$((n + 1))
   done
   for inv in "--db $db --listen 0.0.0.0:0" "--listen 127.0.0.1:0" "--db $db --lease-ms 1" \
-    "--db $db --tls-cert x"; do
+    "--db $db --tls-cert x" \
+    "--db $work/never.db --listen 127.0.0.1:70000"; do
     local rc=0
     eval "\"$bin/mmrl-coordinator\" $inv" >/dev/null 2>&1 || rc=$?
     [ "$rc" = 2 ] || fail "mmrl-coordinator $inv: exit $rc, expected 2"
     n=$((n + 1))
   done
-  for inv in "--threads 0 $c" "--threads 1" "$c --max-leased 0"; do
+  for inv in "--threads 0 $c" "--threads 1" "$c --max-leased 0" "--coordinator 127.0.0.1:70000"; do
     local rc=0
     eval "\"$bin/mmrl-worker\" $inv" >/dev/null 2>&1 || rc=$?
     [ "$rc" = 2 ] || fail "mmrl-worker $inv: exit $rc, expected 2"

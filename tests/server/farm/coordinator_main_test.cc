@@ -1,0 +1,63 @@
+// mmrl-coordinator's flags (server/farm/coordinator_main.cc), run as a
+// process: bad usage exits 2 before anything starts, and creates no database.
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "base/exit_codes.h"
+
+namespace mmrl::farm {
+namespace {
+
+namespace fs = std::filesystem;
+
+class CoordinatorMainTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::path(::testing::TempDir()) /
+           ("coordinator_main_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+
+  // Runs mmrl-coordinator with `flags` (shell words) and --db never.db; its
+  // exit code; stderr into err.txt. A command that would serve is killed
+  // after 5 s by timeout(1) (exit 124).
+  int Run(const std::string& flags) const {
+    const std::string cmd = "timeout 5 " MMRL_BIN_DIR "/mmrl-coordinator --db " + Path("never.db") +
+                            " " + flags + " >/dev/null 2>" + Path("err.txt");
+    const int status = std::system(cmd.c_str());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  std::string Err() const {
+    std::ostringstream text;
+    text << std::ifstream(Path("err.txt")).rdbuf();
+    return text.str();
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(CoordinatorMainTest, RefusesPortsOutOfRangeAndMalformedAddresses) {
+  for (const std::string listen : {"127.0.0.1:70000", "127.0.0.1:65536", "127.0.0.1:", "127.0.0.1",
+                                   "127.0.0.1:abc", ":7070"}) {
+    EXPECT_EQ(Run("--listen " + listen), kExitUsage) << listen << ": " << Err();
+    EXPECT_NE(Err().find("--listen"), std::string::npos) << Err();
+    EXPECT_FALSE(fs::exists(Path("never.db"))) << listen;
+  }
+}
+
+
+
+}  // namespace
+}  // namespace mmrl::farm
