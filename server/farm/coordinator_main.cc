@@ -7,6 +7,7 @@
 #include <iostream>
 
 #include "base/exit_codes.h"
+#include "base/file.h"
 #include "base/flags.h"
 #include "server/farm/auth.h"
 #include "server/farm/coordinator.h"
@@ -62,6 +63,12 @@ int main(int argc, char** argv) {
   if (args->Get("tls-cert")) {
     options.tls_cert_file = *args->Get("tls-cert");
     options.tls_key_file = *args->Get("tls-key");
+    // Checked here, before the database is opened (created), not at Start().
+    for (const std::string& f : {options.tls_cert_file, options.tls_key_file}) {
+      if (absl::StatusOr<std::string> pem = mmrl::ReadFile(f, "TLS file"); !pem.ok()) {
+        return Usage(std::string(pem.status().message()));
+      }
+    }
   }
   if (args->Get("lease-ms")) {
     absl::StatusOr<long long> v = ParseInt("lease-ms", *args->Get("lease-ms"), 10, 3600000);

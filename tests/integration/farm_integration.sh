@@ -357,8 +357,8 @@ scenario_malformed() {
     n=$((n + 1))
   done
   for inv in "--db $db --listen 0.0.0.0:0" "--listen 127.0.0.1:0" "--db $db --lease-ms 1" \
-    "--db $db --tls-cert x" \
-    "--db $work/never.db --listen 127.0.0.1:70000"; do
+    "--db $db --tls-cert x" "--db $work/never.db --listen 127.0.0.1:70000" \
+    "--db $work/never.db --tls-cert $dir/absent.crt --tls-key $dir/absent.key"; do
     local rc=0
     eval "\"$bin/mmrl-coordinator\" $inv" >/dev/null 2>&1 || rc=$?
     [ "$rc" = 2 ] || fail "mmrl-coordinator $inv: exit $rc, expected 2"

@@ -57,6 +57,16 @@ TEST_F(CoordinatorMainTest, RefusesPortsOutOfRangeAndMalformedAddresses) {
   }
 }
 
+TEST_F(CoordinatorMainTest, MissingTlsFilesAreBadUsageBeforeTheDatabase) {
+  std::ofstream(Path("cert.pem")) << "not checked here";
+  for (const std::string& tls :
+       {"--tls-cert " + Path("absent.crt") + " --tls-key " + Path("absent.key"),
+        "--tls-cert " + Path("cert.pem") + " --tls-key " + Path("absent.key")}) {
+    EXPECT_EQ(Run(tls), kExitUsage) << tls << ": " << Err();
+    EXPECT_NE(Err().find("absent"), std::string::npos) << Err();
+    EXPECT_FALSE(fs::exists(Path("never.db"))) << tls;
+  }
+}
 
 
 }  // namespace
