@@ -37,7 +37,7 @@ int CmdSubmit(const std::vector<std::string>& argv, std::ostream& out, std::ostr
   std::string name;
   absl::StatusOr<std::string> text = LoadSweep(args->positional[0], &name);
   if (!text.ok()) return Usage(err, "submit", std::string(text.status().message()));
-  absl::StatusOr<Remote> remote = Connect(*args);
+  absl::StatusOr<Remote> remote = Connect(*args, err);
   if (!remote.ok()) return Usage(err, "submit", std::string(remote.status().message()));
   v1::SubmitSweepRequest req;
   req.set_sweep_json(*text);
@@ -66,7 +66,7 @@ int CmdStatus(const std::vector<std::string>& argv, std::ostream& out, std::ostr
     return kExitOk;
   }
   if (args->positional.size() > 1) return Usage(err, "status", "expected at most one sweep name");
-  absl::StatusOr<Remote> remote = Connect(*args);
+  absl::StatusOr<Remote> remote = Connect(*args, err);
   if (!remote.ok()) return Usage(err, "status", std::string(remote.status().message()));
   v1::GetStatusRequest req;
   if (!args->positional.empty()) req.set_name(args->positional[0]);
@@ -91,7 +91,7 @@ int CmdList(const std::vector<std::string>& argv, std::ostream& out, std::ostrea
     return kExitOk;
   }
   if (!args->positional.empty()) return Usage(err, "list", "unexpected argument");
-  absl::StatusOr<Remote> remote = Connect(*args);
+  absl::StatusOr<Remote> remote = Connect(*args, err);
   if (!remote.ok()) return Usage(err, "list", std::string(remote.status().message()));
   v1::ListSweepsResponse resp;
   grpc::Status s =
@@ -110,7 +110,7 @@ int CmdCancel(const std::vector<std::string>& argv, std::ostream& out, std::ostr
     return kExitOk;
   }
   if (args->positional.size() != 1) return Usage(err, "cancel", "expected one sweep name");
-  absl::StatusOr<Remote> remote = Connect(*args);
+  absl::StatusOr<Remote> remote = Connect(*args, err);
   if (!remote.ok()) return Usage(err, "cancel", std::string(remote.status().message()));
   v1::CancelSweepRequest req;
   req.set_name(args->positional[0]);
@@ -132,7 +132,7 @@ int CmdWatch(const std::vector<std::string>& argv, std::ostream& out, std::ostre
     return kExitOk;
   }
   if (args->positional.size() != 1) return Usage(err, "watch", "expected one sweep name");
-  absl::StatusOr<Remote> remote = Connect(*args);
+  absl::StatusOr<Remote> remote = Connect(*args, err);
   if (!remote.ok()) return Usage(err, "watch", std::string(remote.status().message()));
   v1::SweepStatus last;
   grpc::Status s = WaitFor(*remote, args->positional[0], err, false, &last);

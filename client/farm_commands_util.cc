@@ -38,10 +38,12 @@ int RpcError(std::ostream& err, const std::string& command, const grpc::Status& 
   return usage ? kExitUsage : kExitFailure;
 }
 
-absl::StatusOr<Remote> Connect(const ParsedArgs& args) {
+absl::StatusOr<Remote> Connect(const ParsedArgs& args, std::ostream& err) {
   if (!args.Get("coordinator")) return absl::InvalidArgumentError("--coordinator is required");
-  absl::StatusOr<std::optional<std::string>> token = farm::LoadToken(args.Get("token-file"));
+  absl::StatusOr<std::optional<std::string>> token = farm::LoadToken(args.Get("token-file"), err);
   if (!token.ok()) return token.status();
+  farm::WarnIfPlaintextToken(token->value_or(""), args.Get("tls-ca").has_value(),
+                             *args.Get("coordinator"), "mmrl", err);
   absl::StatusOr<std::shared_ptr<grpc::Channel>> channel =
       farm::MakeChannel(*args.Get("coordinator"), args.Get("tls-ca").value_or(""));
   if (!channel.ok()) return channel.status();

@@ -43,7 +43,8 @@ struct Remote {
   }
 };
 
-absl::StatusOr<Remote> Connect(const ParsedArgs& args);
+// Token warnings (file mode, plaintext off loopback) go to `err`.
+absl::StatusOr<Remote> Connect(const ParsedArgs& args, std::ostream& err);
 
 // True when a sweep has no pending or running run.
 bool Finished(const v1::SweepStatus& s);

@@ -2,8 +2,11 @@
 
 #include <grpcpp/client_context.h>
 #include <grpcpp/server_context.h>
+#include <sys/stat.h>
 
 #include <cstdlib>
+#include <iostream>
+#include <ostream>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
@@ -14,17 +17,30 @@ namespace {
 constexpr char kBearer[] = "Bearer ";
 }  // namespace
 
-absl::StatusOr<std::string> ReadTokenFile(const std::string& path) {
+absl::StatusOr<std::string> ReadTokenFile(const std::string& path, std::ostream* warnings) {
   absl::StatusOr<std::string> text = ReadFile(path, "token file");
   if (!text.ok()) return text.status();
+  struct stat st {};
+  if (stat(path.c_str(), &st) != 0) {
+    return absl::InvalidArgumentError(absl::StrCat("cannot stat token file '", path, "'"));
+  }
+  if ((st.st_mode & S_IWOTH) != 0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "token file '", path, "' is world-writable: anyone could change the token (chmod 600)"));
+  }
+  if ((st.st_mode & (S_IRGRP | S_IROTH)) != 0 && warnings != nullptr) {
+    *warnings << "warning: token file '" << path
+              << "' is readable by its group or by others (chmod 600)\n";
+  }
   std::string token = *text;
   while (!token.empty() && (token.back() == '\n' || token.back() == '\r' || token.back() == ' ' ||
                             token.back() == '\t')) {
     token.pop_back();
   }
-  if (token.empty() || token.size() > kMaxTokenBytes) {
-    return absl::InvalidArgumentError(absl::StrCat("token file '", path, "' must hold 1..",
-                                                   kMaxTokenBytes, " bytes, has ", token.size()));
+  if (token.size() < kMinTokenBytes || token.size() > kMaxTokenBytes) {
+    return absl::InvalidArgumentError(absl::StrCat("token file '", path, "' must hold ",
+                                                   kMinTokenBytes, "..", kMaxTokenBytes,
+                                                   " bytes, has ", token.size()));
   }
   for (char c : token) {
     if (c < 0x21 || c > 0x7e) {
@@ -35,7 +51,8 @@ absl::StatusOr<std::string> ReadTokenFile(const std::string& path) {
   return token;
 }
 
-absl::StatusOr<std::optional<std::string>> LoadToken(const std::optional<std::string>& flag_path) {
+absl::StatusOr<std::optional<std::string>> LoadToken(const std::optional<std::string>& flag_path,
+                                                     std::ostream& warnings) {
   std::optional<std::string> path = flag_path;
   if (!path) {
     if (const char* env = std::getenv("MMRL_TOKEN_FILE"); env != nullptr && *env != '\0') {
@@ -43,9 +60,20 @@ absl::StatusOr<std::optional<std::string>> LoadToken(const std::optional<std::st
     }
   }
   if (!path) return std::optional<std::string>();
-  absl::StatusOr<std::string> token = ReadTokenFile(*path);
+  absl::StatusOr<std::string> token = ReadTokenFile(*path, &warnings);
   if (!token.ok()) return token.status();
   return std::optional<std::string>(std::move(*token));
+}
+
+absl::StatusOr<std::optional<std::string>> LoadToken(const std::optional<std::string>& flag_path) {
+  return LoadToken(flag_path, std::cerr);
+}
+
+void WarnIfPlaintextToken(const std::string& token, bool tls, const std::string& address,
+                          const std::string& who, std::ostream& warnings) {
+  if (token.empty() || tls || IsLoopbackAddress(address)) return;
+  warnings << who << ": warning: the token travels in plaintext (no TLS) to and from " << address
+           << "\n";
 }
 
 absl::Status CheckToken(const grpc::ServerContext& context, const std::string& expected) {

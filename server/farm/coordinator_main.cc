@@ -54,7 +54,8 @@ int main(int argc, char** argv) {
   if (absl::Status s = mmrl::CheckHostPort("listen", options.listen); !s.ok()) {
     return Usage(std::string(s.message()));
   }
-  absl::StatusOr<std::optional<std::string>> token = mmrl::farm::LoadToken(args->Get("token-file"));
+  absl::StatusOr<std::optional<std::string>> token =
+      mmrl::farm::LoadToken(args->Get("token-file"), std::cerr);
   if (!token.ok()) return Usage(std::string(token.status().message()));
   if (*token) options.token = **token;
   if (args->Get("tls-cert").has_value() != args->Get("tls-key").has_value()) {
@@ -89,6 +90,8 @@ int main(int argc, char** argv) {
   if (options.token.empty() && !mmrl::farm::IsLoopbackAddress(options.listen)) {
     return Usage("refusing to listen on a non-loopback address without a token");
   }
+  mmrl::farm::WarnIfPlaintextToken(options.token, !options.tls_cert_file.empty(), options.listen,
+                                   "mmrl-coordinator", std::cerr);
 
   // Signals are taken by sigwait below; block them before any thread starts.
   sigset_t signals;

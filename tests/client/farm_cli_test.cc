@@ -1,6 +1,7 @@
 // The farm's `mmrl` commands, in-process: `local` (same results as
 // `run-sweep`, resumes, refuses a changed sweep) and `query` (read-only).
 #include <sqlite3.h>
+#include <sys/stat.h>
 
 #include <filesystem>
 #include <fstream>
@@ -177,6 +178,18 @@ TEST_F(FarmCliTest, CoordinatorAddressesOutOfRangeAreBadUsage) {
   }
 }
 
+TEST_F(FarmCliTest, WorldWritableOrShortTokenFilesAreBadUsage) {
+  const std::string token = Path("token");
+  std::ofstream(token) << "0123456789abcdef-long-enough\n";
+  ASSERT_EQ(chmod(token.c_str(), 0666), 0);
+  Result r = Cli({"status", "--coordinator", "127.0.0.1:1", "--token-file", token});
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+  EXPECT_NE(r.err.find("world-writable"), std::string::npos) << r.err;
+  std::ofstream(token) << "short\n";
+  ASSERT_EQ(chmod(token.c_str(), 0600), 0);
+  r = Cli({"status", "--coordinator", "127.0.0.1:1", "--token-file", token});
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+}
 
 }  // namespace
 }  // namespace mmrl::cli

@@ -2,6 +2,7 @@
 #include "server/farm/codec.h"
 
 #include <grpcpp/grpcpp.h>
+#include <sys/stat.h>
 
 #include <bit>
 #include <cmath>
@@ -9,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <sstream>
 
 #include "gtest/gtest.h"
 #include "server/farm/auth.h"
@@ -190,10 +192,11 @@ TEST(FarmAuthTest, TokenFileIsTrimmedAndValidated) {
   const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) / "mmrl_auth_test";
   std::filesystem::create_directories(dir);
   const std::string path = (dir / "token").string();
-  std::ofstream(path) << "s3cret-token\n";
+  std::ofstream(path) << "s3cret-token-0123456789\n";
+  ASSERT_EQ(chmod(path.c_str(), 0600), 0);
   absl::StatusOr<std::string> token = ReadTokenFile(path);
   ASSERT_TRUE(token.ok()) << token.status();
-  EXPECT_EQ(*token, "s3cret-token");
+  EXPECT_EQ(*token, "s3cret-token-0123456789");
   std::ofstream(path) << "two words\n";
   token = ReadTokenFile(path);
   EXPECT_FALSE(token.ok());
@@ -202,6 +205,44 @@ TEST(FarmAuthTest, TokenFileIsTrimmedAndValidated) {
   EXPECT_FALSE(ReadTokenFile(path).ok());
   EXPECT_FALSE(ReadTokenFile((dir / "missing").string()).ok());
   std::filesystem::remove_all(dir);
+}
+
+TEST(FarmAuthTest, TokenFileNeedsSixteenBytesAndSafePermissions) {
+  const std::filesystem::path dir =
+      std::filesystem::path(::testing::TempDir()) / "mmrl_auth_perm_test";
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "token").string();
+  std::ofstream(path) << "0123456789abcde\n";  // 15 bytes
+  ASSERT_EQ(chmod(path.c_str(), 0600), 0);
+  absl::StatusOr<std::string> token = ReadTokenFile(path);
+  EXPECT_TRUE(absl::IsInvalidArgument(token.status())) << token.status();
+  std::ofstream(path) << "0123456789abcdef\n";  // 16 bytes
+  std::ostringstream warnings;
+  token = ReadTokenFile(path, &warnings);
+  ASSERT_TRUE(token.ok()) << token.status();
+  EXPECT_EQ(warnings.str(), "");
+  // Readable by others: accepted, with a warning that names the file.
+  ASSERT_EQ(chmod(path.c_str(), 0644), 0);
+  EXPECT_TRUE(ReadTokenFile(path, &warnings).ok());
+  EXPECT_NE(warnings.str().find(path), std::string::npos) << warnings.str();
+  EXPECT_EQ(warnings.str().find("0123456789abcdef"), std::string::npos);  // not echoed
+  // Writable by anyone: refused, saying why.
+  ASSERT_EQ(chmod(path.c_str(), 0602), 0);
+  token = ReadTokenFile(path);
+  EXPECT_TRUE(absl::IsInvalidArgument(token.status())) << token.status();
+  EXPECT_NE(std::string(token.status().message()).find("world-writable"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(FarmAuthTest, WarnsWhenATokenTravelsInPlaintextOffLoopback) {
+  std::ostringstream w;
+  WarnIfPlaintextToken("", /*tls=*/false, "10.0.0.1:7070", "mmrl", w);
+  WarnIfPlaintextToken("s3cret-0123456789", /*tls=*/true, "10.0.0.1:7070", "mmrl", w);
+  WarnIfPlaintextToken("s3cret-0123456789", /*tls=*/false, "127.0.0.1:7070", "mmrl", w);
+  EXPECT_EQ(w.str(), "");
+  WarnIfPlaintextToken("s3cret-0123456789", /*tls=*/false, "10.0.0.1:7070", "mmrl", w);
+  EXPECT_NE(w.str().find("10.0.0.1:7070"), std::string::npos) << w.str();
+  EXPECT_EQ(w.str().find("s3cret"), std::string::npos);  // the token itself is not printed
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 // mmrl-coordinator's flags (server/farm/coordinator_main.cc), run as a
 // process: bad usage exits 2 before anything starts, and creates no database.
+#include <sys/stat.h>
 #include <sys/wait.h>
 
 #include <cstdlib>
@@ -68,6 +69,18 @@ TEST_F(CoordinatorMainTest, MissingTlsFilesAreBadUsageBeforeTheDatabase) {
   }
 }
 
+TEST_F(CoordinatorMainTest, RefusesAWorldWritableOrShortTokenFile) {
+  const std::string token = Path("token");
+  std::ofstream(token) << "0123456789abcdef-long-enough\n";
+  ASSERT_EQ(chmod(token.c_str(), 0666), 0);
+  EXPECT_EQ(Run("--token-file " + token), kExitUsage) << Err();
+  EXPECT_NE(Err().find("world-writable"), std::string::npos) << Err();
+  std::ofstream(token) << "short\n";
+  ASSERT_EQ(chmod(token.c_str(), 0600), 0);
+  EXPECT_EQ(Run("--token-file " + token), kExitUsage) << Err();
+  EXPECT_NE(Err().find("16"), std::string::npos) << Err();
+  EXPECT_FALSE(fs::exists(Path("never.db")));
+}
 
 }  // namespace
 }  // namespace mmrl::farm
