@@ -13,7 +13,10 @@
 //      figure4-6, figure7, figure8), best of 2.
 //   3. scheduling: trivial runs (1 trial of flat Q) per second through one
 //      coordinator over loopback TCP, 2 worker processes' worth of threads
-//      (two RunFarmWorker, 1 thread, up to 1024 runs held each).
+//      (two RunFarmWorker, 1 thread, up to 1024 runs held each, the
+//      coordinator's per-worker lease cap lifted to match); then the same
+//      under the default cap (2 leases per thread), what a trivial run costs
+//      when every run is a round trip.
 //
 // usage: farm_bench [ingest|paper|paper-all|scheduling ...] [--dir DIR]
 // (ingest-raw and ingest-e2e run one half of `ingest`, for profiling.)
@@ -139,6 +142,9 @@ Timing EndToEndIngest(int modules) {
     farm::CoordinatorOptions o;
     o.db_path = FreshDb("ingest_e2e.db");
     o.scheduler.lease_ms = 600000;
+    // One client leases all kRuns runs at once (the bench's only worker).
+    o.scheduler.leases_per_thread = kRuns;
+    o.scheduler.max_leases_per_worker = kRuns;
     auto c = farm::Coordinator::Open(o, &clock);
     const int port = *(*c)->Start();
     auto channel =
@@ -271,12 +277,16 @@ void BenchPaper(const std::vector<std::string>& files, int repeats) {
       100.0 * (local.cpu_s / run_sweep.cpu_s - 1.0));
 }
 
-void BenchScheduling() {
+void BenchScheduling(bool default_lease_cap) {
   const int kTrivialRuns = 20000;
   static const farm::SteadyClock clock;
   farm::CoordinatorOptions o;
   o.db_path = FreshDb("scheduling.db");
   o.idle_retry_ms = 5;
+  if (!default_lease_cap) {
+    o.scheduler.leases_per_thread = 1024;
+    o.scheduler.max_leases_per_worker = 1024;
+  }
   auto c = farm::Coordinator::Open(o, &clock);
   const int port = *(*c)->Start();
   auto channel =
@@ -308,9 +318,10 @@ void BenchScheduling() {
   stop = true;
   for (auto& t : workers) t.join();
   std::printf(
-      "scheduling: %d trivial runs in %.2f s = %.0f runs/s through one coordinator "
+      "scheduling%s: %d trivial runs in %.2f s = %.0f runs/s through one coordinator "
       "(submit + expansion + persistence: %.2f s = %.0f runs/s; %lld transactions)\n",
-      kTrivialRuns, run_s, kTrivialRuns / run_s, submit_s, kTrivialRuns / submit_s,
+      default_lease_cap ? " (default lease cap, 2 per thread)" : "", kTrivialRuns, run_s,
+      kTrivialRuns / run_s, submit_s, kTrivialRuns / submit_s,
       static_cast<long long>((*c)->transactions()));
   (*c)->Shutdown();
 }
@@ -336,7 +347,8 @@ int main(int argc, char** argv) {
       BenchIngest(0, w != "ingest-e2e", w != "ingest-raw");
       BenchIngest(4, w != "ingest-e2e", w != "ingest-raw");
     } else if (w == "scheduling") {
-      BenchScheduling();
+      BenchScheduling(/*default_lease_cap=*/false);
+      BenchScheduling(/*default_lease_cap=*/true);
     } else if (w == "paper") {
       BenchPaper({"figure2.json", "figure3.json"}, 3);
     } else if (w == "paper-all") {

@@ -5,8 +5,6 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
-#include <mutex>
-#include <set>
 #include <type_traits>
 
 #include "absl/strings/str_cat.h"
@@ -87,7 +85,8 @@ void EncodeNamed(std::span<const TrialMetrics> trials, v1::RunMetrics* out) {
   }
 }
 
-absl::Status DecodeNamed(const v1::RunMetrics& in, std::vector<TrialMetrics>* decoded) {
+absl::Status DecodeNamed(const v1::RunMetrics& in, NameTable* names,
+                         std::vector<TrialMetrics>* decoded) {
   const int n = static_cast<int>(decoded->size());
   if (in.named_scalars_size() > kMaxNamedColumns ||
       in.named_module_scalars_size() > kMaxNamedColumns) {
@@ -95,7 +94,7 @@ absl::Status DecodeNamed(const v1::RunMetrics& in, std::vector<TrialMetrics>* de
         absl::StrCat("more than ", kMaxNamedColumns, " named columns"));
   }
   for (const v1::NamedColumn& column : in.named_scalars()) {
-    absl::StatusOr<const char*> name = InternName(column.name());
+    absl::StatusOr<const char*> name = names->Intern(column.name());
     if (!name.ok()) return name.status();
     if (column.values_size() != n) {
       return absl::InvalidArgumentError(absl::StrCat("named column '", column.name(), "' has ",
@@ -105,7 +104,7 @@ absl::Status DecodeNamed(const v1::RunMetrics& in, std::vector<TrialMetrics>* de
     for (int i = 0; i < n; ++i) (*decoded)[i].scalars.push_back({*name, column.values(i)});
   }
   for (const v1::NamedModuleColumn& column : in.named_module_scalars()) {
-    absl::StatusOr<const char*> name = InternName(column.name());
+    absl::StatusOr<const char*> name = names->Intern(column.name());
     if (!name.ok()) return name.status();
     if (column.counts_size() != n) {
       return absl::InvalidArgumentError(absl::StrCat("named module column '", column.name(),
@@ -155,7 +154,7 @@ absl::Status DecodeNamed(const v1::RunMetrics& in, std::vector<TrialMetrics>* de
       return absl::InvalidArgumentError(absl::StrCat("two traces for trial ", trace.trial()));
     }
     for (const std::string& c : trace.columns()) {
-      absl::StatusOr<const char*> name = InternName(c);
+      absl::StatusOr<const char*> name = names->Intern(c);
       if (!name.ok()) return name.status();
       t.trace_columns.push_back(*name);
     }
@@ -166,27 +165,30 @@ absl::Status DecodeNamed(const v1::RunMetrics& in, std::vector<TrialMetrics>* de
 
 }  // namespace
 
-absl::StatusOr<const char*> InternName(const std::string& name) {
-  constexpr size_t kMaxNames = 4096;
+absl::StatusOr<const char*> NameTable::Intern(std::string_view name) {
   const bool valid =
       !name.empty() && name.size() <= 64 && std::all_of(name.begin(), name.end(), [](char c) {
         return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-';
       });
   if (!valid) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("invalid metric name '", name.substr(0, 64), "' (1 to 64 of [A-Za-z0-9_.-])"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "invalid metric name '", std::string(name.substr(0, 64)), "' (1 to 64 of [A-Za-z0-9_.-])"));
   }
-  static std::mutex mu;
-  static auto* names = new std::set<std::string>();  // never freed: the pointers must stay valid
-  std::lock_guard<std::mutex> lock(mu);
-  auto it = names->find(name);
-  if (it == names->end()) {
-    if (names->size() >= kMaxNames) {
-      return absl::InvalidArgumentError("too many distinct metric names");
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = names_.find(name);
+  if (it == names_.end()) {
+    if (names_.size() >= max_names_) {
+      return absl::ResourceExhaustedError(
+          absl::StrCat("more than ", max_names_, " distinct metric names in one run"));
     }
-    it = names->insert(name).first;
+    it = names_.emplace(name).first;
   }
   return it->c_str();
+}
+
+size_t NameTable::size() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return names_.size();
 }
 
 const std::vector<std::string>& TrialScalarFields() {
@@ -235,7 +237,8 @@ void EncodeSnapshot(const ModuleSnapshot& snapshot, v1::Snapshot* out) {
   out->mutable_values()->Assign(snapshot.values.begin(), snapshot.values.end());
 }
 
-absl::Status DecodeTrials(const v1::RunMetrics& in, std::vector<TrialMetrics>* out) {
+absl::Status DecodeTrials(const v1::RunMetrics& in, NameTable* names,
+                          std::vector<TrialMetrics>* out) {
   const int n = in.num_trials();
   if (n < 0 || n > kMaxTrialsPerMessage) {
     return absl::InvalidArgumentError(
@@ -319,7 +322,7 @@ absl::Status DecodeTrials(const v1::RunMetrics& in, std::vector<TrialMetrics>* o
   }
   MMRL_TRIAL_MODULE_FIELDS(MMRL_DECODE_MODULE_)
 #undef MMRL_DECODE_MODULE_
-  if (absl::Status s = DecodeNamed(in, &decoded); !s.ok()) return s;
+  if (absl::Status s = DecodeNamed(in, names, &decoded); !s.ok()) return s;
   if (out->empty()) {
     *out = std::move(decoded);
   } else {

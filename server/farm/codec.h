@@ -12,11 +12,16 @@
 // Ints and bools are carried as doubles, which is exact for |value| < 2^53;
 // doubles are carried bit for bit (NaN payloads included).
 //
-// Thread safety: stateless functions.
+// Thread safety: stateless functions, and NameTable, which is thread-safe.
 #pragma once
 
+#include <cstddef>
+#include <functional>
+#include <mutex>
+#include <set>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -51,17 +56,47 @@ inline constexpr int kMaxTraceValues = 1 << 20;
 void EncodeTrials(std::span<const TrialMetrics> trials, v1::RunMetrics* out);
 void EncodeSnapshot(const ModuleSnapshot& snapshot, v1::Snapshot* out);
 
-// Names decoded from the wire, with the static storage that NamedValue and
-// trace_columns need: interned in a process-wide table (at most 4096 distinct
-// names). INVALID_ARGUMENT for a bad name or a full table.
-absl::StatusOr<const char*> InternName(const std::string& name);
+// Distinct metric names (named scalars, named module scalars and trace
+// columns together) one run may use. The most an honest run sends: MLQC(8) of
+// the paper with traces, 26 (6 per trial, 8 per module, t/theta/omega/torque
+// and lambda_0..7); the largest configuration allowed, MLQC(64) with traces,
+// 82. 256 leaves ~10x the paper's.
+inline constexpr size_t kMaxNamesPerRun = 256;
+
+// The names decoded from the wire for one run, giving NamedValue and
+// trace_columns the stable storage they point into: every decoded
+// `const char*` stays valid as long as the table does. The coordinator keeps
+// one table per lease and drops it when the lease ends, so one run's names
+// never cost another run anything.
+//
+// Thread safety: Intern may be called from many threads.
+class NameTable {
+ public:
+  explicit NameTable(size_t max_names = kMaxNamesPerRun) : max_names_(max_names) {}
+  NameTable(const NameTable&) = delete;
+  NameTable& operator=(const NameTable&) = delete;
+
+  // A stable pointer to the table's copy of `name`. INVALID_ARGUMENT for a
+  // bad name (not 1..64 of [A-Za-z0-9_.-]), RESOURCE_EXHAUSTED for a new name
+  // when the table already holds max_names.
+  absl::StatusOr<const char*> Intern(std::string_view name);
+  size_t size() const;
+
+ private:
+  const size_t max_names_;
+  mutable std::mutex mu_;
+  std::set<std::string, std::less<>> names_;  // nodes never move: c_str() is stable
+};
 
 // Appends the trials of `in` to *out (none when num_trials is 0: a message
-// that carries only snapshots, and then no columns). INVALID_ARGUMENT (and *out unchanged)
-// for wrong column counts or lengths, a value that does not fit its member
-// (a non-integer steps, a terminated that is not 0 or 1), or sizes out of
-// the limits above.
-absl::Status DecodeTrials(const v1::RunMetrics& in, std::vector<TrialMetrics>* out);
+// that carries only snapshots, and then no columns), their names interned in
+// *names. INVALID_ARGUMENT (and *out unchanged) for wrong column counts or
+// lengths, a bad name, a value that does not fit its member (a non-integer
+// steps, a terminated that is not 0 or 1), or sizes out of the limits above;
+// RESOURCE_EXHAUSTED (and *out unchanged) when *names is full. A refused
+// message may leave names in *names (never more than its capacity).
+absl::Status DecodeTrials(const v1::RunMetrics& in, NameTable* names,
+                          std::vector<TrialMetrics>* out);
 absl::Status DecodeSnapshot(const v1::Snapshot& in, ModuleSnapshot* out);
 
 }  // namespace mmrl::farm

@@ -35,6 +35,12 @@ absl::StatusOr<std::unique_ptr<Coordinator>> Coordinator::Open(CoordinatorOption
   if (options.scheduler.lease_ms < 10 || options.scheduler.max_attempts < 1) {
     return absl::InvalidArgumentError("lease_ms must be >= 10 and max_attempts >= 1");
   }
+  if (options.scheduler.leases_per_thread < 1 || options.scheduler.max_leases_per_worker < 1 ||
+      options.scheduler.max_leases_per_worker > kMaxHeldPerHeartbeat) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("leases_per_thread must be >= 1 and max_leases_per_worker in [1, ",
+                     kMaxHeldPerHeartbeat, "]"));
+  }
   MMRL_ASSIGN_OR_RETURN(std::unique_ptr<store::ResultsStore> store,
                         store::ResultsStore::Open(options.db_path));
   // The writer's WAL checkpoints run on a thread of their own.

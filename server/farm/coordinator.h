@@ -41,7 +41,7 @@ struct CoordinatorOptions {
   std::string token;                   // shared token; empty: none (loopback only)
   std::string tls_cert_file;           // PEM server certificate; empty: plaintext
   std::string tls_key_file;            // PEM private key of tls_cert_file
-  SchedulerOptions scheduler;          // lease time and retry limit
+  SchedulerOptions scheduler;          // lease time, retry limit, leases per worker
   int64_t tick_ms = 100;               // how often expired leases are collected (ms)
   int64_t idle_retry_ms = 50;          // a worker with nothing to lease asks again after (ms)
   int max_message_bytes = 64 << 20;    // largest request accepted (bytes)

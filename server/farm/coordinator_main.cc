@@ -1,5 +1,6 @@
 // mmrl-coordinator --listen 127.0.0.1:PORT --db FILE [--token-file FILE]
 //     [--tls-cert FILE --tls-key FILE] [--lease-ms MS] [--max-attempts N]
+//     [--max-leases-per-worker N]
 // Prints "listening on HOST:PORT" on stdout once it serves; SIGTERM or SIGINT
 // stops it cleanly. Exit codes: 0 stopped by a signal, 1 failure, 2 bad usage.
 #include <signal.h>
@@ -24,6 +25,9 @@ const std::vector<mmrl::FlagSpec> kFlags = {
     {"lease-ms", "MS", "lease time of a run, 10..3600000 (default 10000)"},
     {"max-attempts", "N", "expired leases before a run fails, 1..100 (default 3)"},
     {"max-message-bytes", "B", "largest request accepted (default 67108864)"},
+    {"max-leases-per-worker", "N",
+     "leases one worker holds at once, at most (and at most 2 per registered thread), "
+     "1..4096 (default 256)"},
 };
 
 int Usage(const std::string& message) {
@@ -86,6 +90,12 @@ int main(int argc, char** argv) {
         ParseInt("max-message-bytes", *args->Get("max-message-bytes"), 1024, 1 << 30);
     if (!v.ok()) return Usage(std::string(v.status().message()));
     options.max_message_bytes = static_cast<int>(*v);
+  }
+  if (args->Get("max-leases-per-worker")) {
+    absl::StatusOr<long long> v =
+        ParseInt("max-leases-per-worker", *args->Get("max-leases-per-worker"), 1, 4096);
+    if (!v.ok()) return Usage(std::string(v.status().message()));
+    options.scheduler.max_leases_per_worker = static_cast<int>(*v);
   }
   if (options.token.empty() && !mmrl::farm::IsLoopbackAddress(options.listen)) {
     return Usage("refusing to listen on a non-loopback address without a token");

@@ -51,14 +51,44 @@ std::optional<int64_t> Scheduler::SweepId(const std::string& name) const {
   return it->second;
 }
 
-std::string Scheduler::RegisterWorker(const std::string& name) {
+std::string Scheduler::RegisterWorker(const std::string& name, int threads) {
   const std::string id = absl::StrCat("w", next_worker_++, ".", incarnation_);
-  workers_[id] = {name, clock_->NowMs()};
+  WorkerState& w = workers_[id];
+  w.name = name;
+  w.last_seen_ms = clock_->NowMs();
+  w.threads = std::max(threads, 1);
   return id;
 }
 
 bool Scheduler::KnowsWorker(const std::string& worker_id) const {
   return workers_.count(worker_id) > 0;
+}
+
+int Scheduler::CapOf(const WorkerState& w) const {
+  const int64_t per_threads =
+      static_cast<int64_t>(std::max(w.threads, 1)) * std::max(options_.leases_per_thread, 1);
+  return static_cast<int>(std::min<int64_t>(per_threads, options_.max_leases_per_worker));
+}
+
+int Scheduler::LeaseCap(const std::string& worker_id) const {
+  auto it = workers_.find(worker_id);
+  return it == workers_.end() ? 0 : CapOf(it->second);
+}
+
+int Scheduler::LeasesHeld(const std::string& worker_id) const {
+  auto it = workers_.find(worker_id);
+  return it == workers_.end() ? 0 : it->second.held;
+}
+
+void Scheduler::Release(RunState& r) {
+  if (!r.worker_id.empty()) {
+    auto it = workers_.find(r.worker_id);
+    if (it != workers_.end()) --it->second.held;
+    r.worker_id.clear();
+  }
+  r.buffer.clear();
+  r.snapshots.clear();
+  r.names.reset();  // after the buffer, whose names point into it
 }
 
 int64_t Scheduler::LiveWorkers() const {
@@ -74,10 +104,13 @@ void Scheduler::Touch(const std::string& worker_id) {
 }
 
 std::vector<LeaseGrant> Scheduler::Lease(const std::string& worker_id, int max_runs) {
-  Touch(worker_id);
   std::vector<LeaseGrant> grants;
+  auto w = workers_.find(worker_id);
+  if (w == workers_.end()) return grants;
+  w->second.last_seen_ms = clock_->NowMs();
+  const int room = std::min(max_runs, CapOf(w->second) - w->second.held);
   const int64_t expires = clock_->NowMs() + options_.lease_ms;
-  while (static_cast<int>(grants.size()) < max_runs && !queue_.empty()) {
+  while (static_cast<int>(grants.size()) < room && !queue_.empty()) {
     const int64_t run_id = queue_.front();
     queue_.pop_front();
     auto it = runs_.find(run_id);
@@ -89,6 +122,8 @@ std::vector<LeaseGrant> Scheduler::Lease(const std::string& worker_id, int max_r
     r.expires_ms = expires;
     r.buffer.clear();
     r.snapshots.clear();
+    r.names.reset();
+    ++w->second.held;
     grants.push_back({run_id, r.epoch, r.run_key, &r.spec});
   }
   return grants;
@@ -103,7 +138,7 @@ void Scheduler::UndoLease(const std::vector<LeaseGrant>& grants) {
     }
     // The epoch stays incremented: it may have reached the database.
     it->second.phase = RunPhase::kPending;
-    it->second.worker_id.clear();
+    Release(it->second);
     queue_.push_front(g->run_id);
   }
 }
@@ -126,6 +161,14 @@ absl::Status Scheduler::CheckLease(const std::string& worker_id, int64_t run_id,
         absl::StrCat("run ", run_id, ": lease epoch ", epoch, " has expired"));
   }
   return absl::OkStatus();
+}
+
+absl::StatusOr<std::shared_ptr<NameTable>> Scheduler::LeaseNames(const std::string& worker_id,
+                                                                 int64_t run_id, int64_t epoch) {
+  if (absl::Status s = CheckLease(worker_id, run_id, epoch); !s.ok()) return s;
+  RunState& r = runs_.at(run_id);
+  if (!r.names) r.names = std::make_shared<NameTable>();
+  return r.names;
 }
 
 absl::Status Scheduler::AppendMetrics(const std::string& worker_id, int64_t run_id, int64_t epoch,
@@ -171,7 +214,8 @@ absl::Status Scheduler::AppendMetrics(const std::string& worker_id, int64_t run_
 }
 
 absl::StatusOr<RunResult> Scheduler::BeginCommit(const std::string& worker_id, int64_t run_id,
-                                                 int64_t epoch) {
+                                                 int64_t epoch,
+                                                 std::shared_ptr<const NameTable>* names) {
   Touch(worker_id);
   if (absl::Status s = CheckLease(worker_id, run_id, epoch); !s.ok()) return s;
   RunState& r = runs_.at(run_id);
@@ -186,6 +230,7 @@ absl::StatusOr<RunResult> Scheduler::BeginCommit(const std::string& worker_id, i
   r.buffer.clear();
   r.snapshots.clear();
   r.phase = RunPhase::kCommitting;
+  if (names != nullptr) *names = r.names;
   return result;
 }
 
@@ -193,7 +238,7 @@ void Scheduler::FinishCommit(int64_t run_id, bool committed) {
   auto it = runs_.find(run_id);
   if (it == runs_.end() || it->second.phase != RunPhase::kCommitting) return;
   RunState& r = it->second;
-  r.worker_id.clear();
+  Release(r);
   if (committed) {
     r.phase = RunPhase::kDone;
     r.spec.Clear();
@@ -214,9 +259,7 @@ void Scheduler::FinishFail(int64_t run_id, bool recorded, const std::string& rea
   auto it = runs_.find(run_id);
   if (it == runs_.end() || it->second.phase != RunPhase::kCommitting) return;
   RunState& r = it->second;
-  r.worker_id.clear();
-  r.buffer.clear();
-  r.snapshots.clear();
+  Release(r);
   if (recorded) {
     r.phase = RunPhase::kFailed;
     r.error = reason;
@@ -254,10 +297,8 @@ std::vector<Expiry> Scheduler::ExpireLeases() {
     Expiry e;
     e.run_id = run_id;
     e.attempts = ++r.attempts;
-    r.buffer.clear();
-    r.snapshots.clear();
     const std::string worker = r.worker_id;
-    r.worker_id.clear();
+    Release(r);
     if (r.attempts >= options_.max_attempts) {
       r.phase = RunPhase::kFailed;
       r.error = absl::StrCat("lease expired ", r.attempts, " time(s) (max_attempts ",
@@ -284,9 +325,7 @@ int64_t Scheduler::Cancel(int64_t sweep_id) {
     RunState& r = runs_.at(run_id);
     if (r.phase == RunPhase::kPending || r.phase == RunPhase::kLeased) {
       r.phase = RunPhase::kCancelled;
-      r.worker_id.clear();
-      r.buffer.clear();
-      r.snapshots.clear();
+      Release(r);
       ++n;
     }
   }

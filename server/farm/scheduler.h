@@ -13,12 +13,18 @@
 // handed out twice, also across coordinator restarts. A write is accepted only
 // from the current lease: same worker, same epoch, not expired.
 //
+// What one worker can make the coordinator hold is bounded: it holds at most
+// LeaseCap() leases at once (leased or committing), each lease buffers at most
+// its run's trials, and each lease interns at most kMaxNamesPerRun metric names
+// (server/farm/codec.h) in a table of its own, dropped when the lease ends.
+//
 // Thread safety: none; the caller serialises all calls.
 #pragma once
 
 #include <cstdint>
 #include <deque>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <unordered_map>
@@ -30,6 +36,7 @@
 #include "core/run_result.h"
 #include "mmrl/v1/config.pb.h"
 #include "server/farm/clock.h"
+#include "server/farm/codec.h"
 #include "server/store/results_store.h"
 
 namespace mmrl::farm {
@@ -37,6 +44,17 @@ namespace mmrl::farm {
 struct SchedulerOptions {
   int64_t lease_ms = 10000;  // a lease expires this long after its grant or last renewal
   int max_attempts = 3;      // expired leases before a run is failed for good, >= 1
+  // A worker holds at most max(threads, 1) * leases_per_thread leases at once
+  // (`threads` as it registered). 2: one run running and one more per thread,
+  // prefetched or being reported, so that no thread waits for a round trip;
+  // more buys nothing for runs of seconds (the paper's) and starves the other
+  // workers. >= 1.
+  int leases_per_thread = 2;
+  // ... and never more than this, whatever `threads` it claims (the worker
+  // reports its threads itself): bounds the runs, and so the buffered trials,
+  // one worker id can hold. 256 binds only past 128 threads. 1..4096 (a
+  // Heartbeat renews at most 4096). mmrl-coordinator --max-leases-per-worker.
+  int max_leases_per_worker = 256;
 };
 
 enum class RunPhase { kPending, kLeased, kCommitting, kDone, kFailed, kCancelled };
@@ -79,13 +97,20 @@ class Scheduler {
   bool HasSweep(const std::string& name) const;
   std::optional<int64_t> SweepId(const std::string& name) const;
 
-  // A new worker id; `name` is for messages only.
-  std::string RegisterWorker(const std::string& name);
+  // A new worker id; `name` is for messages only, `threads` (as the worker
+  // says) sets its LeaseCap.
+  std::string RegisterWorker(const std::string& name, int threads);
   bool KnowsWorker(const std::string& worker_id) const;
+  // The most leases the worker may hold at once: min(max(threads, 1) *
+  // leases_per_thread, max_leases_per_worker); 0 for an unknown worker.
+  int LeaseCap(const std::string& worker_id) const;
+  // The leases it holds now (leased or committing).
+  int LeasesHeld(const std::string& worker_id) const;
   // Workers heard from within one lease time.
   int64_t LiveWorkers() const;
 
-  // Leases up to max_runs pending runs to a worker (oldest first).
+  // Leases up to max_runs pending runs to a worker (oldest first), and never
+  // more than its LeaseCap() minus what it holds (none when it is full).
   std::vector<LeaseGrant> Lease(const std::string& worker_id, int max_runs);
   // Undoes a Lease whose persistence failed: the runs go back to the queue front.
   void UndoLease(const std::vector<LeaseGrant>& grants);
@@ -93,6 +118,15 @@ class Scheduler {
   // OK if (run_id, epoch) is worker_id's current, unexpired lease; otherwise
   // FAILED_PRECONDITION saying why (NOT_FOUND for an unknown run).
   absl::Status CheckLease(const std::string& worker_id, int64_t run_id, int64_t epoch) const;
+
+  // The name table of a current lease (checked as by CheckLease), made on
+  // first use: decode the lease's metrics into it, and only after this call
+  // succeeded, so that nothing of a message for someone else's run is decoded
+  // or interned. It lives until the lease ends (a later lease of the run gets
+  // a fresh one); the caller's reference keeps it alive for the trials it
+  // decodes.
+  absl::StatusOr<std::shared_ptr<NameTable>> LeaseNames(const std::string& worker_id,
+                                                        int64_t run_id, int64_t epoch);
 
   // Buffers streamed trials of a lease. Trials must continue the buffer
   // (first_trial == buffered + 1), or restart it (first_trial == 1, a resent
@@ -102,9 +136,11 @@ class Scheduler {
                              std::vector<ModuleSnapshot> snapshots);
 
   // Takes the buffered results of a complete lease for committing; the run
-  // is 'committing' (it cannot expire) until FinishCommit.
-  absl::StatusOr<RunResult> BeginCommit(const std::string& worker_id, int64_t run_id,
-                                        int64_t epoch);
+  // is 'committing' (it cannot expire) until FinishCommit. The result's metric
+  // names point into the lease's name table: *names (if given) receives it, to
+  // be held as long as the result; the scheduler drops its own at FinishCommit.
+  absl::StatusOr<RunResult> BeginCommit(const std::string& worker_id, int64_t run_id, int64_t epoch,
+                                        std::shared_ptr<const NameTable>* names = nullptr);
   void FinishCommit(int64_t run_id, bool committed);
 
   // A worker reports that the run failed (the run returned an error).
@@ -144,6 +180,7 @@ class Scheduler {
     std::string error;
     std::vector<TrialMetrics> buffer;
     std::vector<ModuleSnapshot> snapshots;
+    std::shared_ptr<NameTable> names;  // the lease's, made by LeaseNames; what `buffer` points into
   };
   struct SweepState {
     std::string name;
@@ -152,9 +189,15 @@ class Scheduler {
   struct WorkerState {
     std::string name;
     int64_t last_seen_ms = 0;
+    int threads = 1;  // as registered
+    int held = 0;     // runs leased or committing with this worker_id
   };
 
   void Touch(const std::string& worker_id);
+  int CapOf(const WorkerState& w) const;
+  // Ends the lease of a leased or committing run: its worker holds one lease
+  // fewer, and its buffer and name table are dropped.
+  void Release(RunState& r);
 
   const Clock* clock_;
   SchedulerOptions options_;

@@ -36,7 +36,7 @@ grpc::Status Coordinator::WorkerService::Register(grpc::ServerContext* ctx,
                         "same mmrl-farm version on both");
   }
   std::lock_guard<std::mutex> lock(c_->mu_);
-  resp->set_worker_id(c_->scheduler_.RegisterWorker(req->name()));
+  resp->set_worker_id(c_->scheduler_.RegisterWorker(req->name(), req->threads()));
   resp->set_lease_ms(c_->options_.scheduler.lease_ms);
   resp->set_heartbeat_ms(std::max<int64_t>(1, c_->options_.scheduler.lease_ms / 4));
   return grpc::Status::OK;
@@ -88,8 +88,21 @@ grpc::Status Coordinator::WorkerService::StreamMetrics(grpc::ServerContext* ctx,
   std::string worker_id;
   std::map<int64_t, bool> rejected;
   int64_t accepted = 0;
-  std::vector<TrialMetrics> trials;
-  std::vector<ModuleSnapshot> snapshots;
+  auto reject = [&](int64_t run_id, const absl::Status& s) {
+    if (rejected[run_id]) return;
+    rejected[run_id] = true;
+    v1::RunAck* ack = resp->add_rejected();
+    ack->set_run_id(run_id);
+    ack->set_error(std::string(s.message()));
+  };
+  // One entry of a message whose lease was checked, then decoded.
+  struct Entry {
+    const v1::RunMetrics* run = nullptr;
+    std::shared_ptr<NameTable> names;  // the lease's; keeps `trials`' names alive
+    std::vector<TrialMetrics> trials;
+    std::vector<ModuleSnapshot> snapshots;
+  };
+  std::vector<Entry> entries;
   while (reader->Read(&batch)) {
     if (worker_id.empty()) {
       if (grpc::Status s = CheckWorker(*ctx, batch.worker_id()); !s.ok()) return s;
@@ -100,37 +113,51 @@ grpc::Status Coordinator::WorkerService::StreamMetrics(grpc::ServerContext* ctx,
     if (batch.runs_size() > kMaxRunsPerCall) {
       return Invalid(absl::StrCat("at most ", kMaxRunsPerCall, " runs per message"));
     }
-    for (const v1::RunMetrics& run : batch.runs()) {
-      trials.clear();
-      snapshots.clear();
-      if (absl::Status s = DecodeTrials(run, &trials); !s.ok()) {
-        return Invalid(absl::StrCat("run ", run.run_id(), ": ", s.message()));
+    // The leases first: nothing of an entry that is not the sender's current
+    // lease is decoded or interned.
+    entries.clear();
+    {
+      std::lock_guard<std::mutex> lock(c_->mu_);
+      for (const v1::RunMetrics& run : batch.runs()) {
+        absl::StatusOr<std::shared_ptr<NameTable>> names =
+            c_->scheduler_.LeaseNames(worker_id, run.run_id(), run.epoch());
+        if (!names.ok()) {
+          reject(run.run_id(), names.status());
+          continue;
+        }
+        Entry& e = entries.emplace_back();
+        e.run = &run;
+        e.names = std::move(*names);
+      }
+    }
+    // Then decode, outside the lock; a malformed entry, or one over its run's
+    // name limit, fails the call before anything of the message is buffered.
+    for (Entry& e : entries) {
+      const v1::RunMetrics& run = *e.run;
+      if (absl::Status s = DecodeTrials(run, e.names.get(), &e.trials); !s.ok()) {
+        return grpc::Status(absl::IsResourceExhausted(s) ? grpc::StatusCode::RESOURCE_EXHAUSTED
+                                                         : grpc::StatusCode::INVALID_ARGUMENT,
+                            absl::StrCat("run ", run.run_id(), ": ", s.message()));
       }
       if (run.snapshots_size() > kMaxSnapshotsPerMessage) {
         return Invalid(absl::StrCat("run ", run.run_id(), ": more than ", kMaxSnapshotsPerMessage,
                                     " snapshots in one message"));
       }
       for (const v1::Snapshot& snap : run.snapshots()) {
-        ModuleSnapshot& out = snapshots.emplace_back();
+        ModuleSnapshot& out = e.snapshots.emplace_back();
         if (absl::Status s = DecodeSnapshot(snap, &out); !s.ok()) {
           return Invalid(absl::StrCat("run ", run.run_id(), ": ", s.message()));
         }
       }
-      const int n = static_cast<int>(trials.size());
-      absl::Status s;
-      {
-        std::lock_guard<std::mutex> lock(c_->mu_);
-        s = c_->scheduler_.AppendMetrics(worker_id, run.run_id(), run.epoch(), std::move(trials),
-                                         std::move(snapshots));
-      }
+    }
+    std::lock_guard<std::mutex> lock(c_->mu_);
+    for (Entry& e : entries) {
+      const int64_t n = static_cast<int64_t>(e.trials.size());
+      const absl::Status s = c_->scheduler_.AppendMetrics(
+          worker_id, e.run->run_id(), e.run->epoch(), std::move(e.trials), std::move(e.snapshots));
       if (absl::IsInvalidArgument(s)) return ToGrpc(s);
       if (!s.ok()) {
-        if (!rejected[run.run_id()]) {
-          rejected[run.run_id()] = true;
-          v1::RunAck* ack = resp->add_rejected();
-          ack->set_run_id(run.run_id());
-          ack->set_error(std::string(s.message()));
-        }
+        reject(e.run->run_id(), s);
         continue;
       }
       accepted += n;
@@ -148,6 +175,9 @@ grpc::Status Coordinator::WorkerService::CompleteRun(grpc::ServerContext* ctx,
     return Invalid(absl::StrCat("runs must hold 1..", kMaxRunsPerCall, " entries"));
   }
   std::vector<std::future<absl::Status>> pending(static_cast<size_t>(req->runs_size()));
+  // The name tables that the results' metric names point into (declared
+  // first: they outlive the results).
+  std::vector<std::shared_ptr<const NameTable>> names(pending.size());
   std::vector<std::shared_ptr<RunResult>> results(pending.size());
   {
     std::lock_guard<std::mutex> lock(c_->mu_);
@@ -155,8 +185,8 @@ grpc::Status Coordinator::WorkerService::CompleteRun(grpc::ServerContext* ctx,
       const v1::RunRef& ref = req->runs(i);
       v1::RunAck* ack = resp->add_acks();
       ack->set_run_id(ref.run_id());
-      absl::StatusOr<RunResult> result =
-          c_->scheduler_.BeginCommit(req->worker_id(), ref.run_id(), ref.epoch());
+      absl::StatusOr<RunResult> result = c_->scheduler_.BeginCommit(
+          req->worker_id(), ref.run_id(), ref.epoch(), &names[static_cast<size_t>(i)]);
       if (!result.ok()) {
         ack->set_error(std::string(result.status().message()));
         continue;

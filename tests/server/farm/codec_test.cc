@@ -43,7 +43,8 @@ void ExpectEveryCorruptionRejected(
     v1::RunMetrics bad = good;
     corruptions[i](&bad);
     std::vector<TrialMetrics> out(1);
-    EXPECT_TRUE(absl::IsInvalidArgument(DecodeTrials(bad, &out))) << "corruption " << i;
+    NameTable names;
+    EXPECT_TRUE(absl::IsInvalidArgument(DecodeTrials(bad, &names, &out))) << "corruption " << i;
     EXPECT_EQ(out.size(), 1u) << "corruption " << i;
   }
 }
@@ -54,7 +55,9 @@ TEST(FarmCodecTest, TrialsRoundTripBitExactly) {
   EncodeTrials(in, &msg);
   EXPECT_EQ(msg.scalars_size(), static_cast<int>(TrialScalarFields().size()));
   std::vector<TrialMetrics> out;
-  ASSERT_TRUE(DecodeTrials(msg, &out).ok());
+  NameTable names;
+  ASSERT_TRUE(DecodeTrials(msg, &names, &out).ok());
+  EXPECT_EQ(names.size(), 0u);
   ASSERT_EQ(out.size(), in.size());
   for (size_t i = 0; i < in.size(); ++i) {
     EXPECT_EQ(out[i].trial, in[i].trial);
@@ -99,7 +102,8 @@ TEST(FarmCodecTest, NamedScalarsAndTracesRoundTrip) {
   EXPECT_EQ(msg.named_module_scalars_size(), 2);
   EXPECT_EQ(msg.traces_size(), 1);
   std::vector<TrialMetrics> out;
-  ASSERT_TRUE(DecodeTrials(msg, &out).ok());
+  NameTable names;
+  ASSERT_TRUE(DecodeTrials(msg, &names, &out).ok());
   ASSERT_EQ(out.size(), in.size());
   for (size_t i = 0; i < in.size(); ++i) {
     ASSERT_EQ(out[i].scalars.size(), 2u);
@@ -122,7 +126,34 @@ TEST(FarmCodecTest, NamedScalarsAndTracesRoundTrip) {
     EXPECT_EQ(out[i].trace, in[i].trace);
   }
   // Interned names are stable: the same pointer for the same name.
-  EXPECT_EQ(*InternName("upright_time"), out[0].scalars[0].name);
+  EXPECT_EQ(*names.Intern("upright_time"), out[0].scalars[0].name);
+  const size_t distinct = names.size();
+  ASSERT_TRUE(DecodeTrials(msg, &names, &out).ok());
+  EXPECT_EQ(names.size(), distinct);
+  EXPECT_EQ(out[in.size()].scalars[0].name, out[0].scalars[0].name);
+}
+
+TEST(FarmCodecTest, NameTableRefusesNamesPastItsCapacityAndKeepsItsOwn) {
+  NameTable names(3);
+  ASSERT_TRUE(names.Intern("a").ok());
+  ASSERT_TRUE(names.Intern("b").ok());
+  const char* c = *names.Intern("c");
+  EXPECT_TRUE(absl::IsResourceExhausted(names.Intern("d").status()));
+  EXPECT_EQ(*names.Intern("c"), c);  // known names still resolve
+  EXPECT_TRUE(absl::IsInvalidArgument(names.Intern("bad name").status()));
+  EXPECT_EQ(names.size(), 3u);
+  // Tables are independent: another one is empty.
+  NameTable other(3);
+  EXPECT_NE(*other.Intern("c"), c);
+}
+
+TEST(FarmCodecTest, MessageOverTheNameCapIsResourceExhaustedAndLeavesOutputUnchanged) {
+  v1::RunMetrics msg;
+  EncodeTrials(PendulumTrials(), &msg);
+  NameTable names(static_cast<size_t>(msg.named_scalars_size()));  // no room for module names
+  std::vector<TrialMetrics> out(1);
+  EXPECT_TRUE(absl::IsResourceExhausted(DecodeTrials(msg, &names, &out)));
+  EXPECT_EQ(out.size(), 1u);
 }
 
 TEST(FarmCodecTest, RejectsMalformedNamedColumnsAndTraces) {

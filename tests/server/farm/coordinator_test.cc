@@ -88,9 +88,10 @@ class CoordinatorTest : public ::testing::Test {
     return client_->SubmitSweep(Ctx(token).get(), req, resp);
   }
 
-  std::string Register() {
+  // A worker of `threads` threads: it may hold 2 leases per thread.
+  std::string Register(int threads = 1) {
     v1::RegisterRequest req;
-    req.set_threads(1);
+    req.set_threads(threads);
     for (const std::string& f : TrialScalarFields()) req.add_trial_scalar_fields(f);
     for (const std::string& f : TrialModuleFields()) req.add_trial_module_fields(f);
     v1::RegisterResponse resp;
@@ -126,6 +127,26 @@ class CoordinatorTest : public ::testing::Test {
     v1::CompleteRunResponse resp;
     EXPECT_TRUE(worker_->CompleteRun(Ctx().get(), req, &resp).ok());
     return resp;
+  }
+
+  // One message for (run_id, epoch): trial `trial` of a hunting run with
+  // `names` named scalars "junk_<first_name>".. (valid, but not what a run sends).
+  static v1::MetricsBatch JunkMessage(const std::string& worker_id, int64_t run_id, int64_t epoch,
+                                      int trial, int first_name, int names) {
+    v1::MetricsBatch msg;
+    msg.set_worker_id(worker_id);
+    v1::RunMetrics* m = msg.add_runs();
+    m->set_run_id(run_id);
+    m->set_epoch(epoch);
+    std::vector<TrialMetrics> trials(1);
+    trials[0].trial = trial;
+    EncodeTrials(trials, m);
+    for (int j = 0; j < names; ++j) {
+      v1::NamedColumn* c = m->add_named_scalars();
+      c->set_name("junk_" + std::to_string(first_name + j));
+      c->add_values(0.5);
+    }
+    return msg;
   }
 
   std::vector<v1::Lease> Lease(const std::string& worker_id, int n) {
@@ -369,7 +390,7 @@ TEST_F(CoordinatorTest, RestartRequeuesLeasedRunsWithHigherEpochs) {
   StartCoordinator();
   v1::SubmitSweepResponse resp;
   ASSERT_TRUE(Submit(kSweep, &resp).ok());
-  const std::string w = Register();
+  const std::string w = Register(/*threads=*/2);
   const std::vector<v1::Lease> before = Lease(w, 3);
   ASSERT_EQ(before.size(), 3u);
   EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'running'"), 3);
@@ -382,7 +403,7 @@ TEST_F(CoordinatorTest, RestartRequeuesLeasedRunsWithHigherEpochs) {
   req.set_max_runs(1);
   v1::LeaseRunsResponse lr;
   EXPECT_EQ(worker_->LeaseRuns(Ctx().get(), req, &lr).error_code(), grpc::StatusCode::NOT_FOUND);
-  const std::vector<v1::Lease> after = Lease(Register(), 6);
+  const std::vector<v1::Lease> after = Lease(Register(/*threads=*/3), 6);
   ASSERT_EQ(after.size(), 6u);
   for (const v1::Lease& a : after) {
     for (const v1::Lease& b : before) {
@@ -417,6 +438,157 @@ TEST_F(CoordinatorTest, NonLoopbackWithoutTokenIsRefused) {
   ASSERT_TRUE(c.ok());
   absl::StatusOr<int> port = (*c)->Start();
   EXPECT_TRUE(absl::IsFailedPrecondition(port.status())) << port.status();
+}
+
+TEST_F(CoordinatorTest, JunkNamesForAnUnleasedRunCostHonestPendulumRunsNothing) {
+  StartCoordinator();
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(Submit(R"({"name":"pendulum","studies":[{"experiment":"pendulum",
+      "agents":[{"agent":"mlqc","set":{"modules":8}}],"seeds":1,"trials":3,
+      "trace_trials":[2]}]})",
+                     &resp)
+                  .ok());
+  // 65 messages of 64 new names each (more than the old process-wide 4096)
+  // for a run nobody leased: each is rejected before it is decoded.
+  const std::string attacker = Register();
+  {
+    v1::StreamMetricsResponse stream;
+    auto ctx = Ctx();
+    auto writer = worker_->StreamMetrics(ctx.get(), &stream);
+    for (int i = 0; i < 65; ++i) {
+      ASSERT_TRUE(writer->Write(JunkMessage(attacker, 999999, 1, 1, 64 * i, 64))) << i;
+    }
+    writer->WritesDone();
+    const grpc::Status s = writer->Finish();
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    EXPECT_EQ(stream.trials_accepted(), 0);
+    ASSERT_EQ(stream.rejected_size(), 1);
+    EXPECT_EQ(stream.rejected(0).run_id(), 999999);
+  }
+  // An honest worker then runs the pendulum sweep to the end.
+  std::atomic<bool> stop{false}, exited{false};
+  absl::Status worker_status;
+  std::thread worker([&] {
+    worker::FarmWorkerOptions o;
+    o.threads = 1;
+    o.token = kToken;
+    o.stop = &stop;
+    o.trials_per_message = 2;
+    worker_status = worker::RunFarmWorker(channel_, o);
+    exited = true;
+  });
+  for (int i = 0; i < 3000 && !exited && !coordinator_->Idle(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  stop = true;
+  worker.join();
+  EXPECT_TRUE(worker_status.ok()) << worker_status;
+  ASSERT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'done'"), 1);
+  // Exactly what ExecuteRun produces, names included.
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open_v2(path_.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  sqlite3_stmt* stmt = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(db, "SELECT config FROM runs", -1, &stmt, nullptr), SQLITE_OK);
+  ASSERT_EQ(sqlite3_step(stmt), SQLITE_ROW);
+  absl::StatusOr<v1::RunSpec> spec =
+      runner::FromJson(reinterpret_cast<const char*>(sqlite3_column_text(stmt, 0)));
+  sqlite3_finalize(stmt);
+  ASSERT_TRUE(spec.ok());
+  absl::StatusOr<RunResult> want = runner::ExecuteRun(*spec);
+  ASSERT_TRUE(want.ok());
+  size_t module_values = 0;
+  for (const TrialMetrics& t : want->trials) {
+    for (const auto& m : t.module_scalars) module_values += m.size();
+  }
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM module_metrics"),
+            static_cast<int64_t>(module_values));
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM traces"), 1);
+  ASSERT_EQ(sqlite3_prepare_v2(db,
+                               "SELECT trial, module, name, value FROM module_metrics "
+                               "ORDER BY trial, module, name",
+                               -1, &stmt, nullptr),
+            SQLITE_OK);
+  int checked = 0;
+  while (sqlite3_step(stmt) == SQLITE_ROW) {
+    const TrialMetrics& t = want->trials.at(static_cast<size_t>(sqlite3_column_int(stmt, 0) - 1));
+    const auto& module = t.module_scalars.at(static_cast<size_t>(sqlite3_column_int(stmt, 1)));
+    const std::string name = reinterpret_cast<const char*>(sqlite3_column_text(stmt, 2));
+    const double got = sqlite3_column_double(stmt, 3);
+    EXPECT_EQ(std::bit_cast<uint64_t>(got), std::bit_cast<uint64_t>(FindValue(module, name)))
+        << name;
+    ++checked;
+  }
+  sqlite3_finalize(stmt);
+  sqlite3_close(db);
+  EXPECT_EQ(checked, static_cast<int>(module_values));
+}
+
+TEST_F(CoordinatorTest, RunOverItsNameCapIsRefusedAndOtherRunsAreUnaffected) {
+  StartCoordinator();
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(Submit(R"({"name":"two","studies":[{"experiment":"hunting",
+      "agents":[{"agent":"flat-q"}],"seeds":2,"trials":2}]})",
+                     &resp)
+                  .ok());
+  const std::string w = Register();
+  const std::vector<v1::Lease> leases = Lease(w, 2);
+  ASSERT_EQ(leases.size(), 2u);
+  const v1::Lease& greedy = leases[0];
+  {  // trial 1 four times over with 64 new names each (256: the cap), then trial 2 with 64 more
+    v1::StreamMetricsResponse stream;
+    auto ctx = Ctx();
+    auto writer = worker_->StreamMetrics(ctx.get(), &stream);
+    const int cap = static_cast<int>(kMaxNamesPerRun);
+    for (int first = 0; first < cap; first += 64) {
+      writer->Write(JunkMessage(w, greedy.run_id(), greedy.epoch(), 1, first, 64));
+    }
+    writer->Write(JunkMessage(w, greedy.run_id(), greedy.epoch(), 2, cap, 64));
+    writer->WritesDone();
+    EXPECT_EQ(writer->Finish().error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  }
+  // Nothing of the refused message was buffered: trial 2 is missing.
+  v1::CompleteRunResponse done = Complete(w, greedy);
+  ASSERT_EQ(done.acks_size(), 1);
+  EXPECT_FALSE(done.acks(0).ok());
+  EXPECT_NE(done.acks(0).error().find("1 were streamed"), std::string::npos)
+      << done.acks(0).error();
+  // The other run streams and commits as ever.
+  v1::StreamMetricsResponse stream;
+  ASSERT_TRUE(StreamRun(w, leases[1], &stream).ok());
+  EXPECT_EQ(stream.trials_accepted(), 2);
+  done = Complete(w, leases[1]);
+  EXPECT_TRUE(done.acks(0).ok()) << done.acks(0).error();
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'done'"), 1);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM trials"), 2);
+}
+
+TEST_F(CoordinatorTest, GreedyWorkerCannotLeaseTheWholeSweep) {
+  StartCoordinator();
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(Submit(kSweep, &resp).ok());
+  const std::string greedy = Register(/*threads=*/1);
+  EXPECT_EQ(Lease(greedy, 1024).size(), 2u);  // 2 per registered thread
+  v1::LeaseRunsRequest req;
+  req.set_worker_id(greedy);
+  req.set_max_runs(1024);
+  v1::LeaseRunsResponse full;
+  ASSERT_TRUE(worker_->LeaseRuns(Ctx().get(), req, &full).ok());
+  EXPECT_EQ(full.leases_size(), 0);
+  EXPECT_GT(full.retry_after_ms(), 0);
+  EXPECT_EQ(Lease(Register(/*threads=*/1), 1024).size(), 2u);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'pending'"), 2);
+}
+
+TEST_F(CoordinatorTest, LeaseCapOptionsAreValidated) {
+  for (const auto& [per_thread, per_worker] :
+       std::vector<std::pair<int, int>>{{0, 256}, {2, 0}, {2, 4097}}) {
+    CoordinatorOptions o;
+    o.db_path = path_;
+    o.scheduler.leases_per_thread = per_thread;
+    o.scheduler.max_leases_per_worker = per_worker;
+    EXPECT_TRUE(absl::IsInvalidArgument(Coordinator::Open(o, &clock_).status()))
+        << per_thread << " " << per_worker;
+  }
 }
 
 }  // namespace

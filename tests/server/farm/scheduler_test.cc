@@ -29,6 +29,13 @@ class SchedulerTest : public ::testing::Test {
     scheduler_.AddSweep({7, "s", "{}"}, rows, specs);
   }
 
+  // Streams all `trials` trials of a granted lease and commits them.
+  void Finish(const std::string& w, const LeaseGrant& g, int trials = 2) {
+    ASSERT_TRUE(scheduler_.AppendMetrics(w, g.run_id, g.epoch, Trials(1, trials), {}).ok());
+    ASSERT_TRUE(scheduler_.BeginCommit(w, g.run_id, g.epoch).ok());
+    scheduler_.FinishCommit(g.run_id, true);
+  }
+
   static std::vector<TrialMetrics> Trials(int first, int n) {
     std::vector<TrialMetrics> t(static_cast<size_t>(n));
     for (int i = 0; i < n; ++i) t[static_cast<size_t>(i)].trial = first + i;
@@ -41,7 +48,7 @@ class SchedulerTest : public ::testing::Test {
 
 TEST_F(SchedulerTest, LeasesInOrderAndBumpsEpoch) {
   AddSweep(3);
-  const std::string w = scheduler_.RegisterWorker("a");
+  const std::string w = scheduler_.RegisterWorker("a", 2);
   std::vector<LeaseGrant> g = scheduler_.Lease(w, 2);
   ASSERT_EQ(g.size(), 2u);
   EXPECT_EQ(g[0].run_id, 1);
@@ -55,8 +62,8 @@ TEST_F(SchedulerTest, LeasesInOrderAndBumpsEpoch) {
 
 TEST_F(SchedulerTest, ExpiredLeaseIsRequeuedWithNewEpochAndOldOneIsFenced) {
   AddSweep(1);
-  const std::string a = scheduler_.RegisterWorker("a");
-  const std::string b = scheduler_.RegisterWorker("b");
+  const std::string a = scheduler_.RegisterWorker("a", 1);
+  const std::string b = scheduler_.RegisterWorker("b", 1);
   const LeaseGrant first = scheduler_.Lease(a, 1).at(0);
   clock_.Advance(999);
   EXPECT_TRUE(scheduler_.ExpireLeases().empty());
@@ -87,7 +94,7 @@ TEST_F(SchedulerTest, ExpiredLeaseIsRequeuedWithNewEpochAndOldOneIsFenced) {
 
 TEST_F(SchedulerTest, RetryLimitFailsRunWithReason) {
   AddSweep(1);
-  const std::string w = scheduler_.RegisterWorker("a");
+  const std::string w = scheduler_.RegisterWorker("a", 1);
   for (int attempt = 1; attempt <= 3; ++attempt) {
     ASSERT_EQ(scheduler_.Lease(w, 1).size(), 1u) << attempt;
     clock_.Advance(1000);
@@ -106,7 +113,7 @@ TEST_F(SchedulerTest, RetryLimitFailsRunWithReason) {
 
 TEST_F(SchedulerTest, HeartbeatRenewsHeldLeasesAndReportsLostOnes) {
   AddSweep(2);
-  const std::string w = scheduler_.RegisterWorker("a");
+  const std::string w = scheduler_.RegisterWorker("a", 1);
   std::vector<LeaseGrant> g = scheduler_.Lease(w, 2);
   clock_.Advance(800);
   // Renew only run 1, and claim a wrong epoch for run 2.
@@ -121,7 +128,7 @@ TEST_F(SchedulerTest, HeartbeatRenewsHeldLeasesAndReportsLostOnes) {
 
 TEST_F(SchedulerTest, MetricsMustBeContiguousAndWithinTheRun) {
   AddSweep(1, /*trials=*/4);
-  const std::string w = scheduler_.RegisterWorker("a");
+  const std::string w = scheduler_.RegisterWorker("a", 1);
   const LeaseGrant g = scheduler_.Lease(w, 1).at(0);
   EXPECT_TRUE(absl::IsInvalidArgument(scheduler_.AppendMetrics(w, 1, g.epoch, Trials(2, 1), {})));
   ASSERT_TRUE(scheduler_.AppendMetrics(w, 1, g.epoch, Trials(1, 2), {}).ok());
@@ -145,7 +152,7 @@ TEST_F(SchedulerTest, MetricsMustBeContiguousAndWithinTheRun) {
 
 TEST_F(SchedulerTest, CancelRevokesLeases) {
   AddSweep(3);
-  const std::string w = scheduler_.RegisterWorker("a");
+  const std::string w = scheduler_.RegisterWorker("a", 1);
   const LeaseGrant g = scheduler_.Lease(w, 1).at(0);
   EXPECT_EQ(scheduler_.Cancel(7), 3);
   EXPECT_TRUE(absl::IsFailedPrecondition(scheduler_.CheckLease(w, g.run_id, g.epoch)));
@@ -165,7 +172,7 @@ TEST_F(SchedulerTest, ReloadKeepsEpochsAndFinishedRuns) {
     rows[i].lease_epoch = 4;
   }
   scheduler_.AddSweep({1, "s", "{}"}, rows, std::vector<v1::RunSpec>(3));
-  const std::string w = scheduler_.RegisterWorker("a");
+  const std::string w = scheduler_.RegisterWorker("a", 1);
   std::vector<LeaseGrant> g = scheduler_.Lease(w, 5);
   ASSERT_EQ(g.size(), 2u);   // the 'running' row is re-queued, the done one is not
   EXPECT_EQ(g[0].epoch, 5);  // persisted epochs keep growing across restarts
@@ -174,12 +181,134 @@ TEST_F(SchedulerTest, ReloadKeepsEpochsAndFinishedRuns) {
 
 TEST_F(SchedulerTest, UndoLeaseRequeuesAtTheFront) {
   AddSweep(3);
-  const std::string w = scheduler_.RegisterWorker("a");
+  const std::string w = scheduler_.RegisterWorker("a", 1);
   std::vector<LeaseGrant> g = scheduler_.Lease(w, 2);
   scheduler_.UndoLease(g);
   std::vector<LeaseGrant> again = scheduler_.Lease(w, 1);
   EXPECT_EQ(again.at(0).run_id, 1);
   EXPECT_GT(again.at(0).epoch, g[0].epoch);
+}
+
+TEST_F(SchedulerTest, GreedyWorkerGetsTwoLeasesPerThreadAndTheOtherStillGetsRuns) {
+  AddSweep(1000);
+  const std::string greedy = scheduler_.RegisterWorker("greedy", 1);
+  EXPECT_EQ(scheduler_.LeaseCap(greedy), 2);
+  const std::vector<LeaseGrant> held = scheduler_.Lease(greedy, 1024);
+  ASSERT_EQ(held.size(), 2u);
+  EXPECT_TRUE(scheduler_.Lease(greedy, 1024).empty());  // full: nothing more
+  // It keeps what it holds alive, and still gets nothing more.
+  for (int beat = 0; beat < 5; ++beat) {
+    clock_.Advance(500);
+    EXPECT_TRUE(
+        scheduler_
+            .Heartbeat(greedy, {{held[0].run_id, held[0].epoch}, {held[1].run_id, held[1].epoch}})
+            .empty());
+    EXPECT_TRUE(scheduler_.ExpireLeases().empty());
+    EXPECT_TRUE(scheduler_.Lease(greedy, 1024).empty());
+  }
+  const std::string other = scheduler_.RegisterWorker("other", 4);
+  const std::vector<LeaseGrant> others = scheduler_.Lease(other, 1024);
+  EXPECT_EQ(others.size(), 8u);
+  EXPECT_EQ(scheduler_.Progress(7)->pending, 1000 - 2 - 8);
+  // A finished lease makes room for exactly one more.
+  Finish(greedy, held[0]);
+  EXPECT_EQ(scheduler_.LeasesHeld(greedy), 1);
+  EXPECT_EQ(scheduler_.Lease(greedy, 1024).size(), 1u);
+  EXPECT_TRUE(scheduler_.Lease(greedy, 1024).empty());
+}
+
+TEST_F(SchedulerTest, HardCapBindsWhateverThreadsAWorkerClaims) {
+  SchedulerOptions o;
+  o.lease_ms = 1000;
+  o.max_leases_per_worker = 5;
+  Scheduler scheduler(&clock_, o);
+  std::vector<store::RunRow> rows(20);
+  for (int i = 0; i < 20; ++i) {
+    rows[i].run_id = i + 1;
+    rows[i].plan.trials = 1;
+    rows[i].status = "pending";
+  }
+  scheduler.AddSweep({1, "s", "{}"}, rows, std::vector<v1::RunSpec>(20));
+  const std::string liar = scheduler.RegisterWorker("liar", 256);
+  EXPECT_EQ(scheduler.LeaseCap(liar), 5);
+  EXPECT_EQ(scheduler.Lease(liar, 1024).size(), 5u);
+  EXPECT_TRUE(scheduler.Lease(liar, 1).empty());
+  EXPECT_EQ(scheduler.LeaseCap(scheduler.RegisterWorker("zero", 0)), 2);  // max(threads, 1) * 2
+  EXPECT_EQ(scheduler.LeaseCap("nobody"), 0);
+  EXPECT_TRUE(scheduler.Lease("nobody", 1).empty());
+}
+
+TEST_F(SchedulerTest, EveryWayALeaseEndsGivesItsPlaceBack) {
+  AddSweep(10, /*trials=*/2);
+  const std::string w = scheduler_.RegisterWorker("a", 1);  // cap 2
+  auto lease_one = [&] {
+    std::vector<LeaseGrant> g = scheduler_.Lease(w, 1);
+    EXPECT_EQ(g.size(), 1u);
+    return g.empty() ? LeaseGrant{} : g[0];
+  };
+  // Undone (its persistence failed).
+  std::vector<LeaseGrant> g = scheduler_.Lease(w, 2);
+  ASSERT_EQ(g.size(), 2u);
+  scheduler_.UndoLease({g[1]});
+  EXPECT_EQ(scheduler_.LeasesHeld(w), 1);
+  LeaseGrant b = lease_one();
+  // Committing still counts; a failed commit gives the place back.
+  ASSERT_TRUE(scheduler_.AppendMetrics(w, b.run_id, b.epoch, Trials(1, 2), {}).ok());
+  ASSERT_TRUE(scheduler_.BeginCommit(w, b.run_id, b.epoch).ok());
+  EXPECT_TRUE(scheduler_.Lease(w, 1).empty());
+  scheduler_.FinishCommit(b.run_id, false);
+  EXPECT_EQ(scheduler_.LeasesHeld(w), 1);
+  b = lease_one();
+  // Failed by the worker.
+  ASSERT_TRUE(scheduler_.BeginFail(w, b.run_id, b.epoch).ok());
+  EXPECT_TRUE(scheduler_.Lease(w, 1).empty());
+  scheduler_.FinishFail(b.run_id, true, "boom");
+  b = lease_one();
+  // Expired.
+  clock_.Advance(1000);
+  EXPECT_EQ(scheduler_.ExpireLeases().size(), 2u);
+  EXPECT_EQ(scheduler_.LeasesHeld(w), 0);
+  ASSERT_EQ(scheduler_.Lease(w, 1024).size(), 2u);
+  // Cancelled.
+  EXPECT_GT(scheduler_.Cancel(7), 0);
+  EXPECT_EQ(scheduler_.LeasesHeld(w), 0);
+}
+
+TEST_F(SchedulerTest, NameTablesBelongToTheCurrentLeaseAndDieWithIt) {
+  AddSweep(1);
+  const std::string w = scheduler_.RegisterWorker("a", 1);
+  const std::string other = scheduler_.RegisterWorker("b", 1);
+  // Nothing for a run that is not the caller's current lease.
+  EXPECT_TRUE(absl::IsNotFound(scheduler_.LeaseNames(w, 999999, 1).status()));
+  EXPECT_TRUE(absl::IsFailedPrecondition(scheduler_.LeaseNames(w, 1, 1).status()));
+  const LeaseGrant g = scheduler_.Lease(w, 1).at(0);
+  EXPECT_TRUE(absl::IsFailedPrecondition(scheduler_.LeaseNames(other, 1, g.epoch).status()));
+  EXPECT_TRUE(absl::IsFailedPrecondition(scheduler_.LeaseNames(w, 1, g.epoch + 1).status()));
+  absl::StatusOr<std::shared_ptr<NameTable>> names = scheduler_.LeaseNames(w, 1, g.epoch);
+  ASSERT_TRUE(names.ok()) << names.status();
+  EXPECT_EQ(*scheduler_.LeaseNames(w, 1, g.epoch), *names);  // one table per lease
+  ASSERT_TRUE((*names)->Intern("upright_time").ok());
+  const std::weak_ptr<NameTable> first = *names;
+  names = absl::UnknownError("released");
+  // The lease expires: its table goes with it, and the next lease starts empty.
+  clock_.Advance(1000);
+  ASSERT_EQ(scheduler_.ExpireLeases().size(), 1u);
+  EXPECT_TRUE(first.expired());
+  const LeaseGrant again = scheduler_.Lease(w, 1).at(0);
+  ASSERT_EQ(again.run_id, 1);
+  EXPECT_EQ((*scheduler_.LeaseNames(w, 1, again.epoch))->size(), 0u);
+  // A commit hands the table to the committer, then drops the scheduler's.
+  std::vector<TrialMetrics> trials = Trials(1, 2);
+  const char* name = *(*scheduler_.LeaseNames(w, 1, again.epoch))->Intern("sigma");
+  for (TrialMetrics& t : trials) t.scalars.push_back({name, 1.0});
+  ASSERT_TRUE(scheduler_.AppendMetrics(w, 1, again.epoch, std::move(trials), {}).ok());
+  std::shared_ptr<const NameTable> held;
+  absl::StatusOr<RunResult> r = scheduler_.BeginCommit(w, 1, again.epoch, &held);
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_NE(held, nullptr);
+  scheduler_.FinishCommit(1, true);
+  EXPECT_EQ(held.use_count(), 1);
+  EXPECT_STREQ(r->trials[0].scalars[0].name, "sigma");
 }
 
 }  // namespace
