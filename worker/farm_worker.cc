@@ -28,6 +28,7 @@ namespace internal {
 
 absl::Status Worker::Register() {
   for (;;) {
+    if (Stopping()) return absl::CancelledError("stopped while registering");
     v1::RegisterRequest req;
     req.set_name(options_.name);
     req.set_threads(options_.threads);
@@ -57,8 +58,10 @@ bool Worker::HandleFailure(const absl::Status& s) {
     return true;
   }
   if (!Transient(s)) return false;
+  if (PastGrace()) return false;  // stopping: one try per call from now on
   if (options_.give_up_after_ms > 0 && std::chrono::steady_clock::now() - last_contact_ >
                                            std::chrono::milliseconds(options_.give_up_after_ms)) {
+    gave_up_ = s;  // the worker ends (after its held runs) with this status
     return false;
   }
   backoff_.Sleep();
@@ -84,13 +87,13 @@ absl::StatusOr<int64_t> Worker::LeaseAndStart(int n) {
     }
     auto spec = std::make_shared<v1::RunSpec>(std::move(*lease.mutable_spec()));
     const int64_t run_id = lease.run_id(), epoch = lease.epoch();
-    pool_->Enqueue([this, spec, run_id, epoch] {
+    pool_->Enqueue([outcomes = outcomes_, spec, run_id, epoch] {
       Outcome out;
       out.run_id = run_id;
       out.epoch = epoch;
       out.result = runner::ExecuteRun(*spec);
       if (out.result.ok()) out.result->run_id = run_id;
-      outcomes_.Push(std::move(out));  // capacity == runs held: never blocks
+      outcomes->Push(std::move(out));  // capacity == runs held: never blocks
     });
   }
   return resp.leases().empty() ? std::max<int64_t>(1, resp.retry_after_ms()) : 0;
@@ -126,7 +129,7 @@ absl::Status Worker::Run(FarmWorkerStats* stats) {
     return absl::InvalidArgumentError(
         absl::StrCat("threads must be in [1, 256], got ", options_.threads));
   }
-  if (absl::Status s = Register(); !s.ok()) return s;
+  if (absl::Status s = Register(); !s.ok()) return Stopping() ? absl::OkStatus() : s;
   pool_ = std::make_unique<RunPool>(options_.threads);
   std::thread heartbeat([this] { HeartbeatLoop(); });
   absl::Status status = absl::OkStatus();
@@ -139,7 +142,18 @@ absl::Status Worker::Run(FarmWorkerStats* stats) {
       held = held_.size();
       reregister = need_register_;
     }
+    if (status.ok() && !gave_up_.ok()) status = gave_up_;
     if ((Stopping() || !status.ok()) && held == 0) break;
+    if (PastGrace()) {  // report what finished (one try), leave the rest to lease expiry
+      batch.clear();
+      Outcome next;
+      while (outcomes_->PopFor(std::chrono::milliseconds(0), &next))
+        batch.push_back(std::move(next));
+      if (!batch.empty()) Report(batch);
+      std::lock_guard<std::mutex> lock(mu_);
+      stats_.runs_abandoned = static_cast<int64_t>(held_.size());
+      break;
+    }
     if (reregister && !Stopping()) {
       if (absl::Status s = Register(); !s.ok()) {
         status = s;
@@ -162,9 +176,9 @@ absl::Status Worker::Run(FarmWorkerStats* stats) {
     // Collect what finished, then report it as one group.
     batch.clear();
     Outcome next;
-    if (!outcomes_.PopFor(std::chrono::milliseconds(wait_ms), &next)) continue;
+    if (!outcomes_->PopFor(std::chrono::milliseconds(wait_ms), &next)) continue;
     batch.push_back(std::move(next));
-    while (outcomes_.PopFor(std::chrono::milliseconds(0), &next)) batch.push_back(std::move(next));
+    while (outcomes_->PopFor(std::chrono::milliseconds(0), &next)) batch.push_back(std::move(next));
     Report(batch);
   }
   {
@@ -173,7 +187,11 @@ absl::Status Worker::Run(FarmWorkerStats* stats) {
   }
   cv_.notify_all();
   heartbeat.join();
-  pool_.reset();
+  if (stats_.runs_abandoned > 0) {
+    (void)pool_.release();  // its jobs still run; they only touch `outcomes_`, which they share
+  } else {
+    pool_.reset();
+  }
   if (stats != nullptr) *stats = stats_;
   return status;
 }

@@ -13,7 +13,10 @@
 // restarting, UNAVAILABLE, DEADLINE_EXCEEDED) are retried with exponential
 // backoff; an unknown-worker answer (the coordinator restarted) makes it
 // register again and drop its now-invalid leases. When *stop becomes true it
-// leases nothing more, finishes and reports the runs it holds, and returns.
+// leases nothing more, stops registering and backing off at once, waits up to
+// stop_grace_ms for the runs still running, reports what finished (one try
+// per call once the grace is over) and returns; runs it could not finish or
+// report are left to lease expiry.
 //
 // Thread safety: Run() once, from one thread.
 #pragma once
@@ -40,9 +43,16 @@ struct FarmWorkerOptions {
   int trials_per_message = 8192;   // rows per StreamMetrics message, about
   int64_t rpc_timeout_ms = 30000;  // deadline of every call
   int64_t max_backoff_ms = 2000;   // backoff cap after failed calls
-  // Give up after this long without reaching the coordinator (ms); 0: never.
+  // Give up after this long without a successful call (ms): lease nothing
+  // more, and return the last failure once the held runs are done with; a
+  // report that fails past it is dropped. 0: never.
   int64_t give_up_after_ms = 0;
-  const std::atomic<bool>* stop = nullptr;  // set to stop (finish held runs, then return)
+  const std::atomic<bool>* stop = nullptr;  // set to stop (see above); polled every <= 20 ms
+  // After *stop, how long to wait for the runs still running (ms); -1: until
+  // they finish. Past it RunFarmWorker returns without them: their pool
+  // threads keep running (the pool is leaked), so the caller must then end the
+  // process (stats->runs_abandoned > 0 says so).
+  int64_t stop_grace_ms = -1;
 };
 
 struct FarmWorkerStats {
@@ -50,11 +60,13 @@ struct FarmWorkerStats {
   int64_t runs_failed = 0;     // reported as failed and recorded
   int64_t runs_rejected = 0;   // results refused (lost lease)
   int64_t trials_sent = 0;
+  int64_t runs_abandoned = 0;  // unfinished or unreported at the stop grace: left to lease expiry
 };
 
 // Runs until options.stop is set (or the coordinator is unreachable for
-// give_up_after_ms). FAILED_PRECONDITION / UNAUTHENTICATED / INVALID_ARGUMENT
-// from Register (version skew, wrong token) are returned at once.
+// give_up_after_ms); a stop before the first registration returns OK. FAILED_PRECONDITION /
+// UNAUTHENTICATED / INVALID_ARGUMENT from Register (version skew, wrong token) are returned at
+// once.
 absl::Status RunFarmWorker(std::shared_ptr<grpc::Channel> channel, const FarmWorkerOptions& options,
                            FarmWorkerStats* stats = nullptr);
 

@@ -10,6 +10,7 @@
 #include <grpcpp/grpcpp.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstddef>
@@ -17,6 +18,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <random>
 #include <set>
 #include <string>
@@ -55,17 +57,28 @@ inline bool Transient(const absl::Status& s) {
 
 class Backoff {
  public:
-  explicit Backoff(int64_t max_ms) : max_ms_(max_ms), rng_(std::random_device{}()) {}
+  Backoff(int64_t max_ms, const std::atomic<bool>* stop)
+      : max_ms_(max_ms), stop_(stop), rng_(std::random_device{}()) {}
   void Reset() { ms_ = 0; }
-  // Sleeps 25 ms, then doubling up to the cap, with +-25% jitter.
+  // Sleeps 25 ms, then doubling up to the cap, with +-25% jitter; returns
+  // within 10 ms of *stop becoming true (after >= 10 ms, so that retries never spin).
   void Sleep() {
     ms_ = ms_ == 0 ? 25 : std::min(max_ms_, 2 * ms_);
     std::uniform_int_distribution<int64_t> jitter(-ms_ / 4, ms_ / 4);
-    std::this_thread::sleep_for(std::chrono::milliseconds(ms_ + jitter(rng_)));
+    const auto until =
+        std::chrono::steady_clock::now() + std::chrono::milliseconds(ms_ + jitter(rng_));
+    for (;;) {
+      const auto now = std::chrono::steady_clock::now();
+      if (now >= until) return;
+      std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(
+          until - now, std::chrono::milliseconds(10)));
+      if (stop_ != nullptr && stop_->load()) return;
+    }
   }
 
  private:
   int64_t max_ms_;
+  const std::atomic<bool>* stop_;
   int64_t ms_ = 0;
   std::mt19937_64 rng_;
 };
@@ -76,13 +89,21 @@ class Worker {
       : stub_(v1::FarmWorker::NewStub(channel)),
         options_(options),
         cap_(options.max_leased > 0 ? options.max_leased : options.threads),
-        outcomes_(static_cast<size_t>(cap_)),
-        backoff_(options.max_backoff_ms) {}
+        outcomes_(std::make_shared<BoundedQueue<Outcome>>(static_cast<size_t>(cap_))),
+        backoff_(options.max_backoff_ms, options.stop) {}
 
   absl::Status Run(FarmWorkerStats* stats);
 
  private:
   bool Stopping() const { return options_.stop != nullptr && options_.stop->load(); }
+  // True once stop_grace_ms has passed since a stop was first seen here.
+  // Main thread only.
+  bool PastGrace() {
+    if (!Stopping() || options_.stop_grace_ms < 0) return false;
+    const SteadyTime now = std::chrono::steady_clock::now();
+    if (!stop_seen_) stop_seen_ = now;
+    return now - *stop_seen_ >= std::chrono::milliseconds(options_.stop_grace_ms);
+  }
   std::unique_ptr<grpc::ClientContext> Context() const {
     auto ctx = std::make_unique<grpc::ClientContext>();
     ctx->set_deadline(std::chrono::system_clock::now() +
@@ -106,9 +127,12 @@ class Worker {
   const FarmWorkerOptions options_;
   const int cap_;
   std::unique_ptr<RunPool> pool_;  // runs the leased runs, `threads` at a time
-  BoundedQueue<Outcome> outcomes_;
+  // Shared with the pool's jobs, which may outlive the Worker (stop_grace_ms).
+  std::shared_ptr<BoundedQueue<Outcome>> outcomes_;
   Backoff backoff_;
   SteadyTime last_contact_ = std::chrono::steady_clock::now();
+  std::optional<SteadyTime> stop_seen_;
+  absl::Status gave_up_;  // the last failure once give_up_after_ms passed; main thread only
   FarmWorkerStats stats_;
 
   std::mutex mu_;  // guards the fields below

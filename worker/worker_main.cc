@@ -1,11 +1,17 @@
 // mmrl-worker --coordinator HOST:PORT --threads N [--token-file FILE]
-//     [--tls-ca FILE] [--max-leased N] [--name NAME]
+//     [--tls-ca FILE] [--max-leased N] [--name NAME] [--stop-grace-ms MS]
 // Leases runs from a coordinator and runs them on N threads until SIGTERM or
-// SIGINT, on which it finishes and reports the runs it holds, then exits 0.
-// Exit codes: 0 stopped by a signal, 1 failure, 2 bad usage.
+// SIGINT, in any state (registering, leasing, running, reporting, coordinator
+// gone): it leases nothing more, waits up to --stop-grace-ms for its running
+// runs, reports what finished (one try per call past the grace, each within
+// its 30 s RPC deadline), leaves the rest to lease expiry and exits 0. A
+// second SIGTERM/SIGINT ends it at once with 128 + the signal's number.
+// Exit codes: 0 stopped by a signal, 1 failure, 2 bad usage, 128+N a second signal N.
 #include <signal.h>
+#include <unistd.h>
 
 #include <atomic>
+#include <cstdlib>
 #include <iostream>
 #include <thread>
 
@@ -25,6 +31,7 @@ const std::vector<mmrl::FlagSpec> kFlags = {
     {"token-file", "FILE", "shared token (else $MMRL_TOKEN_FILE)"},
     {"tls-ca", "FILE", "PEM CA bundle: connect with TLS"},
     {"name", "NAME", "name shown by the coordinator (default host:pid)"},
+    {"stop-grace-ms", "MS", "on SIGTERM, wait this long for running runs (default 1500)"},
 };
 
 int Usage(const std::string& message) {
@@ -68,6 +75,13 @@ int main(int argc, char** argv) {
     options.max_leased = static_cast<int>(*v);
   }
   if (args->Get("name")) options.name = *args->Get("name");
+  options.stop_grace_ms = 1500;
+  if (args->Get("stop-grace-ms")) {
+    absl::StatusOr<long long> v =
+        ParseInt("stop-grace-ms", *args->Get("stop-grace-ms"), 0, 24LL * 3600 * 1000);
+    if (!v.ok()) return Usage(std::string(v.status().message()));
+    options.stop_grace_ms = *v;
+  }
   absl::StatusOr<std::optional<std::string>> token = mmrl::farm::LoadToken(args->Get("token-file"));
   if (!token.ok()) return Usage(std::string(token.status().message()));
   if (*token) options.token = **token;
@@ -76,21 +90,35 @@ int main(int argc, char** argv) {
   if (!channel.ok()) return Usage(std::string(channel.status().message()));
 
   static std::atomic<bool> stop{false};
+  // The first signal asks the worker to stop; a second one ends the process.
+  // (sigwait runs on an ordinary thread: no async-signal-safety limits apply.)
   std::thread([signals] {
     int sig = 0;
     sigwait(&signals, &sig);
     stop.store(true);
+    std::cerr << "mmrl-worker: stopping (signal " << sig << "); a second signal ends it at once\n";
+    sigwait(&signals, &sig);
+    _exit(128 + sig);
   }).detach();
   options.stop = &stop;
 
   mmrl::worker::FarmWorkerStats stats;
   const absl::Status status = mmrl::worker::RunFarmWorker(*channel, options, &stats);
   std::cerr << "mmrl-worker: " << stats.runs_completed << " run(s) committed, " << stats.runs_failed
-            << " failed, " << stats.runs_rejected << " rejected\n";
+            << " failed, " << stats.runs_rejected << " rejected, " << stats.runs_abandoned
+            << " left to lease expiry\n";
+  int rc = 0;
   if (!status.ok()) {
     std::cerr << "mmrl-worker: " << status << "\n";
-    return absl::IsUnauthenticated(status) || absl::IsInvalidArgument(status) ? mmrl::kExitUsage
-                                                                              : mmrl::kExitFailure;
+    rc = absl::IsUnauthenticated(status) || absl::IsInvalidArgument(status) ? mmrl::kExitUsage
+                                                                            : mmrl::kExitFailure;
   }
-  return 0;
+  // Abandoned runs still compute on the leaked pool's threads: end without
+  // running static destructors under them.
+  if (stats.runs_abandoned > 0) {
+    std::cerr.flush();
+    std::cout.flush();
+    std::_Exit(rc);
+  }
+  return rc;
 }

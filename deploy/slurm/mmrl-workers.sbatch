@@ -11,8 +11,9 @@
 # Environment: MMRL_COORDINATOR (required), MMRL_TOKEN_FILE (the shared
 # token, needed off loopback), MMRL_TLS_CA (a PEM CA bundle for TLS),
 # MMRL_WORKER (the mmrl-worker binary; default build/bin/mmrl-worker next to
-# the submit directory). `scancel` sends SIGTERM: the worker finishes and
-# reports the runs it holds, then exits.
+# the submit directory). `scancel` sends SIGTERM: the worker waits up to
+# --stop-grace-ms (1.5 s) for its running runs, reports what finished and
+# exits 0; the rest is leased again when its leases expire.
 #SBATCH --job-name=mmrl-workers
 #SBATCH --cpus-per-task=1
 #SBATCH --output=mmrl-worker-%A_%a.log

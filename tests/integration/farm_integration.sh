@@ -7,14 +7,17 @@
 #   sigstop         a worker paused past its lease: its late writes are rejected
 #   malformed       >= 30 malformed sweeps and bad invocations: exit 2, DB unchanged
 #   auth            wrong/no token, oversized message: rejected, nothing written
+#   sigterm         SIGTERM ends a worker promptly with no coordinator, mid-run
+#                   and (twice) at once; the sweep then completes exactly
 # `mmrl query` runs in a loop during workers-killed and coord-killed: any
 # "database is locked" or a query slower than 5 s fails the test.
 set -euo pipefail
 
 bin=$(cd "$1" && pwd)
+src=$(cd "$(dirname "$0")/../.." && pwd)
 shift
 scenarios=("$@")
-[ ${#scenarios[@]} -eq 0 ] && scenarios=(malformed auth sigstop workers-killed coord-killed)
+[ ${#scenarios[@]} -eq 0 ] && scenarios=(malformed auth sigstop sigterm workers-killed coord-killed)
 mmrl=$bin/mmrl
 work=$(mktemp -d /tmp/mmrl_farm_it.XXXXXX)
 pids=()
@@ -239,7 +242,8 @@ scenario_sigstop() {
     "seeds": 1, "trials": 60000}]}' >"$sweep"
   start_coordinator "$db" 127.0.0.1:0 --lease-ms 500 --max-attempts 5
   "$mmrl" submit "$sweep" --coordinator "127.0.0.1:$PORT" >/dev/null
-  start_worker "$work/ss.a.log" --threads 1 --name paused
+  # A long grace: after SIGCONT and SIGTERM it must still finish and report its stale run.
+  start_worker "$work/ss.a.log" --threads 1 --name paused --stop-grace-ms 60000
   local a=$WORKER_PID
   for _ in $(seq 100); do
     [ "$(q "SELECT count(*) FROM runs WHERE status = 'running'" "$db")" = 1 ] && break
@@ -264,6 +268,68 @@ scenario_sigstop() {
   kill -TERM "$b" "$COORD_PID"
   wait "$b" "$COORD_PID" || true
   log "  paused worker's late result rejected; rows unchanged (attempts 1, epoch 2)"
+}
+
+# term_within PID MS: SIGTERM PID, wait for it at most MS ms; sets RC and TOOK (ms).
+term_within() {
+  local start
+  start=$(date +%s%N)
+  kill -TERM "$1"
+  for _ in $(seq $(($2 / 20))); do kill -0 "$1" 2>/dev/null || break; sleep 0.02; done
+  TOOK=$((($(date +%s%N) - start) / 1000000))
+  kill -0 "$1" 2>/dev/null && fail "worker $1 still running ${TOOK} ms after SIGTERM"
+  RC=0
+  wait "$1" || RC=$?
+}
+
+scenario_sigterm() {
+  local db=$work/st.db sweep=$work/term.json refdb=$work/st.ref.db
+  # Nothing listens on port 1: the worker retries Register until SIGTERM.
+  "$bin/mmrl-worker" --coordinator 127.0.0.1:1 --threads 1 2>"$work/st.gone.log" &
+  local w=$!
+  pids+=("$w")
+  sleep 0.5
+  term_within "$w" 2000
+  [ "$RC" = 0 ] || fail "unreachable coordinator: exit $RC: $(cat "$work/st.gone.log")"
+  log "  no coordinator: exit 0, ${TOOK} ms after SIGTERM"
+  echo '{"name": "term", "studies": [{"experiment": "hunting", "agents": [{"agent": "mmrl"}],
+    "seeds": 3, "trials": 150000}]}' >"$sweep"
+  start_coordinator "$db" 127.0.0.1:0 --lease-ms 500
+  "$mmrl" submit "$sweep" --coordinator "127.0.0.1:$PORT" >/dev/null
+  wait_running() {
+    for _ in $(seq 250); do
+      [ "$(q "SELECT count(*) FROM runs WHERE status = 'running'" "$db")" -ge 2 ] && return 0
+      sleep 0.02
+    done
+    fail "no runs started"
+  }
+  # A long grace, so the first SIGTERM waits for the runs; the second ends it.
+  start_worker "$work/st.a.log" --threads 2 --stop-grace-ms 60000 --name twice
+  w=$WORKER_PID
+  wait_running
+  kill -TERM "$w"
+  sleep 0.2
+  term_within "$w" 1000
+  [ "$RC" = 143 ] || fail "second SIGTERM: exit $RC, want 143: $(cat "$work/st.a.log")"
+  log "  second SIGTERM mid-run: exit 143 in ${TOOK} ms"
+  sleep 0.6  # its leases expire
+  # A short grace: the worker leaves its runs to lease expiry.
+  start_worker "$work/st.b.log" --threads 2 --stop-grace-ms 200 --name graced
+  w=$WORKER_PID
+  wait_running
+  term_within "$w" 2500
+  [ "$RC" = 0 ] || fail "SIGTERM mid-run: exit $RC: $(cat "$work/st.b.log")"
+  grep -q "2 left to lease expiry" "$work/st.b.log" || fail "runs not abandoned: $(cat "$work/st.b.log")"
+  log "  SIGTERM mid-run (grace 200 ms): exit 0 in ${TOOK} ms, 2 runs left to lease expiry"
+  start_worker "$work/st.c.log" --threads 2 --name finisher
+  wait_done "$db" 3 60
+  kill -TERM "$WORKER_PID" "$COORD_PID"
+  wait "$WORKER_PID" "$COORD_PID" || true
+  "$mmrl" run-sweep "$sweep" --db "$refdb" --threads 2 --quiet >/dev/null
+  [ "$("$src/scripts/result_hashes.sh" "$db" | wc -l)" = 3 ] || fail "not 3 finished runs"
+  diff <("$src/scripts/result_hashes.sh" "$refdb") <("$src/scripts/result_hashes.sh" "$db") >"$work/st.diff" ||
+    fail "results differ from mmrl run-sweep: $(head -5 "$work/st.diff")"
+  log "  the sweep completed with another worker; results identical to mmrl run-sweep"
 }
 
 scenario_malformed() {
