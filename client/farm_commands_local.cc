@@ -80,25 +80,31 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   // One worker with an arena of N threads, holding N + 2 runs more than it
   // runs, so that reporting a finished run (stream, then wait for its commit)
   // never leaves a thread idle, even when runs are short.
-  std::atomic<bool> stop{false};
+  // The worker gives up after kWorkerGiveUpMs of failed calls: in-process the
+  // coordinator never restarts, so that means it cannot work (its store
+  // cannot be written, say). The wait ends when the worker does, for any reason.
+  constexpr int64_t kWorkerGiveUpMs = 5000;
+  std::atomic<bool> stop{false}, worker_exited{false};
   absl::Status worker_status;
   std::thread worker_thread([&] {
     worker::FarmWorkerOptions wo;
     wo.threads = workers;
     wo.max_leased = 2 * workers + 2;
     wo.name = "local";
+    wo.give_up_after_ms = kWorkerGiveUpMs;
     wo.stop = &stop;
     worker_status = worker::RunFarmWorker(channel, wo);
+    worker_exited.store(true);
   });
   v1::SweepStatus last;
-  s = WaitFor(remote, resp.name(), err, args->Has("quiet"), &last, /*poll_ms=*/2);
+  s = WaitFor(remote, resp.name(), err, args->Has("quiet"), &last, /*poll_ms=*/2, &worker_exited);
   stop.store(true);
   worker_thread.join();
-  (*coordinator)->Shutdown();
-  if (!s.ok()) return RpcError(err, "local", s);
+  (*coordinator)->Shutdown();  // with a deadline (2 s) for open calls
   if (!worker_status.ok()) {
-    return Failure(err, "local", absl::StrCat("worker: ", worker_status.message()));
+    return Failure(err, "local", absl::StrCat("worker: ", worker_status.ToString()));
   }
+  if (!s.ok()) return RpcError(err, "local", s);
   out << StatusLine(last) << "\n";
   for (const std::string& f : last.failures()) out << "  failed: " << f << "\n";
   PrintFinalSteps(options.db_path, resp.name(), out);

@@ -65,7 +65,7 @@ std::string StatusLine(const v1::SweepStatus& s) {
 // Polls a sweep until it has no pending or running run, printing a live
 // progress line (runs done/total, trials/s, ETA, failures) on `err`.
 grpc::Status WaitFor(const Remote& remote, const std::string& name, std::ostream& err, bool quiet,
-                     v1::SweepStatus* last, int poll_ms) {
+                     v1::SweepStatus* last, int poll_ms, const std::atomic<bool>* abandon) {
   const bool tty = isatty(STDERR_FILENO) != 0;
   const auto start = std::chrono::steady_clock::now();
   int64_t first_trials = -1;
@@ -95,6 +95,10 @@ grpc::Status WaitFor(const Remote& remote, const std::string& name, std::ostream
       err.flush();
     }
     if (done) return grpc::Status::OK;
+    if (abandon != nullptr && abandon->load()) {
+      if (!quiet && tty) err << "\n";
+      return grpc::Status(grpc::StatusCode::ABORTED, "the worker exited before the sweep finished");
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(poll_ms));
   }
 }

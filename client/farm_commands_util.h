@@ -4,6 +4,7 @@
 #pragma once
 
 #include <grpcpp/grpcpp.h>
+#include <atomic>
 
 #include <chrono>
 #include <cstdint>
@@ -52,9 +53,11 @@ std::string StatusLine(const v1::SweepStatus& s);
 
 // Polls a sweep every poll_ms until it has no pending or running run,
 // printing a live progress line (runs done/total, trials/s, ETA, failures) on
-// `err` unless `quiet`.
+// `err` unless `quiet`. When `abandon` is given and becomes true (an embedded
+// worker exited), returns ABORTED within one poll.
 grpc::Status WaitFor(const Remote& remote, const std::string& name, std::ostream& err, bool quiet,
-                     v1::SweepStatus* last, int poll_ms = 100);
+                     v1::SweepStatus* last, int poll_ms = 100,
+                     const std::atomic<bool>* abandon = nullptr);
 
 // Reads and validates a sweep file exactly as the coordinator will; *name is
 // the sweep's name.

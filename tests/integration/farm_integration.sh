@@ -9,6 +9,8 @@
 #   auth            wrong/no token, oversized message: rejected, nothing written
 #   sigterm         SIGTERM ends a worker promptly with no coordinator, mid-run
 #                   and (twice) at once; the sweep then completes exactly
+#   local-fails     `mmrl local` and `mmrl run-sweep` whose store refuses
+#                   writes (an injected trigger): exit 1 with the cause, promptly
 # `mmrl query` runs in a loop during workers-killed and coord-killed: any
 # "database is locked" or a query slower than 5 s fails the test.
 set -euo pipefail
@@ -17,7 +19,7 @@ bin=$(cd "$1" && pwd)
 src=$(cd "$(dirname "$0")/../.." && pwd)
 shift
 scenarios=("$@")
-[ ${#scenarios[@]} -eq 0 ] && scenarios=(malformed auth sigstop sigterm workers-killed coord-killed)
+[ ${#scenarios[@]} -eq 0 ] && scenarios=(malformed auth sigstop sigterm local-fails workers-killed coord-killed)
 mmrl=$bin/mmrl
 work=$(mktemp -d /tmp/mmrl_farm_it.XXXXXX)
 pids=()
@@ -330,6 +332,35 @@ scenario_sigterm() {
   diff <("$src/scripts/result_hashes.sh" "$refdb") <("$src/scripts/result_hashes.sh" "$db") >"$work/st.diff" ||
     fail "results differ from mmrl run-sweep: $(head -5 "$work/st.diff")"
   log "  the sweep completed with another worker; results identical to mmrl run-sweep"
+}
+
+scenario_local_fails() {
+  local db=$work/lf.db sweep=$work/lf.json
+  echo '{"name": "lf", "studies": [{"experiment": "hunting", "agents": [{"agent": "flat-q"}],
+    "seeds": 2, "trials": 100}]}' >"$sweep"
+  start_coordinator "$db" 127.0.0.1:0
+  "$mmrl" submit "$sweep" --coordinator "127.0.0.1:$PORT" >/dev/null
+  kill -TERM "$COORD_PID"
+  wait "$COORD_PID" || true
+  # Planned; now every lease fails to be written (as on a full disk; chmod does not stop root).
+  sqlite3 "$db" "CREATE TRIGGER injected_fault BEFORE UPDATE ON runs
+    BEGIN SELECT RAISE(FAIL, 'injected write failure'); END;"
+  local rc=0 start=$SECONDS
+  timeout 20 "$mmrl" local "$sweep" --db "$db" --workers 1 >/dev/null 2>"$work/lf.err" || rc=$?
+  [ "$rc" = 1 ] || fail "mmrl local with a failing store: exit $rc, want 1: $(tail -3 "$work/lf.err")"
+  grep -q "mmrl local: worker: .*injected write failure" "$work/lf.err" ||
+    fail "the cause is not reported: $(tail -3 "$work/lf.err")"
+  [ $((SECONDS - start)) -le 10 ] || fail "mmrl local took $((SECONDS - start)) s to notice"
+  log "  mmrl local: exit 1 in $((SECONDS - start)) s: $(grep -o 'injected write failure' "$work/lf.err" | head -1)"
+  # mmrl run-sweep, whose sink cannot insert a trial row.
+  sqlite3 "$db" "DROP TRIGGER injected_fault; CREATE TRIGGER injected_fault BEFORE INSERT ON trials
+    BEGIN SELECT RAISE(FAIL, 'injected write failure'); END;"
+  rc=0 start=$SECONDS
+  timeout 20 "$mmrl" run-sweep "$sweep" --db "$db" --threads 1 >/dev/null 2>"$work/lf.err" || rc=$?
+  [ "$rc" = 1 ] || fail "mmrl run-sweep with a failing store: exit $rc, want 1"
+  grep -q "mmrl run-sweep: .*injected write failure" "$work/lf.err" || fail "run-sweep: cause not reported"
+  [ $((SECONDS - start)) -le 10 ] || fail "mmrl run-sweep took $((SECONDS - start)) s"
+  log "  mmrl run-sweep: exit 1 in $((SECONDS - start)) s with the cause"
 }
 
 scenario_malformed() {
