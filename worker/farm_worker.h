@@ -41,7 +41,7 @@ struct FarmWorkerOptions {
   std::string name;                // shown by the coordinator; default "host:pid"
   std::string token;               // shared token; empty: none
   int trials_per_message = 8192;   // rows per StreamMetrics message, about
-  int64_t rpc_timeout_ms = 30000;  // deadline of every call
+  int64_t rpc_timeout_ms = 30000;  // deadline of every call; after *stop, at most 5000
   int64_t max_backoff_ms = 2000;   // backoff cap after failed calls
   // Give up after this long without a successful call (ms): lease nothing
   // more, and return the last failure once the held runs are done with; a

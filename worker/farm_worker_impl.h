@@ -106,8 +106,10 @@ class Worker {
   }
   std::unique_ptr<grpc::ClientContext> Context() const {
     auto ctx = std::make_unique<grpc::ClientContext>();
-    ctx->set_deadline(std::chrono::system_clock::now() +
-                      std::chrono::milliseconds(options_.rpc_timeout_ms));
+    ctx->set_deadline(
+        std::chrono::system_clock::now() +
+        std::chrono::milliseconds(Stopping() ? std::min<int64_t>(options_.rpc_timeout_ms, 5000)
+                                             : options_.rpc_timeout_ms));
     farm::AttachToken(ctx.get(), options_.token);
     return ctx;
   }
