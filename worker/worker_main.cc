@@ -4,8 +4,9 @@
 // SIGINT, in any state (registering, leasing, running, reporting, coordinator
 // gone): it leases nothing more, waits up to --stop-grace-ms for its running
 // runs, reports what finished (one try per call past the grace, each within
-// its 30 s RPC deadline), leaves the rest to lease expiry and exits 0. A
-// second SIGTERM/SIGINT ends it at once with 128 + the signal's number.
+// a 5 s deadline), leaves the rest to lease expiry and exits 0 (a coordinator
+// that is alive but never answers can still hold it in a report). A second
+// SIGTERM/SIGINT ends it at once with 128 + the signal's number.
 // Exit codes: 0 stopped by a signal, 1 failure, 2 bad usage, 128+N a second signal N.
 #include <signal.h>
 #include <unistd.h>
