@@ -13,6 +13,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
+#include "checks/spec8.h"
 #include "core/run.h"
 #include "runner/config.h"
 #include "runner/config_diff.h"
@@ -200,7 +201,7 @@ struct TrialSums {
 
 // The bin and final-window means and the trials to criterion.
 void FinishAggregate(const TrialSums& sums, bool hunting, bool use_t_up, int T, int bins,
-                     int criterion_trial, RunAggregate* agg) {
+                     RunAggregate* agg) {
   agg->bin_steps.resize(bins);
   agg->bin_reward.resize(bins);
   for (int b = 0; b < bins; ++b) {
@@ -218,7 +219,9 @@ void FinishAggregate(const TrialSums& sums, bool hunting, bool use_t_up, int T, 
       }
     }
   } else if (use_t_up) {
-    agg->trials_to_criterion = criterion_trial > 0 ? criterion_trial : kInf;
+    // SPEC 8's L, the one definition the experiment tests use too (a trial
+    // whose row is missing counts as a failure).
+    agg->trials_to_criterion = checks::LearningTrial(agg->trial_upright);
   } else {
     agg->trials_to_criterion = kNaN;
   }
@@ -256,7 +259,6 @@ absl::Status AggregateRun(ResultsReader& reader, const RunInfo& run, RunAggregat
   // The final window as TrialMetrics, for MeasureSpecialisation.
   std::vector<TrialMetrics> window_trials;
   if (hunting) window_trials.resize(static_cast<size_t>(T));
-  int streak = 0, streak_start = 0, criterion_trial = -1;
   // The criterion follows the run's experiment, never the columns the store
   // happens to have: every store of schema 3+ has trials.upright_time, NULL in
   // a hunting run.
@@ -304,18 +306,11 @@ absl::Status AggregateRun(ResultsReader& reader, const RunInfo& run, RunAggregat
     }
     if (use_t_up) {
       const std::optional<double> upright = row.upright();
-      const bool success = upright.has_value() && *upright >= kTupSuccessSeconds;
-      agg->successes_t_up += success ? 1 : 0;
+      agg->successes_t_up += upright.has_value() && *upright >= checks::kSuccessSeconds ? 1 : 0;
       if (upright.has_value()) agg->trial_upright[trial - 1] = *upright;
-      if (success) {
-        if (streak++ == 0) streak_start = trial;
-        if (streak >= kTupStreak && criterion_trial < 0) criterion_trial = streak_start;
-      } else {
-        streak = 0;
-      }
     }
   }));
-  FinishAggregate(sums, hunting, use_t_up, T, bins, criterion_trial, agg);
+  FinishAggregate(sums, hunting, use_t_up, T, bins, agg);
   if (hunting) MMRL_RETURN_IF_ERROR(MeasureModules(reader, run, T, window_trials, agg));
   return absl::OkStatus();
 }

@@ -179,8 +179,6 @@ struct ReportData {
 };
 
 inline constexpr double kHuntingCriterionSteps = 10;  // SPEC 8: "epoch 2 <= 10"
-inline constexpr double kTupSuccessSeconds = 10;      // SPEC 8, Fig. 7
-inline constexpr int kTupStreak = 3;                  // SPEC 8: 3 consecutive successes
 
 // Reads `db_path` read-only (SQLITE_OPEN_READONLY); with `sweep`, only that
 // sweep's runs. NOT_FOUND if the sweep does not exist; FAILED_PRECONDITION if
