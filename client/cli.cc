@@ -11,6 +11,7 @@
 #include <set>
 #include <thread>
 
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
@@ -20,9 +21,11 @@
 #include "client/farm_commands.h"
 #include "client/report_command.h"
 #include "core/hunting/optimum.h"
+#include "core/pendulum/optimum.h"
 #include "runner/config.h"
 #include "runner/execute.h"
 #include "runner/hunting_config.h"
+#include "runner/pendulum_config.h"
 #include "runner/sweep.h"
 #include "server/store/results_store.h"
 #include "server/store/sweep_plan.h"
@@ -39,7 +42,7 @@ usage: mmrl COMMAND [options]
 commands:
   run        run one run in-process and record it in a results database
   run-sweep  run every run of a sweep file in-process (TBB, N threads)
-  optimum    print the hunting task's theoretical optimum (Figure 2's dash-dotted line)
+  optimum    print a task's optimum: hunting (Figure 2's dash-dotted line) or pendulum
   report     write the static HTML report of a results database
   local      run a sweep on an in-process coordinator and workers (the farm, no ports)
   submit     submit a sweep to a coordinator (--wait to wait for it)
@@ -367,25 +370,36 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
 // ---- mmrl optimum -----------------------------------------------------------
 
 const std::vector<FlagSpec> kOptimumFlags = {
-    {"set", "KEY=VALUE", "hunting env field, e.g. catch_rule=hunter_first", true},
+    {"experiment", "NAME", "hunting (default) or pendulum", false},
+    {"agent", "NAME",
+     "resolve the task as this agent's runs see it (an agent's preset may set task defaults, "
+     "e.g. MLQC's b1 control_cost 0.05); default mmrl / mlqc",
+     false},
+    {"set", "KEY=VALUE", "a task or agent field, e.g. catch_rule=hunter_first, trial_time=40",
+     true},
+    {"tolerance", "X", "pendulum: refine the grid until J changes by less than X (default 0.01)",
+     false},
 };
 
-int CmdOptimum(const std::vector<std::string>& argv, std::ostream& out, std::ostream& err) {
-  absl::StatusOr<ParsedArgs> args = ParseArgs(argv, kOptimumFlags);
-  if (!args.ok()) return Usage(err, "optimum", std::string(args.status().message()));
-  if (args->help) {
-    out << "usage: mmrl optimum [--set KEY=VALUE ...]\n\nPrints the expected minimal number of"
-           " steps per trial of the hunting task with the prey kind known, computed by dynamic"
-           " programming.\n\noptions:\n"
-        << FlagHelp(kOptimumFlags);
-    return kExitOk;
-  }
-  if (!args->positional.empty())
-    return Usage(err, "optimum", "unexpected argument '" + args->positional[0] + "'");
-  absl::StatusOr<v1::RunSpec> spec = runner::NewRunSpec("hunting", "mmrl");
-  if (absl::Status s = ApplySets(*args, &*spec); !s.ok())
-    return Usage(err, "optimum", std::string(s.message()));
-  const hunting::HuntingOptions env = runner::FromProto(spec->hunting());
+constexpr const char* kOptimumHelp =
+    R"(usage: mmrl optimum [--experiment hunting|pendulum] [--agent NAME] [--set KEY=VALUE ...]
+
+hunting: the expected minimal number of steps per trial with the prey kind
+known, by dynamic programming (exact).
+
+pendulum: the best J per trial (the integral of eq 47's reward), the time to
+upright (|wrap(th - pi)| < pi/4) and the time spent upright, over the task's
+start distribution, for each parameter set the task uses ({m, l}, and {m2, l2}
+when switch_trial > 0). Finite-horizon dynamic programming on a (th, w) grid,
+refined until J changes by less than --tolerance; the J printed is that of the
+grid's greedy policy simulated in the task's own integrator, a lower bound on
+the true optimum (core/pendulum/optimum.h). Takes seconds to a minute.
+
+options:
+)";
+
+int HuntingOptimum(const v1::RunSpec& spec, std::ostream& out, std::ostream& err) {
+  const hunting::HuntingOptions env = runner::FromProto(spec.hunting());
   if (std::string e = env.Validate(); !e.empty()) return Usage(err, "optimum", e);
   const hunting::Optimum opt = hunting::ComputeOptimum(env);
   out << absl::StrFormat("expected minimal steps: %.4f", opt.expected_steps);
@@ -394,6 +408,58 @@ int CmdOptimum(const std::vector<std::string>& argv, std::ostream& out, std::ost
   }
   out << "\n";
   return kExitOk;
+}
+
+int PendulumOptimum(const v1::RunSpec& spec, double tolerance, std::ostream& out) {
+  const pendulum::PendulumOptions env = runner::FromProto(spec.pendulum());
+  const int conditions = env.switch_trial > 0 ? 2 : 1;
+  for (int c = 0; c < conditions; ++c) {
+    const pendulum::ConvergedOptimum opt = pendulum::SolveConverged(env, c, {}, tolerance);
+    const pendulum::OptimumResult& r = opt.fine;
+    out << absl::StrFormat(
+        "{m=%g, l=%g}, %g s trials, R = %g, Tmax = %g: J %.4f  time to upright %.2f s  upright "
+        "%.2f s (%.1f%%)%s\n",
+        c == 0 ? env.m : env.m2, c == 0 ? env.l : env.l2, env.trial_time, env.R, env.t_max, r.j,
+        r.time_to_upright, r.upright_time, 100 * r.upright_share,
+        r.never_upright > 0 ? absl::StrFormat("; %d start(s) never upright", r.never_upright) : "");
+    out << absl::StrFormat(
+        "  grid %dx%d (w in +-%.3g), %d torques held %g s, %d starts; J changed %.2f%% on the last "
+        "refinement (from %.4f): %s\n",
+        r.grid.theta_nodes, r.grid.omega_nodes, r.grid.omega_max, r.grid.torque_levels,
+        r.grid.hold_steps * env.dt, r.grid.starts, 100 * opt.relative_change, opt.coarse.j,
+        opt.converged ? "converged" : "NOT converged");
+  }
+  return kExitOk;
+}
+
+int CmdOptimum(const std::vector<std::string>& argv, std::ostream& out, std::ostream& err) {
+  absl::StatusOr<ParsedArgs> args = ParseArgs(argv, kOptimumFlags);
+  if (!args.ok()) return Usage(err, "optimum", std::string(args.status().message()));
+  if (args->help) {
+    out << kOptimumHelp << FlagHelp(kOptimumFlags);
+    return kExitOk;
+  }
+  if (!args->positional.empty())
+    return Usage(err, "optimum", "unexpected argument '" + args->positional[0] + "'");
+  const std::string experiment = args->Get("experiment").value_or("hunting");
+  if (experiment != "hunting" && experiment != "pendulum")
+    return Usage(err, "optimum",
+                 "--experiment must be hunting or pendulum, got '" + experiment + "'");
+  const std::string agent = args->Get("agent").value_or(experiment == "hunting" ? "mmrl" : "mlqc");
+  double tolerance = 0.01;
+  if (std::optional<std::string> t = args->Get("tolerance")) {
+    if (!absl::SimpleAtod(*t, &tolerance) || !(tolerance > 0) || tolerance >= 1)
+      return Usage(err, "optimum", "--tolerance must be a number in (0, 1), got '" + *t + "'");
+  }
+  absl::StatusOr<v1::RunSpec> spec = runner::NewRunSpec(experiment, agent);
+  if (!spec.ok()) return Usage(err, "optimum", std::string(spec.status().message()));
+  if (absl::Status s = ApplySets(*args, &*spec); !s.ok())
+    return Usage(err, "optimum", std::string(s.message()));
+  if (spec->trials() == 0) spec->set_trials(1);  // the optimum is per trial
+  if (absl::Status s = runner::Resolve(&*spec); !s.ok())
+    return Usage(err, "optimum", std::string(s.message()));
+  return experiment == "hunting" ? HuntingOptimum(*spec, out, err)
+                                 : PendulumOptimum(*spec, tolerance, out);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@ add_library(mmrl_core STATIC
   pendulum/pendulum_env.cc
   pendulum/actor_critic.cc
   pendulum/mlqc.cc
+  pendulum/optimum.cc
   pendulum/riccati.cc)
 target_link_libraries(mmrl_core PUBLIC Eigen3::Eigen PRIVATE mmrl_flags)
 target_include_directories(mmrl_core PUBLIC ${PROJECT_SOURCE_DIR})

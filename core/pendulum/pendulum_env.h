@@ -124,6 +124,12 @@ class PendulumEnv {
     double reward = 0;
   };
   PendulumState Step(double torque, StartValues* at_start = nullptr);
+  // Puts the pendulum at x (theta wrapped) under the current parameters, for
+  // planners that integrate from arbitrary states (core/pendulum/optimum.h).
+  void SetState(PendulumState x) {
+    x_ = {WrapAngle(x.theta), x.omega};
+    unwrapped_ = x_.theta;
+  }
 
   double Clip(double torque) const {
     return torque > o_.t_max ? o_.t_max : (torque < -o_.t_max ? -o_.t_max : torque);

@@ -234,5 +234,30 @@ TEST_F(CliTest, OptimumPrintsTheDynamicProgrammingValue) {
   EXPECT_EQ(Cli({"optimum", "--set", "catch_rule=sideways"}).code, kExitUsage);
 }
 
+TEST_F(CliTest, PendulumOptimumResolvesTheAgentsTaskAndReportsConvergence) {
+  // A 1-s trial from the default start distribution: cheap, and J is bounded by
+  // the top's reward (1 per second) and the bottom's (-1).
+  const Result r =
+      Cli({"optimum", "--experiment", "pendulum", "--set", "trial_time=1", "--tolerance", "0.5"});
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  EXPECT_NE(r.out.find("{m=1, l=1}, 1 s trials, R = 0.05"), std::string::npos) << r.out;  // b1
+  EXPECT_NE(r.out.find(": converged"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("m=0.2"), std::string::npos) << "one parameter set without a switch";
+  const Result paper = Cli({"optimum", "--experiment", "pendulum", "--set", "preset=paper", "--set",
+                            "trial_time=1", "--set", "switch_trial=50", "--tolerance", "0.5"});
+  ASSERT_EQ(paper.code, kExitOk) << paper.err;
+  EXPECT_NE(paper.out.find("R = 0.1,"), std::string::npos) << paper.out;
+  EXPECT_NE(paper.out.find("{m=0.2, l=10}"), std::string::npos) << paper.out;
+  for (const std::vector<std::string>& bad :
+       {std::vector<std::string>{"optimum", "--experiment", "cartpole"},
+        {"optimum", "--experiment", "pendulum", "--tolerance", "0"},
+        {"optimum", "--experiment", "pendulum", "--agent", "cql"},
+        {"optimum", "--experiment", "pendulum", "--set", "trial_time=-1"}}) {
+    const Result b = Cli(bad);
+    EXPECT_EQ(b.code, kExitUsage) << b.out;
+    EXPECT_NE(b.err.find("mmrl optimum: "), std::string::npos) << b.err;
+  }
+}
+
 }  // namespace
 }  // namespace mmrl::cli

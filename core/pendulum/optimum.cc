@@ -1,0 +1,237 @@
+#include "core/pendulum/optimum.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+namespace mmrl::pendulum {
+namespace {
+
+// The task with one parameter set for every trial.
+PendulumOptions OneCondition(const PendulumOptions& task, int condition) {
+  PendulumOptions o = task;
+  if (condition == 1) {
+    o.m = task.m2;
+    o.l = task.l2;
+  }
+  o.switch_trial = 0;
+  return o;
+}
+
+bool Upright(double theta) { return std::abs(WrapAngle(theta - kPi)) < kPi / 4; }
+
+// The value function on the grid, bilinear between nodes: periodic in theta,
+// clamped in omega. Nodes are theta_i = -pi + i d_theta, omega_j = -omega_max
+// + j d_omega, stored at j * stride + i with one padding column (i =
+// theta_nodes, a copy of i = 0), so that a cell's four nodes are always base,
+// base + 1, base + stride, base + stride + 1: a stencil is 12 bytes, and the
+// backward pass, which streams one per (node, torque) per stage, is bound by
+// memory bandwidth.
+class Grid {
+ public:
+  explicit Grid(const OptimumGrid& g)
+      : nt_(g.theta_nodes),
+        nw_(g.omega_nodes),
+        wmax_(g.omega_max),
+        dt_(2 * kPi / g.theta_nodes),
+        dw_(2 * g.omega_max / (g.omega_nodes - 1)) {}
+
+  int nodes() const { return nt_ * nw_; }
+  // Values per stage, padding included.
+  size_t stage_size() const { return static_cast<size_t>(nt_ + 1) * nw_; }
+  // Node n (0 <= n < nodes()) and its place in a stage.
+  PendulumState Node(int n) const { return {-kPi + (n % nt_) * dt_, -wmax_ + (n / nt_) * dw_}; }
+  size_t Slot(int n) const { return static_cast<size_t>(n / nt_) * (nt_ + 1) + n % nt_; }
+  // Copies column 0 into the padding column of a stage.
+  void Pad(float* v) const {
+    for (int j = 0; j < nw_; ++j)
+      v[static_cast<size_t>(j) * (nt_ + 1) + nt_] = v[static_cast<size_t>(j) * (nt_ + 1)];
+  }
+
+  struct Stencil {
+    int32_t base;
+    float ft, fw;  // fractions along theta and omega
+  };
+  Stencil Around(PendulumState x) const {
+    double ft = (WrapAngle(x.theta) + kPi) / dt_;
+    double fw = (std::clamp(x.omega, -wmax_, wmax_) + wmax_) / dw_;
+    const int i = std::min(static_cast<int>(std::floor(ft)), nt_ - 1);
+    const int j = std::min(static_cast<int>(std::floor(fw)), nw_ - 2);
+    return {j * (nt_ + 1) + i, static_cast<float>(ft - i), static_cast<float>(fw - j)};
+  }
+  float Interpolate(const Stencil& s, const float* v) const {
+    const float* a = v + s.base;
+    const float* b = a + nt_ + 1;
+    const float lo = a[0] + s.ft * (a[1] - a[0]);
+    const float hi = b[0] + s.ft * (b[1] - b[0]);
+    return lo + s.fw * (hi - lo);
+  }
+
+ private:
+  int nt_, nw_;
+  double wmax_, dt_, dw_;
+};
+
+// Holds torque u for `steps` integration steps from the env's state; returns
+// the integral of r dt over them (the run's own sum: r at each step's start).
+double Hold(PendulumEnv& env, double u, int steps, double dt) {
+  double reward = 0;
+  PendulumEnv::StartValues start;
+  for (int k = 0; k < steps; ++k) {
+    env.Step(u, &start);
+    reward += start.reward * dt;
+  }
+  return reward;
+}
+
+struct Solution {
+  OptimumGrid grid;
+  int decisions = 0;
+  std::vector<double> torques;
+  std::vector<float> values;  // (decisions + 1) stages of Grid::stage_size(); the last is 0
+};
+
+// Backward induction: V_K = 0, V_k(x) = max_u [ r(x, u) + V_{k+1}(x'(x, u)) ].
+Solution Solve(const PendulumOptions& o, const OptimumGrid& g) {
+  Solution sol;
+  sol.grid = g;
+  sol.decisions = o.steps_per_trial() / g.hold_steps;
+  for (int a = 0; a < g.torque_levels; ++a) {
+    sol.torques.push_back(-o.t_max + 2 * o.t_max * a / (g.torque_levels - 1));
+  }
+  const Grid grid(g);
+  const int n = grid.nodes(), na = g.torque_levels;
+  const size_t stage_size = grid.stage_size();
+  // The transitions do not depend on the stage: one table, n x na.
+  std::vector<Grid::Stencil> next(static_cast<size_t>(n) * na);
+  std::vector<float> reward(next.size());
+  // The grid's model of a decision: model_steps RK4 steps spanning the
+  // decision's hold_steps steps of dt [A]; it only guides the policy, whose J
+  // is then measured in the task's own integrator (Simulate).
+  PendulumOptions model = o;
+  model.dt = o.dt * g.hold_steps / g.model_steps;
+  PendulumEnv env(model, 0);
+  env.Reset(1);
+  for (int s = 0; s < n; ++s) {
+    for (int a = 0; a < na; ++a) {
+      env.SetState(grid.Node(s));
+      const size_t k = static_cast<size_t>(s) * na + a;
+      reward[k] = static_cast<float>(Hold(env, sol.torques[a], g.model_steps, model.dt));
+      next[k] = grid.Around(env.state());
+    }
+  }
+  sol.values.assign((sol.decisions + 1) * stage_size, 0.0f);
+  for (int stage = sol.decisions - 1; stage >= 0; --stage) {
+    const float* later = &sol.values[(stage + 1) * stage_size];
+    float* now = &sol.values[stage * stage_size];
+    for (int s = 0; s < n; ++s) {
+      const size_t k = static_cast<size_t>(s) * na;
+      float best = reward[k] + grid.Interpolate(next[k], later);
+      for (int a = 1; a < na; ++a) {
+        best = std::max(best, reward[k + a] + grid.Interpolate(next[k + a], later));
+      }
+      now[grid.Slot(s)] = best;
+    }
+    grid.Pad(now);
+  }
+  return sol;
+}
+
+struct Trial {
+  double j = 0, j_grid = 0, upright = 0, first_upright = -1, max_abs_omega = 0;
+};
+
+// The greedy policy of the solution, simulated from `start` in the task's
+// integrator: at each decision, the torque whose held step plus the next
+// stage's value is largest.
+Trial Simulate(const PendulumOptions& o, const Solution& sol, PendulumState start) {
+  const Grid grid(sol.grid);
+  const size_t stage_size = grid.stage_size();
+  PendulumEnv env(o, 0);
+  env.Reset(1);
+  env.SetState(start);
+  Trial t;
+  t.j_grid = grid.Interpolate(grid.Around(env.state()), sol.values.data());
+  PendulumEnv::StartValues at;
+  for (int stage = 0; stage < sol.decisions; ++stage) {
+    const float* later = &sol.values[(stage + 1) * stage_size];
+    double best = -std::numeric_limits<double>::infinity(), u = 0;
+    for (double torque : sol.torques) {
+      PendulumEnv trial = env;
+      const double q = Hold(trial, torque, sol.grid.hold_steps, o.dt) +
+                       grid.Interpolate(grid.Around(trial.state()), later);
+      if (q > best) best = q, u = torque;
+    }
+    for (int k = 0; k < sol.grid.hold_steps; ++k) {
+      const PendulumState x = env.state();
+      const double time = (stage * sol.grid.hold_steps + k) * o.dt;
+      if (Upright(x.theta)) {
+        t.upright += o.dt;
+        if (t.first_upright < 0) t.first_upright = time;
+      }
+      t.max_abs_omega = std::max(t.max_abs_omega, std::abs(x.omega));
+      env.Step(u, &at);
+      t.j += at.reward * o.dt;
+    }
+  }
+  return t;
+}
+
+}  // namespace
+
+OptimumResult SolveOptimum(const PendulumOptions& task, int condition, const OptimumGrid& grid) {
+  const PendulumOptions o = OneCondition(task, condition);
+  OptimumGrid g = grid;
+  if (g.omega_max <= 0) g.omega_max = 3 * std::sqrt(o.g / o.l);  // [A], see OptimumGrid
+  const Solution sol = Solve(o, g);
+  std::vector<PendulumState> starts;
+  if (o.start_rule == StartRule::kFixed) {
+    starts.push_back({o.start_theta, o.start_omega});
+  } else {
+    for (int s = 0; s < g.starts; ++s) {
+      starts.push_back({(2.0 * (s + 0.5) / g.starts - 1) * o.start_range, 0.0});
+    }
+  }
+  OptimumResult r;
+  r.grid = g;
+  const double trial_time = sol.decisions * g.hold_steps * o.dt;
+  for (const PendulumState& x : starts) {
+    const Trial t = Simulate(o, sol, x);
+    r.j += t.j;
+    r.j_grid += t.j_grid;
+    r.upright_time += t.upright;
+    r.time_to_upright += t.first_upright < 0 ? trial_time : t.first_upright;
+    r.never_upright += t.first_upright < 0 ? 1 : 0;
+    r.max_abs_omega = std::max(r.max_abs_omega, t.max_abs_omega);
+  }
+  const double count = static_cast<double>(starts.size());
+  r.j /= count;
+  r.j_grid /= count;
+  r.upright_time /= count;
+  r.time_to_upright /= count;
+  r.upright_share = trial_time > 0 ? r.upright_time / trial_time : 0;
+  return r;
+}
+
+ConvergedOptimum SolveConverged(const PendulumOptions& task, int condition,
+                                const OptimumGrid& start, double tolerance, int max_grids) {
+  OptimumGrid g = start;
+  ConvergedOptimum c{};
+  c.fine = SolveOptimum(task, condition, g);
+  c.refinements = 1;
+  do {
+    c.coarse = c.fine;
+    g.theta_nodes = (g.theta_nodes * 3 + 1) / 2;
+    g.omega_nodes = (g.omega_nodes * 3 + 1) / 2;
+    if (c.refinements == 1) g.torque_levels = 2 * g.torque_levels - 1;  // halves the spacing
+    c.fine = SolveOptimum(task, condition, g);
+    ++c.refinements;
+    c.relative_change = std::abs(c.fine.j - c.coarse.j) / std::max(std::abs(c.fine.j), 1e-9);
+    c.converged = c.relative_change < tolerance;
+  } while (!c.converged && c.refinements < std::max(2, max_grids));
+  return c;
+}
+
+}  // namespace mmrl::pendulum
