@@ -20,6 +20,9 @@ const std::vector<FlagSpec> kFlags = {
     {"out", "FILE", "the HTML file to write (replaced if it exists)"},
     {"sweep", "NAME", "only this sweep's runs (default: every finished run)"},
     {"quiet", "", "no summary on stdout"},
+    {"optimum-nodes", "N",
+     "grid nodes per axis for the pendulum tasks' optimum drawn in Figures 7 and 8 "
+     "(default 216; 0: not drawn; 16..1024)"},
 };
 
 int Usage(std::ostream& err, const std::string& message) {
@@ -54,12 +57,20 @@ int CmdReport(const std::vector<std::string>& argv, std::ostream& out, std::ostr
   if (path.empty()) return Usage(err, "--out must not be empty");
   std::optional<std::string> sweep;
   if (args->Get("sweep")) sweep = *args->Get("sweep");
+  int optimum_nodes = 216;  // dashboard/pendulum_optimum.h: within 0.6% of converged
+  if (std::optional<std::string> n = args->Get("optimum-nodes")) {
+    absl::StatusOr<long long> v = ParseInt("--optimum-nodes", *n, 0, 1024);
+    if (!v.ok()) return Usage(err, std::string(v.status().message()));
+    if (*v != 0 && *v < 16) return Usage(err, "--optimum-nodes must be 0 or in 16..1024");
+    optimum_nodes = static_cast<int>(*v);
+  }
 
   const auto start = std::chrono::steady_clock::now();
   // A missing file would be created by a read-write open; read-only open fails.
   if (!std::filesystem::exists(db)) return Failure(err, "no database at '" + db + "'");
   absl::StatusOr<dashboard::ReportData> data = dashboard::LoadReportData(db, sweep);
   if (!data.ok()) return Failure(err, std::string(data.status().message()));
+  data->optimum_nodes = optimum_nodes;
   dashboard::ReportSummary summary;
   const std::string html = dashboard::RenderReport(*data, &summary);
 

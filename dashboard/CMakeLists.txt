@@ -48,6 +48,7 @@ add_library(mmrl_dashboard STATIC
   analysis.cc
   html.cc
   page.cc
+  pendulum_optimum.cc
   report.cc
   report_data.cc
   sections/fig2.cc

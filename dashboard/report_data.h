@@ -121,6 +121,10 @@ struct SnapshotArray {
 struct ReportData {
   std::string db_path;
   std::optional<std::string> sweep_filter;
+  // Nodes per axis of the grid on which the report solves the pendulum tasks'
+  // optimum (dashboard/pendulum_optimum.h); 0: none drawn. Not read from the
+  // store: `mmrl report` sets it (--optimum-nodes, default 216).
+  int optimum_nodes = 0;
   int64_t schema_version = 0;
   std::vector<std::string> sweeps;       // names of the sweeps read, in id order
   std::vector<RunInfo> runs;             // done runs only

@@ -86,97 +86,135 @@ double Hold(PendulumEnv& env, double u, int steps, double dt) {
   return reward;
 }
 
-struct Solution {
-  OptimumGrid grid;
-  int decisions = 0;
-  std::vector<double> torques;
-  std::vector<float> values;  // (decisions + 1) stages of Grid::stage_size(); the last is 0
+// The problem on the grid: the torques, the transition table and the
+// backward step V_k(x) = max_u [ r(x, u) + V_{k+1}(x'(x, u)) ], V_K = 0.
+class Problem {
+ public:
+  Problem(const PendulumOptions& o, const OptimumGrid& g)
+      : grid_(g),
+        decisions_(o.steps_per_trial() / g.hold_steps),
+        hold_(g.hold_steps),
+        na_(g.torque_levels) {
+    for (int a = 0; a < na_; ++a) torques_.push_back(-o.t_max + 2 * o.t_max * a / (na_ - 1));
+    const int n = grid_.nodes();
+    // The transitions do not depend on the stage: one table, n x na.
+    next_ = std::vector<Grid::Stencil>(static_cast<size_t>(n) * na_);
+    reward_ = std::vector<float>(next_.size());
+    // The grid's model of a decision: model_steps RK4 steps spanning the
+    // decision's hold_steps steps of dt [A]; it only guides the policy, whose
+    // J is then measured in the task's own integrator (Simulate).
+    PendulumOptions model = o;
+    model.dt = o.dt * g.hold_steps / g.model_steps;
+    PendulumEnv env(model, 0);
+    env.Reset(1);
+    for (int s = 0; s < n; ++s) {
+      for (int a = 0; a < na_; ++a) {
+        env.SetState(grid_.Node(s));
+        const size_t k = static_cast<size_t>(s) * na_ + a;
+        reward_[k] = static_cast<float>(Hold(env, torques_[a], g.model_steps, model.dt));
+        next_[k] = grid_.Around(env.state());
+      }
+    }
+  }
+
+  const Grid& grid() const { return grid_; }
+  int decisions() const { return decisions_; }
+  int hold_steps() const { return hold_; }
+  const std::vector<double>& torques() const { return torques_; }
+
+  void Backstep(const float* later, float* now) const {
+    const int n = grid_.nodes();
+    for (int s = 0; s < n; ++s) {
+      const size_t k = static_cast<size_t>(s) * na_;
+      float best = reward_[k] + grid_.Interpolate(next_[k], later);
+      for (int a = 1; a < na_; ++a) {
+        best = std::max(best, reward_[k + a] + grid_.Interpolate(next_[k + a], later));
+      }
+      now[grid_.Slot(s)] = best;
+    }
+    grid_.Pad(now);
+  }
+
+ private:
+  Grid grid_;
+  int decisions_, hold_, na_;
+  std::vector<double> torques_;
+  std::vector<Grid::Stencil> next_;
+  std::vector<float> reward_;
 };
 
-// Backward induction: V_K = 0, V_k(x) = max_u [ r(x, u) + V_{k+1}(x'(x, u)) ].
-Solution Solve(const PendulumOptions& o, const OptimumGrid& g) {
-  Solution sol;
-  sol.grid = g;
-  sol.decisions = o.steps_per_trial() / g.hold_steps;
-  for (int a = 0; a < g.torque_levels; ++a) {
-    sol.torques.push_back(-o.t_max + 2 * o.t_max * a / (g.torque_levels - 1));
-  }
-  const Grid grid(g);
-  const int n = grid.nodes(), na = g.torque_levels;
-  const size_t stage_size = grid.stage_size();
-  // The transitions do not depend on the stage: one table, n x na.
-  std::vector<Grid::Stencil> next(static_cast<size_t>(n) * na);
-  std::vector<float> reward(next.size());
-  // The grid's model of a decision: model_steps RK4 steps spanning the
-  // decision's hold_steps steps of dt [A]; it only guides the policy, whose J
-  // is then measured in the task's own integrator (Simulate).
-  PendulumOptions model = o;
-  model.dt = o.dt * g.hold_steps / g.model_steps;
-  PendulumEnv env(model, 0);
-  env.Reset(1);
-  for (int s = 0; s < n; ++s) {
-    for (int a = 0; a < na; ++a) {
-      env.SetState(grid.Node(s));
-      const size_t k = static_cast<size_t>(s) * na + a;
-      reward[k] = static_cast<float>(Hold(env, sol.torques[a], g.model_steps, model.dt));
-      next[k] = grid.Around(env.state());
-    }
-  }
-  sol.values.assign((sol.decisions + 1) * stage_size, 0.0f);
-  for (int stage = sol.decisions - 1; stage >= 0; --stage) {
-    const float* later = &sol.values[(stage + 1) * stage_size];
-    float* now = &sol.values[stage * stage_size];
-    for (int s = 0; s < n; ++s) {
-      const size_t k = static_cast<size_t>(s) * na;
-      float best = reward[k] + grid.Interpolate(next[k], later);
-      for (int a = 1; a < na; ++a) {
-        best = std::max(best, reward[k + a] + grid.Interpolate(next[k + a], later));
-      }
-      now[grid.Slot(s)] = best;
-    }
-    grid.Pad(now);
-  }
-  return sol;
-}
-
+// One simulated trial of the greedy policy.
 struct Trial {
+  PendulumEnv env;
   double j = 0, j_grid = 0, upright = 0, first_upright = -1, max_abs_omega = 0;
 };
 
-// The greedy policy of the solution, simulated from `start` in the task's
-// integrator: at each decision, the torque whose held step plus the next
-// stage's value is largest.
-Trial Simulate(const PendulumOptions& o, const Solution& sol, PendulumState start) {
-  const Grid grid(sol.grid);
-  const size_t stage_size = grid.stage_size();
-  PendulumEnv env(o, 0);
-  env.Reset(1);
-  env.SetState(start);
-  Trial t;
-  t.j_grid = grid.Interpolate(grid.Around(env.state()), sol.values.data());
+// One decision of a trial at `stage`: the torque whose held step plus the
+// next stage's value (`later`) is largest, then held in the task's integrator.
+void Decide(const PendulumOptions& o, const Problem& p, int stage, const float* later, Trial& t) {
+  const int hold = p.hold_steps();
+  double best = -std::numeric_limits<double>::infinity(), u = 0;
+  for (double torque : p.torques()) {
+    PendulumEnv look = t.env;
+    const double q =
+        Hold(look, torque, hold, o.dt) + p.grid().Interpolate(p.grid().Around(look.state()), later);
+    if (q > best) best = q, u = torque;
+  }
   PendulumEnv::StartValues at;
-  for (int stage = 0; stage < sol.decisions; ++stage) {
-    const float* later = &sol.values[(stage + 1) * stage_size];
-    double best = -std::numeric_limits<double>::infinity(), u = 0;
-    for (double torque : sol.torques) {
-      PendulumEnv trial = env;
-      const double q = Hold(trial, torque, sol.grid.hold_steps, o.dt) +
-                       grid.Interpolate(grid.Around(trial.state()), later);
-      if (q > best) best = q, u = torque;
+  for (int k = 0; k < hold; ++k) {
+    const PendulumState x = t.env.state();
+    if (Upright(x.theta)) {
+      t.upright += o.dt;
+      if (t.first_upright < 0) t.first_upright = (stage * hold + k) * o.dt;
     }
-    for (int k = 0; k < sol.grid.hold_steps; ++k) {
-      const PendulumState x = env.state();
-      const double time = (stage * sol.grid.hold_steps + k) * o.dt;
-      if (Upright(x.theta)) {
-        t.upright += o.dt;
-        if (t.first_upright < 0) t.first_upright = time;
-      }
-      t.max_abs_omega = std::max(t.max_abs_omega, std::abs(x.omega));
-      env.Step(u, &at);
-      t.j += at.reward * o.dt;
+    t.max_abs_omega = std::max(t.max_abs_omega, std::abs(x.omega));
+    t.env.Step(u, &at);
+    t.j += at.reward * o.dt;
+  }
+}
+
+// Solves the problem and simulates its greedy policy from every start. The
+// backward pass keeps every stride-th stage (checkpoints); the trials then
+// walk forward one segment of stages at a time, its stages recomputed from
+// the checkpoint that ends it: (K / stride + stride) stages in memory instead
+// of K (8 MB instead of 75 MB on 216 x 217 nodes and 400 decisions), for one
+// more backward pass.
+std::vector<Trial> SolveAndSimulate(const PendulumOptions& o, const Problem& p,
+                                    const std::vector<PendulumState>& starts) {
+  const int K = p.decisions();
+  const int stride = std::max(1, static_cast<int>(std::ceil(std::sqrt(K))));
+  const size_t size = p.grid().stage_size();
+  std::vector<std::vector<float>> checkpoint(static_cast<size_t>(K / stride + 2));
+  auto slot = [&](int stage) -> std::vector<float>& {
+    return checkpoint[stage == K ? checkpoint.size() - 1 : static_cast<size_t>(stage / stride)];
+  };
+  std::vector<float> later(size, 0.0f), now(size);
+  slot(K) = later;
+  for (int stage = K - 1; stage >= 0; --stage) {
+    p.Backstep(later.data(), now.data());
+    std::swap(later, now);
+    if (stage % stride == 0) slot(stage) = later;
+  }
+  std::vector<Trial> trials(starts.size(), Trial{PendulumEnv(o, 0)});
+  for (size_t i = 0; i < starts.size(); ++i) {
+    Trial& t = trials[i];
+    t.env.Reset(1);
+    t.env.SetState(starts[i]);
+    t.j_grid = p.grid().Interpolate(p.grid().Around(t.env.state()), slot(0).data());
+  }
+  std::vector<std::vector<float>> segment(static_cast<size_t>(stride) + 1);
+  for (int a = 0; a < K; a += stride) {
+    const int b = std::min(a + stride, K);
+    segment[b - a] = slot(b);
+    for (int stage = b - 1; stage > a; --stage) {
+      segment[stage - a].resize(size);
+      p.Backstep(segment[stage + 1 - a].data(), segment[stage - a].data());
+    }
+    for (int stage = a; stage < b; ++stage) {
+      for (Trial& t : trials) Decide(o, p, stage, segment[stage + 1 - a].data(), t);
     }
   }
-  return t;
+  return trials;
 }
 
 }  // namespace
@@ -185,7 +223,7 @@ OptimumResult SolveOptimum(const PendulumOptions& task, int condition, const Opt
   const PendulumOptions o = OneCondition(task, condition);
   OptimumGrid g = grid;
   if (g.omega_max <= 0) g.omega_max = 3 * std::sqrt(o.g / o.l);  // [A], see OptimumGrid
-  const Solution sol = Solve(o, g);
+  const Problem problem(o, g);
   std::vector<PendulumState> starts;
   if (o.start_rule == StartRule::kFixed) {
     starts.push_back({o.start_theta, o.start_omega});
@@ -196,9 +234,8 @@ OptimumResult SolveOptimum(const PendulumOptions& task, int condition, const Opt
   }
   OptimumResult r;
   r.grid = g;
-  const double trial_time = sol.decisions * g.hold_steps * o.dt;
-  for (const PendulumState& x : starts) {
-    const Trial t = Simulate(o, sol, x);
+  const double trial_time = problem.decisions() * g.hold_steps * o.dt;
+  for (const Trial& t : SolveAndSimulate(o, problem, starts)) {
     r.j += t.j;
     r.j_grid += t.j_grid;
     r.upright_time += t.upright;

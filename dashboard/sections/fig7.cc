@@ -7,16 +7,31 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
+#include <set>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "dashboard/html.h"
+#include "dashboard/pendulum_optimum.h"
 #include "dashboard/section.h"
 #include "dashboard/sections/pendulum.h"
 
 namespace mmrl::dashboard {
+namespace {
+
+// Appends the task's optimum for group g's environment to a measured row.
+void AppendOptimum(const ReportData& data, int g, ClaimResult* c) {
+  if (g < 0 || c->measured.empty() || data.groups[g].runs.empty()) return;
+  const std::string context = OptimumContext(data, data.groups[g].runs.front(), 0);
+  if (!context.empty()) absl::StrAppend(&c->measured, "; ", context);
+}
+
+}  // namespace
 
 Figure7Groups PickFigure7Groups(const ReportData& data) {
   Figure7Groups f;
@@ -169,6 +184,8 @@ void AppendLearnsClaims(const ReportData& data, const Figure7Groups& f7, int k,
       c.verdict = HeldIf(ls.n > 0 && rate);
     }
   }
+  AppendOptimum(data, g, &c);
+  AppendOptimum(data, g, &goal);
   out->push_back(c);
   if (n == 2) out->push_back(goal);
 }
@@ -199,6 +216,7 @@ void AppendB2Claims(const ReportData& data, const Figure7Groups& f7,
         Fmt(ls.median_learned, 1), per_seed, RetentionText(ls), GroupLabel(data, g));
     goal.verdict = HeldIf(Mlqc2GoalHolds(ls));
   }
+  AppendOptimum(data, g, &goal);
   out->push_back(goal);
   ClaimResult fast{"Fig. 7", "Revised reading b2: MLQC(2) learns fastest of n = 2, 4, 8.",
                    "goal: median L (all seeds, never = inf) of n = 2 < those of n = 4 and 8, "
@@ -230,6 +248,7 @@ void AppendActorCriticClaims(const ReportData& data, const Figure7Groups& f7,
                                     data.groups[lg].trials, per_seed, Fmt(longs.median_all, 1));
       c.verdict = HeldIf(ls.n > 0 && ls.learned <= 0.2 * ls.n);
     }
+    AppendOptimum(data, f7.ac, &c);
     out->push_back(c);
   }
   ClaimResult c{"Fig. 7", "Every MLQC(n) learns faster than the actor-critic.",
@@ -256,9 +275,19 @@ void AppendActorCriticClaims(const ReportData& data, const Figure7Groups& f7,
   out->push_back(c);
 }
 
+// The groups' optima, solved in parallel before anything waits for one.
+void Prefetch(const ReportData& data, const Figure7Groups& f7) {
+  std::vector<std::pair<int, int>> runs;
+  for (int g : {f7.mlqc[0], f7.mlqc[1], f7.mlqc[2], f7.ac, f7.ac_long, f7.b2[0]}) {
+    if (g >= 0 && !data.groups[g].runs.empty()) runs.emplace_back(data.groups[g].runs.front(), 0);
+  }
+  PrefetchPendulumOptima(data, runs);
+}
+
 void AppendClaims(const ReportData& data, const std::vector<GroupStats>& /*stats*/,
                   std::vector<ClaimResult>* out) {
   const Figure7Groups f7 = PickFigure7Groups(data);
+  Prefetch(data, f7);
   for (int k = 0; k < 3; ++k) AppendLearnsClaims(data, f7, k, out);
   ClaimResult c{"Fig. 7", "MLQC(2) learns fastest of n = 2, 4, 8.",
                 "goal: median L (all seeds, never = inf) of n = 2 < those of n = 4 and 8", "",
@@ -284,8 +313,32 @@ constexpr char kCurvesSpec[] = R"vl("width":620,"height":300,"title":@TITLE@,
    "color":{"field":"agent","type":"nominal","sort":null,"scale":@COLOURS@},
    "detail":{"field":"series","type":"nominal"},
    "tooltip":[{"field":"series","type":"nominal"},{"field":"trial","type":"quantitative"},
-    {"field":"v","type":"quantitative","format":".3f"}]}}
+    {"field":"v","type":"quantitative","format":".3f"}]}},
+ {"data":{"values":@OPT@},"mark":{"type":"rule","strokeDash":[8,3,2,3],"color":"black"},
+  "encoding":{"y":{"field":"optimum","type":"quantitative"},
+   "tooltip":[{"field":"label","type":"nominal"},{"field":"optimum","type":"quantitative","format":".3f"}]}}
 ])vl";
+
+// The optimum of each distinct environment of `groups` (dash-dotted rules),
+// and their labels for the note.
+std::string OptimumRows(const ReportData& data, const std::vector<int>& groups,
+                        std::vector<std::string>* labels) {
+  JsonWriter rows;
+  rows.BeginArray();
+  std::set<std::string> seen;
+  for (int g : groups) {
+    const RunInfo& run = data.runs[data.groups[g].runs.front()];
+    const std::optional<TaskOptimum> o = PendulumOptimumOf(data, data.groups[g].runs.front(), 0);
+    if (!o) continue;
+    const std::string label = absl::StrFormat("optimum J %.2f (R = %g, %g-s trials)", o->result.j,
+                                              run.control_cost, o->trial_time);
+    if (!seen.insert(label).second) continue;
+    labels->push_back(label);
+    rows.BeginObject().Key("optimum").Number(o->result.j, 6).Key("label").String(label).EndObject();
+  }
+  rows.EndArray();
+  return rows.Take();
+}
 
 std::string CurveColours(const ReportData& data, const std::vector<int>& groups) {
   std::vector<std::string> keys;
@@ -345,6 +398,21 @@ void Render(const ReportData& data, const std::vector<GroupStats>& /*stats*/, Pa
     if (g >= 0) short_groups.push_back(g);
   }
   if (f7.ac_long >= 0 && f7.ac_long != f7.ac) long_groups.push_back(f7.ac_long);
+  Prefetch(data, f7);
+  std::vector<std::string> labels;
+  const std::string short_opt = OptimumRows(data, short_groups, &labels);
+  const std::string long_opt = OptimumRows(data, long_groups, &labels);
+  std::sort(labels.begin(), labels.end());
+  labels.erase(std::unique(labels.begin(), labels.end()), labels.end());
+  std::string optimum_note;
+  if (!labels.empty()) {
+    optimum_note = absl::StrCat(
+        " Dash-dotted: the task's optimum of J (", absl::StrJoin(labels, "; "),
+        "), by dynamic programming on a ", data.optimum_nodes,
+        "-node grid per axis, J of its policy simulated in the task's integrator "
+        "(core/pendulum/optimum.h; `mmrl optimum --experiment pendulum` refines it until it "
+        "changes < 1%).");
+  }
   page->FigureStart(
       "MLQC with 2, 4 or 8 modules learns the swing-up within tens of trials; the non-modular "
       "actor-critic is much slower. One thin line per seed, the mean in bold.",
@@ -355,18 +423,20 @@ void Render(const ReportData& data, const std::vector<GroupStats>& /*stats*/, Pa
                          "scorecard uses (the sweep figure7 first, then most seeds); averaged in "
                          "bins of up to ",
                          kMaxBinsPerRun, " per run; at most ", kMaxSeedLines,
-                         " seed lines per group."));
+                         " seed lines per group.", H(optimum_note)));
   if (!short_groups.empty()) {
     page->Chart(Fill(kCurvesSpec, {{"TITLE", JsonString("MLQC(2, 4, 8) and the actor-critic")},
                                    {"YTITLE", JsonString("J = integral of r dt per trial")},
                                    {"COLOURS", CurveColours(data, short_groups)},
-                                   {"DATA", CurveRows(data, short_groups)}}));
+                                   {"DATA", CurveRows(data, short_groups)},
+                                   {"OPT", short_opt}}));
   }
   if (!long_groups.empty()) {
     page->Chart(Fill(kCurvesSpec, {{"TITLE", JsonString("actor-critic, longest study")},
                                    {"YTITLE", JsonString("J = integral of r dt per trial")},
                                    {"COLOURS", CurveColours(data, long_groups)},
-                                   {"DATA", CurveRows(data, long_groups)}}));
+                                   {"DATA", CurveRows(data, long_groups)},
+                                   {"OPT", long_opt}}));
   }
   page->FigureEnd();
   page->Add("</section>\n");

@@ -9,12 +9,14 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "dashboard/html.h"
+#include "dashboard/pendulum_optimum.h"
 #include "dashboard/section.h"
 #include "dashboard/sections/pendulum.h"
 
@@ -325,13 +327,35 @@ void AppendLateClaims(const ReportData& data, int f8, const Figure8Split& split,
   out->push_back(up);
 }
 
+// Both conditions' optima of the group's environment, solved in parallel.
+void Prefetch(const ReportData& data, int f8) {
+  if (f8 < 0 || data.groups[f8].runs.empty()) return;
+  const int run = data.groups[f8].runs.front();
+  PrefetchPendulumOptima(data, {{run, 0}, {run, 1}});
+}
+
 void AppendClaims(const ReportData& data, const std::vector<GroupStats>& /*stats*/,
                   std::vector<ClaimResult>* out) {
   const int f8 = PickFigure8Group(data);
+  Prefetch(data, f8);
   const Figure8Split split = f8 >= 0 ? MeasureFigure8(data, f8) : Figure8Split();
+  const size_t first = out->size();
   AppendFloorClaims(data, f8, split, out);
   AppendSwitchClaims(data, f8, split, out);
   AppendLateClaims(data, f8, split, out);
+  if (f8 < 0 || data.groups[f8].runs.empty()) return;
+  // The task's limits beside every measured row: what the best controller
+  // reaches on each pendulum.
+  const int run = data.groups[f8].runs.front();
+  std::string context = OptimumContext(data, run, 0);
+  if (const std::string c1 = OptimumContext(data, run, 1); !c1.empty()) {
+    absl::StrAppend(&context, "; ", c1);
+  }
+  if (context.empty()) return;
+  for (size_t i = first; i < out->size(); ++i) {
+    ClaimResult& c = (*out)[i];
+    if (!c.measured.empty()) absl::StrAppend(&c.measured, "; ", context);
+  }
 }
 
 constexpr char kA21Spec[] = R"vl("width":440,"height":260,"title":@TITLE@,
@@ -347,18 +371,27 @@ constexpr char kA21Spec[] = R"vl("width":440,"height":260,"title":@TITLE@,
   "encoding":{"x":{"field":"x","type":"quantitative"}}}
 ])vl";
 
+// (b): one series per condition (its trials only), thin per run, the mean
+// bold; the optimum's average reward per condition dash-dotted.
 constexpr char kAvgRewardSpec[] = R"vl("width":440,"height":260,"title":@TITLE@,
 "layer":[
  {"data":{"values":@DATA@},"layer":[
   {"transform":[{"filter":"datum.kind == 'seed'"}],
-   "mark":{"type":"line","strokeWidth":0.8,"opacity":0.35},
+   "mark":{"type":"line","strokeWidth":0.8,"opacity":0.3},
    "encoding":{"x":{"field":"trial","type":"quantitative","title":"trial"},
     "y":{"field":"v","type":"quantitative","title":"average reward per trial (1/T) of r dt"},
-    "detail":{"field":"run","type":"nominal"}}},
+    "color":{"field":"condition","type":"nominal","title":"pendulum","sort":null,"scale":@CONDS@},
+    "detail":{"field":"line","type":"nominal"}}},
   {"transform":[{"filter":"datum.kind == 'mean'"}],
-   "mark":{"type":"line","strokeWidth":2.2,"color":"black"},
+   "mark":{"type":"line","strokeWidth":2.2},
    "encoding":{"x":{"field":"trial","type":"quantitative"},"y":{"field":"v","type":"quantitative"},
-    "tooltip":[{"field":"trial","type":"quantitative"},{"field":"v","type":"quantitative","format":".3f"}]}}]},
+    "color":{"field":"condition","type":"nominal","sort":null,"scale":@CONDS@},
+    "tooltip":[{"field":"condition","type":"nominal"},{"field":"trial","type":"quantitative"},
+     {"field":"v","type":"quantitative","format":".3f"}]}}]},
+ {"data":{"values":@OPT@},"mark":{"type":"rule","strokeDash":[8,3,2,3]},
+  "encoding":{"y":{"field":"v","type":"quantitative"},
+   "color":{"field":"condition","type":"nominal","sort":null,"scale":@CONDS@},
+   "tooltip":[{"field":"label","type":"nominal"},{"field":"v","type":"quantitative","format":".3f"}]}},
  {"data":{"values":@RULES@},"mark":{"type":"rule","strokeDash":[6,4],"color":"#555"},
   "encoding":{"x":{"field":"x","type":"quantitative"}}},
  {"data":{"values":@RULES@},"mark":{"type":"text","align":"left","dx":4,"dy":-110},
@@ -376,7 +409,9 @@ std::string Note(const ReportData& data, int f8) {
   const RunInfo& r0 = data.runs[data.groups[f8].runs.front()];
   return absl::StrFormat(
       "%s: (a) a21 of every module of every run (%d runs) against the trial; (b) the average "
-      "reward (1/%g s) of r dt per trial, one thin line per run and the mean; (c-e) the learned "
+      "reward (1/%g s) of r dt per trial of each pendulum, one thin line per run and the mean, "
+      "the task's optimum of each dash-dotted (core/pendulum/optimum.h, when drawn); (c-e) the "
+      "learned "
       "section lines of the first run at its snapshot trials. Dashed rule: trial %d, after "
       "which {m, l} alternates between {%g, %g} and {%g, %g}.",
       H(GroupName(data, f8)), data.groups[f8].runs.size(), r0.trial_time, r0.switch_trial, r0.m2,
@@ -412,35 +447,67 @@ void RenderA21(const ReportData& data, const Group& group, const std::string& ru
   }
 }
 
-// (b) the average reward per trial: a thin line per run and the mean.
+// "{1, 1}" / "{0.2, 10}": a condition's {m, l}.
+std::string ConditionName(const RunInfo& run, int condition) {
+  return condition == 0 ? absl::StrFormat("{%g, %g}", run.m, run.l)
+                        : absl::StrFormat("{%g, %g}", run.m2, run.l2);
+}
+
+// (b) the average reward per trial, one series per condition: a thin line per
+// run and the mean; the optimum of each condition dash-dotted.
 void RenderAverageReward(const ReportData& data, const Group& group, const std::string& rule_json,
                          Page* page) {
   JsonWriter avg;
   avg.BeginArray();
   const int T = group.trials;
+  const RunInfo& r0 = data.runs[group.runs.front()];
   std::vector<double> sum(static_cast<size_t>(std::max(0, T)), 0.0);
-  std::vector<int> n(sum.size(), 0);
+  std::vector<int> n(sum.size(), 0), condition(sum.size(), 0);
   for (size_t k = 0; k < group.runs.size(); ++k) {
     const RunInfo& run = data.runs[group.runs[k]];
     const RunAggregate& agg = data.aggregates[group.runs[k]];
     for (size_t t = 0; t < agg.trial_reward.size() && t < sum.size(); ++t) {
       if (std::isnan(agg.trial_reward[t]) || agg.trial_steps[t] <= 0) continue;
       const double v = agg.trial_reward[t] / (agg.trial_steps[t] * run.dt);
+      const int c = t < agg.trial_condition.size() ? agg.trial_condition[t] : 0;
       sum[t] += v;
       ++n[t];
+      condition[t] = c;  // the schedule is the same for every run of a group
       if (static_cast<int>(k) >= kMaxSeedLines) continue;
-      avg.BeginObject().Key("kind").String("seed").Key("run").Int(run.run_id);
+      avg.BeginObject().Key("kind").String("seed").Key("condition").String(ConditionName(run, c));
+      avg.Key("line").String(absl::StrCat(run.run_id, "/", c));
       avg.Key("trial").Int(static_cast<long long>(t) + 1).Key("v").Number(v, 4).EndObject();
     }
   }
   for (size_t t = 0; t < sum.size(); ++t) {
     if (n[t] == 0) continue;
-    avg.BeginObject().Key("kind").String("mean").Key("trial").Int(static_cast<long long>(t) + 1);
-    avg.Key("v").Number(sum[t] / n[t], 4).EndObject();
+    avg.BeginObject().Key("kind").String("mean");
+    avg.Key("condition").String(ConditionName(r0, condition[t]));
+    avg.Key("trial").Int(static_cast<long long>(t) + 1).Key("v").Number(sum[t] / n[t], 4);
+    avg.EndObject();
   }
   avg.EndArray();
+  JsonWriter opt;
+  opt.BeginArray();
+  for (int c = 0; c < 2; ++c) {
+    const std::optional<TaskOptimum> o = PendulumOptimumOf(data, group.runs.front(), c);
+    if (!o || o->trial_time <= 0) continue;
+    const double v = o->result.j / o->trial_time;
+    opt.BeginObject().Key("condition").String(ConditionName(r0, c)).Key("v").Number(v, 5);
+    opt.Key("label").String(absl::StrFormat("optimum %s: average reward %.3f (J %.2f)",
+                                            ConditionName(r0, c), v, o->result.j));
+    opt.EndObject();
+  }
+  opt.EndArray();
+  // The two pendulums in two fixed colours (the agent palette would grey them).
+  JsonWriter conditions;
+  conditions.BeginObject().Key("domain").BeginArray().String(ConditionName(r0, 0));
+  conditions.String(ConditionName(r0, 1)).EndArray();
+  conditions.Key("range").BeginArray().String("#1f77b4").String("#d62728").EndArray().EndObject();
   page->Chart(Fill(kAvgRewardSpec, {{"TITLE", JsonString("(b) average reward per trial")},
                                     {"DATA", avg.Take()},
+                                    {"CONDS", conditions.Take()},
+                                    {"OPT", opt.Take()},
                                     {"RULES", rule_json}}));
 }
 
@@ -460,6 +527,7 @@ void Render(const ReportData& data, const std::vector<GroupStats>& /*stats*/, Pa
     rules.BeginObject().Key("x").Number(sw + 0.5, 3).Key("label").String("alternating").EndObject();
     rules.EndArray();
     const std::string rule_json = rules.Take();
+    Prefetch(data, f8);
     RenderA21(data, group, rule_json, page);
     RenderAverageReward(data, group, rule_json, page);
     RenderSections(data, {f8}, /*reward=*/false, page);

@@ -11,9 +11,11 @@
 
 #include <gtest/gtest.h>
 
+#include "absl/strings/str_format.h"
 #include "base/exit_codes.h"
 #include "client/cli.h"
 #include "core/pendulum/mlqc_snapshot.h"
+#include "core/pendulum/optimum.h"
 #include "dashboard/analysis.h"
 #include "dashboard/report.h"
 #include "dashboard/report_data.h"
@@ -175,6 +177,46 @@ TEST_F(PendulumReportTest, PendulumSectionsAndScorecardArePopulated) {
   }
   // Figure 4: 2 charts; 5/6: 3 groups; 7: 1; 8: a21, average reward, sections.
   EXPECT_GE(summary.charts, 2 + 3 + 1 + 3);
+}
+
+// The task's optimum (dashboard/pendulum_optimum.h) is solved for each run's
+// stored environment: the 5-s trials of Figure 7's runs under b1's R = 0.05,
+// and both pendulums of the Figure 8 run's 1-s trials; drawn and quoted only
+// when asked for (optimum_nodes > 0).
+TEST_F(PendulumReportTest, TaskOptimumIsSolvedForTheStoredEnvironment) {
+  absl::StatusOr<ReportData> data = LoadReportData(*db_, std::nullopt);
+  ASSERT_TRUE(data.ok()) << data.status();
+  const std::vector<GroupStats> stats = ComputeGroupStats(*data);
+  const ClaimResult* plain = Claim(ComputeScorecard(*data, stats), "MLQC(2) learns the swing-up");
+  ASSERT_NE(plain, nullptr);
+  EXPECT_EQ(plain->measured.find("task optimum"), std::string::npos) << plain->measured;
+  EXPECT_EQ(Section(RenderReport(*data, nullptr), "fig7").find("Dash-dotted"), std::string::npos);
+
+  data->optimum_nodes = 24;  // coarse: the test checks the plumbing, not the value
+  pendulum::PendulumOptions fig7_env;
+  fig7_env.trial_time = 5;
+  fig7_env.R = 0.05;  // the b1 preset's control cost (runner/registry.cc)
+  pendulum::OptimumGrid grid;
+  grid.theta_nodes = 24;
+  grid.omega_nodes = 25;
+  grid.torque_levels = 11;
+  const double j7 = pendulum::SolveOptimum(fig7_env, 0, grid).j;
+  const std::vector<ClaimResult> claims = ComputeScorecard(*data, stats);
+  const ClaimResult* mlqc2 = Claim(claims, "MLQC(2) learns the swing-up");
+  ASSERT_NE(mlqc2, nullptr);
+  EXPECT_NE(mlqc2->measured.find(absl::StrFormat("task optimum {1, 1}: J %.2f,", j7)),
+            std::string::npos)
+      << mlqc2->measured;
+  const ClaimResult* split = Claim(claims, "split 2+2");
+  ASSERT_NE(split, nullptr);
+  EXPECT_NE(split->measured.find("task optimum {0.2, 10}: J"), std::string::npos)
+      << split->measured;
+  EXPECT_NE(split->measured.find("of 1 s up"), std::string::npos) << split->measured;
+  const std::string html = RenderReport(*data, nullptr);
+  EXPECT_NE(
+      Section(html, "fig7").find(absl::StrFormat("optimum J %.2f (R = 0.05, 5-s trials)", j7)),
+      std::string::npos);
+  EXPECT_NE(Section(html, "fig8").find("optimum {0.2, 10}: average reward"), std::string::npos);
 }
 
 // An older store (before schema version 3) has no upright_time, module_metrics

@@ -1,0 +1,97 @@
+#include "dashboard/pendulum_optimum.h"
+
+#include <future>
+#include <map>
+#include <mutex>
+
+#include "absl/strings/str_format.h"
+#include "runner/config.h"
+#include "runner/pendulum_config.h"
+
+namespace mmrl::dashboard {
+namespace {
+
+struct Task {
+  std::string key;  // equal iff the same optimisation problem
+  pendulum::PendulumOptions env;
+  int condition = 0;
+};
+
+std::optional<Task> TaskOf(const ReportData& data, int run, int condition) {
+  if (data.optimum_nodes <= 0 || run < 0 || run >= static_cast<int>(data.runs.size())) {
+    return std::nullopt;
+  }
+  const RunInfo& info = data.runs[run];
+  if (info.experiment != "pendulum") return std::nullopt;
+  absl::StatusOr<v1::RunSpec> spec = runner::FromJson(info.config_json);
+  if (!spec.ok() || !spec->has_pendulum()) return std::nullopt;
+  Task t;
+  t.env = runner::FromProto(spec->pendulum());
+  if (!t.env.Validate().empty()) return std::nullopt;
+  t.condition = condition;
+  const pendulum::PendulumOptions& e = t.env;
+  const double m = condition == 0 ? e.m : e.m2, l = condition == 0 ? e.l : e.l2;
+  // Every field SolveOptimum reads, at full precision.
+  t.key = absl::StrFormat("%.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %d %.17g %.17g %.17g %d",
+                          m, l, e.g, e.mu, e.t_max, e.R, e.dt, e.trial_time,
+                          static_cast<int>(e.start_rule), e.start_range, e.start_theta,
+                          e.start_omega, data.optimum_nodes);
+  return t;
+}
+
+struct Memo {
+  std::mutex mu;
+  std::map<std::string, std::shared_future<pendulum::OptimumResult>> solved;
+};
+
+Memo& TheMemo() {
+  static Memo* memo = new Memo();  // never destroyed: futures may outlive main's statics
+  return *memo;
+}
+
+std::shared_future<pendulum::OptimumResult> Solve(const Task& task, int nodes) {
+  Memo& memo = TheMemo();
+  std::lock_guard<std::mutex> lock(memo.mu);
+  auto it = memo.solved.find(task.key);
+  if (it != memo.solved.end()) return it->second;
+  pendulum::OptimumGrid grid;
+  grid.theta_nodes = nodes;
+  grid.omega_nodes = nodes + 1;
+  grid.torque_levels = 11;  // half the cost of 21; J 0.2-0.4% lower on the paper's tasks
+  std::shared_future<pendulum::OptimumResult> f =
+      std::async(std::launch::async, [env = task.env, c = task.condition, grid] {
+        return pendulum::SolveOptimum(env, c, grid);
+      }).share();
+  memo.solved.emplace(task.key, f);
+  return f;
+}
+
+}  // namespace
+
+void PrefetchPendulumOptima(const ReportData& data,
+                            const std::vector<std::pair<int, int>>& run_conditions) {
+  for (const auto& [run, condition] : run_conditions) {
+    if (std::optional<Task> t = TaskOf(data, run, condition)) Solve(*t, data.optimum_nodes);
+  }
+}
+
+std::optional<TaskOptimum> PendulumOptimumOf(const ReportData& data, int run, int condition) {
+  std::optional<Task> t = TaskOf(data, run, condition);
+  if (!t) return std::nullopt;
+  TaskOptimum o;
+  o.result = Solve(*t, data.optimum_nodes).get();
+  o.trial_time = t->env.trial_time;
+  o.m = condition == 0 ? t->env.m : t->env.m2;
+  o.l = condition == 0 ? t->env.l : t->env.l2;
+  return o;
+}
+
+std::string OptimumContext(const ReportData& data, int run, int condition) {
+  const std::optional<TaskOptimum> o = PendulumOptimumOf(data, run, condition);
+  if (!o) return "";
+  const pendulum::OptimumResult& r = o->result;
+  return absl::StrFormat("task optimum {%g, %g}: J %.2f, upright after %.1f s, %.1f of %g s up",
+                         o->m, o->l, r.j, r.time_to_upright, r.upright_time, o->trial_time);
+}
+
+}  // namespace mmrl::dashboard
