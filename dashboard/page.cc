@@ -9,16 +9,17 @@
 namespace mmrl::dashboard {
 namespace {
 
-// The palette, one entry per agent key. MLQC's module counts are shades of
-// one purple; the baselines keep the hues they have in every chart.
+// The palette, one entry per agent key. MLQC's module counts have hues of
+// their own (shades of one purple were hard to tell apart in Figure 7); the
+// baselines keep the hues they have in every chart.
 struct PaletteEntry {
   const char* key;
   const char* colour;
 };
 constexpr PaletteEntry kPalette[] = {
     {"flat Q", "#59a14f"},  {"CQ-L", "#f28e2b"},         {"MMRL", "#4e79a7"},
-    {"MLQC(2)", "#3f007d"}, {"MLQC(4)", "#6a51a3"},      {"MLQC(8)", "#9e9ac8"},
-    {"MLQC", "#6a51a3"},    {"actor-critic", "#e15759"},
+    {"MLQC(2)", "#6a3d9a"}, {"MLQC(4)", "#17becf"},      {"MLQC(8)", "#8c564b"},
+    {"MLQC", "#6a3d9a"},    {"actor-critic", "#e15759"},
 };
 constexpr char kOtherColour[] = "#8c8c8c";
 // Module i (0-based) in every module-coloured chart.

@@ -51,7 +51,7 @@ std::string ShortGroupName(const ReportData& data, int g);
 
 // The palette: the colour key of a group's agent ("flat Q", "CQ-L", "MMRL",
 // "MLQC(2)", "MLQC(4)", "MLQC(8)", "MLQC", "actor-critic"); MLQC's module
-// counts are shades of one hue. `by_modules` false: "MLQC" whatever the count
+// counts have distinct hues. `by_modules` false: "MLQC" whatever the count
 // (a chart whose x axis is the module count).
 std::string AgentKey(const ReportData& data, int g, bool by_modules = true);
 // A Vega-Lite color scale {"domain": keys, "range": their colours} (JSON);

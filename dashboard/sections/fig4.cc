@@ -8,12 +8,16 @@
 #include <string>
 
 #include "absl/strings/str_cat.h"
+#include "core/pendulum/pendulum_env.h"
 #include "dashboard/html.h"
 #include "dashboard/section.h"
 #include "dashboard/sections/pendulum.h"
 
 namespace mmrl::dashboard {
 namespace {
+
+// Panel (b)'s angle: from the top, so that holding the pendulum up draws 0.
+constexpr char kUprightPanel[] = "wrap(theta - pi) (rad, 0 = upright)";
 
 void AppendClaims(const ReportData& data, const std::vector<GroupStats>& /*stats*/,
                   std::vector<ClaimResult>* out) {
@@ -84,8 +88,11 @@ void RenderTrace(const ReportData::Trace& tr, size_t stride, int ct, int cth, in
     phase.BeginObject().Key("t").Number(row[ct], 4).Key("theta").Number(row[cth], 4);
     phase.Key("seg").Int(seg);
     phase.Key("omega").Number(row[com], 4).EndObject();
-    time.BeginObject().Key("panel").String("theta (rad)").Key("series").String("theta");
-    time.Key("t").Number(row[ct], 4).Key("v").Number(row[cth], 4).EndObject();
+    // wrap(theta - pi): 0 at the top, so that a balanced pendulum is a flat line
+    // at 0 instead of a square wave between +pi and -pi.
+    time.BeginObject().Key("panel").String(kUprightPanel).Key("series").String("theta");
+    time.Key("t").Number(row[ct], 4);
+    time.Key("v").Number(pendulum::WrapAngle(row[cth] - M_PI), 4).EndObject();
     if (cu >= 0) {
       time.BeginObject().Key("panel").String("torque").Key("series").String("torque");
       time.Key("t").Number(row[ct], 4).Key("v").Number(row[cu], 4).EndObject();

@@ -314,6 +314,12 @@ constexpr char kCurvesSpec[] = R"vl("width":620,"height":300,"title":@TITLE@,
    "detail":{"field":"series","type":"nominal"},
    "tooltip":[{"field":"series","type":"nominal"},{"field":"trial","type":"quantitative"},
     {"field":"v","type":"quantitative","format":".3f"}]}},
+ {"transform":[{"filter":"datum.kind == 'L'"}],
+  "mark":{"type":"point","shape":"triangle-down","filled":true,"size":70,"opacity":0.9},
+  "encoding":{"x":{"field":"trial","type":"quantitative"},"y":{"field":"v","type":"quantitative"},
+   "color":{"field":"agent","type":"nominal","sort":null,"scale":@COLOURS@},
+   "tooltip":[{"field":"series","type":"nominal"},{"field":"seed","type":"quantitative"},
+    {"field":"trial","type":"quantitative","title":"L"},{"field":"v","type":"quantitative","format":".3f","title":"J_L"}]}},
  {"data":{"values":@OPT@},"mark":{"type":"rule","strokeDash":[8,3,2,3],"color":"black"},
   "encoding":{"y":{"field":"optimum","type":"quantitative"},
    "tooltip":[{"field":"label","type":"nominal"},{"field":"optimum","type":"quantitative","format":".3f"}]}}
@@ -385,6 +391,16 @@ std::string CurveRows(const ReportData& data, const std::vector<int>& groups) {
       rows.Key("trial").Int(static_cast<long long>(b) * bin + 1);
       rows.Key("v").Number(n > 0 ? sum / n : std::nan(""), 4).EndObject();
     }
+    // Each seed's learning trial L (SPEC 8), marked on its own J_L.
+    for (int r : group.runs) {
+      const RunAggregate& a = data.aggregates[r];
+      const double L = a.trials_to_criterion;
+      if (!std::isfinite(L) || L < 1 || L > static_cast<double>(a.trial_reward.size())) continue;
+      rows.BeginObject().Key("kind").String("L").Key("series").String(series);
+      rows.Key("agent").String(key).Key("run").Int(data.runs[r].run_id);
+      rows.Key("seed").Int(data.runs[r].seed).Key("trial").Int(static_cast<long long>(L));
+      rows.Key("v").Number(a.trial_reward[static_cast<size_t>(L) - 1], 4).EndObject();
+    }
   }
   rows.EndArray();
   return rows.Take();
@@ -423,7 +439,9 @@ void Render(const ReportData& data, const std::vector<GroupStats>& /*stats*/, Pa
                          "scorecard uses (the sweep figure7 first, then most seeds); averaged in "
                          "bins of up to ",
                          kMaxBinsPerRun, " per run; at most ", kMaxSeedLines,
-                         " seed lines per group.", H(optimum_note)));
+                         " seed lines per group. Triangles: each seed's learning trial L (the "
+                         "first of 3 consecutive trials with upright_time >= 10 s), on its J.",
+                         H(optimum_note)));
   if (!short_groups.empty()) {
     page->Chart(Fill(kCurvesSpec, {{"TITLE", JsonString("MLQC(2, 4, 8) and the actor-critic")},
                                    {"YTITLE", JsonString("J = integral of r dt per trial")},
