@@ -396,10 +396,22 @@ absl::Status LoadFigure3(ResultsReader& reader, ReportData* data) {
       data->fig3_run = static_cast<int>(i);
     }
   }
-  if (data->fig3_run >= 0) {
-    data->fig3_trial = best_trial;
-    MMRL_RETURN_IF_ERROR(
-        LoadSnapshotArrays(reader, data->runs[data->fig3_run].run_id, best_trial, &data->fig3));
+  if (data->fig3_run < 0) return absl::OkStatus();
+  data->fig3_trial = best_trial;
+  MMRL_RETURN_IF_ERROR(
+      LoadSnapshotArrays(reader, data->runs[data->fig3_run].run_id, best_trial, &data->fig3));
+  // Every seed of its group (SPEC 8 checks one run; the report also scores them all).
+  const int group = data->runs[data->fig3_run].group;
+  if (group < 0) return absl::OkStatus();
+  for (int i : data->groups[group].runs) {
+    MMRL_ASSIGN_OR_RETURN(const std::optional<int> latest,
+                          reader.LatestSnapshotTrial(data->runs[i].run_id, "prediction"));
+    if (!latest) continue;
+    ReportData::RunSnapshots rs;
+    rs.run = i;
+    rs.trial = *latest;
+    MMRL_RETURN_IF_ERROR(LoadSnapshotArrays(reader, data->runs[i].run_id, rs.trial, &rs.arrays));
+    data->fig3_seeds.push_back(std::move(rs));
   }
   return absl::OkStatus();
 }

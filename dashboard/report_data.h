@@ -154,6 +154,16 @@ struct ReportData {
   int fig3_run = -1;  // index into runs
   int fig3_trial = 0;
   std::vector<SnapshotArray> fig3;
+  // The latest snapshot of one run: Figure 3 across seeds (value and
+  // prediction maps), Figures 5 and 6 across seeds (models).
+  struct RunSnapshots {
+    int run = -1;  // index into runs
+    int trial = 0;
+    std::vector<SnapshotArray> arrays;
+  };
+  // Figure 3 across seeds: the latest value/prediction snapshot of every run
+  // of fig3_run's group (fig3_run's own included), in seed order.
+  std::vector<RunSnapshots> fig3_seeds;
 
   // Figures 5, 6, 8c-e (non-hunting experiments): every snapshot trial of the
   // first run of each group that has any, in trial order.
@@ -164,11 +174,6 @@ struct ReportData {
   };
   std::vector<GroupSnapshots> other_snapshots;
   // Figures 5 and 6 over all seeds: the latest snapshot of every MLQC run.
-  struct RunSnapshots {
-    int run = -1;  // index into runs
-    int trial = 0;
-    std::vector<SnapshotArray> arrays;
-  };
   std::vector<RunSnapshots> latest_models;
 
   // Figure 8: a21 per module and trial of the first run of each non-hunting

@@ -24,6 +24,7 @@ for sweep in figure2 figure3 figure4-6 figure7 figure7-b2 figure5-exact figure8 
   build/bin/mmrl local "sweeps/$sweep.json" --db "$db"
 done
 build/bin/mmrl optimum
+build/bin/mmrl optimum --experiment pendulum  # under MLQC's b1 task (R = 0.05), as Figure 7's runs
 echo "== report =="
 build/bin/mmrl report --db "$db" --out results/report.html
 echo "== done: results in $db (query it with sqlite3; schema in README.md), report in results/report.html =="

@@ -10,19 +10,26 @@
 #include "absl/strings/str_format.h"
 #include "checks/spec8.h"
 #include "core/hunting/hunting_env.h"
+#include "dashboard/analysis.h"
 #include "dashboard/html.h"
 #include "dashboard/section.h"
+#include "dashboard/stats.h"
 
 namespace mmrl::dashboard {
 
 Figure3Check CheckFigure3(const ReportData& data) {
+  return CheckFigure3Maps(data, data.fig3_run, data.fig3);
+}
+
+Figure3Check CheckFigure3Maps(const ReportData& data, int run,
+                              const std::vector<SnapshotArray>& arrays) {
   Figure3Check c;
-  if (data.fig3_run < 0) return c;
-  const RunAggregate& agg = data.aggregates[data.fig3_run];
+  if (run < 0) return c;
+  const RunAggregate& agg = data.aggregates[run];
   if (!agg.specialisation) return c;
   const hunting::Specialisation& s = *agg.specialisation;
   std::map<int, const SnapshotArray*> value, prediction;
-  for (const SnapshotArray& a : data.fig3) {
+  for (const SnapshotArray& a : arrays) {
     if (a.values.size() != static_cast<size_t>(hunting::kCells)) continue;
     if (a.kind == "value") value[a.module] = &a;
     if (a.kind == "prediction") prediction[a.module] = &a;
@@ -37,6 +44,7 @@ Figure3Check CheckFigure3(const ReportData& data) {
     c.kind_of_module.push_back(kind);
     c.prediction_peak.push_back(peak.cell);
     c.peak_mass.push_back(peak.mass);
+    c.peak_at.push_back(peak.at_expected);
     c.peak_ok.push_back(peak.ok());
     const checks::ValueTop5 top = checks::CheckValueMap(kind, value[i]->values);
     c.value_top5.push_back(top.one_step);
@@ -46,6 +54,62 @@ Figure3Check CheckFigure3(const ReportData& data) {
 }
 
 namespace {
+
+// SPEC 8 checks Figure 3 on one run; over every seed of its study the report
+// also gives the share of modules that pass, with a Wilson interval (Wilson
+// 1927), per seed the count. [A] held when the share is >= 0.9: SPEC 8 sets
+// no band across seeds.
+void AppendAcrossSeedsClaims(const ReportData& data, std::vector<ClaimResult>* out) {
+  ClaimResult peak{"Fig. 3b",
+                   "Across the seeds of the Figure 3 study, each module's prediction model puts "
+                   "the prey one diagonal step along its own kind.",
+                   "share of modules (all seeds) with argmax at (2,1) + p_i and probability "
+                   ">= 0.9 is >= 0.9 ([A]: SPEC 8 checks one run)",
+                   "", Verdict::kNotRun};
+  ClaimResult value{"Fig. 3a",
+                    "Across the seeds of the Figure 3 study, each module's value function peaks "
+                    "where its prey is caught in one step.",
+                    "share of modules (all seeds) whose 5 highest cells of V_i are {h - p_i} is "
+                    ">= 0.9 ([A]: SPEC 8 checks one run)",
+                    "", Verdict::kNotRun};
+  int modules = 0, peak_at = 0, peak_ok = 0, value_ok = 0, seeds = 0;
+  std::string per_seed;
+  for (const ReportData::RunSnapshots& rs : data.fig3_seeds) {
+    const Figure3Check c = CheckFigure3Maps(data, rs.run, rs.arrays);
+    if (!c.available) continue;
+    ++seeds;
+    int p = 0, v = 0;
+    for (size_t i = 0; i < c.peak_ok.size(); ++i) {
+      p += c.peak_ok[i] ? 1 : 0;
+      v += c.value_ok[i] ? 1 : 0;
+      peak_at += c.peak_at[i] ? 1 : 0;
+    }
+    modules += static_cast<int>(c.peak_ok.size());
+    peak_ok += p;
+    value_ok += v;
+    absl::StrAppend(&per_seed, per_seed.empty() ? "" : ", ", "seed ", data.runs[rs.run].seed, ": ",
+                    p, "/", v);
+  }
+  if (modules > 0) {
+    const std::string where =
+        absl::StrFormat("%d seeds of %s", seeds, GroupLabel(data, data.runs[data.fig3_run].group));
+    const Interval pi = WilsonInterval(peak_ok, modules), vi = WilsonInterval(value_ok, modules);
+    const Interval ai = WilsonInterval(peak_at, modules);
+    peak.measured = absl::StrFormat(
+        "%d/%d modules = %.2f (Wilson 95%% [%.2f, %.2f]); peak at (2,1) + p_i whatever its "
+        "probability: %d/%d = %.2f [%.2f, %.2f]; over %s",
+        peak_ok, modules, static_cast<double>(peak_ok) / modules, pi.lo, pi.hi, peak_at, modules,
+        static_cast<double>(peak_at) / modules, ai.lo, ai.hi, where);
+    value.measured = absl::StrFormat(
+        "%d/%d modules = %.2f (Wilson 95%% [%.2f, %.2f]); per seed (prediction/value ok of "
+        "4): %s",
+        value_ok, modules, static_cast<double>(value_ok) / modules, vi.lo, vi.hi, per_seed);
+    peak.verdict = HeldIf(peak_ok >= 0.9 * modules);
+    value.verdict = HeldIf(value_ok >= 0.9 * modules);
+  }
+  out->push_back(peak);
+  out->push_back(value);
+}
 
 void AppendClaims(const ReportData& data, const std::vector<GroupStats>& /*stats*/,
                   std::vector<ClaimResult>* out) {
@@ -89,6 +153,7 @@ void AppendClaims(const ReportData& data, const std::vector<GroupStats>& /*stats
     c.verdict = HeldIf(ok == static_cast<int>(f3.value_ok.size()));
   }
   out->push_back(c);
+  AppendAcrossSeedsClaims(data, out);
 }
 
 constexpr char kMapSpec[] = R"vl("title":@TITLE@,

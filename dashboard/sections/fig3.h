@@ -15,10 +15,14 @@ struct Figure3Check {
   std::vector<int> kind_of_module;   // from the run's specialisation
   std::vector<int> prediction_peak;  // argmax cell of each module's prediction map
   std::vector<double> peak_mass;     // the map's value there
+  std::vector<bool> peak_at;         // peak at (2,1) + p_kind, whatever its mass
   std::vector<bool> peak_ok;         // peak at (2,1) + p_kind and mass >= 0.9
   std::vector<int> value_top5;       // how many of V_i's 5 highest cells are one-step catches
   std::vector<bool> value_ok;        // all 5: top-5 cells of V_i = {h - p_kind}
 };
 Figure3Check CheckFigure3(const ReportData& data);
+// The same checks on any run's value/prediction snapshot arrays.
+Figure3Check CheckFigure3Maps(const ReportData& data, int run,
+                              const std::vector<SnapshotArray>& arrays);
 
 }  // namespace mmrl::dashboard

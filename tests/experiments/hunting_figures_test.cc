@@ -84,10 +84,14 @@ TEST(HuntingFiguresTest, Figure2BandsAndSpecialisation) {
   EXPECT_GE(specialised, 8);
 }
 
+// The paper's Figure 3 shows one run: seed 1 of the sweep's ten.
 TEST(HuntingFiguresTest, Figure3ModulesMatchTheirPreyKind) {
   const SweepRuns sweep = RunSweepFile("figure3.json");
-  ASSERT_EQ(sweep.runs.size(), 1u);
-  const RunResult& run = sweep.results[0];
+  ASSERT_EQ(sweep.runs.size(), 10u);
+  size_t first = 0;
+  while (first < sweep.runs.size() && sweep.runs[first].spec.seed() != 1) ++first;
+  ASSERT_LT(first, sweep.runs.size());
+  const RunResult& run = sweep.results[first];
   ASSERT_EQ(run.trials.size(), 10000u);
   const hunting::Specialisation s = hunting::MeasureSpecialisation(run.trials, 9001, 10000);
   ASSERT_TRUE(s.one_to_one) << "the 4 modules do not map one-to-one onto the prey kinds";
@@ -116,6 +120,21 @@ TEST(HuntingFiguresTest, Figure3ModulesMatchTheirPreyKind) {
     }
   }
   EXPECT_EQ(checked, 8);
+  // Across the ten seeds (the report's "across the seeds" rows): the modules'
+  // prediction maps peak at their own kind's cell in most modules (36 of 40
+  // measured), though few with probability >= 0.9 (12 of 40).
+  int modules = 0, at_expected = 0;
+  for (const RunResult& r : sweep.results) {
+    const hunting::Specialisation sp = hunting::MeasureSpecialisation(r.trials, 9001, 10000);
+    for (const ModuleSnapshot& snap : r.snapshots) {
+      if (snap.trial != 10000 || snap.kind != "prediction") continue;
+      ++modules;
+      at_expected +=
+          checks::CheckPredictionMap(sp.kind_of_module[snap.module], snap.values).at_expected;
+    }
+  }
+  EXPECT_EQ(modules, 40);
+  EXPECT_GE(at_expected, 32) << at_expected << " of " << modules;
 }
 
 }  // namespace
