@@ -2,6 +2,7 @@
 # sweeps, executes a run in the calling thread.
 add_library(mmrl_runner STATIC
   config_diff.cc
+  json_depth.cc
   execute.cc
   registry.cc
   sweep.cc)

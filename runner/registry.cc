@@ -23,6 +23,7 @@
 #include "google/protobuf/descriptor.h"
 #include "google/protobuf/util/json_util.h"
 #include "runner/config.h"
+#include "runner/json_depth.h"
 #include "runner/options_codec.h"
 
 namespace mmrl::runner {
@@ -411,6 +412,9 @@ std::string ToJson(const v1::RunSpec& spec) {
 }
 
 absl::StatusOr<v1::RunSpec> FromJson(const std::string& json) {
+  if (absl::Status s = CheckJsonDepth(json); !s.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("bad run configuration JSON: ", s.message()));
+  }
   v1::RunSpec spec;
   google::protobuf::util::JsonParseOptions options;
   const auto status = google::protobuf::util::JsonStringToMessage(json, &spec, options);

@@ -10,6 +10,7 @@
 #include "base/status_macros.h"
 #include "google/protobuf/util/json_util.h"
 #include "runner/config.h"
+#include "runner/json_depth.h"
 
 namespace mmrl::runner {
 namespace {
@@ -69,6 +70,9 @@ absl::Status ApplyMap(const std::string& where,
 }  // namespace
 
 absl::StatusOr<v1::Sweep> ParseSweepJson(const std::string& json) {
+  if (absl::Status s = CheckJsonDepth(json); !s.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("not a valid sweep: ", s.message()));
+  }
   v1::Sweep sweep;
   google::protobuf::util::JsonParseOptions options;  // unknown fields are errors
   const auto status = google::protobuf::util::JsonStringToMessage(json, &sweep, options);
@@ -216,16 +220,6 @@ absl::Status ExpandArm(const v1::Study& study, int ai, const std::string& where,
   MMRL_RETURN_IF_ERROR(AddAxes(study.grid(), where, &axis_keys, &axes));
   MMRL_RETURN_IF_ERROR(AddAxes(arm.grid(), arm_where, &axis_keys, &axes));
   for (const auto& [key, values] : axes) keys.insert(BareKey(key));
-  // Refuse an oversized grid before building any of it.
-  size_t points = 1;
-  for (const auto& [key, values] : axes) {
-    points =
-        values.size() > kMaxRunsPerSweep / points ? kMaxRunsPerSweep + 1 : points * values.size();
-  }
-  if (runs->size() + points * static_cast<size_t>(study.seeds()) > kMaxRunsPerSweep) {
-    return Invalid("studies",
-                   absl::StrCat("the sweep expands to more than ", kMaxRunsPerSweep, " runs"));
-  }
   std::vector<size_t> at(axes.size(), 0);
   for (bool more = true; more;) {
     v1::RunSpec point = *base;
@@ -249,18 +243,55 @@ absl::Status ExpandArm(const v1::Study& study, int ai, const std::string& where,
 
 }  // namespace
 
-absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep) {
+namespace {
+
+uint64_t SaturatingMul(uint64_t a, uint64_t b) {
+  return b != 0 && a > UINT64_MAX / b ? UINT64_MAX : a * b;
+}
+
+uint64_t GridPoints(const google::protobuf::RepeatedPtrField<v1::Axis>& grid) {
+  uint64_t points = 1;
+  for (const v1::Axis& axis : grid) points = SaturatingMul(points, axis.values_size());
+  return points;
+}
+
+}  // namespace
+
+uint64_t CountSweepRuns(const v1::Sweep& sweep) {
+  uint64_t runs = 0;
+  for (const v1::Study& study : sweep.studies()) {
+    const uint64_t seeds = study.seeds() > 0 ? static_cast<uint64_t>(study.seeds()) : 0;
+    const uint64_t per_arm = SaturatingMul(GridPoints(study.grid()), seeds);
+    for (const v1::AgentArm& arm : study.agents()) {
+      const uint64_t arm_runs = SaturatingMul(per_arm, GridPoints(arm.grid()));
+      runs = arm_runs > UINT64_MAX - runs ? UINT64_MAX : runs + arm_runs;
+    }
+  }
+  return runs;
+}
+
+absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep, size_t max_runs) {
   if (!ValidName(sweep.name())) {
     return Invalid("name", "'" + sweep.name() +
                                "' is not a valid sweep name ([A-Za-z0-9_.-], 1 to 64 characters)");
   }
   if (sweep.studies().empty()) return Invalid("studies", "a sweep needs at least one study");
+  for (int si = 0; si < sweep.studies_size(); ++si) {
+    MMRL_RETURN_IF_ERROR(ValidateStudy(sweep.studies(si), absl::StrCat("studies[", si, "]")));
+  }
+  // Refuse an oversized sweep before building any of it.
+  if (const uint64_t count = CountSweepRuns(sweep); count > max_runs) {
+    return Invalid("studies",
+                   absl::StrCat("the sweep expands to ",
+                                count == UINT64_MAX ? "more than 2^64" : absl::StrCat(count),
+                                " runs; the limit is ", max_runs,
+                                " (--max-runs-per-sweep; or split the sweep)"));
+  }
   std::vector<ExpandedRun> runs;
   std::set<std::string> seen;
   for (int si = 0; si < sweep.studies_size(); ++si) {
     const v1::Study& study = sweep.studies(si);
     const std::string where = absl::StrCat("studies[", si, "]");
-    MMRL_RETURN_IF_ERROR(ValidateStudy(study, where));
     for (int ai = 0; ai < study.agents_size(); ++ai) {
       MMRL_RETURN_IF_ERROR(ExpandArm(study, ai, where, &seen, &runs));
     }

@@ -8,6 +8,7 @@
 // agent, parameters and seed reproduces a sweep run bit for bit.
 #pragma once
 
+#include <cstdint>
 #include <set>
 #include <string>
 #include <vector>
@@ -21,6 +22,13 @@ namespace mmrl::runner {
 // Limits that keep a typo from planning a billion runs.
 inline constexpr int kMaxSeedsPerStudy = 100000;
 inline constexpr int kMaxTrialsPerRun = 10000000;
+// Runs one sweep may expand to: the default of --max-runs-per-sweep
+// (mmrl-coordinator, mmrl run-sweep, mmrl local). The paper's largest sweep,
+// sweeps/search/mlqc2.json, has 780 runs (all of sweeps/*.json together 601);
+// about ten times that. A queued run costs the coordinator ~3.5 KB (an
+// accepted 1 M-run sweep peaked at 3.5 GB and took 36 s to reload on restart).
+inline constexpr size_t kDefaultMaxRunsPerSweep = 10000;
+// The largest value the flag takes.
 inline constexpr size_t kMaxRunsPerSweep = 1000000;
 // The largest sweep file (its JSON text) that run-sweep, local and submit
 // read and the coordinator accepts: 1 MiB.
@@ -31,7 +39,9 @@ struct ExpandedRun {
   v1::RunSpec spec;  // resolved: every field set
 };
 
-// Parses the JSON text of a sweep. INVALID_ARGUMENT names the bad field.
+// Parses the JSON text of a sweep. INVALID_ARGUMENT names the bad field, or
+// says where the text nests deeper than kMaxJsonDepth (runner/json_depth.h;
+// checked first, in linear time, before protobuf parses anything).
 absl::StatusOr<v1::Sweep> ParseSweepJson(const std::string& json);
 // The text of a sweep file, unparsed: NOT_FOUND if it cannot be read,
 // INVALID_ARGUMENT if it has more than kMaxSweepFileBytes (reads at most one
@@ -49,10 +59,17 @@ std::string CanonicalSweepJson(const v1::Sweep& sweep);
 // prints it. The one format of run keys: sweeps and `mmrl run` both use it.
 absl::StatusOr<std::string> RunKey(const v1::RunSpec& spec, const std::set<std::string>& keys);
 
+// How many runs `sweep` expands to, counted from its axis sizes and seeds
+// without building any (saturating at UINT64_MAX): what ExpandSweep returns
+// for a valid sweep. Cheap: linear in the size of the sweep message.
+uint64_t CountSweepRuns(const v1::Sweep& sweep);
+
 // Validates a sweep and expands it into resolved runs, in a deterministic
 // order. INVALID_ARGUMENT, naming the study and field, for any problem: bad
 // name, no studies, an unknown experiment/agent/parameter, a bad value,
-// seeds or trials out of range, duplicate runs.
-absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep);
+// seeds or trials out of range, duplicate runs, or more than `max_runs`
+// runs (counted by CountSweepRuns before any run is built).
+absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep,
+                                                     size_t max_runs = kDefaultMaxRunsPerSweep);
 
 }  // namespace mmrl::runner

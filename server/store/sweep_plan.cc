@@ -10,8 +10,9 @@
 
 namespace mmrl::store {
 
-absl::StatusOr<SweepPlan> SweepPlan::Expand(const v1::Sweep& sweep) {
-  MMRL_ASSIGN_OR_RETURN(std::vector<runner::ExpandedRun> runs, runner::ExpandSweep(sweep));
+absl::StatusOr<SweepPlan> SweepPlan::Expand(const v1::Sweep& sweep, size_t max_runs) {
+  MMRL_ASSIGN_OR_RETURN(std::vector<runner::ExpandedRun> runs,
+                        runner::ExpandSweep(sweep, max_runs));
   SweepPlan plan;
   plan.name_ = sweep.name();
   plan.spec_json_ = runner::CanonicalSweepJson(sweep);

@@ -39,8 +39,9 @@ namespace mmrl::store {
 // A sweep expanded into its runs, before any store is touched.
 class SweepPlan {
  public:
-  // Validates and expands `sweep` (runner::ExpandSweep).
-  static absl::StatusOr<SweepPlan> Expand(const v1::Sweep& sweep);
+  // Validates and expands `sweep` (runner::ExpandSweep: at most `max_runs`).
+  static absl::StatusOr<SweepPlan> Expand(const v1::Sweep& sweep,
+                                          size_t max_runs = runner::kDefaultMaxRunsPerSweep);
 
   const std::string& name() const { return name_; }
   // The canonical JSON of the sweep: what the store compares on resume.
