@@ -28,22 +28,59 @@ void ToProto(const SweepProgress& p, v1::SweepStatus* out) {
   for (const std::string& f : p.failures) out->add_failures(f);
 }
 
+// The runs the coordinator holds queued: pending or leased, over all sweeps.
+// The caller holds the coordinator's mu_.
+int64_t QueuedRuns(const Scheduler& scheduler) {
+  int64_t queued = 0;
+  for (const SweepProgress& p : scheduler.Progress()) queued += p.pending + p.running;
+  return queued;
+}
+
 }  // namespace
 
 grpc::Status Coordinator::ClientService::SubmitSweep(grpc::ServerContext* ctx,
                                                      const v1::SubmitSweepRequest* req,
                                                      v1::SubmitSweepResponse* resp) {
   if (absl::Status s = CheckToken(*ctx, c_->options_.token); !s.ok()) return ToGrpc(s);
+  // At most max_concurrent_submits calls parse and expand at once (each may
+  // hold a 1 MiB text and its expansion); the next is refused now, not queued.
+  Admission::Ticket ticket = c_->submit_admission_.TryEnter();
+  if (!ticket) {
+    return grpc::Status(
+        grpc::StatusCode::RESOURCE_EXHAUSTED,
+        absl::StrCat(c_->submit_admission_.limit(),
+                     " submission(s) in progress (--max-concurrent-submits); retry"));
+  }
   if (req->sweep_json().size() > kMaxSweepJsonBytes) {
     return Invalid(absl::StrCat("sweep_json has ", req->sweep_json().size(),
                                 " bytes; the limit is ", kMaxSweepJsonBytes));
   }
   absl::StatusOr<v1::Sweep> sweep = runner::ParseSweepJson(req->sweep_json());
   if (!sweep.ok()) return Invalid(std::string(sweep.status().message()));
-  absl::StatusOr<store::SweepPlan> plan = store::SweepPlan::Expand(*sweep);
+  // A new sweep must fit beside the runs already queued: checked from its
+  // count before it is expanded, and again (authoritative: every sweep is
+  // added under submit_mu_) before it is recorded. A resubmission adds nothing.
+  const uint64_t count = runner::CountSweepRuns(*sweep);
+  auto over_queue = [&]() -> std::optional<grpc::Status> {
+    std::lock_guard<std::mutex> lock(c_->mu_);
+    if (c_->scheduler_.HasSweep(sweep->name())) return std::nullopt;
+    // Too large by itself: Expand refuses it (INVALID_ARGUMENT), retrying cannot help.
+    if (count > c_->options_.max_runs_per_sweep) return std::nullopt;
+    const int64_t queued = QueuedRuns(c_->scheduler_);
+    if (static_cast<uint64_t>(queued) + count <= c_->options_.max_queued_runs) return std::nullopt;
+    return grpc::Status(
+        grpc::StatusCode::RESOURCE_EXHAUSTED,
+        absl::StrCat("the coordinator holds ", queued, " pending or running runs; this sweep's ",
+                     count, " would pass the limit of ", c_->options_.max_queued_runs,
+                     " (--max-queued-runs): wait for sweeps to finish, or cancel one"));
+  };
+  if (std::optional<grpc::Status> refused = over_queue()) return *refused;
+  absl::StatusOr<store::SweepPlan> plan =
+      store::SweepPlan::Expand(*sweep, c_->options_.max_runs_per_sweep);
   if (!plan.ok()) return Invalid(std::string(plan.status().message()));
 
   std::lock_guard<std::mutex> submit_lock(c_->submit_mu_);
+  if (std::optional<grpc::Status> refused = over_queue()) return *refused;
   absl::StatusOr<store::RecordedPlan> recorded;
   absl::Status status = c_->writer_
                             ->Submit([&](store::ResultsStore& s) -> absl::Status {

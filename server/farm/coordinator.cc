@@ -22,6 +22,7 @@ Coordinator::Coordinator(CoordinatorOptions options, const Clock* clock,
     : options_(std::move(options)),
       writer_(std::move(writer)),
       scheduler_(clock, options_.scheduler),
+      submit_admission_(options_.max_concurrent_submits),
       client_service_(std::make_unique<ClientService>(this)),
       worker_service_(std::make_unique<WorkerService>(this)),
       started_ms_(clock->NowMs()),
@@ -40,6 +41,15 @@ absl::StatusOr<std::unique_ptr<Coordinator>> Coordinator::Open(CoordinatorOption
     return absl::InvalidArgumentError(
         absl::StrCat("leases_per_thread must be >= 1 and max_leases_per_worker in [1, ",
                      kMaxHeldPerHeartbeat, "]"));
+  }
+  if (options.max_runs_per_sweep < 1 || options.max_runs_per_sweep > runner::kMaxRunsPerSweep ||
+      options.max_queued_runs < 1 || options.max_queued_runs > kMaxQueuedRunsCap ||
+      options.max_concurrent_submits < 1 ||
+      options.max_concurrent_submits > kMaxConcurrentSubmitsCap) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("max_runs_per_sweep must be in [1, ", runner::kMaxRunsPerSweep,
+                     "], max_queued_runs in [1, ", kMaxQueuedRunsCap,
+                     "] and max_concurrent_submits in [1, ", kMaxConcurrentSubmitsCap, "]"));
   }
   MMRL_ASSIGN_OR_RETURN(std::unique_ptr<store::ResultsStore> store,
                         store::ResultsStore::Open(options.db_path));

@@ -23,6 +23,8 @@
 #include <thread>
 
 #include "absl/status/statusor.h"
+#include "runner/sweep.h"
+#include "server/farm/admission.h"
 #include "server/farm/clock.h"
 #include "server/farm/scheduler.h"
 #include "server/farm/store_writer.h"
@@ -35,6 +37,17 @@ class Service;
 
 namespace mmrl::farm {
 
+// Defaults of the submission limits (mmrl-coordinator's flags; README,
+// "Submission limits"). Every sweep file in sweeps/ and sweeps/search/
+// together is 2 501 runs: ten times that may be queued (a queued run costs
+// ~3.5 KB). Submissions are rare (one per sweep; reproduce.sh runs the sweeps
+// in turn) and one at the 10 000-run limit raises the peak by ~35 MB: two at once.
+inline constexpr size_t kDefaultMaxQueuedRuns = 25000;
+inline constexpr int kDefaultMaxConcurrentSubmits = 2;
+// The flags' largest values.
+inline constexpr size_t kMaxQueuedRunsCap = 10000000;
+inline constexpr int kMaxConcurrentSubmitsCap = 64;
+
 struct CoordinatorOptions {
   std::string db_path;                 // results database (created if missing); required
   std::string listen = "127.0.0.1:0";  // HOST:PORT; port 0 picks a free port; "": in-process only
@@ -45,6 +58,12 @@ struct CoordinatorOptions {
   int64_t tick_ms = 100;               // how often expired leases are collected (ms)
   int64_t idle_retry_ms = 50;          // a worker with nothing to lease asks again after (ms)
   int max_message_bytes = 64 << 20;    // largest request accepted (bytes)
+  // What submissions may make the coordinator hold; over a limit SubmitSweep
+  // is refused (INVALID_ARGUMENT for a sweep too large by itself, else
+  // RESOURCE_EXHAUSTED) before anything is written.
+  size_t max_runs_per_sweep = runner::kDefaultMaxRunsPerSweep;  // runs one sweep may expand to
+  size_t max_queued_runs = kDefaultMaxQueuedRuns;  // pending + leased runs, over all sweeps
+  int max_concurrent_submits = kDefaultMaxConcurrentSubmits;  // SubmitSweeps expanding at once
 };
 
 class Coordinator {
@@ -71,6 +90,8 @@ class Coordinator {
   // True when no run is pending, leased or being committed.
   bool Idle();
   Scheduler& scheduler_for_test() { return scheduler_; }
+  // The admission SubmitSweep passes: a test holds its slots to see a call refused.
+  Admission& submit_admission_for_test() { return submit_admission_; }
   int64_t transactions() const { return writer_->transactions(); }
 
  private:
@@ -84,7 +105,8 @@ class Coordinator {
   std::unique_ptr<StoreWriter> writer_;
   std::mutex mu_;  // guards scheduler_
   Scheduler scheduler_;
-  std::mutex submit_mu_;  // one SubmitSweep at a time
+  std::mutex submit_mu_;        // one SubmitSweep records and adds its sweep at a time
+  Admission submit_admission_;  // SubmitSweeps past the token check (max_concurrent_submits)
   std::unique_ptr<ClientService> client_service_;
   std::unique_ptr<WorkerService> worker_service_;
   std::unique_ptr<grpc::Server> server_;

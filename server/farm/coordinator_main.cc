@@ -1,6 +1,7 @@
 // mmrl-coordinator --listen 127.0.0.1:PORT --db FILE [--token-file FILE]
 //     [--tls-cert FILE --tls-key FILE] [--lease-ms MS] [--max-attempts N]
-//     [--max-leases-per-worker N]
+//     [--max-leases-per-worker N] [--max-runs-per-sweep N] [--max-queued-runs N]
+//     [--max-concurrent-submits N]
 // Prints "listening on HOST:PORT" on stdout once it serves; SIGTERM or SIGINT
 // stops it cleanly. Exit codes: 0 stopped by a signal, 1 failure, 2 bad usage.
 #include <signal.h>
@@ -28,6 +29,13 @@ const std::vector<mmrl::FlagSpec> kFlags = {
     {"max-leases-per-worker", "N",
      "leases one worker holds at once, at most (and at most 2 per registered thread), "
      "1..4096 (default 256)"},
+    // Submission limits (issue 10 item 4); defaults and why: server/farm/coordinator.h.
+    {"max-runs-per-sweep", "N", "runs one sweep may expand to, 1..1000000 (default 10000)"},
+    {"max-queued-runs", "N",
+     "pending + running runs over all sweeps before SubmitSweep is refused, 1..10000000 "
+     "(default 25000)"},
+    {"max-concurrent-submits", "N",
+     "SubmitSweep calls expanding at once; more are refused at once, 1..64 (default 2)"},
 };
 
 int Usage(const std::string& message) {
@@ -96,6 +104,25 @@ int main(int argc, char** argv) {
         ParseInt("max-leases-per-worker", *args->Get("max-leases-per-worker"), 1, 4096);
     if (!v.ok()) return Usage(std::string(v.status().message()));
     options.scheduler.max_leases_per_worker = static_cast<int>(*v);
+  }
+  if (args->Get("max-runs-per-sweep")) {
+    absl::StatusOr<long long> v = ParseInt("max-runs-per-sweep", *args->Get("max-runs-per-sweep"),
+                                           1, mmrl::runner::kMaxRunsPerSweep);
+    if (!v.ok()) return Usage(std::string(v.status().message()));
+    options.max_runs_per_sweep = static_cast<size_t>(*v);
+  }
+  if (args->Get("max-queued-runs")) {
+    absl::StatusOr<long long> v = ParseInt("max-queued-runs", *args->Get("max-queued-runs"), 1,
+                                           mmrl::farm::kMaxQueuedRunsCap);
+    if (!v.ok()) return Usage(std::string(v.status().message()));
+    options.max_queued_runs = static_cast<size_t>(*v);
+  }
+  if (args->Get("max-concurrent-submits")) {
+    absl::StatusOr<long long> v =
+        ParseInt("max-concurrent-submits", *args->Get("max-concurrent-submits"), 1,
+                 mmrl::farm::kMaxConcurrentSubmitsCap);
+    if (!v.ok()) return Usage(std::string(v.status().message()));
+    options.max_concurrent_submits = static_cast<int>(*v);
   }
   if (options.token.empty() && !mmrl::farm::IsLoopbackAddress(options.listen)) {
     return Usage("refusing to listen on a non-loopback address without a token");

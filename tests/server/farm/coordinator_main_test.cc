@@ -82,5 +82,16 @@ TEST_F(CoordinatorMainTest, RefusesAWorldWritableOrShortTokenFile) {
   EXPECT_FALSE(fs::exists(Path("never.db")));
 }
 
+TEST_F(CoordinatorMainTest, SubmissionLimitsOutOfRangeAreBadUsage) {
+  for (const std::string flags :
+       {"--max-runs-per-sweep 0", "--max-runs-per-sweep 1000001", "--max-queued-runs 0",
+        "--max-queued-runs 10000001", "--max-concurrent-submits 0", "--max-concurrent-submits 65",
+        "--max-concurrent-submits two"}) {
+    EXPECT_EQ(Run(flags), kExitUsage) << flags << ": " << Err();
+    EXPECT_NE(Err().find(flags.substr(2, flags.find(' ') - 2)), std::string::npos) << Err();
+    EXPECT_FALSE(fs::exists(Path("never.db"))) << flags;
+  }
+}
+
 }  // namespace
 }  // namespace mmrl::farm
