@@ -257,6 +257,8 @@ int CmdRun(const std::vector<std::string>& argv, std::ostream& out, std::ostream
 const std::vector<FlagSpec> kSweepFlags = {
     {"db", "FILE", "results database (created if missing)"},
     {"threads", "N", "worker threads, 1..256 (default: all cores)"},
+    // As mmrl-coordinator's flag of that name (the default's why: runner/sweep.h).
+    {"max-runs-per-sweep", "N", "runs the sweep may expand to, 1..1000000 (default 10000)"},
     {"quiet", "", "no progress on stderr"},
 };
 
@@ -304,9 +306,16 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
     if (!t.ok()) return Usage(err, "run-sweep", std::string(t.status().message()));
     threads = static_cast<int>(*t);
   }
+  size_t max_runs = runner::kDefaultMaxRunsPerSweep;
+  if (args->Get("max-runs-per-sweep")) {
+    absl::StatusOr<long long> v = ParseInt("max-runs-per-sweep", *args->Get("max-runs-per-sweep"),
+                                           1, runner::kMaxRunsPerSweep);
+    if (!v.ok()) return Usage(err, "run-sweep", std::string(v.status().message()));
+    max_runs = static_cast<size_t>(*v);
+  }
   absl::StatusOr<v1::Sweep> sweep = runner::ReadSweepFile(args->positional[0]);
   if (!sweep.ok()) return Usage(err, "run-sweep", std::string(sweep.status().message()));
-  absl::StatusOr<store::SweepPlan> plan = store::SweepPlan::Expand(*sweep);
+  absl::StatusOr<store::SweepPlan> plan = store::SweepPlan::Expand(*sweep, max_runs);
   if (!plan.ok())
     return Usage(err, "run-sweep",
                  args->positional[0] + ": " + std::string(plan.status().message()));

@@ -13,6 +13,7 @@
 #include "base/flags.h"
 #include "client/farm_commands_util.h"
 #include "mmrl/v1/farm.grpc.pb.h"
+#include "runner/sweep.h"
 
 namespace mmrl::cli {
 
@@ -35,7 +36,10 @@ int CmdSubmit(const std::vector<std::string>& argv, std::ostream& out, std::ostr
   }
   if (args->positional.size() != 1) return Usage(err, "submit", "expected exactly one sweep file");
   std::string name;
-  absl::StatusOr<std::string> text = LoadSweep(args->positional[0], &name);
+  // The coordinator applies its own --max-runs-per-sweep; here only the flag's
+  // largest value, so that a coordinator with a raised limit is not second-guessed.
+  absl::StatusOr<std::string> text =
+      LoadSweep(args->positional[0], &name, runner::kMaxRunsPerSweep);
   if (!text.ok()) return Usage(err, "submit", std::string(text.status().message()));
   absl::StatusOr<Remote> remote = Connect(*args, err);
   if (!remote.ok()) return Usage(err, "submit", std::string(remote.status().message()));

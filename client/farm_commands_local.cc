@@ -30,6 +30,7 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   const std::vector<FlagSpec> flags = {
       {"db", "FILE", "results database (created if missing)"},
       {"workers", "N", "worker threads (one in-process worker), 1..256 (default: all cores)"},
+      kMaxRunsPerSweepFlag,
       {"quiet", "", "no progress on stderr"}};
   absl::StatusOr<ParsedArgs> args = ParseArgs(argv, flags);
   if (!args.ok()) return Usage(err, "local", std::string(args.status().message()));
@@ -49,8 +50,10 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
     if (!v.ok()) return Usage(err, "local", std::string(v.status().message()));
     workers = static_cast<int>(*v);
   }
+  absl::StatusOr<size_t> max_runs = MaxRunsPerSweep(*args);
+  if (!max_runs.ok()) return Usage(err, "local", std::string(max_runs.status().message()));
   std::string name;
-  absl::StatusOr<std::string> text = LoadSweep(args->positional[0], &name);
+  absl::StatusOr<std::string> text = LoadSweep(args->positional[0], &name, *max_runs);
   if (!text.ok()) return Usage(err, "local", std::string(text.status().message()));
 
   farm::TuneMallocForBulkBuffers();
@@ -59,6 +62,10 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   options.db_path = *args->Get("db");
   options.listen = "";        // in-process only
   options.idle_retry_ms = 2;  // in-process: an idle poll costs ~0.1 ms; the tail ends sooner
+  options.max_runs_per_sweep = *max_runs;
+  // One client, one sweep: the queue bound protects a shared coordinator, and
+  // here the database's other unfinished sweeps must not refuse this one.
+  options.max_queued_runs = farm::kMaxQueuedRunsCap;
   absl::StatusOr<std::unique_ptr<farm::Coordinator>> coordinator =
       farm::Coordinator::Open(options, &clock);
   if (!coordinator.ok()) return Failure(err, "local", std::string(coordinator.status().message()));

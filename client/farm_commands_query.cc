@@ -1,9 +1,16 @@
 // mmrl query: read-only SQL on a results database, for scripts.
 #include <sqlite3.h>
+#include <unistd.h>
 
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <mutex>
 #include <ostream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -76,12 +83,64 @@ std::string JsonNumber(double d) {
   return std::isfinite(d) ? absl::StrFormat("%.17g", d) : std::string("null");
 }
 
+// Bounds how long a query holds its read transaction. Under WAL, a reader's
+// snapshot pins the WAL: a checkpoint cannot copy frames past the snapshot
+// the oldest reader uses, and the WAL file is reset (restarted from its
+// beginning) only when a writer finds every frame checkpointed and no reader
+// using it ("checkpoint starvation", sqlite.org/wal.html). A long query over a
+// database the coordinator is ingesting into thus let the WAL grow to 185 MB.
+// A row limit would not bound that (a slow consumer of the output holds the
+// transaction as long as a slow query does); only the time does. At the
+// deadline the watchdog calls sqlite3_interrupt (thread-safe; the running or
+// next sqlite3_step returns SQLITE_INTERRUPT and the statement is finalized,
+// ending the transaction); if the command is still not done kGraceMs later
+// (blocked writing its output to a reader that stopped reading), the process
+// exits 1, which releases the transaction too.
+class QueryDeadline {
+ public:
+  static constexpr int kGraceMs = 2000;
+
+  QueryDeadline(sqlite3* db, int seconds)
+      : thread_([this, db, seconds] {
+          std::unique_lock<std::mutex> lock(mu_);
+          if (cv_.wait_for(lock, std::chrono::seconds(seconds), [this] { return done_; })) return;
+          expired_.store(true);
+          sqlite3_interrupt(db);
+          if (cv_.wait_for(lock, std::chrono::milliseconds(kGraceMs), [this] { return done_; }))
+            return;
+          std::fprintf(stderr,
+                       "mmrl query: interrupted after %d s (--timeout), blocked writing output\n",
+                       seconds);
+          std::fflush(stderr);
+          _exit(1);
+        }) {}
+  ~QueryDeadline() {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      done_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  bool expired() const { return expired_.load(); }
+
+ private:
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool done_ = false;
+  std::atomic<bool> expired_{false};
+  std::thread thread_;  // last: starts once the members it uses exist
+};
+
 }  // namespace
 
 int CmdQuery(const std::vector<std::string>& argv, std::ostream& out, std::ostream& err) {
   const std::vector<FlagSpec> flags = {{"db", "FILE", "results database (opened read-only)"},
                                        {"csv", "", "CSV with a header line"},
-                                       {"json", "", "a JSON array of objects"}};
+                                       {"json", "", "a JSON array of objects"},
+                                       {"timeout", "S",
+                                        "interrupt the query (exit 1) after S seconds, "
+                                        "1..86400 (default 60)"}};
   absl::StatusOr<ParsedArgs> args = ParseArgs(argv, flags);
   if (!args.ok()) return Usage(err, "query", std::string(args.status().message()));
   if (args->help) {
@@ -90,7 +149,8 @@ int CmdQuery(const std::vector<std::string>& argv, std::ostream& out, std::ostre
            " anything that is not a query is refused.\nDefault output: tab-separated with a"
            " header line; backslash, tab, newline and carriage return escaped as \\\\, \\t, \\n"
            " and \\r (PostgreSQL's COPY text format). --json prints inf, -inf and nan as "
-           "null.\n\noptions:\n"
+           "null.\nA query runs at most --timeout seconds (its read holds the WAL from being"
+           " reset): past it, it is interrupted and exits 1.\n\noptions:\n"
         << FlagHelp(flags);
     return kExitOk;
   }
@@ -98,6 +158,14 @@ int CmdQuery(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   if (!args->Get("db")) return Usage(err, "query", "--db is required");
   if (args->Has("csv") && args->Has("json"))
     return Usage(err, "query", "--csv or --json, not both");
+  // 60 s: over the paper's database (296 MB) the heaviest example query of
+  // README takes ~4 s and printing all 1.8 M trial rows ~7 s; ten times that.
+  int timeout_s = 60;
+  if (args->Get("timeout")) {
+    absl::StatusOr<long long> v = ParseInt("timeout", *args->Get("timeout"), 1, 86400);
+    if (!v.ok()) return Usage(err, "query", std::string(v.status().message()));
+    timeout_s = static_cast<int>(*v);
+  }
   const std::string path = *args->Get("db");
   if (access(path.c_str(), R_OK) != 0) return Usage(err, "query", "cannot read '" + path + "'");
   sqlite3* db = nullptr;
@@ -148,7 +216,9 @@ int CmdQuery(const std::vector<std::string>& argv, std::ostream& out, std::ostre
     header();
   }
   bool first = true;
-  while ((rc = sqlite3_step(raw)) == SQLITE_ROW) {
+  // Destroyed (joined) before the statement and the connection.
+  QueryDeadline deadline(db, timeout_s);
+  while (!deadline.expired() && (rc = sqlite3_step(raw)) == SQLITE_ROW) {
     if (json) out << (first ? "\n" : ",\n") << "{";
     first = false;
     for (int c = 0; c < cols; ++c) {
@@ -174,6 +244,12 @@ int CmdQuery(const std::vector<std::string>& argv, std::ostream& out, std::ostre
     }
     if (json) out << "}";
     if (!json) out << "\n";
+  }
+  if (deadline.expired() || rc == SQLITE_INTERRUPT) {
+    return Failure(err, "query",
+                   absl::StrCat("interrupted after ", timeout_s,
+                                " s (--timeout): a query holds the database's WAL from being "
+                                "reset while it runs; narrow it, or raise --timeout"));
   }
   if (json) out << (first ? "]\n" : "\n]\n");
   if (rc != SQLITE_DONE) return Failure(err, "query", sqlite3_errmsg(db));

@@ -103,15 +103,23 @@ grpc::Status WaitFor(const Remote& remote, const std::string& name, std::ostream
   }
 }
 
+absl::StatusOr<size_t> MaxRunsPerSweep(const ParsedArgs& args) {
+  if (!args.Get("max-runs-per-sweep")) return runner::kDefaultMaxRunsPerSweep;
+  absl::StatusOr<long long> v =
+      ParseInt("max-runs-per-sweep", *args.Get("max-runs-per-sweep"), 1, runner::kMaxRunsPerSweep);
+  if (!v.ok()) return v.status();
+  return static_cast<size_t>(*v);
+}
+
 // Reads and validates a sweep file exactly as the coordinator will.
-absl::StatusOr<std::string> LoadSweep(const std::string& path, std::string* name) {
+absl::StatusOr<std::string> LoadSweep(const std::string& path, std::string* name, size_t max_runs) {
   absl::StatusOr<std::string> text = runner::ReadSweepText(path);
   if (!text.ok()) return text.status();
   absl::StatusOr<v1::Sweep> sweep = runner::ParseSweepJson(*text);
   if (!sweep.ok()) {
     return absl::InvalidArgumentError(absl::StrCat(path, ": ", sweep.status().message()));
   }
-  if (absl::Status s = store::SweepPlan::Expand(*sweep).status(); !s.ok()) {
+  if (absl::Status s = store::SweepPlan::Expand(*sweep, max_runs).status(); !s.ok()) {
     return absl::InvalidArgumentError(absl::StrCat(path, ": ", s.message()));
   }
   *name = sweep->name();

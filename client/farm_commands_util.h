@@ -29,6 +29,12 @@ int RpcError(std::ostream& err, const std::string& command, const grpc::Status& 
 
 inline const FlagSpec kCoordinatorFlag = {"coordinator", "HOST:PORT", "the coordinator's address"};
 inline const FlagSpec kTokenFlag = {"token-file", "FILE", "shared token (else $MMRL_TOKEN_FILE)"};
+// `mmrl run-sweep` and `mmrl local`: the limit mmrl-coordinator's flag of the
+// same name sets (runner::kDefaultMaxRunsPerSweep, and why, in runner/sweep.h).
+inline const FlagSpec kMaxRunsPerSweepFlag = {
+    "max-runs-per-sweep", "N", "runs the sweep may expand to, 1..1000000 (default 10000)"};
+// The value of --max-runs-per-sweep in `args`, else runner::kDefaultMaxRunsPerSweep.
+absl::StatusOr<size_t> MaxRunsPerSweep(const ParsedArgs& args);
 inline const FlagSpec kTlsFlag = {"tls-ca", "FILE", "PEM CA bundle: connect with TLS"};
 
 // A connection to a coordinator, from --coordinator, --token-file, --tls-ca.
@@ -59,9 +65,9 @@ grpc::Status WaitFor(const Remote& remote, const std::string& name, std::ostream
                      v1::SweepStatus* last, int poll_ms = 100,
                      const std::atomic<bool>* abandon = nullptr);
 
-// Reads and validates a sweep file exactly as the coordinator will; *name is
-// the sweep's name.
-absl::StatusOr<std::string> LoadSweep(const std::string& path, std::string* name);
+// Reads and validates a sweep file exactly as the coordinator will, with a
+// limit of `max_runs` runs; *name is the sweep's name.
+absl::StatusOr<std::string> LoadSweep(const std::string& path, std::string* name, size_t max_runs);
 // Final mean steps (the last fifth of the trials) per run key without its
 // seed, mean +- sd over seeds, as `mmrl run-sweep` prints them; read from the
 // database read-only.

@@ -150,6 +150,44 @@ TEST_F(FarmCliTest, QueryOnAFileThatIsNotADatabaseFailsWithExitOne) {
             kExitUsage);
 }
 
+TEST_F(FarmCliTest, QueryPastItsTimeoutIsInterruptedWithExitOne) {
+  // A long query holds its read transaction, and so the WAL, as long as it
+  // runs: --timeout bounds it. This one never ends by itself.
+  const std::string db = Path("empty.db");
+  std::ofstream(db).close();
+  const std::string forever =
+      "WITH RECURSIVE c(x) AS (SELECT 1 UNION ALL SELECT x + 1 FROM c) SELECT max(x) FROM c";
+  const Result r = Cli({"query", forever, "--db", db, "--timeout", "1"});
+  EXPECT_EQ(r.code, kExitFailure) << r.err;
+  EXPECT_NE(r.err.find("interrupted after 1 s (--timeout)"), std::string::npos) << r.err;
+  for (const std::string bad : {"0", "86401", "soon"}) {
+    EXPECT_EQ(Cli({"query", "SELECT 1", "--db", db, "--timeout", bad}).code, kExitUsage) << bad;
+  }
+  const Result quick = Cli({"query", "SELECT 1 AS one", "--db", db, "--timeout", "1"});
+  EXPECT_EQ(quick.code, kExitOk) << quick.err;
+  EXPECT_EQ(quick.out, "one\n1\n");
+}
+
+TEST_F(FarmCliTest, RunSweepAndLocalRefuseASweepPastMaxRunsPerSweep) {
+  const std::string sweep = Path("six.json");
+  std::ofstream(sweep) << R"({"name": "six", "studies": [{"experiment": "hunting",
+      "agents": [{"agent": "flat-q"}], "seeds": 6, "trials": 5}]})";
+  for (const std::string command : {"local", "run-sweep"}) {
+    const Result r =
+        Cli({command, sweep, "--db", Path("never.db"), "--quiet", "--max-runs-per-sweep", "5"});
+    EXPECT_EQ(r.code, kExitUsage) << command << ": " << r.err;
+    EXPECT_NE(r.err.find("expands to 6 runs; the limit is 5"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(Path("never.db"))) << command;
+    EXPECT_EQ(Cli({command, sweep, "--db", Path("never.db"), "--max-runs-per-sweep", "0"}).code,
+              kExitUsage);
+  }
+  EXPECT_EQ(Cli({"run-sweep", sweep, "--db", Path("a.db"), "--max-runs-per-sweep", "6"}).code,
+            kExitOk);
+  EXPECT_EQ(
+      Cli({"local", sweep, "--db", Path("b.db"), "--quiet", "--max-runs-per-sweep", "6"}).code,
+      kExitOk);
+}
+
 TEST_F(FarmCliTest, SweepFilesOverOneMebibyteAreRefusedByLocalAndRunSweepAlike) {
   // A valid sweep, padded with whitespace past 1 MiB.
   std::string json = R"({"name": "big", "studies": [{"experiment": "hunting",
