@@ -34,7 +34,7 @@ target_link_libraries(farm_tests PRIVATE mmrl_base mmrl_store mmrl_runner mmrl_w
   SQLite::SQLite3 GTest::gtest_main mmrl_flags)
 target_compile_definitions(farm_tests PRIVATE
   MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MMRL_BIN_DIR="${PROJECT_BINARY_DIR}/bin")
-add_dependencies(farm_tests mmrl mmrl-coordinator)
+add_dependencies(farm_tests mmrl mmrl-coordinator mmrl-worker)
 gtest_discover_tests(farm_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 file(GLOB experiment_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/experiments/*_test.cc)

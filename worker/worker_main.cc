@@ -86,6 +86,9 @@ int main(int argc, char** argv) {
   absl::StatusOr<std::optional<std::string>> token = mmrl::farm::LoadToken(args->Get("token-file"));
   if (!token.ok()) return Usage(std::string(token.status().message()));
   if (*token) options.token = **token;
+  // As mmrl-coordinator and mmrl warn: a token sent without TLS off loopback.
+  mmrl::farm::WarnIfPlaintextToken(options.token, args->Get("tls-ca").has_value(),
+                                   *args->Get("coordinator"), "mmrl-worker", std::cerr);
   absl::StatusOr<std::shared_ptr<grpc::Channel>> channel =
       mmrl::farm::MakeChannel(*args->Get("coordinator"), args->Get("tls-ca").value_or(""));
   if (!channel.ok()) return Usage(std::string(channel.status().message()));
