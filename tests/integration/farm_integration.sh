@@ -405,7 +405,7 @@ scenario_malformed() {
   bad grid_empty "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 5, \"grid\": [{\"key\": \"gamma\", \"values\": []}]}]}"
   bad grid_unknown "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 5, \"grid\": [{\"key\": \"nope\", \"values\": [1]}]}]}"
   bad grid_dup_values "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 5, \"grid\": [{\"key\": \"gamma\", \"values\": [0.5, 0.5]}]}]}"
-  bad deep_nesting "{\"name\": \"a\", \"studies\": $(printf '[%.0s' $(seq 20000))$(printf ']%.0s' $(seq 20000))}"
+  bad deep_nesting "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 5, \"grid\": [{\"key\": \"gamma\", \"values\": $(printf '[%.0s' $(seq 20000))$(printf ']%.0s' $(seq 20000))}]}]}"
   local axes='' k
   for k in 1 2 3 4 5 6 7 8 9; do axes+="${axes:+,}{\"key\": \"k$k\", \"values\": [0,1,2,3,4,5,6,7,8,9]}"; done
   bad grid_1e9_runs "{\"name\": \"a\", \"studies\": [{$s, \"seeds\": 1, \"trials\": 5, \"grid\": [$axes]}]}"

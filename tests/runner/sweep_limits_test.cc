@@ -54,9 +54,14 @@ TEST(JsonDepthTest, BracketsInsideStringsAreNotCounted) {
 }
 
 TEST(JsonDepthTest, DeepSweepAndRunConfigurationAreRefusedBeforeParsing) {
-  // 20 000 deep took protobuf 31.8 s to refuse; now one linear scan.
+  // Arrays nested 20 000 deep in a grid's values (google.protobuf.Value, which
+  // protobuf parses recursively) took it 13-32 s to refuse; now one linear scan.
+  const std::string in_values = absl::StrCat(
+      R"({"name": "d", "studies": [{"experiment": "hunting", "agents": [{"agent": "flat-q"}],)",
+      R"( "seeds": 1, "trials": 5, "grid": [{"key": "gamma", "values": )", Nested(20000), "}]}]}");
   for (const std::string& json :
-       {R"({"name": "d", "studies": )" + Nested(20000) + "}", Nested(30000, '{', '}')}) {
+       {in_values, absl::StrCat(R"({"name": "d", "studies": )", Nested(20000), "}"),
+        Nested(30000, '{', '}')}) {
     absl::StatusOr<v1::Sweep> sweep = ParseSweepJson(json);
     ASSERT_FALSE(sweep.ok());
     EXPECT_TRUE(absl::IsInvalidArgument(sweep.status()));
