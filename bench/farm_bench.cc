@@ -283,6 +283,9 @@ void BenchScheduling(bool default_lease_cap) {
   farm::CoordinatorOptions o;
   o.db_path = FreshDb("scheduling.db");
   o.idle_retry_ms = 5;
+  // 20 000 runs in one sweep: past the default --max-runs-per-sweep (10 000).
+  o.max_runs_per_sweep = kTrivialRuns;
+  o.max_queued_runs = kTrivialRuns;
   if (!default_lease_cap) {
     o.scheduler.leases_per_thread = 1024;
     o.scheduler.max_leases_per_worker = 1024;
