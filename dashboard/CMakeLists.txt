@@ -59,6 +59,7 @@ add_library(mmrl_dashboard STATIC
   sections/fig8.cc
   sections/pendulum.cc
   sections/robustness.cc
+  sections/search.cc
   sections/sensitivity.cc
   snapshot_json.cc
   stats.cc)

@@ -40,5 +40,6 @@ extern const Section kFigure7Section;      // sections/fig7.cc
 extern const Section kFigure8Section;      // sections/fig8.cc
 extern const Section kRobustnessSection;   // sections/robustness.cc
 extern const Section kSensitivitySection;  // sections/sensitivity.cc
+extern const Section kSearchSection;       // sections/search.cc
 
 }  // namespace mmrl::dashboard

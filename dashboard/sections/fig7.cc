@@ -100,6 +100,11 @@ LearningSummary SummariseLearning(const ReportData& data, int group, double with
   return s;
 }
 
+bool Mlqc2GoalHolds(const LearningSummary& ls) {
+  return ls.n > 0 && ls.learned >= 0.8 * ls.n && ls.median_learned <= 40 && ls.retention.n > 0 &&
+         ls.retention.mean >= 0.8;
+}
+
 namespace {
 
 std::string Fmt(double v, int digits = 3) { return FormatValue(v, digits); }
@@ -114,12 +119,6 @@ std::string RetentionText(const LearningSummary& ls) {
              : absl::StrFormat("retention %s over trials %d-%d (per learned seed: %s)",
                                FormatMeanInterval(ls.retention, 2), ls.retention_first,
                                ls.retention_last, ret_seeds);
-}
-
-// SPEC 8's goal tier for MLQC(2): >= 8/10 learned, median L <= 40, retention >= 0.8.
-bool Mlqc2GoalHolds(const LearningSummary& ls) {
-  return ls.n > 0 && ls.learned >= 0.8 * ls.n && ls.median_learned <= 40 && ls.retention.n > 0 &&
-         ls.retention.mean >= 0.8;
 }
 
 // SPEC 8's "MLQC(2) fastest": median L (all seeds) of n = 2 below those of

@@ -43,5 +43,7 @@ struct LearningSummary {
   MeanInterval retention;
 };
 LearningSummary SummariseLearning(const ReportData& data, int group, double within);
+// SPEC 8's goal tier for MLQC(2): >= 8/10 learned, median L <= 40, retention >= 0.8.
+bool Mlqc2GoalHolds(const LearningSummary& ls);
 
 }  // namespace mmrl::dashboard

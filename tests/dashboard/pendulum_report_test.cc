@@ -219,6 +219,28 @@ TEST_F(PendulumReportTest, TaskOptimumIsSolvedForTheStoredEnvironment) {
   EXPECT_NE(Section(html, "fig8").find("optimum {0.2, 10}: average reward"), std::string::npos);
 }
 
+// The assumption search lists, per open claim, the arms that can test it: none
+// for Figure 7's (every MLQC run here has fewer than the 100 trials L is
+// counted within), the one Figure 8 arm for Figure 8's, with its task's limit.
+TEST_F(PendulumReportTest, AssumptionSearchCountsTheArmsThatCanTestEachClaim) {
+  absl::StatusOr<ReportData> data = LoadReportData(*db_, std::nullopt);
+  ASSERT_TRUE(data.ok()) << data.status();
+  data->optimum_nodes = 24;
+  const std::string search = Section(RenderReport(*data, nullptr), "search");
+  ASSERT_FALSE(search.empty());
+  const size_t reliable = search.find("MLQC(2) learns reliably");
+  const size_t fastest = search.find("MLQC(2) learns fastest");
+  const size_t swung = search.find("The long pendulum {0.2,10} is swung up");
+  ASSERT_NE(reliable, std::string::npos);
+  ASSERT_NE(fastest, std::string::npos);
+  ASSERT_NE(swung, std::string::npos);
+  EXPECT_NE(search.substr(reliable, fastest - reliable).find("No arm of this store can test it"),
+            std::string::npos);
+  const std::string fig8 = search.substr(swung);
+  EXPECT_NE(fig8.find("1 arm(s), 1 runs tried; no arm makes it hold"), std::string::npos) << fig8;
+  EXPECT_NE(fig8.find("The task&#39;s limit ({0.2, 10}, 1-s trials"), std::string::npos) << fig8;
+}
+
 // An older store (before schema version 3) has no upright_time, module_metrics
 // or traces: the report still loads, and says so instead of guessing.
 TEST_F(PendulumReportTest, OlderStoreWithoutPendulumTablesIsToleratedAndSaysSo) {
