@@ -5,6 +5,7 @@ add_library(mmrl_core STATIC
   hunting/hunting_env.cc
   hunting/mmrl_discrete.cc
   hunting/optimum.cc
+  hunting/oracle_q.cc
   hunting/specialisation.cc
   pendulum/pendulum_env.cc
   pendulum/actor_critic.cc

@@ -19,7 +19,7 @@ struct PaletteEntry {
 constexpr PaletteEntry kPalette[] = {
     {"flat Q", "#59a14f"},  {"CQ-L", "#f28e2b"},         {"MMRL", "#4e79a7"},
     {"MLQC(2)", "#6a3d9a"}, {"MLQC(4)", "#17becf"},      {"MLQC(8)", "#8c564b"},
-    {"MLQC", "#6a3d9a"},    {"actor-critic", "#e15759"},
+    {"MLQC", "#6a3d9a"},    {"actor-critic", "#e15759"}, {"oracle-q", "#7f7f7f"},
 };
 constexpr char kOtherColour[] = "#8c8c8c";
 // Module i (0-based) in every module-coloured chart.

@@ -16,6 +16,7 @@
 #include "core/hunting/flat_q.h"
 #include "core/hunting/hunting_run.h"
 #include "core/hunting/mmrl_discrete.h"
+#include "core/hunting/oracle_q.h"
 #include "core/pendulum/actor_critic.h"
 #include "core/pendulum/mlqc.h"
 #include "core/pendulum/pendulum_run.h"
@@ -169,6 +170,7 @@ const std::vector<Entry>& Entries() {
       Register<Hunting, hunting::FlatQAgent>("flat-q", "flat_q"),
       Register<Hunting, hunting::CqlAgent>("cql", "cql"),
       Register<Hunting, hunting::MmrlAgent>("mmrl", "mmrl"),
+      Register<Hunting, hunting::OracleQAgent>("oracle-q", "oracle_q"),
       Register<Pendulum, pendulum::MlqcAgent, MlqcPreset>("mlqc", "mlqc"),
       Register<Pendulum, pendulum::ActorCriticAgent>("actor-critic", "actor_critic"),
   };

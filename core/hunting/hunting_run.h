@@ -28,6 +28,9 @@ class HuntingRun final : public Run {
     out->likelihood.assign(n, 0.0);
     int s = env_.Reset();
     agent_.BeginTrial();
+    // Oracle agents are told the trial's prey kind (core/hunting/oracle_q.h);
+    // the others infer it, or ignore it.
+    if constexpr (requires { agent_.TellContext(0); }) agent_.TellContext(env_.prey_kind());
     double reward = 0;
     bool terminated = env_.done();  // a 0-step catch under ANY_CELL
     while (!env_.done()) {

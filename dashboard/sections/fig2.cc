@@ -31,10 +31,11 @@ Figure2Groups PickFigure2Groups(const ReportData& data) {
   for (size_t g = 0; g < data.groups.size(); ++g) {
     const Group& group = data.groups[g];
     if (group.experiment != "hunting" || !group.is_default) continue;
-    int* slot = group.agent == "flat-q" ? &f.flat_q
-                : group.agent == "cql"  ? &f.cql
-                : group.agent == "mmrl" ? &f.mmrl
-                                        : nullptr;
+    int* slot = group.agent == "flat-q"     ? &f.flat_q
+                : group.agent == "cql"      ? &f.cql
+                : group.agent == "mmrl"     ? &f.mmrl
+                : group.agent == "oracle-q" ? &f.oracle_q
+                                            : nullptr;
     if (slot != nullptr && better(static_cast<int>(g), *slot)) *slot = static_cast<int>(g);
   }
   return f;
@@ -65,7 +66,7 @@ double MeanOfBin(const ReportData& data, int group, int bin, int* n) {
 // The stats of Figure 2's groups (nullptr where there is none).
 struct Figure2Stats {
   Figure2Groups groups;
-  const GroupStats *mmrl = nullptr, *flat = nullptr, *cql = nullptr;
+  const GroupStats *mmrl = nullptr, *flat = nullptr, *cql = nullptr, *oracle = nullptr;
 };
 Figure2Stats StatsOfFigure2(const ReportData& data, const std::vector<GroupStats>& stats) {
   Figure2Stats f;
@@ -73,6 +74,7 @@ Figure2Stats StatsOfFigure2(const ReportData& data, const std::vector<GroupStats
   f.mmrl = f.groups.mmrl >= 0 ? StatsOf(stats, f.groups.mmrl) : nullptr;
   f.flat = f.groups.flat_q >= 0 ? StatsOf(stats, f.groups.flat_q) : nullptr;
   f.cql = f.groups.cql >= 0 ? StatsOf(stats, f.groups.cql) : nullptr;
+  f.oracle = f.groups.oracle_q >= 0 ? StatsOf(stats, f.groups.oracle_q) : nullptr;
   return f;
 }
 
@@ -94,6 +96,12 @@ void AppendMmrlClaims(const ReportData& data, const Figure2Stats& f,
       c.band = absl::StrFormat("%s <= F_MMRL <= 6.0 (F: mean steps over trials %d-%d)", Fmt(opt, 2),
                                data.aggregates[g.runs.front()].final_first, g.trials);
       c.verdict = HeldIf(mmrl->t.mean >= opt - 1e-9 && mmrl->t.mean <= 6.0);
+      if (Usable(f.oracle)) {  // what inferring the prey kind costs
+        absl::StrAppendFormat(&c.measured,
+                              "; Q-learning told the prey kind (oracle-q): F = %s, so inferring "
+                              "the kind costs MMRL %s steps per trial",
+                              MeanCi(*f.oracle), Fmt(mmrl->t.mean - f.oracle->t.mean, 2));
+      }
     }
     out->push_back(c);
   }
@@ -226,7 +234,7 @@ void Render(const ReportData& data, const std::vector<GroupStats>& stats, Page* 
   page->Add("<section id=\"fig2\"><h2>Figure 2: learning curves on the hunting task</h2>\n");
   const Figure2Groups f2 = PickFigure2Groups(data);
   std::vector<int> groups;
-  for (int g : {f2.flat_q, f2.cql, f2.mmrl}) {
+  for (int g : {f2.flat_q, f2.cql, f2.mmrl, f2.oracle_q}) {
     if (g >= 0) groups.push_back(g);
   }
   const std::string claim =

@@ -13,6 +13,7 @@ namespace mmrl::dashboard {
 // most trials. -1 where there is none.
 struct Figure2Groups {
   int flat_q = -1, cql = -1, mmrl = -1;
+  int oracle_q = -1;  // Q-learning told the prey kind (core/hunting/oracle_q.h): context only
 };
 Figure2Groups PickFigure2Groups(const ReportData& data);
 

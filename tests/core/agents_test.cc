@@ -16,7 +16,9 @@
 #include "core/hunting/cql.h"
 #include "core/hunting/flat_q.h"
 #include "core/hunting/hunting_env.h"
+#include "core/hunting/hunting_run.h"
 #include "core/hunting/mmrl_discrete.h"
+#include "core/hunting/oracle_q.h"
 #include "core/util/gibbs.h"
 #include "core/util/rng.h"
 
@@ -266,6 +268,59 @@ TEST(FlatQAgentTest, ActIsGibbsOverQ) {
   std::vector<int> counts(kNumActions, 0);
   for (int k = 0; k < kDraws; ++k) ++counts[agent.Act(7)];
   ExpectFrequencies(counts, Softmax({1.0, 0.0, 0.0, -0.1, 0.0}, 1.0), kDraws);
+}
+
+// ------------------------------------------------------------ oracle Q ----
+
+TEST(OracleQAgentTest, OnlyTheToldTableActsAndLearns) {
+  OracleQAgent agent(FlatQOptions{}, kCells, 1);
+  agent.TellContext(2);
+  EXPECT_EQ(std::vector<double>(agent.responsibilities().begin(), agent.responsibilities().end()),
+            (std::vector<double>{0, 0, 1, 0}));
+  agent.Update({6, 4, 10.0, 0, true});  // Q_2(6, 4) = 0.1 * 10 = 1
+  for (int k = 0; k < kNumPreyKinds; ++k) {
+    EXPECT_DOUBLE_EQ(agent.ModuleValue(k, 6), k == 2 ? 1.0 : 0.0) << k;
+  }
+  agent.TellContext(0);
+  EXPECT_EQ(agent.responsibilities()[0], 1.0);
+  EXPECT_EQ(agent.responsibilities()[2], 0.0);
+  // Table 0 bootstraps from its own values (0), not from table 2's.
+  agent.Update({5, 1, -1.0, 6, false});
+  EXPECT_DOUBLE_EQ(agent.ModuleValue(0, 5), 0.0);  // max over {-0.1, 0, 0, 0, 0}
+  EXPECT_DOUBLE_EQ(agent.ModuleValue(2, 6), 1.0);
+}
+
+// Told one kind throughout, the oracle is flat Q-learning: the same draws
+// from the same seed and the same values after the same transitions.
+TEST(OracleQAgentTest, OneKindIsFlatQ) {
+  OracleQAgent oracle(FlatQOptions{}, kCells, 9);
+  FlatQAgent flat(FlatQOptions{}, kCells, 9);
+  oracle.TellContext(3);
+  for (int k = 0; k < 2000; ++k) {
+    const int s = k % kCells;
+    const int a = oracle.Act(s);
+    ASSERT_EQ(a, flat.Act(s)) << k;
+    const Transition t{s, a, (k % 7 == 0) ? 10.0 : -1.0, (s * 5 + a) % kCells, k % 7 == 0};
+    oracle.Update(t);
+    flat.Update(t);
+  }
+  for (int s = 0; s < kCells; ++s) ASSERT_EQ(oracle.ModuleValue(3, s), flat.ModuleValue(0, s));
+}
+
+// The run tells the oracle each trial's prey kind: its responsibility is one
+// on the trial's condition, and it hunts near the optimum (3.04) where flat Q
+// does not (SPEC 8: F_flatQ ~ 21).
+TEST(OracleQAgentTest, TheRunTellsItThePreyKind) {
+  HuntingRun<OracleQAgent> run(HuntingOptions{}, FlatQOptions{}, 1);
+  TrialMetrics m;
+  double late_steps = 0;
+  for (int t = 1; t <= 3000; ++t) {
+    run.RunTrial(&m);
+    ASSERT_EQ(m.responsibility.size(), 4u);
+    for (int k = 0; k < 4; ++k) ASSERT_EQ(m.responsibility[k], k == m.condition ? 1.0 : 0.0);
+    if (t > 2500) late_steps += m.steps / 500.0;
+  }
+  EXPECT_LT(late_steps, 4.0);
 }
 
 TEST(FlatQOptionsTest, ValidateRejectsOutOfRangeValues) {

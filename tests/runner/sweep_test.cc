@@ -21,12 +21,13 @@ absl::StatusOr<std::vector<ExpandedRun>> Expand(const std::string& json) {
   return ExpandSweep(*sweep);
 }
 
-TEST(SweepTest, Figure2FileExpandsToThirtyResolvedRuns) {
+// Flat Q, CQ-L, MMRL and the oracle-q context, 10 seeds each.
+TEST(SweepTest, Figure2FileExpandsToFortyResolvedRuns) {
   auto sweep = ReadSweepFile(std::string(MMRL_SOURCE_DIR) + "/sweeps/figure2.json");
   ASSERT_TRUE(sweep.ok()) << sweep.status();
   auto runs = ExpandSweep(*sweep);
   ASSERT_TRUE(runs.ok()) << runs.status();
-  ASSERT_EQ(runs->size(), 30u);
+  ASSERT_EQ(runs->size(), 40u);
   std::set<std::string> keys;
   std::map<std::string, std::set<uint64_t>> seeds;
   for (const ExpandedRun& r : *runs) {
@@ -35,7 +36,8 @@ TEST(SweepTest, Figure2FileExpandsToThirtyResolvedRuns) {
     EXPECT_EQ(r.spec.trials(), 5000);
     EXPECT_TRUE(r.spec.hunting().has_catch_rule()) << "not resolved";
   }
-  EXPECT_EQ(keys.size(), 30u);
+  EXPECT_EQ(keys.size(), 40u);
+  EXPECT_EQ(seeds.size(), 4u);
   for (const auto& [agent, s] : seeds) {
     EXPECT_EQ(s, (std::set<uint64_t>{1, 2, 3, 4, 5, 6, 7, 8, 9, 10})) << agent;
   }
