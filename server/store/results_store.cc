@@ -2,6 +2,7 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstddef>
@@ -649,7 +650,35 @@ absl::Status ResultsStore::RunBatch(std::span<const Op> ops, std::vector<absl::S
     if (status.ok()) status = op(*this);
     if (status.ok()) status = savepoint.Commit();
     results->push_back(status);  // on failure `savepoint` rolls back to its start
+    if (!status.ok() && s.db.InAutocommit()) {
+      // SQLite rolled the whole transaction back (it may after FULL, IOERR,
+      // NOMEM, BUSY): the ops before this one are gone too, and the ones
+      // after would each commit on their own. Fail the batch instead.
+      return status;
+    }
   }
+  return txn.Commit();
+}
+
+absl::Status ResultsStore::LimitSize(int64_t max_bytes) {
+  if (max_bytes < 0) return absl::InvalidArgumentError("a size limit must be >= 0 bytes");
+  Db& db = impl_->db;
+  MMRL_ASSIGN_OR_RETURN(const int64_t page_size, db.QueryInt64("PRAGMA page_size"));
+  // 4294967294: SQLite's default (and largest) max_page_count.
+  constexpr int64_t kSqliteMaxPages = 4294967294;
+  const int64_t pages = max_bytes == 0
+                            ? kSqliteMaxPages
+                            : std::max<int64_t>(1, max_bytes / std::max<int64_t>(page_size, 1));
+  return db.QueryInt64(absl::StrCat("PRAGMA max_page_count = ", std::min(pages, kSqliteMaxPages)))
+      .status();
+}
+
+absl::Status ResultsStore::ProbeWrite() {
+  Db& db = impl_->db;
+  Transaction txn(&db);
+  MMRL_RETURN_IF_ERROR(txn.Begin());
+  MMRL_ASSIGN_OR_RETURN(const int64_t version, db.QueryInt64("PRAGMA user_version"));
+  MMRL_RETURN_IF_ERROR(db.Exec(absl::StrCat("PRAGMA user_version = ", version)));
   return txn.Commit();
 }
 

@@ -130,6 +130,19 @@ class ResultsStore {
   using Op = std::function<absl::Status(ResultsStore&)>;
   absl::Status RunBatch(std::span<const Op> ops, std::vector<absl::Status>* results);
 
+  // Bounds the database file to about `max_bytes` (SQLite's max_page_count,
+  // for this connection; never below the pages already used): a write that
+  // needs more fails with SQLITE_FULL, as on a full disk. 0: no limit but
+  // SQLite's own. Raising it again is "space returns".
+  absl::Status LimitSize(int64_t max_bytes);
+
+  // The smallest real write: rewrites PRAGMA user_version with its value, in
+  // a transaction of its own (a savepoint inside RunBatch). It shows that the
+  // store can write (not read-only, no I/O error, not locked), not that it
+  // has room for new pages: the farm probes with it only when it has no
+  // failed commit to retry.
+  absl::Status ProbeWrite();
+
   // Hands this connection's WAL checkpoints to `checkpointer` (which must
   // outlive the store): after a commit that leaves kRequestPages in the WAL
   // it is asked for one; at kInlinePages the store checkpoints inline.

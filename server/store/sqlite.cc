@@ -4,6 +4,8 @@
 
 #include <climits>
 
+#include "absl/strings/cord.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
 
@@ -14,7 +16,42 @@ namespace {
 // std::string_view has to be adapted before it goes into absl::StrCat.
 absl::string_view Sv(std::string_view s) { return absl::string_view(s.data(), s.size()); }
 
+// The payload that carries a status's SQLite result code (decimal text).
+constexpr char kSqliteRcPayload[] = "type.mmrl/sqlite.result_code";
+
+// A SQLite error code `rc` as a status: its code mapped by SqliteCode(), the
+// result code itself as a payload.
+absl::Status MakeSqliteStatus(int rc, std::string_view message) {
+  absl::StatusCode code = SqliteCode(rc);
+  if (code == absl::StatusCode::kOk) code = absl::StatusCode::kInternal;  // not an error code
+  absl::Status status(code, Sv(message));
+  status.SetPayload(kSqliteRcPayload, absl::Cord(absl::StrCat(rc)));
+  return status;
+}
+
 }  // namespace
+
+std::optional<int> SqliteResultCode(const absl::Status& status) {
+  const auto payload = status.GetPayload(kSqliteRcPayload);  // absl::optional<absl::Cord>
+  int rc = 0;
+  if (!payload || !absl::SimpleAtoi(std::string(*payload), &rc)) return std::nullopt;
+  return rc;
+}
+
+WriteFailure ClassifyWriteFailure(const absl::Status& status) {
+  if (status.ok()) return WriteFailure::kNone;
+  const std::optional<int> rc = SqliteResultCode(status);
+  if (!rc) return absl::IsUnavailable(status) ? WriteFailure::kNotRun : WriteFailure::kData;
+  switch (*rc & 0xff) {
+    case SQLITE_CONSTRAINT:
+    case SQLITE_TOOBIG:
+    case SQLITE_MISMATCH:
+    case SQLITE_RANGE:
+      return WriteFailure::kData;
+    default:
+      return WriteFailure::kStore;
+  }
+}
 
 absl::StatusCode SqliteCode(int rc) {
   switch (rc) {
@@ -66,9 +103,7 @@ absl::Status SqliteError(sqlite3* db, int rc, std::string_view context) {
     const char* file = sqlite3_db_filename(db, "main");
     if (file != nullptr && file[0] != '\0') absl::StrAppend(&text, " [db ", file, "]");
   }
-  absl::StatusCode code = SqliteCode(rc);
-  if (code == absl::StatusCode::kOk) code = absl::StatusCode::kInternal;  // not an error code
-  return absl::Status(code, text);
+  return MakeSqliteStatus(rc, text);
 }
 
 // ---- Db ---------------------------------------------------------------------
@@ -82,10 +117,8 @@ absl::StatusOr<Db> Db::Open(const std::string& path, int flags) {
     // message and must be closed.
     std::string message = raw != nullptr ? sqlite3_errmsg(raw) : sqlite3_errstr(rc);
     sqlite3_close_v2(raw);
-    absl::StatusCode code = SqliteCode(rc);
-    if (code == absl::StatusCode::kOk) code = absl::StatusCode::kInternal;
-    return absl::Status(code, absl::StrCat("cannot open SQLite database '", path, "': ", message,
-                                           " (sqlite code ", rc, ")"));
+    return MakeSqliteStatus(rc, absl::StrCat("cannot open SQLite database '", path, "': ", message,
+                                             " (sqlite code ", rc, ")"));
   }
   return Db(raw, path);
 }
@@ -122,10 +155,8 @@ absl::Status Db::Exec(std::string_view sql) {
   if (rc == SQLITE_OK) return absl::OkStatus();
   std::string detail = message != nullptr ? message : sqlite3_errstr(rc);
   sqlite3_free(message);
-  absl::StatusCode code = SqliteCode(rc);
-  if (code == absl::StatusCode::kOk) code = absl::StatusCode::kInternal;
-  return absl::Status(code, absl::StrCat("sqlite '", path_, "': ", detail, " (sqlite code ", rc,
-                                         ") in: ", Sv(sql.substr(0, 200))));
+  return MakeSqliteStatus(rc, absl::StrCat("sqlite '", path_, "': ", detail, " (sqlite code ", rc,
+                                           ") in: ", Sv(sql.substr(0, 200))));
 }
 
 absl::StatusOr<Stmt> Db::Prepare(std::string_view sql, bool persistent) {
@@ -213,7 +244,11 @@ absl::StatusOr<bool> Stmt::Step() {
   const int rc = sqlite3_step(stmt_);
   if (rc == SQLITE_ROW) return true;
   if (rc == SQLITE_DONE) return false;
-  return SqliteError(sqlite3_db_handle(stmt_), rc, absl::StrCat("step '", Sv(sql()), "'"));
+  // The statement's text, cut: a multi-row INSERT runs to kilobytes.
+  const std::string_view text = sql();
+  return SqliteError(
+      sqlite3_db_handle(stmt_), rc,
+      absl::StrCat("step '", Sv(text.substr(0, 120)), text.size() > 120 ? "...'" : "'"));
 }
 
 absl::Status Stmt::Run() {

@@ -12,13 +12,16 @@
 //
 // Every SQLite return code other than OK/ROW/DONE becomes an absl::Status that
 // carries SQLite's own message (sqlite3_errmsg), the result code and the
-// database file; SqliteCode() says which absl code a SQLite code maps to.
+// database file; SqliteCode() says which absl code a SQLite code maps to. The
+// result code also travels as the status's payload (SqliteResultCode()), so
+// that ClassifyWriteFailure() decides by the code, never by message text.
 //
 // Thread safety: none. A Db and its statements are used from one thread at a
 // time (the connection is opened with SQLITE_OPEN_NOMUTEX).
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -42,6 +45,30 @@ absl::StatusCode SqliteCode(int rc);
 // "<context>: <sqlite3_errmsg> (sqlite code N) [db <file>]", with the code
 // mapped by SqliteCode(). `db` may be null (then the message is sqlite3_errstr).
 absl::Status SqliteError(sqlite3* db, int rc, std::string_view context);
+
+// The SQLite (extended) result code behind a status made by this file (every
+// error of Db, Stmt and Transaction), or nullopt for any other status.
+std::optional<int> SqliteResultCode(const absl::Status& status);
+
+// What a failed write says about its cause.
+enum class WriteFailure {
+  kNone,  // the status is OK
+  // The write's own data: a constraint (UNIQUE, PRIMARY KEY, CHECK, NOT NULL,
+  // a trigger's RAISE), a value too big or of the wrong type (SQLite's
+  // CONSTRAINT, TOOBIG, MISMATCH, RANGE), or a refusal by the store's own
+  // checks (a status that is not a SQLite error and not UNAVAILABLE).
+  // Deterministic: the same write fails the same way again.
+  kData,
+  // The store cannot write at all, whatever is written: every other SQLite
+  // primary code (FULL, IOERR*, READONLY, CANTOPEN, BUSY, LOCKED, NOMEM, PERM,
+  // CORRUPT, NOTADB, ...). Nothing about this write.
+  kStore,
+  // Not attempted: UNAVAILABLE that is not a SQLite error (the writer is
+  // stopping). Nothing about the write or the store.
+  kNotRun,
+};
+// Classifies by SqliteResultCode()'s primary code (rc & 0xff).
+WriteFailure ClassifyWriteFailure(const absl::Status& status);
 
 class Stmt;
 

@@ -26,6 +26,7 @@
 #include "absl/strings/str_cat.h"
 #include "base/file.h"
 #include "gtest/gtest.h"
+#include "server/store/sqlite.h"
 #include "server/store/wal_checkpointer.h"
 
 namespace mmrl::store {
@@ -1044,6 +1045,70 @@ TEST_F(ResultsStoreTest, RunBatchIsolatesFailedOps) {
   EXPECT_TRUE(absl::IsFailedPrecondition(results[2])) << results[2];
   EXPECT_EQ(raw.Int("SELECT count(*) FROM trials"), 2);
   EXPECT_EQ(raw.Int("SELECT count(*) FROM runs WHERE status = 'done'"), 1);
+}
+
+// A failed write says why by SQLite's result code: a duplicate snapshot key is
+// the write's own data; a store that is full (PRAGMA max_page_count, as a
+// full disk) cannot write whatever is written, and raising the limit lets the
+// same write through.
+TEST_F(ResultsStoreTest, FailedWritesAreClassifiedByTheirResultCode) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  MakeSweep(*store, /*trials_a=*/5);
+  RawDb raw(path_);
+  const int64_t a = RunId(raw, "a");
+  std::vector<RunResult> dup = {Result(a, 5, 4)};
+  ASSERT_FALSE(dup[0].snapshots.empty());
+  dup[0].snapshots.push_back(dup[0].snapshots[0]);  // the same (trial, module, kind) twice
+  const absl::Status constraint = store->CommitRuns(dup);
+  ASSERT_FALSE(constraint.ok());
+  ASSERT_TRUE(SqliteResultCode(constraint).has_value()) << constraint;
+  EXPECT_EQ(*SqliteResultCode(constraint) & 0xff, SQLITE_CONSTRAINT) << constraint;
+  EXPECT_EQ(ClassifyWriteFailure(constraint), WriteFailure::kData) << constraint;
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM snapshots"), 0);
+
+  // Full: no page more than the store has now.
+  ASSERT_TRUE(store->LimitSize(1).ok());
+  std::vector<RunResult> many = {Result(a, 5, 4)};
+  many[0].snapshots.resize(200, many[0].snapshots[0]);
+  for (size_t i = 0; i < many[0].snapshots.size(); ++i) {
+    many[0].snapshots[i].module = static_cast<int>(i);
+    many[0].snapshots[i].values.assign(512, 0.25);
+  }
+  const absl::Status full = store->CommitRuns(many);
+  ASSERT_FALSE(full.ok());
+  EXPECT_EQ(SqliteResultCode(full).value_or(0) & 0xff, SQLITE_FULL) << full;
+  EXPECT_EQ(ClassifyWriteFailure(full), WriteFailure::kStore) << full;
+  EXPECT_TRUE(absl::IsResourceExhausted(full)) << full;
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM runs WHERE status = 'done'"), 0);
+  // In a batch the full write fails alone or takes the batch with it; never
+  // is an op reported failed that committed.
+  std::vector<absl::Status> results;
+  const std::vector<ResultsStore::Op> ops = {
+      [&](ResultsStore& s) { return s.CommitRuns(many); },
+      [&](ResultsStore& s) { return s.ProbeWrite(); },
+  };
+  const absl::Status batch = store->RunBatch(ops, &results);
+  if (batch.ok()) {
+    ASSERT_EQ(results.size(), 2u);
+    EXPECT_EQ(ClassifyWriteFailure(results[0]), WriteFailure::kStore) << results[0];
+  } else {
+    EXPECT_EQ(ClassifyWriteFailure(batch), WriteFailure::kStore) << batch;
+  }
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM runs WHERE status = 'done'"), 0);
+
+  // Space returns.
+  ASSERT_TRUE(store->LimitSize(0).ok());
+  ASSERT_TRUE(store->CommitRuns(many).ok());
+  EXPECT_TRUE(store->ProbeWrite().ok());
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM snapshots"), 200);
+  // Neither a status from elsewhere nor OK is a SQLite failure.
+  EXPECT_EQ(ClassifyWriteFailure(absl::OkStatus()), WriteFailure::kNone);
+  EXPECT_EQ(ClassifyWriteFailure(absl::UnavailableError("store writer stopped")),
+            WriteFailure::kNotRun);
+  EXPECT_EQ(ClassifyWriteFailure(absl::FailedPreconditionError("run 1 is already done")),
+            WriteFailure::kData);
+  EXPECT_FALSE(SqliteResultCode(absl::ResourceExhaustedError("database or disk is full")));
 }
 
 }  // namespace
