@@ -131,6 +131,9 @@ grpc::Status Coordinator::ClientService::GetStatus(grpc::ServerContext* ctx,
   }
   resp->set_workers(c_->scheduler_.LiveWorkers());
   resp->set_uptime_s(static_cast<double>(c_->clock_->NowMs() - c_->started_ms_) / 1000.0);
+  if (c_->scheduler_.degraded()) {
+    ToProto(*c_->scheduler_.degraded(), *c_->clock_, resp->mutable_degraded());
+  }
   return grpc::Status::OK;
 }
 

@@ -4,14 +4,18 @@
 #include <grpcpp/security/server_credentials.h>
 
 #include <chrono>
+#include <iostream>
+#include <span>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "base/file.h"
 #include "base/status_macros.h"
 #include "mmrl/v1/farm.grpc.pb.h"
 #include "runner/config.h"
 #include "server/farm/auth.h"
 #include "server/farm/coordinator_services.h"
+#include "server/store/sqlite.h"
 
 namespace mmrl::farm {
 
@@ -51,8 +55,10 @@ absl::StatusOr<std::unique_ptr<Coordinator>> Coordinator::Open(CoordinatorOption
                      "], max_queued_runs in [1, ", kMaxQueuedRunsCap,
                      "] and max_concurrent_submits in [1, ", kMaxConcurrentSubmitsCap, "]"));
   }
+  if (options.max_db_bytes < 0) return absl::InvalidArgumentError("max_db_bytes must be >= 0");
   MMRL_ASSIGN_OR_RETURN(std::unique_ptr<store::ResultsStore> store,
                         store::ResultsStore::Open(options.db_path));
+  if (options.max_db_bytes > 0) MMRL_RETURN_IF_ERROR(store->LimitSize(options.max_db_bytes));
   // The writer's WAL checkpoints run on a thread of their own.
   std::unique_ptr<store::WalCheckpointer> checkpointer;
   if (options.db_path != ":memory:") {
@@ -132,6 +138,7 @@ std::shared_ptr<grpc::Channel> Coordinator::InProcessChannel() {
 }
 
 void Coordinator::Tick() {
+  Probe();
   std::vector<Expiry> expired;
   {
     std::lock_guard<std::mutex> lock(mu_);
@@ -146,7 +153,126 @@ void Coordinator::Tick() {
       return absl::OkStatus();
     }));
   }
-  for (auto& f : done) (void)f.get();  // a failure leaves the row 'running': re-queued on restart
+  for (auto& f : done) {
+    // A failure leaves the row 'running': re-queued on restart.
+    NoteWriteFailure(f.get(), "re-queueing an expired lease");
+  }
+}
+
+// ---- Failed writes --------------------------------------------------------------
+
+absl::Status Coordinator::SetMaxDbBytes(int64_t max_bytes) {
+  return writer_->Submit([max_bytes](store::ResultsStore& s) { return s.LimitSize(max_bytes); })
+      .get();
+}
+
+void Coordinator::LogLimited(const std::string& line) {
+  std::lock_guard<std::mutex> lock(log_mu_);
+  const int64_t now = clock_->NowMs();
+  if (now - log_window_ms_ >= 10000) {
+    log_window_ms_ = now;
+    log_lines_ = 0;
+  }
+  if (log_lines_ >= kLogBurst) {
+    ++log_suppressed_;
+    return;
+  }
+  ++log_lines_;
+  std::string text = absl::StrCat("mmrl-coordinator: ", line);
+  if (log_suppressed_ > 0) {
+    absl::StrAppend(&text, " (", log_suppressed_, " similar line(s) suppressed before this)");
+    log_suppressed_ = 0;
+  }
+  std::cerr << text << std::endl;
+}
+
+void Coordinator::LogDegraded(bool entered, std::optional<int64_t> lasted_ms,
+                              const std::string& how) {
+  if (entered) {
+    std::string cause;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (scheduler_.degraded()) cause = scheduler_.degraded()->cause;
+    }
+    std::cerr << "mmrl-coordinator: degraded: the store cannot write (" << how << "): " << cause
+              << "; no new leases until a write succeeds (probing every "
+              << options_.scheduler.degraded_probe_ms << " ms)" << std::endl;
+  }
+  if (lasted_ms) {
+    std::cerr << "mmrl-coordinator: the store can write again (" << how << ") after "
+              << absl::StrFormat("%.1f", static_cast<double>(*lasted_ms) / 1000.0)
+              << " s degraded; leasing resumes" << std::endl;
+  }
+}
+
+void Coordinator::NoteWriteFailure(const absl::Status& status, const std::string& what) {
+  if (store::ClassifyWriteFailure(status) != store::WriteFailure::kStore) return;
+  bool entered = false;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    entered = scheduler_.EnterDegraded(std::string(status.message()));
+  }
+  if (entered) LogDegraded(true, std::nullopt, what);
+}
+
+void Coordinator::Settle(const std::vector<CommitVerdict>& verdicts) {
+  std::vector<std::future<absl::Status>> done;
+  for (const CommitVerdict& v : verdicts) {
+    using Kind = CommitVerdict::Kind;
+    if (v.entered_degraded) {
+      LogDegraded(true, std::nullopt, absl::StrCat("committing run ", v.run_key));
+    }
+    if (v.left_degraded) {
+      LogDegraded(false, v.degraded_ms, absl::StrCat("run ", v.run_key, " committed"));
+    }
+    if (v.kind != Kind::kRetry && v.kind != Kind::kFailed) continue;
+    LogLimited(absl::StrCat(
+        "run ", v.run_key, " (id ", v.run_id, ", epoch ", v.epoch, ") from worker ", v.worker,
+        ": commit failed, attempt ", v.attempts, " of ", options_.scheduler.max_attempts,
+        v.kind == Kind::kFailed ? ", the run is failed" : ", re-queued", ": ", v.cause));
+    // As an expiry: the attempt count (and the failure) outlive a restart.
+    done.push_back(writer_->Submit([v](store::ResultsStore& s) -> absl::Status {
+      MMRL_RETURN_IF_ERROR(s.RequeueRun(v.run_id, v.attempts));
+      if (v.kind == Kind::kFailed) return s.FailRun(v.run_id, v.error);
+      return absl::OkStatus();
+    }));
+  }
+  for (auto& f : done) NoteWriteFailure(f.get(), "recording a failed commit");
+}
+
+void Coordinator::Probe() {
+  std::optional<std::vector<ParkedCommit>> parked;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    parked = scheduler_.TakeProbe();
+  }
+  if (!parked) return;
+  if (parked->empty()) {  // nothing to retry: the smallest write
+    const absl::Status s =
+        writer_->Submit([](store::ResultsStore& st) { return st.ProbeWrite(); }).get();
+    if (!s.ok()) return;  // still degraded
+    std::optional<int64_t> lasted;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      lasted = scheduler_.LeaveDegraded();
+    }
+    LogDegraded(false, lasted, "a probe write succeeded");
+    return;
+  }
+  std::vector<std::future<absl::Status>> pending;
+  for (const ParkedCommit& p : *parked) {
+    const RunResult* r = p.result.get();
+    pending.push_back(
+        writer_->Submit([r](store::ResultsStore& s) { return s.CommitRuns(std::span(r, 1)); }));
+  }
+  std::vector<CommitVerdict> verdicts;
+  for (size_t i = 0; i < pending.size(); ++i) {
+    const absl::Status status = pending[i].get();
+    std::lock_guard<std::mutex> lock(mu_);
+    verdicts.push_back(scheduler_.FinishCommit((*parked)[i].run_id, status, (*parked)[i].result,
+                                               (*parked)[i].names));
+  }
+  Settle(verdicts);
 }
 
 bool Coordinator::Idle() {

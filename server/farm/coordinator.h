@@ -4,7 +4,14 @@
 //
 //   gRPC handler threads --(mutex)--> Scheduler (leases, fencing, buffers)
 //                        --Submit/wait--> StoreWriter --one transaction per batch--> SQLite
-//   ticker thread: every tick_ms, expired leases are re-queued or failed
+//   ticker thread: every tick_ms, expired leases are re-queued or failed;
+//                  while degraded, the store is probed (Scheduler::TakeProbe)
+//
+// Failed writes surface: a commit that fails on the run's own data counts as
+// an attempt and is logged (stderr, one line, at most kLogBurst lines per
+// 10 s); a store that cannot write puts the coordinator in the degraded state
+// (logged once when it begins and once when it ends, shown by GetStatus; no
+// leases meanwhile).
 //
 // Restart safety: Open() re-queues every run left 'running' by a previous
 // coordinator and reloads every sweep; epochs are persisted before a lease is
@@ -64,6 +71,11 @@ struct CoordinatorOptions {
   size_t max_runs_per_sweep = runner::kDefaultMaxRunsPerSweep;  // runs one sweep may expand to
   size_t max_queued_runs = kDefaultMaxQueuedRuns;  // pending + leased runs, over all sweeps
   int max_concurrent_submits = kDefaultMaxConcurrentSubmits;  // SubmitSweeps expanding at once
+  // The results database's size limit (bytes; SQLite's max_page_count): past
+  // it a commit fails as on a full disk and the coordinator is degraded until
+  // the limit is raised (SetMaxDbBytes) or room is made. 0: none (the disk's
+  // free space is the limit). mmrl-coordinator --max-db-bytes.
+  int64_t max_db_bytes = 0;
 };
 
 class Coordinator {
@@ -92,6 +104,8 @@ class Coordinator {
   Scheduler& scheduler_for_test() { return scheduler_; }
   // The admission SubmitSweep passes: a test holds its slots to see a call refused.
   Admission& submit_admission_for_test() { return submit_admission_; }
+  // Changes the database's size limit (CoordinatorOptions::max_db_bytes) now.
+  absl::Status SetMaxDbBytes(int64_t max_bytes);
   int64_t transactions() const { return writer_->transactions(); }
 
  private:
@@ -100,6 +114,20 @@ class Coordinator {
 
   Coordinator(CoordinatorOptions options, const Clock* clock, std::unique_ptr<StoreWriter> writer);
   absl::Status Load();
+
+  // ---- Failed writes (called without mu_) ----
+  // Persists and logs what FinishCommit / FinishFail decided.
+  void Settle(const std::vector<CommitVerdict>& verdicts);
+  // A write of `what` that is not a run's commit failed: a store that cannot
+  // write begins the degraded state (logged).
+  void NoteWriteFailure(const absl::Status& status, const std::string& what);
+  // Logs the degraded state's beginning (cause from the scheduler) or end.
+  void LogDegraded(bool entered, std::optional<int64_t> lasted_ms, const std::string& how);
+  // Retries the parked commits, or probes with a small write, when due.
+  void Probe();
+  // One stderr line, unless kLogBurst lines were printed in the last 10 s
+  // (then it is counted, and the count printed with the next line let through).
+  void LogLimited(const std::string& line);
 
   CoordinatorOptions options_;
   std::unique_ptr<StoreWriter> writer_;
@@ -118,6 +146,13 @@ class Coordinator {
   bool shut_down_ = false;
   const int64_t started_ms_;
   const Clock* clock_;
+
+  // Rate limit of LogLimited.
+  static constexpr int kLogBurst = 10;
+  std::mutex log_mu_;
+  int64_t log_window_ms_ = 0;  // start of the current 10 s window
+  int log_lines_ = 0;          // lines printed in it
+  int64_t log_suppressed_ = 0;
 };
 
 }  // namespace mmrl::farm

@@ -1,7 +1,7 @@
 // mmrl-coordinator --listen 127.0.0.1:PORT --db FILE [--token-file FILE]
 //     [--tls-cert FILE --tls-key FILE] [--lease-ms MS] [--max-attempts N]
 //     [--max-leases-per-worker N] [--max-runs-per-sweep N] [--max-queued-runs N]
-//     [--max-concurrent-submits N]
+//     [--max-concurrent-submits N] [--max-db-bytes B]
 // Prints "listening on HOST:PORT" on stdout once it serves; SIGTERM or SIGINT
 // stops it cleanly. Exit codes: 0 stopped by a signal, 1 failure, 2 bad usage.
 #include <signal.h>
@@ -24,7 +24,11 @@ const std::vector<mmrl::FlagSpec> kFlags = {
     {"tls-cert", "FILE", "PEM certificate: serve TLS"},
     {"tls-key", "FILE", "PEM private key of --tls-cert"},
     {"lease-ms", "MS", "lease time of a run, 10..3600000 (default 10000)"},
-    {"max-attempts", "N", "expired leases before a run fails, 1..100 (default 3)"},
+    {"max-attempts", "N",
+     "expired leases or failed commits before a run fails, 1..100 (default 3)"},
+    {"max-db-bytes", "B",
+     "size limit of the database, past which the coordinator is degraded as on a full disk "
+     "(default 0: none)"},
     {"max-message-bytes", "B", "largest request accepted (default 67108864)"},
     {"max-leases-per-worker", "N",
      "leases one worker holds at once, at most (and at most 2 per registered thread), "
@@ -92,6 +96,12 @@ int main(int argc, char** argv) {
     absl::StatusOr<long long> v = ParseInt("max-attempts", *args->Get("max-attempts"), 1, 100);
     if (!v.ok()) return Usage(std::string(v.status().message()));
     options.scheduler.max_attempts = static_cast<int>(*v);
+  }
+  if (args->Get("max-db-bytes")) {
+    absl::StatusOr<long long> v =
+        ParseInt("max-db-bytes", *args->Get("max-db-bytes"), 0, 1LL << 50);
+    if (!v.ok()) return Usage(std::string(v.status().message()));
+    options.max_db_bytes = *v;
   }
   if (args->Get("max-message-bytes")) {
     absl::StatusOr<long long> v =

@@ -11,7 +11,9 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include <chrono>
 #include <cstddef>
+#include <cstdint>
 #include <string>
 
 #include "absl/status/status.h"
@@ -36,6 +38,15 @@ inline grpc::Status ToGrpc(const absl::Status& s) {
 
 inline grpc::Status Invalid(const std::string& message) {
   return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, message);
+}
+
+// The scheduler's degraded state for the wire: its start on the wall clock.
+inline void ToProto(const DegradedState& d, const Clock& clock, v1::Degraded* out) {
+  const int64_t now_unix_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                                  std::chrono::system_clock::now().time_since_epoch())
+                                  .count();
+  out->set_cause(d.cause);
+  out->set_since_unix_ms(now_unix_ms - (clock.NowMs() - d.since_ms));
 }
 
 class Coordinator::ClientService final : public v1::FarmClient::Service {

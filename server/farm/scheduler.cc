@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "server/store/sqlite.h"
 
 namespace mmrl::farm {
 
@@ -108,6 +109,7 @@ std::vector<LeaseGrant> Scheduler::Lease(const std::string& worker_id, int max_r
   auto w = workers_.find(worker_id);
   if (w == workers_.end()) return grants;
   w->second.last_seen_ms = clock_->NowMs();
+  if (degraded_) return grants;  // nothing new until the store can write again
   const int room = std::min(max_runs, CapOf(w->second) - w->second.held);
   const int64_t expires = clock_->NowMs() + options_.lease_ms;
   while (static_cast<int>(grants.size()) < room && !queue_.empty()) {
@@ -234,18 +236,75 @@ absl::StatusOr<RunResult> Scheduler::BeginCommit(const std::string& worker_id, i
   return result;
 }
 
-void Scheduler::FinishCommit(int64_t run_id, bool committed) {
+CommitVerdict Scheduler::FinishCommit(int64_t run_id, const absl::Status& status,
+                                      std::shared_ptr<const RunResult> result,
+                                      std::shared_ptr<const NameTable> names) {
   auto it = runs_.find(run_id);
-  if (it == runs_.end() || it->second.phase != RunPhase::kCommitting) return;
+  if (it == runs_.end() || it->second.phase != RunPhase::kCommitting) return {};
   RunState& r = it->second;
+  parked_.erase(run_id);  // a retried parked commit ends here, one way or another
+  if (!status.ok()) return WriteFailed(run_id, r, status, std::move(result), std::move(names));
+  CommitVerdict v;
+  v.kind = CommitVerdict::Kind::kDone;
+  v.run_id = run_id;
+  v.run_key = r.run_key;
+  v.epoch = r.epoch;
   Release(r);
-  if (committed) {
-    r.phase = RunPhase::kDone;
-    r.spec.Clear();
-  } else {
-    r.phase = RunPhase::kPending;
-    queue_.push_front(run_id);
+  r.phase = RunPhase::kDone;
+  r.spec.Clear();
+  if (const std::optional<int64_t> lasted = LeaveDegraded()) {
+    v.left_degraded = true;
+    v.degraded_ms = *lasted;
   }
+  return v;
+}
+
+CommitVerdict Scheduler::WriteFailed(int64_t run_id, RunState& r, const absl::Status& status,
+                                     std::shared_ptr<const RunResult> result,
+                                     std::shared_ptr<const NameTable> names) {
+  CommitVerdict v;
+  v.run_id = run_id;
+  v.run_key = r.run_key;
+  v.epoch = r.epoch;
+  v.cause = std::string(status.message());
+  if (!r.worker_id.empty()) {
+    auto w = workers_.find(r.worker_id);
+    v.worker =
+        w == workers_.end() ? r.worker_id : absl::StrCat(r.worker_id, " (", w->second.name, ")");
+  }
+  Release(r);
+  switch (store::ClassifyWriteFailure(status)) {
+    case store::WriteFailure::kStore:
+      v.entered_degraded = EnterDegraded(v.cause);
+      if (result) {
+        v.kind = CommitVerdict::Kind::kParked;  // still 'committing': it cannot expire
+        parked_[run_id] = {run_id, std::move(result), std::move(names)};
+        return v;
+      }
+      break;
+    case store::WriteFailure::kData:
+      v.attempts = ++r.attempts;
+      if (r.attempts >= options_.max_attempts) {
+        v.kind = CommitVerdict::Kind::kFailed;
+        r.phase = RunPhase::kFailed;
+        r.error = absl::StrCat("commit failed (attempt ", r.attempts, " of max_attempts ",
+                               options_.max_attempts, "; last from worker ", v.worker, ", epoch ",
+                               r.epoch, "): ", v.cause);
+        v.error = r.error;
+        return v;
+      }
+      v.kind = CommitVerdict::Kind::kRetry;
+      r.phase = RunPhase::kPending;
+      queue_.push_back(run_id);  // behind the others: a bad run does not take the head
+      return v;
+    case store::WriteFailure::kNone:
+    case store::WriteFailure::kNotRun:
+      break;
+  }
+  v.kind = CommitVerdict::Kind::kRequeued;
+  r.phase = RunPhase::kPending;
+  queue_.push_front(run_id);
+  return v;
 }
 
 absl::Status Scheduler::BeginFail(const std::string& worker_id, int64_t run_id, int64_t epoch) {
@@ -255,18 +314,49 @@ absl::Status Scheduler::BeginFail(const std::string& worker_id, int64_t run_id, 
   return absl::OkStatus();
 }
 
-void Scheduler::FinishFail(int64_t run_id, bool recorded, const std::string& reason) {
+CommitVerdict Scheduler::FinishFail(int64_t run_id, const absl::Status& status,
+                                    const std::string& reason) {
   auto it = runs_.find(run_id);
-  if (it == runs_.end() || it->second.phase != RunPhase::kCommitting) return;
+  if (it == runs_.end() || it->second.phase != RunPhase::kCommitting) return {};
   RunState& r = it->second;
+  if (!status.ok()) return WriteFailed(run_id, r, status, nullptr, nullptr);
+  CommitVerdict v;
+  v.kind = CommitVerdict::Kind::kDone;
+  v.run_id = run_id;
+  v.run_key = r.run_key;
+  v.epoch = r.epoch;
   Release(r);
-  if (recorded) {
-    r.phase = RunPhase::kFailed;
-    r.error = reason;
-  } else {
-    r.phase = RunPhase::kPending;
-    queue_.push_front(run_id);
+  r.phase = RunPhase::kFailed;
+  r.error = reason;
+  return v;
+}
+
+bool Scheduler::EnterDegraded(const std::string& cause) {
+  if (degraded_) return false;
+  degraded_ = DegradedState{cause, clock_->NowMs()};
+  next_probe_ms_ = clock_->NowMs() + options_.degraded_probe_ms;
+  return true;
+}
+
+std::optional<int64_t> Scheduler::LeaveDegraded() {
+  if (!degraded_) return std::nullopt;
+  const int64_t lasted = clock_->NowMs() - degraded_->since_ms;
+  degraded_.reset();
+  return lasted;
+}
+
+std::optional<std::vector<ParkedCommit>> Scheduler::TakeProbe() {
+  if (degraded_) {
+    const int64_t now = clock_->NowMs();
+    if (now < next_probe_ms_) return std::nullopt;
+    next_probe_ms_ = now + options_.degraded_probe_ms;
+  } else if (parked_.empty()) {
+    return std::nullopt;
   }
+  std::vector<ParkedCommit> out;
+  for (auto& [run_id, p] : parked_) out.push_back(std::move(p));
+  parked_.clear();  // their runs stay 'committing' until FinishCommit
+  return out;
 }
 
 std::vector<int64_t> Scheduler::Heartbeat(const std::string& worker_id,

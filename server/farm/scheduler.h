@@ -6,9 +6,18 @@
 //
 // Lease life cycle of a run:
 //   pending --Lease--> leased(epoch e, worker w, expiry) --BeginCommit--> committing
-//     --FinishCommit(ok)--> done        --FinishCommit(!ok)--> pending
+//     --FinishCommit(ok)--> done
+//     --FinishCommit(the run's data failed)--> pending, attempts+1; at max_attempts: failed
+//     --FinishCommit(the store cannot write)--> committing, parked (degraded; retried by the probe)
 //   leased --expiry (ExpireLeases)--> pending, attempts+1; at max_attempts: failed
 //   leased --BeginFail/FinishFail--> failed;   pending|leased --Cancel--> cancelled
+//
+// Degraded: a write that failed because the store cannot write at all
+// (store::WriteFailure::kStore: disk full, I/O error, read-only...) blames no
+// run; it puts the scheduler in the degraded state, where Lease() grants
+// nothing. Every degraded_probe_ms TakeProbe() hands out the parked commits
+// to retry (or none: then a small probe write); the first write that succeeds
+// ends the degraded state (LeaveDegraded).
 // Every lease increments the run's epoch (persisted), so an epoch is never
 // handed out twice, also across coordinator restarts. A write is accepted only
 // from the current lease: same worker, same epoch, not expired.
@@ -43,7 +52,7 @@ namespace mmrl::farm {
 
 struct SchedulerOptions {
   int64_t lease_ms = 10000;  // a lease expires this long after its grant or last renewal
-  int max_attempts = 3;      // expired leases before a run is failed for good, >= 1
+  int max_attempts = 3;  // expired leases or failed commits before a run is failed for good, >= 1
   // A worker holds at most max(threads, 1) * leases_per_thread leases at once
   // (`threads` as it registered). 2: one run running and one more per thread,
   // prefetched or being reported, so that no thread waits for a round trip;
@@ -55,6 +64,11 @@ struct SchedulerOptions {
   // one worker id can hold. 256 binds only past 128 threads. 1..4096 (a
   // Heartbeat renews at most 4096). mmrl-coordinator --max-leases-per-worker.
   int max_leases_per_worker = 256;
+  // While degraded, how often the store is probed (a parked commit retried,
+  // or a small write) and how long a worker is told to wait before asking for
+  // runs again (ms). 1 s: recovery within a second of space returning, for a
+  // few failed writes per second at most.
+  int64_t degraded_probe_ms = 1000;
 };
 
 enum class RunPhase { kPending, kLeased, kCommitting, kDone, kFailed, kCancelled };
@@ -72,6 +86,44 @@ struct Expiry {
   int attempts = 0;  // expired leases so far, this one included
   bool failed = false;
   std::string error;  // when failed
+};
+
+// What FinishCommit or FinishFail decided for one run (to be logged, and
+// persisted: kRetry and kFailed as ExpireLeases' Expiry are).
+struct CommitVerdict {
+  enum class Kind {
+    kIgnored,   // not a committing run: nothing changed
+    kDone,      // committed (FinishCommit) or recorded as failed (FinishFail)
+    kRetry,     // the run's data failed: attempts+1, pending again
+    kFailed,    // ... at max_attempts: failed for good with `error`
+    kParked,    // the store cannot write: not blamed, result kept for the probe
+    kRequeued,  // not attempted, or the store cannot write and there is no result
+                // to keep: pending again, no attempt counted
+  };
+  Kind kind = Kind::kIgnored;
+  int64_t run_id = 0;
+  std::string run_key;
+  std::string worker;  // "<worker id> (<name>)" of the lease that wrote
+  int64_t epoch = 0;
+  int attempts = 0;               // kRetry, kFailed: failed leases so far, this one included
+  std::string cause;              // the store's error (not OK)
+  std::string error;              // kFailed: the reason persisted with the run
+  bool entered_degraded = false;  // this failure began the degraded state
+  bool left_degraded = false;     // this commit ended it ...
+  int64_t degraded_ms = 0;        // ... which had lasted this long
+};
+
+// A commit that failed because the store could not write, kept to be retried.
+struct ParkedCommit {
+  int64_t run_id = 0;
+  std::shared_ptr<const RunResult> result;
+  std::shared_ptr<const NameTable> names;  // what result's metric names point into
+};
+
+// The degraded state: since when (Clock ms) and why.
+struct DegradedState {
+  std::string cause;
+  int64_t since_ms = 0;
 };
 
 struct SweepProgress {
@@ -110,7 +162,8 @@ class Scheduler {
   int64_t LiveWorkers() const;
 
   // Leases up to max_runs pending runs to a worker (oldest first), and never
-  // more than its LeaseCap() minus what it holds (none when it is full).
+  // more than its LeaseCap() minus what it holds (none when it is full, none
+  // while degraded).
   std::vector<LeaseGrant> Lease(const std::string& worker_id, int max_runs);
   // Undoes a Lease whose persistence failed: the runs go back to the queue front.
   void UndoLease(const std::vector<LeaseGrant>& grants);
@@ -141,11 +194,40 @@ class Scheduler {
   // be held as long as the result; the scheduler drops its own at FinishCommit.
   absl::StatusOr<RunResult> BeginCommit(const std::string& worker_id, int64_t run_id, int64_t epoch,
                                         std::shared_ptr<const NameTable>* names = nullptr);
-  void FinishCommit(int64_t run_id, bool committed);
+  // The commit of a committing run ended with `status`, classified by
+  // store::ClassifyWriteFailure: OK: done (and the degraded state, if any,
+  // ends). The run's data (kData): attempts+1 (as an expiry), pending again,
+  // failed for good at max_attempts with the cause. The store cannot write
+  // (kStore): the degraded state begins (if not yet), and the run is parked
+  // with `result` and `names` (kept alive for the probe) or, without a
+  // result, pending again; no attempt counted. Not attempted (kNotRun):
+  // pending again, no attempt counted.
+  CommitVerdict FinishCommit(int64_t run_id, const absl::Status& status,
+                             std::shared_ptr<const RunResult> result = nullptr,
+                             std::shared_ptr<const NameTable> names = nullptr);
 
   // A worker reports that the run failed (the run returned an error).
   absl::Status BeginFail(const std::string& worker_id, int64_t run_id, int64_t epoch);
-  void FinishFail(int64_t run_id, bool recorded, const std::string& reason);
+  // Recording the failure ended with `status`: OK: failed with `reason`;
+  // otherwise as FinishCommit without a result (nothing is parked).
+  CommitVerdict FinishFail(int64_t run_id, const absl::Status& status, const std::string& reason);
+
+  // ---- The degraded state ----
+  const std::optional<DegradedState>& degraded() const { return degraded_; }
+  // Begins the degraded state with `cause`; false if it already was (the first
+  // cause and time are kept).
+  bool EnterDegraded(const std::string& cause);
+  // Ends it (a write succeeded); returns how long it lasted (ms), or nullopt
+  // if it was not degraded.
+  std::optional<int64_t> LeaveDegraded();
+  // What to write now, if anything: while degraded, once per
+  // degraded_probe_ms, the parked commits (each to be committed and passed to
+  // FinishCommit again; an empty vector: probe with a small write, and
+  // LeaveDegraded if it succeeds); once no longer degraded, the parked
+  // commits still left. nullopt: nothing is due.
+  std::optional<std::vector<ParkedCommit>> TakeProbe();
+  // Commits parked now (runs 'running' in Progress).
+  size_t parked() const { return parked_.size(); }
 
   // Renews the worker's listed leases; returns the listed runs that it no
   // longer holds.
@@ -194,6 +276,10 @@ class Scheduler {
   };
 
   void Touch(const std::string& worker_id);
+  // FinishCommit / FinishFail for a failed write of a committing run.
+  CommitVerdict WriteFailed(int64_t run_id, RunState& r, const absl::Status& status,
+                            std::shared_ptr<const RunResult> result,
+                            std::shared_ptr<const NameTable> names);
   int CapOf(const WorkerState& w) const;
   // Ends the lease of a leased or committing run: its worker holds one lease
   // fewer, and its buffer and name table are dropped.
@@ -208,6 +294,11 @@ class Scheduler {
   std::map<std::string, int64_t> sweep_by_name_;
   std::unordered_map<std::string, WorkerState> workers_;
   std::deque<int64_t> queue_;  // pending run ids (stale entries skipped on pop)
+
+  // Failed writes: the degraded state and the commits parked for its probe.
+  std::optional<DegradedState> degraded_;
+  int64_t next_probe_ms_ = 0;
+  std::map<int64_t, ParkedCommit> parked_;  // by run id; their runs are 'committing'
 };
 
 }  // namespace mmrl::farm

@@ -52,6 +52,17 @@ grpc::Status Coordinator::WorkerService::LeaseRuns(grpc::ServerContext* ctx,
   }
   std::vector<LeaseGrant> grants;
   std::vector<store::LeaseRecord> records;
+  // While degraded no lease is granted: the answer says why and when to ask
+  // again (an answer, not UNAVAILABLE: the coordinator is up, and a worker
+  // must not take it for dead).
+  auto degraded = [&] {
+    std::lock_guard<std::mutex> lock(c_->mu_);
+    if (!c_->scheduler_.degraded()) return false;
+    resp->Clear();
+    resp->set_retry_after_ms(c_->options_.scheduler.degraded_probe_ms);
+    ToProto(*c_->scheduler_.degraded(), *c_->clock_, resp->mutable_degraded());
+    return true;
+  };
   {
     std::lock_guard<std::mutex> lock(c_->mu_);
     grants = c_->scheduler_.Lease(req->worker_id(), req->max_runs());
@@ -65,16 +76,20 @@ grpc::Status Coordinator::WorkerService::LeaseRuns(grpc::ServerContext* ctx,
     }
   }
   if (grants.empty()) {
-    resp->set_retry_after_ms(c_->options_.idle_retry_ms);
+    if (!degraded()) resp->set_retry_after_ms(c_->options_.idle_retry_ms);
     return grpc::Status::OK;
   }
   // The epochs are durable before any worker can use them.
   const absl::Status status =
       c_->writer_->Submit([&](store::ResultsStore& s) { return s.RecordLeases(records); }).get();
   if (!status.ok()) {
-    std::lock_guard<std::mutex> lock(c_->mu_);
-    c_->scheduler_.UndoLease(grants);
-    resp->Clear();
+    {
+      std::lock_guard<std::mutex> lock(c_->mu_);
+      c_->scheduler_.UndoLease(grants);
+      resp->Clear();
+    }
+    c_->NoteWriteFailure(status, "recording leases");
+    if (degraded()) return grpc::Status::OK;
     return ToGrpc(status);
   }
   return grpc::Status::OK;
@@ -203,17 +218,40 @@ grpc::Status Coordinator::WorkerService::CompleteRun(grpc::ServerContext* ctx,
     pending[i] =
         c_->writer_->Submit([r](store::ResultsStore& s) { return s.CommitRuns(std::span(r, 1)); });
   }
+  std::vector<CommitVerdict> verdicts;
   for (size_t i = 0; i < results.size(); ++i) {
     if (!results[i]) continue;
     const absl::Status status = pending[i].get();
+    CommitVerdict v;
     {
       std::lock_guard<std::mutex> lock(c_->mu_);
-      c_->scheduler_.FinishCommit(results[i]->run_id, status.ok());
+      // A store that cannot write parks the result (and its names) for the probe.
+      v = c_->scheduler_.FinishCommit(results[i]->run_id, status, results[i], names[i]);
     }
     v1::RunAck* ack = resp->mutable_acks(static_cast<int>(i));
     ack->set_ok(status.ok());
-    if (!status.ok()) ack->set_error(std::string(status.message()));
+    if (!status.ok()) {
+      std::string error(status.message());
+      if (v.kind == CommitVerdict::Kind::kParked) {
+        error = absl::StrCat(
+            "the coordinator's store cannot write; it keeps the results and "
+            "commits them when it can: ",
+            error);
+      } else if (v.kind == CommitVerdict::Kind::kRetry || v.kind == CommitVerdict::Kind::kFailed) {
+        absl::StrAppend(&error, " (attempt ", v.attempts, " of ",
+                        c_->options_.scheduler.max_attempts, ")");
+      }
+      ack->set_error(error);
+    }
+    verdicts.push_back(std::move(v));
   }
+  {
+    std::lock_guard<std::mutex> lock(c_->mu_);
+    if (c_->scheduler_.degraded()) {
+      ToProto(*c_->scheduler_.degraded(), *c_->clock_, resp->mutable_degraded());
+    }
+  }
+  c_->Settle(verdicts);
   return grpc::Status::OK;
 }
 
@@ -253,17 +291,19 @@ grpc::Status Coordinator::WorkerService::FailRun(grpc::ServerContext* ctx,
     pending[static_cast<size_t>(i)] = c_->writer_->Submit(
         [run_id, reason](store::ResultsStore& s) { return s.FailRun(run_id, reason); });
   }
+  std::vector<CommitVerdict> verdicts;
   for (int i = 0; i < req->runs_size(); ++i) {
     if (!begun[static_cast<size_t>(i)]) continue;
     const absl::Status status = pending[static_cast<size_t>(i)].get();
     {
       std::lock_guard<std::mutex> lock(c_->mu_);
-      c_->scheduler_.FinishFail(req->runs(i).run_id(), status.ok(),
-                                absl::StrCat("worker: ", req->runs(i).reason()));
+      verdicts.push_back(c_->scheduler_.FinishFail(
+          req->runs(i).run_id(), status, absl::StrCat("worker: ", req->runs(i).reason())));
     }
     resp->mutable_acks(i)->set_ok(status.ok());
     if (!status.ok()) resp->mutable_acks(i)->set_error(std::string(status.message()));
   }
+  c_->Settle(verdicts);
   return grpc::Status::OK;
 }
 

@@ -99,9 +99,10 @@ class CoordinatorTest : public ::testing::Test {
     return resp.worker_id();
   }
 
-  // Streams the full, correct result of a leased run under (worker, epoch).
+  // Streams the full, correct result of a leased run under (worker, epoch);
+  // with `duplicate_snapshot`, its first snapshot twice (its key repeats).
   grpc::Status StreamRun(const std::string& worker_id, const v1::Lease& lease,
-                         v1::StreamMetricsResponse* resp) {
+                         v1::StreamMetricsResponse* resp, bool duplicate_snapshot = false) {
     absl::StatusOr<RunResult> r = runner::ExecuteRun(lease.spec());
     EXPECT_TRUE(r.ok());
     auto ctx = Ctx();
@@ -113,6 +114,9 @@ class CoordinatorTest : public ::testing::Test {
     m->set_epoch(lease.epoch());
     EncodeTrials(r->trials, m);
     for (const ModuleSnapshot& s : r->snapshots) EncodeSnapshot(s, m->add_snapshots());
+    if (duplicate_snapshot && !r->snapshots.empty()) {
+      EncodeSnapshot(r->snapshots[0], m->add_snapshots());
+    }
     writer->Write(msg);
     writer->WritesDone();
     return writer->Finish();
@@ -317,6 +321,108 @@ TEST_F(CoordinatorTest, StaleAttemptIsRejectedAndNewLeaseCommits) {
   done = Complete(fresh, second[0]);
   EXPECT_FALSE(done.acks(0).ok());
   EXPECT_EQ(Count(path_, "SELECT count(*) FROM trials"), 20);
+}
+
+// Issue 10 item 7: a run whose commit fails on its own data (two snapshots of
+// one key) counts an attempt per failed commit, is leased again, and fails for
+// good at max_attempts with the cause, persisted and shown by GetStatus.
+TEST_F(CoordinatorTest, CommitThatFailsOnTheRunsDataCountsAttemptsUntilTheRunFails) {
+  StartCoordinator();
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(Submit(R"({"name":"dup","studies":[{"experiment":"hunting",
+      "agents":[{"agent":"mmrl"}],"seeds":1,"trials":10,"snapshot_trials":[5]}]})",
+                     &resp)
+                  .ok());
+  const std::string w = Register();
+  for (int attempt = 1; attempt <= 3; ++attempt) {
+    const std::vector<v1::Lease> leases = Lease(w, 1);
+    ASSERT_EQ(leases.size(), 1u) << "attempt " << attempt;
+    v1::StreamMetricsResponse stream;
+    ASSERT_TRUE(StreamRun(w, leases[0], &stream, /*duplicate_snapshot=*/true).ok());
+    const v1::CompleteRunResponse done = Complete(w, leases[0]);
+    ASSERT_EQ(done.acks_size(), 1);
+    EXPECT_FALSE(done.acks(0).ok());
+    EXPECT_NE(done.acks(0).error().find("UNIQUE constraint failed"), std::string::npos)
+        << done.acks(0).error();
+    EXPECT_FALSE(done.has_degraded());
+  }
+  EXPECT_TRUE(Lease(w, 1).empty());  // failed for good: never leased again
+  v1::GetStatusResponse status;
+  ASSERT_TRUE(client_->GetStatus(Ctx().get(), v1::GetStatusRequest(), &status).ok());
+  ASSERT_EQ(status.sweeps_size(), 1);
+  EXPECT_EQ(status.sweeps(0).runs_failed(), 1);
+  ASSERT_EQ(status.sweeps(0).failures_size(), 1);
+  EXPECT_NE(status.sweeps(0).failures(0).find("UNIQUE constraint failed"), std::string::npos)
+      << status.sweeps(0).failures(0);
+  EXPECT_FALSE(status.has_degraded());
+  EXPECT_EQ(Count(path_,
+                  "SELECT attempts FROM runs WHERE status = 'failed' AND "
+                  "error LIKE '%commit failed%UNIQUE constraint failed%'"),
+            3);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM trials"), 0);
+}
+
+// A full store (the size limit, as a full disk) blames no run: the coordinator
+// is degraded (GetStatus, LeaseRuns and CompleteRun say so), leases nothing,
+// keeps the failed commit, and commits it once space returns.
+TEST_F(CoordinatorTest, FullStoreDegradesWithoutBlamingRunsAndRecoversWhenSpaceReturns) {
+  StartCoordinator();
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(Submit(R"({"name":"full","studies":[{"experiment":"hunting",
+      "agents":[{"agent":"mmrl"}],"seeds":3,"trials":400}]})",
+                     &resp)
+                  .ok());
+  ASSERT_TRUE(coordinator_->SetMaxDbBytes(1).ok());  // not a page more than now
+  const std::string w = Register();
+  const std::vector<v1::Lease> leases = Lease(w, 1);
+  ASSERT_EQ(leases.size(), 1u);
+  v1::StreamMetricsResponse stream;
+  ASSERT_TRUE(StreamRun(w, leases[0], &stream).ok());
+  const v1::CompleteRunResponse done = Complete(w, leases[0]);
+  ASSERT_EQ(done.acks_size(), 1);
+  EXPECT_FALSE(done.acks(0).ok());
+  ASSERT_TRUE(done.has_degraded());
+  EXPECT_NE(done.degraded().cause().find("full"), std::string::npos) << done.degraded().cause();
+
+  v1::GetStatusResponse status;
+  ASSERT_TRUE(client_->GetStatus(Ctx().get(), v1::GetStatusRequest(), &status).ok());
+  ASSERT_TRUE(status.has_degraded());
+  EXPECT_GT(status.degraded().since_unix_ms(), 0);
+  EXPECT_EQ(status.sweeps(0).runs_failed(), 0);
+  EXPECT_EQ(status.sweeps(0).runs_running(), 1);  // parked, not lost
+  v1::LeaseRunsRequest lreq;
+  lreq.set_worker_id(w);
+  lreq.set_max_runs(1);
+  v1::LeaseRunsResponse lresp;
+  ASSERT_TRUE(worker_->LeaseRuns(Ctx().get(), lreq, &lresp).ok());
+  EXPECT_EQ(lresp.leases_size(), 0);
+  EXPECT_TRUE(lresp.has_degraded());
+  EXPECT_GT(lresp.retry_after_ms(), 0);
+  // Still full at the next probe: still degraded, nothing blamed.
+  clock_.Advance(1000);
+  coordinator_->Tick();
+  ASSERT_TRUE(client_->GetStatus(Ctx().get(), v1::GetStatusRequest(), &status).ok());
+  EXPECT_TRUE(status.has_degraded());
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'done'"), 0);
+
+  ASSERT_TRUE(coordinator_->SetMaxDbBytes(0).ok());  // space returns
+  clock_.Advance(1000);
+  // The probe (the ticker's, every tick_ms) retries the parked commit.
+  for (int i = 0; i < 400; ++i) {
+    ASSERT_TRUE(client_->GetStatus(Ctx().get(), v1::GetStatusRequest(), &status).ok());
+    if (!status.has_degraded() && status.sweeps(0).runs_done() == 1) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_FALSE(status.has_degraded());
+  EXPECT_EQ(status.sweeps(0).runs_done(), 1);
+  EXPECT_EQ(status.sweeps(0).runs_failed(), 0);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM trials WHERE run_id = " +
+                             std::to_string(leases[0].run_id())),
+            400);
+  EXPECT_EQ(Count(path_,
+                  "SELECT attempts FROM runs WHERE run_id = " + std::to_string(leases[0].run_id())),
+            0);
+  EXPECT_EQ(Lease(w, 2).size(), 2u);
 }
 
 TEST_F(CoordinatorTest, BadInputIsInvalidArgumentAndWritesNothing) {

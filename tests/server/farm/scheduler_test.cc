@@ -2,7 +2,12 @@
 // retry limit, fencing. No sleeping, no database.
 #include "server/farm/scheduler.h"
 
+#include <sqlite3.h>
+
+#include <memory>
+
 #include "gtest/gtest.h"
+#include "server/store/sqlite.h"
 
 namespace mmrl::farm {
 namespace {
@@ -33,7 +38,7 @@ class SchedulerTest : public ::testing::Test {
   void Finish(const std::string& w, const LeaseGrant& g, int trials = 2) {
     ASSERT_TRUE(scheduler_.AppendMetrics(w, g.run_id, g.epoch, Trials(1, trials), {}).ok());
     ASSERT_TRUE(scheduler_.BeginCommit(w, g.run_id, g.epoch).ok());
-    scheduler_.FinishCommit(g.run_id, true);
+    scheduler_.FinishCommit(g.run_id, absl::OkStatus());
   }
 
   static std::vector<TrialMetrics> Trials(int first, int n) {
@@ -87,7 +92,7 @@ TEST_F(SchedulerTest, ExpiredLeaseIsRequeuedWithNewEpochAndOldOneIsFenced) {
   absl::StatusOr<RunResult> r = scheduler_.BeginCommit(b, 1, second.epoch);
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_EQ(r->trials.size(), 2u);
-  scheduler_.FinishCommit(1, true);
+  scheduler_.FinishCommit(1, absl::OkStatus());
   EXPECT_EQ(scheduler_.PhaseOf(1), RunPhase::kDone);
   EXPECT_TRUE(scheduler_.Idle());
 }
@@ -145,7 +150,9 @@ TEST_F(SchedulerTest, MetricsMustBeContiguousAndWithinTheRun) {
   clock_.Advance(5000);
   EXPECT_TRUE(scheduler_.ExpireLeases().empty());
   EXPECT_FALSE(scheduler_.BeginCommit(w, 1, g.epoch).ok());
-  scheduler_.FinishCommit(1, false);  // the transaction failed: back to pending
+  scheduler_.FinishCommit(
+      1, absl::UnavailableError(
+             "store writer stopped"));  // not attempted: back to pending, no attempt counted
   EXPECT_EQ(scheduler_.PhaseOf(1), RunPhase::kPending);
   EXPECT_EQ(scheduler_.Lease(w, 1).at(0).epoch, g.epoch + 1);
 }
@@ -256,13 +263,13 @@ TEST_F(SchedulerTest, EveryWayALeaseEndsGivesItsPlaceBack) {
   ASSERT_TRUE(scheduler_.AppendMetrics(w, b.run_id, b.epoch, Trials(1, 2), {}).ok());
   ASSERT_TRUE(scheduler_.BeginCommit(w, b.run_id, b.epoch).ok());
   EXPECT_TRUE(scheduler_.Lease(w, 1).empty());
-  scheduler_.FinishCommit(b.run_id, false);
+  scheduler_.FinishCommit(b.run_id, absl::UnavailableError("store writer stopped"));
   EXPECT_EQ(scheduler_.LeasesHeld(w), 1);
   b = lease_one();
   // Failed by the worker.
   ASSERT_TRUE(scheduler_.BeginFail(w, b.run_id, b.epoch).ok());
   EXPECT_TRUE(scheduler_.Lease(w, 1).empty());
-  scheduler_.FinishFail(b.run_id, true, "boom");
+  scheduler_.FinishFail(b.run_id, absl::OkStatus(), "boom");
   b = lease_one();
   // Expired.
   clock_.Advance(1000);
@@ -306,9 +313,143 @@ TEST_F(SchedulerTest, NameTablesBelongToTheCurrentLeaseAndDieWithIt) {
   absl::StatusOr<RunResult> r = scheduler_.BeginCommit(w, 1, again.epoch, &held);
   ASSERT_TRUE(r.ok()) << r.status();
   ASSERT_NE(held, nullptr);
-  scheduler_.FinishCommit(1, true);
+  scheduler_.FinishCommit(1, absl::OkStatus());
   EXPECT_EQ(held.use_count(), 1);
   EXPECT_STREQ(r->trials[0].scalars[0].name, "sigma");
+}
+
+// Statuses as the store makes them (server/store/sqlite.h): the SQLite result
+// code travels with the status.
+absl::Status DuplicateKey() {
+  return store::SqliteError(nullptr, SQLITE_CONSTRAINT_PRIMARYKEY, "insert snapshot");
+}
+absl::Status DiskFull() { return store::SqliteError(nullptr, SQLITE_FULL, "commit"); }
+
+// One failed commit of the run's own data is an attempt, as an expiry is;
+// at max_attempts the run fails for good with the cause, and a bad run goes
+// to the back of the queue rather than the head.
+TEST_F(SchedulerTest, CommitFailureOfTheRunsDataCountsAttemptsAndFailsAtMax) {
+  AddSweep(2);
+  const std::string w = scheduler_.RegisterWorker("host:1", 1);
+  auto fail_commit = [&](int64_t run_id) {
+    std::vector<LeaseGrant> g = scheduler_.Lease(w, 1);
+    EXPECT_EQ(g.size(), 1u);
+    if (g.empty()) return CommitVerdict{};
+    EXPECT_EQ(g[0].run_id, run_id);
+    EXPECT_TRUE(scheduler_.AppendMetrics(w, g[0].run_id, g[0].epoch, Trials(1, 2), {}).ok());
+    EXPECT_TRUE(scheduler_.BeginCommit(w, g[0].run_id, g[0].epoch).ok());
+    return scheduler_.FinishCommit(g[0].run_id, DuplicateKey());
+  };
+  CommitVerdict v = fail_commit(1);
+  EXPECT_EQ(v.kind, CommitVerdict::Kind::kRetry);
+  EXPECT_EQ(v.attempts, 1);
+  EXPECT_EQ(v.run_key, "k1");
+  EXPECT_NE(v.worker.find("host:1"), std::string::npos) << v.worker;
+  EXPECT_NE(v.cause.find("insert snapshot"), std::string::npos) << v.cause;
+  EXPECT_EQ(scheduler_.PhaseOf(1), RunPhase::kPending);
+  EXPECT_FALSE(scheduler_.degraded());
+  EXPECT_EQ(scheduler_.LeasesHeld(w), 0);
+  Finish(w, scheduler_.Lease(w, 1).at(0));  // run 2 came first: 1 went to the back
+  EXPECT_EQ(scheduler_.PhaseOf(2), RunPhase::kDone);
+  // An expiry and a failed commit count alike.
+  std::vector<LeaseGrant> g = scheduler_.Lease(w, 1);
+  ASSERT_EQ(g.size(), 1u);
+  clock_.Advance(1000);
+  ASSERT_EQ(scheduler_.ExpireLeases().size(), 1u);
+  v = fail_commit(1);
+  EXPECT_EQ(v.kind, CommitVerdict::Kind::kFailed);
+  EXPECT_EQ(v.attempts, 3);
+  EXPECT_EQ(scheduler_.PhaseOf(1), RunPhase::kFailed);
+  EXPECT_NE(v.error.find("commit failed"), std::string::npos) << v.error;
+  EXPECT_NE(v.error.find("insert snapshot"), std::string::npos) << v.error;
+  EXPECT_TRUE(scheduler_.Lease(w, 1).empty());
+  const SweepProgress p = *scheduler_.Progress(7);
+  EXPECT_EQ(p.failed, 1);
+  ASSERT_EQ(p.failures.size(), 1u);
+  EXPECT_EQ(p.failures[0], "k1: " + v.error);
+}
+
+// A store that cannot write blames no run: the scheduler is degraded, leases
+// nothing, keeps the result for the probe, and leaves the state on the first
+// commit that succeeds.
+TEST_F(SchedulerTest, StoreThatCannotWriteDegradesWithholdsLeasesAndRecovers) {
+  AddSweep(3);
+  const std::string w = scheduler_.RegisterWorker("a", 2);
+  const std::string other = scheduler_.RegisterWorker("b", 1);
+  std::vector<LeaseGrant> g = scheduler_.Lease(w, 1);
+  ASSERT_EQ(g.size(), 1u);
+  ASSERT_TRUE(scheduler_.AppendMetrics(w, g[0].run_id, g[0].epoch, Trials(1, 2), {}).ok());
+  absl::StatusOr<RunResult> r = scheduler_.BeginCommit(w, g[0].run_id, g[0].epoch);
+  ASSERT_TRUE(r.ok());
+  auto result = std::make_shared<const RunResult>(std::move(*r));
+  CommitVerdict v = scheduler_.FinishCommit(g[0].run_id, DiskFull(), result);
+  EXPECT_EQ(v.kind, CommitVerdict::Kind::kParked);
+  EXPECT_TRUE(v.entered_degraded);
+  EXPECT_EQ(v.attempts, 0);
+  ASSERT_TRUE(scheduler_.degraded());
+  EXPECT_NE(scheduler_.degraded()->cause.find("full"), std::string::npos);
+  EXPECT_EQ(scheduler_.degraded()->since_ms, clock_.NowMs());
+  EXPECT_EQ(scheduler_.PhaseOf(g[0].run_id), RunPhase::kCommitting);  // parked: cannot expire
+  EXPECT_EQ(scheduler_.LeasesHeld(w), 0);
+  EXPECT_EQ(scheduler_.parked(), 1u);
+  // No leases while degraded, for anyone, though two runs are pending.
+  EXPECT_TRUE(scheduler_.Lease(w, 2).empty());
+  EXPECT_TRUE(scheduler_.Lease(other, 1).empty());
+  EXPECT_EQ(scheduler_.Progress(7)->pending, 2);
+  clock_.Advance(5000);
+  EXPECT_TRUE(scheduler_.ExpireLeases().empty());
+  EXPECT_EQ(scheduler_.Progress(7)->failed, 0);
+  // The probe, once per degraded_probe_ms: the parked commit to retry.
+  std::optional<std::vector<ParkedCommit>> probe = scheduler_.TakeProbe();
+  ASSERT_TRUE(probe.has_value());
+  ASSERT_EQ(probe->size(), 1u);
+  EXPECT_EQ((*probe)[0].result, result);
+  EXPECT_FALSE(scheduler_.TakeProbe().has_value());  // not due again yet
+  // Still full: parked again, still degraded since the first failure.
+  v = scheduler_.FinishCommit(g[0].run_id, DiskFull(), (*probe)[0].result);
+  EXPECT_EQ(v.kind, CommitVerdict::Kind::kParked);
+  EXPECT_FALSE(v.entered_degraded);
+  EXPECT_EQ(scheduler_.degraded()->since_ms, clock_.NowMs() - 5000);
+  clock_.Advance(scheduler_.options().degraded_probe_ms);
+  probe = scheduler_.TakeProbe();
+  ASSERT_TRUE(probe.has_value() && probe->size() == 1u);
+  // Space returns: the retried commit succeeds and leasing resumes.
+  v = scheduler_.FinishCommit(g[0].run_id, absl::OkStatus());
+  EXPECT_EQ(v.kind, CommitVerdict::Kind::kDone);
+  EXPECT_TRUE(v.left_degraded);
+  EXPECT_EQ(v.degraded_ms, 5000 + scheduler_.options().degraded_probe_ms);
+  EXPECT_FALSE(scheduler_.degraded());
+  EXPECT_EQ(scheduler_.PhaseOf(g[0].run_id), RunPhase::kDone);
+  EXPECT_EQ(scheduler_.Lease(other, 1).size(), 1u);
+  EXPECT_FALSE(scheduler_.TakeProbe().has_value());
+}
+
+// Without a result to keep (a failed FailRun record), the run is pending
+// again and the probe is a small write; the degraded state ends when it
+// succeeds (LeaveDegraded).
+TEST_F(SchedulerTest, DegradedWithNothingParkedProbesWithASmallWrite) {
+  AddSweep(2);
+  const std::string w = scheduler_.RegisterWorker("a", 1);
+  std::vector<LeaseGrant> g = scheduler_.Lease(w, 1);
+  ASSERT_EQ(g.size(), 1u);
+  ASSERT_TRUE(scheduler_.BeginFail(w, g[0].run_id, g[0].epoch).ok());
+  const CommitVerdict v = scheduler_.FinishFail(
+      g[0].run_id, store::SqliteError(nullptr, SQLITE_IOERR_WRITE, "w"), "worker: boom");
+  EXPECT_EQ(v.kind, CommitVerdict::Kind::kRequeued);
+  EXPECT_TRUE(v.entered_degraded);
+  EXPECT_EQ(scheduler_.PhaseOf(g[0].run_id), RunPhase::kPending);
+  EXPECT_TRUE(scheduler_.Lease(w, 1).empty());
+  EXPECT_FALSE(scheduler_.TakeProbe().has_value());
+  clock_.Advance(scheduler_.options().degraded_probe_ms);
+  std::optional<std::vector<ParkedCommit>> probe = scheduler_.TakeProbe();
+  ASSERT_TRUE(probe.has_value());
+  EXPECT_TRUE(probe->empty());
+  EXPECT_EQ(scheduler_.LeaveDegraded(), scheduler_.options().degraded_probe_ms);
+  EXPECT_FALSE(scheduler_.LeaveDegraded().has_value());
+  std::vector<LeaseGrant> again = scheduler_.Lease(w, 1);
+  ASSERT_EQ(again.size(), 1u);
+  EXPECT_EQ(again[0].run_id, g[0].run_id);  // no attempt was counted against it
+  EXPECT_EQ(scheduler_.Progress(7)->failed, 0);
 }
 
 }  // namespace
