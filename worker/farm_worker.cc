@@ -16,6 +16,8 @@
 
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
 #include "mmrl/v1/farm.grpc.pb.h"
 #include "runner/execute.h"
 #include "server/farm/auth.h"
@@ -80,6 +82,7 @@ absl::StatusOr<int64_t> Worker::LeaseAndStart(int n) {
   if (!s.ok()) return s;
   backoff_.Reset();
   last_contact_ = std::chrono::steady_clock::now();
+  NoteDegraded(resp.has_degraded() ? &resp.degraded() : nullptr, resp.retry_after_ms());
   for (v1::Lease& lease : *resp.mutable_leases()) {
     {
       std::lock_guard<std::mutex> lock(mu_);
@@ -97,6 +100,26 @@ absl::StatusOr<int64_t> Worker::LeaseAndStart(int n) {
     });
   }
   return resp.leases().empty() ? std::max<int64_t>(1, resp.retry_after_ms()) : 0;
+}
+
+void Worker::NoteDegraded(const v1::Degraded* degraded, int64_t retry_after_ms) {
+  if (degraded == nullptr) {
+    if (degraded_) std::cerr << "mmrl-worker: the coordinator can write again; leasing resumes\n";
+    degraded_ = false;
+    return;
+  }
+  if (!degraded_) {
+    std::cerr << "mmrl-worker: the coordinator is degraded since "
+              << absl::FormatTime("%Y-%m-%d %H:%M:%S UTC",
+                                  absl::FromUnixMillis(degraded->since_unix_ms()),
+                                  absl::UTCTimeZone())
+              << " (its store cannot write: " << degraded->cause()
+              << "); no runs are leased, asking again every "
+              << std::max<int64_t>(retry_after_ms, 1) << " ms\n";
+  }
+  degraded_ = true;
+  lease_not_before_ = std::chrono::steady_clock::now() +
+                      std::chrono::milliseconds(std::max<int64_t>(retry_after_ms, 1));
 }
 
 void Worker::HeartbeatLoop() {
@@ -162,10 +185,20 @@ absl::Status Worker::Run(FarmWorkerStats* stats) {
     }
     // Short waits: a stop request is noticed within 20 ms.
     int64_t wait_ms = 20;
-    if (!Stopping() && status.ok() && held < static_cast<size_t>(cap_)) {
+    if (!Stopping() && status.ok() && held < static_cast<size_t>(cap_) &&
+        std::chrono::steady_clock::now() >= lease_not_before_) {
       absl::StatusOr<int64_t> retry = LeaseAndStart(cap_ - static_cast<int>(held));
       if (retry.ok()) {
         wait_ms = std::min<int64_t>(*retry, 20);
+      } else if (absl::IsResourceExhausted(retry.status())) {
+        // The coordinator answered, but cannot lease now (its store is full,
+        // on a coordinator that predates the degraded answer): not a reason
+        // to exit; ask again after a backoff, collecting finished runs meanwhile.
+        last_contact_ = std::chrono::steady_clock::now();
+        std::cerr << "mmrl-worker: LeaseRuns refused, asking again later: " << retry.status()
+                  << "\n";
+        lease_not_before_ =
+            std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.max_backoff_ms);
       } else if (!HandleFailure(retry.status())) {
         status = retry.status();
         if (held == 0) break;

@@ -57,21 +57,35 @@ inline bool Transient(const absl::Status& s) {
 
 class Backoff {
  public:
-  Backoff(int64_t max_ms, const std::atomic<bool>* stop)
-      : max_ms_(max_ms), stop_(stop), rng_(std::random_device{}()) {}
+  // `channel` (may be null) is watched while sleeping: see Sleep().
+  Backoff(int64_t max_ms, const std::atomic<bool>* stop, std::shared_ptr<grpc::Channel> channel)
+      : max_ms_(max_ms), stop_(stop), channel_(std::move(channel)), rng_(std::random_device{}()) {}
   void Reset() { ms_ = 0; }
   // Sleeps 25 ms, then doubling up to the cap, with +-25% jitter; returns
-  // within 10 ms of *stop becoming true (after >= 10 ms, so that retries never spin).
+  // within 10 ms of *stop becoming true (after >= 10 ms, so that retries never
+  // spin). If the channel is not connected when the sleep begins, the sleep
+  // also ends as soon as it connects (the coordinator is back): the wait
+  // polls the channel, so a reconnection is seen at once rather than by
+  // gRPC's 5 s backup poller. Reconnection attempts are gRPC's own, paced by
+  // the channel's reconnect backoff (server/farm/channel.cc).
   void Sleep() {
     ms_ = ms_ == 0 ? 25 : std::min(max_ms_, 2 * ms_);
     std::uniform_int_distribution<int64_t> jitter(-ms_ / 4, ms_ / 4);
     const auto until =
         std::chrono::steady_clock::now() + std::chrono::milliseconds(ms_ + jitter(rng_));
+    const bool watch = channel_ != nullptr && channel_->GetState(false) != GRPC_CHANNEL_READY;
     for (;;) {
       const auto now = std::chrono::steady_clock::now();
       if (now >= until) return;
-      std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(
-          until - now, std::chrono::milliseconds(10)));
+      const auto slice =
+          std::min<std::chrono::steady_clock::duration>(until - now, std::chrono::milliseconds(10));
+      if (watch) {
+        const grpc_connectivity_state state = channel_->GetState(/*try_to_connect=*/true);
+        if (state == GRPC_CHANNEL_READY) return;
+        (void)channel_->WaitForStateChange(state, std::chrono::system_clock::now() + slice);
+      } else {
+        std::this_thread::sleep_for(slice);
+      }
       if (stop_ != nullptr && stop_->load()) return;
     }
   }
@@ -79,6 +93,7 @@ class Backoff {
  private:
   int64_t max_ms_;
   const std::atomic<bool>* stop_;
+  std::shared_ptr<grpc::Channel> channel_;
   int64_t ms_ = 0;
   std::mt19937_64 rng_;
 };
@@ -90,7 +105,7 @@ class Worker {
         options_(options),
         cap_(options.max_leased > 0 ? options.max_leased : options.threads),
         outcomes_(std::make_shared<BoundedQueue<Outcome>>(static_cast<size_t>(cap_))),
-        backoff_(options.max_backoff_ms, options.stop) {}
+        backoff_(options.max_backoff_ms, options.stop, channel) {}
 
   absl::Status Run(FarmWorkerStats* stats);
 
@@ -124,6 +139,10 @@ class Worker {
   void HeartbeatLoop();
   // Called on every failed RPC: true when the caller should retry.
   bool HandleFailure(const absl::Status& s);
+  // A LeaseRuns or CompleteRun answer said whether the coordinator is
+  // degraded (its store cannot write): logs the change (once each way) and,
+  // while degraded, holds leasing back for `retry_after_ms`. Main thread only.
+  void NoteDegraded(const v1::Degraded* degraded, int64_t retry_after_ms);
 
   std::unique_ptr<v1::FarmWorker::Stub> stub_;
   const FarmWorkerOptions options_;
@@ -135,6 +154,10 @@ class Worker {
   SteadyTime last_contact_ = std::chrono::steady_clock::now();
   std::optional<SteadyTime> stop_seen_;
   absl::Status gave_up_;  // the last failure once give_up_after_ms passed; main thread only
+  // Main thread only: the coordinator said it is degraded, or refused a lease
+  // with RESOURCE_EXHAUSTED; no LeaseRuns before lease_not_before_.
+  bool degraded_ = false;
+  SteadyTime lease_not_before_ = std::chrono::steady_clock::now();
   FarmWorkerStats stats_;
 
   std::mutex mu_;  // guards the fields below

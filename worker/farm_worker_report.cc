@@ -81,9 +81,20 @@ absl::Status Worker::StreamAndComplete(std::vector<Outcome*>& ok, std::set<int64
   v1::CompleteRunResponse resp;
   const absl::Status s = FromGrpc(stub_->CompleteRun(Context().get(), req, &resp));
   if (!s.ok()) return s;
+  int not_committed = 0;
+  const v1::RunAck* first = nullptr;
   for (const v1::RunAck& ack : resp.acks()) {
     (ack.ok() ? acked : rejected)->insert(ack.run_id());
+    if (!ack.ok() && first == nullptr) first = &ack;
+    not_committed += ack.ok() ? 0 : 1;
   }
+  // The run is dropped: the coordinator re-leases it (its data failed: an
+  // attempt counted) or keeps it (its store cannot write: degraded).
+  if (first != nullptr && !resp.has_degraded()) {  // else NoteDegraded says why
+    std::cerr << "mmrl-worker: " << not_committed << " run(s) not committed, dropped; run "
+              << first->run_id() << ": " << first->error() << "\n";
+  }
+  if (resp.has_degraded()) NoteDegraded(&resp.degraded(), options_.max_backoff_ms);
   return absl::OkStatus();
 }
 

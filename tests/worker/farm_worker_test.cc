@@ -1,16 +1,24 @@
 // The farm worker (worker/farm_worker.h) with no coordinator to reach: a stop
 // request ends it promptly (it used to retry Register for ever), and
-// give_up_after_ms makes it return the last failure.
+// give_up_after_ms makes it return the last failure. With a coordinator whose
+// store cannot write: it waits, and resumes when the store can write again.
 #include "worker/farm_worker.h"
 
 #include <grpcpp/grpcpp.h>
 
+#include <unistd.h>
+
 #include <atomic>
 #include <chrono>
+#include <filesystem>
 #include <memory>
+#include <string>
 #include <thread>
 
 #include "gtest/gtest.h"
+#include "mmrl/v1/farm.grpc.pb.h"
+#include "server/farm/clock.h"
+#include "server/farm/coordinator.h"
 
 namespace mmrl::worker {
 namespace {
@@ -48,6 +56,85 @@ TEST(FarmWorkerTest, GivesUpWithTheLastFailure) {
   const absl::Status s = RunFarmWorker(Unreachable(), o);
   EXPECT_TRUE(absl::IsUnavailable(s)) << s;
   EXPECT_LT(SecondsSince(start), 5.0);
+}
+
+// Polls `done` every 10 ms for up to `seconds`; true once it holds.
+template <typename F>
+bool Eventually(F done, double seconds = 30) {
+  const auto start = std::chrono::steady_clock::now();
+  while (!done()) {
+    if (SecondsSince(start) > seconds) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return true;
+}
+
+// A coordinator whose store is full answers; the worker must not take that
+// for a dead coordinator: it holds leasing back (it would give up after
+// 300 ms of failed calls) and finishes the sweep once space returns.
+TEST(FarmWorkerTest, DegradedCoordinatorHoldsTheWorkerBackAndItResumes) {
+  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) /
+                                    ("mmrl_worker_degraded_" + std::to_string(getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  static const farm::SteadyClock clock;
+  farm::CoordinatorOptions co;
+  co.db_path = (dir / "farm.db").string();
+  co.listen = "";
+  co.tick_ms = 5;
+  co.scheduler.degraded_probe_ms = 50;
+  absl::StatusOr<std::unique_ptr<farm::Coordinator>> c = farm::Coordinator::Open(co, &clock);
+  ASSERT_TRUE(c.ok()) << c.status();
+  ASSERT_TRUE((*c)->Start().ok());
+  std::shared_ptr<grpc::Channel> channel = (*c)->InProcessChannel();
+  std::unique_ptr<v1::FarmClient::Stub> client = v1::FarmClient::NewStub(channel);
+  auto ctx = [] {
+    auto x = std::make_unique<grpc::ClientContext>();
+    x->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+    return x;
+  };
+  v1::SubmitSweepRequest submit;
+  submit.set_sweep_json(R"({"name":"dg","studies":[{"experiment":"hunting",
+      "agents":[{"agent":"flat-q"}],"seeds":6,"trials":300}]})");
+  v1::SubmitSweepResponse submitted;
+  ASSERT_TRUE(client->SubmitSweep(ctx().get(), submit, &submitted).ok());
+  ASSERT_TRUE((*c)->SetMaxDbBytes(1).ok());  // full from now on
+
+  std::atomic<bool> stop{false}, exited{false};
+  absl::Status status;
+  worker::FarmWorkerStats stats;
+  std::thread worker([&] {
+    FarmWorkerOptions o;
+    o.threads = 2;
+    o.give_up_after_ms = 300;
+    o.stop = &stop;
+    status = RunFarmWorker(channel, o, &stats);
+    exited = true;
+  });
+  auto get_status = [&] {
+    v1::GetStatusResponse resp;
+    EXPECT_TRUE(client->GetStatus(ctx().get(), v1::GetStatusRequest(), &resp).ok());
+    return resp;
+  };
+  EXPECT_TRUE(Eventually([&] { return get_status().has_degraded(); }));
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // > give_up_after_ms
+  EXPECT_FALSE(exited.load()) << status;
+  EXPECT_EQ(get_status().sweeps(0).runs_done(), 0);
+  EXPECT_EQ(get_status().sweeps(0).runs_failed(), 0);
+
+  ASSERT_TRUE((*c)->SetMaxDbBytes(0).ok());  // space returns
+  EXPECT_TRUE(Eventually([&] {
+    const v1::GetStatusResponse s = get_status();
+    return !s.has_degraded() && s.sweeps(0).runs_done() == 6;
+  })) << get_status().ShortDebugString();
+  EXPECT_FALSE(exited.load()) << status;
+  stop = true;
+  worker.join();
+  EXPECT_TRUE(status.ok()) << status;
+  EXPECT_EQ(get_status().sweeps(0).runs_failed(), 0);
+  (*c)->Shutdown();
+  c->reset();
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
