@@ -83,6 +83,10 @@ int CmdStatus(const std::vector<std::string>& argv, std::ostream& out, std::ostr
   }
   out << absl::StrFormat("%d live worker(s), coordinator up %.0f s\n", resp.workers(),
                          resp.uptime_s());
+  if (resp.has_degraded()) {
+    out << DegradedLine(resp.degraded())
+        << "\n  the store cannot write: no runs are leased until a write succeeds again\n";
+  }
   return kExitOk;
 }
 

@@ -31,6 +31,10 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
       {"db", "FILE", "results database (created if missing)"},
       {"workers", "N", "worker threads (one in-process worker), 1..256 (default: all cores)"},
       kMaxRunsPerSweepFlag,
+      {"max-db-bytes", "B", "size limit of the database, as a full disk past it (default 0: none)"},
+      {"degraded-wait-s", "S",
+       "when the database cannot be written (a full disk), wait this long for room, then exit 1 "
+       "(default 30)"},
       {"quiet", "", "no progress on stderr"}};
   absl::StatusOr<ParsedArgs> args = ParseArgs(argv, flags);
   if (!args.ok()) return Usage(err, "local", std::string(args.status().message()));
@@ -38,7 +42,9 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
     out << "usage: mmrl local SWEEP.json --db FILE [--workers N]\n\nRuns a sweep on a"
            " coordinator and a worker of N threads inside this process (an in-process gRPC"
            " channel, no port), on the same code paths as mmrl-coordinator and mmrl-worker."
-           "\nRe-running resumes; a changed sweep under the same name is refused.\n\noptions:\n"
+           "\nRe-running resumes; a changed sweep under the same name is refused. When the"
+           " database cannot be written (a full disk) it waits --degraded-wait-s for room, then"
+           " exits 1 with the cause.\n\noptions:\n"
         << FlagHelp(flags);
     return kExitOk;
   }
@@ -52,6 +58,24 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   }
   absl::StatusOr<size_t> max_runs = MaxRunsPerSweep(*args);
   if (!max_runs.ok()) return Usage(err, "local", std::string(max_runs.status().message()));
+  int64_t max_db_bytes = 0;
+  if (args->Get("max-db-bytes")) {
+    absl::StatusOr<long long> v =
+        ParseInt("max-db-bytes", *args->Get("max-db-bytes"), 0, 1LL << 50);
+    if (!v.ok()) return Usage(err, "local", std::string(v.status().message()));
+    max_db_bytes = *v;
+  }
+  // A full disk does not end the embedded coordinator (it waits, degraded,
+  // for room), but a script must not hang on it: 30 s lets a transient
+  // shortage (a log rotated, a scratch file removed) pass and fails a disk
+  // that stays full while the user can still read why.
+  int64_t degraded_wait_ms = 30000;
+  if (args->Get("degraded-wait-s")) {
+    absl::StatusOr<long long> v =
+        ParseInt("degraded-wait-s", *args->Get("degraded-wait-s"), 0, 7LL * 24 * 3600);
+    if (!v.ok()) return Usage(err, "local", std::string(v.status().message()));
+    degraded_wait_ms = *v * 1000;
+  }
   std::string name;
   absl::StatusOr<std::string> text = LoadSweep(args->positional[0], &name, *max_runs);
   if (!text.ok()) return Usage(err, "local", std::string(text.status().message()));
@@ -66,6 +90,7 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   // One client, one sweep: the queue bound protects a shared coordinator, and
   // here the database's other unfinished sweeps must not refuse this one.
   options.max_queued_runs = farm::kMaxQueuedRunsCap;
+  options.max_db_bytes = max_db_bytes;
   absl::StatusOr<std::unique_ptr<farm::Coordinator>> coordinator =
       farm::Coordinator::Open(options, &clock);
   if (!coordinator.ok()) return Failure(err, "local", std::string(coordinator.status().message()));
@@ -104,7 +129,8 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
     worker_exited.store(true);
   });
   v1::SweepStatus last;
-  s = WaitFor(remote, resp.name(), err, args->Has("quiet"), &last, /*poll_ms=*/2, &worker_exited);
+  s = WaitFor(remote, resp.name(), err, args->Has("quiet"), &last, /*poll_ms=*/2, &worker_exited,
+              degraded_wait_ms);
   stop.store(true);
   worker_thread.join();
   (*coordinator)->Shutdown();  // with a deadline (2 s) for open calls

@@ -9,6 +9,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
 #include "base/exit_codes.h"
 #include "runner/sweep.h"
 #include "server/farm/channel.h"
@@ -62,14 +64,24 @@ std::string StatusLine(const v1::SweepStatus& s) {
       s.runs_cancelled(), s.trials_done(), s.trials_total());
 }
 
+std::string DegradedLine(const v1::Degraded& d) {
+  const absl::Time since = absl::FromUnixMillis(d.since_unix_ms());
+  return absl::StrFormat("degraded since %s (%.0f s): %s",
+                         absl::FormatTime("%Y-%m-%d %H:%M:%S UTC", since, absl::UTCTimeZone()),
+                         absl::ToDoubleSeconds(absl::Now() - since), d.cause());
+}
+
 // Polls a sweep until it has no pending or running run, printing a live
 // progress line (runs done/total, trials/s, ETA, failures) on `err`.
 grpc::Status WaitFor(const Remote& remote, const std::string& name, std::ostream& err, bool quiet,
-                     v1::SweepStatus* last, int poll_ms, const std::atomic<bool>* abandon) {
+                     v1::SweepStatus* last, int poll_ms, const std::atomic<bool>* abandon,
+                     int64_t degraded_give_up_ms) {
   const bool tty = isatty(STDERR_FILENO) != 0;
   const auto start = std::chrono::steady_clock::now();
   int64_t first_trials = -1;
   auto last_print = start - std::chrono::seconds(10);
+  bool degraded = false;  // as the last answer said, since degraded_seen
+  auto degraded_seen = start;
   for (;;) {
     v1::GetStatusRequest req;
     req.set_name(name);
@@ -79,6 +91,28 @@ grpc::Status WaitFor(const Remote& remote, const std::string& name, std::ostream
     if (resp.sweeps_size() != 1) return grpc::Status(grpc::StatusCode::INTERNAL, "no status");
     *last = resp.sweeps(0);
     const auto now = std::chrono::steady_clock::now();
+    // Reported whether quiet or not: nothing moves until it ends.
+    if (resp.has_degraded() && !degraded) {
+      degraded = true;
+      degraded_seen = now;
+      err << (tty ? "\n" : "") << "the coordinator is " << DegradedLine(resp.degraded())
+          << "; no runs are leased until its store can write again (make room: it resumes by "
+             "itself)"
+          << (degraded_give_up_ms >= 0
+                  ? absl::StrFormat("; giving up after %.0f s of this",
+                                    static_cast<double>(degraded_give_up_ms) / 1000.0)
+                  : std::string())
+          << "\n";
+    } else if (!resp.has_degraded() && degraded) {
+      degraded = false;
+      err << "the coordinator's store can write again; the sweep continues\n";
+    }
+    if (degraded && degraded_give_up_ms >= 0 &&
+        now - degraded_seen >= std::chrono::milliseconds(degraded_give_up_ms)) {
+      return grpc::Status(grpc::StatusCode::UNAVAILABLE,
+                          absl::StrCat("the store cannot write (", DegradedLine(resp.degraded()),
+                                       "); make room and run the same command again: it resumes"));
+    }
     const double elapsed = std::chrono::duration<double>(now - start).count();
     if (first_trials < 0) first_trials = last->trials_done();
     const double rate = elapsed > 0 ? (last->trials_done() - first_trials) / elapsed : 0;

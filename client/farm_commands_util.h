@@ -57,13 +57,20 @@ absl::StatusOr<Remote> Connect(const ParsedArgs& args, std::ostream& err);
 bool Finished(const v1::SweepStatus& s);
 std::string StatusLine(const v1::SweepStatus& s);
 
+// "degraded since <UTC time> (<n> s): <cause>", for a coordinator whose
+// store cannot write.
+std::string DegradedLine(const v1::Degraded& d);
+
 // Polls a sweep every poll_ms until it has no pending or running run,
 // printing a live progress line (runs done/total, trials/s, ETA, failures) on
 // `err` unless `quiet`. When `abandon` is given and becomes true (an embedded
-// worker exited), returns ABORTED within one poll.
+// worker exited), returns ABORTED within one poll. A degraded coordinator
+// (its store cannot write) is reported on `err` when it begins and ends;
+// once it has been degraded for `degraded_give_up_ms` without a break
+// (-1: never), returns UNAVAILABLE with the cause.
 grpc::Status WaitFor(const Remote& remote, const std::string& name, std::ostream& err, bool quiet,
                      v1::SweepStatus* last, int poll_ms = 100,
-                     const std::atomic<bool>* abandon = nullptr);
+                     const std::atomic<bool>* abandon = nullptr, int64_t degraded_give_up_ms = -1);
 
 // Reads and validates a sweep file exactly as the coordinator will, with a
 // limit of `max_runs` runs; *name is the sweep's name.
