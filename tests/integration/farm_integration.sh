@@ -11,6 +11,10 @@
 #                   and (twice) at once; the sweep then completes exactly
 #   local-fails     `mmrl local` and `mmrl run-sweep` whose store refuses
 #                   writes (an injected trigger): exit 1 with the cause, promptly
+#   degraded        a full store (--max-db-bytes): `mmrl local` exits 1 with the
+#                   cause after --degraded-wait-s; a coordinator says degraded
+#                   (status, log), its worker waits instead of exiting, and after
+#                   a restart with room the sweep ends as `mmrl run-sweep` does
 # `mmrl query` runs in a loop during workers-killed and coord-killed: any
 # "database is locked" or a query slower than 5 s fails the test.
 set -euo pipefail
@@ -19,7 +23,7 @@ bin=$(cd "$1" && pwd)
 src=$(cd "$(dirname "$0")/../.." && pwd)
 shift
 scenarios=("$@")
-[ ${#scenarios[@]} -eq 0 ] && scenarios=(malformed auth sigstop sigterm local-fails workers-killed coord-killed)
+[ ${#scenarios[@]} -eq 0 ] && scenarios=(malformed auth sigstop sigterm local-fails degraded workers-killed coord-killed)
 mmrl=$bin/mmrl
 work=$(mktemp -d /tmp/mmrl_farm_it.XXXXXX)
 pids=()
@@ -361,6 +365,49 @@ scenario_local_fails() {
   grep -q "mmrl run-sweep: .*injected write failure" "$work/lf.err" || fail "run-sweep: cause not reported"
   [ $((SECONDS - start)) -le 10 ] || fail "mmrl run-sweep took $((SECONDS - start)) s"
   log "  mmrl run-sweep: exit 1 in $((SECONDS - start)) s with the cause"
+}
+
+scenario_degraded() {
+  local db=$work/dg.db refdb=$work/dg.ref.db sweep=$work/dg.json
+  echo '{"name": "dg", "studies": [{"experiment": "hunting", "agents": [{"agent": "flat-q"}],
+    "seeds": 6, "trials": 3000}]}' >"$sweep"
+  # mmrl local on a store that is full after its plan: bounded, exit 1, the cause.
+  local rc=0 start=$SECONDS
+  timeout 30 "$mmrl" local "$sweep" --db "$work/dg.local.db" --workers 1 --max-db-bytes 200000 \
+    --degraded-wait-s 2 >/dev/null 2>"$work/dg.local.err" || rc=$?
+  [ "$rc" = 1 ] || fail "mmrl local on a full store: exit $rc, want 1: $(tail -3 "$work/dg.local.err")"
+  grep -q "mmrl local: the store cannot write .*database or disk is full" "$work/dg.local.err" ||
+    fail "mmrl local: the cause is not reported: $(tail -3 "$work/dg.local.err")"
+  log "  mmrl local on a full store: exit 1 in $((SECONDS - start)) s with the cause"
+  # A coordinator whose store fills up: degraded, shown and logged; its worker waits.
+  start_coordinator "$db" 127.0.0.1:0 --max-db-bytes 200000
+  local port=$PORT c="--coordinator 127.0.0.1:$PORT"
+  "$mmrl" submit "$sweep" $c >/dev/null
+  start_worker "$work/dg.worker.log" --threads 1
+  local w=$WORKER_PID
+  for _ in $(seq 200); do
+    "$mmrl" status dg $c >"$work/dg.status" 2>&1
+    grep -q "^degraded since" "$work/dg.status" && break
+    sleep 0.05
+  done
+  grep -q "^degraded since .*database or disk is full" "$work/dg.status" ||
+    fail "status does not say degraded: $(cat "$work/dg.status")"
+  grep -q "degraded: the store cannot write" "$work/coord.err" || fail "the coordinator logged nothing"
+  sleep 2
+  kill -0 "$w" 2>/dev/null || fail "the worker exited on a degraded coordinator: $(tail -3 "$work/dg.worker.log")"
+  grep -q " 0 failed" "$work/dg.status" || fail "runs were blamed: $(cat "$work/dg.status")"
+  log "  full store: status says degraded, the worker waits, no run failed"
+  # Room again (a restart without the limit): the same worker finishes the sweep.
+  kill -TERM "$COORD_PID"
+  wait "$COORD_PID" || true
+  start_coordinator "$db" "127.0.0.1:$port"
+  wait_done "$db" 6 60
+  kill -TERM "$w" "$COORD_PID"
+  wait "$w" "$COORD_PID" || true
+  "$mmrl" run-sweep "$sweep" --db "$refdb" --threads 2 --quiet >/dev/null
+  diff <("$src/scripts/result_hashes.sh" "$refdb") <("$src/scripts/result_hashes.sh" "$db") >"$work/dg.diff" ||
+    fail "results differ from mmrl run-sweep: $(head -5 "$work/dg.diff")"
+  log "  room again: the worker resumed; results identical to mmrl run-sweep"
 }
 
 scenario_malformed() {
