@@ -82,6 +82,7 @@ absl::StatusOr<int64_t> Worker::LeaseAndStart(int n) {
   if (!s.ok()) return s;
   backoff_.Reset();
   last_contact_ = std::chrono::steady_clock::now();
+  refused_ = false;
   NoteDegraded(resp.has_degraded() ? &resp.degraded() : nullptr, resp.retry_after_ms());
   for (v1::Lease& lease : *resp.mutable_leases()) {
     {
@@ -195,10 +196,13 @@ absl::Status Worker::Run(FarmWorkerStats* stats) {
         // on a coordinator that predates the degraded answer): not a reason
         // to exit; ask again after a backoff, collecting finished runs meanwhile.
         last_contact_ = std::chrono::steady_clock::now();
-        std::cerr << "mmrl-worker: LeaseRuns refused, asking again later: " << retry.status()
-                  << "\n";
+        if (!refused_) {
+          std::cerr << "mmrl-worker: LeaseRuns refused, asking again every ~"
+                    << options_.max_backoff_ms << " ms: " << retry.status() << "\n";
+        }
+        refused_ = true;
         lease_not_before_ =
-            std::chrono::steady_clock::now() + std::chrono::milliseconds(options_.max_backoff_ms);
+            std::chrono::steady_clock::now() + std::chrono::milliseconds(backoff_.JitteredCapMs());
       } else if (!HandleFailure(retry.status())) {
         status = retry.status();
         if (held == 0) break;

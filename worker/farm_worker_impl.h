@@ -61,6 +61,11 @@ class Backoff {
   Backoff(int64_t max_ms, const std::atomic<bool>* stop, std::shared_ptr<grpc::Channel> channel)
       : max_ms_(max_ms), stop_(stop), channel_(std::move(channel)), rng_(std::random_device{}()) {}
   void Reset() { ms_ = 0; }
+  // The cap, with +-25% jitter (ms): how long to hold back after a refusal.
+  int64_t JitteredCapMs() {
+    std::uniform_int_distribution<int64_t> jitter(-max_ms_ / 4, max_ms_ / 4);
+    return std::max<int64_t>(10, max_ms_ + jitter(rng_));
+  }
   // Sleeps 25 ms, then doubling up to the cap, with +-25% jitter; returns
   // within 10 ms of *stop becoming true (after >= 10 ms, so that retries never
   // spin). If the channel is not connected when the sleep begins, the sleep
@@ -157,6 +162,7 @@ class Worker {
   // Main thread only: the coordinator said it is degraded, or refused a lease
   // with RESOURCE_EXHAUSTED; no LeaseRuns before lease_not_before_.
   bool degraded_ = false;
+  bool refused_ = false;  // the last LeaseRuns got RESOURCE_EXHAUSTED
   SteadyTime lease_not_before_ = std::chrono::steady_clock::now();
   FarmWorkerStats stats_;
 

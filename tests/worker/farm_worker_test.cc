@@ -137,5 +137,68 @@ TEST(FarmWorkerTest, DegradedCoordinatorHoldsTheWorkerBackAndItResumes) {
   std::filesystem::remove_all(dir);
 }
 
+// A coordinator that answers LeaseRuns with RESOURCE_EXHAUSTED (as one whose
+// store is full did before the degraded answer) until told otherwise.
+class RefusingCoordinator final : public v1::FarmWorker::Service {
+ public:
+  grpc::Status Register(grpc::ServerContext*, const v1::RegisterRequest*,
+                        v1::RegisterResponse* resp) override {
+    resp->set_worker_id("w1");
+    resp->set_lease_ms(10000);
+    resp->set_heartbeat_ms(2500);
+    return grpc::Status::OK;
+  }
+  grpc::Status LeaseRuns(grpc::ServerContext*, const v1::LeaseRunsRequest*,
+                         v1::LeaseRunsResponse* resp) override {
+    ++calls;
+    if (refuse) {
+      return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED, "database or disk is full");
+    }
+    ++answered;
+    resp->set_retry_after_ms(20);
+    return grpc::Status::OK;
+  }
+  grpc::Status Heartbeat(grpc::ServerContext*, const v1::HeartbeatRequest*,
+                         v1::HeartbeatResponse*) override {
+    return grpc::Status::OK;
+  }
+  std::atomic<bool> refuse{true};
+  std::atomic<int> calls{0}, answered{0};
+};
+
+// RESOURCE_EXHAUSTED from a coordinator that answers is waited out with
+// backoff (at most one LeaseRuns per max_backoff_ms), never a reason to exit,
+// even past give_up_after_ms; leasing resumes when it answers again.
+TEST(FarmWorkerTest, ResourceExhaustedIsWaitedOutNotFatal) {
+  RefusingCoordinator service;
+  grpc::ServerBuilder builder;
+  builder.RegisterService(&service);
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  ASSERT_NE(server, nullptr);
+  std::atomic<bool> stop{false}, exited{false};
+  absl::Status status;
+  std::thread worker([&] {
+    FarmWorkerOptions o;
+    o.max_backoff_ms = 200;
+    o.give_up_after_ms = 300;
+    o.stop = &stop;
+    o.stop_grace_ms = 1000;
+    status = RunFarmWorker(server->InProcessChannel(grpc::ChannelArguments()), o);
+    exited = true;
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  EXPECT_FALSE(exited.load()) << status;
+  // Without the backoff it would ask every 20 ms (~50 times).
+  EXPECT_GE(service.calls.load(), 2);
+  EXPECT_LE(service.calls.load(), 12);
+  service.refuse = false;
+  EXPECT_TRUE(Eventually([&] { return service.answered.load() >= 3; }, 10));
+  EXPECT_FALSE(exited.load()) << status;
+  stop = true;
+  worker.join();
+  EXPECT_TRUE(status.ok()) << status;
+  server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(1));
+}
+
 }  // namespace
 }  // namespace mmrl::worker
