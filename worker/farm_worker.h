@@ -11,8 +11,12 @@
 //
 // No TBB task touches the network. Transient RPC failures (the coordinator
 // restarting, UNAVAILABLE, DEADLINE_EXCEEDED) are retried with exponential
-// backoff; an unknown-worker answer (the coordinator restarted) makes it
-// register again and drop its now-invalid leases. When *stop becomes true it
+// backoff, which ends early when the channel reconnects; an unknown-worker
+// answer (the coordinator restarted) makes it register again and drop its
+// now-invalid leases. A coordinator that answers but cannot take work (its
+// store cannot write: LeaseRuns says `degraded`, or RESOURCE_EXHAUSTED) is
+// waited out, never a reason to return; a run whose commit is refused
+// (ok = false) is dropped, the coordinator re-leases or keeps it. When *stop becomes true it
 // leases nothing more, stops registering and backing off at once, waits up to
 // stop_grace_ms for the runs still running, reports what finished (one try
 // per call once the grace is over) and returns; runs it could not finish or
