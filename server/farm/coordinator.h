@@ -147,7 +147,10 @@ class Coordinator {
   const int64_t started_ms_;
   const Clock* clock_;
 
-  // Rate limit of LogLimited.
+  // Rate limit of LogLimited: 10 lines per 10 s shows every failing run of a
+  // sweep whose few runs fail (3 lines each at --max-attempts 3), while a
+  // sweep whose every commit fails (a trigger, a broken schema) cannot flood
+  // the log; the suppressed lines are counted.
   static constexpr int kLogBurst = 10;
   std::mutex log_mu_;
   int64_t log_window_ms_ = 0;  // start of the current 10 s window
