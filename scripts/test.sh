@@ -3,7 +3,8 @@
 # failure. `.ci/run` calls exactly this script.
 #   1. Release build with warnings as errors: unit tests, then the experiment
 #      tests (paper reproduction bands), then the farm's integration tests
-#      (real coordinator and worker processes, faults injected).
+#      (real coordinator and worker processes, faults injected; with them the
+#      abuse suite, tests/abuse/abuse_suite.sh, labelled integration too).
 #   2. The report (dashboard/): generated from a small fixture sweep whose name
 #      is hostile markup and from a synthetic store with pendulum columns, each
 #      loaded in headless Debian Chromium (tests/dashboard/browser_test.mjs:
@@ -24,7 +25,7 @@ echo "== unit tests =="
 ctest --test-dir build -L unit --output-on-failure -j "$(nproc)"
 echo "== experiment tests =="
 ctest --test-dir build -L experiment --output-on-failure
-echo "== farm integration tests =="
+echo "== farm integration tests (and the abuse suite) =="
 ctest --test-dir build -L integration --output-on-failure
 
 echo "== report: browser test =="

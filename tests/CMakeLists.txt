@@ -56,3 +56,6 @@ set_tests_properties(farm_integration PROPERTIES LABELS integration TIMEOUT 900)
 add_test(NAME slurm_integration
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/slurm_integration.sh ${PROJECT_BINARY_DIR}/bin)
 set_tests_properties(slurm_integration PROPERTIES LABELS integration TIMEOUT 600 SKIP_RETURN_CODE 77)
+
+# The abuse suite of issue 10 (labels "abuse" and "integration").
+add_subdirectory(abuse)
