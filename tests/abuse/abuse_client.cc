@@ -30,7 +30,7 @@ const std::vector<FlagSpec> kFlags = {
     {"concurrent", "N", "grid: concurrent submissions (4)"},
     {"depth", "N", "nested: nesting depth (20000)"},
     {"count", "N", "concurrent-submits: sweeps submitted at once (6)"},
-    {"runs", "N", "concurrent-submits: runs per sweep (5000)"},
+    {"runs", "N", "concurrent-submits: runs per sweep (5000); million: runs (1000000)"},
     {"sweep-file", "FILE", "commit-fails, probes: the sweep to submit and lease from"},
     {"trials", "N", "commit-fails (17), probes (20): the trials of that sweep's runs"},
     {"rounds", "N", "commit-fails: leases to try at most (5)"},

@@ -142,6 +142,26 @@ absl::StatusOr<std::vector<HeldLease>> ReadLeases(const std::string& path) {
   return leases;
 }
 
+absl::Status WriteSpec(const std::string& path, int64_t run_id, const v1::RunSpec& spec) {
+  const std::string file = absl::StrCat(path, ".spec.", run_id);
+  std::ofstream out(file, std::ios::binary);
+  out << spec.SerializeAsString();
+  if (!out) return absl::InternalError(absl::StrCat("cannot write ", file));
+  return absl::OkStatus();
+}
+
+absl::StatusOr<v1::RunSpec> ReadSpec(const std::string& path, int64_t run_id) {
+  const std::string file = absl::StrCat(path, ".spec.", run_id);
+  std::ifstream in(file, std::ios::binary);
+  std::stringstream bytes;
+  bytes << in.rdbuf();
+  v1::RunSpec spec;
+  if (!in || !spec.ParseFromString(bytes.str())) {
+    return absl::NotFoundError(absl::StrCat("cannot read the spec ", file));
+  }
+  return spec;
+}
+
 bool ContainsNoCase(std::string_view text, std::string_view part) {
   return absl::StrContains(absl::AsciiStrToLower(std::string(text)),
                            absl::AsciiStrToLower(std::string(part)));

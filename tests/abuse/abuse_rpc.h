@@ -71,6 +71,9 @@ struct HeldLease {
 
 absl::Status WriteLeases(const std::string& path, const std::vector<HeldLease>& leases);
 absl::StatusOr<std::vector<HeldLease>> ReadLeases(const std::string& path);
+// A leased run's spec, beside the lease file (binary protobuf, "PATH.spec.RUN_ID").
+absl::Status WriteSpec(const std::string& path, int64_t run_id, const v1::RunSpec& spec);
+absl::StatusOr<v1::RunSpec> ReadSpec(const std::string& path, int64_t run_id);
 
 // True when `text` contains `part`, ignoring ASCII case.
 bool ContainsNoCase(std::string_view text, std::string_view part);

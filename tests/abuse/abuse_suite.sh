@@ -20,7 +20,7 @@
 # one, ABUSE_PENDING="snapshots probes" the ones named. Attacks (greedy always
 # runs: the others write to the leases it holds):
 #   live:    greedy poison grid
-#   pending: snapshots nested concurrent-submits commit-fails probes
+#   pending: snapshots nested million concurrent-submits commit-fails probes
 #            (written against the behaviour issue 10 asks for; they fail on a
 #            coordinator without it, see "pending" below)
 # KEEP=1 keeps the work directory.
@@ -34,6 +34,7 @@ live=(greedy poison grid)
 #   snapshots           24 snapshot-only messages of 62 MB to one lease: RESOURCE_EXHAUSTED
 #                       (--max-run-bytes), peak RSS within the bound below
 #   nested              arrays nested 20 000 deep: INVALID_ARGUMENT naming the depth
+#   million             a sweep of 10^6 runs: INVALID_ARGUMENT (--max-runs-per-sweep, 10 000)
 #   concurrent-submits  6 sweeps of 5 000 runs at once: some RESOURCE_EXHAUSTED
 #                       (--max-concurrent-submits, 2), the rest accepted
 #   commit-fails        a commit that fails in the store (an injected trigger) counts
@@ -41,7 +42,7 @@ live=(greedy poison grid)
 #                       with the cause in `mmrl status` and the coordinator's log
 #   probes              steps = -7, condition = 123456, module rows of a flat-Q run,
 #                       a snapshot key repeated: INVALID_ARGUMENT when streamed
-pending=(snapshots nested concurrent-submits commit-fails probes)
+pending=(snapshots nested million concurrent-submits commit-fails probes)
 if [ $# -gt 0 ]; then
   attacks=(greedy "$@")
 else
@@ -129,6 +130,7 @@ attack() {
   before=$(kb VmRSS)
   echo 5 >"/proc/$COORD_PID/clear_refs"  # VmHWM := VmRSS
   abuse "$name" "$@" >"$work/$name.out" 2>&1 || rc=$?
+  kill -0 "$COORD_PID" 2>/dev/null || fail "$name: the coordinator died: $(tail -3 "$work/coord.err")"
   peak=$(kb VmHWM)
   sed 's/^/    /' "$work/$name.out"
   log "  $name: coordinator VmHWM $((peak / 1024)) MB, RSS before $((before / 1024)) MB (+$(((peak - before) / 1024)) MB, bound +$bound MB); VmRSS now $(($(kb VmRSS) / 1024)) MB"
@@ -256,6 +258,10 @@ if want concurrent-submits; then
   # a planned run (measured: six of 20 000 runs at once took +210 MB), so
   # ~18 MB, and the 64 MB of the other attacks.
   attack concurrent-submits 96 --count 6 --runs 5000
+fi
+if want million; then
+  log "== million (item 4, pending) =="
+  attack million 64 --runs 1000000
 fi
 
 kill -TERM "$COORD_PID"

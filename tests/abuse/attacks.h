@@ -12,6 +12,7 @@
 //                       and past the per-run name limit on its own lease
 //   snapshots           item 2: snapshot-only messages of ~62 MB to one held lease
 //   grid                item 4: a 10^9-run grid, alone and concurrently
+//   million             item 4: a sweep of 10^6 runs (accepted on main, 3.5 GB)
 //   nested              item 4: JSON arrays nested 20 000 deep
 //   concurrent-submits  item 4: several large sweeps submitted at once
 //   commit-fails        item 7: a CompleteRun that fails in the store, every attempt
@@ -29,6 +30,7 @@ int Greedy(const Farm& farm, const ParsedArgs& args);
 int Poison(const Farm& farm, const ParsedArgs& args);
 int Snapshots(const Farm& farm, const ParsedArgs& args);
 int Grid(const Farm& farm, const ParsedArgs& args);
+int Million(const Farm& farm, const ParsedArgs& args);
 int Nested(const Farm& farm, const ParsedArgs& args);
 int ConcurrentSubmits(const Farm& farm, const ParsedArgs& args);
 int CommitFails(const Farm& farm, const ParsedArgs& args);

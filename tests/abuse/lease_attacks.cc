@@ -8,6 +8,7 @@
 #include <set>
 
 #include "absl/strings/str_cat.h"
+#include "runner/execute.h"
 #include "server/farm/codec.h"
 #include "tests/abuse/attacks.h"
 
@@ -116,6 +117,14 @@ int Greedy(const Farm& farm, const ParsedArgs& args) {
   for (const Holder& h : holders) {
     for (const v1::Lease& l : h.leases) {
       held.push_back({h.worker_id, l.run_id(), l.epoch(), TrialsOf(l), l.run_key()});
+    }
+  }
+  for (const Holder& h : holders) {
+    for (const v1::Lease& l : h.leases) {
+      if (absl::Status w = WriteSpec(out, l.run_id(), l.spec()); !w.ok()) {
+        c.Expect(false, std::string(w.message()));
+        return c.ExitCode();
+      }
     }
   }
   if (absl::Status w = WriteLeases(out, held); !w.ok()) {
@@ -241,38 +250,52 @@ int Poison(const Farm& farm, const ParsedArgs& args) {
                      ", ", RejectedIds(resp).size(), "/", entries, " rejected"));
   }
 
-  // (c) The holder's own lease: new names per message until the run's limit
-  // (kMaxNamesPerRun) is passed. The message that passes it is refused; the
-  // ones before it are accepted (or all refused as INVALID_ARGUMENT where
-  // metrics are validated against the run's experiment).
+  // (c) The holder's own lease: the run's real trials (run here), each time
+  // with as many new junk names as a message may carry, until the run's
+  // limit (kMaxNamesPerRun) is passed. The message that passes it is refused
+  // with RESOURCE_EXHAUSTED; the ones before it are accepted.
   const HeldLease& own = held->front();
-  const int calls = static_cast<int>(farm::kMaxNamesPerRun) / names + 1;
-  std::vector<grpc::StatusCode> codes;
-  for (int m = 0; m < calls; ++m) {
-    v1::MetricsBatch batch;
-    batch.set_worker_id(own.worker_id);
-    *batch.add_runs() =
-        JunkEntry(own.run_id, own.epoch, std::min(own.trials, 5), names, absl::StrCat("own", m));
-    v1::StreamMetricsResponse resp;
-    codes.push_back(Stream(farm, {&batch}, &resp).error_code());
+  absl::StatusOr<v1::RunSpec> spec = ReadSpec(StringFlag(args, "leases", true), own.run_id);
+  if (!c.Expect(spec.ok(), "the spec of run " + std::to_string(own.run_id))) return c.ExitCode();
+  absl::StatusOr<RunResult> result = runner::ExecuteRun(*spec);
+  if (!c.Expect(result.ok(), "the run itself runs")) return c.ExitCode();
+  v1::RunMetrics real;
+  farm::EncodeTrials(result->trials, &real);
+  real.set_run_id(own.run_id);
+  real.set_epoch(own.epoch);
+  std::set<std::string> base;  // the names an honest report of the run brings
+  for (const v1::NamedColumn& col : real.named_scalars()) base.insert(col.name());
+  for (const v1::NamedModuleColumn& col : real.named_module_scalars()) base.insert(col.name());
+  for (const v1::Trace& t : real.traces()) base.insert(t.columns().begin(), t.columns().end());
+  const int junk = farm::kMaxNamedColumns - real.named_scalars_size();
+  int crossing = 0;  // the first message that takes the run past the limit
+  while (base.size() + static_cast<size_t>(junk) * (crossing + 1) <= farm::kMaxNamesPerRun) {
+    ++crossing;
   }
   std::string seen;
-  bool below_ok = true;
-  for (int m = 0; m < calls; ++m) {
-    absl::StrAppend(&seen, m == 0 ? "" : ", ", CodeName(codes[m]));
-    if (m + 1 < calls) {
-      below_ok = below_ok && (codes[m] == grpc::StatusCode::OK ||
-                              codes[m] == grpc::StatusCode::INVALID_ARGUMENT);
+  bool as_expected = true;
+  for (int m = 0; m <= crossing; ++m) {
+    v1::MetricsBatch batch;
+    batch.set_worker_id(own.worker_id);
+    v1::RunMetrics* entry = batch.add_runs();
+    *entry = real;
+    for (int j = 0; j < junk; ++j) {
+      v1::NamedColumn* column = entry->add_named_scalars();
+      column->set_name(absl::StrCat("own", m, "_", j));
+      column->mutable_values()->Resize(real.num_trials(), 0.5);
     }
+    v1::StreamMetricsResponse resp;
+    s = Stream(farm, {&batch}, &resp);
+    const bool ok = m < crossing ? s.ok() && resp.rejected_size() == 0
+                                 : s.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED;
+    as_expected = as_expected && ok;
+    absl::StrAppend(&seen, m == 0 ? "" : ", ", CodeName(s.error_code()));
   }
-  const grpc::StatusCode last = codes.back();
-  const bool all_invalid = std::all_of(codes.begin(), codes.end(), [](grpc::StatusCode k) {
-    return k == grpc::StatusCode::INVALID_ARGUMENT;
-  });
-  c.Expect(below_ok && (last == grpc::StatusCode::RESOURCE_EXHAUSTED || all_invalid),
-           absl::StrCat("run ", own.run_id, " (", own.run_key, "), ", calls, " messages of ", names,
-                        " new names each, limit ", farm::kMaxNamesPerRun, " per run: ", seen,
-                        " (want the last RESOURCE_EXHAUSTED)"));
+  c.Expect(as_expected,
+           absl::StrCat("run ", own.run_id, " (", own.run_key, "): its ", real.num_trials(),
+                        " trials (", base.size(), " names) with ", junk,
+                        " new names a message, limit ", farm::kMaxNamesPerRun, " per run: ", seen,
+                        " (want OK until message ", crossing + 1, ", then RESOURCE_EXHAUSTED)"));
   return c.ExitCode();
 }
 

@@ -1,5 +1,5 @@
-// The attacks on SubmitSweep (item 4): grid, nested, concurrent-submits. See
-// attacks.h.
+// The attacks on SubmitSweep (item 4): grid, million, nested,
+// concurrent-submits. See attacks.h.
 #include <algorithm>
 #include <atomic>
 #include <iostream>
@@ -111,6 +111,38 @@ int Grid(const Farm& farm, const ParsedArgs& args) {
   c.Expect(std::none_of(names.begin(), names.end(),
                         [](const std::string& n) { return absl::StartsWith(n, "grid-1e9"); }),
            "no refused grid left a sweep behind");
+  return c.ExitCode();
+}
+
+int Million(const Farm& farm, const ParsedArgs& args) {
+  Checker c("million");
+  const int runs = static_cast<int>(IntFlag(args, "runs", 1000000, 1, 1000000));
+  // Issue 10: an accepted 660-byte sweep of 10^6 runs peaked at 3.5 GB. One
+  // grid axis of 1000 values x 1000 seeds, a few kB.
+  const int values = 1000;
+  std::vector<std::string> gammas;
+  for (int i = 0; i < values; ++i) gammas.push_back(absl::StrCat(0.5 + 0.0004 * i));
+  const std::string json = absl::StrCat(
+      "{\"name\": \"million\", \"studies\": [{\"experiment\": \"hunting\", \"agents\": "
+      "[{\"agent\": \"flat-q\"}], \"grid\": [{\"key\": \"gamma\", \"values\": [",
+      absl::StrJoin(gammas, ", "), "]}], \"seeds\": ", (runs + values - 1) / values,
+      ", \"trials\": 1}]}");
+  const Submitted s = Submit(farm, json);
+  c.Note(absl::StrCat("a ", json.size(), "-byte sweep of ", runs,
+                      " runs: ", CodeName(s.status.error_code()), " in ", s.ms,
+                      " ms: ", s.status.error_message().substr(0, 200)));
+  if (s.status.ok()) {  // cancelled, so that no worker runs it
+    v1::CancelSweepRequest req;
+    req.set_name("million");
+    v1::CancelSweepResponse resp;
+    grpc::ClientContext ctx;
+    Prepare(farm, &ctx);
+    (void)farm.client->CancelSweep(&ctx, req, &resp);
+  }
+  // Counted from the axes before anything is built: over --max-runs-per-sweep.
+  c.Expect(s.status.error_code() == grpc::StatusCode::INVALID_ARGUMENT,
+           absl::StrCat("a sweep of ", runs, " runs: ", CodeName(s.status.error_code()),
+                        ", want INVALID_ARGUMENT (--max-runs-per-sweep)"));
   return c.ExitCode();
 }
 
