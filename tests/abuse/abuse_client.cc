@@ -46,6 +46,7 @@ const std::map<std::string, Attack> kAttacks = {
     {"poison", Poison},
     {"snapshots", Snapshots},
     {"grid", Grid},
+    {"million", Million},
     {"nested", Nested},
     {"concurrent-submits", ConcurrentSubmits},
     {"commit-fails", CommitFails},
