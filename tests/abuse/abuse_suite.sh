@@ -23,6 +23,9 @@
 #   pending: snapshots nested million concurrent-submits commit-fails probes
 #            (written against the behaviour issue 10 asks for; they fail on a
 #            coordinator without it, see "pending" below)
+# When a fix is merged, move its attack from `pending` to `live` below.
+# ABUSE_KEEP_GOING=1 counts a failed attack and goes on (the suite still fails
+# at the end): to measure the pending ones on a coordinator without their fix.
 # KEEP=1 keeps the work directory.
 set -euo pipefail
 
