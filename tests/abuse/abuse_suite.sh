@@ -19,8 +19,8 @@
 # Without attacks it runs the live ones; ABUSE_PENDING=1 adds every pending
 # one, ABUSE_PENDING="snapshots probes" the ones named. Attacks (greedy always
 # runs: the others write to the leases it holds):
-#   live:    greedy poison grid
-#   pending: snapshots nested million concurrent-submits commit-fails probes
+#   live:    greedy poison grid nested million concurrent-submits
+#   pending: snapshots commit-fails probes
 #            (written against the behaviour issue 10 asks for; they fail on a
 #            coordinator without it, see "pending" below)
 # When a fix is merged, move its attack from `pending` to `live` below.
@@ -32,20 +32,26 @@ set -euo pipefail
 bin=$(cd "$1" && pwd)
 src=$(cd "$(dirname "$0")/../.." && pwd)
 shift
-live=(greedy poison grid)
-# Pending until their fix is on main; each line says what it expects.
-#   snapshots           24 snapshot-only messages of 62 MB to one lease: RESOURCE_EXHAUSTED
-#                       (--max-run-bytes), peak RSS within the bound below
+# What the live attacks expect (attacks.h; the pending ones below):
+#   greedy              threads 1 and 256, LeaseRuns(1024): exactly 2 and
+#                       --max-leases-per-worker (8) leases, then none; held until SIGTERM
+#   poison              junk names for unleased and foreign runs: refused per message,
+#                       nothing accepted; past 256 names on its own lease: RESOURCE_EXHAUSTED
+#   grid                a 10^9-run grid, alone and 4 at once: INVALID_ARGUMENT
 #   nested              arrays nested 20 000 deep: INVALID_ARGUMENT naming the depth
 #   million             a sweep of 10^6 runs: INVALID_ARGUMENT (--max-runs-per-sweep, 10 000)
 #   concurrent-submits  6 sweeps of 5 000 runs at once: some RESOURCE_EXHAUSTED
-#                       (--max-concurrent-submits, 2), the rest accepted
+#                       (--max-concurrent-submits, 2), the rest accepted (then cancelled)
+live=(greedy poison grid nested million concurrent-submits)
+# Pending until their fix is on main; each line says what it expects.
+#   snapshots           24 snapshot-only messages of 62 MB to one lease: RESOURCE_EXHAUSTED
+#                       (--max-run-bytes), peak RSS within the bound below
 #   commit-fails        a commit that fails in the store (an injected trigger) counts
 #                       as an attempt: leased --max-attempts (3) times, then failed
 #                       with the cause in `mmrl status` and the coordinator's log
 #   probes              steps = -7, condition = 123456, module rows of a flat-Q run,
 #                       a snapshot key repeated: INVALID_ARGUMENT when streamed
-pending=(snapshots nested million concurrent-submits commit-fails probes)
+pending=(snapshots commit-fails probes)
 if [ $# -gt 0 ]; then
   attacks=(greedy "$@")
 else
@@ -186,7 +192,7 @@ pids+=("$honest_pid")
 want poison && { log "== poison (item 1) =="; attack poison 64 --leases "$work/leases" --messages 100 --max-run-id 64; }
 want grid && { log "== grid (item 4) =="; attack grid 64 --concurrent 4; }
 want snapshots && { log "== snapshots (item 2, pending) =="; attack snapshots 256 --leases "$work/leases" --lease-index 1; }
-want nested && { log "== nested (item 4, pending) =="; attack nested 64 --depth 20000; }
+want nested && { log "== nested (item 4) =="; attack nested 64 --depth 20000; }
 
 # Beside the greedy holder, the honest worker gets through everything else.
 deadline=$((SECONDS + 300))
@@ -256,14 +262,14 @@ if want probes; then
   attack probes 64 --sweep-file "$work/probes.json" --trials 20
 fi
 if want concurrent-submits; then
-  log "== concurrent-submits (item 4, pending) =="
+  log "== concurrent-submits (item 4) =="
   # Bound: at most --max-concurrent-submits (2) sweeps expand at once, ~1.8 kB
   # a planned run (measured: six of 20 000 runs at once took +210 MB), so
   # ~18 MB, and the 64 MB of the other attacks.
   attack concurrent-submits 96 --count 6 --runs 5000
 fi
 if want million; then
-  log "== million (item 4, pending) =="
+  log "== million (item 4) =="
   attack million 64 --runs 1000000
 fi
 
