@@ -8,7 +8,7 @@
 #     reset before it through /proc/PID/clear_refs) stays within the RSS before
 #     it plus the attack's bound (below, with why);
 #   - its VmRSS once the abusers are gone and the sweep is done returns to the
-#     baseline (taken after the honest sweep was submitted) plus 64 MB;
+#     baseline (taken after the honest sweep was submitted) plus 96 MB;
 #   - the honest sweep finishes, every run done, with results identical to
 #     `mmrl run-sweep` of the same file (scripts/result_hashes.sh).
 # Items 5 (`mmrl local` whose worker dies) and 6 (SIGTERM with no coordinator)
@@ -216,7 +216,12 @@ until [ "$(q "SELECT count(*) FROM runs r JOIN sweeps s USING(sweep_id) WHERE s.
 done
 after_rss=$(kb VmRSS)
 log "honest sweep done: $total/$total; coordinator VmRSS $((after_rss / 1024)) MB (baseline $((base_rss / 1024)) MB)"
-[ $((after_rss - base_rss)) -le $((64 * 1024)) ] ||
+# "Returns to its baseline": glibc keeps up to M_TRIM_THRESHOLD (64 MiB,
+# server/farm/malloc_tuning.h) of freed memory at the top of a heap before it
+# gives it back, and the honest sweep's own rows cost a few MB; 96 MB leaves
+# room for both (measured: +9..13 MB on main, +29..40 MB after a refused
+# snapshot flood with budgets; +800..1300 MB after an accepted one).
+[ $((after_rss - base_rss)) -le $((96 * 1024)) ] ||
   attack_failed "the coordinator's RSS stayed $(((after_rss - base_rss) / 1024)) MB over its baseline after the abusers left"
 kill -TERM "$honest_pid"
 rc=0
