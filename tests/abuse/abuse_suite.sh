@@ -63,6 +63,7 @@ else
   esac
 fi
 want() { [[ " ${attacks[*]} " == *" $1 "* ]]; }
+pend() { [[ " ${pending[*]} " != *" $1 "* ]] || echo ", pending"; }  # for the logs
 
 # The coordinator's limits the attacks are checked against.
 max_leases=8    # --max-leases-per-worker: a 256-thread worker gets 8, a 1-thread one 2
@@ -191,7 +192,7 @@ pids+=("$honest_pid")
 #     buffer (--max-run-bytes, 32 MiB); before the fix the flood buffered 1.7 GB.
 want poison && { log "== poison (item 1) =="; attack poison 64 --leases "$work/leases" --messages 100 --max-run-id 64; }
 want grid && { log "== grid (item 4) =="; attack grid 64 --concurrent 4; }
-want snapshots && { log "== snapshots (item 2, pending) =="; attack snapshots 256 --leases "$work/leases" --lease-index 1; }
+want snapshots && { log "== snapshots (item 2$(pend snapshots)) =="; attack snapshots 256 --leases "$work/leases" --lease-index 1; }
 want nested && { log "== nested (item 4) =="; attack nested 64 --depth 20000; }
 
 # Beside the greedy holder, the honest worker gets through everything else.
@@ -241,7 +242,7 @@ log "honest results identical to mmrl run-sweep ($total runs; re-leased after th
 
 # ---- attacks that need the coordinator to themselves (no other worker) -----
 if want commit-fails; then
-  log "== commit-fails (item 7, pending) =="
+  log "== commit-fails (item 7$(pend commit-fails)) =="
   # The store refuses this sweep's trial rows, as a full disk would refuse
   # any (a trigger, as in farm_integration.sh's local-fails). Issue 10's
   # duplicate snapshot key did the same on main, but a coordinator that
@@ -261,7 +262,7 @@ if want commit-fails; then
     attack_failed "commit-fails: mmrl status shows no cause: $(cat "$work/commitfail.status")"
 fi
 if want probes; then
-  log "== probes (item 8, pending) =="
+  log "== probes (item 8$(pend probes)) =="
   echo '{"name": "probes", "studies": [{"experiment": "hunting", "agents": [{"agent": "flat-q"}],
     "seeds": 4, "first_seed": 777, "trials": 20}]}' >"$work/probes.json"
   attack probes 64 --sweep-file "$work/probes.json" --trials 20
