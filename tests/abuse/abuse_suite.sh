@@ -42,16 +42,16 @@ shift
 #   million             a sweep of 10^6 runs: INVALID_ARGUMENT (--max-runs-per-sweep, 10 000)
 #   concurrent-submits  6 sweeps of 5 000 runs at once: some RESOURCE_EXHAUSTED
 #                       (--max-concurrent-submits, 2), the rest accepted (then cancelled)
-live=(greedy poison grid nested million concurrent-submits)
-# Pending until their fix is on main; each line says what it expects.
-#   snapshots           24 snapshot-only messages of 62 MB to one lease: RESOURCE_EXHAUSTED
-#                       (--max-run-bytes), peak RSS within the bound below
 #   commit-fails        a commit that fails in the store (an injected trigger) counts
 #                       as an attempt: leased --max-attempts (3) times, then failed
 #                       with the cause in `mmrl status` and the coordinator's log
+live=(greedy poison grid nested million concurrent-submits commit-fails)
+# Pending until their fix is on main; each line says what it expects.
+#   snapshots           24 snapshot-only messages of 62 MB to one lease: RESOURCE_EXHAUSTED
+#                       (--max-run-bytes), peak RSS within the bound below
 #   probes              steps = -7, condition = 123456, module rows of a flat-Q run,
 #                       a snapshot key repeated: INVALID_ARGUMENT when streamed
-pending=(snapshots commit-fails probes)
+pending=(snapshots probes)
 if [ $# -gt 0 ]; then
   attacks=(greedy "$@")
 else
