@@ -223,13 +223,19 @@ scenario_coord_killed() {
     acked=$(sqlite3 -cmd ".timeout 10000" "$db" "SELECT group_concat(run_key) FROM (SELECT run_key FROM runs WHERE status = 'done' ORDER BY 1)")
     local n_acked
     n_acked=$(q "SELECT count(*) FROM runs WHERE status = 'done'" "$db")
+    # The leases the killed coordinator had granted (run:epoch).
+    local stale
+    stale=$(q "SELECT group_concat(run_id || ':' || lease_epoch) FROM runs WHERE status = 'running'" "$db")
     sleep 0.5
     start_coordinator "$db" "127.0.0.1:$port" --lease-ms 2000 --max-attempts 50
     local still
     still=$(sqlite3 -cmd ".timeout 10000" "$db" "SELECT count(*) FROM runs WHERE status = 'done' AND instr(',' || '$acked' || ',', ',' || run_key || ',') > 0")
     [ "$still" = "$n_acked" ] || fail "acknowledged runs lost across the restart at $pct%"
-    [ "$(q "SELECT count(*) FROM runs WHERE status = 'running'" "$db")" = 0 ] ||
-      fail "leased runs not re-queued on restart"
+    # The old leases are void: their runs went back to pending at the restart.
+    # Workers resume within a second and may lease them again at once, but only
+    # under a new epoch, so no run may still be running under an old one.
+    [ "$(q "SELECT count(*) FROM runs WHERE status = 'running' AND instr(',' || '${stale:-}' || ',', ',' || run_id || ':' || lease_epoch || ',') > 0" "$db")" = 0 ] ||
+      fail "leased runs not re-queued on restart (a run still running under its old epoch)"
     log "  killed the coordinator at $n_acked/60 done ($pct%); restarted on port $port"
   done
   wait_done "$db" 60 180
