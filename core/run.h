@@ -76,6 +76,23 @@ struct SnapshotKind {
   const char* layout;  // what values[k] holds (and the figure it is for)
 };
 
+// What every trial of a run reports, as the run declares it (the agent
+// conformance suite checks each trial against it): what a receiver that did
+// not compute the trials (the farm's coordinator) accepts from a worker.
+struct TrialShape {
+  int min_steps = 0;  // TrialMetrics::steps is in [min_steps, max_steps]
+  int max_steps = 0;
+  bool can_terminate = true;  // false: terminated is always false
+  int num_conditions = 1;     // condition is in [0, num_conditions)
+  // The sizes of responsibility and likelihood of every trial (0 or the
+  // run's num_modules()); module_scalars holds 0 or num_modules() rows.
+  int responsibility_size = 0;
+  int likelihood_size = 0;
+  // The columns of a traced trial (empty: the run never traces); a trace
+  // holds `steps` rows.
+  std::vector<const char*> trace_columns;
+};
+
 class Run {
  public:
   virtual ~Run() = default;
@@ -92,6 +109,8 @@ class Run {
   virtual void Snapshot(std::vector<ModuleSnapshot>* out) const = 0;
   // The kinds Snapshot() emits, declared by the agent.
   virtual std::vector<SnapshotKind> snapshot_kinds() const = 0;
+  // What each of its trials reports (see TrialShape).
+  virtual TrialShape trial_shape() const = 0;
 };
 
 }  // namespace mmrl

@@ -4,6 +4,7 @@ add_library(mmrl_runner STATIC
   config_diff.cc
   json_depth.cc
   execute.cc
+  metrics_rules.cc
   registry.cc
   sweep.cc)
 target_link_libraries(mmrl_runner

@@ -69,6 +69,16 @@ class HuntingRun final : public Run {
     agent_.Snapshot(env_.dynamics(), trials_, out);
   }
   std::vector<SnapshotKind> snapshot_kinds() const override { return agent_.snapshot_kinds(); }
+  // Up to max_steps hunter actions, caught or truncated; the prey kind is the
+  // condition; both module vectors per module; no traces.
+  TrialShape trial_shape() const override {
+    TrialShape shape;
+    shape.max_steps = env_.options().max_steps;
+    shape.num_conditions = kNumPreyKinds;
+    shape.responsibility_size = agent_.num_modules();
+    shape.likelihood_size = agent_.num_modules();
+    return shape;
+  }
 
   const HuntingEnv& env() const { return env_; }
   const Agent& agent() const { return agent_; }

@@ -64,8 +64,7 @@ class PendulumRun final : public Run {
     out->trace_columns.clear();
     out->trace.clear();
     if (trace) {
-      out->trace_columns = {"t", "theta", "omega", "torque"};
-      for (int i = 0; i < n; ++i) out->trace_columns.push_back(LambdaColumn(i));
+      out->trace_columns = TraceColumns();
       out->trace.reserve(static_cast<size_t>(steps) * out->trace_columns.size());
     }
     env_.Reset(trial);
@@ -122,11 +121,30 @@ class PendulumRun final : public Run {
   int num_modules() const override { return agent_.num_modules(); }
   void Snapshot(std::vector<ModuleSnapshot>* out) const override { agent_.Snapshot(trials_, out); }
   std::vector<SnapshotKind> snapshot_kinds() const override { return agent_.snapshot_kinds(); }
+  // Always steps_per_trial() steps, never terminal; the condition is the
+  // parameter set (0 or 1); responsibilities but no likelihoods; traces
+  // as RunTrial writes them.
+  TrialShape trial_shape() const override {
+    TrialShape shape;
+    shape.min_steps = shape.max_steps = env_.options().steps_per_trial();
+    shape.can_terminate = false;
+    shape.num_conditions = 2;
+    shape.responsibility_size = agent_.num_modules();
+    shape.likelihood_size = 0;
+    shape.trace_columns = TraceColumns();
+    return shape;
+  }
 
   const PendulumEnv& env() const { return env_; }
   Agent& agent() { return agent_; }
 
  private:
+  std::vector<const char*> TraceColumns() const {
+    std::vector<const char*> columns = {"t", "theta", "omega", "torque"};
+    for (int i = 0; i < agent_.num_modules(); ++i) columns.push_back(LambdaColumn(i));
+    return columns;
+  }
+
   PendulumEnv env_;
   Agent agent_;
   std::vector<int> trace_trials_;

@@ -1,0 +1,119 @@
+#include "runner/metrics_rules.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <memory>
+
+#include "absl/strings/str_cat.h"
+#include "runner/registry.h"
+
+namespace mmrl::runner {
+namespace {
+
+absl::Status Bad(const TrialMetrics& t, const std::string& what) {
+  return absl::InvalidArgumentError(absl::StrCat("trial ", t.trial, ": ", what));
+}
+
+// Values of a module vector: finite and in [0, 1] (a mean responsibility, a
+// mean predicted probability or TD-error likelihood).
+absl::Status CheckModuleVector(const TrialMetrics& t, const char* field,
+                               const std::vector<double>& v, int size) {
+  if (static_cast<int>(v.size()) != size) {
+    return Bad(t, absl::StrCat(field, " has ", v.size(), " values; this run has ", size,
+                               size == 0 ? " (its agent is not modular)" : " modules"));
+  }
+  for (size_t i = 0; i < v.size(); ++i) {
+    if (!(v[i] >= 0 && v[i] <= 1)) {
+      return Bad(t, absl::StrCat(field, "[", i, "] = ", v[i], " is outside [0, 1]"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<MetricsRules> MetricsRulesOf(const v1::RunSpec& spec) {
+  absl::StatusOr<std::unique_ptr<Run>> run = MakeRun(spec);
+  if (!run.ok()) return run.status();
+  MetricsRules rules;
+  rules.trials = spec.trials();
+  rules.num_modules = (*run)->num_modules();
+  rules.shape = (*run)->trial_shape();
+  rules.snapshot_kinds = (*run)->snapshot_kinds();
+  rules.snapshot_trials.insert(spec.snapshot_trials().begin(), spec.snapshot_trials().end());
+  rules.snapshot_trials.insert(spec.trials());
+  rules.trace_trials.insert(spec.trace_trials().begin(), spec.trace_trials().end());
+  return rules;
+}
+
+absl::Status CheckTrial(const MetricsRules& rules, const TrialMetrics& t) {
+  const TrialShape& shape = rules.shape;
+  if (t.trial < 1 || t.trial > rules.trials) {
+    return Bad(t, absl::StrCat("trial number outside 1..", rules.trials));
+  }
+  if (t.steps < shape.min_steps || t.steps > shape.max_steps) {
+    return Bad(t, absl::StrCat("steps ", t.steps, " outside [", shape.min_steps, ", ",
+                               shape.max_steps, "]"));
+  }
+  if (t.terminated && !shape.can_terminate) {
+    return Bad(t, "terminated is true, but this run's trials never end in a terminal state");
+  }
+  if (t.condition < 0 || t.condition >= shape.num_conditions) {
+    return Bad(t,
+               absl::StrCat("condition ", t.condition, " outside [0, ", shape.num_conditions, ")"));
+  }
+  if (!std::isfinite(t.reward)) return Bad(t, absl::StrCat("reward ", t.reward, " is not finite"));
+  if (absl::Status s =
+          CheckModuleVector(t, "responsibility", t.responsibility, shape.responsibility_size);
+      !s.ok()) {
+    return s;
+  }
+  if (absl::Status s = CheckModuleVector(t, "likelihood", t.likelihood, shape.likelihood_size);
+      !s.ok()) {
+    return s;
+  }
+  if (!t.module_scalars.empty() && static_cast<int>(t.module_scalars.size()) != rules.num_modules) {
+    return Bad(t, absl::StrCat("module scalars for ", t.module_scalars.size(),
+                               " modules; this run has ", rules.num_modules));
+  }
+  if (!t.trace_columns.empty() || !t.trace.empty()) {
+    if (rules.trace_trials.count(t.trial) == 0) {
+      return Bad(t, "a trace, but the run traces no such trial (its spec's trace_trials)");
+    }
+    bool same = t.trace_columns.size() == shape.trace_columns.size();
+    for (size_t i = 0; same && i < t.trace_columns.size(); ++i) {
+      same = std::strcmp(t.trace_columns[i], shape.trace_columns[i]) == 0;
+    }
+    if (!same) return Bad(t, "trace columns differ from the run's");
+    const size_t want = static_cast<size_t>(t.steps) * shape.trace_columns.size();
+    if (t.trace.size() != want) {
+      return Bad(t, absl::StrCat("trace of ", t.trace.size(), " values; ", t.steps, " steps x ",
+                                 shape.trace_columns.size(), " columns are ", want));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckSnapshot(const MetricsRules& rules, const ModuleSnapshot& s) {
+  auto bad = [&](const std::string& what) {
+    return absl::InvalidArgumentError(absl::StrCat("snapshot (trial ", s.trial, ", module ",
+                                                   s.module, ", kind '", s.kind, "'): ", what));
+  };
+  if (rules.snapshot_trials.count(s.trial) == 0) {
+    return bad("not a snapshot trial of the run (its spec's snapshot_trials, or the last)");
+  }
+  if (s.module < 0 || s.module >= std::max(rules.num_modules, 1)) {
+    return bad(absl::StrCat("the run has ", rules.num_modules, " modules"));
+  }
+  for (const SnapshotKind& k : rules.snapshot_kinds) {
+    if (s.kind != k.kind) continue;
+    if (static_cast<int>(s.values.size()) != k.length) {
+      return bad(absl::StrCat(s.values.size(), " values; the kind has ", k.length));
+    }
+    return absl::OkStatus();
+  }
+  return bad("the agent declares no such kind");
+}
+
+}  // namespace mmrl::runner
