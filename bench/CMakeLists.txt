@@ -25,3 +25,7 @@ target_link_libraries(farm_bench PRIVATE mmrl_coordinator mmrl_farm_worker mmrl_
 target_compile_definitions(farm_bench PRIVATE MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_executable(pendulum_bench pendulum_bench.cc)
 target_link_libraries(pendulum_bench PRIVATE mmrl_core benchmark::benchmark_main mmrl_flags)
+# The coordinator's buffer budgets: what the paper's runs buffer, and issue 10
+# item 2's snapshot flood as a raw gRPC client (bench/budget_probe.cc).
+add_executable(budget_probe budget_probe.cc)
+target_link_libraries(budget_probe PRIVATE mmrl_farm_common mmrl_runner mmrl_base mmrl_flags)

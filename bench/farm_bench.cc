@@ -90,11 +90,14 @@ RunResult Synthetic(int64_t run_id, int trials, int modules) {
   return r;
 }
 
-std::string SweepJson(const std::string& name, int runs, int trials) {
-  return absl::StrCat(
-      R"({"name":")", name,
-      R"(","studies":[{"experiment":"hunting","agents":[{"agent":"flat-q"}],"seeds":)", runs,
-      R"(,"trials":)", trials, "}]}");
+// Flat Q without modules, else MMRL with `modules` (the coordinator accepts
+// module rows only from a modular run with that many modules).
+std::string SweepJson(const std::string& name, int runs, int trials, int modules = 0) {
+  const std::string agent =
+      modules == 0 ? R"({"agent":"flat-q"})"
+                   : absl::StrCat(R"({"agent":"mmrl","set":{"modules":)", modules, "}}");
+  return absl::StrCat(R"({"name":")", name, R"(","studies":[{"experiment":"hunting","agents":[)",
+                      agent, R"(],"seeds":)", runs, R"(,"trials":)", trials, "}]}");
 }
 
 std::unique_ptr<grpc::ClientContext> Ctx() {
@@ -152,7 +155,7 @@ Timing EndToEndIngest(int modules) {
     auto client = v1::FarmClient::NewStub(channel);
     auto worker = v1::FarmWorker::NewStub(channel);
     v1::SubmitSweepRequest submit;
-    submit.set_sweep_json(SweepJson("ingest", kRuns, kTrials));
+    submit.set_sweep_json(SweepJson("ingest", kRuns, kTrials, modules));
     v1::SubmitSweepResponse submitted;
     if (!client->SubmitSweep(Ctx().get(), submit, &submitted).ok()) std::abort();
     v1::RegisterRequest reg;

@@ -346,4 +346,52 @@ absl::Status DecodeSnapshot(const v1::Snapshot& in, ModuleSnapshot* out) {
   return absl::OkStatus();
 }
 
+int64_t BufferedBytes(std::span<const TrialMetrics> trials,
+                      std::span<const ModuleSnapshot> snapshots) {
+  constexpr int64_t kDouble = sizeof(double);
+  int64_t bytes = 0;
+  for (const TrialMetrics& t : trials) {
+    bytes += static_cast<int64_t>(sizeof(TrialMetrics));
+    bytes += kDouble * static_cast<int64_t>(t.responsibility.size() + t.likelihood.size());
+    bytes += static_cast<int64_t>(sizeof(NamedValue) * t.scalars.size());
+    for (const std::vector<NamedValue>& m : t.module_scalars) {
+      bytes +=
+          static_cast<int64_t>(sizeof(std::vector<NamedValue>) + sizeof(NamedValue) * m.size());
+    }
+    bytes += static_cast<int64_t>(sizeof(const char*) * t.trace_columns.size());
+    bytes += kDouble * static_cast<int64_t>(t.trace.size());
+  }
+  for (const ModuleSnapshot& s : snapshots) {
+    bytes += static_cast<int64_t>(sizeof(ModuleSnapshot) + s.kind.size());
+    bytes += kDouble * static_cast<int64_t>(s.values.size());
+  }
+  return bytes;
+}
+
+int64_t BufferedBytes(const v1::RunMetrics& in) {
+  constexpr int64_t kDouble = sizeof(double);
+  int64_t bytes = static_cast<int64_t>(sizeof(TrialMetrics)) * std::max(in.num_trials(), 0);
+  for (const v1::ModuleColumn& c : in.modules()) bytes += kDouble * c.values_size();
+  for (const v1::NamedColumn& c : in.named_scalars()) {
+    bytes += static_cast<int64_t>(sizeof(NamedValue)) * c.values_size();
+  }
+  for (const v1::NamedModuleColumn& c : in.named_module_scalars()) {
+    bytes += static_cast<int64_t>(sizeof(NamedValue)) * c.values_size();
+  }
+  if (in.named_module_scalars_size() > 0) {  // the rows, made once per trial and module
+    int64_t rows = 0;
+    for (uint32_t k : in.named_module_scalars(0).counts()) rows += k;
+    bytes += static_cast<int64_t>(sizeof(std::vector<NamedValue>)) * rows;
+  }
+  for (const v1::Trace& t : in.traces()) {
+    bytes +=
+        static_cast<int64_t>(sizeof(const char*)) * t.columns_size() + kDouble * t.values_size();
+  }
+  for (const v1::Snapshot& s : in.snapshots()) {
+    bytes +=
+        static_cast<int64_t>(sizeof(ModuleSnapshot) + s.kind().size()) + kDouble * s.values_size();
+  }
+  return bytes;
+}
+
 }  // namespace mmrl::farm

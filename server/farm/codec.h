@@ -16,6 +16,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <mutex>
 #include <set>
@@ -98,5 +99,20 @@ class NameTable {
 absl::Status DecodeTrials(const v1::RunMetrics& in, NameTable* names,
                           std::vector<TrialMetrics>* out);
 absl::Status DecodeSnapshot(const v1::Snapshot& in, ModuleSnapshot* out);
+
+// What buffering decoded metrics costs the coordinator, as it counts it
+// against its per-run and per-worker budgets (SchedulerOptions): an estimate
+// from sizes, not the allocator's figure. Per trial sizeof(TrialMetrics)
+// plus 8 bytes per module value, sizeof(NamedValue) per named (module)
+// scalar, sizeof(std::vector<NamedValue>) per module row, 8 bytes per trace
+// column and per trace value; per snapshot sizeof(ModuleSnapshot) plus its
+// kind's bytes and 8 per value.
+int64_t BufferedBytes(std::span<const TrialMetrics> trials,
+                      std::span<const ModuleSnapshot> snapshots);
+// The same figure from the wire, before decoding: equal to BufferedBytes of
+// what DecodeTrials and DecodeSnapshot make of `in` when they accept it. Cheap
+// (it reads sizes, and the counts of one named module column), so that a
+// message over budget is refused before it is decoded.
+int64_t BufferedBytes(const v1::RunMetrics& in);
 
 }  // namespace mmrl::farm

@@ -56,6 +56,9 @@ absl::StatusOr<std::unique_ptr<Coordinator>> Coordinator::Open(CoordinatorOption
                      "] and max_concurrent_submits in [1, ", kMaxConcurrentSubmitsCap, "]"));
   }
   if (options.max_db_bytes < 0) return absl::InvalidArgumentError("max_db_bytes must be >= 0");
+  if (options.scheduler.max_run_bytes < 1 || options.scheduler.max_worker_bytes < 1) {
+    return absl::InvalidArgumentError("max_run_bytes and max_worker_bytes must be >= 1");
+  }
   MMRL_ASSIGN_OR_RETURN(std::unique_ptr<store::ResultsStore> store,
                         store::ResultsStore::Open(options.db_path));
   if (options.max_db_bytes > 0) MMRL_RETURN_IF_ERROR(store->LimitSize(options.max_db_bytes));

@@ -1,12 +1,14 @@
 // mmrl-coordinator --listen 127.0.0.1:PORT --db FILE [--token-file FILE]
 //     [--tls-cert FILE --tls-key FILE] [--lease-ms MS] [--max-attempts N]
 //     [--max-leases-per-worker N] [--max-runs-per-sweep N] [--max-queued-runs N]
-//     [--max-concurrent-submits N] [--max-db-bytes B]
+//     [--max-concurrent-submits N] [--max-db-bytes B] [--max-run-bytes B]
+//     [--max-worker-bytes B]
 // Prints "listening on HOST:PORT" on stdout once it serves; SIGTERM or SIGINT
 // stops it cleanly. Exit codes: 0 stopped by a signal, 1 failure, 2 bad usage.
 #include <signal.h>
 
 #include <iostream>
+#include <tuple>
 
 #include "base/exit_codes.h"
 #include "base/file.h"
@@ -40,6 +42,12 @@ const std::vector<mmrl::FlagSpec> kFlags = {
      "(default 25000)"},
     {"max-concurrent-submits", "N",
      "SubmitSweep calls expanding at once; more are refused at once, 1..64 (default 2)"},
+    // Buffer budgets (SchedulerOptions: why these defaults).
+    {"max-run-bytes", "B",
+     "metrics one lease may buffer, 1048576..17179869184 (default 25165824: 24 MiB)"},
+    {"max-worker-bytes", "B",
+     "metrics one worker's leases may buffer together, 1048576..68719476736 "
+     "(default 536870912: 512 MiB)"},
 };
 
 int Usage(const std::string& message) {
@@ -133,6 +141,15 @@ int main(int argc, char** argv) {
                  mmrl::farm::kMaxConcurrentSubmitsCap);
     if (!v.ok()) return Usage(std::string(v.status().message()));
     options.max_concurrent_submits = static_cast<int>(*v);
+  }
+  // Buffer budgets.
+  for (const auto& [flag, field, max] :
+       {std::tuple{"max-run-bytes", &options.scheduler.max_run_bytes, 1LL << 34},
+        std::tuple{"max-worker-bytes", &options.scheduler.max_worker_bytes, 1LL << 36}}) {
+    if (!args->Get(flag)) continue;
+    absl::StatusOr<long long> v = ParseInt(flag, *args->Get(flag), 1LL << 20, max);
+    if (!v.ok()) return Usage(std::string(v.status().message()));
+    *field = *v;
   }
   if (options.token.empty() && !mmrl::farm::IsLoopbackAddress(options.listen)) {
     return Usage("refusing to listen on a non-loopback address without a token");

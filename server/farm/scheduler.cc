@@ -84,11 +84,17 @@ int Scheduler::LeasesHeld(const std::string& worker_id) const {
 void Scheduler::Release(RunState& r) {
   if (!r.worker_id.empty()) {
     auto it = workers_.find(r.worker_id);
-    if (it != workers_.end()) --it->second.held;
+    if (it != workers_.end()) {
+      --it->second.held;
+      it->second.bytes -= r.bytes;
+    }
     r.worker_id.clear();
   }
+  r.bytes = 0;
   r.buffer.clear();
   r.snapshots.clear();
+  r.snapshot_keys.clear();
+  r.rules.reset();
   r.names.reset();  // after the buffer, whose names point into it
 }
 
@@ -124,6 +130,9 @@ std::vector<LeaseGrant> Scheduler::Lease(const std::string& worker_id, int max_r
     r.expires_ms = expires;
     r.buffer.clear();
     r.snapshots.clear();
+    r.snapshot_keys.clear();
+    r.bytes = 0;
+    r.rules.reset();
     r.names.reset();
     ++w->second.held;
     grants.push_back({run_id, r.epoch, r.run_key, &r.spec});
@@ -173,46 +182,173 @@ absl::StatusOr<std::shared_ptr<NameTable>> Scheduler::LeaseNames(const std::stri
   return r.names;
 }
 
+absl::Status Scheduler::CheckBudgets(int64_t run_id, int64_t run_bytes,
+                                     int64_t worker_bytes) const {
+  if (run_bytes > options_.max_run_bytes) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("run ", run_id, ": buffering this message would hold ", run_bytes,
+                     " bytes for the run, over its budget of ", options_.max_run_bytes,
+                     " (mmrl-coordinator --max-run-bytes)"));
+  }
+  if (worker_bytes > options_.max_worker_bytes) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "run ", run_id, ": buffering this message would hold ", worker_bytes,
+        " bytes for the worker's leases, over its budget of ", options_.max_worker_bytes,
+        " (mmrl-coordinator --max-worker-bytes); complete the runs streamed so far first"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status Scheduler::CheckRoom(const std::string& worker_id,
+                                  const std::vector<Room>& entries) const {
+  auto w = workers_.find(worker_id);
+  if (w == workers_.end()) return absl::OkStatus();  // CheckLease refuses it
+  int64_t worker_bytes = w->second.bytes;
+  std::map<int64_t, int64_t> run_bytes;
+  for (const Room& e : entries) {
+    auto r = runs_.find(e.run_id);
+    if (r == runs_.end()) continue;
+    auto [it, fresh] = run_bytes.try_emplace(e.run_id, r->second.bytes);
+    if (e.restarts) {
+      worker_bytes -= it->second;
+      it->second = 0;
+    }
+    it->second += e.bytes;
+    worker_bytes += e.bytes;
+    if (absl::Status s = CheckBudgets(e.run_id, it->second, worker_bytes); !s.ok()) return s;
+  }
+  return absl::OkStatus();
+}
+
 absl::Status Scheduler::AppendMetrics(const std::string& worker_id, int64_t run_id, int64_t epoch,
                                       std::vector<TrialMetrics> trials,
                                       std::vector<ModuleSnapshot> snapshots) {
-  if (absl::Status s = CheckLease(worker_id, run_id, epoch); !s.ok()) return s;
-  RunState& r = runs_.at(run_id);
-  if (!trials.empty()) {
-    const int first = trials.front().trial;
-    if (first == 1) {
-      r.buffer.clear();  // a resent stream starts the run over
+  std::vector<MetricsAppend> entries(1);
+  entries[0].run_id = run_id;
+  entries[0].epoch = epoch;
+  entries[0].trials = std::move(trials);
+  entries[0].snapshots = std::move(snapshots);
+  if (absl::Status s = AppendBatch(worker_id, entries); !s.ok()) return s;
+  return entries[0].lease;
+}
+
+absl::Status Scheduler::AppendBatch(const std::string& worker_id,
+                                    std::vector<MetricsAppend>& entries) {
+  // First every check, on what the runs would hold after each entry (several
+  // entries may be of one run); then, only if all pass, the appends.
+  struct After {
+    int64_t trials = 0;  // buffered
+    int64_t bytes = 0;
+    bool restarted = false;  // the buffered snapshots are dropped
+    std::set<std::tuple<int, int, std::string>> added;
+  };
+  std::map<int64_t, After> after;
+  std::vector<int64_t> bytes(entries.size(), 0);
+  auto w = workers_.find(worker_id);
+  int64_t worker_bytes = w == workers_.end() ? 0 : w->second.bytes;
+  for (size_t i = 0; i < entries.size(); ++i) {
+    MetricsAppend& e = entries[i];
+    e.lease = CheckLease(worker_id, e.run_id, e.epoch);
+    if (!e.lease.ok()) continue;
+    RunState& r = runs_.at(e.run_id);
+    if (!r.rules) {
+      absl::StatusOr<runner::MetricsRules> rules = runner::MetricsRulesOf(r.spec);
+      if (!rules.ok()) {
+        return absl::InternalError(absl::StrCat("run ", e.run_id, ": its spec gives no rules for ",
+                                                "its metrics: ", rules.status().message()));
+      }
+      r.rules = std::make_shared<const runner::MetricsRules>(std::move(*rules));
+    }
+    auto [a, fresh] = after.try_emplace(e.run_id);
+    if (fresh) {
+      a->second.trials = static_cast<int64_t>(r.buffer.size());
+      a->second.bytes = r.bytes;
+    }
+    After& now = a->second;
+    if (!e.trials.empty()) {
+      const int first = e.trials.front().trial;
+      if (first == 1) {  // a resent stream starts the run over
+        worker_bytes -= now.bytes;
+        now = After{0, 0, true, {}};
+      } else if (first != now.trials + 1) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "run ", e.run_id, ": trials start at ", first, " but ", now.trials, " are buffered"));
+      }
+      if (static_cast<int64_t>(first - 1) + static_cast<int64_t>(e.trials.size()) > r.trials) {
+        return absl::InvalidArgumentError(absl::StrCat("run ", e.run_id, " has ", r.trials,
+                                                       " trials; got trials up to ",
+                                                       first - 1 + e.trials.size()));
+      }
+      for (size_t k = 0; k < e.trials.size(); ++k) {
+        const TrialMetrics& t = e.trials[k];
+        if (t.trial != first + static_cast<int>(k)) {
+          return absl::InvalidArgumentError(absl::StrCat("run ", e.run_id, ": trial ", t.trial,
+                                                         " where ", first + k, " was due"));
+        }
+        if (absl::Status s = runner::CheckTrial(*r.rules, t); !s.ok()) {
+          return absl::InvalidArgumentError(absl::StrCat("run ", e.run_id, ": ", s.message()));
+        }
+      }
+      now.trials = first - 1 + static_cast<int64_t>(e.trials.size());
+    }
+    for (const ModuleSnapshot& snap : e.snapshots) {
+      if (absl::Status s = runner::CheckSnapshot(*r.rules, snap); !s.ok()) {
+        return absl::InvalidArgumentError(absl::StrCat("run ", e.run_id, ": ", s.message()));
+      }
+      std::tuple<int, int, std::string> key{snap.trial, snap.module, snap.kind};
+      if ((!now.restarted && r.snapshot_keys.count(key) > 0) || !now.added.insert(key).second) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("run ", e.run_id, ": snapshot (trial ", snap.trial, ", module ",
+                         snap.module, ", kind '", snap.kind, "') was already streamed"));
+      }
+    }
+    bytes[i] = BufferedBytes(e.trials, e.snapshots);
+    now.bytes += bytes[i];
+    worker_bytes += bytes[i];
+    if (absl::Status s = CheckBudgets(e.run_id, now.bytes, worker_bytes); !s.ok()) return s;
+  }
+  for (size_t i = 0; i < entries.size(); ++i) {
+    MetricsAppend& e = entries[i];
+    if (!e.lease.ok()) continue;
+    RunState& r = runs_.at(e.run_id);
+    WorkerState& ws = workers_.at(worker_id);
+    if (!e.trials.empty() && e.trials.front().trial == 1) {
+      r.buffer.clear();
       r.snapshots.clear();
-    } else if (static_cast<size_t>(first) != r.buffer.size() + 1) {
-      return absl::InvalidArgumentError(absl::StrCat("run ", run_id, ": trials start at ", first,
-                                                     " but ", r.buffer.size(), " are buffered"));
+      r.snapshot_keys.clear();
+      ws.bytes -= r.bytes;
+      r.bytes = 0;
     }
-    if (static_cast<int64_t>(first - 1) + static_cast<int64_t>(trials.size()) > r.trials) {
-      return absl::InvalidArgumentError(absl::StrCat("run ", run_id, " has ", r.trials,
-                                                     " trials; got trials up to ",
-                                                     first - 1 + trials.size()));
+    r.bytes += bytes[i];
+    ws.bytes += bytes[i];
+    for (const ModuleSnapshot& snap : e.snapshots) {
+      r.snapshot_keys.emplace(snap.trial, snap.module, snap.kind);
     }
+    if (r.buffer.empty()) {
+      // The first message of a run: take its vector, and make room for the
+      // rest once (r.trials, the sweep's count, bounds the buffer).
+      r.buffer = std::move(e.trials);
+      if (r.buffer.size() < static_cast<size_t>(r.trials)) {
+        r.buffer.reserve(static_cast<size_t>(r.trials));
+      }
+    } else {
+      r.buffer.insert(r.buffer.end(), std::make_move_iterator(e.trials.begin()),
+                      std::make_move_iterator(e.trials.end()));
+    }
+    r.snapshots.insert(r.snapshots.end(), std::make_move_iterator(e.snapshots.begin()),
+                       std::make_move_iterator(e.snapshots.end()));
   }
-  for (const ModuleSnapshot& s : snapshots) {
-    if (s.trial > r.trials) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("run ", run_id, ": snapshot after trial ", s.trial, " of ", r.trials));
-    }
-  }
-  if (r.buffer.empty()) {
-    // The first message of a run: take its vector, and make room for the
-    // rest once (r.trials, the sweep's count, bounds the buffer).
-    r.buffer = std::move(trials);
-    if (r.buffer.size() < static_cast<size_t>(r.trials)) {
-      r.buffer.reserve(static_cast<size_t>(r.trials));
-    }
-  } else {
-    r.buffer.insert(r.buffer.end(), std::make_move_iterator(trials.begin()),
-                    std::make_move_iterator(trials.end()));
-  }
-  r.snapshots.insert(r.snapshots.end(), std::make_move_iterator(snapshots.begin()),
-                     std::make_move_iterator(snapshots.end()));
   return absl::OkStatus();
+}
+
+int64_t Scheduler::BufferedBytesOf(int64_t run_id) const {
+  auto it = runs_.find(run_id);
+  return it == runs_.end() ? 0 : it->second.bytes;
+}
+
+int64_t Scheduler::WorkerBufferedBytes(const std::string& worker_id) const {
+  auto it = workers_.find(worker_id);
+  return it == workers_.end() ? 0 : it->second.bytes;
 }
 
 absl::StatusOr<RunResult> Scheduler::BeginCommit(const std::string& worker_id, int64_t run_id,

@@ -26,6 +26,12 @@
 // LeaseCap() leases at once (leased or committing), each lease buffers at most
 // its run's trials, and each lease interns at most kMaxNamesPerRun metric names
 // (server/farm/codec.h) in a table of its own, dropped when the lease ends.
+// The bytes a lease buffers (trials, module rows, named scalars, traces and
+// snapshots together, as codec.h's BufferedBytes counts them) are bounded by
+// max_run_bytes, and the sum over a worker's leases by max_worker_bytes;
+// every streamed trial and snapshot is checked against its run's
+// runner::MetricsRules (runner/metrics_rules.h: the run's experiment, agent
+// and spec) before it is buffered.
 //
 // Thread safety: none; the caller serialises all calls.
 #pragma once
@@ -35,7 +41,9 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
+#include <tuple>
 #include <unordered_map>
 #include <vector>
 
@@ -44,6 +52,7 @@
 #include "core/run.h"
 #include "core/run_result.h"
 #include "mmrl/v1/config.pb.h"
+#include "runner/metrics_rules.h"
 #include "server/farm/clock.h"
 #include "server/farm/codec.h"
 #include "server/store/results_store.h"
@@ -69,6 +78,21 @@ struct SchedulerOptions {
   // runs again (ms). 1 s: recovery within a second of space returning, for a
   // few failed writes per second at most.
   int64_t degraded_probe_ms = 1000;
+  // The most one lease may buffer, in codec.h's BufferedBytes (a message that
+  // would take its run past it is refused, RESOURCE_EXHAUSTED). The paper's
+  // largest run buffers 2.33 MB (figure3: MMRL, 10 000 hunting trials with
+  // snapshots; figure4-6's MLQC(8) with its trace 0.35 MB, figure7's 1 000-
+  // trial actor-critic 0.24 MB; `budget_probe sizes sweeps/*.json`); 24 MiB
+  // is ~10.8x that. mmrl-coordinator --max-run-bytes, 1 MiB..16 GiB.
+  int64_t max_run_bytes = int64_t{24} << 20;
+  // The most all leases of one worker may buffer together. An honest worker
+  // buffers at most the runs it reports together, within its leases: a
+  // 10-thread worker (20 leases) of the paper's largest run buffers 47 MB
+  // (x10: 466 MB), and a worker at the 256-lease cap, all of them runs of the
+  // largest many-run sweep (robustness, 1.49 MB), 381 MB. 512 MiB holds both,
+  // and bounds what one worker id costs the coordinator.
+  // mmrl-coordinator --max-worker-bytes, 1 MiB..64 GiB.
+  int64_t max_worker_bytes = int64_t{512} << 20;
 };
 
 enum class RunPhase { kPending, kLeased, kCommitting, kDone, kFailed, kCancelled };
@@ -183,10 +207,45 @@ class Scheduler {
 
   // Buffers streamed trials of a lease. Trials must continue the buffer
   // (first_trial == buffered + 1), or restart it (first_trial == 1, a resent
-  // stream), and not exceed the run's trial count: INVALID_ARGUMENT otherwise.
+  // stream: the buffer, its snapshots and its byte count start over), not
+  // exceed the run's trial count, and pass the run's MetricsRules, and no
+  // snapshot may repeat one already buffered: INVALID_ARGUMENT otherwise,
+  // naming the run, trial and field. RESOURCE_EXHAUSTED when they would take
+  // the run past max_run_bytes or the worker past max_worker_bytes. On any
+  // refusal nothing is buffered.
   absl::Status AppendMetrics(const std::string& worker_id, int64_t run_id, int64_t epoch,
                              std::vector<TrialMetrics> trials,
                              std::vector<ModuleSnapshot> snapshots);
+
+  // One entry of a streamed message, for AppendBatch.
+  struct MetricsAppend {
+    int64_t run_id = 0;
+    int64_t epoch = 0;
+    std::vector<TrialMetrics> trials;
+    std::vector<ModuleSnapshot> snapshots;
+    absl::Status lease;  // out: CheckLease's verdict; the entry is skipped unless OK
+  };
+  // AppendMetrics for the entries of one message together (several may be
+  // of one run, in order): an entry whose lease is not current is skipped
+  // (its `lease` says why); if any other entry is refused (INVALID_ARGUMENT,
+  // RESOURCE_EXHAUSTED, as AppendMetrics), that is returned and nothing of
+  // the message is buffered.
+  absl::Status AppendBatch(const std::string& worker_id, std::vector<MetricsAppend>& entries);
+
+  // The cheap check before decoding: RESOURCE_EXHAUSTED if buffering
+  // `bytes[i]` (BufferedBytes of the wire message) for runs[i], a restart if
+  // restarts[i], in order, would exceed a budget. The runs' leases must have
+  // been checked (LeaseNames); AppendBatch checks again.
+  struct Room {
+    int64_t run_id = 0;
+    int64_t bytes = 0;
+    bool restarts = false;  // first_trial == 1: the run's buffer starts over
+  };
+  absl::Status CheckRoom(const std::string& worker_id, const std::vector<Room>& entries) const;
+
+  // What a lease buffers now, and all leases of a worker (BufferedBytes).
+  int64_t BufferedBytesOf(int64_t run_id) const;
+  int64_t WorkerBufferedBytes(const std::string& worker_id) const;
 
   // Takes the buffered results of a complete lease for committing; the run
   // is 'committing' (it cannot expire) until FinishCommit. The result's metric
@@ -263,6 +322,9 @@ class Scheduler {
     std::vector<TrialMetrics> buffer;
     std::vector<ModuleSnapshot> snapshots;
     std::shared_ptr<NameTable> names;  // the lease's, made by LeaseNames; what `buffer` points into
+    int64_t bytes = 0;                 // BufferedBytes of buffer and snapshots (until Release)
+    std::set<std::tuple<int, int, std::string>> snapshot_keys;  // (trial, module, kind) buffered
+    std::shared_ptr<const runner::MetricsRules> rules;          // made on the first append
   };
   struct SweepState {
     std::string name;
@@ -271,8 +333,9 @@ class Scheduler {
   struct WorkerState {
     std::string name;
     int64_t last_seen_ms = 0;
-    int threads = 1;  // as registered
-    int held = 0;     // runs leased or committing with this worker_id
+    int threads = 1;    // as registered
+    int held = 0;       // runs leased or committing with this worker_id
+    int64_t bytes = 0;  // the sum of its leases' RunState::bytes
   };
 
   void Touch(const std::string& worker_id);
@@ -284,6 +347,9 @@ class Scheduler {
   // Ends the lease of a leased or committing run: its worker holds one lease
   // fewer, and its buffer and name table are dropped.
   void Release(RunState& r);
+  // RESOURCE_EXHAUSTED if a run would buffer run_bytes and its worker
+  // worker_bytes.
+  absl::Status CheckBudgets(int64_t run_id, int64_t run_bytes, int64_t worker_bytes) const;
 
   const Clock* clock_;
   SchedulerOptions options_;

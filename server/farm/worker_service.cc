@@ -1,6 +1,8 @@
 // The coordinator's worker service: register, lease runs, stream metrics,
 // complete or fail runs, heartbeat. Every write is fenced by the caller's
 // lease (worker id and epoch) and acknowledged only after its commit.
+#include <malloc.h>
+
 #include <algorithm>
 #include <future>
 #include <map>
@@ -15,6 +17,7 @@
 #include "server/farm/auth.h"
 #include "server/farm/codec.h"
 #include "server/farm/coordinator_services.h"
+#include "server/farm/malloc_tuning.h"
 
 namespace mmrl::farm {
 
@@ -95,6 +98,20 @@ grpc::Status Coordinator::WorkerService::LeaseRuns(grpc::ServerContext* ctx,
   return grpc::Status::OK;
 }
 
+namespace {
+
+// A message refused for its size: its memory goes back to the system now
+// (the farm's malloc tuning would keep up to 64 MB of it per arena, and a
+// sender of such messages would leave a few hundred MB behind).
+void ReleaseRefused(v1::MetricsBatch* batch, const std::vector<int64_t>& bytes) {
+  int64_t total = 0;
+  for (int64_t b : bytes) total += b;
+  v1::MetricsBatch().Swap(batch);  // frees its fields
+  if (total >= static_cast<int64_t>(kTrimThresholdBytes / 4)) malloc_trim(0);
+}
+
+}  // namespace
+
 grpc::Status Coordinator::WorkerService::StreamMetrics(grpc::ServerContext* ctx,
                                                        grpc::ServerReader<v1::MetricsBatch>* reader,
                                                        v1::StreamMetricsResponse* resp) {
@@ -128,12 +145,19 @@ grpc::Status Coordinator::WorkerService::StreamMetrics(grpc::ServerContext* ctx,
     if (batch.runs_size() > kMaxRunsPerCall) {
       return Invalid(absl::StrCat("at most ", kMaxRunsPerCall, " runs per message"));
     }
+    // What each entry would cost to buffer, from its sizes alone.
+    std::vector<int64_t> bytes;
+    bytes.reserve(static_cast<size_t>(batch.runs_size()));
+    for (const v1::RunMetrics& run : batch.runs()) bytes.push_back(BufferedBytes(run));
     // The leases first: nothing of an entry that is not the sender's current
-    // lease is decoded or interned.
+    // lease is decoded or interned; nor of a message that would exceed its
+    // run's or its worker's buffer budget (checked again when appending).
     entries.clear();
     {
       std::lock_guard<std::mutex> lock(c_->mu_);
-      for (const v1::RunMetrics& run : batch.runs()) {
+      std::vector<Scheduler::Room> rooms;
+      for (int i = 0; i < batch.runs_size(); ++i) {
+        const v1::RunMetrics& run = batch.runs(i);
         absl::StatusOr<std::shared_ptr<NameTable>> names =
             c_->scheduler_.LeaseNames(worker_id, run.run_id(), run.epoch());
         if (!names.ok()) {
@@ -143,6 +167,12 @@ grpc::Status Coordinator::WorkerService::StreamMetrics(grpc::ServerContext* ctx,
         Entry& e = entries.emplace_back();
         e.run = &run;
         e.names = std::move(*names);
+        rooms.push_back({run.run_id(), bytes[static_cast<size_t>(i)],
+                         run.num_trials() > 0 && run.first_trial() == 1});
+      }
+      if (absl::Status s = c_->scheduler_.CheckRoom(worker_id, rooms); !s.ok()) {
+        ReleaseRefused(&batch, bytes);
+        return ToGrpc(s);
       }
     }
     // Then decode, outside the lock; a malformed entry, or one over its run's
@@ -165,17 +195,28 @@ grpc::Status Coordinator::WorkerService::StreamMetrics(grpc::ServerContext* ctx,
         }
       }
     }
+    // Then checked against the runs' rules and budgets and buffered, all of
+    // the message or (INVALID_ARGUMENT, RESOURCE_EXHAUSTED) none of it; an
+    // entry whose lease ended meanwhile is rejected alone.
+    std::vector<Scheduler::MetricsAppend> appends(entries.size());
+    for (size_t i = 0; i < entries.size(); ++i) {
+      appends[i].run_id = entries[i].run->run_id();
+      appends[i].epoch = entries[i].run->epoch();
+      appends[i].trials = std::move(entries[i].trials);
+      appends[i].snapshots = std::move(entries[i].snapshots);
+    }
+    std::vector<int64_t> trials(appends.size());
+    for (size_t i = 0; i < appends.size(); ++i) {
+      trials[i] = static_cast<int64_t>(appends[i].trials.size());
+    }
     std::lock_guard<std::mutex> lock(c_->mu_);
-    for (Entry& e : entries) {
-      const int64_t n = static_cast<int64_t>(e.trials.size());
-      const absl::Status s = c_->scheduler_.AppendMetrics(
-          worker_id, e.run->run_id(), e.run->epoch(), std::move(e.trials), std::move(e.snapshots));
-      if (absl::IsInvalidArgument(s)) return ToGrpc(s);
-      if (!s.ok()) {
-        reject(e.run->run_id(), s);
+    if (absl::Status s = c_->scheduler_.AppendBatch(worker_id, appends); !s.ok()) return ToGrpc(s);
+    for (size_t i = 0; i < appends.size(); ++i) {
+      if (!appends[i].lease.ok()) {
+        reject(appends[i].run_id, appends[i].lease);
         continue;
       }
-      accepted += n;
+      accepted += trials[i];
     }
   }
   resp->set_trials_accepted(accepted);

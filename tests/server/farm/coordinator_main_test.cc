@@ -58,6 +58,16 @@ TEST_F(CoordinatorMainTest, RefusesPortsOutOfRangeAndMalformedAddresses) {
   }
 }
 
+TEST_F(CoordinatorMainTest, BufferBudgetsOutOfRangeAreBadUsageBeforeTheDatabase) {
+  for (const std::string flags :
+       {"--max-run-bytes 1048575", "--max-run-bytes 17179869185", "--max-worker-bytes 0",
+        "--max-worker-bytes 68719476737", "--max-worker-bytes 1e9"}) {
+    EXPECT_EQ(Run(flags), kExitUsage) << flags << ": " << Err();
+    EXPECT_NE(Err().find(flags.substr(2, flags.find(' ') - 2)), std::string::npos) << Err();
+    EXPECT_FALSE(fs::exists(Path("never.db"))) << flags;
+  }
+}
+
 TEST_F(CoordinatorMainTest, MissingTlsFilesAreBadUsageBeforeTheDatabase) {
   std::ofstream(Path("cert.pem")) << "not checked here";
   for (const std::string& tls :

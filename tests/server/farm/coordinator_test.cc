@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <thread>
 
+#include "absl/strings/str_cat.h"
 #include "gtest/gtest.h"
 #include "mmrl/v1/farm.grpc.pb.h"
 #include "runner/config.h"
@@ -63,6 +64,8 @@ class CoordinatorTest : public ::testing::Test {
     o.scheduler.lease_ms = 1000;
     o.scheduler.max_attempts = 3;
     o.max_message_bytes = max_message_bytes;
+    o.scheduler.max_run_bytes = budgets_.max_run_bytes;
+    o.scheduler.max_worker_bytes = budgets_.max_worker_bytes;
     absl::StatusOr<std::unique_ptr<Coordinator>> c = Coordinator::Open(o, &clock_);
     ASSERT_TRUE(c.ok()) << c.status();
     coordinator_ = std::move(*c);
@@ -99,10 +102,9 @@ class CoordinatorTest : public ::testing::Test {
     return resp.worker_id();
   }
 
-  // Streams the full, correct result of a leased run under (worker, epoch);
-  // with `duplicate_snapshot`, its first snapshot twice (its key repeats).
+  // Streams the full, correct result of a leased run under (worker, epoch).
   grpc::Status StreamRun(const std::string& worker_id, const v1::Lease& lease,
-                         v1::StreamMetricsResponse* resp, bool duplicate_snapshot = false) {
+                         v1::StreamMetricsResponse* resp) {
     absl::StatusOr<RunResult> r = runner::ExecuteRun(lease.spec());
     EXPECT_TRUE(r.ok());
     auto ctx = Ctx();
@@ -114,9 +116,6 @@ class CoordinatorTest : public ::testing::Test {
     m->set_epoch(lease.epoch());
     EncodeTrials(r->trials, m);
     for (const ModuleSnapshot& s : r->snapshots) EncodeSnapshot(s, m->add_snapshots());
-    if (duplicate_snapshot && !r->snapshots.empty()) {
-      EncodeSnapshot(r->snapshots[0], m->add_snapshots());
-    }
     writer->Write(msg);
     writer->WritesDone();
     return writer->Finish();
@@ -163,6 +162,7 @@ class CoordinatorTest : public ::testing::Test {
   }
 
   FakeClock clock_;
+  SchedulerOptions budgets_;  // its max_run_bytes and max_worker_bytes
   std::filesystem::path dir_;
   std::string path_;
   std::unique_ptr<Coordinator> coordinator_;
@@ -333,16 +333,31 @@ TEST_F(CoordinatorTest, CommitThatFailsOnTheRunsDataCountsAttemptsUntilTheRunFai
       "agents":[{"agent":"mmrl"}],"seeds":1,"trials":10,"snapshot_trials":[5]}]})",
                      &resp)
                   .ok());
+  // The run's snapshot rows fail in the store (a repeated snapshot key did,
+  // before streamed metrics were checked; now the coordinator refuses that
+  // when it is streamed).
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open_v2(path_.c_str(), &db, SQLITE_OPEN_READWRITE, nullptr), SQLITE_OK);
+    sqlite3_busy_timeout(db, 5000);
+    EXPECT_EQ(sqlite3_exec(db,
+                           "CREATE TRIGGER injected_fault BEFORE INSERT ON snapshots "
+                           "BEGIN SELECT RAISE(ABORT, 'injected constraint failure'); END;",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK)
+        << sqlite3_errmsg(db);
+    sqlite3_close(db);
+  }
   const std::string w = Register();
   for (int attempt = 1; attempt <= 3; ++attempt) {
     const std::vector<v1::Lease> leases = Lease(w, 1);
     ASSERT_EQ(leases.size(), 1u) << "attempt " << attempt;
     v1::StreamMetricsResponse stream;
-    ASSERT_TRUE(StreamRun(w, leases[0], &stream, /*duplicate_snapshot=*/true).ok());
+    ASSERT_TRUE(StreamRun(w, leases[0], &stream).ok());
     const v1::CompleteRunResponse done = Complete(w, leases[0]);
     ASSERT_EQ(done.acks_size(), 1);
     EXPECT_FALSE(done.acks(0).ok());
-    EXPECT_NE(done.acks(0).error().find("UNIQUE constraint failed"), std::string::npos)
+    EXPECT_NE(done.acks(0).error().find("injected constraint failure"), std::string::npos)
         << done.acks(0).error();
     EXPECT_FALSE(done.has_degraded());
   }
@@ -352,12 +367,12 @@ TEST_F(CoordinatorTest, CommitThatFailsOnTheRunsDataCountsAttemptsUntilTheRunFai
   ASSERT_EQ(status.sweeps_size(), 1);
   EXPECT_EQ(status.sweeps(0).runs_failed(), 1);
   ASSERT_EQ(status.sweeps(0).failures_size(), 1);
-  EXPECT_NE(status.sweeps(0).failures(0).find("UNIQUE constraint failed"), std::string::npos)
+  EXPECT_NE(status.sweeps(0).failures(0).find("injected constraint failure"), std::string::npos)
       << status.sweeps(0).failures(0);
   EXPECT_FALSE(status.has_degraded());
   EXPECT_EQ(Count(path_,
                   "SELECT attempts FROM runs WHERE status = 'failed' AND "
-                  "error LIKE '%commit failed%UNIQUE constraint failed%'"),
+                  "error LIKE '%commit failed%injected constraint failure%'"),
             3);
   EXPECT_EQ(Count(path_, "SELECT count(*) FROM trials"), 0);
 }
@@ -668,6 +683,75 @@ TEST_F(CoordinatorTest, RunOverItsNameCapIsRefusedAndOtherRunsAreUnaffected) {
   EXPECT_EQ(Count(path_, "SELECT count(*) FROM trials"), 2);
 }
 
+// Issue 10 item 2 (snapshot-only messages to one leased run), scaled to a
+// 1 MiB run budget, and item 8's steps = -7: refused, nothing written, and
+// the run then commits its honest results.
+TEST_F(CoordinatorTest, OverBudgetAndImpossibleMetricsAreRefusedAndTheRunStillCommits) {
+  budgets_.max_run_bytes = 1 << 20;
+  StartCoordinator();
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(Submit(R"({"name":"flood","studies":[{"experiment":"hunting",
+      "agents":[{"agent":"flat-q"}],"seeds":2,"trials":5}]})",
+                     &resp)
+                  .ok());
+  const std::string w = Register();
+  const std::vector<v1::Lease> leases = Lease(w, 2);
+  ASSERT_EQ(leases.size(), 2u);
+  auto send = [&](const v1::MetricsBatch& msg) {
+    v1::StreamMetricsResponse stream;
+    auto ctx = Ctx();
+    auto writer = worker_->StreamMetrics(ctx.get(), &stream);
+    writer->Write(msg);
+    writer->WritesDone();
+    return writer->Finish();
+  };
+  const v1::Lease& run = leases[0];
+  v1::MetricsBatch flood;
+  flood.set_worker_id(w);
+  v1::RunMetrics* m = flood.add_runs();
+  m->set_run_id(run.run_id());
+  m->set_epoch(run.epoch());
+  for (int k = 0; k < 80; ++k) {  // 80 x 2 000 values: 1.3 MB
+    v1::Snapshot* snap = m->add_snapshots();
+    snap->set_trial(5);
+    snap->set_module(0);
+    snap->set_kind("value");
+    snap->mutable_values()->Resize(2000, 0.5);
+  }
+  grpc::Status s = send(flood);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << s.error_message();
+  EXPECT_NE(s.error_message().find("--max-run-bytes"), std::string::npos) << s.error_message();
+  // Within the budget, still not a snapshot this run can take.
+  m->mutable_snapshots()->DeleteSubrange(1, 79);
+  s = send(flood);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << s.error_message();
+  EXPECT_NE(s.error_message().find("2000 values"), std::string::npos) << s.error_message();
+  // Steps = -7.
+  v1::MetricsBatch bad = JunkMessage(w, run.run_id(), run.epoch(), 1, 0, 0);
+  bad.mutable_runs(0)->mutable_scalars(0)->set_values(0, -7);
+  s = send(bad);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << s.error_message();
+  for (const std::string& word :
+       {absl::StrCat("run ", run.run_id()), std::string("trial 1"), std::string("steps -7")}) {
+    EXPECT_NE(s.error_message().find(word), std::string::npos) << s.error_message();
+  }
+  EXPECT_EQ(coordinator_->scheduler_for_test().BufferedBytesOf(run.run_id()), 0);
+  // The honest results of both runs then stream and commit.
+  for (const v1::Lease& l : leases) {
+    v1::StreamMetricsResponse stream;
+    s = StreamRun(w, l, &stream);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    EXPECT_EQ(stream.trials_accepted(), 5);
+    const v1::CompleteRunResponse done = Complete(w, l);
+    ASSERT_EQ(done.acks_size(), 1);
+    EXPECT_TRUE(done.acks(0).ok()) << done.acks(0).error();
+  }
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'done'"), 2);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM trials"), 10);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM snapshots"), 2);
+  EXPECT_EQ(coordinator_->scheduler_for_test().WorkerBufferedBytes(w), 0);
+}
+
 TEST_F(CoordinatorTest, GreedyWorkerCannotLeaseTheWholeSweep) {
   StartCoordinator();
   v1::SubmitSweepResponse resp;
@@ -694,6 +778,17 @@ TEST_F(CoordinatorTest, LeaseCapOptionsAreValidated) {
     o.scheduler.max_leases_per_worker = per_worker;
     EXPECT_TRUE(absl::IsInvalidArgument(Coordinator::Open(o, &clock_).status()))
         << per_thread << " " << per_worker;
+  }
+}
+
+TEST_F(CoordinatorTest, BufferBudgetOptionsAreValidated) {
+  for (const auto& [run, worker] : std::vector<std::pair<int64_t, int64_t>>{{0, 1}, {1, 0}}) {
+    CoordinatorOptions o;
+    o.db_path = path_;
+    o.scheduler.max_run_bytes = run;
+    o.scheduler.max_worker_bytes = worker;
+    EXPECT_TRUE(absl::IsInvalidArgument(Coordinator::Open(o, &clock_).status()))
+        << run << " " << worker;
   }
 }
 

@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "gtest/gtest.h"
+#include "runner/config.h"
 #include "server/store/sqlite.h"
 
 namespace mmrl::farm {
@@ -27,9 +28,7 @@ class SchedulerTest : public ::testing::Test {
       row.plan.trials = trials;
       row.status = "pending";
       rows.push_back(row);
-      v1::RunSpec spec;
-      spec.set_seed(static_cast<uint64_t>(i));
-      specs.push_back(spec);
+      specs.push_back(Spec("hunting", "flat-q", trials, static_cast<uint64_t>(i)));
     }
     scheduler_.AddSweep({7, "s", "{}"}, rows, specs);
   }
@@ -39,6 +38,18 @@ class SchedulerTest : public ::testing::Test {
     ASSERT_TRUE(scheduler_.AppendMetrics(w, g.run_id, g.epoch, Trials(1, trials), {}).ok());
     ASSERT_TRUE(scheduler_.BeginCommit(w, g.run_id, g.epoch).ok());
     scheduler_.FinishCommit(g.run_id, absl::OkStatus());
+  }
+
+  // A resolved spec of (experiment, agent).
+  static v1::RunSpec Spec(const std::string& experiment, const std::string& agent, int trials,
+                          uint64_t seed = 1) {
+    absl::StatusOr<v1::RunSpec> spec = runner::NewRunSpec(experiment, agent);
+    EXPECT_TRUE(spec.ok()) << spec.status();
+    spec->set_trials(trials);
+    spec->set_seed(seed);
+    const absl::Status s = runner::Resolve(&*spec);
+    EXPECT_TRUE(s.ok()) << s;
+    return *spec;
   }
 
   static std::vector<TrialMetrics> Trials(int first, int n) {
