@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <limits>
 #include <memory>
 #include <ostream>
 #include <string>
@@ -86,6 +87,10 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   options.db_path = *args->Get("db");
   options.listen = "";        // in-process only
   options.idle_retry_ms = 2;  // in-process: an idle poll costs ~0.1 ms; the tail ends sooner
+  // In-process only, its one worker its own: no client to bound, so no buffer budget
+  // (runs of any length, as with run-sweep).
+  options.scheduler.max_run_bytes = std::numeric_limits<int64_t>::max();
+  options.scheduler.max_worker_bytes = std::numeric_limits<int64_t>::max();
   options.max_runs_per_sweep = *max_runs;
   // One client, one sweep: the queue bound protects a shared coordinator, and
   // here the database's other unfinished sweeps must not refuse this one.

@@ -306,7 +306,9 @@ scenario_sigterm() {
   log "  no coordinator: exit 0, ${TOOK} ms after SIGTERM"
   echo '{"name": "term", "studies": [{"experiment": "hunting", "agents": [{"agent": "mmrl"}],
     "seeds": 3, "trials": 150000}]}' >"$sweep"
-  start_coordinator "$db" 127.0.0.1:0 --lease-ms 500
+  # 150 000-trial MMRL runs buffer ~36 MB each: past the default --max-run-bytes (24 MiB,
+  # ten times the paper's largest run).
+  start_coordinator "$db" 127.0.0.1:0 --lease-ms 500 --max-run-bytes 67108864
   "$mmrl" submit "$sweep" --coordinator "127.0.0.1:$PORT" >/dev/null
   wait_running() {
     for _ in $(seq 250); do
