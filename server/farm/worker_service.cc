@@ -100,9 +100,10 @@ grpc::Status Coordinator::WorkerService::LeaseRuns(grpc::ServerContext* ctx,
 
 namespace {
 
-// A message refused for its size: its memory goes back to the system now
-// (the farm's malloc tuning would keep up to 64 MB of it per arena, and a
-// sender of such messages would leave a few hundred MB behind).
+// A refused message (its decoded entries already dropped): a large one's
+// memory goes back to the system now, outside the scheduler's lock (the
+// farm's malloc tuning would keep up to 64 MB of it per arena, and a sender
+// of such messages would leave a few hundred MB behind).
 void ReleaseRefused(v1::MetricsBatch* batch, const std::vector<int64_t>& bytes) {
   int64_t total = 0;
   for (int64_t b : bytes) total += b;
@@ -153,6 +154,7 @@ grpc::Status Coordinator::WorkerService::StreamMetrics(grpc::ServerContext* ctx,
     // lease is decoded or interned; nor of a message that would exceed its
     // run's or its worker's buffer budget (checked again when appending).
     entries.clear();
+    absl::Status room;
     {
       std::lock_guard<std::mutex> lock(c_->mu_);
       std::vector<Scheduler::Room> rooms;
@@ -170,30 +172,42 @@ grpc::Status Coordinator::WorkerService::StreamMetrics(grpc::ServerContext* ctx,
         rooms.push_back({run.run_id(), bytes[static_cast<size_t>(i)],
                          run.num_trials() > 0 && run.first_trial() == 1});
       }
-      if (absl::Status s = c_->scheduler_.CheckRoom(worker_id, rooms); !s.ok()) {
-        ReleaseRefused(&batch, bytes);
-        return ToGrpc(s);
-      }
+      room = c_->scheduler_.CheckRoom(worker_id, rooms);
+    }
+    if (!room.ok()) {
+      entries.clear();
+      ReleaseRefused(&batch, bytes);
+      return ToGrpc(room);
     }
     // Then decode, outside the lock; a malformed entry, or one over its run's
     // name limit, fails the call before anything of the message is buffered.
+    grpc::Status decoded = grpc::Status::OK;
     for (Entry& e : entries) {
       const v1::RunMetrics& run = *e.run;
       if (absl::Status s = DecodeTrials(run, e.names.get(), &e.trials); !s.ok()) {
-        return grpc::Status(absl::IsResourceExhausted(s) ? grpc::StatusCode::RESOURCE_EXHAUSTED
-                                                         : grpc::StatusCode::INVALID_ARGUMENT,
-                            absl::StrCat("run ", run.run_id(), ": ", s.message()));
+        decoded = grpc::Status(absl::IsResourceExhausted(s) ? grpc::StatusCode::RESOURCE_EXHAUSTED
+                                                            : grpc::StatusCode::INVALID_ARGUMENT,
+                               absl::StrCat("run ", run.run_id(), ": ", s.message()));
+        break;
       }
       if (run.snapshots_size() > kMaxSnapshotsPerMessage) {
-        return Invalid(absl::StrCat("run ", run.run_id(), ": more than ", kMaxSnapshotsPerMessage,
-                                    " snapshots in one message"));
+        decoded = Invalid(absl::StrCat("run ", run.run_id(), ": more than ",
+                                       kMaxSnapshotsPerMessage, " snapshots in one message"));
+        break;
       }
       for (const v1::Snapshot& snap : run.snapshots()) {
         ModuleSnapshot& out = e.snapshots.emplace_back();
         if (absl::Status s = DecodeSnapshot(snap, &out); !s.ok()) {
-          return Invalid(absl::StrCat("run ", run.run_id(), ": ", s.message()));
+          decoded = Invalid(absl::StrCat("run ", run.run_id(), ": ", s.message()));
+          break;
         }
       }
+      if (!decoded.ok()) break;
+    }
+    if (!decoded.ok()) {
+      entries.clear();
+      ReleaseRefused(&batch, bytes);
+      return decoded;
     }
     // Then checked against the runs' rules and budgets and buffered, all of
     // the message or (INVALID_ARGUMENT, RESOURCE_EXHAUSTED) none of it; an
@@ -209,14 +223,23 @@ grpc::Status Coordinator::WorkerService::StreamMetrics(grpc::ServerContext* ctx,
     for (size_t i = 0; i < appends.size(); ++i) {
       trials[i] = static_cast<int64_t>(appends[i].trials.size());
     }
-    std::lock_guard<std::mutex> lock(c_->mu_);
-    if (absl::Status s = c_->scheduler_.AppendBatch(worker_id, appends); !s.ok()) return ToGrpc(s);
-    for (size_t i = 0; i < appends.size(); ++i) {
-      if (!appends[i].lease.ok()) {
-        reject(appends[i].run_id, appends[i].lease);
-        continue;
+    absl::Status appended;
+    {
+      std::lock_guard<std::mutex> lock(c_->mu_);
+      appended = c_->scheduler_.AppendBatch(worker_id, appends);
+      for (size_t i = 0; appended.ok() && i < appends.size(); ++i) {
+        if (!appends[i].lease.ok()) {
+          reject(appends[i].run_id, appends[i].lease);
+          continue;
+        }
+        accepted += trials[i];
       }
-      accepted += trials[i];
+    }
+    if (!appended.ok()) {
+      appends.clear();
+      entries.clear();
+      ReleaseRefused(&batch, bytes);
+      return ToGrpc(appended);
     }
   }
   resp->set_trials_accepted(accepted);
