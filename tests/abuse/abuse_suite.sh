@@ -19,9 +19,10 @@
 # Without attacks it runs the live ones; ABUSE_PENDING=1 adds every pending
 # one, ABUSE_PENDING="snapshots probes" the ones named. Attacks (greedy always
 # runs: the others write to the leases it holds):
-#   live:    greedy poison grid nested million concurrent-submits
-#   pending: snapshots commit-fails probes
-#            (written against the behaviour issue 10 asks for; they fail on a
+#   live:    greedy poison grid nested million concurrent-submits commit-fails snapshots
+#            probes
+#   pending: none
+#            (a pending attack is written against the behaviour issue 10 asks for; it fails on a
 #            coordinator without it, see "pending" below)
 # When a fix is merged, move its attack from `pending` to `live` below.
 # ABUSE_KEEP_GOING=1 counts a failed attack and goes on (the suite still fails
@@ -45,13 +46,13 @@ shift
 #   commit-fails        a commit that fails in the store (an injected trigger) counts
 #                       as an attempt: leased --max-attempts (3) times, then failed
 #                       with the cause in `mmrl status` and the coordinator's log
-live=(greedy poison grid nested million concurrent-submits commit-fails)
-# Pending until their fix is on main; each line says what it expects.
+live=(greedy poison grid nested million concurrent-submits commit-fails snapshots probes)
+# Live since the buffer budgets and streamed-metric checks (what each expects):
 #   snapshots           24 snapshot-only messages of 62 MB to one lease: RESOURCE_EXHAUSTED
 #                       (--max-run-bytes), peak RSS within the bound below
 #   probes              steps = -7, condition = 123456, module rows of a flat-Q run,
 #                       a snapshot key repeated: INVALID_ARGUMENT when streamed
-pending=(snapshots probes)
+pending=()
 if [ $# -gt 0 ]; then
   attacks=(greedy "$@")
 else
