@@ -7,7 +7,8 @@
 //     snapshots and traces) and prints what its lease would buffer in the
 //     coordinator (server/farm/codec.h BufferedBytes), the largest first;
 //     and checks every trial and snapshot against the run's MetricsRules
-//     (runner/metrics_rules.h), as the coordinator does, counting refusals.
+//     (runner/metrics_rules.h), as the coordinator does, counting refusals,
+//     and times making those rules (once per lease, under its lock).
 //   budget_probe flood --target HOST:PORT [--messages N] [--snapshots S] [--values V]
 //     Issue 10 item 2's attack, as a raw client of proto/mmrl/v1/farm.proto:
 //     submits a one-run 5-trial hunting sweep, registers, leases the run and
@@ -41,6 +42,7 @@ int Sizes(const std::vector<std::string>& files) {
     std::string sweep, key;
     int64_t bytes;
     double seconds;
+    double rules_us;
   };
   std::vector<Row> rows;
   int64_t refused = 0;
@@ -68,7 +70,15 @@ int Sizes(const std::vector<std::string>& files) {
       }
       const double seconds =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      // What making the rules costs (once per lease, under the scheduler's lock).
+      const auto rules_start = std::chrono::steady_clock::now();
+      constexpr int kRulesReps = 20;
+      for (int i = 1; i < kRulesReps; ++i) (void)runner::MetricsRulesOf(r->spec);
       absl::StatusOr<runner::MetricsRules> rules = runner::MetricsRulesOf(r->spec);
+      const double rules_us =
+          std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - rules_start)
+              .count() /
+          kRulesReps;
       if (!rules.ok()) {
         std::cerr << key << ": " << rules.status() << "\n";
         return 1;
@@ -85,15 +95,15 @@ int Sizes(const std::vector<std::string>& files) {
           ++refused;
         }
       }
-      rows.push_back(
-          {sweep->name(), key, farm::BufferedBytes(result->trials, result->snapshots), seconds});
+      rows.push_back({sweep->name(), key, farm::BufferedBytes(result->trials, result->snapshots),
+                      seconds, rules_us});
     }
   }
   std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.bytes > b.bytes; });
-  std::printf("%12s  %8s  %-14s %s\n", "bytes", "run s", "sweep", "configuration");
+  std::printf("%12s  %8s  %8s  %-14s %s\n", "bytes", "run s", "rules us", "sweep", "configuration");
   for (const Row& r : rows) {
-    std::printf("%12lld  %8.2f  %-14s %s\n", static_cast<long long>(r.bytes), r.seconds,
-                r.sweep.c_str(), r.key.c_str());
+    std::printf("%12lld  %8.2f  %8.1f  %-14s %s\n", static_cast<long long>(r.bytes), r.seconds,
+                r.rules_us, r.sweep.c_str(), r.key.c_str());
   }
   std::printf("%zu configurations; trials or snapshots refused by their rules: %lld\n", rows.size(),
               static_cast<long long>(refused));
