@@ -17,9 +17,12 @@ namespace mmrl::runner {
 // have. A sweep file is at most 8 deep (sweep { studies [ study { agents [
 // arm { grid [ axis { values [ ... ] } ] } ] } ] }) and a run configuration
 // 3; four times the sweep's depth leaves room for what the schema may grow
-// and is far below protobuf's own limit of 100. Not a flag: it bounds the
-// schema's shape, not a quantity a user's sweep needs more of.
+// and is far below protobuf's own limit of 100. The coordinator's limit on
+// what clients send is a flag (mmrl-coordinator --max-json-depth, within
+// [kMinJsonDepth, kMaxJsonDepthCap]); files the project reads itself use this.
 inline constexpr int kMaxJsonDepth = 32;
+inline constexpr int kMinJsonDepth = 8;       // a sweep's own depth
+inline constexpr int kMaxJsonDepthCap = 100;  // protobuf's own limit
 
 // OK when no '[' or '{' of `json` is nested deeper than `max_depth`, counting
 // only brackets outside JSON strings (a string's escapes, \" included, are

@@ -69,8 +69,8 @@ absl::Status ApplyMap(const std::string& where,
 
 }  // namespace
 
-absl::StatusOr<v1::Sweep> ParseSweepJson(const std::string& json) {
-  if (absl::Status s = CheckJsonDepth(json); !s.ok()) {
+absl::StatusOr<v1::Sweep> ParseSweepJson(const std::string& json, int max_depth) {
+  if (absl::Status s = CheckJsonDepth(json, max_depth); !s.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("not a valid sweep: ", s.message()));
   }
   v1::Sweep sweep;

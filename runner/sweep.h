@@ -16,6 +16,7 @@
 #include "absl/status/statusor.h"
 #include "mmrl/v1/config.pb.h"
 #include "mmrl/v1/sweep.pb.h"
+#include "runner/json_depth.h"
 
 namespace mmrl::runner {
 
@@ -42,7 +43,7 @@ struct ExpandedRun {
 // Parses the JSON text of a sweep. INVALID_ARGUMENT names the bad field, or
 // says where the text nests deeper than kMaxJsonDepth (runner/json_depth.h;
 // checked first, in linear time, before protobuf parses anything).
-absl::StatusOr<v1::Sweep> ParseSweepJson(const std::string& json);
+absl::StatusOr<v1::Sweep> ParseSweepJson(const std::string& json, int max_depth = kMaxJsonDepth);
 // The text of a sweep file, unparsed: NOT_FOUND if it cannot be read,
 // INVALID_ARGUMENT if it has more than kMaxSweepFileBytes (reads at most one
 // byte more). The error names the file.

@@ -55,7 +55,8 @@ grpc::Status Coordinator::ClientService::SubmitSweep(grpc::ServerContext* ctx,
     return Invalid(absl::StrCat("sweep_json has ", req->sweep_json().size(),
                                 " bytes; the limit is ", kMaxSweepJsonBytes));
   }
-  absl::StatusOr<v1::Sweep> sweep = runner::ParseSweepJson(req->sweep_json());
+  absl::StatusOr<v1::Sweep> sweep =
+      runner::ParseSweepJson(req->sweep_json(), c_->options_.max_json_depth);
   if (!sweep.ok()) return Invalid(std::string(sweep.status().message()));
   // A new sweep must fit beside the runs already queued: checked from its
   // count before it is expanded, and again (authoritative: every sweep is

@@ -49,11 +49,14 @@ absl::StatusOr<std::unique_ptr<Coordinator>> Coordinator::Open(CoordinatorOption
   if (options.max_runs_per_sweep < 1 || options.max_runs_per_sweep > runner::kMaxRunsPerSweep ||
       options.max_queued_runs < 1 || options.max_queued_runs > kMaxQueuedRunsCap ||
       options.max_concurrent_submits < 1 ||
-      options.max_concurrent_submits > kMaxConcurrentSubmitsCap) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("max_runs_per_sweep must be in [1, ", runner::kMaxRunsPerSweep,
-                     "], max_queued_runs in [1, ", kMaxQueuedRunsCap,
-                     "] and max_concurrent_submits in [1, ", kMaxConcurrentSubmitsCap, "]"));
+      options.max_concurrent_submits > kMaxConcurrentSubmitsCap ||
+      options.max_json_depth < runner::kMinJsonDepth ||
+      options.max_json_depth > runner::kMaxJsonDepthCap) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "max_runs_per_sweep must be in [1, ", runner::kMaxRunsPerSweep,
+        "], max_queued_runs in [1, ", kMaxQueuedRunsCap, "], max_concurrent_submits in [1, ",
+        kMaxConcurrentSubmitsCap, "] and max_json_depth in [", runner::kMinJsonDepth, ", ",
+        runner::kMaxJsonDepthCap, "]"));
   }
   if (options.max_db_bytes < 0) return absl::InvalidArgumentError("max_db_bytes must be >= 0");
   if (options.scheduler.max_run_bytes < 1 || options.scheduler.max_worker_bytes < 1) {

@@ -30,6 +30,7 @@
 #include <thread>
 
 #include "absl/status/statusor.h"
+#include "runner/json_depth.h"
 #include "runner/sweep.h"
 #include "server/farm/admission.h"
 #include "server/farm/clock.h"
@@ -71,6 +72,7 @@ struct CoordinatorOptions {
   size_t max_runs_per_sweep = runner::kDefaultMaxRunsPerSweep;  // runs one sweep may expand to
   size_t max_queued_runs = kDefaultMaxQueuedRuns;  // pending + leased runs, over all sweeps
   int max_concurrent_submits = kDefaultMaxConcurrentSubmits;  // SubmitSweeps expanding at once
+  int max_json_depth = runner::kMaxJsonDepth;  // nesting of a submitted sweep (runner/json_depth.h)
   // The results database's size limit (bytes; SQLite's max_page_count): past
   // it a commit fails as on a full disk and the coordinator is degraded until
   // the limit is raised (SetMaxDbBytes) or room is made. 0: none (the disk's

@@ -1,7 +1,7 @@
 // mmrl-coordinator --listen 127.0.0.1:PORT --db FILE [--token-file FILE]
 //     [--tls-cert FILE --tls-key FILE] [--lease-ms MS] [--max-attempts N]
 //     [--max-leases-per-worker N] [--max-runs-per-sweep N] [--max-queued-runs N]
-//     [--max-concurrent-submits N] [--max-db-bytes B] [--max-run-bytes B]
+//     [--max-concurrent-submits N] [--max-json-depth N] [--max-db-bytes B] [--max-run-bytes B]
 //     [--max-worker-bytes B]
 // Prints "listening on HOST:PORT" on stdout once it serves; SIGTERM or SIGINT
 // stops it cleanly. Exit codes: 0 stopped by a signal, 1 failure, 2 bad usage.
@@ -42,6 +42,9 @@ const std::vector<mmrl::FlagSpec> kFlags = {
      "(default 25000)"},
     {"max-concurrent-submits", "N",
      "SubmitSweep calls expanding at once; more are refused at once, 1..64 (default 2)"},
+    {"max-json-depth", "N",
+     "deepest nesting of a submitted sweep's JSON, scanned before it is parsed, 8..100 "
+     "(default 32; a sweep is 8 deep)"},
     // Buffer budgets (SchedulerOptions: why these defaults).
     {"max-run-bytes", "B",
      "metrics one lease may buffer, 1048576..17179869184 (default 25165824: 24 MiB)"},
@@ -141,6 +144,13 @@ int main(int argc, char** argv) {
                  mmrl::farm::kMaxConcurrentSubmitsCap);
     if (!v.ok()) return Usage(std::string(v.status().message()));
     options.max_concurrent_submits = static_cast<int>(*v);
+  }
+  if (args->Get("max-json-depth")) {
+    absl::StatusOr<long long> v =
+        ParseInt("max-json-depth", *args->Get("max-json-depth"), mmrl::runner::kMinJsonDepth,
+                 mmrl::runner::kMaxJsonDepthCap);
+    if (!v.ok()) return Usage(std::string(v.status().message()));
+    options.max_json_depth = static_cast<int>(*v);
   }
   // Buffer budgets.
   for (const auto& [flag, field, max] :

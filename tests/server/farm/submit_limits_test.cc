@@ -189,8 +189,27 @@ TEST_F(SubmitLimitsTest, DeeplyNestedJsonIsRefusedBeforeParsing) {
   EXPECT_EQ(Sweeps(), 0);
 }
 
+// --max-json-depth: a real sweep (a grid: 8 deep) passes at the smallest limit,
+// 9 levels do not.
+TEST_F(SubmitLimitsTest, JsonDepthIsTheCoordinatorsOption) {
+  CoordinatorOptions o;
+  o.max_json_depth = runner::kMinJsonDepth;
+  Start(o);
+  const std::string grid =
+      R"({"name": "g", "studies": [{"experiment": "hunting", "agents": [{"agent": "flat-q",
+          "grid": [{"key": "eta", "values": [0.1, 0.2]}]}], "seeds": 1, "trials": 2}]})";
+  EXPECT_TRUE(Submit(grid).ok());
+  const std::string nine = R"({"name": "n", "studies": [{"experiment": "hunting", "agents":
+      [{"agent": "flat-q", "grid": [{"key": "eta", "values": [[0.1]]}]}], "seeds": 1}]})";
+  const grpc::Status s = Submit(nine);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s.error_message().find("nested deeper than 8 at byte offset"), std::string::npos)
+      << s.error_message();
+  EXPECT_EQ(Sweeps(), 1);
+}
+
 TEST_F(SubmitLimitsTest, LimitOptionsAreValidated) {
-  for (int which = 0; which < 6; ++which) {
+  for (int which = 0; which < 8; ++which) {
     CoordinatorOptions o;
     o.db_path = path_;
     o.listen = "";
@@ -209,6 +228,12 @@ TEST_F(SubmitLimitsTest, LimitOptionsAreValidated) {
         break;
       case 4:
         o.max_concurrent_submits = 0;
+        break;
+      case 5:
+        o.max_json_depth = runner::kMinJsonDepth - 1;
+        break;
+      case 6:
+        o.max_json_depth = runner::kMaxJsonDepthCap + 1;
         break;
       default:
         o.max_concurrent_submits = kMaxConcurrentSubmitsCap + 1;
