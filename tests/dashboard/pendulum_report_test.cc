@@ -187,7 +187,8 @@ TEST_F(PendulumReportTest, TaskOptimumIsSolvedForTheStoredEnvironment) {
   absl::StatusOr<ReportData> data = LoadReportData(*db_, std::nullopt);
   ASSERT_TRUE(data.ok()) << data.status();
   const std::vector<GroupStats> stats = ComputeGroupStats(*data);
-  const ClaimResult* plain = Claim(ComputeScorecard(*data, stats), "MLQC(2) learns the swing-up");
+  const std::vector<ClaimResult> without = ComputeScorecard(*data, stats);
+  const ClaimResult* plain = Claim(without, "MLQC(2) learns the swing-up");
   ASSERT_NE(plain, nullptr);
   EXPECT_EQ(plain->measured.find("task optimum"), std::string::npos) << plain->measured;
   EXPECT_EQ(Section(RenderReport(*data, nullptr), "fig7").find("Dash-dotted"), std::string::npos);
