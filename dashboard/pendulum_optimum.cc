@@ -28,6 +28,10 @@ std::optional<Task> TaskOf(const ReportData& data, int run, int condition) {
   Task t;
   t.env = runner::FromProto(spec->pendulum());
   if (!t.env.Validate().empty()) return std::nullopt;
+  // The DP's cost grows with the trial's length (one backward stage per 0.1 s);
+  // past kMaxOptimumTrialTime the report leaves the optimum out rather than
+  // spend minutes on it (`mmrl optimum --experiment pendulum` still solves it).
+  if (t.env.trial_time > kMaxOptimumTrialTime) return std::nullopt;
   t.condition = condition;
   const pendulum::PendulumOptions& e = t.env;
   const double m = condition == 0 ? e.m : e.m2, l = condition == 0 ? e.l : e.l2;

@@ -24,6 +24,10 @@
 
 namespace mmrl::dashboard {
 
+// Longest trial (s) whose optimum the report solves: ten times the paper's
+// longest (Figure 8's 40 s), about 10 CPU-s on the report's grid.
+inline constexpr double kMaxOptimumTrialTime = 400;
+
 struct TaskOptimum {
   pendulum::OptimumResult result;
   double trial_time = 0;  // s, the trial's length (average reward = J / trial_time)
@@ -37,7 +41,8 @@ void PrefetchPendulumOptima(const ReportData& data,
 
 // The optimum of condition 0 ({m, l}) or 1 ({m2, l2}) of runs[run]'s
 // environment, solving it if needed; nullopt for a run that is not a pendulum
-// run, a configuration that does not resolve, or data.optimum_nodes == 0.
+// run, a configuration that does not resolve, trials longer than
+// kMaxOptimumTrialTime, or data.optimum_nodes == 0.
 std::optional<TaskOptimum> PendulumOptimumOf(const ReportData& data, int run, int condition);
 
 // "optimum J 16.13, upright after 1.9 s, 18.1 of 20 s up" for a scorecard row;
