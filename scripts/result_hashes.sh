@@ -2,7 +2,8 @@
 # Prints one line per finished run of a results database: its sweep, run key
 # and a SHA3-256 of every row it owns (trials, module_trials, snapshots,
 # trial_metrics, module_metrics, traces), in key order. Two databases hold the
-# same results exactly when the outputs are equal, whatever their run ids:
+# same results exactly when the outputs are equal, whatever their run ids (the
+# runs of a sweep that grew, or ran in another order, keep their hashes):
 #   diff <(scripts/result_hashes.sh a.db) <(scripts/result_hashes.sh b.db)
 # Used to show that a change of the code leaves the paper's numbers alone.
 set -euo pipefail
@@ -14,7 +15,10 @@ for t in $tables; do
   cols=$(sqlite3 -readonly "$db" "SELECT group_concat(name, ', ') FROM pragma_table_info('$t') WHERE name <> 'run_id'")
   [ -n "$cols" ] || continue
   pk=$(sqlite3 -readonly "$db" "SELECT group_concat(name, ', ') FROM (SELECT name FROM pragma_table_info('$t') WHERE pk > 0 AND name <> 'run_id' ORDER BY pk)")
-  parts="$parts || hex(sha3_query(printf('SELECT $cols FROM $t WHERE run_id = %d ORDER BY ${pk:-rowid}', r.run_id)))"
+  # sha3_query hashes each statement's text with its rows, so the text names the
+  # run by its sweep and key, never by its run_id (which differs between stores
+  # that ran the same runs in another order).
+  parts="$parts || hex(sha3_query(printf('SELECT $cols FROM $t WHERE run_id = (SELECT run_id FROM runs WHERE run_key = %Q AND sweep_id IS (SELECT sweep_id FROM sweeps WHERE name = %Q)) ORDER BY ${pk:-rowid}', r.run_key, s.name)))"
 done
 sqlite3 -readonly -separator ' ' "$db" \
   "SELECT coalesce(s.name, '(mmrl run)'), r.run_key, hex(sha3(''$parts, 256))
