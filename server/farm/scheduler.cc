@@ -232,6 +232,21 @@ absl::Status Scheduler::AppendMetrics(const std::string& worker_id, int64_t run_
   return entries[0].lease;
 }
 
+absl::StatusOr<std::shared_ptr<const runner::MetricsRules>> Scheduler::RulesOf(
+    const v1::RunSpec& spec) {
+  // The rules do not depend on the seed: the runs of one configuration share them.
+  v1::RunSpec key_spec = spec;
+  key_spec.clear_seed();
+  std::string key = key_spec.SerializeAsString();
+  if (auto it = rules_cache_.find(key); it != rules_cache_.end()) return it->second;
+  absl::StatusOr<runner::MetricsRules> rules = runner::MetricsRulesOf(spec);
+  if (!rules.ok()) return rules.status();
+  if (rules_cache_.size() >= kMaxCachedRules) rules_cache_.clear();  // bounded, rebuilt on demand
+  auto shared = std::make_shared<const runner::MetricsRules>(std::move(*rules));
+  rules_cache_.emplace(std::move(key), shared);
+  return shared;
+}
+
 absl::Status Scheduler::AppendBatch(const std::string& worker_id,
                                     std::vector<MetricsAppend>& entries) {
   // First every check, on what the runs would hold after each entry (several
@@ -252,12 +267,12 @@ absl::Status Scheduler::AppendBatch(const std::string& worker_id,
     if (!e.lease.ok()) continue;
     RunState& r = runs_.at(e.run_id);
     if (!r.rules) {
-      absl::StatusOr<runner::MetricsRules> rules = runner::MetricsRulesOf(r.spec);
+      absl::StatusOr<std::shared_ptr<const runner::MetricsRules>> rules = RulesOf(r.spec);
       if (!rules.ok()) {
         return absl::InternalError(absl::StrCat("run ", e.run_id, ": its spec gives no rules for ",
                                                 "its metrics: ", rules.status().message()));
       }
-      r.rules = std::make_shared<const runner::MetricsRules>(std::move(*rules));
+      r.rules = std::move(*rules);
     }
     auto [a, fresh] = after.try_emplace(e.run_id);
     if (fresh) {

@@ -360,6 +360,12 @@ class Scheduler {
   std::map<std::string, int64_t> sweep_by_name_;
   std::unordered_map<std::string, WorkerState> workers_;
   std::deque<int64_t> queue_;  // pending run ids (stale entries skipped on pop)
+  // MetricsRules per configuration (the spec without its seed): building them
+  // builds the Run (11-255 us, under the caller's lock), once per
+  // configuration instead of once per lease. At most kMaxCachedRules entries.
+  static constexpr size_t kMaxCachedRules = 1024;
+  absl::StatusOr<std::shared_ptr<const runner::MetricsRules>> RulesOf(const v1::RunSpec& spec);
+  std::unordered_map<std::string, std::shared_ptr<const runner::MetricsRules>> rules_cache_;
 
   // Failed writes: the degraded state and the commits parked for its probe.
   std::optional<DegradedState> degraded_;
