@@ -387,6 +387,14 @@ absl::StatusOr<RunResult> Scheduler::BeginCommit(const std::string& worker_id, i
   return result;
 }
 
+CommitVerdict Scheduler::VerdictFor(int64_t run_id, const RunState& r) {
+  CommitVerdict v;
+  v.run_id = run_id;
+  v.run_key = r.run_key;
+  v.epoch = r.epoch;
+  return v;
+}
+
 CommitVerdict Scheduler::FinishCommit(int64_t run_id, const absl::Status& status,
                                       std::shared_ptr<const RunResult> result,
                                       std::shared_ptr<const NameTable> names) {
@@ -395,11 +403,8 @@ CommitVerdict Scheduler::FinishCommit(int64_t run_id, const absl::Status& status
   RunState& r = it->second;
   parked_.erase(run_id);  // a retried parked commit ends here, one way or another
   if (!status.ok()) return WriteFailed(run_id, r, status, std::move(result), std::move(names));
-  CommitVerdict v;
+  CommitVerdict v = VerdictFor(run_id, r);
   v.kind = CommitVerdict::Kind::kDone;
-  v.run_id = run_id;
-  v.run_key = r.run_key;
-  v.epoch = r.epoch;
   Release(r);
   r.phase = RunPhase::kDone;
   r.spec.Clear();
@@ -413,10 +418,7 @@ CommitVerdict Scheduler::FinishCommit(int64_t run_id, const absl::Status& status
 CommitVerdict Scheduler::WriteFailed(int64_t run_id, RunState& r, const absl::Status& status,
                                      std::shared_ptr<const RunResult> result,
                                      std::shared_ptr<const NameTable> names) {
-  CommitVerdict v;
-  v.run_id = run_id;
-  v.run_key = r.run_key;
-  v.epoch = r.epoch;
+  CommitVerdict v = VerdictFor(run_id, r);
   v.cause = std::string(status.message());
   if (!r.worker_id.empty()) {
     auto w = workers_.find(r.worker_id);
@@ -471,11 +473,8 @@ CommitVerdict Scheduler::FinishFail(int64_t run_id, const absl::Status& status,
   if (it == runs_.end() || it->second.phase != RunPhase::kCommitting) return {};
   RunState& r = it->second;
   if (!status.ok()) return WriteFailed(run_id, r, status, nullptr, nullptr);
-  CommitVerdict v;
+  CommitVerdict v = VerdictFor(run_id, r);
   v.kind = CommitVerdict::Kind::kDone;
-  v.run_id = run_id;
-  v.run_key = r.run_key;
-  v.epoch = r.epoch;
   Release(r);
   r.phase = RunPhase::kFailed;
   r.error = reason;

@@ -340,6 +340,8 @@ class Scheduler {
 
   void Touch(const std::string& worker_id);
   // FinishCommit / FinishFail for a failed write of a committing run.
+  // A verdict naming the run (id, key, epoch); the caller fills in the rest.
+  static CommitVerdict VerdictFor(int64_t run_id, const RunState& r);
   CommitVerdict WriteFailed(int64_t run_id, RunState& r, const absl::Status& status,
                             std::shared_ptr<const RunResult> result,
                             std::shared_ptr<const NameTable> names);
