@@ -92,6 +92,8 @@ struct NoPreset {
   static AgentOptions AgentBase(const v1::RunSpec&) { return AgentOptions{}; }
   static std::vector<std::string> NotParameters() { return {}; }
   static void AfterResolve(v1::RunSpec*) {}
+  // What the env and agent options, each valid alone, cannot be together ("" if fine).
+  static std::string CheckPair(const EnvOptions&, const AgentOptions&) { return ""; }
 };
 
 // MlqcConfig.preset picks the base Options (b1, b2, b0, paper) before the set
@@ -118,6 +120,31 @@ struct MlqcPreset {
   }
   static std::vector<std::string> NotParameters() { return {"preset"}; }
   static void AfterResolve(v1::RunSpec* s) { s->mutable_mlqc()->set_preset(s->mlqc().preset()); }
+  static std::string CheckPair(const pendulum::PendulumOptions&, const pendulum::MlqcOptions&) {
+    return "";
+  }
+};
+
+// The oracle baselines of core/pendulum/mlqc.h (issue 13): MLQC with its
+// responsibility from the true condition ("mlqc-oracle") or with exact,
+// unlearned models ("mlqc-exact"); the MlqcConfig message and presets of
+// "mlqc", the agent's name sets the oracle.
+template <bool pendulum::MlqcOptions::*kFlag>
+struct MlqcOraclePreset : MlqcPreset {
+  static pendulum::MlqcOptions AgentBase(const v1::RunSpec& s) {
+    pendulum::MlqcOptions o = MlqcPreset::AgentBase(s);
+    o.*kFlag = true;
+    return o;
+  }
+  static std::string CheckPair(const pendulum::PendulumOptions& env,
+                               const pendulum::MlqcOptions& agent) {
+    const int conditions = pendulum::TaskInfoOf(env).num_conditions;
+    if (agent.oracle_condition && agent.modules < conditions) {
+      return absl::StrCat("agent: modules must be at least ", conditions,
+                          " (one per condition of the switch schedule) for mlqc-oracle");
+    }
+    return "";
+  }
 };
 
 template <class Experiment, class Agent, class Preset>
@@ -126,6 +153,7 @@ std::string ResolveEntry(const Entry& e, v1::RunSpec* spec) {
   const auto agent = FromProto(AgentOf(e, *spec), Preset::AgentBase(*spec));
   if (std::string err = env.Validate(); !err.empty()) return "env: " + err;
   if (std::string err = agent.Validate(); !err.empty()) return "agent: " + err;
+  if (std::string err = Preset::CheckPair(env, agent); !err.empty()) return err;
   ToProto(env, MutableEnvOf(e, spec));
   ToProto(agent, MutableAgentOf(e, spec));
   Preset::AfterResolve(spec);
@@ -172,6 +200,10 @@ const std::vector<Entry>& Entries() {
       Register<Hunting, hunting::MmrlAgent>("mmrl", "mmrl"),
       Register<Hunting, hunting::OracleQAgent>("oracle-q", "oracle_q"),
       Register<Pendulum, pendulum::MlqcAgent, MlqcPreset>("mlqc", "mlqc"),
+      Register<Pendulum, pendulum::MlqcAgent,
+               MlqcOraclePreset<&pendulum::MlqcOptions::oracle_condition>>("mlqc-oracle", "mlqc"),
+      Register<Pendulum, pendulum::MlqcAgent,
+               MlqcOraclePreset<&pendulum::MlqcOptions::exact_models>>("mlqc-exact", "mlqc"),
       Register<Pendulum, pendulum::ActorCriticAgent>("actor-critic", "actor_critic"),
   };
   return entries;

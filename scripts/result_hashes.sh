@@ -6,8 +6,17 @@
 # runs of a sweep that grew, or ran in another order, keep their hashes):
 #   diff <(scripts/result_hashes.sh a.db) <(scripts/result_hashes.sh b.db)
 # Used to show that a change of the code leaves the paper's numbers alone.
+# A change that adds per-trial metrics leaves the others alone when the hashes
+# agree without the new ones: EXCLUDE_METRICS=name1,name2 drops those names
+# from trial_metrics and module_metrics (hash both stores with the same list:
+# the hashed statement text includes it).
 set -euo pipefail
-db=${1:?usage: scripts/result_hashes.sh DB}
+db=${1:?usage: [EXCLUDE_METRICS=a,b] scripts/result_hashes.sh DB}
+exclude=""
+if [ -n "${EXCLUDE_METRICS:-}" ]; then
+  [[ "$EXCLUDE_METRICS" =~ ^[A-Za-z0-9_,]+$ ]] || { echo "EXCLUDE_METRICS: names and commas only" >&2; exit 2; }
+  exclude=" AND name NOT IN ('${EXCLUDE_METRICS//,/\',\'}')"
+fi
 tables="trials module_trials snapshots trial_metrics module_metrics traces"
 parts=""
 for t in $tables; do
@@ -18,7 +27,9 @@ for t in $tables; do
   # sha3_query hashes each statement's text with its rows, so the text names the
   # run by its sweep and key, never by its run_id (which differs between stores
   # that ran the same runs in another order).
-  parts="$parts || hex(sha3_query(printf('SELECT $cols FROM $t WHERE run_id = (SELECT run_id FROM runs WHERE run_key = %Q AND sweep_id IS (SELECT sweep_id FROM sweeps WHERE name = %Q)) ORDER BY ${pk:-rowid}', r.run_key, s.name)))"
+  where=""
+  case $t in trial_metrics | module_metrics) where=$exclude ;; esac
+  parts="$parts || hex(sha3_query(printf('SELECT $cols FROM $t WHERE run_id = (SELECT run_id FROM runs WHERE run_key = %Q AND sweep_id IS (SELECT sweep_id FROM sweeps WHERE name = %Q))${where//\'/\'\'} ORDER BY ${pk:-rowid}', r.run_key, s.name)))"
 done
 sqlite3 -readonly -separator ' ' "$db" \
   "SELECT coalesce(s.name, '(mmrl run)'), r.run_key, hex(sha3(''$parts, 256))

@@ -29,6 +29,13 @@ struct TaskInfo {
   // The first condition's exact linearisation (SPEC 5.7; used by exact_init):
   double g_over_l = 9.8;  // |a21| = g / l at the bottom and the top
   double damping = 0.1;   // -a22 = mu / (m l^2)
+  // The schedule's conditions (SPEC 5.6): 2 with a switch schedule, else 1;
+  // condition c's exact values are index c (index 0 repeats the fields above).
+  // Only the oracle baselines (core/pendulum/mlqc.h) read condition 1's.
+  int num_conditions = 1;
+  double cond_b[2] = {1.0, 1.0};
+  double cond_g_over_l[2] = {9.8, 9.8};
+  double cond_damping[2] = {0.1, 0.1};
 };
 TaskInfo TaskInfoOf(const PendulumOptions& env);
 

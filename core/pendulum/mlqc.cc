@@ -90,14 +90,17 @@ MlqcAgent::MlqcAgent(const MlqcOptions& options, const TaskInfo& task, uint64_t 
     m.wd = Eigen::Vector4d(a21, 0.0, b / o_.torque_scale, 0.0);
     m.wr.setZero();
     m.wr(6) = -0.5 * task_.R;
-    if (o_.exact_init) {
-      // SPEC 5.7's exact local models (SPEC 8, Fig. 5) [A]: even i bottom, odd i top.
+    if (o_.exact_init || o_.exact_models) {
+      // SPEC 5.7's exact local models (SPEC 8, Fig. 5) [A]: even i bottom, odd i top;
+      // of the first condition (exact_init) or of the module's (exact_models).
       // The random draws above still happen, so every later draw is unchanged.
       const bool top = i % 2 == 1;
+      const int c = o_.exact_models ? ModuleCondition(i) : 0;
+      const double g_over_l = task_.cond_g_over_l[c];
       m.theta_c = top ? kPi : 0.0;
       m.c = Eigen::Vector2d(m.theta_c, 0.0);
-      m.wd = Eigen::Vector4d(top ? task_.g_over_l : -task_.g_over_l, -task_.damping,
-                             task_.b / o_.torque_scale, 0.0);
+      m.wd = Eigen::Vector4d(top ? g_over_l : -g_over_l, -task_.cond_damping[c],
+                             task_.cond_b[c] / o_.torque_scale, 0.0);
       // r = -cos th - R T^2 / 2 (eq 47) to second order in t = th - theta_c.
       m.wr(0) = top ? 1.0 : -1.0;
       m.wr(3) = top ? -0.5 : 0.5;
@@ -109,7 +112,9 @@ MlqcAgent::MlqcAgent(const MlqcOptions& options, const TaskInfo& task, uint64_t 
 }
 
 double MlqcAgent::b(int i) const {
-  return o_.learn_b ? std::max(mods_[i].wd(2) * o_.torque_scale, o_.b_floor) : task_.b;
+  // An exact model holds its own condition's b (the task value is condition 0's).
+  return o_.learn_b || o_.exact_models ? std::max(mods_[i].wd(2) * o_.torque_scale, o_.b_floor)
+                                       : task_.b;
 }
 
 Eigen::Matrix2d MlqcAgent::Q(int i) const {
@@ -231,7 +236,9 @@ void MlqcAgent::Responsibilities(const PendulumState& x, double* lambda) const {
   const int n = o_.modules;
   const double inv2s2 = 1.0 / (2 * sigma_ * sigma_);
   double mx = -1e300;
+  const bool oracle = o_.oracle_condition;
   for (int i = 0; i < n; ++i) {
+    if (oracle && ModuleCondition(i) != condition_) continue;  // lambda_i = 0 below
     const MlqcModule& m = mods_[i];
     const double d0 = WrapAngle(x.theta - m.c(0));
     double lp;
@@ -247,6 +254,10 @@ void MlqcAgent::Responsibilities(const PendulumState& x, double* lambda) const {
   }
   double sum = 0;
   for (int i = 0; i < n; ++i) {
+    if (oracle && ModuleCondition(i) != condition_) {
+      lambda[i] = 0;
+      continue;
+    }
     lambda[i] = DetExp(lambda[i] - mx);
     sum += lambda[i];
   }
@@ -294,18 +305,20 @@ void MlqcAgent::Observe(const PendulumState& x, double torque, double thdd, doub
   for (int i = 0; i < n; ++i) {
     MlqcModule& m = mods_[i];
     const double lam = lambda_[i];
-    // Dynamics (SPEC 5.2): a held b moves its term into the target.
-    const double y = o_.learn_b ? thdd : thdd - task_.b * torque;
-    dyn_[i].Update(Phi(i, x.theta, x.omega, torque), y, lam, dt, rate);
-    m.wd = dyn_[i].w();
-    // A learned b is floored where it is used (b()), not in the estimate:
-    // clipping an RLS estimate biases every later fit.
-    if (!o_.learn_b) m.wd(2) = task_.b / o_.torque_scale;
-    // Reward (SPEC 5.3).
-    const double yr = o_.learn_r ? reward : reward + 0.5 * task_.R * torque * torque;
-    rew_[i].Update(Psi(i, x.theta, x.omega, torque), yr, lam, dt);
-    m.wr = rew_[i].w();
-    if (!o_.learn_r) m.wr(6) = -0.5 * task_.R;
+    if (!o_.exact_models) {
+      // Dynamics (SPEC 5.2): a held b moves its term into the target.
+      const double y = o_.learn_b ? thdd : thdd - task_.b * torque;
+      dyn_[i].Update(Phi(i, x.theta, x.omega, torque), y, lam, dt, rate);
+      m.wd = dyn_[i].w();
+      // A learned b is floored where it is used (b()), not in the estimate:
+      // clipping an RLS estimate biases every later fit.
+      if (!o_.learn_b) m.wd(2) = task_.b / o_.torque_scale;
+      // Reward (SPEC 5.3).
+      const double yr = o_.learn_r ? reward : reward + 0.5 * task_.R * torque * torque;
+      rew_[i].Update(Psi(i, x.theta, x.omega, torque), yr, lam, dt);
+      m.wr = rew_[i].w();
+      if (!o_.learn_r) m.wr(6) = -0.5 * task_.R;
+    }
     // Centre and shape (eqs 29-30).
     const double d0 = WrapAngle(x.theta - m.c(0));
     const double d1 = x.omega - m.c(1);

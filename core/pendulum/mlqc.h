@@ -99,6 +99,20 @@ struct MlqcOptions {
   // reward cos t ~ 1 - t^2/2), of the first condition; centres c_i =
   // (theta_c, 0). Learning then proceeds as usual. false: random models.
   bool exact_init = false;
+  // Oracle baselines (issue 13; not in the paper). Not parameters: the
+  // registered agent sets them ("mlqc-oracle", "mlqc-exact"; runner/registry.cc).
+  // Module i serves condition ModuleCondition(i) = floor(i C / n) of the
+  // task's C conditions (TaskInfo::num_conditions) and region i % 2 (even:
+  // bottom, odd: top).
+  //  oracle_condition: eq 21's responsibility is restricted to the modules of
+  //    the trial's true condition (the others get lambda = 0) [A]: what MLQC
+  //    reaches when the context need not be inferred. Needs n >= C.
+  //  exact_models: every module starts from the exact local models (SPEC 5.7)
+  //    of its region and condition, and eqs 39-40 are not learned [A]; the
+  //    centres, shapes (eqs 29-30) and responsibilities adapt as usual: what
+  //    MLQC's linear-quadratic controllers reach with perfect models.
+  bool oracle_condition = false;
+  bool exact_models = false;
 
   std::string Validate() const;
   // The parameters by configuration name (core/util/params.h). The preset
@@ -173,6 +187,11 @@ class MlqcAgent {
   MlqcAgent(const MlqcOptions& options, const TaskInfo& task, uint64_t seed);
 
   void BeginTrial(int trial);
+  // The trial's true condition (PendulumRun tells it after each reset); only
+  // oracle_condition reads it.
+  void TellCondition(int condition) { condition_ = condition; }
+  // The condition module i serves under oracle_condition and exact_models.
+  int ModuleCondition(int i) const { return i * task_.num_conditions / o_.modules; }
   // Torque for state x (before clipping by the env; already clipped to Tmax).
   double Act(const PendulumState& x);
   // The step's observation: state x, applied torque T, observed thdd = f_w(x, T), reward r.
@@ -251,6 +270,7 @@ class MlqcAgent {
   int streak_ = 0;
   bool learned_ = false;
   bool frozen_ = false;
+  int condition_ = 0;
 };
 static_assert(PendulumAgentType<MlqcAgent>);
 

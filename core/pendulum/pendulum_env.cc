@@ -28,7 +28,16 @@ std::string PendulumOptions::Validate() const {
 
 TaskInfo TaskInfoOf(const PendulumOptions& env) {
   const double ml2 = env.m * env.l * env.l;
-  return TaskInfo{env.dt, env.t_max, env.R, 1.0 / ml2, env.g / env.l, env.mu / ml2};
+  TaskInfo t{env.dt, env.t_max, env.R, 1.0 / ml2, env.g / env.l, env.mu / ml2};
+  t.num_conditions = env.switch_trial > 0 ? 2 : 1;
+  const double ml2_2 = env.m2 * env.l2 * env.l2;
+  t.cond_b[0] = t.b;
+  t.cond_g_over_l[0] = t.g_over_l;
+  t.cond_damping[0] = t.damping;
+  t.cond_b[1] = t.num_conditions == 2 ? 1.0 / ml2_2 : t.b;
+  t.cond_g_over_l[1] = t.num_conditions == 2 ? env.g / env.l2 : t.g_over_l;
+  t.cond_damping[1] = t.num_conditions == 2 ? env.mu / ml2_2 : t.damping;
+  return t;
 }
 
 PendulumEnv::PendulumEnv(const PendulumOptions& options, uint64_t seed)

@@ -13,6 +13,18 @@
 //   upright_time          s with |wrap(th - pi)| < pi/4 (SPEC 8)
 //   spinning              1 if the net rotation over the second half of the trial is >= 2 turns [A]
 //   at_rest_bottom        1 if max |th| over the last 5 s is < 0.3 rad [A] SPEC 5.8
+// then, with a switch schedule (SPEC 5.6) and an agent with modules and
+// dynamic models (MLQC), Figure 8 in time (issue 13) [A]:
+//   right_responsibility  mean over the trial's steps of the posterior
+//                         responsibility held by the modules of the trial's
+//                         condition (the modules whose a21 at the trial's
+//                         start is nearest its g / l: SlopeCondition below)
+//   handover_delay        s from the trial's start until they first hold > 0.5
+//                         (the trial's length if never: censored)
+//   handed_over           1 if they did
+//   false_switches        after that, how often they lose the majority for
+//                         at least kSwitchHold s although the pendulum did not
+//                         change (it changes only between trials)
 // followed by the agent's own (MLQC: sigma, riccati_fail_fraction, learned;
 // per module a21, a22, b, k, centre, mean responsibility is `responsibility`).
 // Traces (t, theta, omega, torque, lambda_i...) only for the trials listed in
@@ -23,6 +35,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -42,6 +55,18 @@ inline const char* LambdaColumn(int i) {
   }();
   return names[i].c_str();
 }
+
+// The condition (0: {m, l}, 1: {m2, l2}) whose local slope |a21| = g / l a
+// module's a21 is nearest on a log scale [A] (Figure 8: 9.8 and 0.98; the
+// sign tells the top from the bottom). Also the report's regime of a module.
+inline int SlopeCondition(double a21, const PendulumOptions& o) {
+  const double s = std::log(std::max(std::abs(a21), 1e-9));
+  return std::abs(s - std::log(o.g / o.l)) <= std::abs(s - std::log(o.g / o.l2)) ? 0 : 1;
+}
+
+// A loss of the majority counts as a false switch when it lasts this long, s
+// [A]: shorter dips are the filtered error's noise, not a reallocation.
+inline constexpr double kSwitchHold = 0.25;
 
 template <PendulumAgentType Agent>
 class PendulumRun final : public Run {
@@ -68,7 +93,9 @@ class PendulumRun final : public Run {
       out->trace.reserve(static_cast<size_t>(steps) * out->trace_columns.size());
     }
     env_.Reset(trial);
+    if constexpr (requires { agent_.TellCondition(0); }) agent_.TellCondition(env_.condition());
     agent_.BeginTrial(trial);
+    Handover handover(*this, o);
     double reward = 0, upright = 0, rest_max = 0, mid_unwrapped = env_.unwrapped_theta();
     const int rest_from = steps - std::min(steps, static_cast<int>(5.0 / o.dt + 0.5));
     for (int k = 0; k < steps; ++k) {
@@ -89,6 +116,7 @@ class PendulumRun final : public Run {
       if (n > 0) {  // this step's posterior responsibilities
         const auto lambda = agent_.responsibilities();
         for (int i = 0; i < n; ++i) out->responsibility[i] += lambda[i];
+        if (handover.on) handover.Step(lambda, k);
       }
       if (trace) {
         out->trace.insert(out->trace.end(), {k * o.dt, x.theta, x.omega, u});
@@ -108,6 +136,7 @@ class PendulumRun final : public Run {
     out->scalars.push_back({"upright_time", upright});
     out->scalars.push_back({"spinning", spinning ? 1.0 : 0.0});
     out->scalars.push_back({"at_rest_bottom", rest_max < 0.3 ? 1.0 : 0.0});
+    if (handover.on) handover.Append(steps, o.dt, &out->scalars);
     agent_.TrialScalars(&out->scalars);  // before EndTrial: the values in force this trial
     out->module_scalars.resize(n);
     for (int i = 0; i < n; ++i) {
@@ -139,6 +168,51 @@ class PendulumRun final : public Run {
   Agent& agent() { return agent_; }
 
  private:
+  // Figure 8 in time (the header's handover metrics): which modules serve the
+  // trial's condition, and the majority's history over the trial.
+  struct Handover {
+    bool on = false;
+    std::array<bool, 64> right{};  // module i serves the trial's condition
+    int hold_steps = 1;
+    double right_sum = 0;
+    int handed_at = -1;  // step at whose end the right modules first held > 0.5
+    bool held = false;
+    int against = 0;  // consecutive steps the majority has disagreed with `held`
+    int false_switches = 0;
+
+    Handover(const PendulumRun& run, const PendulumOptions& o) {
+      if constexpr (requires { run.agent_.a21(0); }) {
+        on = o.switch_trial > 0 && run.agent_.num_modules() > 0;
+        for (int i = 0; on && i < run.agent_.num_modules(); ++i) {
+          right[i] = SlopeCondition(run.agent_.a21(i), o) == run.env_.condition();
+        }
+        hold_steps = std::max(1, static_cast<int>(kSwitchHold / o.dt + 0.5));
+      }
+    }
+    void Step(std::span<const double> lambda, int k) {
+      double s = 0;
+      for (size_t i = 0; i < lambda.size(); ++i) s += right[i] ? lambda[i] : 0.0;
+      right_sum += s;
+      const bool now = s > 0.5;
+      if (handed_at < 0) {
+        if (now) handed_at = k, held = true;
+        return;
+      }
+      against = now == held ? 0 : against + 1;
+      if (against >= hold_steps) {
+        held = now;
+        against = 0;
+        if (!held) ++false_switches;
+      }
+    }
+    void Append(int steps, double dt, std::vector<NamedValue>* out) const {
+      out->push_back({"right_responsibility", right_sum / steps});
+      out->push_back({"handover_delay", (handed_at < 0 ? steps : handed_at + 1) * dt});
+      out->push_back({"handed_over", handed_at < 0 ? 0.0 : 1.0});
+      out->push_back({"false_switches", static_cast<double>(false_switches)});
+    }
+  };
+
   std::vector<const char*> TraceColumns() const {
     std::vector<const char*> columns = {"t", "theta", "omega", "torque"};
     for (int i = 0; i < agent_.num_modules(); ++i) columns.push_back(LambdaColumn(i));

@@ -14,6 +14,7 @@
 #include "google/protobuf/descriptor.h"
 #include "google/protobuf/util/message_differencer.h"
 #include "runner/options_codec.h"
+#include "runner/registry.h"
 
 namespace mmrl::runner {
 namespace {
@@ -117,6 +118,30 @@ TEST(ConfigTest, CheckParamTableNamesEveryDisagreement) {
   EXPECT_NE(err.find("mmrl.v1.FlatQConfig.eta is not in the parameter table"), std::string::npos)
       << err;
   EXPECT_EQ(CheckParamTable<hunting::HuntingOptions>(v1::HuntingConfig::descriptor()), "");
+}
+
+// The oracle baselines share MlqcConfig and its presets; the agent's name
+// sets the oracle, and mlqc-oracle needs a module per condition.
+TEST(ConfigTest, PendulumOraclesResolve) {
+  for (const char* agent : {"mlqc-oracle", "mlqc-exact"}) {
+    auto spec = NewRunSpec("pendulum", agent);
+    ASSERT_TRUE(spec.ok()) << spec.status();
+    spec->set_trials(3);
+    ASSERT_TRUE(ApplyOverride(&*spec, "preset", "b2").ok());
+    ASSERT_TRUE(Resolve(&*spec).ok()) << agent;
+    EXPECT_EQ(spec->agent(), agent);
+    EXPECT_EQ(spec->mlqc().preset(), v1::MlqcConfig::B2);
+    EXPECT_EQ(spec->mlqc().tau_p(), 0.05);
+    EXPECT_TRUE(MakeRun(*spec).ok()) << agent;
+  }
+  auto one = NewRunSpec("pendulum", "mlqc-oracle");
+  one->set_trials(3);
+  ASSERT_TRUE(ApplyOverride(&*one, "modules", "1").ok());
+  ASSERT_TRUE(Resolve(&*one).ok());  // one condition: one module serves it
+  ASSERT_TRUE(ApplyOverride(&*one, "switch_trial", "50").ok());
+  const absl::Status two = Resolve(&*one);
+  EXPECT_EQ(two.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(two.message().find("modules must be at least 2"), std::string::npos) << two;
 }
 
 TEST(ConfigTest, PendulumPresetsResolve) {
