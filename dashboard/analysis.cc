@@ -49,8 +49,12 @@ double FinalValue(const RunInfo& run, const RunAggregate& agg) {
   return run.experiment == "hunting" ? agg.final_steps : agg.final_reward;
 }
 
+bool IsOracleAgent(const std::string& agent) {
+  return agent == "oracle-q" || agent == "mlqc-oracle" || agent == "mlqc-exact";
+}
+
 bool IsMmrlAgent(const std::string& agent) {
-  return agent == "mmrl" || agent.rfind("mlqc", 0) == 0;
+  return (agent == "mmrl" || agent.rfind("mlqc", 0) == 0) && !IsOracleAgent(agent);
 }
 
 const char* VerdictText(Verdict v) {
@@ -177,7 +181,11 @@ std::vector<Comparison> ComputeComparisons(const ReportData& data,
   std::map<std::tuple<std::string, std::string, int, std::string>, const GroupStats*> best;
   for (const GroupStats& b : stats) {
     const Group& bg = data.groups[b.group];
-    if (IsMmrlAgent(bg.agent) || b.finals.empty() || bg.env_key.empty()) continue;
+    // The oracles are yardsticks (told what the learners infer), not baselines.
+    if (IsMmrlAgent(bg.agent) || IsOracleAgent(bg.agent) || b.finals.empty() ||
+        bg.env_key.empty()) {
+      continue;
+    }
     const bool lower = MetricOf(bg.experiment).lower_is_better;
     const GroupStats*& slot = best[{bg.sweep, bg.env_key, bg.trials, bg.agent}];
     if (slot == nullptr || (lower ? b.t.mean < slot->t.mean : b.t.mean > slot->t.mean)) slot = &b;

@@ -50,6 +50,9 @@ struct GroupStats {
 };
 std::vector<GroupStats> ComputeGroupStats(const ReportData& data);
 
+// The oracle baselines (oracle-q, mlqc-oracle, mlqc-exact): told what the
+// learners must infer; context in the figures, neither side of a comparison.
+bool IsOracleAgent(const std::string& agent);
 // True for the model-based modular agent(s) the paper proposes.
 bool IsMmrlAgent(const std::string& agent);
 

@@ -71,12 +71,21 @@ std::string GroupName(const ReportData& data, int g, bool with_sweep) {
   return s;
 }
 
+std::string AgentTitleOf(const ReportData& data, int g) {
+  const Group& group = data.groups[g];
+  const int modules = group.runs.empty() ? 0 : data.runs[group.runs.front()].modules;
+  if (group.agent == "mlqc") return absl::StrCat("MLQC(", modules, ")");
+  if (group.agent == "mlqc-oracle") return absl::StrCat("MLQC(", modules, ") told the condition");
+  if (group.agent == "mlqc-exact") return absl::StrCat("MLQC(", modules, ") with exact models");
+  if (group.agent == "oracle-q") return "Q-learning told the prey kind";
+  return AgentName(group.agent);
+}
+
 std::string ShortGroupName(const ReportData& data, int g) {
   const Group& group = data.groups[g];
-  const int modules = data.runs[group.runs.front()].modules;
-  return absl::StrCat(group.agent == "mlqc" ? absl::StrCat("MLQC(", modules, ")") : group.agent,
-                      ", ", group.runs.size(), " seeds x ", group.trials, " trials",
-                      group.sweep.empty() ? "" : " [", group.sweep, group.sweep.empty() ? "" : "]");
+  return absl::StrCat(AgentTitleOf(data, g), ", ", group.runs.size(), " seeds x ", group.trials,
+                      " trials", group.sweep.empty() ? "" : " [", group.sweep,
+                      group.sweep.empty() ? "" : "]");
 }
 
 std::string AgentKey(const ReportData& data, int g, bool by_modules) {

@@ -48,6 +48,9 @@ std::string AgentName(const std::string& agent);
 std::string GroupName(const ReportData& data, int g, bool with_sweep = true);
 // "MLQC(2), 10 seeds x 100 trials [figure7]": a pendulum group in a legend.
 std::string ShortGroupName(const ReportData& data, int g);
+// The group's agent as a reader names it: "MLQC(4)", "MLQC(4) told the
+// condition" (mlqc-oracle), "MLQC(2) with exact models" (mlqc-exact), "MMRL".
+std::string AgentTitleOf(const ReportData& data, int g);
 
 // The palette: the colour key of a group's agent ("flat Q", "CQ-L", "MMRL",
 // "MLQC(2)", "MLQC(4)", "MLQC(8)", "MLQC", "actor-critic"); MLQC's module

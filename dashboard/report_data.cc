@@ -472,6 +472,26 @@ absl::Status LoadModuleSeries(ResultsReader& reader, ReportData* data) {
   return absl::OkStatus();
 }
 
+// Figure 8 in time: the handover metrics of every run with a switch schedule.
+absl::Status LoadHandover(ResultsReader& reader, ReportData* data) {
+  const std::vector<std::string> names = {"handover_delay", "false_switches"};
+  for (size_t i = 0; i < data->runs.size(); ++i) {
+    const RunInfo& run = data->runs[i];
+    if (run.experiment != "pendulum" || run.switch_trial <= 0) continue;
+    RunAggregate& agg = data->aggregates[i];
+    const size_t T = static_cast<size_t>(std::max(1, run.trials));
+    MMRL_RETURN_IF_ERROR(
+        reader.ForEachTrialMetric(run.run_id, names, [&](const ResultsReader::TrialMetricRow& row) {
+          if (row.trial < 1 || static_cast<size_t>(row.trial) > T) return;
+          std::vector<double>& v =
+              row.name == "handover_delay" ? agg.handover_delay : agg.false_switches;
+          if (v.empty()) v.assign(T, kNaN);
+          v[row.trial - 1] = row.value;
+        }));
+  }
+  return absl::OkStatus();
+}
+
 // ReportData::a21: the first run of each non-hunting group, downsampled like
 // the curves.
 void DownsampleA21(ReportData* data) {
@@ -559,6 +579,7 @@ absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
     DownsampleA21(&data);
   }
   if (data.has_traces) MMRL_RETURN_IF_ERROR(LoadTrace(*reader, &data));
+  MMRL_RETURN_IF_ERROR(LoadHandover(*reader, &data));
   MMRL_RETURN_IF_ERROR(reader->EndRead());
   return data;
 }

@@ -89,6 +89,9 @@ struct RunAggregate {
   std::vector<double> trial_upright;     // s upright (NaN where NULL or without the column)
   std::vector<std::vector<double>> a21;  // [module][trial - 1]
   std::vector<std::vector<double>> b;    // [module][trial - 1] learned b (module_metrics 'b')
+  // Figure 8 in time (core/pendulum/pendulum_run.h), runs with a switch
+  // schedule only, [trial - 1], NaN where not stored; empty without any.
+  std::vector<double> handover_delay, false_switches;
 };
 
 // Runs that differ only by their seed.

@@ -18,7 +18,7 @@ MMRL_TARGETS=mmrl scripts/build.sh build -DCMAKE_BUILD_TYPE=Release
 
 mkdir -p results
 db=results/paper.db
-for sweep in figure2 figure3 figure4-6 figure7 figure7-b2 figure5-exact figure8 robustness; do
+for sweep in figure2 figure3 figure4-6 figure7 figure7-b2 heldout-b2 figure5-exact figure8 robustness; do
   echo "== sweep $sweep =="
   # The farm's embedded mode: a coordinator and workers in this process.
   build/bin/mmrl local "sweeps/$sweep.json" --db "$db"

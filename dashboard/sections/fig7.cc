@@ -455,6 +455,13 @@ void Render(const ReportData& data, const std::vector<GroupStats>& /*stats*/, Pa
                                    {"DATA", CurveRows(data, long_groups)},
                                    {"OPT", long_opt}}));
   }
+  if (!short_groups.empty()) {  // beside the oracle with exact models, and the optimum
+    std::vector<int> yardsticks = short_groups;
+    for (int g : SameTaskGroups(data, short_groups.front(), {"mlqc-exact", "mlqc-oracle"})) {
+      yardsticks.push_back(g);
+    }
+    RenderYardsticks(data, yardsticks, page);
+  }
   page->FigureEnd();
   page->Add("</section>\n");
 }

@@ -15,6 +15,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "core/pendulum/pendulum_run.h"
 #include "dashboard/html.h"
 #include "dashboard/pendulum_optimum.h"
 #include "dashboard/section.h"
@@ -358,15 +359,37 @@ void AppendClaims(const ReportData& data, const std::vector<GroupStats>& /*stats
   }
 }
 
+// (a): a line per module and run, coloured by the regime the module ends in
+// (the pendulum whose slope g / l its last a21 is nearest, and its sign); the
+// true slopes +-g/l of both pendulums as grey reference rules.
 constexpr char kA21Spec[] = R"vl("width":440,"height":260,"title":@TITLE@,
 "layer":[
- {"data":{"values":@DATA@},"mark":{"type":"line","strokeWidth":1.5},
+ {"data":{"values":@SLOPES@},"mark":{"type":"rule","strokeDash":[2,2],"color":"#999"},
+  "encoding":{"y":{"field":"y","type":"quantitative"},
+   "tooltip":[{"field":"label","type":"nominal"}]}},
+ {"data":{"values":@DATA@},"mark":{"type":"line","strokeWidth":1.2,"opacity":0.8},
   "encoding":{"x":{"field":"trial","type":"quantitative","title":"trial"},
    "y":{"field":"a21","type":"quantitative","title":"a21 (learned slope, 1/s^2)"},
-   "color":{"field":"module","type":"nominal","sort":null,"scale":@MODULES@},
+   "color":{"field":"regime","type":"nominal","title":"regime at the end","sort":null,
+    "scale":@REGIMES@},
    "detail":{"field":"run","type":"nominal"},
-   "tooltip":[{"field":"module","type":"nominal"},{"field":"trial","type":"quantitative"},
+   "tooltip":[{"field":"run","type":"nominal","title":"run/module"},
+    {"field":"regime","type":"nominal"},{"field":"trial","type":"quantitative"},
     {"field":"a21","type":"quantitative","format":".3f"}]}},
+ {"data":{"values":@RULES@},"mark":{"type":"rule","strokeDash":[6,4],"color":"#555"},
+  "encoding":{"x":{"field":"x","type":"quantitative"}}}
+])vl";
+
+// (f), (g): a per-trial handover metric, the mean over runs per trial, one
+// series per pendulum (the trial's condition).
+constexpr char kInTimeSpec[] = R"vl("width":440,"height":200,"title":@TITLE@,
+"layer":[
+ {"data":{"values":@DATA@},"mark":{"type":"line","strokeWidth":1.6,"point":{"size":12}},
+  "encoding":{"x":{"field":"trial","type":"quantitative","title":"trial"},
+   "y":{"field":"v","type":"quantitative","title":@YTITLE@},
+   "color":{"field":"condition","type":"nominal","title":"pendulum","sort":null,"scale":@CONDS@},
+   "tooltip":[{"field":"condition","type":"nominal"},{"field":"trial","type":"quantitative"},
+    {"field":"v","type":"quantitative","format":".3f"},{"field":"n","type":"quantitative"}]}},
  {"data":{"values":@RULES@},"mark":{"type":"rule","strokeDash":[6,4],"color":"#555"},
   "encoding":{"x":{"field":"x","type":"quantitative"}}}
 ])vl";
@@ -418,20 +441,56 @@ std::string Note(const ReportData& data, int f8) {
       r0.l2, r0.m, r0.l);
 }
 
+// "{1, 1}" / "{0.2, 10}": a condition's {m, l}.
+std::string ConditionName(const RunInfo& run, int condition) {
+  return condition == 0 ? absl::StrFormat("{%g, %g}", run.m, run.l)
+                        : absl::StrFormat("{%g, %g}", run.m2, run.l2);
+}
+
+// The regime a module of `run` is in with slope a21: the pendulum whose g / l
+// it is nearest (core/pendulum/pendulum_run.h SlopeCondition) and the side
+// (a21 < 0: the stable bottom; > 0: the top).
+std::string RegimeName(const RunInfo& run, double a21) {
+  pendulum::PendulumOptions o;
+  o.g = run.g;
+  o.l = run.l;
+  o.l2 = run.l2;
+  return absl::StrCat(ConditionName(run, pendulum::SlopeCondition(a21, o)),
+                      a21 > 0 ? " top" : " bottom");
+}
+
+// The four regimes in fixed colours.
+std::string RegimeScale(const RunInfo& run) {
+  JsonWriter w;
+  w.BeginObject().Key("domain").BeginArray();
+  for (int c = 0; c < 2; ++c) {
+    for (const char* side : {" bottom", " top"})
+      w.String(absl::StrCat(ConditionName(run, c), side));
+  }
+  w.EndArray().Key("range").BeginArray();
+  for (const char* colour : {"#1f77b4", "#9ecae1", "#d62728", "#fc9272"}) w.String(colour);
+  w.EndArray().EndObject();
+  return w.Take();
+}
+
 // (a) a21 of every module of (at most kMaxSeedLines) runs.
 void RenderA21(const ReportData& data, const Group& group, const std::string& rule_json,
                Page* page) {
   JsonWriter a21;
   a21.BeginArray();
-  int points = 0, max_modules = 0;
+  int points = 0;
   for (size_t k = 0; k < group.runs.size() && static_cast<int>(k) < kMaxSeedLines; ++k) {
+    const RunInfo& run = data.runs[group.runs[k]];
     const RunAggregate& agg = data.aggregates[group.runs[k]];
     for (size_t m = 0; m < agg.a21.size(); ++m) {
+      double last = NAN;
+      for (double v : agg.a21[m]) last = std::isnan(v) ? last : v;
+      if (std::isnan(last)) continue;
+      const std::string regime = RegimeName(run, last);
       for (size_t t = 0; t < agg.a21[m].size(); ++t) {
         if (std::isnan(agg.a21[m][t])) continue;
-        max_modules = std::max(max_modules, static_cast<int>(m) + 1);
-        a21.BeginObject().Key("module").String(ModuleName(static_cast<int>(m)));
-        a21.Key("run").String(absl::StrCat(data.runs[group.runs[k]].run_id, "/", m));
+        a21.BeginObject().Key("regime").String(regime);
+        a21.Key("run").String(absl::StrCat(run.run_id, "/", m + 1));
         a21.Key("trial").Int(static_cast<long long>(t) + 1);
         a21.Key("a21").Number(agg.a21[m][t], 4).EndObject();
         ++points;
@@ -439,18 +498,84 @@ void RenderA21(const ReportData& data, const Group& group, const std::string& ru
     }
   }
   a21.EndArray();
-  if (points > 0) {
-    page->Chart(Fill(kA21Spec, {{"TITLE", JsonString("(a) a21 of every module and run")},
-                                {"DATA", a21.Take()},
-                                {"MODULES", ModuleColourScale(max_modules)},
-                                {"RULES", rule_json}}));
+  if (points == 0) return;
+  const RunInfo& r0 = data.runs[group.runs.front()];
+  JsonWriter slopes;
+  slopes.BeginArray();
+  for (int c = 0; c < 2; ++c) {
+    const double g_over_l = r0.g / (c == 0 ? r0.l : r0.l2);
+    for (double sign : {-1.0, 1.0}) {
+      slopes.BeginObject().Key("y").Number(sign * g_over_l, 4);
+      slopes.Key("label").String(absl::StrFormat("true slope %s%s: %+.3g", ConditionName(r0, c),
+                                                 sign > 0 ? " top" : " bottom", sign * g_over_l));
+      slopes.EndObject();
+    }
   }
+  slopes.EndArray();
+  page->Chart(Fill(kA21Spec, {{"TITLE", JsonString("(a) a21 of every module and run")},
+                              {"DATA", a21.Take()},
+                              {"SLOPES", slopes.Take()},
+                              {"REGIMES", RegimeScale(r0)},
+                              {"RULES", rule_json}}));
 }
 
-// "{1, 1}" / "{0.2, 10}": a condition's {m, l}.
-std::string ConditionName(const RunInfo& run, int condition) {
-  return condition == 0 ? absl::StrFormat("{%g, %g}", run.m, run.l)
-                        : absl::StrFormat("{%g, %g}", run.m2, run.l2);
+// The two pendulums in two fixed colours (the agent palette would grey them).
+std::string ConditionScale(const RunInfo& r0) {
+  JsonWriter conditions;
+  conditions.BeginObject().Key("domain").BeginArray().String(ConditionName(r0, 0));
+  conditions.String(ConditionName(r0, 1)).EndArray();
+  conditions.Key("range").BeginArray().String("#1f77b4").String("#d62728").EndArray().EndObject();
+  return conditions.Take();
+}
+
+// (f) the handover delay and (g) the false switches per trial after the
+// switch, means over the group's runs, one series per pendulum.
+void RenderInTime(const ReportData& data, const Group& group, const std::string& rule_json,
+                  Page* page) {
+  const RunInfo& r0 = data.runs[group.runs.front()];
+  struct Metric {
+    std::vector<double> RunAggregate::*series;
+    const char* title;
+    const char* y;
+  };
+  const Metric metrics[] = {
+      {&RunAggregate::handover_delay, "(f) handover delay after each switch",
+       "s until the pendulum's modules hold > 0.5"},
+      {&RunAggregate::false_switches, "(g) false switches per trial",
+       "majority lost without a change of pendulum"},
+  };
+  for (const Metric& metric : metrics) {
+    const size_t T = static_cast<size_t>(std::max(0, group.trials));
+    std::vector<double> sum(T, 0.0);
+    std::vector<int> n(T, 0), condition(T, 0);
+    for (int r : group.runs) {
+      const RunAggregate& agg = data.aggregates[r];
+      const std::vector<double>& v = agg.*metric.series;
+      for (size_t t = static_cast<size_t>(r0.switch_trial); t < v.size() && t < T; ++t) {
+        if (std::isnan(v[t])) continue;
+        sum[t] += v[t];
+        ++n[t];
+        condition[t] = t < agg.trial_condition.size() ? agg.trial_condition[t] : 0;
+      }
+    }
+    JsonWriter w;
+    w.BeginArray();
+    int points = 0;
+    for (size_t t = 0; t < T; ++t) {
+      if (n[t] == 0) continue;
+      w.BeginObject().Key("condition").String(ConditionName(r0, condition[t]));
+      w.Key("trial").Int(static_cast<long long>(t) + 1).Key("v").Number(sum[t] / n[t], 4);
+      w.Key("n").Int(n[t]).EndObject();
+      ++points;
+    }
+    w.EndArray();
+    if (points == 0) continue;
+    page->Chart(Fill(kInTimeSpec, {{"TITLE", JsonString(metric.title)},
+                                   {"YTITLE", JsonString(metric.y)},
+                                   {"DATA", w.Take()},
+                                   {"CONDS", ConditionScale(r0)},
+                                   {"RULES", rule_json}}));
+  }
 }
 
 // (b) the average reward per trial, one series per condition: a thin line per
@@ -499,16 +624,18 @@ void RenderAverageReward(const ReportData& data, const Group& group, const std::
     opt.EndObject();
   }
   opt.EndArray();
-  // The two pendulums in two fixed colours (the agent palette would grey them).
-  JsonWriter conditions;
-  conditions.BeginObject().Key("domain").BeginArray().String(ConditionName(r0, 0));
-  conditions.String(ConditionName(r0, 1)).EndArray();
-  conditions.Key("range").BeginArray().String("#1f77b4").String("#d62728").EndArray().EndObject();
   page->Chart(Fill(kAvgRewardSpec, {{"TITLE", JsonString("(b) average reward per trial")},
                                     {"DATA", avg.Take()},
-                                    {"CONDS", conditions.Take()},
+                                    {"CONDS", ConditionScale(r0)},
                                     {"OPT", opt.Take()},
                                     {"RULES", rule_json}}));
+}
+
+// The Figure 8 group and the oracle baselines of its task.
+std::vector<int> Figure8Yardsticks(const ReportData& data, int f8) {
+  std::vector<int> groups = {f8};
+  for (int g : SameTaskGroups(data, f8, {"mlqc-oracle", "mlqc-exact"})) groups.push_back(g);
+  return groups;
 }
 
 void Render(const ReportData& data, const std::vector<GroupStats>& /*stats*/, Page* page) {
@@ -531,6 +658,8 @@ void Render(const ReportData& data, const std::vector<GroupStats>& /*stats*/, Pa
     RenderA21(data, group, rule_json, page);
     RenderAverageReward(data, group, rule_json, page);
     RenderSections(data, {f8}, /*reward=*/false, page);
+    RenderInTime(data, group, rule_json, page);
+    RenderYardsticks(data, Figure8Yardsticks(data, f8), page);
   }
   page->FigureEnd();
   page->Add("</section>\n");

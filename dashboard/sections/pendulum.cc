@@ -3,13 +3,18 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <optional>
+#include <string>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "checks/spec8.h"
 #include "core/pendulum/pendulum_env.h"
+#include "dashboard/analysis.h"
 #include "dashboard/html.h"
+#include "dashboard/pendulum_optimum.h"
 
 namespace mmrl::dashboard {
 namespace {
@@ -173,6 +178,139 @@ int RenderSections(const ReportData& data, const std::vector<int>& groups, bool 
     }
   }
   return drawn;
+}
+
+std::vector<int> SameTaskGroups(const ReportData& data, int reference,
+                                const std::vector<std::string>& agents) {
+  const Group& ref = data.groups[reference];
+  std::map<std::pair<std::string, int>, int> best;  // (agent, modules) -> group
+  for (size_t i = 0; i < data.groups.size(); ++i) {
+    const Group& g = data.groups[i];
+    if (g.runs.empty() || g.env_key.empty() || g.env_key != ref.env_key ||
+        std::find(agents.begin(), agents.end(), g.agent) == agents.end()) {
+      continue;
+    }
+    int& slot = best.try_emplace({g.agent, data.runs[g.runs.front()].modules}, -1).first->second;
+    if (slot < 0) {
+      slot = static_cast<int>(i);
+      continue;
+    }
+    const Group& b = data.groups[slot];
+    if ((g.sweep == ref.sweep) != (b.sweep == ref.sweep)) {
+      if (g.sweep == ref.sweep) slot = static_cast<int>(i);
+    } else if (g.runs.size() > b.runs.size()) {
+      slot = static_cast<int>(i);
+    }
+  }
+  std::vector<int> out;
+  for (const auto& [key, g] : best) out.push_back(g);
+  return out;
+}
+
+namespace {
+
+// One group's per-seed values over its last fifth on one condition.
+struct YardstickRow {
+  std::vector<double> reward, upright_share, swung_up, delay, false_switches;
+};
+
+// The mean over a run's window trials on `condition` of series v (NaN if none).
+double SeriesMean(const std::vector<double>& v, const RunAggregate& agg, int first, int last,
+                  int condition, double scale) {
+  double sum = 0;
+  int n = 0;
+  for (int k = std::max(1, first); k <= last && k <= static_cast<int>(v.size()); ++k) {
+    if (agg.trial_condition[k - 1] != condition || std::isnan(v[k - 1])) continue;
+    sum += v[k - 1] * scale;
+    ++n;
+  }
+  return n > 0 ? sum / n : kNaN;
+}
+
+YardstickRow MeasureYardstick(const ReportData& data, const Group& g, int condition) {
+  YardstickRow row;
+  const int last = g.trials, first = g.trials - std::max(1, g.trials / 5) + 1;
+  const auto push = [](std::vector<double>* v, double x) {
+    if (!std::isnan(x)) v->push_back(x);
+  };
+  for (int r : g.runs) {
+    const RunInfo& run = data.runs[r];
+    const RunAggregate& agg = data.aggregates[r];
+    if (agg.trial_condition.empty() || !(run.trial_time > 0)) continue;
+    push(&row.reward, WindowMean(run, agg, first, last, condition, false));
+    push(&row.upright_share,
+         SeriesMean(agg.trial_upright, agg, first, last, condition, 1 / run.trial_time));
+    push(&row.swung_up, WindowMean(run, agg, first, last, condition, true));
+    push(&row.delay, SeriesMean(agg.handover_delay, agg, first, last, condition, 1));
+    push(&row.false_switches, SeriesMean(agg.false_switches, agg, first, last, condition, 1));
+  }
+  return row;
+}
+
+// "m [lo, hi]" of per-seed values, or "n/a".
+std::string MeanCell(const std::vector<double>& v, int digits, bool fraction) {
+  if (v.empty()) return "n/a";
+  const MeanInterval m = fraction ? FractionInterval(v) : StudentTInterval(v);
+  return H(FormatMeanInterval(m, digits));
+}
+
+}  // namespace
+
+void RenderYardsticks(const ReportData& data, const std::vector<int>& groups, Page* page) {
+  if (groups.empty() || data.groups[groups.front()].runs.empty()) return;
+  const int run0 = data.groups[groups.front()].runs.front();
+  const RunInfo& r0 = data.runs[run0];
+  const int conditions = r0.switch_trial > 0 ? 2 : 1;
+  const bool in_time = conditions == 2;
+  std::string html =
+      "<p>Yardsticks: what each agent reaches over the last fifth of its trials, per pendulum, "
+      "beside the optimum of the task (core/pendulum/optimum.h). Score = (average reward + 1) / "
+      "(the optimum's + 1): 0 is hanging at rest (r = -1 per s), 1 the optimum [A]. Means over "
+      "seeds with Student-t 95% intervals.</p><div class=\"scroll\"><table><tr><th>agent</th>"
+      "<th>seeds</th><th>pendulum</th><th>average reward (1/s)</th><th>score</th>"
+      "<th>share of the trial upright</th><th>trials swung up (&ge; 10 s)</th>";
+  if (in_time) html += "<th>handover delay (s)</th><th>false switches per trial</th>";
+  html += "</tr>\n";
+  const int cols = in_time ? 9 : 7;
+  for (int c = 0; c < conditions; ++c) {
+    const std::string pendulum = c == 0 ? absl::StrFormat("{%g, %g}", r0.m, r0.l)
+                                        : absl::StrFormat("{%g, %g}", r0.m2, r0.l2);
+    const std::optional<TaskOptimum> opt = PendulumOptimumOf(data, run0, c);
+    const double opt_avg = opt && opt->trial_time > 0 ? opt->result.j / opt->trial_time : kNaN;
+    for (int g : groups) {
+      const Group& group = data.groups[g];
+      // Another task's numbers beside this task's optimum would mislead.
+      if (group.env_key != data.groups[groups.front()].env_key) continue;
+      const YardstickRow row = MeasureYardstick(data, group, c);
+      std::string score = "n/a";
+      if (!row.reward.empty() && !std::isnan(opt_avg)) {
+        std::vector<double> scores;
+        for (double v : row.reward) scores.push_back((v + 1) / (opt_avg + 1));
+        score = MeanCell(scores, 2, false);
+      }
+      absl::StrAppend(&html, "<tr><td>", H(AgentTitleOf(data, g)), "</td><td>", group.runs.size(),
+                      "</td><td>", H(pendulum), "</td><td>", MeanCell(row.reward, 3, false),
+                      "</td><td>", score, "</td><td>", MeanCell(row.upright_share, 2, true),
+                      "</td><td>", MeanCell(row.swung_up, 2, true), "</td>");
+      if (in_time) {
+        absl::StrAppend(&html, "<td>", MeanCell(row.delay, 2, false), "</td><td>",
+                        MeanCell(row.false_switches, 2, false), "</td>");
+      }
+      html += "</tr>\n";
+    }
+    if (opt) {
+      absl::StrAppend(&html, "<tr><td><i>optimum</i></td><td></td><td>", H(pendulum), "</td><td>",
+                      Num(opt_avg, 3), "</td><td>1</td><td>", Num(opt->result.upright_share, 2),
+                      "</td><td>", Num(opt->result.upright_time, 3), " s up per trial (mean)</td>",
+                      in_time ? "<td></td><td></td>" : "", "</tr>\n");
+    } else {
+      absl::StrAppend(&html, "<tr><td><i>optimum</i></td><td colspan=\"", cols - 1,
+                      "\">not solved (mmrl report --optimum-nodes 0, or trials longer than the "
+                      "solver's limit)</td></tr>\n");
+    }
+  }
+  html += "</table></div>\n";
+  page->Add(html);
 }
 
 }  // namespace mmrl::dashboard

@@ -48,4 +48,17 @@ std::optional<ModuleModel> ParseModuleModel(const SnapshotArray& a, const RunInf
 // Returns the number of charts drawn.
 int RenderSections(const ReportData& data, const std::vector<int>& groups, bool reward, Page* page);
 
+// Yardsticks (issue 13): the groups that face the same task as group
+// `reference` (Group::env_key) with an agent of `agents`, one per (agent,
+// modules): the reference's sweep first, then the most runs.
+std::vector<int> SameTaskGroups(const ReportData& data, int reference,
+                                const std::vector<std::string>& agents);
+// A table of what each group reaches over the last fifth of its trials, per
+// pendulum (condition) of the first group's task, beside that task's optimum
+// (core/pendulum/optimum.h): average reward, share of the trial upright,
+// trials swung up, the score (avg - (-1)) / (optimum avg - (-1)) [A] (0:
+// hanging at rest, r = -1 per s; 1: the optimum), and with a switch schedule
+// the handover delay and false switches. Nothing for no group.
+void RenderYardsticks(const ReportData& data, const std::vector<int>& groups, Page* page);
+
 }  // namespace mmrl::dashboard

@@ -77,6 +77,7 @@ struct ResultsReader::Impl {
   Stmt latest_trace;        // ?1 run_id (only with traces)
   Stmt trace;               // ?1 run_id, ?2 trial (only with traces)
   Stmt final_window_means;  // ?1 sweep name
+  Stmt trial_metrics;       // ?1 run_id, ?2 JSON array of names (only with trial_metrics)
 
   absl::Status ReadLayout();
   absl::Status PrepareStatements();
@@ -128,6 +129,9 @@ absl::Status ResultsReader::Impl::ReadLayout() {
     layout.a21_source = "module_trials.a21";
   }
   layout.has_traces = HasAll(trace_columns, {"run_id", "trial", "columns", "data"});
+  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> trial_metric_columns,
+                        Columns(db, kTrialMetrics.name));
+  layout.has_trial_metrics = HasAll(trial_metric_columns, {"run_id", "trial", "name", "value"});
   return absl::OkStatus();
 }
 
@@ -181,6 +185,12 @@ absl::Status ResultsReader::Impl::PrepareStatements() {
         {&a21_and_b,
          "SELECT trial, module, a21, 0 FROM module_trials WHERE run_id = ?1 ORDER BY trial, "
          "module"});
+  }
+  if (layout.has_trial_metrics) {
+    statements.push_back({&trial_metrics,
+                          "SELECT trial, name, value FROM trial_metrics WHERE run_id = ?1 AND name "
+                          "IN (SELECT value FROM json_each(?2)) AND value IS NOT NULL "
+                          "ORDER BY trial, name"});
   }
   if (layout.has_traces) {
     statements.push_back({&latest_trace, "SELECT max(trial) FROM traces WHERE run_id = ?1"});
@@ -313,6 +323,27 @@ absl::Status ResultsReader::ForEachA21AndB(int64_t run_id,
     if (!row) break;
     f({static_cast<int>(stmt.ColumnInt64(0)), static_cast<int>(stmt.ColumnInt64(1)),
        stmt.ColumnInt64(3) != 0 ? "b" : "a21", OptionalDouble(stmt, 2)});
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ResultsReader::ForEachTrialMetric(int64_t run_id,
+                                               const std::vector<std::string>& names,
+                                               absl::FunctionRef<void(const TrialMetricRow&)> f) {
+  if (!impl_->layout.has_trial_metrics || names.empty()) return absl::OkStatus();
+  std::string list = "[";  // the names as a JSON array (metric names need no escaping)
+  for (const std::string& n : names)
+    absl::StrAppend(&list, list.size() > 1 ? "," : "", "\"", n, "\"");
+  list += "]";
+  Stmt& stmt = impl_->trial_metrics;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, run_id));
+  MMRL_RETURN_IF_ERROR(stmt.Bind(2, std::string_view(list)));
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    const std::string name = stmt.ColumnText(1);
+    f({static_cast<int>(stmt.ColumnInt64(0)), name, stmt.ColumnDouble(2)});
   }
   return absl::OkStatus();
 }

@@ -43,6 +43,7 @@ struct StoreLayout {
   std::array<bool, kTrialScalarCount> has_trial_scalar{};
   std::string a21_source;  // "module_metrics", "module_trials.a21" or "" (none)
   bool has_traces = false;
+  bool has_trial_metrics = false;  // table trial_metrics (schema 3+)
 };
 
 // A run whose status is 'done'.
@@ -150,6 +151,15 @@ class ResultsReader {
   // a21 and b per (trial, module) in (trial, module) order, from
   // layout().a21_source (nothing without one).
   absl::Status ForEachA21AndB(int64_t run_id, absl::FunctionRef<void(const ModuleMetricRow&)> f);
+  // The named per-trial scalars (trial_metrics) of the given names, in
+  // (trial, name) order; nothing without a trial_metrics table.
+  struct TrialMetricRow {
+    int trial = 0;
+    std::string_view name;  // valid during the call
+    double value = 0;       // NULL values are skipped
+  };
+  absl::Status ForEachTrialMetric(int64_t run_id, const std::vector<std::string>& names,
+                                  absl::FunctionRef<void(const TrialMetricRow&)> f);
   // The latest trial with a snapshot of `kind`; empty if none.
   absl::StatusOr<std::optional<int>> LatestSnapshotTrial(int64_t run_id, const std::string& kind);
   // The trials with any snapshot, ascending.
