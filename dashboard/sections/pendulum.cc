@@ -272,11 +272,13 @@ void RenderYardsticks(const ReportData& data, const std::vector<int>& groups, Pa
   if (in_time) html += "<th>handover delay (s)</th><th>false switches per trial</th>";
   html += "</tr>\n";
   const int cols = in_time ? 9 : 7;
+  std::string costs;  // what the oracles gain over the first group, in words
   for (int c = 0; c < conditions; ++c) {
     const std::string pendulum = c == 0 ? absl::StrFormat("{%g, %g}", r0.m, r0.l)
                                         : absl::StrFormat("{%g, %g}", r0.m2, r0.l2);
     const std::optional<TaskOptimum> opt = PendulumOptimumOf(data, run0, c);
     const double opt_avg = opt && opt->trial_time > 0 ? opt->result.j / opt->trial_time : kNaN;
+    double first_score = kNaN;
     for (int g : groups) {
       const Group& group = data.groups[g];
       // Another task's numbers beside this task's optimum would mislead.
@@ -287,6 +289,14 @@ void RenderYardsticks(const ReportData& data, const std::vector<int>& groups, Pa
         std::vector<double> scores;
         for (double v : row.reward) scores.push_back((v + 1) / (opt_avg + 1));
         score = MeanCell(scores, 2, false);
+        const double mean = StudentTInterval(scores).mean;
+        if (g == groups.front()) {
+          first_score = mean;
+        } else if (IsOracleAgent(group.agent) && !std::isnan(first_score)) {
+          absl::StrAppend(&costs, costs.empty() ? "" : "; ", pendulum, ": ", AgentTitleOf(data, g),
+                          " ", Num(mean, 2), " against ", AgentTitleOf(data, groups.front()), "'s ",
+                          Num(first_score, 2), " (difference ", Num(mean - first_score, 2), ")");
+        }
       }
       absl::StrAppend(&html, "<tr><td>", H(AgentTitleOf(data, g)), "</td><td>", group.runs.size(),
                       "</td><td>", H(pendulum), "</td><td>", MeanCell(row.reward, 3, false),
@@ -310,6 +320,13 @@ void RenderYardsticks(const ReportData& data, const std::vector<int>& groups, Pa
     }
   }
   html += "</table></div>\n";
+  if (!costs.empty()) {
+    absl::StrAppend(&html,
+                    "<p>What inferring the context or learning the models costs, in score: the "
+                    "oracle's minus the learner's (positive: being told helps; negative: the "
+                    "oracle does worse): ",
+                    H(costs), ".</p>\n");
+  }
   page->Add(html);
 }
 
