@@ -60,6 +60,7 @@ add_library(mmrl_dashboard STATIC
   sections/pendulum.cc
   sections/robustness.cc
   sections/search.cc
+  sections/seeds.cc
   sections/sensitivity.cc
   snapshot_json.cc
   stats.cc)

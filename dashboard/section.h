@@ -39,6 +39,7 @@ extern const Section kFigure56Section;     // sections/fig5_6.cc
 extern const Section kFigure7Section;      // sections/fig7.cc
 extern const Section kFigure8Section;      // sections/fig8.cc
 extern const Section kRobustnessSection;   // sections/robustness.cc
+extern const Section kSeedsSection;        // sections/seeds.cc
 extern const Section kSensitivitySection;  // sections/sensitivity.cc
 extern const Section kSearchSection;       // sections/search.cc
 

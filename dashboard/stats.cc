@@ -325,4 +325,74 @@ SignedRank WilcoxonSignedRank(std::span<const double> x, std::span<const double>
   return r;
 }
 
+double InterquartileMean(std::vector<double> x) {
+  const size_t n = x.size();
+  if (n == 0) return kNaN;
+  std::sort(x.begin(), x.end());
+  // Value i (0-based) holds the mass [i, i + 1) of [0, n); keep [n/4, 3n/4).
+  const double lo = 0.25 * n, hi = 0.75 * n;
+  double sum = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double w = std::min<double>(i + 1, hi) - std::max<double>(i, lo);
+    if (w > 0) sum += w * x[i];
+  }
+  return sum / (hi - lo);
+}
+
+Interval BootstrapIqmInterval(std::span<const double> x, double level, int resamples,
+                              uint64_t seed) {
+  if (x.empty() || resamples < 1) return {kNaN, kNaN};
+  Rng rng(seed);
+  const auto n = static_cast<uint32_t>(x.size());
+  std::vector<double> iqms(static_cast<size_t>(resamples)), sample(n);
+  for (double& iqm : iqms) {
+    for (uint32_t i = 0; i < n; ++i) sample[i] = x[rng.UniformInt(n)];
+    iqm = InterquartileMean(sample);
+  }
+  std::sort(iqms.begin(), iqms.end());
+  return {SortedQuantile(iqms, 0.5 - 0.5 * level), SortedQuantile(iqms, 0.5 + 0.5 * level)};
+}
+
+namespace {
+
+double UOverNm(std::span<const double> x, std::span<const double> y) {
+  double u = 0;
+  for (double a : x) {
+    for (double b : y) u += a > b ? 1.0 : a == b ? 0.5 : 0.0;
+  }
+  return u / (static_cast<double>(x.size()) * static_cast<double>(y.size()));
+}
+
+}  // namespace
+
+Improvement ProbabilityOfImprovement(std::span<const double> x, std::span<const double> y,
+                                     double level, int resamples, uint64_t seed) {
+  if (x.empty() || y.empty() || resamples < 1) return {kNaN, {kNaN, kNaN}};
+  Improvement out;
+  out.p = UOverNm(x, y);
+  Rng rng(seed);
+  const auto n = static_cast<uint32_t>(x.size()), m = static_cast<uint32_t>(y.size());
+  std::vector<double> ps(static_cast<size_t>(resamples)), xs(n), ys(m);
+  for (double& p : ps) {
+    for (uint32_t i = 0; i < n; ++i) xs[i] = x[rng.UniformInt(n)];
+    for (uint32_t j = 0; j < m; ++j) ys[j] = y[rng.UniformInt(m)];
+    p = UOverNm(xs, ys);
+  }
+  std::sort(ps.begin(), ps.end());
+  out.ci = {SortedQuantile(ps, 0.5 - 0.5 * level), SortedQuantile(ps, 0.5 + 0.5 * level)};
+  return out;
+}
+
+double SmallestDetectableEffect(int n1, int n2, double alpha, double power) {
+  const int df = n1 + n2 - 2;
+  if (n1 < 1 || n2 < 1 || df < 1) return kNaN;
+  return (StudentTQuantile(1 - alpha / 2, df) + StudentTQuantile(power, df)) *
+         std::sqrt(1.0 / n1 + 1.0 / n2);
+}
+
+double DkwHalfWidth(int n, double level) {
+  if (n < 1) return kNaN;
+  return std::sqrt(std::log(2 / (1 - level)) / (2.0 * n));
+}
+
 }  // namespace mmrl::dashboard

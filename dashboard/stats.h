@@ -109,4 +109,41 @@ struct SignedRank {
 };
 SignedRank WilcoxonSignedRank(std::span<const double> x, std::span<const double> y);
 
+// ---- Across seeds as Agarwal et al. (2021, NeurIPS, "Deep reinforcement
+// learning at the edge of the statistical precipice") report it ----
+
+// The interquartile mean: the mean of the empirical distribution between its
+// 25% and 75% quantiles, the sorted values weighted by their overlap with the
+// middle half (so with n = 10 the middle 6, the outer two of them at weight
+// 1/2). Equals rliable's scipy trim_mean(x, 0.25) when n is a multiple of 4.
+// NaN for an empty sample.
+double InterquartileMean(std::vector<double> x);
+
+// Percentile bootstrap interval of InterquartileMean, as BootstrapMeanInterval.
+Interval BootstrapIqmInterval(std::span<const double> x, double level = 0.95, int resamples = 2000,
+                              uint64_t seed = 20020601);
+
+// Probability of improvement P(X > Y) = U / (n m), ties 1/2 (Agarwal et al.
+// 2021), with a percentile bootstrap interval that resamples x and y
+// independently (rliable's stratified bootstrap). NaN for an empty sample.
+struct Improvement {
+  double p = 0.5;
+  Interval ci;
+};
+Improvement ProbabilityOfImprovement(std::span<const double> x, std::span<const double> y,
+                                     double level = 0.95, int resamples = 2000,
+                                     uint64_t seed = 20020601);
+
+// The smallest standardised effect (Cohen's d) a two-sided two-sample t test
+// at `alpha` detects with `power` with n1 and n2 seeds per arm:
+// (t_{1-alpha/2, df} + t_{power, df}) sqrt(1/n1 + 1/n2), df = n1 + n2 - 2
+// (the usual approximation of the noncentral t; Colas, Sigaud, Oudeyer 2018,
+// "How many random seeds?"). NaN when df < 1.
+double SmallestDetectableEffect(int n1, int n2, double alpha = 0.05, double power = 0.8);
+
+// The half-width of the Dvoretzky-Kiefer-Wolfowitz band of an empirical
+// distribution function of n values at `level` (Massart 1990's constant):
+// sqrt(ln(2 / (1 - level)) / (2 n)); the band holds for every threshold at once.
+double DkwHalfWidth(int n, double level = 0.95);
+
 }  // namespace mmrl::dashboard

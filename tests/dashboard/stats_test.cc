@@ -317,5 +317,66 @@ TEST(WilcoxonSignedRankTest, SixPairsAreTheFewestThatCanReachFivePercent) {
   }
 }
 
+// The interquartile mean by its definition: the mass of the sorted sample
+// between the 25% and 75% quantiles.
+TEST(InterquartileMeanTest, WeighsTheMiddleHalf) {
+  EXPECT_DOUBLE_EQ(InterquartileMean({4, 1, 3, 2}), 2.5);  // n % 4 == 0: trim_mean(x, 0.25)
+  EXPECT_DOUBLE_EQ(InterquartileMean({8, 1, 2, 3, 4, 5, 6, 7}), 4.5);
+  // n = 10: the middle 6, the 3rd and 8th at weight 1/2: (1.5 + 22 + 4) / 5.
+  EXPECT_DOUBLE_EQ(InterquartileMean({1, 2, 3, 4, 5, 6, 7, 8, 9, 10}), 5.5);
+  EXPECT_DOUBLE_EQ(InterquartileMean({10, 0, 0, 0, 0, 0, 0, 0, 0, 1000}), 0.0);
+  // n = 5: [1.25, 3.75): 0.75 x2 + x3 + 0.75 x4 over 2.5.
+  EXPECT_DOUBLE_EQ(InterquartileMean({0, 0, 0, 100, 100}), 30.0);
+  EXPECT_DOUBLE_EQ(InterquartileMean({7}), 7.0);
+  EXPECT_TRUE(std::isnan(InterquartileMean({})));
+  // Robust where the mean is not: one wild seed moves the mean, not the IQM.
+  EXPECT_DOUBLE_EQ(InterquartileMean({1, 2, 3, 4, 5, 6, 7, 8, 9, 1e6}), 5.5);
+}
+
+TEST(InterquartileMeanTest, BootstrapIsSeededAndBracketsTheEstimate) {
+  const std::vector<double> x = {3.1, 4.2, 2.2, 5.9, 4.4, 3.8, 4.0, 6.1, 2.9, 3.3};
+  const Interval a = BootstrapIqmInterval(x), b = BootstrapIqmInterval(x);
+  EXPECT_EQ(a.lo, b.lo);
+  EXPECT_EQ(a.hi, b.hi);
+  EXPECT_LE(a.lo, InterquartileMean(x));
+  EXPECT_GE(a.hi, InterquartileMean(x));
+  EXPECT_GE(a.lo, 2.2);
+  EXPECT_LE(a.hi, 6.1);
+  const Interval c = BootstrapIqmInterval(x, 0.95, 2000, 7);
+  EXPECT_TRUE(c.lo != a.lo || c.hi != a.hi);  // the seed is what fixes it
+}
+
+TEST(ProbabilityOfImprovementTest, IsUOverNmWithAStratifiedBootstrap) {
+  const std::vector<double> x = {5, 6, 7}, y = {1, 2, 3, 4};
+  const Improvement all = ProbabilityOfImprovement(x, y);
+  EXPECT_DOUBLE_EQ(all.p, 1.0);
+  EXPECT_DOUBLE_EQ(all.ci.lo, 1.0);  // every resample keeps x above y
+  EXPECT_DOUBLE_EQ(ProbabilityOfImprovement(y, x).p, 0.0);
+  const Improvement same = ProbabilityOfImprovement(x, x);
+  EXPECT_DOUBLE_EQ(same.p, 0.5);  // ties count 1/2
+  EXPECT_LT(same.ci.lo, 0.5);
+  EXPECT_GT(same.ci.hi, 0.5);
+  // 2 of the 4 pairs x > y, one tie: (2 + 0.5) / 4.
+  EXPECT_DOUBLE_EQ(ProbabilityOfImprovement(std::vector<double>{1, 3}, std::vector<double>{1, 2}).p,
+                   (1 + 1 + 0.5 + 0) / 4.0);
+  EXPECT_TRUE(std::isnan(ProbabilityOfImprovement(std::vector<double>{}, y).p));
+}
+
+// The figures of ../shared/STATS.md: d = 2.02 with 5 seeds per arm, 1.32 with
+// 10, 0.74 with 30 (two-sided, alpha 0.05, 80% power).
+TEST(SmallestDetectableEffectTest, MatchesTheProjectsSeedTable) {
+  EXPECT_NEAR(SmallestDetectableEffect(5, 5), 2.02, 0.005);
+  EXPECT_NEAR(SmallestDetectableEffect(10, 10), 1.32, 0.006);
+  EXPECT_NEAR(SmallestDetectableEffect(30, 30), 0.74, 0.005);
+  EXPECT_GT(SmallestDetectableEffect(10, 5), SmallestDetectableEffect(10, 10));
+  EXPECT_TRUE(std::isnan(SmallestDetectableEffect(1, 1)));
+}
+
+TEST(DkwTest, HalfWidthIsMassartsConstant) {
+  EXPECT_NEAR(DkwHalfWidth(10), std::sqrt(std::log(40.0) / 20), 1e-15);
+  EXPECT_NEAR(DkwHalfWidth(10), 0.4295, 1e-4);
+  EXPECT_LT(DkwHalfWidth(40), DkwHalfWidth(10));
+}
+
 }  // namespace
 }  // namespace mmrl::dashboard
