@@ -46,6 +46,7 @@ endif()
 target_include_directories(mmrl_flags INTERFACE ${PROJECT_SOURCE_DIR})
 
 add_subdirectory(base)
+add_subdirectory(stats)
 add_subdirectory(proto)
 add_subdirectory(core)
 add_subdirectory(checks)

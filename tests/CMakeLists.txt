@@ -3,10 +3,14 @@
 # "experiment" (paper reproduction checks, Release only).
 include(GoogleTest)
 
+# core_tests also holds stats/'s tests (tests/stats/: the anytime-valid
+# statistics and their calibration by simulation, fixed seeds, >= 2000
+# streams per method and case; core/util/rng.h draws the streams).
 file(GLOB core_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*_test.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/checks/*_test.cc)
+  ${CMAKE_CURRENT_SOURCE_DIR}/checks/*_test.cc ${CMAKE_CURRENT_SOURCE_DIR}/stats/*_test.cc)
 add_executable(core_tests ${core_test_sources})
-target_link_libraries(core_tests PRIVATE mmrl_checks mmrl_core GTest::gtest_main mmrl_flags)
+target_link_libraries(core_tests PRIVATE mmrl_checks mmrl_core mmrl_stats GTest::gtest_main
+  mmrl_flags)
 gtest_discover_tests(core_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 file(GLOB farm_test_sources CONFIGURE_DEPENDS
@@ -59,3 +63,7 @@ set_tests_properties(slurm_integration PROPERTIES LABELS integration TIMEOUT 600
 
 # The abuse suite of issue 10 (labels "abuse" and "integration").
 add_subdirectory(abuse)
+
+# Not a test: prints the seeds each typical claim needs to be decided.
+add_executable(stats_seeds_to_decision ${CMAKE_CURRENT_SOURCE_DIR}/stats/seeds_to_decision.cc)
+target_link_libraries(stats_seeds_to_decision PRIVATE mmrl_stats mmrl_flags)
