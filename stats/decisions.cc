@@ -58,9 +58,14 @@ absl::Status ValidateClaim(const Claim& c) {
             : "claim: relation better / not_worse / equivalent compares two arms; its method must "
               "be sign or mean_difference");
   }
-  if (OneArm(c.relation) && !std::isfinite(c.threshold)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("claim: threshold = ", c.threshold, " must be finite"));
+  if (OneArm(c.relation)) {
+    const double lo = c.method == Method::kRate ? 0.0 : c.lo;
+    const double hi = c.method == Method::kRate ? 1.0 : c.hi;
+    if (!(c.threshold >= lo && c.threshold <= hi)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("claim: threshold = ", c.threshold, " is outside the statistic's range [",
+                       lo, ", ", hi, "]: such a claim is decided before any seed"));
+    }
   }
   if (HasMargin(c.relation)) {
     if (c.method != Method::kMeanDifference) {

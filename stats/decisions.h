@@ -82,8 +82,8 @@ struct Claim {
 
 // INVALID_ARGUMENT naming the field: alpha outside (0, 1), lo >= hi, a
 // margin <= 0 for kNotWorse / kEquivalent, a one-arm relation with a two-arm
-// method or the reverse, a margin relation with kSign, a threshold that is
-// not finite.
+// method or the reverse, a margin relation with kSign, a threshold outside
+// the statistic's range ([0, 1] for a rate, [lo, hi] for a mean).
 absl::Status ValidateClaim(const Claim& claim);
 
 enum class Verdict { kHeld, kDidNotHold, kUndecided };

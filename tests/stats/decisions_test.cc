@@ -42,6 +42,13 @@ TEST(ClaimValidationTest, RefusesBadClaimsNamingTheField) {
   bad({.relation = Relation::kAtLeast, .method = Method::kSign}, "one arm");
   bad({.relation = Relation::kAtMost, .method = Method::kBettingMean, .lo = 1, .hi = 1}, "lo");
   bad({.relation = Relation::kAtMost, .method = Method::kRate, .threshold = NAN}, "threshold");
+  bad({.relation = Relation::kAtLeast, .method = Method::kRate, .threshold = 1.2}, "threshold");
+  bad({.relation = Relation::kAtLeast,
+       .method = Method::kBettingMean,
+       .threshold = -1,
+       .lo = 0,
+       .hi = 5},
+      "threshold");
 }
 
 TEST(ClaimTrackerTest, RefusesBadValuesAndAddsNothing) {

@@ -160,7 +160,7 @@ int Main(int argc, char** argv) {
                  m, ++k),
         m);
   Print(
-      Simulate("A-B ~ 0.1, seed-paired; A not worse by 0.05 (mean diff.)",
+      Simulate("A-B 0.1, paired; A not worse by 0.05 (mean diff.)",
                {.relation = Relation::kNotWorse, .method = Method::kMeanDifference, .margin = 0.05},
                Draw([](Rng& rng, double* a, double* b) {
                  const double seed = testing::Beta(rng, 2, 2);
