@@ -21,8 +21,17 @@
 // each kind of p-value at the family alpha: Holm is valid for arbitrarily
 // dependent p-values, and an anytime-valid p-value is a valid p-value at any
 // stopping time, so P(some claim falsely held, at any time) <= family alpha,
-// and likewise for "did not hold". (Vovk & Wang 2021 give the e-value
-// alternatives, e.g. averaging e-values; Holm on p = 1/e is used here.)
+// and likewise for "did not hold": each kind separately, so both together at
+// most 2 x family alpha in the worst case (for a single claim both kinds come
+// from one e-process and together stay <= alpha). (Vovk & Wang 2021 give the
+// e-value alternatives, e.g. averaging e-values; Holm on p = 1/e is used here.)
+//
+// The verdicts come from the exact p-values; a betting method's reported
+// interval is rounded outward to its grid (at most one step per side, see
+// betting_cs.h), so at the moment of a verdict it may still touch the claim's
+// boundary by that much. The numbers come from the C library's log, exp and
+// lgamma: identical for identical inputs on one machine and libm, not
+// guaranteed bit for bit across libm versions.
 //
 // Batch (a report: every seed at once, in seed order) and incremental (a
 // scheduler: batches of seeds) use the same ClaimTracker: Add the seeds in

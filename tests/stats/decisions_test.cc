@@ -171,31 +171,70 @@ TEST(FamilyVerdictsTest, OneClaimIsItsOwnVerdictAndMoreClaimsAreStricter) {
             (std::vector{Verdict::kUndecided, Verdict::kDidNotHold, Verdict::kUndecided}));
 }
 
+// One seed's pair of A-versus-A values: a seed effect shared by both arms
+// (common random numbers) plus each arm's own noise, the same for A and B.
+void BoundedPair(Rng& rng, double* a, double* b) {
+  const double seed_effect = testing::Beta(rng, 2, 2);
+  *a = 0.5 * seed_effect + 0.5 * testing::Beta(rng, 2, 3);
+  *b = 0.5 * seed_effect + 0.5 * testing::Beta(rng, 2, 3);
+}
+// Successes (0/1) of two equal arms, independent given the seed: the
+// hardest case for a mean difference (all mass at -1, 0, 1).
+void SuccessPair(Rng& rng, double* a, double* b) {
+  *a = testing::Bernoulli(rng, 0.5);
+  *b = testing::Bernoulli(rng, 0.5);
+}
+// Trials to criterion: a seed's difficulty shared by both arms, geometric
+// learning times, censored (+inf: never learned) beyond 60 trials; many ties.
+void TrialsToCriterionPair(Rng& rng, double* a, double* b) {
+  const double rate = 0.02 + 0.08 * rng.Uniform();
+  const auto draw = [&] {
+    const double trials = std::floor(-std::log(1 - rng.Uniform()) / rate) + 1;
+    return trials > 60 ? kInf : trials;
+  };
+  *a = draw();
+  *b = draw();
+}
+
 // Issue 12: the false-decision rate of an A-versus-A claim is <= alpha,
 // checked after every seed up to n = 200, over 2000 simulated sweeps: A and B
-// are the same arm (paired by seed through a shared seed effect), so "A
-// better than B" is false and "A equivalent to B" / "A not worse" are true.
+// are the same arm, so "A better than B" is false and "A equivalent to B" /
+// "A not worse" are true; a sweep counts once if the wrong verdict is ever
+// reached.
 TEST(ClaimTrackerTest, AVersusAFalseDecisionRateIsAtMostAlpha) {
   struct ACase {
     const char* name;
     Claim claim;
     Verdict wrong;
+    void (*draw)(Rng&, double*, double*);
   };
   const ACase cases[] = {
       {"sign: A better than B",
        {.relation = Relation::kBetter, .method = Method::kSign},
-       Verdict::kHeld},
+       Verdict::kHeld,
+       BoundedPair},
+      {"sign, trials to criterion (censored): A learns first",
+       {.relation = Relation::kBetter, .method = Method::kSign, .higher_is_better = false},
+       Verdict::kHeld,
+       TrialsToCriterionPair},
       {"mean difference: A better than B",
        {.relation = Relation::kBetter, .method = Method::kMeanDifference},
-       Verdict::kHeld},
+       Verdict::kHeld,
+       BoundedPair},
+      {"mean difference, successes 0/1: A better than B",
+       {.relation = Relation::kBetter, .method = Method::kMeanDifference},
+       Verdict::kHeld,
+       SuccessPair},
       {"mean difference: A not worse by 0.05",
        {.relation = Relation::kNotWorse, .method = Method::kMeanDifference, .margin = 0.05},
-       Verdict::kDidNotHold},
+       Verdict::kDidNotHold,
+       BoundedPair},
       {"mean difference: A equivalent within 0.05",
        {.relation = Relation::kEquivalent, .method = Method::kMeanDifference, .margin = 0.05},
-       Verdict::kDidNotHold},
+       Verdict::kDidNotHold,
+       BoundedPair},
   };
-  for (int k = 0; k < 4; ++k) {
+  for (int k = 0; k < 6; ++k) {
     const ACase& c = cases[k];
     int wrong = 0;
     for (int stream = 0; stream < testing::kStreams; ++stream) {
@@ -203,11 +242,8 @@ TEST(ClaimTrackerTest, AVersusAFalseDecisionRateIsAtMostAlpha) {
       auto tracker = ClaimTracker::Create(c.claim);
       ASSERT_TRUE(tracker.ok());
       for (int n = 0; n < testing::kStreamLength; ++n) {
-        // A seed effect shared by both arms (common random numbers), plus
-        // each arm's own noise: the same distribution for A and B.
-        const double seed_effect = testing::Beta(rng, 2, 2);
-        const double a = 0.5 * seed_effect + 0.5 * testing::Beta(rng, 2, 3);
-        const double b = 0.5 * seed_effect + 0.5 * testing::Beta(rng, 2, 3);
+        double a = 0, b = 0;
+        c.draw(rng, &a, &b);
         ASSERT_TRUE(tracker->AddPair(a, b).ok());
         if (tracker->Evaluate().verdict == c.wrong) {
           ++wrong;
