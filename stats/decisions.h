@@ -17,14 +17,13 @@
 // e-processes as the CS (Ramdas, Grunwald, Vovk & Shafer 2023): p_held against
 // "the claim is false" and p_not_held against "the claim is true"; the
 // claim's own verdict is p_held <= alpha / p_not_held <= alpha. Across the k
-// claims of a sweep, FamilyVerdicts applies Holm's step-down (Holm 1979) to
-// each kind of p-value at the family alpha: Holm is valid for arbitrarily
-// dependent p-values, and an anytime-valid p-value is a valid p-value at any
-// stopping time, so P(some claim falsely held, at any time) <= family alpha,
-// and likewise for "did not hold": each kind separately, so both together at
-// most 2 x family alpha in the worst case (for a single claim both kinds come
-// from one e-process and together stay <= alpha). (Vovk & Wang 2021 give the
-// e-value alternatives, e.g. averaging e-values; Holm on p = 1/e is used here.)
+// claims of a sweep, FamilyVerdicts applies Holm's step-down (Holm 1979, Scand. J. Statist. 6(2))
+// to each kind of p-value at the family alpha: Holm is valid for arbitrarily dependent p-values,
+// and an anytime-valid p-value is a valid p-value at any stopping time, so P(some claim falsely
+// held, at any time) <= family alpha, and likewise for "did not hold": each kind separately, so
+// both together at most 2 x family alpha in the worst case (for a single claim both kinds come from
+// one e-process and together stay <= alpha). (Vovk & Wang 2021 give the e-value alternatives, e.g.
+// averaging e-values; Holm on p = 1/e is used here.)
 //
 // The verdicts come from the exact p-values; a betting method's reported
 // interval is rounded outward to its grid (at most one step per side, see

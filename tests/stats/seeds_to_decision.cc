@@ -11,6 +11,7 @@
 // the verdict was reached, the share decided by 10, 30 and max seeds, and
 // the share of each verdict.
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -97,6 +98,70 @@ void Print(const Row& r, int max_seeds) {
               share(max_seeds), 100 * r.held / n, 100 * r.not_held / n, 100 * r.undecided / n);
 }
 
+// What a report or a scheduler pays per claim: one batch evaluation of 200
+// seeds (EvaluateClaim, in seed order), against the plain sample mean of the
+// same values as the baseline. Medians of 51 repetitions.
+void PrintCosts() {
+  constexpr int kSeeds = 200, kRepeats = 51;
+  Rng rng(7);
+  std::vector<double> rate, bounded, a, b;
+  for (int i = 0; i < kSeeds; ++i) {
+    rate.push_back(testing::Bernoulli(rng, 0.8));
+    bounded.push_back(testing::Beta(rng, 6, 2));
+    a.push_back(testing::Beta(rng, 3, 2));
+    b.push_back(testing::Beta(rng, 2, 3));
+  }
+  const auto time = [&](const std::function<double()>& f) {
+    std::vector<double> us;
+    double sink = 0;
+    for (int r = 0; r < kRepeats; ++r) {
+      const auto t0 = std::chrono::steady_clock::now();
+      sink += f();
+      us.push_back(
+          std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+    }
+    std::sort(us.begin(), us.end());
+    if (sink == 12345.678) std::printf(" ");  // keep f's result alive
+    return us[us.size() / 2];
+  };
+  const auto evaluate = [](const Claim& c, const std::vector<double>& x,
+                           const std::vector<double>& y) {
+    return [c, &x, &y] { return EvaluateClaim(c, x, y)->interval.lo; };
+  };
+  const double baseline = time([&] {
+    double sum = 0;
+    for (double x : bounded) sum += x;
+    return sum / kSeeds;
+  });
+  std::printf(
+      "\nCost of one claim over %d seeds (median of %d; baseline: the sample mean, %.2f us):"
+      "\n\n",
+      kSeeds, kRepeats, baseline);
+  const std::vector<double> none;
+  const std::pair<const char*, std::function<double()>> rows[] = {
+      {"rate >= 0.7 (beta-binomial mixture)",
+       evaluate({.relation = Relation::kAtLeast, .method = Method::kRate, .threshold = 0.7}, rate,
+                none)},
+      {"mean >= 0.6 (betting, grid 1000)",
+       evaluate({.relation = Relation::kAtLeast, .method = Method::kBettingMean, .threshold = 0.6},
+                bounded, none)},
+      {"mean >= 0.6 (empirical Bernstein)", evaluate({.relation = Relation::kAtLeast,
+                                                      .method = Method::kEmpiricalBernsteinMean,
+                                                      .threshold = 0.6},
+                                                     bounded, none)},
+      {"A better than B (sign)",
+       evaluate({.relation = Relation::kBetter, .method = Method::kSign}, a, b)},
+      {"A not worse by 0.05 (mean difference, grid 1000)",
+       evaluate(
+           {.relation = Relation::kNotWorse, .method = Method::kMeanDifference, .margin = 0.05}, a,
+           b)},
+  };
+  for (const auto& [name, f] : rows) {
+    const double us = time(f);
+    std::printf("  %-50s %9.1f us  (%.0fx the baseline)\n", name, us, us / baseline);
+  }
+}
+
 int Main(int argc, char** argv) {
   int streams = 1000, max_seeds = 300;
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -179,6 +244,7 @@ int Main(int argc, char** argv) {
       Print(SimulatePrior(name, p, p0, prior, streams, m, k), m);
     }
   }
+  PrintCosts();
   return 0;
 }
 
