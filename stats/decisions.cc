@@ -46,8 +46,11 @@ absl::Status ValidateClaim(const Claim& c) {
                                                      ", hi = ", c.hi,
                                                      " must be finite with lo < hi"));
     }
-    if (c.grid < 2) {
-      return absl::InvalidArgumentError(absl::StrCat("claim: grid = ", c.grid, " must be >= 2"));
+    if (c.grid < 2 || c.grid > kMaxGrid) {
+      return absl::InvalidArgumentError(absl::StrCat("claim: grid = ", c.grid, " must be in [2, ",
+                                                     kMaxGrid,
+                                                     "] (the default 1000 resolves 0.1% of "
+                                                     "the statistic's range)"));
     }
   }
   if (OneArm(c.relation) == TwoArm(c.method)) {

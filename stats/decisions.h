@@ -74,6 +74,8 @@ enum class Method {
   kMeanDifference,          // two arms paired by seed: mean of A - B by betting (paired.h)
 };
 
+inline constexpr int kMaxGrid = 100000;
+
 struct Claim {
   Relation relation = Relation::kAtLeast;
   Method method = Method::kRate;
@@ -85,7 +87,9 @@ struct Claim {
   double hi = 1;
   bool higher_is_better = true;  // two-arm relations: which way is "better"
   double alpha = 0.05;           // 0 < alpha < 1
-  int grid = 1000;               // betting methods: BettingCsOptions::grid
+  // Betting methods: BettingCsOptions::grid, 2..kMaxGrid (memory and time
+  // per seed grow with it: 32 bytes and ~1 ns per grid point).
+  int grid = 1000;
 };
 
 // INVALID_ARGUMENT naming the field: alpha outside (0, 1), lo >= hi, a

@@ -45,6 +45,11 @@ TEST(ClaimValidationTest, RefusesBadClaimsNamingTheField) {
   bad({.relation = Relation::kAtLeast, .method = Method::kRate, .threshold = 1.2}, "threshold");
   bad({.relation = Relation::kAtLeast,
        .method = Method::kBettingMean,
+       .threshold = 0.5,
+       .grid = kMaxGrid + 1},
+      "grid");
+  bad({.relation = Relation::kAtLeast,
+       .method = Method::kBettingMean,
        .threshold = -1,
        .lo = 0,
        .hi = 5},
