@@ -94,6 +94,38 @@ TEST(SignCsTest, DropsTiesAndOrdersCensoredRunsLast) {
   EXPECT_EQ(sign.cs().n(), 3);
 }
 
+// Coverage of the paired parameters away from A = B: A succeeds with 0.8, B
+// with 0.5, independently given the seed, so the mean difference is 0.3 and
+// q = P(A better | no tie) = 0.4 / (0.4 + 0.1) = 0.8. Checked at every n.
+TEST(PairedTest, CoverTheTrueDifferenceAndSignProbabilityAtEveryN) {
+  int mean_covered = 0, sign_covered = 0;
+  for (int stream = 0; stream < testing::kStreams; ++stream) {
+    Rng rng = testing::StreamRng(6, 0, stream);
+    PairedMeanCs mean({.lo = 0, .hi = 1, .alpha = kAlpha}, /*higher_is_better=*/true);
+    SignCs sign(kAlpha, /*higher_is_better=*/true);
+    bool mean_ok = true, sign_ok = true;
+    for (int n = 0; n < testing::kStreamLength && (mean_ok || sign_ok); ++n) {
+      const double a = testing::Bernoulli(rng, 0.8), b = testing::Bernoulli(rng, 0.5);
+      mean.AddPair(a, b);
+      sign.AddPair(a, b);
+      mean_ok = mean_ok && mean.cs().interval().Contains(0.3);
+      sign_ok = sign_ok && sign.cs().interval().Contains(0.8);
+    }
+    mean_covered += mean_ok;
+    sign_covered += sign_ok;
+  }
+  const double mean_coverage = static_cast<double>(mean_covered) / testing::kStreams;
+  const double sign_coverage = static_cast<double>(sign_covered) / testing::kStreams;
+  std::printf(
+      "[ calibration ] paired mean difference (0.3, successes): coverage %.4f over %d "
+      "streams\n",
+      mean_coverage, testing::kStreams);
+  std::printf("[ calibration ] sign CS on q = 0.8 (ties dropped): coverage %.4f over %d streams\n",
+              sign_coverage, testing::kStreams);
+  EXPECT_GE(mean_coverage, 1 - kAlpha);
+  EXPECT_GE(sign_coverage, 1 - kAlpha);
+}
+
 // The verdicts on clear cases, and "did not hold" only once the interval
 // excludes the claim, never for lack of data.
 TEST(ClaimTrackerTest, VerdictsFollowTheInterval) {
