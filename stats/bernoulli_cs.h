@@ -20,10 +20,12 @@
 //
 // Default prior: Jeffreys, Beta(1/2, 1/2). It is symmetric (no preferred
 // rate), invariant, and puts more mass near 0 and 1 than the uniform prior, so
-// the rates this project claims most (0.9-1.0 success rates) get narrower
-// intervals at 10-50 seeds than with Beta(1, 1); the bench in
-// tests/stats/seeds_to_decision.cc prints both. The prior only shapes the
-// width: coverage holds for any prior.
+// the rates this project claims most (0.9-1.0 success rates) are decided
+// sooner than with Beta(1, 1) (rate 0.95 against p0 = 0.7: 90% of sweeps
+// decided by 36 seeds, against 43); for rates near 1/2 the uniform prior is
+// slightly quicker (0.5 against 0.3: median 39 seeds, against 45). The
+// example tests/stats/seeds_to_decision.cc prints both. The prior only
+// shapes the width: coverage holds for any prior.
 //
 // Thread safety: a BernoulliCs is a value; const methods may be called from
 // several threads, Add from one.
