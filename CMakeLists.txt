@@ -30,6 +30,7 @@ find_package(Protobuf REQUIRED)  # module mode: Debian ships no protobuf CMake c
 find_package(TBB REQUIRED CONFIG)
 find_package(SQLite3 REQUIRED)
 find_package(absl REQUIRED CONFIG)
+find_package(gRPC CONFIG REQUIRED)  # here too (proto/ uses it) for its version in the provenance
 find_package(Threads REQUIRED)
 
 # ---- Flags for project code only (never for generated code) -----------------
@@ -44,6 +45,21 @@ if(MMRL_WERROR)
   target_compile_options(mmrl_flags INTERFACE -Werror)
 endif()
 target_include_directories(mmrl_flags INTERFACE ${PROJECT_SOURCE_DIR})
+
+# ---- Provenance: what base/build_info.h reports ------------------------------
+# The configure-time facts here; the git state is read on every build by the
+# mmrl_build_info target (base/CMakeLists.txt, cmake/build_info.cmake).
+string(TOUPPER "${CMAKE_BUILD_TYPE}" mmrl_bt)
+get_target_property(mmrl_flag_list mmrl_flags INTERFACE_COMPILE_OPTIONS)
+list(JOIN mmrl_flag_list " " mmrl_flag_text)
+set(MMRL_BI_COMPILER "${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}")
+string(STRIP "${CMAKE_BUILD_TYPE}: ${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${mmrl_bt}} ${mmrl_flag_text}"
+       MMRL_BI_FLAGS)
+if(MMRL_SANITIZE)
+  string(APPEND MMRL_BI_FLAGS " -fsanitize=address,undefined")
+endif()
+string(REGEX REPLACE "  +" " " MMRL_BI_FLAGS "${MMRL_BI_FLAGS}")
+configure_file(cmake/build_info_config.cmake.in ${PROJECT_BINARY_DIR}/build_info_config.cmake @ONLY)
 
 add_subdirectory(base)
 add_subdirectory(stats)

@@ -11,6 +11,10 @@
 //      `mmrl run-sweep --threads 2`, same results; best of 3 alternating runs.
 //      paper-all: the same over the whole paper sweep (figure2, figure3,
 //      figure4-6, figure7, figure8), best of 2.
+//   4. provenance: what the provenance row (schema v4) costs the writer per
+//      run: CommitRuns of 1-trial runs, one run per transaction, with and
+//      without their provenance row, alternating, best of 5 (one item = one
+//      run; the difference is the row's cost).
 //   3. scheduling: trivial runs (1 trial of flat Q) per second through one
 //      coordinator over loopback TCP, 2 worker processes' worth of threads
 //      (two RunFarmWorker, 1 thread, up to 1024 runs held each, the
@@ -18,7 +22,7 @@
 //      under the default cap (2 leases per thread), what a trivial run costs
 //      when every run is a round trip.
 //
-// usage: farm_bench [ingest|paper|paper-all|scheduling ...] [--dir DIR]
+// usage: farm_bench [ingest|paper|paper-all|scheduling|provenance ...] [--dir DIR]
 // (ingest-raw and ingest-e2e run one half of `ingest`, for profiling.)
 #include <grpcpp/grpcpp.h>
 
@@ -36,6 +40,7 @@
 #include "bench/bench_clock.h"
 #include "client/cli.h"
 #include "mmrl/v1/farm.grpc.pb.h"
+#include "runner/provenance.h"
 #include "server/farm/codec.h"
 #include "server/farm/coordinator.h"
 #include "server/farm/malloc_tuning.h"
@@ -71,9 +76,15 @@ std::string FreshDb(const std::string& name) {
   return path;
 }
 
+// With this process's provenance, as an executed run has (one row per run).
 RunResult Synthetic(int64_t run_id, int trials, int modules) {
   RunResult r;
   r.run_id = run_id;
+  r.provenance.process = runner::ThisProcess();
+  r.provenance.threads = 1;
+  r.provenance.started_unix_ms = 1797555723456;
+  r.provenance.finished_unix_ms = 1797555724456;
+  r.provenance.duration_s = 1;
   r.trials.resize(static_cast<size_t>(trials));
   for (int t = 0; t < trials; ++t) {
     TrialMetrics& m = r.trials[static_cast<size_t>(t)];
@@ -162,6 +173,7 @@ Timing EndToEndIngest(int modules) {
     reg.set_threads(1);
     for (const auto& f : farm::TrialScalarFields()) reg.add_trial_scalar_fields(f);
     for (const auto& f : farm::TrialModuleFields()) reg.add_trial_module_fields(f);
+    farm::EncodeBuild(*runner::ThisProcess(), reg.mutable_build());
     v1::RegisterResponse registered;
     if (!worker->Register(Ctx().get(), reg, &registered).ok()) std::abort();
     v1::LeaseRunsRequest lease;
@@ -199,6 +211,10 @@ Timing EndToEndIngest(int modules) {
         v1::RunRef* ref = complete.add_runs();
         ref->set_run_id(l.run_id());
         ref->set_epoch(l.epoch());
+        const RunProvenance& p = results[static_cast<size_t>(i)].provenance;
+        ref->set_started_unix_ms(p.started_unix_ms);
+        ref->set_finished_unix_ms(p.finished_unix_ms);
+        ref->set_duration_s(p.duration_s);
       }
       writer->WritesDone();
       if (!writer->Finish().ok()) std::abort();
@@ -222,6 +238,43 @@ Timing EndToEndIngest(int modules) {
     (*c)->Shutdown();
   }
   return e2e;
+}
+
+// The provenance row's cost per run: `runs` 1-trial runs committed one per
+// transaction (the dearest case: the row is the largest part of such a run),
+// with and without provenance, alternating, best of 5 each.
+void BenchProvenance() {
+  constexpr int kSmallRuns = 2000;
+  double best[2] = {1e9, 1e9};
+  for (int round = 0; round < 5; ++round) {
+    for (int with = 0; with < 2; ++with) {
+      const std::string path = FreshDb(absl::StrCat("provenance_", with, ".db"));
+      auto s = store::ResultsStore::Open(path);
+      std::vector<store::PlannedRun> plans;
+      for (int i = 0; i < kSmallRuns; ++i) {
+        plans.push_back(
+            {absl::StrCat("r", i), "hunting", "flat-q", static_cast<uint64_t>(i + 1), 1, "{}"});
+      }
+      auto recorded = store::RecordPlan(**s, "p", "{}", plans);
+      std::vector<RunResult> results;
+      for (const store::RunRow& row : recorded->rows) {
+        results.push_back(Synthetic(row.run_id, 1, 0));
+        if (with == 0) results.back().provenance = RunProvenance();
+      }
+      const auto start = Clock::now();
+      for (const RunResult& r : results) {
+        if (!(*s)->CommitRuns(std::span(&r, 1)).ok()) std::abort();
+      }
+      best[with] = std::min(best[with], Seconds(start));
+    }
+  }
+  const double per_run[2] = {1e6 * best[0] / kSmallRuns, 1e6 * best[1] / kSmallRuns};
+  std::printf(
+      "provenance: CommitRuns of a 1-trial run, one per transaction: %.1f us without the "
+      "provenance row, %.1f us with it (+%.1f us per run, %.0f%%); fingerprint of this process "
+      "%s computed in %.1f ms\n",
+      per_run[0], per_run[1], per_run[1] - per_run[0], 100 * (per_run[1] / per_run[0] - 1),
+      runner::NumericsFingerprint().c_str(), 1e3 * runner::NumericsFingerprintSeconds());
 }
 
 // `raw`, `e2e`: which halves to run (both for the ratio; one to profile it).
@@ -352,6 +405,8 @@ int main(int argc, char** argv) {
     if (w == "ingest" || w == "ingest-raw" || w == "ingest-e2e") {
       BenchIngest(0, w != "ingest-e2e", w != "ingest-raw");
       BenchIngest(4, w != "ingest-e2e", w != "ingest-raw");
+    } else if (w == "provenance") {
+      BenchProvenance();
     } else if (w == "scheduling") {
       BenchScheduling(/*default_lease_cap=*/false);
       BenchScheduling(/*default_lease_cap=*/true);
@@ -363,7 +418,8 @@ int main(int argc, char** argv) {
     } else {
       std::fprintf(
           stderr,
-          "usage: farm_bench [ingest|ingest-raw|ingest-e2e|paper|paper-all|scheduling ...] "
+          "usage: farm_bench [ingest|ingest-raw|ingest-e2e|paper|paper-all|scheduling|provenance "
+          "...] "
           "[--dir DIR]\n");
       return 2;
     }

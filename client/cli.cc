@@ -26,6 +26,7 @@
 #include "runner/execute.h"
 #include "runner/hunting_config.h"
 #include "runner/pendulum_config.h"
+#include "runner/provenance.h"
 #include "runner/sweep.h"
 #include "server/store/results_store.h"
 #include "server/store/sweep_plan.h"
@@ -52,6 +53,7 @@ commands:
   watch      a live progress line for a sweep until it finishes
   query      run a read-only SQL query on a results database
   help       show this text, or `mmrl help COMMAND` for a command's options
+  --version  the build (commit, dirty flag, compiler, flags, libraries) and its numerics fingerprint
 
 exit codes: 0 success, 1 the command failed, 2 bad usage (nothing was written)
 )";
@@ -483,6 +485,10 @@ int Main(const std::vector<std::string>& args, std::ostream& out, std::ostream& 
   if (command == "--help" || command == "-h" || command == "help") {
     if (command == "help" && !rest.empty()) return Main({rest[0], "--help"}, out, err);
     out << kUsage;
+    return kExitOk;
+  }
+  if (command == "--version" || command == "version") {
+    out << runner::VersionText("mmrl");
     return kExitOk;
   }
   if (command == "run") return CmdRun(rest, out, err);

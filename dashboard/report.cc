@@ -24,7 +24,7 @@ table{border-collapse:collapse;font-size:13px;margin:8px 0}th,td{border:1px soli
 th{background:#f3f3f3}.held{background:#d9f2d9;font-weight:bold}.notheld{background:#f8d3d0;font-weight:bold}.notrun{background:#eee;color:#555}
 .fig{display:flex;gap:20px;align-items:flex-start;flex-wrap:wrap}.claim{flex:0 0 260px;background:#f7f7fb;border-left:4px solid #6a6fb5;padding:8px 12px;font-size:14px}
 .note{font-size:12px;color:#444}.charts{flex:1 1 640px}.chart{margin:6px 0 18px 0}.scroll{overflow-x:auto}.meta{color:#555;font-size:13px}
-small{color:#666}.tally{font-weight:bold}
+small{color:#666}.tally{font-weight:bold}.builds td{font-size:12px}.flag{color:#a4261b;font-weight:bold}
 )vl";
 
 constexpr char kPageScript[] = R"vl(
@@ -87,6 +87,58 @@ void RenderScorecard(const std::vector<ClaimResult>& claims, Page* page, ReportS
       sum->held, sum->not_held, sum->not_run, sum->not_measurable));
 }
 
+// The versions that computed the runs (the provenance table): one row per
+// build, dirty builds and a mix of numerics fingerprints flagged.
+std::string Provenance(const ReportData& data) {
+  if (data.builds.empty()) return "";
+  std::set<std::string> fingerprints;
+  int64_t dirty_runs = 0, unknown_runs = 0;
+  std::string rows;
+  for (const store::BuildGroup& b : data.builds) {
+    if (!b.known) {
+      unknown_runs += b.runs;
+      absl::StrAppend(&rows,
+                      "<tr><td colspan=\"5\">unknown (no provenance: an older store or "
+                      "build)</td><td>",
+                      b.runs, "</td></tr>\n");
+      continue;
+    }
+    fingerprints.insert(b.fingerprint);
+    if (b.git_dirty) dirty_runs += b.runs;
+    const std::string commit = b.git_commit.empty() ? "unknown commit" : b.git_commit.substr(0, 12);
+    absl::StrAppend(&rows, "<tr><td><code>", H(b.version), " ", H(commit), "</code>",
+                    b.git_dirty ? absl::StrCat(" <span class=\"flag\">dirty</span> (diff <code>",
+                                               H(b.diff_hash), "</code>)")
+                                : "",
+                    "</td><td><code>", H(b.fingerprint), "</code></td><td>", H(b.compiler),
+                    "<br><small>", H(b.flags), "</small></td><td>Eigen ", H(b.eigen), ", oneTBB ",
+                    H(b.tbb), ", Protobuf ", H(b.protobuf), ", gRPC ", H(b.grpc), ", SQLite ",
+                    H(b.sqlite), "</td><td>", b.hosts, "</td><td>", b.runs, "</td></tr>\n");
+  }
+  std::string flags;
+  if (fingerprints.size() > 1) {
+    std::string list;
+    for (const std::string& f : fingerprints)
+      absl::StrAppend(&list, list.empty() ? "" : ", ", H(f));
+    absl::StrAppend(&flags, " <span class=\"flag\">Mixed numerics: ", fingerprints.size(),
+                    " fingerprints (", list,
+                    "); runs of one configuration and seed may differ between them.</span>");
+  }
+  if (dirty_runs > 0) {
+    absl::StrAppend(&flags, " <span class=\"flag\">", dirty_runs,
+                    " runs from dirty builds (uncommitted changes: the commit alone does not "
+                    "say what ran).</span>");
+  }
+  if (unknown_runs > 0) absl::StrAppend(&flags, " ", unknown_runs, " runs of unknown provenance.");
+  const size_t known = data.builds.size() - (unknown_runs > 0 ? 1 : 0);
+  return absl::StrCat(
+      "<p class=\"meta\" id=\"provenance\">Code versions of the finished runs (", known,
+      known == 1 ? " build" : " builds", " recorded).", flags,
+      "</p>\n<table class=\"builds\"><tr><th>version</th><th>numerics fingerprint</th>"
+      "<th>compiler and flags</th><th>libraries</th><th>hosts</th><th>runs</th></tr>\n",
+      rows, "</table>\n");
+}
+
 // The page's title and what the database holds.
 std::string Header(const ReportData& data) {
   std::string sweeps;
@@ -108,7 +160,7 @@ std::string Header(const ReportData& data) {
                          " runs left out as exact repeats (same configuration and seed as a run "
                          "already counted, keyed under another parameter name)")
           : "",
-      ".</p>\n");
+      ".</p>\n", Provenance(data));
 }
 
 }  // namespace

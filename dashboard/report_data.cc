@@ -570,6 +570,7 @@ absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
   // Everything below reads one consistent snapshot of the file.
   MMRL_RETURN_IF_ERROR(reader->BeginRead());
   MMRL_RETURN_IF_ERROR(LoadRuns(*reader, &data));
+  MMRL_ASSIGN_OR_RETURN(data.builds, reader->BuildSummary(sweep));
   MMRL_RETURN_IF_ERROR(AggregateAll(db_path, &data));
   MMRL_RETURN_IF_ERROR(LoadFigure3(*reader, &data));
   MMRL_RETURN_IF_ERROR(LoadGroupSnapshots(*reader, &data));

@@ -32,6 +32,7 @@
 
 #include "absl/status/statusor.h"
 #include "core/hunting/specialisation.h"
+#include "server/store/results_reader.h"
 
 namespace mmrl::dashboard {
 
@@ -138,6 +139,9 @@ struct ReportData {
   // a run is a pure function of (configuration, seed), so such a run is an
   // exact copy and counting it again would be pseudo-replication.
   int64_t duplicate_runs = 0;
+  // The builds that ran the done runs (the provenance table, v4), in the
+  // order of their first run; runs without provenance as one unknown group.
+  std::vector<store::BuildGroup> builds;
   bool has_t_up = false, has_a21 = false;
   std::string upright_column;  // "upright_time", "t_up" or "" (has_t_up: not "")
   std::string a21_source;      // "module_metrics", "module_trials.a21" or ""

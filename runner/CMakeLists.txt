@@ -4,6 +4,7 @@ add_library(mmrl_runner STATIC
   config_diff.cc
   json_depth.cc
   execute.cc
+  provenance.cc
   metrics_rules.cc
   registry.cc
   sweep.cc)

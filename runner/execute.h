@@ -1,6 +1,8 @@
 // Executes one run to completion in the calling thread: builds its Run from
 // the registry, runs every trial and takes the snapshots the spec asks for
-// (and always one after the last trial).
+// (and always one after the last trial). The result's provenance holds this
+// process (runner/provenance.h), the run's start, finish and duration, and
+// threads = 1 (an executor running several runs at once sets its count).
 #pragma once
 
 #include <functional>

@@ -33,7 +33,10 @@ absl::Status ExecuteBatch(std::span<const RunJob> jobs, int threads, const Outco
       out.result = absl::CancelledError("batch stopped");
     } else {
       out.result = runner::ExecuteRun(jobs[i].spec);
-      if (out.result.ok()) out.result->run_id = jobs[i].run_id;
+      if (out.result.ok()) {
+        out.result->run_id = jobs[i].run_id;
+        out.result->provenance.threads = threads;
+      }
     }
     done.push(std::move(out));
   });

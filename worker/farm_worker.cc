@@ -20,6 +20,7 @@
 #include "absl/time/time.h"
 #include "mmrl/v1/farm.grpc.pb.h"
 #include "runner/execute.h"
+#include "runner/provenance.h"
 #include "server/farm/auth.h"
 #include "server/farm/codec.h"
 #include "worker/bounded_queue.h"
@@ -36,6 +37,7 @@ absl::Status Worker::Register() {
     req.set_threads(options_.threads);
     for (const std::string& f : farm::TrialScalarFields()) req.add_trial_scalar_fields(f);
     for (const std::string& f : farm::TrialModuleFields()) req.add_trial_module_fields(f);
+    farm::EncodeBuild(*runner::ThisProcess(), req.mutable_build());
     v1::RegisterResponse resp;
     const absl::Status s = FromGrpc(stub_->Register(Context().get(), req, &resp));
     if (s.ok()) {

@@ -76,6 +76,10 @@ absl::Status Worker::StreamAndComplete(std::vector<Outcome*>& ok, std::set<int64
     v1::RunRef* ref = req.add_runs();
     ref->set_run_id(o->run_id);
     ref->set_epoch(o->epoch);
+    const RunProvenance& p = o->result->provenance;
+    ref->set_started_unix_ms(p.started_unix_ms);
+    ref->set_finished_unix_ms(p.finished_unix_ms);
+    ref->set_duration_s(p.duration_s);
   }
   if (req.runs_size() == 0) return absl::OkStatus();
   v1::CompleteRunResponse resp;

@@ -18,6 +18,7 @@
 
 #include "base/exit_codes.h"
 #include "base/flags.h"
+#include "runner/provenance.h"
 #include "server/farm/auth.h"
 #include "server/farm/channel.h"
 #include "server/farm/malloc_tuning.h"
@@ -53,6 +54,10 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGINT);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   const std::vector<std::string> argv_vec(argv + 1, argv + argc);
+  if (argv_vec.size() == 1 && argv_vec[0] == "--version") {
+    std::cout << mmrl::runner::VersionText("mmrl-worker");
+    return 0;
+  }
   absl::StatusOr<mmrl::ParsedArgs> args = mmrl::ParseArgs(argv_vec, kFlags);
   if (!args.ok()) return Usage(std::string(args.status().message()));
   if (args->help) {

@@ -394,4 +394,35 @@ int64_t BufferedBytes(const v1::RunMetrics& in) {
   return bytes;
 }
 
+// The string fields of WorkerBuild and ProcessProvenance, side by side.
+#define MMRL_BUILD_STRINGS(X)                                                                   \
+  X(version)                                                                                    \
+  X(git_commit) X(diff_hash) X(compiler) X(flags) X(eigen) X(tbb) X(protobuf) X(grpc) X(sqlite) \
+      X(fingerprint) X(host)
+
+void EncodeBuild(const ProcessProvenance& process, v1::WorkerBuild* out) {
+#define MMRL_ENCODE(f) out->set_##f(process.f);
+  MMRL_BUILD_STRINGS(MMRL_ENCODE)
+#undef MMRL_ENCODE
+  out->set_git_dirty(process.git_dirty);
+  out->set_pid(process.pid);
+}
+
+absl::StatusOr<std::shared_ptr<const ProcessProvenance>> DecodeBuild(const v1::WorkerBuild& in) {
+  auto out = std::make_shared<ProcessProvenance>();
+#define MMRL_DECODE(f)                                                                          \
+  if (in.f().size() > kMaxBuildFieldBytes) {                                                    \
+    return absl::InvalidArgumentError(absl::StrCat("build." #f " is ", in.f().size(),           \
+                                                   " bytes, more than ", kMaxBuildFieldBytes)); \
+  }                                                                                             \
+  out->f = in.f();
+  MMRL_BUILD_STRINGS(MMRL_DECODE)
+#undef MMRL_DECODE
+  if (in.pid() < 0) return absl::InvalidArgumentError(absl::StrCat("build.pid is ", in.pid()));
+  out->git_dirty = in.git_dirty();
+  out->pid = in.pid();
+  return std::shared_ptr<const ProcessProvenance>(std::move(out));
+}
+#undef MMRL_BUILD_STRINGS
+
 }  // namespace mmrl::farm

@@ -18,6 +18,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <span>
@@ -28,6 +29,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "core/run.h"
+#include "core/run_result.h"
 #include "mmrl/v1/farm.pb.h"
 
 namespace mmrl::farm {
@@ -114,5 +116,12 @@ int64_t BufferedBytes(std::span<const TrialMetrics> trials,
 // (it reads sizes, and the counts of one named module column), so that a
 // message over budget is refused before it is decoded.
 int64_t BufferedBytes(const v1::RunMetrics& in);
+
+// A process's provenance (core/run_result.h) to and from RegisterRequest's
+// WorkerBuild. Decode refuses (INVALID_ARGUMENT, naming the field) a string
+// longer than kMaxBuildFieldBytes or a negative pid.
+inline constexpr size_t kMaxBuildFieldBytes = 1024;
+void EncodeBuild(const ProcessProvenance& process, v1::WorkerBuild* out);
+absl::StatusOr<std::shared_ptr<const ProcessProvenance>> DecodeBuild(const v1::WorkerBuild& in);
 
 }  // namespace mmrl::farm

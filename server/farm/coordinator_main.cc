@@ -13,6 +13,7 @@
 #include "base/exit_codes.h"
 #include "base/file.h"
 #include "base/flags.h"
+#include "runner/provenance.h"
 #include "server/farm/auth.h"
 #include "server/farm/coordinator.h"
 #include "server/farm/malloc_tuning.h"
@@ -64,6 +65,10 @@ int main(int argc, char** argv) {
   mmrl::farm::TuneMallocForBulkBuffers();
   using mmrl::ParseInt;
   const std::vector<std::string> argv_vec(argv + 1, argv + argc);
+  if (argv_vec.size() == 1 && argv_vec[0] == "--version") {
+    std::cout << mmrl::runner::VersionText("mmrl-coordinator");
+    return 0;
+  }
   absl::StatusOr<mmrl::ParsedArgs> args = mmrl::ParseArgs(argv_vec, kFlags);
   if (!args.ok()) return Usage(std::string(args.status().message()));
   if (args->help) {

@@ -52,13 +52,24 @@ std::optional<int64_t> Scheduler::SweepId(const std::string& name) const {
   return it->second;
 }
 
-std::string Scheduler::RegisterWorker(const std::string& name, int threads) {
+std::string Scheduler::RegisterWorker(const std::string& name, int threads,
+                                      std::shared_ptr<const ProcessProvenance> build) {
   const std::string id = absl::StrCat("w", next_worker_++, ".", incarnation_);
   WorkerState& w = workers_[id];
   w.name = name;
   w.last_seen_ms = clock_->NowMs();
   w.threads = std::max(threads, 1);
+  w.build = std::move(build);
   return id;
+}
+
+RunProvenance Scheduler::WorkerProvenance(const std::string& worker_id) const {
+  RunProvenance p;
+  const auto it = workers_.find(worker_id);
+  if (it == workers_.end()) return p;
+  p.process = it->second.build;
+  p.threads = it->second.threads;
+  return p;
 }
 
 bool Scheduler::KnowsWorker(const std::string& worker_id) const {

@@ -174,8 +174,13 @@ class Scheduler {
   std::optional<int64_t> SweepId(const std::string& name) const;
 
   // A new worker id; `name` is for messages only, `threads` (as the worker
-  // says) sets its LeaseCap.
-  std::string RegisterWorker(const std::string& name, int threads);
+  // says) sets its LeaseCap. `build` (null: unknown, an older worker) and
+  // `threads` are the provenance of the runs it commits (WorkerProvenance).
+  std::string RegisterWorker(const std::string& name, int threads,
+                             std::shared_ptr<const ProcessProvenance> build = nullptr);
+  // The provenance of a run the worker commits, without timing: its build and
+  // threads (process null for an unknown worker or one that sent no build).
+  RunProvenance WorkerProvenance(const std::string& worker_id) const;
   bool KnowsWorker(const std::string& worker_id) const;
   // The most leases the worker may hold at once: min(max(threads, 1) *
   // leases_per_thread, max_leases_per_worker); 0 for an unknown worker.
@@ -336,6 +341,7 @@ class Scheduler {
     int threads = 1;    // as registered
     int held = 0;       // runs leased or committing with this worker_id
     int64_t bytes = 0;  // the sum of its leases' RunState::bytes
+    std::shared_ptr<const ProcessProvenance> build;  // as registered; null: unknown
   };
 
   void Touch(const std::string& worker_id);

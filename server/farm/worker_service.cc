@@ -4,6 +4,7 @@
 #include <malloc.h>
 
 #include <algorithm>
+#include <cmath>
 #include <future>
 #include <map>
 #include <memory>
@@ -38,8 +39,14 @@ grpc::Status Coordinator::WorkerService::Register(grpc::ServerContext* ctx,
                         "the worker's metric fields differ from the coordinator's; run the "
                         "same mmrl-farm version on both");
   }
+  std::shared_ptr<const ProcessProvenance> build;
+  if (req->has_build()) {
+    absl::StatusOr<std::shared_ptr<const ProcessProvenance>> decoded = DecodeBuild(req->build());
+    if (!decoded.ok()) return Invalid(std::string(decoded.status().message()));
+    build = std::move(*decoded);
+  }
   std::lock_guard<std::mutex> lock(c_->mu_);
-  resp->set_worker_id(c_->scheduler_.RegisterWorker(req->name(), req->threads()));
+  resp->set_worker_id(c_->scheduler_.RegisterWorker(req->name(), req->threads(), build));
   resp->set_lease_ms(c_->options_.scheduler.lease_ms);
   resp->set_heartbeat_ms(std::max<int64_t>(1, c_->options_.scheduler.lease_ms / 4));
   return grpc::Status::OK;
@@ -253,6 +260,15 @@ grpc::Status Coordinator::WorkerService::CompleteRun(grpc::ServerContext* ctx,
   if (req->runs_size() < 1 || req->runs_size() > kMaxRunsPerCall) {
     return Invalid(absl::StrCat("runs must hold 1..", kMaxRunsPerCall, " entries"));
   }
+  for (const v1::RunRef& ref : req->runs()) {
+    if (ref.started_unix_ms() < 0 || ref.finished_unix_ms() < ref.started_unix_ms() ||
+        !(ref.duration_s() >= 0) || !std::isfinite(ref.duration_s())) {
+      return Invalid(absl::StrCat("run ", ref.run_id(), ": bad timing (started_unix_ms ",
+                                  ref.started_unix_ms(), ", finished_unix_ms ",
+                                  ref.finished_unix_ms(), ", duration_s ", ref.duration_s(),
+                                  "): need 0 <= started <= finished and duration >= 0"));
+    }
+  }
   std::vector<std::future<absl::Status>> pending(static_cast<size_t>(req->runs_size()));
   // The name tables that the results' metric names point into (declared
   // first: they outlive the results).
@@ -269,6 +285,12 @@ grpc::Status Coordinator::WorkerService::CompleteRun(grpc::ServerContext* ctx,
       if (!result.ok()) {
         ack->set_error(std::string(result.status().message()));
         continue;
+      }
+      result->provenance = c_->scheduler_.WorkerProvenance(req->worker_id());
+      if (ref.started_unix_ms() > 0) {  // else an older worker: no timing
+        result->provenance.started_unix_ms = ref.started_unix_ms();
+        result->provenance.finished_unix_ms = ref.finished_unix_ms();
+        result->provenance.duration_s = ref.duration_s();
       }
       results[static_cast<size_t>(i)] = std::make_shared<RunResult>(std::move(*result));
     }

@@ -78,6 +78,7 @@ struct ResultsReader::Impl {
   Stmt trace;               // ?1 run_id, ?2 trial (only with traces)
   Stmt final_window_means;  // ?1 sweep name
   Stmt trial_metrics;       // ?1 run_id, ?2 JSON array of names (only with trial_metrics)
+  Stmt build_summary;       // ?1 sweep name or NULL
 
   absl::Status ReadLayout();
   absl::Status PrepareStatements();
@@ -132,6 +133,12 @@ absl::Status ResultsReader::Impl::ReadLayout() {
   MMRL_ASSIGN_OR_RETURN(const std::set<std::string> trial_metric_columns,
                         Columns(db, kTrialMetrics.name));
   layout.has_trial_metrics = HasAll(trial_metric_columns, {"run_id", "trial", "name", "value"});
+  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> provenance_columns,
+                        Columns(db, kProvenance.name));
+  layout.has_provenance = true;
+  for (const ColumnDef& c : kProvenance.columns) {
+    layout.has_provenance = layout.has_provenance && provenance_columns.count(std::string(c.name));
+  }
   return absl::OkStatus();
 }
 
@@ -192,6 +199,21 @@ absl::Status ResultsReader::Impl::PrepareStatements() {
                           "IN (SELECT value FROM json_each(?2)) AND value IS NOT NULL "
                           "ORDER BY trial, name"});
   }
+  // The build columns (kProvenance's, from version to fingerprint), grouped.
+  static constexpr char kBuildColumns[] =
+      "p.version, p.git_commit, p.git_dirty, p.diff_hash, p.compiler, p.flags, p.eigen, p.tbb, "
+      "p.protobuf, p.grpc, p.sqlite, p.fingerprint";
+  statements.push_back(
+      {&build_summary,
+       layout.has_provenance
+           ? absl::StrCat("SELECT p.run_id IS NOT NULL, ", kBuildColumns,
+                          ", count(*), count(DISTINCT p.host) FROM runs r LEFT JOIN sweeps s ON "
+                          "s.sweep_id = r.sweep_id LEFT JOIN provenance p ON p.run_id = r.run_id "
+                          "WHERE r.status = 'done' AND (?1 IS NULL OR s.name = ?1) GROUP BY 1, ",
+                          kBuildColumns, " ORDER BY min(r.run_id)")
+           : "SELECT 0, '', '', 0, '', '', '', '', '', '', '', '', '', count(*), 0 FROM runs r "
+             "LEFT JOIN sweeps s ON s.sweep_id = r.sweep_id WHERE r.status = 'done' AND "
+             "(?1 IS NULL OR s.name = ?1) HAVING count(*) > 0"});
   if (layout.has_traces) {
     statements.push_back({&latest_trace, "SELECT max(trial) FROM traces WHERE run_id = ?1"});
     statements.push_back(
@@ -409,6 +431,31 @@ absl::StatusOr<std::vector<FinalWindowMean>> ResultsReader::FinalWindowMeans(
     means.push_back({stmt.ColumnText(0), stmt.ColumnDouble(1)});
   }
   return means;
+}
+
+absl::StatusOr<std::vector<BuildGroup>> ResultsReader::BuildSummary(
+    const std::optional<std::string>& sweep) {
+  Stmt& stmt = impl_->build_summary;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(BindOptional(stmt, sweep));
+  std::vector<BuildGroup> groups;
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    BuildGroup& g = groups.emplace_back();
+    g.known = stmt.ColumnInt64(0) != 0;
+    g.version = stmt.ColumnText(1);
+    g.git_commit = stmt.ColumnText(2);
+    g.git_dirty = stmt.ColumnInt64(3) != 0;
+    int col = 4;
+    for (std::string* text : {&g.diff_hash, &g.compiler, &g.flags, &g.eigen, &g.tbb, &g.protobuf,
+                              &g.grpc, &g.sqlite, &g.fingerprint}) {
+      *text = stmt.ColumnText(col++);
+    }
+    g.runs = stmt.ColumnInt64(col++);
+    g.hosts = stmt.ColumnInt64(col);
+  }
+  return groups;
 }
 
 absl::StatusOr<ResultsReader::TrialScan> ResultsReader::ScanTrials() {

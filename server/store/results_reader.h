@@ -12,6 +12,8 @@
 //   a21 and b        module_metrics 'a21' / 'b' (v3), or module_trials.a21
 //                    where a store has that column (a21 only)
 //   traces           the traces table (v3)
+//   provenance       the provenance table (v4); without it every run's
+//                    provenance is unknown (BuildSummary)
 // A database of a newer schema version is read as long as these exist.
 //
 // Thread safety: thread-compatible. A reader is one SQLite connection; use it
@@ -44,6 +46,18 @@ struct StoreLayout {
   std::string a21_source;  // "module_metrics", "module_trials.a21" or "" (none)
   bool has_traces = false;
   bool has_trial_metrics = false;  // table trial_metrics (schema 3+)
+  bool has_provenance = false;     // the provenance table (v4)
+};
+
+// The done runs that share one build (every column of the provenance table
+// but the process's and the run's own), for the report's header.
+struct BuildGroup {
+  bool known = false;  // false: runs with no provenance row (older stores or builds)
+  std::string version, git_commit;
+  bool git_dirty = false;
+  std::string diff_hash, compiler, flags, eigen, tbb, protobuf, grpc, sqlite, fingerprint;
+  int64_t runs = 0;
+  int64_t hosts = 0;  // distinct hosts that ran them
 };
 
 // A run whose status is 'done'.
@@ -173,6 +187,10 @@ class ResultsReader {
   // ---- Summaries ----
   // FinalWindowMean of every done run of `sweep`, in run key order.
   absl::StatusOr<std::vector<FinalWindowMean>> FinalWindowMeans(const std::string& sweep);
+  // The builds that ran the done runs (of `sweep` if given), in the order of
+  // their first run; the runs without provenance as one group with known =
+  // false (every run when the store has no provenance table).
+  absl::StatusOr<std::vector<BuildGroup>> BuildSummary(const std::optional<std::string>& sweep);
   // A bare scan of the whole trials table (the benches' baseline): how many
   // rows and the sum of their steps.
   struct TrialScan {

@@ -6,6 +6,8 @@
 #include <charconv>
 #include <cmath>
 #include <cstddef>
+#include <cstdio>
+#include <ctime>
 #include <limits>
 #include <string_view>
 #include <unordered_set>
@@ -127,6 +129,10 @@ class Params {
   void Int(int64_t v) { Note(sqlite3_bind_int64(stmt_->get(), next_, v)); }
   void Double(double v) { Note(sqlite3_bind_double(stmt_->get(), next_, v)); }  // NaN: NULL
   void Null() { Note(sqlite3_bind_null(stmt_->get(), next_)); }
+  void Text(std::string_view v) {
+    Note(sqlite3_bind_text(stmt_->get(), next_, v.data(), static_cast<int>(v.size()),
+                           SQLITE_TRANSIENT));
+  }
 
   absl::Status status() const {
     if (rc_ == SQLITE_OK) return absl::OkStatus();
@@ -154,6 +160,20 @@ class Params {
 // name (tables.h), NULL when a trial has none (v3: upright_time); the other
 // scalars go to trial_metrics.
 static_assert(ColumnIndex(kTrials, "condition") == kFirstTrialScalar - 1);
+
+// "2026-12-18T01:02:03.456Z" (the format of the other timestamps, UTC), or ""
+// for 0 (not measured).
+std::string IsoMillis(int64_t unix_ms) {
+  if (unix_ms <= 0) return "";
+  const time_t seconds = static_cast<time_t>(unix_ms / 1000);
+  struct tm utc;
+  gmtime_r(&seconds, &utc);
+  char buf[96];  // room for any int the compiler can imagine
+  std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", utc.tm_year + 1900,
+                utc.tm_mon + 1, utc.tm_mday, utc.tm_hour, utc.tm_min, utc.tm_sec,
+                static_cast<int>(unix_ms % 1000));
+  return buf;
+}
 
 bool IsTrialsColumn(const NamedValue& v) {
   for (const ColumnDef& c : kTrialScalarColumns) {
@@ -212,7 +232,7 @@ struct ResultsStore::Impl {
   Stmt sweep_exists;        // ?1 sweep_id
   Stmt insert_pending_run;  // ?1 sweep_id, ?2..?7 plan
   Stmt insert_done_run;     // ?1..?6 plan
-  Stmt run_state;           // ?1 run_id -> status, trials
+  Stmt run_state;           // ?1 run_id -> status, trials, attempts
   Stmt mark_done;           // ?1 run_id
   Stmt mark_failed;         // ?1 run_id, ?2 error
   Stmt insert_trial;   // ?1 run_id, ?2 trial, ?3 steps, ?4 reward, ?5 terminated, ?6 condition,
@@ -224,6 +244,7 @@ struct ResultsStore::Impl {
   Stmt insert_trial_metric;    // ?1 run_id, ?2 trial, ?3 name, ?4 value
   Stmt insert_module_metric;   // ?1 run_id, ?2 trial, ?3 module, ?4 name, ?5 value
   Stmt insert_trace;           // ?1 run_id, ?2 trial, ?3 columns, ?4 data
+  Stmt insert_provenance;      // every column of kProvenance, in order
   Stmt list_runs;              // ?1 sweep_id
   Stmt list_runs_with_status;  // ?1 sweep_id, ?2 status
   Stmt list_sweeps;
@@ -237,8 +258,15 @@ struct ResultsStore::Impl {
   absl::Status PrepareStatements();
   absl::Status BindPlan(Stmt& stmt, int first, const PlannedRun& plan);
   absl::Status InsertResults(int64_t run_id, const RunResult& result);
-  // Status and requested trials of a run; NOT_FOUND if there is none.
-  absl::StatusOr<std::pair<std::string, int64_t>> RunState(int64_t run_id);
+  // The run's provenance row (none when result.provenance.process is null).
+  absl::Status InsertProvenance(int64_t run_id, const RunProvenance& p, int64_t attempt);
+  struct RunStateRow {
+    std::string status;
+    int64_t trials = 0;    // requested
+    int64_t attempts = 0;  // expired leases
+  };
+  // Status, requested trials and attempts of a run; NOT_FOUND if there is none.
+  absl::StatusOr<RunStateRow> RunState(int64_t run_id);
 };
 
 absl::Status ResultsStore::Impl::PrepareStatements() {
@@ -259,7 +287,7 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
        "INSERT INTO runs(sweep_id, run_key, experiment, agent, seed, trials, config, status, "
        "finished_at) VALUES(NULL, ?1, ?2, ?3, ?4, ?5, ?6, 'done', "
        "strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))"},
-      {&run_state, "SELECT status, trials FROM runs WHERE run_id = ?1"},
+      {&run_state, "SELECT status, trials, attempts FROM runs WHERE run_id = ?1"},
       {&mark_done,
        "UPDATE runs SET status = 'done', error = NULL, "
        "finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE run_id = ?1"},
@@ -271,6 +299,7 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
       {&insert_trial_metric, InsertSql(kTrialMetrics)},
       {&insert_module_metric, InsertSql(kModuleMetrics)},
       {&insert_trace, InsertSql(kTraces)},
+      {&insert_provenance, InsertSql(kProvenance)},
       {&insert_trials, InsertSql(kTrials, static_cast<int>(kRowsPerInsert), "INSERT OR FAIL")},
       {&insert_module_trial, InsertSql(kModuleTrials)},
       {&insert_module_trials,
@@ -400,12 +429,37 @@ absl::Status ResultsStore::Impl::InsertResults(int64_t run_id, const RunResult& 
   return absl::OkStatus();
 }
 
-absl::StatusOr<std::pair<std::string, int64_t>> ResultsStore::Impl::RunState(int64_t run_id) {
+absl::StatusOr<ResultsStore::Impl::RunStateRow> ResultsStore::Impl::RunState(int64_t run_id) {
   ScopedReset reset(&run_state);
   MMRL_RETURN_IF_ERROR(run_state.Bind(1, run_id));
   MMRL_ASSIGN_OR_RETURN(const bool row, run_state.Step());
   if (!row) return absl::NotFoundError(absl::StrCat("run ", run_id, " does not exist"));
-  return std::make_pair(run_state.ColumnText(0), run_state.ColumnInt64(1));
+  return RunStateRow{run_state.ColumnText(0), run_state.ColumnInt64(1), run_state.ColumnInt64(2)};
+}
+
+absl::Status ResultsStore::Impl::InsertProvenance(int64_t run_id, const RunProvenance& p,
+                                                  int64_t attempt) {
+  if (p.process == nullptr) return absl::OkStatus();  // unknown: no row
+  const ProcessProvenance& b = *p.process;
+  ScopedReset reset(&insert_provenance);
+  Params q(insert_provenance, 1);
+  q.Int(run_id);
+  for (const std::string* text : {&b.version, &b.git_commit}) q.Text(*text);
+  q.Int(b.git_dirty ? 1 : 0);
+  for (const std::string* text : {&b.diff_hash, &b.compiler, &b.flags, &b.eigen, &b.tbb,
+                                  &b.protobuf, &b.grpc, &b.sqlite, &b.fingerprint, &b.host}) {
+    q.Text(*text);
+  }
+  q.Int(b.pid);
+  q.Int(p.threads);
+  q.Int(attempt);
+  const std::string started = IsoMillis(p.started_unix_ms);
+  const std::string finished = IsoMillis(p.finished_unix_ms);
+  q.Text(started);
+  q.Text(finished);
+  q.Double(p.duration_s);
+  MMRL_RETURN_IF_ERROR(q.status());
+  return insert_provenance.Run();
 }
 
 // ---- ResultsStore ----------------------------------------------------------
@@ -535,6 +589,7 @@ absl::StatusOr<int64_t> ResultsStore::InsertCompletedRun(const PlannedRun& plan,
   MMRL_RETURN_IF_ERROR(s.insert_done_run.Run());
   const int64_t run_id = s.db.LastInsertRowid();  // result.run_id is not used
   MMRL_RETURN_IF_ERROR(s.InsertResults(run_id, result));
+  MMRL_RETURN_IF_ERROR(s.InsertProvenance(run_id, result.provenance, 1));
   MMRL_RETURN_IF_ERROR(txn.Commit());
   return run_id;
 }
@@ -554,8 +609,9 @@ absl::Status ResultsStore::CommitRuns(std::span<const RunResult> results) {
   Transaction txn(&s.db);
   MMRL_RETURN_IF_ERROR(txn.Begin());
   for (const RunResult& result : results) {
-    MMRL_ASSIGN_OR_RETURN(const auto state, s.RunState(result.run_id));
-    const auto& [status, requested] = state;
+    MMRL_ASSIGN_OR_RETURN(const Impl::RunStateRow state, s.RunState(result.run_id));
+    const std::string& status = state.status;
+    const int64_t requested = state.trials;
     if (status == "done") {
       return absl::FailedPreconditionError(absl::StrCat(
           "run ", result.run_id, " is already done; its results were committed before"));
@@ -566,6 +622,7 @@ absl::Status ResultsStore::CommitRuns(std::span<const RunResult> results) {
                                                      result.trials.size()));
     }
     MMRL_RETURN_IF_ERROR(s.InsertResults(result.run_id, result));
+    MMRL_RETURN_IF_ERROR(s.InsertProvenance(result.run_id, result.provenance, state.attempts + 1));
     MMRL_RETURN_IF_ERROR(s.mark_done.Bind(1, result.run_id));
     MMRL_RETURN_IF_ERROR(s.mark_done.Run());
   }
@@ -579,7 +636,7 @@ absl::Status ResultsStore::FailRun(int64_t run_id, const std::string& error) {
   MMRL_ASSIGN_OR_RETURN(const auto state, s.RunState(run_id));
   // A run whose results are committed stays done: a late failure report (say
   // from a worker whose lease had expired) must not relabel it.
-  if (state.first == "done") {
+  if (state.status == "done") {
     return absl::FailedPreconditionError(
         absl::StrCat("run ", run_id, " is already done; not marking it failed"));
   }

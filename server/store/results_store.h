@@ -13,9 +13,9 @@
 //
 // Schema: the tables sweeps, runs (one row per planned run, with its status),
 // trials, module_trials, snapshots and, from version 3, trial_metrics,
-// module_metrics and traces; each declared once, with its columns, in
-// tables.h (kSchemaVersion, in PRAGMA user_version), and documented in
-// README.md.
+// module_metrics and traces, and from version 4 provenance (one row per
+// committed run: build, fingerprint, process, attempt, timing); each declared once, with its
+// columns, in tables.h (kSchemaVersion, in PRAGMA user_version), and documented in README.md.
 #pragma once
 
 #include <cstdint>

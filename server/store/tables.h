@@ -12,7 +12,7 @@
 // remove what a shipped version declared: a database created by it is brought
 // up to date by the later steps only (tests/server/results_store_test.cc
 // compares the tables of a fresh store with those migrated from hand-made
-// version-1 and version-2 databases).
+// version-1, version-2 and version-3 databases).
 //
 // Thread safety: constant data and pure functions.
 #pragma once
@@ -26,7 +26,7 @@
 namespace mmrl::store {
 
 // The schema version of this build, in PRAGMA user_version.
-inline constexpr int kSchemaVersion = 3;
+inline constexpr int kSchemaVersion = 4;
 
 struct ColumnDef {
   std::string_view name;
@@ -161,6 +161,35 @@ inline constexpr ColumnDef kTraceColumns[] = {
 inline constexpr TableDef kTraces = {
     "traces", 3, kTraceColumns, "run_id, trial", "", kReferencesRuns, true, {}};
 
+// v4: where each run came from, one row per committed run (README.md's
+// "Provenance"): the executing binary's build and numerics fingerprint
+// (runner/provenance.h), the process, the attempt and the run's timing. A run
+// committed by an older build (or before v4) has no row: "unknown".
+inline constexpr ColumnDef kProvenanceColumns[] = {
+    {"run_id", "INTEGER", "NOT NULL", 4},
+    {"version", "TEXT", "", 4},     // the project's version, "0.1.0"
+    {"git_commit", "TEXT", "", 4},  // 40 hex digits at build time; "" unknown
+    {"git_dirty", "INTEGER", "NOT NULL CHECK(git_dirty IN (0, 1))", 4},
+    {"diff_hash", "TEXT", "", 4},  // of the uncommitted changes; "" when clean
+    {"compiler", "TEXT", "", 4},
+    {"flags", "TEXT", "", 4},
+    {"eigen", "TEXT", "", 4},
+    {"tbb", "TEXT", "", 4},
+    {"protobuf", "TEXT", "", 4},
+    {"grpc", "TEXT", "", 4},
+    {"sqlite", "TEXT", "", 4},
+    {"fingerprint", "TEXT", "", 4},  // numerics fingerprint, 16 hex digits
+    {"host", "TEXT", "", 4},
+    {"pid", "INTEGER", "", 4},
+    {"threads", "INTEGER", "", 4},          // the executing pool's threads
+    {"attempt", "INTEGER", "NOT NULL", 4},  // 1 + the run's expired leases before this commit
+    {"started_at", "TEXT", "", 4},          // ISO 8601 UTC, ms, as measured by the executor
+    {"finished_at", "TEXT", "", 4},
+    {"duration_s", "REAL", "", 4},  // monotonic
+};
+inline constexpr TableDef kProvenance = {
+    "provenance", 4, kProvenanceColumns, "run_id", "", kReferencesRuns, false, {}};
+
 // The trials columns after condition hold named per-trial scalars
 // (TrialMetrics::scalars) of the same name: the writer fills them by name and
 // the reader returns them by TrialScalar(name) (TrialRow::scalars).
@@ -172,7 +201,7 @@ inline constexpr size_t kTrialScalarCount = std::size(kTrialColumns) - kFirstTri
 // Every table, in creation order (a table's references come before it).
 inline constexpr const TableDef* kTables[] = {&kSweeps,        &kRuns,      &kTrials,
                                               &kModuleTrials,  &kSnapshots, &kTrialMetrics,
-                                              &kModuleMetrics, &kTraces};
+                                              &kModuleMetrics, &kTraces,    &kProvenance};
 
 // The index of column `name` in `table` (a compile-time error when used in a
 // constant expression and there is no such column).

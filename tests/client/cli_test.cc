@@ -76,6 +76,34 @@ TEST_F(CliTest, HelpAndUsage) {
   EXPECT_NE(unknown.err.find("unknown command 'frobnicate'"), std::string::npos);
 }
 
+// `mmrl --version` prints the build and the numerics fingerprint; `run` and
+// `run-sweep` record each run's provenance (one row per run, the pool's threads).
+TEST_F(CliTest, VersionAndTheLocalPathsRecordProvenance) {
+  const Result version = Cli({"--version"});
+  EXPECT_EQ(version.code, kExitOk);
+  EXPECT_EQ(version.out.rfind("mmrl 0.", 0), 0u) << version.out;
+  EXPECT_NE(version.out.find("numerics     "), std::string::npos) << version.out;
+  EXPECT_NE(version.out.find("SQLite "), std::string::npos) << version.out;
+
+  const std::string db = Path("p.db");
+  ASSERT_EQ(Cli({"run", "--experiment", "hunting", "--agent", "flat-q", "--seed", "1", "--trials",
+                 "5", "--db", db})
+                .code,
+            kExitOk);
+  ASSERT_EQ(Cli({"run-sweep", Write("small.json", kSmallSweep), "--db", db, "--threads", "2"}).code,
+            kExitOk);
+  EXPECT_EQ(Query(db, "SELECT count(*) FROM provenance"), std::vector<std::string>{"7"});
+  EXPECT_EQ(Query(db,
+                  "SELECT r.sweep_id IS NULL, p.threads, p.attempt, count(*) FROM runs r "
+                  "JOIN provenance p USING (run_id) GROUP BY 1, 2, 3 ORDER BY 1"),
+            (std::vector<std::string>{"0|2|1|6", "1|1|1|1"}));
+  // Every row names this build's fingerprint, as --version prints it.
+  const std::vector<std::string> fingerprints =
+      Query(db, "SELECT DISTINCT fingerprint FROM provenance");
+  ASSERT_EQ(fingerprints.size(), 1u);
+  EXPECT_NE(version.out.find("numerics     " + fingerprints[0]), std::string::npos);
+}
+
 TEST_F(CliTest, BadRunArgumentsExitTwoAndWriteNothing) {
   const std::string db = Path("r.db");
   const std::vector<std::string> base = {"run",      "--experiment", "hunting", "--agent", "mmrl",

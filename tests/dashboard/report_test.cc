@@ -305,5 +305,63 @@ TEST_F(ReportTest, CommandExitCodes) {
   EXPECT_EQ(ReadFile(Path("r2.html")).value(), html);
 }
 
+// The header lists the builds of the finished runs and flags what a reader
+// must know: a dirty build, more than one numerics fingerprint, runs of
+// unknown provenance. One clean build alone raises no flag.
+TEST(ReportHeaderTest, ShowsBuildsAndFlagsDirtyBuildsAndMixedFingerprints) {
+  store::BuildGroup clean;
+  clean.known = true;
+  clean.version = "0.1.0";
+  clean.git_commit = "0123456789abcdef0123456789abcdef01234567";
+  clean.fingerprint = "00000000000000aa";
+  clean.runs = 7;
+  clean.hosts = 2;
+  ReportData one;
+  one.db_path = "x.db";
+  one.builds = {clean};
+  const std::string quiet = RenderReport(one, nullptr);
+  EXPECT_NE(quiet.find("<code>0.1.0 0123456789ab</code>"), std::string::npos);
+  EXPECT_NE(quiet.find("(1 build recorded)"), std::string::npos);
+  EXPECT_EQ(quiet.find("class=\"flag\""), std::string::npos);
+
+  store::BuildGroup dirty = clean;
+  dirty.git_dirty = true;
+  dirty.diff_hash = "ffffeeeeddddcccc";
+  dirty.fingerprint = "00000000000000bb";
+  dirty.runs = 3;
+  store::BuildGroup unknown;
+  unknown.runs = 4;
+  ReportData mixed = one;
+  mixed.builds = {clean, dirty, unknown};
+  const std::string html = RenderReport(mixed, nullptr);
+  EXPECT_NE(html.find("(2 builds recorded)"), std::string::npos);
+  EXPECT_NE(html.find("Mixed numerics: 2 fingerprints (00000000000000aa, 00000000000000bb)"),
+            std::string::npos);
+  EXPECT_NE(html.find("3 runs from dirty builds"), std::string::npos);
+  EXPECT_NE(html.find("(diff <code>ffffeeeeddddcccc</code>)"), std::string::npos);
+  EXPECT_NE(html.find("4 runs of unknown provenance"), std::string::npos);
+}
+
+// A store from before provenance (schema 3, no table) still reports: every
+// run's provenance is unknown.
+TEST_F(ReportTest, AStoreWithoutProvenanceReportsItUnknown) {
+  bench::SyntheticOptions o = PaperLike();
+  o.runs = 3;
+  o.trials = 50;
+  const std::string db = Make(o);
+  sqlite3* raw = nullptr;
+  ASSERT_EQ(sqlite3_open(db.c_str(), &raw), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(raw, "DROP TABLE provenance; PRAGMA user_version = 3", nullptr, nullptr,
+                         nullptr),
+            SQLITE_OK);
+  sqlite3_close(raw);
+  absl::StatusOr<ReportData> data = LoadReportData(db, std::nullopt);
+  ASSERT_TRUE(data.ok()) << data.status();
+  ASSERT_EQ(data->builds.size(), 1u);
+  EXPECT_FALSE(data->builds[0].known);
+  EXPECT_EQ(data->builds[0].runs, 3);
+  EXPECT_NE(RenderReport(*data, nullptr).find("3 runs of unknown provenance"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace mmrl::dashboard

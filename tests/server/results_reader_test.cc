@@ -232,6 +232,7 @@ TEST_F(ResultsReaderTest, ToleratesOlderStores) {
   // A version-1 store of an older build: no v3 tables, t_up and module_trials.a21 instead.
   ExecRaw(path_,
           "DROP TABLE traces; DROP TABLE module_metrics; DROP TABLE trial_metrics; "
+          "DROP TABLE provenance; "
           "ALTER TABLE trials RENAME COLUMN upright_time TO t_up; "
           "ALTER TABLE module_trials ADD COLUMN a21 REAL; UPDATE module_trials SET a21 = module; "
           "PRAGMA user_version = 1");
@@ -258,6 +259,69 @@ TEST_F(ResultsReaderTest, ToleratesOlderStores) {
                   .ok());
   EXPECT_EQ(a21, 6);
   EXPECT_EQ(*reader->LatestTraceTrial(runs[1].run_id), std::nullopt);
+  // No provenance table: every done run is of unknown provenance.
+  EXPECT_FALSE(reader->layout().has_provenance);
+  absl::StatusOr<std::vector<BuildGroup>> builds = reader->BuildSummary(std::nullopt);
+  ASSERT_TRUE(builds.ok()) << builds.status();
+  ASSERT_EQ(builds->size(), 1u);
+  EXPECT_FALSE((*builds)[0].known);
+  EXPECT_EQ((*builds)[0].runs, 3);
+}
+
+// The builds of the done runs: grouped by build (not by host, pid, threads or
+// timing), in the order of their first run, runs without provenance apart.
+TEST_F(ResultsReaderTest, BuildSummaryGroupsRunsByBuild) {
+  auto clean = std::make_shared<ProcessProvenance>();
+  clean->version = "0.1.0";
+  clean->git_commit = std::string(40, 'a');
+  clean->fingerprint = "00000000000000aa";
+  clean->host = "h1";
+  auto other_host = std::make_shared<ProcessProvenance>(*clean);
+  other_host->host = "h2";
+  other_host->pid = 99;
+  auto dirty = std::make_shared<ProcessProvenance>(*clean);
+  dirty->git_dirty = true;
+  dirty->diff_hash = "0123456789abcdef";
+  dirty->fingerprint = "00000000000000bb";
+  {
+    absl::StatusOr<std::unique_ptr<ResultsStore>> store = ResultsStore::Open(path_);
+    ASSERT_TRUE(store.ok()) << store.status();
+    std::vector<PlannedRun> plans;
+    for (int i = 0; i < 5; ++i) plans.push_back(Plan(absl::StrCat("r", i), "hunting", 1, i));
+    absl::StatusOr<int64_t> sweep = (*store)->EnsureSweep("s", "{}", plans);
+    ASSERT_TRUE(sweep.ok()) << sweep.status();
+    absl::StatusOr<std::vector<RunRow>> runs = (*store)->ListRuns(*sweep);
+    ASSERT_TRUE(runs.ok());
+    const std::shared_ptr<const ProcessProvenance> by_run[] = {clean, dirty, nullptr, other_host,
+                                                               nullptr};
+    for (int i = 0; i < 5; ++i) {
+      RunResult r = Result(1, false);
+      r.run_id = (*runs)[static_cast<size_t>(i)].run_id;
+      r.provenance.process = by_run[i];
+      r.provenance.threads = i + 1;
+      r.provenance.started_unix_ms = 1000 * (i + 1);
+      r.provenance.finished_unix_ms = 1000 * (i + 2);
+      ASSERT_TRUE((*store)->CommitRuns(std::span(&r, 1)).ok());
+    }
+  }
+  std::unique_ptr<ResultsReader> reader = Open();
+  ASSERT_NE(reader, nullptr);
+  EXPECT_TRUE(reader->layout().has_provenance);
+  absl::StatusOr<std::vector<BuildGroup>> builds = reader->BuildSummary("s");
+  ASSERT_TRUE(builds.ok()) << builds.status();
+  ASSERT_EQ(builds->size(), 3u);
+  EXPECT_TRUE((*builds)[0].known);
+  EXPECT_EQ((*builds)[0].fingerprint, "00000000000000aa");
+  EXPECT_FALSE((*builds)[0].git_dirty);
+  EXPECT_EQ((*builds)[0].runs, 2);  // runs 0 and 3: one build on two hosts
+  EXPECT_EQ((*builds)[0].hosts, 2);
+  EXPECT_TRUE((*builds)[1].known);
+  EXPECT_TRUE((*builds)[1].git_dirty);
+  EXPECT_EQ((*builds)[1].diff_hash, "0123456789abcdef");
+  EXPECT_EQ((*builds)[1].runs, 1);
+  EXPECT_FALSE((*builds)[2].known);  // runs 2 and 4
+  EXPECT_EQ((*builds)[2].runs, 2);
+  EXPECT_TRUE(reader->BuildSummary("nope")->empty());
 }
 
 TEST_F(ResultsReaderTest, RefusesWhatIsNotAStore) {

@@ -188,6 +188,35 @@ constexpr char kShippedV2[] = R"sql(
 ALTER TABLE runs ADD COLUMN lease_epoch INTEGER NOT NULL DEFAULT 0;
 ALTER TABLE runs ADD COLUMN attempts INTEGER NOT NULL DEFAULT 0;
 )sql";
+// What version 3 added, as it shipped (a v3 store's .schema).
+constexpr char kShippedV3[] = R"sql(
+ALTER TABLE trials ADD COLUMN upright_time REAL;
+CREATE TABLE trial_metrics(
+  run_id INTEGER NOT NULL,
+  trial INTEGER NOT NULL,
+  name TEXT NOT NULL,
+  value REAL,
+  PRIMARY KEY(run_id, trial, name),
+  FOREIGN KEY(run_id) REFERENCES runs(run_id)
+) WITHOUT ROWID;
+CREATE TABLE module_metrics(
+  run_id INTEGER NOT NULL,
+  trial INTEGER NOT NULL,
+  module INTEGER NOT NULL,
+  name TEXT NOT NULL,
+  value REAL,
+  PRIMARY KEY(run_id, trial, module, name),
+  FOREIGN KEY(run_id) REFERENCES runs(run_id)
+) WITHOUT ROWID;
+CREATE TABLE traces(
+  run_id INTEGER NOT NULL,
+  trial INTEGER NOT NULL,
+  columns TEXT NOT NULL,
+  data TEXT NOT NULL,
+  PRIMARY KEY(run_id, trial),
+  FOREIGN KEY(run_id) REFERENCES runs(run_id)
+) WITHOUT ROWID;
+)sql";
 
 class ResultsStoreTest : public ::testing::Test {
  protected:
@@ -236,15 +265,16 @@ TEST_F(ResultsStoreTest, OpenCreatesTheCurrentSchema) {
   std::set<std::string> tables;
   raw.ForEachRow("SELECT name FROM sqlite_schema WHERE type = 'table'",
                  [&](sqlite3_stmt* s) { tables.insert(RawDb::ColumnText(s, 0)); });
-  EXPECT_EQ(tables, (std::set<std::string>{"module_metrics", "module_trials", "runs", "snapshots",
-                                           "sweeps", "traces", "trial_metrics", "trials"}));
+  EXPECT_EQ(tables,
+            (std::set<std::string>{"module_metrics", "module_trials", "provenance", "runs",
+                                   "snapshots", "sweeps", "traces", "trial_metrics", "trials"}));
   EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'index' AND "
                     "name = 'runs_by_sweep_status'"),
             1);
   EXPECT_EQ(raw.Text("SELECT group_concat(name) FROM pragma_index_info('runs_by_sweep_status')"),
             "sweep_id,status");
-  for (const std::string table :
-       {"trials", "module_trials", "snapshots", "trial_metrics", "module_metrics", "traces"}) {
+  for (const std::string table : {"trials", "module_trials", "snapshots", "trial_metrics",
+                                  "module_metrics", "traces", "provenance"}) {
     EXPECT_EQ(
         raw.Text("SELECT \"table\" || '.' || \"to\" FROM pragma_foreign_key_list('" + table + "')"),
         "runs.run_id")
@@ -259,7 +289,7 @@ TEST_F(ResultsStoreTest, OpenCreatesTheCurrentSchema) {
   // Reopening an up-to-date database changes nothing.
   ASSERT_NE(OpenStore(), nullptr);
   EXPECT_EQ(raw.Int("PRAGMA user_version"), kSchemaVersion);
-  EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'table'"), 8);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'table'"), 9);
 }
 
 TEST_F(ResultsStoreTest, MigratesAVersion1Database) {
@@ -320,7 +350,7 @@ std::vector<std::string> DescribeSchema(RawDb& raw) {
   return lines;
 }
 
-TEST_F(ResultsStoreTest, DatabasesOfVersions1And2MigrateToTheTablesOfAFreshOne) {
+TEST_F(ResultsStoreTest, DatabasesOfVersions1To3MigrateToTheTablesOfAFreshOne) {
   ASSERT_NE(OpenStore(), nullptr);
   std::vector<std::string> fresh;
   {
@@ -328,12 +358,13 @@ TEST_F(ResultsStoreTest, DatabasesOfVersions1And2MigrateToTheTablesOfAFreshOne) 
     fresh = DescribeSchema(raw);
   }
   ASSERT_GT(fresh.size(), 60u);
-  for (const int version : {1, 2}) {
+  for (const int version : {1, 2, 3}) {
     const std::string path = (dir_ / absl::StrCat("v", version, ".db")).string();
     {
       RawDb raw(path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
       std::string sql = kShippedV1;
       if (version >= 2) sql += kShippedV2;
+      if (version >= 3) sql += kShippedV3;
       ASSERT_EQ(
           raw.Exec("BEGIN;" + sql + absl::StrCat("PRAGMA user_version = ", version, ";COMMIT")),
           SQLITE_OK)
@@ -781,8 +812,8 @@ TEST_F(ResultsStoreTest, CommitRunsIsAtomic) {
 
   EXPECT_EQ(raw.Int("PRAGMA data_version"), version);
   EXPECT_EQ(raw.Int("SELECT count(*) FROM runs WHERE status = 'pending'"), 3);
-  for (const std::string table :
-       {"trials", "module_trials", "snapshots", "trial_metrics", "module_metrics", "traces"}) {
+  for (const std::string table : {"trials", "module_trials", "snapshots", "trial_metrics",
+                                  "module_metrics", "traces", "provenance"}) {
     EXPECT_EQ(raw.Int("SELECT count(*) FROM " + table), 0) << table;
   }
 }
@@ -987,6 +1018,98 @@ TEST_F(ResultsStoreTest, MigratesVersion1DatabaseKeepingItsRows) {
   EXPECT_EQ(raw.Int("SELECT count(*) FROM runs WHERE lease_epoch = 0 AND attempts = 0"), 3);
   EXPECT_EQ(raw.Text("SELECT group_concat(run_key || status) FROM runs"),
             "apending,bpending,cdone");
+}
+
+// A version-3 store (before provenance) with a done run: the migration adds
+// the provenance table and keeps every row; the old run has no provenance
+// row (unknown) and a run committed afterwards gets one.
+TEST_F(ResultsStoreTest, MigratesVersion3DatabaseToProvenance) {
+  {
+    RawDb raw(path_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+    ASSERT_EQ(raw.Exec(absl::StrCat(
+                  "BEGIN;", kShippedV1, kShippedV2, kShippedV3,
+                  "INSERT INTO sweeps(name, spec) VALUES('s', '{}'); "
+                  "INSERT INTO runs(sweep_id, run_key, experiment, agent, seed, trials, config, "
+                  "status) VALUES(1, 'a', 'hunting', 'mmrl', 7, 1, '{}', 'done'), "
+                  "(1, 'b', 'hunting', 'mmrl', 7, 2, '{}', 'pending'); "
+                  "INSERT INTO trials VALUES(1, 1, 5, 1.0, 0, 0, NULL); "
+                  "PRAGMA user_version = 3; COMMIT")),
+              SQLITE_OK)
+        << raw.last_error();
+  }
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  RawDb raw(path_);
+  EXPECT_EQ(raw.Int("PRAGMA user_version"), kSchemaVersion);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM provenance"), 0);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM trials"), 1);
+  RunResult b = Result(2, 2, 0);
+  b.provenance.process = std::make_shared<ProcessProvenance>();
+  ASSERT_TRUE(store->CommitRuns(std::span(&b, 1)).ok());
+  EXPECT_EQ(raw.Text("SELECT group_concat(run_id) FROM provenance"), "2");
+}
+
+// One provenance row per committed run, with the executor's facts and the
+// attempt (1 + the run's expired leases); a result without a process writes
+// none, a refused commit leaves none.
+TEST_F(ResultsStoreTest, CommitsOneProvenanceRowPerRun) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  MakeSweep(*store);
+  RawDb raw(path_);
+  const int64_t a = RunId(raw, "a"), b = RunId(raw, "b"), c = RunId(raw, "c");
+  auto process = std::make_shared<ProcessProvenance>();
+  process->version = "0.1.0";
+  process->git_commit = std::string(40, 'f');
+  process->git_dirty = true;
+  process->diff_hash = "00112233445566ff";
+  process->compiler = "GNU 12.2.0";
+  process->flags = "Release: -O3";
+  process->eigen = "3.4.0";
+  process->tbb = "2021.8.0";
+  process->protobuf = "3.21.12";
+  process->grpc = "1.51.1";
+  process->sqlite = "3.40.1";
+  process->fingerprint = "0123456789abcdef";
+  process->host = "node7";
+  process->pid = 4242;
+  ASSERT_TRUE(store->RequeueRun(a, 2).ok());  // two leases of a expired
+  RunResult ra = Result(a, 2, 1);
+  ra.provenance.process = process;
+  ra.provenance.threads = 3;
+  ra.provenance.started_unix_ms = 1797555723456;  // 2026-12-18T01:02:03.456Z
+  ra.provenance.finished_unix_ms = 1797555724000;
+  ra.provenance.duration_s = 0.5;
+  RunResult rb = Result(b, 2, 1);  // no process: unknown
+  ASSERT_TRUE(store->CommitRuns(std::vector<RunResult>{ra, rb}).ok());
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM provenance"), 1);
+  EXPECT_EQ(
+      raw.Text("SELECT version || ' ' || git_commit || ' ' || git_dirty || ' ' || diff_hash "
+               "|| ' ' || compiler || ' ' || flags || ' ' || eigen || ' ' || tbb || ' ' || "
+               "protobuf || ' ' || grpc || ' ' || sqlite || ' ' || fingerprint || ' ' || host "
+               "|| ' ' || pid || ' ' || threads || ' ' || attempt FROM provenance WHERE "
+               "run_id = " +
+               std::to_string(a)),
+      absl::StrCat("0.1.0 ", std::string(40, 'f'),
+                   " 1 00112233445566ff GNU 12.2.0 Release: -O3 3.4.0 2021.8.0 3.21.12 "
+                   "1.51.1 3.40.1 0123456789abcdef node7 4242 3 3"));
+  EXPECT_EQ(raw.Text("SELECT started_at || ' ' || finished_at || ' ' || duration_s FROM "
+                     "provenance"),
+            "2026-12-18T01:02:03.456Z 2026-12-18T01:02:04.000Z 0.5");
+
+  // A refused commit (c requested 2 trials) writes no provenance either.
+  RunResult rc = Result(c, 1, 1);
+  rc.provenance.process = process;
+  EXPECT_FALSE(store->CommitRuns(std::span(&rc, 1)).ok());
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM provenance WHERE run_id = " + std::to_string(c)), 0);
+
+  // A standalone run is its first attempt.
+  RunResult solo = Result(0, 1, 0);
+  solo.provenance.process = process;
+  absl::StatusOr<int64_t> id = store->InsertCompletedRun(Plan("solo", 1), solo);
+  ASSERT_TRUE(id.ok()) << id.status();
+  EXPECT_EQ(raw.Int("SELECT attempt FROM provenance WHERE run_id = " + std::to_string(*id)), 1);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM pragma_foreign_key_check"), 0);
 }
 
 TEST_F(ResultsStoreTest, LeaseRequeueAndCancelUpdateRuns) {

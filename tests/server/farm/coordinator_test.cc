@@ -17,6 +17,7 @@
 #include "mmrl/v1/farm.grpc.pb.h"
 #include "runner/config.h"
 #include "runner/execute.h"
+#include "runner/provenance.h"
 #include "server/farm/auth.h"
 #include "server/farm/codec.h"
 #include "worker/farm_worker.h"
@@ -247,6 +248,87 @@ TEST_F(CoordinatorTest, WorkersProduceExactlyWhatExecuteRunProduces) {
   sqlite3_finalize(runs);
   sqlite3_close(db);
   EXPECT_EQ(checked, 6);
+
+  // Each run's provenance: this process's build and fingerprint (the
+  // workers ran in it), the workers' thread count, the first attempt, timed.
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM provenance"), 6);
+  EXPECT_EQ(Count(path_, absl::StrCat("SELECT count(*) FROM provenance WHERE fingerprint = '",
+                                      runner::NumericsFingerprint(), "' AND git_commit = '",
+                                      runner::ThisProcess()->git_commit, "' AND pid = ", getpid(),
+                                      " AND threads = 2 AND attempt = 1 AND started_at <> '' AND "
+                                      "started_at <= finished_at AND duration_s >= 0")),
+            6);
+}
+
+// A worker's build comes with Register and its runs' timing with
+// CompleteRun: both land in the provenance row. A worker that sends no build
+// (an older one) commits runs of unknown provenance (no row). Bad values are
+// INVALID_ARGUMENT and change nothing.
+TEST_F(CoordinatorTest, CompleteRunRecordsTheWorkersBuildAndTheRunsTiming) {
+  StartCoordinator();
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(Submit(R"({"name":"p","studies":[{"experiment":"hunting",
+      "agents":[{"agent":"flat-q"}],"seeds":2,"trials":10}]})",
+                     &resp)
+                  .ok());
+  v1::RegisterRequest reg;
+  reg.set_threads(3);
+  for (const std::string& f : TrialScalarFields()) reg.add_trial_scalar_fields(f);
+  for (const std::string& f : TrialModuleFields()) reg.add_trial_module_fields(f);
+  ProcessProvenance build;
+  build.version = "9.9.9";
+  build.git_commit = std::string(40, 'c');
+  build.git_dirty = true;
+  build.diff_hash = "feedfacefeedface";
+  build.fingerprint = "abcdefabcdefabcd";
+  build.host = "far-away";
+  build.pid = 31337;
+  EncodeBuild(build, reg.mutable_build());
+  v1::RegisterResponse reg_resp;
+  {
+    v1::RegisterRequest bad = reg;
+    bad.mutable_build()->set_flags(std::string(kMaxBuildFieldBytes + 1, 'x'));
+    EXPECT_EQ(worker_->Register(Ctx().get(), bad, &reg_resp).error_code(),
+              grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  ASSERT_TRUE(worker_->Register(Ctx().get(), reg, &reg_resp).ok());
+  const std::string w = reg_resp.worker_id();
+  const std::vector<v1::Lease> leases = Lease(w, 1);
+  ASSERT_EQ(leases.size(), 1u);
+  v1::StreamMetricsResponse stream;
+  ASSERT_TRUE(StreamRun(w, leases[0], &stream).ok());
+  v1::CompleteRunRequest req;
+  req.set_worker_id(w);
+  v1::RunRef* ref = req.add_runs();
+  ref->set_run_id(leases[0].run_id());
+  ref->set_epoch(leases[0].epoch());
+  ref->set_started_unix_ms(1797555723456);
+  ref->set_finished_unix_ms(1797555723000);  // before the start
+  ref->set_duration_s(0.25);
+  v1::CompleteRunResponse done;
+  EXPECT_EQ(worker_->CompleteRun(Ctx().get(), req, &done).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'done'"), 0);
+  ref->set_finished_unix_ms(1797555724000);
+  ASSERT_TRUE(worker_->CompleteRun(Ctx().get(), req, &done).ok());
+  ASSERT_TRUE(done.acks(0).ok()) << done.acks(0).error();
+  EXPECT_EQ(Count(path_, absl::StrCat(
+                             "SELECT count(*) FROM provenance WHERE run_id = ", leases[0].run_id(),
+                             " AND version = '9.9.9' AND git_dirty = 1 AND diff_hash = "
+                             "'feedfacefeedface' AND fingerprint = 'abcdefabcdefabcd' AND host = "
+                             "'far-away' AND pid = 31337 AND threads = 3 AND attempt = 1 AND "
+                             "started_at = '2026-12-18T01:02:03.456Z' AND finished_at = "
+                             "'2026-12-18T01:02:04.000Z' AND duration_s = 0.25")),
+            1);
+
+  // An older worker: no build, no timing.
+  const std::string old = Register();
+  const std::vector<v1::Lease> more = Lease(old, 1);
+  ASSERT_EQ(more.size(), 1u);
+  ASSERT_TRUE(StreamRun(old, more[0], &stream).ok());
+  ASSERT_TRUE(Complete(old, more[0]).acks(0).ok());
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'done'"), 2);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM provenance"), 1);
 }
 
 TEST_F(CoordinatorTest, ResubmitCreatesNothingAndChangedSweepIsRefused) {

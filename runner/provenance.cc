@@ -1,0 +1,158 @@
+#include "runner/provenance.h"
+
+#include <unistd.h>
+
+#include <bit>
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "base/build_info.h"
+#include "runner/config.h"
+#include "runner/registry.h"
+
+namespace mmrl::runner {
+namespace {
+
+// FNV-1a, 64 bit (Fowler, Noll, Vo): not cryptographic, but stable across
+// builds and platforms, which std::hash and absl::Hash are not.
+class Fnv1a {
+ public:
+  void Bytes(const void* data, size_t n) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (size_t i = 0; i < n; ++i) h_ = (h_ ^ p[i]) * 0x100000001b3ULL;
+  }
+  void U64(uint64_t v) { Bytes(&v, sizeof v); }
+  void Double(double v) { U64(std::bit_cast<uint64_t>(v)); }
+  void Text(std::string_view s) {
+    U64(s.size());
+    Bytes(s.data(), s.size());
+  }
+  uint64_t value() const { return h_; }
+
+ private:
+  uint64_t h_ = 0xcbf29ce484222325ULL;
+};
+
+void HashTrial(const TrialMetrics& m, Fnv1a* h) {
+  h->U64(static_cast<uint64_t>(m.trial));
+  h->U64(static_cast<uint64_t>(m.steps));
+  h->Double(m.reward);
+  h->U64(m.terminated ? 1 : 0);
+  h->U64(static_cast<uint64_t>(m.condition));
+  for (double v : m.responsibility) h->Double(v);
+  for (double v : m.likelihood) h->Double(v);
+  for (const NamedValue& v : m.scalars) {
+    h->Text(v.name);
+    h->Double(v.value);
+  }
+  for (const auto& module : m.module_scalars) {
+    for (const NamedValue& v : module) {
+      h->Text(v.name);
+      h->Double(v.value);
+    }
+  }
+}
+
+struct Fingerprint {
+  std::string hex;
+  double seconds = 0;
+};
+
+const Fingerprint& Compute() {
+  static const Fingerprint* const fp = [] {
+    const auto start = std::chrono::steady_clock::now();
+    Fnv1a h;
+    for (const std::string& experiment : KnownExperiments()) {
+      for (const std::string& agent : KnownAgents(experiment)) {
+        h.Text(experiment);
+        h.Text(agent);
+        // The canonical run: the agent's default configuration, seed 1.
+        absl::StatusOr<v1::RunSpec> spec = NewRunSpec(experiment, agent);
+        absl::Status status = spec.status();
+        if (spec.ok()) {
+          spec->set_seed(1);
+          spec->set_trials(kFingerprintTrials);
+          status = Resolve(&*spec);
+        }
+        absl::StatusOr<std::unique_ptr<Run>> run =
+            status.ok() ? MakeRun(*spec) : absl::StatusOr<std::unique_ptr<Run>>(status);
+        if (!run.ok()) {  // a registry bug: every default configuration must run
+          std::cerr << "mmrl: the canonical run of " << experiment << "/" << agent
+                    << " does not build: " << run.status() << "\n";
+          std::abort();
+        }
+        TrialMetrics m;
+        for (int t = 0; t < kFingerprintTrials; ++t) {
+          m = TrialMetrics();
+          (*run)->RunTrial(&m);
+          HashTrial(m, &h);
+        }
+      }
+    }
+    auto* out = new Fingerprint;
+    char buf[17];
+    std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h.value()));
+    out->hex = buf;
+    out->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return out;
+  }();
+  return *fp;
+}
+
+}  // namespace
+
+const std::string& NumericsFingerprint() { return Compute().hex; }
+
+double NumericsFingerprintSeconds() { return Compute().seconds; }
+
+std::shared_ptr<const ProcessProvenance> ThisProcess() {
+  static const std::shared_ptr<const ProcessProvenance> process = [] {
+    const base::BuildInfo& b = base::GetBuildInfo();
+    auto p = std::make_shared<ProcessProvenance>();
+    p->version = b.version;
+    p->git_commit = b.git_commit;
+    p->git_dirty = b.git_dirty;
+    p->diff_hash = b.diff_hash;
+    p->compiler = b.compiler;
+    p->flags = b.flags;
+    p->eigen = b.eigen;
+    p->tbb = b.tbb;
+    p->protobuf = b.protobuf;
+    p->grpc = b.grpc;
+    p->sqlite = b.sqlite;
+    p->fingerprint = NumericsFingerprint();
+    char host[256] = {};
+    if (gethostname(host, sizeof host - 1) == 0) p->host = host;
+    p->pid = static_cast<int64_t>(getpid());
+    return p;
+  }();
+  return process;
+}
+
+std::string VersionText(const std::string& binary) {
+  const base::BuildInfo& b = base::GetBuildInfo();
+  int agents = 0;
+  for (const std::string& experiment : KnownExperiments()) {
+    agents += static_cast<int>(KnownAgents(experiment).size());
+  }
+  const std::string& fingerprint = NumericsFingerprint();
+  return absl::StrCat(
+      binary, " ", base::CodeVersion(b), "\n",  //
+      "commit       ", b.git_commit.empty() ? "unknown" : b.git_commit,
+      b.git_dirty ? absl::StrCat(" with uncommitted changes (diff hash ", b.diff_hash, ")") : "",
+      "\n",                               //
+      "compiler     ", b.compiler, "\n",  //
+      "flags        ", b.flags, "\n",     //
+      "libraries    Eigen ", b.eigen, ", oneTBB ", b.tbb, ", Protobuf ", b.protobuf, ", gRPC ",
+      b.grpc, ", SQLite ", b.sqlite, "\n",  //
+      "numerics     ", fingerprint, " (fingerprint: ", agents, " canonical runs of ",
+      kFingerprintTrials, " trials, ", absl::StrFormat("%.1f", 1e3 * NumericsFingerprintSeconds()),
+      " ms)\n");
+}
+
+}  // namespace mmrl::runner

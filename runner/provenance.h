@@ -1,0 +1,43 @@
+// The provenance of this process's runs: its build (base/build_info.h), its
+// numerics fingerprint, its host and process id (core/run_result.h's
+// ProcessProvenance), stamped by ExecuteRun on every result.
+//
+// The numerics fingerprint is a hash of the trials of a fixed short canonical
+// run of every registered (experiment, agent): seed 1, the agent's default
+// configuration, kFingerprintTrials trials. Two binaries with equal
+// fingerprints computed the same numbers on these runs (the compiler, its
+// flags, Eigen or the code changed nothing visible); different fingerprints
+// mean their runs of one (configuration, seed) may differ. It is computed once
+// per process, on first use (about 10 ms; `mmrl --version` prints it and
+// its cost).
+//
+// Thread safety: every function may be called from any thread; the first
+// call computes, concurrent first calls wait for it.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "core/run_result.h"
+
+namespace mmrl::runner {
+
+// Trials of each canonical run (hunting: whole trials of up to 100 steps;
+// pendulum: trials of the task's default length).
+inline constexpr int kFingerprintTrials = 5;
+
+// 16 hex digits: FNV-1a 64 over every canonical run's trial metrics (the bit
+// patterns of its doubles), in registry order.
+const std::string& NumericsFingerprint();
+// Wall time the fingerprint took to compute, s (0 before it was).
+double NumericsFingerprintSeconds();
+
+// This process: the build, the fingerprint, the host name and the pid.
+std::shared_ptr<const ProcessProvenance> ThisProcess();
+
+// What `--version` prints (`binary` names the program), several lines: the
+// code version (commit, dirty flag and diff hash), compiler and flags, the
+// library versions and the numerics fingerprint with its cost.
+std::string VersionText(const std::string& binary);
+
+}  // namespace mmrl::runner
