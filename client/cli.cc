@@ -333,6 +333,16 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
     return usage ? Usage(err, "run-sweep", std::string(recorded.status().message()))
                  : Failure(err, "run-sweep", std::string(recorded.status().message()));
   }
+  // The version fence: a sweep whose first run was executed by a build of
+  // other numerics is not resumed by this one (nothing is written).
+  absl::StatusOr<std::optional<ProcessProvenance>> bound = (*db)->SweepBinding(recorded->sweep_id);
+  if (!bound.ok()) return Failure(err, "run-sweep", std::string(bound.status().message()));
+  if (*bound) {
+    const std::string refused =
+        runner::FenceRefusal(plan->name(), (*bound)->fingerprint, runner::BuildText(&**bound),
+                             runner::ThisProcess().get(), "this mmrl");
+    if (!refused.empty()) return Usage(err, "run-sweep", refused);
+  }
   const std::vector<store::RunRow>& all = recorded->rows;
   std::vector<worker::RunJob> jobs;
   for (size_t i : recorded->ToDo()) {

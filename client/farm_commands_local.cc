@@ -18,6 +18,7 @@
 #include "client/farm_commands.h"
 #include "client/farm_commands_util.h"
 #include "mmrl/v1/farm.grpc.pb.h"
+#include "runner/provenance.h"
 #include "server/farm/clock.h"
 #include "server/farm/coordinator.h"
 #include "server/farm/malloc_tuning.h"
@@ -110,6 +111,14 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   v1::SubmitSweepResponse resp;
   grpc::Status s = remote.stub->SubmitSweep(remote.Context().get(), req, &resp);
   if (!s.ok()) return RpcError(err, "local", s);
+  // A resumed sweep bound to other numerics: refused before any run starts
+  // (as the coordinator refuses such a worker its leases).
+  if (const std::string refused =
+          (*coordinator)->Fence(resp.name(), runner::ThisProcess().get(), "this mmrl");
+      !refused.empty()) {
+    (*coordinator)->Shutdown();
+    return Usage(err, "local", refused);
+  }
   out << absl::StrFormat("sweep %s: %d runs%s on %d local worker thread(s) -> %s\n", resp.name(),
                          resp.runs(), resp.created() ? "" : " (already submitted; resuming)",
                          workers, options.db_path);

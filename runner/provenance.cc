@@ -134,6 +134,27 @@ std::shared_ptr<const ProcessProvenance> ThisProcess() {
   return process;
 }
 
+std::string BuildText(const ProcessProvenance* b) {
+  if (b == nullptr) return "a build that sends no provenance";
+  std::string commit = b->git_commit.empty() ? "unknown commit" : b->git_commit.substr(0, 12);
+  if (b->git_dirty) absl::StrAppend(&commit, "-dirty.", b->diff_hash);
+  return absl::StrCat("mmrl-farm ", b->version, " (", commit, ")");
+}
+
+std::string FenceRefusal(const std::string& sweep, const std::string& bound_fingerprint,
+                         const std::string& bound_build, const ProcessProvenance* candidate,
+                         const std::string& who) {
+  const std::string fingerprint = candidate != nullptr ? candidate->fingerprint : "";
+  if (bound_fingerprint.empty() || fingerprint == bound_fingerprint) return "";
+  return absl::StrCat(
+      "sweep '", sweep, "' is bound to numerics fingerprint ", bound_fingerprint,
+      " (its first run was executed by ", bound_build, "); ", who, " has ",
+      fingerprint.empty() ? "no fingerprint" : absl::StrCat("fingerprint ", fingerprint), " (",
+      BuildText(candidate),
+      "), so its runs could differ from the sweep's: run it with a build of the sweep's "
+      "numerics, or run the sweep under another name");
+}
+
 std::string VersionText(const std::string& binary) {
   const base::BuildInfo& b = base::GetBuildInfo();
   int agents = 0;

@@ -35,6 +35,18 @@ double NumericsFingerprintSeconds();
 // This process: the build, the fingerprint, the host name and the pid.
 std::shared_ptr<const ProcessProvenance> ThisProcess();
 
+// "mmrl-farm 0.1.0 (e1ac5ba01703)" or "... (e1ac5ba01703-dirty.<diff hash>)";
+// "a build that sends no provenance" for null.
+std::string BuildText(const ProcessProvenance* build);
+
+// The version fence (a sweep is bound to the numerics fingerprint of the
+// build that executed its first run): "" when `candidate` has the bound
+// fingerprint, else the refusal, naming both builds; `who` says whose build
+// `candidate` is ("this worker", "this mmrl").
+std::string FenceRefusal(const std::string& sweep, const std::string& bound_fingerprint,
+                         const std::string& bound_build, const ProcessProvenance* candidate,
+                         const std::string& who);
+
 // What `--version` prints (`binary` names the program), several lines: the
 // code version (commit, dirty flag and diff hash), compiler and flags, the
 // library versions and the numerics fingerprint with its cost.

@@ -83,10 +83,16 @@ grpc::Status Coordinator::ClientService::SubmitSweep(grpc::ServerContext* ctx,
   std::lock_guard<std::mutex> submit_lock(c_->submit_mu_);
   if (std::optional<grpc::Status> refused = over_queue()) return *refused;
   absl::StatusOr<store::RecordedPlan> recorded;
+  std::optional<ProcessProvenance> bound;  // the build of its first run, if one ran
   absl::Status status = c_->writer_
                             ->Submit([&](store::ResultsStore& s) -> absl::Status {
                               recorded = store::RecordPlan(s, *plan);
-                              return recorded.status();
+                              if (!recorded.ok()) return recorded.status();
+                              absl::StatusOr<std::optional<ProcessProvenance>> b =
+                                  s.SweepBinding(recorded->sweep_id);
+                              if (!b.ok()) return b.status();
+                              bound = std::move(*b);
+                              return absl::OkStatus();
                             })
                             .get();
   if (!status.ok()) return ToGrpc(status);
@@ -104,6 +110,7 @@ grpc::Status Coordinator::ClientService::SubmitSweep(grpc::ServerContext* ctx,
                                                               : plan->runs()[i].spec);
       }
       c_->scheduler_.AddSweep({sweep_id, plan->name(), plan->spec_json()}, rows, std::move(specs));
+      if (bound) c_->scheduler_.BindSweep(sweep_id, *bound);
       created = true;
     }
   }

@@ -95,6 +95,9 @@ absl::Status Coordinator::Load() {
       specs[i] = std::move(*spec);
     }
     scheduler_.AddSweep(sweep, rows, std::move(specs));
+    MMRL_ASSIGN_OR_RETURN(const std::optional<ProcessProvenance> bound,
+                          store.SweepBinding(sweep.sweep_id));
+    if (bound) scheduler_.BindSweep(sweep.sweep_id, *bound);
   }
   return absl::OkStatus();
 }
@@ -284,6 +287,12 @@ void Coordinator::Probe() {
 bool Coordinator::Idle() {
   std::lock_guard<std::mutex> lock(mu_);
   return scheduler_.Idle();
+}
+
+std::string Coordinator::Fence(const std::string& sweep, const ProcessProvenance* build,
+                               const std::string& who) {
+  std::lock_guard<std::mutex> lock(mu_);
+  return scheduler_.Fence(sweep, build, who);
 }
 
 void Coordinator::Shutdown() {

@@ -103,6 +103,10 @@ class Coordinator {
   void Tick();
   // True when no run is pending, leased or being committed.
   bool Idle();
+  // The version fence's refusal of a build for sweep `sweep` (Scheduler::Fence);
+  // "" when it may run it. `mmrl local` asks before it starts its workers.
+  std::string Fence(const std::string& sweep, const ProcessProvenance* build,
+                    const std::string& who);
   Scheduler& scheduler_for_test() { return scheduler_; }
   // The admission SubmitSweep passes: a test holds its slots to see a call refused.
   Admission& submit_admission_for_test() { return submit_admission_; }

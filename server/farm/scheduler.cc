@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "runner/provenance.h"
 #include "server/store/sqlite.h"
 
 namespace mmrl::farm {
@@ -121,7 +122,28 @@ void Scheduler::Touch(const std::string& worker_id) {
   if (it != workers_.end()) it->second.last_seen_ms = clock_->NowMs();
 }
 
-std::vector<LeaseGrant> Scheduler::Lease(const std::string& worker_id, int max_runs) {
+void Scheduler::BindSweep(int64_t sweep_id, const ProcessProvenance& first) {
+  auto it = sweeps_.find(sweep_id);
+  if (it == sweeps_.end() || first.fingerprint.empty()) return;
+  it->second.fingerprint = first.fingerprint;
+  it->second.bound_build = runner::BuildText(&first);
+}
+
+std::string Scheduler::SweepFingerprint(int64_t sweep_id) const {
+  auto it = sweeps_.find(sweep_id);
+  return it == sweeps_.end() ? "" : it->second.fingerprint;
+}
+
+std::string Scheduler::Fence(const std::string& sweep, const ProcessProvenance* build,
+                             const std::string& who) const {
+  const auto id = sweep_by_name_.find(sweep);
+  if (id == sweep_by_name_.end()) return "";
+  const SweepState& s = sweeps_.at(id->second);
+  return runner::FenceRefusal(s.name, s.fingerprint, s.bound_build, build, who);
+}
+
+std::vector<LeaseGrant> Scheduler::Lease(const std::string& worker_id, int max_runs,
+                                         std::string* refused) {
   std::vector<LeaseGrant> grants;
   auto w = workers_.find(worker_id);
   if (w == workers_.end()) return grants;
@@ -129,12 +151,29 @@ std::vector<LeaseGrant> Scheduler::Lease(const std::string& worker_id, int max_r
   if (degraded_) return grants;  // nothing new until the store can write again
   const int room = std::min(max_runs, CapOf(w->second) - w->second.held);
   const int64_t expires = clock_->NowMs() + options_.lease_ms;
+  const ProcessProvenance* build = w->second.build.get();
+  const std::string fingerprint = build != nullptr ? build->fingerprint : "";
+  std::vector<int64_t> fenced;  // runs of sweeps bound to another fingerprint, in queue order
+  std::string why;
   while (static_cast<int>(grants.size()) < room && !queue_.empty()) {
     const int64_t run_id = queue_.front();
     queue_.pop_front();
     auto it = runs_.find(run_id);
     if (it == runs_.end() || it->second.phase != RunPhase::kPending) continue;  // stale entry
     RunState& r = it->second;
+    SweepState& sweep = sweeps_[r.sweep_id];
+    if (sweep.fingerprint.empty() && !fingerprint.empty()) {
+      sweep.fingerprint = fingerprint;  // its first executed run: the sweep's numerics
+      sweep.bound_build = runner::BuildText(build);
+    }
+    if (sweep.fingerprint != fingerprint) {
+      fenced.push_back(run_id);
+      if (why.empty()) {
+        why = runner::FenceRefusal(sweep.name, sweep.fingerprint, sweep.bound_build, build,
+                                   "this worker");
+      }
+      continue;
+    }
     r.phase = RunPhase::kLeased;
     r.epoch += 1;
     r.worker_id = worker_id;
@@ -148,6 +187,8 @@ std::vector<LeaseGrant> Scheduler::Lease(const std::string& worker_id, int max_r
     ++w->second.held;
     grants.push_back({run_id, r.epoch, r.run_key, &r.spec});
   }
+  queue_.insert(queue_.begin(), fenced.begin(), fenced.end());
+  if (refused != nullptr && grants.empty()) *refused = why;
   return grants;
 }
 

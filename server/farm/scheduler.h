@@ -192,8 +192,24 @@ class Scheduler {
 
   // Leases up to max_runs pending runs to a worker (oldest first), and never
   // more than its LeaseCap() minus what it holds (none when it is full, none
-  // while degraded).
-  std::vector<LeaseGrant> Lease(const std::string& worker_id, int max_runs);
+  // while degraded). Version fence: a sweep is bound to the numerics
+  // fingerprint of the worker that leased its first run (or, after a
+  // restart, of its first committed run: BindSweep); a worker with another
+  // fingerprint (or none) is leased none of its runs, and when that leaves it
+  // nothing, *refused (if given) says why, naming both builds. Runs skipped
+  // so keep their place in the queue.
+  std::vector<LeaseGrant> Lease(const std::string& worker_id, int max_runs,
+                                std::string* refused = nullptr);
+  // Binds a sweep to the build that executed its first run (from the store's
+  // provenance: Coordinator::Load, SubmitSweep); a no-op for an unknown
+  // sweep or an empty fingerprint.
+  void BindSweep(int64_t sweep_id, const ProcessProvenance& first);
+  // The fingerprint a sweep is bound to; "" when unbound.
+  std::string SweepFingerprint(int64_t sweep_id) const;
+  // Lease's refusal for a worker of `build` on sweep `sweep` (runner::FenceRefusal;
+  // `who` names it); "" when the sweep is unknown, unbound or of that fingerprint.
+  std::string Fence(const std::string& sweep, const ProcessProvenance* build,
+                    const std::string& who) const;
   // Undoes a Lease whose persistence failed: the runs go back to the queue front.
   void UndoLease(const std::vector<LeaseGrant>& grants);
 
@@ -334,6 +350,8 @@ class Scheduler {
   struct SweepState {
     std::string name;
     std::vector<int64_t> run_ids;
+    std::string fingerprint;  // the version fence (Lease); "" unbound
+    std::string bound_build;  // the binding build, as BuildText says it
   };
   struct WorkerState {
     std::string name;

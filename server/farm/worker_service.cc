@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <future>
+#include <iostream>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -73,9 +74,10 @@ grpc::Status Coordinator::WorkerService::LeaseRuns(grpc::ServerContext* ctx,
     ToProto(*c_->scheduler_.degraded(), *c_->clock_, resp->mutable_degraded());
     return true;
   };
+  std::string refused;  // the version fence's reason, when it leaves nothing to lease
   {
     std::lock_guard<std::mutex> lock(c_->mu_);
-    grants = c_->scheduler_.Lease(req->worker_id(), req->max_runs());
+    grants = c_->scheduler_.Lease(req->worker_id(), req->max_runs(), &refused);
     for (const LeaseGrant& g : grants) {
       v1::Lease* lease = resp->add_leases();
       lease->set_run_id(g.run_id);
@@ -86,7 +88,13 @@ grpc::Status Coordinator::WorkerService::LeaseRuns(grpc::ServerContext* ctx,
     }
   }
   if (grants.empty()) {
-    if (!degraded()) resp->set_retry_after_ms(c_->options_.idle_retry_ms);
+    if (degraded()) return grpc::Status::OK;
+    if (!refused.empty()) {
+      std::cerr << "mmrl-coordinator: refused worker " << req->worker_id() << ": " << refused
+                << "\n";
+      return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION, refused);
+    }
+    resp->set_retry_after_ms(c_->options_.idle_retry_ms);
     return grpc::Status::OK;
   }
   // The epochs are durable before any worker can use them.

@@ -251,7 +251,8 @@ struct ResultsStore::Impl {
   Stmt record_lease;  // ?1 run_id, ?2 epoch
   Stmt requeue_run;   // ?1 run_id, ?2 attempts
   Stmt requeue_running;
-  Stmt cancel_runs;  // ?1 sweep_id
+  Stmt cancel_runs;    // ?1 sweep_id
+  Stmt sweep_binding;  // ?1 sweep_id
 
   std::string json;  // scratch buffer for snapshot data
 
@@ -318,6 +319,10 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
        "UPDATE runs SET status = 'pending', attempts = ?2 "
        "WHERE run_id = ?1 AND status IN ('pending', 'running')"},
       {&requeue_running, "UPDATE runs SET status = 'pending' WHERE status = 'running'"},
+      {&sweep_binding,
+       "SELECT p.version, p.git_commit, p.git_dirty, p.diff_hash, p.fingerprint FROM provenance p "
+       "JOIN runs r ON r.run_id = p.run_id WHERE r.sweep_id = ?1 AND p.fingerprint <> '' "
+       "ORDER BY p.started_at, p.run_id LIMIT 1"},
       {&cancel_runs,
        "UPDATE runs SET status = 'cancelled', "
        "finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') "
@@ -644,6 +649,21 @@ absl::Status ResultsStore::FailRun(int64_t run_id, const std::string& error) {
   MMRL_RETURN_IF_ERROR(s.mark_failed.Bind(2, std::string_view(error)));
   MMRL_RETURN_IF_ERROR(s.mark_failed.Run());
   return txn.Commit();
+}
+
+absl::StatusOr<std::optional<ProcessProvenance>> ResultsStore::SweepBinding(int64_t sweep_id) {
+  Impl& s = *impl_;
+  ScopedReset reset(&s.sweep_binding);
+  MMRL_RETURN_IF_ERROR(s.sweep_binding.Bind(1, sweep_id));
+  MMRL_ASSIGN_OR_RETURN(const bool row, s.sweep_binding.Step());
+  if (!row) return std::optional<ProcessProvenance>();
+  ProcessProvenance p;
+  p.version = s.sweep_binding.ColumnText(0);
+  p.git_commit = s.sweep_binding.ColumnText(1);
+  p.git_dirty = s.sweep_binding.ColumnInt64(2) != 0;
+  p.diff_hash = s.sweep_binding.ColumnText(3);
+  p.fingerprint = s.sweep_binding.ColumnText(4);
+  return std::optional<ProcessProvenance>(std::move(p));
 }
 
 absl::StatusOr<std::vector<SweepRow>> ResultsStore::ListSweeps() {

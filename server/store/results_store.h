@@ -120,6 +120,13 @@ class ResultsStore {
   // coordinator) goes back to 'pending'. Returns how many.
   absl::StatusOr<int64_t> RequeueInterrupted();
 
+  // The build that executed a sweep's first run (the earliest started_at
+  // among its runs' provenance rows with a fingerprint): what the sweep's
+  // numerics are bound to (the farm's version fence, `run-sweep`'s check).
+  // Only its version, commit, dirty flag, diff hash and fingerprint are set;
+  // empty when no run of the sweep has a fingerprint.
+  absl::StatusOr<std::optional<ProcessProvenance>> SweepBinding(int64_t sweep_id);
+
   // Marks the pending and running runs of a sweep 'cancelled'; returns how many.
   absl::StatusOr<int64_t> CancelRuns(int64_t sweep_id);
 

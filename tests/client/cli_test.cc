@@ -104,6 +104,41 @@ TEST_F(CliTest, VersionAndTheLocalPathsRecordProvenance) {
   EXPECT_NE(version.out.find("numerics     " + fingerprints[0]), std::string::npos);
 }
 
+// The version fence on the local paths: a sweep whose first run was executed
+// by a build of other numerics (injected here into the store: a second build
+// of mmrl would cost CI a second compile of core and runner) is not resumed
+// by run-sweep or local: exit 2, naming both fingerprints, nothing written.
+TEST_F(CliTest, RunSweepAndLocalRefuseToResumeASweepOfOtherNumerics) {
+  const std::string db = Path("fence.db");
+  const std::string sweep = Write("small.json", kSmallSweep);
+  ASSERT_EQ(Cli({"run-sweep", sweep, "--db", db, "--threads", "2"}).code, kExitOk);
+  // Same build: resuming is fine (nothing to do).
+  EXPECT_EQ(Cli({"run-sweep", sweep, "--db", db}).code, kExitOk);
+  {
+    sqlite3* h = nullptr;
+    ASSERT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(h,
+                           "UPDATE provenance SET fingerprint = 'ffffffffffffffff'; "
+                           "DELETE FROM trials WHERE run_id = 6; DELETE FROM module_trials WHERE "
+                           "run_id = 6; DELETE FROM snapshots WHERE run_id = 6; DELETE FROM "
+                           "provenance WHERE run_id = 6; UPDATE runs SET status = 'pending' "
+                           "WHERE run_id = 6",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    sqlite3_close(h);
+  }
+  for (const std::string command : {"run-sweep", "local"}) {
+    const Result r = Cli({command, sweep, "--db", db});
+    EXPECT_EQ(r.code, kExitUsage) << command << ": " << r.err;
+    EXPECT_NE(r.err.find("sweep 'small' is bound to numerics fingerprint ffffffffffffffff"),
+              std::string::npos)
+        << r.err;
+    EXPECT_NE(r.err.find("this mmrl has fingerprint "), std::string::npos) << r.err;
+    EXPECT_EQ(Query(db, "SELECT status FROM runs WHERE run_id = 6"),
+              std::vector<std::string>{"pending"});
+  }
+}
+
 TEST_F(CliTest, BadRunArgumentsExitTwoAndWriteNothing) {
   const std::string db = Path("r.db");
   const std::vector<std::string> base = {"run",      "--experiment", "hunting", "--agent", "mmrl",

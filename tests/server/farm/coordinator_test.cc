@@ -321,7 +321,12 @@ TEST_F(CoordinatorTest, CompleteRunRecordsTheWorkersBuildAndTheRunsTiming) {
                              "'2026-12-18T01:02:04.000Z' AND duration_s = 0.25")),
             1);
 
-  // An older worker: no build, no timing.
+  // An older worker: no build, no timing. (Sweep p is bound to the first
+  // worker's fingerprint, so it leases a run of another sweep.)
+  ASSERT_TRUE(Submit(R"({"name":"p2","studies":[{"experiment":"hunting",
+      "agents":[{"agent":"flat-q"}],"seeds":1,"trials":10}]})",
+                     &resp)
+                  .ok());
   const std::string old = Register();
   const std::vector<v1::Lease> more = Lease(old, 1);
   ASSERT_EQ(more.size(), 1u);
@@ -329,6 +334,48 @@ TEST_F(CoordinatorTest, CompleteRunRecordsTheWorkersBuildAndTheRunsTiming) {
   ASSERT_TRUE(Complete(old, more[0]).acks(0).ok());
   EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'done'"), 2);
   EXPECT_EQ(Count(path_, "SELECT count(*) FROM provenance"), 1);
+}
+
+// The version fence over gRPC: the first lease binds the sweep to its
+// worker's fingerprint; a worker of other numerics (a test-only fingerprint in
+// its Register) gets FAILED_PRECONDITION naming both, and nothing changes.
+TEST_F(CoordinatorTest, AWorkerOfOtherNumericsIsRefusedLeasesOfABoundSweep) {
+  StartCoordinator();
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(Submit(R"({"name":"fenced","studies":[{"experiment":"hunting",
+      "agents":[{"agent":"flat-q"}],"seeds":3,"trials":10}]})",
+                     &resp)
+                  .ok());
+  auto register_as = [&](const std::string& fingerprint) {
+    v1::RegisterRequest reg;
+    reg.set_threads(1);
+    for (const std::string& f : TrialScalarFields()) reg.add_trial_scalar_fields(f);
+    for (const std::string& f : TrialModuleFields()) reg.add_trial_module_fields(f);
+    ProcessProvenance build = *runner::ThisProcess();
+    build.fingerprint = fingerprint;
+    EncodeBuild(build, reg.mutable_build());
+    v1::RegisterResponse r;
+    EXPECT_TRUE(worker_->Register(Ctx().get(), reg, &r).ok());
+    return r.worker_id();
+  };
+  const std::string same = register_as(runner::NumericsFingerprint());
+  const std::string other = register_as("0000000000000bad");
+  ASSERT_EQ(Lease(same, 1).size(), 1u);
+  v1::LeaseRunsRequest req;
+  req.set_worker_id(other);
+  req.set_max_runs(2);
+  v1::LeaseRunsResponse leased;
+  const grpc::Status s = worker_->LeaseRuns(Ctx().get(), req, &leased);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(s.error_message().find(
+                absl::StrCat("bound to numerics fingerprint ", runner::NumericsFingerprint())),
+            std::string::npos)
+      << s.error_message();
+  EXPECT_NE(s.error_message().find("this worker has fingerprint 0000000000000bad"),
+            std::string::npos)
+      << s.error_message();
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'pending'"), 2);
+  EXPECT_EQ(Lease(same, 1).size(), 1u);  // the bound build still leases
 }
 
 TEST_F(CoordinatorTest, ResubmitCreatesNothingAndChangedSweepIsRefused) {

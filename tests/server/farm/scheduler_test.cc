@@ -463,5 +463,68 @@ TEST_F(SchedulerTest, DegradedWithNothingParkedProbesWithASmallWrite) {
   EXPECT_EQ(scheduler_.Progress(7)->failed, 0);
 }
 
+// The version fence: the first lease binds the sweep to its worker's
+// numerics fingerprint; a worker of another fingerprint (or none) is leased
+// none of its runs and told why, naming both builds; the runs keep their
+// place in the queue.
+TEST_F(SchedulerTest, ASweepIsBoundToTheFingerprintOfItsFirstLease) {
+  AddSweep(4);
+  auto build = [](const std::string& fingerprint, const std::string& commit) {
+    auto b = std::make_shared<ProcessProvenance>();
+    b->version = "0.1.0";
+    b->git_commit = commit;
+    b->fingerprint = fingerprint;
+    return b;
+  };
+  const std::string a =
+      scheduler_.RegisterWorker("a", 1, build("aaaaaaaaaaaaaaaa", std::string(40, '1')));
+  const std::string b =
+      scheduler_.RegisterWorker("b", 1, build("bbbbbbbbbbbbbbbb", std::string(40, '2')));
+  const std::string old = scheduler_.RegisterWorker("old", 1);
+  EXPECT_EQ(scheduler_.SweepFingerprint(7), "");
+  std::vector<LeaseGrant> g = scheduler_.Lease(a, 1);
+  ASSERT_EQ(g.size(), 1u);
+  EXPECT_EQ(g[0].run_id, 1);
+  EXPECT_EQ(scheduler_.SweepFingerprint(7), "aaaaaaaaaaaaaaaa");
+
+  std::string refused;
+  EXPECT_TRUE(scheduler_.Lease(b, 2, &refused).empty());
+  EXPECT_NE(refused.find("sweep 's' is bound to numerics fingerprint aaaaaaaaaaaaaaaa"),
+            std::string::npos)
+      << refused;
+  EXPECT_NE(refused.find("mmrl-farm 0.1.0 (111111111111)"), std::string::npos) << refused;
+  EXPECT_NE(refused.find("fingerprint bbbbbbbbbbbbbbbb (mmrl-farm 0.1.0 (222222222222))"),
+            std::string::npos)
+      << refused;
+  refused.clear();
+  EXPECT_TRUE(scheduler_.Lease(old, 2, &refused).empty());
+  EXPECT_NE(refused.find("this worker has no fingerprint"), std::string::npos) << refused;
+  EXPECT_EQ(scheduler_.Fence("s", nullptr, "x").empty(), false);
+  EXPECT_EQ(scheduler_.Fence("s", build("aaaaaaaaaaaaaaaa", "").get(), "x"), "");
+
+  // The refused workers took nothing: a's next leases continue in order.
+  g = scheduler_.Lease(a, 1);
+  ASSERT_EQ(g.size(), 1u);
+  EXPECT_EQ(g[0].run_id, 2);
+  EXPECT_EQ(scheduler_.Progress(7)->pending, 2);
+}
+
+// After a restart the binding comes from the store (BindSweep): the first
+// worker to lease does not rebind it.
+TEST_F(SchedulerTest, ABindingFromTheStoreFencesTheFirstLease) {
+  AddSweep(2);
+  ProcessProvenance first;
+  first.version = "0.1.0";
+  first.fingerprint = "aaaaaaaaaaaaaaaa";
+  scheduler_.BindSweep(7, first);
+  auto other = std::make_shared<ProcessProvenance>();
+  other->fingerprint = "cccccccccccccccc";
+  const std::string w = scheduler_.RegisterWorker("w", 1, other);
+  std::string refused;
+  EXPECT_TRUE(scheduler_.Lease(w, 1, &refused).empty());
+  EXPECT_NE(refused.find("unknown commit"), std::string::npos) << refused;
+  EXPECT_EQ(scheduler_.SweepFingerprint(7), "aaaaaaaaaaaaaaaa");
+}
+
 }  // namespace
 }  // namespace mmrl::farm
