@@ -15,6 +15,13 @@
 #include "runner/config.h"
 #include "runner/registry.h"
 
+// The test seam of the version fence: a binary that defines this function
+// (only the test worker mmrl-worker-test-numerics, from
+// tests/integration/test_numerics_salt.cc, compiled with the CMake test option
+// MMRL_TEST_FINGERPRINT_SALT) mixes its text into the fingerprint, so that it
+// reports other numerics. Every other binary leaves it undefined (null).
+extern "C" const char* MmrlTestFingerprintSalt() __attribute__((weak));
+
 namespace mmrl::runner {
 namespace {
 
@@ -94,6 +101,7 @@ const Fingerprint& Compute() {
         }
       }
     }
+    if (MmrlTestFingerprintSalt != nullptr) h.Text(MmrlTestFingerprintSalt());
     auto* out = new Fingerprint;
     char buf[17];
     std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h.value()));

@@ -57,6 +57,21 @@ set_tests_properties(farm_integration PROPERTIES LABELS integration TIMEOUT 900)
 
 # deploy/slurm/mmrl-workers.sbatch on a single-node Slurm brought up for the
 # test (root, slurm-wlm and munge; skipped without them).
+# The version fence (issue 11 item 2) needs a worker of other numerics: the
+# same mmrl-worker with one more translation unit that salts its fingerprint
+# (a compile-time test option; one small TU and a link, not a second build of
+# core and runner).
+set(MMRL_TEST_FINGERPRINT_SALT "other-numerics" CACHE STRING
+    "Salt of mmrl-worker-test-numerics' fingerprint (tests only)")
+add_executable(mmrl-worker-test-numerics ${PROJECT_SOURCE_DIR}/worker/worker_main.cc
+  integration/test_numerics_salt.cc)
+target_compile_definitions(mmrl-worker-test-numerics PRIVATE
+  MMRL_TEST_FINGERPRINT_SALT="${MMRL_TEST_FINGERPRINT_SALT}")
+target_link_libraries(mmrl-worker-test-numerics PRIVATE mmrl_farm_worker mmrl_base mmrl_flags)
+add_test(NAME version_fence
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/version_fence.sh ${PROJECT_BINARY_DIR}/bin)
+set_tests_properties(version_fence PROPERTIES LABELS integration TIMEOUT 300)
+
 add_test(NAME slurm_integration
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/integration/slurm_integration.sh ${PROJECT_BINARY_DIR}/bin)
 set_tests_properties(slurm_integration PROPERTIES LABELS integration TIMEOUT 600 SKIP_RETURN_CODE 77)
