@@ -83,7 +83,7 @@ const Fingerprint& Compute() {
         absl::Status status = spec.status();
         if (spec.ok()) {
           spec->set_seed(1);
-          spec->set_trials(kFingerprintTrials);
+          spec->set_trials(FingerprintTrials(experiment));
           status = Resolve(&*spec);
         }
         absl::StatusOr<std::unique_ptr<Run>> run =
@@ -94,7 +94,7 @@ const Fingerprint& Compute() {
           std::abort();
         }
         TrialMetrics m;
-        for (int t = 0; t < kFingerprintTrials; ++t) {
+        for (int t = 0; t < FingerprintTrials(experiment); ++t) {
           m = TrialMetrics();
           (*run)->RunTrial(&m);
           HashTrial(m, &h);
@@ -179,9 +179,9 @@ std::string VersionText(const std::string& binary) {
       "flags        ", b.flags, "\n",     //
       "libraries    Eigen ", b.eigen, ", oneTBB ", b.tbb, ", Protobuf ", b.protobuf, ", gRPC ",
       b.grpc, ", SQLite ", b.sqlite, "\n",  //
-      "numerics     ", fingerprint, " (fingerprint: ", agents, " canonical runs of ",
-      kFingerprintTrials, " trials, ", absl::StrFormat("%.1f", 1e3 * NumericsFingerprintSeconds()),
-      " ms)\n");
+      "numerics     ", fingerprint, " (fingerprint: ", agents,
+      " canonical runs of 2-5 trials, computed in ",
+      absl::StrFormat("%.1f", 1e3 * NumericsFingerprintSeconds()), " ms)\n");
 }
 
 }  // namespace mmrl::runner

@@ -4,12 +4,12 @@
 //
 // The numerics fingerprint is a hash of the trials of a fixed short canonical
 // run of every registered (experiment, agent): seed 1, the agent's default
-// configuration, kFingerprintTrials trials. Two binaries with equal
+// configuration, FingerprintTrials(experiment) trials. Two binaries with equal
 // fingerprints computed the same numbers on these runs (the compiler, its
 // flags, Eigen or the code changed nothing visible); different fingerprints
 // mean their runs of one (configuration, seed) may differ. It is computed once
-// per process, on first use (about 10 ms; `mmrl --version` prints it and
-// its cost).
+// per process, on first use (8 agents: 10-15 ms on an idle core, up to ~30
+// ms on a loaded one; `mmrl --version` prints it and its cost).
 //
 // Thread safety: every function may be called from any thread; the first
 // call computes, concurrent first calls wait for it.
@@ -22,9 +22,12 @@
 
 namespace mmrl::runner {
 
-// Trials of each canonical run (hunting: whole trials of up to 100 steps;
-// pendulum: trials of the task's default length).
-inline constexpr int kFingerprintTrials = 5;
+// Trials of each canonical run: hunting 5 (whole trials of up to 100 steps,
+// ~0.1-5 ms per agent), pendulum 2 (trials of the task's default 20 s, 2000
+// RK4 steps each: ~1-4 ms per agent), to keep the whole under ~50 ms.
+constexpr int FingerprintTrials(const std::string& experiment) {
+  return experiment == "pendulum" ? 2 : 5;
+}
 
 // 16 hex digits: FNV-1a 64 over every canonical run's trial metrics (the bit
 // patterns of its doubles), in registry order.

@@ -34,7 +34,7 @@ TEST(ProvenanceTest, CanonicalRunsAreDeterministic) {
       absl::StatusOr<v1::RunSpec> spec = NewRunSpec(experiment, agent);
       ASSERT_TRUE(spec.ok()) << spec.status();
       spec->set_seed(1);
-      spec->set_trials(kFingerprintTrials);
+      spec->set_trials(FingerprintTrials(experiment));
       ASSERT_TRUE(Resolve(&*spec).ok()) << experiment << "/" << agent;
       absl::StatusOr<RunResult> a = ExecuteRun(*spec), b = ExecuteRun(*spec);
       ASSERT_TRUE(a.ok() && b.ok());
