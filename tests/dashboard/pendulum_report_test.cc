@@ -28,21 +28,9 @@ namespace {
 
 namespace fs = std::filesystem;
 using testing::Claim;
+using testing::Cli;
+using testing::Section;
 using testing::SqlDouble;
-
-int Cli(const std::vector<std::string>& args, std::string* err) {
-  std::ostringstream out, e;
-  const int code = cli::Main(args, out, e);
-  *err = e.str();
-  return code;
-}
-
-// The HTML of one <section id="...">.
-std::string Section(const std::string& html, const std::string& id) {
-  const size_t start = html.find("<section id=\"" + id + "\">");
-  if (start == std::string::npos) return "";
-  return html.substr(start, html.find("</section>", start) - start);
-}
 
 class PendulumReportTest : public ::testing::Test {
  protected:

@@ -25,21 +25,10 @@ namespace mmrl::dashboard {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::Cli;
+using testing::Section;
 using testing::Sql;
 using testing::SqlDouble;
-
-int Cli(const std::vector<std::string>& args, std::string* err) {
-  std::ostringstream out, e;
-  const int code = cli::Main(args, out, e);
-  *err = e.str();
-  return code;
-}
-
-std::string Section(const std::string& html, const std::string& id) {
-  const size_t start = html.find("<section id=\"" + id + "\">");
-  if (start == std::string::npos) return "";
-  return html.substr(start, html.find("</section>", start) - start);
-}
 
 fs::path TestDir() {
   const fs::path dir =

@@ -1,14 +1,17 @@
 // Helpers shared by the report tests that read a real SQLite store:
-// one-value SQL queries, a scorecard row by its claim text.
+// one-value SQL queries, a scorecard row by its claim text, the CLI that
+// writes the store, one section of the page.
 #pragma once
 
 #include <sqlite3.h>
 
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "client/cli.h"
 #include "dashboard/analysis.h"
 
 namespace mmrl::dashboard::testing {
@@ -43,6 +46,21 @@ inline const ClaimResult* Claim(const std::vector<ClaimResult>& claims, const st
     if (c.claim.find(text) != std::string::npos) return &c;
   }
   return nullptr;
+}
+
+// Runs `mmrl ARGS...` in-process; its stderr in *err.
+inline int Cli(const std::vector<std::string>& args, std::string* err) {
+  std::ostringstream out, e;
+  const int code = cli::Main(args, out, e);
+  *err = e.str();
+  return code;
+}
+
+// The HTML of one <section id="..."> of a page ("" if absent).
+inline std::string Section(const std::string& html, const std::string& id) {
+  const size_t start = html.find("<section id=\"" + id + "\">");
+  if (start == std::string::npos) return "";
+  return html.substr(start, html.find("</section>", start) - start);
 }
 
 }  // namespace mmrl::dashboard::testing
