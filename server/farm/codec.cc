@@ -395,10 +395,11 @@ int64_t BufferedBytes(const v1::RunMetrics& in) {
 }
 
 // The string fields of WorkerBuild and ProcessProvenance, side by side.
-#define MMRL_BUILD_STRINGS(X)                                                                   \
-  X(version)                                                                                    \
-  X(git_commit) X(diff_hash) X(compiler) X(flags) X(eigen) X(tbb) X(protobuf) X(grpc) X(sqlite) \
-      X(fingerprint) X(host)
+#define MMRL_BUILD_STRINGS(X)                                                                    \
+  X(version)                                                                                     \
+  X(git_commit)                                                                                  \
+  X(diff_hash) X(compiler) X(flags) X(eigen) X(tbb) X(protobuf) X(grpc) X(sqlite) X(fingerprint) \
+      X(host)
 
 void EncodeBuild(const ProcessProvenance& process, v1::WorkerBuild* out) {
 #define MMRL_ENCODE(f) out->set_##f(process.f);
