@@ -69,11 +69,13 @@ void CqlAgent::Update(const Transition& t) {
   const double target = t.reward + options_.gamma * max_next;
   const double inv_two_var = 1.0 / (2 * options_.sigma * options_.sigma);
   double e[kMaxModules];
+  double log_fit[kMaxModules];
   for (int i = 0; i < options_.modules; ++i) {
     e[i] = target - q_[Index(i, t.state, t.action)];            // eq 52
     log_lambda_[i] = log_gate_[i] - e[i] * e[i] * inv_two_var;  // eqs 53-54
-    likelihood_[i] = DetExp(-e[i] * e[i] * inv_two_var);
+    log_fit[i] = -e[i] * e[i] * inv_two_var;
   }
+  DetExpN(log_fit, likelihood_, options_.modules);  // DetExp(-e_i^2 / 2 sigma^2), eq 53
   NormaliseLog(log_lambda_, lambda_, options_.modules);
   for (int i = 0; i < options_.modules; ++i) {
     q_[Index(i, t.state, t.action)] += options_.eta * lambda_[i] * e[i];

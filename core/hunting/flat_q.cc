@@ -1,8 +1,11 @@
 #include "core/hunting/flat_q.h"
 
 #include <algorithm>
+#include <bit>
+#include <cstdint>
 
 #include "core/util/check.h"
+#include "core/util/det_math.h"
 #include "core/util/gibbs.h"
 
 namespace mmrl::hunting {
@@ -18,13 +21,41 @@ FlatQAgent::FlatQAgent(const FlatQOptions& options, int num_states, uint64_t see
     : options_(options),
       num_states_(num_states),
       rng_(seed),
-      q_(static_cast<size_t>(num_states) * kNumActions, 0.0) {
+      q_(static_cast<size_t>(num_states) * kNumActions, 0.0),
+      weights_(static_cast<size_t>(num_states)) {
   const std::string err = options_.Validate();
   MMRL_CHECK(err.empty(), err);
+  for (int s = 0; s < num_states_; ++s) ComputeWeights(s);
+}
+
+void FlatQAgent::ComputeWeights(int state) {
+  RowWeights& row = weights_[state];
+  const double* q = &q_[state * kNumActions];
+  row.sum = GibbsWeights(q, kNumActions, options_.beta, row.w);
+  row.qmax = MaxQ(state);
+}
+
+void FlatQAgent::UpdateWeights(int state, int action) {
+  RowWeights& row = weights_[state];
+  const double* q = &q_[state * kNumActions];
+  const double qmax = MaxQ(state);
+  if (std::bit_cast<uint64_t>(qmax) != std::bit_cast<uint64_t>(row.qmax)) {
+    ComputeWeights(state);
+    return;
+  }
+  // Same shift: w[u] = DetExp(beta (Q(s,u) - qmax)) is unchanged for every
+  // u but `action` (the same arguments give the same bits); only its weight
+  // and the sum (in GibbsWeights' order) are recomputed.
+  row.w[action] = DetExp(options_.beta * (q[action] - qmax));
+  double sum = 0;
+  for (int u = 0; u < kNumActions; ++u) sum += row.w[u];
+  row.sum = sum;
 }
 
 int FlatQAgent::Act(int state) {
-  return SampleGibbs(&q_[state * kNumActions], kNumActions, options_.beta, rng_);
+  // SampleGibbs(Q row) from the row's weights, eq 33.
+  const RowWeights& row = weights_[state];
+  return SampleGibbsWeights(row.w, kNumActions, row.sum, rng_);
 }
 
 double FlatQAgent::MaxQ(int state) const {
@@ -36,6 +67,7 @@ void FlatQAgent::Update(const Transition& t) {
   const double bootstrap = t.terminated ? 0.0 : options_.gamma * MaxQ(t.next_state);
   double& q = q_[t.state * kNumActions + t.action];
   q += options_.eta * (t.reward + bootstrap - q);
+  UpdateWeights(t.state, t.action);
 }
 
 double FlatQAgent::ModuleValue(int module, int state) const {

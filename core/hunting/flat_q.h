@@ -53,10 +53,26 @@ class FlatQAgent final : public HuntingAgent {
  private:
   double MaxQ(int state) const;
 
+  // The Gibbs weights of one state's row of Q (core/util/gibbs.h), one cache line.
+  struct alignas(64) RowWeights {
+    double w[kNumActions];
+    double sum;
+    double qmax;  // max_u Q(s,u), the shift of the weights
+  };
+  // Recomputes weights_[state] from q_'s row.
+  void ComputeWeights(int state);
+  // Brings weights_[state] in step with q_ after Q(state, action) changed.
+  void UpdateWeights(int state, int action);
+
   FlatQOptions options_;
   int num_states_;
   Rng rng_;
   std::vector<double> q_;  // [state][action], initialised to 0
+  // [state]: GibbsWeights(q_ row, beta), always in step with q_. Computed in
+  // Update() when the row changes, not in Act() when it is sampled: the same
+  // numbers, but the exps are off the act -> step -> act dependency chain
+  // (the next state's row is rarely the one just updated).
+  std::vector<RowWeights> weights_;
 };
 static_assert(HuntingAgentType<FlatQAgent>);
 

@@ -3,30 +3,12 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/hunting/dot_rows.h"
 #include "core/util/check.h"
 #include "core/util/det_math.h"
 #include "core/util/gibbs.h"
 
 namespace mmrl::hunting {
-namespace {
-
-// sum_j a[j] b[j] with four partial sums in a fixed order: deterministic, and
-// free of the serial add chain that a plain loop compiles to without
-// -ffast-math (4x faster here).
-double Dot(const double* a, const double* b, int n) {
-  double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
-  int j = 0;
-  for (; j + 4 <= n; j += 4) {
-    s0 += a[j] * b[j];
-    s1 += a[j + 1] * b[j + 1];
-    s2 += a[j + 2] * b[j + 2];
-    s3 += a[j + 3] * b[j + 3];
-  }
-  for (; j < n; ++j) s0 += a[j] * b[j];
-  return (s0 + s1) + (s2 + s3);
-}
-
-}  // namespace
 
 std::string MmrlOptions::Validate() const {
   if (modules < 1 || modules > MmrlAgent::kMaxModules) {
@@ -44,7 +26,7 @@ std::string MmrlOptions::Validate() const {
 }
 
 MmrlAgent::MmrlAgent(const MmrlOptions& options, int num_states, uint64_t seed)
-    : options_(options), num_states_(num_states), rng_(seed) {
+    : options_(options), num_states_(num_states), rng_(seed), dot_rows_(BestDotRows()) {
   const std::string err = options_.Validate();
   MMRL_CHECK(err.empty(), err);
   const size_t n = static_cast<size_t>(options_.modules);
@@ -78,10 +60,10 @@ void MmrlAgent::ActionValues(int state, double* q) const {
   for (int i = 0; i < options_.modules; ++i) {
     const double* vi = &v_[static_cast<size_t>(i) * num_states_];
     const double* ri = &r_[(static_cast<size_t>(i) * num_states_ + state) * kNumActions];
+    double ev[kNumActions];  // sum_s' F_i(s'|s,u) V_i(s')
+    dot_rows_(&f_[Row(i, state, 0)], vi, num_states_, ev);
     for (int u = 0; u < kNumActions; ++u) {
-      const double* fi = &f_[Row(i, state, u)];
-      const double ev = Dot(fi, vi, num_states_);          // sum_s' F_i(s'|s,u) V_i(s')
-      q[u] += lambda_[i] * (ri[u] + options_.gamma * ev);  // eq 32
+      q[u] += lambda_[i] * (ri[u] + options_.gamma * ev[u]);  // eq 32
     }
   }
 }
@@ -95,11 +77,14 @@ int MmrlAgent::Act(int state) {
 void MmrlAgent::Update(const Transition& t) {
   const int n = options_.modules;
   // Responsibility with temporal prior, eqs 21-22 (log space).
+  double log_fit[kMaxModules];
   for (int i = 0; i < n; ++i) {
     const double p = f_[Row(i, t.state, t.action) + t.next_state];
     likelihood_[i] = p;
-    log_lambda_[i] = options_.alpha * log_lambda_[i] + DetLog(std::max(p, options_.epsilon));
+    log_fit[i] = std::max(p, options_.epsilon);
   }
+  DetLogN(log_fit, log_fit, n);  // DetLog(max(F_i(s'|s,u), epsilon)), eq 21
+  for (int i = 0; i < n; ++i) log_lambda_[i] = options_.alpha * log_lambda_[i] + log_fit[i];
   NormaliseLog(log_lambda_, lambda_, n);
 
   // TD error of the responsibility-weighted value, eqs 18, 20, 37.
@@ -116,7 +101,12 @@ void MmrlAgent::Update(const Transition& t) {
     // the mass to s'. The row sum stays 1.
     double* fi = &f_[Row(i, t.state, t.action)];
     const double k = options_.eta_f * li;
-    for (int j = 0; j < num_states_; ++j) fi[j] -= k * fi[j];
+    // For k < 2^-54 the scaling leaves every F_i(j|s,u) >= 0 as it is (k F is
+    // at most half an ulp of F, and a tie rounds back to F's even mantissa):
+    // skipped, as it is for the modules without responsibility.
+    if (!(k < 0x1p-54)) {
+      for (int j = 0; j < num_states_; ++j) fi[j] -= k * fi[j];
+    }
     fi[t.next_state] += k;
     double& ri = r_[(static_cast<size_t>(i) * num_states_ + t.state) * kNumActions + t.action];
     ri += options_.eta_r * li * (t.reward - ri);

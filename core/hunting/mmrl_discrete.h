@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "core/hunting/agent.h"
+#include "core/hunting/dot_rows.h"
 #include "core/hunting/hunting_env.h"
 #include "core/util/params.h"
 #include "core/util/rng.h"
@@ -111,6 +112,8 @@ class MmrlAgent final : public HuntingAgent {
   MmrlOptions options_;
   int num_states_;
   Rng rng_;
+  // sum_s' F_i(s'|s,u) V_i(s') for the actions u (core/hunting/dot_rows.h).
+  DotRowsFn dot_rows_;
   std::vector<double> f_;  // [module][state][action][next]
   std::vector<double> r_;  // [module][state][action]
   std::vector<double> v_;  // [module][state]

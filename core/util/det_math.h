@@ -41,6 +41,21 @@ inline double ScaleByPow2(double p, int k) {
   return p * two_k;
 }
 
+// std::frexp(x, e) for finite x > 0, read from the bits when x is normal (the
+// same m and e as frexp: both are exact), std::frexp for subnormal x. Inline,
+// so that DetLog makes no library call.
+inline double Frexp(double x, int* e) {
+  uint64_t bits;
+  std::memcpy(&bits, &x, sizeof bits);
+  const int biased = static_cast<int>(bits >> 52) & 0x7ff;
+  if (biased == 0 || biased == 0x7ff) return std::frexp(x, e);  // subnormal, 0, inf, NaN
+  *e = biased - 1022;
+  bits = (bits & 0x800fffffffffffffULL) | (uint64_t{1022} << 52);
+  double m;
+  std::memcpy(&m, &bits, sizeof m);
+  return m;
+}
+
 }  // namespace internal
 
 // e^x. Overflows to +inf above 709.78, underflows to 0 below -745.13.
@@ -72,13 +87,91 @@ inline double DetExp(double x) {
   return internal::ScaleByPow2(p, static_cast<int>(k));  // exact scaling by 2^k
 }
 
+namespace internal {
+
+// Two doubles in one SSE2 register (GCC vector extensions): +, -, * act lane
+// by lane with the IEEE rounding of the scalar operations.
+using V2d = double __attribute__((vector_size(16)));
+using V2u = uint64_t __attribute__((vector_size(16)));
+
+inline constexpr double kFastExpLimit = 706.0;  // |x| <= this: no special case in DetExp
+
+// DetExp of both lanes, for |x| <= kFastExpLimit: DetExp's operations in
+// DetExp's order (k = round(x / ln2) stays in [-1019, 1019], so DetExp takes
+// its magic-number rounding and its exact 2^k product), hence DetExp's bits.
+inline V2d DetExpLanes(V2d x) {
+  // The constants as pairs, so that each operation reads its pair from memory
+  // (SSE2 has no broadcast of a scalar operand).
+  static constexpr V2d kInvLn2 = {1.4426950408889634, 1.4426950408889634};
+  static constexpr V2d kLn2Hi = {6.93147180369123816490e-01, 6.93147180369123816490e-01};
+  static constexpr V2d kLn2Lo = {1.90821492927058770002e-10, 1.90821492927058770002e-10};
+  static constexpr V2d kMagic = {6755399441055744.0, 6755399441055744.0};  // as RoundHalfEven
+  static constexpr V2d kBias = {1023.0, 1023.0};
+  static constexpr V2d kTwo52 = {4503599627370496.0, 4503599627370496.0};
+  // 1 / n! for n = 13, 12, ..., 2, and the two 1s, as in DetExp.
+  static constexpr V2d kC[14] = {{1.0 / 6227020800.0, 1.0 / 6227020800.0},
+                                 {1.0 / 479001600.0, 1.0 / 479001600.0},
+                                 {1.0 / 39916800.0, 1.0 / 39916800.0},
+                                 {1.0 / 3628800.0, 1.0 / 3628800.0},
+                                 {1.0 / 362880.0, 1.0 / 362880.0},
+                                 {1.0 / 40320.0, 1.0 / 40320.0},
+                                 {1.0 / 5040.0, 1.0 / 5040.0},
+                                 {1.0 / 720.0, 1.0 / 720.0},
+                                 {1.0 / 120.0, 1.0 / 120.0},
+                                 {1.0 / 24.0, 1.0 / 24.0},
+                                 {1.0 / 6.0, 1.0 / 6.0},
+                                 {0.5, 0.5},
+                                 {1.0, 1.0},
+                                 {1.0, 1.0}};
+  const V2d y = x * kInvLn2;
+  const V2d k = (y + kMagic) - kMagic;
+  const V2d r = (x - k * kLn2Hi) - k * kLn2Lo;
+  V2d p = kC[0];
+  for (int i = 1; i < 14; ++i) p = p * r + kC[i];
+  // 2^k from its bits, as ScaleByPow2: k + 1023 (an integer in [4, 2042]) plus
+  // 2^52 holds k + 1023 in its low mantissa bits; shifted up, they are the exponent.
+  const V2d biased = (k + kBias) + kTwo52;
+  V2u bits;
+  std::memcpy(&bits, &biased, sizeof bits);
+  bits <<= 52;
+  V2d two_k;
+  std::memcpy(&two_k, &bits, sizeof two_k);
+  return p * two_k;
+}
+
+inline bool FastExpArg(double x) { return x >= -kFastExpLimit && x <= kFastExpLimit; }
+
+}  // namespace internal
+
+// out[i] = DetExp(x[i]) for i < n, bit for bit (`out` may be `x`). When every
+// argument is within +-kFastExpLimit (the usual case: shifted log-weights and
+// Gibbs arguments are <= 0 and moderate), they are taken two at a time
+// through DetExpLanes, which evaluates DetExp's operations in both lanes of a
+// register at once: about half the instructions of n calls, with no branch
+// inside. Otherwise (or if one is NaN) each goes through DetExp itself.
+inline void DetExpN(const double* x, double* out, int n) {
+  bool fast = true;
+  for (int i = 0; i < n; ++i) fast &= internal::FastExpArg(x[i]);
+  if (!fast) [[unlikely]] {
+    for (int i = 0; i < n; ++i) out[i] = DetExp(x[i]);
+    return;
+  }
+  int i = 0;
+  for (; i + 2 <= n; i += 2) {
+    const internal::V2d e = internal::DetExpLanes(internal::V2d{x[i], x[i + 1]});
+    out[i] = e[0];
+    out[i + 1] = e[1];
+  }
+  if (i < n) out[i] = internal::DetExpLanes(internal::V2d{x[i], 0.0})[0];
+}
+
 // Natural logarithm. log(0) = -inf, log(x < 0) = NaN, log(inf) = inf.
 inline double DetLog(double x) {
   if (!(x == x) || x == std::numeric_limits<double>::infinity()) return x;
   if (x < 0) return std::numeric_limits<double>::quiet_NaN();
   if (x == 0) return -std::numeric_limits<double>::infinity();
   int e = 0;
-  double m = std::frexp(x, &e);  // x = m 2^e, m in [0.5, 1); exact
+  double m = internal::Frexp(x, &e);  // x = m 2^e, m in [0.5, 1); exact
   if (m < 0.70710678118654752440) {
     m *= 2;  // exact
     --e;
@@ -101,6 +194,75 @@ inline double DetLog(double x) {
   constexpr double kLn2Lo = 1.90821492927058770002e-10;
   const double de = static_cast<double>(e);
   return de * kLn2Hi + (log_m + de * kLn2Lo);
+}
+
+namespace internal {
+
+using V2b = int64_t __attribute__((vector_size(16)));  // a lane comparison: -1 or 0
+
+// DetLog of both lanes, for normal (positive, finite, not subnormal) x:
+// DetLog's operations in DetLog's order, lane by lane, hence DetLog's bits.
+// Frexp reads the exponent and mantissa from the bits, as internal::Frexp
+// does for a normal x; the branch on m becomes a lane select.
+inline V2d DetLogLanes(V2d x) {
+  static constexpr V2u kMantissa = {0x000fffffffffffffULL, 0x000fffffffffffffULL};
+  static constexpr V2u kHalfExp = {uint64_t{1022} << 52, uint64_t{1022} << 52};
+  static constexpr V2u kTwo52Bits = {0x4330000000000000ULL, 0x4330000000000000ULL};
+  static constexpr V2d kTwo52 = {4503599627370496.0, 4503599627370496.0};
+  static constexpr V2d kBias = {1022.0, 1022.0};
+  static constexpr V2d kSqrtHalf = {0.70710678118654752440, 0.70710678118654752440};
+  static constexpr V2d kOne = {1.0, 1.0}, kTwo = {2.0, 2.0};
+  static constexpr V2d kLn2Hi = {6.93147180369123816490e-01, 6.93147180369123816490e-01};
+  static constexpr V2d kLn2Lo = {1.90821492927058770002e-10, 1.90821492927058770002e-10};
+  // 1 / (2k + 1) for k = 10, 9, ..., 1, as in DetLog.
+  static constexpr V2d kC[10] = {{1.0 / 21, 1.0 / 21}, {1.0 / 19, 1.0 / 19}, {1.0 / 17, 1.0 / 17},
+                                 {1.0 / 15, 1.0 / 15}, {1.0 / 13, 1.0 / 13}, {1.0 / 11, 1.0 / 11},
+                                 {1.0 / 9, 1.0 / 9},   {1.0 / 7, 1.0 / 7},   {1.0 / 5, 1.0 / 5},
+                                 {1.0 / 3, 1.0 / 3}};
+  V2u bits;
+  std::memcpy(&bits, &x, sizeof bits);
+  // x = m 2^e, m in [0.5, 1): e = biased exponent - 1022, as a double (exact).
+  const V2u ebits = (bits >> 52) | kTwo52Bits;
+  V2d e;
+  std::memcpy(&e, &ebits, sizeof e);
+  e = (e - kTwo52) - kBias;
+  const V2u mbits = (bits & kMantissa) | kHalfExp;
+  V2d m;
+  std::memcpy(&m, &mbits, sizeof m);
+  const V2b small = m < kSqrtHalf;
+  m = small ? m * kTwo : m;  // exact
+  e = small ? e - kOne : e;  // exact
+  const V2d s = (m - kOne) / (m + kOne);
+  const V2d s2 = s * s;
+  V2d p = kC[0];
+  for (int i = 1; i < 10; ++i) p = p * s2 + kC[i];
+  const V2d log_m = kTwo * s + kTwo * s * s2 * p;
+  return e * kLn2Hi + (log_m + e * kLn2Lo);
+}
+
+inline bool FastLogArg(double x) {
+  return x >= std::numeric_limits<double>::min() && x <= std::numeric_limits<double>::max();
+}
+
+}  // namespace internal
+
+// out[i] = DetLog(x[i]) for i < n, bit for bit (`out` may be `x`): two at a
+// time through DetLogLanes when every x[i] is normal (positive, finite, not
+// subnormal), else each through DetLog.
+inline void DetLogN(const double* x, double* out, int n) {
+  bool fast = true;
+  for (int i = 0; i < n; ++i) fast &= internal::FastLogArg(x[i]);
+  if (!fast) [[unlikely]] {
+    for (int i = 0; i < n; ++i) out[i] = DetLog(x[i]);
+    return;
+  }
+  int i = 0;
+  for (; i + 2 <= n; i += 2) {
+    const internal::V2d l = internal::DetLogLanes(internal::V2d{x[i], x[i + 1]});
+    out[i] = l[0];
+    out[i + 1] = l[1];
+  }
+  if (i < n) out[i] = internal::DetLogLanes(internal::V2d{x[i], 1.0})[0];
 }
 
 namespace internal {

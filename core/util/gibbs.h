@@ -10,18 +10,28 @@ namespace mmrl {
 
 inline constexpr int kMaxGibbsActions = 8;
 
-// Draws u with P(u) = exp(beta q[u]) / sum_v exp(beta q[v]) (eqs 33, 51), using
-// exactly one uniform variate. Stable for any q: the maximum is subtracted.
-inline int SampleGibbs(const double* q, int n, double beta, Rng& rng) {
+// The Gibbs weights of q (eqs 33, 51): w[k] = exp(beta (q[k] - max_v q[v])),
+// and returns their sum (added in k order). Stable for any q: the maximum is
+// subtracted. A pure function of (q, beta), so it can be computed when q
+// changes rather than when it is sampled (core/hunting/flat_q.h).
+inline double GibbsWeights(const double* q, int n, double beta, double* w) {
   MMRL_CHECK(n >= 1 && n <= kMaxGibbsActions, "n = " + std::to_string(n));
   double qmax = q[0];
   for (int k = 1; k < n; ++k) qmax = q[k] > qmax ? q[k] : qmax;
-  double w[kMaxGibbsActions];
+  for (int k = 0; k < n; ++k) w[k] = beta * (q[k] - qmax);
+  DetExpN(w, w, n);  // w[k] = DetExp(beta (q[k] - qmax))
   double sum = 0;
-  for (int k = 0; k < n; ++k) {
-    w[k] = DetExp(beta * (q[k] - qmax));
-    sum += w[k];
-  }
+  for (int k = 0; k < n; ++k) sum += w[k];
+  return sum;
+}
+
+// Draws u with P(u) = w[u] / sum from GibbsWeights' (w, sum), using exactly
+// one uniform variate: the first k < n - 1 at which
+// U sum - w[0] - ... - w[k] < 0, else n - 1. (A branch-free count of the same
+// comparisons was slower on every hunting agent: a predicted branch lets the
+// CPU start the next step before the pick is known, and the learned policies
+// are predictable enough.)
+inline int SampleGibbsWeights(const double* w, int n, double sum, Rng& rng) {
   double u = rng.Uniform() * sum;
   for (int k = 0; k < n - 1; ++k) {
     u -= w[k];
@@ -30,17 +40,24 @@ inline int SampleGibbs(const double* q, int n, double beta, Rng& rng) {
   return n - 1;
 }
 
+// Draws u with P(u) = exp(beta q[u]) / sum_v exp(beta q[v]) (eqs 33, 51), using
+// exactly one uniform variate.
+inline int SampleGibbs(const double* q, int n, double beta, Rng& rng) {
+  double w[kMaxGibbsActions];
+  const double sum = GibbsWeights(q, n, beta, w);
+  return SampleGibbsWeights(w, n, sum, rng);
+}
+
 // Turns log-weights into probabilities in place: p[i] = exp(l[i] - logsumexp(l)).
 // `log_p` is normalised too (log_p[i] -= logsumexp), so it can be carried over as
 // the log of the posterior (eqs 21-22, 54).
 inline void NormaliseLog(double* log_p, double* p, int n) {
   double lmax = log_p[0];
   for (int k = 1; k < n; ++k) lmax = log_p[k] > lmax ? log_p[k] : lmax;
+  for (int k = 0; k < n; ++k) p[k] = log_p[k] - lmax;
+  DetExpN(p, p, n);  // p[k] = DetExp(log_p[k] - lmax)
   double sum = 0;
-  for (int k = 0; k < n; ++k) {
-    p[k] = DetExp(log_p[k] - lmax);
-    sum += p[k];
-  }
+  for (int k = 0; k < n; ++k) sum += p[k];
   const double lse = lmax + DetLog(sum);
   const double inv = 1.0 / sum;
   for (int k = 0; k < n; ++k) {

@@ -1,0 +1,29 @@
+// The expected next values of discrete MMRL's eq 32,
+//   ev[u] = sum_s' F_i(s'|s,u) V_i(s')   for u = 0 .. kNumActions - 1,
+// over one state's kNumActions rows of F_i (contiguous, n values each).
+//
+// Each sum is four partial sums in a fixed order: s_m adds the terms
+// j = m mod 4 (j < 4 floor(n / 4)) in increasing j, the last n mod 4 terms
+// go to s_0, and ev = (s0 + s1) + (s2 + s3). That order is part of the
+// determinism promise (a run's numbers depend on it); both implementations
+// below evaluate exactly these IEEE operations, lane by lane, so they give the
+// same bits, and DotRows picks the faster for the CPU it runs on.
+#pragma once
+
+namespace mmrl::hunting {
+
+using DotRowsFn = void (*)(const double* f, const double* v, int n, double* ev);
+
+// (s0, s1) and (s2, s3) in the two lanes of two SSE2 registers; the rows
+// interleaved, so that v is loaded once for all of them and their add chains
+// run side by side. Runs on every x86-64 CPU.
+void DotRowsSse2(const double* f, const double* v, int n, double* ev);
+// (s0, s1, s2, s3) in the four lanes of one AVX register: half the
+// instructions. Only on a CPU with AVX (AvxDotRows()); no FMA is used.
+void DotRowsAvx(const double* f, const double* v, int n, double* ev);
+// Whether this CPU (and its OS) runs AVX code.
+bool CpuHasAvx();
+// DotRowsAvx where the CPU has AVX, else DotRowsSse2.
+DotRowsFn BestDotRows();
+
+}  // namespace mmrl::hunting
