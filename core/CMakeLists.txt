@@ -1,7 +1,7 @@
 # core/: environments and agents. Depends on Eigen and the standard library only.
 add_library(mmrl_core STATIC
   hunting/cql.cc
-  hunting/dot_rows.cc
+  hunting/mmrl_kernels.cc
   hunting/flat_q.cc
   hunting/hunting_env.cc
   hunting/mmrl_discrete.cc

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "core/hunting/dot_rows.h"
+#include "core/hunting/mmrl_kernels.h"
 #include "core/util/check.h"
 #include "core/util/det_math.h"
 #include "core/util/gibbs.h"
@@ -26,7 +26,11 @@ std::string MmrlOptions::Validate() const {
 }
 
 MmrlAgent::MmrlAgent(const MmrlOptions& options, int num_states, uint64_t seed)
-    : options_(options), num_states_(num_states), rng_(seed), dot_rows_(BestDotRows()) {
+    : options_(options),
+      num_states_(num_states),
+      rng_(seed),
+      kernels_(BestMmrlKernels()),
+      log_uniform_(-DetLog(static_cast<double>(options.modules))) {
   const std::string err = options_.Validate();
   MMRL_CHECK(err.empty(), err);
   const size_t n = static_cast<size_t>(options_.modules);
@@ -50,7 +54,7 @@ void MmrlAgent::BeginTrial() {
   const int n = options_.modules;
   for (int i = 0; i < n; ++i) {
     lambda_[i] = 1.0 / n;
-    log_lambda_[i] = -DetLog(static_cast<double>(n));
+    log_lambda_[i] = log_uniform_;
     likelihood_[i] = 0;
   }
 }
@@ -61,7 +65,7 @@ void MmrlAgent::ActionValues(int state, double* q) const {
     const double* vi = &v_[static_cast<size_t>(i) * num_states_];
     const double* ri = &r_[(static_cast<size_t>(i) * num_states_ + state) * kNumActions];
     double ev[kNumActions];  // sum_s' F_i(s'|s,u) V_i(s')
-    dot_rows_(&f_[Row(i, state, 0)], vi, num_states_, ev);
+    kernels_.dot_rows(&f_[Row(i, state, 0)], vi, num_states_, ev);
     for (int u = 0; u < kNumActions; ++u) {
       q[u] += lambda_[i] * (ri[u] + options_.gamma * ev[u]);  // eq 32
     }
@@ -104,9 +108,7 @@ void MmrlAgent::Update(const Transition& t) {
     // For k < 2^-54 the scaling leaves every F_i(j|s,u) >= 0 as it is (k F is
     // at most half an ulp of F, and a tie rounds back to F's even mantissa):
     // skipped, as it is for the modules without responsibility.
-    if (!(k < 0x1p-54)) {
-      for (int j = 0; j < num_states_; ++j) fi[j] -= k * fi[j];
-    }
+    if (!(k < 0x1p-54)) kernels_.shrink_row(fi, num_states_, k);
     fi[t.next_state] += k;
     double& ri = r_[(static_cast<size_t>(i) * num_states_ + t.state) * kNumActions + t.action];
     ri += options_.eta_r * li * (t.reward - ri);

@@ -22,8 +22,8 @@
 #include <vector>
 
 #include "core/hunting/agent.h"
-#include "core/hunting/dot_rows.h"
 #include "core/hunting/hunting_env.h"
+#include "core/hunting/mmrl_kernels.h"
 #include "core/util/params.h"
 #include "core/util/rng.h"
 
@@ -112,8 +112,9 @@ class MmrlAgent final : public HuntingAgent {
   MmrlOptions options_;
   int num_states_;
   Rng rng_;
-  // sum_s' F_i(s'|s,u) V_i(s') for the actions u (core/hunting/dot_rows.h).
-  DotRowsFn dot_rows_;
+  // The loops over next states (core/hunting/mmrl_kernels.h).
+  MmrlKernels kernels_;
+  double log_uniform_;     // log(1 / n), the log responsibility at a trial's start
   std::vector<double> f_;  // [module][state][action][next]
   std::vector<double> r_;  // [module][state][action]
   std::vector<double> v_;  // [module][state]

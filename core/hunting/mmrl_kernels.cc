@@ -1,4 +1,4 @@
-#include "core/hunting/dot_rows.h"
+#include "core/hunting/mmrl_kernels.h"
 
 #include <cstring>
 
@@ -56,12 +56,23 @@ __attribute__((target("avx"))) void DotRowsAvx(const double* f, const double* v,
   }
 }
 
+void ShrinkRowSse2(double* f, int n, double k) {
+  for (int j = 0; j < n; ++j) f[j] -= k * f[j];  // vectorised by the compiler
+}
+
+__attribute__((target("avx"))) void ShrinkRowAvx(double* f, int n, double k) {
+  for (int j = 0; j < n; ++j) f[j] -= k * f[j];  // the same, in 4 lanes
+}
+
 bool CpuHasAvx() {
   // GCC's check includes the OS's saving of the AVX registers (XCR0).
   static const bool has = __builtin_cpu_supports("avx");
   return has;
 }
 
-DotRowsFn BestDotRows() { return CpuHasAvx() ? &DotRowsAvx : &DotRowsSse2; }
+MmrlKernels BestMmrlKernels() {
+  if (CpuHasAvx()) return {&DotRowsAvx, &ShrinkRowAvx};
+  return {&DotRowsSse2, &ShrinkRowSse2};
+}
 
 }  // namespace mmrl::hunting

@@ -1,4 +1,9 @@
-// The expected next values of discrete MMRL's eq 32,
+// The two loops over next states of discrete MMRL's step, each with a
+// portable SSE2 implementation and an AVX one that gives the same bits (the
+// same IEEE operations, lane by lane; no FMA), and the pick of the faster for
+// the CPU at hand.
+//
+// DotRows: the expected next values of eq 32,
 //   ev[u] = sum_s' F_i(s'|s,u) V_i(s')   for u = 0 .. kNumActions - 1,
 // over one state's kNumActions rows of F_i (contiguous, n values each).
 //
@@ -7,23 +12,35 @@
 // go to s_0, and ev = (s0 + s1) + (s2 + s3). That order is part of the
 // determinism promise (a run's numbers depend on it); both implementations
 // below evaluate exactly these IEEE operations, lane by lane, so they give the
-// same bits, and DotRows picks the faster for the CPU it runs on.
+// same bits.
+//
+// ShrinkRow: f[j] -= k f[j] for j < n, the scaling of the F_i update
+// (Section 3.1; core/hunting/mmrl_discrete.h).
 #pragma once
 
 namespace mmrl::hunting {
 
 using DotRowsFn = void (*)(const double* f, const double* v, int n, double* ev);
+using ShrinkRowFn = void (*)(double* f, int n, double k);
 
 // (s0, s1) and (s2, s3) in the two lanes of two SSE2 registers; the rows
 // interleaved, so that v is loaded once for all of them and their add chains
 // run side by side. Runs on every x86-64 CPU.
 void DotRowsSse2(const double* f, const double* v, int n, double* ev);
 // (s0, s1, s2, s3) in the four lanes of one AVX register: half the
-// instructions. Only on a CPU with AVX (AvxDotRows()); no FMA is used.
+// instructions. Only on a CPU with AVX (CpuHasAvx()); no FMA is used.
 void DotRowsAvx(const double* f, const double* v, int n, double* ev);
+void ShrinkRowSse2(double* f, int n, double k);
+void ShrinkRowAvx(double* f, int n, double k);  // only on a CPU with AVX
+
 // Whether this CPU (and its OS) runs AVX code.
 bool CpuHasAvx();
-// DotRowsAvx where the CPU has AVX, else DotRowsSse2.
-DotRowsFn BestDotRows();
+
+struct MmrlKernels {
+  DotRowsFn dot_rows;
+  ShrinkRowFn shrink_row;
+};
+// The AVX kernels where the CPU has AVX, else the SSE2 ones.
+MmrlKernels BestMmrlKernels();
 
 }  // namespace mmrl::hunting
