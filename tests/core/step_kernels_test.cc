@@ -1,0 +1,220 @@
+// The fast paths of the hunting agents' steps give the same bits as the plain
+// code they replace (the determinism promise: a run's numbers must not depend
+// on the CPU or on which path ran): DetExpN and DetLogN against DetExp and
+// DetLog (core/util/det_math.h), the SSE2 and AVX kernels of discrete MMRL
+// against the plain loops (core/hunting/mmrl_kernels.h), and flat Q's stored
+// Gibbs weights against SampleGibbs over its Q row (core/hunting/flat_q.h).
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "core/hunting/flat_q.h"
+#include "core/hunting/hunting_env.h"
+#include "core/hunting/mmrl_kernels.h"
+#include "core/util/det_math.h"
+#include "core/util/gibbs.h"
+#include "core/util/rng.h"
+
+namespace mmrl {
+namespace {
+
+uint64_t Bits(double x) { return std::bit_cast<uint64_t>(x); }
+
+// Arguments that exercise every path: the fast range, its edges, just beyond
+// them, DetExp's overflow and underflow, infinities and NaN.
+std::vector<double> ExpArguments() {
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<double> x = {0.0,    -0.0,     706.0, -706.0, std::nextafter(706.0, 800.0),
+                           -706.5, 709.7,    709.8, -745.0, -746.0,
+                           1e-300, -1e-300,  inf,   -inf,   std::nan(""),
+                           -1e6,   0.3465736};
+  Rng rng(5);
+  for (int i = 0; i < 20000; ++i) {
+    const double scale = i % 3 == 0 ? 1.0 : (i % 3 == 1 ? 40.0 : 720.0);
+    x.push_back((2 * rng.Uniform() - 1) * scale);
+  }
+  return x;
+}
+
+TEST(DetExpNTest, EqualsDetExpBitForBitForEveryCountAndArgument) {
+  const std::vector<double> x = ExpArguments();
+  for (int n = 1; n <= 16; ++n) {
+    for (size_t start = 0; start + n <= x.size(); start += n) {
+      double out[16];
+      DetExpN(&x[start], out, n);
+      for (int i = 0; i < n; ++i) {
+        const double want = DetExp(x[start + i]);
+        if (std::isnan(want)) {
+          ASSERT_TRUE(std::isnan(out[i])) << "x = " << x[start + i];
+        } else {
+          ASSERT_EQ(Bits(out[i]), Bits(want)) << "n = " << n << ", x = " << x[start + i];
+        }
+      }
+    }
+  }
+}
+
+TEST(DetExpNTest, WorksInPlace) {
+  double x[5] = {-1.5, 0.25, -700.0, 3.0, -0.0};
+  double want[5];
+  for (int i = 0; i < 5; ++i) want[i] = DetExp(x[i]);
+  DetExpN(x, x, 5);
+  for (int i = 0; i < 5; ++i) EXPECT_EQ(Bits(x[i]), Bits(want[i]));
+}
+
+TEST(DetLogNTest, EqualsDetLogBitForBitForEveryCountAndArgument) {
+  const double inf = std::numeric_limits<double>::infinity();
+  const double dmin = std::numeric_limits<double>::min();
+  std::vector<double> x = {1.0,
+                           0.5,
+                           2.0,
+                           0.70710678118654752440,
+                           std::nextafter(0.70710678118654752440, 0.0),
+                           dmin,
+                           std::nextafter(dmin, 0.0),  // subnormal: DetLog's own path
+                           5e-324,
+                           std::numeric_limits<double>::max(),
+                           1e-12,
+                           0.0,
+                           -1.0,
+                           inf,
+                           std::nan("")};
+  Rng rng(6);
+  for (int i = 0; i < 20000; ++i) {
+    x.push_back(i % 2 ? rng.Uniform() : std::exp((2 * rng.Uniform() - 1) * 700));
+  }
+  for (int n = 1; n <= 16; ++n) {
+    for (size_t start = 0; start + n <= x.size(); start += n) {
+      double out[16];
+      DetLogN(&x[start], out, n);
+      for (int i = 0; i < n; ++i) {
+        const double want = DetLog(x[start + i]);
+        if (std::isnan(want)) {
+          ASSERT_TRUE(std::isnan(out[i])) << "x = " << x[start + i];
+        } else {
+          ASSERT_EQ(Bits(out[i]), Bits(want)) << "n = " << n << ", x = " << x[start + i];
+        }
+      }
+    }
+  }
+}
+
+TEST(FrexpTest, EqualsStdFrexp) {
+  Rng rng(7);
+  for (int i = 0; i < 20000; ++i) {
+    const double x = std::exp((2 * rng.Uniform() - 1) * 740);
+    int e1 = 0, e2 = 0;
+    const double m1 = internal::Frexp(x, &e1);
+    const double m2 = std::frexp(x, &e2);
+    ASSERT_EQ(Bits(m1), Bits(m2)) << "x = " << x;
+    ASSERT_EQ(e1, e2) << "x = " << x;
+  }
+}
+
+}  // namespace
+
+namespace hunting {
+namespace {
+
+// The order the kernels promise (core/hunting/mmrl_kernels.h), written plainly.
+double ReferenceDot(const double* a, const double* b, int n) {
+  double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  int j = 0;
+  for (; j + 4 <= n; j += 4) {
+    s0 += a[j] * b[j];
+    s1 += a[j + 1] * b[j + 1];
+    s2 += a[j + 2] * b[j + 2];
+    s3 += a[j + 3] * b[j + 3];
+  }
+  for (; j < n; ++j) s0 += a[j] * b[j];
+  return (s0 + s1) + (s2 + s3);
+}
+
+TEST(MmrlKernelsTest, DotRowsGiveTheReferenceBitsOnEveryPath) {
+  Rng rng(8);
+  std::vector<DotRowsFn> paths = {&DotRowsSse2};
+  if (CpuHasAvx()) paths.push_back(&DotRowsAvx);
+  paths.push_back(BestMmrlKernels().dot_rows);
+  for (int n : {1, 3, 4, 5, 7, 8, 49, 50}) {
+    for (int rep = 0; rep < 200; ++rep) {
+      std::vector<double> f(static_cast<size_t>(kNumActions) * n), v(n);
+      for (double& x : f) x = rng.Uniform() * (rep % 2 ? 1.0 : 1e-200);
+      for (double& x : v) x = (2 * rng.Uniform() - 1) * 10;
+      if (rep == 0) v[0] = -0.0;
+      for (DotRowsFn dot : paths) {
+        double ev[kNumActions];
+        dot(f.data(), v.data(), n, ev);
+        for (int u = 0; u < kNumActions; ++u) {
+          ASSERT_EQ(Bits(ev[u]), Bits(ReferenceDot(&f[static_cast<size_t>(u) * n], v.data(), n)))
+              << "n = " << n << ", u = " << u;
+        }
+      }
+    }
+  }
+}
+
+TEST(MmrlKernelsTest, ShrinkRowGivesThePlainLoopsBitsOnEveryPath) {
+  Rng rng(9);
+  std::vector<ShrinkRowFn> paths = {&ShrinkRowSse2};
+  if (CpuHasAvx()) paths.push_back(&ShrinkRowAvx);
+  for (int n : {1, 5, 49, 50}) {
+    for (int rep = 0; rep < 200; ++rep) {
+      std::vector<double> f(n);
+      for (double& x : f) x = rng.Uniform();
+      const double k = rng.Uniform() * 0.5;
+      std::vector<double> want = f;
+      for (double& x : want) x -= k * x;
+      for (ShrinkRowFn shrink : paths) {
+        std::vector<double> got = f;
+        shrink(got.data(), n, k);
+        for (int j = 0; j < n; ++j) ASSERT_EQ(Bits(got[j]), Bits(want[j])) << "n = " << n;
+      }
+    }
+  }
+}
+
+// What MmrlAgent::Update relies on to skip the scaling: below 2^-54 it
+// changes no F (positive, zero or subnormal), powers of two included.
+TEST(MmrlKernelsTest, ShrinkingByLessThanTwoToMinus54ChangesNothing) {
+  Rng rng(10);
+  const double k_max = std::nextafter(0x1p-54, 0.0);
+  std::vector<double> f = {1.0, 0.5, 0x1p-30, 1e-300, 5e-324, 0.0, 0.75, 1.0 - 1e-16};
+  for (int i = 0; i < 20000; ++i) f.push_back(std::exp(-40 * rng.Uniform()));
+  for (const double k : {k_max, 0x1p-60, 1e-30}) {
+    for (const double x : f) ASSERT_EQ(Bits(x - k * x), Bits(x)) << "x = " << x << ", k = " << k;
+  }
+  // At 2^-53 a row can change: the bound is within a factor 2 of the tightest.
+  const double x = std::nextafter(1.0, 2.0);
+  EXPECT_NE(Bits(x - 0x1p-53 * x), Bits(x));
+}
+
+// Flat Q keeps each state's Gibbs weights with its Q row: its actions are the
+// ones SampleGibbs draws from the row with the same engine, step after step.
+TEST(FlatQAgentTest, StoredGibbsWeightsMatchSampleGibbsOverTheRow) {
+  constexpr uint64_t kSeed = 11;
+  FlatQOptions options;
+  options.beta = 2.0;
+  FlatQAgent agent(options, kCells, kSeed);
+  Rng reference(kSeed);
+  Rng world(12);
+  for (int step = 0; step < 20000; ++step) {
+    const int s = 1 + static_cast<int>(world.UniformInt(kCells - 1));
+    double q[kNumActions];
+    for (int u = 0; u < kNumActions; ++u) q[u] = agent.q(s, u);
+    const int want = SampleGibbs(q, kNumActions, options.beta, reference);
+    const int a = agent.Act(s);
+    ASSERT_EQ(a, want) << "step " << step;
+    const int next = static_cast<int>(world.UniformInt(kCells));
+    // Rewards that make the chosen action the row's maximum at times and not at others.
+    const double r = world.Uniform() < 0.3 ? 10.0 : -1.0;
+    agent.Update({s, a, r, next, next == 0});
+  }
+}
+
+}  // namespace
+}  // namespace hunting
+}  // namespace mmrl
