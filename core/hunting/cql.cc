@@ -69,7 +69,7 @@ void CqlAgent::Update(const Transition& t) {
   const double target = t.reward + options_.gamma * max_next;
   const double inv_two_var = 1.0 / (2 * options_.sigma * options_.sigma);
   double e[kMaxModules];
-  double log_fit[kMaxModules];
+  double log_fit[kMaxModules] = {};  // (initialised: GCC 12 cannot see that only n are read)
   for (int i = 0; i < options_.modules; ++i) {
     e[i] = target - q_[Index(i, t.state, t.action)];            // eq 52
     log_lambda_[i] = log_gate_[i] - e[i] * e[i] * inv_two_var;  // eqs 53-54

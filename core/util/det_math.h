@@ -89,54 +89,59 @@ inline double DetExp(double x) {
 
 namespace internal {
 
-// Two doubles in one SSE2 register (GCC vector extensions): +, -, * act lane
-// by lane with the IEEE rounding of the scalar operations.
+// Doubles in the lanes of a register (GCC vector extensions): +, -, * act
+// lane by lane with the IEEE rounding of the scalar operations. Four lanes
+// are one AVX register in code compiled for AVX, two SSE2 registers otherwise.
 using V2d = double __attribute__((vector_size(16)));
 using V2u = uint64_t __attribute__((vector_size(16)));
+using V4d = double __attribute__((vector_size(32)));
+using V4u = uint64_t __attribute__((vector_size(32)));
 
 inline constexpr double kFastExpLimit = 706.0;  // |x| <= this: no special case in DetExp
 
-// DetExp of both lanes, for |x| <= kFastExpLimit: DetExp's operations in
+// DetExp of every lane, for |x| <= kFastExpLimit: DetExp's operations in
 // DetExp's order (k = round(x / ln2) stays in [-1019, 1019], so DetExp takes
 // its magic-number rounding and its exact 2^k product), hence DetExp's bits.
-inline V2d DetExpLanes(V2d x) {
-  // The constants as pairs, so that each operation reads its pair from memory
+// Used with locals only (never passed by value): no ABI question for V4d.
+template <class V, class U>
+inline void DetExpLanes(const V& x, V* out) {
+  // Each constant as a vector, so that an operation reads it from memory
   // (SSE2 has no broadcast of a scalar operand).
-  static constexpr V2d kInvLn2 = {1.4426950408889634, 1.4426950408889634};
-  static constexpr V2d kLn2Hi = {6.93147180369123816490e-01, 6.93147180369123816490e-01};
-  static constexpr V2d kLn2Lo = {1.90821492927058770002e-10, 1.90821492927058770002e-10};
-  static constexpr V2d kMagic = {6755399441055744.0, 6755399441055744.0};  // as RoundHalfEven
-  static constexpr V2d kBias = {1023.0, 1023.0};
-  static constexpr V2d kTwo52 = {4503599627370496.0, 4503599627370496.0};
+  constexpr V kInvLn2 = V{} + 1.4426950408889634;
+  constexpr V kLn2Hi = V{} + 6.93147180369123816490e-01;
+  constexpr V kLn2Lo = V{} + 1.90821492927058770002e-10;
+  constexpr V kMagic = V{} + 6755399441055744.0;  // 1.5 * 2^52, as in RoundHalfEven
+  constexpr V kBias = V{} + 1023.0;
+  constexpr V kTwo52 = V{} + 4503599627370496.0;
   // 1 / n! for n = 13, 12, ..., 2, and the two 1s, as in DetExp.
-  static constexpr V2d kC[14] = {{1.0 / 6227020800.0, 1.0 / 6227020800.0},
-                                 {1.0 / 479001600.0, 1.0 / 479001600.0},
-                                 {1.0 / 39916800.0, 1.0 / 39916800.0},
-                                 {1.0 / 3628800.0, 1.0 / 3628800.0},
-                                 {1.0 / 362880.0, 1.0 / 362880.0},
-                                 {1.0 / 40320.0, 1.0 / 40320.0},
-                                 {1.0 / 5040.0, 1.0 / 5040.0},
-                                 {1.0 / 720.0, 1.0 / 720.0},
-                                 {1.0 / 120.0, 1.0 / 120.0},
-                                 {1.0 / 24.0, 1.0 / 24.0},
-                                 {1.0 / 6.0, 1.0 / 6.0},
-                                 {0.5, 0.5},
-                                 {1.0, 1.0},
-                                 {1.0, 1.0}};
-  const V2d y = x * kInvLn2;
-  const V2d k = (y + kMagic) - kMagic;
-  const V2d r = (x - k * kLn2Hi) - k * kLn2Lo;
-  V2d p = kC[0];
-  for (int i = 1; i < 14; ++i) p = p * r + kC[i];
+  constexpr double kC[14] = {1.0 / 6227020800.0,
+                             1.0 / 479001600.0,
+                             1.0 / 39916800.0,
+                             1.0 / 3628800.0,
+                             1.0 / 362880.0,
+                             1.0 / 40320.0,
+                             1.0 / 5040.0,
+                             1.0 / 720.0,
+                             1.0 / 120.0,
+                             1.0 / 24.0,
+                             1.0 / 6.0,
+                             0.5,
+                             1.0,
+                             1.0};
+  const V y = x * kInvLn2;
+  const V k = (y + kMagic) - kMagic;
+  const V r = (x - k * kLn2Hi) - k * kLn2Lo;
+  V p = V{} + kC[0];
+  for (int i = 1; i < 14; ++i) p = p * r + (V{} + kC[i]);
   // 2^k from its bits, as ScaleByPow2: k + 1023 (an integer in [4, 2042]) plus
   // 2^52 holds k + 1023 in its low mantissa bits; shifted up, they are the exponent.
-  const V2d biased = (k + kBias) + kTwo52;
-  V2u bits;
+  const V biased = (k + kBias) + kTwo52;
+  U bits;
   std::memcpy(&bits, &biased, sizeof bits);
   bits <<= 52;
-  V2d two_k;
+  V two_k;
   std::memcpy(&two_k, &bits, sizeof two_k);
-  return p * two_k;
+  *out = p * two_k;
 }
 
 inline bool FastExpArg(double x) { return x >= -kFastExpLimit && x <= kFastExpLimit; }
@@ -145,10 +150,13 @@ inline bool FastExpArg(double x) { return x >= -kFastExpLimit && x <= kFastExpLi
 
 // out[i] = DetExp(x[i]) for i < n, bit for bit (`out` may be `x`). When every
 // argument is within +-kFastExpLimit (the usual case: shifted log-weights and
-// Gibbs arguments are <= 0 and moderate), they are taken two at a time
-// through DetExpLanes, which evaluates DetExp's operations in both lanes of a
-// register at once: about half the instructions of n calls, with no branch
-// inside. Otherwise (or if one is NaN) each goes through DetExp itself.
+// Gibbs arguments are <= 0 and moderate), they are taken four at a time (the
+// rest two at a time) through DetExpLanes, which evaluates DetExp's
+// operations in every lane of a register at once: about half the instructions
+// of n calls, and no branch inside. Otherwise (or if one is NaN) each goes
+// through DetExp itself. (Lanes are filled from scalars, not loaded as one
+// vector: the arguments have usually just been stored one by one, and a wide
+// load of narrow stores stalls.)
 inline void DetExpN(const double* x, double* out, int n) {
   bool fast = true;
   for (int i = 0; i < n; ++i) fast &= internal::FastExpArg(x[i]);
@@ -156,13 +164,31 @@ inline void DetExpN(const double* x, double* out, int n) {
     for (int i = 0; i < n; ++i) out[i] = DetExp(x[i]);
     return;
   }
+  using internal::V2d;
+  using internal::V2u;
+  using internal::V4d;
+  using internal::V4u;
   int i = 0;
-  for (; i + 2 <= n; i += 2) {
-    const internal::V2d e = internal::DetExpLanes(internal::V2d{x[i], x[i + 1]});
+  for (; i + 4 <= n; i += 4) {
+    const V4d a = {x[i], x[i + 1], x[i + 2], x[i + 3]};
+    V4d e;
+    internal::DetExpLanes<V4d, V4u>(a, &e);
+    for (int j = 0; j < 4; ++j) out[i + j] = e[j];
+  }
+  if (i + 2 <= n) {
+    const V2d a = {x[i], x[i + 1]};
+    V2d e;
+    internal::DetExpLanes<V2d, V2u>(a, &e);
     out[i] = e[0];
     out[i + 1] = e[1];
+    i += 2;
   }
-  if (i < n) out[i] = internal::DetExpLanes(internal::V2d{x[i], 0.0})[0];
+  if (i < n) {
+    const V2d a = {x[i], 0.0};
+    V2d e;
+    internal::DetExpLanes<V2d, V2u>(a, &e);
+    out[i] = e[0];
+  }
 }
 
 // Natural logarithm. log(0) = -inf, log(x < 0) = NaN, log(inf) = inf.
