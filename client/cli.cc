@@ -349,8 +349,11 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
     jobs.push_back({all[i].run_id, plan->runs()[recorded->plan_index[i]].spec});
   }
   const size_t already = all.size() - jobs.size();
-  out << absl::StrFormat("sweep %s: %d runs (%d already done, %d to run) on %d threads -> %s\n",
-                         plan->name(), all.size(), already, jobs.size(), threads, db_path);
+  out << absl::StrFormat(
+      "sweep %s: %d runs (%d already done, %d to run%s) on %d threads -> %s\n", plan->name(),
+      all.size(), already, jobs.size(),
+      recorded->added > 0 ? absl::StrFormat("; %d added to the stored sweep", recorded->added) : "",
+      threads, db_path);
 
   Progress progress(err, "runs", static_cast<long long>(jobs.size()));
   const bool quiet = args->Has("quiet");

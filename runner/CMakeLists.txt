@@ -7,7 +7,8 @@ add_library(mmrl_runner STATIC
   provenance.cc
   metrics_rules.cc
   registry.cc
-  sweep.cc)
+  sweep.cc
+  sweep_growth.cc)
 target_link_libraries(mmrl_runner
   PUBLIC mmrl_core mmrl_proto absl::status absl::statusor absl::strings
   PRIVATE mmrl_base mmrl_flags)

@@ -64,15 +64,21 @@ grpc::Status Coordinator::ClientService::SubmitSweep(grpc::ServerContext* ctx,
   const uint64_t count = runner::CountSweepRuns(*sweep);
   auto over_queue = [&]() -> std::optional<grpc::Status> {
     std::lock_guard<std::mutex> lock(c_->mu_);
-    if (c_->scheduler_.HasSweep(sweep->name())) return std::nullopt;
+    // A sweep held already adds at most the runs it does not hold (it grew).
+    const std::optional<int64_t> held = c_->scheduler_.SweepId(sweep->name());
+    const std::optional<SweepProgress> progress =
+        held ? c_->scheduler_.Progress(*held) : std::nullopt;
+    const uint64_t have = progress ? static_cast<uint64_t>(progress->total) : 0;
+    const uint64_t adds = count > have ? count - have : 0;
+    if (adds == 0) return std::nullopt;
     // Too large by itself: Expand refuses it (INVALID_ARGUMENT), retrying cannot help.
     if (count > c_->options_.max_runs_per_sweep) return std::nullopt;
     const int64_t queued = QueuedRuns(c_->scheduler_);
-    if (static_cast<uint64_t>(queued) + count <= c_->options_.max_queued_runs) return std::nullopt;
+    if (static_cast<uint64_t>(queued) + adds <= c_->options_.max_queued_runs) return std::nullopt;
     return grpc::Status(
         grpc::StatusCode::RESOURCE_EXHAUSTED,
         absl::StrCat("the coordinator holds ", queued, " pending or running runs; this sweep's ",
-                     count, " would pass the limit of ", c_->options_.max_queued_runs,
+                     adds, " would pass the limit of ", c_->options_.max_queued_runs,
                      " (--max-queued-runs): wait for sweeps to finish, or cancel one"));
   };
   if (std::optional<grpc::Status> refused = over_queue()) return *refused;
@@ -101,7 +107,8 @@ grpc::Status Coordinator::ClientService::SubmitSweep(grpc::ServerContext* ctx,
   bool created = false;
   {
     std::lock_guard<std::mutex> lock(c_->mu_);
-    if (!c_->scheduler_.HasSweep(plan->name())) {
+    const bool held = c_->scheduler_.HasSweep(plan->name());
+    if (!held || recorded->added > 0) {  // new, or grown: the scheduler takes what it lacks
       std::vector<v1::RunSpec> specs;
       specs.reserve(rows.size());
       for (size_t i : recorded->plan_index) {
@@ -110,8 +117,8 @@ grpc::Status Coordinator::ClientService::SubmitSweep(grpc::ServerContext* ctx,
                                                               : plan->runs()[i].spec);
       }
       c_->scheduler_.AddSweep({sweep_id, plan->name(), plan->spec_json()}, rows, std::move(specs));
-      if (bound) c_->scheduler_.BindSweep(sweep_id, *bound);
-      created = true;
+      if (bound && !held) c_->scheduler_.BindSweep(sweep_id, *bound);
+      created = !held;
     }
   }
   resp->set_sweep_id(sweep_id);

@@ -23,6 +23,7 @@ void Scheduler::AddSweep(const store::SweepRow& sweep, const std::vector<store::
   sweep_by_name_[sweep.name] = sweep.sweep_id;
   for (size_t i = 0; i < rows.size(); ++i) {
     const store::RunRow& row = rows[i];
+    if (runs_.count(row.run_id) > 0) continue;  // held already (a sweep that grew)
     RunState& r = runs_[row.run_id];
     r.sweep_id = sweep.sweep_id;
     r.run_key = row.plan.run_key;

@@ -167,7 +167,9 @@ class Scheduler {
   // Adds a stored sweep and its runs (done/failed/cancelled ones count in the
   // progress; pending ones are queued). A 'running' row is treated as pending
   // (its lease died with the previous coordinator). `specs[i]` is rows[i]'s
-  // parsed configuration (unused for finished runs).
+  // parsed configuration (unused for finished runs). For a sweep already
+  // held (one that grew: store/sweep_plan.h) only the rows it does not hold
+  // are added; the ones it holds keep their state.
   void AddSweep(const store::SweepRow& sweep, const std::vector<store::RunRow>& rows,
                 std::vector<v1::RunSpec> specs);
   bool HasSweep(const std::string& name) const;

@@ -228,6 +228,7 @@ struct ResultsStore::Impl {
   Db db;
 
   Stmt find_sweep;          // ?1 name -> sweep_id, spec
+  Stmt grow_sweep;          // ?1 sweep_id, ?2 new spec, ?3 stored spec
   Stmt insert_sweep;        // ?1 name, ?2 spec
   Stmt sweep_exists;        // ?1 sweep_id
   Stmt insert_pending_run;  // ?1 sweep_id, ?2..?7 plan
@@ -279,6 +280,7 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
     std::string sql;
   } statements[] = {
       {&find_sweep, "SELECT sweep_id, spec FROM sweeps WHERE name = ?1"},
+      {&grow_sweep, "UPDATE sweeps SET spec = ?2 WHERE sweep_id = ?1 AND spec = ?3"},
       {&insert_sweep, "INSERT INTO sweeps(name, spec) VALUES(?1, ?2)"},
       {&sweep_exists, "SELECT 1 FROM sweeps WHERE sweep_id = ?1"},
       {&insert_pending_run,
@@ -533,6 +535,43 @@ absl::StatusOr<int64_t> ResultsStore::EnsureSweep(const std::string& name,
   }
   MMRL_RETURN_IF_ERROR(txn.Commit());
   return sweep_id;
+}
+
+absl::StatusOr<std::optional<std::pair<int64_t, std::string>>> ResultsStore::FindSweep(
+    const std::string& name) {
+  Impl& s = *impl_;
+  ScopedReset reset(&s.find_sweep);
+  MMRL_RETURN_IF_ERROR(s.find_sweep.Bind(1, std::string_view(name)));
+  MMRL_ASSIGN_OR_RETURN(const bool found, s.find_sweep.Step());
+  if (!found) return std::optional<std::pair<int64_t, std::string>>();
+  return std::make_optional(
+      std::make_pair(s.find_sweep.ColumnInt64(0), s.find_sweep.ColumnText(1)));
+}
+
+absl::Status ResultsStore::GrowSweep(int64_t sweep_id, const std::string& stored_spec,
+                                     const std::string& spec_json,
+                                     std::span<const PlannedRun> runs) {
+  for (const PlannedRun& run : runs) MMRL_RETURN_IF_ERROR(ValidatePlan(run));
+  Impl& s = *impl_;
+  Transaction txn(&s.db);
+  MMRL_RETURN_IF_ERROR(txn.Begin());
+  {
+    ScopedReset reset(&s.grow_sweep);
+    MMRL_RETURN_IF_ERROR(s.grow_sweep.Bind(1, sweep_id));
+    MMRL_RETURN_IF_ERROR(s.grow_sweep.Bind(2, std::string_view(spec_json)));
+    MMRL_RETURN_IF_ERROR(s.grow_sweep.Bind(3, std::string_view(stored_spec)));
+    MMRL_RETURN_IF_ERROR(s.grow_sweep.Run());
+    if (s.db.Changes() != 1) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("sweep ", sweep_id, " changed while it was being grown; submit it again"));
+    }
+  }
+  MMRL_RETURN_IF_ERROR(s.insert_pending_run.Bind(1, sweep_id));
+  for (const PlannedRun& run : runs) {
+    MMRL_RETURN_IF_ERROR(s.BindPlan(s.insert_pending_run, 2, run));
+    MMRL_RETURN_IF_ERROR(s.insert_pending_run.Run());
+  }
+  return txn.Commit();
 }
 
 absl::StatusOr<std::vector<RunRow>> ResultsStore::ListRuns(int64_t sweep_id,

@@ -24,6 +24,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -86,6 +87,16 @@ class ResultsStore {
   // exists with a different spec: FAILED_PRECONDITION naming the sweep.
   absl::StatusOr<int64_t> EnsureSweep(const std::string& name, const std::string& spec_json,
                                       std::span<const PlannedRun> runs);
+
+  // The id and stored spec of the sweep named `name`; nullopt if there is none.
+  absl::StatusOr<std::optional<std::pair<int64_t, std::string>>> FindSweep(const std::string& name);
+  // Grows sweep `sweep_id` (issue 11: runner/sweep_growth.h decides that it
+  // may): its spec becomes `spec_json` and `runs` are added as pending, in one
+  // transaction. FAILED_PRECONDITION, nothing written, if its stored spec is
+  // no longer `stored_spec` (another submission grew it first);
+  // INVALID_ARGUMENT for a bad plan.
+  absl::Status GrowSweep(int64_t sweep_id, const std::string& stored_spec,
+                         const std::string& spec_json, std::span<const PlannedRun> runs);
 
   // The runs of a sweep, in run_id order; `status` filters when non-empty.
   absl::StatusOr<std::vector<RunRow>> ListRuns(int64_t sweep_id, const std::string& status = "");

@@ -2,11 +2,13 @@
 
 #include <string_view>
 #include <unordered_map>
+#include <unordered_set>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
 #include "runner/config.h"
+#include "runner/sweep_growth.h"
 
 namespace mmrl::store {
 
@@ -33,10 +35,51 @@ std::vector<size_t> RecordedPlan::ToDo() const {
   return to_do;
 }
 
+namespace {
+
+// A stored sweep whose spec differs from `spec_json`: grows it when the new
+// spec only extends it and keeps every stored run; returns the runs added.
+absl::StatusOr<size_t> Grow(ResultsStore& store, const std::string& name, int64_t sweep_id,
+                            const std::string& stored_spec, const std::string& spec_json,
+                            std::span<const PlannedRun> runs) {
+  const auto refuse = [&](const std::string& why) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "sweep '", name, "' already exists in this database with a different specification: ", why,
+        "; a sweep grows only by more seeds, grid values, agents or studies: use a new name or "
+        "a new database"));
+  };
+  absl::StatusOr<v1::Sweep> before = runner::ParseSweepJson(stored_spec);
+  absl::StatusOr<v1::Sweep> now = runner::ParseSweepJson(spec_json);
+  if (!before.ok() || !now.ok()) return refuse("the stored specification does not parse");
+  if (std::string why = runner::SweepGrowthError(*before, *now); !why.empty()) return refuse(why);
+  MMRL_ASSIGN_OR_RETURN(const std::vector<RunRow> rows, store.ListRuns(sweep_id));
+  std::unordered_set<std::string_view> planned, stored;
+  for (const PlannedRun& run : runs) planned.insert(run.run_key);
+  for (const RunRow& row : rows) {
+    if (!planned.count(row.plan.run_key)) {
+      return refuse(absl::StrCat("its run '", row.plan.run_key, "' is no longer planned"));
+    }
+    stored.insert(row.plan.run_key);
+  }
+  std::vector<PlannedRun> added;
+  for (const PlannedRun& run : runs) {
+    if (!stored.count(run.run_key)) added.push_back(run);
+  }
+  MMRL_RETURN_IF_ERROR(store.GrowSweep(sweep_id, stored_spec, spec_json, added));
+  return added.size();
+}
+
+}  // namespace
+
 absl::StatusOr<RecordedPlan> RecordPlan(ResultsStore& store, const std::string& name,
                                         const std::string& spec_json,
                                         std::span<const PlannedRun> runs) {
   RecordedPlan recorded;
+  MMRL_ASSIGN_OR_RETURN(const auto stored, store.FindSweep(name));
+  if (stored && stored->second != spec_json) {
+    MMRL_ASSIGN_OR_RETURN(recorded.added,
+                          Grow(store, name, stored->first, stored->second, spec_json, runs));
+  }
   MMRL_ASSIGN_OR_RETURN(recorded.sweep_id, store.EnsureSweep(name, spec_json, runs));
   MMRL_ASSIGN_OR_RETURN(recorded.rows, store.ListRuns(recorded.sweep_id));
   // The stored rows are in run_id order, which is the order the plan was

@@ -11,10 +11,13 @@
 //
 // Errors (the callers' messages and exit codes rest on them):
 //   Expand: runner::ExpandSweep's INVALID_ARGUMENT, naming study and field.
-//   RecordPlan: the store's. A changed sweep (a sweep of this name stored
-//   with another spec) is EnsureSweep's FAILED_PRECONDITION "sweep 'NAME'
-//   already exists in this database with a different specification; use a
-//   new name or a new database", and nothing is written; a bad plan (empty
+//   RecordPlan: a sweep of this name stored with another spec grows when
+//   the new spec only extends it (runner/sweep_growth.h: more seeds, grid
+//   values, agents or studies) and every stored run is still planned: its
+//   new runs are recorded as pending with the new spec, in one transaction
+//   (RecordedPlan::added). Any other change is FAILED_PRECONDITION "sweep
+//   'NAME' already exists in this database with a different specification:
+//   <the field that changed> ...", and nothing is written; a bad plan (empty
 //   or duplicate run key, bad seed or trials) is INVALID_ARGUMENT. A stored
 //   run whose key the plan lacks is DATA_LOSS "stored run 'KEY' is not in
 //   the sweep" unless that run is done.
@@ -66,6 +69,7 @@ struct RecordedPlan {
   static constexpr size_t kNotPlanned = static_cast<size_t>(-1);
 
   int64_t sweep_id = 0;
+  size_t added = 0;                // runs this call added to a stored sweep that grew
   std::vector<RunRow> rows;        // every run of the sweep as stored, in run_id order
   std::vector<size_t> plan_index;  // rows[i] is planned run plan_index[i] (same run key)
 

@@ -194,7 +194,7 @@ TEST_F(CliTest, RunRecordsOneCompleteRun) {
             std::vector<std::string>{"0"});
 }
 
-TEST_F(CliTest, RunSweepResumesAndRefusesAChangedSweep) {
+TEST_F(CliTest, RunSweepResumesGrowsAndRefusesAChangedSweep) {
   const std::string sweep = Write("small.json", kSmallSweep);
   const std::string db = Path("s.db");
   const Result first = Cli({"run-sweep", sweep, "--db", db, "--threads", "2", "--quiet"});
@@ -212,12 +212,29 @@ TEST_F(CliTest, RunSweepResumesAndRefusesAChangedSweep) {
   EXPECT_EQ(Query(db, "SELECT run_id, trial, steps, reward FROM trials ORDER BY 1, 2"),
             trials_before);
 
-  std::string changed = kSmallSweep;
-  changed.replace(changed.find("\"seeds\": 3"), 10, "\"seeds\": 4");
+  // More seeds grow the sweep: only the new seed's runs run, the others stay.
+  std::string grown = kSmallSweep;
+  grown.replace(grown.find("\"seeds\": 3"), 10, "\"seeds\": 4");
+  const Result more = Cli({"run-sweep", Write("grown.json", grown), "--db", db, "--quiet"});
+  ASSERT_EQ(more.code, kExitOk) << more.err;
+  EXPECT_NE(more.out.find("8 runs (6 already done, 2 to run; 2 added to the stored sweep)"),
+            std::string::npos)
+      << more.out;
+  EXPECT_EQ(Query(db, "SELECT count(*), sum(status = 'done') FROM runs"),
+            std::vector<std::string>{"8|8"});
+  EXPECT_EQ(Query(db,
+                  "SELECT run_id, trial, steps, reward FROM trials WHERE run_id <= 6 "
+                  "ORDER BY 1, 2"),
+            trials_before);
+  // Any other change is refused, naming the field; nothing is written.
+  std::string changed = grown;
+  changed.replace(changed.find("\"trials\": 60"), 12, "\"trials\": 61");
   const Result refused = Cli({"run-sweep", Write("changed.json", changed), "--db", db, "--quiet"});
   EXPECT_EQ(refused.code, kExitUsage);
-  EXPECT_NE(refused.err.find("different specification"), std::string::npos) << refused.err;
-  EXPECT_EQ(Query(db, "SELECT count(*) FROM runs"), std::vector<std::string>{"6"});
+  EXPECT_NE(refused.err.find("different specification: studies[0].trials: 60 -> 61"),
+            std::string::npos)
+      << refused.err;
+  EXPECT_EQ(Query(db, "SELECT count(*) FROM runs"), std::vector<std::string>{"8"});
 }
 
 TEST_F(CliTest, RunSweepGivesTheSameTrialsForAnyThreadCountAndAsRun) {

@@ -136,19 +136,40 @@ TEST(SweepPlanTest, APartlyDoneSweepLeavesOnlyItsUndoneRunsToDo) {
   EXPECT_EQ(again->rows[2].status, "failed");
 }
 
-TEST(SweepPlanTest, AChangedSweepIsRefusedWithTheStoresErrorAndNothingIsWritten) {
+// A sweep grows by more seeds (issue 11): the stored runs keep their ids and
+// status, the new ones are pending; any other change is refused naming the
+// field, and nothing is written.
+TEST(SweepPlanTest, ASweepWithMoreSeedsGrowsAndAnyOtherChangeIsRefused) {
   std::unique_ptr<ResultsStore> store = OpenStore();
   ASSERT_NE(store, nullptr);
   absl::StatusOr<RecordedPlan> first = RecordPlan(*store, Expand(kSweep));
   ASSERT_TRUE(first.ok()) << first.status();
-  absl::StatusOr<RecordedPlan> changed = RecordPlan(*store, Expand(kChangedSweep));
-  EXPECT_EQ(changed.status(),
+  ASSERT_TRUE(store->CommitRuns(std::vector<RunResult>{Result(first->rows[0].run_id, 4)}).ok());
+  absl::StatusOr<RecordedPlan> grown = RecordPlan(*store, Expand(kChangedSweep));
+  ASSERT_TRUE(grown.ok()) << grown.status();
+  EXPECT_EQ(grown->added, 2u);
+  ASSERT_EQ(grown->rows.size(), 8u);
+  for (size_t i = 0; i < 6; ++i) EXPECT_EQ(grown->rows[i].run_id, first->rows[i].run_id);
+  EXPECT_EQ(grown->rows[0].status, "done");
+  EXPECT_EQ(grown->ToDo().size(), 7u);
+  EXPECT_EQ(grown->rows[7].plan.run_key.substr(grown->rows[7].plan.run_key.rfind('/')), "/seed=4");
+  // Resubmitting the grown sweep adds nothing; the old one is now a shrink.
+  absl::StatusOr<RecordedPlan> again = RecordPlan(*store, Expand(kChangedSweep));
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(again->added, 0u);
+  EXPECT_EQ(RecordPlan(*store, Expand(kSweep)).status(),
             absl::FailedPreconditionError(
-                "sweep 'plan' already exists in this database with a different specification; "
-                "use a new name or a new database"));
+                "sweep 'plan' already exists in this database with a different specification: "
+                "studies[0].seeds: 4 -> 3 (seeds can only be added); a sweep grows only by more "
+                "seeds, grid values, agents or studies: use a new name or a new database"));
+  std::string trials = kChangedSweep;
+  trials.replace(trials.find("\"trials\": 4"), 11, "\"trials\": 5");
+  const absl::Status changed = RecordPlan(*store, Expand(trials)).status();
+  EXPECT_TRUE(absl::IsFailedPrecondition(changed)) << changed;
+  EXPECT_NE(changed.message().find("studies[0].trials: 4 -> 5"), std::string::npos) << changed;
   absl::StatusOr<std::vector<RunRow>> rows = store->ListRuns(first->sweep_id);
   ASSERT_TRUE(rows.ok());
-  EXPECT_EQ(rows->size(), 6u);
+  EXPECT_EQ(rows->size(), 8u);
 }
 
 TEST(SweepPlanTest, StoredRunsAreJoinedByRunKeyWhateverTheirOrder) {

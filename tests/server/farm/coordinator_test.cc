@@ -378,17 +378,34 @@ TEST_F(CoordinatorTest, AWorkerOfOtherNumericsIsRefusedLeasesOfABoundSweep) {
   EXPECT_EQ(Lease(same, 1).size(), 1u);  // the bound build still leases
 }
 
-TEST_F(CoordinatorTest, ResubmitCreatesNothingAndChangedSweepIsRefused) {
+TEST_F(CoordinatorTest, ResubmitCreatesNothingAGrownSweepQueuesItsNewRunsAChangedOneIsRefused) {
   StartCoordinator();
   v1::SubmitSweepResponse resp;
   ASSERT_TRUE(Submit(kSweep, &resp).ok());
   ASSERT_TRUE(Submit(kSweep, &resp).ok());
   EXPECT_FALSE(resp.created());
-  std::string changed = kSweep;
-  changed.replace(changed.find("\"seeds\":2"), 9, "\"seeds\":3");
+  // One more seed: 3 more runs, recorded and queued beside the 6.
+  std::string grown = kSweep;
+  grown.replace(grown.find("\"seeds\":2"), 9, "\"seeds\":3");
+  ASSERT_TRUE(Submit(grown, &resp).ok());
+  EXPECT_FALSE(resp.created());
+  EXPECT_EQ(resp.runs(), 9);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'pending'"), 9);
+  v1::GetStatusRequest status_req;
+  status_req.set_name("e2e");
+  v1::GetStatusResponse status;
+  ASSERT_TRUE(client_->GetStatus(Ctx().get(), status_req, &status).ok());
+  ASSERT_EQ(status.sweeps_size(), 1);
+  EXPECT_EQ(status.sweeps(0).runs_total(), 9);
+  EXPECT_EQ(status.sweeps(0).runs_pending(), 9);
+  // Any other change is refused naming the field; nothing is written.
+  std::string changed = grown;
+  changed.replace(changed.find("\"trials\":60"), 11, "\"trials\":61");
   grpc::Status s = Submit(changed, &resp);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << s.error_message();
-  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs"), 6);
+  EXPECT_NE(s.error_message().find("studies[0].trials: 60 -> 61"), std::string::npos)
+      << s.error_message();
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs"), 9);
   EXPECT_EQ(Count(path_, "SELECT count(*) FROM sweeps"), 1);
 }
 
