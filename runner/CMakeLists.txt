@@ -1,6 +1,7 @@
 # runner/: builds runs from their configuration (proto -> core), expands
 # sweeps, executes a run in the calling thread.
 add_library(mmrl_runner STATIC
+  claim_spec.cc
   config_diff.cc
   json_depth.cc
   execute.cc
@@ -10,5 +11,5 @@ add_library(mmrl_runner STATIC
   sweep.cc
   sweep_growth.cc)
 target_link_libraries(mmrl_runner
-  PUBLIC mmrl_core mmrl_proto absl::status absl::statusor absl::strings
+  PUBLIC mmrl_core mmrl_proto mmrl_stats absl::status absl::statusor absl::strings
   PRIVATE mmrl_base mmrl_flags)

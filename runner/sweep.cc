@@ -9,6 +9,7 @@
 #include "base/file.h"
 #include "base/status_macros.h"
 #include "google/protobuf/util/json_util.h"
+#include "runner/claim_spec.h"
 #include "runner/config.h"
 #include "runner/json_depth.h"
 
@@ -296,6 +297,7 @@ absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep, siz
       MMRL_RETURN_IF_ERROR(ExpandArm(study, ai, where, &seen, &runs));
     }
   }
+  MMRL_RETURN_IF_ERROR(ValidateClaims(sweep, runs));
   return runs;
 }
 

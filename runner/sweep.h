@@ -69,7 +69,9 @@ uint64_t CountSweepRuns(const v1::Sweep& sweep);
 // order. INVALID_ARGUMENT, naming the study and field, for any problem: bad
 // name, no studies, an unknown experiment/agent/parameter, a bad value,
 // seeds or trials out of range, duplicate runs, or more than `max_runs`
-// runs (counted by CountSweepRuns before any run is built).
+// runs (counted by CountSweepRuns before any run is built); a claim that
+// cannot be decided, naming it ("claims[1].arm_a: selects no run of the
+// sweep"; runner/claim_spec.h ValidateClaims).
 absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep,
                                                      size_t max_runs = kDefaultMaxRunsPerSweep);
 

@@ -1,0 +1,360 @@
+#include "runner/claim_spec.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <optional>
+#include <set>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "base/status_macros.h"
+#include "runner/config.h"
+#include "runner/metrics_rules.h"
+#include "runner/registry.h"
+#include "runner/sweep.h"
+
+namespace mmrl::runner {
+namespace {
+
+absl::Status Invalid(const std::string& where, const std::string& what) {
+  return absl::InvalidArgumentError(absl::StrCat(where, ": ", what));
+}
+
+std::optional<std::string> ValueText(const google::protobuf::Value& v) {
+  switch (v.kind_case()) {
+    case google::protobuf::Value::kNumberValue: {
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%.17g", v.number_value());
+      return std::string(buf);
+    }
+    case google::protobuf::Value::kStringValue:
+      return v.string_value();
+    case google::protobuf::Value::kBoolValue:
+      return std::string(v.bool_value() ? "true" : "false");
+    default:
+      return std::nullopt;
+  }
+}
+
+bool ValidName(const std::string& name) {
+  if (name.empty() || name.size() > 64) return false;
+  return std::all_of(name.begin(), name.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-';
+  });
+}
+
+bool IsMarginRelation(v1::Claim::Relation r) {
+  return r == v1::Claim::NOT_WORSE || r == v1::Claim::EQUIVALENT;
+}
+
+// Whether the statistic measures steps (bounded by the run's max steps).
+bool MeasuresSteps(const v1::Statistic& s, const std::string& experiment) {
+  return (s.kind() == v1::Statistic::FINAL && experiment == "hunting") ||
+         (s.kind() == v1::Statistic::TRIAL_METRIC && s.metric() == "steps");
+}
+
+// The statistic's bounds [lo, hi], for the mean methods.
+absl::Status SetBounds(const v1::Statistic& s, const v1::RunSpec& example, const std::string& where,
+                       stats::Claim* c) {
+  if (s.kind() == v1::Statistic::SUCCESS) {
+    c->lo = 0;
+    c->hi = 1;
+    return absl::OkStatus();
+  }
+  if (MeasuresSteps(s, example.experiment()) && !(s.has_lo() && s.has_hi())) {
+    MMRL_ASSIGN_OR_RETURN(MetricsRules rules, MetricsRulesOf(example));
+    c->lo = s.has_lo() ? s.lo() : rules.shape.min_steps;
+    c->hi = s.has_hi() ? s.hi() : rules.shape.max_steps;
+    return absl::OkStatus();
+  }
+  if (!s.has_lo() || !s.has_hi()) {
+    return Invalid(absl::StrCat(where, ".statistic.", s.has_lo() ? "hi" : "lo"),
+                   "a mean relation needs the statistic's bounds: give statistic.lo and "
+                   "statistic.hi in its units (the betting confidence sequence assumes every "
+                   "run's value lies in [lo, hi])");
+  }
+  if (!(s.lo() < s.hi())) {
+    return Invalid(where + ".statistic.hi",
+                   absl::StrCat("must exceed lo (got lo = ", s.lo(), ", hi = ", s.hi(), ")"));
+  }
+  c->lo = s.lo();
+  c->hi = s.hi();
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+bool IsTwoArm(v1::Claim::Relation r) {
+  return r == v1::Claim::BETTER || r == v1::Claim::NOT_WORSE || r == v1::Claim::EQUIVALENT ||
+         r == v1::Claim::REACHES_CRITERION_BEFORE;
+}
+
+absl::StatusOr<bool> Selects(const v1::ArmSelector& selector, const v1::RunSpec& spec,
+                             const std::string& where) {
+  if (!selector.experiment().empty() && selector.experiment() != spec.experiment()) return false;
+  if (!selector.agent().empty() && selector.agent() != spec.agent()) return false;
+  const std::map<std::string, google::protobuf::Value> sorted(selector.where().begin(),
+                                                              selector.where().end());
+  for (const auto& [key, value] : sorted) {
+    const std::string at = absl::StrCat(where, ".where[\"", key, "\"]");
+    const std::optional<std::string> text = ValueText(value);
+    if (!text) return Invalid(at, "a value must be a number, a string or a boolean");
+    // Compare canonical texts: the value applied to a copy of the run's
+    // configuration, against the run's own (enum names in any case, numbers
+    // in any notation).
+    v1::RunSpec wanted = spec;
+    if (!ApplyOverride(&wanted, key, *text).ok()) return false;  // not a field of this run
+    absl::StatusOr<std::string> want = ParameterText(wanted, key);
+    absl::StatusOr<std::string> have = ParameterText(spec, key);
+    if (!want.ok() || !have.ok() || *want != *have) return false;
+  }
+  return true;
+}
+
+bool HigherIsBetter(const v1::Statistic& s, const std::string& experiment) {
+  if (s.has_higher_is_better()) return s.higher_is_better();
+  switch (s.kind()) {
+    case v1::Statistic::FINAL:
+      return experiment != "hunting";  // steps (hunting) lower, reward higher
+    case v1::Statistic::SUCCESS:
+      return true;
+    case v1::Statistic::TRIALS_TO_CRITERION:
+      return false;
+    default:
+      return s.metric() != "steps";
+  }
+}
+
+absl::StatusOr<stats::Claim> ToStatsClaim(const v1::Claim& claim, const v1::RunSpec& example,
+                                          const std::string& where) {
+  stats::Claim c;
+  c.alpha = claim.has_alpha() ? claim.alpha() : kDefaultClaimAlpha;
+  if (!(c.alpha > 0 && c.alpha < 1)) {
+    return Invalid(where + ".alpha", absl::StrCat("must be in (0, 1), got ", c.alpha));
+  }
+  const v1::Claim::Relation r = claim.relation();
+  if (r == v1::Claim::RELATION_UNSPECIFIED) {
+    return Invalid(where + ".relation",
+                   "missing: AT_LEAST, AT_MOST, BETTER, NOT_WORSE, EQUIVALENT or "
+                   "REACHES_CRITERION_BEFORE");
+  }
+  const v1::Statistic& s = claim.statistic();
+  if (s.kind() == v1::Statistic::KIND_UNSPECIFIED) {
+    return Invalid(where + ".statistic.kind",
+                   "missing: FINAL, SUCCESS, TRIALS_TO_CRITERION or TRIAL_METRIC");
+  }
+  if (IsMarginRelation(r)) {
+    if (!(claim.margin() > 0)) {
+      return Invalid(where + ".margin",
+                     absl::StrCat("must be > 0 (a distance in the statistic's units, which way "
+                                  "is better comes from the statistic), got ",
+                                  claim.margin()));
+    }
+  } else if (claim.margin() != 0) {
+    return Invalid(where + ".margin", absl::StrCat(v1::Claim::Relation_Name(r),
+                                                   " takes no margin (only NOT_WORSE and "
+                                                   "EQUIVALENT do), got ",
+                                                   claim.margin()));
+  }
+  if (IsTwoArm(r) && claim.threshold() != 0) {
+    return Invalid(where + ".threshold",
+                   absl::StrCat(v1::Claim::Relation_Name(r),
+                                " compares two arms and takes no threshold (only AT_LEAST and "
+                                "AT_MOST do)"));
+  }
+  const bool censored = s.kind() == v1::Statistic::TRIALS_TO_CRITERION;
+  if (r == v1::Claim::REACHES_CRITERION_BEFORE && !censored) {
+    return Invalid(where + ".statistic.kind",
+                   "REACHES_CRITERION_BEFORE compares trials to criterion: use "
+                   "TRIALS_TO_CRITERION (or BETTER for another statistic)");
+  }
+  if (censored && r != v1::Claim::BETTER && r != v1::Claim::REACHES_CRITERION_BEFORE) {
+    return Invalid(where + ".relation",
+                   "trials to criterion is censored (never = +inf) and has no mean: compare it "
+                   "with BETTER / REACHES_CRITERION_BEFORE, or state a rate with SUCCESS");
+  }
+  if (s.kind() == v1::Statistic::TRIAL_METRIC && !s.has_higher_is_better() && IsTwoArm(r) &&
+      s.metric() != "steps" && s.metric() != "reward" && s.metric() != "upright_time") {
+    return Invalid(where + ".statistic.higher_is_better",
+                   "say which way is better for metric '" + s.metric() + "'");
+  }
+  c.higher_is_better = HigherIsBetter(s, example.experiment());
+  c.threshold = claim.threshold();
+  c.margin = claim.margin();
+  switch (r) {
+    case v1::Claim::AT_LEAST:
+    case v1::Claim::AT_MOST:
+      c.relation = r == v1::Claim::AT_LEAST ? stats::Relation::kAtLeast : stats::Relation::kAtMost;
+      if (s.kind() == v1::Statistic::SUCCESS) {
+        c.method = stats::Method::kRate;
+        if (!(c.threshold >= 0 && c.threshold <= 1)) {
+          return Invalid(where + ".threshold",
+                         absl::StrCat("a rate's p0 must be in [0, 1], got ", c.threshold));
+        }
+      } else {
+        c.method = stats::Method::kBettingMean;
+        MMRL_RETURN_IF_ERROR(SetBounds(s, example, where, &c));
+        if (!(c.threshold >= c.lo && c.threshold <= c.hi)) {
+          return Invalid(where + ".threshold",
+                         absl::StrCat(c.threshold, " is outside the statistic's range [", c.lo,
+                                      ", ", c.hi, "]"));
+        }
+      }
+      break;
+    case v1::Claim::BETTER:
+    case v1::Claim::REACHES_CRITERION_BEFORE:
+      c.relation = stats::Relation::kBetter;
+      c.method = stats::Method::kSign;
+      break;
+    case v1::Claim::NOT_WORSE:
+    case v1::Claim::EQUIVALENT:
+      c.relation =
+          r == v1::Claim::NOT_WORSE ? stats::Relation::kNotWorse : stats::Relation::kEquivalent;
+      c.method = stats::Method::kMeanDifference;
+      MMRL_RETURN_IF_ERROR(SetBounds(s, example, where, &c));
+      break;
+    default:
+      return Invalid(where + ".relation", "unknown relation");
+  }
+  if (absl::Status st = stats::ValidateClaim(c); !st.ok()) {
+    return Invalid(where, std::string(st.message()));
+  }
+  return c;
+}
+
+namespace {
+
+// The runs `selector` selects, checked: at least one, one per seed, one
+// experiment. `field` is "claims[i].arm_a".
+absl::StatusOr<std::vector<const ExpandedRun*>> ArmRuns(const v1::ArmSelector& selector,
+                                                        std::span<const ExpandedRun> runs,
+                                                        const std::string& field) {
+  std::vector<const ExpandedRun*> out;
+  std::map<uint64_t, const ExpandedRun*> by_seed;
+  for (const ExpandedRun& run : runs) {
+    MMRL_ASSIGN_OR_RETURN(bool selected, Selects(selector, run.spec, field));
+    if (!selected) continue;
+    if (!out.empty() && out.front()->spec.experiment() != run.spec.experiment()) {
+      return Invalid(
+          field, absl::StrCat("selects runs of two experiments (", out.front()->spec.experiment(),
+                              " and ", run.spec.experiment(), "); add an experiment"));
+    }
+    auto [it, inserted] = by_seed.emplace(run.spec.seed(), &run);
+    if (!inserted) {
+      return Invalid(field, absl::StrCat("selects two runs of seed ", run.spec.seed(), " ('",
+                                         it->second->run_key, "' and '", run.run_key,
+                                         "'); add an agent or a `where` that picks one "
+                                         "configuration"));
+    }
+    out.push_back(&run);
+  }
+  if (out.empty()) return Invalid(field, "selects no run of the sweep");
+  return out;
+}
+
+// A TRIAL_METRIC's metric: steps and reward are always stored; any other
+// name must be one the runs report (checked on one trial of `example`).
+absl::Status CheckMetric(const v1::Statistic& s, const v1::RunSpec& example,
+                         const std::string& where) {
+  const std::string field = where + ".statistic.metric";
+  if (s.metric().empty()) return Invalid(field, "missing: steps, reward, upright_time, ...");
+  if (s.metric() == "steps" || s.metric() == "reward") return absl::OkStatus();
+  absl::StatusOr<std::unique_ptr<Run>> run = MakeRun(example);
+  if (!run.ok()) return Invalid(field, std::string(run.status().message()));
+  TrialMetrics trial;
+  (*run)->RunTrial(&trial);
+  std::vector<std::string> known = {"steps", "reward"};
+  for (const NamedValue& v : trial.scalars) {
+    if (s.metric() == v.name) return absl::OkStatus();
+    known.push_back(v.name);
+  }
+  return Invalid(
+      field, absl::StrCat("unknown metric '", s.metric(), "' (", example.experiment(), " runs of ",
+                          example.agent(), " report: ", absl::StrJoin(known, ", "), ")"));
+}
+
+}  // namespace
+
+absl::Status ValidateClaims(const v1::Sweep& sweep, std::span<const ExpandedRun> runs) {
+  if (sweep.has_claims_alpha() && !(sweep.claims_alpha() > 0 && sweep.claims_alpha() < 1)) {
+    return Invalid("claims_alpha", absl::StrCat("must be in (0, 1), got ", sweep.claims_alpha()));
+  }
+  std::set<std::string> names;
+  for (int i = 0; i < sweep.claims_size(); ++i) {
+    const v1::Claim& claim = sweep.claims(i);
+    const std::string where = absl::StrCat("claims[", i, "]");
+    if (!ValidName(claim.name())) {
+      return Invalid(where + ".name", "'" + claim.name() +
+                                          "' is not a valid claim name ([A-Za-z0-9_.-], 1 to 64 "
+                                          "characters)");
+    }
+    if (!names.insert(claim.name()).second) {
+      return Invalid(where + ".name", "a second claim named '" + claim.name() + "'");
+    }
+    MMRL_ASSIGN_OR_RETURN(std::vector<const ExpandedRun*> a,
+                          ArmRuns(claim.arm_a(), runs, where + ".arm_a"));
+    const v1::RunSpec& example = a.front()->spec;
+    MMRL_ASSIGN_OR_RETURN(stats::Claim unused, ToStatsClaim(claim, example, where));
+    (void)unused;
+    int min_trials = example.trials();
+    for (const ExpandedRun* run : a) min_trials = std::min(min_trials, run->spec.trials());
+    if (IsTwoArm(claim.relation())) {
+      if (!claim.has_arm_b()) {
+        return Invalid(where + ".arm_b", absl::StrCat(v1::Claim::Relation_Name(claim.relation()),
+                                                      " compares two arms: give arm_b"));
+      }
+      MMRL_ASSIGN_OR_RETURN(std::vector<const ExpandedRun*> b,
+                            ArmRuns(claim.arm_b(), runs, where + ".arm_b"));
+      if (b.front()->spec.experiment() != example.experiment()) {
+        return Invalid(where + ".arm_b",
+                       absl::StrCat("selects ", b.front()->spec.experiment(), " runs, arm_a ",
+                                    example.experiment(), " runs: a claim compares one statistic"));
+      }
+      std::set<uint64_t> seeds_a;
+      for (const ExpandedRun* run : a) seeds_a.insert(run->spec.seed());
+      bool shared = false;
+      for (const ExpandedRun* run : b) {
+        shared = shared || seeds_a.count(run->spec.seed()) > 0;
+        min_trials = std::min(min_trials, run->spec.trials());
+      }
+      if (!shared)
+        return Invalid(where + ".arm_b", "shares no seed with arm_a (pairs are by seed)");
+      if (a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin())) {
+        return Invalid(where + ".arm_b", "selects the same runs as arm_a");
+      }
+    } else if (claim.has_arm_b()) {
+      return Invalid(where + ".arm_b",
+                     absl::StrCat(v1::Claim::Relation_Name(claim.relation()),
+                                  " states one arm against a threshold: remove arm_b"));
+    }
+    const v1::Statistic& s = claim.statistic();
+    if (s.has_within_trials() && s.within_trials() < 1) {
+      return Invalid(where + ".statistic.within_trials",
+                     absl::StrCat("must be >= 1, got ", s.within_trials()));
+    }
+    if (s.kind() == v1::Statistic::TRIAL_METRIC) {
+      MMRL_RETURN_IF_ERROR(CheckMetric(s, example, where));
+      const int first =
+          s.first_trial() > 0 ? s.first_trial() : min_trials - std::max(1, min_trials / 5) + 1;
+      const int last = s.last_trial() > 0 ? s.last_trial() : min_trials;
+      if (s.first_trial() < 0 || s.last_trial() < 0 || first > last) {
+        return Invalid(where + ".statistic.first_trial",
+                       absl::StrCat("the window ", first, "..", last, " is empty"));
+      }
+      if (last > min_trials) {
+        return Invalid(where + ".statistic.last_trial",
+                       absl::StrCat(last, " is beyond the selected runs' ", min_trials, " trials"));
+      }
+    } else if (!s.metric().empty() || s.first_trial() != 0 || s.last_trial() != 0) {
+      return Invalid(where + ".statistic.metric",
+                     "metric, first_trial and last_trial belong to TRIAL_METRIC only");
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace mmrl::runner
