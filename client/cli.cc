@@ -18,6 +18,7 @@
 #include "base/exit_codes.h"
 #include "base/flags.h"
 #include "base/status_macros.h"
+#include "client/claims_command.h"
 #include "client/farm_commands.h"
 #include "client/report_command.h"
 #include "core/hunting/optimum.h"
@@ -45,6 +46,7 @@ commands:
   run-sweep  run every run of a sweep file in-process (TBB, N threads)
   optimum    print a task's optimum: hunting (Figure 2's dash-dotted line) or pendulum
   report     write the static HTML report of a results database
+  claims     decide the claims that sweeps state, on a results database's finished runs
   local      run a sweep on an in-process coordinator and workers (the farm, no ports)
   submit     submit a sweep to a coordinator (--wait to wait for it)
   status     progress of one or all sweeps on a coordinator
@@ -508,6 +510,7 @@ int Main(const std::vector<std::string>& args, std::ostream& out, std::ostream& 
   if (command == "run-sweep") return CmdRunSweep(rest, out, err);
   if (command == "optimum") return CmdOptimum(rest, out, err);
   if (command == "report") return CmdReport(rest, out, err);
+  if (command == "claims") return CmdClaims(rest, out, err);
   if (command == "local") return CmdLocal(rest, out, err);
   if (command == "submit") return CmdSubmit(rest, out, err);
   if (command == "status") return CmdStatus(rest, out, err);

@@ -298,6 +298,9 @@ absl::Status ValidateClaims(const v1::Sweep& sweep, std::span<const ExpandedRun>
     MMRL_ASSIGN_OR_RETURN(std::vector<const ExpandedRun*> a,
                           ArmRuns(claim.arm_a(), runs, where + ".arm_a"));
     const v1::RunSpec& example = a.front()->spec;
+    if (claim.statistic().kind() == v1::Statistic::TRIAL_METRIC) {
+      MMRL_RETURN_IF_ERROR(CheckMetric(claim.statistic(), example, where));
+    }
     MMRL_ASSIGN_OR_RETURN(stats::Claim unused, ToStatsClaim(claim, example, where));
     (void)unused;
     int min_trials = example.trials();
@@ -337,7 +340,6 @@ absl::Status ValidateClaims(const v1::Sweep& sweep, std::span<const ExpandedRun>
                      absl::StrCat("must be >= 1, got ", s.within_trials()));
     }
     if (s.kind() == v1::Statistic::TRIAL_METRIC) {
-      MMRL_RETURN_IF_ERROR(CheckMetric(s, example, where));
       const int first =
           s.first_trial() > 0 ? s.first_trial() : min_trials - std::max(1, min_trials / 5) + 1;
       const int last = s.last_trial() > 0 ? s.last_trial() : min_trials;

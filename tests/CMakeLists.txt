@@ -18,6 +18,7 @@ file(GLOB farm_test_sources CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/server/*_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/server/farm/*_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/runner/*_test.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/claims/*_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/worker/*_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/client/*_test.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/*_test.cc)
@@ -33,7 +34,7 @@ add_executable(farm_tests ${farm_test_sources})
 # under -O1 with AddressSanitizer (GCC bug 105616); only this test uses <regex>.
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/server/sql_ownership_test.cc
   PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
-target_link_libraries(farm_tests PRIVATE mmrl_base mmrl_store mmrl_runner mmrl_worker mmrl_cli
+target_link_libraries(farm_tests PRIVATE mmrl_base mmrl_store mmrl_runner mmrl_claims mmrl_worker mmrl_cli
   mmrl_dashboard mmrl_synthetic mmrl_coordinator mmrl_farm_worker mmrl_run_pool mmrl_sweep_plan
   SQLite::SQLite3 GTest::gtest_main mmrl_flags)
 target_compile_definitions(farm_tests PRIVATE

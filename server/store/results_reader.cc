@@ -66,6 +66,7 @@ struct ResultsReader::Impl {
   StoreLayout layout;
   Stmt has_sweep;           // ?1 name
   Stmt sweep_names;         // ?1 name or NULL
+  Stmt sweep_spec;          // ?1 name
   Stmt runs_not_done;       // ?1 sweep name or NULL
   Stmt done_runs;           // ?1 sweep name or NULL
   Stmt trials;              // ?1 run_id
@@ -158,6 +159,7 @@ absl::Status ResultsReader::Impl::PrepareStatements() {
   std::vector<Statement> statements = {
       {&has_sweep, "SELECT 1 FROM sweeps WHERE name = ?1"},
       {&sweep_names, "SELECT name FROM sweeps WHERE (?1 IS NULL OR name = ?1) ORDER BY sweep_id"},
+      {&sweep_spec, "SELECT spec FROM sweeps WHERE name = ?1"},
       {&runs_not_done,
        "SELECT count(*) FROM runs r LEFT JOIN sweeps s ON s.sweep_id = r.sweep_id "
        "WHERE r.status <> 'done' AND (?1 IS NULL OR s.name = ?1)"},
@@ -248,6 +250,15 @@ absl::StatusOr<bool> ResultsReader::HasSweep(const std::string& name) {
   ScopedReset reset(&stmt);
   MMRL_RETURN_IF_ERROR(stmt.Bind(1, std::string_view(name)));
   return stmt.Step();
+}
+
+absl::StatusOr<std::optional<std::string>> ResultsReader::SweepSpec(const std::string& name) {
+  Stmt& stmt = impl_->sweep_spec;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, std::string_view(name)));
+  MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+  if (!row) return std::optional<std::string>();
+  return std::optional<std::string>(stmt.ColumnText(0));
 }
 
 absl::StatusOr<std::vector<std::string>> ResultsReader::SweepNames(

@@ -149,6 +149,9 @@ class ResultsReader {
 
   // ---- Sweeps and runs ----
   absl::StatusOr<bool> HasSweep(const std::string& name);
+  // The sweep's stored specification (sweeps.spec, its canonical JSON);
+  // empty if there is no such sweep.
+  absl::StatusOr<std::optional<std::string>> SweepSpec(const std::string& name);
   // The sweeps' names in sweep_id order; with `only`, just that sweep's.
   absl::StatusOr<std::vector<std::string>> SweepNames(const std::optional<std::string>& only);
   // Runs not done (pending, running, failed, cancelled), of `sweep` if given.

@@ -1,0 +1,361 @@
+#include "claims/evaluate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <set>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "base/status_macros.h"
+#include "checks/spec8.h"
+#include "runner/claim_spec.h"
+#include "runner/config.h"
+#include "runner/sweep.h"
+
+namespace mmrl::claims {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// The first trial (1-based) of the final window: the last fifth.
+int FinalFirst(int trials) { return trials - std::max(1, trials / 5) + 1; }
+
+// The mean of values[first - 1 .. last - 1], NaN ones skipped; NaN if none.
+double WindowMean(const std::vector<double>& values, int first, int last) {
+  double sum = 0;
+  int n = 0;
+  for (int t = std::max(1, first); t <= last && t <= static_cast<int>(values.size()); ++t) {
+    if (std::isnan(values[t - 1])) continue;
+    sum += values[t - 1];
+    ++n;
+  }
+  return n > 0 ? sum / n : kNaN;
+}
+
+double Final(const RunTrials& run) {
+  const int T = static_cast<int>(run.steps.size());
+  if (T == 0) return kNaN;
+  return WindowMean(run.experiment == "hunting" ? run.steps : run.reward, FinalFirst(T), T);
+}
+
+double TrialsToCriterion(const RunTrials& run) {
+  const int T = static_cast<int>(run.steps.size());
+  if (run.experiment == "hunting") {
+    // Full epochs only, as dashboard/report_data.cc's FinishAggregate.
+    for (int b = 0; (b + 1) * kHuntingEpoch <= T; ++b) {
+      if (WindowMean(run.steps, b * kHuntingEpoch + 1, (b + 1) * kHuntingEpoch) <=
+          kHuntingCriterionSteps) {
+        return (b + 1) * kHuntingEpoch;
+      }
+    }
+    return kInf;
+  }
+  if (run.upright.empty()) return kNaN;
+  return checks::LearningTrial(run.upright);  // SPEC 8, Fig. 7: L (+inf if never)
+}
+
+std::string Number(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", x);
+  return buf;
+}
+
+std::string StatisticText(const v1::Statistic& s, const std::string& experiment) {
+  const bool hunting = experiment == "hunting";
+  switch (s.kind()) {
+    case v1::Statistic::FINAL:
+      return absl::StrCat("final mean ", hunting ? "steps" : "reward",
+                          " (last fifth of the trials)");
+    case v1::Statistic::SUCCESS:
+      return hunting ? absl::StrCat("success: final mean steps <= ",
+                                    Number(s.has_success_steps() ? s.success_steps()
+                                                                 : runner::kDefaultSuccessSteps))
+                     : absl::StrCat("success: learned within ",
+                                    s.has_within_trials() ? s.within_trials()
+                                                          : runner::kDefaultLearnedWithin,
+                                    " trials (SPEC 8's L)");
+    case v1::Statistic::TRIALS_TO_CRITERION:
+      return hunting ? "trials to criterion (first 200-trial epoch with mean steps <= 10)"
+                     : "trials to criterion (SPEC 8's L: 3 trials upright >= 10 s)";
+    case v1::Statistic::TRIAL_METRIC: {
+      const std::string first = s.first_trial() > 0 ? absl::StrCat(s.first_trial()) : "last fifth";
+      const std::string last = s.last_trial() > 0 ? absl::StrCat(s.last_trial()) : "end";
+      return absl::StrCat("mean ", s.metric(), " over trials ", first, "..", last);
+    }
+    default:
+      return "?";
+  }
+}
+
+std::string RelationText(const v1::Claim& c, const stats::Claim& sc) {
+  switch (c.relation()) {
+    case v1::Claim::AT_LEAST:
+      return absl::StrCat(sc.method == stats::Method::kRate ? "rate" : "mean",
+                          " >= ", Number(c.threshold()));
+    case v1::Claim::AT_MOST:
+      return absl::StrCat(sc.method == stats::Method::kRate ? "rate" : "mean",
+                          " <= ", Number(c.threshold()));
+    case v1::Claim::BETTER:
+      return "A better than B (paired by seed: P(A better | no tie) > 1/2)";
+    case v1::Claim::REACHES_CRITERION_BEFORE:
+      return "A reaches the criterion before B (paired by seed: P(A sooner | no tie) > 1/2)";
+    case v1::Claim::NOT_WORSE:
+      return absl::StrCat("A not worse than B by ", Number(c.margin()),
+                          " (paired mean difference, better-oriented, > -margin)");
+    case v1::Claim::EQUIVALENT:
+      return absl::StrCat("A equivalent to B within ", Number(c.margin()),
+                          " (|paired mean difference| < margin)");
+    default:
+      return "?";
+  }
+}
+
+// Reads the trials (and the trial_metrics `metric`, if one) of a run.
+absl::StatusOr<RunTrials> ReadRun(store::ResultsReader& reader, const store::DoneRunRow& row,
+                                  const std::string& metric) {
+  RunTrials run;
+  run.experiment = row.experiment;
+  const size_t T = static_cast<size_t>(std::max(row.trials, 0));
+  run.steps.assign(T, kNaN);
+  run.reward.assign(T, kNaN);
+  run.upright.assign(T, kNaN);
+  MMRL_RETURN_IF_ERROR(reader.ForEachTrial(row.run_id, [&](const store::TrialRow& t) {
+    if (t.trial() < 1 || static_cast<size_t>(t.trial()) > T) return;
+    run.steps[t.trial() - 1] = t.steps();
+    run.reward[t.trial() - 1] = t.reward().value_or(kNaN);
+    run.upright[t.trial() - 1] = t.upright().value_or(kNaN);
+  }));
+  if (!reader.layout().has_trial_scalar[store::TrialScalar("upright_time")]) run.upright.clear();
+  if (!metric.empty() && metric != "steps" && metric != "reward" && metric != "upright_time") {
+    std::vector<double>& values = run.metrics[metric];
+    values.assign(T, kNaN);
+    MMRL_RETURN_IF_ERROR(reader.ForEachTrialMetric(
+        row.run_id, {metric}, [&](const store::ResultsReader::TrialMetricRow& m) {
+          if (m.trial >= 1 && static_cast<size_t>(m.trial) <= T) values[m.trial - 1] = m.value;
+        }));
+  }
+  return run;
+}
+
+struct SelectedRun {
+  const store::DoneRunRow* row;
+  v1::RunSpec spec;
+};
+
+// The done runs an arm selects, by seed (the first of a seed if several).
+std::map<int64_t, const SelectedRun*> ArmBySeed(const v1::ArmSelector& selector,
+                                                const std::vector<SelectedRun>& runs) {
+  std::map<int64_t, const SelectedRun*> out;
+  for (const SelectedRun& run : runs) {
+    absl::StatusOr<bool> selected = runner::Selects(selector, run.spec, "arm");
+    if (selected.ok() && *selected) out.emplace(run.row->seed, &run);
+  }
+  return out;
+}
+
+// Decides one claim on the done runs; `cache` holds the statistic per run id.
+ClaimResult Decide(store::ResultsReader& reader, const v1::Claim& claim,
+                   const std::vector<SelectedRun>& runs, const std::string& where) {
+  ClaimResult r;
+  r.claim = claim;
+  const bool two = runner::IsTwoArm(claim.relation());
+  r.arms_text =
+      two ? absl::StrCat("A: ", SelectorText(claim.arm_a()), " vs B: ", SelectorText(claim.arm_b()))
+          : SelectorText(claim.arm_a());
+  const std::map<int64_t, const SelectedRun*> a = ArmBySeed(claim.arm_a(), runs);
+  const std::map<int64_t, const SelectedRun*> b =
+      two ? ArmBySeed(claim.arm_b(), runs) : std::map<int64_t, const SelectedRun*>{};
+  const std::string experiment = a.empty() ? "" : a.begin()->second->spec.experiment();
+  r.statistic_text = StatisticText(claim.statistic(), experiment);
+  if (a.empty()) {
+    r.status = absl::FailedPreconditionError(
+        absl::StrCat(where, ".arm_a: no done run of the sweep selected yet"));
+    return r;
+  }
+  absl::StatusOr<stats::Claim> sc = runner::ToStatsClaim(claim, a.begin()->second->spec, where);
+  if (!sc.ok()) {
+    r.status = sc.status();
+    return r;
+  }
+  r.stats_claim = *sc;
+  r.relation_text = RelationText(claim, *sc);
+  absl::StatusOr<stats::ClaimTracker> tracker = stats::ClaimTracker::Create(*sc);
+  if (!tracker.ok()) {
+    r.status = tracker.status();
+    return r;
+  }
+  auto statistic = [&](const SelectedRun& run) -> absl::StatusOr<double> {
+    MMRL_ASSIGN_OR_RETURN(RunTrials trials, ReadRun(reader, *run.row, claim.statistic().metric()));
+    return RunStatistic(claim.statistic(), trials);
+  };
+  // Seed order: a std::map iterates its seeds ascending.
+  for (const auto& [seed, run_a] : a) {
+    const SelectedRun* run_b = nullptr;
+    if (two) {
+      auto it = b.find(seed);
+      if (it == b.end()) {
+        ++r.missing;
+        continue;
+      }
+      run_b = it->second;
+    }
+    absl::StatusOr<double> va = statistic(*run_a);
+    if (!va.ok()) {
+      r.status = va.status();
+      return r;
+    }
+    double vb = 0;
+    if (run_b != nullptr) {
+      absl::StatusOr<double> s = statistic(*run_b);
+      if (!s.ok()) {
+        r.status = s.status();
+        return r;
+      }
+      vb = *s;
+    }
+    if (std::isnan(*va) || std::isnan(vb)) {
+      ++r.missing;
+      continue;
+    }
+    const absl::Status added = two ? tracker->AddPair(*va, vb) : tracker->Add(*va);
+    if (!added.ok()) {
+      r.status = absl::InvalidArgumentError(
+          absl::StrCat(where, ": seed ", seed, " ('", run_a->row->run_key, "'): ", added.message(),
+                       " (widen statistic.lo / statistic.hi)"));
+      return r;
+    }
+    r.seeds.push_back(seed);
+  }
+  if (two) {
+    for (const auto& [seed, run_b] : b) r.missing += a.count(seed) == 0 ? 1 : 0;
+  }
+  r.evaluation = tracker->Evaluate();
+  r.own_verdict = r.evaluation.verdict;
+  return r;
+}
+
+}  // namespace
+
+double RunStatistic(const v1::Statistic& s, const RunTrials& run) {
+  const int T = static_cast<int>(run.steps.size());
+  switch (s.kind()) {
+    case v1::Statistic::FINAL:
+      return Final(run);
+    case v1::Statistic::SUCCESS: {
+      if (run.experiment == "hunting") {
+        const double f = Final(run);
+        if (std::isnan(f)) return kNaN;
+        return f <= (s.has_success_steps() ? s.success_steps() : runner::kDefaultSuccessSteps)
+                   ? 1.0
+                   : 0.0;
+      }
+      const double L = TrialsToCriterion(run);
+      if (std::isnan(L)) return kNaN;
+      return L <= (s.has_within_trials() ? s.within_trials() : runner::kDefaultLearnedWithin) ? 1.0
+                                                                                              : 0.0;
+    }
+    case v1::Statistic::TRIALS_TO_CRITERION:
+      return TrialsToCriterion(run);
+    case v1::Statistic::TRIAL_METRIC: {
+      const int first = s.first_trial() > 0 ? s.first_trial() : FinalFirst(T);
+      const int last = s.last_trial() > 0 ? s.last_trial() : T;
+      if (s.metric() == "steps") return WindowMean(run.steps, first, last);
+      if (s.metric() == "reward") return WindowMean(run.reward, first, last);
+      if (s.metric() == "upright_time") return WindowMean(run.upright, first, last);
+      auto it = run.metrics.find(s.metric());
+      return it == run.metrics.end() ? kNaN : WindowMean(it->second, first, last);
+    }
+    default:
+      return kNaN;
+  }
+}
+
+absl::StatusOr<std::optional<SweepClaims>> EvaluateSweepClaims(store::ResultsReader& reader,
+                                                               const std::string& sweep) {
+  MMRL_ASSIGN_OR_RETURN(std::optional<std::string> spec_json, reader.SweepSpec(sweep));
+  if (!spec_json) {
+    return absl::NotFoundError(absl::StrCat("no sweep '", sweep, "' in this database"));
+  }
+  absl::StatusOr<v1::Sweep> spec = runner::ParseSweepJson(*spec_json);
+  if (!spec.ok()) {
+    return absl::DataLossError(absl::StrCat("sweep '", sweep, "': its stored specification does ",
+                                            "not parse: ", spec.status().message()));
+  }
+  if (spec->claims().empty()) return std::optional<SweepClaims>();
+  SweepClaims out;
+  out.sweep = sweep;
+  out.family_alpha = spec->has_claims_alpha() ? spec->claims_alpha() : runner::kDefaultClaimAlpha;
+  MMRL_ASSIGN_OR_RETURN(out.runs_not_done, reader.CountRunsNotDone(sweep));
+  MMRL_ASSIGN_OR_RETURN(std::vector<store::DoneRunRow> rows, reader.DoneRuns(sweep));
+  std::vector<SelectedRun> runs;
+  runs.reserve(rows.size());
+  for (const store::DoneRunRow& row : rows) {
+    absl::StatusOr<v1::RunSpec> run_spec = runner::FromJson(row.config_json);
+    if (!run_spec.ok()) continue;  // not selectable: an arm selects by configuration
+    runs.push_back({&row, *std::move(run_spec)});
+  }
+  for (int i = 0; i < spec->claims_size(); ++i) {
+    out.claims.push_back(Decide(reader, spec->claims(i), runs, absl::StrCat("claims[", i, "]")));
+  }
+  // Family-wise: Holm over the claims that could be decided.
+  std::vector<stats::Evaluation> evaluations;
+  std::vector<size_t> index;
+  for (size_t i = 0; i < out.claims.size(); ++i) {
+    if (!out.claims[i].status.ok()) continue;
+    evaluations.push_back(out.claims[i].evaluation);
+    index.push_back(i);
+  }
+  const std::vector<stats::Verdict> family = stats::FamilyVerdicts(evaluations, out.family_alpha);
+  for (size_t k = 0; k < index.size(); ++k) out.claims[index[k]].family_verdict = family[k];
+  return std::optional<SweepClaims>(std::move(out));
+}
+
+absl::StatusOr<std::vector<SweepClaims>> EvaluateStoreClaims(
+    store::ResultsReader& reader, const std::optional<std::string>& sweep) {
+  MMRL_ASSIGN_OR_RETURN(std::vector<std::string> names, reader.SweepNames(sweep));
+  if (sweep && names.empty()) {
+    return absl::NotFoundError(absl::StrCat("no sweep '", *sweep, "' in this database"));
+  }
+  std::vector<SweepClaims> out;
+  for (const std::string& name : names) {
+    MMRL_ASSIGN_OR_RETURN(std::optional<SweepClaims> claims, EvaluateSweepClaims(reader, name));
+    if (claims) out.push_back(*std::move(claims));
+  }
+  return out;
+}
+
+std::string VerdictText(stats::Verdict verdict, int64_t seeds) {
+  if (verdict == stats::Verdict::kUndecided) return absl::StrCat("undecided at ", seeds, " seeds");
+  return stats::VerdictName(verdict);
+}
+
+std::string SelectorText(const v1::ArmSelector& selector) {
+  std::vector<std::string> parts;
+  if (!selector.experiment().empty()) parts.push_back("experiment=" + selector.experiment());
+  if (!selector.agent().empty()) parts.push_back("agent=" + selector.agent());
+  const std::map<std::string, google::protobuf::Value> sorted(selector.where().begin(),
+                                                              selector.where().end());
+  for (const auto& [key, value] : sorted) {
+    std::string text;
+    switch (value.kind_case()) {
+      case google::protobuf::Value::kNumberValue:
+        text = Number(value.number_value());
+        break;
+      case google::protobuf::Value::kStringValue:
+        text = value.string_value();
+        break;
+      case google::protobuf::Value::kBoolValue:
+        text = value.bool_value() ? "true" : "false";
+        break;
+      default:
+        text = "?";
+    }
+    parts.push_back(key + "=" + text);
+  }
+  return parts.empty() ? "every run" : absl::StrJoin(parts, " ");
+}
+
+}  // namespace mmrl::claims

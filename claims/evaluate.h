@@ -1,0 +1,93 @@
+// Deciding a sweep's claims (sweep.proto `Claim`) from a results store: the
+// claims are read from the sweep's stored specification (sweeps.spec), each
+// done run's statistic from its trials, and each claim is decided by the
+// anytime-valid confidence sequence of stats/decisions.h (its method's paper
+// is cited there: Robbins 1970 for a rate, Waudby-Smith & Ramdas 2024 for a
+// bounded mean by betting, the sign and paired-mean CSs of stats/paired.h),
+// the values fed in ascending seed order (a two-arm claim: the seeds both arms
+// have done, paired), and across the sweep's claims by Holm's step-down on the
+// anytime-valid p-values (Holm 1979; stats::FamilyVerdicts) at the sweep's
+// claims_alpha.
+//
+// The per-run statistics (Statistic.Kind):
+//   FINAL                mean of the last fifth of the trials, of steps (hunting) or of the
+//                        non-NULL rewards (pendulum): dashboard/analysis.h FinalValue
+//   SUCCESS              hunting: FINAL <= success_steps; pendulum: SPEC 8's L <= within_trials
+//   TRIALS_TO_CRITERION  hunting: the last trial of the first full 200-trial epoch with mean
+//                        steps <= 10; pendulum: L (checks/spec8.h); +inf if never
+//   TRIAL_METRIC         the mean of `metric` over the window (non-NULL values)
+// A run whose statistic is not measurable (NaN: no stored value in the
+// window) is left out and counted in `missing`.
+//
+// Thread safety: the functions are pure but for the reader they use (one
+// thread at a time, store/results_reader.h).
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "mmrl/v1/sweep.pb.h"
+#include "server/store/results_reader.h"
+#include "stats/decisions.h"
+
+namespace mmrl::claims {
+
+// The constants the report uses too (dashboard/report_data.h,
+// dashboard/analysis.h; tests/claims/evaluate_test.cc checks they agree).
+inline constexpr int kHuntingEpoch = 200;             // trials per epoch
+inline constexpr double kHuntingCriterionSteps = 10;  // SPEC 8: "epoch 2 <= 10"
+
+// One run's stored trials, indexed by trial - 1 (NaN where NULL).
+struct RunTrials {
+  std::string experiment;
+  std::vector<double> steps, reward, upright;
+  std::map<std::string, std::vector<double>> metrics;  // trial_metrics by name
+};
+
+// The statistic of one run (see the table above); NaN if not measurable.
+double RunStatistic(const v1::Statistic& statistic, const RunTrials& run);
+
+// One claim, decided.
+struct ClaimResult {
+  v1::Claim claim;             // as stored
+  std::string statistic_text;  // "final mean steps (last fifth of the trials)"
+  std::string arms_text;       // "A: agent=mmrl modules=4 vs B: agent=flat-q"
+  std::string relation_text;   // "A better than B (sign by seed: P(A better) > 1/2)"
+  stats::Claim stats_claim;
+  // Not OK: the claim could not be decided from the store (e.g. a run's value
+  // outside the statistic's bounds); the verdict is then undecided.
+  absl::Status status;
+  stats::Evaluation evaluation;
+  stats::Verdict own_verdict = stats::Verdict::kUndecided;     // at the claim's alpha
+  stats::Verdict family_verdict = stats::Verdict::kUndecided;  // Holm at claims_alpha
+  std::vector<int64_t> seeds;                                  // the seeds used, ascending
+  int missing = 0;  // done runs of an arm left out: not measurable, or its pair not done
+};
+
+struct SweepClaims {
+  std::string sweep;
+  double family_alpha = 0.05;
+  int64_t runs_not_done = 0;  // of the sweep: not in any claim yet
+  std::vector<ClaimResult> claims;
+};
+
+// The claims of `sweep` decided on its done runs; empty if the sweep states
+// no claims. NOT_FOUND if there is no such sweep; DATA_LOSS if its stored
+// specification does not parse.
+absl::StatusOr<std::optional<SweepClaims>> EvaluateSweepClaims(store::ResultsReader& reader,
+                                                               const std::string& sweep);
+// The same for every sweep with claims (sweep_id order), or only `sweep`.
+absl::StatusOr<std::vector<SweepClaims>> EvaluateStoreClaims(
+    store::ResultsReader& reader, const std::optional<std::string>& sweep);
+
+// "held", "did not hold", "undecided at N seeds".
+std::string VerdictText(stats::Verdict verdict, int64_t seeds);
+// The text of an arm's selector: "agent=mlqc modules=4" ("every run" if empty).
+std::string SelectorText(const v1::ArmSelector& selector);
+
+}  // namespace mmrl::claims

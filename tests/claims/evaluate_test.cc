@@ -1,0 +1,260 @@
+// Claims decided from a results store (claims/evaluate.h) and `mmrl claims`:
+// the per-run statistics, a user sweep run through `mmrl run-sweep` and its
+// verdicts, the CLI's output and exit codes, and that a sweep with a claim
+// that cannot be decided is refused before anything is written.
+#include "claims/evaluate.h"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+
+#include <gtest/gtest.h>
+
+#include "base/exit_codes.h"
+#include "dashboard/analysis.h"
+#include "dashboard/report_data.h"
+#include "runner/claim_spec.h"
+#include "runner/sweep.h"
+#include "tests/client/cli_harness.h"
+
+namespace mmrl::claims {
+namespace {
+
+namespace fs = std::filesystem;
+using cli::test_support::Cli;
+using cli::test_support::Result;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+v1::Statistic Stat(const std::string& json) {
+  absl::StatusOr<v1::Sweep> sweep =
+      runner::ParseSweepJson(R"({"claims": [{"statistic": )" + json + "}]}");
+  EXPECT_TRUE(sweep.ok()) << sweep.status();
+  return sweep->claims(0).statistic();
+}
+
+TEST(ClaimStatisticTest, ConstantsAgreeWithTheReport) {
+  EXPECT_EQ(kHuntingEpoch, dashboard::kHuntingEpoch);
+  EXPECT_EQ(kHuntingCriterionSteps, dashboard::kHuntingCriterionSteps);
+  EXPECT_EQ(runner::kDefaultSuccessSteps, dashboard::kHuntingSuccessSteps);
+  EXPECT_EQ(runner::kDefaultLearnedWithin, dashboard::kLearnedWithinTrials);
+}
+
+TEST(ClaimStatisticTest, FinalIsTheMeanOfTheLastFifth) {
+  RunTrials hunting{"hunting", {}, {}, {}, {}};
+  for (int t = 1; t <= 10; ++t) hunting.steps.push_back(t);  // last fifth: trials 9, 10
+  hunting.reward.assign(10, 0);
+  EXPECT_DOUBLE_EQ(RunStatistic(Stat(R"({"kind": "FINAL"})"), hunting), 9.5);
+  RunTrials pendulum{"pendulum", std::vector<double>(10, 1), {}, {}, {}};
+  pendulum.reward = {0, 0, 0, 0, 0, 0, 0, 0, 4, std::nan("")};  // a NULL reward is skipped
+  EXPECT_DOUBLE_EQ(RunStatistic(Stat(R"({"kind": "FINAL"})"), pendulum), 4);
+  // Success (hunting): final mean steps <= success_steps.
+  EXPECT_EQ(RunStatistic(Stat(R"({"kind": "SUCCESS", "success_steps": 9.5})"), hunting), 1);
+  EXPECT_EQ(RunStatistic(Stat(R"({"kind": "SUCCESS", "success_steps": 9})"), hunting), 0);
+  // A window of a stored metric.
+  EXPECT_DOUBLE_EQ(RunStatistic(Stat(R"({"kind": "TRIAL_METRIC", "metric": "steps",
+      "first_trial": 2, "last_trial": 4})"),
+                                hunting),
+                   3);
+  hunting.metrics["sigma"] = std::vector<double>(10, 0.25);
+  EXPECT_DOUBLE_EQ(RunStatistic(Stat(R"({"kind": "TRIAL_METRIC", "metric": "sigma"})"), hunting),
+                   0.25);
+  EXPECT_TRUE(
+      std::isnan(RunStatistic(Stat(R"({"kind": "TRIAL_METRIC", "metric": "b"})"), hunting)));
+}
+
+TEST(ClaimStatisticTest, TrialsToCriterionIsCensoredAtInfinity) {
+  // Hunting: the end of the first full 200-trial epoch with mean steps <= 10.
+  RunTrials run{"hunting", std::vector<double>(500, 50), std::vector<double>(500, 0), {}, {}};
+  EXPECT_EQ(RunStatistic(Stat(R"({"kind": "TRIALS_TO_CRITERION"})"), run), kInf);
+  for (int t = 200; t < 400; ++t) run.steps[t] = 10;
+  EXPECT_EQ(RunStatistic(Stat(R"({"kind": "TRIALS_TO_CRITERION"})"), run), 400);
+  // Pendulum: SPEC 8's L, 3 consecutive trials upright >= 10 s.
+  RunTrials p{"pendulum",
+              std::vector<double>(8, 1),
+              std::vector<double>(8, 0),
+              {0, 12, 0, 11, 12, 13, 0, 0},
+              {}};
+  EXPECT_EQ(RunStatistic(Stat(R"({"kind": "TRIALS_TO_CRITERION"})"), p), 4);
+  EXPECT_EQ(RunStatistic(Stat(R"({"kind": "SUCCESS", "within_trials": 4})"), p), 1);
+  EXPECT_EQ(RunStatistic(Stat(R"({"kind": "SUCCESS", "within_trials": 3})"), p), 0);
+  p.upright.assign(8, 0);
+  EXPECT_EQ(RunStatistic(Stat(R"({"kind": "TRIALS_TO_CRITERION"})"), p), kInf);
+}
+
+// A user sweep: flat Q and MMRL with 2 and 4 modules, 10 seeds, with two
+// claims: one clear (MMRL(4)'s final mean steps <= 30 in most seeds: every
+// seed does), one close (MMRL(2) better than MMRL(4): a coin at 10 seeds).
+constexpr char kUserSweep[] = R"({"name": "user", "studies": [{"experiment": "hunting",
+    "agents": [{"agent": "flat-q"},
+               {"agent": "mmrl", "grid": [{"key": "modules", "values": [2, 4]}]}],
+    "seeds": 10, "trials": 400}],
+  "claims": [
+    {"name": "mmrl4-mostly-under-30", "source": "assumption: plainly true",
+     "statistic": {"kind": "SUCCESS", "success_steps": 30},
+     "arm_a": {"agent": "mmrl", "where": {"modules": 4}}, "relation": "AT_LEAST",
+     "threshold": 0.5},
+    {"name": "two-modules-beat-four", "source": "a close call",
+     "statistic": {"kind": "FINAL"},
+     "arm_a": {"agent": "mmrl", "where": {"modules": 2}},
+     "arm_b": {"agent": "mmrl", "where": {"modules": 4}}, "relation": "BETTER"}]})";
+
+class ClaimsStoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ =
+        fs::path(::testing::TempDir()) /
+        ("claims_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+  std::string Write(const std::string& name, const std::string& text) const {
+    std::ofstream(Path(name)) << text;
+    return Path(name);
+  }
+  // Runs `sweep_json` into `db` through `mmrl run-sweep`.
+  void RunSweep(const std::string& sweep_json, const std::string& db) {
+    const Result r = Cli(
+        {"run-sweep", Write("sweep.json", sweep_json), "--db", db, "--threads", "2", "--quiet"});
+    ASSERT_EQ(r.code, kExitOk) << r.err;
+  }
+  fs::path dir_;
+};
+
+TEST_F(ClaimsStoreTest, UserSweepGetsOneClearAndOneUndecidedVerdict) {
+  const std::string db = Path("u.db");
+  RunSweep(kUserSweep, db);
+  absl::StatusOr<std::unique_ptr<store::ResultsReader>> reader = store::ResultsReader::Open(db);
+  ASSERT_TRUE(reader.ok()) << reader.status();
+  absl::StatusOr<std::vector<SweepClaims>> all = EvaluateStoreClaims(**reader, std::nullopt);
+  ASSERT_TRUE(all.ok()) << all.status();
+  ASSERT_EQ(all->size(), 1u);
+  const SweepClaims& s = (*all)[0];
+  EXPECT_EQ(s.sweep, "user");
+  EXPECT_DOUBLE_EQ(s.family_alpha, 0.05);
+  ASSERT_EQ(s.claims.size(), 2u);
+
+  const ClaimResult& clear = s.claims[0];
+  ASSERT_TRUE(clear.status.ok()) << clear.status;
+  EXPECT_EQ(clear.stats_claim.method, stats::Method::kRate);
+  EXPECT_EQ(clear.seeds, (std::vector<int64_t>{1, 2, 3, 4, 5, 6, 7, 8, 9, 10}));
+  EXPECT_EQ(clear.evaluation.seeds, 10);
+  EXPECT_EQ(clear.own_verdict, stats::Verdict::kHeld);
+  EXPECT_EQ(clear.family_verdict, stats::Verdict::kHeld);
+  EXPECT_GT(clear.evaluation.interval.lo, 0.5);  // the rate's CS lies above p0
+  EXPECT_LE(clear.evaluation.p_held, 0.05 / 2);  // Holm's first step with two claims
+
+  const ClaimResult& close = s.claims[1];
+  ASSERT_TRUE(close.status.ok()) << close.status;
+  EXPECT_EQ(close.stats_claim.method, stats::Method::kSign);
+  EXPECT_EQ(close.seeds.size(), 10u);  // paired by seed
+  EXPECT_EQ(close.family_verdict, stats::Verdict::kUndecided);
+  EXPECT_LT(close.evaluation.interval.lo, 0.5);  // q's CS straddles 1/2
+  EXPECT_GT(close.evaluation.interval.hi, 0.5);
+  EXPECT_EQ(VerdictText(close.family_verdict, close.evaluation.seeds), "undecided at 10 seeds");
+}
+
+TEST_F(ClaimsStoreTest, FewerSeedsDoneFewerSeedsUsedAndPairsNeedBothArms) {
+  // The same claims at 3 seeds: nothing is decided yet, and a sweep whose B
+  // arm has fewer seeds pairs only the shared ones.
+  std::string three = kUserSweep;
+  three.replace(three.find("\"seeds\": 10"), 11, "\"seeds\": 3");
+  const std::string db = Path("three.db");
+  RunSweep(three, db);
+  absl::StatusOr<std::unique_ptr<store::ResultsReader>> reader = store::ResultsReader::Open(db);
+  ASSERT_TRUE(reader.ok());
+  absl::StatusOr<std::optional<SweepClaims>> s = EvaluateSweepClaims(**reader, "user");
+  ASSERT_TRUE(s.ok()) << s.status();
+  ASSERT_TRUE(s->has_value());
+  for (const ClaimResult& c : (*s)->claims) {
+    EXPECT_EQ(c.seeds, (std::vector<int64_t>{1, 2, 3})) << c.claim.name();
+    EXPECT_EQ(c.family_verdict, stats::Verdict::kUndecided) << c.claim.name();
+  }
+  EXPECT_EQ(EvaluateSweepClaims(**reader, "nope").status().code(), absl::StatusCode::kNotFound);
+}
+
+TEST_F(ClaimsStoreTest, SweepsWithoutClaimsGetNothing) {
+  const std::string db = Path("plain.db");
+  RunSweep(R"({"name": "plain", "studies": [{"experiment": "hunting",
+      "agents": [{"agent": "flat-q"}], "seeds": 2, "trials": 20}]})",
+           db);
+  absl::StatusOr<std::unique_ptr<store::ResultsReader>> reader = store::ResultsReader::Open(db);
+  ASSERT_TRUE(reader.ok());
+  absl::StatusOr<std::vector<SweepClaims>> all = EvaluateStoreClaims(**reader, std::nullopt);
+  ASSERT_TRUE(all.ok()) << all.status();
+  EXPECT_TRUE(all->empty());
+  const Result r = Cli({"claims", "--db", db});
+  EXPECT_EQ(r.code, kExitOk) << r.err;
+  EXPECT_NE(r.out.find("states claims"), std::string::npos) << r.out;
+}
+
+TEST_F(ClaimsStoreTest, ClaimsCommandPrintsEveryClaimAndNamesWhatIsWrong) {
+  const std::string db = Path("cli.db");
+  RunSweep(kUserSweep, db);
+  Result r = Cli({"claims", "--db", db, "--sweep", "user"});
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  for (const char* want :
+       {"claim mmrl4-mostly-under-30: held", "claim two-modules-beat-four: undecided at 10 seeds",
+        "source:    assumption: plainly true",
+        "arms:      A: agent=mmrl modules=2 vs B: "
+        "agent=mmrl modules=4",
+        "seeds:     10 used (1..10)", "interval:  [", "family-wise alpha 0.05"}) {
+    EXPECT_NE(r.out.find(want), std::string::npos) << want << "\n" << r.out;
+  }
+  r = Cli({"claims", "--help"});
+  EXPECT_EQ(r.code, kExitOk);
+  EXPECT_NE(r.out.find("usage: mmrl claims --db FILE"), std::string::npos);
+  EXPECT_TRUE(r.err.empty());
+  r = Cli({"claims"});
+  EXPECT_EQ(r.code, kExitUsage);
+  EXPECT_NE(r.err.find("--db is required"), std::string::npos);
+  EXPECT_EQ(Cli({"claims", "--db", db, "--colour"}).code, kExitUsage);
+  r = Cli({"claims", "--db", Path("missing.db")});
+  EXPECT_EQ(r.code, kExitFailure);
+  EXPECT_NE(r.err.find("missing.db"), std::string::npos);
+  EXPECT_FALSE(fs::exists(Path("missing.db")));
+  r = Cli({"claims", "--db", db, "--sweep", "other"});
+  EXPECT_EQ(r.code, kExitFailure);
+  EXPECT_NE(r.err.find("no sweep 'other'"), std::string::npos) << r.err;
+}
+
+TEST_F(ClaimsStoreTest, BadClaimsExitTwoAndWriteNothing) {
+  const std::string db = Path("bad.db");
+  struct Case {
+    std::string from, to, message;
+  } cases[] = {
+      {R"("modules": 2}})", R"("modules": 8}})", "claims[1].arm_a: selects no run of the sweep"},
+      {R"("kind": "FINAL"})", R"("kind": "TRIAL_METRIC", "metric": "speed"})",
+       "claims[1].statistic.metric: unknown metric 'speed'"},
+      {R"("threshold": 0.5})", R"("threshold": 0.5, "alpha": 1})",
+       "claims[0].alpha: must be in (0, 1)"},
+      {R"("relation": "BETTER"})", R"("relation": "NOT_WORSE", "margin": -2})",
+       "claims[1].margin: must be > 0"},
+  };
+  for (const Case& c : cases) {
+    std::string json = kUserSweep;
+    const size_t at = json.find(c.from);
+    ASSERT_NE(at, std::string::npos) << c.from;
+    json.replace(at, c.from.size(), c.to);
+    for (const char* command : {"run-sweep", "local"}) {
+      const Result r = Cli({command, Write("bad.json", json), "--db", db});
+      EXPECT_EQ(r.code, kExitUsage) << command << ": " << r.err;
+      EXPECT_NE(r.err.find(c.message), std::string::npos) << command << ": " << r.err;
+      EXPECT_FALSE(fs::exists(db)) << command;
+    }
+  }
+}
+
+TEST(ClaimsExampleTest, ExampleSweepFilePlans) {
+  absl::StatusOr<v1::Sweep> sweep =
+      runner::ReadSweepFile(std::string(MMRL_SOURCE_DIR) + "/sweeps/examples/claims.json");
+  ASSERT_TRUE(sweep.ok()) << sweep.status();
+  EXPECT_EQ(sweep->claims_size(), 2);
+  absl::StatusOr<std::vector<runner::ExpandedRun>> runs = runner::ExpandSweep(*sweep);
+  EXPECT_TRUE(runs.ok()) << runs.status();
+}
+
+}  // namespace
+}  // namespace mmrl::claims
