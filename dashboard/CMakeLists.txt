@@ -62,9 +62,10 @@ add_library(mmrl_dashboard STATIC
   sections/search.cc
   sections/seeds.cc
   sections/sensitivity.cc
+  sections/sweep_claims.cc
   snapshot_json.cc
   stats.cc)
 target_link_libraries(mmrl_dashboard
-  PUBLIC mmrl_core mmrl_checks mmrl_store absl::status absl::statusor
+  PUBLIC mmrl_core mmrl_checks mmrl_store mmrl_claims absl::status absl::statusor
   PRIVATE mmrl_chart_assets mmrl_runner mmrl_base absl::str_format Threads::Threads
   mmrl_flags)

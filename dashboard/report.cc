@@ -47,8 +47,9 @@ constexpr char kPageScript[] = R"vl(
 // The registry: every section of the page, in page order. The scorecard is
 // their rows in this order.
 constexpr const Section* kSections[] = {
-    &kFigure2Section, &kFigure3Section,    &kFigure4Section, &kFigure56Section,    &kFigure7Section,
-    &kFigure8Section, &kRobustnessSection, &kSeedsSection,   &kSensitivitySection, &kSearchSection,
+    &kFigure2Section,     &kFigure3Section, &kFigure4Section,     &kFigure56Section,
+    &kFigure7Section,     &kFigure8Section, &kRobustnessSection,  &kSeedsSection,
+    &kSensitivitySection, &kSearchSection,  &kSweepClaimsSection,
 };
 
 void RenderScorecard(const std::vector<ClaimResult>& claims, Page* page, ReportSummary* sum) {

@@ -581,6 +581,7 @@ absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
   }
   if (data.has_traces) MMRL_RETURN_IF_ERROR(LoadTrace(*reader, &data));
   MMRL_RETURN_IF_ERROR(LoadHandover(*reader, &data));
+  MMRL_ASSIGN_OR_RETURN(data.sweep_claims, claims::EvaluateStoreClaims(*reader, sweep));
   MMRL_RETURN_IF_ERROR(reader->EndRead());
   return data;
 }

@@ -31,6 +31,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "claims/evaluate.h"
 #include "core/hunting/specialisation.h"
 #include "server/store/results_reader.h"
 
@@ -134,6 +135,9 @@ struct ReportData {
   std::vector<RunInfo> runs;             // done runs only
   std::vector<RunAggregate> aggregates;  // parallel to runs
   std::vector<Group> groups;
+  // The claims of the sweeps read that state any (claims/evaluate.h), in
+  // sweep order: the "Claims of your sweeps" section.
+  std::vector<claims::SweepClaims> sweep_claims;
   int64_t runs_not_done = 0;  // pending, running, failed or cancelled: left out
   // Runs left out because their group already holds a run with the same seed:
   // a run is a pure function of (configuration, seed), so such a run is an

@@ -42,5 +42,6 @@ extern const Section kRobustnessSection;   // sections/robustness.cc
 extern const Section kSeedsSection;        // sections/seeds.cc
 extern const Section kSensitivitySection;  // sections/sensitivity.cc
 extern const Section kSearchSection;       // sections/search.cc
+extern const Section kSweepClaimsSection;  // sections/sweep_claims.cc
 
 }  // namespace mmrl::dashboard
