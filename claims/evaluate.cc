@@ -10,6 +10,7 @@
 #include "absl/strings/str_join.h"
 #include "base/status_macros.h"
 #include "checks/spec8.h"
+#include "google/protobuf/util/json_util.h"
 #include "runner/claim_spec.h"
 #include "runner/config.h"
 #include "runner/sweep.h"
@@ -279,10 +280,15 @@ absl::StatusOr<std::optional<SweepClaims>> EvaluateSweepClaims(store::ResultsRea
   if (!spec_json) {
     return absl::NotFoundError(absl::StrCat("no sweep '", sweep, "' in this database"));
   }
-  absl::StatusOr<v1::Sweep> spec = runner::ParseSweepJson(*spec_json);
-  if (!spec.ok()) {
+  // A stored spec may come from another build: fields this one does not know
+  // are ignored (they cannot be claims it could decide).
+  absl::StatusOr<v1::Sweep> spec = v1::Sweep();
+  google::protobuf::util::JsonParseOptions options;
+  options.ignore_unknown_fields = true;
+  if (const auto parsed = google::protobuf::util::JsonStringToMessage(*spec_json, &*spec, options);
+      !parsed.ok()) {
     return absl::DataLossError(absl::StrCat("sweep '", sweep, "': its stored specification does ",
-                                            "not parse: ", spec.status().message()));
+                                            "not parse: ", parsed.message().as_string()));
   }
   if (spec->claims().empty()) return std::optional<SweepClaims>();
   SweepClaims out;
@@ -321,8 +327,10 @@ absl::StatusOr<std::vector<SweepClaims>> EvaluateStoreClaims(
   }
   std::vector<SweepClaims> out;
   for (const std::string& name : names) {
-    MMRL_ASSIGN_OR_RETURN(std::optional<SweepClaims> claims, EvaluateSweepClaims(reader, name));
-    if (claims) out.push_back(*std::move(claims));
+    absl::StatusOr<std::optional<SweepClaims>> claims = EvaluateSweepClaims(reader, name);
+    if (!claims.ok() && claims.status().code() == absl::StatusCode::kDataLoss) continue;
+    if (!claims.ok()) return claims.status();
+    if (*claims) out.push_back(**std::move(claims));
   }
   return out;
 }

@@ -78,10 +78,12 @@ struct SweepClaims {
 
 // The claims of `sweep` decided on its done runs; empty if the sweep states
 // no claims. NOT_FOUND if there is no such sweep; DATA_LOSS if its stored
-// specification does not parse.
+// specification is not JSON of a sweep.
 absl::StatusOr<std::optional<SweepClaims>> EvaluateSweepClaims(store::ResultsReader& reader,
                                                                const std::string& sweep);
-// The same for every sweep with claims (sweep_id order), or only `sweep`.
+// The same for every sweep with claims (sweep_id order), or only `sweep`; a
+// sweep whose stored specification does not parse is left out (it states no
+// claims this build can read). Fields of a newer build are ignored.
 absl::StatusOr<std::vector<SweepClaims>> EvaluateStoreClaims(
     store::ResultsReader& reader, const std::optional<std::string>& sweep);
 
