@@ -6,6 +6,7 @@
 # when its text changes, so an unchanged tree recompiles nothing.
 #
 # In: SOURCE_DIR (the git work tree), OUT (the header), BUILD_INFO_CONFIG.
+cmake_policy(SET CMP0007 NEW)  # script mode (cmake -P) starts with no policies set
 include(${BUILD_INFO_CONFIG})
 
 set(commit "")

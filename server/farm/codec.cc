@@ -394,12 +394,13 @@ int64_t BufferedBytes(const v1::RunMetrics& in) {
   return bytes;
 }
 
-// The string fields of WorkerBuild and ProcessProvenance, side by side.
-#define MMRL_BUILD_STRINGS(X)                                                                    \
-  X(version)                                                                                     \
-  X(git_commit)                                                                                  \
-  X(diff_hash) X(compiler) X(flags) X(eigen) X(tbb) X(protobuf) X(grpc) X(sqlite) X(fingerprint) \
-      X(host)
+// The string fields of WorkerBuild and ProcessProvenance, side by side (not
+// formatted: clang-format's layout of this list changes from run to run).
+// clang-format off
+#define MMRL_BUILD_STRINGS(X) \
+  X(version) X(git_commit) X(diff_hash) X(compiler) X(flags) X(eigen) X(tbb) X(protobuf) \
+  X(grpc) X(sqlite) X(fingerprint) X(host)
+// clang-format on
 
 void EncodeBuild(const ProcessProvenance& process, v1::WorkerBuild* out) {
 #define MMRL_ENCODE(f) out->set_##f(process.f);
