@@ -254,9 +254,12 @@ TEST(PendulumFiguresTest, Figure5FromExactInitialModels) {
 
 TEST(PendulumFiguresTest, Figure8FirstPhase) {
   const SweepRuns sweep = RunSweepFile("figure8.json");
-  int both_sides = 0, two_two = 0, b_ok = 0;
+  int both_sides = 0, two_two = 0, b_ok = 0, runs = 0;
   double short_reward = 0, short_up_all = 0, long_up_all = 0;
   for (size_t r = 0; r < sweep.runs.size(); ++r) {
+    // The MLQC runs; the sweep's oracles (mlqc-oracle, mlqc-exact) are yardsticks.
+    if (sweep.runs[r].spec.agent() != "mlqc") continue;
+    ++runs;
     const auto& trials = sweep.results[r].trials;
     const TrialMetrics& t50 = trials[49];
     std::vector<double> a21, b;
@@ -272,7 +275,7 @@ TEST(PendulumFiguresTest, Figure8FirstPhase) {
     b_ok += checks::BNotCollapsed(b_max);  // the torque gain has not collapsed to its floor (0.02)
     double r4150 = 0;
     for (int t = 41; t <= 50; ++t) r4150 += trials[t - 1].reward / 40 / 10;
-    short_reward += r4150 / sweep.runs.size();
+    short_reward += r4150;
     // Second phase (goal tier, reported only).
     double short_late = 0, long_late = 0;
     int ns = 0, nl = 0;
@@ -294,10 +297,12 @@ TEST(PendulumFiguresTest, Figure8FirstPhase) {
     short_up_all += short_up;
     long_up_all += long_up;
   }
+  ASSERT_EQ(runs, 10);
+  short_reward /= runs;
   std::printf("figure8: both sides %d/10, 2+2 %d/10, mean reward 41-50 %+.3f, b ok %d/10\n",
               both_sides, two_two, short_reward, b_ok);
   std::printf("figure8 trials 181-200: short swing-ups %.0f%%, long swing-ups %.0f%%\n",
-              100 * short_up_all / sweep.runs.size(), 100 * long_up_all / sweep.runs.size());
+              100 * short_up_all / runs, 100 * long_up_all / runs);
   EXPECT_GE(both_sides, 9);
   EXPECT_GE(two_two, 4);
   EXPECT_GE(short_reward, 0.2);
@@ -307,7 +312,7 @@ TEST(PendulumFiguresTest, Figure8FirstPhase) {
   // 54% with B1's NLMS). The long pendulum's swing-up and the regime coverage
   // at trial 200 do not hold under any reading tried (issue 4), so they are
   // printed above, not asserted.
-  EXPECT_GE(short_up_all / sweep.runs.size(), 0.75);
+  EXPECT_GE(short_up_all / runs, 0.75);
 }
 
 TEST(PendulumFiguresTest, Figure4To6SweepExpands) {
