@@ -24,22 +24,6 @@ absl::Status Invalid(const std::string& where, const std::string& what) {
   return absl::InvalidArgumentError(absl::StrCat(where, ": ", what));
 }
 
-std::optional<std::string> ValueText(const google::protobuf::Value& v) {
-  switch (v.kind_case()) {
-    case google::protobuf::Value::kNumberValue: {
-      char buf[32];
-      std::snprintf(buf, sizeof buf, "%.17g", v.number_value());
-      return std::string(buf);
-    }
-    case google::protobuf::Value::kStringValue:
-      return v.string_value();
-    case google::protobuf::Value::kBoolValue:
-      return std::string(v.bool_value() ? "true" : "false");
-    default:
-      return std::nullopt;
-  }
-}
-
 bool ValidName(const std::string& name) {
   if (name.empty() || name.size() > 64) return false;
   return std::all_of(name.begin(), name.end(), [](char c) {
@@ -101,8 +85,8 @@ absl::StatusOr<bool> Selects(const v1::ArmSelector& selector, const v1::RunSpec&
                                                               selector.where().end());
   for (const auto& [key, value] : sorted) {
     const std::string at = absl::StrCat(where, ".where[\"", key, "\"]");
-    const std::optional<std::string> text = ValueText(value);
-    if (!text) return Invalid(at, "a value must be a number, a string or a boolean");
+    const absl::StatusOr<std::string> text = SweepValueText(value);
+    if (!text.ok()) return Invalid(at, std::string(text.status().message()));
     // Compare canonical texts: the value applied to a copy of the run's
     // configuration, against the run's own (enum names in any case, numbers
     // in any notation).

@@ -100,7 +100,7 @@ struct NoPreset {
 // fields override it; the presets also choose the task's control cost R when
 // PendulumConfig.control_cost is unset (b1, b2, b0: 0.05; paper: 0.1; SPEC 5.8).
 // The resolved form keeps the preset as given (b1 if unset).
-struct MlqcPreset {
+struct MlqcPreset : NoPreset<pendulum::PendulumOptions, pendulum::MlqcOptions> {
   static pendulum::PendulumOptions EnvBase(const v1::RunSpec& s) {
     pendulum::PendulumOptions o;
     o.R = s.mlqc().preset() == v1::MlqcConfig::PAPER ? 0.1 : 0.05;
@@ -120,9 +120,6 @@ struct MlqcPreset {
   }
   static std::vector<std::string> NotParameters() { return {"preset"}; }
   static void AfterResolve(v1::RunSpec* s) { s->mutable_mlqc()->set_preset(s->mlqc().preset()); }
-  static std::string CheckPair(const pendulum::PendulumOptions&, const pendulum::MlqcOptions&) {
-    return "";
-  }
 };
 
 // The oracle baselines of core/pendulum/mlqc.h (issue 13): MLQC with its

@@ -14,13 +14,8 @@
 #include "runner/json_depth.h"
 
 namespace mmrl::runner {
-namespace {
 
-absl::Status Invalid(const std::string& where, const std::string& what) {
-  return absl::InvalidArgumentError(absl::StrCat(where, ": ", what));
-}
-
-absl::StatusOr<std::string> ValueText(const google::protobuf::Value& v) {
+absl::StatusOr<std::string> SweepValueText(const google::protobuf::Value& v) {
   switch (v.kind_case()) {
     case google::protobuf::Value::kNumberValue: {
       char buf[32];
@@ -34,6 +29,12 @@ absl::StatusOr<std::string> ValueText(const google::protobuf::Value& v) {
     default:
       return absl::InvalidArgumentError("a value must be a number, a string or a boolean");
   }
+}
+
+namespace {
+
+absl::Status Invalid(const std::string& where, const std::string& what) {
+  return absl::InvalidArgumentError(absl::StrCat(where, ": ", what));
 }
 
 std::string BareKey(const std::string& key) {
@@ -57,7 +58,7 @@ absl::Status ApplyMap(const std::string& where,
                       v1::RunSpec* spec, std::set<std::string>* keys) {
   std::map<std::string, google::protobuf::Value> sorted(set.begin(), set.end());
   for (const auto& [key, value] : sorted) {
-    absl::StatusOr<std::string> text = ValueText(value);
+    absl::StatusOr<std::string> text = SweepValueText(value);
     if (!text.ok())
       return Invalid(absl::StrCat(where, ".set[\"", key, "\"]"), text.status().ToString());
     if (absl::Status s = ApplyOverride(spec, key, *text); !s.ok()) {
@@ -169,7 +170,7 @@ absl::Status AddAxes(const google::protobuf::RepeatedPtrField<v1::Axis>& grid,
     }
     std::vector<std::string> values;
     for (const auto& v : axis.values()) {
-      absl::StatusOr<std::string> text = ValueText(v);
+      absl::StatusOr<std::string> text = SweepValueText(v);
       if (!text.ok()) return Invalid(aw + ".values", std::string(text.status().message()));
       values.push_back(*text);
     }

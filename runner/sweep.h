@@ -51,6 +51,11 @@ absl::StatusOr<std::string> ReadSweepText(const std::string& path);
 // Reads (as ReadSweepText) and parses a sweep file; the error names the file.
 absl::StatusOr<v1::Sweep> ReadSweepFile(const std::string& path);
 
+// A sweep file's value (a `set` or grid entry, an arm's `where`) as the text
+// ApplyOverride takes: numbers as %.17g, strings as they are, booleans as
+// true/false; INVALID_ARGUMENT for any other kind.
+absl::StatusOr<std::string> SweepValueText(const google::protobuf::Value& v);
+
 // The canonical JSON of a sweep (what the store compares on resume).
 std::string CanonicalSweepJson(const v1::Sweep& sweep);
 
