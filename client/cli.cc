@@ -18,17 +18,20 @@
 #include "base/exit_codes.h"
 #include "base/flags.h"
 #include "base/status_macros.h"
+#include "claims/adaptive.h"
 #include "client/claims_command.h"
 #include "client/farm_commands.h"
 #include "client/report_command.h"
 #include "core/hunting/optimum.h"
 #include "core/pendulum/optimum.h"
+#include "google/protobuf/util/message_differencer.h"
 #include "runner/config.h"
 #include "runner/execute.h"
 #include "runner/hunting_config.h"
 #include "runner/pendulum_config.h"
 #include "runner/provenance.h"
 #include "runner/sweep.h"
+#include "server/store/results_reader.h"
 #include "server/store/results_store.h"
 #include "server/store/sweep_plan.h"
 #include "worker/executor.h"
@@ -327,67 +330,110 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
   const std::string db_path = *args->Get("db");
   absl::StatusOr<std::unique_ptr<store::ResultsStore>> db = store::ResultsStore::Open(db_path);
   if (!db.ok()) return Failure(err, "run-sweep", std::string(db.status().message()));
-  absl::StatusOr<store::RecordedPlan> recorded = store::RecordPlan(**db, *plan);
-  if (!recorded.ok()) {
-    // A changed sweep (FAILED_PRECONDITION) or a bad plan is bad usage.
-    const bool usage =
-        absl::IsFailedPrecondition(recorded.status()) || absl::IsInvalidArgument(recorded.status());
-    return usage ? Usage(err, "run-sweep", std::string(recorded.status().message()))
-                 : Failure(err, "run-sweep", std::string(recorded.status().message()));
+  // Adaptive studies keep the seeds the stored sweep has planned.
+  absl::StatusOr<v1::Sweep> resubmitted = store::WithStoredPlannedSeeds(**db, *sweep);
+  if (!resubmitted.ok())
+    return Failure(err, "run-sweep", std::string(resubmitted.status().message()));
+  if (!google::protobuf::util::MessageDifferencer::Equals(*resubmitted, *sweep)) {
+    plan = store::SweepPlan::Expand(*resubmitted, max_runs);
+    if (!plan.ok()) return Usage(err, "run-sweep", std::string(plan.status().message()));
   }
-  // The version fence: a sweep whose first run was executed by a build of
-  // other numerics is not resumed by this one (nothing is written).
-  absl::StatusOr<std::optional<ProcessProvenance>> bound = (*db)->SweepBinding(recorded->sweep_id);
-  if (!bound.ok()) return Failure(err, "run-sweep", std::string(bound.status().message()));
-  if (*bound) {
-    const std::string refused =
-        runner::FenceRefusal(plan->name(), (*bound)->fingerprint, runner::BuildText(&**bound),
-                             runner::ThisProcess().get(), "this mmrl");
-    if (!refused.empty()) return Usage(err, "run-sweep", refused);
-  }
-  const std::vector<store::RunRow>& all = recorded->rows;
-  std::vector<worker::RunJob> jobs;
-  for (size_t i : recorded->ToDo()) {
-    jobs.push_back({all[i].run_id, plan->runs()[recorded->plan_index[i]].spec});
-  }
-  const size_t already = all.size() - jobs.size();
-  out << absl::StrFormat(
-      "sweep %s: %d runs (%d already done, %d to run%s) on %d threads -> %s\n", plan->name(),
-      all.size(), already, jobs.size(),
-      recorded->added > 0 ? absl::StrFormat("; %d added to the stored sweep", recorded->added) : "",
-      threads, db_path);
 
-  Progress progress(err, "runs", static_cast<long long>(jobs.size()));
   const bool quiet = args->Has("quiet");
-  long long finished = 0, failed = 0;
+  long long failed = 0;
   // Summary of this invocation: final mean steps per run, by run id, so that
   // the sums below do not depend on the order in which the runs finished.
   std::map<int64_t, double> final_of;
   std::map<int64_t, std::string> key_of;
-  for (const store::RunRow& row : all) key_of[row.run_id] = row.plan.run_key;
-  const absl::Status status =
-      worker::ExecuteBatch(jobs, threads, [&](std::vector<worker::RunOutcome>& batch) {
-        std::vector<RunResult> ok;
-        for (worker::RunOutcome& o : batch) {
-          if (o.result.ok()) {
-            int first = 0;
-            const std::string& key = key_of[o.run_id];
-            final_of[o.run_id] = FinalMean(key.substr(0, key.find('/')), o.result->trials, &first);
-            ok.push_back(std::move(*o.result));
-          } else {
-            ++failed;
-            if (absl::Status s = (*db)->FailRun(o.run_id, std::string(o.result.status().message()));
-                !s.ok())
-              return s;
+  // Records `p` and runs what it has not done; its exit code, or -1 to go on.
+  auto run_plan = [&](const store::SweepPlan& p) -> int {
+    absl::StatusOr<store::RecordedPlan> recorded = store::RecordPlan(**db, p);
+    if (!recorded.ok()) {
+      // A changed sweep (FAILED_PRECONDITION) or a bad plan is bad usage.
+      const bool usage = absl::IsFailedPrecondition(recorded.status()) ||
+                         absl::IsInvalidArgument(recorded.status());
+      return usage ? Usage(err, "run-sweep", std::string(recorded.status().message()))
+                   : Failure(err, "run-sweep", std::string(recorded.status().message()));
+    }
+    // The version fence: a sweep whose first run was executed by a build of
+    // other numerics is not resumed by this one (nothing is written).
+    absl::StatusOr<std::optional<ProcessProvenance>> bound =
+        (*db)->SweepBinding(recorded->sweep_id);
+    if (!bound.ok()) return Failure(err, "run-sweep", std::string(bound.status().message()));
+    if (*bound) {
+      const std::string refused =
+          runner::FenceRefusal(p.name(), (*bound)->fingerprint, runner::BuildText(&**bound),
+                               runner::ThisProcess().get(), "this mmrl");
+      if (!refused.empty()) return Usage(err, "run-sweep", refused);
+    }
+    const std::vector<store::RunRow>& all = recorded->rows;
+    std::vector<worker::RunJob> jobs;
+    for (size_t i : recorded->ToDo()) {
+      jobs.push_back({all[i].run_id, p.runs()[recorded->plan_index[i]].spec});
+    }
+    const size_t already = all.size() - jobs.size();
+    out << absl::StrFormat("sweep %s: %d runs (%d already done, %d to run%s) on %d threads -> %s\n",
+                           p.name(), all.size(), already, jobs.size(),
+                           recorded->added > 0
+                               ? absl::StrFormat("; %d added to the stored sweep", recorded->added)
+                               : "",
+                           threads, db_path);
+    for (const store::RunRow& row : all) key_of[row.run_id] = row.plan.run_key;
+    Progress progress(err, "runs", static_cast<long long>(jobs.size()));
+    long long finished = 0;
+    const absl::Status status =
+        worker::ExecuteBatch(jobs, threads, [&](std::vector<worker::RunOutcome>& batch) {
+          std::vector<RunResult> ok;
+          for (worker::RunOutcome& o : batch) {
+            if (o.result.ok()) {
+              int first = 0;
+              const std::string& key = key_of[o.run_id];
+              final_of[o.run_id] =
+                  FinalMean(key.substr(0, key.find('/')), o.result->trials, &first);
+              ok.push_back(std::move(*o.result));
+            } else {
+              ++failed;
+              if (absl::Status s =
+                      (*db)->FailRun(o.run_id, std::string(o.result.status().message()));
+                  !s.ok())
+                return s;
+            }
           }
-        }
-        if (absl::Status s = (*db)->CommitRuns(ok); !s.ok()) return s;
-        finished += static_cast<long long>(batch.size());
-        if (!quiet) progress.Update(finished);
-        return absl::OkStatus();
-      });
-  if (!status.ok()) return Failure(err, "run-sweep", std::string(status.message()));
+          if (absl::Status s = (*db)->CommitRuns(ok); !s.ok()) return s;
+          finished += static_cast<long long>(batch.size());
+          if (!quiet) progress.Update(finished);
+          return absl::OkStatus();
+        });
+    if (!status.ok()) return Failure(err, "run-sweep", std::string(status.message()));
+    return -1;
+  };
+  if (const int code = run_plan(*plan); code >= 0) return code;
+  // Adaptive seeds: decide the claims on every planned run, add the batches
+  // the undecided ones need, run them; until none is needed (claims/adaptive.h).
+  std::vector<v1::ClaimState> claims;
+  for (v1::Sweep current = plan->sweep(); !current.claims().empty() && failed == 0;) {
+    absl::StatusOr<std::unique_ptr<store::ResultsReader>> reader =
+        store::ResultsReader::Open(db_path);
+    if (!reader.ok()) return Failure(err, "run-sweep", std::string(reader.status().message()));
+    absl::StatusOr<std::optional<claims::SweepClaims>> decided =
+        claims::EvaluateSweepClaims(**reader, current.name());
+    if (!decided.ok()) return Failure(err, "run-sweep", std::string(decided.status().message()));
+    if (!*decided || (*decided)->runs_not_done > 0) break;
+    claims = claims::ClaimStates(**decided);
+    if (!claims::HasAdaptiveSeeds(current)) break;
+    absl::StatusOr<std::optional<claims::SeedBatch>> batch =
+        claims::NextSeedBatch(current, **decided);
+    if (!batch.ok()) return Failure(err, "run-sweep", std::string(batch.status().message()));
+    if (!*batch) break;
+    for (const std::string& line : (*batch)->lines)
+      out << "claims undecided: adding " << line << "\n";
+    absl::StatusOr<store::SweepPlan> grown = store::SweepPlan::Expand((*batch)->grown, max_runs);
+    if (!grown.ok()) return Failure(err, "run-sweep", std::string(grown.status().message()));
+    if (const int code = run_plan(*grown); code >= 0) return code;
+    current = (*batch)->grown;
+  }
   PrintSweepSummary(final_of, key_of, out);
+  if (!claims.empty()) out << "claims (family-wise):\n" << claims::ClaimLines(claims);
   if (failed > 0)
     return Failure(err, "run-sweep", absl::StrCat(failed, " run(s) failed; see runs.error"));
   return kExitOk;

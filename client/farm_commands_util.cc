@@ -12,6 +12,7 @@
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
 #include "base/exit_codes.h"
+#include "claims/adaptive.h"
 #include "runner/sweep.h"
 #include "server/farm/channel.h"
 #include "server/store/results_reader.h"
@@ -55,13 +56,24 @@ absl::StatusOr<Remote> Connect(const ParsedArgs& args, std::ostream& err) {
   return r;
 }
 
-bool Finished(const v1::SweepStatus& s) { return s.runs_pending() == 0 && s.runs_running() == 0; }
+bool Finished(const v1::SweepStatus& s) {
+  return s.runs_pending() == 0 && s.runs_running() == 0 && !s.deciding();
+}
 
 std::string StatusLine(const v1::SweepStatus& s) {
-  return absl::StrFormat(
-      "%-24s %6d/%d runs done, %d running, %d pending, %d failed, %d cancelled; %d/%d trials",
+  std::string line = absl::StrFormat(
+      "%-24s %6d/%d runs done, %d running, %d pending, %d failed, %d cancelled; %d/%d trials%s",
       s.name(), s.runs_done(), s.runs_total(), s.runs_running(), s.runs_pending(), s.runs_failed(),
-      s.runs_cancelled(), s.trials_done(), s.trials_total());
+      s.runs_cancelled(), s.trials_done(), s.trials_total(),
+      s.deciding() ? "; deciding its claims" : "");
+  // Its claims as last decided (every planned run done), one line each.
+  if (s.claims_size() > 0) {
+    std::string claims =
+        claims::ClaimLines(std::vector<v1::ClaimState>(s.claims().begin(), s.claims().end()));
+    claims.pop_back();  // the last newline: the caller ends the line
+    absl::StrAppend(&line, "\n", claims);
+  }
+  return line;
 }
 
 std::string DegradedLine(const v1::Degraded& d) {

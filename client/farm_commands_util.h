@@ -53,8 +53,10 @@ struct Remote {
 // Token warnings (file mode, plaintext off loopback) go to `err`.
 absl::StatusOr<Remote> Connect(const ParsedArgs& args, std::ostream& err);
 
-// True when a sweep has no pending or running run.
+// True when a sweep has no pending or running run, and its claims do not
+// await a decision (which may add a batch of seeds: claims/adaptive.h).
 bool Finished(const v1::SweepStatus& s);
+// "NAME  10/20 runs done, ...", then a line per claim as last decided.
 std::string StatusLine(const v1::SweepStatus& s);
 
 // "degraded since <UTC time> (<n> s): <cause>", for a coordinator whose

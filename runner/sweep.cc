@@ -1,6 +1,7 @@
 #include "runner/sweep.h"
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <map>
 #include <set>
@@ -130,6 +131,62 @@ absl::StatusOr<std::string> RunKey(const v1::RunSpec& spec, const std::set<std::
   return run_key;
 }
 
+absl::StatusOr<StudySeeds> ReadStudySeeds(const v1::Study& study, const std::string& where) {
+  const std::string field = where + ".seeds";
+  const google::protobuf::Value& v = study.seeds();
+  StudySeeds seeds;
+  auto in_range = [&](const std::string& name, int value) -> absl::Status {
+    if (value < 1 || value > kMaxSeedsPerStudy) {
+      return Invalid(name, absl::StrCat("must be in [1, ", kMaxSeedsPerStudy, "], got ", value));
+    }
+    return absl::OkStatus();
+  };
+  if (v.kind_case() == google::protobuf::Value::kNumberValue) {
+    const double n = v.number_value();
+    if (!(n >= 1 && n <= kMaxSeedsPerStudy) || n != std::floor(n)) {
+      return Invalid(field, absl::StrCat("must be a whole number in [1, ", kMaxSeedsPerStudy,
+                                         "] or {\"min\", \"max\", \"batch\"}, got ", n));
+    }
+    seeds.min = seeds.max = seeds.planned = static_cast<int>(n);
+    if (study.planned_seeds() != 0) {
+      return Invalid(where + ".planned_seeds", "only adaptive seeds ({min, max, batch}) have it");
+    }
+    return seeds;
+  }
+  if (v.kind_case() != google::protobuf::Value::kStructValue) {
+    return Invalid(field,
+                   "required: a number of seeds, or {\"min\": 10, \"max\": 40, "
+                   "\"batch\": 10} for adaptive seeds");
+  }
+  // The object through protobuf's JSON parser, so that a misspelt key is named.
+  std::string json;
+  if (!google::protobuf::util::MessageToJsonString(v, &json).ok()) {
+    return Invalid(field, "not a JSON object");
+  }
+  v1::SeedRange range;
+  if (auto s = google::protobuf::util::JsonStringToMessage(json, &range); !s.ok()) {
+    return Invalid(field, absl::StrCat(s.message().as_string(), " (its keys are min, max, batch)"));
+  }
+  MMRL_RETURN_IF_ERROR(in_range(field + ".min", range.min()));
+  MMRL_RETURN_IF_ERROR(in_range(field + ".max", range.max()));
+  MMRL_RETURN_IF_ERROR(in_range(field + ".batch", range.batch()));
+  if (range.max() < range.min()) {
+    return Invalid(field + ".max",
+                   absl::StrCat("must be >= min (", range.min(), "), got ", range.max()));
+  }
+  seeds.adaptive = true;
+  seeds.min = range.min();
+  seeds.max = range.max();
+  seeds.batch = range.batch();
+  seeds.planned = study.planned_seeds() != 0 ? study.planned_seeds() : seeds.min;
+  if (seeds.planned < seeds.min || seeds.planned > seeds.max) {
+    return Invalid(where + ".planned_seeds",
+                   absl::StrCat("must be in [min, max] = [", seeds.min, ", ", seeds.max, "], got ",
+                                seeds.planned));
+  }
+  return seeds;
+}
+
 namespace {
 
 using Axes = std::vector<std::pair<std::string, std::vector<std::string>>>;
@@ -141,10 +198,7 @@ absl::Status ValidateStudy(const v1::Study& study, const std::string& where) {
     return Invalid(where + ".experiment", "unknown experiment '" + study.experiment() + "'");
   }
   if (study.agents().empty()) return Invalid(where + ".agents", "a study needs at least one agent");
-  if (study.seeds() < 1 || study.seeds() > kMaxSeedsPerStudy) {
-    return Invalid(where + ".seeds",
-                   absl::StrCat("must be in [1, ", kMaxSeedsPerStudy, "], got ", study.seeds()));
-  }
+  MMRL_RETURN_IF_ERROR(ReadStudySeeds(study, where).status());
   if (study.trials() < 1 || study.trials() > kMaxTrialsPerRun) {
     return Invalid(where + ".trials",
                    absl::StrCat("must be in [1, ", kMaxTrialsPerRun, "], got ", study.trials()));
@@ -181,12 +235,14 @@ absl::Status AddAxes(const google::protobuf::RepeatedPtrField<v1::Axis>& grid,
 
 // The runs of one grid point: one per seed, resolved and keyed; a key seen
 // before (*seen) is a duplicate run.
-absl::Status ExpandPoint(const v1::Study& study, const v1::RunSpec& point,
+absl::Status ExpandPoint(const v1::Study& study, int si, const v1::RunSpec& point,
                          const std::set<std::string>& keys, const std::string& where,
                          std::set<std::string>* seen, std::vector<ExpandedRun>* runs) {
   const uint64_t first_seed = study.has_first_seed() ? study.first_seed() : 1;
-  for (int k = 0; k < study.seeds(); ++k) {
+  const int seeds = ReadStudySeeds(study, where).value().planned;  // checked by ValidateStudy
+  for (int k = 0; k < seeds; ++k) {
     ExpandedRun run;
+    run.study = si;
     run.spec = point;
     run.spec.set_seed(first_seed + static_cast<uint64_t>(k));
     if (absl::Status s = Resolve(&run.spec); !s.ok())
@@ -205,7 +261,7 @@ absl::Status ExpandPoint(const v1::Study& study, const v1::RunSpec& point,
 // Expands arm `ai` of a study: its base configuration (the study's and the
 // arm's overrides), then every point of the grid (the study's axes, then the
 // arm's; an odometer, the last axis fastest) times every seed.
-absl::Status ExpandArm(const v1::Study& study, int ai, const std::string& where,
+absl::Status ExpandArm(const v1::Study& study, int si, int ai, const std::string& where,
                        std::set<std::string>* seen, std::vector<ExpandedRun>* runs) {
   const v1::AgentArm& arm = study.agents(ai);
   const std::string arm_where = absl::StrCat(where, ".agents[", ai, "]");
@@ -230,7 +286,7 @@ absl::Status ExpandArm(const v1::Study& study, int ai, const std::string& where,
         return Invalid(arm_where + ".grid", std::string(s.message()));
       }
     }
-    MMRL_RETURN_IF_ERROR(ExpandPoint(study, point, keys, arm_where, seen, runs));
+    MMRL_RETURN_IF_ERROR(ExpandPoint(study, si, point, keys, arm_where, seen, runs));
     more = false;
     for (size_t x = axes.size(); x-- > 0;) {
       if (++at[x] < axes[x].second.size()) {
@@ -259,10 +315,11 @@ uint64_t GridPoints(const google::protobuf::RepeatedPtrField<v1::Axis>& grid) {
 
 }  // namespace
 
-uint64_t CountSweepRuns(const v1::Sweep& sweep) {
+uint64_t CountSweepRuns(const v1::Sweep& sweep, bool at_most) {
   uint64_t runs = 0;
   for (const v1::Study& study : sweep.studies()) {
-    const uint64_t seeds = study.seeds() > 0 ? static_cast<uint64_t>(study.seeds()) : 0;
+    const absl::StatusOr<StudySeeds> s = ReadStudySeeds(study, "");
+    const uint64_t seeds = !s.ok() ? 0 : static_cast<uint64_t>(at_most ? s->max : s->planned);
     const uint64_t per_arm = SaturatingMul(GridPoints(study.grid()), seeds);
     for (const v1::AgentArm& arm : study.agents()) {
       const uint64_t arm_runs = SaturatingMul(per_arm, GridPoints(arm.grid()));
@@ -282,12 +339,15 @@ absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep, siz
     MMRL_RETURN_IF_ERROR(ValidateStudy(sweep.studies(si), absl::StrCat("studies[", si, "]")));
   }
   // Refuse an oversized sweep before building any of it.
-  if (const uint64_t count = CountSweepRuns(sweep); count > max_runs) {
-    return Invalid("studies",
-                   absl::StrCat("the sweep expands to ",
-                                count == UINT64_MAX ? "more than 2^64" : absl::StrCat(count),
-                                " runs; the limit is ", max_runs,
-                                " (--max-runs-per-sweep; or split the sweep)"));
+  // An adaptive study counts at its max seeds: the runs it may grow to.
+  if (const uint64_t count = CountSweepRuns(sweep, /*at_most=*/true); count > max_runs) {
+    const bool grows = count != CountSweepRuns(sweep);
+    return Invalid(
+        "studies",
+        absl::StrCat("the sweep expands to ",
+                     count == UINT64_MAX ? "more than 2^64" : absl::StrCat(count),
+                     grows ? " runs at its adaptive seeds' max" : " runs", "; the limit is ",
+                     max_runs, " (--max-runs-per-sweep; or split the sweep)"));
   }
   std::vector<ExpandedRun> runs;
   std::set<std::string> seen;
@@ -295,7 +355,7 @@ absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep, siz
     const v1::Study& study = sweep.studies(si);
     const std::string where = absl::StrCat("studies[", si, "]");
     for (int ai = 0; ai < study.agents_size(); ++ai) {
-      MMRL_RETURN_IF_ERROR(ExpandArm(study, ai, where, &seen, &runs));
+      MMRL_RETURN_IF_ERROR(ExpandArm(study, si, ai, where, &seen, &runs));
     }
   }
   MMRL_RETURN_IF_ERROR(ValidateClaims(sweep, runs));

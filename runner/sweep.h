@@ -38,7 +38,18 @@ inline constexpr size_t kMaxSweepFileBytes = 1 << 20;
 struct ExpandedRun {
   std::string run_key;
   v1::RunSpec spec;  // resolved: every field set
+  int study = 0;     // index of its study in the sweep
 };
+
+// A study's seeds (sweep.proto Study.seeds): fixed, or adaptive (SeedRange).
+struct StudySeeds {
+  bool adaptive = false;
+  int min = 0, max = 0, batch = 0;  // fixed: min = max = the number, batch 0
+  int planned = 0;                  // the seeds the study expands to now
+};
+// Reads and checks a study's seeds; INVALID_ARGUMENT names the field under
+// `where` ("studies[0].seeds.max: must be >= min (10), got 5").
+absl::StatusOr<StudySeeds> ReadStudySeeds(const v1::Study& study, const std::string& where);
 
 // Parses the JSON text of a sweep. INVALID_ARGUMENT names the bad field, or
 // says where the text nests deeper than kMaxJsonDepth (runner/json_depth.h;
@@ -67,14 +78,16 @@ absl::StatusOr<std::string> RunKey(const v1::RunSpec& spec, const std::set<std::
 
 // How many runs `sweep` expands to, counted from its axis sizes and seeds
 // without building any (saturating at UINT64_MAX): what ExpandSweep returns
-// for a valid sweep. Cheap: linear in the size of the sweep message.
-uint64_t CountSweepRuns(const v1::Sweep& sweep);
+// for a valid sweep (`at_most`: with every adaptive study at its max seeds).
+// Cheap: linear in the size of the sweep message.
+uint64_t CountSweepRuns(const v1::Sweep& sweep, bool at_most = false);
 
 // Validates a sweep and expands it into resolved runs, in a deterministic
 // order. INVALID_ARGUMENT, naming the study and field, for any problem: bad
 // name, no studies, an unknown experiment/agent/parameter, a bad value,
 // seeds or trials out of range, duplicate runs, or more than `max_runs`
-// runs (counted by CountSweepRuns before any run is built); a claim that
+// runs (counted by CountSweepRuns before any run is built; an adaptive
+// study counted at its max seeds, so that it can grow); a claim that
 // cannot be decided, naming it ("claims[1].arm_a: selects no run of the
 // sweep"; runner/claim_spec.h ValidateClaims).
 absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep,

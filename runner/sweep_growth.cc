@@ -1,8 +1,11 @@
 #include "runner/sweep_growth.h"
 
+#include <algorithm>
+
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
 #include "google/protobuf/util/message_differencer.h"
+#include "runner/sweep.h"
 
 namespace mmrl::runner {
 namespace {
@@ -71,11 +74,16 @@ std::string StudyError(const v1::Study& stored, const v1::Study& now, const std:
     s->clear_agents();
     s->clear_grid();
     s->clear_seeds();
+    s->clear_planned_seeds();
   }
   if (std::string e = Difference(a, b, path); !e.empty()) return e;
-  if (now.seeds() < stored.seeds()) {
-    return absl::StrCat(path, ".seeds: ", stored.seeds(), " -> ", now.seeds(),
-                        " (seeds can only be added)");
+  // Both were checked by ExpandSweep; a bad one counts as no seeds.
+  const absl::StatusOr<StudySeeds> was = ReadStudySeeds(stored, path);
+  const absl::StatusOr<StudySeeds> is = ReadStudySeeds(now, path);
+  const int planned_was = was.ok() ? was->planned : 0, planned_is = is.ok() ? is->planned : 0;
+  if (planned_is < planned_was) {
+    return absl::StrCat(path, ".seeds: ", planned_was, " -> ", planned_is,
+                        was.ok() && was->adaptive ? " planned" : "", " (seeds can only be added)");
   }
   if (std::string e = GridError(stored.grid(), now.grid(), path + ".grid"); !e.empty()) return e;
   if (now.agents_size() < stored.agents_size()) {
@@ -91,6 +99,19 @@ std::string StudyError(const v1::Study& stored, const v1::Study& now, const std:
 }
 
 }  // namespace
+
+v1::Sweep WithPlannedSeeds(const v1::Sweep& stored, v1::Sweep now) {
+  for (int i = 0; i < std::min(stored.studies_size(), now.studies_size()); ++i) {
+    v1::Study& study = *now.mutable_studies(i);
+    const absl::StatusOr<StudySeeds> was = ReadStudySeeds(stored.studies(i), "");
+    const absl::StatusOr<StudySeeds> is = ReadStudySeeds(study, "");
+    if (!was.ok() || !is.ok() || !was->adaptive || !is->adaptive || study.planned_seeds() != 0) {
+      continue;
+    }
+    study.set_planned_seeds(std::clamp(was->planned, is->min, is->max));
+  }
+  return now;
+}
 
 std::string SweepGrowthError(const v1::Sweep& stored, const v1::Sweep& now) {
   v1::Sweep a = stored, b = now;

@@ -36,7 +36,7 @@ add_library(mmrl_coordinator STATIC
   farm/worker_service.cc)
 target_link_libraries(mmrl_coordinator
   PUBLIC mmrl_farm_common mmrl_store mmrl_proto mmrl_runner
-  PRIVATE mmrl_base mmrl_sweep_plan mmrl_flags)
+  PRIVATE mmrl_base mmrl_claims mmrl_sweep_plan mmrl_flags)
 
 add_executable(mmrl-coordinator farm/coordinator_main.cc)
 target_link_libraries(mmrl-coordinator PRIVATE mmrl_coordinator mmrl_base mmrl_flags)

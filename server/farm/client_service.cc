@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
+#include "google/protobuf/util/message_differencer.h"
 #include "runner/sweep.h"
 #include "server/farm/auth.h"
 #include "server/farm/coordinator_services.h"
@@ -88,11 +89,38 @@ grpc::Status Coordinator::ClientService::SubmitSweep(grpc::ServerContext* ctx,
 
   std::lock_guard<std::mutex> submit_lock(c_->submit_mu_);
   if (std::optional<grpc::Status> refused = over_queue()) return *refused;
-  absl::StatusOr<store::RecordedPlan> recorded;
-  std::optional<ProcessProvenance> bound;  // the build of its first run, if one ran
+  // Adaptive studies keep the seeds the stored sweep has planned.
+  absl::StatusOr<v1::Sweep> resubmitted;
   absl::Status status = c_->writer_
                             ->Submit([&](store::ResultsStore& s) -> absl::Status {
-                              recorded = store::RecordPlan(s, *plan);
+                              resubmitted = store::WithStoredPlannedSeeds(s, *sweep);
+                              return resubmitted.status();
+                            })
+                            .get();
+  if (!status.ok()) return ToGrpc(status);
+  if (!google::protobuf::util::MessageDifferencer::Equals(*resubmitted, *sweep)) {
+    plan = store::SweepPlan::Expand(*resubmitted, c_->options_.max_runs_per_sweep);
+    if (!plan.ok()) return Invalid(std::string(plan.status().message()));
+  }
+  bool created = false;
+  absl::StatusOr<store::RecordedPlan> recorded = c_->RecordAndQueue(*plan, &created);
+  if (!recorded.ok()) return ToGrpc(recorded.status());
+  const int64_t sweep_id = recorded->sweep_id;
+  const std::vector<store::RunRow>& rows = recorded->rows;
+  resp->set_sweep_id(sweep_id);
+  resp->set_name(plan->name());
+  resp->set_runs(static_cast<int64_t>(rows.size()));
+  resp->set_created(created);
+  return grpc::Status::OK;
+}
+
+absl::StatusOr<store::RecordedPlan> Coordinator::RecordAndQueue(const store::SweepPlan& plan,
+                                                                bool* created) {
+  absl::StatusOr<store::RecordedPlan> recorded;
+  std::optional<ProcessProvenance> bound;  // the build of its first run, if one ran
+  absl::Status status = writer_
+                            ->Submit([&](store::ResultsStore& s) -> absl::Status {
+                              recorded = store::RecordPlan(s, plan);
                               if (!recorded.ok()) return recorded.status();
                               absl::StatusOr<std::optional<ProcessProvenance>> b =
                                   s.SweepBinding(recorded->sweep_id);
@@ -101,31 +129,24 @@ grpc::Status Coordinator::ClientService::SubmitSweep(grpc::ServerContext* ctx,
                               return absl::OkStatus();
                             })
                             .get();
-  if (!status.ok()) return ToGrpc(status);
-  const int64_t sweep_id = recorded->sweep_id;
-  const std::vector<store::RunRow>& rows = recorded->rows;
-  bool created = false;
-  {
-    std::lock_guard<std::mutex> lock(c_->mu_);
-    const bool held = c_->scheduler_.HasSweep(plan->name());
-    if (!held || recorded->added > 0) {  // new, or grown: the scheduler takes what it lacks
-      std::vector<v1::RunSpec> specs;
-      specs.reserve(rows.size());
-      for (size_t i : recorded->plan_index) {
-        // A done run needs no spec (as for the runs Coordinator::Load reads).
-        specs.push_back(i == store::RecordedPlan::kNotPlanned ? v1::RunSpec()
-                                                              : plan->runs()[i].spec);
-      }
-      c_->scheduler_.AddSweep({sweep_id, plan->name(), plan->spec_json()}, rows, std::move(specs));
-      if (bound && !held) c_->scheduler_.BindSweep(sweep_id, *bound);
-      created = !held;
+  if (!status.ok()) return status;
+  *created = false;
+  std::lock_guard<std::mutex> lock(mu_);
+  const bool held = scheduler_.HasSweep(plan.name());
+  if (!held || recorded->added > 0) {  // new, or grown: the scheduler takes what it lacks
+    std::vector<v1::RunSpec> specs;
+    specs.reserve(recorded->rows.size());
+    for (size_t i : recorded->plan_index) {
+      // A done run needs no spec (as for the runs Coordinator::Load reads).
+      specs.push_back(i == store::RecordedPlan::kNotPlanned ? v1::RunSpec() : plan.runs()[i].spec);
     }
+    scheduler_.AddSweep({recorded->sweep_id, plan.name(), plan.spec_json()}, recorded->rows,
+                        std::move(specs));
+    if (bound && !held) scheduler_.BindSweep(recorded->sweep_id, *bound);
+    *created = !held;
   }
-  resp->set_sweep_id(sweep_id);
-  resp->set_name(plan->name());
-  resp->set_runs(static_cast<int64_t>(rows.size()));
-  resp->set_created(created);
-  return grpc::Status::OK;
+  TrackClaims(recorded->sweep_id, plan.spec_json());
+  return recorded;
 }
 
 grpc::Status Coordinator::ClientService::GetStatus(grpc::ServerContext* ctx,
@@ -134,15 +155,23 @@ grpc::Status Coordinator::ClientService::GetStatus(grpc::ServerContext* ctx,
   if (absl::Status s = CheckToken(*ctx, c_->options_.token); !s.ok()) return ToGrpc(s);
   if (req->name().size() > kMaxNameBytes) return Invalid("sweep name too long");
   std::lock_guard<std::mutex> lock(c_->mu_);
+  auto add = [&](const SweepProgress& p) {
+    v1::SweepStatus* out = resp->add_sweeps();
+    ToProto(p, out);
+    out->set_deciding(c_->AwaitsDecision(p.sweep_id));
+    if (auto it = c_->claims_.find(p.sweep_id); it != c_->claims_.end()) {
+      for (const v1::ClaimState& claim : it->second.claims) *out->add_claims() = claim;
+    }
+  };
   if (req->name().empty()) {
-    for (const SweepProgress& p : c_->scheduler_.Progress()) ToProto(p, resp->add_sweeps());
+    for (const SweepProgress& p : c_->scheduler_.Progress()) add(p);
   } else {
     std::optional<int64_t> id = c_->scheduler_.SweepId(req->name());
     if (!id) {
       return grpc::Status(grpc::StatusCode::NOT_FOUND,
                           absl::StrCat("no sweep named '", req->name(), "'"));
     }
-    ToProto(*c_->scheduler_.Progress(*id), resp->add_sweeps());
+    add(*c_->scheduler_.Progress(*id));
   }
   resp->set_workers(c_->scheduler_.LiveWorkers());
   resp->set_uptime_s(static_cast<double>(c_->clock_->NowMs() - c_->started_ms_) / 1000.0);

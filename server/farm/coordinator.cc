@@ -11,10 +11,14 @@
 #include "absl/strings/str_format.h"
 #include "base/file.h"
 #include "base/status_macros.h"
+#include "claims/adaptive.h"
+#include "claims/evaluate.h"
+#include "google/protobuf/util/message_differencer.h"
 #include "mmrl/v1/farm.grpc.pb.h"
 #include "runner/config.h"
 #include "server/farm/auth.h"
 #include "server/farm/coordinator_services.h"
+#include "server/store/results_reader.h"
 #include "server/store/sqlite.h"
 
 namespace mmrl::farm {
@@ -95,6 +99,7 @@ absl::Status Coordinator::Load() {
       specs[i] = std::move(*spec);
     }
     scheduler_.AddSweep(sweep, rows, std::move(specs));
+    TrackClaims(sweep.sweep_id, sweep.spec_json);
     MMRL_ASSIGN_OR_RETURN(const std::optional<ProcessProvenance> bound,
                           store.SweepBinding(sweep.sweep_id));
     if (bound) scheduler_.BindSweep(sweep.sweep_id, *bound);
@@ -148,6 +153,7 @@ std::shared_ptr<grpc::Channel> Coordinator::InProcessChannel() {
 
 void Coordinator::Tick() {
   Probe();
+  DecideClaims();
   std::vector<Expiry> expired;
   {
     std::lock_guard<std::mutex> lock(mu_);
@@ -286,7 +292,89 @@ void Coordinator::Probe() {
 
 bool Coordinator::Idle() {
   std::lock_guard<std::mutex> lock(mu_);
-  return scheduler_.Idle();
+  if (!scheduler_.Idle()) return false;
+  for (const auto& [id, state] : claims_) {
+    if (AwaitsDecision(id)) return false;
+  }
+  return true;
+}
+
+// ---- Claims and adaptive seeds --------------------------------------------------
+
+void Coordinator::TrackClaims(int64_t sweep_id, const std::string& spec_json) {
+  // A spec this build cannot read states no claims it could decide.
+  absl::StatusOr<v1::Sweep> spec = runner::ParseSweepJson(spec_json);
+  if (!spec.ok() || spec->claims().empty()) return;
+  SweepClaimsState& state = claims_[sweep_id];
+  // A changed spec (grown, or its max raised) is decided again; its last
+  // decision is shown until then.
+  if (!google::protobuf::util::MessageDifferencer::Equals(state.spec, *spec)) {
+    state.spec = *std::move(spec);
+    state.decided_total = -1;
+  }
+}
+
+bool Coordinator::AwaitsDecision(int64_t sweep_id) const {
+  auto it = claims_.find(sweep_id);
+  if (it == claims_.end()) return false;
+  const std::optional<SweepProgress> p = scheduler_.Progress(sweep_id);
+  return p && p->pending == 0 && p->running == 0 && p->total != it->second.decided_total;
+}
+
+void Coordinator::DecideClaims() {
+  std::vector<std::pair<int64_t, v1::Sweep>> due;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (const auto& [id, state] : claims_) {
+      if (AwaitsDecision(id)) due.emplace_back(id, state.spec);
+    }
+  }
+  for (const auto& [id, spec] : due) {
+    int64_t total = -1;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (const std::optional<SweepProgress> p = scheduler_.Progress(id)) total = p->total;
+    }
+    // On the ticker thread, through a reader of its own: the writer goes on.
+    std::vector<v1::ClaimState> states;
+    std::optional<claims::SeedBatch> batch;
+    absl::Status status = [&]() -> absl::Status {
+      MMRL_ASSIGN_OR_RETURN(std::unique_ptr<store::ResultsReader> reader,
+                            store::ResultsReader::Open(options_.db_path));
+      MMRL_ASSIGN_OR_RETURN(std::optional<claims::SweepClaims> decided,
+                            claims::EvaluateSweepClaims(*reader, spec.name()));
+      if (!decided) return absl::OkStatus();
+      states = claims::ClaimStates(*decided);
+      if (decided->runs_not_done > 0 || !claims::HasAdaptiveSeeds(spec)) return absl::OkStatus();
+      MMRL_ASSIGN_OR_RETURN(batch, claims::NextSeedBatch(spec, *decided));
+      return absl::OkStatus();
+    }();
+    if (status.ok() && batch) {
+      // Planned like a resubmission: durable first, then queued.
+      std::lock_guard<std::mutex> submit_lock(submit_mu_);
+      absl::StatusOr<store::SweepPlan> plan =
+          store::SweepPlan::Expand(batch->grown, options_.max_runs_per_sweep);
+      bool created = false;
+      status = plan.ok() ? RecordAndQueue(*plan, &created).status() : plan.status();
+      if (status.ok()) {
+        for (const std::string& line : batch->lines) {
+          LogLimited(absl::StrCat("sweep ", spec.name(), ": claims undecided, adding ", line));
+        }
+      }
+    }
+    std::lock_guard<std::mutex> lock(mu_);
+    SweepClaimsState& state = claims_[id];
+    state.claims = std::move(states);
+    if (!status.ok() || !batch) {
+      // Decided at this many runs (or not decidable: said once, not retried
+      // every tick; a resubmission or a restart decides again).
+      state.decided_total = total;
+      if (!status.ok()) {
+        LogLimited(absl::StrCat("sweep ", spec.name(),
+                                ": its claims could not be decided: ", status.message()));
+      }
+    }
+  }
 }
 
 std::string Coordinator::Fence(const std::string& sweep, const ProcessProvenance* build,

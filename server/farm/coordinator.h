@@ -5,7 +5,10 @@
 //   gRPC handler threads --(mutex)--> Scheduler (leases, fencing, buffers)
 //                        --Submit/wait--> StoreWriter --one transaction per batch--> SQLite
 //   ticker thread: every tick_ms, expired leases are re-queued or failed;
-//                  while degraded, the store is probed (Scheduler::TakeProbe)
+//                  while degraded, the store is probed (Scheduler::TakeProbe);
+//                  a sweep with claims whose runs have all ended has them
+//                  decided, and an adaptive one may be planned a batch of
+//                  seeds more (claims/adaptive.h; GetStatus shows the claims)
 //
 // Failed writes surface: a commit that fails on the run's own data counts as
 // an attempt and is logged (stderr, one line, at most kLogBurst lines per
@@ -23,19 +26,24 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "absl/status/statusor.h"
+#include "mmrl/v1/farm.pb.h"
+#include "mmrl/v1/sweep.pb.h"
 #include "runner/json_depth.h"
 #include "runner/sweep.h"
 #include "server/farm/admission.h"
 #include "server/farm/clock.h"
 #include "server/farm/scheduler.h"
 #include "server/farm/store_writer.h"
+#include "server/store/sweep_plan.h"
 
 namespace grpc {
 class Server;
@@ -101,7 +109,8 @@ class Coordinator {
 
   // Collects expired leases now (the ticker calls this every tick_ms).
   void Tick();
-  // True when no run is pending, leased or being committed.
+  // True when no run is pending, leased or being committed, and no sweep's
+  // claims await a decision (which may add runs: adaptive seeds).
   bool Idle();
   // The version fence's refusal of a build for sweep `sweep` (Scheduler::Fence);
   // "" when it may run it. `mmrl local` asks before it starts its workers.
@@ -121,6 +130,27 @@ class Coordinator {
   Coordinator(CoordinatorOptions options, const Clock* clock, std::unique_ptr<StoreWriter> writer);
   absl::Status Load();
 
+  // Records `plan` in the store (store::RecordPlan, on the writer) and hands
+  // the scheduler the runs it lacks; *created when the sweep is new to the
+  // scheduler. The caller holds submit_mu_ (not mu_).
+  absl::StatusOr<store::RecordedPlan> RecordAndQueue(const store::SweepPlan& plan, bool* created);
+
+  // ---- Claims and adaptive seeds (claims/adaptive.h) ----
+  // A sweep with claims, as the coordinator last decided them.
+  struct SweepClaimsState {
+    v1::Sweep spec;              // as stored (planned seeds included)
+    int64_t decided_total = -1;  // the runs it had when its claims were last decided
+    std::vector<v1::ClaimState> claims;
+  };
+  // Tracks sweep `sweep_id` if its stored spec states claims. Caller holds mu_.
+  void TrackClaims(int64_t sweep_id, const std::string& spec_json);
+  // True when every run of a tracked sweep has ended (none pending, leased or
+  // committing) and its claims were not decided at this many runs. Caller holds mu_.
+  bool AwaitsDecision(int64_t sweep_id) const;
+  // Decides the claims of the sweeps that await it, and plans the next batch
+  // of an adaptive sweep whose claims are undecided (the ticker calls this).
+  void DecideClaims();
+
   // ---- Failed writes (called without mu_) ----
   // Persists and logs what FinishCommit / FinishFail decided.
   void Settle(const std::vector<CommitVerdict>& verdicts);
@@ -137,8 +167,9 @@ class Coordinator {
 
   CoordinatorOptions options_;
   std::unique_ptr<StoreWriter> writer_;
-  std::mutex mu_;  // guards scheduler_
+  std::mutex mu_;  // guards scheduler_ and claims_
   Scheduler scheduler_;
+  std::map<int64_t, SweepClaimsState> claims_;  // by sweep id
   std::mutex submit_mu_;        // one SubmitSweep records and adds its sweep at a time
   Admission submit_admission_;  // SubmitSweeps past the token check (max_concurrent_submits)
   std::unique_ptr<ClientService> client_service_;

@@ -17,6 +17,7 @@ absl::StatusOr<SweepPlan> SweepPlan::Expand(const v1::Sweep& sweep, size_t max_r
                         runner::ExpandSweep(sweep, max_runs));
   SweepPlan plan;
   plan.name_ = sweep.name();
+  plan.sweep_ = sweep;
   plan.spec_json_ = runner::CanonicalSweepJson(sweep);
   plan.planned_.reserve(runs.size());
   for (const runner::ExpandedRun& r : runs) {
@@ -110,6 +111,14 @@ absl::StatusOr<RecordedPlan> RecordPlan(ResultsStore& store, const std::string& 
     }
   }
   return recorded;
+}
+
+absl::StatusOr<v1::Sweep> WithStoredPlannedSeeds(ResultsStore& store, const v1::Sweep& sweep) {
+  MMRL_ASSIGN_OR_RETURN(const auto stored, store.FindSweep(sweep.name()));
+  if (!stored) return sweep;
+  absl::StatusOr<v1::Sweep> was = runner::ParseSweepJson(stored->second);
+  if (!was.ok()) return sweep;
+  return runner::WithPlannedSeeds(*was, sweep);
 }
 
 absl::StatusOr<RecordedPlan> RecordPlan(ResultsStore& store, const SweepPlan& plan) {

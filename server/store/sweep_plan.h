@@ -47,6 +47,8 @@ class SweepPlan {
                                           size_t max_runs = runner::kDefaultMaxRunsPerSweep);
 
   const std::string& name() const { return name_; }
+  // The sweep it was expanded from.
+  const v1::Sweep& sweep() const { return sweep_; }
   // The canonical JSON of the sweep: what the store compares on resume.
   const std::string& spec_json() const { return spec_json_; }
   // The runs in expansion order (the sweep's longest runs first).
@@ -57,6 +59,7 @@ class SweepPlan {
  private:
   SweepPlan() = default;
   std::string name_;
+  v1::Sweep sweep_;
   std::string spec_json_;
   std::vector<runner::ExpandedRun> runs_;
   std::vector<PlannedRun> planned_;
@@ -77,6 +80,13 @@ struct RecordedPlan {
   // run_id order (for a sweep recorded by this planner: the plan's order).
   std::vector<size_t> ToDo() const;
 };
+
+// `sweep` as resubmitted to `store`: each adaptive study keeps the seeds the
+// stored sweep of its name has planned (runner::WithPlannedSeeds), so that a
+// resubmitted file neither re-plans nor drops a batch that was added. `sweep`
+// itself if no such sweep is stored, or its spec does not parse (then
+// RecordPlan refuses the difference).
+absl::StatusOr<v1::Sweep> WithStoredPlannedSeeds(ResultsStore& store, const v1::Sweep& sweep);
 
 // Records sweep `name` with its canonical spec and planned runs
 // (EnsureSweep), lists its runs and joins them to `runs` by run key.

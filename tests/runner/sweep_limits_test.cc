@@ -130,7 +130,7 @@ TEST(SweepLimitsTest, CountSaturatesInsteadOfOverflowing) {
   sweep.set_name("wrap");
   v1::Study* study = sweep.add_studies();
   study->set_experiment("hunting");
-  study->set_seeds(100000);
+  study->mutable_seeds()->set_number_value(100000);
   study->add_agents()->set_agent("flat-q");
   for (int a = 0; a < 16; ++a) {
     v1::Axis* axis = study->add_grid();
