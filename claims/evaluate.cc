@@ -229,6 +229,9 @@ ClaimResult Decide(store::ResultsReader& reader, const v1::Claim& claim,
       return r;
     }
     r.seeds.push_back(seed);
+    const stats::Evaluation now = tracker->Evaluate();
+    r.history.push_back(
+        {.seed = seed, .seeds = now.seeds, .interval = now.interval, .verdict = now.verdict});
   }
   if (two) {
     for (const auto& [seed, run_b] : b) r.missing += a.count(seed) == 0 ? 1 : 0;
@@ -333,6 +336,37 @@ absl::StatusOr<std::vector<SweepClaims>> EvaluateStoreClaims(
     if (*claims) out.push_back(**std::move(claims));
   }
   return out;
+}
+
+std::vector<double> DecisionBoundaries(const stats::Claim& c) {
+  switch (c.relation) {
+    case stats::Relation::kAtLeast:
+    case stats::Relation::kAtMost:
+      return {c.threshold};
+    case stats::Relation::kBetter:
+      return {c.method == stats::Method::kSign ? 0.5 : 0.0};
+    case stats::Relation::kNotWorse:
+      return {-c.margin};
+    case stats::Relation::kEquivalent:
+      return {-c.margin, c.margin};
+  }
+  return {};
+}
+
+std::string ParameterText(const stats::Claim& c) {
+  switch (c.method) {
+    case stats::Method::kRate:
+      return "rate";
+    case stats::Method::kBettingMean:
+    case stats::Method::kEmpiricalBernsteinMean:
+      return "mean";
+    case stats::Method::kSign:
+      return "q = P(A better | no tie)";
+    case stats::Method::kMeanDifference:
+      // Better-oriented (stats/paired.h): > 0 when A is better.
+      return c.higher_is_better ? "mean of A - B" : "mean of B - A (lower is better)";
+  }
+  return "?";
 }
 
 std::string VerdictText(stats::Verdict verdict, int64_t seeds) {

@@ -52,6 +52,18 @@ struct RunTrials {
 // The statistic of one run (see the table above); NaN if not measurable.
 double RunStatistic(const v1::Statistic& statistic, const RunTrials& run);
 
+// A claim's state after one more seed (a pair, for two arms) was added: the
+// confidence sequence as it narrowed. Every CS of stats/ reports its running
+// intersection (stats/interval.h), so each step's interval lies inside the
+// one before (a betting CS's grid rounding is outward and also intersected:
+// betting_cs.h).
+struct SeedStep {
+  int64_t seed = 0;   // the seed added
+  int64_t seeds = 0;  // seeds (pairs) added so far, this one included
+  stats::Interval interval;
+  stats::Verdict verdict = stats::Verdict::kUndecided;  // the claim's own, at its alpha
+};
+
 // One claim, decided.
 struct ClaimResult {
   v1::Claim claim;             // as stored
@@ -67,6 +79,9 @@ struct ClaimResult {
   stats::Verdict family_verdict = stats::Verdict::kUndecided;  // Holm at claims_alpha
   std::vector<int64_t> seeds;                                  // the seeds used, ascending
   int missing = 0;  // done runs of an arm left out: not measurable, or its pair not done
+  // After every seed of `seeds`, in that order; the last step's interval and
+  // own verdict are the evaluation's. Empty if no seed was added.
+  std::vector<SeedStep> history;
 };
 
 struct SweepClaims {
@@ -86,6 +101,16 @@ absl::StatusOr<std::optional<SweepClaims>> EvaluateSweepClaims(store::ResultsRea
 // claims this build can read). Fields of a newer build are ignored.
 absl::StatusOr<std::vector<SweepClaims>> EvaluateStoreClaims(
     store::ResultsReader& reader, const std::optional<std::string>& sweep);
+
+// The values of the claim's parameter it is decided against, ascending: the
+// threshold (AT_LEAST, AT_MOST), 1/2 (BETTER by sign: q), 0 (BETTER by mean
+// difference), -margin (NOT_WORSE), -margin and +margin (EQUIVALENT), as
+// stats/decisions.cc tests them.
+std::vector<double> DecisionBoundaries(const stats::Claim& claim);
+// What the interval is an interval of: "rate", "mean", "q = P(A better | no
+// tie)", "mean of A - B" (or "mean of B - A (lower is better)": > 0 when A is
+// better either way).
+std::string ParameterText(const stats::Claim& claim);
 
 // "held", "did not hold", "undecided at N seeds".
 std::string VerdictText(stats::Verdict verdict, int64_t seeds);

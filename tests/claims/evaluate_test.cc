@@ -247,6 +247,123 @@ TEST_F(ClaimsStoreTest, BadClaimsExitTwoAndWriteNothing) {
   }
 }
 
+// The same arms with a claim of every kind of parameter: a rate, a bounded
+// mean (betting), q by sign, and two seed-paired mean differences (betting).
+constexpr char kEveryKindSweep[] = R"({"name": "kinds", "studies": [{"experiment": "hunting",
+    "agents": [{"agent": "mmrl", "grid": [{"key": "modules", "values": [2, 4]}]}],
+    "seeds": 8, "trials": 400}],
+  "claims": [
+    {"name": "rate", "statistic": {"kind": "SUCCESS", "success_steps": 30},
+     "arm_a": {"agent": "mmrl", "where": {"modules": 4}}, "relation": "AT_LEAST",
+     "threshold": 0.5},
+    {"name": "mean", "statistic": {"kind": "FINAL"},
+     "arm_a": {"agent": "mmrl", "where": {"modules": 4}}, "relation": "AT_MOST",
+     "threshold": 30},
+    {"name": "sign", "statistic": {"kind": "FINAL"},
+     "arm_a": {"agent": "mmrl", "where": {"modules": 2}},
+     "arm_b": {"agent": "mmrl", "where": {"modules": 4}}, "relation": "BETTER"},
+    {"name": "not-worse", "statistic": {"kind": "FINAL"},
+     "arm_a": {"agent": "mmrl", "where": {"modules": 2}},
+     "arm_b": {"agent": "mmrl", "where": {"modules": 4}}, "relation": "NOT_WORSE",
+     "margin": 5},
+    {"name": "equivalent", "statistic": {"kind": "FINAL"},
+     "arm_a": {"agent": "mmrl", "where": {"modules": 2}},
+     "arm_b": {"agent": "mmrl", "where": {"modules": 4}}, "relation": "EQUIVALENT",
+     "margin": 5}]})";
+
+SweepClaims Evaluated(const std::string& db, const std::string& sweep) {
+  absl::StatusOr<std::unique_ptr<store::ResultsReader>> reader = store::ResultsReader::Open(db);
+  EXPECT_TRUE(reader.ok()) << reader.status();
+  absl::StatusOr<std::optional<SweepClaims>> s = EvaluateSweepClaims(**reader, sweep);
+  EXPECT_TRUE(s.ok()) << s.status();
+  EXPECT_TRUE(s->has_value());
+  return **s;
+}
+
+TEST_F(ClaimsStoreTest, HistoryHasAStepPerSeedEndingAtTheEvaluation) {
+  const std::string db = Path("kinds.db");
+  RunSweep(kEveryKindSweep, db);
+  const SweepClaims s = Evaluated(db, "kinds");
+  ASSERT_EQ(s.claims.size(), 5u);
+  const stats::Method methods[] = {stats::Method::kRate, stats::Method::kBettingMean,
+                                   stats::Method::kSign, stats::Method::kMeanDifference,
+                                   stats::Method::kMeanDifference};
+  for (size_t k = 0; k < s.claims.size(); ++k) {
+    const ClaimResult& c = s.claims[k];
+    SCOPED_TRACE(c.claim.name());
+    ASSERT_TRUE(c.status.ok()) << c.status;
+    EXPECT_EQ(c.stats_claim.method, methods[k]);
+    ASSERT_EQ(c.history.size(), 8u);
+    ASSERT_EQ(c.history.size(), c.seeds.size());
+    for (size_t i = 0; i < c.history.size(); ++i) {
+      EXPECT_EQ(c.history[i].seed, c.seeds[i]);  // in seed order
+      EXPECT_EQ(c.history[i].seeds, static_cast<int64_t>(i + 1));
+    }
+    // The last step is the final evaluation, exactly.
+    EXPECT_EQ(c.history.back().interval.lo, c.evaluation.interval.lo);
+    EXPECT_EQ(c.history.back().interval.hi, c.evaluation.interval.hi);
+    EXPECT_EQ(c.history.back().seeds, c.evaluation.seeds);
+    EXPECT_EQ(c.history.back().verdict, c.own_verdict);
+    // Nested: every CS of stats/ reports its running intersection
+    // (stats/interval.h), so no step widens it on either side.
+    for (size_t i = 1; i < c.history.size(); ++i) {
+      EXPECT_GE(c.history[i].interval.lo, c.history[i - 1].interval.lo) << "step " << i;
+      EXPECT_LE(c.history[i].interval.hi, c.history[i - 1].interval.hi) << "step " << i;
+      EXPECT_LE(c.history[i].interval.lo, c.history[i].interval.hi) << "step " << i;
+    }
+    // It narrowed: the first seed leaves most of the range open.
+    EXPECT_LT(c.history.back().interval.Width(), c.history.front().interval.Width());
+  }
+}
+
+TEST_F(ClaimsStoreTest, HistoryStepIsTheEvaluationAtThatManySeeds) {
+  // The interval after 3 of 8 seeds is the one a store of seeds 1..3 gives:
+  // a run is a pure function of (configuration, seed).
+  std::string three = kEveryKindSweep;
+  three.replace(three.find("\"seeds\": 8"), 10, "\"seeds\": 3");
+  const std::string db8 = Path("eight.db"), db3 = Path("three.db");
+  RunSweep(kEveryKindSweep, db8);
+  RunSweep(three, db3);
+  const SweepClaims s8 = Evaluated(db8, "kinds"), s3 = Evaluated(db3, "kinds");
+  ASSERT_EQ(s8.claims.size(), s3.claims.size());
+  for (size_t k = 0; k < s8.claims.size(); ++k) {
+    SCOPED_TRACE(s8.claims[k].claim.name());
+    ASSERT_GE(s8.claims[k].history.size(), 3u);
+    const SeedStep& step = s8.claims[k].history[2];
+    EXPECT_EQ(step.seeds, s3.claims[k].evaluation.seeds);
+    EXPECT_EQ(step.interval.lo, s3.claims[k].evaluation.interval.lo);
+    EXPECT_EQ(step.interval.hi, s3.claims[k].evaluation.interval.hi);
+    EXPECT_EQ(step.verdict, s3.claims[k].own_verdict);
+  }
+}
+
+TEST(ClaimBoundariesTest, EachRelationIsDecidedAgainstItsValues) {
+  stats::Claim c;
+  c.relation = stats::Relation::kAtLeast;
+  c.threshold = 0.9;
+  EXPECT_EQ(DecisionBoundaries(c), (std::vector<double>{0.9}));
+  c.relation = stats::Relation::kBetter;
+  c.method = stats::Method::kSign;
+  EXPECT_EQ(DecisionBoundaries(c), (std::vector<double>{0.5}));
+  c.method = stats::Method::kMeanDifference;
+  EXPECT_EQ(DecisionBoundaries(c), (std::vector<double>{0}));
+  c.relation = stats::Relation::kNotWorse;
+  c.margin = 2;
+  EXPECT_EQ(DecisionBoundaries(c), (std::vector<double>{-2}));
+  c.relation = stats::Relation::kEquivalent;
+  EXPECT_EQ(DecisionBoundaries(c), (std::vector<double>{-2, 2}));
+  c.higher_is_better = false;
+  EXPECT_EQ(ParameterText(c), "mean of B - A (lower is better)");
+  // Consistent with the verdicts: a CS lying entirely above 1/2 holds "A
+  // better" by sign, and the p-values flip at exactly that boundary.
+  c = stats::Claim{.relation = stats::Relation::kBetter, .method = stats::Method::kSign};
+  absl::StatusOr<stats::Evaluation> e =
+      stats::EvaluateClaim(c, std::vector<double>(20, 1), std::vector<double>(20, 0));
+  ASSERT_TRUE(e.ok());
+  EXPECT_EQ(e->verdict, stats::Verdict::kHeld);
+  EXPECT_GT(e->interval.lo, DecisionBoundaries(c)[0]);
+}
+
 TEST(ClaimsExampleTest, ExampleSweepFilePlans) {
   absl::StatusOr<v1::Sweep> sweep =
       runner::ReadSweepFile(std::string(MMRL_SOURCE_DIR) + "/sweeps/examples/claims.json");
