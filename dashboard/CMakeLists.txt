@@ -46,6 +46,7 @@ target_include_directories(mmrl_chart_assets PRIVATE ${PROJECT_SOURCE_DIR})
 # One file per section of the page (sections/*.cc, listed in report.cc).
 add_library(mmrl_dashboard STATIC
   analysis.cc
+  claims_view.cc
   html.cc
   page.cc
   pendulum_optimum.cc

@@ -1,15 +1,22 @@
-// The report's "Claims of your sweeps" (dashboard/sections/sweep_claims.cc):
-// a user sweep with two claims, one clear and one that stays undecided at the
-// seeds given, run through `mmrl run-sweep`, gets a row per claim with the
-// right verdicts; a store whose sweeps state no claims gets no section.
+// The report's "Claims of your sweeps" (dashboard/sections/sweep_claims.cc,
+// dashboard/claims_view.h): a user sweep with two claims, one clear and one
+// that stays undecided at the seeds given, run through `mmrl run-sweep`, gets
+// a row per claim with the right verdicts, tier and chart of its interval
+// over seeds; the summary counts what the rows say, figure by figure; a store
+// whose sweeps state no claims gets no section, and a claim with no seed yet
+// no chart.
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
 #include <gtest/gtest.h>
 
+#include "absl/strings/match.h"
 #include "base/exit_codes.h"
+#include "dashboard/claims_view.h"
 #include "dashboard/report.h"
 #include "dashboard/report_data.h"
+#include "dashboard/stats.h"
 #include "tests/client/cli_harness.h"
 
 namespace mmrl::dashboard {
@@ -45,12 +52,23 @@ class SweepClaimsSectionTest : public ::testing::Test {
   }
   std::string Store(const std::string& sweep_json) {
     const std::string file = (dir_ / "sweep.json").string(), db = (dir_ / "r.db").string();
+    fs::remove(db);
+    return Add(sweep_json, db);
+  }
+  // Runs one more sweep into `db`.
+  std::string Add(const std::string& sweep_json, const std::string& db) {
+    const std::string file = (dir_ / "sweep.json").string();
     std::ofstream(file) << sweep_json;
     const auto r = cli::test_support::Cli({"run-sweep", file, "--db", db, "--quiet"});
     EXPECT_EQ(r.code, kExitOk) << r.err;
     return db;
   }
   // The HTML of the section, or "" if the page has none.
+  static size_t Count(const std::string& text, const std::string& what) {
+    size_t n = 0;
+    for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+    return n;
+  }
   static std::string Section(const std::string& html) {
     const size_t at = html.find("<section id=\"sweep-claims\">");
     if (at == std::string::npos) return "";
@@ -58,7 +76,7 @@ class SweepClaimsSectionTest : public ::testing::Test {
   }
   // The table row that names `claim`.
   static std::string Row(const std::string& section, const std::string& claim) {
-    const size_t at = section.find("<td>" + claim + "</td>");
+    const size_t at = section.find("<b>" + claim + "</b>");
     if (at == std::string::npos) return "";
     const size_t begin = section.rfind("<tr>", at);
     return section.substr(begin, section.find("</tr>", at) - begin);
@@ -81,6 +99,8 @@ TEST_F(SweepClaimsSectionTest, UserSweepGetsARowPerClaimWithItsVerdict) {
   ASSERT_FALSE(clear.empty()) << section;
   EXPECT_NE(clear.find("class=\"held\">held<"), std::string::npos) << clear;
   EXPECT_NE(clear.find("<td>10</td>"), std::string::npos) << clear;  // seeds used
+  EXPECT_TRUE(absl::EndsWith(clear, "<td>user</td>")) << clear;      // the tier, last
+  EXPECT_EQ(Count(clear, "class=\"chart\""), 1u) << clear;           // its interval over seeds
   EXPECT_NE(clear.find("success: final mean steps &lt;= 30"), std::string::npos) << clear;
   EXPECT_NE(clear.find("agent=mmrl modules=4"), std::string::npos) << clear;
   EXPECT_NE(clear.find("my assumption"), std::string::npos) << clear;
@@ -91,6 +111,138 @@ TEST_F(SweepClaimsSectionTest, UserSweepGetsARowPerClaimWithItsVerdict) {
   EXPECT_EQ(close.find(">held<"), std::string::npos) << close;
   EXPECT_NE(close.find("A: agent=mmrl modules=2 vs B: agent=mmrl modules=4"), std::string::npos);
   EXPECT_NE(close.find("my hunch"), std::string::npos) << close;
+  EXPECT_EQ(Count(close, "class=\"chart\""), 1u) << close;
+
+  // The summary: a user sweep is its own "figure"; the undecided claim is
+  // named with the value it still straddles and what its seeds can detect.
+  EXPECT_NE(section.find("<b>sweep mine</b>: 1 of 2 claims held, 1 undecided."), std::string::npos)
+      << section;
+  EXPECT_NE(section.find("<i>two-modules-beat-four</i>"), std::string::npos) << section;
+  EXPECT_NE(section.find("which still contains 0.500"), std::string::npos) << section;
+  EXPECT_NE(section.find("detects only effects of d &ge; 1.33"), std::string::npos) << section;
+  EXPECT_EQ(section.find("<i>mmrl4-mostly-under-30</i>"), std::string::npos);  // held: not listed
+}
+
+// Two sweeps of one figure and a user sweep in one store: the summary's
+// counts are the rows' verdicts, grouped by figure, the figure first.
+TEST_F(SweepClaimsSectionTest, SummaryCountsTheVerdictsFigureByFigure) {
+  const std::string db = Store(R"({"name": "mine", "studies": [{"experiment": "hunting",
+      "agents": [{"agent": "mmrl", "set": {"modules": 4}}], "seeds": 10, "trials": 400}],
+    "claims": [{"name": "user-held", "statistic": {"kind": "SUCCESS", "success_steps": 30},
+      "arm_a": {"agent": "mmrl"}, "relation": "AT_LEAST", "threshold": 0.5}]})");
+  std::string figure = kSweep;
+  figure.replace(figure.find("\"mine\""), 6, "\"figure9\"");
+  Add(figure, db);
+  // A variant of the figure's sweep: a claim that cannot hold (no run ends
+  // with a mean below one step), tier "floor".
+  Add(R"({"name": "figure9-b2", "studies": [{"experiment": "hunting",
+      "agents": [{"agent": "mmrl", "set": {"modules": 4}}], "seeds": 10, "trials": 400}],
+    "claims": [{"name": "never", "tier": "FLOOR",
+      "statistic": {"kind": "SUCCESS", "success_steps": 0.5},
+      "arm_a": {"agent": "mmrl"}, "relation": "AT_LEAST", "threshold": 0.5}]})",
+      db);
+  Add(R"({"name": "plain", "studies": [{"experiment": "hunting",
+      "agents": [{"agent": "flat-q"}], "seeds": 2, "trials": 20}]})",
+      db);
+  absl::StatusOr<ReportData> data = LoadReportData(db, std::nullopt);
+  ASSERT_TRUE(data.ok()) << data.status();
+  ASSERT_EQ(data->sweep_claims.size(), 3u);  // "plain" states none
+
+  const std::vector<FigureTally> figures = TallyByFigure(data->sweep_claims);
+  ASSERT_EQ(figures.size(), 2u);
+  EXPECT_EQ(figures[0].figure, "Figure 9");  // before the user sweep added first
+  EXPECT_EQ(figures[1].figure, "sweep mine");
+  // The counts are the verdicts of the claims, counted here by hand.
+  for (const FigureTally& f : figures) {
+    int held = 0, not_held = 0, undecided = 0;
+    for (const claims::ClaimResult* c : f.claims) {
+      held += ShownVerdict(*c) == stats::Verdict::kHeld;
+      not_held += ShownVerdict(*c) == stats::Verdict::kDidNotHold;
+      undecided += ShownVerdict(*c) == stats::Verdict::kUndecided;
+    }
+    EXPECT_EQ(f.held, held) << f.figure;
+    EXPECT_EQ(f.not_held, not_held) << f.figure;
+    EXPECT_EQ(f.undecided, undecided) << f.figure;
+  }
+  EXPECT_EQ(figures[0].claims.size(), 3u);
+  EXPECT_EQ(figures[0].held, 1);
+  EXPECT_EQ(figures[0].not_held, 1);
+  EXPECT_EQ(figures[0].undecided, 1);
+  EXPECT_EQ(figures[1].held, 1);
+
+  const std::string section = Section(RenderReport(*data));
+  const size_t fig9 = section.find(
+      "<b>Figure 9</b>: 1 of 3 claims held, 1 did not hold, 1 "
+      "undecided.");
+  const size_t mine = section.find("<b>sweep mine</b>: 1 of 1 claim held.");
+  ASSERT_NE(fig9, std::string::npos) << section;
+  ASSERT_NE(mine, std::string::npos) << section;
+  EXPECT_LT(fig9, mine);
+  EXPECT_NE(section.find("<i>never</i> (success: final mean steps &lt;= 0.5, agent=mmrl: rate "
+                         "&gt;= 0.5) did not hold: its rate is in [0.000, "),
+            std::string::npos)
+      << section;
+  EXPECT_NE(section.find("which lies below 0.500"), std::string::npos) << section;
+  const std::string never = Row(section, "never");
+  EXPECT_NE(never.find("class=\"notheld\">did not hold<"), std::string::npos) << never;
+  EXPECT_TRUE(absl::EndsWith(never, "<td>floor</td>")) << never;
+  // One row and one chart per claim; none for the sweep without claims.
+  EXPECT_EQ(Count(section, "<tr><td>"), 4u) << section;
+  EXPECT_EQ(Count(section, "class=\"chart\""), 4u) << section;
+  EXPECT_EQ(section.find("<td>plain</td>"), std::string::npos);
+}
+
+// A claim that could not be decided yet (no done run of its arm) gets a row
+// without a chart, and the summary says why: nothing crashes on an empty
+// history.
+TEST_F(SweepClaimsSectionTest, ClaimWithoutSeedsGetsARowWithoutAChart) {
+  ReportData data;
+  claims::SweepClaims s;
+  s.sweep = "figure3";
+  claims::ClaimResult c;
+  c.claim.set_name("waiting");
+  c.status =
+      absl::FailedPreconditionError("claims[0].arm_a: no done run of the sweep selected yet");
+  s.claims.push_back(c);
+  c.claim.set_name("started");  // decidable, but no seed added
+  c.status = absl::OkStatus();
+  s.claims.push_back(c);
+  data.sweep_claims.push_back(s);
+  EXPECT_EQ(HistoryChartSpec(data.sweep_claims[0].claims[0]), "");
+  const std::string section = Section(RenderReport(data));
+  ASSERT_FALSE(section.empty());
+  EXPECT_EQ(Count(section, "class=\"chart\""), 0u) << section;
+  EXPECT_EQ(Count(section, "<tr><td>"), 2u) << section;
+  EXPECT_NE(section.find("<b>Figure 3</b>: 0 of 2 claims held, 2 undecided."), std::string::npos)
+      << section;
+  EXPECT_NE(section.find("could not be decided: claims[0].arm_a: no done run"), std::string::npos)
+      << section;
+  EXPECT_NE(section.find("<i>started</i>"), std::string::npos) << section;
+}
+
+TEST(ClaimsViewTest, FigureOfSweepReadsTheSweepsName) {
+  EXPECT_EQ(FigureOfSweep("figure2"), "Figure 2");
+  EXPECT_EQ(FigureOfSweep("figure4-6"), "Figures 4-6");
+  EXPECT_EQ(FigureOfSweep("figure7-b2"), "Figure 7");
+  EXPECT_EQ(FigureOfSweep("figure5-exact"), "Figure 5");
+  EXPECT_EQ(FigureOfSweep("figure"), "sweep figure");
+  EXPECT_EQ(FigureOfSweep("heldout-b2"), "sweep heldout-b2");
+  EXPECT_EQ(FigureNumberOfSweep("figure12"), 12);
+  EXPECT_EQ(FigureNumberOfSweep("robustness"), -1);
+  EXPECT_EQ(TierText(v1::Claim::PAPER_WORDS), "the paper's words");
+  EXPECT_EQ(TierText(v1::Claim::TIER_UNSPECIFIED), "user");
+}
+
+TEST(ClaimsViewTest, SmallestDetectableEffectFollowsTheArms) {
+  claims::ClaimResult c;
+  c.seeds = {1};
+  EXPECT_TRUE(std::isnan(SmallestDetectableEffectOf(c)));
+  c.seeds = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
+  c.claim.set_relation(v1::Claim::BETTER);  // two-sample, as "across seeds": 1.33 at 10 seeds
+  EXPECT_NEAR(SmallestDetectableEffectOf(c), SmallestDetectableEffect(10, 10), 1e-12);
+  EXPECT_NEAR(SmallestDetectableEffectOf(c), 1.325, 0.001);
+  c.claim.set_relation(v1::Claim::AT_LEAST);  // one-sample: (t_.975,9 + t_.8,9) / sqrt(10)
+  EXPECT_NEAR(SmallestDetectableEffectOf(c), (2.262157 + 0.883404) / std::sqrt(10.0), 1e-3);
 }
 
 TEST_F(SweepClaimsSectionTest, SweepsWithoutClaimsGetNoSection) {
