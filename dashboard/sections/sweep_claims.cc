@@ -32,8 +32,8 @@
 namespace mmrl::dashboard {
 namespace {
 
-const char* MethodText(stats::Method method) {
-  switch (method) {
+std::string MethodText(const stats::Claim& claim) {
+  switch (claim.method) {
     case stats::Method::kRate:
       return "rate: Robbins's mixture";
     case stats::Method::kBettingMean:
@@ -42,8 +42,8 @@ const char* MethodText(stats::Method method) {
       return "mean: empirical Bernstein";
     case stats::Method::kSign:
       return "q = P(A better | no tie): sign by seed";
-    case stats::Method::kMeanDifference:
-      return "mean of A &minus; B by seed: betting";
+    case stats::Method::kMeanDifference:  // better-oriented: > 0 when A is better
+      return absl::StrCat(H(claims::ParameterText(claim)), " by seed: betting");
   }
   return "";
 }
@@ -67,7 +67,7 @@ std::string IntervalCell(const claims::ClaimResult& c) {
   if (!c.status.ok()) return std::string("&ndash;");
   if (c.evaluation.seeds == 0) return std::string("none yet");
   return absl::StrCat(IntervalText(c.evaluation.interval.lo, c.evaluation.interval.hi, 3),
-                      "<br><span class=\"note\">", MethodText(c.stats_claim.method), ", ",
+                      "<br><span class=\"note\">", MethodText(c.stats_claim), ", ",
                       absl::StrFormat("%g", 100 * (1 - c.stats_claim.alpha)), "%</span>");
 }
 
