@@ -228,10 +228,10 @@ ClaimResult Decide(store::ResultsReader& reader, const v1::Claim& claim,
                        " (widen statistic.lo / statistic.hi)"));
       return r;
     }
-    r.seeds.push_back(seed);
     const stats::Evaluation now = tracker->Evaluate();
     r.history.push_back(
         {.seed = seed, .seeds = now.seeds, .interval = now.interval, .verdict = now.verdict});
+    r.seeds.push_back(seed);
   }
   if (two) {
     for (const auto& [seed, run_b] : b) r.missing += a.count(seed) == 0 ? 1 : 0;
@@ -343,14 +343,14 @@ std::vector<double> DecisionBoundaries(const stats::Claim& c) {
     case stats::Relation::kAtLeast:
     case stats::Relation::kAtMost:
       return {c.threshold};
-    case stats::Relation::kBetter:
-      return {c.method == stats::Method::kSign ? 0.5 : 0.0};
     case stats::Relation::kNotWorse:
       return {-c.margin};
     case stats::Relation::kEquivalent:
       return {-c.margin, c.margin};
+    case stats::Relation::kBetter:
+    default:  // kBetter and any one-sided relation on the same parameter: q vs 1/2, d vs 0
+      return {c.method == stats::Method::kSign ? 0.5 : 0.0};
   }
-  return {};
 }
 
 std::string ParameterText(const stats::Claim& c) {
