@@ -38,7 +38,9 @@ hostile='</script><img src=x onerror=alert(1)>'
 sqlite3 "$rdir/fixture.db" "UPDATE sweeps SET name = '$hostile';
   UPDATE runs SET run_key = run_key || '/<script>alert(2)</script>' WHERE agent = 'mmrl';"
 build/bin/mmrl report --db "$rdir/fixture.db" --out "$rdir/fixture.html"
-node tests/dashboard/browser_test.mjs "$rdir/fixture.html" "$rdir/fixture.png" --min-charts 5 \
+# 9 charts: the fixture's 7 of the figures and tables, and one per claim (its interval
+# over seeds, under the renamed sweep: 2).
+node tests/dashboard/browser_test.mjs "$rdir/fixture.html" "$rdir/fixture.png" --min-charts 9 \
   --expect-text "$hostile"
 build/bin/report_bench --runs 30 --trials 1000 --values 3 --pendulum 12 --keep --dir "$rdir/synthetic"
 # 17 charts: Fig. 2, Fig. 3 (2), Fig. 4 (2), Figs. 5 and 6 (prediction, reward and all seeds:
