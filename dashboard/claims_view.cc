@@ -17,6 +17,7 @@ namespace mmrl::dashboard {
 namespace {
 
 constexpr std::string_view kFigurePrefix = "figure";
+constexpr double kStepOverlap = 0.05;
 
 // The digits of `s` from `at` on (advances `at`); "" if none.
 std::string Digits(std::string_view s, size_t* at) {
@@ -26,18 +27,20 @@ std::string Digits(std::string_view s, size_t* at) {
 }
 
 // The colours of a step's own verdict (the page's .held / .notheld hues,
-// darker for a mark) and of the rule the claim is decided against.
+// darker for a mark; opaque, and each step overlaps the next by kStepOverlap
+// seeds, so that a hundred steps show no antialiasing seams between them) and
+// of the rule the claim is decided against.
 constexpr char kHistorySpec[] = R"vl("width":170,"height":80,
 "config":{"axis":{"labelFontSize":9,"titleFontSize":10}},
 "layer":[
- {"data":{"values":@STEPS@},"mark":{"type":"rect","opacity":0.6},
+ {"data":{"values":@STEPS@},"mark":{"type":"rect"},
   "encoding":{"x":{"field":"x0","type":"quantitative","title":"seeds used",
     "scale":{"domain":@XDOMAIN@,"nice":false},"axis":{"tickMinStep":1,"format":"d"}},
    "x2":{"field":"x1"},
    "y":{"field":"lo","type":"quantitative","title":@YTITLE@,"scale":{"zero":false}},
    "y2":{"field":"hi"},
    "color":{"field":"verdict","type":"nominal","legend":null,
-    "scale":{"domain":["held","did not hold","undecided"],"range":["#4c9a5b","#c0504d","#9a9dd0"]}},
+    "scale":{"domain":["held","did not hold","undecided"],"range":["#a5cfac","#e4a5a3","#c7c8e8"]}},
    "tooltip":[{"field":"seeds","type":"quantitative","title":"seeds used"},
     {"field":"seed","type":"quantitative","title":"seed added"},
     {"field":"lo","type":"quantitative","format":".4g"},
@@ -161,7 +164,7 @@ std::string HistoryChartSpec(const claims::ClaimResult& c) {
     steps.Key("seeds").Int(s.seeds);
     steps.Key("seed").Int(s.seed);
     steps.Key("x0").Number(static_cast<double>(s.seeds) - 0.5);
-    steps.Key("x1").Number(static_cast<double>(s.seeds) + 0.5);
+    steps.Key("x1").Number(static_cast<double>(s.seeds) + 0.5 + kStepOverlap);
     steps.Key("lo").Number(s.interval.lo);
     steps.Key("hi").Number(s.interval.hi);
     steps.Key("verdict").String(stats::VerdictName(s.verdict));

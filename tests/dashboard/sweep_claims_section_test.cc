@@ -265,9 +265,9 @@ TEST(ClaimsViewTest, HistoryChartDrawsEveryStepAndTheBoundaries) {
                {.seed = 7, .seeds = 2, .interval = {-1.5, 1.25}, .verdict = stats::Verdict::kHeld}};
   const std::string spec = HistoryChartSpec(c);
   for (const char* want :
-       {R"({"seeds":1,"seed":3,"x0":0.5,"x1":1.5,"lo":-9,"hi":8,)"
+       {R"({"seeds":1,"seed":3,"x0":0.5,"x1":1.55,"lo":-9,"hi":8,)"
         R"("verdict":"undecided"})",
-        R"({"seeds":2,"seed":7,"x0":1.5,"x1":2.5,"lo":-1.5,"hi":1.25,)"
+        R"({"seeds":2,"seed":7,"x0":1.5,"x1":2.55,"lo":-1.5,"hi":1.25,)"
         R"("verdict":"held"})",
         R"("domain":[0.5,2.5])", R"({"b":-2,)", R"({"b":2,)", R"("title":"mean A - B")"}) {
     EXPECT_NE(spec.find(want), std::string::npos) << want << "\n" << spec;
