@@ -133,6 +133,14 @@ std::string SummaryItem(const claims::ClaimResult& c) {
   if (ShownVerdict(c) == stats::Verdict::kDidNotHold) {
     return absl::StrCat(what, " did not hold: ", interval);
   }
+  if (c.evaluation.contradictory) {
+    // stats/decisions.h: both p-values small, or the sequence emptied.
+    return absl::StrCat(what, " is undecided at ", c.history.back().seeds,
+                        " seeds: its seeds contradict a constant ", H(param),
+                        " (the sequence emptied; probability at most alpha if it is constant), "
+                        "last ",
+                        IntervalText(c.evaluation.interval.lo, c.evaluation.interval.hi, 3));
+  }
   std::string item = absl::StrCat(what, " is undecided at ", c.history.back().seeds,
                                   " seeds: ", interval, "; it is decided once the interval (now ",
                                   Value(c.evaluation.interval.Width()), " wide) clears that");

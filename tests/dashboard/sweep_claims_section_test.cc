@@ -220,6 +220,32 @@ TEST_F(SweepClaimsSectionTest, ClaimWithoutSeedsGetsARowWithoutAChart) {
   EXPECT_NE(section.find("<i>started</i>"), std::string::npos) << section;
 }
 
+// A claim whose sequence emptied (the seeds contradict a constant rate) is
+// undecided, and the summary says so instead of asking for more seeds.
+TEST_F(SweepClaimsSectionTest, ContradictorySeedsAreSaidSo) {
+  ReportData data;
+  claims::SweepClaims s;
+  s.sweep = "drift";
+  claims::ClaimResult c;
+  c.claim.set_name("drifting");
+  c.stats_claim.threshold = 0.5;
+  c.seeds = {1, 2};
+  c.history = {{.seed = 1, .seeds = 1, .interval = {0.1, 1}},
+               {.seed = 2, .seeds = 2, .interval = {0.4, 0.6}}};
+  c.evaluation.seeds = 2;
+  c.evaluation.used = 2;
+  c.evaluation.interval = {0.4, 0.6};
+  c.evaluation.contradictory = true;
+  s.claims.push_back(c);
+  data.sweep_claims.push_back(s);
+  const std::string section = Section(RenderReport(data));
+  EXPECT_NE(section.find("<b>sweep drift</b>: 0 of 1 claim held, 1 undecided."), std::string::npos)
+      << section;
+  EXPECT_NE(section.find("its seeds contradict a constant rate"), std::string::npos) << section;
+  EXPECT_EQ(section.find("decided once the interval"), std::string::npos) << section;
+  EXPECT_EQ(Count(section, "class=\"chart\""), 1u) << section;
+}
+
 TEST(ClaimsViewTest, FigureOfSweepReadsTheSweepsName) {
   EXPECT_EQ(FigureOfSweep("figure2"), "Figure 2");
   EXPECT_EQ(FigureOfSweep("figure4-6"), "Figures 4-6");
