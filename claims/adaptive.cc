@@ -78,6 +78,12 @@ std::vector<v1::ClaimState> ClaimStates(const SweepClaims& decided) {
     if (c.status.ok()) {
       s.set_lo(c.evaluation.interval.lo);
       s.set_hi(c.evaluation.interval.hi);
+      for (const SeedStep& step : c.history) {
+        if (step.verdict != stats::Verdict::kUndecided) {
+          s.set_decided_at(step.seeds);
+          break;
+        }
+      }
     } else {
       s.set_note(std::string(c.status.message()));
     }
@@ -91,8 +97,10 @@ std::string ClaimLines(const std::vector<v1::ClaimState>& claims) {
     absl::StrAppend(&out, "  claim ", c.name(), ": ", c.verdict());
     if (c.note().empty()) {
       // "undecided at N seeds" says its seeds already.
-      if (!absl::StartsWith(c.verdict(), "undecided"))
+      if (!absl::StartsWith(c.verdict(), "undecided")) {
         absl::StrAppend(&out, " at ", c.seeds(), " seeds");
+        if (c.decided_at() > 0) absl::StrAppend(&out, " (decided after ", c.decided_at(), ")");
+      }
       absl::StrAppend(&out, absl::StrFormat(", interval [%.4g, %.4g]\n", c.lo(), c.hi()));
     } else {
       absl::StrAppend(&out, " (", c.note(), ")\n");
