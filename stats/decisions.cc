@@ -24,6 +24,7 @@ std::vector<double> Thresholds(const Claim& c) {
     case Relation::kAtMost:
       return {c.threshold};
     case Relation::kBetter:
+    case Relation::kNotBetter:
       return {c.method == Method::kSign ? 0.5 : 0.0};
     case Relation::kNotWorse:
       return {-c.margin};
@@ -207,6 +208,13 @@ Evaluation EvaluateCs(const Claim& c, const Cs& cs, int64_t seeds) {
                                                          : 0.0;
       e.p_held = cs.PValueBelow(t);
       e.p_not_held = cs.PValueAbove(t);
+      break;
+    }
+    case Relation::kNotBetter: {
+      // kBetter's e-process with held and not held exchanged.
+      const double t = c.method == Method::kSign ? 0.5 : 0.0;
+      e.p_held = cs.PValueAbove(t);
+      e.p_not_held = cs.PValueBelow(t);
       break;
     }
     case Relation::kEquivalent:

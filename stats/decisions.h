@@ -63,6 +63,14 @@ enum class Relation {
   kBetter,      // two arms: A better than B (kSign: q > 1/2; kMeanDifference: d > 0)
   kNotWorse,    // two arms, non-inferiority: d > -margin (kMeanDifference)
   kEquivalent,  // two arms, equivalence: -margin < d < margin (kMeanDifference)
+  // Two arms: A is not better than B (kSign: q <= 1/2; kMeanDifference:
+  // d <= 0), the complement of kBetter: held when the CS shows B at least as
+  // good, did not hold when it shows A better. The anytime-valid reading of
+  // "A is not significantly better than B": a fixed-sample test's "p >= 0.05"
+  // is absence of evidence and never decides, whereas this needs evidence
+  // either way (Howard, Ramdas, McAuliffe & Sekhon 2021, Ann. Statist. 49(2):
+  // a CS decides any one-sided hypothesis on its parameter at every time).
+  kNotBetter,
 };
 
 // The parameter and its confidence sequence.

@@ -350,5 +350,57 @@ TEST(ClaimTrackerTest, ClearClaimsAreDecidedTheRightWay) {
   EXPECT_LT(n2, 200);
 }
 
+// "A not better than B" is "A better than B" with held and did not hold
+// exchanged: with the symmetric (Jeffreys) prior on q its p-values are those of
+// "B better than A", since swapping the arms maps q to 1 - q.
+TEST(NotBetterTest, IsBetterWithTheArmsSwapped) {
+  const std::vector<double> a = {1, 5, 2, 8, 3, 9, 4, 4, 7, 6, 2, 3};
+  const std::vector<double> b = {2, 4, 3, 1, 6, 2, 5, 4, 3, 8, 1, 9};  // one tie (seed 8)
+  for (bool higher : {true, false}) {
+    const Claim nb = {
+        .relation = Relation::kNotBetter, .method = Method::kSign, .higher_is_better = higher};
+    const Claim better = {
+        .relation = Relation::kBetter, .method = Method::kSign, .higher_is_better = higher};
+    absl::StatusOr<Evaluation> x = EvaluateClaim(nb, a, b);
+    absl::StatusOr<Evaluation> y = EvaluateClaim(better, b, a);
+    ASSERT_TRUE(x.ok() && y.ok());
+    EXPECT_NEAR(x->p_held, y->p_held, 1e-12);
+    EXPECT_NEAR(x->p_not_held, y->p_not_held, 1e-12);
+    EXPECT_EQ(x->verdict, y->verdict);
+    EXPECT_EQ(x->used, 11);  // the tie is dropped
+    // And the complement of BETTER on the same arms.
+    absl::StatusOr<Evaluation> z = EvaluateClaim(better, a, b);
+    ASSERT_TRUE(z.ok());
+    EXPECT_DOUBLE_EQ(x->p_held, z->p_not_held);
+    EXPECT_DOUBLE_EQ(x->p_not_held, z->p_held);
+  }
+}
+
+TEST(NotBetterTest, DidNotHoldWhenTheSeedsShowABetterHeldWhenTheyShowBAtLeastAsGood) {
+  const Claim nb = {.relation = Relation::kNotBetter, .method = Method::kSign};
+  std::vector<double> a(20, 2), b(20, 1);  // A higher (better) in every seed
+  absl::StatusOr<Evaluation> e = EvaluateClaim(nb, a, b);
+  ASSERT_TRUE(e.ok());
+  EXPECT_EQ(e->verdict, Verdict::kDidNotHold);
+  EXPECT_GT(e->interval.lo, 0.5);
+  e = EvaluateClaim(nb, b, a);  // B better in every seed
+  ASSERT_TRUE(e.ok());
+  EXPECT_EQ(e->verdict, Verdict::kHeld);
+  EXPECT_LT(e->interval.hi, 0.5);
+  // One pair decides nothing: never "held" from lack of evidence.
+  e = EvaluateClaim(nb, std::vector<double>{1}, std::vector<double>{2});
+  ASSERT_TRUE(e.ok());
+  EXPECT_EQ(e->verdict, Verdict::kUndecided);
+  // As a mean difference too.
+  const Claim md = {
+      .relation = Relation::kNotBetter, .method = Method::kMeanDifference, .lo = 1, .hi = 2};
+  EXPECT_TRUE(ValidateClaim(md).ok());
+  e = EvaluateClaim(md, a, b);
+  ASSERT_TRUE(e.ok());
+  EXPECT_EQ(e->verdict, Verdict::kDidNotHold);
+  // A one-arm method is refused.
+  EXPECT_FALSE(ValidateClaim({.relation = Relation::kNotBetter, .method = Method::kRate}).ok());
+}
+
 }  // namespace
 }  // namespace mmrl::stats
