@@ -44,7 +44,9 @@ bool MeasuresSteps(const v1::Statistic& s, const std::string& experiment) {
 // The statistic's bounds [lo, hi], for the mean methods.
 absl::Status SetBounds(const v1::Statistic& s, const v1::RunSpec& example, const std::string& where,
                        stats::Claim* c) {
-  if (s.kind() == v1::Statistic::SUCCESS) {
+  const RunCheckInfo* check = s.kind() == v1::Statistic::CHECK ? FindRunCheck(s.check()) : nullptr;
+  if (s.kind() == v1::Statistic::SUCCESS ||
+      (check != nullptr && check->unit_range && !(s.has_lo() && s.has_hi()))) {
     c->lo = 0;
     c->hi = 1;
     return absl::OkStatus();
@@ -70,17 +72,90 @@ absl::Status SetBounds(const v1::Statistic& s, const v1::RunSpec& example, const
   return absl::OkStatus();
 }
 
+bool IsSignRelation(v1::Claim::Relation r) {
+  return r == v1::Claim::BETTER || r == v1::Claim::NOT_BETTER ||
+         r == v1::Claim::REACHES_CRITERION_BEFORE;
+}
+
+// The registered checks (claims/run_checks.cc computes them). The 0/1 checks
+// of SPEC 8's figures (checks/spec8.h, checks/mlqc_model.h); NaN where a run
+// has nothing to check (e.g. fig5-band on a seed that did not learn).
+constexpr RunCheckInfo kRunChecks[] = {
+    {"hunting-specialised", "hunting",
+     "modules specialised one-to-one (argmax prey kinds of the modules' likelihoods over the "
+     "final fifth a permutation; core/hunting/specialisation.h)",
+     true, true, true},
+    {"hunting-specialised-f90", "hunting",
+     "one-to-one and every module's mean F_i on its own kind >= 0.9 (SPEC 8's wording)", true, true,
+     true},
+    {"fig3-prediction", "hunting",
+     "share of modules whose F_i(.|(2,1), stay) peaks at (2,1) + p_i with probability >= 0.9 "
+     "(latest snapshot)",
+     false, true, true},
+    {"fig3-value", "hunting",
+     "share of modules whose 5 highest cells of V_i are the one-step cells {h - p_i} (latest "
+     "snapshot)",
+     false, true, true},
+    {"fig3-prediction-all", "hunting", "every module's prediction map passes (0/1)", true, true,
+     true},
+    {"fig3-value-all", "hunting", "every module's value map passes (0/1)", true, true, true},
+    {"fig5-band", "pendulum",
+     "Fig. 5 band at the latest model snapshot (a bottom module: a21 in [-12, -4], Q_tt < 0, max "
+     "Re eig(A - BK) > 0; a top module: a21 in [4, 12], Q_tt > 0, reward peak within 0.5 rad of "
+     "pi, max Re eig < 1/(2 tau)), seeds that learned (L <= 100) only",
+     true, true, true},
+    {"fig5-band-any", "pendulum", "the Fig. 5 band at the latest model snapshot, every seed", true,
+     true, true},
+    {"fig7-learned-by-40", "pendulum",
+     "L <= 40, seeds that learned (L <= 100) only: a rate >= 1/2 is a median L <= 40", true, true,
+     true},
+    {"fig7-retention", "pendulum",
+     "retention: fraction of the last 10 trials (91-100 of 100) with upright_time >= 10 s, "
+     "seeds that learned only",
+     false, true, true},
+    {"fig8-both-sides", "pendulum",
+     "at the switch trial a module with a21 < 0 and one with a21 > 0", true, true, true},
+    {"fig8-two-two", "pendulum", "at the switch trial 2 modules with a21 < 0 and 2 with a21 > 0",
+     true, true, true},
+    {"fig8-b-not-collapsed", "pendulum",
+     "the largest module b at the switch trial >= 0.5 (runs that learn b only)", true, true, true},
+    {"fig8-cover", "pendulum",
+     "at the last trial a module in each of short |a21| in [4, 14] and long |a21| in [0.3, 2.5], "
+     "both signs",
+     true, true, true},
+    {"fig8-short-reward-early", "pendulum",
+     "average reward (reward / trial time) on the 10 {1,1} trials up to the switch", false, false,
+     true},
+    {"fig8-short-reward-late", "pendulum",
+     "average reward on the {1,1} trials of the last 20 (after the switch)", false, false, true},
+    {"fig8-long-upright-late", "pendulum",
+     "fraction of the long {0.2,10} trials of the last 20 with upright_time >= 10 s", false, true,
+     true},
+};
+
 }  // namespace
+
+std::span<const RunCheckInfo> RunChecks() { return kRunChecks; }
+
+const RunCheckInfo* FindRunCheck(const std::string& name) {
+  for (const RunCheckInfo& c : kRunChecks) {
+    if (name == c.name) return &c;
+  }
+  return nullptr;
+}
+
+double AScale(const v1::Claim& claim) { return claim.has_a_scale() ? claim.a_scale() : 1.0; }
 
 bool IsTwoArm(v1::Claim::Relation r) {
   return r == v1::Claim::BETTER || r == v1::Claim::NOT_WORSE || r == v1::Claim::EQUIVALENT ||
-         r == v1::Claim::REACHES_CRITERION_BEFORE;
+         r == v1::Claim::REACHES_CRITERION_BEFORE || r == v1::Claim::NOT_BETTER;
 }
 
 absl::StatusOr<bool> Selects(const v1::ArmSelector& selector, const v1::RunSpec& spec,
                              const std::string& where) {
   if (!selector.experiment().empty() && selector.experiment() != spec.experiment()) return false;
   if (!selector.agent().empty() && selector.agent() != spec.agent()) return false;
+  if (selector.trials() != 0 && selector.trials() != spec.trials()) return false;
   const std::map<std::string, google::protobuf::Value> sorted(selector.where().begin(),
                                                               selector.where().end());
   for (const auto& [key, value] : sorted) {
@@ -108,6 +183,10 @@ bool HigherIsBetter(const v1::Statistic& s, const std::string& experiment) {
       return true;
     case v1::Statistic::TRIALS_TO_CRITERION:
       return false;
+    case v1::Statistic::CHECK: {
+      const RunCheckInfo* check = FindRunCheck(s.check());
+      return check == nullptr || check->higher_is_better;
+    }
     default:
       return s.metric() != "steps";
   }
@@ -123,13 +202,46 @@ absl::StatusOr<stats::Claim> ToStatsClaim(const v1::Claim& claim, const v1::RunS
   const v1::Claim::Relation r = claim.relation();
   if (r == v1::Claim::RELATION_UNSPECIFIED) {
     return Invalid(where + ".relation",
-                   "missing: AT_LEAST, AT_MOST, BETTER, NOT_WORSE, EQUIVALENT or "
+                   "missing: AT_LEAST, AT_MOST, BETTER, NOT_BETTER, NOT_WORSE, EQUIVALENT or "
                    "REACHES_CRITERION_BEFORE");
   }
   const v1::Statistic& s = claim.statistic();
   if (s.kind() == v1::Statistic::KIND_UNSPECIFIED) {
     return Invalid(where + ".statistic.kind",
-                   "missing: FINAL, SUCCESS, TRIALS_TO_CRITERION or TRIAL_METRIC");
+                   "missing: FINAL, SUCCESS, TRIALS_TO_CRITERION, TRIAL_METRIC or CHECK");
+  }
+  const RunCheckInfo* check = nullptr;
+  if (s.kind() == v1::Statistic::CHECK) {
+    check = FindRunCheck(s.check());
+    if (check == nullptr) {
+      std::vector<std::string> known;
+      for (const RunCheckInfo& k : kRunChecks) known.push_back(k.name);
+      return Invalid(
+          where + ".statistic.check",
+          absl::StrCat(s.check().empty() ? "missing" : "unknown check '" + s.check() + "'",
+                       " (the registered checks: ", absl::StrJoin(known, ", "), ")"));
+    }
+    if (example.experiment() != check->experiment) {
+      return Invalid(where + ".statistic.check",
+                     absl::StrCat("'", s.check(), "' reads ", check->experiment,
+                                  " runs; arm_a "
+                                  "selects ",
+                                  example.experiment(), " runs"));
+    }
+  } else if (!s.check().empty()) {
+    return Invalid(where + ".statistic.check", "belongs to kind CHECK only");
+  }
+  if (claim.has_a_scale()) {
+    if (!IsSignRelation(r)) {
+      return Invalid(where + ".a_scale",
+                     absl::StrCat(v1::Claim::Relation_Name(r),
+                                  " takes no a_scale (only the sign relations BETTER, NOT_BETTER "
+                                  "and REACHES_CRITERION_BEFORE do)"));
+    }
+    if (!(claim.a_scale() > 0) || !std::isfinite(claim.a_scale())) {
+      return Invalid(where + ".a_scale",
+                     absl::StrCat("must be > 0 and finite, got ", claim.a_scale()));
+    }
   }
   if (IsMarginRelation(r)) {
     if (!(claim.margin() > 0)) {
@@ -156,10 +268,11 @@ absl::StatusOr<stats::Claim> ToStatsClaim(const v1::Claim& claim, const v1::RunS
                    "REACHES_CRITERION_BEFORE compares trials to criterion: use "
                    "TRIALS_TO_CRITERION (or BETTER for another statistic)");
   }
-  if (censored && r != v1::Claim::BETTER && r != v1::Claim::REACHES_CRITERION_BEFORE) {
+  if (censored && !IsSignRelation(r)) {
     return Invalid(where + ".relation",
                    "trials to criterion is censored (never = +inf) and has no mean: compare it "
-                   "with BETTER / REACHES_CRITERION_BEFORE, or state a rate with SUCCESS");
+                   "with BETTER / NOT_BETTER / REACHES_CRITERION_BEFORE, or state a rate with "
+                   "SUCCESS");
   }
   if (s.kind() == v1::Statistic::TRIAL_METRIC && !s.has_higher_is_better() && IsTwoArm(r) &&
       s.metric() != "steps" && s.metric() != "reward" && s.metric() != "upright_time") {
@@ -173,7 +286,7 @@ absl::StatusOr<stats::Claim> ToStatsClaim(const v1::Claim& claim, const v1::RunS
     case v1::Claim::AT_LEAST:
     case v1::Claim::AT_MOST:
       c.relation = r == v1::Claim::AT_LEAST ? stats::Relation::kAtLeast : stats::Relation::kAtMost;
-      if (s.kind() == v1::Statistic::SUCCESS) {
+      if (s.kind() == v1::Statistic::SUCCESS || (check != nullptr && check->binary)) {
         c.method = stats::Method::kRate;
         if (!(c.threshold >= 0 && c.threshold <= 1)) {
           return Invalid(where + ".threshold",
@@ -192,6 +305,10 @@ absl::StatusOr<stats::Claim> ToStatsClaim(const v1::Claim& claim, const v1::RunS
     case v1::Claim::BETTER:
     case v1::Claim::REACHES_CRITERION_BEFORE:
       c.relation = stats::Relation::kBetter;
+      c.method = stats::Method::kSign;
+      break;
+    case v1::Claim::NOT_BETTER:
+      c.relation = stats::Relation::kNotBetter;
       c.method = stats::Method::kSign;
       break;
     case v1::Claim::NOT_WORSE:

@@ -9,8 +9,12 @@
 //   AT_LEAST / AT_MOST on FINAL, TRIAL_METRIC kBettingMean in [lo, hi], c = threshold
 //   BETTER, REACHES_CRITERION_BEFORE         kSign: q = P(A_s better than B_s | no tie) > 1/2,
 //                                            paired by seed (any values; never = +inf)
+//   NOT_BETTER                               kSign, the complement: q <= 1/2
 //   NOT_WORSE, EQUIVALENT                    kMeanDifference of A_s - B_s in [lo, hi]
+//   CHECK (a registered check, kRunChecks)   as SUCCESS where the check is 0/1, as
+//                                            FINAL otherwise (bounds [0, 1] or lo/hi)
 // Trials to criterion is censored (+inf), so only the sign relations take it.
+// A claim's a_scale multiplies arm A's value before a sign comparison.
 //
 // Thread safety: pure functions.
 #pragma once
@@ -34,6 +38,24 @@ inline constexpr double kDefaultSuccessSteps = 6.0;  // Statistic.success_steps 
 
 // Whether the relation compares two arms.
 bool IsTwoArm(v1::Claim::Relation relation);
+
+// A figure check written in C++ (Statistic.kind CHECK): its name and what its
+// per-run value is. The values are computed by claims/run_checks.cc (which
+// checks at start-up that it computes exactly these); the table is here so
+// that a sweep naming an unknown check is refused when it is planned.
+struct RunCheckInfo {
+  const char* name;        // "fig5-band"
+  const char* experiment;  // the runs it reads: "hunting" or "pendulum"
+  const char* text;        // what the value is, for the scorecard
+  bool binary;             // 0/1 per run: a rate (Robbins's mixture)
+  bool unit_range;         // the value is in [0, 1] (else statistic.lo / hi are required)
+  bool higher_is_better;
+};
+std::span<const RunCheckInfo> RunChecks();
+// nullptr if `name` is no registered check.
+const RunCheckInfo* FindRunCheck(const std::string& name);
+// A claim's a_scale (1 unset).
+double AScale(const v1::Claim& claim);
 
 // Whether the resolved `spec` is selected by `selector`. INVALID_ARGUMENT,
 // prefixed by `where`, for a `where` key that is no configuration field or a
