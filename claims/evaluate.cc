@@ -10,6 +10,7 @@
 #include "absl/strings/str_join.h"
 #include "base/status_macros.h"
 #include "checks/spec8.h"
+#include "claims/run_checks.h"
 #include "google/protobuf/util/json_util.h"
 #include "runner/claim_spec.h"
 #include "runner/config.h"
@@ -81,6 +82,11 @@ std::string StatisticText(const v1::Statistic& s, const std::string& experiment)
     case v1::Statistic::TRIALS_TO_CRITERION:
       return hunting ? "trials to criterion (first 200-trial epoch with mean steps <= 10)"
                      : "trials to criterion (SPEC 8's L: 3 trials upright >= 10 s)";
+    case v1::Statistic::CHECK: {
+      const runner::RunCheckInfo* check = runner::FindRunCheck(s.check());
+      return absl::StrCat("check ", s.check(), check != nullptr ? ": " : "",
+                          check != nullptr ? check->text : "");
+    }
     case v1::Statistic::TRIAL_METRIC: {
       const std::string first = s.first_trial() > 0 ? absl::StrCat(s.first_trial()) : "last fifth";
       const std::string last = s.last_trial() > 0 ? absl::StrCat(s.last_trial()) : "end";
@@ -92,6 +98,8 @@ std::string StatisticText(const v1::Statistic& s, const std::string& experiment)
 }
 
 std::string RelationText(const v1::Claim& c, const stats::Claim& sc) {
+  const std::string a =
+      c.has_a_scale() ? absl::StrCat(Number(c.a_scale()), " x A") : std::string("A");
   switch (c.relation()) {
     case v1::Claim::AT_LEAST:
       return absl::StrCat(sc.method == stats::Method::kRate ? "rate" : "mean",
@@ -100,9 +108,13 @@ std::string RelationText(const v1::Claim& c, const stats::Claim& sc) {
       return absl::StrCat(sc.method == stats::Method::kRate ? "rate" : "mean",
                           " <= ", Number(c.threshold()));
     case v1::Claim::BETTER:
-      return "A better than B (paired by seed: P(A better | no tie) > 1/2)";
+      return absl::StrCat(a, " better than B (paired by seed: P(", a, " better | no tie) > 1/2)");
+    case v1::Claim::NOT_BETTER:
+      return absl::StrCat(a, " not better than B (paired by seed: P(", a,
+                          " better | no tie) <= 1/2)");
     case v1::Claim::REACHES_CRITERION_BEFORE:
-      return "A reaches the criterion before B (paired by seed: P(A sooner | no tie) > 1/2)";
+      return absl::StrCat(a, " reaches the criterion before B (paired by seed: P(", a,
+                          " sooner | no tie) > 1/2)");
     case v1::Claim::NOT_WORSE:
       return absl::StrCat("A not worse than B by ", Number(c.margin()),
                           " (paired mean difference, better-oriented, > -margin)");
@@ -123,11 +135,13 @@ absl::StatusOr<RunTrials> ReadRun(store::ResultsReader& reader, const store::Don
   run.steps.assign(T, kNaN);
   run.reward.assign(T, kNaN);
   run.upright.assign(T, kNaN);
+  run.condition.assign(T, -1);
   MMRL_RETURN_IF_ERROR(reader.ForEachTrial(row.run_id, [&](const store::TrialRow& t) {
     if (t.trial() < 1 || static_cast<size_t>(t.trial()) > T) return;
     run.steps[t.trial() - 1] = t.steps();
     run.reward[t.trial() - 1] = t.reward().value_or(kNaN);
     run.upright[t.trial() - 1] = t.upright().value_or(kNaN);
+    run.condition[t.trial() - 1] = t.condition();
   }));
   if (!reader.layout().has_trial_scalar[store::TrialScalar("upright_time")]) run.upright.clear();
   if (!metric.empty() && metric != "steps" && metric != "reward" && metric != "upright_time") {
@@ -190,8 +204,12 @@ ClaimResult Decide(store::ResultsReader& reader, const v1::Claim& claim,
   }
   auto statistic = [&](const SelectedRun& run) -> absl::StatusOr<double> {
     MMRL_ASSIGN_OR_RETURN(RunTrials trials, ReadRun(reader, *run.row, claim.statistic().metric()));
+    if (claim.statistic().kind() == v1::Statistic::CHECK) {
+      return RunCheckValue(claim.statistic().check(), reader, *run.row, run.spec, trials);
+    }
     return RunStatistic(claim.statistic(), trials);
   };
+  const double a_scale = runner::AScale(claim);
   // Seed order: a std::map iterates its seeds ascending.
   for (const auto& [seed, run_a] : a) {
     const SelectedRun* run_b = nullptr;
@@ -221,7 +239,7 @@ ClaimResult Decide(store::ResultsReader& reader, const v1::Claim& claim,
       ++r.missing;
       continue;
     }
-    const absl::Status added = two ? tracker->AddPair(*va, vb) : tracker->Add(*va);
+    const absl::Status added = two ? tracker->AddPair(a_scale * *va, vb) : tracker->Add(*va);
     if (!added.ok()) {
       r.status = absl::InvalidArgumentError(
           absl::StrCat(where, ": seed ", seed, " ('", run_a->row->run_key, "'): ", added.message(),
@@ -232,6 +250,8 @@ ClaimResult Decide(store::ResultsReader& reader, const v1::Claim& claim,
     r.history.push_back(
         {.seed = seed, .seeds = now.seeds, .interval = now.interval, .verdict = now.verdict});
     r.seeds.push_back(seed);
+    r.a_values.push_back(two ? a_scale * *va : *va);
+    if (two) r.b_values.push_back(vb);
   }
   if (two) {
     for (const auto& [seed, run_b] : b) r.missing += a.count(seed) == 0 ? 1 : 0;

@@ -16,6 +16,9 @@
 //   TRIALS_TO_CRITERION  hunting: the last trial of the first full 200-trial epoch with mean
 //                        steps <= 10; pendulum: L (checks/spec8.h); +inf if never
 //   TRIAL_METRIC         the mean of `metric` over the window (non-NULL values)
+//   CHECK                a figure check registered by name (claims/run_checks.h)
+// A two-arm sign claim's a_scale multiplies arm A's value before the pair is
+// compared.
 // A run whose statistic is not measurable (NaN: no stored value in the
 // window) is left out and counted in `missing`.
 //
@@ -47,9 +50,11 @@ struct RunTrials {
   std::string experiment;
   std::vector<double> steps, reward, upright;
   std::map<std::string, std::vector<double>> metrics;  // trial_metrics by name
+  std::vector<int> condition = {};  // the trial's condition (prey kind; the pendulum's parameters)
 };
 
-// The statistic of one run (see the table above); NaN if not measurable.
+// The statistic of one run (see the table above; CHECK needs the store:
+// NaN here, the value comes from RunCheckValue); NaN if not measurable.
 double RunStatistic(const v1::Statistic& statistic, const RunTrials& run);
 
 // A claim's state after one more seed (a pair, for two arms) was added: the
@@ -78,6 +83,9 @@ struct ClaimResult {
   stats::Verdict own_verdict = stats::Verdict::kUndecided;     // at the claim's alpha
   stats::Verdict family_verdict = stats::Verdict::kUndecided;  // Holm at claims_alpha
   std::vector<int64_t> seeds;                                  // the seeds used, ascending
+  // The statistic per seed of `seeds`, as fed to the confidence sequence (arm
+  // A times a_scale); b_values empty for a one-arm claim.
+  std::vector<double> a_values, b_values;
   int missing = 0;  // done runs of an arm left out: not measurable, or its pair not done
   // After every seed of `seeds`, in that order; the last step's interval and
   // own verdict are the evaluation's. Empty if no seed was added.
