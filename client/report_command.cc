@@ -96,9 +96,10 @@ int CmdReport(const std::vector<std::string>& argv, std::ostream& out, std::ostr
   if (!args->Has("quiet")) {
     out << absl::StrFormat(
         "report: %d runs in %d configurations, %d charts, scorecard %d held / %d did not hold / "
-        "%d not run / %d not measurable -> %s (%.1f KB, %.2f s)\n",
+        "%d undecided / %d not run / %d not measurable -> %s (%.1f KB, %.2f s)\n",
         data->runs.size(), data->groups.size(), summary.charts, summary.held, summary.not_held,
-        summary.not_run, summary.not_measurable, path, html.size() / 1024.0, seconds);
+        summary.undecided, summary.not_run, summary.not_measurable, path, html.size() / 1024.0,
+        seconds);
   }
   return kExitOk;
 }

@@ -7,6 +7,7 @@
 #include <set>
 #include <tuple>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/hunting/hunting_env.h"
 #include "core/hunting/optimum.h"
@@ -67,6 +68,8 @@ const char* VerdictText(Verdict v) {
       return "not run";
     case Verdict::kNotMeasurable:
       return "not measurable";
+    case Verdict::kUndecided:
+      return "undecided";
   }
   return "?";
 }
@@ -216,6 +219,116 @@ const GroupStats* StatsOf(const std::vector<GroupStats>& stats, int group) {
     if (s.group == group) return &s;
   }
   return nullptr;
+}
+
+}  // namespace mmrl::dashboard
+
+namespace mmrl::dashboard {
+namespace {
+
+// The paper's sweeps in page order, with the figure their claims' rows show.
+constexpr std::pair<const char*, const char*> kPaperSweeps[] = {
+    {"figure2", "Fig. 2"},         {"figure3", "Fig. 3"}, {"figure4-6", "Figs. 5-6"},
+    {"figure5-exact", "Fig. 5"},   {"figure7", "Fig. 7"}, {"figure7-b2", "Fig. 7 (b2)"},
+    {"heldout-b2", "Fig. 7 (b2)"}, {"figure8", "Fig. 8"}, {"robustness", "robustness"},
+};
+
+const char* TierText(v1::Claim::Tier tier) {
+  switch (tier) {
+    case v1::Claim::FLOOR:
+      return "floor";
+    case v1::Claim::GOAL:
+      return "goal";
+    case v1::Claim::PAPER_WORDS:
+      return "the paper's words";
+    default:
+      return "";
+  }
+}
+
+std::string IntervalOf(const claims::ClaimResult& c) {
+  if (!c.status.ok() || c.evaluation.seeds == 0) return "";
+  const char* parameter = "";
+  switch (c.stats_claim.method) {
+    case stats::Method::kRate:
+      parameter = "rate";
+      break;
+    case stats::Method::kBettingMean:
+    case stats::Method::kEmpiricalBernsteinMean:
+      parameter = "mean";
+      break;
+    case stats::Method::kSign:
+      parameter = "P(A better)";
+      break;
+    case stats::Method::kMeanDifference:
+      parameter = "mean A - B";
+      break;
+  }
+  return absl::StrFormat("%s in [%.3g, %.3g] (%g%% anytime-valid)", parameter,
+                         c.evaluation.interval.lo, c.evaluation.interval.hi,
+                         100 * (1 - c.stats_claim.alpha));
+}
+
+}  // namespace
+
+bool IsPaperSweep(const std::string& sweep) {
+  for (const auto& [name, figure] : kPaperSweeps) {
+    if (sweep == name) return true;
+  }
+  return false;
+}
+
+Verdict ScorecardVerdict(const claims::ClaimResult& c) {
+  if (!c.status.ok()) {
+    return c.status.code() == absl::StatusCode::kFailedPrecondition ? Verdict::kNotRun
+                                                                    : Verdict::kNotMeasurable;
+  }
+  if (c.evaluation.seeds == 0) return Verdict::kNotMeasurable;
+  switch (c.family_verdict) {
+    case stats::Verdict::kHeld:
+      return Verdict::kHeld;
+    case stats::Verdict::kDidNotHold:
+      return Verdict::kNotHeld;
+    case stats::Verdict::kUndecided:
+      return Verdict::kUndecided;
+  }
+  return Verdict::kUndecided;
+}
+
+std::vector<ClaimResult> ComputeScorecard(const ReportData& data,
+                                          const std::vector<GroupStats>& stats) {
+  std::vector<ClaimResult> out;
+  bool any = false;
+  for (const claims::SweepClaims& s : data.sweep_claims) any = any || IsPaperSweep(s.sweep);
+  if (!any) return out;
+  const std::vector<ClaimResult> sections = ComputeSectionRows(data, stats);
+  std::map<std::string, const ClaimResult*> context;
+  for (const ClaimResult& r : sections) {
+    for (const std::string& k : r.keys) context.emplace(k, &r);
+  }
+  for (const auto& [name, figure] : kPaperSweeps) {
+    for (const claims::SweepClaims& s : data.sweep_claims) {
+      if (s.sweep != name) continue;
+      for (const claims::ClaimResult& c : s.claims) {
+        ClaimResult row;
+        row.key = absl::StrCat(s.sweep, "/", c.claim.name());
+        row.figure = figure;
+        row.claim = c.claim.source();
+        row.tier = TierText(c.claim.tier());
+        row.band = absl::StrCat(c.statistic_text, "; ", c.relation_text, " [", c.arms_text, "]");
+        row.verdict = ScorecardVerdict(c);
+        row.seeds = c.status.ok() ? c.evaluation.seeds : -1;
+        row.interval = IntervalOf(c);
+        if (!c.status.ok()) row.measured = std::string(c.status.message());
+        auto it = context.find(row.key);
+        if (it != context.end() && !it->second->measured.empty()) {
+          absl::StrAppend(&row.measured, row.measured.empty() ? "" : "; ", it->second->measured);
+        }
+        out.push_back(std::move(row));
+      }
+    }
+  }
+  return out;
 }
 
 }  // namespace mmrl::dashboard

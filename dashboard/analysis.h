@@ -91,15 +91,32 @@ struct Comparison {
 std::vector<Comparison> ComputeComparisons(const ReportData& data,
                                            const std::vector<GroupStats>& stats);
 
-enum class Verdict { kHeld, kNotHeld, kNotRun, kNotMeasurable };
+// kUndecided: a claim whose confidence sequence still straddles its boundary
+// at the seeds used (claims/evaluate.h).
+enum class Verdict { kHeld, kNotHeld, kNotRun, kNotMeasurable, kUndecided };
 const char* VerdictText(Verdict v);
 
+// A row of the scorecard. The sections' rows (ComputeSectionRows) carry
+// what their figure measures, with the fixed-seed reading of SPEC 8's band;
+// the scorecard (ComputeScorecard) has one row per claim of the paper's
+// sweeps, its verdict from the claim, and the section's measured text beside
+// it (the section row whose `keys` name the claim).
 struct ClaimResult {
   std::string figure;    // "Fig. 2"
-  std::string claim;     // the paper's claim, one sentence
-  std::string band;      // the acceptance band (SPEC 8)
+  std::string claim;     // the paper's claim, one sentence (the scorecard: the claim's source)
+  std::string band;      // the acceptance band (the scorecard: statistic, relation and arms)
   std::string measured;  // what the data says
   Verdict verdict = Verdict::kNotRun;
+  // Section rows: the claims ("sweep/claim-name", sweeps/*.json) this row is
+  // the measured context of.
+  std::vector<std::string> keys = {};
+  // Scorecard rows: the claim's tier ("floor", "goal", "the paper's words"),
+  // its key, seeds used (-1: none), the interval text and the sweep's
+  // family-wise alpha.
+  std::string tier = {};
+  std::string key = {};
+  int64_t seeds = -1;
+  std::string interval = {};
 };
 
 inline Verdict HeldIf(bool ok) { return ok ? Verdict::kHeld : Verdict::kNotHeld; }
@@ -107,10 +124,23 @@ inline Verdict HeldIf(bool ok) { return ok ? Verdict::kHeld : Verdict::kNotHeld;
 // The stats of `group`, or nullptr.
 const GroupStats* StatsOf(const std::vector<GroupStats>& stats, int group);
 
-// The scorecard: every section's rows (section.h), in the registry's order
-// (report.cc).
+// Every section's rows (section.h), in the registry's order (report.cc): what
+// each figure measures, with the fixed-seed reading of its band.
+std::vector<ClaimResult> ComputeSectionRows(const ReportData& data,
+                                            const std::vector<GroupStats>& stats);
+
+// The paper's sweeps (scripts/reproduce.sh), in page order: their claim lists
+// are the paper's claims.
+bool IsPaperSweep(const std::string& sweep);
+// The scorecard: one row per claim of the paper's sweeps that the store holds
+// (data.sweep_claims, decided by claims/evaluate.h), in page order; each
+// row's verdict is the claim's family verdict, its measured text the claim's
+// interval and seeds, then the section row that names it. Empty for a store
+// without the paper's sweeps.
 std::vector<ClaimResult> ComputeScorecard(const ReportData& data,
                                           const std::vector<GroupStats>& stats);
+// The scorecard's verdict of a decided claim.
+Verdict ScorecardVerdict(const claims::ClaimResult& c);
 
 // A value for the scorecard: "n/a" for NaN, "never" for +inf.
 std::string FormatValue(double v, int digits = 3);

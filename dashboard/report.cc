@@ -44,8 +44,8 @@ constexpr char kPageScript[] = R"vl(
 })();
 )vl";
 
-// The registry: every section of the page, in page order. The scorecard is
-// their rows in this order.
+// The registry: every section of the page, in page order. Their rows, in
+// this order, are the measured context of the scorecard's claims.
 constexpr const Section* kSections[] = {
     &kFigure2Section,     &kFigure3Section, &kFigure4Section,     &kFigure56Section,
     &kFigure7Section,     &kFigure8Section, &kRobustnessSection,  &kSeedsSection,
@@ -54,18 +54,33 @@ constexpr const Section* kSections[] = {
 
 void RenderScorecard(const std::vector<ClaimResult>& claims, Page* page, ReportSummary* sum) {
   page->Add(
-      "<section id=\"scorecard\"><h2>Scorecard</h2><p>Each claim of the paper with the acceptance "
-      "band of the spec (SPEC 8), the value measured in this database and the verdict, all "
-      "computed when this file was generated.</p><table class=\"score\"><tr><th>figure</th>"
-      "<th>claim</th><th>band</th><th>measured</th><th>verdict</th></tr>\n");
+      "<section id=\"scorecard\"><h2>Scorecard</h2><p>Each claim of the paper as the paper's "
+      "sweep files state it (sweeps/*.json: its source, the per-run statistic, the arms and the "
+      "relation), decided on the seeds in this database by an anytime-valid confidence sequence "
+      "(valid however often it is looked at and whenever seeds stop), Holm across each sweep's "
+      "claims: <i>held</i>, <i>did not hold</i>, or <i>undecided</i> at the seeds used. Beside "
+      "it, what the figure's section measures. Computed when this file was generated.</p>"
+      "<div class=\"scroll\"><table class=\"score\"><tr><th>figure</th><th>claim (source)</th>"
+      "<th>tier</th><th>statistic and relation</th><th>seeds</th><th>interval</th>"
+      "<th>measured</th><th>verdict</th></tr>\n");
+  if (claims.empty()) {
+    page->Add(
+        "<tr><td colspan=\"8\">No claims of the paper's sweeps in this database (run "
+        "scripts/reproduce.sh; a sweep's own claims are under &ldquo;Claims of your "
+        "sweeps&rdquo;).</td></tr>\n");
+  }
   for (const ClaimResult& c : claims) {
     const char* cls = c.verdict == Verdict::kHeld      ? "held"
                       : c.verdict == Verdict::kNotHeld ? "notheld"
                                                        : "notrun";
-    page->Add(absl::StrCat("<tr><td>", H(c.figure), "</td><td>", H(c.claim), "</td><td>", H(c.band),
-                           "</td><td>", H(c.measured.empty() ? "no data" : c.measured),
-                           "</td><td class=\"", cls, "\">", VerdictText(c.verdict),
-                           "</td></tr>\n"));
+    const std::string verdict = c.verdict == Verdict::kUndecided
+                                    ? absl::StrCat("undecided at ", c.seeds, " seeds")
+                                    : std::string(VerdictText(c.verdict));
+    page->Add(absl::StrCat(
+        "<tr><td>", H(c.figure), "</td><td>", H(c.claim), "</td><td>", H(c.tier), "</td><td>",
+        H(c.band), "</td><td>", c.seeds >= 0 ? absl::StrCat(c.seeds) : std::string("&ndash;"),
+        "</td><td>", H(c.interval), "</td><td>", H(c.measured.empty() ? "no data" : c.measured),
+        "</td><td class=\"", cls, "\">", H(verdict), "</td></tr>\n"));
     ++sum->claims;
     switch (c.verdict) {
       case Verdict::kHeld:
@@ -80,12 +95,15 @@ void RenderScorecard(const std::vector<ClaimResult>& claims, Page* page, ReportS
       case Verdict::kNotMeasurable:
         ++sum->not_measurable;
         break;
+      case Verdict::kUndecided:
+        ++sum->undecided;
+        break;
     }
   }
   page->Add(absl::StrFormat(
-      "</table><p class=\"tally\">%d held, %d did not hold, %d not run, %d not measurable.</p>"
-      "</section>\n",
-      sum->held, sum->not_held, sum->not_run, sum->not_measurable));
+      "</table></div><p class=\"tally\">%d held, %d did not hold, %d undecided, %d not run, %d "
+      "not measurable.</p></section>\n",
+      sum->held, sum->not_held, sum->undecided, sum->not_run, sum->not_measurable));
 }
 
 // The versions that computed the runs (the provenance table): one row per
@@ -166,8 +184,8 @@ std::string Header(const ReportData& data) {
 
 }  // namespace
 
-std::vector<ClaimResult> ComputeScorecard(const ReportData& data,
-                                          const std::vector<GroupStats>& stats) {
+std::vector<ClaimResult> ComputeSectionRows(const ReportData& data,
+                                            const std::vector<GroupStats>& stats) {
   std::vector<ClaimResult> out;
   for (const Section* s : kSections) {
     if (s->append_claims != nullptr) s->append_claims(data, stats, &out);

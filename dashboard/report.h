@@ -24,7 +24,8 @@ namespace mmrl::dashboard {
 
 struct ReportSummary {
   int charts = 0;  // chart containers on the page
-  int claims = 0, held = 0, not_held = 0, not_run = 0, not_measurable = 0;
+  // The scorecard's rows by verdict (undecided: at the seeds used).
+  int claims = 0, held = 0, not_held = 0, undecided = 0, not_run = 0, not_measurable = 0;
 };
 
 std::string RenderReport(const ReportData& data, ReportSummary* summary = nullptr);

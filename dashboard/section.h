@@ -1,13 +1,17 @@
 // A section of the report page: one figure of the paper (2, 3, 4, 5/6, 7, 8),
 // or the robustness or sensitivity tables. Each section lives in one file of
 // dashboard/sections/ and owns everything of its figure: which groups of runs
-// it shows (its selection), what it measures on them, its rows of the
-// scorecard (SPEC 8's claims) and its charts. The sections are listed once,
-// in page order, in report.cc (the registry); the scorecard is their rows
-// concatenated in that order.
+// it shows (its selection), what it measures on them (its rows: each names
+// the claims of the paper's sweep files it is the measured context of, with
+// the fixed-seed reading of SPEC 8's band) and its charts. The sections are
+// listed once, in page order, in report.cc (the registry). The scorecard's
+// rows and verdicts are the claims of the paper's sweep files
+// (analysis.h ComputeScorecard), not these rows.
 //
-// To add a scorecard row or a chart to a figure, edit its section file only;
-// to add a section, write a file and list it in the registry.
+// To add a claim to the scorecard, add it to its sweep file (and name it in
+// the section's row that measures it); to add a chart to a figure, edit its
+// section file only; to add a section, write a file and list it in the
+// registry.
 //
 // Shared by every section: the statistics (stats.h, analysis.h), the page
 // blocks and the palette (page.h), the SPEC 8 checks (checks/).
@@ -24,7 +28,7 @@ namespace mmrl::dashboard {
 
 struct Section {
   const char* name;  // "fig2": also the id of its HTML section where it has one
-  // Appends the section's scorecard rows, in page order; nullptr: none.
+  // Appends the section's measured rows, in page order; nullptr: none.
   void (*append_claims)(const ReportData& data, const std::vector<GroupStats>& stats,
                         std::vector<ClaimResult>* out);
   // Writes the section's HTML (its claim, notes and charts) to the page.

@@ -89,6 +89,7 @@ void AppendMmrlClaims(const ReportData& data, const Figure2Stats& f,
                   "MMRL learns to catch the prey in close to the minimal number of steps.",
                   "optimum <= F_MMRL <= 6.0 (F: mean steps over the last fifth of the trials)", "",
                   Verdict::kNotRun};
+    c.keys = {"figure2/mmrl-near-optimum", "figure2/mmrl-above-optimum"};
     if (Usable(mmrl)) {
       const Group& g = data.groups[f.groups.mmrl];
       const double opt = OptimumOf(data.runs[g.runs.front()]);
@@ -107,6 +108,7 @@ void AppendMmrlClaims(const ReportData& data, const Figure2Stats& f,
   }
   ClaimResult c{"Fig. 2", "MMRL learns fast: its curve drops within the first few hundred trials.",
                 "epoch 2 (trials 201-400) mean steps <= 10", "", Verdict::kNotRun};
+  c.keys = {"figure2/mmrl-learns-fast"};
   if (Usable(mmrl) && data.groups[f.groups.mmrl].trials >= 2 * kHuntingEpoch) {
     int n = 0;
     const double e2 = MeanOfBin(data, f.groups.mmrl, 1, &n);
@@ -126,6 +128,8 @@ void AppendBaselineClaims(const ReportData& data, const Figure2Stats& f,
         "Fig. 2", absl::StrFormat("%s stays far from the optimum, well above MMRL.", name),
         absl::StrFormat("F_%s >= 2 F_MMRL", std::string(name) == "flat Q" ? "flatQ" : "CQL"), "",
         Verdict::kNotRun};
+    c.keys = {std::string(name) == "flat Q" ? "figure2/flatq-far-from-mmrl"
+                                            : "figure2/cql-far-from-mmrl"};
     if (Usable(mmrl) && Usable(base)) {
       c.measured = absl::StrFormat("F = %s vs F_MMRL = %s; ratio %s", MeanCi(*base),
                                    Fmt(mmrl->t.mean, 2), Fmt(base->t.mean / mmrl->t.mean, 2));
@@ -140,6 +144,7 @@ void AppendBaselineClaims(const ReportData& data, const Figure2Stats& f,
                   "two-sided rank test of the per-seed F, paired by seed where the seeds match "
                   "(Wilcoxon 1945 signed-rank; else Mann-Whitney 1947): held only if p >= 0.05",
                   "", Verdict::kNotRun};
+    c.keys = {"figure2/cql-not-better-than-flatq"};
     if (Usable(flat) && Usable(cql)) {
       const RankTest t = CompareGroups(data, f.groups.cql, f.groups.flat_q);
       c.measured = absl::StrFormat("%s; F_CQL %s F_flatQ on %.0f%% of %s", t.Describe(),
@@ -152,6 +157,7 @@ void AppendBaselineClaims(const ReportData& data, const Figure2Stats& f,
   ClaimResult c{"Fig. 2", "CQ-L and flat Q-learning perform on the same order.",
                 "0.5 <= F_CQL / F_flatQ <= 1.5 (\"same order of magnitude\")", "",
                 Verdict::kNotRun};
+  c.keys = {"figure2/cql-flatq-same-order-low", "figure2/cql-flatq-same-order-high"};
   if (Usable(flat) && Usable(cql)) {
     const double ratio = cql->t.mean / flat->t.mean;
     c.measured = absl::StrFormat("ratio %s (F_CQL = %s, F_flatQ = %s)", Fmt(ratio, 2),
@@ -169,6 +175,7 @@ void AppendClaims(const ReportData& data, const std::vector<GroupStats>& stats,
   const GroupStats* mmrl = f.mmrl;
   ClaimResult c{"Sec. 4.1", "The four MMRL modules specialise one-to-one in the four prey kinds.",
                 ">= 80% of MMRL runs one-to-one (SPEC 8: 8/10)", "", Verdict::kNotRun};
+  c.keys = {"figure2/mmrl-specialised"};
   if (Usable(mmrl) && mmrl->spec_n > 0) {
     c.measured = absl::StrFormat("%d/%d runs one-to-one (Wilson 95%% [%s, %s])", mmrl->specialised,
                                  mmrl->spec_n, Fmt(mmrl->spec_ci.lo, 2), Fmt(mmrl->spec_ci.hi, 2));

@@ -72,6 +72,8 @@ void AppendAcrossSeedsClaims(const ReportData& data, std::vector<ClaimResult>* o
                     "share of modules (all seeds) whose 5 highest cells of V_i are {h - p_i} is "
                     ">= 0.9 ([A]: SPEC 8 checks one run)",
                     "", Verdict::kNotRun};
+  peak.keys = {"figure3/fig3b-prediction-modules"};
+  value.keys = {"figure3/fig3a-value-modules"};
   int modules = 0, peak_at = 0, peak_ok = 0, value_ok = 0, seeds = 0;
   std::string per_seed;
   for (const ReportData::RunSnapshots& rs : data.fig3_seeds) {
@@ -120,6 +122,7 @@ void AppendClaims(const ReportData& data, const std::vector<GroupStats>& /*stats
                   "diagonal step along its own kind.",
                   "every module: argmax at (2,1) + p_i with probability >= 0.9", "",
                   Verdict::kNotRun};
+    c.keys = {"figure3/fig3b-prediction-every-seed"};
     if (f3.available) {
       int ok = 0;
       std::string masses;
@@ -140,6 +143,7 @@ void AppendClaims(const ReportData& data, const std::vector<GroupStats>& /*stats
                 "step.",
                 "every module: top-5 cells of V_i = {h - p_i : h in actions}", "",
                 Verdict::kNotRun};
+  c.keys = {"figure3/fig3a-value-every-seed"};
   if (f3.available) {
     int ok = 0;
     std::string counts;

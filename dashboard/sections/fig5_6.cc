@@ -148,6 +148,7 @@ ClaimResult ExactClaim(const ReportData& data, int group) {
                     "the Fig. 5 check (as above) in >= 6/10 seeds, every seed counted, of MLQC(2) "
                     "started from SPEC 5.7's exact local models (exact_init) (SPEC 8)",
                     "", Verdict::kNotRun};
+  exact.keys = {"figure5-exact/fig5-exact-band"};
   if (group < 0) return exact;
   const Figure56Check check = CheckFigure56(data, group);
   const int n = static_cast<int>(check.seeds.size());
@@ -211,6 +212,7 @@ ClaimResult ModelsClaim(const ReportData& data, int n, int g) {
           "[-12, -4], Q_tt < 0, max Re eig(A - BK) > 0) and a top module (a21 in [4, 12], "
           "Q_tt > 0, reward peak within 0.5 rad of pi, max Re eig(A - BK) < 1/(2 tau))"),
       "", Verdict::kNotRun};
+  c.keys = {n == 2 ? "figure4-6/fig5-band-learned-seeds" : "figure4-6/fig6-band-learned-seeds"};
   if (g < 0) return c;
   const Figure56Check check = CheckFigure56(data, g);
   if (!data.has_t_up) {

@@ -159,6 +159,13 @@ void AppendLearnsClaims(const ReportData& data, const Figure7Groups& f7, int k,
                    "retention >= 0.8 (retention: mean over learned seeds of the fraction of "
                    "trials 91-100 with upright_time >= 10 s)",
                    "", Verdict::kNotRun};
+  if (n == 2) {
+    c.keys = {"figure7/mlqc2-learns-floor", "figure7/mlqc2-median-L",
+              "figure7/mlqc2-retention-floor"};
+    goal.keys = {"figure7/mlqc2-learns-goal", "figure7/mlqc2-retention-goal"};
+  } else {
+    c.keys = {absl::StrFormat("figure7/mlqc%d-learns", n)};
+  }
   const int g = f7.mlqc[k];
   if (g >= 0 && !data.has_t_up) {
     c.measured = goal.measured = kNoUprightText;
@@ -202,6 +209,8 @@ void AppendB2Claims(const ReportData& data, const Figure7Groups& f7,
                    "retention >= 0.8, under the preset b2 (B1 + RLS-with-forgetting dynamics + "
                    "tau_p = 0.05 s)",
                    "", Verdict::kNotRun};
+  goal.keys = {"figure7-b2/b2-mlqc2-learns", "figure7-b2/b2-mlqc2-median-L",
+               "figure7-b2/b2-mlqc2-retention"};
   const int g = f7.b2[0];
   if (g >= 0 && !data.has_t_up) {
     goal.measured = kNoUprightText;
@@ -221,6 +230,7 @@ void AppendB2Claims(const ReportData& data, const Figure7Groups& f7,
                    "goal: median L (all seeds, never = inf) of n = 2 < those of n = 4 and 8, "
                    "under the preset b2",
                    "", Verdict::kNotRun};
+  fast.keys = {"figure7-b2/b2-mlqc2-fastest-vs-4", "figure7-b2/b2-mlqc2-fastest-vs-8"};
   ScoreFastest(data, f7.b2, &fast);
   out->push_back(fast);
 }
@@ -234,6 +244,7 @@ void AppendActorCriticClaims(const ReportData& data, const Figure7Groups& f7,
                   "actor-critic learns in <= 2/10 seeds within 100 trials (floor); its L over the "
                   "longest study reported",
                   "", Verdict::kNotRun};
+    c.keys = {"figure7/ac-slow"};
     if (f7.ac >= 0 && !data.has_t_up) {
       c.measured = kNoUprightText;
       c.verdict = Verdict::kNotMeasurable;
@@ -253,6 +264,8 @@ void AppendActorCriticClaims(const ReportData& data, const Figure7Groups& f7,
   ClaimResult c{"Fig. 7", "Every MLQC(n) learns faster than the actor-critic.",
                 "goal: median L of each MLQC(n) < median L of the actor-critic (longest study)", "",
                 Verdict::kNotRun};
+  c.keys = {"figure7/mlqc2-faster-than-ac", "figure7/mlqc4-faster-than-ac",
+            "figure7/mlqc8-faster-than-ac"};
   int present = 0, faster = 0;
   std::string text;
   if (lg >= 0 && data.has_t_up) {
@@ -291,6 +304,7 @@ void AppendClaims(const ReportData& data, const std::vector<GroupStats>& /*stats
   ClaimResult c{"Fig. 7", "MLQC(2) learns fastest of n = 2, 4, 8.",
                 "goal: median L (all seeds, never = inf) of n = 2 < those of n = 4 and 8", "",
                 Verdict::kNotRun};
+  c.keys = {"figure7/mlqc2-fastest-vs-4", "figure7/mlqc2-fastest-vs-8"};
   ScoreFastest(data, f7.mlqc, &c);
   out->push_back(c);
   AppendB2Claims(data, f7, out);

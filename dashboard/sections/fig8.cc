@@ -181,6 +181,9 @@ void AppendFloorClaims(const ReportData& data, int f8, const Figure8Split& split
                 "average reward (1/trial time) of r dt on trials 41-50, mean over runs >= +0.2 "
                 "(floor)",
                 "", Verdict::kNotRun};
+  c.keys = {"figure8/both-sides"};
+  d.keys = {"figure8/two-two-floor"};
+  e.keys = {"figure8/short-reward-before-switch"};
   if (f8 >= 0) {
     const std::string where =
         absl::StrFormat(" at trial %d [%s]", split.switch_trial, GroupLabel(data, f8));
@@ -226,6 +229,8 @@ void AppendSwitchClaims(const ReportData& data, int f8, const Figure8Split& spli
                 "", Verdict::kNotRun};
   ClaimResult two{"Fig. 8", "At the switch the 4 modules split 2+2 (the paper: six of ten runs).",
                   "goal: >= 6/10 runs with a 2+2 split at the switch trial", "", Verdict::kNotRun};
+  b.keys = {"figure8/b-not-collapsed"};
+  two.keys = {"figure8/two-two-six-of-ten"};
   if (f8 >= 0) {
     const std::string where = absl::StrFormat(" [%s]", GroupLabel(data, f8));
     if (!split.learn_b) {
@@ -314,6 +319,9 @@ void AppendLateClaims(const ReportData& data, int f8, const Figure8Split& split,
                  "runs >= 0.5 ([A] SPEC 8 asks to report it and the change in average reward "
                  "from long trials 51-70)",
                  "", Verdict::kNotRun};
+  cover.keys = {"figure8/regimes-covered"};
+  keep.keys = {"figure8/short-keeps-swinging"};
+  up.keys = {"figure8/long-swung-up"};
   if (f8 >= 0) {
     const std::string where = absl::StrFormat(" [%s]", GroupLabel(data, f8));
     if (split.last_trial <= split.switch_trial) {

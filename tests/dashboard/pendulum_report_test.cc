@@ -128,7 +128,7 @@ TEST_F(PendulumReportTest, PendulumSectionsAndScorecardArePopulated) {
   absl::StatusOr<ReportData> data = LoadReportData(*db_, std::nullopt);
   ASSERT_TRUE(data.ok()) << data.status();
   const std::vector<GroupStats> stats = ComputeGroupStats(*data);
-  const std::vector<ClaimResult> claims = ComputeScorecard(*data, stats);
+  const std::vector<ClaimResult> claims = ComputeSectionRows(*data, stats);
   for (const char* text :
        {"MLQC(2) learns the swing-up", "MLQC(4) learns the swing-up", "MLQC(8) learns the swing-up",
         "MLQC(2) learns fastest", "actor-critic is much slower", "faster than the actor-critic",
@@ -175,7 +175,7 @@ TEST_F(PendulumReportTest, TaskOptimumIsSolvedForTheStoredEnvironment) {
   absl::StatusOr<ReportData> data = LoadReportData(*db_, std::nullopt);
   ASSERT_TRUE(data.ok()) << data.status();
   const std::vector<GroupStats> stats = ComputeGroupStats(*data);
-  const std::vector<ClaimResult> without = ComputeScorecard(*data, stats);
+  const std::vector<ClaimResult> without = ComputeSectionRows(*data, stats);
   const ClaimResult* plain = Claim(without, "MLQC(2) learns the swing-up");
   ASSERT_NE(plain, nullptr);
   EXPECT_EQ(plain->measured.find("task optimum"), std::string::npos) << plain->measured;
@@ -190,7 +190,7 @@ TEST_F(PendulumReportTest, TaskOptimumIsSolvedForTheStoredEnvironment) {
   grid.omega_nodes = 25;
   grid.torque_levels = 11;
   const double j7 = pendulum::SolveOptimum(fig7_env, 0, grid).j;
-  const std::vector<ClaimResult> claims = ComputeScorecard(*data, stats);
+  const std::vector<ClaimResult> claims = ComputeSectionRows(*data, stats);
   const ClaimResult* mlqc2 = Claim(claims, "MLQC(2) learns the swing-up");
   ASSERT_NE(mlqc2, nullptr);
   EXPECT_NE(mlqc2->measured.find(absl::StrFormat("task optimum {1, 1}: J %.2f,", j7)),
@@ -247,7 +247,7 @@ TEST_F(PendulumReportTest, OlderStoreWithoutPendulumTablesIsToleratedAndSaysSo) 
   EXPECT_EQ(data->upright_column, "");
   EXPECT_EQ(data->a21_source, "");
   EXPECT_FALSE(data->trace.has_value());
-  const std::vector<ClaimResult> claims = ComputeScorecard(*data, ComputeGroupStats(*data));
+  const std::vector<ClaimResult> claims = ComputeSectionRows(*data, ComputeGroupStats(*data));
   const ClaimResult* c = Claim(claims, "MLQC(2) learns the swing-up");
   ASSERT_NE(c, nullptr);
   EXPECT_EQ(c->verdict, Verdict::kNotMeasurable);

@@ -178,7 +178,7 @@ TEST(ModuleModelTest, ControlCostFromTheConfiguration) {
 TEST(PendulumVerdictsTest, Figure5FlipsWithTheTopModule) {
   for (const bool good : {true, false}) {
     const ReportData d = Figure56Data(2, good);
-    const ClaimResult c = Find(ComputeScorecard(d, ComputeGroupStats(d)), "With 2 modules");
+    const ClaimResult c = Find(ComputeSectionRows(d, ComputeGroupStats(d)), "With 2 modules");
     EXPECT_EQ(c.verdict, good ? Verdict::kHeld : Verdict::kNotHeld) << c.measured;
     EXPECT_NE(c.measured.find(good ? "10/10 learned seeds hold" : "0/10 learned seeds hold"),
               std::string::npos)
@@ -195,7 +195,7 @@ TEST(PendulumVerdictsTest, Figure5FlipsWithTheTopModule) {
 TEST(PendulumVerdictsTest, Figure6FlipsWithTheTopModule) {
   for (const bool good : {true, false}) {
     const ReportData d = Figure56Data(8, good);
-    const ClaimResult c = Find(ComputeScorecard(d, ComputeGroupStats(d)), "With 8 modules");
+    const ClaimResult c = Find(ComputeSectionRows(d, ComputeGroupStats(d)), "With 8 modules");
     EXPECT_EQ(c.verdict, good ? Verdict::kHeld : Verdict::kNotHeld) << c.measured;
   }
 }
@@ -203,7 +203,7 @@ TEST(PendulumVerdictsTest, Figure6FlipsWithTheTopModule) {
 TEST(PendulumVerdictsTest, Figure5WithoutALearnedSeedIsNotMeasurable) {
   ReportData d = Figure56Data(2, true);
   for (RunAggregate& a : d.aggregates) a.trials_to_criterion = INFINITY;
-  const ClaimResult c = Find(ComputeScorecard(d, ComputeGroupStats(d)), "With 2 modules");
+  const ClaimResult c = Find(ComputeSectionRows(d, ComputeGroupStats(d)), "With 2 modules");
   EXPECT_EQ(c.verdict, Verdict::kNotMeasurable) << c.measured;
 }
 
@@ -230,7 +230,7 @@ TEST(PendulumVerdictsTest, Figure5FromExactInitialModelsFlipsAtSixOfTen) {
   for (const Case& k : {Case{10, Verdict::kHeld}, Case{6, Verdict::kHeld},
                         Case{5, Verdict::kNotHeld}, Case{0, Verdict::kNotHeld}}) {
     const ReportData d = ExactInitData(k.holding);
-    const std::vector<ClaimResult> claims = ComputeScorecard(d, ComputeGroupStats(d));
+    const std::vector<ClaimResult> claims = ComputeSectionRows(d, ComputeGroupStats(d));
     const ClaimResult c = Find(claims, "From exact initial models plus learning");
     EXPECT_EQ(c.verdict, k.want) << k.holding << ": " << c.measured;
     EXPECT_NE(c.measured.find(absl::StrCat(k.holding, "/10 seeds hold")), std::string::npos)
@@ -241,7 +241,7 @@ TEST(PendulumVerdictsTest, Figure5FromExactInitialModelsFlipsAtSixOfTen) {
   }
   // Without such a group the row is not run, and a random-models group does not fill it.
   const ReportData random = Figure56Data(2, true);
-  EXPECT_EQ(Find(ComputeScorecard(random, ComputeGroupStats(random)),
+  EXPECT_EQ(Find(ComputeSectionRows(random, ComputeGroupStats(random)),
                  "From exact initial models plus learning")
                 .verdict,
             Verdict::kNotRun);
@@ -268,7 +268,7 @@ TEST(PendulumVerdictsTest, Mlqc2RetentionFloorAndGoalFlip) {
        {Case{9, Verdict::kHeld, Verdict::kHeld}, Case{6, Verdict::kHeld, Verdict::kNotHeld},
         Case{3, Verdict::kNotHeld, Verdict::kNotHeld}}) {
     const ReportData d = RetentionData(k.kept);
-    const std::vector<ClaimResult> claims = ComputeScorecard(d, ComputeGroupStats(d));
+    const std::vector<ClaimResult> claims = ComputeSectionRows(d, ComputeGroupStats(d));
     const ClaimResult floor = Find(claims, "MLQC(2) learns the swing-up");
     const ClaimResult goal = Find(claims, "MLQC(2) learns reliably and keeps");
     EXPECT_EQ(floor.verdict, k.floor) << k.kept << ": " << floor.measured;
@@ -278,7 +278,7 @@ TEST(PendulumVerdictsTest, Mlqc2RetentionFloorAndGoalFlip) {
   // The learned fraction decides the goal too: 7/10 learned is not >= 8/10.
   ReportData d = RetentionData(10);
   for (int i = 0; i < 3; ++i) d.aggregates[i].trials_to_criterion = INFINITY;
-  EXPECT_EQ(Find(ComputeScorecard(d, ComputeGroupStats(d)), "MLQC(2) learns reliably").verdict,
+  EXPECT_EQ(Find(ComputeSectionRows(d, ComputeGroupStats(d)), "MLQC(2) learns reliably").verdict,
             Verdict::kNotHeld);
 }
 
@@ -344,7 +344,7 @@ TEST(PendulumVerdictsTest, B2GoalRowsFlipAndLeaveTheB1RowsAlone) {
   };
   for (const Case& k : cases) {
     const ReportData d = B1AndB2Data(k.kept, k.L);
-    const std::vector<ClaimResult> claims = ComputeScorecard(d, ComputeGroupStats(d));
+    const std::vector<ClaimResult> claims = ComputeSectionRows(d, ComputeGroupStats(d));
     const ClaimResult b1_goal = Find(claims, "MLQC(2) learns reliably and keeps");
     const ClaimResult b2_goal = Find(claims, "Revised reading b2: MLQC(2) learns reliably");
     const ClaimResult b1_fast = Find(claims, "MLQC(2) learns fastest");
@@ -358,7 +358,7 @@ TEST(PendulumVerdictsTest, B2GoalRowsFlipAndLeaveTheB1RowsAlone) {
   }
   // Without a b2 group there are no b2 rows; the B1 rows are unchanged.
   ReportData d = RetentionData(9);
-  const std::vector<ClaimResult> claims = ComputeScorecard(d, ComputeGroupStats(d));
+  const std::vector<ClaimResult> claims = ComputeSectionRows(d, ComputeGroupStats(d));
   for (const ClaimResult& c : claims) EXPECT_EQ(c.claim.find("b2"), std::string::npos) << c.claim;
   EXPECT_EQ(Find(claims, "MLQC(2) learns reliably and keeps").verdict, Verdict::kHeld);
 }
@@ -399,7 +399,7 @@ ReportData Figure8Data(bool good) {
 TEST(PendulumVerdictsTest, Figure8FloorAndGoalsFlip) {
   for (const bool good : {true, false}) {
     const ReportData d = Figure8Data(good);
-    const std::vector<ClaimResult> claims = ComputeScorecard(d, ComputeGroupStats(d));
+    const std::vector<ClaimResult> claims = ComputeSectionRows(d, ComputeGroupStats(d));
     const Verdict want = good ? Verdict::kHeld : Verdict::kNotHeld;
     for (const char* text :
          {"torque gain b does not collapse", "split 2+2 (the paper", "cover the 4 regimes",
@@ -424,7 +424,7 @@ TEST(PendulumVerdictsTest, Figure8BHeldAtItsTaskValueIsNotMeasurable) {
   ReportData d = Figure8Data(true);
   for (RunInfo& r : d.runs) r.learn_b = false;
   const ClaimResult c =
-      Find(ComputeScorecard(d, ComputeGroupStats(d)), "torque gain b does not collapse");
+      Find(ComputeSectionRows(d, ComputeGroupStats(d)), "torque gain b does not collapse");
   EXPECT_EQ(c.verdict, Verdict::kNotMeasurable) << c.measured;
 }
 

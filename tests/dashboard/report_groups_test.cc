@@ -126,7 +126,7 @@ TEST_F(ReportGroupsTest, DefaultIsTheResolvedConfigurationNotTheRunKey) {
   EXPECT_EQ(f2.flat_q, -1);
   EXPECT_EQ(f2.cql, -1);
   EXPECT_EQ(f2.mmrl, -1);
-  EXPECT_EQ(Claim(ComputeScorecard(d, ComputeGroupStats(d)), "close to the minimal")->verdict,
+  EXPECT_EQ(Claim(ComputeSectionRows(d, ComputeGroupStats(d)), "close to the minimal")->verdict,
             Verdict::kNotRun);
 
   // A store written by an older build, whose `mmrl run` keys had no
@@ -236,7 +236,7 @@ TEST_F(ReportGroupsTest, CqlNotSignificantlyBetterIsTheRankTest) {
   const std::string db = Path("f2.db");
   ASSERT_TRUE(bench::WriteSyntheticStore(db, o).ok());
   ReportData d = Load(db);
-  std::vector<ClaimResult> claims = ComputeScorecard(d, ComputeGroupStats(d));
+  std::vector<ClaimResult> claims = ComputeSectionRows(d, ComputeGroupStats(d));
   // Synthetic CQ-L (~14) is far better than flat Q (~21) on all 10 seeds.
   const ClaimResult* rank = Claim(claims, "not significantly better");
   ASSERT_NE(rank, nullptr);
@@ -255,14 +255,14 @@ TEST_F(ReportGroupsTest, CqlNotSignificantlyBetterIsTheRankTest) {
       "WHERE pair.cql = trials.run_id AND t.trial = trials.trial) "
       "WHERE run_id IN (SELECT cql FROM pair)");
   d = Load(db);
-  claims = ComputeScorecard(d, ComputeGroupStats(d));
+  claims = ComputeSectionRows(d, ComputeGroupStats(d));
   EXPECT_EQ(Claim(claims, "not significantly better")->verdict, Verdict::kHeld);
   EXPECT_EQ(Claim(claims, "same order")->verdict, Verdict::kHeld);
   Sql(db,
       "UPDATE trials SET steps = 3 * steps WHERE run_id IN (SELECT run_id FROM runs WHERE agent = "
       "'cql')");
   d = Load(db);
-  claims = ComputeScorecard(d, ComputeGroupStats(d));
+  claims = ComputeSectionRows(d, ComputeGroupStats(d));
   EXPECT_EQ(Claim(claims, "same order")->verdict, Verdict::kNotHeld);
 }
 

@@ -94,7 +94,7 @@ TEST_F(ReportTest, ScorecardVerdictsComeFromTheData) {
   absl::StatusOr<ReportData> data = LoadReportData(db, std::nullopt);
   ASSERT_TRUE(data.ok()) << data.status();
   std::vector<GroupStats> stats = ComputeGroupStats(*data);
-  std::vector<ClaimResult> claims = ComputeScorecard(*data, stats);
+  std::vector<ClaimResult> claims = ComputeSectionRows(*data, stats);
   const ClaimResult* near_optimal = Claim(claims, "close to the minimal number of steps");
   ASSERT_NE(near_optimal, nullptr);
   EXPECT_EQ(near_optimal->verdict, Verdict::kHeld) << near_optimal->measured;
@@ -123,7 +123,7 @@ TEST_F(ReportTest, ScorecardVerdictsComeFromTheData) {
   data = LoadReportData(db, std::nullopt);
   ASSERT_TRUE(data.ok()) << data.status();
   stats = ComputeGroupStats(*data);
-  claims = ComputeScorecard(*data, stats);
+  claims = ComputeSectionRows(*data, stats);
   EXPECT_EQ(Claim(claims, "close to the minimal number of steps")->verdict, Verdict::kNotHeld);
   EXPECT_EQ(Claim(claims, "MMRL learns fast")->verdict, Verdict::kNotHeld);
   EXPECT_EQ(Claim(claims, "flat Q stays far")->verdict, Verdict::kNotHeld);
@@ -207,7 +207,7 @@ TEST_F(ReportTest, PendulumColumnsAreUsedWhenPresent) {
     }
   }
   const std::vector<GroupStats> stats = ComputeGroupStats(*data);
-  const std::vector<ClaimResult> claims = ComputeScorecard(*data, stats);
+  const std::vector<ClaimResult> claims = ComputeSectionRows(*data, stats);
   EXPECT_NE(Claim(claims, "MLQC(2) learns the swing-up")->verdict, Verdict::kNotRun);
   EXPECT_NE(Claim(claims, "actor-critic is much slower")->verdict, Verdict::kNotRun);
   ReportSummary with;
@@ -220,7 +220,11 @@ TEST_F(ReportTest, PendulumColumnsAreUsedWhenPresent) {
   ReportSummary without;
   RenderReport(*hunting_only, &without);
   EXPECT_GT(with.charts, without.charts);
-  EXPECT_GE(without.not_run, 6);  // Figures 4-8
+  // The synthetic sweeps state no claims: the scorecard (the paper's sweeps'
+  // claims) has no row, and the page still renders its section.
+  EXPECT_EQ(without.claims, 0);
+  EXPECT_EQ(with.claims, 0);
+  EXPECT_NE(RenderReport(*hunting_only).find("<section id=\"scorecard\">"), std::string::npos);
 }
 
 TEST_F(ReportTest, SensitivityChartsForSweptParameters) {
