@@ -232,6 +232,13 @@ TEST_F(ClaimsStoreTest, BadClaimsExitTwoAndWriteNothing) {
        "claims[0].alpha: must be in (0, 1)"},
       {R"("relation": "BETTER"})", R"("relation": "NOT_WORSE", "margin": -2})",
        "claims[1].margin: must be > 0"},
+      {R"("kind": "FINAL"})", R"("kind": "CHECK", "check": "fig9"})",
+       "claims[1].statistic.check: unknown check 'fig9' (the registered checks: "
+       "hunting-specialised, "},
+      {R"("relation": "BETTER"})", R"("relation": "BETTER", "a_scale": -2})",
+       "claims[1].a_scale: must be > 0"},
+      {R"("threshold": 0.5})", R"("threshold": 0.5, "a_scale": 2})",
+       "claims[0].a_scale: AT_LEAST takes no a_scale"},
   };
   for (const Case& c : cases) {
     std::string json = kUserSweep;
