@@ -198,6 +198,17 @@ class AdaptiveFarmTest : public ::testing::Test {
   fs::path dir_;
 };
 
+TEST_F(AdaptiveFarmTest, MaxBelowMinIsBadUsageAndCreatesNoDatabase) {
+  const std::string sweep = Write("bad.json", TwoStudies(R"({"min": 10, "max": 5, "batch": 5})"));
+  for (const char* command : {"run-sweep", "local"}) {
+    const auto r = Cli({command, sweep, "--db", Path("bad.db"), "--quiet"});
+    EXPECT_EQ(r.code, kExitUsage) << command;
+    EXPECT_NE(r.err.find("studies[0].seeds.max: must be >= min (10), got 5"), std::string::npos)
+        << r.err;
+    EXPECT_FALSE(fs::exists(Path("bad.db"))) << command;
+  }
+}
+
 TEST_F(AdaptiveFarmTest, RunSweepAndLocalAddTheSameBatchesUntilMaxAndResumeWithoutRerunning) {
   const std::string sweep = Write("s.json", TwoStudies(R"({"min": 2, "max": 6, "batch": 2})"));
   const auto in_process = Cli({"run-sweep", sweep, "--db", Path("a.db"), "--quiet"});
