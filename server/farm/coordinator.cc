@@ -310,7 +310,7 @@ void Coordinator::TrackClaims(int64_t sweep_id, const std::string& spec_json) {
   // decision is shown until then.
   if (!google::protobuf::util::MessageDifferencer::Equals(state.spec, *spec)) {
     state.spec = *std::move(spec);
-    state.decided_total = -1;
+    state.decided_done = -1;
   }
 }
 
@@ -318,7 +318,7 @@ bool Coordinator::AwaitsDecision(int64_t sweep_id) const {
   auto it = claims_.find(sweep_id);
   if (it == claims_.end()) return false;
   const std::optional<SweepProgress> p = scheduler_.Progress(sweep_id);
-  return p && p->pending == 0 && p->running == 0 && p->total != it->second.decided_total;
+  return p && p->pending == 0 && p->running == 0 && p->done != it->second.decided_done;
 }
 
 void Coordinator::DecideClaims() {
@@ -330,10 +330,10 @@ void Coordinator::DecideClaims() {
     }
   }
   for (const auto& [id, spec] : due) {
-    int64_t total = -1;
+    int64_t done = -1;
     {
       std::lock_guard<std::mutex> lock(mu_);
-      if (const std::optional<SweepProgress> p = scheduler_.Progress(id)) total = p->total;
+      if (const std::optional<SweepProgress> p = scheduler_.Progress(id)) done = p->done;
     }
     // On the ticker thread, through a reader of its own: the writer goes on.
     std::vector<v1::ClaimState> states;
@@ -368,7 +368,7 @@ void Coordinator::DecideClaims() {
     if (!status.ok() || !batch) {
       // Decided at this many runs (or not decidable: said once, not retried
       // every tick; a resubmission or a restart decides again).
-      state.decided_total = total;
+      state.decided_done = done;
       if (!status.ok()) {
         LogLimited(absl::StrCat("sweep ", spec.name(),
                                 ": its claims could not be decided: ", status.message()));

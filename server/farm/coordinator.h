@@ -138,14 +138,17 @@ class Coordinator {
   // ---- Claims and adaptive seeds (claims/adaptive.h) ----
   // A sweep with claims, as the coordinator last decided them.
   struct SweepClaimsState {
-    v1::Sweep spec;              // as stored (planned seeds included)
-    int64_t decided_total = -1;  // the runs it had when its claims were last decided
+    v1::Sweep spec;  // as stored (planned seeds included)
+    // Its done runs when its claims were last decided: a decision is due again
+    // once more are done (a batch, a retry, a resume) or its spec changed.
+    int64_t decided_done = -1;
     std::vector<v1::ClaimState> claims;
   };
   // Tracks sweep `sweep_id` if its stored spec states claims. Caller holds mu_.
   void TrackClaims(int64_t sweep_id, const std::string& spec_json);
   // True when every run of a tracked sweep has ended (none pending, leased or
-  // committing) and its claims were not decided at this many runs. Caller holds mu_.
+  // committing) and its claims were not decided at this many done runs. Caller
+  // holds mu_.
   bool AwaitsDecision(int64_t sweep_id) const;
   // Decides the claims of the sweeps that await it, and plans the next batch
   // of an adaptive sweep whose claims are undecided (the ticker calls this).
