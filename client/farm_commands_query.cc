@@ -19,6 +19,7 @@
 #include "base/flags.h"
 #include "client/farm_commands.h"
 #include "client/farm_commands_util.h"
+#include "server/store/sqlite.h"
 
 namespace mmrl::cli {
 
@@ -168,22 +169,17 @@ int CmdQuery(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   }
   const std::string path = *args->Get("db");
   if (access(path.c_str(), R_OK) != 0) return Usage(err, "query", "cannot read '" + path + "'");
-  sqlite3* db = nullptr;
-  int rc = sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
-  std::unique_ptr<sqlite3, int (*)(sqlite3*)> closer(db, sqlite3_close);
-  if (rc != SQLITE_OK)
-    return Failure(err, "query", absl::StrCat("open ", path, ": ", sqlite3_errmsg(db)));
+  // Read-only, and on read-only media immutable (store::Db::OpenForReading);
+  // the schema is read there, so that a file that is not a database fails
+  // (exit 1) even for a statement that reads no table.
+  absl::StatusOr<store::Db> opened = store::Db::OpenForReading(path);
+  if (!opened.ok()) return Failure(err, "query", std::string(opened.status().message()));
+  sqlite3* db = opened->get();
   sqlite3_busy_timeout(db, 5000);
-  // Read the schema now, so that a file that is not a database fails (exit 1)
-  // even for a statement that reads no table.
-  if (sqlite3_exec(db, "SELECT 1 FROM sqlite_schema LIMIT 1", nullptr, nullptr, nullptr) !=
-      SQLITE_OK) {
-    return Failure(err, "query", absl::StrCat(path, ": ", sqlite3_errmsg(db)));
-  }
   const std::string& sql = args->positional[0];
   sqlite3_stmt* raw = nullptr;
   const char* tail = nullptr;
-  rc = sqlite3_prepare_v2(db, sql.c_str(), static_cast<int>(sql.size()), &raw, &tail);
+  int rc = sqlite3_prepare_v2(db, sql.c_str(), static_cast<int>(sql.size()), &raw, &tail);
   std::unique_ptr<sqlite3_stmt, int (*)(sqlite3_stmt*)> stmt(raw, sqlite3_finalize);
   // SQLITE_ERROR is the statement's fault (syntax, no such table): bad usage.
   // Anything else (not a database, corrupt, I/O, busy) is the command failing.

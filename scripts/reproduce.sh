@@ -12,9 +12,10 @@ cd "$(dirname "$0")/.."
 
 scripts/deps.sh
 echo "== build (Release) =="
-# Only the CLI is built, in the same tree (and configuration) as scripts/test.sh
-# uses, so that running one after the other rebuilds nothing twice.
-MMRL_TARGETS=mmrl scripts/build.sh build -DCMAKE_BUILD_TYPE=Release
+# Only the CLI is built, in the same tree and with the same cache options as
+# scripts/test.sh (-Werror included: a differing option changes every compile
+# command), so that running one after the other rebuilds nothing twice.
+MMRL_TARGETS=mmrl scripts/build.sh build -DCMAKE_BUILD_TYPE=Release -DMMRL_WERROR=ON
 
 mkdir -p results
 db=results/paper.db

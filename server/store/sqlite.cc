@@ -3,10 +3,13 @@
 #include <sqlite3.h>
 
 #include <climits>
+#include <filesystem>
+#include <system_error>
 
 #include "absl/strings/cord.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "base/status_macros.h"
 
 namespace mmrl::store {
@@ -121,6 +124,56 @@ absl::StatusOr<Db> Db::Open(const std::string& path, int flags) {
                                              " (sqlite code ", rc, ")"));
   }
   return Db(raw, path);
+}
+
+namespace {
+
+// `path` as a file: URI ("%" "?" "#" escaped, RFC 3986 as SQLite reads it).
+std::string FileUri(const std::string& path) {
+  std::string uri = "file:";
+  for (const char c : path) {
+    if (c == '%' || c == '?' || c == '#') {
+      absl::StrAppend(&uri, absl::StrFormat("%%%02X", static_cast<unsigned char>(c)));
+    } else {
+      uri += c;
+    }
+  }
+  return uri;
+}
+
+}  // namespace
+
+absl::StatusOr<Db> Db::OpenForReading(const std::string& path, bool* immutable,
+                                      bool force_immutable) {
+  if (immutable != nullptr) *immutable = false;
+  constexpr std::string_view kProbe = "SELECT count(*) FROM sqlite_schema";
+  absl::Status first;
+  if (!force_immutable) {
+    MMRL_ASSIGN_OR_RETURN(Db db, Open(path, SQLITE_OPEN_READONLY));
+    first = db.QueryInt64(kProbe).status();
+    if (first.ok()) return db;
+    // CANTOPEN (no -shm could be made) or READONLY_* (a -shm that cannot be
+    // written): the media are read-only. Anything else is the file's own.
+    const int primary = SqliteResultCode(first).value_or(0) & 0xff;
+    if (primary != SQLITE_CANTOPEN && primary != SQLITE_READONLY) return first;
+  }
+  std::error_code ec;
+  const std::string wal = path + "-wal";
+  if (std::filesystem::exists(wal, ec) && std::filesystem::file_size(wal, ec) > 0 && !ec) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "cannot read '", path, "' in place: it is in WAL mode on read-only media and its '", wal,
+        "' holds changes the database file lacks (the writer did not checkpoint them); copy both "
+        "files to a writable directory and read the copy, or checkpoint it where it can be "
+        "written: sqlite3 '",
+        path, "' 'PRAGMA wal_checkpoint(TRUNCATE)'",
+        first.ok() ? "" : absl::StrCat(" (", first.message(), ")")));
+  }
+  MMRL_ASSIGN_OR_RETURN(
+      Db db, Open(FileUri(path) + "?immutable=1", SQLITE_OPEN_READONLY | SQLITE_OPEN_URI));
+  db.path_ = path;
+  MMRL_RETURN_IF_ERROR(db.QueryInt64(kProbe).status());
+  if (immutable != nullptr) *immutable = true;
+  return db;
 }
 
 Db::~Db() { Close(); }

@@ -77,6 +77,19 @@ class Db {
   // Opens `path` with sqlite3_open_v2(flags | SQLITE_OPEN_NOMUTEX |
   // SQLITE_OPEN_EXRESCODE). On failure the message names the path.
   static absl::StatusOr<Db> Open(const std::string& path, int flags);
+  // Opens `path` for reading only (SQLITE_OPEN_READONLY: never created or
+  // written) and reads its schema, so that a file that cannot be read fails
+  // here. A store in WAL mode needs its -shm file beside it, which SQLite
+  // cannot create on read-only media (a read-only directory or mount): then,
+  // when no -wal file holds changes that the database file lacks, it is
+  // opened immutable (URI `file:PATH?immutable=1`: no -shm, no locks; right
+  // only while nobody writes the file, which read-only media guarantees) and
+  // *immutable (if given) is set. Otherwise FAILED_PRECONDITION says how to
+  // read it: copy the file with its -wal to a writable directory. `force_immutable`
+  // takes the immutable path without trying the first (what tests use to
+  // check it where no read-only mount can be made).
+  static absl::StatusOr<Db> OpenForReading(const std::string& path, bool* immutable = nullptr,
+                                           bool force_immutable = false);
 
   Db() = default;  // not open
   ~Db();
