@@ -55,6 +55,8 @@ commands:
   status     progress of one or all sweeps on a coordinator
   list       the sweeps a coordinator knows
   cancel     cancel the unfinished runs of a sweep
+  resume     re-open a cancelled sweep: its cancelled runs queued again, done runs kept
+  retry      queue a sweep's failed runs again (their earlier attempts and errors kept)
   watch      a live progress line for a sweep until it finishes
   query      run a read-only SQL query on a results database
   help       show this text, or `mmrl help COMMAND` for a command's options
@@ -266,6 +268,7 @@ const std::vector<FlagSpec> kSweepFlags = {
     {"threads", "N", "worker threads, 1..256 (default: all cores)"},
     // As mmrl-coordinator's flag of that name (the default's why: runner/sweep.h).
     {"max-runs-per-sweep", "N", "runs the sweep may expand to, 1..1000000 (default 10000)"},
+    {"dry-run", "", "print the plan's difference against the stored sweep; write nothing"},
     {"quiet", "", "no progress on stderr"},
 };
 
@@ -297,10 +300,12 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
   absl::StatusOr<ParsedArgs> args = ParseArgs(argv, kSweepFlags);
   if (!args.ok()) return Usage(err, "run-sweep", std::string(args.status().message()));
   if (args->help) {
-    out << "usage: mmrl run-sweep SWEEP.json --db FILE [--threads N]\n\nExpands a sweep file"
-           " into runs, records the plan, then runs every run not yet done, in parallel.\n"
-           "Re-running the same sweep on the same database resumes it; a changed sweep under"
-           " the same name is refused.\nResults are identical for any thread count.\n\noptions:\n"
+    out << "usage: mmrl run-sweep SWEEP.json --db FILE [--threads N] [--dry-run]\n\nExpands a"
+           " sweep file into runs, records the plan, then runs every run not yet done, in"
+           " parallel.\nRe-running the same sweep on the same database resumes it; a sweep with"
+           " more seeds, grid values, agents or studies grows it; any other change under the"
+           " same name is refused. --dry-run prints what would be added and kept, and writes"
+           " nothing.\nResults are identical for any thread count.\n\noptions:\n"
         << FlagHelp(kSweepFlags);
     return kExitOk;
   }
@@ -328,6 +333,7 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
                  args->positional[0] + ": " + std::string(plan.status().message()));
 
   const std::string db_path = *args->Get("db");
+  if (args->Has("dry-run")) return DryRunOnStore("run-sweep", *sweep, max_runs, db_path, out, err);
   absl::StatusOr<std::unique_ptr<store::ResultsStore>> db = store::ResultsStore::Open(db_path);
   if (!db.ok()) return Failure(err, "run-sweep", std::string(db.status().message()));
   // Adaptive studies keep the seeds the stored sweep has planned.
@@ -562,6 +568,8 @@ int Main(const std::vector<std::string>& args, std::ostream& out, std::ostream& 
   if (command == "status") return CmdStatus(rest, out, err);
   if (command == "list") return CmdList(rest, out, err);
   if (command == "cancel") return CmdCancel(rest, out, err);
+  if (command == "resume") return CmdResume(rest, out, err);
+  if (command == "retry") return CmdRetry(rest, out, err);
   if (command == "watch") return CmdWatch(rest, out, err);
   if (command == "query") return CmdQuery(rest, out, err);
   return Usage(err, "", "unknown command '" + command + "'");

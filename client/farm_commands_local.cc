@@ -19,6 +19,7 @@
 #include "client/farm_commands_util.h"
 #include "mmrl/v1/farm.grpc.pb.h"
 #include "runner/provenance.h"
+#include "runner/sweep.h"
 #include "server/farm/clock.h"
 #include "server/farm/coordinator.h"
 #include "server/farm/malloc_tuning.h"
@@ -37,6 +38,7 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
       {"degraded-wait-s", "S",
        "when the database cannot be written (a full disk), wait this long for room, then exit 1 "
        "(default 30)"},
+      {"dry-run", "", "print the plan's difference against the stored sweep; write nothing"},
       {"quiet", "", "no progress on stderr"}};
   absl::StatusOr<ParsedArgs> args = ParseArgs(argv, flags);
   if (!args.ok()) return Usage(err, "local", std::string(args.status().message()));
@@ -44,7 +46,9 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
     out << "usage: mmrl local SWEEP.json --db FILE [--workers N]\n\nRuns a sweep on a"
            " coordinator and a worker of N threads inside this process (an in-process gRPC"
            " channel, no port), on the same code paths as mmrl-coordinator and mmrl-worker."
-           "\nRe-running resumes; a changed sweep under the same name is refused. When the"
+           "\nRe-running resumes; a sweep with more seeds, grid values, agents or studies"
+           " grows it; any other change under the same name is refused (--dry-run prints the"
+           " difference and writes nothing). When the"
            " database cannot be written (a full disk) it waits --degraded-wait-s for room, then"
            " exits 1 with the cause.\n\noptions:\n"
         << FlagHelp(flags);
@@ -81,6 +85,12 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   std::string name;
   absl::StatusOr<std::string> text = LoadSweep(args->positional[0], &name, *max_runs);
   if (!text.ok()) return Usage(err, "local", std::string(text.status().message()));
+  if (args->Has("dry-run")) {
+    // LoadSweep validated it already: parsing again cannot fail but on a bug.
+    absl::StatusOr<v1::Sweep> sweep = runner::ParseSweepJson(*text);
+    if (!sweep.ok()) return Usage(err, "local", std::string(sweep.status().message()));
+    return DryRunOnStore("local", *sweep, *max_runs, *args->Get("db"), out, err);
+  }
 
   farm::TuneMallocForBulkBuffers();
   static const farm::SteadyClock clock;

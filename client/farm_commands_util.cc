@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <thread>
 #include <vector>
@@ -13,7 +14,9 @@
 #include "absl/time/time.h"
 #include "base/exit_codes.h"
 #include "claims/adaptive.h"
+#include "client/farm_commands.h"
 #include "runner/sweep.h"
+#include "runner/sweep_growth.h"
 #include "server/farm/channel.h"
 #include "server/store/results_reader.h"
 #include "server/store/sweep_plan.h"
@@ -198,6 +201,42 @@ void PrintFinalSteps(const std::string& db_path, const std::string& sweep, std::
         values.size() > 1 ? std::sqrt(var / static_cast<double>(values.size() - 1)) : 0.0;
     out << absl::StrFormat("  %-48s %8.3f +- %.3f (n=%d)\n", key, mean, sd, values.size());
   }
+}
+
+int DryRunOnStore(const std::string& command, const v1::Sweep& sweep, size_t max_runs,
+                  const std::string& db_path, std::ostream& out, std::ostream& err) {
+  std::optional<std::string> stored_spec;
+  std::vector<std::pair<std::string, std::string>> runs;
+  std::error_code ec;
+  if (std::filesystem::exists(db_path, ec)) {
+    absl::StatusOr<std::unique_ptr<store::ResultsReader>> reader =
+        store::ResultsReader::Open(db_path);
+    if (!reader.ok()) return Failure(err, command, std::string(reader.status().message()));
+    absl::StatusOr<std::optional<std::string>> spec = (*reader)->SweepSpec(sweep.name());
+    if (!spec.ok()) return Failure(err, command, std::string(spec.status().message()));
+    stored_spec = *spec;
+    if (stored_spec) {
+      absl::StatusOr<std::vector<std::pair<std::string, std::string>>> rows =
+          (*reader)->SweepRuns(sweep.name());
+      if (!rows.ok()) return Failure(err, command, std::string(rows.status().message()));
+      runs = std::move(*rows);
+    }
+  }
+  // As a resubmission is planned: adaptive studies keep the seeds the stored
+  // sweep has planned (store::WithStoredPlannedSeeds).
+  v1::Sweep planned = sweep;
+  if (stored_spec) {
+    if (absl::StatusOr<v1::Sweep> was = runner::ParseSweepJson(*stored_spec); was.ok()) {
+      planned = runner::WithPlannedSeeds(*was, sweep);
+    }
+  }
+  absl::StatusOr<store::SweepPlan> plan = store::SweepPlan::Expand(planned, max_runs);
+  if (!plan.ok()) return Usage(err, command, std::string(plan.status().message()));
+  const store::PlanDiff diff = store::DiffPlan(*plan, stored_spec, runs);
+  if (!diff.refused.empty()) return Usage(err, command, diff.refused);
+  out << store::FormatPlanDiff(*plan, diff) << "dry run: nothing was written to " << db_path
+      << "\n";
+  return kExitOk;
 }
 
 }  // namespace mmrl::cli

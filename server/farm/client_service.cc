@@ -1,4 +1,5 @@
-// The coordinator's client service: submit a sweep, status, list, cancel.
+// The coordinator's client service: submit a sweep (or its dry run), status,
+// list, cancel, resume, retry.
 #include <mutex>
 #include <optional>
 #include <string>
@@ -7,6 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
 #include "google/protobuf/util/message_differencer.h"
+#include "runner/config.h"
 #include "runner/sweep.h"
 #include "server/farm/auth.h"
 #include "server/farm/coordinator_services.h"
@@ -82,13 +84,19 @@ grpc::Status Coordinator::ClientService::SubmitSweep(grpc::ServerContext* ctx,
                      adds, " would pass the limit of ", c_->options_.max_queued_runs,
                      " (--max-queued-runs): wait for sweeps to finish, or cancel one"));
   };
-  if (std::optional<grpc::Status> refused = over_queue()) return *refused;
+  // A dry run queues nothing: no queue bound applies.
+  const bool dry_run = req->dry_run();
+  if (!dry_run) {
+    if (std::optional<grpc::Status> refused = over_queue()) return *refused;
+  }
   absl::StatusOr<store::SweepPlan> plan =
       store::SweepPlan::Expand(*sweep, c_->options_.max_runs_per_sweep);
   if (!plan.ok()) return Invalid(std::string(plan.status().message()));
 
   std::lock_guard<std::mutex> submit_lock(c_->submit_mu_);
-  if (std::optional<grpc::Status> refused = over_queue()) return *refused;
+  if (!dry_run) {
+    if (std::optional<grpc::Status> refused = over_queue()) return *refused;
+  }
   // Adaptive studies keep the seeds the stored sweep has planned.
   absl::StatusOr<v1::Sweep> resubmitted;
   absl::Status status = c_->writer_
@@ -102,6 +110,7 @@ grpc::Status Coordinator::ClientService::SubmitSweep(grpc::ServerContext* ctx,
     plan = store::SweepPlan::Expand(*resubmitted, c_->options_.max_runs_per_sweep);
     if (!plan.ok()) return Invalid(std::string(plan.status().message()));
   }
+  if (dry_run) return DryRun(*plan, resp);
   bool created = false;
   absl::StatusOr<store::RecordedPlan> recorded = c_->RecordAndQueue(*plan, &created);
   if (!recorded.ok()) return ToGrpc(recorded.status());
@@ -147,6 +156,96 @@ absl::StatusOr<store::RecordedPlan> Coordinator::RecordAndQueue(const store::Swe
   }
   TrackClaims(recorded->sweep_id, plan.spec_json());
   return recorded;
+}
+
+grpc::Status Coordinator::ClientService::DryRun(const store::SweepPlan& plan,
+                                                v1::SubmitSweepResponse* resp) {
+  std::optional<std::pair<int64_t, std::string>> stored;
+  std::vector<std::pair<std::string, std::string>> runs;  // (run key, status)
+  // A read on the writer's connection: the op writes nothing, so its
+  // transaction commits empty.
+  absl::Status status =
+      c_->writer_
+          ->Submit([&](store::ResultsStore& s) -> absl::Status {
+            MMRL_ASSIGN_OR_RETURN(stored, s.FindSweep(plan.name()));
+            if (!stored) return absl::OkStatus();
+            MMRL_ASSIGN_OR_RETURN(const std::vector<store::RunRow> rows, s.ListRuns(stored->first));
+            for (const store::RunRow& row : rows) {
+              runs.emplace_back(row.plan.run_key, row.status);
+            }
+            return absl::OkStatus();
+          })
+          .get();
+  if (!status.ok()) return ToGrpc(status);
+  const store::PlanDiff diff =
+      store::DiffPlan(plan, stored ? std::make_optional(stored->second) : std::nullopt, runs);
+  if (!diff.refused.empty()) {
+    return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION, diff.refused);
+  }
+  resp->set_sweep_id(stored ? stored->first : 0);
+  resp->set_name(plan.name());
+  resp->set_runs(static_cast<int64_t>(runs.size()) + diff.runs_added());
+  resp->set_created(false);
+  resp->set_plan_text(store::FormatPlanDiff(plan, diff));
+  resp->set_runs_added(diff.runs_added());
+  resp->set_runs_kept(static_cast<int64_t>(runs.size()));
+  return grpc::Status::OK;
+}
+
+grpc::Status Coordinator::ClientService::Requeue(const std::string& name,
+                                                 store::ResultsStore::Requeue which,
+                                                 bool failed_only, v1::RequeueResponse* resp) {
+  if (name.empty() || name.size() > kMaxNameBytes) {
+    return Invalid("a sweep name of 1..128 bytes is required");
+  }
+  // Serialised with submissions: the store's rows and the scheduler's runs
+  // change together.
+  std::lock_guard<std::mutex> submit_lock(c_->submit_mu_);
+  {
+    std::lock_guard<std::mutex> lock(c_->mu_);
+    if (!c_->scheduler_.SweepId(name)) {
+      return grpc::Status(grpc::StatusCode::NOT_FOUND, absl::StrCat("no sweep named '", name, "'"));
+    }
+  }
+  absl::StatusOr<std::vector<store::RunRow>> rows;
+  absl::Status status = c_->writer_
+                            ->Submit([&](store::ResultsStore& s) -> absl::Status {
+                              rows = s.RequeueRuns(name, which, failed_only);
+                              return rows.status();
+                            })
+                            .get();
+  if (!status.ok()) return ToGrpc(status);
+  std::vector<v1::RunSpec> specs;
+  specs.reserve(rows->size());
+  for (const store::RunRow& row : *rows) {
+    absl::StatusOr<v1::RunSpec> spec = runner::FromJson(row.plan.config_json);
+    if (!spec.ok()) {
+      return grpc::Status(grpc::StatusCode::DATA_LOSS,
+                          absl::StrCat("run ", row.run_id, ": stored config does not parse: ",
+                                       spec.status().message()));
+    }
+    specs.push_back(std::move(*spec));
+  }
+  std::lock_guard<std::mutex> lock(c_->mu_);
+  resp->set_runs_queued(c_->scheduler_.Requeue(*rows, std::move(specs)));
+  if (std::optional<int64_t> id = c_->scheduler_.SweepId(name)) {
+    resp->set_runs_done(c_->scheduler_.Progress(*id)->done);
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status Coordinator::ClientService::ResumeSweep(grpc::ServerContext* ctx,
+                                                     const v1::ResumeSweepRequest* req,
+                                                     v1::RequeueResponse* resp) {
+  if (absl::Status s = CheckToken(*ctx, c_->options_.token); !s.ok()) return ToGrpc(s);
+  return Requeue(req->name(), store::ResultsStore::Requeue::kResume, false, resp);
+}
+
+grpc::Status Coordinator::ClientService::RetrySweep(grpc::ServerContext* ctx,
+                                                    const v1::RetrySweepRequest* req,
+                                                    v1::RequeueResponse* resp) {
+  if (absl::Status s = CheckToken(*ctx, c_->options_.token); !s.ok()) return ToGrpc(s);
+  return Requeue(req->name(), store::ResultsStore::Requeue::kRetry, req->failed_only(), resp);
 }
 
 grpc::Status Coordinator::ClientService::GetStatus(grpc::ServerContext* ctx,

@@ -20,6 +20,8 @@
 #include "mmrl/v1/farm.grpc.pb.h"
 #include "runner/sweep.h"
 #include "server/farm/coordinator.h"
+#include "server/store/results_store.h"
+#include "server/store/sweep_plan.h"
 
 namespace mmrl::farm {
 
@@ -65,7 +67,20 @@ class Coordinator::ClientService final : public v1::FarmClient::Service {
   grpc::Status CancelSweep(grpc::ServerContext* ctx, const v1::CancelSweepRequest* req,
                            v1::CancelSweepResponse* resp) override;
 
+  grpc::Status ResumeSweep(grpc::ServerContext* ctx, const v1::ResumeSweepRequest* req,
+                           v1::RequeueResponse* resp) override;
+
+  grpc::Status RetrySweep(grpc::ServerContext* ctx, const v1::RetrySweepRequest* req,
+                          v1::RequeueResponse* resp) override;
+
  private:
+  // SubmitSweep's dry run: the plan's difference against the stored sweep.
+  grpc::Status DryRun(const store::SweepPlan& plan, v1::SubmitSweepResponse* resp);
+  // ResumeSweep, RetrySweep: the store re-queues (ResultsStore::RequeueRuns),
+  // then the scheduler queues the same runs.
+  grpc::Status Requeue(const std::string& name, store::ResultsStore::Requeue which,
+                       bool failed_only, v1::RequeueResponse* resp);
+
   Coordinator* c_;
 };
 

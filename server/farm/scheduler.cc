@@ -625,6 +625,23 @@ int64_t Scheduler::Cancel(int64_t sweep_id) {
   return n;
 }
 
+int64_t Scheduler::Requeue(const std::vector<store::RunRow>& rows, std::vector<v1::RunSpec> specs) {
+  int64_t n = 0;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    auto it = runs_.find(rows[i].run_id);
+    if (it == runs_.end()) continue;
+    RunState& r = it->second;
+    if (r.phase != RunPhase::kFailed && r.phase != RunPhase::kCancelled) continue;
+    r.phase = RunPhase::kPending;
+    r.attempts = rows[i].attempts;
+    r.error.clear();
+    if (i < specs.size()) r.spec = std::move(specs[i]);
+    queue_.push_back(rows[i].run_id);
+    ++n;
+  }
+  return n;
+}
+
 std::optional<SweepProgress> Scheduler::Progress(int64_t sweep_id) const {
   auto it = sweeps_.find(sweep_id);
   if (it == sweeps_.end()) return std::nullopt;

@@ -11,6 +11,7 @@
 //     --FinishCommit(the store cannot write)--> committing, parked (degraded; retried by the probe)
 //   leased --expiry (ExpireLeases)--> pending, attempts+1; at max_attempts: failed
 //   leased --BeginFail/FinishFail--> failed;   pending|leased --Cancel--> cancelled
+//   failed|cancelled --Requeue (mmrl resume, retry)--> pending, attempts 0
 //
 // Degraded: a write that failed because the store cannot write at all
 // (store::WriteFailure::kStore: disk full, I/O error, read-only...) blames no
@@ -321,6 +322,14 @@ class Scheduler {
 
   // Cancels the pending and leased runs of a sweep; returns how many.
   int64_t Cancel(int64_t sweep_id);
+
+  // Queues again the runs a resume or retry re-queued in the store
+  // (ResultsStore::RequeueRuns, which the caller persists first): each of
+  // `rows` held as failed or cancelled becomes pending at the back of the
+  // queue, attempts and error starting over, with specs[i] as its
+  // configuration; a run in any other phase (a cancelled run whose commit was
+  // under way, now done) is left alone. Returns how many were queued.
+  int64_t Requeue(const std::vector<store::RunRow>& rows, std::vector<v1::RunSpec> specs);
 
   std::vector<SweepProgress> Progress() const;
   std::optional<SweepProgress> Progress(int64_t sweep_id) const;

@@ -68,6 +68,7 @@ struct ResultsReader::Impl {
   Stmt sweep_names;         // ?1 name or NULL
   Stmt sweep_spec;          // ?1 name
   Stmt runs_not_done;       // ?1 sweep name or NULL
+  Stmt sweep_runs;          // ?1 sweep name
   Stmt done_runs;           // ?1 sweep name or NULL
   Stmt trials;              // ?1 run_id
   Stmt module_trials;       // ?1 run_id, ?2 first trial
@@ -163,6 +164,9 @@ absl::Status ResultsReader::Impl::PrepareStatements() {
       {&runs_not_done,
        "SELECT count(*) FROM runs r LEFT JOIN sweeps s ON s.sweep_id = r.sweep_id "
        "WHERE r.status <> 'done' AND (?1 IS NULL OR s.name = ?1)"},
+      {&sweep_runs,
+       "SELECT r.run_key, r.status FROM runs r JOIN sweeps s ON s.sweep_id = r.sweep_id "
+       "WHERE s.name = ?1 ORDER BY r.run_id"},
       {&done_runs,
        "SELECT r.run_id, coalesce(s.name, ''), r.run_key, r.experiment, r.agent, r.seed, "
        "r.trials, r.config, CASE WHEN json_valid(r.config) THEN json_remove(r.config, '$.seed', "
@@ -232,7 +236,15 @@ ResultsReader::~ResultsReader() = default;
 
 absl::StatusOr<std::unique_ptr<ResultsReader>> ResultsReader::Open(const std::string& path) {
   auto impl = std::make_unique<Impl>();
-  MMRL_ASSIGN_OR_RETURN(impl->db, Db::Open(path, SQLITE_OPEN_READONLY));
+  // On read-only media a WAL store opens immutable (Db::OpenForReading).
+  absl::StatusOr<Db> db = Db::OpenForReading(path);
+  if (!db.ok()) {
+    // Not SQLite's error: OpenForReading's own, saying how to read it.
+    if (!SqliteResultCode(db.status())) return db.status();
+    return absl::FailedPreconditionError(
+        absl::StrCat("'", path, "' is not a readable SQLite database: ", db.status().message()));
+  }
+  impl->db = std::move(*db);
   const int rc = sqlite3_busy_timeout(impl->db.get(), kBusyTimeoutMs);
   if (rc != SQLITE_OK) return impl->db.Error(rc, "set busy timeout");
   MMRL_RETURN_IF_ERROR(impl->ReadLayout());
@@ -281,6 +293,20 @@ absl::StatusOr<int64_t> ResultsReader::CountRunsNotDone(const std::optional<std:
   MMRL_RETURN_IF_ERROR(BindOptional(stmt, sweep));
   MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
   return row ? stmt.ColumnInt64(0) : 0;
+}
+
+absl::StatusOr<std::vector<std::pair<std::string, std::string>>> ResultsReader::SweepRuns(
+    const std::string& sweep) {
+  Stmt& stmt = impl_->sweep_runs;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, std::string_view(sweep)));
+  std::vector<std::pair<std::string, std::string>> runs;
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    runs.emplace_back(stmt.ColumnText(0), stmt.ColumnText(1));
+  }
+  return runs;
 }
 
 absl::StatusOr<std::vector<DoneRunRow>> ResultsReader::DoneRuns(

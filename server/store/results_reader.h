@@ -27,6 +27,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "absl/functional/function_ref.h"
@@ -132,9 +133,11 @@ struct FinalWindowMean {
 
 class ResultsReader {
  public:
-  // Opens `path` read-only (SQLITE_OPEN_READONLY: never creates or migrates).
-  // FAILED_PRECONDITION if it is not a readable SQLite database or lacks a
-  // column of schema version 1.
+  // Opens `path` read-only (Db::OpenForReading: never creates or migrates; a
+  // WAL store on read-only media opens immutable). FAILED_PRECONDITION if it
+  // is not a readable SQLite database (or, on read-only media, has changes
+  // only in its -wal: the message says how to read it) or lacks a column of
+  // schema version 1.
   static absl::StatusOr<std::unique_ptr<ResultsReader>> Open(const std::string& path);
 
   ~ResultsReader();
@@ -156,6 +159,9 @@ class ResultsReader {
   absl::StatusOr<std::vector<std::string>> SweepNames(const std::optional<std::string>& only);
   // Runs not done (pending, running, failed, cancelled), of `sweep` if given.
   absl::StatusOr<int64_t> CountRunsNotDone(const std::optional<std::string>& sweep);
+  // The runs of `sweep` as (run key, status), in run_id order.
+  absl::StatusOr<std::vector<std::pair<std::string, std::string>>> SweepRuns(
+      const std::string& sweep);
   // The done runs in run_id order, of `sweep` if given.
   absl::StatusOr<std::vector<DoneRunRow>> DoneRuns(const std::optional<std::string>& sweep);
 

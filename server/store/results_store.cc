@@ -233,7 +233,7 @@ struct ResultsStore::Impl {
   Stmt sweep_exists;        // ?1 sweep_id
   Stmt insert_pending_run;  // ?1 sweep_id, ?2..?7 plan
   Stmt insert_done_run;     // ?1..?6 plan
-  Stmt run_state;           // ?1 run_id -> status, trials, attempts
+  Stmt run_state;           // ?1 run_id -> status, trials, attempts, earlier rounds' attempts
   Stmt mark_done;           // ?1 run_id
   Stmt mark_failed;         // ?1 run_id, ?2 error
   Stmt insert_trial;   // ?1 run_id, ?2 trial, ?3 steps, ?4 reward, ?5 terminated, ?6 condition,
@@ -252,8 +252,10 @@ struct ResultsStore::Impl {
   Stmt record_lease;  // ?1 run_id, ?2 epoch
   Stmt requeue_run;   // ?1 run_id, ?2 attempts
   Stmt requeue_running;
-  Stmt cancel_runs;    // ?1 sweep_id
-  Stmt sweep_binding;  // ?1 sweep_id
+  Stmt cancel_runs;      // ?1 sweep_id
+  Stmt sweep_binding;    // ?1 sweep_id
+  Stmt insert_retry;     // ?1 run_id, ?2 command: the run's current state as a retries row
+  Stmt requeue_retried;  // ?1 run_id
 
   std::string json;  // scratch buffer for snapshot data
 
@@ -266,6 +268,7 @@ struct ResultsStore::Impl {
     std::string status;
     int64_t trials = 0;    // requested
     int64_t attempts = 0;  // expired leases
+    int64_t earlier = 0;   // expired leases of its earlier rounds (retries)
   };
   // Status, requested trials and attempts of a run; NOT_FOUND if there is none.
   absl::StatusOr<RunStateRow> RunState(int64_t run_id);
@@ -290,7 +293,10 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
        "INSERT INTO runs(sweep_id, run_key, experiment, agent, seed, trials, config, status, "
        "finished_at) VALUES(NULL, ?1, ?2, ?3, ?4, ?5, ?6, 'done', "
        "strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))"},
-      {&run_state, "SELECT status, trials, attempts FROM runs WHERE run_id = ?1"},
+      {&run_state,
+       "SELECT status, trials, attempts, "
+       "(SELECT COALESCE(SUM(attempts), 0) FROM retries WHERE run_id = ?1) "
+       "FROM runs WHERE run_id = ?1"},
       {&mark_done,
        "UPDATE runs SET status = 'done', error = NULL, "
        "finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') WHERE run_id = ?1"},
@@ -325,6 +331,13 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
        "SELECT p.version, p.git_commit, p.git_dirty, p.diff_hash, p.fingerprint FROM provenance p "
        "JOIN runs r ON r.run_id = p.run_id WHERE r.sweep_id = ?1 AND p.fingerprint <> '' "
        "ORDER BY p.started_at, p.run_id LIMIT 1"},
+      {&insert_retry,
+       "INSERT INTO retries(run_id, retry, command, status, attempts, error, finished_at) "
+       "SELECT run_id, 1 + (SELECT COUNT(*) FROM retries WHERE run_id = ?1), ?2, status, "
+       "attempts, error, finished_at FROM runs WHERE run_id = ?1"},
+      {&requeue_retried,
+       "UPDATE runs SET status = 'pending', attempts = 0, error = NULL, finished_at = NULL "
+       "WHERE run_id = ?1"},
       {&cancel_runs,
        "UPDATE runs SET status = 'cancelled', "
        "finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') "
@@ -441,7 +454,8 @@ absl::StatusOr<ResultsStore::Impl::RunStateRow> ResultsStore::Impl::RunState(int
   MMRL_RETURN_IF_ERROR(run_state.Bind(1, run_id));
   MMRL_ASSIGN_OR_RETURN(const bool row, run_state.Step());
   if (!row) return absl::NotFoundError(absl::StrCat("run ", run_id, " does not exist"));
-  return RunStateRow{run_state.ColumnText(0), run_state.ColumnInt64(1), run_state.ColumnInt64(2)};
+  return RunStateRow{run_state.ColumnText(0), run_state.ColumnInt64(1), run_state.ColumnInt64(2),
+                     run_state.ColumnInt64(3)};
 }
 
 absl::Status ResultsStore::Impl::InsertProvenance(int64_t run_id, const RunProvenance& p,
@@ -666,7 +680,8 @@ absl::Status ResultsStore::CommitRuns(std::span<const RunResult> results) {
                                                      result.trials.size()));
     }
     MMRL_RETURN_IF_ERROR(s.InsertResults(result.run_id, result));
-    MMRL_RETURN_IF_ERROR(s.InsertProvenance(result.run_id, result.provenance, state.attempts + 1));
+    MMRL_RETURN_IF_ERROR(
+        s.InsertProvenance(result.run_id, result.provenance, state.earlier + state.attempts + 1));
     MMRL_RETURN_IF_ERROR(s.mark_done.Bind(1, result.run_id));
     MMRL_RETURN_IF_ERROR(s.mark_done.Run());
   }
@@ -753,6 +768,55 @@ absl::StatusOr<int64_t> ResultsStore::CancelRuns(int64_t sweep_id) {
   MMRL_RETURN_IF_ERROR(s.cancel_runs.Bind(1, sweep_id));
   MMRL_RETURN_IF_ERROR(s.cancel_runs.Run());
   return s.db.Changes();
+}
+
+absl::StatusOr<std::vector<RunRow>> ResultsStore::RequeueRuns(const std::string& name,
+                                                              Requeue which, bool failed_only) {
+  const char* command = which == Requeue::kResume ? "resume" : "retry";
+  Impl& s = *impl_;
+  Transaction txn(&s.db);
+  MMRL_RETURN_IF_ERROR(txn.Begin());
+  MMRL_ASSIGN_OR_RETURN(const auto sweep, FindSweep(name));
+  if (!sweep) {
+    return absl::NotFoundError(absl::StrCat("no sweep named '", name, "' in this database"));
+  }
+  MMRL_ASSIGN_OR_RETURN(std::vector<RunRow> rows, ListRuns(sweep->first));
+  std::vector<RunRow> taken;
+  int64_t done = 0, failed = 0, cancelled = 0;
+  for (RunRow& row : rows) {
+    done += row.status == "done";
+    failed += row.status == "failed";
+    cancelled += row.status == "cancelled";
+    const bool take = row.status == "cancelled"
+                          ? which == Requeue::kResume || !failed_only
+                          : row.status == "failed" && which == Requeue::kRetry;
+    if (take) taken.push_back(std::move(row));
+  }
+  if (taken.empty()) {
+    const std::string counts =
+        absl::StrCat(rows.size(), " runs: ", done, " done, ", failed, " failed, ", cancelled,
+                     " cancelled, ", rows.size() - done - failed - cancelled, " queued");
+    if (which == Requeue::kResume) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("sweep '", name, "' is not cancelled (", counts,
+                       "): only a cancelled sweep resumes; `mmrl retry` re-queues failed runs"));
+    }
+    return absl::FailedPreconditionError(
+        absl::StrCat("sweep '", name, "' has no ", failed_only ? "failed" : "failed or cancelled",
+                     " run to retry (", counts, ")"));
+  }
+  for (RunRow& row : taken) {
+    MMRL_RETURN_IF_ERROR(s.insert_retry.Bind(1, row.run_id));
+    MMRL_RETURN_IF_ERROR(s.insert_retry.Bind(2, std::string_view(command)));
+    MMRL_RETURN_IF_ERROR(s.insert_retry.Run());
+    MMRL_RETURN_IF_ERROR(s.requeue_retried.Bind(1, row.run_id));
+    MMRL_RETURN_IF_ERROR(s.requeue_retried.Run());
+    row.status = "pending";
+    row.attempts = 0;
+    row.error.clear();
+  }
+  MMRL_RETURN_IF_ERROR(txn.Commit());
+  return taken;
 }
 
 absl::Status ResultsStore::RunBatch(std::span<const Op> ops, std::vector<absl::Status>* results) {

@@ -13,9 +13,10 @@
 //
 // Schema: the tables sweeps, runs (one row per planned run, with its status),
 // trials, module_trials, snapshots and, from version 3, trial_metrics,
-// module_metrics and traces, and from version 4 provenance (one row per
-// committed run: build, fingerprint, process, attempt, timing); each declared once, with its
-// columns, in tables.h (kSchemaVersion, in PRAGMA user_version), and documented in README.md.
+// module_metrics and traces, from version 4 provenance (one row per
+// committed run: build, fingerprint, process, attempt, timing), and from
+// version 5 retries (a run's earlier round, one row per resume or retry); each declared once, with
+// its columns, in tables.h (kSchemaVersion, in PRAGMA user_version), and documented in README.md.
 #pragma once
 
 #include <cstdint>
@@ -140,6 +141,19 @@ class ResultsStore {
 
   // Marks the pending and running runs of a sweep 'cancelled'; returns how many.
   absl::StatusOr<int64_t> CancelRuns(int64_t sweep_id);
+
+  // Puts runs of sweep `name` back in the queue (issue 11, "resume and
+  // retry"), in one transaction: kResume takes its cancelled runs, kRetry
+  // its failed ones and, unless `failed_only`, its cancelled ones too. Each
+  // becomes 'pending' with attempts 0, error and finished_at NULL, and gets a
+  // `retries` row keeping what it had (status, attempts, error, finish time);
+  // done runs are never touched. Returns those runs as they are now, in
+  // run_id order. NOT_FOUND if there is no such sweep; FAILED_PRECONDITION,
+  // nothing written, if it has no run to take ("sweep 'S' is not cancelled"
+  // for a resume).
+  enum class Requeue { kResume, kRetry };
+  absl::StatusOr<std::vector<RunRow>> RequeueRuns(const std::string& name, Requeue which,
+                                                  bool failed_only = false);
 
   // Runs several writes in one transaction, each in a savepoint of its own:
   // (*results)[i] is ops[i]'s status, and a failed op leaves no trace while

@@ -1,5 +1,7 @@
 #include "server/store/sweep_plan.h"
 
+#include <algorithm>
+#include <map>
 #include <string_view>
 #include <unordered_map>
 #include <unordered_set>
@@ -38,36 +40,64 @@ std::vector<size_t> RecordedPlan::ToDo() const {
 
 namespace {
 
+// FAILED_PRECONDITION naming what changed, as RecordPlan refuses a changed sweep.
+absl::Status Refusal(const std::string& name, const std::string& why) {
+  return absl::FailedPreconditionError(absl::StrCat(
+      "sweep '", name, "' already exists in this database with a different specification: ", why,
+      "; a sweep grows only by more seeds, grid values, agents or studies: use a new name or "
+      "a new database"));
+}
+
+// "" if a stored sweep of spec `stored_spec` and runs `stored_keys` may grow
+// into `spec_json` with runs `planned_keys`; otherwise why not.
+std::string GrowthProblem(const std::string& stored_spec, const std::string& spec_json,
+                          const std::unordered_set<std::string_view>& planned_keys,
+                          std::span<const std::string_view> stored_keys) {
+  absl::StatusOr<v1::Sweep> before = runner::ParseSweepJson(stored_spec);
+  absl::StatusOr<v1::Sweep> now = runner::ParseSweepJson(spec_json);
+  if (!before.ok() || !now.ok()) return "the stored specification does not parse";
+  if (std::string why = runner::SweepGrowthError(*before, *now); !why.empty()) return why;
+  for (std::string_view key : stored_keys) {
+    if (!planned_keys.count(key)) {
+      return absl::StrCat("its run '", std::string(key), "' is no longer planned");
+    }
+  }
+  return "";
+}
+
 // A stored sweep whose spec differs from `spec_json`: grows it when the new
 // spec only extends it and keeps every stored run; returns the runs added.
 absl::StatusOr<size_t> Grow(ResultsStore& store, const std::string& name, int64_t sweep_id,
                             const std::string& stored_spec, const std::string& spec_json,
                             std::span<const PlannedRun> runs) {
-  const auto refuse = [&](const std::string& why) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "sweep '", name, "' already exists in this database with a different specification: ", why,
-        "; a sweep grows only by more seeds, grid values, agents or studies: use a new name or "
-        "a new database"));
-  };
-  absl::StatusOr<v1::Sweep> before = runner::ParseSweepJson(stored_spec);
-  absl::StatusOr<v1::Sweep> now = runner::ParseSweepJson(spec_json);
-  if (!before.ok() || !now.ok()) return refuse("the stored specification does not parse");
-  if (std::string why = runner::SweepGrowthError(*before, *now); !why.empty()) return refuse(why);
   MMRL_ASSIGN_OR_RETURN(const std::vector<RunRow> rows, store.ListRuns(sweep_id));
   std::unordered_set<std::string_view> planned, stored;
   for (const PlannedRun& run : runs) planned.insert(run.run_key);
-  for (const RunRow& row : rows) {
-    if (!planned.count(row.plan.run_key)) {
-      return refuse(absl::StrCat("its run '", row.plan.run_key, "' is no longer planned"));
-    }
-    stored.insert(row.plan.run_key);
+  std::vector<std::string_view> stored_keys;
+  for (const RunRow& row : rows) stored_keys.push_back(row.plan.run_key);
+  if (std::string why = GrowthProblem(stored_spec, spec_json, planned, stored_keys); !why.empty()) {
+    return Refusal(name, why);
   }
+  stored.insert(stored_keys.begin(), stored_keys.end());
   std::vector<PlannedRun> added;
   for (const PlannedRun& run : runs) {
     if (!stored.count(run.run_key)) added.push_back(run);
   }
   MMRL_RETURN_IF_ERROR(store.GrowSweep(sweep_id, stored_spec, spec_json, added));
   return added.size();
+}
+
+// Seeds as ranges: "0-9, 12, 14-15".
+std::string SeedRanges(const std::vector<uint64_t>& seeds) {
+  std::string text;
+  for (size_t i = 0; i < seeds.size();) {
+    size_t j = i;
+    while (j + 1 < seeds.size() && seeds[j + 1] == seeds[j] + 1) ++j;
+    absl::StrAppend(&text, text.empty() ? "" : ", ", seeds[i]);
+    if (j > i) absl::StrAppend(&text, "-", seeds[j]);
+    i = j + 1;
+  }
+  return text;
 }
 
 }  // namespace
@@ -119,6 +149,88 @@ absl::StatusOr<v1::Sweep> WithStoredPlannedSeeds(ResultsStore& store, const v1::
   absl::StatusOr<v1::Sweep> was = runner::ParseSweepJson(stored->second);
   if (!was.ok()) return sweep;
   return runner::WithPlannedSeeds(*was, sweep);
+}
+
+int64_t PlanDiff::runs_added() const {
+  int64_t n = 0;
+  for (const Added& a : added) n += static_cast<int64_t>(a.seeds.size());
+  return n;
+}
+
+PlanDiff DiffPlan(const SweepPlan& plan, const std::optional<std::string>& stored_spec,
+                  std::span<const std::pair<std::string, std::string>> stored_runs) {
+  PlanDiff diff;
+  diff.stored = stored_spec.has_value();
+  std::unordered_set<std::string_view> planned, stored;
+  for (const PlannedRun& run : plan.planned()) planned.insert(run.run_key);
+  std::vector<std::string_view> stored_keys;
+  for (const auto& [key, status] : stored_runs) {
+    stored_keys.push_back(key);
+    (status == "done" ? diff.kept_done : diff.kept_other) += 1;
+  }
+  if (diff.stored && *stored_spec != plan.spec_json()) {
+    if (std::string why = GrowthProblem(*stored_spec, plan.spec_json(), planned, stored_keys);
+        !why.empty()) {
+      diff.refused = std::string(Refusal(plan.name(), why).message());
+      return diff;
+    }
+  }
+  stored.insert(stored_keys.begin(), stored_keys.end());
+  // Each run's study: the sweep's studies expanded one at a time (claims
+  // dropped: a claim may select runs of several studies).
+  std::unordered_map<std::string, std::string> study_of;
+  absl::StatusOr<v1::Sweep> sweep = runner::ParseSweepJson(plan.spec_json());
+  for (int i = 0; sweep.ok() && i < sweep->studies_size(); ++i) {
+    v1::Sweep one = *sweep;
+    one.clear_claims();
+    one.clear_studies();
+    *one.add_studies() = sweep->studies(i);
+    absl::StatusOr<std::vector<runner::ExpandedRun>> runs = runner::ExpandSweep(one);
+    if (!runs.ok()) continue;
+    for (const runner::ExpandedRun& r : *runs) {
+      study_of.emplace(r.run_key,
+                       absl::StrCat("studies[", i, "] (", sweep->studies(i).experiment(), ")"));
+    }
+  }
+  std::map<std::pair<std::string, std::string>, size_t> group;  // (study, arm) -> index in added
+  for (const PlannedRun& run : plan.planned()) {
+    if (stored.count(run.run_key)) continue;
+    std::string arm = run.run_key;
+    if (const size_t slash = arm.rfind("/seed="); slash != std::string::npos) arm.resize(slash);
+    auto it = study_of.find(run.run_key);
+    std::string study = it != study_of.end() ? it->second : "studies[?]";
+    auto [g, inserted] = group.try_emplace({study, arm}, diff.added.size());
+    if (inserted) diff.added.push_back({std::move(study), std::move(arm), {}});
+    diff.added[g->second].seeds.push_back(run.seed);
+  }
+  for (PlanDiff::Added& a : diff.added) std::sort(a.seeds.begin(), a.seeds.end());
+  return diff;
+}
+
+std::string FormatPlanDiff(const SweepPlan& plan, const PlanDiff& diff) {
+  std::string text;
+  if (!diff.refused.empty()) {
+    return absl::StrCat("sweep ", plan.name(), ": refused: ", diff.refused, "\n");
+  }
+  const int64_t kept = diff.kept_done + diff.kept_other;
+  const int64_t added = diff.runs_added();
+  if (!diff.stored) {
+    absl::StrAppend(&text, "sweep ", plan.name(), ": new, ", added, " run(s) to add\n");
+  } else if (added == 0) {
+    absl::StrAppend(&text, "sweep ", plan.name(), ": unchanged, nothing to add; ", kept,
+                    " stored run(s) kept (", diff.kept_done, " done, ", diff.kept_other,
+                    " not done)\n");
+  } else {
+    absl::StrAppend(&text, "sweep ", plan.name(), ": grows by ", added, " run(s); ", kept,
+                    " stored run(s) kept (", diff.kept_done, " done, ", diff.kept_other,
+                    " not done)\n");
+  }
+  for (const PlanDiff::Added& a : diff.added) {
+    absl::StrAppend(&text, "  + ", a.study, " ", a.arm, ": seed", a.seeds.size() == 1 ? " " : "s ",
+                    SeedRanges(a.seeds), " (", a.seeds.size(), " run",
+                    a.seeds.size() == 1 ? "" : "s", ")\n");
+  }
+  return text;
 }
 
 absl::StatusOr<RecordedPlan> RecordPlan(ResultsStore& store, const SweepPlan& plan) {

@@ -21,6 +21,7 @@
 //   or duplicate run key, bad seed or trials) is INVALID_ARGUMENT. A stored
 //   run whose key the plan lacks is DATA_LOSS "stored run 'KEY' is not in
 //   the sweep" unless that run is done.
+//   DiffPlan: what RecordPlan would do, computed and written nowhere.
 //
 // Thread safety: a SweepPlan is an immutable value. RecordPlan uses the store
 // on the calling thread, so the store's one-thread rule applies.
@@ -28,8 +29,10 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -87,6 +90,38 @@ struct RecordedPlan {
 // itself if no such sweep is stored, or its spec does not parse (then
 // RecordPlan refuses the difference).
 absl::StatusOr<v1::Sweep> WithStoredPlannedSeeds(ResultsStore& store, const v1::Sweep& sweep);
+
+// What recording a plan would change in a store (issue 11, `--dry-run`):
+// computed from the stored sweep, writing nothing.
+struct PlanDiff {
+  // Runs the plan adds, grouped by study and arm (a run key without its
+  // seed), in plan order.
+  struct Added {
+    std::string study;            // "studies[0] (hunting)"
+    std::string arm;              // "hunting/mmrl/trials=5000"
+    std::vector<uint64_t> seeds;  // ascending
+  };
+  bool stored = false;  // a sweep of this name is stored
+  // Non-empty: RecordPlan would refuse the plan with this FAILED_PRECONDITION
+  // message (the changed field named) and write nothing.
+  std::string refused;
+  int64_t kept_done = 0;   // stored runs kept that are done
+  int64_t kept_other = 0;  // ... that are not (still to run: pending, failed, ...)
+  std::vector<Added> added;
+
+  int64_t runs_added() const;
+};
+
+// The difference between `plan` and the stored sweep of its name: its spec
+// (nullopt: no such sweep) and its runs as (run key, status). The same
+// decisions as RecordPlan (a sweep grows only as runner/sweep_growth.h
+// allows, and keeps every stored run), without a store.
+PlanDiff DiffPlan(const SweepPlan& plan, const std::optional<std::string>& stored_spec,
+                  std::span<const std::pair<std::string, std::string>> stored_runs);
+// The difference as `mmrl submit --dry-run` prints it, one line per group of
+// added runs ("  + studies[0] (hunting) hunting/mmrl/trials=5000: seeds
+// 10-19 (10 runs)").
+std::string FormatPlanDiff(const SweepPlan& plan, const PlanDiff& diff);
 
 // Records sweep `name` with its canonical spec and planned runs
 // (EnsureSweep), lists its runs and joins them to `runs` by run key.

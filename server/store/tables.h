@@ -26,7 +26,7 @@
 namespace mmrl::store {
 
 // The schema version of this build, in PRAGMA user_version.
-inline constexpr int kSchemaVersion = 4;
+inline constexpr int kSchemaVersion = 5;
 
 struct ColumnDef {
   std::string_view name;
@@ -181,14 +181,34 @@ inline constexpr ColumnDef kProvenanceColumns[] = {
     {"fingerprint", "TEXT", "", 4},  // numerics fingerprint, 16 hex digits
     {"host", "TEXT", "", 4},
     {"pid", "INTEGER", "", 4},
-    {"threads", "INTEGER", "", 4},          // the executing pool's threads
-    {"attempt", "INTEGER", "NOT NULL", 4},  // 1 + the run's expired leases before this commit
-    {"started_at", "TEXT", "", 4},          // ISO 8601 UTC, ms, as measured by the executor
+    {"threads", "INTEGER", "", 4},  // the executing pool's threads
+    // 1 + the run's expired leases or failed commits before this commit, over
+    // every round (the retries rows' attempts included)
+    {"attempt", "INTEGER", "NOT NULL", 4},
+    {"started_at", "TEXT", "", 4},  // ISO 8601 UTC, ms, as measured by the executor
     {"finished_at", "TEXT", "", 4},
     {"duration_s", "REAL", "", 4},  // monotonic
 };
 inline constexpr TableDef kProvenance = {
     "provenance", 4, kProvenanceColumns, "run_id", "", kReferencesRuns, false, {}};
+
+// v5: a run put back in the queue by `mmrl resume` (a cancelled run) or
+// `mmrl retry` (a failed or cancelled run), one row per re-queue: what the run
+// had before (its status, expired leases or failed commits, error and finish
+// time), kept here because the run's own columns start over (runs.attempts 0,
+// error NULL) for its new round.
+inline constexpr ColumnDef kRetryColumns[] = {
+    {"run_id", "INTEGER", "NOT NULL", 5},
+    {"retry", "INTEGER", "NOT NULL CHECK(retry >= 1)", 5},  // 1 for the run's first re-queue
+    {"command", "TEXT", "NOT NULL CHECK(command IN ('resume', 'retry'))", 5},
+    {"status", "TEXT", "NOT NULL CHECK(status IN ('failed', 'cancelled'))", 5},  // before
+    {"attempts", "INTEGER", "NOT NULL", 5},  // runs.attempts before
+    {"error", "TEXT", "", 5},                // runs.error before
+    {"finished_at", "TEXT", "", 5},          // runs.finished_at before
+    {"retried_at", "TEXT", "NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))", 5},
+};
+inline constexpr TableDef kRetries = {
+    "retries", 5, kRetryColumns, "run_id, retry", "", kReferencesRuns, true, {}};
 
 // The trials columns after condition hold named per-trial scalars
 // (TrialMetrics::scalars) of the same name: the writer fills them by name and
@@ -199,9 +219,9 @@ inline constexpr std::span<const ColumnDef> kTrialScalarColumns =
 inline constexpr size_t kTrialScalarCount = std::size(kTrialColumns) - kFirstTrialScalar;
 
 // Every table, in creation order (a table's references come before it).
-inline constexpr const TableDef* kTables[] = {&kSweeps,        &kRuns,      &kTrials,
-                                              &kModuleTrials,  &kSnapshots, &kTrialMetrics,
-                                              &kModuleMetrics, &kTraces,    &kProvenance};
+inline constexpr const TableDef* kTables[] = {
+    &kSweeps,       &kRuns,          &kTrials, &kModuleTrials, &kSnapshots,
+    &kTrialMetrics, &kModuleMetrics, &kTraces, &kProvenance,   &kRetries};
 
 // The index of column `name` in `table` (a compile-time error when used in a
 // constant expression and there is no such column).

@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include <gtest/gtest.h>
@@ -235,6 +236,115 @@ TEST_F(CliTest, RunSweepResumesGrowsAndRefusesAChangedSweep) {
             std::string::npos)
       << refused.err;
   EXPECT_EQ(Query(db, "SELECT count(*) FROM runs"), std::vector<std::string>{"8"});
+}
+
+// A hash of the bytes of a database file and of its -wal (a missing or empty
+// -wal, which a reader may leave behind, counts as none).
+size_t FileBytes(const std::string& db) {
+  std::string bytes;
+  for (const std::string& p : {db, db + "-wal"}) {
+    std::ifstream in(p, std::ios::binary);
+    std::ostringstream text;
+    if (in) text << in.rdbuf();
+    bytes += text.str();
+    bytes += '|';
+  }
+  return std::hash<std::string>()(bytes);
+}
+
+// --dry-run (run-sweep and local) prints the plan's difference against the
+// stored sweep and writes nothing: a missing database is not created, a
+// stored one keeps its bytes; a changed sweep is refused (exit 2) the same way.
+TEST_F(CliTest, DryRunPrintsThePlanDifferenceAndWritesNothing) {
+  const std::string sweep = Write("small.json", kSmallSweep);
+  const std::string db = Path("dry.db");
+  const Result fresh = Cli({"run-sweep", sweep, "--db", db, "--dry-run"});
+  ASSERT_EQ(fresh.code, kExitOk) << fresh.err;
+  EXPECT_EQ(fresh.out,
+            "sweep small: new, 6 run(s) to add\n"
+            "  + studies[0] (hunting) hunting/flat-q/trials=60: seeds 1-3 (3 runs)\n"
+            "  + studies[0] (hunting) hunting/mmrl/trials=60: seeds 1-3 (3 runs)\n"
+            "dry run: nothing was written to " +
+                db + "\n");
+  EXPECT_FALSE(fs::exists(db));
+  ASSERT_EQ(Cli({"run-sweep", sweep, "--db", db, "--threads", "2", "--quiet"}).code, kExitOk);
+  const size_t bytes = FileBytes(db);
+  std::string grown = kSmallSweep;
+  grown.replace(grown.find("\"seeds\": 3"), 10, "\"seeds\": 5");
+  const std::string grown_file = Write("grown.json", grown);
+  for (const char* command : {"run-sweep", "local"}) {
+    const Result dry = Cli({command, grown_file, "--db", db, "--dry-run"});
+    ASSERT_EQ(dry.code, kExitOk) << command << ": " << dry.err;
+    EXPECT_NE(dry.out.find("sweep small: grows by 4 run(s); 6 stored run(s) kept (6 done, 0 not "
+                           "done)\n  + studies[0] (hunting) hunting/flat-q/trials=60: seeds 4-5 "
+                           "(2 runs)\n"),
+              std::string::npos)
+        << command << ": " << dry.out;
+  }
+  std::string changed = grown;
+  changed.replace(changed.find("\"trials\": 60"), 12, "\"trials\": 61");
+  const Result refused = Cli({"local", Write("changed.json", changed), "--db", db, "--dry-run"});
+  EXPECT_EQ(refused.code, kExitUsage);
+  EXPECT_NE(refused.err.find("different specification: studies[0].trials: 60 -> 61"),
+            std::string::npos)
+      << refused.err;
+  EXPECT_EQ(FileBytes(db), bytes);
+  EXPECT_EQ(Query(db, "SELECT count(*) FROM runs"), std::vector<std::string>{"6"});
+}
+
+// resume / retry on a database (--db): the runs taken are pending again with
+// their earlier state in `retries`, and a re-run runs just them; refusals
+// (unknown sweep, nothing to take, a missing database) exit 2 and write nothing.
+TEST_F(CliTest, ResumeAndRetryOnADatabaseRequeueAndKeepTheEarlierState) {
+  const std::string sweep = Write("small.json", kSmallSweep);
+  const std::string db = Path("rr.db");
+  EXPECT_EQ(Cli({"resume", "small", "--db", db}).code, kExitUsage);
+  EXPECT_FALSE(fs::exists(db));
+  ASSERT_EQ(Cli({"run-sweep", sweep, "--db", db, "--threads", "2", "--quiet"}).code, kExitOk);
+  // Two runs as a farm leaves them: one failed, one cancelled.
+  {
+    sqlite3* h = nullptr;
+    ASSERT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
+    ASSERT_EQ(
+        sqlite3_exec(h,
+                     "DELETE FROM trials WHERE run_id IN (1, 2); "
+                     "DELETE FROM module_trials WHERE run_id IN (1, 2); "
+                     "DELETE FROM snapshots WHERE run_id IN (1, 2); "
+                     "DELETE FROM trial_metrics WHERE run_id IN (1, 2); "
+                     "DELETE FROM module_metrics WHERE run_id IN (1, 2); "
+                     "DELETE FROM provenance WHERE run_id IN (1, 2); "
+                     "UPDATE runs SET status = 'failed', error = 'boom', attempts = 3 "
+                     "WHERE run_id = 1; UPDATE runs SET status = 'cancelled' WHERE run_id = 2",
+                     nullptr, nullptr, nullptr),
+        SQLITE_OK);
+    sqlite3_close(h);
+  }
+  const size_t bytes = FileBytes(db);
+  const Result unknown = Cli({"retry", "nope", "--db", db});
+  EXPECT_EQ(unknown.code, kExitUsage);
+  EXPECT_NE(unknown.err.find("no sweep named 'nope'"), std::string::npos) << unknown.err;
+  EXPECT_EQ(Cli({"retry", "small"}).code, kExitUsage);  // neither --db nor --coordinator
+  EXPECT_EQ(FileBytes(db), bytes);
+
+  const Result retried = Cli({"retry", "small", "--failed", "--db", db});
+  ASSERT_EQ(retried.code, kExitOk) << retried.err;
+  EXPECT_NE(retried.out.find("sweep small: 1 run(s) queued again"), std::string::npos)
+      << retried.out;
+  EXPECT_EQ(Query(db, "SELECT run_id, status, attempts, error FROM retries"),
+            std::vector<std::string>{"1|failed|3|boom"});
+  const Result resumed = Cli({"resume", "small", "--db", db});
+  ASSERT_EQ(resumed.code, kExitOk) << resumed.err;
+  EXPECT_EQ(Query(db, "SELECT run_id, command, status FROM retries WHERE run_id = 2"),
+            std::vector<std::string>{"2|resume|cancelled"});
+  const Result nothing = Cli({"resume", "small", "--db", db});
+  EXPECT_EQ(nothing.code, kExitUsage);
+  EXPECT_NE(nothing.err.find("is not cancelled"), std::string::npos) << nothing.err;
+
+  const Result rerun = Cli({"run-sweep", sweep, "--db", db, "--quiet"});
+  ASSERT_EQ(rerun.code, kExitOk) << rerun.err;
+  EXPECT_NE(rerun.out.find("6 runs (4 already done, 2 to run)"), std::string::npos) << rerun.out;
+  EXPECT_EQ(Query(db, "SELECT run_id, attempt FROM provenance WHERE run_id <= 2 ORDER BY 1"),
+            (std::vector<std::string>{"1|4", "2|1"}));
 }
 
 TEST_F(CliTest, RunSweepGivesTheSameTrialsForAnyThreadCountAndAsRun) {

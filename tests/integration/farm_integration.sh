@@ -15,6 +15,13 @@
 #                   cause after --degraded-wait-s; a coordinator says degraded
 #                   (status, log), its worker waits instead of exiting, and after
 #                   a restart with room the sweep ends as `mmrl run-sweep` does
+#   resume-retry    `submit --dry-run` and `local --dry-run` write nothing; runs
+#                   failed by an injected fault are re-queued by `mmrl retry`
+#                   (their errors kept in `retries`) and complete; a cancelled
+#                   sweep is resumed through the coordinator and, with --db,
+#                   without one; refusals exit 2 and change nothing
+#   read-only       `mmrl report`, `query` and `claims` read a store on a
+#                   read-only bind mount (skipped where no mount can be made)
 # `mmrl query` runs in a loop during workers-killed and coord-killed: any
 # "database is locked" or a query slower than 5 s fails the test.
 set -euo pipefail
@@ -23,7 +30,7 @@ bin=$(cd "$1" && pwd)
 src=$(cd "$(dirname "$0")/../.." && pwd)
 shift
 scenarios=("$@")
-[ ${#scenarios[@]} -eq 0 ] && scenarios=(malformed auth sigstop sigterm local-fails degraded workers-killed coord-killed)
+[ ${#scenarios[@]} -eq 0 ] && scenarios=(malformed auth sigstop sigterm local-fails degraded resume-retry read-only workers-killed coord-killed)
 mmrl=$bin/mmrl
 work=$(mktemp -d /tmp/mmrl_farm_it.XXXXXX)
 pids=()
@@ -568,6 +575,123 @@ scenario_auth() {
   wait "$WORKER_PID" "$COORD_PID" || true
   grep -q "correct-horse" "$work"/*.log "$work/coord.err" && fail "a token was logged"
   log "  no token / wrong token: UNAUTHENTICATED; oversized: RESOURCE_EXHAUSTED; nothing written"
+}
+
+scenario_resume_retry() {
+  local db=$work/rr.db sweep=$work/rr.json grown=$work/rr6.json
+  echo '{"name": "rr", "studies": [{"experiment": "hunting", "agents": [{"agent": "flat-q"}],
+    "seeds": 4, "trials": 200}]}' >"$sweep"
+  sed 's/"seeds": 4/"seeds": 6/' "$sweep" >"$grown"
+  # --dry-run of a sweep on a database that does not exist: not created.
+  "$mmrl" local "$sweep" --db "$db" --dry-run >"$work/rr.out"
+  grep -q "sweep rr: new, 4 run(s) to add" "$work/rr.out" || fail "local --dry-run: $(cat "$work/rr.out")"
+  [ ! -e "$db" ] || fail "local --dry-run created the database"
+  start_coordinator "$db" 127.0.0.1:0 --max-attempts 1
+  local c="--coordinator 127.0.0.1:$PORT"
+  "$mmrl" submit "$sweep" $c >/dev/null
+  # Seeds 3 and 4 fail on their data at commit (max-attempts 1: failed for good).
+  sqlite3 -cmd ".timeout 10000" "$db" "CREATE TRIGGER injected_fault BEFORE INSERT ON trials
+    WHEN (SELECT seed FROM runs WHERE run_id = NEW.run_id) >= 3
+    BEGIN SELECT RAISE(ABORT, 'injected fault for seeds 3-4'); END;"
+  start_worker "$work/rr.worker.log" --threads 1
+  local deadline=$((SECONDS + 60))
+  until [ "$(q "SELECT count(*) FROM runs WHERE status IN ('done', 'failed')" "$db")" = 4 ]; do
+    [ "$SECONDS" -lt "$deadline" ] || fail "the sweep did not finish: $(q "SELECT status, count(*) FROM runs GROUP BY 1" "$db")"
+    sleep 0.2
+  done
+  [ "$(q "SELECT count(*) FROM runs WHERE status = 'failed'" "$db")" = 2 ] || fail "want 2 failed runs"
+  # Dry runs and refusals change nothing.
+  local before rc
+  before=$(db_checksum "$db")
+  "$mmrl" submit "$grown" $c --dry-run >"$work/rr.out"
+  grep -q "sweep rr: grows by 2 run(s); 4 stored run(s) kept (2 done, 2 not done)" "$work/rr.out" &&
+    grep -q "+ studies\[0\] (hunting) hunting/flat-q/trials=200: seeds 5-6 (2 runs)" "$work/rr.out" ||
+    fail "submit --dry-run: $(cat "$work/rr.out")"
+  sed 's/"trials": 200/"trials": 201/' "$grown" >"$work/rr_changed.json"
+  rc=0; "$mmrl" submit "$work/rr_changed.json" $c --dry-run >/dev/null 2>"$work/rr.err" || rc=$?
+  [ "$rc" = 2 ] && grep -q "studies\[0\].trials: 200 -> 201" "$work/rr.err" ||
+    fail "dry run of a changed sweep: exit $rc $(cat "$work/rr.err")"
+  rc=0; "$mmrl" resume rr $c 2>"$work/rr.err" || rc=$?
+  [ "$rc" = 2 ] && grep -q "is not cancelled.*FAILED_PRECONDITION" "$work/rr.err" ||
+    fail "resume of a sweep not cancelled: exit $rc $(cat "$work/rr.err")"
+  rc=0; "$mmrl" retry nope $c 2>"$work/rr.err" || rc=$?
+  [ "$rc" = 2 ] && grep -q "NOT_FOUND" "$work/rr.err" || fail "retry of an unknown sweep: exit $rc"
+  [ "$(db_checksum "$db")" = "$before" ] || fail "a dry run or a refusal wrote something"
+  # The fault gone, retry: the two failed runs run again; their errors are kept.
+  sqlite3 -cmd ".timeout 10000" "$db" "DROP TRIGGER injected_fault"
+  "$mmrl" retry rr --failed $c >"$work/rr.out"
+  grep -q "sweep rr: 2 run(s) queued again, 2 done run(s) kept" "$work/rr.out" || fail "retry: $(cat "$work/rr.out")"
+  wait_done "$db" 4 60
+  [ "$(q "SELECT count(*) FROM retries WHERE command = 'retry' AND status = 'failed' AND error LIKE '%injected fault for seeds 3-4%'" "$db")" = 2 ] ||
+    fail "the earlier errors are not kept"
+  [ "$(q "SELECT group_concat(attempt) FROM provenance p JOIN runs r USING (run_id) WHERE r.seed >= 3" "$db")" = "2,2" ] ||
+    fail "retried runs' attempts: $(q "SELECT group_concat(attempt) FROM provenance" "$db")"
+  # A cancelled sweep (no worker leases it meanwhile) resumes through the coordinator.
+  kill -STOP "$WORKER_PID"
+  local second=$work/rr2.json
+  sed 's/"name": "rr"/"name": "rr2"/' "$sweep" >"$second"
+  "$mmrl" submit "$second" $c >/dev/null
+  "$mmrl" cancel rr2 $c | grep -q "4 run(s) cancelled" || fail "cancel"
+  "$mmrl" resume rr2 $c | grep -q "sweep rr2: 4 run(s) queued again, 0 done run(s) kept" || fail "resume"
+  kill -CONT "$WORKER_PID"
+  wait_done "$db" 8 60
+  # ... and, with --db, without a coordinator: cancelled, resumed, run by `mmrl local`.
+  local third=$work/rr3.json
+  sed 's/"name": "rr"/"name": "rr3"/' "$sweep" >"$third"
+  kill -STOP "$WORKER_PID"
+  "$mmrl" submit "$third" $c >/dev/null
+  "$mmrl" cancel rr3 $c >/dev/null
+  kill -TERM "$COORD_PID"
+  wait "$COORD_PID" || true
+  kill -9 "$WORKER_PID" 2>/dev/null || true
+  wait "$WORKER_PID" 2>/dev/null || true
+  before=$(db_checksum "$db")
+  "$mmrl" local "$third" --db "$db" --dry-run | grep -q "sweep rr3: unchanged, nothing to add; 4 stored run(s) kept (0 done, 4 not done)" ||
+    fail "local --dry-run of a stored sweep"
+  [ "$(db_checksum "$db")" = "$before" ] || fail "local --dry-run wrote something"
+  "$mmrl" resume rr3 --db "$db" | grep -q "sweep rr3: 4 run(s) queued again" || fail "resume --db"
+  "$mmrl" local "$third" --db "$db" --workers 1 --quiet >/dev/null
+  [ "$(q "SELECT count(*) FROM runs WHERE status = 'done'" "$db")" = 12 ] || fail "not all 12 runs done"
+  [ "$(q "SELECT count(*) FROM retries WHERE command = 'resume'" "$db")" = 8 ] || fail "resume rows"
+  log "  dry runs wrote nothing; 2 failed runs retried (errors kept), 2 cancelled sweeps resumed (coordinator, --db)"
+}
+
+# A store on read-only media: SQLite cannot create the WAL's -shm beside it,
+# so the readers open it immutable. A read-only bind mount is real read-only
+# media even for root (chmod is not); where none can be made the scenario is
+# skipped, saying so (tests/server/results_reader_test.cc covers the
+# immutable path by itself).
+scenario_read_only() {
+  local src=$work/ro_src mnt=$work/ro_mnt sweep=$work/ro.json
+  mkdir -p "$src" "$mnt"
+  echo '{"name": "ro", "studies": [{"experiment": "hunting", "agents": [{"agent": "flat-q"}],
+    "seeds": 2, "trials": 100}]}' >"$sweep"
+  "$mmrl" run-sweep "$sweep" --db "$src/ro.db" --threads 1 --quiet >/dev/null
+  [ ! -s "$src/ro.db-wal" ] || fail "the writer left a -wal behind"
+  rm -f "$src/ro.db-shm" "$src/ro.db-wal"
+  if ! mount --bind "$src" "$mnt" 2>/dev/null; then
+    log "  SKIPPED: no bind mount can be made here"
+    return 0
+  fi
+  if ! mount -o remount,ro,bind "$mnt" 2>/dev/null; then
+    umount "$mnt"
+    log "  SKIPPED: no read-only remount here"
+    return 0
+  fi
+  local rc=0 sum
+  sum=$(sha256sum "$src/ro.db" | cut -d' ' -f1)
+  touch "$mnt/probe" 2>/dev/null && rc=1
+  [ "$rc" = 0 ] || { umount "$mnt"; fail "the mount is writable"; }
+  "$mmrl" query "SELECT count(*) FROM trials" --db "$mnt/ro.db" >"$work/ro.out" 2>&1 || rc=$?
+  "$mmrl" report --db "$mnt/ro.db" --out "$work/ro.html" >>"$work/ro.out" 2>&1 || rc=$?
+  "$mmrl" claims --db "$mnt/ro.db" >>"$work/ro.out" 2>&1 || rc=$?
+  umount "$mnt"
+  [ "$rc" = 0 ] || fail "reading a read-only store: $(cat "$work/ro.out")"
+  grep -qx 200 "$work/ro.out" || fail "query on the read-only store: $(head -3 "$work/ro.out")"
+  [ -s "$work/ro.html" ] || fail "no report from the read-only store"
+  [ "$(sha256sum "$src/ro.db" | cut -d' ' -f1)" = "$sum" ] && [ ! -e "$src/ro.db-shm" ] ||
+    fail "the read-only store changed"
+  log "  query, report and claims read a store on a read-only mount"
 }
 
 for s in "${scenarios[@]}"; do

@@ -10,11 +10,13 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "gtest/gtest.h"
 #include "server/store/results_store.h"
+#include "server/store/sqlite.h"
 
 namespace mmrl::store {
 namespace {
@@ -322,6 +324,59 @@ TEST_F(ResultsReaderTest, BuildSummaryGroupsRunsByBuild) {
   EXPECT_FALSE((*builds)[2].known);  // runs 2 and 4
   EXPECT_EQ((*builds)[2].runs, 2);
   EXPECT_TRUE(reader->BuildSummary("nope")->empty());
+}
+
+// A sweep's runs as (run key, status), for the dry runs' plan difference.
+TEST_F(ResultsReaderTest, SweepRunsListsKeysAndStatuses) {
+  WriteStore();
+  std::unique_ptr<ResultsReader> reader = Open();
+  ASSERT_NE(reader, nullptr);
+  absl::StatusOr<std::vector<std::pair<std::string, std::string>>> runs = reader->SweepRuns("s");
+  ASSERT_TRUE(runs.ok()) << runs.status();
+  EXPECT_EQ(*runs, (std::vector<std::pair<std::string, std::string>>{
+                       {"hunting/a", "done"}, {"pendulum/b", "done"}, {"hunting/c", "pending"}}));
+  EXPECT_TRUE(reader->SweepRuns("nope")->empty());
+}
+
+// Read-only media: the immutable open (what Db::OpenForReading falls back to
+// when SQLite cannot create the WAL's -shm file) reads the store and creates
+// nothing beside it; it refuses, saying how to read it, when the -wal holds
+// changes the database file lacks. What this proves: the immutable path
+// itself (forced; as root a directory cannot be made read-only for us, see
+// farm_integration.sh's read-only scenario for a read-only mount), and that
+// the normal path reads the same store.
+TEST_F(ResultsReaderTest, ImmutableOpenReadsWithoutCreatingFilesAndRefusesAnUnmergedWal) {
+  WriteStore();  // its writer closed: the WAL is checkpointed and removed
+  ASSERT_FALSE(std::filesystem::exists(path_ + "-wal"));
+  ASSERT_FALSE(std::filesystem::exists(path_ + "-shm"));
+  {
+    bool immutable = false;
+    absl::StatusOr<Db> db = Db::OpenForReading(path_, &immutable, /*force_immutable=*/true);
+    ASSERT_TRUE(db.ok()) << db.status();
+    EXPECT_TRUE(immutable);
+    EXPECT_EQ(*db->QueryInt64("SELECT count(*) FROM runs"), 4);
+    EXPECT_EQ(db->path(), path_);
+  }
+  EXPECT_FALSE(std::filesystem::exists(path_ + "-wal"));
+  EXPECT_FALSE(std::filesystem::exists(path_ + "-shm"));
+  // A writer that keeps its changes in the -wal (its connection open).
+  absl::StatusOr<std::unique_ptr<ResultsStore>> writer = ResultsStore::Open(path_);
+  ASSERT_TRUE(writer.ok()) << writer.status();
+  const std::vector<PlannedRun> later = {Plan("later/x", "hunting", 1, 5)};
+  ASSERT_TRUE((*writer)->EnsureSweep("later", "{}", later).ok());
+  ASSERT_GT(std::filesystem::file_size(path_ + "-wal"), 0u);
+  absl::StatusOr<Db> refused = Db::OpenForReading(path_, nullptr, /*force_immutable=*/true);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(refused.status().message().find("copy both files to a writable directory"),
+            std::string::npos)
+      << refused.status();
+  // Where the -shm can be made the normal open reads the changes too.
+  bool immutable = true;
+  absl::StatusOr<Db> normal = Db::OpenForReading(path_, &immutable);
+  ASSERT_TRUE(normal.ok()) << normal.status();
+  EXPECT_FALSE(immutable);
+  EXPECT_EQ(*normal->QueryInt64("SELECT count(*) FROM runs"), 5);
 }
 
 TEST_F(ResultsReaderTest, RefusesWhatIsNotAStore) {

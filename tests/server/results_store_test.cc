@@ -265,16 +265,16 @@ TEST_F(ResultsStoreTest, OpenCreatesTheCurrentSchema) {
   std::set<std::string> tables;
   raw.ForEachRow("SELECT name FROM sqlite_schema WHERE type = 'table'",
                  [&](sqlite3_stmt* s) { tables.insert(RawDb::ColumnText(s, 0)); });
-  EXPECT_EQ(tables,
-            (std::set<std::string>{"module_metrics", "module_trials", "provenance", "runs",
-                                   "snapshots", "sweeps", "traces", "trial_metrics", "trials"}));
+  EXPECT_EQ(tables, (std::set<std::string>{"module_metrics", "module_trials", "provenance",
+                                           "retries", "runs", "snapshots", "sweeps", "traces",
+                                           "trial_metrics", "trials"}));
   EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'index' AND "
                     "name = 'runs_by_sweep_status'"),
             1);
   EXPECT_EQ(raw.Text("SELECT group_concat(name) FROM pragma_index_info('runs_by_sweep_status')"),
             "sweep_id,status");
   for (const std::string table : {"trials", "module_trials", "snapshots", "trial_metrics",
-                                  "module_metrics", "traces", "provenance"}) {
+                                  "module_metrics", "traces", "provenance", "retries"}) {
     EXPECT_EQ(
         raw.Text("SELECT \"table\" || '.' || \"to\" FROM pragma_foreign_key_list('" + table + "')"),
         "runs.run_id")
@@ -289,7 +289,7 @@ TEST_F(ResultsStoreTest, OpenCreatesTheCurrentSchema) {
   // Reopening an up-to-date database changes nothing.
   ASSERT_NE(OpenStore(), nullptr);
   EXPECT_EQ(raw.Int("PRAGMA user_version"), kSchemaVersion);
-  EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'table'"), 9);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'table'"), 10);
 }
 
 TEST_F(ResultsStoreTest, MigratesAVersion1Database) {
@@ -1145,6 +1145,75 @@ TEST_F(ResultsStoreTest, LeaseRequeueAndCancelUpdateRuns) {
   ASSERT_TRUE(rows.ok());
   EXPECT_EQ((*rows)[1].lease_epoch, 3);
   EXPECT_EQ((*rows)[0].attempts, 1);
+}
+
+// mmrl resume / retry: the runs taken become pending with a new round
+// (attempts 0, no error), each with a `retries` row keeping its earlier state;
+// done runs are never touched; nothing to take is FAILED_PRECONDITION and an
+// unknown sweep NOT_FOUND, both writing nothing; a run committed after its
+// retry counts every earlier attempt in its provenance row.
+TEST_F(ResultsStoreTest, RequeueRunsStartsANewRoundAndKeepsTheEarlierOne) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  const int64_t sweep = MakeSweep(*store);
+  RawDb raw(path_);
+  const int64_t a = RunId(raw, "a"), b = RunId(raw, "b"), c = RunId(raw, "c");
+  ASSERT_TRUE(store->CommitRuns(std::vector<RunResult>{Result(a, 2, 1)}).ok());
+  ASSERT_TRUE(store->RecordLeases(std::vector<LeaseRecord>{{b, 1}, {c, 1}}).ok());
+  ASSERT_TRUE(store->RequeueRun(b, 2).ok());
+  ASSERT_TRUE(store->FailRun(b, "lease expired 2 time(s)").ok());
+  ASSERT_TRUE(store->CancelRuns(sweep).ok());  // c
+  using Requeue = ResultsStore::Requeue;
+  EXPECT_TRUE(absl::IsNotFound(store->RequeueRuns("nope", Requeue::kRetry).status()));
+
+  absl::StatusOr<std::vector<RunRow>> retried = store->RequeueRuns("s", Requeue::kRetry, true);
+  ASSERT_TRUE(retried.ok()) << retried.status();
+  ASSERT_EQ(retried->size(), 1u);
+  EXPECT_EQ((*retried)[0].run_id, b);
+  EXPECT_EQ((*retried)[0].status, "pending");
+  EXPECT_EQ((*retried)[0].plan.config_json, R"({"agent":"mmrl","modules":4})");
+  EXPECT_EQ(raw.Text("SELECT status || attempts || coalesce(error, '-') || "
+                     "coalesce(finished_at, '-') FROM runs WHERE run_key = 'b'"),
+            "pending0--");
+  EXPECT_EQ(raw.Text("SELECT retry || command || status || attempts || error || "
+                     "(finished_at IS NOT NULL) FROM retries WHERE run_id = " +
+                     std::to_string(b)),
+            "1retryfailed2lease expired 2 time(s)1");
+  EXPECT_EQ(raw.Text("SELECT status FROM runs WHERE run_key = 'c'"), "cancelled");
+
+  absl::StatusOr<std::vector<RunRow>> resumed = store->RequeueRuns("s", Requeue::kResume);
+  ASSERT_TRUE(resumed.ok()) << resumed.status();
+  ASSERT_EQ(resumed->size(), 1u);
+  EXPECT_EQ((*resumed)[0].run_id, c);
+  EXPECT_EQ(raw.Text("SELECT command || status FROM retries WHERE run_id = " + std::to_string(c)),
+            "resumecancelled");
+  EXPECT_EQ(raw.Text("SELECT status FROM runs WHERE run_key = 'a'"), "done");
+
+  // Nothing left to take: refused, nothing written.
+  const int64_t version = raw.Int("PRAGMA data_version");
+  const absl::Status again = store->RequeueRuns("s", Requeue::kResume).status();
+  EXPECT_EQ(again, absl::FailedPreconditionError(
+                       "sweep 's' is not cancelled (3 runs: 1 done, 0 failed, 0 cancelled, 2 "
+                       "queued): only a cancelled sweep resumes; `mmrl retry` re-queues failed "
+                       "runs"));
+  EXPECT_TRUE(absl::IsFailedPrecondition(store->RequeueRuns("s", Requeue::kRetry).status()));
+  EXPECT_EQ(raw.Int("PRAGMA data_version"), version);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM retries"), 2);
+
+  // b fails again (one expired lease, then failed) and is retried: its
+  // second round; committed, its provenance attempt counts all three.
+  ASSERT_TRUE(store->RequeueRun(b, 1).ok());
+  ASSERT_TRUE(store->FailRun(b, "again").ok());
+  ASSERT_TRUE(store->RequeueRuns("s", Requeue::kRetry).ok());
+  EXPECT_EQ(raw.Text("SELECT group_concat(retry || ':' || attempts || ':' || error, ' ') FROM "
+                     "(SELECT * FROM retries WHERE run_id = " +
+                     std::to_string(b) + " ORDER BY retry)"),
+            "1:2:lease expired 2 time(s) 2:1:again");
+  RunResult rb = Result(b, 2, 1);
+  rb.provenance.process = std::make_shared<ProcessProvenance>();
+  ASSERT_TRUE(store->CommitRuns(std::vector<RunResult>{rb}).ok());
+  EXPECT_EQ(raw.Int("SELECT attempt FROM provenance WHERE run_id = " + std::to_string(b)), 4);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM pragma_foreign_key_check"), 0);
 }
 
 TEST_F(ResultsStoreTest, RunBatchIsolatesFailedOps) {

@@ -5,7 +5,9 @@
 #include "server/store/sweep_plan.h"
 
 #include <memory>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -170,6 +172,55 @@ TEST(SweepPlanTest, ASweepWithMoreSeedsGrowsAndAnyOtherChangeIsRefused) {
   absl::StatusOr<std::vector<RunRow>> rows = store->ListRuns(first->sweep_id);
   ASSERT_TRUE(rows.ok());
   EXPECT_EQ(rows->size(), 8u);
+}
+
+// DiffPlan says what RecordPlan would do, and writes nothing: a new sweep
+// adds all, a grown one its new runs by study, arm and seed range, the same
+// sweep nothing, a changed one is refused with RecordPlan's own message.
+TEST(SweepPlanTest, DiffPlanSaysWhatRecordingWouldAddAndKeep) {
+  const SweepPlan plan = Expand(kSweep);
+  const PlanDiff fresh = DiffPlan(plan, std::nullopt, {});
+  EXPECT_FALSE(fresh.stored);
+  EXPECT_EQ(fresh.runs_added(), 6);
+  EXPECT_EQ(FormatPlanDiff(plan, fresh),
+            "sweep plan: new, 6 run(s) to add\n"
+            "  + studies[0] (hunting) hunting/flat-q/trials=4: seeds 1-3 (3 runs)\n"
+            "  + studies[0] (hunting) hunting/mmrl/trials=4: seeds 1-3 (3 runs)\n");
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  absl::StatusOr<RecordedPlan> first = RecordPlan(*store, plan);
+  ASSERT_TRUE(first.ok()) << first.status();
+  ASSERT_TRUE(store->CommitRuns(std::vector<RunResult>{Result(first->rows[0].run_id, 4)}).ok());
+  std::vector<std::pair<std::string, std::string>> stored;
+  const absl::StatusOr<std::vector<RunRow>> rows = store->ListRuns(first->sweep_id);
+  ASSERT_TRUE(rows.ok()) << rows.status();
+  for (const RunRow& row : *rows) {
+    stored.emplace_back(row.plan.run_key, row.status);
+  }
+  const PlanDiff same = DiffPlan(plan, plan.spec_json(), stored);
+  EXPECT_EQ(same.runs_added(), 0);
+  EXPECT_EQ(FormatPlanDiff(plan, same),
+            "sweep plan: unchanged, nothing to add; 6 stored run(s) kept (1 done, 5 not done)\n");
+  std::string more = kSweep;
+  more.replace(more.find("\"seeds\": 3"), 10, "\"seeds\": 6");
+  const SweepPlan grown = Expand(more);
+  const PlanDiff grows = DiffPlan(grown, plan.spec_json(), stored);
+  EXPECT_TRUE(grows.refused.empty()) << grows.refused;
+  EXPECT_EQ(grows.runs_added(), 6);
+  EXPECT_EQ(grows.kept_done, 1);
+  EXPECT_EQ(grows.kept_other, 5);
+  EXPECT_EQ(FormatPlanDiff(grown, grows),
+            "sweep plan: grows by 6 run(s); 6 stored run(s) kept (1 done, 5 not done)\n"
+            "  + studies[0] (hunting) hunting/flat-q/trials=4: seeds 4-6 (3 runs)\n"
+            "  + studies[0] (hunting) hunting/mmrl/trials=4: seeds 4-6 (3 runs)\n");
+  std::string trials = kSweep;
+  trials.replace(trials.find("\"trials\": 4"), 11, "\"trials\": 5");
+  const SweepPlan changed = Expand(trials);
+  const PlanDiff refused = DiffPlan(changed, plan.spec_json(), stored);
+  EXPECT_EQ(refused.refused, RecordPlan(*store, changed).status().message());
+  EXPECT_NE(refused.refused.find("studies[0].trials: 4 -> 5"), std::string::npos);
+  // None of it wrote anything.
+  EXPECT_EQ(store->ListRuns(first->sweep_id)->size(), 6u);
 }
 
 TEST(SweepPlanTest, StoredRunsAreJoinedByRunKeyWhateverTheirOrder) {

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "base/file.h"
 #include "gtest/gtest.h"
 #include "mmrl/v1/farm.grpc.pb.h"
 #include "runner/config.h"
@@ -29,6 +30,18 @@ constexpr char kToken[] = "test-token-123";
 constexpr char kSweep[] = R"({"name":"e2e","studies":[{"experiment":"hunting",
   "agents":[{"agent":"flat-q"},{"agent":"cql"},{"agent":"mmrl"}],"seeds":2,"trials":60,
   "snapshot_trials":[30]}]})";
+
+// The bytes of the database file and of its -wal (where the coordinator's
+// writes go first): a dry run must leave both alone.
+std::string ReadBytes(const std::string& path) {
+  std::string bytes;
+  for (const std::string& p : {path, path + "-wal"}) {
+    absl::StatusOr<std::string> file = ReadFile(p);
+    bytes += file.ok() ? *file : std::string("(none)");
+    bytes += '|';
+  }
+  return bytes;
+}
 
 int64_t Count(const std::string& path, const std::string& sql) {
   sqlite3* db = nullptr;
@@ -381,19 +394,41 @@ TEST_F(CoordinatorTest, AWorkerOfOtherNumericsIsRefusedLeasesOfABoundSweep) {
 TEST_F(CoordinatorTest, ResubmitCreatesNothingAGrownSweepQueuesItsNewRunsAChangedOneIsRefused) {
   StartCoordinator();
   v1::SubmitSweepResponse resp;
+  v1::GetStatusResponse status;
   ASSERT_TRUE(Submit(kSweep, &resp).ok());
   ASSERT_TRUE(Submit(kSweep, &resp).ok());
   EXPECT_FALSE(resp.created());
   // One more seed: 3 more runs, recorded and queued beside the 6.
   std::string grown = kSweep;
   grown.replace(grown.find("\"seeds\":2"), 9, "\"seeds\":3");
+  {
+    // Its dry run says so and writes nothing.
+    const std::string before = ReadBytes(path_);
+    v1::SubmitSweepRequest req;
+    req.set_sweep_json(grown);
+    req.set_dry_run(true);
+    v1::SubmitSweepResponse dry;
+    ASSERT_TRUE(client_->SubmitSweep(Ctx().get(), req, &dry).ok());
+    EXPECT_EQ(dry.runs_added(), 3);
+    EXPECT_EQ(dry.runs_kept(), 6);
+    EXPECT_EQ(dry.runs(), 9);
+    EXPECT_NE(dry.plan_text().find("grows by 3 run(s); 6 stored run(s) kept (0 done, 6 not done)"),
+              std::string::npos)
+        << dry.plan_text();
+    EXPECT_NE(dry.plan_text().find("+ studies[0] (hunting) hunting/mmrl/trials=60: seed 3 (1 run)"),
+              std::string::npos)
+        << dry.plan_text();
+    EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs"), 6);
+    EXPECT_EQ(ReadBytes(path_), before);
+    ASSERT_TRUE(client_->GetStatus(Ctx().get(), v1::GetStatusRequest(), &status).ok());
+    EXPECT_EQ(status.sweeps(0).runs_total(), 6);
+  }
   ASSERT_TRUE(Submit(grown, &resp).ok());
   EXPECT_FALSE(resp.created());
   EXPECT_EQ(resp.runs(), 9);
   EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'pending'"), 9);
   v1::GetStatusRequest status_req;
   status_req.set_name("e2e");
-  v1::GetStatusResponse status;
   ASSERT_TRUE(client_->GetStatus(Ctx().get(), status_req, &status).ok());
   ASSERT_EQ(status.sweeps_size(), 1);
   EXPECT_EQ(status.sweeps(0).runs_total(), 9);
@@ -405,6 +440,15 @@ TEST_F(CoordinatorTest, ResubmitCreatesNothingAGrownSweepQueuesItsNewRunsAChange
   EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << s.error_message();
   EXPECT_NE(s.error_message().find("studies[0].trials: 60 -> 61"), std::string::npos)
       << s.error_message();
+  {
+    // ... and so is its dry run, the same way.
+    v1::SubmitSweepRequest req;
+    req.set_sweep_json(changed);
+    req.set_dry_run(true);
+    grpc::Status dry = client_->SubmitSweep(Ctx().get(), req, &resp);
+    EXPECT_EQ(dry.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+    EXPECT_EQ(dry.error_message(), s.error_message());
+  }
   EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs"), 9);
   EXPECT_EQ(Count(path_, "SELECT count(*) FROM sweeps"), 1);
 }
@@ -521,6 +565,55 @@ TEST_F(CoordinatorTest, CommitThatFailsOnTheRunsDataCountsAttemptsUntilTheRunFai
                   "error LIKE '%commit failed%injected constraint failure%'"),
             3);
   EXPECT_EQ(Count(path_, "SELECT count(*) FROM trials"), 0);
+
+  // The fault gone, `mmrl retry` queues the run again: a new round, its
+  // three attempts and error kept in `retries`, and it commits.
+  {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open_v2(path_.c_str(), &db, SQLITE_OPEN_READWRITE, nullptr), SQLITE_OK);
+    sqlite3_busy_timeout(db, 5000);
+    EXPECT_EQ(sqlite3_exec(db, "DROP TRIGGER injected_fault", nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    sqlite3_close(db);
+  }
+  v1::ResumeSweepRequest resume;
+  resume.set_name("dup");
+  v1::RequeueResponse requeued;
+  grpc::Status s = client_->ResumeSweep(Ctx().get(), resume, &requeued);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION);  // failed, not cancelled
+  EXPECT_NE(s.error_message().find("sweep 'dup' is not cancelled (1 runs: 0 done, 1 failed"),
+            std::string::npos)
+      << s.error_message();
+  v1::RetrySweepRequest retry;
+  retry.set_name("nope");
+  EXPECT_EQ(client_->RetrySweep(Ctx().get(), retry, &requeued).error_code(),
+            grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM retries"), 0);
+  retry.set_name("dup");
+  retry.set_failed_only(true);
+  ASSERT_TRUE(client_->RetrySweep(Ctx().get(), retry, &requeued).ok());
+  EXPECT_EQ(requeued.runs_queued(), 1);
+  EXPECT_EQ(Count(path_,
+                  "SELECT count(*) FROM retries WHERE retry = 1 AND command = 'retry' AND "
+                  "status = 'failed' AND attempts = 3 AND error LIKE '%injected constraint%' "
+                  "AND finished_at IS NOT NULL"),
+            1);
+  EXPECT_EQ(Count(path_,
+                  "SELECT count(*) FROM runs WHERE status = 'pending' AND attempts = 0 AND "
+                  "error IS NULL"),
+            1);
+  const std::vector<v1::Lease> leases = Lease(w, 1);
+  ASSERT_EQ(leases.size(), 1u);
+  v1::StreamMetricsResponse stream;
+  ASSERT_TRUE(StreamRun(w, leases[0], &stream).ok());
+  const v1::CompleteRunResponse done = Complete(w, leases[0]);
+  ASSERT_EQ(done.acks_size(), 1);
+  EXPECT_TRUE(done.acks(0).ok()) << done.acks(0).error();
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'done'"), 1);
+  // Nothing failed is left to retry.
+  s = client_->RetrySweep(Ctx().get(), retry, &requeued);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << s.error_message();
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM retries"), 1);
 }
 
 // A full store (the size limit, as a full disk) blames no run: the coordinator
@@ -695,6 +788,56 @@ TEST_F(CoordinatorTest, CancelStopsASweep) {
   req.set_name("nope");
   EXPECT_EQ(client_->CancelSweep(Ctx().get(), req, &cancel).error_code(),
             grpc::StatusCode::NOT_FOUND);
+}
+
+// `mmrl resume` re-opens a cancelled sweep: its cancelled runs are queued
+// again (each with a `retries` row), its done run kept; a sweep with nothing
+// cancelled is FAILED_PRECONDITION, an unknown one NOT_FOUND, nothing changed.
+TEST_F(CoordinatorTest, ResumeRequeuesTheCancelledRunsAndKeepsTheDoneOnes) {
+  StartCoordinator();
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(Submit(kSweep, &resp).ok());
+  const std::string w = Register(3);
+  std::vector<v1::Lease> leases = Lease(w, 1);
+  ASSERT_EQ(leases.size(), 1u);
+  v1::StreamMetricsResponse stream;
+  ASSERT_TRUE(StreamRun(w, leases[0], &stream).ok());
+  ASSERT_TRUE(Complete(w, leases[0]).acks(0).ok());
+  const int64_t trials = Count(path_, "SELECT count(*) FROM trials");
+  v1::ResumeSweepRequest resume;
+  resume.set_name("e2e");
+  v1::RequeueResponse requeued;
+  EXPECT_EQ(client_->ResumeSweep(Ctx().get(), resume, &requeued).error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);  // not cancelled
+  v1::CancelSweepRequest cancel_req;
+  cancel_req.set_name("e2e");
+  v1::CancelSweepResponse cancel;
+  ASSERT_TRUE(client_->CancelSweep(Ctx().get(), cancel_req, &cancel).ok());
+  EXPECT_EQ(cancel.runs_cancelled(), 5);
+  EXPECT_TRUE(Lease(w, 6).empty());
+  resume.set_name("nope");
+  EXPECT_EQ(client_->ResumeSweep(Ctx().get(), resume, &requeued).error_code(),
+            grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM retries"), 0);
+  resume.set_name("e2e");
+  ASSERT_TRUE(client_->ResumeSweep(Ctx().get(), resume, &requeued).ok());
+  EXPECT_EQ(requeued.runs_queued(), 5);
+  EXPECT_EQ(requeued.runs_done(), 1);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'pending'"), 5);
+  EXPECT_EQ(Count(path_,
+                  "SELECT count(*) FROM retries WHERE command = 'resume' AND status = "
+                  "'cancelled' AND retry = 1"),
+            5);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM trials"), trials);  // the done run is kept
+  EXPECT_EQ(Lease(w, 6).size(), 5u);
+  v1::GetStatusResponse status;
+  ASSERT_TRUE(client_->GetStatus(Ctx().get(), v1::GetStatusRequest(), &status).ok());
+  EXPECT_EQ(status.sweeps(0).runs_running(), 5);
+  EXPECT_EQ(status.sweeps(0).runs_done(), 1);
+  EXPECT_EQ(status.sweeps(0).runs_cancelled(), 0);
+  // Running again: nothing cancelled, nothing to resume.
+  EXPECT_EQ(client_->ResumeSweep(Ctx().get(), resume, &requeued).error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);
 }
 
 TEST_F(CoordinatorTest, NonLoopbackWithoutTokenIsRefused) {

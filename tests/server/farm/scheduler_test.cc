@@ -6,6 +6,7 @@
 
 #include <memory>
 
+#include "absl/strings/str_cat.h"
 #include "gtest/gtest.h"
 #include "runner/config.h"
 #include "server/store/sqlite.h"
@@ -24,7 +25,7 @@ class SchedulerTest : public ::testing::Test {
     for (int i = 1; i <= n; ++i) {
       store::RunRow row;
       row.run_id = i;
-      row.plan.run_key = "k" + std::to_string(i);
+      row.plan.run_key = absl::StrCat("k", i);  // (GCC 12 -Wrestrict misfires on "k" + to_string)
       row.plan.trials = trials;
       row.status = "pending";
       rows.push_back(row);
@@ -127,6 +128,51 @@ TEST_F(SchedulerTest, RetryLimitFailsRunWithReason) {
   EXPECT_NE(p.failures[0].find("lease expired 3 time(s)"), std::string::npos) << p.failures[0];
 }
 
+// Requeue (mmrl retry / resume): a failed run gets a new round, its full
+// budget of attempts again, with the spec it is given; a run in any other
+// phase is left alone; the epoch keeps growing.
+TEST_F(SchedulerTest, RequeueGivesAFailedRunANewRoundAndLeavesOtherPhasesAlone) {
+  AddSweep(2);
+  const std::string w = scheduler_.RegisterWorker("a", 1);
+  for (int attempt = 1; attempt <= 3; ++attempt) {
+    std::vector<LeaseGrant> g = scheduler_.Lease(w, 1);
+    ASSERT_EQ(g.size(), 1u);
+    if (g[0].run_id == 2) {  // run 2 finishes; run 1 expires three times
+      Finish(w, g[0]);
+      g = scheduler_.Lease(w, 1);
+      ASSERT_EQ(g.size(), 1u);
+    }
+    clock_.Advance(1000);
+    ASSERT_EQ(scheduler_.ExpireLeases().size(), 1u);
+  }
+  ASSERT_EQ(scheduler_.PhaseOf(1), RunPhase::kFailed);
+  ASSERT_EQ(scheduler_.PhaseOf(2), RunPhase::kDone);
+  store::RunRow one, two;
+  one.run_id = 1;
+  two.run_id = 2;
+  EXPECT_EQ(scheduler_.Requeue({one, two}, {Spec("hunting", "flat-q", 2, 41), v1::RunSpec()}), 1);
+  EXPECT_EQ(scheduler_.PhaseOf(2), RunPhase::kDone);
+  EXPECT_EQ(scheduler_.Progress(7)->failed, 0);
+  EXPECT_TRUE(scheduler_.Progress(7)->failures.empty());
+  // A new round: three more expiries before it fails again.
+  for (int attempt = 1; attempt <= 3; ++attempt) {
+    const std::vector<LeaseGrant> g = scheduler_.Lease(w, 1);
+    ASSERT_EQ(g.size(), 1u) << attempt;
+    EXPECT_EQ(g[0].run_id, 1);
+    EXPECT_EQ(g[0].epoch, 3 + attempt);
+    EXPECT_EQ(g[0].spec->seed(), 41u);
+    clock_.Advance(1000);
+    const std::vector<Expiry> e = scheduler_.ExpireLeases();
+    ASSERT_EQ(e.size(), 1u);
+    EXPECT_EQ(e[0].attempts, attempt);
+    EXPECT_EQ(e[0].failed, attempt == 3);
+  }
+  EXPECT_EQ(scheduler_.PhaseOf(1), RunPhase::kFailed);
+  store::RunRow unknown;
+  unknown.run_id = 99;
+  EXPECT_EQ(scheduler_.Requeue({unknown}, {v1::RunSpec()}), 0);
+}
+
 TEST_F(SchedulerTest, HeartbeatRenewsHeldLeasesAndReportsLostOnes) {
   AddSweep(2);
   const std::string w = scheduler_.RegisterWorker("a", 1);
@@ -177,6 +223,20 @@ TEST_F(SchedulerTest, CancelRevokesLeases) {
   EXPECT_TRUE(scheduler_.Lease(w, 3).empty());
   EXPECT_EQ(scheduler_.Progress(7)->cancelled, 3);
   EXPECT_TRUE(scheduler_.Idle());
+  // Resumed: queued again, each once (the stale queue entries are skipped).
+  std::vector<store::RunRow> rows(3);
+  std::vector<v1::RunSpec> specs;
+  for (int i = 0; i < 3; ++i) {
+    rows[static_cast<size_t>(i)].run_id = i + 1;
+    specs.push_back(Spec("hunting", "flat-q", 2, static_cast<uint64_t>(i + 1)));
+  }
+  EXPECT_EQ(scheduler_.Requeue(rows, specs), 3);
+  EXPECT_FALSE(scheduler_.Idle());
+  const std::string v = scheduler_.RegisterWorker("b", 4);
+  const std::vector<LeaseGrant> again = scheduler_.Lease(v, 8);
+  ASSERT_EQ(again.size(), 3u);
+  EXPECT_GT(again[0].epoch, 0);
+  EXPECT_EQ(scheduler_.Progress(7)->cancelled, 0);
 }
 
 TEST_F(SchedulerTest, ReloadKeepsEpochsAndFinishedRuns) {
