@@ -13,7 +13,6 @@
 
 #include "mmrl/v1/sweep.pb.h"
 
-
 namespace mmrl::cli {
 
 int CmdSubmit(const std::vector<std::string>& argv, std::ostream& out, std::ostream& err);
