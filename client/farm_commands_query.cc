@@ -169,13 +169,14 @@ int CmdQuery(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   }
   const std::string path = *args->Get("db");
   if (access(path.c_str(), R_OK) != 0) return Usage(err, "query", "cannot read '" + path + "'");
-  // Read-only, and on read-only media immutable (store::Db::OpenForReading);
-  // the schema is read there, so that a file that is not a database fails
-  // (exit 1) even for a statement that reads no table.
-  absl::StatusOr<store::Db> opened = store::Db::OpenForReading(path);
+  // Read-only, and on read-only media immutable (store::Db::OpenForReading),
+  // waiting up to 5 s for locks; the schema is read there, so that a file
+  // that is not a database fails (exit 1) even for a statement that reads no
+  // table.
+  absl::StatusOr<store::Db> opened =
+      store::Db::OpenForReading(path, nullptr, false, /*busy_timeout_ms=*/5000);
   if (!opened.ok()) return Failure(err, "query", std::string(opened.status().message()));
   sqlite3* db = opened->get();
-  sqlite3_busy_timeout(db, 5000);
   const std::string& sql = args->positional[0];
   sqlite3_stmt* raw = nullptr;
   const char* tail = nullptr;

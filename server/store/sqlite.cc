@@ -144,12 +144,15 @@ std::string FileUri(const std::string& path) {
 }  // namespace
 
 absl::StatusOr<Db> Db::OpenForReading(const std::string& path, bool* immutable,
-                                      bool force_immutable) {
+                                      bool force_immutable, int busy_timeout_ms) {
   if (immutable != nullptr) *immutable = false;
   constexpr std::string_view kProbe = "SELECT count(*) FROM sqlite_schema";
   absl::Status first;
   if (!force_immutable) {
     MMRL_ASSIGN_OR_RETURN(Db db, Open(path, SQLITE_OPEN_READONLY));
+    if (const int rc = sqlite3_busy_timeout(db.get(), busy_timeout_ms); rc != SQLITE_OK) {
+      return db.Error(rc, "set busy timeout");
+    }
     first = db.QueryInt64(kProbe).status();
     if (first.ok()) return db;
     // CANTOPEN (no -shm could be made) or READONLY_* (a -shm that cannot be
@@ -171,6 +174,9 @@ absl::StatusOr<Db> Db::OpenForReading(const std::string& path, bool* immutable,
   MMRL_ASSIGN_OR_RETURN(
       Db db, Open(FileUri(path) + "?immutable=1", SQLITE_OPEN_READONLY | SQLITE_OPEN_URI));
   db.path_ = path;
+  if (const int rc = sqlite3_busy_timeout(db.get(), busy_timeout_ms); rc != SQLITE_OK) {
+    return db.Error(rc, "set busy timeout");
+  }
   MMRL_RETURN_IF_ERROR(db.QueryInt64(kProbe).status());
   if (immutable != nullptr) *immutable = true;
   return db;

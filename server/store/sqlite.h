@@ -85,11 +85,15 @@ class Db {
   // opened immutable (URI `file:PATH?immutable=1`: no -shm, no locks; right
   // only while nobody writes the file, which read-only media guarantees) and
   // *immutable (if given) is set. Otherwise FAILED_PRECONDITION says how to
-  // read it: copy the file with its -wal to a writable directory. `force_immutable`
+  // read it: copy the file with its -wal to a writable directory. The
+  // connection waits up to `busy_timeout_ms` for locks (a writer recovering
+  // the WAL after a crash holds one briefly), also while it probes.
+  // `force_immutable`
   // takes the immutable path without trying the first (what tests use to
   // check it where no read-only mount can be made).
   static absl::StatusOr<Db> OpenForReading(const std::string& path, bool* immutable = nullptr,
-                                           bool force_immutable = false);
+                                           bool force_immutable = false,
+                                           int busy_timeout_ms = 5000);
 
   Db() = default;  // not open
   ~Db();
