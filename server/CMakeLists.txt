@@ -5,6 +5,7 @@ add_library(mmrl_store STATIC
   store/results_store.cc
   store/schema.cc
   store/tables.cc
+  store/views.cc
   store/sqlite.cc
   store/wal_checkpointer.cc)
 target_link_libraries(mmrl_store

@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_replace.h"
 #include "base/status_macros.h"
 #include "server/store/sqlite.h"
 #include "server/store/tables.h"
@@ -81,6 +82,8 @@ struct ResultsReader::Impl {
   Stmt final_window_means;  // ?1 sweep name
   Stmt trial_metrics;       // ?1 run_id, ?2 JSON array of names (only with trial_metrics)
   Stmt build_summary;       // ?1 sweep name or NULL
+  Stmt run_summaries;       // ?1 sweep name, ?2 run_id, ?3 run_key, each or NULL
+  Stmt run_provenance;      // ?1 run_id (only with provenance)
 
   absl::Status ReadLayout();
   absl::Status PrepareStatements();
@@ -174,7 +177,7 @@ absl::Status ResultsReader::Impl::PrepareStatements() {
        "FROM runs r LEFT JOIN sweeps s ON s.sweep_id = r.sweep_id "
        "WHERE r.status = 'done' AND (?1 IS NULL OR s.name = ?1) ORDER BY r.run_id"},
       {&trials, absl::StrCat("SELECT trial, steps, reward, condition", scalars,
-                             " FROM trials WHERE run_id = ?1 ORDER BY trial")},
+                             ", terminated FROM trials WHERE run_id = ?1 ORDER BY trial")},
       {&module_trials,
        "SELECT trial, module, likelihood FROM module_trials WHERE run_id = ?1 AND trial >= ?2 "
        "ORDER BY trial, module"},
@@ -220,6 +223,28 @@ absl::Status ResultsReader::Impl::PrepareStatements() {
            : "SELECT 0, '', '', 0, '', '', '', '', '', '', '', '', '', count(*), 0 FROM runs r "
              "LEFT JOIN sweeps s ON s.sweep_id = r.sweep_id WHERE r.status = 'done' AND "
              "(?1 IS NULL OR s.name = ?1) HAVING count(*) > 0"});
+  // run_summary's SELECT, its upright column that of this store (NULL: none).
+  const std::string upright =
+      layout.upright_column.empty() ? ".trial * NULL" : "." + layout.upright_column;
+  const std::string summary =
+      absl::StrReplaceAll(Sv(ViewNamed("run_summary").select), {{".upright_time", upright}});
+  statements.push_back(
+      {&run_summaries,
+       absl::StrCat("SELECT v.run_id, coalesce(v.sweep, ''), v.run_key, v.experiment, v.agent, "
+                    "v.seed, v.trials, v.status, coalesce(v.config, ''), r.config, "
+                    "v.final_metric, v.final, v.trials_to_criterion, v.success FROM (",
+                    summary,
+                    ") v JOIN runs r ON r.run_id = v.run_id WHERE (?1 IS NULL OR v.sweep = ?1) "
+                    "AND (?2 IS NULL OR v.run_id = ?2) AND (?3 IS NULL OR v.run_key = ?3) "
+                    "ORDER BY v.run_id")});
+  if (layout.has_provenance) {
+    std::string columns;
+    for (const ColumnDef& c : kProvenance.columns) {
+      if (c.name != "run_id") absl::StrAppend(&columns, columns.empty() ? "" : ", ", Sv(c.name));
+    }
+    statements.push_back(
+        {&run_provenance, absl::StrCat("SELECT ", columns, " FROM provenance WHERE run_id = ?1")});
+  }
   if (layout.has_traces) {
     statements.push_back({&latest_trace, "SELECT max(trial) FROM traces WHERE run_id = ?1"});
     statements.push_back(
@@ -340,6 +365,59 @@ std::optional<double> TrialRow::reward() const { return OptionalDouble(*stmt_, 2
 int TrialRow::condition() const { return static_cast<int>(stmt_->ColumnInt64(3)); }
 std::optional<double> TrialRow::scalar(size_t index) const {
   return OptionalDouble(*stmt_, 4 + static_cast<int>(index));
+}
+bool TrialRow::terminated() const {
+  return stmt_->ColumnInt64(4 + static_cast<int>(kTrialScalarCount)) != 0;
+}
+
+absl::Status ResultsReader::ForEachRunSummary(const RunFilter& filter,
+                                              absl::FunctionRef<void(const RunSummaryRow&)> f) {
+  Stmt& stmt = impl_->run_summaries;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(BindOptional(stmt, filter.sweep));
+  MMRL_RETURN_IF_ERROR(filter.run_id ? stmt.Bind(2, *filter.run_id) : stmt.BindNull(2));
+  MMRL_RETURN_IF_ERROR(filter.run_key ? stmt.Bind(3, std::string_view(*filter.run_key))
+                                      : stmt.BindNull(3));
+  RunSummaryRow r;
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    r.run_id = stmt.ColumnInt64(0);
+    r.sweep = stmt.ColumnText(1);
+    r.run_key = stmt.ColumnText(2);
+    r.experiment = stmt.ColumnText(3);
+    r.agent = stmt.ColumnText(4);
+    r.seed = stmt.ColumnInt64(5);
+    r.trials = static_cast<int>(stmt.ColumnInt64(6));
+    r.status = stmt.ColumnText(7);
+    r.config_flat = stmt.ColumnText(8);
+    r.config_json = stmt.ColumnText(9);
+    r.final_metric = stmt.ColumnText(10);
+    r.final = OptionalDouble(stmt, 11);
+    r.trials_to_criterion = OptionalDouble(stmt, 12);
+    r.success =
+        stmt.ColumnIsNull(13) ? std::nullopt : std::optional<bool>(stmt.ColumnInt64(13) != 0);
+    f(r);
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::optional<std::vector<std::pair<std::string, std::string>>>>
+ResultsReader::RunProvenance(int64_t run_id) {
+  using Row = std::vector<std::pair<std::string, std::string>>;
+  if (!impl_->layout.has_provenance) return std::optional<Row>();
+  Stmt& stmt = impl_->run_provenance;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, run_id));
+  MMRL_ASSIGN_OR_RETURN(const bool found, stmt.Step());
+  if (!found) return std::optional<Row>();
+  Row row;
+  int col = 0;
+  for (const ColumnDef& c : kProvenance.columns) {
+    if (c.name == "run_id") continue;
+    row.emplace_back(std::string(c.name), stmt.ColumnText(col++));
+  }
+  return std::optional<Row>(std::move(row));
 }
 
 absl::Status ResultsReader::ForEachTrial(int64_t run_id,

@@ -74,6 +74,30 @@ struct DoneRunRow {
   std::string config_without_seed;
 };
 
+// One row of the run_summary view (tables.h Views(), README.md "Views"): a
+// run of any status, with its statistics when it is done.
+struct RunSummaryRow {
+  int64_t run_id = 0;
+  std::string sweep;  // "" for a standalone `mmrl run`
+  std::string run_key, experiment, agent;
+  int64_t seed = 0;
+  int trials = 0;  // requested
+  std::string status;
+  std::string config_flat;      // the view's `config`: the env and agent fields, enums lower case
+  std::string config_json;      // runs.config, the resolved RunSpec
+  std::string final_metric;     // "steps" or "reward"
+  std::optional<double> final;  // mean of the last fifth of the trials
+  std::optional<double> trials_to_criterion;  // empty: never (or not done)
+  std::optional<bool> success;
+};
+
+// Which runs ForEachRunSummary reads (every field optional: all runs).
+struct RunFilter {
+  std::optional<std::string> sweep;
+  std::optional<int64_t> run_id;
+  std::optional<std::string> run_key;
+};
+
 class Stmt;  // server/store/sqlite.h
 
 // One row of trials, read from the reader's statement when asked for (a
@@ -85,6 +109,7 @@ class TrialRow {
   int steps() const;
   std::optional<double> reward() const;
   int condition() const;
+  bool terminated() const;
   // The named scalar columns (tables.h kTrialScalarColumns) by
   // TrialScalar(name); empty where NULL or where the store has no such column.
   std::optional<double> scalar(size_t index) const;
@@ -196,6 +221,15 @@ class ResultsReader {
   // ---- Summaries ----
   // FinalWindowMean of every done run of `sweep`, in run key order.
   absl::StatusOr<std::vector<FinalWindowMean>> FinalWindowMeans(const std::string& sweep);
+  // The run_summary rows of the runs `filter` selects, in run_id order (the
+  // view's SELECT run inline: a store older than the view answers too).
+  absl::Status ForEachRunSummary(const RunFilter& filter,
+                                 absl::FunctionRef<void(const RunSummaryRow&)> f);
+  // A run's provenance row as (column, value text) in the table's column
+  // order without run_id ("" for NULL); empty when the run has none (or the
+  // store has no provenance table).
+  absl::StatusOr<std::optional<std::vector<std::pair<std::string, std::string>>>> RunProvenance(
+      int64_t run_id);
   // The builds that ran the done runs (of `sweep` if given), in the order of
   // their first run; the runs without provenance as one group with known =
   // false (every run when the store has no provenance table).

@@ -67,9 +67,14 @@ std::string CreateTableSql(const TableDef& table, int version) {
   return sql;
 }
 
+std::string CreateViewSql(const ViewDef& view) {
+  return absl::StrCat("CREATE VIEW ", Sv(view.name), " AS\n", Sv(view.select), ";\n");
+}
+
 std::string CreateSchemaSql() {
   std::string sql;
   for (const TableDef* table : kTables) sql += CreateTableSql(*table);
+  for (const ViewDef& view : Views()) sql += CreateViewSql(view);
   return sql;
 }
 
@@ -86,6 +91,9 @@ std::string MigrationSql(int to_version) {
         absl::StrAppend(&sql, "ALTER TABLE ", Sv(table->name), " ADD COLUMN ", ColumnSql(c), ";\n");
       }
     }
+  }
+  for (const ViewDef& view : Views()) {
+    if (view.since == to_version) sql += CreateViewSql(view);
   }
   return sql;
 }

@@ -223,6 +223,23 @@ inline constexpr const TableDef* kTables[] = {
     &kSweeps,       &kRuns,          &kTrials, &kModuleTrials, &kSnapshots,
     &kTrialMetrics, &kModuleMetrics, &kTraces, &kProvenance,   &kRetries};
 
+// ---- The views (v5): stable, documented read-only queries over the tables ----
+//
+// A view is created with the tables of a fresh store and by the migration
+// step of its `since` version; its columns are a promise to users (sqlite3,
+// pandas: README.md "Views"), so a shipped view is never edited: a change is a
+// new view, or DROP and CREATE in a later step. The SQL is in views.cc; the
+// reader runs the same SELECT inline, so that a store of an older version
+// (read-only, never migrated) answers the same questions.
+struct ViewDef {
+  std::string_view name;
+  int since = 1;
+  std::string_view select;  // the view's body
+};
+// run_config (run, scope, key, value) and run_summary (one row per run).
+std::span<const ViewDef> Views();
+const ViewDef& ViewNamed(std::string_view name);  // aborts for an unknown name
+
 // The index of column `name` in `table` (a compile-time error when used in a
 // constant expression and there is no such column).
 constexpr int ColumnIndex(const TableDef& table, std::string_view name) {
@@ -241,11 +258,13 @@ constexpr size_t TrialScalar(std::string_view name) {
 
 // CREATE TABLE (and its indexes) with the columns of schema version `version`.
 std::string CreateTableSql(const TableDef& table, int version = kSchemaVersion);
-// The statements that create a fresh store at kSchemaVersion.
+// The statements that create a fresh store at kSchemaVersion (tables, then views).
 std::string CreateSchemaSql();
 // The step from version `to_version - 1` to `to_version` (1..kSchemaVersion):
-// the tables it adds and the columns it adds to older tables.
+// the tables it adds, the columns it adds to older tables and its views.
 std::string MigrationSql(int to_version);
+// CREATE VIEW of `view`.
+std::string CreateViewSql(const ViewDef& view);
 // "INSERT INTO t(c1, .., cn) VALUES(?1, .., ?n)" over every column, with
 // `rows` > 1: that many rows, the first column (the run id) bound once as ?1
 // and the others numbered on ("(?1, ?2, ..), (?1, ?k, ..)"). `verb` is

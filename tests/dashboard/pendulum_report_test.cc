@@ -236,6 +236,7 @@ TEST_F(PendulumReportTest, OlderStoreWithoutPendulumTablesIsToleratedAndSaysSo) 
   sqlite3* h = nullptr;
   ASSERT_EQ(sqlite3_open(db_->c_str(), &h), SQLITE_OK);
   ASSERT_EQ(sqlite3_exec(h,
+                         "DROP VIEW run_summary; DROP VIEW run_config; "  // v5's views
                          "DROP TABLE traces; DROP TABLE module_metrics; DROP TABLE trial_metrics; "
                          "ALTER TABLE trials DROP COLUMN upright_time;",
                          nullptr, nullptr, nullptr),
