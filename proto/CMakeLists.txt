@@ -31,3 +31,18 @@ protobuf_generate(
   IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
   PROTOC_OUT_DIR ${mmrl_proto_out})
 target_link_libraries(mmrl_farm_proto PUBLIC mmrl_proto gRPC::grpc++)
+
+# config.proto's comments, for `mmrl keys` (runner/config_fields.h): its
+# descriptor set with source info (the generated code drops the comments),
+# embedded as bytes in mmrl/v1/config_docs.inc.
+set(mmrl_config_desc ${mmrl_proto_out}/mmrl/v1/config.desc)
+set(mmrl_config_docs ${mmrl_proto_out}/mmrl/v1/config_docs.inc)
+add_custom_command(
+  OUTPUT ${mmrl_config_docs}
+  COMMAND protobuf::protoc --include_source_info --descriptor_set_out=${mmrl_config_desc}
+          -I ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/mmrl/v1/config.proto
+  COMMAND ${CMAKE_COMMAND} -DIN=${mmrl_config_desc} -DOUT=${mmrl_config_docs}
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed_bytes.cmake
+  DEPENDS mmrl/v1/config.proto ${PROJECT_SOURCE_DIR}/cmake/embed_bytes.cmake
+  COMMENT "Embedding config.proto's comments")
+add_custom_target(mmrl_config_docs DEPENDS ${mmrl_config_docs})

@@ -3,6 +3,7 @@
 add_library(mmrl_runner STATIC
   claim_spec.cc
   config_diff.cc
+  config_fields.cc
   json_depth.cc
   execute.cc
   provenance.cc
@@ -13,3 +14,5 @@ add_library(mmrl_runner STATIC
 target_link_libraries(mmrl_runner
   PUBLIC mmrl_core mmrl_proto mmrl_stats absl::status absl::statusor absl::strings
   PRIVATE mmrl_base mmrl_flags)
+# config_fields.cc embeds config.proto's comments (proto/CMakeLists.txt).
+add_dependencies(mmrl_runner mmrl_config_docs)
