@@ -20,6 +20,7 @@
 #include "base/status_macros.h"
 #include "claims/adaptive.h"
 #include "client/claims_command.h"
+#include "client/compare_commands.h"
 #include "client/farm_commands.h"
 #include "client/report_command.h"
 #include "core/hunting/optimum.h"
@@ -59,6 +60,9 @@ commands:
   retry      queue a sweep's failed runs again (their earlier attempts and errors kept)
   watch      a live progress line for a sweep until it finishes
   query      run a read-only SQL query on a results database
+  export     a tidy CSV or JSON-lines table of a database's runs or trials
+  diff       two runs or two configurations side by side: configuration, provenance, final performance
+  keys       every --set key with its type, default, unit and meaning
   help       show this text, or `mmrl help COMMAND` for a command's options
   --version  the build (commit, dirty flag, compiler, flags, libraries) and its numerics fingerprint
 
@@ -160,6 +164,23 @@ const std::vector<FlagSpec> kRunFlags = {
     {"quiet", "", "no progress on stderr"},
 };
 
+constexpr const char* kRunHelpTail = R"(
+hunting (Section 4, Figures 2-3): the 7x7 torus with four hidden prey kinds;
+  one trial ends at a catch or after max_steps; the run reports steps per trial.
+  mmrl run --experiment hunting --agent mmrl --seed 1 --trials 5000 --db my.db \
+      [--set eta_f=0.1 --set catch_rule=hunter_first] [--snapshot-trial 1000]
+pendulum (Section 5, Figures 4-8): the swing-up with its {m, l} schedule; the
+  run reports the reward (integral of eq 47's r) and the upright time per trial.
+  mlqc's default is SPEC 5.8's B1; --set preset=b0|b2|paper is applied before
+  the other --set keys and also picks the task's control_cost when unset
+  (0.05; paper: 0.1). --trace-trial T records a per-step trace of trial T.
+  mmrl run --experiment pendulum --agent mlqc --seed 1 --trials 100 --db my.db \
+      [--set modules=4 --set preset=paper] [--trace-trial 100]
+
+--set keys: `mmrl keys --experiment E --agent A` lists every key of an agent
+with its type, default, unit and meaning (KEY or env.KEY / agent.KEY).
+)";
+
 // The resolved spec `mmrl run`'s flags describe; INVALID_ARGUMENT says which
 // flag is wrong.
 absl::StatusOr<v1::RunSpec> RunSpecOf(const ParsedArgs& args) {
@@ -216,6 +237,7 @@ int CmdRun(const std::vector<std::string>& argv, std::ostream& out, std::ostream
     for (const std::string& e : runner::KnownExperiments()) {
       out << "  " << e << ": " << absl::StrJoin(runner::KnownAgents(e), ", ") << "\n";
     }
+    out << kRunHelpTail;
     return kExitOk;
   }
   if (!args->positional.empty())
@@ -572,6 +594,9 @@ int Main(const std::vector<std::string>& args, std::ostream& out, std::ostream& 
   if (command == "retry") return CmdRetry(rest, out, err);
   if (command == "watch") return CmdWatch(rest, out, err);
   if (command == "query") return CmdQuery(rest, out, err);
+  if (command == "export") return CmdExport(rest, out, err);
+  if (command == "diff") return CmdDiff(rest, out, err);
+  if (command == "keys") return CmdKeys(rest, out, err);
   return Usage(err, "", "unknown command '" + command + "'");
 }
 
