@@ -172,10 +172,9 @@ absl::StatusOr<store::RunSummaryRow> FindRun(store::ResultsReader& reader, const
       reader.ForEachRunSummary(filter, [&](const store::RunSummaryRow& r) { found.push_back(r); });
   if (!s.ok()) return s;
   if (found.empty())
-    return absl::NotFoundError(
-        absl::StrCat("no run ", filter.run_id ? "with id " : "with key ", text,
-                     sweep ? " in sweep " + *sweep : "",
-                     " (mmrl export --db FILE lists the runs)"));
+    return absl::NotFoundError(absl::StrCat("no run ", filter.run_id ? "with id " : "with key ",
+                                            text, sweep ? " in sweep " + *sweep : "",
+                                            " (mmrl export --db FILE lists the runs)"));
   if (found.size() > 1) {
     std::vector<std::string> where;
     for (const auto& r : found) where.push_back(absl::StrCat(r.run_id, " (", r.sweep, ")"));
@@ -453,6 +452,10 @@ int CmdDiff(const std::vector<std::string>& argv, std::ostream& out, std::ostrea
       out << (i ? "," : "") << "{\"column\":" << JsonStr(p.column) << ",\"a\":" << JsonStrings(p.a)
           << ",\"b\":" << JsonStrings(p.b) << "}";
     }
+    if (ra.experiment != rb.experiment) {  // steps and rewards do not compare
+      out << "],\"final\":null}\n";
+      return kExitOk;
+    }
     out << "],\"final\":{\"metric\":" << JsonStr(ra.final_metric)
         << ",\"higher_is_better\":" << (higher_is_better ? "true" : "false")
         << ",\"pairs\":" << d.size() << ",\"seeds_only_a\":" << only_a
@@ -504,6 +507,11 @@ int CmdDiff(const std::vector<std::string>& argv, std::ostream& out, std::ostrea
     if (s->unknown_provenance > 0)
       out << absl::StrFormat("  %s: %d run(s) of unknown provenance\n", s == &a ? "A" : "B",
                              s->unknown_provenance);
+  }
+  if (ra.experiment != rb.experiment) {
+    out << "\nfinal performance: not compared (" << ra.experiment << " " << ra.final_metric
+        << " against " << rb.experiment << " " << rb.final_metric << ")\n";
+    return kExitOk;
   }
   out << "\nfinal performance (" << metric << ", last fifth of the trials; "
       << (higher_is_better ? "higher" : "lower") << " is better):\n";

@@ -50,6 +50,10 @@ class CompareCliTest : public ::testing::Test {
           Cli({"run-sweep", (*dir_ / name).string(), "--db", *db_, "--threads", "2", "--quiet"});
       ASSERT_EQ(r.code, kExitOk) << r.err;
     }
+    // And a standalone pendulum run (no sweep).
+    const Result p = Cli({"run", "--experiment", "pendulum", "--agent", "actor-critic", "--seed",
+                          "1", "--trials", "2", "--db", *db_, "--quiet"});
+    ASSERT_EQ(p.code, kExitOk) << p.err;
   }
   static std::string Path(const std::string& name) { return (*dir_ / name).string(); }
   static std::string Read(const std::string& path) {
@@ -120,7 +124,7 @@ TEST_F(CompareCliTest, ExportsEveryTrialAsJsonLines) {
   ASSERT_EQ(r.code, kExitOk) << r.err;
   const std::vector<std::string> lines = Lines(Read(out));
   EXPECT_EQ(std::to_string(lines.size()), One("SELECT count(*) FROM trials"));
-  EXPECT_EQ(lines.size(), 13u * 50u);
+  EXPECT_EQ(lines.size(), 13u * 50u + 2u);
   // One object a line, the run's columns, its configuration, the trial's.
   size_t row = 0;
   while (row < lines.size() && lines[row].find(R"("agent":"flat-q")") == std::string::npos) ++row;
@@ -134,7 +138,12 @@ TEST_F(CompareCliTest, ExportsEveryTrialAsJsonLines) {
   EXPECT_NE(line.find(R"("trial":1,"steps":)"), std::string::npos) << line;
   EXPECT_EQ(line.find("eta_f"), std::string::npos) << "flat-q has no eta_f: absent";
   EXPECT_EQ(line.find("upright_time"), std::string::npos) << "NULL for hunting: absent";
-  EXPECT_NE(r.err.find("650 rows (13 runs"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("652 rows (14 runs"), std::string::npos) << r.err;
+  // The pendulum run: no sweep (absent), its upright seconds, its own fields.
+  const std::string& last = lines.back();
+  EXPECT_EQ(last.find(R"("sweep")"), std::string::npos) << last;
+  EXPECT_NE(last.find(R"("upright_time":)"), std::string::npos) << last;
+  EXPECT_NE(last.find(R"("grid_theta":15)"), std::string::npos) << last;
 }
 
 TEST_F(CompareCliTest, BadExportsExitTwoAndWriteNothing) {
@@ -176,6 +185,15 @@ TEST_F(CompareCliTest, DiffOfTwoRunsNamesTheFieldsThatDiffer) {
   EXPECT_EQ(r.out.find("catch_rule"), std::string::npos) << r.out;  // the same env
   EXPECT_NE(r.out.find("provenance: the same build"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("one run each: no interval"), std::string::npos) << r.out;
+  // Runs of two experiments: their final values are not compared.
+  const std::string pendulum = One("SELECT run_id FROM runs WHERE experiment = 'pendulum'");
+  const Result across = Cli({"diff", "--db", *db_, flat_q, pendulum});
+  ASSERT_EQ(across.code, kExitOk) << across.err;
+  EXPECT_NE(across.out.find("not compared (hunting steps against pendulum reward)"),
+            std::string::npos)
+      << across.out;
+  EXPECT_NE(Cli({"diff", "--db", *db_, flat_q, pendulum, "--json"}).out.find(R"("final":null)"),
+            std::string::npos);
   // A run key that two sweeps hold needs --sweep; an unknown run exits 2.
   const std::string shared = One("SELECT run_key FROM runs GROUP BY run_key HAVING count(*) > 1");
   ASSERT_FALSE(shared.empty());

@@ -11,6 +11,9 @@
 #                   and (twice) at once; the sweep then completes exactly
 #   local-fails     `mmrl local` and `mmrl run-sweep` whose store refuses
 #                   writes (an injected trigger): exit 1 with the cause, promptly
+#   export          `mmrl export` of a farm-run store equals run-sweep's, matches
+#                   the run_summary view; `mmrl diff` of two groups; bad exports
+#                   exit 2 and write no file
 #   degraded        a full store (--max-db-bytes): `mmrl local` exits 1 with the
 #                   cause after --degraded-wait-s; a coordinator says degraded
 #                   (status, log), its worker waits instead of exiting, and after
@@ -30,7 +33,7 @@ bin=$(cd "$1" && pwd)
 src=$(cd "$(dirname "$0")/../.." && pwd)
 shift
 scenarios=("$@")
-[ ${#scenarios[@]} -eq 0 ] && scenarios=(malformed auth sigstop sigterm local-fails degraded resume-retry read-only workers-killed coord-killed)
+[ ${#scenarios[@]} -eq 0 ] && scenarios=(malformed auth sigstop sigterm local-fails export degraded resume-retry read-only workers-killed coord-killed)
 mmrl=$bin/mmrl
 work=$(mktemp -d /tmp/mmrl_farm_it.XXXXXX)
 pids=()
@@ -380,6 +383,46 @@ scenario_local_fails() {
   grep -q "mmrl run-sweep: .*injected write failure" "$work/lf.err" || fail "run-sweep: cause not reported"
   [ $((SECONDS - start)) -le 10 ] || fail "mmrl run-sweep took $((SECONDS - start)) s"
   log "  mmrl run-sweep: exit 1 in $((SECONDS - start)) s with the cause"
+}
+
+scenario_export() {
+  local farm=$work/ex_farm.db ref=$work/ex_ref.db sweep=$work/ex.json
+  echo '{"name": "ex", "studies": [{"experiment": "hunting", "agents": [{"agent": "flat-q"},
+    {"agent": "mmrl"}], "seeds": 6, "trials": 400}]}' >"$sweep"
+  "$mmrl" local "$sweep" --db "$farm" --workers 2 >/dev/null 2>&1 || fail "mmrl local"
+  "$mmrl" run-sweep "$sweep" --db "$ref" --threads 2 --quiet >/dev/null || fail "mmrl run-sweep"
+  # The farm's table is the in-process one, trial for trial (run ids included).
+  "$mmrl" export --db "$farm" --format csv --level trial --out "$work/ex_farm.csv" 2>/dev/null ||
+    fail "export (farm)"
+  "$mmrl" export --db "$ref" --format csv --level trial 2>/dev/null >"$work/ex_ref.csv" ||
+    fail "export (run-sweep, stdout)"
+  [ "$(wc -l <"$work/ex_farm.csv")" = $((12 * 400 + 1)) ] || fail "trial rows: $(wc -l <"$work/ex_farm.csv")"
+  cmp -s "$work/ex_farm.csv" "$work/ex_ref.csv" || fail "the farm's export differs from run-sweep's"
+  # Run level: one line per run, final as the view says (sqlite3 sees the view).
+  "$mmrl" export --db "$farm" --format jsonl --out "$work/ex_runs.jsonl" 2>/dev/null || fail "export jsonl"
+  [ "$(wc -l <"$work/ex_runs.jsonl")" = 12 ] || fail "run rows"
+  [ "$(sqlite3 "$farm" "SELECT count(*) FROM run_summary WHERE status = 'done' AND final IS NOT NULL")" = 12 ] ||
+    fail "run_summary"
+  local mean
+  mean=$(sqlite3 "$farm" "SELECT printf('%.6f', avg(final)) FROM run_summary WHERE agent = 'mmrl'")
+  /usr/bin/env python3 -c "import json,sys; v=[json.loads(l)['final'] for l in open(sys.argv[1]) if json.loads(l)['agent']=='mmrl']; print('%.6f' % (sum(v)/len(v)))"     "$work/ex_runs.jsonl" | grep -qx "$mean" || fail "export's final differs from the view's ($mean)"
+  # diff of the two agents, paired over the 6 seeds.
+  "$mmrl" diff --db "$farm" --a agent=mmrl --b agent=flat-q --json >"$work/ex_diff.json" || fail "diff"
+  grep -q '"pairs":6' "$work/ex_diff.json" || fail "diff pairs: $(cat "$work/ex_diff.json")"
+  # Bad input: exit 2, no file.
+  local rc
+  for args in "--format xlsx" "--sweep nope" "--level module"; do
+    rc=0
+    # shellcheck disable=SC2086
+    "$mmrl" export --db "$farm" $args --out "$work/ex_bad.csv" 2>/dev/null || rc=$?
+    [ "$rc" = 2 ] || fail "export $args: exit $rc, want 2"
+    [ ! -e "$work/ex_bad.csv" ] || fail "export $args wrote a file"
+  done
+  rc=0
+  "$mmrl" diff --db "$farm" 1 99999 >/dev/null 2>&1 || rc=$?
+  [ "$rc" = 2 ] || fail "diff of an unknown run: exit $rc, want 2"
+  ls "$work" | grep -q '\.tmp\.' && fail "a temporary file was left behind"
+  log "  export: 4801 trial rows equal to run-sweep's; diff paired 6 seeds; bad input exit 2, no file"
 }
 
 scenario_degraded() {
