@@ -7,6 +7,7 @@
 // store's run_summary view (README.md "Views").
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -50,9 +51,10 @@ run_key, experiment, agent, seed, trials, status, final_metric, final,
 trials_to_criterion, success, then every configuration field) or one row per
 trial of the done runs (--level trial: run_id, sweep, run_key, experiment,
 agent, seed, the configuration fields, then trial, steps, reward, terminated,
-condition, upright_time). Configuration fields are named as --set names them;
-enum values are lower case as in sweep files; a field another agent lacks is
-empty (CSV) or absent (JSON). final, trials_to_criterion and success are the
+condition, upright_time, and metric_NAME for every named per-trial scalar of
+the trial_metrics table, e.g. metric_sigma). Configuration fields are named as
+--set names them; enum values are lower case as in sweep files; a field
+another agent lacks is empty (CSV) or absent (JSON). final, trials_to_criterion and success are the
 store's run_summary view (README.md "Views"); empty when the run is not done or
 never reached the criterion. Nothing is sampled; trials are streamed.
 
@@ -291,6 +293,14 @@ int CmdExport(const std::vector<std::string>& argv, std::ostream& out, std::ostr
   });
   if (!read.ok()) return Failure(err, std::string(read.message()));
 
+  // Trial level: the named per-trial scalars of trial_metrics as columns
+  // metric_<name> (empty where a run reports none).
+  std::vector<std::string> metrics;
+  if (level == "trial") {
+    absl::StatusOr<std::vector<std::string>> names = (*reader)->TrialMetricNames(filter.sweep);
+    if (!names.ok()) return Failure(err, std::string(names.status().message()));
+    metrics = *std::move(names);
+  }
   std::vector<std::string> columns =
       level == "run" ? run_columns
                      : std::vector<std::string>(run_columns.begin(), run_columns.begin() + 6);
@@ -298,6 +308,8 @@ int CmdExport(const std::vector<std::string>& argv, std::ostream& out, std::ostr
   columns.insert(columns.end(), config_columns.begin(), config_columns.end());
   const size_t first_trial = columns.size();
   if (level == "trial") columns.insert(columns.end(), trial_columns.begin(), trial_columns.end());
+  const size_t first_metric = columns.size();
+  for (const std::string& m : metrics) columns.push_back("metric_" + m);
 
   Output output(out);
   if (out_path) {
@@ -337,13 +349,27 @@ int CmdExport(const std::vector<std::string>& argv, std::ostream& out, std::ostr
       ++rows;
       continue;
     }
-    std::string trial_text;
+    // This run's metrics by trial (one run's worth at a time), then its trials.
+    std::map<int, std::vector<Cell>> metric_cells;
+    absl::Status metric_read = (*reader)->ForEachTrialMetric(
+        s.run_id, metrics, [&](const store::ResultsReader::TrialMetricRow& m) {
+          std::vector<Cell>& cells = metric_cells[m.trial];
+          if (cells.empty()) cells.resize(metrics.size());
+          const size_t i =
+              std::lower_bound(metrics.begin(), metrics.end(), m.name) - metrics.begin();
+          if (i < metrics.size()) cells[i] = Number(m.value);
+        });
+    if (!metric_read.ok()) return Failure(err, std::string(metric_read.message()));
+    const std::vector<Cell> no_metrics(metrics.size());
+    std::string trial_text, metric_text;
     absl::Status trials = (*reader)->ForEachTrial(s.run_id, [&](const store::TrialRow& t) {
+      const auto it = metric_cells.find(t.trial());
+      metric_text = table.Render(first_metric, it == metric_cells.end() ? no_metrics : it->second);
       trial_text = table.Render(first_trial,
                                 {Bare(std::to_string(t.trial())), Bare(std::to_string(t.steps())),
                                  Number(t.reward()), Bare(t.terminated() ? "true" : "false"),
                                  Bare(std::to_string(t.condition())), Number(t.upright())});
-      table.Row({&head_text, &config_text, &trial_text});
+      table.Row({&head_text, &config_text, &trial_text, &metric_text});
       ++rows;
     });
     if (!trials.ok()) return Failure(err, std::string(trials.message()));

@@ -81,6 +81,7 @@ struct ResultsReader::Impl {
   Stmt trace;               // ?1 run_id, ?2 trial (only with traces)
   Stmt final_window_means;  // ?1 sweep name
   Stmt trial_metrics;       // ?1 run_id, ?2 JSON array of names (only with trial_metrics)
+  Stmt trial_metric_names;  // ?1 sweep name or NULL (only with trial_metrics)
   Stmt build_summary;       // ?1 sweep name or NULL
   Stmt run_summaries;       // ?1 sweep name, ?2 run_id, ?3 run_key, each or NULL
   Stmt run_provenance;      // ?1 run_id (only with provenance)
@@ -207,6 +208,11 @@ absl::Status ResultsReader::Impl::PrepareStatements() {
                           "SELECT trial, name, value FROM trial_metrics WHERE run_id = ?1 AND name "
                           "IN (SELECT value FROM json_each(?2)) AND value IS NOT NULL "
                           "ORDER BY trial, name"});
+    statements.push_back(
+        {&trial_metric_names,
+         "SELECT DISTINCT name FROM trial_metrics WHERE ?1 IS NULL OR run_id IN (SELECT "
+         "r.run_id FROM runs r JOIN sweeps s ON s.sweep_id = r.sweep_id WHERE s.name = ?1) "
+         "ORDER BY name"});
   }
   // The build columns (kProvenance's, from version to fingerprint), grouped.
   static constexpr char kBuildColumns[] =
@@ -462,6 +468,21 @@ absl::Status ResultsReader::ForEachA21AndB(int64_t run_id,
        stmt.ColumnInt64(3) != 0 ? "b" : "a21", OptionalDouble(stmt, 2)});
   }
   return absl::OkStatus();
+}
+
+absl::StatusOr<std::vector<std::string>> ResultsReader::TrialMetricNames(
+    const std::optional<std::string>& sweep) {
+  std::vector<std::string> names;
+  if (!impl_->layout.has_trial_metrics) return names;
+  Stmt& stmt = impl_->trial_metric_names;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(BindOptional(stmt, sweep));
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    names.push_back(stmt.ColumnText(0));
+  }
+  return names;
 }
 
 absl::Status ResultsReader::ForEachTrialMetric(int64_t run_id,

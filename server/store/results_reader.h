@@ -208,6 +208,10 @@ class ResultsReader {
   };
   absl::Status ForEachTrialMetric(int64_t run_id, const std::vector<std::string>& names,
                                   absl::FunctionRef<void(const TrialMetricRow&)> f);
+  // The names in trial_metrics of the runs of `sweep` (of every run if not
+  // given), ascending; none without a trial_metrics table.
+  absl::StatusOr<std::vector<std::string>> TrialMetricNames(
+      const std::optional<std::string>& sweep);
   // The latest trial with a snapshot of `kind`; empty if none.
   absl::StatusOr<std::optional<int>> LatestSnapshotTrial(int64_t run_id, const std::string& kind);
   // The trials with any snapshot, ascending.

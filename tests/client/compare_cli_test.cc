@@ -144,6 +144,9 @@ TEST_F(CompareCliTest, ExportsEveryTrialAsJsonLines) {
   EXPECT_EQ(last.find(R"("sweep")"), std::string::npos) << last;
   EXPECT_NE(last.find(R"("upright_time":)"), std::string::npos) << last;
   EXPECT_NE(last.find(R"("grid_theta":15)"), std::string::npos) << last;
+  // Its trial_metrics as metric_<name> columns (the actor-critic's noise amplitude).
+  EXPECT_NE(last.find(R"("metric_sigma":)"), std::string::npos) << last;
+  EXPECT_EQ(line.find("metric_"), std::string::npos) << "hunting runs report none: " << line;
 }
 
 TEST_F(CompareCliTest, BadExportsExitTwoAndWriteNothing) {
