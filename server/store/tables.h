@@ -26,7 +26,7 @@
 namespace mmrl::store {
 
 // The schema version of this build, in PRAGMA user_version.
-inline constexpr int kSchemaVersion = 5;
+inline constexpr int kSchemaVersion = 6;
 
 struct ColumnDef {
   std::string_view name;
@@ -223,7 +223,7 @@ inline constexpr const TableDef* kTables[] = {
     &kSweeps,       &kRuns,          &kTrials, &kModuleTrials, &kSnapshots,
     &kTrialMetrics, &kModuleMetrics, &kTraces, &kProvenance,   &kRetries};
 
-// ---- The views (v5): stable, documented read-only queries over the tables ----
+// ---- The views (v6): stable, documented read-only queries over the tables ----
 //
 // A view is created with the tables of a fresh store and by the migration
 // step of its `since` version; its columns are a promise to users (sqlite3,

@@ -74,8 +74,8 @@ constexpr std::string_view kRunSummarySelect =
     "          FROM runs r LEFT JOIN sweeps s ON s.sweep_id = r.sweep_id)";
 
 constexpr ViewDef kViews[] = {
-    {"run_config", 5, kRunConfigSelect},
-    {"run_summary", 5, kRunSummarySelect},
+    {"run_config", 6, kRunConfigSelect},
+    {"run_summary", 6, kRunSummarySelect},
 };
 
 }  // namespace

@@ -1,7 +1,7 @@
 // The store's views (server/store/views.cc, README.md "Views"): run_summary's
 // statistics equal the claims' per-run statistics (claims::RunStatistic) on
 // the same trials, run_config holds every configuration field with enums in
-// the sweep files' lower case, and a store migrated from version 4 gets the
+// the sweep files' lower case, and a store migrated from version 5 gets the
 // views of a fresh one.
 #include <sqlite3.h>
 
@@ -209,16 +209,16 @@ TEST_F(ViewsTest, RunConfigHoldsEveryFieldWithTheSweepFilesSpelling) {
             std::vector<std::string>{"hunter_first|0.2"});
 }
 
-TEST_F(ViewsTest, AVersion4StoreGetsTheViewsAndOlderReadersAnswerWithout) {
+TEST_F(ViewsTest, AVersion5StoreGetsTheViewsAndOlderReadersAnswerWithout) {
   {
     absl::StatusOr<std::unique_ptr<ResultsStore>> store = ResultsStore::Open(path_);
     ASSERT_TRUE(store.ok());
     AddRun(**store, "hunting", "flat-q", {7, 7, 7, 7, 7}, {1, 1, 1, 1, 1}, {});
   }
-  // Back to version 4: the views dropped, as a v4 build left it.
+  // Back to version 5: the views dropped, as a v5 build left it.
   sqlite3* h = nullptr;
   ASSERT_EQ(sqlite3_open(path_.c_str(), &h), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(h, "DROP VIEW run_summary; DROP VIEW run_config; PRAGMA user_version = 4",
+  ASSERT_EQ(sqlite3_exec(h, "DROP VIEW run_summary; DROP VIEW run_config; PRAGMA user_version = 5",
                          nullptr, nullptr, nullptr),
             SQLITE_OK);
   sqlite3_close(h);
