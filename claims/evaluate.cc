@@ -6,6 +6,7 @@
 #include <limits>
 #include <set>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "base/status_macros.h"
@@ -87,10 +88,19 @@ std::string StatisticText(const v1::Statistic& s, const std::string& experiment)
       return absl::StrCat("check ", s.check(), check != nullptr ? ": " : "",
                           check != nullptr ? check->text : "");
     }
-    case v1::Statistic::TRIAL_METRIC: {
+    case v1::Statistic::TRIAL_METRIC:
+    case v1::Statistic::MODULE_METRIC: {
       const std::string first = s.first_trial() > 0 ? absl::StrCat(s.first_trial()) : "last fifth";
       const std::string last = s.last_trial() > 0 ? absl::StrCat(s.last_trial()) : "end";
-      return absl::StrCat("mean ", s.metric(), " over trials ", first, "..", last);
+      std::string what = s.metric();
+      if (s.kind() == v1::Statistic::MODULE_METRIC) {
+        what = s.has_module()
+                   ? absl::StrCat(s.metric(), " of module ", s.module())
+                   : absl::StrCat(
+                         absl::AsciiStrToLower(v1::Statistic::ModuleReduce_Name(s.module_reduce())),
+                         " over the modules of ", s.metric());
+      }
+      return absl::StrCat("mean ", what, " over trials ", first, "..", last);
     }
     default:
       return "?";
@@ -128,7 +138,8 @@ std::string RelationText(const v1::Claim& c, const stats::Claim& sc) {
 
 // Reads the trials (and the trial_metrics `metric`, if one) of a run.
 absl::StatusOr<RunTrials> ReadRun(store::ResultsReader& reader, const store::DoneRunRow& row,
-                                  const std::string& metric) {
+                                  const v1::Statistic& statistic) {
+  const std::string& metric = statistic.metric();
   RunTrials run;
   run.experiment = row.experiment;
   const size_t T = static_cast<size_t>(std::max(row.trials, 0));
@@ -144,6 +155,19 @@ absl::StatusOr<RunTrials> ReadRun(store::ResultsReader& reader, const store::Don
     run.condition[t.trial() - 1] = t.condition();
   }));
   if (!reader.layout().has_trial_scalar[store::TrialScalar("upright_time")]) run.upright.clear();
+  if (statistic.kind() == v1::Statistic::MODULE_METRIC) {
+    std::vector<std::vector<double>>& values = run.module_metrics[metric];
+    values.assign(T, {});
+    MMRL_RETURN_IF_ERROR(reader.ForEachModuleValue(
+        row.run_id, metric, [&](int trial, int module, std::optional<double> value) {
+          // A run has at most a few hundred modules (codec.h bounds the names).
+          if (trial < 1 || static_cast<size_t>(trial) > T || module < 0 || module >= 4096) return;
+          std::vector<double>& m = values[trial - 1];
+          if (m.size() <= static_cast<size_t>(module)) m.resize(module + 1, kNaN);
+          m[module] = value.value_or(kNaN);
+        }));
+    return run;
+  }
   if (!metric.empty() && metric != "steps" && metric != "reward" && metric != "upright_time") {
     std::vector<double>& values = run.metrics[metric];
     values.assign(T, kNaN);
@@ -203,7 +227,7 @@ ClaimResult Decide(store::ResultsReader& reader, const v1::Claim& claim,
     return r;
   }
   auto statistic = [&](const SelectedRun& run) -> absl::StatusOr<double> {
-    MMRL_ASSIGN_OR_RETURN(RunTrials trials, ReadRun(reader, *run.row, claim.statistic().metric()));
+    MMRL_ASSIGN_OR_RETURN(RunTrials trials, ReadRun(reader, *run.row, claim.statistic()));
     if (claim.statistic().kind() == v1::Statistic::CHECK) {
       return RunCheckValue(claim.statistic().check(), reader, *run.row, run.spec, trials);
     }
@@ -291,6 +315,38 @@ double RunStatistic(const v1::Statistic& s, const RunTrials& run) {
       if (s.metric() == "upright_time") return WindowMean(run.upright, first, last);
       auto it = run.metrics.find(s.metric());
       return it == run.metrics.end() ? kNaN : WindowMean(it->second, first, last);
+    }
+    case v1::Statistic::MODULE_METRIC: {
+      auto it = run.module_metrics.find(s.metric());
+      if (it == run.module_metrics.end()) return kNaN;
+      const int trials = static_cast<int>(it->second.size());
+      // Per trial: the modules' values reduced (NaNs skipped; NaN if none).
+      std::vector<double> per_trial(it->second.size(), kNaN);
+      for (size_t t = 0; t < it->second.size(); ++t) {
+        const std::vector<double>& m = it->second[t];
+        if (s.has_module()) {
+          if (static_cast<size_t>(s.module()) < m.size()) per_trial[t] = m[s.module()];
+          continue;
+        }
+        double acc = kNaN;
+        int n = 0;
+        for (double v : m) {
+          if (std::isnan(v)) continue;
+          if (n++ == 0) {
+            acc = v;
+          } else if (s.module_reduce() == v1::Statistic::MIN) {
+            acc = std::min(acc, v);
+          } else if (s.module_reduce() == v1::Statistic::MAX) {
+            acc = std::max(acc, v);
+          } else {
+            acc += v;
+          }
+        }
+        per_trial[t] = s.module_reduce() == v1::Statistic::MEAN && n > 0 ? acc / n : acc;
+      }
+      const int first = s.first_trial() > 0 ? s.first_trial() : FinalFirst(trials);
+      const int last = s.last_trial() > 0 ? s.last_trial() : trials;
+      return WindowMean(per_trial, first, last);
     }
     default:
       return kNaN;

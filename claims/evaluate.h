@@ -16,6 +16,8 @@
 //   TRIALS_TO_CRITERION  hunting: the last trial of the first full 200-trial epoch with mean
 //                        steps <= 10; pendulum: L (checks/spec8.h); +inf if never
 //   TRIAL_METRIC         the mean of `metric` over the window (non-NULL values)
+//   MODULE_METRIC        per trial, `metric` over the modules (mean, min, max, or one
+//                        module), then the mean over the window
 //   CHECK                a figure check registered by name (claims/run_checks.h)
 // A two-arm sign claim's a_scale multiplies arm A's value before the pair is
 // compared.
@@ -51,6 +53,8 @@ struct RunTrials {
   std::vector<double> steps, reward, upright;
   std::map<std::string, std::vector<double>> metrics;  // trial_metrics by name
   std::vector<int> condition = {};  // the trial's condition (prey kind; the pendulum's parameters)
+  // Per-module metrics by name: [trial - 1][module] (NaN where NULL).
+  std::map<std::string, std::vector<std::vector<double>>> module_metrics = {};
 };
 
 // The statistic of one run (see the table above; CHECK needs the store:

@@ -51,6 +51,14 @@ absl::Status SetBounds(const v1::Statistic& s, const v1::RunSpec& example, const
     c->hi = 1;
     return absl::OkStatus();
   }
+  // A module's mean responsibility and predicted likelihood lie in [0, 1].
+  if (s.kind() == v1::Statistic::MODULE_METRIC &&
+      (s.metric() == "responsibility" || s.metric() == "likelihood") &&
+      !(s.has_lo() && s.has_hi())) {
+    c->lo = 0;
+    c->hi = 1;
+    return absl::OkStatus();
+  }
   if (MeasuresSteps(s, example.experiment()) && !(s.has_lo() && s.has_hi())) {
     MMRL_ASSIGN_OR_RETURN(MetricsRules rules, MetricsRulesOf(example));
     c->lo = s.has_lo() ? s.lo() : rules.shape.min_steps;
@@ -208,7 +216,8 @@ absl::StatusOr<stats::Claim> ToStatsClaim(const v1::Claim& claim, const v1::RunS
   const v1::Statistic& s = claim.statistic();
   if (s.kind() == v1::Statistic::KIND_UNSPECIFIED) {
     return Invalid(where + ".statistic.kind",
-                   "missing: FINAL, SUCCESS, TRIALS_TO_CRITERION, TRIAL_METRIC or CHECK");
+                   "missing: FINAL, SUCCESS, TRIALS_TO_CRITERION, TRIAL_METRIC, MODULE_METRIC or "
+                   "CHECK");
   }
   const RunCheckInfo* check = nullptr;
   if (s.kind() == v1::Statistic::CHECK) {
@@ -274,8 +283,10 @@ absl::StatusOr<stats::Claim> ToStatsClaim(const v1::Claim& claim, const v1::RunS
                    "with BETTER / NOT_BETTER / REACHES_CRITERION_BEFORE, or state a rate with "
                    "SUCCESS");
   }
-  if (s.kind() == v1::Statistic::TRIAL_METRIC && !s.has_higher_is_better() && IsTwoArm(r) &&
-      s.metric() != "steps" && s.metric() != "reward" && s.metric() != "upright_time") {
+  if (((s.kind() == v1::Statistic::TRIAL_METRIC && s.metric() != "steps" &&
+        s.metric() != "reward" && s.metric() != "upright_time") ||
+       s.kind() == v1::Statistic::MODULE_METRIC) &&
+      !s.has_higher_is_better() && IsTwoArm(r)) {
     return Invalid(where + ".statistic.higher_is_better",
                    "say which way is better for metric '" + s.metric() + "'");
   }
@@ -378,6 +389,38 @@ absl::Status CheckMetric(const v1::Statistic& s, const v1::RunSpec& example,
                           example.agent(), " report: ", absl::StrJoin(known, ", "), ")"));
 }
 
+// A MODULE_METRIC's metric and module: checked on one trial of `example`.
+absl::Status CheckModuleMetric(const v1::Statistic& s, const v1::RunSpec& example,
+                               const std::string& where) {
+  const std::string field = where + ".statistic.metric";
+  absl::StatusOr<std::unique_ptr<Run>> run = MakeRun(example);
+  if (!run.ok()) return Invalid(field, std::string(run.status().message()));
+  TrialMetrics trial;
+  (*run)->RunTrial(&trial);
+  std::vector<std::string> known;
+  if (!trial.responsibility.empty()) known = {"responsibility", "likelihood"};
+  for (const NamedValue& v :
+       trial.module_scalars.empty() ? std::vector<NamedValue>{} : trial.module_scalars[0]) {
+    known.push_back(v.name);
+  }
+  if (std::find(known.begin(), known.end(), s.metric()) == known.end()) {
+    return Invalid(
+        field,
+        absl::StrCat(s.metric().empty() ? "missing" : "unknown module metric '" + s.metric() + "'",
+                     " (", example.experiment(), " runs of ", example.agent(),
+                     known.empty() ? " have no modules" : " report: ", absl::StrJoin(known, ", "),
+                     ")"));
+  }
+  const int modules =
+      static_cast<int>(std::max(trial.responsibility.size(), trial.module_scalars.size()));
+  if (s.has_module() && (s.module() < 0 || s.module() >= modules)) {
+    return Invalid(where + ".statistic.module",
+                   absl::StrCat("must be in [0, ", modules - 1, "] (the runs have ", modules,
+                                " modules), got ", s.module()));
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 absl::Status ValidateClaims(const v1::Sweep& sweep, std::span<const ExpandedRun> runs) {
@@ -401,6 +444,12 @@ absl::Status ValidateClaims(const v1::Sweep& sweep, std::span<const ExpandedRun>
     const v1::RunSpec& example = a.front()->spec;
     if (claim.statistic().kind() == v1::Statistic::TRIAL_METRIC) {
       MMRL_RETURN_IF_ERROR(CheckMetric(claim.statistic(), example, where));
+    }
+    if (claim.statistic().kind() == v1::Statistic::MODULE_METRIC) {
+      MMRL_RETURN_IF_ERROR(CheckModuleMetric(claim.statistic(), example, where));
+    } else if (claim.statistic().has_module() || claim.statistic().module_reduce() != 0) {
+      return Invalid(where + ".statistic.module",
+                     "module and module_reduce belong to MODULE_METRIC only");
     }
     MMRL_ASSIGN_OR_RETURN(stats::Claim unused, ToStatsClaim(claim, example, where));
     (void)unused;
@@ -440,7 +489,7 @@ absl::Status ValidateClaims(const v1::Sweep& sweep, std::span<const ExpandedRun>
       return Invalid(where + ".statistic.within_trials",
                      absl::StrCat("must be >= 1, got ", s.within_trials()));
     }
-    if (s.kind() == v1::Statistic::TRIAL_METRIC) {
+    if (s.kind() == v1::Statistic::TRIAL_METRIC || s.kind() == v1::Statistic::MODULE_METRIC) {
       const int first =
           s.first_trial() > 0 ? s.first_trial() : min_trials - std::max(1, min_trials / 5) + 1;
       const int last = s.last_trial() > 0 ? s.last_trial() : min_trials;
@@ -454,7 +503,8 @@ absl::Status ValidateClaims(const v1::Sweep& sweep, std::span<const ExpandedRun>
       }
     } else if (!s.metric().empty() || s.first_trial() != 0 || s.last_trial() != 0) {
       return Invalid(where + ".statistic.metric",
-                     "metric, first_trial and last_trial belong to TRIAL_METRIC only");
+                     "metric, first_trial and last_trial belong to TRIAL_METRIC and MODULE_METRIC "
+                     "only");
     }
   }
   return absl::OkStatus();

@@ -81,6 +81,8 @@ struct ResultsReader::Impl {
   Stmt trace;               // ?1 run_id, ?2 trial (only with traces)
   Stmt final_window_means;  // ?1 sweep name
   Stmt trial_metrics;       // ?1 run_id, ?2 JSON array of names (only with trial_metrics)
+  Stmt module_values;       // ?1 run_id, ?2 column (responsibility or likelihood)
+  Stmt module_metric;       // ?1 run_id, ?2 name (only with module_metrics)
   Stmt trial_metric_names;  // ?1 sweep name or NULL (only with trial_metrics)
   Stmt build_summary;       // ?1 sweep name or NULL
   Stmt run_summaries;       // ?1 sweep name, ?2 run_id, ?3 run_key, each or NULL
@@ -182,6 +184,9 @@ absl::Status ResultsReader::Impl::PrepareStatements() {
       {&module_trials,
        "SELECT trial, module, likelihood FROM module_trials WHERE run_id = ?1 AND trial >= ?2 "
        "ORDER BY trial, module"},
+      {&module_values,
+       "SELECT trial, module, CASE ?2 WHEN 'responsibility' THEN responsibility ELSE likelihood "
+       "END FROM module_trials WHERE run_id = ?1 ORDER BY trial, module"},
       {&latest_snapshot, "SELECT max(trial) FROM snapshots WHERE run_id = ?1 AND kind = ?2"},
       {&snapshot_trials, "SELECT DISTINCT trial FROM snapshots WHERE run_id = ?1 ORDER BY trial"},
       {&snapshots,
@@ -194,6 +199,9 @@ absl::Status ResultsReader::Impl::PrepareStatements() {
        "AND t.trial > r.trials - max(1, r.trials / 5) GROUP BY r.run_id ORDER BY r.run_key"},
   };
   if (layout.a21_source == "module_metrics") {
+    statements.push_back({&module_metric,
+                          "SELECT trial, module, value FROM module_metrics WHERE run_id = ?1 AND "
+                          "name = ?2 ORDER BY trial, module"});
     statements.push_back({&a21_and_b,
                           "SELECT trial, module, value, name = 'b' FROM module_metrics WHERE "
                           "run_id = ?1 AND name IN ('a21', 'b') ORDER BY trial, module"});
@@ -466,6 +474,24 @@ absl::Status ResultsReader::ForEachA21AndB(int64_t run_id,
     if (!row) break;
     f({static_cast<int>(stmt.ColumnInt64(0)), static_cast<int>(stmt.ColumnInt64(1)),
        stmt.ColumnInt64(3) != 0 ? "b" : "a21", OptionalDouble(stmt, 2)});
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ResultsReader::ForEachModuleValue(
+    int64_t run_id, const std::string& metric,
+    absl::FunctionRef<void(int trial, int module, std::optional<double> value)> f) {
+  const bool column = metric == "responsibility" || metric == "likelihood";
+  if (!column && impl_->layout.a21_source != "module_metrics") return absl::OkStatus();
+  Stmt& stmt = column ? impl_->module_values : impl_->module_metric;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, run_id));
+  MMRL_RETURN_IF_ERROR(stmt.Bind(2, std::string_view(metric)));
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    f(static_cast<int>(stmt.ColumnInt64(0)), static_cast<int>(stmt.ColumnInt64(1)),
+      OptionalDouble(stmt, 2));
   }
   return absl::OkStatus();
 }

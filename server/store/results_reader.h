@@ -199,6 +199,12 @@ class ResultsReader {
   // a21 and b per (trial, module) in (trial, module) order, from
   // layout().a21_source (nothing without one).
   absl::Status ForEachA21AndB(int64_t run_id, absl::FunctionRef<void(const ModuleMetricRow&)> f);
+  // One per-module value per (trial, module), in that order: `metric`
+  // "responsibility" or "likelihood" (module_trials), or a module_metrics name
+  // ("a21", "b", ...; nothing in a store without module_metrics).
+  absl::Status ForEachModuleValue(
+      int64_t run_id, const std::string& metric,
+      absl::FunctionRef<void(int trial, int module, std::optional<double> value)> f);
   // The named per-trial scalars (trial_metrics) of the given names, in
   // (trial, name) order; nothing without a trial_metrics table.
   struct TrialMetricRow {

@@ -4,6 +4,8 @@
 // that cannot be decided is refused before anything is written.
 #include "claims/evaluate.h"
 
+#include <sqlite3.h>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -62,6 +64,29 @@ TEST(ClaimStatisticTest, FinalIsTheMeanOfTheLastFifth) {
                    0.25);
   EXPECT_TRUE(
       std::isnan(RunStatistic(Stat(R"({"kind": "TRIAL_METRIC", "metric": "b"})"), hunting)));
+}
+
+TEST(ClaimStatisticTest, ModuleMetricReducesTheModulesPerTrialThenAveragesTheWindow) {
+  RunTrials run{"hunting", std::vector<double>(5, 10), std::vector<double>(5, 0), {}, {}};
+  const double nan = std::nan("");
+  // 5 trials of 3 modules; module 2 is NULL in trial 5.
+  run.module_metrics["responsibility"] = {
+      {0.2, 0.3, 0.5}, {0.1, 0.1, 0.8}, {0.6, 0.2, 0.2}, {0.3, 0.3, 0.4}, {0.9, 0.1, nan}};
+  auto stat = [&](const std::string& extra) {
+    return RunStatistic(
+        Stat(R"({"kind": "MODULE_METRIC", "metric": "responsibility", "first_trial": 2,
+                 "last_trial": 5)" +
+             extra + "}"),
+        run);
+  };
+  // Trials 2..5: max 0.8, 0.6, 0.4, 0.9 -> 0.675; min 0.1, 0.2, 0.3, 0.1 -> 0.175;
+  // mean (NULL skipped) 1/3, 1/3, 1/3, 0.5 -> 0.375; module 2: 0.8, 0.2, 0.4 (NULL) -> 1.4/3.
+  EXPECT_DOUBLE_EQ(stat(R"(, "module_reduce": "MAX")"), 0.675);
+  EXPECT_DOUBLE_EQ(stat(R"(, "module_reduce": "MIN")"), 0.175);
+  EXPECT_DOUBLE_EQ(stat(""), (1.0 / 3 + 1.0 / 3 + 1.0 / 3 + 0.5) / 4);
+  EXPECT_DOUBLE_EQ(stat(R"(, "module": 2)"), 1.4 / 3);
+  // A metric the run does not hold: not measurable.
+  EXPECT_TRUE(std::isnan(RunStatistic(Stat(R"({"kind": "MODULE_METRIC", "metric": "a21"})"), run)));
 }
 
 TEST(ClaimStatisticTest, TrialsToCriterionIsCensoredAtInfinity) {
@@ -239,6 +264,17 @@ TEST_F(ClaimsStoreTest, BadClaimsExitTwoAndWriteNothing) {
        "claims[1].a_scale: must be > 0"},
       {R"("threshold": 0.5})", R"("threshold": 0.5, "a_scale": 2})",
        "claims[0].a_scale: AT_LEAST takes no a_scale"},
+      {R"("kind": "FINAL"})", R"("kind": "MODULE_METRIC", "metric": "a21"})",
+       "claims[1].statistic.metric: unknown module metric 'a21' (hunting runs of mmrl report: "
+       "responsibility, likelihood)"},
+      {R"("kind": "FINAL"})",
+       R"("kind": "MODULE_METRIC", "metric": "likelihood", "higher_is_better": true,
+          "module": 2})",
+       "claims[1].statistic.module: must be in [0, 1] (the runs have 2 modules), got 2"},
+      {R"("kind": "FINAL"})", R"("kind": "MODULE_METRIC", "metric": "likelihood"})",
+       "claims[1].statistic.higher_is_better: say which way is better"},
+      {R"("kind": "FINAL"})", R"("kind": "FINAL", "module": 1})",
+       "claims[1].statistic.module: module and module_reduce belong to MODULE_METRIC only"},
   };
   for (const Case& c : cases) {
     std::string json = kUserSweep;
@@ -252,6 +288,50 @@ TEST_F(ClaimsStoreTest, BadClaimsExitTwoAndWriteNothing) {
       EXPECT_FALSE(fs::exists(db)) << command;
     }
   }
+}
+
+TEST_F(ClaimsStoreTest, ModuleMetricClaimReadsTheStoredModuleRows) {
+  // MMRL(4)'s largest responsibility over the last fifth (trials 321..400),
+  // per seed, as SQL computes it from module_trials.
+  std::string json = kUserSweep;
+  const std::string from = R"("statistic": {"kind": "SUCCESS", "success_steps": 30},)";
+  ASSERT_NE(json.find(from), std::string::npos);
+  json.replace(json.find(from), from.size(),
+               R"("statistic": {"kind": "MODULE_METRIC", "metric": "responsibility",
+                                "module_reduce": "MAX"},)");
+  const std::string db = Path("m.db");
+  RunSweep(json, db);
+  absl::StatusOr<std::unique_ptr<store::ResultsReader>> reader = store::ResultsReader::Open(db);
+  ASSERT_TRUE(reader.ok()) << reader.status();
+  absl::StatusOr<std::optional<SweepClaims>> s = EvaluateSweepClaims(**reader, "user");
+  ASSERT_TRUE(s.ok() && s->has_value()) << s.status();
+  const ClaimResult& c = (**s).claims[0];
+  ASSERT_TRUE(c.status.ok()) << c.status;
+  EXPECT_EQ(c.stats_claim.method, stats::Method::kBettingMean);
+  EXPECT_EQ(c.stats_claim.lo, 0);
+  EXPECT_EQ(c.stats_claim.hi, 1);
+  ASSERT_EQ(c.a_values.size(), 10u);
+  sqlite3* h = nullptr;
+  ASSERT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(h,
+                               "SELECT r.seed, avg(m) FROM (SELECT run_id, trial, "
+                               "max(responsibility) AS m FROM module_trials WHERE trial > 320 "
+                               "GROUP BY run_id, trial) JOIN runs r USING(run_id) WHERE "
+                               "r.run_key LIKE 'hunting/mmrl/modules=4/%' GROUP BY r.seed "
+                               "ORDER BY r.seed",
+                               -1, &st, nullptr),
+            SQLITE_OK);
+  size_t i = 0;
+  while (sqlite3_step(st) == SQLITE_ROW) {
+    ASSERT_LT(i, c.a_values.size());
+    EXPECT_NEAR(c.a_values[i], sqlite3_column_double(st, 1), 1e-12) << "seed " << i + 1;
+    EXPECT_GT(c.a_values[i], 0.25);  // the largest of 4 responsibilities summing to 1
+    ++i;
+  }
+  EXPECT_EQ(i, 10u);
+  sqlite3_finalize(st);
+  sqlite3_close(h);
 }
 
 // The same arms with a claim of every kind of parameter: a rate, a bounded
