@@ -20,10 +20,10 @@ MMRL_TARGETS=mmrl scripts/build.sh build -DCMAKE_BUILD_TYPE=Release -DMMRL_WERRO
 mkdir -p results
 db=results/paper.db
 # The figure sweeps have adaptive seeds (10, then batches of 10 while a claim is
-# undecided, at most 40; figure7 and figure8, the costliest, at most 30): the work
+# undecided, at most 40; figure8, the costliest per seed, at most 30): the work
 # lies between all of them at 10 seeds and every adaptive study at its max
 # (measured on a quiet 2-core machine; README, "Set-up").
-echo "== 730 runs at 10 seeds, at most 1160 (every adaptive study at its max): about 150 s after the build on 2 cores as measured, 165 s at worst =="
+echo "== 730 runs at 10 seeds, at most 1300 (every adaptive study at its max): about 160 s after the build on 2 cores as measured, 175 s at worst =="
 
 for sweep in figure2 figure3 figure4-6 figure7 figure7-b2 heldout-b2 figure5-exact figure8 robustness; do
   echo "== sweep $sweep =="
