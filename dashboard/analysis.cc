@@ -11,6 +11,7 @@
 #include "absl/strings/str_format.h"
 #include "core/hunting/hunting_env.h"
 #include "core/hunting/optimum.h"
+#include "dashboard/claims_view.h"
 #include "runner/config.h"
 #include "runner/hunting_config.h"
 
@@ -233,19 +234,6 @@ constexpr std::pair<const char*, const char*> kPaperSweeps[] = {
     {"heldout-b2", "Fig. 7 (b2)"}, {"figure8", "Fig. 8"}, {"robustness", "robustness"},
 };
 
-const char* TierText(v1::Claim::Tier tier) {
-  switch (tier) {
-    case v1::Claim::FLOOR:
-      return "floor";
-    case v1::Claim::GOAL:
-      return "goal";
-    case v1::Claim::PAPER_WORDS:
-      return "the paper's words";
-    default:
-      return "";
-  }
-}
-
 std::string IntervalOf(const claims::ClaimResult& c) {
   if (!c.status.ok() || c.evaluation.seeds == 0) return "";
   const char* parameter = "";
@@ -314,6 +302,7 @@ std::vector<ClaimResult> ComputeScorecard(const ReportData& data,
         row.key = absl::StrCat(s.sweep, "/", c.claim.name());
         row.figure = figure;
         row.claim = c.claim.source();
+        // Every claim of the paper's sweeps states its tier ("user" otherwise).
         row.tier = TierText(c.claim.tier());
         row.band = absl::StrCat(c.statistic_text, "; ", c.relation_text, " [", c.arms_text, "]");
         row.verdict = ScorecardVerdict(c);
