@@ -261,6 +261,25 @@ int CmdRun(const std::vector<std::string>& argv, std::ostream& out, std::ostream
   const std::string db_path = *args->Get("db");
   absl::StatusOr<std::unique_ptr<store::ResultsStore>> db = store::ResultsStore::Open(db_path);
   if (!db.ok()) return Failure(err, "run", std::string(db.status().message()));
+  // One run per configuration and seed in a database (runs.identity): a
+  // stored one is not run again.
+  const std::string config_json = runner::ToJson(*spec);
+  absl::StatusOr<std::optional<std::pair<int64_t, std::string>>> stored =
+      (*db)->FindRun(config_json);
+  if (!stored.ok()) return Failure(err, "run", std::string(stored.status().message()));
+  if (*stored && (*stored)->second == "done") {
+    out << "run " << (*stored)->first << " in " << db_path
+        << " has this configuration and seed already (done): nothing run (a database "
+           "stores a run once)\n";
+    return kExitOk;
+  }
+  if (*stored) {
+    return Failure(err, "run",
+                   absl::StrCat("run ", (*stored)->first, " in ", db_path,
+                                " has this configuration and seed and is ", (*stored)->second,
+                                " in a sweep: run that sweep (mmrl run-sweep, or the farm; "
+                                "`mmrl retry` for a failed run), or use another database"));
+  }
 
   Progress progress(err, "trials", spec->trials());
   const bool quiet = args->Has("quiet");
@@ -274,7 +293,7 @@ int CmdRun(const std::vector<std::string>& argv, std::ostream& out, std::ostream
   plan.agent = spec->agent();
   plan.seed = spec->seed();
   plan.trials = spec->trials();
-  plan.config_json = runner::ToJson(*spec);
+  plan.config_json = config_json;
   plan.run_key = *std::move(run_key);
   absl::StatusOr<int64_t> run_id = (*db)->InsertCompletedRun(plan, *result);
   if (!run_id.ok()) return Failure(err, "run", std::string(run_id.status().message()));

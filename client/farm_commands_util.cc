@@ -208,16 +208,18 @@ int DryRunOnStore(const std::string& command, const v1::Sweep& sweep, size_t max
   std::optional<std::string> stored_spec;
   std::vector<std::pair<std::string, std::string>> runs;
   std::error_code ec;
+  std::unique_ptr<store::ResultsReader> reader;  // the store, if there is one
   if (std::filesystem::exists(db_path, ec)) {
-    absl::StatusOr<std::unique_ptr<store::ResultsReader>> reader =
+    absl::StatusOr<std::unique_ptr<store::ResultsReader>> opened =
         store::ResultsReader::Open(db_path);
-    if (!reader.ok()) return Failure(err, command, std::string(reader.status().message()));
-    absl::StatusOr<std::optional<std::string>> spec = (*reader)->SweepSpec(sweep.name());
+    if (!opened.ok()) return Failure(err, command, std::string(opened.status().message()));
+    reader = *std::move(opened);
+    absl::StatusOr<std::optional<std::string>> spec = reader->SweepSpec(sweep.name());
     if (!spec.ok()) return Failure(err, command, std::string(spec.status().message()));
     stored_spec = *spec;
     if (stored_spec) {
       absl::StatusOr<std::vector<std::pair<std::string, std::string>>> rows =
-          (*reader)->SweepRuns(sweep.name());
+          reader->SweepRuns(sweep.name());
       if (!rows.ok()) return Failure(err, command, std::string(rows.status().message()));
       runs = std::move(*rows);
     }
@@ -232,7 +234,20 @@ int DryRunOnStore(const std::string& command, const v1::Sweep& sweep, size_t max
   }
   absl::StatusOr<store::SweepPlan> plan = store::SweepPlan::Expand(planned, max_runs);
   if (!plan.ok()) return Usage(err, command, std::string(plan.status().message()));
-  const store::PlanDiff diff = store::DiffPlan(*plan, stored_spec, runs);
+  // The added runs the store holds already (another sweep's, or `mmrl run`'s).
+  absl::Status lookup;
+  const store::StoredStatus stored_status =
+      reader == nullptr ? store::StoredStatus()
+                        : [&](const std::string& config) -> std::optional<std::string> {
+    absl::StatusOr<std::optional<std::string>> status = reader->StoredRunStatus(config);
+    if (!status.ok()) {
+      lookup.Update(status.status());
+      return std::nullopt;
+    }
+    return *status;
+  };
+  const store::PlanDiff diff = store::DiffPlan(*plan, stored_spec, runs, stored_status);
+  if (!lookup.ok()) return Failure(err, command, std::string(lookup.message()));
   if (!diff.refused.empty()) return Usage(err, command, diff.refused);
   out << store::FormatPlanDiff(*plan, diff) << "dry run: nothing was written to " << db_path
       << "\n";

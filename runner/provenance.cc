@@ -2,16 +2,15 @@
 
 #include <unistd.h>
 
-#include <bit>
 #include <chrono>
 #include <cstdint>
-#include <cstdio>
 #include <cstdlib>
 #include <iostream>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "base/build_info.h"
+#include "base/fnv1a.h"
 #include "runner/config.h"
 #include "runner/registry.h"
 
@@ -24,26 +23,6 @@ extern "C" const char* MmrlTestFingerprintSalt() __attribute__((weak));
 
 namespace mmrl::runner {
 namespace {
-
-// FNV-1a, 64 bit (Fowler, Noll, Vo): not cryptographic, but stable across
-// builds and platforms, which std::hash and absl::Hash are not.
-class Fnv1a {
- public:
-  void Bytes(const void* data, size_t n) {
-    const auto* p = static_cast<const unsigned char*>(data);
-    for (size_t i = 0; i < n; ++i) h_ = (h_ ^ p[i]) * 0x100000001b3ULL;
-  }
-  void U64(uint64_t v) { Bytes(&v, sizeof v); }
-  void Double(double v) { U64(std::bit_cast<uint64_t>(v)); }
-  void Text(std::string_view s) {
-    U64(s.size());
-    Bytes(s.data(), s.size());
-  }
-  uint64_t value() const { return h_; }
-
- private:
-  uint64_t h_ = 0xcbf29ce484222325ULL;
-};
 
 void HashTrial(const TrialMetrics& m, Fnv1a* h) {
   h->U64(static_cast<uint64_t>(m.trial));
@@ -103,9 +82,7 @@ const Fingerprint& Compute() {
     }
     if (MmrlTestFingerprintSalt != nullptr) h.Text(MmrlTestFingerprintSalt());
     auto* out = new Fingerprint;
-    char buf[17];
-    std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h.value()));
-    out->hex = buf;
+    out->hex = h.Hex();
     out->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return out;
   }();

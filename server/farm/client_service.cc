@@ -3,6 +3,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -162,11 +163,18 @@ grpc::Status Coordinator::ClientService::DryRun(const store::SweepPlan& plan,
                                                 v1::SubmitSweepResponse* resp) {
   std::optional<std::pair<int64_t, std::string>> stored;
   std::vector<std::pair<std::string, std::string>> runs;  // (run key, status)
+  std::unordered_map<std::string, std::string> held;      // config -> status, stored runs
   // A read on the writer's connection: the op writes nothing, so its
   // transaction commits empty.
   absl::Status status =
       c_->writer_
           ->Submit([&](store::ResultsStore& s) -> absl::Status {
+            // Which planned runs the store holds (by identity): those added
+            // are linked, not run again.
+            for (const store::PlannedRun& run : plan.planned()) {
+              MMRL_ASSIGN_OR_RETURN(const auto found, s.FindRun(run.config_json));
+              if (found) held.emplace(run.config_json, found->second);
+            }
             MMRL_ASSIGN_OR_RETURN(stored, s.FindSweep(plan.name()));
             if (!stored) return absl::OkStatus();
             MMRL_ASSIGN_OR_RETURN(const std::vector<store::RunRow> rows, s.ListRuns(stored->first));
@@ -178,7 +186,12 @@ grpc::Status Coordinator::ClientService::DryRun(const store::SweepPlan& plan,
           .get();
   if (!status.ok()) return ToGrpc(status);
   const store::PlanDiff diff =
-      store::DiffPlan(plan, stored ? std::make_optional(stored->second) : std::nullopt, runs);
+      store::DiffPlan(plan, stored ? std::make_optional(stored->second) : std::nullopt, runs,
+                      [&](const std::string& config) -> std::optional<std::string> {
+                        auto it = held.find(config);
+                        if (it == held.end()) return std::nullopt;
+                        return it->second;
+                      });
   if (!diff.refused.empty()) {
     return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION, diff.refused);
   }

@@ -23,8 +23,19 @@ void Scheduler::AddSweep(const store::SweepRow& sweep, const std::vector<store::
   sweep_by_name_[sweep.name] = sweep.sweep_id;
   for (size_t i = 0; i < rows.size(); ++i) {
     const store::RunRow& row = rows[i];
-    if (runs_.count(row.run_id) > 0) continue;  // held already (a sweep that grew)
+    if (auto held = runs_.find(row.run_id); held != runs_.end()) {
+      // Held already: a sweep that grew, or a run another sweep planned too
+      // (one run per configuration and seed): it keeps its state, and counts
+      // in this sweep's progress once.
+      std::vector<int64_t>& in = held->second.sweeps;
+      if (std::find(in.begin(), in.end(), sweep.sweep_id) == in.end()) {
+        in.push_back(sweep.sweep_id);
+        s.run_ids.push_back(row.run_id);
+      }
+      continue;
+    }
     RunState& r = runs_[row.run_id];
+    r.sweeps.push_back(sweep.sweep_id);
     r.sweep_id = sweep.sweep_id;
     r.run_key = row.plan.run_key;
     r.trials = row.plan.trials;

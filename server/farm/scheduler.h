@@ -341,7 +341,8 @@ class Scheduler {
 
  private:
   struct RunState {
-    int64_t sweep_id = 0;
+    int64_t sweep_id = 0;         // the sweep that planned it first (its fence applies)
+    std::vector<int64_t> sweeps;  // every sweep that holds it, sweep_id first
     std::string run_key;
     int trials = 0;
     v1::RunSpec spec;

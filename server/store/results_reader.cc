@@ -10,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
 #include "base/status_macros.h"
+#include "server/store/schema.h"
 #include "server/store/sqlite.h"
 #include "server/store/tables.h"
 
@@ -70,6 +71,7 @@ struct ResultsReader::Impl {
   Stmt sweep_spec;          // ?1 name
   Stmt runs_not_done;       // ?1 sweep name or NULL
   Stmt sweep_runs;          // ?1 sweep name
+  Stmt stored_run_status;   // ?1 identity, ?2 config
   Stmt done_runs;           // ?1 sweep name or NULL
   Stmt trials;              // ?1 run_id
   Stmt module_trials;       // ?1 run_id, ?2 first trial
@@ -143,6 +145,9 @@ absl::Status ResultsReader::Impl::ReadLayout() {
   layout.has_trial_metrics = HasAll(trial_metric_columns, {"run_id", "trial", "name", "value"});
   MMRL_ASSIGN_OR_RETURN(const std::set<std::string> provenance_columns,
                         Columns(db, kProvenance.name));
+  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> sweep_run_columns,
+                        Columns(db, kSweepRuns.name));
+  layout.has_sweep_runs = HasAll(sweep_run_columns, {"sweep_id", "run_key", "run_id"});
   layout.has_provenance = true;
   for (const ColumnDef& c : kProvenance.columns) {
     layout.has_provenance = layout.has_provenance && provenance_columns.count(std::string(c.name));
@@ -163,22 +168,40 @@ absl::Status ResultsReader::Impl::PrepareStatements() {
     Stmt* stmt;
     std::string sql;
   };
+  // Which runs each sweep planned, under its run keys: sweep_runs (v7), or in
+  // an older store each run's own sweep and key. "{M}" in a statement below.
+  const std::string members =
+      layout.has_sweep_runs
+          ? "sweep_runs"
+          : "(SELECT sweep_id, run_key, run_id FROM runs WHERE sweep_id IS NOT NULL)";
+  const auto M = [&](std::string_view sql) {
+    return absl::StrReplaceAll(Sv(sql), {{"{M}", members}});
+  };
   std::vector<Statement> statements = {
       {&has_sweep, "SELECT 1 FROM sweeps WHERE name = ?1"},
       {&sweep_names, "SELECT name FROM sweeps WHERE (?1 IS NULL OR name = ?1) ORDER BY sweep_id"},
       {&sweep_spec, "SELECT spec FROM sweeps WHERE name = ?1"},
       {&runs_not_done,
-       "SELECT count(*) FROM runs r LEFT JOIN sweeps s ON s.sweep_id = r.sweep_id "
-       "WHERE r.status <> 'done' AND (?1 IS NULL OR s.name = ?1)"},
+       M("SELECT count(DISTINCT r.run_id) FROM runs r LEFT JOIN {M} m ON m.run_id = r.run_id "
+         "LEFT JOIN sweeps s ON s.sweep_id = m.sweep_id "
+         "WHERE r.status <> 'done' AND (?1 IS NULL OR s.name = ?1)")},
+      {&stored_run_status,
+       layout.has_sweep_runs
+           ? "SELECT status FROM runs WHERE identity = ?1 AND config = ?2"
+           : "SELECT status FROM runs WHERE ?1 IS NOT NULL AND config = ?2 ORDER BY status = "
+             "'done' DESC LIMIT 1"},
       {&sweep_runs,
-       "SELECT r.run_key, r.status FROM runs r JOIN sweeps s ON s.sweep_id = r.sweep_id "
-       "WHERE s.name = ?1 ORDER BY r.run_id"},
+       M("SELECT m.run_key, r.status FROM {M} m JOIN sweeps s ON s.sweep_id = m.sweep_id "
+         "JOIN runs r ON r.run_id = m.run_id WHERE s.name = ?1 ORDER BY r.run_id, m.run_key")},
+      // One row per sweep that planned the run (and one, sweep '', for a
+      // standalone run), under that sweep's run key.
       {&done_runs,
-       "SELECT r.run_id, coalesce(s.name, ''), r.run_key, r.experiment, r.agent, r.seed, "
-       "r.trials, r.config, CASE WHEN json_valid(r.config) THEN json_remove(r.config, '$.seed', "
-       "'$.snapshot_trials', '$.snapshotTrials') ELSE r.config END "
-       "FROM runs r LEFT JOIN sweeps s ON s.sweep_id = r.sweep_id "
-       "WHERE r.status = 'done' AND (?1 IS NULL OR s.name = ?1) ORDER BY r.run_id"},
+       M("SELECT r.run_id, coalesce(s.name, ''), coalesce(m.run_key, r.run_key), r.experiment, "
+         "r.agent, r.seed, r.trials, r.config, CASE WHEN json_valid(r.config) THEN "
+         "json_remove(r.config, '$.seed', '$.snapshot_trials', '$.snapshotTrials') ELSE r.config "
+         "END FROM runs r LEFT JOIN {M} m ON m.run_id = r.run_id LEFT JOIN sweeps s ON "
+         "s.sweep_id = m.sweep_id WHERE r.status = 'done' AND (?1 IS NULL OR s.name = ?1) "
+         "ORDER BY r.run_id, m.sweep_id, m.run_key")},
       {&trials, absl::StrCat("SELECT trial, steps, reward, condition", scalars,
                              ", terminated FROM trials WHERE run_id = ?1 ORDER BY trial")},
       {&module_trials,
@@ -193,10 +216,11 @@ absl::Status ResultsReader::Impl::PrepareStatements() {
        "SELECT module, kind, data FROM snapshots WHERE run_id = ?1 AND trial = ?2 "
        "ORDER BY kind, module"},
       {&final_window_means,
-       "SELECT r.run_key, CASE r.experiment WHEN 'hunting' THEN avg(t.steps) ELSE avg(t.reward) "
-       "END FROM runs r JOIN sweeps s USING(sweep_id) "
-       "JOIN trials t USING(run_id) WHERE s.name = ?1 AND r.status = 'done' "
-       "AND t.trial > r.trials - max(1, r.trials / 5) GROUP BY r.run_id ORDER BY r.run_key"},
+       M("SELECT m.run_key, CASE r.experiment WHEN 'hunting' THEN avg(t.steps) ELSE "
+         "avg(t.reward) END FROM {M} m JOIN sweeps s ON s.sweep_id = m.sweep_id JOIN runs r ON "
+         "r.run_id = m.run_id JOIN trials t ON t.run_id = r.run_id WHERE s.name = ?1 AND "
+         "r.status = 'done' AND t.trial > r.trials - max(1, r.trials / 5) GROUP BY m.run_key "
+         "ORDER BY m.run_key")},
   };
   if (layout.a21_source == "module_metrics") {
     statements.push_back({&module_metric,
@@ -218,25 +242,28 @@ absl::Status ResultsReader::Impl::PrepareStatements() {
                           "ORDER BY trial, name"});
     statements.push_back(
         {&trial_metric_names,
-         "SELECT DISTINCT name FROM trial_metrics WHERE ?1 IS NULL OR run_id IN (SELECT "
-         "r.run_id FROM runs r JOIN sweeps s ON s.sweep_id = r.sweep_id WHERE s.name = ?1) "
-         "ORDER BY name"});
+         M("SELECT DISTINCT name FROM trial_metrics WHERE ?1 IS NULL OR run_id IN (SELECT "
+           "m.run_id FROM {M} m JOIN sweeps s ON s.sweep_id = m.sweep_id WHERE s.name = ?1) "
+           "ORDER BY name")});
   }
   // The build columns (kProvenance's, from version to fingerprint), grouped.
   static constexpr char kBuildColumns[] =
       "p.version, p.git_commit, p.git_dirty, p.diff_hash, p.compiler, p.flags, p.eigen, p.tbb, "
       "p.protobuf, p.grpc, p.sqlite, p.fingerprint";
+  // Each run once, whichever sweeps planned it.
+  const std::string in_sweep =
+      M("(?1 IS NULL OR r.run_id IN (SELECT m.run_id FROM {M} m JOIN sweeps s ON s.sweep_id = "
+        "m.sweep_id WHERE s.name = ?1))");
   statements.push_back(
       {&build_summary,
        layout.has_provenance
            ? absl::StrCat("SELECT p.run_id IS NOT NULL, ", kBuildColumns,
-                          ", count(*), count(DISTINCT p.host) FROM runs r LEFT JOIN sweeps s ON "
-                          "s.sweep_id = r.sweep_id LEFT JOIN provenance p ON p.run_id = r.run_id "
-                          "WHERE r.status = 'done' AND (?1 IS NULL OR s.name = ?1) GROUP BY 1, ",
-                          kBuildColumns, " ORDER BY min(r.run_id)")
-           : "SELECT 0, '', '', 0, '', '', '', '', '', '', '', '', '', count(*), 0 FROM runs r "
-             "LEFT JOIN sweeps s ON s.sweep_id = r.sweep_id WHERE r.status = 'done' AND "
-             "(?1 IS NULL OR s.name = ?1) HAVING count(*) > 0"});
+                          ", count(*), count(DISTINCT p.host) FROM runs r LEFT JOIN provenance p "
+                          "ON p.run_id = r.run_id WHERE r.status = 'done' AND ",
+                          in_sweep, " GROUP BY 1, ", kBuildColumns, " ORDER BY min(r.run_id)")
+           : absl::StrCat("SELECT 0, '', '', 0, '', '', '', '', '', '', '', '', '', count(*), 0 "
+                          "FROM runs r WHERE r.status = 'done' AND ",
+                          in_sweep, " HAVING count(*) > 0")});
   // run_summary's SELECT, its upright column that of this store (NULL: none).
   const std::string upright =
       layout.upright_column.empty() ? ".trial * NULL" : "." + layout.upright_column;
@@ -244,13 +271,18 @@ absl::Status ResultsReader::Impl::PrepareStatements() {
       absl::StrReplaceAll(Sv(ViewNamed("run_summary").select), {{".upright_time", upright}});
   statements.push_back(
       {&run_summaries,
-       absl::StrCat("SELECT v.run_id, coalesce(v.sweep, ''), v.run_key, v.experiment, v.agent, "
-                    "v.seed, v.trials, v.status, coalesce(v.config, ''), r.config, "
-                    "v.final_metric, v.final, v.trials_to_criterion, v.success FROM (",
-                    summary,
-                    ") v JOIN runs r ON r.run_id = v.run_id WHERE (?1 IS NULL OR v.sweep = ?1) "
-                    "AND (?2 IS NULL OR v.run_id = ?2) AND (?3 IS NULL OR v.run_key = ?3) "
-                    "ORDER BY v.run_id")});
+       // Without a sweep: each run once, under the sweep that planned it first
+       // (the view's row); with one: its runs, under its own run keys.
+       absl::StrCat(
+           "SELECT v.run_id, coalesce(s.name, ''), coalesce(m.run_key, v.run_key), v.experiment, "
+           "v.agent, v.seed, v.trials, v.status, coalesce(v.config, ''), r.config, "
+           "v.final_metric, v.final, v.trials_to_criterion, v.success FROM (",
+           summary,
+           M(") v JOIN runs r ON r.run_id = v.run_id LEFT JOIN {M} m ON m.run_id = v.run_id "
+             "AND (?1 IS NOT NULL OR (m.sweep_id = r.sweep_id AND m.run_key = r.run_key)) "
+             "LEFT JOIN sweeps s ON s.sweep_id = m.sweep_id WHERE (?1 IS NULL OR s.name = ?1) "
+             "AND (?2 IS NULL OR v.run_id = ?2) AND (?3 IS NULL OR coalesce(m.run_key, "
+             "v.run_key) = ?3) ORDER BY v.run_id, m.sweep_id, m.run_key"))});
   if (layout.has_provenance) {
     std::string columns;
     for (const ColumnDef& c : kProvenance.columns) {
@@ -332,6 +364,17 @@ absl::StatusOr<int64_t> ResultsReader::CountRunsNotDone(const std::optional<std:
   MMRL_RETURN_IF_ERROR(BindOptional(stmt, sweep));
   MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
   return row ? stmt.ColumnInt64(0) : 0;
+}
+
+absl::StatusOr<std::optional<std::string>> ResultsReader::StoredRunStatus(
+    const std::string& config_json) {
+  Stmt& stmt = impl_->stored_run_status;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, std::string_view(RunIdentity(config_json))));
+  MMRL_RETURN_IF_ERROR(stmt.Bind(2, std::string_view(config_json)));
+  MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+  if (!row) return std::optional<std::string>();
+  return std::optional<std::string>(stmt.ColumnText(0));
 }
 
 absl::StatusOr<std::vector<std::pair<std::string, std::string>>> ResultsReader::SweepRuns(

@@ -48,6 +48,7 @@ struct StoreLayout {
   bool has_traces = false;
   bool has_trial_metrics = false;  // table trial_metrics (schema 3+)
   bool has_provenance = false;     // the provenance table (v4)
+  bool has_sweep_runs = false;     // sweep_runs (v7); before it a run had one sweep
 };
 
 // The done runs that share one build (every column of the provenance table
@@ -185,6 +186,9 @@ class ResultsReader {
   // Runs not done (pending, running, failed, cancelled), of `sweep` if given.
   absl::StatusOr<int64_t> CountRunsNotDone(const std::optional<std::string>& sweep);
   // The runs of `sweep` as (run key, status), in run_id order.
+  // The status of the stored run of this resolved configuration (seed
+  // included), nullopt if none: by runs.identity (v7), else by its config.
+  absl::StatusOr<std::optional<std::string>> StoredRunStatus(const std::string& config_json);
   absl::StatusOr<std::vector<std::pair<std::string, std::string>>> SweepRuns(
       const std::string& sweep);
   // The done runs in run_id order, of `sweep` if given.

@@ -231,8 +231,10 @@ struct ResultsStore::Impl {
   Stmt grow_sweep;          // ?1 sweep_id, ?2 new spec, ?3 stored spec
   Stmt insert_sweep;        // ?1 name, ?2 spec
   Stmt sweep_exists;        // ?1 sweep_id
-  Stmt insert_pending_run;  // ?1 sweep_id, ?2..?7 plan
-  Stmt insert_done_run;     // ?1..?6 plan
+  Stmt insert_pending_run;  // ?1 sweep_id, ?2..?7 plan, ?8 identity
+  Stmt insert_done_run;     // ?1..?6 plan, ?7 identity
+  Stmt find_identity;       // ?1 identity -> run_id, config, status
+  Stmt insert_sweep_run;    // ?1 sweep_id, ?2 run_key, ?3 run_id
   Stmt run_state;           // ?1 run_id -> status, trials, attempts, earlier rounds' attempts
   Stmt mark_done;           // ?1 run_id
   Stmt mark_failed;         // ?1 run_id, ?2 error
@@ -261,6 +263,16 @@ struct ResultsStore::Impl {
 
   absl::Status PrepareStatements();
   absl::Status BindPlan(Stmt& stmt, int first, const PlannedRun& plan);
+  // The stored run of this configuration and seed (runs.identity), if any.
+  struct StoredRun {
+    int64_t run_id = 0;
+    std::string status;
+  };
+  absl::StatusOr<std::optional<StoredRun>> FindIdentity(const std::string& identity,
+                                                        const std::string& config_json);
+  // Links `runs` to sweep `sweep_id` under their run keys: a run of a stored
+  // identity is linked, any other is inserted as pending first.
+  absl::Status PlanRuns(int64_t sweep_id, std::span<const PlannedRun> runs);
   absl::Status InsertResults(int64_t run_id, const RunResult& result);
   // The run's provenance row (none when result.provenance.process is null).
   absl::Status InsertProvenance(int64_t run_id, const RunProvenance& p, int64_t attempt);
@@ -275,9 +287,11 @@ struct ResultsStore::Impl {
 };
 
 absl::Status ResultsStore::Impl::PrepareStatements() {
+  // A sweep's runs (sweep_runs: its own run keys) with their stored columns.
   static constexpr char kRunRowColumns[] =
-      "run_id, sweep_id, run_key, experiment, agent, seed, trials, config, status, error, "
-      "lease_epoch, attempts";
+      "r.run_id, sr.sweep_id, sr.run_key, r.experiment, r.agent, r.seed, r.trials, r.config, "
+      "r.status, r.error, r.lease_epoch, r.attempts FROM sweep_runs sr JOIN runs r ON r.run_id = "
+      "sr.run_id WHERE sr.sweep_id = ?1";
   const struct {
     Stmt* stmt;
     std::string sql;
@@ -287,12 +301,14 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
       {&insert_sweep, "INSERT INTO sweeps(name, spec) VALUES(?1, ?2)"},
       {&sweep_exists, "SELECT 1 FROM sweeps WHERE sweep_id = ?1"},
       {&insert_pending_run,
-       "INSERT INTO runs(sweep_id, run_key, experiment, agent, seed, trials, config, status) "
-       "VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, 'pending')"},
+       "INSERT INTO runs(sweep_id, run_key, experiment, agent, seed, trials, config, status, "
+       "identity) VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, 'pending', ?8)"},
       {&insert_done_run,
        "INSERT INTO runs(sweep_id, run_key, experiment, agent, seed, trials, config, status, "
-       "finished_at) VALUES(NULL, ?1, ?2, ?3, ?4, ?5, ?6, 'done', "
-       "strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))"},
+       "finished_at, identity) VALUES(NULL, ?1, ?2, ?3, ?4, ?5, ?6, 'done', "
+       "strftime('%Y-%m-%dT%H:%M:%fZ', 'now'), ?7)"},
+      {&find_identity, "SELECT run_id, config, status FROM runs WHERE identity = ?1"},
+      {&insert_sweep_run, "INSERT INTO sweep_runs(sweep_id, run_key, run_id) VALUES(?1, ?2, ?3)"},
       {&run_state,
        "SELECT status, trials, attempts, "
        "(SELECT COALESCE(SUM(attempts), 0) FROM retries WHERE run_id = ?1) "
@@ -314,11 +330,9 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
       {&insert_module_trials,
        InsertSql(kModuleTrials, static_cast<int>(kRowsPerInsert), "INSERT OR FAIL")},
       {&insert_snapshot, InsertSql(kSnapshots)},
-      {&list_runs,
-       absl::StrCat("SELECT ", kRunRowColumns, " FROM runs WHERE sweep_id = ?1 ORDER BY run_id")},
-      {&list_runs_with_status, absl::StrCat("SELECT ", kRunRowColumns,
-                                            " FROM runs WHERE sweep_id = ?1 AND status = ?2 "
-                                            "ORDER BY run_id")},
+      {&list_runs, absl::StrCat("SELECT ", kRunRowColumns, " ORDER BY r.run_id, sr.run_key")},
+      {&list_runs_with_status,
+       absl::StrCat("SELECT ", kRunRowColumns, " AND r.status = ?2 ORDER BY r.run_id, sr.run_key")},
       {&list_sweeps, "SELECT sweep_id, name, spec FROM sweeps ORDER BY sweep_id"},
       {&record_lease,
        "UPDATE runs SET status = 'running', lease_epoch = ?2 "
@@ -329,7 +343,7 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
       {&requeue_running, "UPDATE runs SET status = 'pending' WHERE status = 'running'"},
       {&sweep_binding,
        "SELECT p.version, p.git_commit, p.git_dirty, p.diff_hash, p.fingerprint FROM provenance p "
-       "JOIN runs r ON r.run_id = p.run_id WHERE r.sweep_id = ?1 AND p.fingerprint <> '' "
+       "JOIN sweep_runs sr ON sr.run_id = p.run_id WHERE sr.sweep_id = ?1 AND p.fingerprint <> '' "
        "ORDER BY p.started_at, p.run_id LIMIT 1"},
       {&insert_retry,
        "INSERT INTO retries(run_id, retry, command, status, attempts, error, finished_at) "
@@ -341,7 +355,8 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
       {&cancel_runs,
        "UPDATE runs SET status = 'cancelled', "
        "finished_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now') "
-       "WHERE sweep_id = ?1 AND status IN ('pending', 'running')"},
+       "WHERE run_id IN (SELECT run_id FROM sweep_runs WHERE sweep_id = ?1) "
+       "AND status IN ('pending', 'running')"},
   };
   for (const auto& s : statements) {
     MMRL_ASSIGN_OR_RETURN(*s.stmt, db.Prepare(s.sql));
@@ -356,6 +371,45 @@ absl::Status ResultsStore::Impl::BindPlan(Stmt& stmt, int first, const PlannedRu
   MMRL_RETURN_IF_ERROR(stmt.Bind(first + 3, static_cast<int64_t>(plan.seed)));  // validated
   MMRL_RETURN_IF_ERROR(stmt.Bind(first + 4, plan.trials));
   return stmt.Bind(first + 5, std::string_view(plan.config_json));
+}
+
+absl::StatusOr<std::optional<ResultsStore::Impl::StoredRun>> ResultsStore::Impl::FindIdentity(
+    const std::string& identity, const std::string& config_json) {
+  ScopedReset reset(&find_identity);
+  MMRL_RETURN_IF_ERROR(find_identity.Bind(1, std::string_view(identity)));
+  MMRL_ASSIGN_OR_RETURN(const bool found, find_identity.Step());
+  if (!found) return std::optional<StoredRun>();
+  if (find_identity.ColumnText(1) != config_json) {
+    // Two configurations with one FNV-1a 64 hash: never seen; refuse rather
+    // than merge two different runs.
+    return absl::InternalError(absl::StrCat(
+        "run ", find_identity.ColumnInt64(0), " has identity ", identity,
+        " but another configuration (a hash collision); plan this run in another database"));
+  }
+  return std::make_optional(StoredRun{find_identity.ColumnInt64(0), find_identity.ColumnText(2)});
+}
+
+absl::Status ResultsStore::Impl::PlanRuns(int64_t sweep_id, std::span<const PlannedRun> runs) {
+  MMRL_RETURN_IF_ERROR(insert_pending_run.Bind(1, sweep_id));
+  MMRL_RETURN_IF_ERROR(insert_sweep_run.Bind(1, sweep_id));
+  for (const PlannedRun& run : runs) {
+    const std::string identity = RunIdentity(run.config_json);
+    MMRL_ASSIGN_OR_RETURN(const std::optional<StoredRun> stored,
+                          FindIdentity(identity, run.config_json));
+    int64_t run_id = 0;
+    if (stored) {
+      run_id = stored->run_id;  // planned before, by this sweep or another: referred to
+    } else {
+      MMRL_RETURN_IF_ERROR(BindPlan(insert_pending_run, 2, run));
+      MMRL_RETURN_IF_ERROR(insert_pending_run.Bind(8, std::string_view(identity)));
+      MMRL_RETURN_IF_ERROR(insert_pending_run.Run());
+      run_id = db.LastInsertRowid();
+    }
+    MMRL_RETURN_IF_ERROR(insert_sweep_run.Bind(2, std::string_view(run.run_key)));
+    MMRL_RETURN_IF_ERROR(insert_sweep_run.Bind(3, run_id));
+    MMRL_RETURN_IF_ERROR(insert_sweep_run.Run());
+  }
+  return absl::OkStatus();
 }
 
 absl::Status ResultsStore::Impl::InsertResults(int64_t run_id, const RunResult& result) {
@@ -542,11 +596,7 @@ absl::StatusOr<int64_t> ResultsStore::EnsureSweep(const std::string& name,
   MMRL_RETURN_IF_ERROR(s.insert_sweep.Bind(2, std::string_view(spec_json)));
   MMRL_RETURN_IF_ERROR(s.insert_sweep.Run());
   const int64_t sweep_id = s.db.LastInsertRowid();
-  MMRL_RETURN_IF_ERROR(s.insert_pending_run.Bind(1, sweep_id));
-  for (const PlannedRun& run : runs) {
-    MMRL_RETURN_IF_ERROR(s.BindPlan(s.insert_pending_run, 2, run));
-    MMRL_RETURN_IF_ERROR(s.insert_pending_run.Run());
-  }
+  MMRL_RETURN_IF_ERROR(s.PlanRuns(sweep_id, runs));
   MMRL_RETURN_IF_ERROR(txn.Commit());
   return sweep_id;
 }
@@ -580,11 +630,7 @@ absl::Status ResultsStore::GrowSweep(int64_t sweep_id, const std::string& stored
           absl::StrCat("sweep ", sweep_id, " changed while it was being grown; submit it again"));
     }
   }
-  MMRL_RETURN_IF_ERROR(s.insert_pending_run.Bind(1, sweep_id));
-  for (const PlannedRun& run : runs) {
-    MMRL_RETURN_IF_ERROR(s.BindPlan(s.insert_pending_run, 2, run));
-    MMRL_RETURN_IF_ERROR(s.insert_pending_run.Run());
-  }
+  MMRL_RETURN_IF_ERROR(s.PlanRuns(sweep_id, runs));
   return txn.Commit();
 }
 
@@ -643,13 +689,29 @@ absl::StatusOr<int64_t> ResultsStore::InsertCompletedRun(const PlannedRun& plan,
   Impl& s = *impl_;
   Transaction txn(&s.db);
   MMRL_RETURN_IF_ERROR(txn.Begin());
+  const std::string identity = RunIdentity(plan.config_json);
+  MMRL_ASSIGN_OR_RETURN(const auto stored, s.FindIdentity(identity, plan.config_json));
+  if (stored) {
+    return absl::AlreadyExistsError(
+        absl::StrCat(what, ": this configuration and seed is stored already, as run ",
+                     stored->run_id, " (", stored->status, "); a run is stored once per database"));
+  }
   MMRL_RETURN_IF_ERROR(s.BindPlan(s.insert_done_run, 1, plan));
+  MMRL_RETURN_IF_ERROR(s.insert_done_run.Bind(7, std::string_view(identity)));
   MMRL_RETURN_IF_ERROR(s.insert_done_run.Run());
   const int64_t run_id = s.db.LastInsertRowid();  // result.run_id is not used
   MMRL_RETURN_IF_ERROR(s.InsertResults(run_id, result));
   MMRL_RETURN_IF_ERROR(s.InsertProvenance(run_id, result.provenance, 1));
   MMRL_RETURN_IF_ERROR(txn.Commit());
   return run_id;
+}
+
+absl::StatusOr<std::optional<std::pair<int64_t, std::string>>> ResultsStore::FindRun(
+    const std::string& config_json) {
+  MMRL_ASSIGN_OR_RETURN(const auto stored,
+                        impl_->FindIdentity(RunIdentity(config_json), config_json));
+  if (!stored) return std::optional<std::pair<int64_t, std::string>>();
+  return std::make_optional(std::make_pair(stored->run_id, stored->status));
 }
 
 absl::Status ResultsStore::CommitRuns(std::span<const RunResult> results) {

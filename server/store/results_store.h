@@ -15,7 +15,9 @@
 // trials, module_trials, snapshots and, from version 3, trial_metrics,
 // module_metrics and traces, from version 4 provenance (one row per
 // committed run: build, fingerprint, process, attempt, timing), and from
-// version 5 retries (a run's earlier round, one row per resume or retry); each declared once, with
+// version 5 retries (a run's earlier round, one row per resume or retry), from
+// version 7 runs.identity and sweep_runs (a run is stored once per
+// configuration and seed, and linked from every sweep that planned it); each declared once, with
 // its columns, in tables.h (kSchemaVersion, in PRAGMA user_version), and documented in README.md.
 #pragma once
 
@@ -82,10 +84,13 @@ class ResultsStore {
   ResultsStore(const ResultsStore&) = delete;
   ResultsStore& operator=(const ResultsStore&) = delete;
 
-  // Registers a sweep and its planned runs (status 'pending') in one
-  // transaction, and returns the sweep id. If a sweep of this name exists with
-  // the same spec, nothing is written and its id is returned (resume). If it
-  // exists with a different spec: FAILED_PRECONDITION naming the sweep.
+  // Registers a sweep and its planned runs in one transaction, and returns
+  // the sweep id. A planned run whose configuration and seed is stored
+  // already (runs.identity: planned by another sweep, or `mmrl run`) is
+  // linked, as it is (done runs are not run again); any other is inserted as
+  // 'pending'. Either way sweep_runs names it under the sweep's run key. If a sweep of this name
+  // exists with the same spec, nothing is written and its id is returned (resume). If it exists
+  // with a different spec: FAILED_PRECONDITION naming the sweep.
   absl::StatusOr<int64_t> EnsureSweep(const std::string& name, const std::string& spec_json,
                                       std::span<const PlannedRun> runs);
 
@@ -102,8 +107,14 @@ class ResultsStore {
   // The runs of a sweep, in run_id order; `status` filters when non-empty.
   absl::StatusOr<std::vector<RunRow>> ListRuns(int64_t sweep_id, const std::string& status = "");
 
+  // The stored run of this resolved configuration (seed included), by its
+  // identity (runs.identity): its run id and status; nullopt if none.
+  absl::StatusOr<std::optional<std::pair<int64_t, std::string>>> FindRun(
+      const std::string& config_json);
+
   // Inserts a standalone run (no sweep) together with its results, status
-  // 'done', in one transaction; returns its run id.
+  // 'done', in one transaction; returns its run id. ALREADY_EXISTS, nothing
+  // written, if a run of this configuration and seed is stored (FindRun).
   absl::StatusOr<int64_t> InsertCompletedRun(const PlannedRun& plan, const RunResult& result);
 
   // Commits the results of existing runs (result.run_id) and marks them 'done',

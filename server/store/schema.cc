@@ -2,7 +2,13 @@
 
 #include <sqlite3.h>
 
+#include <iostream>
+#include <map>
+#include <optional>
+#include <vector>
+
 #include "absl/strings/str_cat.h"
+#include "base/fnv1a.h"
 #include "base/status_macros.h"
 #include "server/store/tables.h"
 
@@ -62,10 +68,140 @@ absl::Status Migrate(Db& db, const SchemaState& before) {
   } else {
     for (int v = static_cast<int>(state.user_version) + 1; v <= kSchemaVersion; ++v) {
       MMRL_RETURN_IF_ERROR(db.Exec(MigrationSql(v)));
+      if (v == 7) {
+        MMRL_ASSIGN_OR_RETURN(const Collapsed c, CollapseRunsByIdentity(db));
+        if (c.merged > 0 || c.kept_apart > 0) {
+          // Once per database: what a user sees of the migration.
+          std::cerr << "mmrl-farm: " << db.path() << " migrated to schema version 7: " << c.merged
+                    << " duplicate run(s) of the same configuration and seed merged into the "
+                       "run they repeat"
+                    << (c.kept_apart > 0
+                            ? absl::StrCat(", ", c.kept_apart,
+                                           " kept apart (their trials differ: identity NULL)")
+                            : "")
+                    << "\n";
+        }
+      }
     }
   }
   MMRL_RETURN_IF_ERROR(db.Exec(absl::StrCat("PRAGMA user_version = ", kSchemaVersion)));
   return txn.Commit();
+}
+
+std::string RunIdentity(std::string_view config_json) {
+  Fnv1a h;
+  h.Bytes(config_json.data(), config_json.size());
+  return h.Hex();
+}
+
+namespace {
+
+// Debian's Abseil has its own absl::string_view (tables.cc says more).
+absl::string_view Sv(std::string_view s) { return absl::string_view(s.data(), s.size()); }
+
+// True when runs a and b have the same trials and module rows, value for
+// value (every column but the run id).
+absl::StatusOr<bool> SameRows(Db& db, int64_t a, int64_t b) {
+  for (const TableDef* table : {&kTrials, &kModuleTrials}) {
+    std::string columns;
+    for (const ColumnDef& c : table->columns) {
+      if (c.name != "run_id") absl::StrAppend(&columns, columns.empty() ? "" : ", ", Sv(c.name));
+    }
+    const std::string one =
+        absl::StrCat("SELECT ", columns, " FROM ", Sv(table->name), " WHERE run_id = ");
+    MMRL_ASSIGN_OR_RETURN(
+        const int64_t differ,
+        db.QueryInt64(absl::StrCat("SELECT (SELECT count(*) FROM ", Sv(table->name),
+                                   " WHERE run_id = ", a, ") <> (SELECT count(*) FROM ",
+                                   Sv(table->name), " WHERE run_id = ", b, ") OR EXISTS (", one, a,
+                                   " EXCEPT ", one, b, ")")));
+    if (differ != 0) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+absl::StatusOr<Collapsed> CollapseRunsByIdentity(Db& db) {
+  struct Run {
+    int64_t run_id = 0;
+    std::optional<int64_t> sweep_id;
+    std::string run_key;
+    bool done = false;
+  };
+  std::map<std::string, std::vector<Run>> by_identity;  // runs in run_id order
+  {
+    MMRL_ASSIGN_OR_RETURN(
+        Stmt runs,
+        db.Prepare("SELECT run_id, sweep_id, run_key, config, status FROM runs ORDER BY run_id",
+                   false));
+    for (;;) {
+      MMRL_ASSIGN_OR_RETURN(const bool row, runs.Step());
+      if (!row) break;
+      Run r{runs.ColumnInt64(0), std::nullopt, runs.ColumnText(2), runs.ColumnText(4) == "done"};
+      if (!runs.ColumnIsNull(1)) r.sweep_id = runs.ColumnInt64(1);
+      by_identity[RunIdentity(runs.ColumnText(3))].push_back(std::move(r));
+    }
+  }
+  MMRL_ASSIGN_OR_RETURN(Stmt set_identity,
+                        db.Prepare("UPDATE runs SET identity = ?2 WHERE run_id = ?1", false));
+  MMRL_ASSIGN_OR_RETURN(
+      Stmt link,
+      db.Prepare("INSERT INTO sweep_runs(sweep_id, run_key, run_id) VALUES(?1, ?2, ?3)", false));
+  // The rows of a merged twin, child tables first (every table naming a run).
+  std::vector<Stmt> drop;
+  for (const TableDef* table : kTables) {
+    if (table->references != kReferencesRuns || table == &kSweepRuns) continue;
+    MMRL_ASSIGN_OR_RETURN(
+        Stmt d,
+        db.Prepare(absl::StrCat("DELETE FROM ", Sv(table->name), " WHERE run_id = ?1"), false));
+    drop.push_back(std::move(d));
+  }
+  MMRL_ASSIGN_OR_RETURN(Stmt d, db.Prepare("DELETE FROM runs WHERE run_id = ?1", false));
+  drop.push_back(std::move(d));
+
+  Collapsed out;
+  auto Link = [&](const Run& r, int64_t to) -> absl::Status {
+    if (!r.sweep_id) return absl::OkStatus();  // a standalone run: no sweep to link
+    MMRL_RETURN_IF_ERROR(link.Bind(1, *r.sweep_id));
+    MMRL_RETURN_IF_ERROR(link.Bind(2, std::string_view(r.run_key)));
+    MMRL_RETURN_IF_ERROR(link.Bind(3, to));
+    return link.Run();
+  };
+  for (const auto& [identity, runs] : by_identity) {
+    size_t kept = 0;
+    for (size_t i = 0; i < runs.size(); ++i) {
+      if (runs[i].done) {
+        kept = i;
+        break;
+      }
+    }
+    const Run& canonical = runs[kept];
+    MMRL_RETURN_IF_ERROR(set_identity.Bind(1, canonical.run_id));
+    MMRL_RETURN_IF_ERROR(set_identity.Bind(2, std::string_view(identity)));
+    MMRL_RETURN_IF_ERROR(set_identity.Run());
+    MMRL_RETURN_IF_ERROR(Link(canonical, canonical.run_id));
+    for (size_t i = 0; i < runs.size(); ++i) {
+      if (i == kept) continue;
+      const Run& twin = runs[i];
+      bool merge = !twin.done;
+      if (!merge) {
+        MMRL_ASSIGN_OR_RETURN(merge, SameRows(db, twin.run_id, canonical.run_id));
+      }
+      if (!merge) {  // another build's numerics: both kept, this one without identity
+        ++out.kept_apart;
+        MMRL_RETURN_IF_ERROR(Link(twin, twin.run_id));
+        continue;
+      }
+      ++out.merged;
+      MMRL_RETURN_IF_ERROR(Link(twin, canonical.run_id));
+      for (Stmt& stmt : drop) {
+        MMRL_RETURN_IF_ERROR(stmt.Bind(1, twin.run_id));
+        MMRL_RETURN_IF_ERROR(stmt.Run());
+      }
+    }
+  }
+  return out;
 }
 
 absl::Status ConfigureConnection(Db& db) {

@@ -33,6 +33,9 @@ absl::StatusOr<SweepPlan> SweepPlan::Expand(const v1::Sweep& sweep, size_t max_r
 std::vector<size_t> RecordedPlan::ToDo() const {
   std::vector<size_t> to_do;
   for (size_t i = 0; i < rows.size(); ++i) {
+    // A run the sweep planned under two keys (two arms of one configuration)
+    // is one run, listed twice in a row (rows are in run_id order): run once.
+    if (i > 0 && rows[i].run_id == rows[i - 1].run_id) continue;
     if (rows[i].status != "done") to_do.push_back(i);
   }
   return to_do;
@@ -158,7 +161,8 @@ int64_t PlanDiff::runs_added() const {
 }
 
 PlanDiff DiffPlan(const SweepPlan& plan, const std::optional<std::string>& stored_spec,
-                  std::span<const std::pair<std::string, std::string>> stored_runs) {
+                  std::span<const std::pair<std::string, std::string>> stored_runs,
+                  const StoredStatus& stored_status) {
   PlanDiff diff;
   diff.stored = stored_spec.has_value();
   std::unordered_set<std::string_view> planned, stored;
@@ -195,6 +199,11 @@ PlanDiff DiffPlan(const SweepPlan& plan, const std::optional<std::string>& store
   std::map<std::pair<std::string, std::string>, size_t> group;  // (study, arm) -> index in added
   for (const PlannedRun& run : plan.planned()) {
     if (stored.count(run.run_key)) continue;
+    if (stored_status) {
+      if (const std::optional<std::string> status = stored_status(run.config_json)) {
+        (*status == "done" ? diff.linked_done : diff.linked_other) += 1;
+      }
+    }
     std::string arm = run.run_key;
     if (const size_t slash = arm.rfind("/seed="); slash != std::string::npos) arm.resize(slash);
     auto it = study_of.find(run.run_key);
@@ -224,6 +233,12 @@ std::string FormatPlanDiff(const SweepPlan& plan, const PlanDiff& diff) {
     absl::StrAppend(&text, "sweep ", plan.name(), ": grows by ", added, " run(s); ", kept,
                     " stored run(s) kept (", diff.kept_done, " done, ", diff.kept_other,
                     " not done)\n");
+  }
+  if (diff.linked_done + diff.linked_other > 0) {
+    absl::StrAppend(&text, "  of the runs to add, ", diff.linked_done,
+                    " are stored and done already and ", diff.linked_other,
+                    " stored and still to run (the same configuration and seed, planned by "
+                    "another sweep or run by `mmrl run`): referred to, not run again\n");
   }
   for (const PlanDiff::Added& a : diff.added) {
     absl::StrAppend(&text, "  + ", a.study, " ", a.arm, ": seed", a.seeds.size() == 1 ? " " : "s ",

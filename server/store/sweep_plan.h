@@ -29,6 +29,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <span>
 #include <string>
@@ -80,7 +81,8 @@ struct RecordedPlan {
   std::vector<size_t> plan_index;  // rows[i] is planned run plan_index[i] (same run key)
 
   // Indexes into rows of the runs not 'done' (each has a plan_index), in
-  // run_id order (for a sweep recorded by this planner: the plan's order).
+  // run_id order (for a sweep recorded by this planner: the plan's order),
+  // each run once (a run is listed once per run key that names it).
   std::vector<size_t> ToDo() const;
 };
 
@@ -108,6 +110,10 @@ struct PlanDiff {
   int64_t kept_done = 0;   // stored runs kept that are done
   int64_t kept_other = 0;  // ... that are not (still to run: pending, failed, ...)
   std::vector<Added> added;
+  // Of the added runs, those the store holds already (the same configuration
+  // and seed: another sweep planned it, or `mmrl run` ran it), which the
+  // sweep refers to instead of running them again: done, and not done.
+  int64_t linked_done = 0, linked_other = 0;
 
   int64_t runs_added() const;
 };
@@ -115,9 +121,13 @@ struct PlanDiff {
 // The difference between `plan` and the stored sweep of its name: its spec
 // (nullopt: no such sweep) and its runs as (run key, status). The same
 // decisions as RecordPlan (a sweep grows only as runner/sweep_growth.h
-// allows, and keeps every stored run), without a store.
+// allows, and keeps every stored run), without a store. `stored_status`, if
+// given, says the status of the stored run of a configuration (its resolved
+// JSON), nullopt if there is none: it counts the added runs that are linked.
+using StoredStatus = std::function<std::optional<std::string>(const std::string& config_json)>;
 PlanDiff DiffPlan(const SweepPlan& plan, const std::optional<std::string>& stored_spec,
-                  std::span<const std::pair<std::string, std::string>> stored_runs);
+                  std::span<const std::pair<std::string, std::string>> stored_runs,
+                  const StoredStatus& stored_status = nullptr);
 // The difference as `mmrl submit --dry-run` prints it, one line per group of
 // added runs ("  + studies[0] (hunting) hunting/mmrl/trials=5000: seeds
 // 10-19 (10 runs)").

@@ -28,11 +28,19 @@ constexpr bool DeclarationsAreMigratable() {
         if (Contains(c.constraint, "NOT NULL") && !Contains(c.constraint, "DEFAULT")) return false;
       }
     }
+    for (const IndexDef& index : table->indexes) {
+      if (index.since < table->since || index.since > kSchemaVersion) return false;
+    }
   }
   return true;
 }
 static_assert(DeclarationsAreMigratable(),
               "tables.h: columns must be in version order and addable by ALTER TABLE");
+
+std::string IndexSql(const TableDef& table, const IndexDef& index) {
+  return absl::StrCat("CREATE ", index.unique ? "UNIQUE " : "", "INDEX ", Sv(index.name), " ON ",
+                      Sv(table.name), "(", Sv(index.columns), ");\n");
+}
 
 std::string ColumnSql(const ColumnDef& c) {
   std::string sql = absl::StrCat(Sv(c.name), " ", Sv(c.type));
@@ -61,8 +69,7 @@ std::string CreateTableSql(const TableDef& table, int version) {
   }
   absl::StrAppend(&sql, "\n)", table.without_rowid ? " WITHOUT ROWID" : "", ";\n");
   for (const IndexDef& index : table.indexes) {
-    absl::StrAppend(&sql, "CREATE INDEX ", Sv(index.name), " ON ", Sv(table.name), "(",
-                    Sv(index.columns), ");\n");
+    if (index.since <= version) sql += IndexSql(table, index);
   }
   return sql;
 }
@@ -90,6 +97,9 @@ std::string MigrationSql(int to_version) {
       if (c.since == to_version) {
         absl::StrAppend(&sql, "ALTER TABLE ", Sv(table->name), " ADD COLUMN ", ColumnSql(c), ";\n");
       }
+    }
+    for (const IndexDef& index : table->indexes) {
+      if (index.since == to_version) sql += IndexSql(*table, index);
     }
   }
   for (const ViewDef& view : Views()) {

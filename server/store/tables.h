@@ -26,7 +26,7 @@
 namespace mmrl::store {
 
 // The schema version of this build, in PRAGMA user_version.
-inline constexpr int kSchemaVersion = 6;
+inline constexpr int kSchemaVersion = 7;
 
 struct ColumnDef {
   std::string_view name;
@@ -38,6 +38,8 @@ struct ColumnDef {
 struct IndexDef {
   std::string_view name;
   std::string_view columns;  // "sweep_id, status"
+  int since = 1;             // the schema version that added the index
+  bool unique = false;
 };
 
 // Initialised in field order: {name, since, columns, primary_key, unique,
@@ -81,8 +83,15 @@ inline constexpr ColumnDef kRunColumns[] = {
     {"finished_at", "TEXT", ""},
     {"lease_epoch", "INTEGER", "NOT NULL DEFAULT 0", 2},  // the farm's fencing epoch
     {"attempts", "INTEGER", "NOT NULL DEFAULT 0", 2},     // leases that expired
+    // v7: the run's identity, FNV-1a 64 of `config` (the resolved RunSpec,
+    // seed and trials included; 16 hex digits): one run per configuration and
+    // seed, whichever sweeps planned it (sweep_runs) or `mmrl run` ran it. NULL
+    // only for a run the v7 migration kept apart from its twin (their trials
+    // differ: another build's numerics).
+    {"identity", "TEXT", "", 7},
 };
-inline constexpr IndexDef kRunIndexes[] = {{"runs_by_sweep_status", "sweep_id, status"}};
+inline constexpr IndexDef kRunIndexes[] = {{"runs_by_sweep_status", "sweep_id, status"},
+                                           {"runs_by_identity", "identity", 7, true}};
 inline constexpr TableDef kRuns = {"runs", 1,     kRunColumns, "", "sweep_id, run_key",
                                    "",     false, kRunIndexes};
 
@@ -210,6 +219,20 @@ inline constexpr ColumnDef kRetryColumns[] = {
 inline constexpr TableDef kRetries = {
     "retries", 5, kRetryColumns, "run_id, retry", "", kReferencesRuns, true, {}};
 
+// v7: which runs each sweep planned, under its own run key. A run planned by
+// several sweeps (the same configuration and seed) is one runs row, linked
+// from each of them; its runs.sweep_id and runs.run_key are those of the sweep
+// that planned it first. A standalone `mmrl run` has no row here.
+inline constexpr ColumnDef kSweepRunColumns[] = {
+    {"sweep_id", "INTEGER", "NOT NULL REFERENCES sweeps(sweep_id)", 7},
+    {"run_key", "TEXT", "NOT NULL", 7},  // unique within the sweep (runner/sweep.h)
+    {"run_id", "INTEGER", "NOT NULL", 7},
+};
+inline constexpr IndexDef kSweepRunIndexes[] = {{"sweep_runs_by_run", "run_id", 7}};
+inline constexpr TableDef kSweepRuns = {
+    "sweep_runs",    7,    kSweepRunColumns, "sweep_id, run_key", "",
+    kReferencesRuns, true, kSweepRunIndexes};
+
 // The trials columns after condition hold named per-trial scalars
 // (TrialMetrics::scalars) of the same name: the writer fills them by name and
 // the reader returns them by TrialScalar(name) (TrialRow::scalars).
@@ -220,8 +243,8 @@ inline constexpr size_t kTrialScalarCount = std::size(kTrialColumns) - kFirstTri
 
 // Every table, in creation order (a table's references come before it).
 inline constexpr const TableDef* kTables[] = {
-    &kSweeps,       &kRuns,          &kTrials, &kModuleTrials, &kSnapshots,
-    &kTrialMetrics, &kModuleMetrics, &kTraces, &kProvenance,   &kRetries};
+    &kSweeps,        &kRuns,   &kTrials,     &kModuleTrials, &kSnapshots, &kTrialMetrics,
+    &kModuleMetrics, &kTraces, &kProvenance, &kRetries,      &kSweepRuns};
 
 // ---- The views (v6): stable, documented read-only queries over the tables ----
 //

@@ -30,9 +30,11 @@ const char* kSweep = R"({"name": "pair", "studies": [{"experiment": "hunting",
 const char* kGrid = R"({"name": "grid", "studies": [{"experiment": "hunting",
     "agents": [{"agent": "mmrl", "grid": [{"key": "eta_f", "values": [0.1, 0.2]}]}],
     "seeds": 2, "trials": 50}]})";
-// flat-q's seed 1 again: a run key that two sweeps hold.
+// flat-q's seed 1 with a snapshot (not in the run key, but in its
+// configuration): a run key that two sweeps hold, naming two runs. (The grid's
+// mmrl eta_f=0.2 seeds 1-2 are pair's runs: stored once, linked from both.)
 const char* kAgain = R"({"name": "again", "studies": [{"experiment": "hunting",
-    "agents": [{"agent": "flat-q"}], "seeds": 1, "trials": 50}]})";
+    "agents": [{"agent": "flat-q"}], "snapshot_trials": [50], "seeds": 1, "trials": 50}]})";
 
 class CompareCliTest : public ::testing::Test {
  protected:
@@ -117,6 +119,28 @@ TEST_F(CompareCliTest, ExportsOneRowPerRunWithTheConfigurationAsColumns) {
   EXPECT_EQ(flat_q[7], "done");
 }
 
+// `mmrl run` of a configuration and seed the database holds runs nothing: one
+// run per (configuration, seed), whichever way it was run.
+TEST_F(CompareCliTest, RunOfAStoredConfigurationRunsNothing) {
+  const std::string before = One("SELECT count(*) FROM runs");
+  // The standalone pendulum run of SetUpTestSuite, again.
+  const Result again = Cli({"run", "--experiment", "pendulum", "--agent", "actor-critic", "--seed",
+                            "1", "--trials", "2", "--db", *db_, "--quiet"});
+  EXPECT_EQ(again.code, kExitOk) << again.err;
+  EXPECT_NE(again.out.find("has this configuration and seed already (done): nothing run"),
+            std::string::npos)
+      << again.out;
+  // pair's flat-q seed 2, run by hand: the sweep's run, not a new one.
+  const Result sweep_run = Cli({"run", "--experiment", "hunting", "--agent", "flat-q", "--seed",
+                                "2", "--trials", "50", "--db", *db_, "--quiet"});
+  EXPECT_EQ(sweep_run.code, kExitOk) << sweep_run.err;
+  const std::string id =
+      One("SELECT run_id FROM sweep_runs JOIN sweeps USING(sweep_id) WHERE name = 'pair' AND "
+          "run_key = 'hunting/flat-q/trials=50/seed=2'");
+  EXPECT_EQ(sweep_run.out.find("run " + id + " in "), 0u) << sweep_run.out;
+  EXPECT_EQ(One("SELECT count(*) FROM runs"), before);
+}
+
 TEST_F(CompareCliTest, ExportsEveryTrialAsJsonLines) {
   const std::string out = Path("trials.jsonl");
   const Result r =
@@ -124,7 +148,9 @@ TEST_F(CompareCliTest, ExportsEveryTrialAsJsonLines) {
   ASSERT_EQ(r.code, kExitOk) << r.err;
   const std::vector<std::string> lines = Lines(Read(out));
   EXPECT_EQ(std::to_string(lines.size()), One("SELECT count(*) FROM trials"));
-  EXPECT_EQ(lines.size(), 13u * 50u + 2u);
+  // pair's 8 runs, grid's 2 of its own (its other 2 are pair's), again's 1,
+  // the pendulum's 2 trials.
+  EXPECT_EQ(lines.size(), 11u * 50u + 2u);
   // One object a line, the run's columns, its configuration, the trial's.
   size_t row = 0;
   while (row < lines.size() && lines[row].find(R"("agent":"flat-q")") == std::string::npos) ++row;
@@ -138,7 +164,7 @@ TEST_F(CompareCliTest, ExportsEveryTrialAsJsonLines) {
   EXPECT_NE(line.find(R"("trial":1,"steps":)"), std::string::npos) << line;
   EXPECT_EQ(line.find("eta_f"), std::string::npos) << "flat-q has no eta_f: absent";
   EXPECT_EQ(line.find("upright_time"), std::string::npos) << "NULL for hunting: absent";
-  EXPECT_NE(r.err.find("652 rows (14 runs"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("552 rows (12 runs"), std::string::npos) << r.err;
   // The pendulum run: no sweep (absent), its upright seconds, its own fields.
   const std::string& last = lines.back();
   EXPECT_EQ(last.find(R"("sweep")"), std::string::npos) << last;
@@ -231,14 +257,19 @@ TEST_F(CompareCliTest, DiffOfTwoGroupsPairsTheirSeeds) {
   EXPECT_NE(text.out.find("4 seed pair(s)"), std::string::npos) << text.out;
   EXPECT_NE(text.out.find("Student-t 95%"), std::string::npos) << text.out;
   EXPECT_NE(text.out.find("Wilcoxon signed-rank"), std::string::npos) << text.out;
-  // Without --sweep, mmrl's default is held by both sweeps for seeds 1-2
-  // (eta_f=0.2 is its default): counted once.
+  // Without --sweep, mmrl's default is planned by both sweeps for seeds 1-2
+  // (eta_f=0.2 is its default): one run each, so counted once.
   const Result both =
       Cli({"diff", "--db", *db_, "--a", "agent=mmrl,eta_f=0.2", "--b", "agent=flat-q"});
   ASSERT_EQ(both.code, kExitOk) << both.err;
-  EXPECT_NE(both.out.find("2 run(s) repeat a (configuration, seed)"), std::string::npos)
-      << both.out;
+  EXPECT_EQ(both.out.find("(A: 2 run(s) repeat"), std::string::npos) << both.out;
+  // (again's flat-q seed 1 differs from pair's only by a snapshot, which a
+  // group's configuration leaves out: that one still repeats.)
+  EXPECT_NE(both.out.find("(B: 1 run(s) repeat"), std::string::npos) << both.out;
   EXPECT_NE(both.out.find("4 seed pair(s)"), std::string::npos) << both.out;
+  EXPECT_EQ(One("SELECT count(*) FROM sweep_runs JOIN sweeps USING(sweep_id) WHERE name = 'grid'"),
+            "4");
+  EXPECT_EQ(One("SELECT count(*) FROM runs WHERE agent = 'mmrl'"), "6");
 }
 
 TEST_F(CompareCliTest, DiffRefusesSelectorsThatAreNotOneConfiguration) {

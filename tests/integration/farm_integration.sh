@@ -672,7 +672,8 @@ scenario_resume_retry() {
   # A cancelled sweep (no worker leases it meanwhile) resumes through the coordinator.
   kill -STOP "$WORKER_PID"
   local second=$work/rr2.json
-  sed 's/"name": "rr"/"name": "rr2"/' "$sweep" >"$second"
+  # (Seeds of their own: a sweep that plans rr's runs would refer to them, done.)
+  sed 's/"name": "rr"/"name": "rr2"/; s/"seeds": 4/"seeds": 4, "first_seed": 11/' "$sweep" >"$second"
   "$mmrl" submit "$second" $c >/dev/null
   "$mmrl" cancel rr2 $c | grep -q "4 run(s) cancelled" || fail "cancel"
   "$mmrl" resume rr2 $c | grep -q "sweep rr2: 4 run(s) queued again, 0 done run(s) kept" || fail "resume"
@@ -680,7 +681,7 @@ scenario_resume_retry() {
   wait_done "$db" 8 60
   # ... and, with --db, without a coordinator: cancelled, resumed, run by `mmrl local`.
   local third=$work/rr3.json
-  sed 's/"name": "rr"/"name": "rr3"/' "$sweep" >"$third"
+  sed 's/"name": "rr"/"name": "rr3"/; s/"seeds": 4/"seeds": 4, "first_seed": 21/' "$sweep" >"$third"
   kill -STOP "$WORKER_PID"
   "$mmrl" submit "$third" $c >/dev/null
   "$mmrl" cancel rr3 $c >/dev/null

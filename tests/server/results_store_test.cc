@@ -26,6 +26,7 @@
 #include "absl/strings/str_cat.h"
 #include "base/file.h"
 #include "gtest/gtest.h"
+#include "server/store/schema.h"
 #include "server/store/sqlite.h"
 #include "server/store/wal_checkpointer.h"
 
@@ -102,7 +103,10 @@ PlannedRun Plan(const std::string& key, int trials, uint64_t seed = 7) {
   plan.agent = "mmrl";
   plan.seed = seed;
   plan.trials = trials;
-  plan.config_json = R"({"agent":"mmrl","modules":4})";
+  // A configuration of its own per key and seed: the store keeps one run per
+  // configuration (runs.identity), as a real resolved RunSpec differs by arm.
+  plan.config_json =
+      absl::StrCat(R"({"agent":"mmrl","modules":4,"arm":")", key, R"(","seed":)", seed, "}");
   return plan;
 }
 
@@ -266,13 +270,18 @@ TEST_F(ResultsStoreTest, OpenCreatesTheCurrentSchema) {
   raw.ForEachRow("SELECT name FROM sqlite_schema WHERE type = 'table'",
                  [&](sqlite3_stmt* s) { tables.insert(RawDb::ColumnText(s, 0)); });
   EXPECT_EQ(tables, (std::set<std::string>{"module_metrics", "module_trials", "provenance",
-                                           "retries", "runs", "snapshots", "sweeps", "traces",
-                                           "trial_metrics", "trials"}));
+                                           "retries", "runs", "snapshots", "sweep_runs", "sweeps",
+                                           "traces", "trial_metrics", "trials"}));
   EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'index' AND "
                     "name = 'runs_by_sweep_status'"),
             1);
   EXPECT_EQ(raw.Text("SELECT group_concat(name) FROM pragma_index_info('runs_by_sweep_status')"),
             "sweep_id,status");
+  EXPECT_EQ(raw.Text("SELECT group_concat(name) FROM pragma_index_info('runs_by_identity')"),
+            "identity");
+  EXPECT_EQ(raw.Int("SELECT \"unique\" FROM pragma_index_list('runs') WHERE name = "
+                    "'runs_by_identity'"),
+            1);
   for (const std::string table : {"trials", "module_trials", "snapshots", "trial_metrics",
                                   "module_metrics", "traces", "provenance", "retries"}) {
     EXPECT_EQ(
@@ -281,6 +290,9 @@ TEST_F(ResultsStoreTest, OpenCreatesTheCurrentSchema) {
         << table;
   }
   EXPECT_EQ(raw.Text("SELECT \"table\" FROM pragma_foreign_key_list('runs')"), "sweeps");
+  EXPECT_EQ(raw.Text("SELECT group_concat(t, ' ') FROM (SELECT \"table\" || '.' || \"to\" AS t "
+                     "FROM pragma_foreign_key_list('sweep_runs') ORDER BY t)"),
+            "runs.run_id sweeps.sweep_id");
   // The status CHECK constraint is in the schema.
   EXPECT_EQ(raw.Exec("INSERT INTO runs(run_key, experiment, agent, seed, trials, config, status) "
                      "VALUES('k', 'hunting', 'mmrl', 1, 1, '{}', 'bogus')"),
@@ -289,7 +301,7 @@ TEST_F(ResultsStoreTest, OpenCreatesTheCurrentSchema) {
   // Reopening an up-to-date database changes nothing.
   ASSERT_NE(OpenStore(), nullptr);
   EXPECT_EQ(raw.Int("PRAGMA user_version"), kSchemaVersion);
-  EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'table'"), 10);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'table'"), 11);
 }
 
 TEST_F(ResultsStoreTest, MigratesAVersion1Database) {
@@ -446,7 +458,7 @@ TEST_F(ResultsStoreTest, InsertCompletedRunRoundTripsBitExactly) {
         EXPECT_EQ(RawDb::ColumnText(s, 3), "mmrl");
         EXPECT_EQ(sqlite3_column_int64(s, 4), 42);
         EXPECT_EQ(sqlite3_column_int64(s, 5), 3);
-        EXPECT_EQ(RawDb::ColumnText(s, 6), R"({"agent":"mmrl","modules":4})");
+        EXPECT_EQ(RawDb::ColumnText(s, 6), Plan("solo", 3, 42).config_json);
         EXPECT_EQ(RawDb::ColumnText(s, 7), "done");
         EXPECT_EQ(sqlite3_column_int(s, 8), 1);
         for (int col : {9, 10}) {  // ISO-8601 UTC, e.g. 2024-01-31T12:34:56.789Z
@@ -1004,9 +1016,9 @@ TEST_F(ResultsStoreTest, MigratesVersion1DatabaseKeepingItsRows) {
     ASSERT_EQ(raw.Exec(std::string(kShippedV1) +
                        "INSERT INTO sweeps(name, spec) VALUES('s', '{}'); "
                        "INSERT INTO runs(sweep_id, run_key, experiment, agent, seed, trials, "
-                       "config, status) VALUES(1, 'a', 'hunting', 'mmrl', 7, 2, '{}', 'pending'), "
-                       "(1, 'b', 'hunting', 'mmrl', 7, 2, '{}', 'pending'), "
-                       "(1, 'c', 'hunting', 'mmrl', 7, 2, '{}', 'done'); "
+                       "config, status) VALUES(1, 'a', 'hunting', 'mmrl', 7, 2, '{\"a\":1}', "
+                       "'pending'), (1, 'b', 'hunting', 'mmrl', 7, 2, '{\"b\":1}', 'pending'), "
+                       "(1, 'c', 'hunting', 'mmrl', 7, 2, '{\"c\":1}', 'done'); "
                        "PRAGMA user_version = 1"),
               SQLITE_OK)
         << raw.last_error();
@@ -1030,8 +1042,8 @@ TEST_F(ResultsStoreTest, MigratesVersion3DatabaseToProvenance) {
                   "BEGIN;", kShippedV1, kShippedV2, kShippedV3,
                   "INSERT INTO sweeps(name, spec) VALUES('s', '{}'); "
                   "INSERT INTO runs(sweep_id, run_key, experiment, agent, seed, trials, config, "
-                  "status) VALUES(1, 'a', 'hunting', 'mmrl', 7, 1, '{}', 'done'), "
-                  "(1, 'b', 'hunting', 'mmrl', 7, 2, '{}', 'pending'); "
+                  "status) VALUES(1, 'a', 'hunting', 'mmrl', 7, 1, '{\"a\":1}', 'done'), "
+                  "(1, 'b', 'hunting', 'mmrl', 7, 2, '{\"b\":1}', 'pending'); "
                   "INSERT INTO trials VALUES(1, 1, 5, 1.0, 0, 0, NULL); "
                   "PRAGMA user_version = 3; COMMIT")),
               SQLITE_OK)
@@ -1047,6 +1059,113 @@ TEST_F(ResultsStoreTest, MigratesVersion3DatabaseToProvenance) {
   b.provenance.process = std::make_shared<ProcessProvenance>();
   ASSERT_TRUE(store->CommitRuns(std::span(&b, 1)).ok());
   EXPECT_EQ(raw.Text("SELECT group_concat(run_id) FROM provenance"), "2");
+}
+
+// Version 7 (one run per configuration and seed): a version-6 store whose
+// sweeps repeated runs migrates to one run per identity, linked from each of
+// its sweeps. A twin with the same trials is merged (its rows deleted), a
+// pending twin too, and a done twin whose trials differ (another build) is
+// kept apart without an identity; a sweep's listing then names the kept run.
+TEST_F(ResultsStoreTest, MigratesVersion6TwinsIntoOneRunPerConfiguration) {
+  {
+    std::unique_ptr<ResultsStore> store = OpenStore();
+    ASSERT_NE(store, nullptr);
+    const std::vector<PlannedRun> runs = {Plan("x", 2), Plan("y", 2)};
+    ASSERT_TRUE(store->EnsureSweep("s1", "{}", runs).ok());
+    ASSERT_TRUE(store->CommitRuns(std::vector<RunResult>{Result(1, 2, 2), Result(2, 2, 2)}).ok());
+  }
+  {
+    // As a version-6 build left it, with sweeps s2 and s3 repeating s1's runs.
+    RawDb raw(path_, SQLITE_OPEN_READWRITE);
+    const std::string x = Plan("x", 2).config_json, y = Plan("y", 2).config_json;
+    ASSERT_EQ(
+        raw.Exec(absl::StrCat(
+            "BEGIN; DROP TABLE sweep_runs; DROP INDEX runs_by_identity; "
+            "ALTER TABLE runs DROP COLUMN identity; "
+            "INSERT INTO sweeps(name, spec) VALUES('s2', '{}'), ('s3', '{}'); "
+            "INSERT INTO runs(run_id, sweep_id, run_key, experiment, agent, seed, trials, config, "
+            "status) VALUES(3, 2, 'x2', 'hunting', 'mmrl', 7, 2, '",
+            x,
+            "', 'done'), "
+            "(4, 2, 'y2', 'hunting', 'mmrl', 7, 2, '",
+            y,
+            "', 'done'), "
+            "(5, 3, 'x3', 'hunting', 'mmrl', 7, 2, '",
+            x,
+            "', 'pending'); "
+            "INSERT INTO trials SELECT 3, trial, steps, reward, terminated, condition, "
+            "upright_time FROM trials WHERE run_id = 1; "
+            "INSERT INTO module_trials SELECT 3, trial, module, responsibility, likelihood FROM "
+            "module_trials WHERE run_id = 1; "
+            "INSERT INTO trials SELECT 4, trial, steps + 1, reward, terminated, condition, "
+            "upright_time FROM trials WHERE run_id = 2; "
+            "INSERT INTO module_trials SELECT 4, trial, module, responsibility, likelihood FROM "
+            "module_trials WHERE run_id = 2; "
+            "PRAGMA user_version = 6; COMMIT")),
+        SQLITE_OK)
+        << raw.last_error();
+  }
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  RawDb raw(path_);
+  EXPECT_EQ(raw.Int("PRAGMA user_version"), kSchemaVersion);
+  EXPECT_EQ(raw.Text("SELECT group_concat(run_id || ':' || coalesce(identity, 'NULL'), ' ') FROM "
+                     "(SELECT run_id, identity FROM runs ORDER BY run_id)"),
+            absl::StrCat("1:", RunIdentity(Plan("x", 2).config_json),
+                         " 2:", RunIdentity(Plan("y", 2).config_json), " 4:NULL"));
+  EXPECT_EQ(raw.Text("SELECT group_concat(sweep_id || run_key || '>' || run_id, ' ') FROM "
+                     "(SELECT * FROM sweep_runs ORDER BY sweep_id, run_key)"),
+            "1x>1 1y>2 2x2>1 2y2>4 3x3>1");
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM trials WHERE run_id = 3"), 0);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM module_trials WHERE run_id = 3"), 0);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM trials WHERE run_id = 4"), 2);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM pragma_foreign_key_check"), 0);
+  // s3's pending twin is s1's done run now: nothing left to run.
+  absl::StatusOr<std::vector<RunRow>> s3 = store->ListRuns(3);
+  ASSERT_TRUE(s3.ok()) << s3.status();
+  ASSERT_EQ(s3->size(), 1u);
+  EXPECT_EQ((*s3)[0].run_id, 1);
+  EXPECT_EQ((*s3)[0].plan.run_key, "x3");
+  EXPECT_EQ((*s3)[0].status, "done");
+}
+
+// A sweep that plans a run another sweep (or `mmrl run`) stored is linked to
+// it, whatever its status: one runs row, listed by both sweeps under their own
+// keys; `mmrl run`'s insert of a stored configuration is ALREADY_EXISTS.
+TEST_F(ResultsStoreTest, ASweepRefersToARunAnotherSweepPlanned) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  PlannedRun x = Plan("x", 2), y = Plan("y", 2);
+  ASSERT_TRUE(store->EnsureSweep("s1", "{}", std::vector<PlannedRun>{x, y}).ok());
+  ASSERT_TRUE(store->CommitRuns(std::vector<RunResult>{Result(1, 2, 1)}).ok());
+  PlannedRun x2 = x, z = Plan("z", 2);
+  x2.run_key = "x-again";
+  absl::StatusOr<int64_t> s2 = store->EnsureSweep("s2", "{}", std::vector<PlannedRun>{x2, z});
+  ASSERT_TRUE(s2.ok()) << s2.status();
+  RawDb raw(path_);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM runs"), 3);
+  absl::StatusOr<std::vector<RunRow>> rows = store->ListRuns(*s2);
+  ASSERT_TRUE(rows.ok());
+  ASSERT_EQ(rows->size(), 2u);
+  EXPECT_EQ((*rows)[0].run_id, 1);
+  EXPECT_EQ((*rows)[0].plan.run_key, "x-again");
+  EXPECT_EQ((*rows)[0].status, "done");
+  EXPECT_EQ((*rows)[1].plan.run_key, "z");
+  EXPECT_EQ((*rows)[1].status, "pending");
+  absl::StatusOr<std::optional<std::pair<int64_t, std::string>>> found =
+      store->FindRun(y.config_json);
+  ASSERT_TRUE(found.ok());
+  ASSERT_TRUE(found->has_value());
+  EXPECT_EQ(**found, std::make_pair(int64_t{2}, std::string("pending")));
+  EXPECT_EQ(store->InsertCompletedRun(y, Result(0, 2, 1)).status().code(),
+            absl::StatusCode::kAlreadyExists);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM runs"), 3);
+  // Cancelling s2 cancels its runs, the one it shares included, never a done one.
+  absl::StatusOr<int64_t> cancelled = store->CancelRuns(*s2);
+  ASSERT_TRUE(cancelled.ok());
+  EXPECT_EQ(*cancelled, 1);
+  EXPECT_EQ(raw.Text("SELECT group_concat(status) FROM (SELECT status FROM runs ORDER BY run_id)"),
+            "done,pending,cancelled");
 }
 
 // One provenance row per committed run, with the executor's facts and the
@@ -1171,7 +1290,7 @@ TEST_F(ResultsStoreTest, RequeueRunsStartsANewRoundAndKeepsTheEarlierOne) {
   ASSERT_EQ(retried->size(), 1u);
   EXPECT_EQ((*retried)[0].run_id, b);
   EXPECT_EQ((*retried)[0].status, "pending");
-  EXPECT_EQ((*retried)[0].plan.config_json, R"({"agent":"mmrl","modules":4})");
+  EXPECT_EQ((*retried)[0].plan.config_json, Plan("b", 2).config_json);
   EXPECT_EQ(raw.Text("SELECT status || attempts || coalesce(error, '-') || "
                      "coalesce(finished_at, '-') FROM runs WHERE run_key = 'b'"),
             "pending0--");

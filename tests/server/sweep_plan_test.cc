@@ -223,6 +223,45 @@ TEST(SweepPlanTest, DiffPlanSaysWhatRecordingWouldAddAndKeep) {
   EXPECT_EQ(store->ListRuns(first->sweep_id)->size(), 6u);
 }
 
+// A sweep of another name that plans runs the store holds: DiffPlan counts
+// the added runs it would refer to (done, still to run), and RecordPlan links
+// them: no second runs row, the done one not to do again.
+TEST(SweepPlanTest, ASecondSweepOfTheSameRunsIsLinkedNotCopied) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  const SweepPlan plan = Expand(kSweep);
+  absl::StatusOr<RecordedPlan> first = RecordPlan(*store, plan);
+  ASSERT_TRUE(first.ok()) << first.status();
+  ASSERT_TRUE(store->CommitRuns(std::vector<RunResult>{Result(first->rows[0].run_id, 4)}).ok());
+  std::string other = kSweep;
+  other.replace(other.find("\"name\": \"plan\""), 14, "\"name\": \"copy\"");
+  other.replace(other.find("\"seeds\": 3"), 10, "\"seeds\": 4");
+  const SweepPlan copy = Expand(other);
+  const StoredStatus status = [&](const std::string& config) -> std::optional<std::string> {
+    absl::StatusOr<std::optional<std::pair<int64_t, std::string>>> found = store->FindRun(config);
+    if (!found.ok() || !*found) return std::nullopt;
+    return (*found)->second;
+  };
+  const PlanDiff diff = DiffPlan(copy, std::nullopt, {}, status);
+  EXPECT_EQ(diff.runs_added(), 8);
+  EXPECT_EQ(diff.linked_done, 1);
+  EXPECT_EQ(diff.linked_other, 5);
+  EXPECT_NE(FormatPlanDiff(copy, diff)
+                .find("of the runs to add, 1 are stored and done already and "
+                      "5 stored and still to run"),
+            std::string::npos)
+      << FormatPlanDiff(copy, diff);
+  absl::StatusOr<RecordedPlan> second = RecordPlan(*store, copy);
+  ASSERT_TRUE(second.ok()) << second.status();
+  ASSERT_EQ(second->rows.size(), 8u);
+  EXPECT_EQ(second->ToDo().size(), 7u);  // its seed 1 of flat-q is done
+  int64_t shared = 0;
+  for (const RunRow& row : second->rows) {
+    for (const RunRow& mine : first->rows) shared += row.run_id == mine.run_id;
+  }
+  EXPECT_EQ(shared, 6);
+}
+
 TEST(SweepPlanTest, StoredRunsAreJoinedByRunKeyWhateverTheirOrder) {
   std::unique_ptr<ResultsStore> store = OpenStore();
   ASSERT_NE(store, nullptr);

@@ -215,12 +215,17 @@ TEST_F(ViewsTest, AVersion5StoreGetsTheViewsAndOlderReadersAnswerWithout) {
     ASSERT_TRUE(store.ok());
     AddRun(**store, "hunting", "flat-q", {7, 7, 7, 7, 7}, {1, 1, 1, 1, 1}, {});
   }
-  // Back to version 5: the views dropped, as a v5 build left it.
+  // Back to version 5: the views and version 7's identity dropped, as a v5
+  // build left it.
   sqlite3* h = nullptr;
   ASSERT_EQ(sqlite3_open(path_.c_str(), &h), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(h, "DROP VIEW run_summary; DROP VIEW run_config; PRAGMA user_version = 5",
+  ASSERT_EQ(sqlite3_exec(h,
+                         "DROP VIEW run_summary; DROP VIEW run_config; DROP TABLE sweep_runs; "
+                         "DROP INDEX runs_by_identity; ALTER TABLE runs DROP COLUMN identity; "
+                         "PRAGMA user_version = 5",
                          nullptr, nullptr, nullptr),
-            SQLITE_OK);
+            SQLITE_OK)
+      << sqlite3_errmsg(h);
   sqlite3_close(h);
   // The reader answers from the view's SELECT, without the view.
   {

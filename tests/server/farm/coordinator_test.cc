@@ -335,9 +335,10 @@ TEST_F(CoordinatorTest, CompleteRunRecordsTheWorkersBuildAndTheRunsTiming) {
             1);
 
   // An older worker: no build, no timing. (Sweep p is bound to the first
-  // worker's fingerprint, so it leases a run of another sweep.)
+  // worker's fingerprint, so it leases a run of another sweep: one that is
+  // not p's, as p's own flat-q seed 1 would be, at 10 trials.)
   ASSERT_TRUE(Submit(R"({"name":"p2","studies":[{"experiment":"hunting",
-      "agents":[{"agent":"flat-q"}],"seeds":1,"trials":10}]})",
+      "agents":[{"agent":"flat-q"}],"seeds":1,"trials":11}]})",
                      &resp)
                   .ok());
   const std::string old = Register();
@@ -389,6 +390,43 @@ TEST_F(CoordinatorTest, AWorkerOfOtherNumericsIsRefusedLeasesOfABoundSweep) {
       << s.error_message();
   EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'pending'"), 2);
   EXPECT_EQ(Lease(same, 1).size(), 1u);  // the bound build still leases
+}
+
+// One run per configuration and seed (schema v7): a second sweep that plans
+// runs the first holds refers to them. The shared pending run is queued and
+// leased once, its one commit counts as done in both sweeps' progress, and
+// only the second sweep's own run is added to the store.
+TEST_F(CoordinatorTest, TwoSweepsThatPlanOneRunShareItAndItRunsOnce) {
+  StartCoordinator();
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(Submit(R"({"name":"first","studies":[{"experiment":"hunting",
+      "agents":[{"agent":"flat-q"}],"seeds":2,"trials":10}]})",
+                     &resp)
+                  .ok());
+  ASSERT_TRUE(Submit(R"({"name":"second","studies":[{"experiment":"hunting",
+      "agents":[{"agent":"flat-q"}],"seeds":3,"trials":10}]})",
+                     &resp)
+                  .ok());
+  EXPECT_EQ(resp.runs(), 3);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs"), 3);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM sweep_runs"), 5);
+  const std::string w = Register(4);
+  std::vector<v1::Lease> leases = Lease(w, 8);
+  ASSERT_EQ(leases.size(), 3u);  // each run once
+  v1::StreamMetricsResponse stream;
+  for (const v1::Lease& lease : leases) {
+    ASSERT_TRUE(StreamRun(w, lease, &stream).ok());
+    ASSERT_TRUE(Complete(w, lease).acks(0).ok());
+  }
+  v1::GetStatusResponse status;
+  ASSERT_TRUE(client_->GetStatus(Ctx().get(), v1::GetStatusRequest(), &status).ok());
+  ASSERT_EQ(status.sweeps_size(), 2);
+  for (const auto& [i, total] : {std::pair(0, 2), std::pair(1, 3)}) {
+    EXPECT_EQ(status.sweeps(i).runs_total(), total) << status.sweeps(i).name();
+    EXPECT_EQ(status.sweeps(i).runs_done(), total) << status.sweeps(i).name();
+  }
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'done'"), 3);
+  EXPECT_EQ(Count(path_, "SELECT count(*) FROM trials"), 30);
 }
 
 TEST_F(CoordinatorTest, ResubmitCreatesNothingAGrownSweepQueuesItsNewRunsAChangedOneIsRefused) {
