@@ -9,6 +9,8 @@
 #include <cstdio>
 #include <ctime>
 #include <limits>
+#include <map>
+#include <memory>
 #include <string_view>
 #include <unordered_set>
 #include <utility>
@@ -218,6 +220,45 @@ void BindModuleRow(const TrialMetrics& t, size_t m, Params& p) {
   }
 }
 
+// A run's module_trials rows, when every trial has the same number of
+// modules, go in per trial rather than per row: the trial number is bound
+// once for its `modules` rows and the module index is a literal, (?1, ?2, 0,
+// ?3, ?4), (?1, ?2, 1, ?5, ?6), ...: 2 + 1/modules parameters per row rather
+// than 4. The rows stored are the same (an integer literal and a bound
+// integer are the same value).
+constexpr size_t kModuleRowsPerInsert = 256;
+constexpr size_t kMaxGroupModules = 256;  // more modules: rows in groups of kRowsPerInsert
+
+static_assert(ColumnIndex(kModuleTrials, "module") == 2);
+std::string ModuleGroupSql(size_t modules, size_t trials) {
+  std::string sql = absl::StrCat("INSERT OR FAIL INTO ", Sv(kModuleTrials.name), "(",
+                                 ColumnList(kModuleTrials), ") VALUES");
+  size_t next = 2;
+  for (size_t t = 0; t < trials; ++t) {
+    const size_t trial = next++;
+    for (size_t m = 0; m < modules; ++m) {
+      absl::StrAppend(&sql, t == 0 && m == 0 ? "" : ",", "(?1, ?", trial, ", ", m, ", ?", next,
+                      ", ?", next + 1, ")");
+      next += 2;
+    }
+  }
+  return sql;
+}
+
+// One trial of ModuleGroupSql: its number, then each module's responsibility
+// and likelihood (NULL if the agent reports none).
+void BindModuleGroup(const TrialMetrics& t, Params& p) {
+  p.Int(t.trial);
+  for (size_t m = 0; m < t.responsibility.size(); ++m) {
+    p.Double(t.responsibility[m]);
+    if (m < t.likelihood.size()) {
+      p.Double(t.likelihood[m]);
+    } else {
+      p.Null();
+    }
+  }
+}
+
 }  // namespace
 
 // ---- Impl ------------------------------------------------------------------
@@ -260,6 +301,18 @@ struct ResultsStore::Impl {
   Stmt requeue_retried;  // ?1 run_id
 
   std::string json;  // scratch buffer for snapshot data
+
+  // The module_trials INSERTs of a run whose every trial has `modules` rows
+  // (ModuleGroupSql), prepared when a run first needs them.
+  struct ModuleGroup {
+    size_t trials = 0;  // trials per execution of `many`
+    Stmt many;          // `trials` trials
+    Stmt one;           // one trial
+  };
+  std::map<size_t, std::unique_ptr<ModuleGroup>> module_groups;  // by module count
+  // The statements for `modules`, with ?1 bound to `run_id`.
+  absl::StatusOr<ModuleGroup*> ModuleGroupFor(size_t modules, int64_t run_id);
+  absl::Status InsertModuleRows(std::span<const TrialMetrics> trials);
 
   absl::Status PrepareStatements();
   absl::Status BindPlan(Stmt& stmt, int first, const PlannedRun& plan);
@@ -436,28 +489,29 @@ absl::Status ResultsStore::Impl::InsertResults(int64_t run_id, const RunResult& 
     MMRL_RETURN_IF_ERROR(insert_trial.Run());
   }
 
-  // The module_trials rows in order: kRowsPerInsert per execution while a
-  // whole group is left, the last total % kRowsPerInsert one by one.
-  size_t total = 0;
-  for (const TrialMetrics& t : trials) total += t.responsibility.size();
-  const size_t bulk = total - total % kRowsPerInsert;
-  size_t row = 0;
-  Params many(insert_module_trials, 2);
-  for (const TrialMetrics& t : trials) {
-    for (size_t m = 0; m < t.responsibility.size(); ++m) {
-      if (row++ < bulk) {
-        BindModuleRow(t, m, many);
-        if (row % kRowsPerInsert != 0) continue;
-        MMRL_RETURN_IF_ERROR(many.status());
-        MMRL_RETURN_IF_ERROR(insert_module_trials.Run());
-        many = Params(insert_module_trials, 2);
-      } else {
-        Params one(insert_module_trial, 2);
-        BindModuleRow(t, m, one);
-        MMRL_RETURN_IF_ERROR(one.status());
-        MMRL_RETURN_IF_ERROR(insert_module_trial.Run());
-      }
+  // The module_trials rows: through the statements of the run's module count
+  // when every trial has as many modules (the agents' rows), else in groups
+  // of kRowsPerInsert rows.
+  const size_t modules = trials.empty() ? 0 : trials.front().responsibility.size();
+  bool uniform = modules > 0 && modules <= kMaxGroupModules;
+  for (const TrialMetrics& t : trials) uniform = uniform && t.responsibility.size() == modules;
+  if (uniform) {
+    MMRL_ASSIGN_OR_RETURN(ModuleGroup * group, ModuleGroupFor(modules, run_id));
+    size_t k = 0;
+    for (; k + group->trials <= trials.size(); k += group->trials) {
+      Params p(group->many, 2);
+      for (size_t i = k; i < k + group->trials; ++i) BindModuleGroup(trials[i], p);
+      MMRL_RETURN_IF_ERROR(p.status());
+      MMRL_RETURN_IF_ERROR(group->many.Run());
     }
+    for (; k < trials.size(); ++k) {
+      Params p(group->one, 2);
+      BindModuleGroup(trials[k], p);
+      MMRL_RETURN_IF_ERROR(p.status());
+      MMRL_RETURN_IF_ERROR(group->one.Run());
+    }
+  } else {
+    MMRL_RETURN_IF_ERROR(InsertModuleRows(trials));
   }
 
   // The rarer rows (named scalars, traces, snapshots), one by one.
@@ -501,6 +555,48 @@ absl::Status ResultsStore::Impl::InsertResults(int64_t run_id, const RunResult& 
     MMRL_RETURN_IF_ERROR(insert_snapshot.Run());
   }
   return absl::OkStatus();
+}
+
+absl::Status ResultsStore::Impl::InsertModuleRows(std::span<const TrialMetrics> trials) {
+  // In order: kRowsPerInsert per execution while a whole group is left, the
+  // last total % kRowsPerInsert one by one.
+  size_t total = 0;
+  for (const TrialMetrics& t : trials) total += t.responsibility.size();
+  const size_t bulk = total - total % kRowsPerInsert;
+  size_t row = 0;
+  Params many(insert_module_trials, 2);
+  for (const TrialMetrics& t : trials) {
+    for (size_t m = 0; m < t.responsibility.size(); ++m) {
+      if (row++ < bulk) {
+        BindModuleRow(t, m, many);
+        if (row % kRowsPerInsert != 0) continue;
+        MMRL_RETURN_IF_ERROR(many.status());
+        MMRL_RETURN_IF_ERROR(insert_module_trials.Run());
+        many = Params(insert_module_trials, 2);
+      } else {
+        Params one(insert_module_trial, 2);
+        BindModuleRow(t, m, one);
+        MMRL_RETURN_IF_ERROR(one.status());
+        MMRL_RETURN_IF_ERROR(insert_module_trial.Run());
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<ResultsStore::Impl::ModuleGroup*> ResultsStore::Impl::ModuleGroupFor(
+    size_t modules, int64_t run_id) {
+  std::unique_ptr<ModuleGroup>& group = module_groups[modules];
+  if (group == nullptr) {
+    auto made = std::make_unique<ModuleGroup>();
+    made->trials = std::max<size_t>(1, kModuleRowsPerInsert / modules);
+    MMRL_ASSIGN_OR_RETURN(made->many, db.Prepare(ModuleGroupSql(modules, made->trials)));
+    MMRL_ASSIGN_OR_RETURN(made->one, db.Prepare(ModuleGroupSql(modules, 1)));
+    group = std::move(made);
+  }
+  MMRL_RETURN_IF_ERROR(group->many.Bind(1, run_id));
+  MMRL_RETURN_IF_ERROR(group->one.Bind(1, run_id));
+  return group.get();
 }
 
 absl::StatusOr<ResultsStore::Impl::RunStateRow> ResultsStore::Impl::RunState(int64_t run_id) {

@@ -2,13 +2,32 @@
 
 #include <sqlite3.h>
 
+#include <time.h>
+
 #include <utility>
 
 namespace mmrl::store {
+namespace {
+
+double ThreadCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+}  // namespace
 
 absl::StatusOr<std::unique_ptr<WalCheckpointer>> WalCheckpointer::Start(const std::string& path) {
   absl::StatusOr<Db> db = Db::Open(path, SQLITE_OPEN_READWRITE);
   if (!db.ok()) return db.status();
+  // One read first: a connection opens the WAL only with its first read
+  // transaction, and until then sqlite3_wal_checkpoint_v2 returns OK having
+  // done nothing (the log and checkpointed counts -1, "not in WAL mode"), so
+  // that the WAL grew to kInlinePages and the writer checkpointed inline.
+  if (absl::StatusOr<int64_t> tables = db->QueryInt64("SELECT count(*) FROM sqlite_schema");
+      !tables.ok()) {
+    return tables.status();
+  }
   std::unique_ptr<WalCheckpointer> c(new WalCheckpointer(std::move(*db)));
   c->thread_ = std::thread([p = c.get()] { p->Loop(); });
   return c;
@@ -38,6 +57,11 @@ int64_t WalCheckpointer::checkpoints() const {
   return checkpoints_;
 }
 
+double WalCheckpointer::cpu_seconds() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return cpu_seconds_;
+}
+
 void WalCheckpointer::Loop() {
   std::unique_lock<std::mutex> lock(mu_);
   for (;;) {
@@ -45,12 +69,15 @@ void WalCheckpointer::Loop() {
     if (!requested_) return;  // stopping, nothing left to do
     requested_ = false;
     lock.unlock();
+    const double start = ThreadCpuSeconds();
     // SQLITE_BUSY (another checkpoint is running, e.g. the writer's inline
     // one) and I/O errors leave the WAL as it is: the next request, or the
     // writer's inline checkpoint, tries again.
     (void)sqlite3_wal_checkpoint_v2(db_.get(), "main", SQLITE_CHECKPOINT_PASSIVE, nullptr, nullptr);
+    const double spent = ThreadCpuSeconds() - start;
     lock.lock();
     ++checkpoints_;
+    cpu_seconds_ += spent;
   }
 }
 

@@ -48,6 +48,9 @@ class WalCheckpointer {
   void Request();
   // Checkpoints run so far (for tests and benchmarks).
   int64_t checkpoints() const;
+  // CPU time the thread spent in them so far, s (its CLOCK_THREAD_CPUTIME_ID):
+  // what the checkpoints take from the cores beside the writer.
+  double cpu_seconds() const;
 
  private:
   explicit WalCheckpointer(Db db);
@@ -59,6 +62,7 @@ class WalCheckpointer {
   bool requested_ = false;
   bool stopping_ = false;
   int64_t checkpoints_ = 0;
+  double cpu_seconds_ = 0;
   std::thread thread_;
 };
 

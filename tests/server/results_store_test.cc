@@ -768,6 +768,61 @@ TEST_F(ResultsStoreTest, CommitRunsStoresEveryRowOfLargeRuns) {
   EXPECT_EQ(raw.Int("SELECT count(*) FROM pragma_foreign_key_check"), 0);
 }
 
+// Runs whose every trial has the same module count go in per trial (the
+// module index a literal, the trial number bound once): 1, 3, 4 and 300
+// modules (300: more than the grouped statements take, rows in groups of 64)
+// in one commit, the 4-module statements used by two runs with another run
+// between them, trial counts that leave remainders; every row must read back
+// under its own run, with NULL where a likelihood is missing.
+TEST_F(ResultsStoreTest, CommitRunsStoresRunsOfUniformModuleCounts) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  const std::vector<std::pair<int, int>> shapes = {{4, 203}, {3, 90}, {4, 65}, {1, 300}, {300, 3}};
+  std::vector<PlannedRun> plans;
+  for (size_t r = 0; r < shapes.size(); ++r)
+    plans.push_back(Plan("u" + std::to_string(r), shapes[r].second));
+  absl::StatusOr<int64_t> sweep = store->EnsureSweep("uniform", "{}", plans);
+  ASSERT_TRUE(sweep.ok()) << sweep.status();
+  absl::StatusOr<std::vector<RunRow>> rows = store->ListRuns(*sweep);
+  ASSERT_TRUE(rows.ok()) << rows.status();
+  ASSERT_EQ(rows->size(), shapes.size());
+  std::vector<RunResult> results;
+  for (size_t r = 0; r < shapes.size(); ++r) {
+    RunResult result = Result((*rows)[r].run_id, shapes[r].second, shapes[r].first);
+    for (TrialMetrics& t : result.trials) {
+      if (t.trial % 5 == 0) t.likelihood.clear();                          // none reported
+      if (t.trial % 7 == 0) t.likelihood.resize(t.likelihood.size() / 2);  // some
+    }
+    results.push_back(std::move(result));
+  }
+  ASSERT_TRUE(store->CommitRuns(results).ok());
+
+  RawDb raw(path_);
+  for (const RunResult& want : results) {
+    size_t expected = 0;
+    for (const TrialMetrics& t : want.trials) expected += t.responsibility.size();
+    size_t seen = 0;
+    raw.ForEachRow(
+        "SELECT trial, module, responsibility, likelihood FROM module_trials WHERE run_id = " +
+            std::to_string(want.run_id) + " ORDER BY trial, module",
+        [&](sqlite3_stmt* s) {
+          const TrialMetrics& t = want.trials[static_cast<size_t>(sqlite3_column_int(s, 0)) - 1];
+          const size_t m = static_cast<size_t>(sqlite3_column_int(s, 1));
+          ASSERT_LT(m, t.responsibility.size());
+          EXPECT_EQ(sqlite3_column_type(s, 1), SQLITE_INTEGER);
+          EXPECT_EQ(Bits(sqlite3_column_double(s, 2)), Bits(t.responsibility[m]));
+          if (m < t.likelihood.size()) {
+            EXPECT_EQ(Bits(sqlite3_column_double(s, 3)), Bits(t.likelihood[m]));
+          } else {
+            EXPECT_EQ(sqlite3_column_type(s, 3), SQLITE_NULL) << t.trial << " " << m;
+          }
+          ++seen;
+        });
+    EXPECT_EQ(seen, expected) << "run " << want.run_id;
+  }
+  EXPECT_EQ(raw.Text("PRAGMA integrity_check"), "ok");
+}
+
 // Delegated checkpoints: the WAL hook asks the checkpointer, which copies the
 // WAL back on its own connection; every row is still there afterwards.
 TEST_F(ResultsStoreTest, DelegatedCheckpointsRunOnTheCheckpointer) {
@@ -790,6 +845,11 @@ TEST_F(ResultsStoreTest, DelegatedCheckpointsRunOnTheCheckpointer) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   EXPECT_GT((*checkpointer)->checkpoints(), 0);
+  // The checkpoints copied the WAL into the database file while the writer
+  // was still open (a checkpointer that never read the database did nothing:
+  // the file stayed at its schema's few pages until the writer closed).
+  EXPECT_GT(std::filesystem::file_size(path_), 1u << 20);
+  EXPECT_GT((*checkpointer)->cpu_seconds(), 0);
   store.reset();  // before the checkpointer it delegates to
   checkpointer->reset();
   RawDb raw(path_);
