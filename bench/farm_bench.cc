@@ -47,6 +47,7 @@
 #include "server/store/results_store.h"
 #include "server/store/sweep_plan.h"
 #include "server/store/wal_checkpointer.h"
+#include "worker/executor.h"
 #include "worker/farm_worker.h"
 
 namespace {
@@ -65,7 +66,9 @@ double ProcessCpuSeconds() {
 
 struct Timing {
   double wall_s = 0;
-  double cpu_s = 0;  // process CPU time over the same interval
+  double cpu_s = 0;             // process CPU time over the same interval
+  double writer_cpu_s = 0;      // the raw store's writer thread alone (CLOCK_THREAD_CPUTIME_ID)
+  double checkpoint_cpu_s = 0;  // its checkpointer thread's
 };
 
 std::string dir;
@@ -139,10 +142,12 @@ Timing RawIngest(int modules) {
       results.push_back(Synthetic(row.run_id, kTrials, modules));
     const auto start = Clock::now();
     const double cpu = ProcessCpuSeconds();
+    const double writer = worker::ThreadCpuSeconds();
     for (size_t i = 0; i < results.size(); i += 10) {
       if (!(*s)->CommitRuns(std::span(results).subspan(i, 10)).ok()) std::abort();
     }
-    raw = {Seconds(start), ProcessCpuSeconds() - cpu};
+    raw = {Seconds(start), ProcessCpuSeconds() - cpu, worker::ThreadCpuSeconds() - writer,
+           (*checkpointer)->cpu_seconds()};
     s->reset();  // before the checkpointer it delegates to
   }
   return raw;
@@ -283,7 +288,10 @@ void BenchIngest(int modules, bool raw, bool e2e) {
   const Timing r = raw ? RawIngest(modules) : Timing{};
   const Timing e = e2e ? EndToEndIngest(modules) : Timing{};
   std::printf("ingest, %d module rows per trial:", modules);
-  if (raw) std::printf(" raw store %.0f rows/s (%.2f CPU-s)", rows / r.wall_s, r.cpu_s);
+  if (raw) {
+    std::printf(" raw store %.0f rows/s (%.2f CPU-s: writer thread %.2f, checkpoints %.2f)",
+                rows / r.wall_s, r.cpu_s, r.writer_cpu_s, r.checkpoint_cpu_s);
+  }
   if (e2e) {
     std::printf("%s end to end (gRPC + writer) %.0f rows/s (%.2f CPU-s)", raw ? "," : "",
                 rows / e.wall_s, e.cpu_s);

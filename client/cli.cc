@@ -35,6 +35,7 @@
 #include "server/store/results_reader.h"
 #include "server/store/results_store.h"
 #include "server/store/sweep_plan.h"
+#include "server/store/wal_checkpointer.h"
 #include "worker/executor.h"
 
 namespace mmrl::cli {
@@ -313,6 +314,20 @@ const std::vector<FlagSpec> kSweepFlags = {
     {"quiet", "", "no progress on stderr"},
 };
 
+// `mmrl run-sweep`'s last line: where the CPU time of its runs went, per
+// thread (worker/executor.h BatchCpu): the runs, the writer and its share of
+// the runs' CPU, the WAL checkpointer, deciding the claims (on this thread,
+// after the runs); and the runs' wall time.
+std::string CpuLine(const worker::BatchCpu& cpu, int threads, double checkpoints_s,
+                    double claims_s) {
+  return absl::StrFormat(
+      "cpu: runs %.3f s on %d thread(s); writer %.3f s, %.1f%% of the runs' (storing %.3f s); "
+      "WAL checkpoints %.3f s; claims %.3f s; wall of the runs %.3f s",
+      cpu.compute_s, threads, cpu.writer_s,
+      cpu.compute_s > 0 ? 100 * cpu.writer_s / cpu.compute_s : 0.0, cpu.sink_s, checkpoints_s,
+      claims_s, cpu.wall_s);
+}
+
 // `mmrl run-sweep`'s summary of the runs it ran: per run key without its
 // seed, the mean and sd of their final values, the runs in run id order (so
 // the sums do not depend on the order in which they finished).
@@ -375,8 +390,18 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
 
   const std::string db_path = *args->Get("db");
   if (args->Has("dry-run")) return DryRunOnStore("run-sweep", *sweep, max_runs, db_path, out, err);
+  // Declared before the store, so that it outlives it (DelegateCheckpoints).
+  std::unique_ptr<store::WalCheckpointer> checkpointer;
   absl::StatusOr<std::unique_ptr<store::ResultsStore>> db = store::ResultsStore::Open(db_path);
   if (!db.ok()) return Failure(err, "run-sweep", std::string(db.status().message()));
+  // WAL checkpoints on a thread of their own, as the coordinator's; should
+  // its connection not open, the writer checkpoints as SQLite does by default.
+  if (absl::StatusOr<std::unique_ptr<store::WalCheckpointer>> c =
+          store::WalCheckpointer::Start(db_path);
+      c.ok()) {
+    checkpointer = std::move(*c);
+    (*db)->DelegateCheckpoints(checkpointer.get());
+  }
   // Adaptive studies keep the seeds the stored sweep has planned.
   absl::StatusOr<v1::Sweep> resubmitted = store::WithStoredPlannedSeeds(**db, *sweep);
   if (!resubmitted.ok())
@@ -392,6 +417,7 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
   // the sums below do not depend on the order in which the runs finished.
   std::map<int64_t, double> final_of;
   std::map<int64_t, std::string> key_of;
+  worker::BatchCpu cpu;  // over every batch of this invocation
   // Records `p` and runs what it has not done; its exit code, or -1 to go on.
   auto run_plan = [&](const store::SweepPlan& p) -> int {
     absl::StatusOr<store::RecordedPlan> recorded = store::RecordPlan(**db, p);
@@ -428,8 +454,9 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
     for (const store::RunRow& row : all) key_of[row.run_id] = row.plan.run_key;
     Progress progress(err, "runs", static_cast<long long>(jobs.size()));
     long long finished = 0;
-    const absl::Status status =
-        worker::ExecuteBatch(jobs, threads, [&](std::vector<worker::RunOutcome>& batch) {
+    const absl::Status status = worker::ExecuteBatch(
+        jobs, threads,
+        [&](std::vector<worker::RunOutcome>& batch) {
           std::vector<RunResult> ok;
           for (worker::RunOutcome& o : batch) {
             if (o.result.ok()) {
@@ -447,10 +474,17 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
             }
           }
           if (absl::Status s = (*db)->CommitRuns(ok); !s.ok()) return s;
+          // Back into the batch, to be freed on the pool's threads rather than
+          // the writer's (worker/executor.h).
+          size_t next = 0;
+          for (worker::RunOutcome& o : batch) {
+            if (o.result.ok()) *o.result = std::move(ok[next++]);
+          }
           finished += static_cast<long long>(batch.size());
           if (!quiet) progress.Update(finished);
           return absl::OkStatus();
-        });
+        },
+        &cpu);
     if (!status.ok()) return Failure(err, "run-sweep", std::string(status.message()));
     return -1;
   };
@@ -458,12 +492,15 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
   // Adaptive seeds: decide the claims on every planned run, add the batches
   // the undecided ones need, run them; until none is needed (claims/adaptive.h).
   std::vector<v1::ClaimState> claims;
+  double claims_s = 0;  // this thread's CPU deciding them (reading every run's trials back)
   for (v1::Sweep current = plan->sweep(); !current.claims().empty() && failed == 0;) {
+    const double deciding = worker::ThreadCpuSeconds();
     absl::StatusOr<std::unique_ptr<store::ResultsReader>> reader =
         store::ResultsReader::Open(db_path);
     if (!reader.ok()) return Failure(err, "run-sweep", std::string(reader.status().message()));
     absl::StatusOr<std::optional<claims::SweepClaims>> decided =
         claims::EvaluateSweepClaims(**reader, current.name());
+    claims_s += worker::ThreadCpuSeconds() - deciding;
     if (!decided.ok()) return Failure(err, "run-sweep", std::string(decided.status().message()));
     if (!*decided || (*decided)->runs_not_done > 0) break;
     claims = claims::ClaimStates(**decided);
@@ -481,6 +518,10 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
   }
   PrintSweepSummary(final_of, key_of, out);
   if (!claims.empty()) out << "claims (family-wise):\n" << claims::ClaimLines(claims);
+  if (cpu.wall_s > 0) {
+    out << CpuLine(cpu, threads, checkpointer ? checkpointer->cpu_seconds() : 0.0, claims_s)
+        << "\n";
+  }
   if (failed > 0)
     return Failure(err, "run-sweep", absl::StrCat(failed, " run(s) failed; see runs.error"));
   return kExitOk;

@@ -38,13 +38,36 @@ struct RunOutcome {
 // Receives finished runs, several at a time when they complete together (so a
 // store can commit them in one transaction). A non-OK status stops the batch:
 // runs not yet started are skipped, and ExecuteBatch returns that status.
+// What the sink leaves in `batch` is destroyed on the pool's threads before
+// their next run (the last batches on the calling thread): a sink that moves
+// results out should move them back once it is done with them, so that
+// freeing them is not the writer's work.
 using OutcomeSink = std::function<absl::Status(std::vector<RunOutcome>& batch)>;
 
 // Maximum number of outcomes handed to the sink in one call.
 inline constexpr size_t kMaxSinkBatch = 64;
 
+// Where one ExecuteBatch's CPU time went, by thread, from each thread's own
+// CPU clock (CLOCK_THREAD_CPUTIME_ID): the runs on the pool's threads against
+// the sink (the store writer) on the calling thread. On C cores the batch
+// cannot take less wall time than (compute_s + writer_s) / C, nor less than
+// writer_s: the writer is one thread. `mmrl run-sweep` prints it.
+struct BatchCpu {
+  double compute_s = 0;  // pool threads inside runner::ExecuteRun, every run summed
+  double handoff_s = 0;  // pool threads queueing outcomes and freeing spent ones
+  double sink_s = 0;     // the calling thread inside the sink
+  double writer_s = 0;   // the calling thread over the whole call: sink_s + taking outcomes
+  double wall_s = 0;
+  BatchCpu& operator+=(const BatchCpu& other);
+};
+
+// CPU time of the calling thread, s (CLOCK_THREAD_CPUTIME_ID).
+double ThreadCpuSeconds();
+
 // Runs all jobs on `threads` threads (1..256). Returns OK when every outcome
-// was accepted by the sink (a failed run is an outcome, not an error).
-absl::Status ExecuteBatch(std::span<const RunJob> jobs, int threads, const OutcomeSink& sink);
+// was accepted by the sink (a failed run is an outcome, not an error). When
+// `cpu` is given, the batch's CPU times are added to it.
+absl::Status ExecuteBatch(std::span<const RunJob> jobs, int threads, const OutcomeSink& sink,
+                          BatchCpu* cpu = nullptr);
 
 }  // namespace mmrl::worker

@@ -100,5 +100,61 @@ TEST(ExecutorTest, AnInvalidRunIsAFailedOutcomeNotACrash) {
   EXPECT_EQ(ok, static_cast<int>(jobs.size()) - 1);
 }
 
+// BatchCpu: the runs' CPU is counted on the pool's threads, the sink's on the
+// calling thread (within the writer's whole share), and calls add up. The
+// sink spins until its own thread's clock moved, so its share cannot be zero.
+TEST(ExecutorTest, ReportsTheCpuOfTheRunsAndOfTheSinkApart) {
+  const std::vector<RunJob> jobs = SmallSweep();
+  BatchCpu cpu;
+  size_t delivered = 0;
+  auto sink = [&](std::vector<RunOutcome>& batch) {
+    delivered += batch.size();
+    for (const double start = ThreadCpuSeconds(); ThreadCpuSeconds() == start;) {
+    }
+    return absl::OkStatus();
+  };
+  ASSERT_TRUE(ExecuteBatch(jobs, 2, sink, &cpu).ok());
+  EXPECT_EQ(delivered, jobs.size());
+  EXPECT_GT(cpu.compute_s, 0);
+  EXPECT_GT(cpu.sink_s, 0);
+  EXPECT_GE(cpu.writer_s, cpu.sink_s);
+  EXPECT_GE(cpu.handoff_s, 0);
+  EXPECT_GT(cpu.wall_s, 0);
+  const BatchCpu first = cpu;
+  ASSERT_TRUE(ExecuteBatch(jobs, 1, sink, &cpu).ok());
+  EXPECT_GT(cpu.compute_s, first.compute_s);
+  EXPECT_GT(cpu.sink_s, first.sink_s);
+  EXPECT_GT(cpu.wall_s, first.wall_s);
+  // An empty batch and a refused one add nothing.
+  const BatchCpu second = cpu;
+  ASSERT_TRUE(ExecuteBatch({}, 2, sink, &cpu).ok());
+  EXPECT_TRUE(absl::IsInvalidArgument(ExecuteBatch(jobs, 0, sink, &cpu)));
+  EXPECT_EQ(cpu.compute_s, second.compute_s);
+  EXPECT_EQ(cpu.wall_s, second.wall_s);
+}
+
+// What a sink moves out of its batch and back is handed on intact: the next
+// batches still arrive, each run once, with its results (the spent outcomes
+// are freed on the pool's threads, not here).
+TEST(ExecutorTest, ResultsMovedBackByTheSinkAreReleasedWithoutHarm) {
+  const std::vector<RunJob> jobs = SmallSweep();
+  std::set<int64_t> seen;
+  size_t trials = 0;
+  const absl::Status s = ExecuteBatch(jobs, 2, [&](std::vector<RunOutcome>& batch) {
+    std::vector<RunResult> taken;
+    for (RunOutcome& o : batch) {
+      if (!o.result.ok()) return o.result.status();
+      EXPECT_TRUE(seen.insert(o.run_id).second);
+      taken.push_back(std::move(*o.result));
+    }
+    for (const RunResult& r : taken) trials += r.trials.size();
+    for (size_t k = 0; k < taken.size(); ++k) *batch[k].result = std::move(taken[k]);
+    return absl::OkStatus();
+  });
+  ASSERT_TRUE(s.ok()) << s;
+  EXPECT_EQ(seen.size(), jobs.size());
+  EXPECT_EQ(trials, 150 * jobs.size());
+}
+
 }  // namespace
 }  // namespace mmrl::worker
