@@ -135,6 +135,13 @@ class Params {
     Note(sqlite3_bind_text(stmt_->get(), next_, v.data(), static_cast<int>(v.size()),
                            SQLITE_TRANSIENT));
   }
+  // Not copied: `v` must stay valid until the statement has run. Every
+  // execution binds all of its parameters after ?1 anew, so a pointer left
+  // behind by an earlier one is never read.
+  void StaticText(std::string_view v) {
+    Note(sqlite3_bind_text(stmt_->get(), next_, v.data(), static_cast<int>(v.size()),
+                           SQLITE_STATIC));
+  }
 
   absl::Status status() const {
     if (rc_ == SQLITE_OK) return absl::OkStatus();
@@ -156,6 +163,44 @@ class Params {
   int next_;
   int rc_ = SQLITE_OK;
   int failed_ = 0;
+};
+
+// Rows of one table in the order they come: kRowsPerInsert per execution of
+// `many` (?1 the run id, then each row's columns) while a whole group is
+// left, the last total % kRowsPerInsert through `one`. Bind a row's values
+// after ?1 into Next(), then call Done().
+class GroupedRows {
+ public:
+  GroupedRows(Stmt& many, Stmt& one, size_t total)
+      : many_(&many),
+        one_(&one),
+        bulk_(total - total % kRowsPerInsert),
+        group_(many, 2),
+        single_(one, 2) {}
+
+  Params& Next() {
+    if (row_ < bulk_) return group_;
+    single_ = Params(*one_, 2);
+    return single_;
+  }
+
+  absl::Status Done() {
+    if (row_++ < bulk_) {
+      if (row_ % kRowsPerInsert != 0) return absl::OkStatus();
+      MMRL_RETURN_IF_ERROR(group_.status());
+      group_ = Params(*many_, 2);
+      return many_->Run();
+    }
+    MMRL_RETURN_IF_ERROR(single_.status());
+    return one_->Run();
+  }
+
+ private:
+  Stmt* many_;
+  Stmt* one_;
+  size_t bulk_;
+  size_t row_ = 0;
+  Params group_, single_;
 };
 
 // The trials columns after condition hold named per-trial scalars of the same
@@ -286,7 +331,9 @@ struct ResultsStore::Impl {
   Stmt insert_module_trials;   // kRowsPerInsert rows of insert_module_trial: ?1, then 4 per row
   Stmt insert_snapshot;        // ?1 run_id, ?2 trial, ?3 module, ?4 kind, ?5 data
   Stmt insert_trial_metric;    // ?1 run_id, ?2 trial, ?3 name, ?4 value
+  Stmt insert_trial_metrics;   // kRowsPerInsert rows of insert_trial_metric: ?1, then 3 per row
   Stmt insert_module_metric;   // ?1 run_id, ?2 trial, ?3 module, ?4 name, ?5 value
+  Stmt insert_module_metrics;  // kRowsPerInsert rows of insert_module_metric: ?1, then 4 per row
   Stmt insert_trace;           // ?1 run_id, ?2 trial, ?3 columns, ?4 data
   Stmt insert_provenance;      // every column of kProvenance, in order
   Stmt list_runs;              // ?1 sweep_id
@@ -376,6 +423,10 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
       {&insert_trial, InsertSql(kTrials)},
       {&insert_trial_metric, InsertSql(kTrialMetrics)},
       {&insert_module_metric, InsertSql(kModuleMetrics)},
+      {&insert_trial_metrics,
+       InsertSql(kTrialMetrics, static_cast<int>(kRowsPerInsert), "INSERT OR FAIL")},
+      {&insert_module_metrics,
+       InsertSql(kModuleMetrics, static_cast<int>(kRowsPerInsert), "INSERT OR FAIL")},
       {&insert_trace, InsertSql(kTraces)},
       {&insert_provenance, InsertSql(kProvenance)},
       {&insert_trials, InsertSql(kTrials, static_cast<int>(kRowsPerInsert), "INSERT OR FAIL")},
@@ -467,9 +518,9 @@ absl::Status ResultsStore::Impl::PlanRuns(int64_t sweep_id, std::span<const Plan
 
 absl::Status ResultsStore::Impl::InsertResults(int64_t run_id, const RunResult& result) {
   // Bindings survive a reset: the run id (?1 of every statement) is bound once.
-  for (Stmt* stmt :
-       {&insert_trial, &insert_trials, &insert_module_trial, &insert_module_trials,
-        &insert_snapshot, &insert_trial_metric, &insert_module_metric, &insert_trace}) {
+  for (Stmt* stmt : {&insert_trial, &insert_trials, &insert_module_trial, &insert_module_trials,
+                     &insert_snapshot, &insert_trial_metric, &insert_trial_metrics,
+                     &insert_module_metric, &insert_module_metrics, &insert_trace}) {
     MMRL_RETURN_IF_ERROR(stmt->Bind(1, run_id));
   }
   const std::span<const TrialMetrics> trials(result.trials);
@@ -514,24 +565,40 @@ absl::Status ResultsStore::Impl::InsertResults(int64_t run_id, const RunResult& 
     MMRL_RETURN_IF_ERROR(InsertModuleRows(trials));
   }
 
-  // The rarer rows (named scalars, traces, snapshots), one by one.
+  // The named scalars, kRowsPerInsert rows per execution while a whole group
+  // is left, as the module rows.
+  size_t named = 0, module_named = 0;
   for (const TrialMetrics& t : trials) {
-    MMRL_RETURN_IF_ERROR(insert_trial_metric.Bind(2, t.trial));
+    for (const NamedValue& v : t.scalars) named += IsTrialsColumn(v) ? 0 : 1;
+    for (const std::vector<NamedValue>& values : t.module_scalars) module_named += values.size();
+  }
+  GroupedRows trial_metric_rows(insert_trial_metrics, insert_trial_metric, named);
+  GroupedRows module_metric_rows(insert_module_metrics, insert_module_metric, module_named);
+  for (const TrialMetrics& t : trials) {
     for (const NamedValue& v : t.scalars) {
       if (IsTrialsColumn(v)) continue;  // written to its column of trials
-      MMRL_RETURN_IF_ERROR(insert_trial_metric.Bind(3, std::string_view(v.name)));
-      MMRL_RETURN_IF_ERROR(insert_trial_metric.Bind(4, v.value));
-      MMRL_RETURN_IF_ERROR(insert_trial_metric.Run());
+      Params& p = trial_metric_rows.Next();
+      p.Int(t.trial);
+      p.StaticText(v.name);
+      p.Double(v.value);
+      MMRL_RETURN_IF_ERROR(trial_metric_rows.Done());
     }
-    MMRL_RETURN_IF_ERROR(insert_module_metric.Bind(2, t.trial));
+  }
+  for (const TrialMetrics& t : trials) {
     for (size_t m = 0; m < t.module_scalars.size(); ++m) {
-      MMRL_RETURN_IF_ERROR(insert_module_metric.Bind(3, static_cast<int64_t>(m)));
       for (const NamedValue& v : t.module_scalars[m]) {
-        MMRL_RETURN_IF_ERROR(insert_module_metric.Bind(4, std::string_view(v.name)));
-        MMRL_RETURN_IF_ERROR(insert_module_metric.Bind(5, v.value));
-        MMRL_RETURN_IF_ERROR(insert_module_metric.Run());
+        Params& p = module_metric_rows.Next();
+        p.Int(t.trial);
+        p.Int(static_cast<int64_t>(m));
+        p.StaticText(v.name);
+        p.Double(v.value);
+        MMRL_RETURN_IF_ERROR(module_metric_rows.Done());
       }
     }
+  }
+
+  // The rarer rows (traces, snapshots), one by one.
+  for (const TrialMetrics& t : trials) {
     if (!t.trace_columns.empty()) {
       std::string columns = "[";
       for (size_t c = 0; c < t.trace_columns.size(); ++c) {

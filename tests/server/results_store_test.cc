@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <memory>
 #include <set>
 #include <string>
@@ -821,6 +822,81 @@ TEST_F(ResultsStoreTest, CommitRunsStoresRunsOfUniformModuleCounts) {
     EXPECT_EQ(seen, expected) << "run " << want.run_id;
   }
   EXPECT_EQ(raw.Text("PRAGMA integrity_check"), "ok");
+}
+
+// Named scalars go in 64 rows per INSERT too: 150 trials with 0-2 trial
+// scalars and 0-3 modules of 0-2 scalars each (full groups, groups across
+// trials, both remainders); every value reads back under its trial, module
+// and name, a NaN as NULL.
+TEST_F(ResultsStoreTest, CommitRunsStoresManyNamedScalars) {
+  std::unique_ptr<ResultsStore> store = OpenStore();
+  ASSERT_NE(store, nullptr);
+  constexpr int kTrials = 150;
+  MakeSweep(*store, kTrials);
+  RawDb raw(path_);
+  RunResult result;
+  result.run_id = RunId(raw, "a");
+  std::map<std::string, double> want_trial, want_module;      // "trial/name", "trial/module/name"
+  static constexpr const char* kTrialNames[] = {"s0", "s1"};  // NamedValue: static storage
+  static constexpr const char* kModuleNames[] = {"a20", "a21"};
+  for (int t = 1; t <= kTrials; ++t) {
+    TrialMetrics m;
+    m.trial = t;
+    m.steps = t;
+    m.condition = 0;
+    for (int k = 0; k < t % 3; ++k) {
+      const std::string name = kTrialNames[k];
+      const double value = k == 1 && t % 10 == 0 ? std::nan("") : 0.25 * t + k;
+      m.scalars.push_back({kTrialNames[k], value});
+      want_trial[std::to_string(t) + "/" + name] = value;
+    }
+    m.module_scalars.resize(static_cast<size_t>(t % 4));
+    for (size_t i = 0; i < m.module_scalars.size(); ++i) {
+      for (int k = 0; k < (t + static_cast<int>(i)) % 3; ++k) {
+        const std::string name = kModuleNames[k];
+        const double value = 1.0 / static_cast<double>(t + static_cast<int>(i) + k);
+        m.module_scalars[i].push_back({kModuleNames[k], value});
+        want_module[std::to_string(t) + "/" + std::to_string(i) + "/" + name] = value;
+      }
+    }
+    result.trials.push_back(m);
+  }
+  ASSERT_GT(want_trial.size(), 64u);
+  ASSERT_NE(want_trial.size() % 64, 0u);
+  ASSERT_GT(want_module.size(), 64u);
+  ASSERT_NE(want_module.size() % 64, 0u);
+  ASSERT_TRUE(store->CommitRuns(std::span(&result, 1)).ok());
+
+  const std::string id = std::to_string(result.run_id);
+  std::map<std::string, double> got_trial, got_module;
+  raw.ForEachRow(
+      "SELECT trial, name, value FROM trial_metrics WHERE run_id = " + id, [&](sqlite3_stmt* s) {
+        const std::string key = std::to_string(sqlite3_column_int(s, 0)) + "/" +
+                                reinterpret_cast<const char*>(sqlite3_column_text(s, 1));
+        got_trial[key] =
+            sqlite3_column_type(s, 2) == SQLITE_NULL ? std::nan("") : sqlite3_column_double(s, 2);
+      });
+  raw.ForEachRow("SELECT trial, module, name, value FROM module_metrics WHERE run_id = " + id,
+                 [&](sqlite3_stmt* s) {
+                   const std::string key = std::to_string(sqlite3_column_int(s, 0)) + "/" +
+                                           std::to_string(sqlite3_column_int(s, 1)) + "/" +
+                                           reinterpret_cast<const char*>(sqlite3_column_text(s, 2));
+                   got_module[key] = sqlite3_column_double(s, 3);
+                 });
+  ASSERT_EQ(got_trial.size(), want_trial.size());
+  for (const auto& [key, value] : want_trial) {
+    ASSERT_TRUE(got_trial.count(key)) << key;
+    if (std::isnan(value)) {
+      EXPECT_TRUE(std::isnan(got_trial[key])) << key;
+    } else {
+      EXPECT_EQ(Bits(got_trial[key]), Bits(value)) << key;
+    }
+  }
+  EXPECT_EQ(got_module.size(), want_module.size());
+  for (const auto& [key, value] : want_module) {
+    ASSERT_TRUE(got_module.count(key)) << key;
+    EXPECT_EQ(Bits(got_module[key]), Bits(value)) << key;
+  }
 }
 
 // Delegated checkpoints: the WAL hook asks the checkpointer, which copies the
