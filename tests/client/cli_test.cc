@@ -207,9 +207,19 @@ TEST_F(CliTest, RunSweepResumesGrowsAndRefusesAChangedSweep) {
       Query(db, "SELECT run_id, trial, steps, reward FROM trials ORDER BY 1, 2");
   ASSERT_EQ(trials_before.size(), 360u);
 
+  // The last line: where the CPU of the runs went (worker/executor.h BatchCpu).
+  const size_t cpu = first.out.rfind("\ncpu: runs ");
+  ASSERT_NE(cpu, std::string::npos) << first.out;
+  EXPECT_EQ(first.out.find('\n', cpu + 1), first.out.size() - 1) << first.out;
+  for (const char* part : {" on 2 thread(s); writer ", "% of the runs' (storing ",
+                           "WAL checkpoints ", "; claims ", "; wall of the runs "}) {
+    EXPECT_NE(first.out.find(part, cpu), std::string::npos) << part << "\n" << first.out;
+  }
+
   const Result again = Cli({"run-sweep", sweep, "--db", db, "--quiet"});
   ASSERT_EQ(again.code, kExitOk) << again.err;
   EXPECT_NE(again.out.find("6 runs (6 already done, 0 to run)"), std::string::npos) << again.out;
+  EXPECT_EQ(again.out.find("cpu: "), std::string::npos) << "nothing ran: " << again.out;
   EXPECT_EQ(Query(db, "SELECT run_id, trial, steps, reward FROM trials ORDER BY 1, 2"),
             trials_before);
 
@@ -355,9 +365,13 @@ TEST_F(CliTest, RunSweepGivesTheSameTrialsForAnyThreadCountAndAsRun) {
   const Result two_threads =
       Cli({"run-sweep", sweep, "--db", Path("two.db"), "--threads", "2", "--quiet"});
   ASSERT_EQ(two_threads.code, kExitOk) << two_threads.err;
-  // The summary (after the plan's line) is summed in run id order, not in
-  // the order the runs finished: the same text for any thread count.
-  auto summary = [](const std::string& out) { return out.substr(out.find('\n') + 1); };
+  // The summary (after the plan's line, up to the last line's CPU times) is
+  // summed in run id order, not in the order the runs finished: the same text
+  // for any thread count.
+  auto summary = [](const std::string& out) {
+    const size_t start = out.find('\n') + 1;
+    return out.substr(start, out.rfind("cpu: runs ") - start);
+  };
   EXPECT_EQ(summary(two_threads.out), summary(one_thread.out));
   const std::string q =
       "SELECT r.run_key, t.trial, t.steps, t.reward, t.condition FROM trials t JOIN runs r USING "
