@@ -61,8 +61,8 @@ absl::Status ExecuteBatch(std::span<const RunJob> jobs, int threads, const Outco
   // Runs start in the order given (a sweep lists its longest runs first, so
   // that none of them is left to run alone at the end): the pool's `threads`
   // tasks each take the next job until none is left.
-  RunPool pool(
-      threads);  // after `done`, `stop` and `spent`: destroyed first, waiting for every job
+  // After `done`, `stop` and `spent`: destroyed first, waiting for every job.
+  RunPool pool(threads);
   pool.StartEach(jobs.size(), [&](size_t i) {
     const double freeing = ThreadCpuSeconds();
     for (RunOutcome old; spent.try_pop(old);) {
