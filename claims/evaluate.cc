@@ -195,9 +195,30 @@ std::map<int64_t, const SelectedRun*> ArmBySeed(const v1::ArmSelector& selector,
   return out;
 }
 
-// Decides one claim on the done runs; `cache` holds the statistic per run id.
+// What the claims of one evaluation share: a run's trials are read once per
+// kind of extra rows its statistics need (not once per claim: figure2's 9
+// claims read each of its runs once), and each statistic of a run is computed
+// once. Lives for one EvaluateSweepClaims.
+struct StatisticCache {
+  // (run id, what ReadRun reads besides the trials: "" or the metric)
+  std::map<std::pair<int64_t, std::string>, RunTrials> trials;
+  // (run id, the statistic serialized)
+  std::map<std::pair<int64_t, std::string>, double> values;
+};
+
+// The part of a statistic that decides what ReadRun reads.
+std::string ReadKey(const v1::Statistic& s) {
+  const std::string& m = s.metric();
+  if (s.kind() == v1::Statistic::MODULE_METRIC) return "module:" + m;
+  if (!m.empty() && m != "steps" && m != "reward" && m != "upright_time") return "trial:" + m;
+  return "";
+}
+
+// Decides one claim on the done runs; `cache` holds the trials and the
+// statistics read so far.
 ClaimResult Decide(store::ResultsReader& reader, const v1::Claim& claim,
-                   const std::vector<SelectedRun>& runs, const std::string& where) {
+                   const std::vector<SelectedRun>& runs, const std::string& where,
+                   StatisticCache* cache) {
   ClaimResult r;
   r.claim = claim;
   const bool two = runner::IsTwoArm(claim.relation());
@@ -226,12 +247,28 @@ ClaimResult Decide(store::ResultsReader& reader, const v1::Claim& claim,
     r.status = tracker.status();
     return r;
   }
+  const std::string statistic_key = claim.statistic().SerializeAsString();
+  const std::string read_key = ReadKey(claim.statistic());
   auto statistic = [&](const SelectedRun& run) -> absl::StatusOr<double> {
-    MMRL_ASSIGN_OR_RETURN(RunTrials trials, ReadRun(reader, *run.row, claim.statistic()));
-    if (claim.statistic().kind() == v1::Statistic::CHECK) {
-      return RunCheckValue(claim.statistic().check(), reader, *run.row, run.spec, trials);
+    const int64_t id = run.row->run_id;
+    if (auto it = cache->values.find({id, statistic_key}); it != cache->values.end()) {
+      return it->second;
     }
-    return RunStatistic(claim.statistic(), trials);
+    auto held = cache->trials.find({id, read_key});
+    if (held == cache->trials.end()) {
+      MMRL_ASSIGN_OR_RETURN(RunTrials read, ReadRun(reader, *run.row, claim.statistic()));
+      held = cache->trials.emplace(std::make_pair(id, read_key), std::move(read)).first;
+    }
+    const RunTrials& trials = held->second;
+    double value = 0;
+    if (claim.statistic().kind() == v1::Statistic::CHECK) {
+      MMRL_ASSIGN_OR_RETURN(
+          value, RunCheckValue(claim.statistic().check(), reader, *run.row, run.spec, trials));
+    } else {
+      value = RunStatistic(claim.statistic(), trials);
+    }
+    cache->values.emplace(std::make_pair(id, statistic_key), value);
+    return value;
   };
   const double a_scale = runner::AScale(claim);
   // Seed order: a std::map iterates its seeds ascending.
@@ -382,8 +419,10 @@ absl::StatusOr<std::optional<SweepClaims>> EvaluateSweepClaims(store::ResultsRea
     if (!run_spec.ok()) continue;  // not selectable: an arm selects by configuration
     runs.push_back({&row, *std::move(run_spec)});
   }
+  StatisticCache cache;
   for (int i = 0; i < spec->claims_size(); ++i) {
-    out.claims.push_back(Decide(reader, spec->claims(i), runs, absl::StrCat("claims[", i, "]")));
+    out.claims.push_back(
+        Decide(reader, spec->claims(i), runs, absl::StrCat("claims[", i, "]"), &cache));
   }
   // Family-wise: Holm over the claims that could be decided.
   std::vector<stats::Evaluation> evaluations;
