@@ -122,6 +122,10 @@ std::unique_ptr<grpc::ClientContext> Ctx() {
 
 constexpr int kRuns = 100, kTrials = 10000;  // 1 M trial rows
 
+// A configuration of its own per run: a store holds one run per configuration
+// and seed (runs.identity), so runs planned with one text would be one run.
+std::string SeedConfig(int seed) { return absl::StrCat(R"({"seed":")", seed, R"("})"); }
+
 // Baseline: the raw store writer, 10 runs (100 000 rows) per transaction.
 Timing RawIngest(int modules) {
   Timing raw;
@@ -133,8 +137,8 @@ Timing RawIngest(int modules) {
     (*s)->DelegateCheckpoints(checkpointer->get());
     std::vector<store::PlannedRun> plans;
     for (int i = 0; i < kRuns; ++i) {
-      plans.push_back(
-          {absl::StrCat("r", i), "hunting", "flat-q", static_cast<uint64_t>(i + 1), kTrials, "{}"});
+      plans.push_back({absl::StrCat("r", i), "hunting", "flat-q", static_cast<uint64_t>(i + 1),
+                       kTrials, SeedConfig(i + 1)});
     }
     auto recorded = store::RecordPlan(**s, "raw", "{}", plans);
     std::vector<RunResult> results;
@@ -257,8 +261,8 @@ void BenchProvenance() {
       auto s = store::ResultsStore::Open(path);
       std::vector<store::PlannedRun> plans;
       for (int i = 0; i < kSmallRuns; ++i) {
-        plans.push_back(
-            {absl::StrCat("r", i), "hunting", "flat-q", static_cast<uint64_t>(i + 1), 1, "{}"});
+        plans.push_back({absl::StrCat("r", i), "hunting", "flat-q", static_cast<uint64_t>(i + 1), 1,
+                         SeedConfig(i + 1)});
       }
       auto recorded = store::RecordPlan(**s, "p", "{}", plans);
       std::vector<RunResult> results;
