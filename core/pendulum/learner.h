@@ -67,16 +67,25 @@ class WeightedLearner {
         const double denom = f + lambda * phi.dot(pphi);
         const Vec k = (lambda / denom) * pphi;
         w_ += k * e;
-        // P <- sym((P - k pphi') / f), sym(A) = (A + A') / 2, the symmetric
-        // part one triangle at a time (the same operations as the matrix
-        // expression; x / 1 == x, so f = 1 skips the division).
-        if (f != 1.0) {
-          P_ = (P_ - k * pphi.transpose()) / f;
-        } else {
-          P_ -= k * pphi.transpose();
-        }
-        for (int j = 1; j < N; ++j) {
-          for (int i = 0; i < j; ++i) P_(i, j) = P_(j, i) = 0.5 * (P_(i, j) + P_(j, i));
+        // P <- sym((P - k pphi') / f), sym(A) = (A + A') / 2, one pair of
+        // mirrored entries at a time, in registers: each entry is
+        // (P(i,j) - k(i) pphi(j)) / f, as the matrix expression computes it
+        // entry by entry (x / 1 == x, so f = 1 skips the division), and the
+        // pair's mean is written to both.
+        const bool divide = f != 1.0;
+        for (int j = 0; j < N; ++j) {
+          for (int i = 0; i < j; ++i) {
+            double a = P_(i, j) - k(i) * pphi(j);
+            double b = P_(j, i) - k(j) * pphi(i);
+            if (divide) {
+              a /= f;
+              b /= f;
+            }
+            P_(i, j) = P_(j, i) = 0.5 * (a + b);
+          }
+          double d = P_(j, j) - k(j) * pphi(j);
+          if (divide) d /= f;
+          P_(j, j) = d;
         }
         break;
       }

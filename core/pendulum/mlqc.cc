@@ -1,7 +1,9 @@
 #include "core/pendulum/mlqc.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 
 #include "core/util/check.h"
 #include "core/util/det_math.h"
@@ -76,6 +78,9 @@ MlqcAgent::MlqcAgent(const MlqcOptions& options, const TaskInfo& task, uint64_t 
   lambda_.assign(n, 1.0 / n);
   lambda_act_.assign(n, 1.0 / n);
   scratch_.assign(n, 0.0);
+  step_local_theta_.assign(n, 0.0);
+  step_d0_.assign(n, 0.0);
+  step_log_prior_.assign(n, 0.0);
   const LearnerOptions dyn{o_.dyn_rule, o_.dyn_eta, o_.forget_time, o_.init_cov};
   const LearnerOptions rew{o_.rew_rule, o_.rew_eta, o_.forget_time, o_.init_cov};
   for (int i = 0; i < n; ++i) {
@@ -130,24 +135,27 @@ double MlqcAgent::Ri(int i) const {
   return o_.learn_r ? std::max(-2 * mods_[i].wr(6), 1e-3) : task_.R;
 }
 
-Eigen::Vector4d MlqcAgent::Phi(int i, double theta, double omega, double torque) const {
-  return {LocalTheta(i, theta), omega, o_.learn_b ? torque * o_.torque_scale : 0.0, 1.0};
+Eigen::Vector4d MlqcAgent::PhiLocal(double t, double omega, double torque) const {
+  return {t, omega, o_.learn_b ? torque * o_.torque_scale : 0.0, 1.0};
 }
 
-Eigen::Matrix<double, 7, 1> MlqcAgent::Psi(int i, double theta, double omega, double torque) const {
-  const double t = LocalTheta(i, theta);
+Eigen::Matrix<double, 7, 1> MlqcAgent::PsiLocal(double t, double omega, double torque) const {
   Eigen::Matrix<double, 7, 1> psi;
   psi << 1, t, omega, t * t, t * omega, omega * omega, o_.learn_r ? torque * torque : 0.0;
   return psi;
 }
 
-double MlqcAgent::PredictAccel(int i, double theta, double omega, double torque) const {
+double MlqcAgent::PredictAccelLocal(int i, double t, double omega, double torque) const {
   const auto& w = mods_[i].wd;
-  return w(0) * LocalTheta(i, theta) + w(1) * omega + b(i) * torque + w(3);
+  return w(0) * t + w(1) * omega + b(i) * torque + w(3);
+}
+
+double MlqcAgent::PredictAccel(int i, double theta, double omega, double torque) const {
+  return PredictAccelLocal(i, LocalTheta(i, theta), omega, torque);
 }
 
 double MlqcAgent::PredictReward(int i, double theta, double omega, double torque) const {
-  Eigen::Matrix<double, 7, 1> psi = Psi(i, theta, omega, torque);
+  Eigen::Matrix<double, 7, 1> psi = PsiLocal(LocalTheta(i, theta), omega, torque);
   psi(6) = torque * torque;
   Eigen::Matrix<double, 7, 1> w = mods_[i].wr;
   if (!o_.learn_r) w(6) = -0.5 * task_.R;
@@ -161,6 +169,7 @@ void MlqcAgent::SetModel(int i, double theta_c, double a21, double a22, double b
   m.c(0) = theta_c;
   m.wd = Eigen::Vector4d(a21, a22, bb / o_.torque_scale, kk);
   m.wr = wr;
+  step_valid_ = false;
   dyn_[i].mutable_w() = m.wd;
   rew_[i].mutable_w() = m.wr;
 }
@@ -185,6 +194,7 @@ void MlqcAgent::Recentre(int i, double new_centre) {
   m.wr = rew_[i].w();
   m.xv(0) -= d;
   m.theta_c = WrapAngle(m.theta_c + d);
+  step_valid_ = false;
 }
 
 bool MlqcAgent::SolveModule(int i) {
@@ -232,24 +242,30 @@ void MlqcAgent::BeginTrial(int /*trial*/) {
   SolveAll();
 }
 
+double MlqcAgent::LogPrior(int i, const PendulumState& x, double* d0_out) const {
+  const MlqcModule& m = mods_[i];
+  const double d0 = WrapAngle(x.theta - m.c(0));
+  *d0_out = d0;
+  if (o_.prior_angle_only) return -0.5 * d0 * d0 / m.M(0, 0);
+  const double d1 = x.omega - m.c(1);
+  const double det = m.M(0, 0) * m.M(1, 1) - m.M(0, 1) * m.M(1, 0);
+  return -0.5 * (m.M(1, 1) * d0 * d0 - 2 * m.M(0, 1) * d0 * d1 + m.M(0, 0) * d1 * d1) / det;
+}
+
 void MlqcAgent::Responsibilities(const PendulumState& x, double* lambda) const {
+  double log_prior[64], d0;
+  for (int i = 0; i < o_.modules; ++i) log_prior[i] = LogPrior(i, x, &d0);
+  ResponsibilitiesFromPrior(log_prior, lambda);
+}
+
+void MlqcAgent::ResponsibilitiesFromPrior(const double* log_prior, double* lambda) const {
   const int n = o_.modules;
   const double inv2s2 = 1.0 / (2 * sigma_ * sigma_);
   double mx = -1e300;
   const bool oracle = o_.oracle_condition;
   for (int i = 0; i < n; ++i) {
     if (oracle && ModuleCondition(i) != condition_) continue;  // lambda_i = 0 below
-    const MlqcModule& m = mods_[i];
-    const double d0 = WrapAngle(x.theta - m.c(0));
-    double lp;
-    if (o_.prior_angle_only) {
-      lp = -0.5 * d0 * d0 / m.M(0, 0);
-    } else {
-      const double d1 = x.omega - m.c(1);
-      const double det = m.M(0, 0) * m.M(1, 1) - m.M(0, 1) * m.M(1, 0);
-      lp = -0.5 * (m.M(1, 1) * d0 * d0 - 2 * m.M(0, 1) * d0 * d1 + m.M(0, 0) * d1 * d1) / det;
-    }
-    lambda[i] = lp - m.E * inv2s2;  // eq 21 with the prior of eq 28 [A]
+    lambda[i] = log_prior[i] - mods_[i].E * inv2s2;            // eq 21 with the prior of eq 28 [A]
     mx = std::max(mx, lambda[i]);
   }
   double sum = 0;
@@ -264,14 +280,24 @@ void MlqcAgent::Responsibilities(const PendulumState& x, double* lambda) const {
   for (int i = 0; i < n; ++i) lambda[i] /= sum;
 }
 
+void MlqcAgent::CacheStep(const PendulumState& x) {
+  for (int i = 0; i < o_.modules; ++i) {
+    step_local_theta_[i] = LocalTheta(i, x.theta);
+    step_log_prior_[i] = LogPrior(i, x, &step_d0_[i]);
+  }
+  step_x_ = x;
+  step_valid_ = true;
+}
+
 double MlqcAgent::Act(const PendulumState& x) {
   if (steps_since_solve_ >= solve_every_) SolveAll();
-  Responsibilities(x, lambda_act_.data());
+  CacheStep(x);
+  ResponsibilitiesFromPrior(step_log_prior_.data(), lambda_act_.data());
   double u = 0;
   for (int i = 0; i < o_.modules; ++i) {
     const MlqcModule& m = mods_[i];
     if (!m.ctrl_valid) continue;
-    const double e0 = LocalTheta(i, x.theta) - m.xv(0);  // xv may lie outside (-pi, pi]
+    const double e0 = step_local_theta_[i] - m.xv(0);  // xv may lie outside (-pi, pi]
     const double e1 = x.omega - m.xv(1);
     const double ui = -(m.b_used / m.R_used) * (m.P(1, 0) * e0 + m.P(1, 1) * e1);  // eq 45
     u += lambda_act_[i] * ui;                                                      // eq 46
@@ -283,9 +309,14 @@ double MlqcAgent::Act(const PendulumState& x) {
 void MlqcAgent::Observe(const PendulumState& x, double torque, double thdd, double reward) {
   const int n = o_.modules;
   const double dt = task_.dt;
+  // Act's values at x, unless x is another state (the bits decide).
+  if (!step_valid_ || std::bit_cast<uint64_t>(x.theta) != std::bit_cast<uint64_t>(step_x_.theta) ||
+      std::bit_cast<uint64_t>(x.omega) != std::bit_cast<uint64_t>(step_x_.omega)) {
+    CacheStep(x);
+  }
   // Prediction errors and the error filter (eqs 26-27).
   for (int i = 0; i < n; ++i) {
-    const double e = thdd - PredictAccel(i, x.theta, x.omega, torque);
+    const double e = thdd - PredictAccelLocal(i, step_local_theta_[i], x.omega, torque);
     scratch_[i] = e;
     MlqcModule& m = mods_[i];
     if (o_.error_filter == ErrorFilter::kLiteral) {
@@ -294,12 +325,13 @@ void MlqcAgent::Observe(const PendulumState& x, double torque, double thdd, doub
       m.E += dt / o_.tau_p * (-m.E + e * e);
     }
   }
-  Responsibilities(x, lambda_.data());  // posterior
+  ResponsibilitiesFromPrior(step_log_prior_.data(), lambda_.data());  // posterior
   double mix = 0;
   for (int i = 0; i < n; ++i) mix += lambda_[i] * (thdd - scratch_[i]);
   err_sum_ += std::abs(thdd - mix);
   ++steps_;
   ++steps_since_solve_;
+  step_valid_ = false;  // c_i and M_i change below
   if (frozen_) return;
   const double rate = learned_ ? o_.learned_rate_scale : 1.0;
   for (int i = 0; i < n; ++i) {
@@ -308,19 +340,19 @@ void MlqcAgent::Observe(const PendulumState& x, double torque, double thdd, doub
     if (!o_.exact_models) {
       // Dynamics (SPEC 5.2): a held b moves its term into the target.
       const double y = o_.learn_b ? thdd : thdd - task_.b * torque;
-      dyn_[i].Update(Phi(i, x.theta, x.omega, torque), y, lam, dt, rate);
+      dyn_[i].Update(PhiLocal(step_local_theta_[i], x.omega, torque), y, lam, dt, rate);
       m.wd = dyn_[i].w();
       // A learned b is floored where it is used (b()), not in the estimate:
       // clipping an RLS estimate biases every later fit.
       if (!o_.learn_b) m.wd(2) = task_.b / o_.torque_scale;
       // Reward (SPEC 5.3).
       const double yr = o_.learn_r ? reward : reward + 0.5 * task_.R * torque * torque;
-      rew_[i].Update(Psi(i, x.theta, x.omega, torque), yr, lam, dt);
+      rew_[i].Update(PsiLocal(step_local_theta_[i], x.omega, torque), yr, lam, dt);
       m.wr = rew_[i].w();
       if (!o_.learn_r) m.wr(6) = -0.5 * task_.R;
     }
     // Centre and shape (eqs 29-30).
-    const double d0 = WrapAngle(x.theta - m.c(0));
+    const double d0 = step_d0_[i];  // wrap(theta - c_i), c_i as in Act
     const double d1 = x.omega - m.c(1);
     m.c(0) = WrapAngle(m.c(0) + dt / o_.tau_c * lam * d0);
     m.c(1) += dt / o_.tau_c * lam * d1;

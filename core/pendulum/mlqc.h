@@ -238,7 +238,10 @@ class MlqcAgent {
   void SetModel(int i, double theta_c, double a21, double a22, double b, double k,
                 const Eigen::Matrix<double, 7, 1>& wr);
   void set_frozen(bool frozen) { frozen_ = frozen; }
-  void set_centre(int i, double theta) { mods_[i].c(0) = theta; }
+  void set_centre(int i, double theta) {
+    mods_[i].c(0) = theta;
+    step_valid_ = false;
+  }
   void set_error(int i, double e) { mods_[i].E = e; }
   // lambda at x from the current E_i and the spatial prior (eqs 21, 28).
   void Responsibilities(const PendulumState& x, double* lambda) const;
@@ -249,8 +252,16 @@ class MlqcAgent {
   bool SolveModule(int i);
   void Recentre(int i, double new_centre);
   double LocalTheta(int i, double theta) const { return WrapAngle(theta - mods_[i].theta_c); }
-  Eigen::Vector4d Phi(int i, double theta, double omega, double torque) const;
-  Eigen::Matrix<double, 7, 1> Psi(int i, double theta, double omega, double torque) const;
+  // The regressors and the prediction from the local angle t = LocalTheta(i, theta).
+  Eigen::Vector4d PhiLocal(double t, double omega, double torque) const;
+  Eigen::Matrix<double, 7, 1> PsiLocal(double t, double omega, double torque) const;
+  double PredictAccelLocal(int i, double t, double omega, double torque) const;
+  // The wrapped offset d0 = wrap(theta - c_i) and the log of eq 28's prior at x.
+  double LogPrior(int i, const PendulumState& x, double* d0) const;
+  // Responsibilities from each module's LogPrior (eq 21).
+  void ResponsibilitiesFromPrior(const double* log_prior, double* lambda) const;
+  // Fills the step cache below for state x.
+  void CacheStep(const PendulumState& x);
 
   MlqcOptions o_;
   TaskInfo task_;
@@ -261,6 +272,13 @@ class MlqcAgent {
   std::vector<double> lambda_;      // posterior of the last step
   std::vector<double> lambda_act_;  // prior used for the last control
   std::vector<double> scratch_;
+  // The step cache: what Act computes at x(t) per module and Observe needs
+  // again at the same x(t), with theta_c, c_i and M_i unchanged in between
+  // (they change in Observe's updates, BeginTrial's re-centring and the test
+  // hooks, which all invalidate it): the local angle, d0 and LogPrior.
+  std::vector<double> step_local_theta_, step_d0_, step_log_prior_;
+  PendulumState step_x_;
+  bool step_valid_ = false;
   double sigma_;
   double err_sum_ = 0;  // sum over the trial of |thdd - mixture prediction|
   int steps_ = 0;

@@ -1,6 +1,8 @@
 #include "core/pendulum/mlqc.h"
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <numeric>
 
 #include <gtest/gtest.h>
@@ -168,6 +170,48 @@ TEST(MlqcTest, RunsAreDeterministic) {
   EXPECT_NEAR(std::accumulate(ma.responsibility.begin(), ma.responsibility.end(), 0.0), 1.0, 1e-12);
   EXPECT_EQ(ma.module_scalars.size(), 2u);
   EXPECT_GT(FindValue(ma.scalars, "sigma", -1), 0);
+}
+
+// Observe reuses what Act computed at the same state (local angles, wrapped
+// offsets, eq 28's prior): a run whose cache is dropped between every Act and
+// Observe (set_centre to the centre it has) computes the same bits. With the
+// full prior (prior_angle_only = false) and 4 modules, over trials that learn.
+TEST(MlqcTest, ObserveReusingActsValuesChangesNoBit) {
+  PendulumOptions env_options;
+  env_options.trial_time = 3.0;
+  for (const bool angle_only : {true, false}) {
+    MlqcOptions o;
+    o.modules = 4;
+    o.prior_angle_only = angle_only;
+    MlqcAgent cached(o, TaskInfoOf(env_options), 5), fresh(o, TaskInfoOf(env_options), 5);
+    PendulumEnv env_a(env_options, 6), env_b(env_options, 6);
+    for (int trial = 1; trial <= 8; ++trial) {
+      env_a.Reset(trial);
+      env_b.Reset(trial);
+      cached.BeginTrial(trial);
+      fresh.BeginTrial(trial);
+      for (int k = 0; k < env_options.steps_per_trial(); ++k) {
+        const PendulumState xa = env_a.state(), xb = env_b.state();
+        const double ua = env_a.Clip(cached.Act(xa)), ub = env_b.Clip(fresh.Act(xb));
+        ASSERT_EQ(std::bit_cast<uint64_t>(ua), std::bit_cast<uint64_t>(ub)) << trial << " " << k;
+        for (int i = 0; i < o.modules; ++i) fresh.set_centre(i, fresh.module(i).c(0));
+        PendulumEnv::StartValues sa, sb;
+        env_a.Step(ua, &sa);
+        env_b.Step(ub, &sb);
+        cached.Observe(xa, ua, sa.thdd, sa.reward);
+        fresh.Observe(xb, ub, sb.thdd, sb.reward);
+        for (int i = 0; i < o.modules; ++i) {
+          ASSERT_EQ(std::bit_cast<uint64_t>(cached.responsibilities()[i]),
+                    std::bit_cast<uint64_t>(fresh.responsibilities()[i]));
+          ASSERT_EQ(std::bit_cast<uint64_t>(cached.module(i).M(0, 1)),
+                    std::bit_cast<uint64_t>(fresh.module(i).M(0, 1)));
+          ASSERT_EQ(std::bit_cast<uint64_t>(cached.a21(i)), std::bit_cast<uint64_t>(fresh.a21(i)));
+        }
+      }
+      cached.EndTrial(0);
+      fresh.EndTrial(0);
+    }
+  }
 }
 
 TEST(MlqcTest, TracesOnlyForRequestedTrials) {
