@@ -64,7 +64,8 @@ double FlatQAgent::MaxQ(int state) const {
 }
 
 void FlatQAgent::Update(const Transition& t) {
-  const double bootstrap = t.terminated ? 0.0 : options_.gamma * MaxQ(t.next_state);
+  // weights_[s'].qmax is MaxQ(s'), kept in step with the row.
+  const double bootstrap = t.terminated ? 0.0 : options_.gamma * weights_[t.next_state].qmax;
   double& q = q_[t.state * kNumActions + t.action];
   q += options_.eta * (t.reward + bootstrap - q);
   UpdateWeights(t.state, t.action);

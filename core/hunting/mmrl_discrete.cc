@@ -39,7 +39,11 @@ MmrlAgent::MmrlAgent(const MmrlOptions& options, int num_states, uint64_t seed)
   v_.assign(n * num_states_, 0.0);
   // [A] SPEC 2.3.7: F_i(.|s,u) = normalise(U(0,1) + init_floor), drawn module by
   // module, state by state, action by action.
-  for (size_t row = 0; row < f_.size(); row += num_states_) {
+  for (size_t r = 0; r < f_.size() / num_states_; ++r) {
+    // r counts the rows in the draw order: module, then state, then action.
+    const int module = static_cast<int>(r / (static_cast<size_t>(num_states_) * kNumActions));
+    const int state = static_cast<int>(r / kNumActions % num_states_);
+    const size_t row = Row(module, state, static_cast<int>(r % kNumActions));
     double sum = 0;
     for (int j = 0; j < num_states_; ++j) {
       f_[row + j] = rng_.Uniform() + options_.init_floor;

@@ -104,8 +104,10 @@ class MmrlAgent final : public HuntingAgent {
   void ActionValues(int state, double* q) const;
 
  private:
+  // F_i(.|s,u) is stored state-major, [state][module][action][next], so that
+  // the rows one step reads (every module's, at one state) are one block.
   size_t Row(int module, int state, int action) const {
-    return ((static_cast<size_t>(module) * num_states_ + state) * kNumActions + action) *
+    return ((static_cast<size_t>(state) * options_.modules + module) * kNumActions + action) *
            num_states_;
   }
 
@@ -115,7 +117,7 @@ class MmrlAgent final : public HuntingAgent {
   // The loops over next states (core/hunting/mmrl_kernels.h).
   MmrlKernels kernels_;
   double log_uniform_;     // log(1 / n), the log responsibility at a trial's start
-  std::vector<double> f_;  // [module][state][action][next]
+  std::vector<double> f_;  // [state][module][action][next] (Row)
   std::vector<double> r_;  // [module][state][action]
   std::vector<double> v_;  // [module][state]
   double log_lambda_[kMaxModules];
