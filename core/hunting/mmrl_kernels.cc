@@ -32,9 +32,17 @@ void DotRowsSse2(const double* f, const double* v, int n, double* ev) {
   }
 }
 
-__attribute__((target("avx"))) void DotRowsAvx(const double* f, const double* v, int n,
-                                               double* ev) {
+namespace {
+
+// DotRowsAvx for n = N known at compile time (N = 0: n), so that the hunting
+// task's 49 and 50 states get a straight-line tail.
+template <int N>
+__attribute__((target("avx"), always_inline)) inline void DotRowsAvxN(const double* f,
+                                                                      const double* v, int n_,
+                                                                      double* ev) {
+  const int n = N > 0 ? N : n_;
   using V4d = double __attribute__((vector_size(32)));
+  using V2d = double __attribute__((vector_size(16)));
   V4d acc[kNumActions];  // (s0, s1, s2, s3) per row
 #pragma GCC unroll 8
   for (int u = 0; u < kNumActions; ++u) acc[u] = V4d{0.0, 0.0, 0.0, 0.0};  // (no rep stos)
@@ -49,11 +57,25 @@ __attribute__((target("avx"))) void DotRowsAvx(const double* f, const double* v,
       acc[u] += a * vj;
     }
   }
+  // The partial sums taken out of the register half by half, lane by lane
+  // (not through memory: a narrow load of a wide store just made stalls).
+#pragma GCC unroll 8
   for (int u = 0; u < kNumActions; ++u) {
-    double s0 = acc[u][0];
+    const V2d lo = __builtin_shufflevector(acc[u], acc[u], 0, 1);  // (s0, s1)
+    const V2d hi = __builtin_shufflevector(acc[u], acc[u], 2, 3);  // (s2, s3)
+    double s0 = lo[0];
     for (int k = j; k < n; ++k) s0 += f[u * n + k] * v[k];
-    ev[u] = (s0 + acc[u][1]) + (acc[u][2] + acc[u][3]);
+    ev[u] = (s0 + lo[1]) + (hi[0] + hi[1]);
   }
+}
+
+}  // namespace
+
+__attribute__((target("avx"))) void DotRowsAvx(const double* f, const double* v, int n,
+                                               double* ev) {
+  if (n == kCells) return DotRowsAvxN<kCells>(f, v, n, ev);
+  if (n == kCells + 1) return DotRowsAvxN<kCells + 1>(f, v, n, ev);
+  DotRowsAvxN<0>(f, v, n, ev);
 }
 
 void ShrinkRowSse2(double* f, int n, double k) {
