@@ -65,13 +65,14 @@ void MmrlAgent::BeginTrial() {
 
 void MmrlAgent::ActionValues(int state, double* q) const {
   for (int u = 0; u < kNumActions; ++u) q[u] = 0;
+  // ev[i][u] = sum_s' F_i(s'|s,u) V_i(s'): the rows of every module at s are
+  // one block (Row), the V_i one after the other.
+  double ev[kMaxModules * kNumActions];
+  kernels_.dot_modules(&f_[Row(0, state, 0)], v_.data(), num_states_, options_.modules, ev);
   for (int i = 0; i < options_.modules; ++i) {
-    const double* vi = &v_[static_cast<size_t>(i) * num_states_];
     const double* ri = &r_[(static_cast<size_t>(i) * num_states_ + state) * kNumActions];
-    double ev[kNumActions];  // sum_s' F_i(s'|s,u) V_i(s')
-    kernels_.dot_rows(&f_[Row(i, state, 0)], vi, num_states_, ev);
     for (int u = 0; u < kNumActions; ++u) {
-      q[u] += lambda_[i] * (ri[u] + options_.gamma * ev[u]);  // eq 32
+      q[u] += lambda_[i] * (ri[u] + options_.gamma * ev[i * kNumActions + u]);  // eq 32
     }
   }
 }

@@ -1,5 +1,6 @@
 #include "core/hunting/mmrl_kernels.h"
 
+#include <cstddef>
 #include <cstring>
 
 #include "core/hunting/hunting_env.h"
@@ -78,6 +79,32 @@ __attribute__((target("avx"))) void DotRowsAvx(const double* f, const double* v,
   DotRowsAvxN<0>(f, v, n, ev);
 }
 
+void DotModulesSse2(const double* f, const double* v, int n, int m, double* ev) {
+  for (int i = 0; i < m; ++i) {
+    DotRowsSse2(f + static_cast<size_t>(i) * kNumActions * n, v + static_cast<size_t>(i) * n, n,
+                ev + i * kNumActions);
+  }
+}
+
+namespace {
+template <int N>
+__attribute__((target("avx"), always_inline)) inline void DotModulesAvxN(const double* f,
+                                                                         const double* v, int n,
+                                                                         int m, double* ev) {
+  for (int i = 0; i < m; ++i) {
+    DotRowsAvxN<N>(f + static_cast<size_t>(i) * kNumActions * n, v + static_cast<size_t>(i) * n, n,
+                   ev + i * kNumActions);
+  }
+}
+}  // namespace
+
+__attribute__((target("avx"))) void DotModulesAvx(const double* f, const double* v, int n, int m,
+                                                  double* ev) {
+  if (n == kCells) return DotModulesAvxN<kCells>(f, v, n, m, ev);
+  if (n == kCells + 1) return DotModulesAvxN<kCells + 1>(f, v, n, m, ev);
+  DotModulesAvxN<0>(f, v, n, m, ev);
+}
+
 void ShrinkRowSse2(double* f, int n, double k) {
   for (int j = 0; j < n; ++j) f[j] -= k * f[j];  // vectorised by the compiler
 }
@@ -93,8 +120,8 @@ bool CpuHasAvx() {
 }
 
 MmrlKernels BestMmrlKernels() {
-  if (CpuHasAvx()) return {&DotRowsAvx, &ShrinkRowAvx};
-  return {&DotRowsSse2, &ShrinkRowSse2};
+  if (CpuHasAvx()) return {&DotRowsAvx, &DotModulesAvx, &ShrinkRowAvx};
+  return {&DotRowsSse2, &DotModulesSse2, &ShrinkRowSse2};
 }
 
 }  // namespace mmrl::hunting

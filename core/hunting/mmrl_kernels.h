@@ -14,6 +14,11 @@
 // below evaluate exactly these IEEE operations, lane by lane, so they give the
 // same bits.
 //
+// DotModules: DotRows for m modules at once, whose rows lie one module
+// after the other (f + i kNumActions n) with their values v + i n:
+//   ev[i kNumActions + u] = DotRows(f + i kNumActions n, v + i n, n)[u];
+// one call per step instead of m.
+//
 // ShrinkRow: f[j] -= k f[j] for j < n, the scaling of the F_i update
 // (Section 3.1; core/hunting/mmrl_discrete.h).
 #pragma once
@@ -21,6 +26,7 @@
 namespace mmrl::hunting {
 
 using DotRowsFn = void (*)(const double* f, const double* v, int n, double* ev);
+using DotModulesFn = void (*)(const double* f, const double* v, int n, int m, double* ev);
 using ShrinkRowFn = void (*)(double* f, int n, double k);
 
 // (s0, s1) and (s2, s3) in the two lanes of two SSE2 registers; the rows
@@ -30,6 +36,8 @@ void DotRowsSse2(const double* f, const double* v, int n, double* ev);
 // (s0, s1, s2, s3) in the four lanes of one AVX register: half the
 // instructions. Only on a CPU with AVX (CpuHasAvx()); no FMA is used.
 void DotRowsAvx(const double* f, const double* v, int n, double* ev);
+void DotModulesSse2(const double* f, const double* v, int n, int m, double* ev);
+void DotModulesAvx(const double* f, const double* v, int n, int m, double* ev);  // AVX only
 void ShrinkRowSse2(double* f, int n, double k);
 void ShrinkRowAvx(double* f, int n, double k);  // only on a CPU with AVX
 
@@ -38,6 +46,7 @@ bool CpuHasAvx();
 
 struct MmrlKernels {
   DotRowsFn dot_rows;
+  DotModulesFn dot_modules;
   ShrinkRowFn shrink_row;
 };
 // The AVX kernels where the CPU has AVX, else the SSE2 ones.

@@ -157,6 +157,34 @@ TEST(MmrlKernelsTest, DotRowsGiveTheReferenceBitsOnEveryPath) {
   }
 }
 
+// DotModules is DotRows module after module, on every path.
+TEST(MmrlKernelsTest, DotModulesGiveTheReferenceBitsOfEachModule) {
+  Rng rng(9);
+  std::vector<DotModulesFn> paths = {&DotModulesSse2};
+  if (CpuHasAvx()) paths.push_back(&DotModulesAvx);
+  paths.push_back(BestMmrlKernels().dot_modules);
+  for (int n : {3, 8, 49, 50}) {
+    for (int m : {1, 4, 16}) {
+      std::vector<double> f(static_cast<size_t>(m) * kNumActions * n),
+          v(static_cast<size_t>(m) * n);
+      for (double& x : f) x = rng.Uniform();
+      for (double& x : v) x = (2 * rng.Uniform() - 1) * 10;
+      for (DotModulesFn dot : paths) {
+        std::vector<double> ev(static_cast<size_t>(m) * kNumActions);
+        dot(f.data(), v.data(), n, m, ev.data());
+        for (int i = 0; i < m; ++i) {
+          for (int u = 0; u < kNumActions; ++u) {
+            const double want = ReferenceDot(&f[(static_cast<size_t>(i) * kNumActions + u) * n],
+                                             &v[static_cast<size_t>(i) * n], n);
+            ASSERT_EQ(Bits(ev[i * kNumActions + u]), Bits(want))
+                << "n = " << n << ", m = " << m << ", module " << i << ", u = " << u;
+          }
+        }
+      }
+    }
+  }
+}
+
 TEST(MmrlKernelsTest, ShrinkRowGivesThePlainLoopsBitsOnEveryPath) {
   Rng rng(9);
   std::vector<ShrinkRowFn> paths = {&ShrinkRowSse2};
