@@ -269,13 +269,31 @@ void MlqcAgent::ResponsibilitiesFromPrior(const double* log_prior, double* lambd
     mx = std::max(mx, lambda[i]);
   }
   double sum = 0;
-  for (int i = 0; i < n; ++i) {
-    if (oracle && ModuleCondition(i) != condition_) {
-      lambda[i] = 0;
-      continue;
+  if (n >= 4) {
+    // DetExp(lambda_i - mx) for every module, four at a time (DetExpN: the
+    // same bits; for fewer modules the scalar calls below were faster).
+    double w[64];
+    for (int i = 0; i < n; ++i) {
+      w[i] = oracle && ModuleCondition(i) != condition_ ? 0.0 : lambda[i] - mx;
     }
-    lambda[i] = DetExp(lambda[i] - mx);
-    sum += lambda[i];
+    DetExpN(w, w, n);
+    for (int i = 0; i < n; ++i) {
+      if (oracle && ModuleCondition(i) != condition_) {
+        lambda[i] = 0;
+        continue;
+      }
+      lambda[i] = w[i];
+      sum += lambda[i];
+    }
+  } else {
+    for (int i = 0; i < n; ++i) {
+      if (oracle && ModuleCondition(i) != condition_) {
+        lambda[i] = 0;
+        continue;
+      }
+      lambda[i] = DetExp(lambda[i] - mx);
+      sum += lambda[i];
+    }
   }
   for (int i = 0; i < n; ++i) lambda[i] /= sum;
 }
@@ -309,6 +327,9 @@ double MlqcAgent::Act(const PendulumState& x) {
 void MlqcAgent::Observe(const PendulumState& x, double torque, double thdd, double reward) {
   const int n = o_.modules;
   const double dt = task_.dt;
+  // The rates of eqs 27, 29 and 30 per step (dt / tau, as the updates below
+  // would compute them for every module).
+  const double rate_p = dt / o_.tau_p, rate_c = dt / o_.tau_c, rate_m = dt / o_.tau_m;
   // Act's values at x, unless x is another state (the bits decide).
   if (!step_valid_ || std::bit_cast<uint64_t>(x.theta) != std::bit_cast<uint64_t>(step_x_.theta) ||
       std::bit_cast<uint64_t>(x.omega) != std::bit_cast<uint64_t>(step_x_.omega)) {
@@ -322,7 +343,7 @@ void MlqcAgent::Observe(const PendulumState& x, double torque, double thdd, doub
     if (o_.error_filter == ErrorFilter::kLiteral) {
       m.E += dt * (-m.E / o_.tau_p + e * e);
     } else {
-      m.E += dt / o_.tau_p * (-m.E + e * e);
+      m.E += rate_p * (-m.E + e * e);
     }
   }
   ResponsibilitiesFromPrior(step_log_prior_.data(), lambda_.data());  // posterior
@@ -354,9 +375,9 @@ void MlqcAgent::Observe(const PendulumState& x, double torque, double thdd, doub
     // Centre and shape (eqs 29-30).
     const double d0 = step_d0_[i];  // wrap(theta - c_i), c_i as in Act
     const double d1 = x.omega - m.c(1);
-    m.c(0) = WrapAngle(m.c(0) + dt / o_.tau_c * lam * d0);
-    m.c(1) += dt / o_.tau_c * lam * d1;
-    const double g = dt / o_.tau_m * lam;
+    m.c(0) = WrapAngle(m.c(0) + rate_c * lam * d0);
+    m.c(1) += rate_c * lam * d1;
+    const double g = rate_m * lam;
     m.M(0, 0) += g * (d0 * d0 - m.M(0, 0));
     m.M(0, 1) += g * (d0 * d1 - m.M(0, 1));
     m.M(1, 1) += g * (d1 * d1 - m.M(1, 1));
