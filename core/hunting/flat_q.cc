@@ -35,13 +35,19 @@ void FlatQAgent::ComputeWeights(int state) {
   row.qmax = MaxQ(state);
 }
 
-void FlatQAgent::UpdateWeights(int state, int action) {
+void FlatQAgent::UpdateWeights(int state, int action, double old_q) {
   RowWeights& row = weights_[state];
   const double* q = &q_[state * kNumActions];
-  const double qmax = MaxQ(state);
-  if (std::bit_cast<uint64_t>(qmax) != std::bit_cast<uint64_t>(row.qmax)) {
-    ComputeWeights(state);
-    return;
+  // An entry below the maximum that stays below it leaves the maximum (the
+  // first entry holding the largest value, the same double) as it was;
+  // otherwise it is looked up again.
+  double qmax = row.qmax;
+  if (!(old_q < qmax && q[action] < qmax)) {
+    qmax = MaxQ(state);
+    if (std::bit_cast<uint64_t>(qmax) != std::bit_cast<uint64_t>(row.qmax)) {
+      ComputeWeights(state);
+      return;
+    }
   }
   // Same shift: w[u] = DetExp(beta (Q(s,u) - qmax)) is unchanged for every
   // u but `action` (the same arguments give the same bits); only its weight
@@ -67,8 +73,9 @@ void FlatQAgent::Update(const Transition& t) {
   // weights_[s'].qmax is MaxQ(s'), kept in step with the row.
   const double bootstrap = t.terminated ? 0.0 : options_.gamma * weights_[t.next_state].qmax;
   double& q = q_[t.state * kNumActions + t.action];
+  const double old_q = q;
   q += options_.eta * (t.reward + bootstrap - q);
-  UpdateWeights(t.state, t.action);
+  UpdateWeights(t.state, t.action, old_q);
 }
 
 double FlatQAgent::ModuleValue(int module, int state) const {

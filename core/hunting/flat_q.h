@@ -61,8 +61,9 @@ class FlatQAgent final : public HuntingAgent {
   };
   // Recomputes weights_[state] from q_'s row.
   void ComputeWeights(int state);
-  // Brings weights_[state] in step with q_ after Q(state, action) changed.
-  void UpdateWeights(int state, int action);
+  // Brings weights_[state] in step with q_ after Q(state, action) changed
+  // from old_q.
+  void UpdateWeights(int state, int action, double old_q);
 
   FlatQOptions options_;
   int num_states_;
