@@ -71,6 +71,14 @@ absl::StatusOr<std::optional<hunting::Specialisation>> Specialisation(const Inpu
   const int T = static_cast<int>(in.trials.steps.size());
   if (T == 0) return std::optional<hunting::Specialisation>();
   const int first = T - std::max(1, T / 5) + 1;
+  // The run's stored reduction of that window when it has one (every run of
+  // this build: runner/recording.h), else its module rows.
+  MMRL_ASSIGN_OR_RETURN(const std::vector<store::ModuleWindowRow> rows,
+                        in.reader.ModuleWindows(in.row.run_id));
+  if (std::optional<hunting::Specialisation> s = SpecialisationFromWindows(rows, first, T)) {
+    if (s->modules == 0) return std::optional<hunting::Specialisation>();
+    return s;
+  }
   std::vector<TrialMetrics> window(static_cast<size_t>(T));
   for (int t = first; t <= T; ++t) {
     TrialMetrics& m = window[t - 1];
@@ -91,6 +99,29 @@ absl::StatusOr<std::optional<hunting::Specialisation>> Specialisation(const Inpu
   if (s.modules == 0) return std::optional<hunting::Specialisation>();
   return std::optional<hunting::Specialisation>(std::move(s));
 }
+
+}  // namespace
+
+std::optional<hunting::Specialisation> SpecialisationFromWindows(
+    const std::vector<store::ModuleWindowRow>& rows, int first, int last) {
+  std::vector<std::array<double, hunting::kNumPreyKinds>> likelihood;
+  bool any = false;
+  for (const store::ModuleWindowRow& r : rows) {
+    if (r.first_trial != first || r.last_trial != last) continue;
+    if (r.module < 0 || r.module > 1024 || r.condition < 0 ||
+        r.condition >= hunting::kNumPreyKinds) {
+      continue;
+    }
+    if (r.trials > 0 && !r.likelihood.has_value()) return std::nullopt;  // no likelihood
+    if (static_cast<int>(likelihood.size()) <= r.module) likelihood.resize(r.module + 1);
+    likelihood[r.module][r.condition] = r.trials > 0 ? *r.likelihood : 0.0;
+    any = true;
+  }
+  if (!any) return std::nullopt;
+  return hunting::SpecialisationOf(std::move(likelihood));
+}
+
+namespace {
 
 // SPEC 8, Fig. 3: the share of modules whose map passes (`all`: 1 if every
 // module does, else 0), each module's kind from its specialisation.

@@ -10,10 +10,12 @@
 // Thread safety: pure but for the reader (one thread at a time).
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "core/hunting/specialisation.h"
 #include "mmrl/v1/config.pb.h"
 #include "server/store/results_reader.h"
 
@@ -29,6 +31,13 @@ struct RunTrials;  // claims/evaluate.h
 absl::StatusOr<double> RunCheckValue(const std::string& name, store::ResultsReader& reader,
                                      const store::DoneRunRow& row, const v1::RunSpec& spec,
                                      const RunTrials& trials);
+
+// Section 4.1's specialisation from a run's stored module_windows rows
+// (ResultsReader::ModuleWindows), read from the window first..last only;
+// nullopt when the rows hold no such window or no likelihood (a run of an
+// older build, or an agent that reports none: read module_trials instead).
+std::optional<hunting::Specialisation> SpecialisationFromWindows(
+    const std::vector<store::ModuleWindowRow>& rows, int first, int last);
 
 // The names this file computes, sorted.
 std::vector<std::string> ComputedChecks();

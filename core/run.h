@@ -49,6 +49,18 @@ struct TrialMetrics {
   // concatenated (steps x columns).
   std::vector<const char*> trace_columns;
   std::vector<double> trace;
+  // The reduction of the module rows over a window of trials that ends with
+  // this one, filled after the trial loop (runner/recording.h), never by a
+  // Run: window_first is the window's first trial (0: no window ends here);
+  // over the window's trials of condition c with steps > 0 and module rows,
+  // window_trials[c] counts them and window_responsibility[i * C + c] and
+  // window_likelihood[i * C + c] are module i's mean responsibility and
+  // likelihood (0 where none), C = window_trials.size(). Empty otherwise
+  // (likelihood also for an agent that reports none).
+  int window_first = 0;
+  std::vector<double> window_trials;
+  std::vector<double> window_responsibility;
+  std::vector<double> window_likelihood;
 };
 
 // The value of the scalar `name` in `values`, or `fallback` if absent.

@@ -14,6 +14,7 @@
 #include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
 #include "checks/spec8.h"
+#include "claims/run_checks.h"
 #include "core/run.h"
 #include "runner/config.h"
 #include "runner/config_diff.h"
@@ -231,6 +232,15 @@ void FinishAggregate(const TrialSums& sums, bool hunting, bool use_t_up, int T, 
 // (module_trials.likelihood into `window_trials`).
 absl::Status MeasureModules(ResultsReader& reader, const RunInfo& run, int T,
                             std::vector<TrialMetrics>& window_trials, RunAggregate* agg) {
+  // The run's stored reduction of its final window (every run of a v8 build,
+  // whatever its recording kept of module_trials), else its module rows.
+  MMRL_ASSIGN_OR_RETURN(const std::vector<store::ModuleWindowRow> windows,
+                        reader.ModuleWindows(run.run_id));
+  if (std::optional<hunting::Specialisation> s =
+          claims::SpecialisationFromWindows(windows, agg->final_first, T)) {
+    if (s->modules > 0) agg->specialisation = std::move(*s);
+    return absl::OkStatus();
+  }
   bool any = false;
   MMRL_RETURN_IF_ERROR(reader.ForEachModuleTrial(
       run.run_id, agg->final_first, [&](const store::ModuleTrialRow& row) {

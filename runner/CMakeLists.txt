@@ -8,6 +8,7 @@ add_library(mmrl_runner STATIC
   execute.cc
   provenance.cc
   metrics_rules.cc
+  recording.cc
   registry.cc
   sweep.cc
   sweep_growth.cc)

@@ -14,6 +14,7 @@
 #include "base/status_macros.h"
 #include "runner/config.h"
 #include "runner/metrics_rules.h"
+#include "runner/recording.h"
 #include "runner/registry.h"
 #include "runner/sweep.h"
 
@@ -421,6 +422,30 @@ absl::Status CheckModuleMetric(const v1::Statistic& s, const v1::RunSpec& exampl
   return absl::OkStatus();
 }
 
+// A MODULE_METRIC on module_trials' columns reads every trial's module rows
+// of its window: each run `arm` selects must keep them (its study's
+// recording, runner/recording.h), else the claim is refused at planning
+// rather than left with nothing to read.
+absl::Status CheckKeepsModuleRows(const v1::Statistic& s, std::span<const ExpandedRun* const> arm,
+                                  const std::string& where, const std::string& arm_name) {
+  if (s.kind() != v1::Statistic::MODULE_METRIC ||
+      (s.metric() != "responsibility" && s.metric() != "likelihood")) {
+    return absl::OkStatus();
+  }
+  for (const ExpandedRun* run : arm) {
+    if (KeepsAllModuleRows(run->spec.recording())) continue;
+    return Invalid(
+        where + ".statistic.metric",
+        absl::StrCat("'", s.metric(), "' is read from every trial's module rows, which studies[",
+                     run->study, "].recording (module_trials ",
+                     RecordingText(run->spec.recording()), ") does not keep for the runs ",
+                     arm_name, " selects (", run->run_key,
+                     "); record them with module_trials ALL, or state the claim on what the runs "
+                     "keep (CHECK hunting-specialised reads the final window's reduction)"));
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 absl::Status ValidateClaims(const v1::Sweep& sweep, std::span<const ExpandedRun> runs) {
@@ -442,6 +467,7 @@ absl::Status ValidateClaims(const v1::Sweep& sweep, std::span<const ExpandedRun>
     MMRL_ASSIGN_OR_RETURN(std::vector<const ExpandedRun*> a,
                           ArmRuns(claim.arm_a(), runs, where + ".arm_a"));
     const v1::RunSpec& example = a.front()->spec;
+    MMRL_RETURN_IF_ERROR(CheckKeepsModuleRows(claim.statistic(), a, where, "arm_a"));
     if (claim.statistic().kind() == v1::Statistic::TRIAL_METRIC) {
       MMRL_RETURN_IF_ERROR(CheckMetric(claim.statistic(), example, where));
     }
@@ -462,6 +488,7 @@ absl::Status ValidateClaims(const v1::Sweep& sweep, std::span<const ExpandedRun>
       }
       MMRL_ASSIGN_OR_RETURN(std::vector<const ExpandedRun*> b,
                             ArmRuns(claim.arm_b(), runs, where + ".arm_b"));
+      MMRL_RETURN_IF_ERROR(CheckKeepsModuleRows(claim.statistic(), b, where, "arm_b"));
       if (b.front()->spec.experiment() != example.experiment()) {
         return Invalid(where + ".arm_b",
                        absl::StrCat("selects ", b.front()->spec.experiment(), " runs, arm_a ",

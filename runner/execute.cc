@@ -5,6 +5,7 @@
 #include <set>
 
 #include "runner/provenance.h"
+#include "runner/recording.h"
 #include "runner/registry.h"
 
 namespace mmrl::runner {
@@ -35,6 +36,9 @@ absl::StatusOr<RunResult> ExecuteRun(const v1::RunSpec& spec,
     if (done == spec.trials() || snapshot_at.count(done) > 0) (*run)->Snapshot(&result.snapshots);
     if (on_trial) on_trial(done);
   }
+  // On the compute thread: the final window's reduction, and only the module
+  // rows the spec's recording keeps from here on (the store, the farm's wire).
+  ApplyRecording(spec.recording(), (*run)->trial_shape().num_conditions, &result);
   result.provenance.finished_unix_ms = UnixMillis();
   result.provenance.duration_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "absl/strings/str_cat.h"
+#include "runner/recording.h"
 #include "runner/registry.h"
 
 namespace mmrl::runner {
@@ -31,6 +32,51 @@ absl::Status CheckModuleVector(const TrialMetrics& t, const char* field,
   return absl::OkStatus();
 }
 
+// The final window's reduction: on a modular run's last trial only, over
+// trials FinalWindowFirst..last, counts that are integers and add up to at
+// most the window's length, means in [0, 1].
+absl::Status CheckWindow(const MetricsRules& rules, const TrialMetrics& t) {
+  const TrialShape& shape = rules.shape;
+  const bool due = t.trial == rules.trials && shape.responsibility_size > 0;
+  if (!due) {
+    if (t.window_first != 0 || !t.window_trials.empty() || !t.window_responsibility.empty() ||
+        !t.window_likelihood.empty()) {
+      return Bad(t, absl::StrCat("a module window, but only a modular run's last trial (",
+                                 rules.trials, ") carries one"));
+    }
+    return absl::OkStatus();
+  }
+  const int first = FinalWindowFirst(rules.trials);
+  if (t.window_first != first) {
+    return Bad(t, absl::StrCat("module window from trial ", t.window_first,
+                               "; the final window starts at ", first));
+  }
+  const size_t conditions = static_cast<size_t>(std::max(shape.num_conditions, 1));
+  if (t.window_trials.size() != conditions) {
+    return Bad(t, absl::StrCat("window_trials has ", t.window_trials.size(),
+                               " counts; the run has ", conditions, " conditions"));
+  }
+  double total = 0;
+  for (double n : t.window_trials) {
+    if (!(n >= 0) || n != std::floor(n)) {
+      return Bad(t, absl::StrCat("window_trials holds ", n, ", not a count"));
+    }
+    total += n;
+  }
+  if (total > rules.trials - first + 1) {
+    return Bad(t, absl::StrCat("window_trials counts ", total, " trials; the window has ",
+                               rules.trials - first + 1));
+  }
+  const int cells = shape.responsibility_size * static_cast<int>(conditions);
+  if (absl::Status s =
+          CheckModuleVector(t, "window_responsibility", t.window_responsibility, cells);
+      !s.ok()) {
+    return s;
+  }
+  return CheckModuleVector(t, "window_likelihood", t.window_likelihood,
+                           shape.likelihood_size > 0 ? cells : 0);
+}
+
 }  // namespace
 
 absl::StatusOr<MetricsRules> MetricsRulesOf(const v1::RunSpec& spec) {
@@ -44,6 +90,7 @@ absl::StatusOr<MetricsRules> MetricsRulesOf(const v1::RunSpec& spec) {
   rules.snapshot_trials.insert(spec.snapshot_trials().begin(), spec.snapshot_trials().end());
   rules.snapshot_trials.insert(spec.trials());
   rules.trace_trials.insert(spec.trace_trials().begin(), spec.trace_trials().end());
+  rules.recording = spec.recording();
   return rules;
 }
 
@@ -64,15 +111,21 @@ absl::Status CheckTrial(const MetricsRules& rules, const TrialMetrics& t) {
                absl::StrCat("condition ", t.condition, " outside [0, ", shape.num_conditions, ")"));
   }
   if (!std::isfinite(t.reward)) return Bad(t, absl::StrCat("reward ", t.reward, " is not finite"));
-  if (absl::Status s =
-          CheckModuleVector(t, "responsibility", t.responsibility, shape.responsibility_size);
-      !s.ok()) {
-    return s;
+  if (KeepsModuleRows(rules.recording, t.trial)) {
+    if (absl::Status s =
+            CheckModuleVector(t, "responsibility", t.responsibility, shape.responsibility_size);
+        !s.ok()) {
+      return s;
+    }
+    if (absl::Status s = CheckModuleVector(t, "likelihood", t.likelihood, shape.likelihood_size);
+        !s.ok()) {
+      return s;
+    }
+  } else if (!t.responsibility.empty() || !t.likelihood.empty()) {
+    return Bad(t, absl::StrCat("module rows, but the run's recording (module_trials ",
+                               RecordingText(rules.recording), ") keeps none of this trial"));
   }
-  if (absl::Status s = CheckModuleVector(t, "likelihood", t.likelihood, shape.likelihood_size);
-      !s.ok()) {
-    return s;
-  }
+  if (absl::Status s = CheckWindow(rules, t); !s.ok()) return s;
   if (!t.module_scalars.empty() && static_cast<int>(t.module_scalars.size()) != rules.num_modules) {
     return Bad(t, absl::StrCat("module scalars for ", t.module_scalars.size(),
                                " modules; this run has ", rules.num_modules));

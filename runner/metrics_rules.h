@@ -8,7 +8,10 @@
 //
 // What is checked, per trial: steps in the shape's range, terminated only if
 // the run can terminate, condition in range, reward finite, responsibility
-// and likelihood of the declared sizes with values in [0, 1], module_scalars
+// and likelihood of the declared sizes with values in [0, 1] on the trials
+// the spec's recording keeps and empty on the others, the final window's
+// reduction on a modular run's last trial only (its first trial, counts that
+// fit the window, means in [0, 1]), module_scalars
 // empty or one row per module, a trace only on a trace trial, with the
 // declared columns and `steps` rows. Per snapshot: a snapshot trial (the
 // spec's, or the last), a module of the run (module 0 if non-modular), a
@@ -37,6 +40,10 @@ struct MetricsRules {
   std::vector<SnapshotKind> snapshot_kinds;
   std::set<int> snapshot_trials;  // the spec's, and `trials` (ExecuteRun always takes one last)
   std::set<int> trace_trials;
+  // What the run keeps of its module rows (runner/recording.h): a trial it
+  // does not keep carries none; a modular run's last trial carries its final
+  // window's reduction (window_first, num_conditions rows per module).
+  v1::Recording recording;
 };
 
 // The rules of a spec (resolved or not: it is resolved as MakeRun does).

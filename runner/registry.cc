@@ -26,6 +26,7 @@
 #include "runner/config.h"
 #include "runner/json_depth.h"
 #include "runner/options_codec.h"
+#include "runner/recording.h"
 
 namespace mmrl::runner {
 namespace {
@@ -419,6 +420,7 @@ absl::Status Resolve(v1::RunSpec* spec) {
           absl::StrCat("snapshot trial ", t, " is outside 1..", spec->trials()));
     }
   }
+  if (absl::Status s = ValidateRecording(spec->recording(), "recording"); !s.ok()) return s;
   for (int t : spec->trace_trials()) {
     if (t < 1 || t > spec->trials()) {
       return absl::InvalidArgumentError(

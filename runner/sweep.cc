@@ -13,6 +13,7 @@
 #include "runner/claim_spec.h"
 #include "runner/config.h"
 #include "runner/json_depth.h"
+#include "runner/recording.h"
 
 namespace mmrl::runner {
 
@@ -207,7 +208,7 @@ absl::Status ValidateStudy(const v1::Study& study, const std::string& where) {
   if (first_seed > static_cast<uint64_t>(INT64_MAX) - kMaxSeedsPerStudy) {
     return Invalid(where + ".first_seed", "must be below 2^63 - 100000");
   }
-  return absl::OkStatus();
+  return ValidateRecording(study.recording(), where + ".recording");
 }
 
 // Appends the axes of `grid` to *axes: each needs a key, not already on
@@ -270,6 +271,9 @@ absl::Status ExpandArm(const v1::Study& study, int si, int ai, const std::string
   base->set_trials(study.trials());
   *base->mutable_snapshot_trials() = study.snapshot_trials();
   *base->mutable_trace_trials() = study.trace_trials();
+  // Only a recording that keeps less is named in the run's configuration: a
+  // study that spells out the default stores the same runs.config text.
+  if (!KeepsAllModuleRows(study.recording())) *base->mutable_recording() = study.recording();
   std::set<std::string> keys;
   MMRL_RETURN_IF_ERROR(ApplyMap(where, study.set(), &*base, &keys));
   MMRL_RETURN_IF_ERROR(ApplyMap(arm_where, arm.set(), &*base, &keys));

@@ -25,6 +25,14 @@ Specialisation MeasureSpecialisation(const std::vector<TrialMetrics>& trials, in
       s.likelihood[i][p] = count[p] > 0 ? s.likelihood[i][p] / count[p] : 0.0;
     }
   }
+  return SpecialisationOf(std::move(s.likelihood));
+}
+
+Specialisation SpecialisationOf(std::vector<std::array<double, kNumPreyKinds>> likelihood) {
+  Specialisation s;
+  s.modules = static_cast<int>(likelihood.size());
+  s.likelihood = std::move(likelihood);
+  if (s.modules == 0) return s;
   std::array<int, kNumPreyKinds> taken{};
   s.min_own_likelihood = 1;
   for (int i = 0; i < s.modules; ++i) {

@@ -36,4 +36,10 @@ struct Specialisation {
 // modular agent's run. Trials without likelihoods (non-modular) give modules = 0.
 Specialisation MeasureSpecialisation(const std::vector<TrialMetrics>& trials, int first, int last);
 
+// The same from the likelihood matrix itself (likelihood[i][p] as above, 0
+// where no trial of kind p was in range), e.g. a run's stored final-window
+// reduction (runner/recording.h): MeasureSpecialisation's matrix gives its
+// result bit for bit.
+Specialisation SpecialisationOf(std::vector<std::array<double, kNumPreyKinds>> likelihood);
+
 }  // namespace mmrl::hunting

@@ -352,7 +352,9 @@ int64_t BufferedBytes(std::span<const TrialMetrics> trials,
   int64_t bytes = 0;
   for (const TrialMetrics& t : trials) {
     bytes += static_cast<int64_t>(sizeof(TrialMetrics));
-    bytes += kDouble * static_cast<int64_t>(t.responsibility.size() + t.likelihood.size());
+#define MMRL_MODULE_BYTES_(m) bytes += kDouble * static_cast<int64_t>(t.m.size());
+    MMRL_TRIAL_MODULE_FIELDS(MMRL_MODULE_BYTES_)
+#undef MMRL_MODULE_BYTES_
     bytes += static_cast<int64_t>(sizeof(NamedValue) * t.scalars.size());
     for (const std::vector<NamedValue>& m : t.module_scalars) {
       bytes +=

@@ -35,9 +35,13 @@
 namespace mmrl::farm {
 
 // X(member): scalar members of TrialMetrics (besides `trial`), in wire order.
-#define MMRL_TRIAL_SCALAR_FIELDS(X) X(steps) X(reward) X(terminated) X(condition)
+// window_first and the window_* vectors are the run's final-window reduction
+// (runner/recording.h), on its last trial only; a trial whose module rows the
+// run's recording does not keep has empty responsibility and likelihood.
+#define MMRL_TRIAL_SCALAR_FIELDS(X) X(steps) X(reward) X(terminated) X(condition) X(window_first)
 // X(member): per-module std::vector<double> members of TrialMetrics.
-#define MMRL_TRIAL_MODULE_FIELDS(X) X(responsibility) X(likelihood)
+#define MMRL_TRIAL_MODULE_FIELDS(X) \
+  X(responsibility) X(likelihood) X(window_trials) X(window_responsibility) X(window_likelihood)
 
 // The names of the fields above, in wire order.
 const std::vector<std::string>& TrialScalarFields();

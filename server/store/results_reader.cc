@@ -89,6 +89,7 @@ struct ResultsReader::Impl {
   Stmt build_summary;       // ?1 sweep name or NULL
   Stmt run_summaries;       // ?1 sweep name, ?2 run_id, ?3 run_key, each or NULL
   Stmt run_provenance;      // ?1 run_id (only with provenance)
+  Stmt module_windows;      // ?1 run_id (only with module_windows)
 
   absl::Status ReadLayout();
   absl::Status PrepareStatements();
@@ -151,6 +152,13 @@ absl::Status ResultsReader::Impl::ReadLayout() {
   layout.has_provenance = true;
   for (const ColumnDef& c : kProvenance.columns) {
     layout.has_provenance = layout.has_provenance && provenance_columns.count(std::string(c.name));
+  }
+  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> window_columns,
+                        Columns(db, kModuleWindows.name));
+  layout.has_module_windows = true;
+  for (const ColumnDef& c : kModuleWindows.columns) {
+    layout.has_module_windows =
+        layout.has_module_windows && window_columns.count(std::string(c.name)) > 0;
   }
   return absl::OkStatus();
 }
@@ -290,6 +298,12 @@ absl::Status ResultsReader::Impl::PrepareStatements() {
     }
     statements.push_back(
         {&run_provenance, absl::StrCat("SELECT ", columns, " FROM provenance WHERE run_id = ?1")});
+  }
+  if (layout.has_module_windows) {
+    statements.push_back(
+        {&module_windows,
+         "SELECT first_trial, last_trial, module, condition, trials, responsibility, likelihood "
+         "FROM module_windows WHERE run_id = ?1 ORDER BY last_trial, module, condition"});
   }
   if (layout.has_traces) {
     statements.push_back({&latest_trace, "SELECT max(trial) FROM traces WHERE run_id = ?1"});
@@ -504,6 +518,22 @@ absl::Status ResultsReader::ForEachModuleTrial(int64_t run_id, int first_trial,
        OptionalDouble(stmt, 2)});
   }
   return absl::OkStatus();
+}
+
+absl::StatusOr<std::vector<ModuleWindowRow>> ResultsReader::ModuleWindows(int64_t run_id) {
+  std::vector<ModuleWindowRow> rows;
+  if (!impl_->layout.has_module_windows) return rows;
+  Stmt& stmt = impl_->module_windows;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, run_id));
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    rows.push_back({static_cast<int>(stmt.ColumnInt64(0)), static_cast<int>(stmt.ColumnInt64(1)),
+                    static_cast<int>(stmt.ColumnInt64(2)), static_cast<int>(stmt.ColumnInt64(3)),
+                    stmt.ColumnInt64(4), OptionalDouble(stmt, 5), OptionalDouble(stmt, 6)});
+  }
+  return rows;
 }
 
 absl::Status ResultsReader::ForEachA21AndB(int64_t run_id,

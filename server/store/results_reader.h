@@ -14,6 +14,9 @@
 //   traces           the traces table (v3)
 //   provenance       the provenance table (v4); without it every run's
 //                    provenance is unknown (BuildSummary)
+//   module windows   the module_windows table (v8): a run's module rows
+//                    reduced over its final window; without it (or for a
+//                    run of an older build) readers reduce module_trials
 // A database of a newer schema version is read as long as these exist.
 //
 // Thread safety: thread-compatible. A reader is one SQLite connection; use it
@@ -46,9 +49,10 @@ struct StoreLayout {
   std::array<bool, kTrialScalarCount> has_trial_scalar{};
   std::string a21_source;  // "module_metrics", "module_trials.a21" or "" (none)
   bool has_traces = false;
-  bool has_trial_metrics = false;  // table trial_metrics (schema 3+)
-  bool has_provenance = false;     // the provenance table (v4)
-  bool has_sweep_runs = false;     // sweep_runs (v7); before it a run had one sweep
+  bool has_trial_metrics = false;   // table trial_metrics (schema 3+)
+  bool has_provenance = false;      // the provenance table (v4)
+  bool has_sweep_runs = false;      // sweep_runs (v7); before it a run had one sweep
+  bool has_module_windows = false;  // the module_windows table (v8)
 };
 
 // The done runs that share one build (every column of the provenance table
@@ -130,6 +134,15 @@ struct ModuleTrialRow {
   std::optional<double> likelihood;
 };
 
+// One row of module_windows (v8): module `module`'s means over the trials of
+// `condition` in first_trial..last_trial (steps > 0), `trials` of them.
+struct ModuleWindowRow {
+  int first_trial = 0, last_trial = 0;
+  int module = 0, condition = 0;
+  int64_t trials = 0;
+  std::optional<double> responsibility, likelihood;  // empty where NULL
+};
+
 // A module's learned a21 or b in one trial (module_metrics, or
 // module_trials.a21 in older stores).
 struct ModuleMetricRow {
@@ -200,6 +213,9 @@ class ResultsReader {
   // The module rows of trials >= first_trial, in (trial, module) order.
   absl::Status ForEachModuleTrial(int64_t run_id, int first_trial,
                                   absl::FunctionRef<void(const ModuleTrialRow&)> f);
+  // The module_windows rows of a run in (last_trial, module, condition)
+  // order; none in a store without the table (layout().has_module_windows).
+  absl::StatusOr<std::vector<ModuleWindowRow>> ModuleWindows(int64_t run_id);
   // a21 and b per (trial, module) in (trial, module) order, from
   // layout().a21_source (nothing without one).
   absl::Status ForEachA21AndB(int64_t run_id, absl::FunctionRef<void(const ModuleMetricRow&)> f);

@@ -67,6 +67,16 @@ absl::Status ValidateResult(const RunResult& result, std::string_view what) {
       return absl::InvalidArgumentError(
           absl::StrCat(Sv(what), ": trial ", t.trial, " has a ragged trace"));
     }
+    const size_t cells = t.window_responsibility.size();
+    if (t.window_first > t.trial || t.window_first < 0 ||
+        (t.window_first > 0 &&
+         (t.window_trials.empty() || cells % t.window_trials.size() != 0 ||
+          (!t.window_likelihood.empty() && t.window_likelihood.size() != cells)))) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(Sv(what), ": trial ", t.trial, " has a malformed module window (from trial ",
+                       t.window_first, ", ", t.window_trials.size(), " conditions, ", cells,
+                       " responsibilities, ", t.window_likelihood.size(), " likelihoods)"));
+    }
     if (t.likelihood.size() > t.responsibility.size()) {
       return absl::InvalidArgumentError(absl::StrCat(Sv(what), ": trial ", t.trial, " has ",
                                                      t.likelihood.size(), " likelihoods but only ",
@@ -335,6 +345,8 @@ struct ResultsStore::Impl {
   Stmt insert_module_metric;   // ?1 run_id, ?2 trial, ?3 module, ?4 name, ?5 value
   Stmt insert_module_metrics;  // kRowsPerInsert rows of insert_module_metric: ?1, then 4 per row
   Stmt insert_trace;           // ?1 run_id, ?2 trial, ?3 columns, ?4 data
+  Stmt insert_module_window;   // ?1 run_id, ?2 first, ?3 last, ?4 module, ?5 condition, ?6 trials,
+                               // ?7 responsibility, ?8 likelihood
   Stmt insert_provenance;      // every column of kProvenance, in order
   Stmt list_runs;              // ?1 sweep_id
   Stmt list_runs_with_status;  // ?1 sweep_id, ?2 status
@@ -374,6 +386,8 @@ struct ResultsStore::Impl {
   // identity is linked, any other is inserted as pending first.
   absl::Status PlanRuns(int64_t sweep_id, std::span<const PlannedRun> runs);
   absl::Status InsertResults(int64_t run_id, const RunResult& result);
+  // The module_windows rows of the window that ends with trial `t`.
+  absl::Status InsertModuleWindow(const TrialMetrics& t);
   // The run's provenance row (none when result.provenance.process is null).
   absl::Status InsertProvenance(int64_t run_id, const RunProvenance& p, int64_t attempt);
   struct RunStateRow {
@@ -428,6 +442,7 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
       {&insert_module_metrics,
        InsertSql(kModuleMetrics, static_cast<int>(kRowsPerInsert), "INSERT OR FAIL")},
       {&insert_trace, InsertSql(kTraces)},
+      {&insert_module_window, InsertSql(kModuleWindows)},
       {&insert_provenance, InsertSql(kProvenance)},
       {&insert_trials, InsertSql(kTrials, static_cast<int>(kRowsPerInsert), "INSERT OR FAIL")},
       {&insert_module_trial, InsertSql(kModuleTrials)},
@@ -518,9 +533,10 @@ absl::Status ResultsStore::Impl::PlanRuns(int64_t sweep_id, std::span<const Plan
 
 absl::Status ResultsStore::Impl::InsertResults(int64_t run_id, const RunResult& result) {
   // Bindings survive a reset: the run id (?1 of every statement) is bound once.
-  for (Stmt* stmt : {&insert_trial, &insert_trials, &insert_module_trial, &insert_module_trials,
-                     &insert_snapshot, &insert_trial_metric, &insert_trial_metrics,
-                     &insert_module_metric, &insert_module_metrics, &insert_trace}) {
+  for (Stmt* stmt :
+       {&insert_trial, &insert_trials, &insert_module_trial, &insert_module_trials,
+        &insert_snapshot, &insert_trial_metric, &insert_trial_metrics, &insert_module_metric,
+        &insert_module_metrics, &insert_trace, &insert_module_window}) {
     MMRL_RETURN_IF_ERROR(stmt->Bind(1, run_id));
   }
   const std::span<const TrialMetrics> trials(result.trials);
@@ -612,6 +628,7 @@ absl::Status ResultsStore::Impl::InsertResults(int64_t run_id, const RunResult& 
       MMRL_RETURN_IF_ERROR(insert_trace.Bind(4, std::string_view(json)));
       MMRL_RETURN_IF_ERROR(insert_trace.Run());
     }
+    if (t.window_first > 0) MMRL_RETURN_IF_ERROR(InsertModuleWindow(t));
   }
   for (const ModuleSnapshot& s : result.snapshots) {
     FormatJsonArray(s.values, &json);
@@ -646,6 +663,37 @@ absl::Status ResultsStore::Impl::InsertModuleRows(std::span<const TrialMetrics> 
         MMRL_RETURN_IF_ERROR(one.status());
         MMRL_RETURN_IF_ERROR(insert_module_trial.Run());
       }
+    }
+  }
+  return absl::OkStatus();
+}
+
+static_assert(ColumnIndex(kModuleWindows, "likelihood") == 7 && kModuleWindows.columns.size() == 8);
+absl::Status ResultsStore::Impl::InsertModuleWindow(const TrialMetrics& t) {
+  const size_t conditions = t.window_trials.size();
+  if (conditions == 0) return absl::OkStatus();
+  const size_t modules = t.window_responsibility.size() / conditions;
+  Stmt& stmt = insert_module_window;
+  MMRL_RETURN_IF_ERROR(stmt.Bind(2, t.window_first));
+  MMRL_RETURN_IF_ERROR(stmt.Bind(3, t.trial));
+  for (size_t i = 0; i < modules; ++i) {
+    MMRL_RETURN_IF_ERROR(stmt.Bind(4, static_cast<int64_t>(i)));
+    for (size_t c = 0; c < conditions; ++c) {
+      const size_t cell = i * conditions + c;
+      const bool any = t.window_trials[c] > 0;
+      MMRL_RETURN_IF_ERROR(stmt.Bind(5, static_cast<int64_t>(c)));
+      MMRL_RETURN_IF_ERROR(stmt.Bind(6, static_cast<int64_t>(t.window_trials[c])));
+      if (any) {
+        MMRL_RETURN_IF_ERROR(stmt.Bind(7, t.window_responsibility[cell]));
+      } else {
+        MMRL_RETURN_IF_ERROR(stmt.BindNull(7));
+      }
+      if (any && cell < t.window_likelihood.size()) {
+        MMRL_RETURN_IF_ERROR(stmt.Bind(8, t.window_likelihood[cell]));
+      } else {
+        MMRL_RETURN_IF_ERROR(stmt.BindNull(8));
+      }
+      MMRL_RETURN_IF_ERROR(stmt.Run());
     }
   }
   return absl::OkStatus();

@@ -26,7 +26,7 @@
 namespace mmrl::store {
 
 // The schema version of this build, in PRAGMA user_version.
-inline constexpr int kSchemaVersion = 7;
+inline constexpr int kSchemaVersion = 8;
 
 struct ColumnDef {
   std::string_view name;
@@ -233,6 +233,29 @@ inline constexpr TableDef kSweepRuns = {
     "sweep_runs",    7,    kSweepRunColumns, "sweep_id, run_key", "",
     kReferencesRuns, true, kSweepRunIndexes};
 
+// v8: the reduction of a run's module rows over a window of its trials (a
+// modular run's final window, the last fifth; runner/recording.h), per module
+// and condition, whatever the run's recording kept of module_trials: what
+// Section 4.1's specialisation reads (core/hunting/specialisation.h).
+inline constexpr ColumnDef kModuleWindowColumns[] = {
+    {"run_id", "INTEGER", "NOT NULL", 8},
+    {"first_trial", "INTEGER", "NOT NULL", 8},  // the window's trials, 1-based inclusive
+    {"last_trial", "INTEGER", "NOT NULL", 8},
+    {"module", "INTEGER", "NOT NULL", 8},                     // 0-based
+    {"condition", "INTEGER", "NOT NULL", 8},                  // trials.condition
+    {"trials", "INTEGER", "NOT NULL CHECK(trials >= 0)", 8},  // of that condition, steps > 0
+    {"responsibility", "REAL", "", 8},  // mean over those trials; NULL when trials is 0
+    {"likelihood", "REAL", "", 8},      // NULL also when the agent reports none
+};
+inline constexpr TableDef kModuleWindows = {"module_windows",
+                                            8,
+                                            kModuleWindowColumns,
+                                            "run_id, last_trial, module, condition",
+                                            "",
+                                            kReferencesRuns,
+                                            true,
+                                            {}};
+
 // The trials columns after condition hold named per-trial scalars
 // (TrialMetrics::scalars) of the same name: the writer fills them by name and
 // the reader returns them by TrialScalar(name) (TrialRow::scalars).
@@ -244,7 +267,7 @@ inline constexpr size_t kTrialScalarCount = std::size(kTrialColumns) - kFirstTri
 // Every table, in creation order (a table's references come before it).
 inline constexpr const TableDef* kTables[] = {
     &kSweeps,        &kRuns,   &kTrials,     &kModuleTrials, &kSnapshots, &kTrialMetrics,
-    &kModuleMetrics, &kTraces, &kProvenance, &kRetries,      &kSweepRuns};
+    &kModuleMetrics, &kTraces, &kProvenance, &kRetries,      &kSweepRuns, &kModuleWindows};
 
 // ---- The views (v6): stable, documented read-only queries over the tables ----
 //

@@ -270,9 +270,10 @@ TEST_F(ResultsStoreTest, OpenCreatesTheCurrentSchema) {
   std::set<std::string> tables;
   raw.ForEachRow("SELECT name FROM sqlite_schema WHERE type = 'table'",
                  [&](sqlite3_stmt* s) { tables.insert(RawDb::ColumnText(s, 0)); });
-  EXPECT_EQ(tables, (std::set<std::string>{"module_metrics", "module_trials", "provenance",
-                                           "retries", "runs", "snapshots", "sweep_runs", "sweeps",
-                                           "traces", "trial_metrics", "trials"}));
+  EXPECT_EQ(tables,
+            (std::set<std::string>{"module_metrics", "module_trials", "module_windows",
+                                   "provenance", "retries", "runs", "snapshots", "sweep_runs",
+                                   "sweeps", "traces", "trial_metrics", "trials"}));
   EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'index' AND "
                     "name = 'runs_by_sweep_status'"),
             1);
@@ -283,8 +284,9 @@ TEST_F(ResultsStoreTest, OpenCreatesTheCurrentSchema) {
   EXPECT_EQ(raw.Int("SELECT \"unique\" FROM pragma_index_list('runs') WHERE name = "
                     "'runs_by_identity'"),
             1);
-  for (const std::string table : {"trials", "module_trials", "snapshots", "trial_metrics",
-                                  "module_metrics", "traces", "provenance", "retries"}) {
+  for (const std::string table :
+       {"trials", "module_trials", "snapshots", "trial_metrics", "module_metrics", "traces",
+        "provenance", "retries", "module_windows"}) {
     EXPECT_EQ(
         raw.Text("SELECT \"table\" || '.' || \"to\" FROM pragma_foreign_key_list('" + table + "')"),
         "runs.run_id")
@@ -302,7 +304,7 @@ TEST_F(ResultsStoreTest, OpenCreatesTheCurrentSchema) {
   // Reopening an up-to-date database changes nothing.
   ASSERT_NE(OpenStore(), nullptr);
   EXPECT_EQ(raw.Int("PRAGMA user_version"), kSchemaVersion);
-  EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'table'"), 11);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'table'"), 12);
 }
 
 TEST_F(ResultsStoreTest, MigratesAVersion1Database) {
@@ -433,10 +435,25 @@ TEST_F(ResultsStoreTest, InsertCompletedRunRoundTripsBitExactly) {
   RunResult result;
   result.run_id = 12345;  // ignored: the store assigns the id
   result.trials = {
-      {1, 17, kPointThree, true, 2, {kPointThree, 0.7}, {1.0 / 3.0, 2.0 / 3.0}, {}, {}, {}, {}},
-      {2, 0, -1.5e-300, false, 3, {0.5, 0.5}, {0.0, 0.0}, {}, {}, {}, {}},
-      {3, 200, 1e22, false, 0, {0.25, 0.75}, {0.125}, {}, {}, {}, {}},  // likelihood of module 1
-                                                                        // missing
+      {1,
+       17,
+       kPointThree,
+       true,
+       2,
+       {kPointThree, 0.7},
+       {1.0 / 3.0, 2.0 / 3.0},
+       {},
+       {},
+       {},
+       {},
+       0,
+       {},
+       {},
+       {}},
+      {2, 0, -1.5e-300, false, 3, {0.5, 0.5}, {0.0, 0.0}, {}, {}, {}, {}, 0, {}, {}, {}},
+      {3, 200, 1e22, false, 0, {0.25, 0.75}, {0.125}, {}, {}, {}, {}, 0, {}, {}, {}},  // likelihood
+                                                                                       // of module
+                                                                                       // 1 missing
   };
   const std::vector<double> values = {
       kPointThree,    1.0 / 3.0,    -0.0, 5e-324, std::numeric_limits<double>::max(),

@@ -215,12 +215,13 @@ TEST_F(ViewsTest, AVersion5StoreGetsTheViewsAndOlderReadersAnswerWithout) {
     ASSERT_TRUE(store.ok());
     AddRun(**store, "hunting", "flat-q", {7, 7, 7, 7, 7}, {1, 1, 1, 1, 1}, {});
   }
-  // Back to version 5: the views and version 7's identity dropped, as a v5
-  // build left it.
+  // Back to version 5: the views, version 7's identity and module_windows (v8)
+  // dropped, as a v5 build left it.
   sqlite3* h = nullptr;
   ASSERT_EQ(sqlite3_open(path_.c_str(), &h), SQLITE_OK);
   ASSERT_EQ(sqlite3_exec(h,
                          "DROP VIEW run_summary; DROP VIEW run_config; DROP TABLE sweep_runs; "
+                         "DROP TABLE module_windows; "
                          "DROP INDEX runs_by_identity; ALTER TABLE runs DROP COLUMN identity; "
                          "PRAGMA user_version = 5",
                          nullptr, nullptr, nullptr),

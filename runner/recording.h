@@ -1,0 +1,45 @@
+// What a run stores of its module rows (config.proto Recording), applied to a
+// finished run's result on the thread that computed it (runner::ExecuteRun,
+// after the trial loop, so the farm's worker streams only what the run keeps),
+// and the reduction every modular run stores whatever its recording: the
+// means of its module rows over its final window, per module and condition
+// (core/run.h TrialMetrics::window_*, carried by the run's last trial; the
+// store's module_windows table). Section 4.1's specialisation and Figure 3's
+// labels read that reduction (core/hunting/specialisation.h), so a study that
+// keeps no module rows keeps every figure that needs only them.
+//
+// Thread safety: pure functions.
+#pragma once
+
+#include <string>
+
+#include "absl/status/status.h"
+#include "core/run_result.h"
+#include "mmrl/v1/config.pb.h"
+
+namespace mmrl::runner {
+
+// The first trial of a run's final window: its last fifth (at least one
+// trial), the window of the report's final performance and the claims' FINAL.
+int FinalWindowFirst(int trials);
+
+// OK, or INVALID_ARGUMENT naming the field under `where` ("recording" or
+// "studies[0].recording"): an unknown module_trials mode, EVERY with every
+// < 1, every set with another mode.
+absl::Status ValidateRecording(const v1::Recording& recording, const std::string& where);
+
+// Whether a run recorded under `recording` stores the module rows of `trial`.
+bool KeepsModuleRows(const v1::Recording& recording, int trial);
+// Whether it stores every trial's module rows (mode ALL).
+bool KeepsAllModuleRows(const v1::Recording& recording);
+// "ALL", "NONE", "EVERY 100": the mode as a sweep file spells it.
+std::string RecordingText(const v1::Recording& recording);
+
+// Reduces the module rows of `result` over its final window onto its last
+// trial (a modular run only: window_first, window_trials,
+// window_responsibility, window_likelihood; `num_conditions` is the run's
+// TrialShape::num_conditions), then drops the module rows `recording` does
+// not keep. The trials' other fields are untouched.
+void ApplyRecording(const v1::Recording& recording, int num_conditions, RunResult* result);
+
+}  // namespace mmrl::runner
