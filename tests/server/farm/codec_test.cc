@@ -4,6 +4,7 @@
 #include <grpcpp/grpcpp.h>
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdlib>
@@ -73,6 +74,47 @@ TEST(FarmCodecTest, TrialsRoundTripBitExactly) {
     ASSERT_EQ(out[i].likelihood.size(), in[i].likelihood.size());
   }
   EXPECT_TRUE(std::isnan(out[1].likelihood[0]));
+}
+
+TEST(FarmCodecTest, AFinalWindowReductionAndTrialsWithoutModuleRowsRoundTrip) {
+  // A run recorded with module_trials NONE (runner/recording.h): no module
+  // rows, the final window's reduction on its last trial.
+  std::vector<TrialMetrics> in(5);
+  for (int t = 1; t <= 5; ++t) {
+    in[t - 1].trial = t;
+    in[t - 1].steps = 3 * t;
+    in[t - 1].condition = t % 4;
+  }
+  TrialMetrics& last = in.back();
+  last.window_first = 5;
+  last.window_trials = {0, 1};
+  last.window_responsibility = {0.0, 0.1 + 0.2, 0.0, 1.0 / 3.0};
+  last.window_likelihood = {0.0, 0.7, 0.0, 2.0 / 3.0};
+  v1::RunMetrics msg;
+  EncodeTrials(in, &msg);
+  std::vector<TrialMetrics> out;
+  NameTable names;
+  ASSERT_TRUE(DecodeTrials(msg, &names, &out).ok());
+  ASSERT_EQ(out.size(), in.size());
+  for (size_t i = 0; i < in.size(); ++i) {
+    EXPECT_TRUE(out[i].responsibility.empty());
+    EXPECT_TRUE(out[i].likelihood.empty());
+    EXPECT_EQ(out[i].window_first, in[i].window_first);
+    EXPECT_EQ(out[i].window_trials, in[i].window_trials);
+    EXPECT_EQ(out[i].window_responsibility, in[i].window_responsibility);  // bit for bit
+    EXPECT_EQ(out[i].window_likelihood, in[i].window_likelihood);
+  }
+  EXPECT_EQ(BufferedBytes(msg), BufferedBytes(out, {}));
+  // A window_first that is not an integer does not fit its field.
+  v1::RunMetrics bad = msg;
+  const int column = static_cast<int>(
+      std::find(TrialScalarFields().begin(), TrialScalarFields().end(), "window_first") -
+      TrialScalarFields().begin());
+  ASSERT_LT(column, bad.scalars_size());
+  bad.mutable_scalars(column)->set_values(4, 4.5);
+  std::vector<TrialMetrics> refused(1);
+  EXPECT_TRUE(absl::IsInvalidArgument(DecodeTrials(bad, &names, &refused)));
+  EXPECT_EQ(refused.size(), 1u);
 }
 
 std::vector<TrialMetrics> PendulumTrials() {
