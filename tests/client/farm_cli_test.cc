@@ -34,7 +34,10 @@ std::string Digest(const std::string& db) {
         "SELECT r.run_key, m.trial, m.module, quote(m.responsibility), quote(m.likelihood) FROM "
         "module_trials m JOIN runs r USING(run_id) ORDER BY 1, 2, 3",
         "SELECT r.run_key, s.trial, s.module, s.kind, s.data FROM snapshots s JOIN runs r "
-        "USING(run_id) ORDER BY 1, 2, 3, 4"}) {
+        "USING(run_id) ORDER BY 1, 2, 3, 4",
+        "SELECT r.run_key, w.first_trial, w.last_trial, w.module, w.condition, w.trials, "
+        "quote(w.responsibility), quote(w.likelihood) FROM module_windows w JOIN runs r "
+        "USING(run_id) ORDER BY 1, 3, 4, 5"}) {
     sqlite3_stmt* st = nullptr;
     EXPECT_EQ(sqlite3_prepare_v2(h, sql, -1, &st, nullptr), SQLITE_OK);
     while (sqlite3_step(st) == SQLITE_ROW) {
@@ -96,6 +99,40 @@ TEST_F(FarmCliTest, LocalEqualsRunSweepAndResumes) {
   EXPECT_EQ(changed.code, kExitUsage);
   EXPECT_NE(changed.err.find("different specification"), std::string::npos) << changed.err;
   EXPECT_EQ(Digest(Path("local.db")), digest);
+}
+
+// A study's recording through the farm: the workers stream only the module
+// rows it keeps and the final window's reduction, which the coordinator
+// accepts and stores as run-sweep does; a changed recording is a changed sweep.
+TEST_F(FarmCliTest, LocalStoresWhatTheRecordingKeepsAsRunSweepDoes) {
+  const std::string recorded = Path("recorded.json");
+  std::ofstream(recorded) << R"({"name": "rec", "studies": [{"experiment": "hunting",
+      "agents": [{"agent": "cql"}, {"agent": "mmrl"}], "seeds": 2, "trials": 80,
+      "recording": {"module_trials": "EVERY", "every": 20}},
+      {"experiment": "hunting", "agents": [{"agent": "mmrl", "set": {"eta_f": 0.2}}],
+      "seeds": 1, "trials": 60, "recording": {"module_trials": "NONE"}}]})";
+  const Result local =
+      Cli({"local", recorded, "--db", Path("local.db"), "--workers", "2", "--quiet"});
+  ASSERT_EQ(local.code, 0) << local.err;
+  const Result sweep = Cli({"run-sweep", recorded, "--db", Path("in_process.db"), "--quiet"});
+  ASSERT_EQ(sweep.code, 0) << sweep.err;
+  EXPECT_EQ(Digest(Path("local.db")), Digest(Path("in_process.db")));
+  const Result kept = Cli({"query",
+                           "SELECT (SELECT count(*) || ',' || count(DISTINCT trial) || ',' || "
+                           "min(trial) FROM module_trials) || ';' || (SELECT count(DISTINCT "
+                           "run_id) || ',' || count(*) FROM module_windows)",
+                           "--db", Path("local.db"), "--csv"});
+  ASSERT_EQ(kept.code, 0) << kept.err;
+  // 4 runs x 4 trials (20, 40, 60, 80) x 4 modules; 5 runs x 4 modules x 4 kinds.
+  EXPECT_NE(kept.out.find("64,4,20;5,80"), std::string::npos) << kept.out;
+
+  std::ofstream(Path("changed.json")) << R"({"name": "rec", "studies": [{"experiment": "hunting",
+      "agents": [{"agent": "cql"}, {"agent": "mmrl"}], "seeds": 2, "trials": 80},
+      {"experiment": "hunting", "agents": [{"agent": "mmrl", "set": {"eta_f": 0.2}}],
+      "seeds": 1, "trials": 60, "recording": {"module_trials": "NONE"}}]})";
+  const Result changed = Cli({"local", Path("changed.json"), "--db", Path("local.db")});
+  EXPECT_EQ(changed.code, kExitUsage);
+  EXPECT_NE(changed.err.find("recording"), std::string::npos) << changed.err;
 }
 
 TEST_F(FarmCliTest, QueryPrintsCsvAndJsonAndRefusesWrites) {
