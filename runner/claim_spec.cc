@@ -428,8 +428,17 @@ absl::Status CheckModuleMetric(const v1::Statistic& s, const v1::RunSpec& exampl
 // rather than left with nothing to read.
 absl::Status CheckKeepsModuleRows(const v1::Statistic& s, std::span<const ExpandedRun* const> arm,
                                   const std::string& where, const std::string& arm_name) {
-  if (s.kind() != v1::Statistic::MODULE_METRIC ||
-      (s.metric() != "responsibility" && s.metric() != "likelihood")) {
+  if (s.kind() != v1::Statistic::MODULE_METRIC) return absl::OkStatus();
+  if (s.metric() != "responsibility" && s.metric() != "likelihood") {
+    for (const ExpandedRun* run : arm) {
+      if (KeepsModuleMetric(run->spec.recording(), s.metric())) continue;
+      return Invalid(where + ".statistic.metric",
+                     absl::StrCat("'", s.metric(), "' is a module metric that studies[", run->study,
+                                  "].recording.module_metrics (",
+                                  absl::StrJoin(run->spec.recording().module_metrics(), ", "),
+                                  ") does not keep for the runs ", arm_name, " selects (",
+                                  run->run_key, "); add it there"));
+    }
     return absl::OkStatus();
   }
   for (const ExpandedRun* run : arm) {

@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "runner/recording.h"
 #include "runner/registry.h"
 
@@ -129,6 +130,15 @@ absl::Status CheckTrial(const MetricsRules& rules, const TrialMetrics& t) {
   if (!t.module_scalars.empty() && static_cast<int>(t.module_scalars.size()) != rules.num_modules) {
     return Bad(t, absl::StrCat("module scalars for ", t.module_scalars.size(),
                                " modules; this run has ", rules.num_modules));
+  }
+  for (const std::vector<NamedValue>& module : t.module_scalars) {
+    for (const NamedValue& v : module) {
+      if (!KeepsModuleMetric(rules.recording, v.name)) {
+        return Bad(t, absl::StrCat("module metric '", v.name,
+                                   "', which the run's recording does not keep (module_metrics ",
+                                   absl::StrJoin(rules.recording.module_metrics(), ", "), ")"));
+      }
+    }
   }
   if (!t.trace_columns.empty() || !t.trace.empty()) {
     if (rules.trace_trials.count(t.trial) == 0) {

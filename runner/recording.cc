@@ -1,8 +1,12 @@
 #include "runner/recording.h"
 
 #include <algorithm>
+#include <set>
+#include <vector>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 
 namespace mmrl::runner {
 
@@ -26,7 +30,49 @@ absl::Status ValidateRecording(const v1::Recording& recording, const std::string
         absl::StrCat(where, ".every: only with module_trials EVERY, got ", recording.every(),
                      " with ", v1::Recording::ModuleRows_Name(recording.module_trials())));
   }
+  std::set<std::string> seen;
+  for (int i = 0; i < recording.module_metrics_size(); ++i) {
+    const std::string& name = recording.module_metrics(i);
+    const std::string field = absl::StrCat(where, ".module_metrics[", i, "]");
+    const bool valid =
+        !name.empty() && name.size() <= 64 && std::all_of(name.begin(), name.end(), [](char c) {
+          return absl::ascii_isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' ||
+                 c == '-';
+        });
+    if (!valid) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          field, ": '", name, "' is not a metric name ([A-Za-z0-9_.-], 1 to 64 characters)"));
+    }
+    if (!seen.insert(name).second) {
+      return absl::InvalidArgumentError(absl::StrCat(field, ": '", name, "' is given twice"));
+    }
+  }
   return absl::OkStatus();
+}
+
+absl::Status CheckRecordedModuleMetrics(const v1::Recording& recording, const TrialMetrics& trial,
+                                        const std::string& where) {
+  std::vector<std::string> reported;
+  if (!trial.module_scalars.empty()) {
+    for (const NamedValue& v : trial.module_scalars.front()) reported.emplace_back(v.name);
+  }
+  for (int i = 0; i < recording.module_metrics_size(); ++i) {
+    const std::string& name = recording.module_metrics(i);
+    if (std::find(reported.begin(), reported.end(), name) != reported.end()) continue;
+    return absl::InvalidArgumentError(absl::StrCat(
+        where, ".module_metrics[", i, "]: the runs report no module metric '", name, "' (",
+        reported.empty() ? "they report none" : "they report " + absl::StrJoin(reported, ", "),
+        ")"));
+  }
+  return absl::OkStatus();
+}
+
+bool KeepsModuleMetric(const v1::Recording& recording, std::string_view name) {
+  if (recording.module_metrics().empty()) return true;
+  for (const std::string& kept : recording.module_metrics()) {
+    if (kept == name) return true;
+  }
+  return false;
 }
 
 bool KeepsModuleRows(const v1::Recording& recording, int trial) {
@@ -91,6 +137,14 @@ void ApplyRecording(const v1::Recording& recording, int num_conditions, RunResul
     last.window_trials = std::move(count);
     last.window_responsibility = std::move(resp);
     last.window_likelihood = std::move(lik);
+  }
+  if (!recording.module_metrics().empty()) {
+    for (TrialMetrics& t : trials) {
+      for (std::vector<NamedValue>& module : t.module_scalars) {
+        std::erase_if(module,
+                      [&](const NamedValue& v) { return !KeepsModuleMetric(recording, v.name); });
+      }
+    }
   }
   if (KeepsAllModuleRows(recording)) return;
   for (TrialMetrics& t : trials) {

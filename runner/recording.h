@@ -12,6 +12,7 @@
 #pragma once
 
 #include <string>
+#include <string_view>
 
 #include "absl/status/status.h"
 #include "core/run_result.h"
@@ -25,8 +26,16 @@ int FinalWindowFirst(int trials);
 
 // OK, or INVALID_ARGUMENT naming the field under `where` ("recording" or
 // "studies[0].recording"): an unknown module_trials mode, EVERY with every
-// < 1, every set with another mode.
+// < 1, every set with another mode, a module_metrics name that is not a
+// metric name ([A-Za-z0-9_.-], 1 to 64) or given twice. Whether the runs
+// report the names is checked against a run (CheckRecordedModuleMetrics).
 absl::Status ValidateRecording(const v1::Recording& recording, const std::string& where);
+// OK, or INVALID_ARGUMENT naming `where`.module_metrics[i] when a name the
+// recording keeps is not one that `trial` (a trial of the run) reports.
+absl::Status CheckRecordedModuleMetrics(const v1::Recording& recording, const TrialMetrics& trial,
+                                        const std::string& where);
+// Whether a run recorded under `recording` stores the module scalar `name`.
+bool KeepsModuleMetric(const v1::Recording& recording, std::string_view name);
 
 // Whether a run recorded under `recording` stores the module rows of `trial`.
 bool KeepsModuleRows(const v1::Recording& recording, int trial);
@@ -39,7 +48,8 @@ std::string RecordingText(const v1::Recording& recording);
 // trial (a modular run only: window_first, window_trials,
 // window_responsibility, window_likelihood; `num_conditions` is the run's
 // TrialShape::num_conditions), then drops the module rows `recording` does
-// not keep. The trials' other fields are untouched.
+// not keep, and the module scalars whose names it does not keep. The trials'
+// other fields are untouched.
 void ApplyRecording(const v1::Recording& recording, int num_conditions, RunResult* result);
 
 }  // namespace mmrl::runner

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <set>
 
 #include "absl/strings/str_cat.h"
@@ -14,6 +15,7 @@
 #include "runner/config.h"
 #include "runner/json_depth.h"
 #include "runner/recording.h"
+#include "runner/registry.h"
 
 namespace mmrl::runner {
 
@@ -211,6 +213,36 @@ absl::Status ValidateStudy(const v1::Study& study, const std::string& where) {
   return ValidateRecording(study.recording(), where + ".recording");
 }
 
+// The module_metrics names a study's recording keeps must be names its runs
+// report (an agent of the study that reports none, e.g. the actor-critic
+// beside MLQC, has nothing to filter): checked on one trial of the first run
+// of each of its agents.
+absl::Status CheckRecordedNames(const v1::Sweep& sweep, const std::vector<ExpandedRun>& runs) {
+  for (int si = 0; si < sweep.studies_size(); ++si) {
+    const v1::Recording& recording = sweep.studies(si).recording();
+    if (recording.module_metrics().empty()) continue;
+    const std::string where = absl::StrCat("studies[", si, "].recording");
+    std::set<std::string> agents;
+    TrialMetrics reported;  // the union of the agents' module metric names, as one module row
+    reported.module_scalars.resize(1);
+    std::set<std::string> names;
+    for (const ExpandedRun& run : runs) {
+      if (run.study != si || !agents.insert(run.spec.agent()).second) continue;
+      absl::StatusOr<std::unique_ptr<Run>> made = MakeRun(run.spec);
+      if (!made.ok()) return Invalid(where, std::string(made.status().message()));
+      TrialMetrics trial;
+      (*made)->RunTrial(&trial);
+      if (trial.module_scalars.empty()) continue;
+      for (const NamedValue& v : trial.module_scalars.front()) {
+        if (names.insert(v.name).second) reported.module_scalars[0].push_back(v);
+      }
+    }
+    if (names.empty()) reported.module_scalars.clear();
+    MMRL_RETURN_IF_ERROR(CheckRecordedModuleMetrics(recording, reported, where));
+  }
+  return absl::OkStatus();
+}
+
 // Appends the axes of `grid` to *axes: each needs a key, not already on
 // another axis (*axis_keys), and at least one value.
 absl::Status AddAxes(const google::protobuf::RepeatedPtrField<v1::Axis>& grid,
@@ -273,7 +305,9 @@ absl::Status ExpandArm(const v1::Study& study, int si, int ai, const std::string
   *base->mutable_trace_trials() = study.trace_trials();
   // Only a recording that keeps less is named in the run's configuration: a
   // study that spells out the default stores the same runs.config text.
-  if (!KeepsAllModuleRows(study.recording())) *base->mutable_recording() = study.recording();
+  if (!KeepsAllModuleRows(study.recording()) || !study.recording().module_metrics().empty()) {
+    *base->mutable_recording() = study.recording();
+  }
   std::set<std::string> keys;
   MMRL_RETURN_IF_ERROR(ApplyMap(where, study.set(), &*base, &keys));
   MMRL_RETURN_IF_ERROR(ApplyMap(arm_where, arm.set(), &*base, &keys));
@@ -362,6 +396,7 @@ absl::StatusOr<std::vector<ExpandedRun>> ExpandSweep(const v1::Sweep& sweep, siz
       MMRL_RETURN_IF_ERROR(ExpandArm(study, si, ai, where, &seen, &runs));
     }
   }
+  MMRL_RETURN_IF_ERROR(CheckRecordedNames(sweep, runs));
   MMRL_RETURN_IF_ERROR(ValidateClaims(sweep, runs));
   return runs;
 }

@@ -116,6 +116,85 @@ TEST(RecordingTest, AClaimOnModuleRowsAStudyDoesNotKeepIsRefusedAtPlanning) {
   EXPECT_TRUE(expand(R"(, "recording": {"module_trials": "NONE"})", check).ok());
 }
 
+v1::RunSpec MlqcSpec(const std::vector<std::string>& kept) {
+  absl::StatusOr<v1::RunSpec> spec = NewRunSpec("pendulum", "mlqc");
+  EXPECT_TRUE(spec.ok()) << spec.status();
+  spec->set_trials(3);
+  spec->set_seed(2);
+  EXPECT_TRUE(ApplyOverride(&*spec, "env.trial_time", "2").ok());
+  for (const std::string& name : kept) spec->mutable_recording()->add_module_metrics(name);
+  const absl::Status s = Resolve(&*spec);
+  EXPECT_TRUE(s.ok()) << s;
+  return *spec;
+}
+
+TEST(RecordingTest, ModuleMetricsKeepOnlyTheNamesGivenAndTheRestOfTheRun) {
+  v1::Recording bad;
+  bad.add_module_metrics("a21");
+  bad.add_module_metrics("a 21");
+  ExpectRefused(ValidateRecording(bad, "studies[2].recording"),
+                {"studies[2].recording.module_metrics[1]", "'a 21'", "not a metric name"});
+  bad.set_module_metrics(1, "a21");
+  ExpectRefused(ValidateRecording(bad, "recording"),
+                {"recording.module_metrics[1]", "given twice"});
+
+  absl::StatusOr<RunResult> all = ExecuteRun(MlqcSpec({}));
+  const v1::RunSpec spec = MlqcSpec({"b", "a21"});
+  absl::StatusOr<RunResult> kept = ExecuteRun(spec);
+  ASSERT_TRUE(all.ok() && kept.ok());
+  absl::StatusOr<MetricsRules> rules = MetricsRulesOf(spec);
+  ASSERT_TRUE(rules.ok());
+  ASSERT_EQ(all->trials.size(), kept->trials.size());
+  for (size_t k = 0; k < all->trials.size(); ++k) {
+    const TrialMetrics& a = all->trials[k];
+    const TrialMetrics& b = kept->trials[k];
+    EXPECT_EQ(a.reward, b.reward);
+    EXPECT_EQ(a.responsibility, b.responsibility);
+    ASSERT_EQ(a.module_scalars.size(), b.module_scalars.size());
+    ASSERT_FALSE(b.module_scalars.empty());
+    for (size_t m = 0; m < a.module_scalars.size(); ++m) {
+      ASSERT_GT(a.module_scalars[m].size(), 2u);
+      ASSERT_EQ(b.module_scalars[m].size(), 2u);  // in the run's order: a21 before b
+      EXPECT_STREQ(b.module_scalars[m][0].name, "a21");
+      EXPECT_STREQ(b.module_scalars[m][1].name, "b");
+      EXPECT_EQ(b.module_scalars[m][0].value, FindValue(a.module_scalars[m], "a21"));
+      EXPECT_EQ(b.module_scalars[m][1].value, FindValue(a.module_scalars[m], "b"));
+    }
+    EXPECT_TRUE(CheckTrial(*rules, b).ok()) << CheckTrial(*rules, b);
+    ExpectRefused(CheckTrial(*rules, a),
+                  {"module metric", "does not keep", "module_metrics b, a21"});
+  }
+
+  // Planning: the names must be the runs' own, and a claim must read what is kept.
+  auto expand = [](const std::string& experiment, const std::string& agent,
+                   const std::string& names, const std::string& claims) {
+    const std::string json = R"({"name": "r", "studies": [{"experiment": ")" + experiment +
+                             R"(", "agents": [{"agent": ")" + agent +
+                             R"("}], "set": {"trial_time": 2}, "seeds": 1, "trials": 3, )"
+                             R"("recording": {"module_metrics": )" +
+                             names + "}}]" + claims + "}";
+    absl::StatusOr<v1::Sweep> sweep = ParseSweepJson(json);
+    EXPECT_TRUE(sweep.ok()) << sweep.status();
+    return ExpandSweep(*sweep).status();
+  };
+  EXPECT_TRUE(expand("pendulum", "mlqc", R"(["a21", "b"])", "").ok());
+  ExpectRefused(expand("pendulum", "mlqc", R"(["a21", "a12"])", ""),
+                {"studies[0].recording.module_metrics[1]", "'a12'", "they report a21"});
+  ExpectRefused(expand("pendulum", "actor-critic", R"(["a21"])", ""),
+                {"studies[0].recording.module_metrics[0]", "report none"});
+  const std::string claim = R"(, "claims": [{"name": "c", "statistic": {"kind": "MODULE_METRIC",
+      "metric": "@NAME@", "lo": -100, "hi": 100}, "arm_a": {"agent": "mlqc"},
+      "relation": "AT_LEAST", "threshold": 0})";
+  auto with = [&](const std::string& metric) {
+    std::string c = claim;
+    c.replace(c.find("@NAME@"), 6, metric);
+    return c + "]";
+  };
+  EXPECT_TRUE(expand("pendulum", "mlqc", R"(["a21"])", with("a21")).ok());
+  ExpectRefused(expand("pendulum", "mlqc", R"(["a21"])", with("k")),
+                {"claims[0].statistic.metric", "'k'", "module_metrics (a21)", "add it there"});
+}
+
 TEST(RecordingTest, EveryModeComputesTheSameRunAndKeepsWhatItSays) {
   const int T = 60;
   absl::StatusOr<RunResult> all = ExecuteRun(MmrlSpec(T, v1::Recording::ALL));
