@@ -303,14 +303,21 @@ absl::Status ExpandArm(const v1::Study& study, int si, int ai, const std::string
   base->set_trials(study.trials());
   *base->mutable_snapshot_trials() = study.snapshot_trials();
   *base->mutable_trace_trials() = study.trace_trials();
-  // Only a recording that keeps less is named in the run's configuration: a
-  // study that spells out the default stores the same runs.config text.
-  if (!KeepsAllModuleRows(study.recording()) || !study.recording().module_metrics().empty()) {
-    *base->mutable_recording() = study.recording();
-  }
   std::set<std::string> keys;
   MMRL_RETURN_IF_ERROR(ApplyMap(where, study.set(), &*base, &keys));
   MMRL_RETURN_IF_ERROR(ApplyMap(arm_where, arm.set(), &*base, &keys));
+  // Only a recording that keeps less is named in the run's configuration, and
+  // only for a modular agent (one with module rows to keep): a study that
+  // spells out the default, or the actor-critic beside MLQC, stores the same
+  // runs.config text, hence the same run (runs.identity), as without it.
+  if (!KeepsAllModuleRows(study.recording()) || !study.recording().module_metrics().empty()) {
+    v1::RunSpec probe = *base;
+    *probe.mutable_recording() = study.recording();
+    if (Resolve(&probe).ok()) {
+      absl::StatusOr<std::unique_ptr<Run>> run = MakeRun(probe);
+      if (run.ok() && (*run)->num_modules() > 0) *base->mutable_recording() = study.recording();
+    }
+  }
   Axes axes;
   std::set<std::string> axis_keys;
   MMRL_RETURN_IF_ERROR(AddAxes(study.grid(), where, &axis_keys, &axes));

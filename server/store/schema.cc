@@ -152,6 +152,7 @@ absl::StatusOr<Collapsed> CollapseRunsByIdentity(Db& db) {
   std::vector<Stmt> drop;
   for (const TableDef* table : kTables) {
     if (table->references != kReferencesRuns || table == &kSweepRuns) continue;
+    if (table->since > 7) continue;  // added by a later step: not there yet (a v7 twin has none)
     MMRL_ASSIGN_OR_RETURN(
         Stmt d,
         db.Prepare(absl::StrCat("DELETE FROM ", Sv(table->name), " WHERE run_id = ?1"), false));

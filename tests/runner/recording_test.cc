@@ -13,6 +13,8 @@
 
 #include <gtest/gtest.h>
 
+#include "absl/strings/str_cat.h"
+
 #include "claims/run_checks.h"
 #include "core/hunting/specialisation.h"
 #include "runner/config.h"
@@ -320,7 +322,7 @@ TEST_F(RecordingStoreTest, AStoreKeepsTheReductionWhateverTheRecording) {
       plan.agent = "mmrl";
       plan.seed = 3;
       plan.trials = T;
-      plan.config_json = "{}";
+      plan.config_json = absl::StrCat("{\"recording\": ", static_cast<int>(mode), "}");
       absl::StatusOr<int64_t> id = (*s)->InsertCompletedRun(plan, *r);
       ASSERT_TRUE(id.ok()) << id.status();
       ids.push_back(*id);

@@ -1233,7 +1233,7 @@ TEST_F(ResultsStoreTest, MigratesVersion6TwinsIntoOneRunPerConfiguration) {
     const std::string x = Plan("x", 2).config_json, y = Plan("y", 2).config_json;
     ASSERT_EQ(
         raw.Exec(absl::StrCat(
-            "BEGIN; DROP TABLE sweep_runs; DROP INDEX runs_by_identity; "
+            "BEGIN; DROP TABLE sweep_runs; DROP TABLE module_windows; DROP INDEX runs_by_identity; "
             "ALTER TABLE runs DROP COLUMN identity; "
             "INSERT INTO sweeps(name, spec) VALUES('s2', '{}'), ('s3', '{}'); "
             "INSERT INTO runs(run_id, sweep_id, run_key, experiment, agent, seed, trials, config, "
