@@ -105,7 +105,10 @@ absl::StatusOr<bool> SameRows(Db& db, int64_t a, int64_t b) {
   for (const TableDef* table : {&kTrials, &kModuleTrials}) {
     std::string columns;
     for (const ColumnDef& c : table->columns) {
-      if (c.name != "run_id") absl::StrAppend(&columns, columns.empty() ? "" : ", ", Sv(c.name));
+      // The columns of version 7 (a later step's are not there yet).
+      if (c.name != "run_id" && c.since <= 7) {
+        absl::StrAppend(&columns, columns.empty() ? "" : ", ", Sv(c.name));
+      }
     }
     const std::string one =
         absl::StrCat("SELECT ", columns, " FROM ", Sv(table->name), " WHERE run_id = ");

@@ -3,6 +3,7 @@
 // whole sweeps (about a second in Release), so they carry the label
 // "experiment" and are kept out of the sanitizer run.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -30,6 +31,27 @@ double MeanSteps(const std::vector<TrialMetrics>& trials, int first, int last) {
   return sum / (last - first + 1);
 }
 
+// The specialisation over a run's final fifth, from the reduction its last
+// trial carries (runner/recording.h: the paper's hunting sweeps keep few or no
+// module rows, and every figure reads this reduction; it is MeasureSpecialisation's
+// matrix, bit for bit).
+hunting::Specialisation FinalWindowSpecialisation(const std::vector<TrialMetrics>& trials) {
+  const TrialMetrics& last = trials.back();
+  const int T = static_cast<int>(trials.size());
+  EXPECT_EQ(last.window_first, T - std::max(1, T / 5) + 1);
+  const size_t C = last.window_trials.size();
+  EXPECT_EQ(C, static_cast<size_t>(kNumPreyKinds));
+  std::vector<std::array<double, kNumPreyKinds>> likelihood;
+  if (C != static_cast<size_t>(kNumPreyKinds)) return hunting::SpecialisationOf(likelihood);
+  likelihood.resize(last.window_likelihood.size() / C);
+  for (size_t i = 0; i < likelihood.size(); ++i) {
+    for (size_t c = 0; c < C; ++c) {
+      likelihood[i][c] = last.window_trials[c] > 0 ? last.window_likelihood[i * C + c] : 0.0;
+    }
+  }
+  return hunting::SpecialisationOf(std::move(likelihood));
+}
+
 TEST(HuntingFiguresTest, Figure2BandsAndSpecialisation) {
   const SweepRuns sweep = RunSweepFile("figure2.json");
   std::map<std::string, std::vector<double>> final_steps;  // F_k: trials 4001-5000
@@ -44,7 +66,7 @@ TEST(HuntingFiguresTest, Figure2BandsAndSpecialisation) {
     if (agent == "mmrl") {
       ++mmrl_runs;
       mmrl_epoch2.push_back(MeanSteps(trials, 201, 400));
-      const hunting::Specialisation s = hunting::MeasureSpecialisation(trials, 4001, 5000);
+      const hunting::Specialisation s = FinalWindowSpecialisation(trials);
       std::printf("mmrl seed %llu: one-to-one %s, own-kind likelihood min %.3f\n",
                   static_cast<unsigned long long>(sweep.runs[i].spec.seed()),
                   s.one_to_one ? "yes" : "no", s.min_own_likelihood);
@@ -93,7 +115,8 @@ TEST(HuntingFiguresTest, Figure3ModulesMatchTheirPreyKind) {
   ASSERT_LT(first, sweep.runs.size());
   const RunResult& run = sweep.results[first];
   ASSERT_EQ(run.trials.size(), 10000u);
-  const hunting::Specialisation s = hunting::MeasureSpecialisation(run.trials, 9001, 10000);
+  // Over the final fifth (trials 8001-10000), as the report and the fig3 checks.
+  const hunting::Specialisation s = FinalWindowSpecialisation(run.trials);
   ASSERT_TRUE(s.one_to_one) << "the 4 modules do not map one-to-one onto the prey kinds";
   int checked = 0;
   for (const ModuleSnapshot& snap : run.snapshots) {
@@ -125,7 +148,8 @@ TEST(HuntingFiguresTest, Figure3ModulesMatchTheirPreyKind) {
   // measured), though few with probability >= 0.9 (12 of 40).
   int modules = 0, at_expected = 0;
   for (const RunResult& r : sweep.results) {
-    const hunting::Specialisation sp = hunting::MeasureSpecialisation(r.trials, 9001, 10000);
+    const hunting::Specialisation sp = FinalWindowSpecialisation(r.trials);
+    ASSERT_EQ(sp.kind_of_module.size(), 4u);
     for (const ModuleSnapshot& snap : r.snapshots) {
       if (snap.trial != 10000 || snap.kind != "prediction") continue;
       ++modules;

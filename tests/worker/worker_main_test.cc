@@ -4,6 +4,7 @@
 // and a token sent without TLS to a non-loopback coordinator warned about.
 #include <sys/stat.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -25,9 +26,11 @@ constexpr char kPlaintextWarning[] = "mmrl-worker: warning: the token travels in
 class WorkerMainTest : public ::testing::Test {
  protected:
   void SetUp() override {
+    // Per process too: two test runs on one machine must not share it.
     dir_ = fs::path(::testing::TempDir()) /
            ("worker_main_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
+            std::to_string(getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     token_ = (dir_ / "token").string();
