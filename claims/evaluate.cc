@@ -136,6 +136,11 @@ std::string RelationText(const v1::Claim& c, const stats::Claim& sc) {
   }
 }
 
+// A metric read from trial_metrics rather than from a column of trials.
+bool IsTrialMetric(const std::string& metric) {
+  return !metric.empty() && metric != "steps" && metric != "reward" && metric != "upright_time";
+}
+
 // Reads the trials (and the trial_metrics `metric`, if one) of a run.
 absl::StatusOr<RunTrials> ReadRun(store::ResultsReader& reader, const store::DoneRunRow& row,
                                   const v1::Statistic& statistic) {
@@ -168,7 +173,7 @@ absl::StatusOr<RunTrials> ReadRun(store::ResultsReader& reader, const store::Don
         }));
     return run;
   }
-  if (!metric.empty() && metric != "steps" && metric != "reward" && metric != "upright_time") {
+  if (IsTrialMetric(metric)) {
     std::vector<double>& values = run.metrics[metric];
     values.assign(T, kNaN);
     MMRL_RETURN_IF_ERROR(reader.ForEachTrialMetric(
@@ -210,7 +215,7 @@ struct StatisticCache {
 std::string ReadKey(const v1::Statistic& s) {
   const std::string& m = s.metric();
   if (s.kind() == v1::Statistic::MODULE_METRIC) return "module:" + m;
-  if (!m.empty() && m != "steps" && m != "reward" && m != "upright_time") return "trial:" + m;
+  if (IsTrialMetric(m)) return "trial:" + m;
   return "";
 }
 

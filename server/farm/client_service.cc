@@ -4,6 +4,7 @@
 #include <optional>
 #include <string>
 #include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -166,24 +167,28 @@ grpc::Status Coordinator::ClientService::DryRun(const store::SweepPlan& plan,
   std::unordered_map<std::string, std::string> held;      // config -> status, stored runs
   // A read on the writer's connection: the op writes nothing, so its
   // transaction commits empty.
-  absl::Status status =
-      c_->writer_
-          ->Submit([&](store::ResultsStore& s) -> absl::Status {
-            // Which planned runs the store holds (by identity): those added
-            // are linked, not run again.
-            for (const store::PlannedRun& run : plan.planned()) {
-              MMRL_ASSIGN_OR_RETURN(const auto found, s.FindRun(run.config_json));
-              if (found) held.emplace(run.config_json, found->second);
-            }
-            MMRL_ASSIGN_OR_RETURN(stored, s.FindSweep(plan.name()));
-            if (!stored) return absl::OkStatus();
-            MMRL_ASSIGN_OR_RETURN(const std::vector<store::RunRow> rows, s.ListRuns(stored->first));
-            for (const store::RunRow& row : rows) {
-              runs.emplace_back(row.plan.run_key, row.status);
-            }
-            return absl::OkStatus();
-          })
-          .get();
+  absl::Status status = c_->writer_
+                            ->Submit([&](store::ResultsStore& s) -> absl::Status {
+                              MMRL_ASSIGN_OR_RETURN(stored, s.FindSweep(plan.name()));
+                              std::unordered_set<std::string> keys;  // the sweep's stored run keys
+                              if (stored) {
+                                MMRL_ASSIGN_OR_RETURN(const std::vector<store::RunRow> rows,
+                                                      s.ListRuns(stored->first));
+                                for (const store::RunRow& row : rows) {
+                                  runs.emplace_back(row.plan.run_key, row.status);
+                                  keys.insert(row.plan.run_key);
+                                }
+                              }
+                              // Which of the runs it would add the store holds (by identity):
+                              // those are linked, not run again.
+                              for (const store::PlannedRun& run : plan.planned()) {
+                                if (keys.count(run.run_key) > 0) continue;
+                                MMRL_ASSIGN_OR_RETURN(const auto found, s.FindRun(run.config_json));
+                                if (found) held.emplace(run.config_json, found->second);
+                              }
+                              return absl::OkStatus();
+                            })
+                            .get();
   if (!status.ok()) return ToGrpc(status);
   const store::PlanDiff diff =
       store::DiffPlan(plan, stored ? std::make_optional(stored->second) : std::nullopt, runs,

@@ -36,7 +36,6 @@ void Scheduler::AddSweep(const store::SweepRow& sweep, const std::vector<store::
     }
     RunState& r = runs_[row.run_id];
     r.sweeps.push_back(sweep.sweep_id);
-    r.sweep_id = sweep.sweep_id;
     r.run_key = row.plan.run_key;
     r.trials = row.plan.trials;
     r.epoch = row.lease_epoch;
@@ -173,7 +172,7 @@ std::vector<LeaseGrant> Scheduler::Lease(const std::string& worker_id, int max_r
     auto it = runs_.find(run_id);
     if (it == runs_.end() || it->second.phase != RunPhase::kPending) continue;  // stale entry
     RunState& r = it->second;
-    SweepState& sweep = sweeps_[r.sweep_id];
+    SweepState& sweep = sweeps_[r.sweeps.front()];  // the fence of its first sweep
     if (sweep.fingerprint.empty() && !fingerprint.empty()) {
       sweep.fingerprint = fingerprint;  // its first executed run: the sweep's numerics
       sweep.bound_build = runner::BuildText(build);

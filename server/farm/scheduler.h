@@ -341,8 +341,8 @@ class Scheduler {
 
  private:
   struct RunState {
-    int64_t sweep_id = 0;         // the sweep that planned it first (its fence applies)
-    std::vector<int64_t> sweeps;  // every sweep that holds it, sweep_id first
+    // Every sweep that holds it; the first planned it first, and its fence applies.
+    std::vector<int64_t> sweeps;
     std::string run_key;
     int trials = 0;
     v1::RunSpec spec;
