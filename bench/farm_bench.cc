@@ -37,6 +37,7 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "base/cpu_time.h"
 #include "bench/bench_clock.h"
 #include "client/cli.h"
 #include "mmrl/v1/farm.grpc.pb.h"
@@ -55,14 +56,6 @@ namespace {
 using namespace mmrl;
 using mmrl::bench::Clock;
 using mmrl::bench::Seconds;
-
-// CPU time of the whole process (every thread), s: less sensitive than wall
-// time to other work on a shared machine.
-double ProcessCpuSeconds() {
-  timespec t{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
 
 struct Timing {
   double wall_s = 0;
@@ -146,11 +139,11 @@ Timing RawIngest(int modules) {
       results.push_back(Synthetic(row.run_id, kTrials, modules));
     const auto start = Clock::now();
     const double cpu = ProcessCpuSeconds();
-    const double writer = worker::ThreadCpuSeconds();
+    const double writer = ThreadCpuSeconds();
     for (size_t i = 0; i < results.size(); i += 10) {
       if (!(*s)->CommitRuns(std::span(results).subspan(i, 10)).ok()) std::abort();
     }
-    raw = {Seconds(start), ProcessCpuSeconds() - cpu, worker::ThreadCpuSeconds() - writer,
+    raw = {Seconds(start), ProcessCpuSeconds() - cpu, ThreadCpuSeconds() - writer,
            (*checkpointer)->cpu_seconds()};
     s->reset();  // before the checkpointer it delegates to
   }

@@ -15,6 +15,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "base/cpu_time.h"
 #include "base/exit_codes.h"
 #include "base/flags.h"
 #include "base/status_macros.h"
@@ -494,13 +495,13 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
   std::vector<v1::ClaimState> claims;
   double claims_s = 0;  // this thread's CPU deciding them (reading every run's trials back)
   for (v1::Sweep current = plan->sweep(); !current.claims().empty() && failed == 0;) {
-    const double deciding = worker::ThreadCpuSeconds();
+    const double deciding = ThreadCpuSeconds();
     absl::StatusOr<std::unique_ptr<store::ResultsReader>> reader =
         store::ResultsReader::Open(db_path);
     if (!reader.ok()) return Failure(err, "run-sweep", std::string(reader.status().message()));
     absl::StatusOr<std::optional<claims::SweepClaims>> decided =
         claims::EvaluateSweepClaims(**reader, current.name());
-    claims_s += worker::ThreadCpuSeconds() - deciding;
+    claims_s += ThreadCpuSeconds() - deciding;
     if (!decided.ok()) return Failure(err, "run-sweep", std::string(decided.status().message()));
     if (!*decided || (*decided)->runs_not_done > 0) break;
     claims = claims::ClaimStates(**decided);

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <limits>
 #include <memory>
 #include <ostream>
@@ -13,6 +14,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "base/cpu_time.h"
 #include "base/exit_codes.h"
 #include "base/flags.h"
 #include "client/farm_commands.h"
@@ -28,6 +30,27 @@
 namespace mmrl::cli {
 
 // ---- mmrl local ---------------------------------------------------------------
+
+namespace {
+
+// `mmrl local`'s last line: where the process's CPU went, per thread: the
+// runs (the worker's pool threads inside runner::ExecuteRun), the store's
+// writer and its WAL checkpointer, and the rest (gRPC, encoding and checking
+// the metrics, deciding claims, polling), each also as a share of the runs'.
+// `mmrl run-sweep`'s cpu: line has no gRPC: the difference is the farm's cost.
+std::string LocalCpuLine(double runs_s, int threads, double writer_s, double checkpoints_s,
+                         double process_s, double wall_s) {
+  const double rest_s = std::max(0.0, process_s - runs_s - writer_s - checkpoints_s);
+  auto share = [runs_s](double s) { return runs_s > 0 ? 100 * s / runs_s : 0.0; };
+  return absl::StrFormat(
+      "cpu: runs %.3f s on %d thread(s); writer %.3f s, %.1f%% of the runs'; WAL checkpoints "
+      "%.3f s; the rest of the farm (gRPC, metrics checks, claims, polling) %.3f s, %.1f%% of "
+      "the runs'; process %.3f s, wall %.3f s",
+      runs_s, threads, writer_s, share(writer_s), checkpoints_s, rest_s, share(rest_s), process_s,
+      wall_s);
+}
+
+}  // namespace
 
 int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostream& err) {
   const std::vector<FlagSpec> flags = {
@@ -93,6 +116,8 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   }
 
   farm::TuneMallocForBulkBuffers();
+  const double process_cpu_start = ProcessCpuSeconds();
+  const auto wall_start = std::chrono::steady_clock::now();
   static const farm::SteadyClock clock;
   farm::CoordinatorOptions options;
   options.db_path = *args->Get("db");
@@ -142,6 +167,7 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   constexpr int64_t kWorkerGiveUpMs = 5000;
   std::atomic<bool> stop{false}, worker_exited{false};
   absl::Status worker_status;
+  worker::FarmWorkerStats worker_stats;
   std::thread worker_thread([&] {
     worker::FarmWorkerOptions wo;
     wo.threads = workers;
@@ -149,7 +175,7 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
     wo.name = "local";
     wo.give_up_after_ms = kWorkerGiveUpMs;
     wo.stop = &stop;
-    worker_status = worker::RunFarmWorker(channel, wo);
+    worker_status = worker::RunFarmWorker(channel, wo, &worker_stats);
     worker_exited.store(true);
   });
   v1::SweepStatus last;
@@ -165,6 +191,13 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   out << StatusLine(last) << "\n";
   for (const std::string& f : last.failures()) out << "  failed: " << f << "\n";
   PrintFinalSteps(options.db_path, resp.name(), out);
+  if (worker_stats.runs_completed + worker_stats.runs_failed > 0) {  // as run-sweep: when it ran
+    out << LocalCpuLine(
+               worker_stats.compute_s, workers, (*coordinator)->writer_cpu_seconds(),
+               (*coordinator)->checkpoint_cpu_seconds(), ProcessCpuSeconds() - process_cpu_start,
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count())
+        << "\n";
+  }
   return last.runs_failed() > 0 ? kExitFailure : kExitOk;
 }
 

@@ -2,12 +2,11 @@
 
 #include <tbb/concurrent_queue.h>
 
-#include <time.h>
-
 #include <atomic>
 #include <chrono>
 
 #include "absl/strings/str_cat.h"
+#include "base/cpu_time.h"
 #include "runner/execute.h"
 #include "worker/run_pool.h"
 
@@ -20,12 +19,6 @@ BatchCpu& BatchCpu::operator+=(const BatchCpu& other) {
   writer_s += other.writer_s;
   wall_s += other.wall_s;
   return *this;
-}
-
-double ThreadCpuSeconds() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
 namespace {

@@ -61,9 +61,6 @@ struct BatchCpu {
   BatchCpu& operator+=(const BatchCpu& other);
 };
 
-// CPU time of the calling thread, s (CLOCK_THREAD_CPUTIME_ID).
-double ThreadCpuSeconds();
-
 // Runs all jobs on `threads` threads (1..256). Returns OK when every outcome
 // was accepted by the sink (a failed run is an outcome, not an error). When
 // `cpu` is given, the batch's CPU times are added to it.

@@ -18,6 +18,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
 #include "absl/time/time.h"
+#include "base/cpu_time.h"
 #include "mmrl/v1/farm.grpc.pb.h"
 #include "runner/execute.h"
 #include "runner/provenance.h"
@@ -97,7 +98,9 @@ absl::StatusOr<int64_t> Worker::LeaseAndStart(int n) {
       Outcome out;
       out.run_id = run_id;
       out.epoch = epoch;
+      const double start = ThreadCpuSeconds();
       out.result = runner::ExecuteRun(*spec);
+      out.cpu_s = ThreadCpuSeconds() - start;
       if (out.result.ok()) out.result->run_id = run_id;
       outcomes->Push(std::move(out));  // capacity == runs held: never blocks
     });
@@ -218,6 +221,7 @@ absl::Status Worker::Run(FarmWorkerStats* stats) {
     if (!outcomes_->PopFor(std::chrono::milliseconds(wait_ms), &next)) continue;
     batch.push_back(std::move(next));
     while (outcomes_->PopFor(std::chrono::milliseconds(0), &next)) batch.push_back(std::move(next));
+    for (const Outcome& o : batch) stats_.compute_s += o.cpu_s;
     Report(batch);
   }
   {

@@ -65,6 +65,7 @@ struct FarmWorkerStats {
   int64_t runs_rejected = 0;   // results refused (lost lease)
   int64_t trials_sent = 0;
   int64_t runs_abandoned = 0;  // unfinished or unreported at the stop grace: left to lease expiry
+  double compute_s = 0;        // CPU time of the pool threads in the runs finished, s
 };
 
 // Runs until options.stop is set (or the coordinator is unreachable for

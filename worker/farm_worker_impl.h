@@ -43,6 +43,7 @@ struct Outcome {
   int64_t run_id = 0;
   int64_t epoch = 0;
   absl::StatusOr<RunResult> result;
+  double cpu_s = 0;  // the pool thread's CPU time in runner::ExecuteRun
 };
 
 inline absl::Status FromGrpc(const grpc::Status& s) {

@@ -135,8 +135,14 @@ absl::StatusOr<int> Coordinator::Start() {
   }
   ticker_ = std::thread([this] {
     std::unique_lock<std::mutex> lock(ticker_mu_);
-    while (!ticker_cv_.wait_for(lock, std::chrono::milliseconds(options_.tick_ms),
-                                [this] { return stopping_.load(); })) {
+    // Every tick_ms, and at once when a settled run left a sweep awaiting its
+    // claims' decision (WakeIfDecisionDue): an adaptive sweep's next batch, or
+    // its end, does not wait for the next tick.
+    while (!stopping_.load()) {
+      ticker_cv_.wait_for(lock, std::chrono::milliseconds(options_.tick_ms),
+                          [this] { return stopping_.load() || decision_due_; });
+      if (stopping_.load()) break;
+      decision_due_ = false;
       lock.unlock();
       Tick();
       lock.lock();
@@ -253,6 +259,21 @@ void Coordinator::Settle(const std::vector<CommitVerdict>& verdicts) {
     }));
   }
   for (auto& f : done) NoteWriteFailure(f.get(), "recording a failed commit");
+  WakeIfDecisionDue();
+}
+
+void Coordinator::WakeIfDecisionDue() {
+  bool due = false;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (const auto& [id, state] : claims_) due = due || AwaitsDecision(id);
+  }
+  if (!due) return;
+  {
+    std::lock_guard<std::mutex> lock(ticker_mu_);
+    decision_due_ = true;
+  }
+  ticker_cv_.notify_all();
 }
 
 void Coordinator::Probe() {

@@ -122,6 +122,10 @@ class Coordinator {
   // Changes the database's size limit (CoordinatorOptions::max_db_bytes) now.
   absl::Status SetMaxDbBytes(int64_t max_bytes);
   int64_t transactions() const { return writer_->transactions(); }
+  // CPU time of the store's writer thread and of its WAL checkpointer's, s
+  // (final after Shutdown()): `mmrl local`'s cpu: line.
+  double writer_cpu_seconds() const { return writer_->cpu_seconds(); }
+  double checkpoint_cpu_seconds() const { return writer_->checkpoint_cpu_seconds(); }
 
  private:
   class ClientService;
@@ -153,6 +157,9 @@ class Coordinator {
   // Decides the claims of the sweeps that await it, and plans the next batch
   // of an adaptive sweep whose claims are undecided (the ticker calls this).
   void DecideClaims();
+  // Wakes the ticker now when a tracked sweep awaits a decision (after runs
+  // were settled), so that deciding does not wait for the tick. Without mu_.
+  void WakeIfDecisionDue();
 
   // ---- Failed writes (called without mu_) ----
   // Persists and logs what FinishCommit / FinishFail decided.
@@ -182,6 +189,7 @@ class Coordinator {
   std::thread ticker_;
   std::mutex ticker_mu_;
   std::condition_variable ticker_cv_;
+  bool decision_due_ = false;  // guarded by ticker_mu_: WakeIfDecisionDue asked for a Tick
   std::mutex shutdown_mu_;
   bool shut_down_ = false;
   const int64_t started_ms_;

@@ -4,6 +4,8 @@
 
 #include <vector>
 
+#include "base/cpu_time.h"
+
 namespace mmrl::farm {
 
 StoreWriter::StoreWriter(std::unique_ptr<store::ResultsStore> store,
@@ -74,6 +76,7 @@ void StoreWriter::Loop() {
       std::lock_guard<std::mutex> lock(mu_);
       ++transactions_;
     }
+    cpu_ns_.store(static_cast<int64_t>(ThreadCpuSeconds() * 1e9), std::memory_order_relaxed);
     for (size_t i = 0; i < batch.size(); ++i) {
       batch[i].done.set_value(commit.ok() ? results[i] : commit);
     }

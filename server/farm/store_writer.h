@@ -12,6 +12,7 @@
 // caller, e.g. to load state).
 #pragma once
 
+#include <atomic>
 #include <condition_variable>
 #include <deque>
 #include <future>
@@ -48,6 +49,13 @@ class StoreWriter {
 
   // Transactions committed so far (for benchmarks and tests).
   int64_t transactions() const;
+  // CPU time of the writer thread so far, s (its CLOCK_THREAD_CPUTIME_ID, as
+  // of its last transaction; final once Stop() returned).
+  double cpu_seconds() const { return cpu_ns_.load(std::memory_order_relaxed) * 1e-9; }
+  // CPU time of the checkpointer's thread so far, s (0 without one).
+  double checkpoint_cpu_seconds() const {
+    return checkpointer_ ? checkpointer_->cpu_seconds() : 0.0;
+  }
 
  private:
   void Loop();
@@ -63,6 +71,7 @@ class StoreWriter {
   std::deque<Item> queue_;
   bool stopping_ = false;
   int64_t transactions_ = 0;
+  std::atomic<int64_t> cpu_ns_{0};
   std::thread thread_;
 };
 

@@ -2,20 +2,11 @@
 
 #include <sqlite3.h>
 
-#include <time.h>
-
 #include <utility>
 
+#include "base/cpu_time.h"
+
 namespace mmrl::store {
-namespace {
-
-double ThreadCpuSeconds() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
-
-}  // namespace
 
 absl::StatusOr<std::unique_ptr<WalCheckpointer>> WalCheckpointer::Start(const std::string& path) {
   absl::StatusOr<Db> db = Db::Open(path, SQLITE_OPEN_READWRITE);

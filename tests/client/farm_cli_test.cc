@@ -80,6 +80,15 @@ TEST_F(FarmCliTest, LocalEqualsRunSweepAndResumes) {
   ASSERT_EQ(local.code, 0) << local.err;
   EXPECT_NE(local.out.find("6/6 runs done"), std::string::npos) << local.out;
   EXPECT_NE(local.out.find("final mean steps"), std::string::npos) << local.out;
+  // The last line: where the process's CPU went, by thread; the runs took some.
+  const size_t cpu = local.out.rfind("\ncpu: runs ");
+  ASSERT_NE(cpu, std::string::npos) << local.out;
+  EXPECT_EQ(local.out.find('\n', cpu + 1), local.out.size() - 1) << local.out;
+  EXPECT_GT(std::stod(local.out.substr(cpu + 11)), 0.0) << local.out;
+  for (const char* part : {" s on 2 thread(s); writer ", "% of the runs'; WAL checkpoints ",
+                           "; the rest of the farm (", "; process ", ", wall "}) {
+    EXPECT_NE(local.out.find(part, cpu), std::string::npos) << part << "\n" << local.out;
+  }
   const Result sweep = Cli({"run-sweep", sweep_, "--db", Path("in_process.db"), "--quiet"});
   ASSERT_EQ(sweep.code, 0) << sweep.err;
   const std::string digest = Digest(Path("local.db"));
@@ -90,6 +99,7 @@ TEST_F(FarmCliTest, LocalEqualsRunSweepAndResumes) {
   const Result again = Cli({"local", sweep_, "--db", Path("local.db"), "--quiet"});
   ASSERT_EQ(again.code, 0) << again.err;
   EXPECT_NE(again.out.find("already submitted"), std::string::npos);
+  EXPECT_EQ(again.out.find("cpu: "), std::string::npos) << "nothing ran: " << again.out;
   EXPECT_EQ(Digest(Path("local.db")), digest);
 
   // A changed sweep under the same name: bad usage, nothing written.

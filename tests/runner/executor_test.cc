@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "base/cpu_time.h"
 #include "runner/sweep.h"
 
 namespace mmrl::worker {
@@ -109,7 +110,7 @@ TEST(ExecutorTest, ReportsTheCpuOfTheRunsAndOfTheSinkApart) {
   size_t delivered = 0;
   auto sink = [&](std::vector<RunOutcome>& batch) {
     delivered += batch.size();
-    for (const double start = ThreadCpuSeconds(); ThreadCpuSeconds() == start;) {
+    for (const double start = mmrl::ThreadCpuSeconds(); mmrl::ThreadCpuSeconds() == start;) {
     }
     return absl::OkStatus();
   };

@@ -70,11 +70,11 @@ class CoordinatorTest : public ::testing::Test {
     std::filesystem::remove_all(dir_);
   }
 
-  void StartCoordinator(int max_message_bytes = 64 << 20) {
+  void StartCoordinator(int max_message_bytes = 64 << 20, int64_t tick_ms = 5) {
     CoordinatorOptions o;
     o.db_path = path_;
     o.token = kToken;
-    o.tick_ms = 5;
+    o.tick_ms = tick_ms;
     o.scheduler.lease_ms = 1000;
     o.scheduler.max_attempts = 3;
     o.max_message_bytes = max_message_bytes;
@@ -427,6 +427,41 @@ TEST_F(CoordinatorTest, TwoSweepsThatPlanOneRunShareItAndItRunsOnce) {
   }
   EXPECT_EQ(Count(path_, "SELECT count(*) FROM runs WHERE status = 'done'"), 3);
   EXPECT_EQ(Count(path_, "SELECT count(*) FROM trials"), 30);
+}
+
+// An adaptive sweep's next batch is planned when its last run settles, not at
+// the next tick: with a tick of 10 minutes, the batch is queued at once.
+TEST_F(CoordinatorTest, TheLastRunOfABatchWakesTheClaimsDecisionWithoutWaitingForTheTick) {
+  StartCoordinator(64 << 20, /*tick_ms=*/600000);
+  // A sign claim at alpha 0.01 cannot be decided before 7 seeds
+  // (tests/claims/adaptive_test.cc): at 2 seeds it adds seeds 3-4.
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(Submit(R"({"name":"adaptive","studies":[{"experiment":"hunting",
+      "agents":[{"agent":"flat-q"},{"agent":"cql"}],"seeds":{"min":2,"max":4,"batch":2},
+      "trials":10}],"claims_alpha":0.01,"claims":[{"name":"flat-q-better",
+      "statistic":{"kind":"FINAL"},"arm_a":{"agent":"flat-q"},"arm_b":{"agent":"cql"},
+      "relation":"BETTER"}]})",
+                     &resp)
+                  .ok());
+  ASSERT_EQ(resp.runs(), 4);
+  const std::string w = Register(4);
+  std::vector<v1::Lease> leases = Lease(w, 8);
+  ASSERT_EQ(leases.size(), 4u);
+  v1::StreamMetricsResponse stream;
+  for (const v1::Lease& lease : leases) {
+    ASSERT_TRUE(StreamRun(w, lease, &stream).ok());
+    ASSERT_TRUE(Complete(w, lease).acks(0).ok());
+  }
+  int total = 0;
+  for (int i = 0; i < 1000 && total != 8; ++i) {
+    v1::GetStatusResponse status;
+    ASSERT_TRUE(client_->GetStatus(Ctx().get(), v1::GetStatusRequest(), &status).ok());
+    ASSERT_EQ(status.sweeps_size(), 1);
+    total = status.sweeps(0).runs_total();
+    if (total != 8) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(total, 8);
+  EXPECT_EQ(Lease(w, 8).size(), 4u);  // seeds 3-4 of both arms
 }
 
 TEST_F(CoordinatorTest, ResubmitCreatesNothingAGrownSweepQueuesItsNewRunsAChangedOneIsRefused) {
