@@ -132,6 +132,7 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   // here the database's other unfinished sweeps must not refuse this one.
   options.max_queued_runs = farm::kMaxQueuedRunsCap;
   options.max_db_bytes = max_db_bytes;
+  options.decide_loaded_claims = false;  // its own sweep's claims only (it is submitted below)
   absl::StatusOr<std::unique_ptr<farm::Coordinator>> coordinator =
       farm::Coordinator::Open(options, &clock);
   if (!coordinator.ok()) return Failure(err, "local", std::string(coordinator.status().message()));

@@ -99,7 +99,7 @@ absl::Status Coordinator::Load() {
       specs[i] = std::move(*spec);
     }
     scheduler_.AddSweep(sweep, rows, std::move(specs));
-    TrackClaims(sweep.sweep_id, sweep.spec_json);
+    TrackClaims(sweep.sweep_id, sweep.spec_json, /*loaded=*/true);
     MMRL_ASSIGN_OR_RETURN(const std::optional<ProcessProvenance> bound,
                           store.SweepBinding(sweep.sweep_id));
     if (bound) scheduler_.BindSweep(sweep.sweep_id, *bound);
@@ -322,7 +322,7 @@ bool Coordinator::Idle() {
 
 // ---- Claims and adaptive seeds --------------------------------------------------
 
-void Coordinator::TrackClaims(int64_t sweep_id, const std::string& spec_json) {
+void Coordinator::TrackClaims(int64_t sweep_id, const std::string& spec_json, bool loaded) {
   // A spec this build cannot read states no claims it could decide.
   absl::StatusOr<v1::Sweep> spec = runner::ParseSweepJson(spec_json);
   if (!spec.ok() || spec->claims().empty()) return;
@@ -332,6 +332,16 @@ void Coordinator::TrackClaims(int64_t sweep_id, const std::string& spec_json) {
   if (!google::protobuf::util::MessageDifferencer::Equals(state.spec, *spec)) {
     state.spec = *std::move(spec);
     state.decided_done = -1;
+  }
+  if (loaded && !options_.decide_loaded_claims) {
+    // Taken as decided at its done runs until they change or it is submitted.
+    if (const std::optional<SweepProgress> p = scheduler_.Progress(sweep_id)) {
+      state.decided_done = p->done;
+      state.deferred = true;
+    }
+  } else if (!loaded && state.deferred) {
+    state.deferred = false;
+    state.decided_done = -1;  // submitted again: what its submitter waits for
   }
 }
 

@@ -86,6 +86,12 @@ struct CoordinatorOptions {
   // the limit is raised (SetMaxDbBytes) or room is made. 0: none (the disk's
   // free space is the limit). mmrl-coordinator --max-db-bytes.
   int64_t max_db_bytes = 0;
+  // Whether the claims of the sweeps the store holds are decided when it is
+  // opened (so that GetStatus shows them) or only once their runs change or
+  // they are submitted again. Off for `mmrl local`, which waits for its own
+  // sweep only: deciding every other sweep of the file again took ~0.3 CPU-s
+  // per invocation once the paper's sweeps were stored.
+  bool decide_loaded_claims = true;
 };
 
 class Coordinator {
@@ -147,9 +153,12 @@ class Coordinator {
     // once more are done (a batch, a retry, a resume) or its spec changed.
     int64_t decided_done = -1;
     std::vector<v1::ClaimState> claims;
+    // Loaded with decide_loaded_claims off and not decided since.
+    bool deferred = false;
   };
-  // Tracks sweep `sweep_id` if its stored spec states claims. Caller holds mu_.
-  void TrackClaims(int64_t sweep_id, const std::string& spec_json);
+  // Tracks sweep `sweep_id` if its stored spec states claims (`loaded`: read
+  // from the store at Open, else submitted). Caller holds mu_.
+  void TrackClaims(int64_t sweep_id, const std::string& spec_json, bool loaded = false);
   // True when every run of a tracked sweep has ended (none pending, leased or
   // committing) and its claims were not decided at this many done runs. Caller
   // holds mu_.

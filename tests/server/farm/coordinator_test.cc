@@ -10,6 +10,7 @@
 #include <atomic>
 #include <bit>
 #include <filesystem>
+#include <map>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
@@ -70,11 +71,13 @@ class CoordinatorTest : public ::testing::Test {
     std::filesystem::remove_all(dir_);
   }
 
-  void StartCoordinator(int max_message_bytes = 64 << 20, int64_t tick_ms = 5) {
+  void StartCoordinator(int max_message_bytes = 64 << 20, int64_t tick_ms = 5,
+                        bool decide_loaded_claims = true) {
     CoordinatorOptions o;
     o.db_path = path_;
     o.token = kToken;
     o.tick_ms = tick_ms;
+    o.decide_loaded_claims = decide_loaded_claims;
     o.scheduler.lease_ms = 1000;
     o.scheduler.max_attempts = 3;
     o.max_message_bytes = max_message_bytes;
@@ -462,6 +465,60 @@ TEST_F(CoordinatorTest, TheLastRunOfABatchWakesTheClaimsDecisionWithoutWaitingFo
   }
   EXPECT_EQ(total, 8);
   EXPECT_EQ(Lease(w, 8).size(), 4u);  // seeds 3-4 of both arms
+}
+
+// Claims shown per sweep by GetStatus: name -> number of decided claims.
+std::map<std::string, int> ClaimCounts(v1::FarmClient::Stub& client, grpc::ClientContext* ctx) {
+  v1::GetStatusResponse status;
+  EXPECT_TRUE(client.GetStatus(ctx, v1::GetStatusRequest(), &status).ok());
+  std::map<std::string, int> counts;
+  for (const v1::SweepStatus& s : status.sweeps()) counts[s.name()] = s.claims_size();
+  return counts;
+}
+
+// Reopened, the coordinator decides the claims of every stored sweep (GetStatus
+// shows them); with decide_loaded_claims off (mmrl local) only those of a sweep
+// submitted again.
+TEST_F(CoordinatorTest, LoadedSweepsClaimsAreDecidedAtOpenUnlessDeferredThenOnlyWhenSubmitted) {
+  auto sweep = [](const std::string& name) {
+    return absl::StrCat(R"({"name":")", name, R"(","studies":[{"experiment":"hunting",
+        "agents":[{"agent":"flat-q"},{"agent":"cql"}],"seeds":2,"trials":10}],
+        "claims":[{"name":"flat-q-better","statistic":{"kind":"FINAL"},
+        "arm_a":{"agent":"flat-q"},"arm_b":{"agent":"cql"},"relation":"BETTER"}]})");
+  };
+  auto wait_for = [&](const std::map<std::string, int>& want) {
+    std::map<std::string, int> got;
+    for (int i = 0; i < 1000 && (got = ClaimCounts(*client_, Ctx().get())) != want; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return got;
+  };
+  StartCoordinator();
+  v1::SubmitSweepResponse resp;
+  ASSERT_TRUE(Submit(sweep("a"), &resp).ok());
+  ASSERT_TRUE(Submit(sweep("b"), &resp).ok());  // the same 4 runs (linked)
+  const std::string w = Register(4);
+  v1::StreamMetricsResponse stream;
+  for (const v1::Lease& lease : Lease(w, 8)) {
+    ASSERT_TRUE(StreamRun(w, lease, &stream).ok());
+    ASSERT_TRUE(Complete(w, lease).acks(0).ok());
+  }
+  const std::map<std::string, int> both = {{"a", 1}, {"b", 1}};
+  EXPECT_EQ(wait_for(both), both);
+
+  coordinator_.reset();
+  StartCoordinator();
+  EXPECT_EQ(wait_for(both), both);
+
+  coordinator_.reset();
+  StartCoordinator(64 << 20, 5, /*decide_loaded_claims=*/false);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // 20 ticks
+  const std::map<std::string, int> none = {{"a", 0}, {"b", 0}};
+  EXPECT_EQ(ClaimCounts(*client_, Ctx().get()), none);
+  ASSERT_TRUE(Submit(sweep("a"), &resp).ok());
+  EXPECT_FALSE(resp.created());
+  const std::map<std::string, int> a_only = {{"a", 1}, {"b", 0}};
+  EXPECT_EQ(wait_for(a_only), a_only);
 }
 
 TEST_F(CoordinatorTest, ResubmitCreatesNothingAGrownSweepQueuesItsNewRunsAChangedOneIsRefused) {
