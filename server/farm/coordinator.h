@@ -167,7 +167,8 @@ class Coordinator {
   // of an adaptive sweep whose claims are undecided (the ticker calls this).
   void DecideClaims();
   // Wakes the ticker now when a tracked sweep awaits a decision (after runs
-  // were settled), so that deciding does not wait for the tick. Without mu_.
+  // were settled, or a sweep submitted), so that deciding does not wait for
+  // the tick. Without mu_.
   void WakeIfDecisionDue();
 
   // ---- Failed writes (called without mu_) ----
