@@ -88,10 +88,14 @@ class CqlAgent final : public HuntingAgent {
   int num_states_;
   Rng rng_;
   std::vector<double> q_;  // [module][state][action]
+  // log lambda_i up to a constant shared by the modules, shifted so that its
+  // maximum is 0 (eqs 49 and 54 normalise, so the constant cancels; no
+  // logsumexp is needed).
   double log_lambda_[kMaxModules];
   double lambda_[kMaxModules];
   double likelihood_[kMaxModules];  // exp(-e_i^2 / 2 sigma^2), eq 53
-  double log_gate_[kMaxModules];
+  // g(t+1), eq 49: computed in Update() from the lambda(t) it just made (and
+  // in BeginTrial()), so that Act() only mixes and samples.
   double gate_[kMaxModules];
 };
 static_assert(HuntingAgentType<CqlAgent>);

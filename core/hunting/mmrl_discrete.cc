@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
+#include "core/hunting/hunting_math.h"
 #include "core/hunting/mmrl_kernels.h"
 #include "core/util/check.h"
 #include "core/util/det_math.h"
@@ -26,11 +28,7 @@ std::string MmrlOptions::Validate() const {
 }
 
 MmrlAgent::MmrlAgent(const MmrlOptions& options, int num_states, uint64_t seed)
-    : options_(options),
-      num_states_(num_states),
-      rng_(seed),
-      kernels_(BestMmrlKernels()),
-      log_uniform_(-DetLog(static_cast<double>(options.modules))) {
+    : options_(options), num_states_(num_states), rng_(seed), kernels_(BestMmrlKernels()) {
   const std::string err = options_.Validate();
   MMRL_CHECK(err.empty(), err);
   const size_t n = static_cast<size_t>(options_.modules);
@@ -58,7 +56,8 @@ void MmrlAgent::BeginTrial() {
   const int n = options_.modules;
   for (int i = 0; i < n; ++i) {
     lambda_[i] = 1.0 / n;
-    log_lambda_[i] = log_uniform_;
+    log_lambda_[i] = 0;  // log(1/n), up to the shared constant
+    prior_[i] = 1;       // (1/n)^alpha, up to the shared factor
     likelihood_[i] = 0;
   }
 }
@@ -80,21 +79,48 @@ void MmrlAgent::ActionValues(int state, double* q) const {
 int MmrlAgent::Act(int state) {
   double q[kNumActions];
   ActionValues(state, q);
-  return SampleGibbs(q, kNumActions, options_.beta, rng_);  // eq 33
+  return EstrinSampleGibbs(q, kNumActions, options_.beta, rng_);  // eq 33
 }
 
 void MmrlAgent::Update(const Transition& t) {
   const int n = options_.modules;
-  // Responsibility with temporal prior, eqs 21-22 (log space).
-  double log_fit[kMaxModules];
+  // Responsibility with temporal prior, eqs 11, 21-22:
+  //   lambda_i(t) = lambda_i(t-1)^alpha max(F_i(s'|s,u), epsilon) / sum_j (...),
+  // with lambda_i(t-1)^alpha (prior_) made at the end of the last Update.
+  // Change of arithmetic (against exp(l_i - logsumexp l), l_i = alpha log
+  // lambda_i + log max(F_i, epsilon)): the same ratio as a product of the
+  // prior and the fit over their sum: no exp, no log between the transition
+  // and lambda(t) (they are made for the next step, below, off the path to
+  // the next action). Relative error within 4 ulp of lambda_i (the prior's
+  // exp 1 ulp, product, sum of n terms and quotient), none carried over:
+  // log_lambda_ is updated in log space as before.
+  double fit[kMaxModules];
+  double num[kMaxModules];
+  double sum = 0;
   for (int i = 0; i < n; ++i) {
     const double p = f_[Row(i, t.state, t.action) + t.next_state];
     likelihood_[i] = p;
-    log_fit[i] = std::max(p, options_.epsilon);
+    fit[i] = std::max(p, options_.epsilon);
+    num[i] = prior_[i] * fit[i];
+    sum += num[i];  // >= epsilon: the largest prior is 1
   }
-  DetLogN(log_fit, log_fit, n);  // DetLog(max(F_i(s'|s,u), epsilon)), eq 21
-  for (int i = 0; i < n; ++i) log_lambda_[i] = options_.alpha * log_lambda_[i] + log_fit[i];
-  NormaliseLog(log_lambda_, lambda_, n);
+  for (int i = 0; i < n; ++i) lambda_[i] = num[i] / sum;
+
+  // The log posterior, eqs 21-22 (log space, shifted to a maximum of 0), and
+  // from it the next transition's prior lambda_i(t)^alpha: a chain of a log
+  // and an exp that nothing below waits for, started first so that the
+  // model updates run under it.
+  DetLogN(fit, fit, n);  // DetLog(max(F_i(s'|s,u), epsilon)), eq 21
+  double lmax = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < n; ++i) {
+    log_lambda_[i] = options_.alpha * log_lambda_[i] + fit[i];
+    lmax = log_lambda_[i] > lmax ? log_lambda_[i] : lmax;
+  }
+  for (int i = 0; i < n; ++i) {
+    log_lambda_[i] -= lmax;
+    prior_[i] = options_.alpha * log_lambda_[i];
+  }
+  EstrinExpN(prior_, prior_, n);  // exp(alpha log lambda_i), eq 22 (hunting_math.h)
 
   // TD error of the responsibility-weighted value, eqs 18, 20, 37.
   double v_s = 0, v_next = 0;

@@ -116,11 +116,16 @@ class MmrlAgent final : public HuntingAgent {
   Rng rng_;
   // The loops over next states (core/hunting/mmrl_kernels.h).
   MmrlKernels kernels_;
-  double log_uniform_;     // log(1 / n), the log responsibility at a trial's start
   std::vector<double> f_;  // [state][module][action][next] (Row)
   std::vector<double> r_;  // [module][state][action]
   std::vector<double> v_;  // [module][state]
+  // log lambda_i up to a constant shared by the modules, shifted so that its
+  // maximum is 0 (eq 11 normalises, so the constant cancels).
   double log_lambda_[kMaxModules];
+  // lambda_i^alpha up to a shared factor, exp(alpha log_lambda_i) (the
+  // largest is 1): the temporal prior of eq 22 for the next transition,
+  // computed at the end of Update() (1 in BeginTrial()).
+  double prior_[kMaxModules];
   double lambda_[kMaxModules];
   double likelihood_[kMaxModules];  // F_i(s'|s,u) before the update, eq 21
 };
