@@ -28,16 +28,21 @@ std::string MmrlOptions::Validate() const {
 }
 
 MmrlAgent::MmrlAgent(const MmrlOptions& options, int num_states, uint64_t seed)
-    : options_(options), num_states_(num_states), rng_(seed), kernels_(BestMmrlKernels()) {
+    : options_(options),
+      num_states_(num_states),
+      stride_(num_states % 4 == 1 ? num_states + 3 : num_states),
+      rng_(seed),
+      kernels_(BestMmrlKernels()) {
   const std::string err = options_.Validate();
   MMRL_CHECK(err.empty(), err);
   const size_t n = static_cast<size_t>(options_.modules);
-  f_.resize(n * num_states_ * kNumActions * num_states_);
+  f_.assign(n * num_states_ * kNumActions * stride_, 0.0);
+  scale_.assign(n * num_states_ * kNumActions, 1.0);
   r_.assign(n * num_states_ * kNumActions, 0.0);
-  v_.assign(n * num_states_, 0.0);
+  v_.assign(n * stride_, 0.0);
   // [A] SPEC 2.3.7: F_i(.|s,u) = normalise(U(0,1) + init_floor), drawn module by
   // module, state by state, action by action.
-  for (size_t r = 0; r < f_.size() / num_states_; ++r) {
+  for (size_t r = 0; r < f_.size() / stride_; ++r) {
     // r counts the rows in the draw order: module, then state, then action.
     const int module = static_cast<int>(r / (static_cast<size_t>(num_states_) * kNumActions));
     const int state = static_cast<int>(r / kNumActions % num_states_);
@@ -67,11 +72,13 @@ void MmrlAgent::ActionValues(int state, double* q) const {
   // ev[i][u] = sum_s' F_i(s'|s,u) V_i(s'): the rows of every module at s are
   // one block (Row), the V_i one after the other.
   double ev[kMaxModules * kNumActions];
-  kernels_.dot_modules(&f_[Row(0, state, 0)], v_.data(), num_states_, options_.modules, ev);
+  kernels_.dot_modules(&f_[Row(0, state, 0)], v_.data(), stride_, options_.modules, ev);
+  const double* scale = &scale_[RowIndex(0, state, 0)];  // the same block order as ev
   for (int i = 0; i < options_.modules; ++i) {
     const double* ri = &r_[(static_cast<size_t>(i) * num_states_ + state) * kNumActions];
     for (int u = 0; u < kNumActions; ++u) {
-      q[u] += lambda_[i] * (ri[u] + options_.gamma * ev[i * kNumActions + u]);  // eq 32
+      const double ev_iu = scale[i * kNumActions + u] * ev[i * kNumActions + u];
+      q[u] += lambda_[i] * (ri[u] + options_.gamma * ev_iu);  // eq 32
     }
   }
 }
@@ -98,7 +105,7 @@ void MmrlAgent::Update(const Transition& t) {
   double num[kMaxModules];
   double sum = 0;
   for (int i = 0; i < n; ++i) {
-    const double p = f_[Row(i, t.state, t.action) + t.next_state];
+    const double p = F(i, t.state, t.action, t.next_state);
     likelihood_[i] = p;
     fit[i] = std::max(p, options_.epsilon);
     num[i] = prior_[i] * fit[i];
@@ -132,18 +139,34 @@ void MmrlAgent::Update(const Transition& t) {
 
   for (int i = 0; i < n; ++i) {
     const double li = lambda_[i];
-    // F_i(j|s,u) += eta_f lambda_i (c(j,s') - F_i(j|s,u)): scale the row, add
-    // the mass to s'. The row sum stays 1.
-    double* fi = &f_[Row(i, t.state, t.action)];
+    // F_i(j|s,u) += eta_f lambda_i (c(j,s') - F_i(j|s,u)), Section 3.1: with
+    // F = scale G and k = eta_f lambda_i, (1 - k) scale G + k c(., s') is
+    // scale' (G + (k / scale') c(., s')), scale' = scale - k scale: one
+    // product and one entry. The row sum stays 1.
+    // Change of arithmetic (against scaling the 49 entries, f -= k f, each
+    // update): F_i(j|s,u) is the product scale G(j), rounded once; scale
+    // carries the rounding of its updates (half an ulp each, as every entry
+    // did), G(s') that of its additions (half an ulp of G(s') each): the same
+    // F within a relative few ulp per update of the row, as the old iterates
+    // were within that of exact arithmetic. Before scale' would fall below
+    // kMinRowScale (2^-64; or reach 0 when k = 1) the row is folded back to
+    // scale 1, G = scale' G + k c(., s'): G stays below ~2^64.
+    const size_t row = RowIndex(i, t.state, t.action);
+    double* gi = &f_[row * stride_];
     const double k = options_.eta_f * li;
-    // For k < 2^-54 the scaling leaves every F_i(j|s,u) >= 0 as it is (k F is
-    // at most half an ulp of F, and a tie rounds back to F's even mantissa):
-    // skipped, as it is for the modules without responsibility.
-    if (!(k < 0x1p-54)) kernels_.shrink_row(fi, num_states_, k);
-    fi[t.next_state] += k;
+    double& scale = scale_[row];
+    const double next_scale = scale - k * scale;
+    if (next_scale >= kMinRowScale) [[likely]] {
+      gi[t.next_state] += k / next_scale;
+      scale = next_scale;
+    } else {
+      for (int j = 0; j < num_states_; ++j) gi[j] *= next_scale;
+      gi[t.next_state] += k;
+      scale = 1;
+    }
     double& ri = r_[(static_cast<size_t>(i) * num_states_ + t.state) * kNumActions + t.action];
     ri += options_.eta_r * li * (t.reward - ri);
-    v_[static_cast<size_t>(i) * num_states_ + t.state] += options_.eta_v * li * delta;
+    v_[static_cast<size_t>(i) * stride_ + t.state] += options_.eta_v * li * delta;
   }
 }
 

@@ -16,7 +16,9 @@
 // transition: "lambda_i(t) weights the transition t-1 -> t" (SPEC 2.3.5).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <new>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -31,6 +33,9 @@ namespace mmrl::hunting {
 
 inline constexpr int kFigure3State = CellIndex(2, 1);  // "current prey position (2,1)"
 inline constexpr int kStay = 4;
+// A row of F is folded back to scale 1 before its scale falls below this
+// (MmrlAgent::Update).
+inline constexpr double kMinRowScale = 0x1p-64;
 // [A] SPEC 3: Figure 3b's prediction map.
 inline constexpr SnapshotKind kPredictionSnapshot = {
     "prediction", kCells, "F_i(s'| s = (2,1), u = stay) by next cell s' (Figure 3b)"};
@@ -92,13 +97,13 @@ class MmrlAgent final : public HuntingAgent {
 
   // Read access to the learned models (Figure 3, tests).
   double F(int module, int state, int action, int next) const {
-    return f_[Row(module, state, action) + next];
+    return scale_[RowIndex(module, state, action)] * f_[Row(module, state, action) + next];
   }
   double r(int module, int state, int action) const {
     return r_[(static_cast<size_t>(module) * num_states_ + state) * kNumActions + action];
   }
   double V(int module, int state) const {
-    return v_[static_cast<size_t>(module) * num_states_ + state];
+    return v_[static_cast<size_t>(module) * stride_ + state];
   }
   // q(s,u) of eq 32 under the current responsibilities.
   void ActionValues(int state, double* q) const;
@@ -106,19 +111,47 @@ class MmrlAgent final : public HuntingAgent {
  private:
   // F_i(.|s,u) is stored state-major, [state][module][action][next], so that
   // the rows one step reads (every module's, at one state) are one block.
-  size_t Row(int module, int state, int action) const {
-    return ((static_cast<size_t>(state) * options_.modules + module) * kNumActions + action) *
-           num_states_;
+  size_t RowIndex(int module, int state, int action) const {
+    return (static_cast<size_t>(state) * options_.modules + module) * kNumActions + action;
   }
+  size_t Row(int module, int state, int action) const {
+    return RowIndex(module, state, action) * stride_;
+  }
+
+  // 32-byte aligned storage for the rows of F and the V_i (AVX loads).
+  template <class T>
+  struct AlignedAllocator {
+    using value_type = T;
+    AlignedAllocator() = default;
+    template <class U>
+    AlignedAllocator(const AlignedAllocator<U>&) {}  // NOLINT: an allocator converts implicitly
+    T* allocate(size_t count) {
+      return static_cast<T*>(::operator new (count * sizeof(T), std::align_val_t{32}));
+    }
+    void deallocate(T* p, size_t) { ::operator delete (p, std::align_val_t{32}); }
+    bool operator==(const AlignedAllocator&) const { return true; }
+  };
+  using AlignedVector = std::vector<double, AlignedAllocator<double>>;
 
   MmrlOptions options_;
   int num_states_;
+  // The length in memory of a row of F and of a V_i: num_states_, or 49 + 3
+  // zeros for the hunting task's 49 states, so that every row starts on 32
+  // bytes. The zeros leave every sum of mmrl_kernels.h as it is: entry 48
+  // goes to the same partial sum s_0 after the same terms, and s_1 .. s_3
+  // add 0 * 0 (a padding of 50 states would move entry 49 to s_1: not done).
+  int stride_;
   Rng rng_;
   // The loops over next states (core/hunting/mmrl_kernels.h).
   MmrlKernels kernels_;
-  std::vector<double> f_;  // [state][module][action][next] (Row)
-  std::vector<double> r_;  // [module][state][action]
-  std::vector<double> v_;  // [module][state]
+  // F_i(j|s,u) = scale_[RowIndex(i,s,u)] f_[Row(i,s,u) + j]: each row is a
+  // scale times a vector, so that the update of eq 21's model (Section 3.1),
+  // F <- (1 - k) F + k c(., s'), scales one number and adds to one entry
+  // instead of scaling 49 (Update() says what that changes).
+  AlignedVector f_;            // [state][module][action][next] (Row)
+  std::vector<double> scale_;  // [state][module][action] (RowIndex), 1 at the start
+  std::vector<double> r_;      // [module][state][action]
+  AlignedVector v_;            // [module][state], stride_ apart
   // log lambda_i up to a constant shared by the modules, shifted so that its
   // maximum is 0 (eq 11 normalises, so the constant cancels).
   double log_lambda_[kMaxModules];

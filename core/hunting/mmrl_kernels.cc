@@ -101,6 +101,8 @@ __attribute__((target("avx"), always_inline)) inline void DotModulesAvxN(const d
 __attribute__((target("avx"))) void DotModulesAvx(const double* f, const double* v, int n, int m,
                                                   double* ev) {
   if (n == kCells) return DotModulesAvxN<kCells>(f, v, n, m, ev);
+  if (n == kCells + 3)
+    return DotModulesAvxN<kCells + 3>(f, v, n, m, ev);  // MmrlAgent's padded rows
   if (n == kCells + 1) return DotModulesAvxN<kCells + 1>(f, v, n, m, ev);
   DotModulesAvxN<0>(f, v, n, m, ev);
 }

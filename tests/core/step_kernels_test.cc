@@ -163,7 +163,7 @@ TEST(MmrlKernelsTest, DotModulesGiveTheReferenceBitsOfEachModule) {
   std::vector<DotModulesFn> paths = {&DotModulesSse2};
   if (CpuHasAvx()) paths.push_back(&DotModulesAvx);
   paths.push_back(BestMmrlKernels().dot_modules);
-  for (int n : {3, 8, 49, 50}) {
+  for (int n : {3, 8, 49, 50, 52}) {
     for (int m : {1, 4, 16}) {
       std::vector<double> f(static_cast<size_t>(m) * kNumActions * n),
           v(static_cast<size_t>(m) * n);
@@ -179,6 +179,39 @@ TEST(MmrlKernelsTest, DotModulesGiveTheReferenceBitsOfEachModule) {
             ASSERT_EQ(Bits(ev[i * kNumActions + u]), Bits(want))
                 << "n = " << n << ", m = " << m << ", module " << i << ", u = " << u;
           }
+        }
+      }
+    }
+  }
+}
+
+// MmrlAgent stores the hunting task's rows of 49 as 52 (three zeros, so that
+// every row starts on 32 bytes; core/hunting/mmrl_discrete.h): the padded
+// sums are the unpadded ones, bit for bit, on every path.
+TEST(MmrlKernelsTest, PaddingRowsOf49WithThreeZerosKeepsTheirBits) {
+  Rng rng(10);
+  std::vector<DotModulesFn> paths = {&DotModulesSse2};
+  if (CpuHasAvx()) paths.push_back(&DotModulesAvx);
+  paths.push_back(BestMmrlKernels().dot_modules);
+  constexpr int kN = kCells, kStride = kCells + 3, kM = 4;
+  for (int rep = 0; rep < 100; ++rep) {
+    std::vector<double> f(static_cast<size_t>(kM) * kNumActions * kStride, 0.0),
+        v(static_cast<size_t>(kM) * kStride, 0.0);
+    for (int row = 0; row < kM * kNumActions; ++row) {
+      for (int j = 0; j < kN; ++j) f[static_cast<size_t>(row) * kStride + j] = rng.Uniform();
+    }
+    for (int i = 0; i < kM; ++i) {
+      for (int j = 0; j < kN; ++j)
+        v[static_cast<size_t>(i) * kStride + j] = 20 * rng.Uniform() - 10;
+    }
+    for (DotModulesFn dot : paths) {
+      double ev[kM * kNumActions];
+      dot(f.data(), v.data(), kStride, kM, ev);
+      for (int i = 0; i < kM; ++i) {
+        for (int u = 0; u < kNumActions; ++u) {
+          const double want = ReferenceDot(&f[(static_cast<size_t>(i) * kNumActions + u) * kStride],
+                                           &v[static_cast<size_t>(i) * kStride], kN);
+          ASSERT_EQ(Bits(ev[i * kNumActions + u]), Bits(want)) << "module " << i << ", u = " << u;
         }
       }
     }
