@@ -93,7 +93,7 @@ void MmrlAgent::Update(const Transition& t) {
   const int n = options_.modules;
   // Responsibility with temporal prior, eqs 11, 21-22:
   //   lambda_i(t) = lambda_i(t-1)^alpha max(F_i(s'|s,u), epsilon) / sum_j (...),
-  // with lambda_i(t-1)^alpha (prior_) made at the end of the last Update.
+  // with lambda_i(t-1)^alpha (prior_) made by the last Update (1 after BeginTrial).
   // Change of arithmetic (against exp(l_i - logsumexp l), l_i = alpha log
   // lambda_i + log max(F_i, epsilon)): the same ratio as a product of the
   // prior and the fit over their sum: no exp, no log between the transition
