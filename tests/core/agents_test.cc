@@ -790,6 +790,38 @@ TEST(MmrlAgentTest, ZeroPredictionIsFlooredByEpsilon) {
   for (double v : q) EXPECT_TRUE(std::isfinite(v));
 }
 
+// F_i(.|s,u) is a scale times a vector (core/hunting/mmrl_discrete.h); the
+// same transition learned 200 times at k = eta_f = 0.5 takes the scale below
+// kMinRowScale (2^-64) again and again, so the row is folded back to scale 1
+// three times: F stays the closed form of eq 21's update,
+// F(j) = (1 - k)^m F_0(j) + [j = s'] (1 - (1 - k)^m), and a probability vector.
+TEST(MmrlAgentTest, RowUpdatesKeepTheClosedFormAcrossScaleFolds) {
+  MmrlOptions o;
+  o.modules = 1;  // lambda = 1: k = eta_f
+  o.eta_f = 0.5;
+  MmrlAgent agent(o, kCells, 42);
+  const int s = 10, a = 2, next = 17;
+  std::vector<double> f0(kCells);
+  for (int j = 0; j < kCells; ++j) f0[j] = agent.F(0, s, a, j);
+  agent.BeginTrial();
+  double decay = 1;  // (1 - k)^m, exact: a power of two
+  for (int m = 1; m <= 200; ++m) {
+    agent.Update({s, a, -1.0, next, false});
+    decay *= 0.5;
+    double sum = 0;
+    for (int j = 0; j < kCells; ++j) {
+      const double f = agent.F(0, s, a, j);
+      sum += f;
+      if (j == next) {
+        ASSERT_NEAR(f, decay * f0[j] + (1 - decay), kArithTol) << "m = " << m;
+      } else {
+        ASSERT_NEAR(f, decay * f0[j], kArithTol * decay * f0[j]) << "m = " << m << ", j = " << j;
+      }
+    }
+    ASSERT_NEAR(sum, 1.0, kSumTol) << "m = " << m;
+  }
+}
+
 TEST(MmrlOptionsTest, ValidateRejectsOutOfRangeValues) {
   EXPECT_EQ(MmrlOptions{}.Validate(), "");
   MmrlOptions o;
