@@ -11,7 +11,12 @@ file(GLOB core_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*
 add_executable(core_tests ${core_test_sources})
 target_link_libraries(core_tests PRIVATE mmrl_checks mmrl_core mmrl_stats GTest::gtest_main
   mmrl_flags)
-gtest_discover_tests(core_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+# testing::TempDir() is this build's own folder (gtest reads TEST_TMPDIR): two
+# builds of the tree (worktrees) testing at once never share a fixture's files.
+set(mmrl_test_tmp ${PROJECT_BINARY_DIR}/test_tmp)
+file(MAKE_DIRECTORY ${mmrl_test_tmp})
+gtest_discover_tests(core_tests PROPERTIES LABELS unit
+  ENVIRONMENT TEST_TMPDIR=${mmrl_test_tmp} DISCOVERY_TIMEOUT 60)
 
 file(GLOB farm_test_sources CONFIGURE_DEPENDS
   ${CMAKE_CURRENT_SOURCE_DIR}/base/*_test.cc
@@ -40,14 +45,16 @@ target_link_libraries(farm_tests PRIVATE mmrl_base mmrl_store mmrl_runner mmrl_c
 target_compile_definitions(farm_tests PRIVATE
   MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MMRL_BIN_DIR="${PROJECT_BINARY_DIR}/bin")
 add_dependencies(farm_tests mmrl mmrl-coordinator mmrl-worker)
-gtest_discover_tests(farm_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(farm_tests PROPERTIES LABELS unit
+  ENVIRONMENT TEST_TMPDIR=${mmrl_test_tmp} DISCOVERY_TIMEOUT 60)
 
 file(GLOB experiment_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/experiments/*_test.cc)
 add_executable(experiment_tests ${experiment_test_sources})
 target_link_libraries(experiment_tests PRIVATE mmrl_checks mmrl_worker mmrl_runner mmrl_core GTest::gtest_main
   mmrl_flags)
 target_compile_definitions(experiment_tests PRIVATE MMRL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-gtest_discover_tests(experiment_tests PROPERTIES LABELS experiment DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(experiment_tests PROPERTIES LABELS experiment
+  ENVIRONMENT TEST_TMPDIR=${mmrl_test_tmp} DISCOVERY_TIMEOUT 60)
 
 # The farm with real processes on 127.0.0.1 (label "integration", Release
 # only): worker and coordinator kills, a paused worker, malformed input,
