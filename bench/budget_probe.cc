@@ -136,6 +136,7 @@ int Flood(const std::string& target, int messages, int snapshots, int values) {
     req.set_threads(1);
     for (const std::string& f : farm::TrialScalarFields()) req.add_trial_scalar_fields(f);
     for (const std::string& f : farm::TrialModuleFields()) req.add_trial_module_fields(f);
+    for (const std::string& f : farm::TrialEpochFields()) req.add_trial_epoch_fields(f);
     v1::RegisterResponse resp;
     const grpc::Status s = worker->Register(&ctx, req, &resp);
     if (!s.ok()) {

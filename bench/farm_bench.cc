@@ -175,6 +175,7 @@ Timing EndToEndIngest(int modules) {
     reg.set_threads(1);
     for (const auto& f : farm::TrialScalarFields()) reg.add_trial_scalar_fields(f);
     for (const auto& f : farm::TrialModuleFields()) reg.add_trial_module_fields(f);
+    for (const auto& f : farm::TrialEpochFields()) reg.add_trial_epoch_fields(f);
     farm::EncodeBuild(*runner::ThisProcess(), reg.mutable_build());
     v1::RegisterResponse registered;
     if (!worker->Register(Ctx().get(), reg, &registered).ok()) std::abort();

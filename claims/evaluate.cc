@@ -15,6 +15,7 @@
 #include "google/protobuf/util/json_util.h"
 #include "runner/claim_spec.h"
 #include "runner/config.h"
+#include "runner/recording.h"
 #include "runner/sweep.h"
 
 namespace mmrl::claims {
@@ -38,18 +39,50 @@ double WindowMean(const std::vector<double>& values, int first, int last) {
   return n > 0 ? sum / n : kNaN;
 }
 
+// The mean of `metric` ("steps" or "reward") over trials first..last of a
+// run recorded as epochs: over the epochs inside the window (planning refused
+// a window off their boundaries: runner/claim_spec.cc); NaN if none.
+double EpochMean(const RunTrials& run, const std::string& metric, int first, int last) {
+  int64_t n = 0, steps = 0;
+  double reward = 0;
+  for (const RunTrials::Epoch& e : run.epochs) {
+    if (e.first < first || e.last > last) continue;
+    if (metric == "steps") {
+      n += e.trials;
+      steps += e.steps;
+    } else {
+      n += e.reward_trials;
+      reward += e.reward;
+    }
+  }
+  if (n == 0) return kNaN;
+  return metric == "steps" ? static_cast<double>(steps) / static_cast<double>(n)
+                           : reward / static_cast<double>(n);
+}
+
+// The mean of the trials table's `metric` over trials first..last.
+double Mean(const RunTrials& run, const std::string& metric, int first, int last) {
+  if (!run.epochs.empty()) {
+    return metric == "steps" || metric == "reward" ? EpochMean(run, metric, first, last) : kNaN;
+  }
+  if (metric == "steps") return WindowMean(run.steps, first, last);
+  if (metric == "reward") return WindowMean(run.reward, first, last);
+  if (metric == "upright_time") return WindowMean(run.upright, first, last);
+  return kNaN;
+}
+
 double Final(const RunTrials& run) {
-  const int T = static_cast<int>(run.steps.size());
+  const int T = run.count();
   if (T == 0) return kNaN;
-  return WindowMean(run.experiment == "hunting" ? run.steps : run.reward, FinalFirst(T), T);
+  return Mean(run, run.experiment == "hunting" ? "steps" : "reward", FinalFirst(T), T);
 }
 
 double TrialsToCriterion(const RunTrials& run) {
-  const int T = static_cast<int>(run.steps.size());
+  const int T = run.count();
   if (run.experiment == "hunting") {
     // Full epochs only, as dashboard/report_data.cc's FinishAggregate.
     for (int b = 0; (b + 1) * kHuntingEpoch <= T; ++b) {
-      if (WindowMean(run.steps, b * kHuntingEpoch + 1, (b + 1) * kHuntingEpoch) <=
+      if (Mean(run, "steps", b * kHuntingEpoch + 1, (b + 1) * kHuntingEpoch) <=
           kHuntingCriterionSteps) {
         return (b + 1) * kHuntingEpoch;
       }
@@ -143,10 +176,33 @@ bool IsTrialMetric(const std::string& metric) {
 
 // Reads the trials (and the trial_metrics `metric`, if one) of a run.
 absl::StatusOr<RunTrials> ReadRun(store::ResultsReader& reader, const store::DoneRunRow& row,
-                                  const v1::Statistic& statistic) {
+                                  const v1::RunSpec& spec, const v1::Statistic& statistic) {
   const std::string& metric = statistic.metric();
   RunTrials run;
   run.experiment = row.experiment;
+  if (!runner::KeepsTrialRows(spec.recording())) {
+    // Recorded as epochs: the sums of each epoch over its conditions; the
+    // claims planning let through need nothing else (runner/claim_spec.cc).
+    MMRL_ASSIGN_OR_RETURN(const std::vector<store::TrialEpochRow> rows,
+                          reader.TrialEpochs(row.run_id));
+    for (const store::TrialEpochRow& e : rows) {
+      if (run.epochs.empty() || run.epochs.back().first != e.first_trial) {
+        run.epochs.push_back({e.first_trial, e.last_trial});
+      }
+      RunTrials::Epoch& epoch = run.epochs.back();
+      epoch.trials += e.trials;
+      epoch.steps += e.steps;
+      epoch.reward += e.reward.value_or(0.0);
+      epoch.reward_trials += e.reward.has_value() ? e.reward_trials : 0;
+    }
+    if (run.count() != row.trials) {
+      return absl::DataLossError(absl::StrCat("run ", row.run_id, " ('", row.run_key,
+                                              "') was recorded as epochs but its trial_epochs "
+                                              "rows end at trial ",
+                                              run.count(), " of ", row.trials));
+    }
+    return run;
+  }
   const size_t T = static_cast<size_t>(std::max(row.trials, 0));
   run.steps.assign(T, kNaN);
   run.reward.assign(T, kNaN);
@@ -261,7 +317,7 @@ ClaimResult Decide(store::ResultsReader& reader, const v1::Claim& claim,
     }
     auto held = cache->trials.find({id, read_key});
     if (held == cache->trials.end()) {
-      MMRL_ASSIGN_OR_RETURN(RunTrials read, ReadRun(reader, *run.row, claim.statistic()));
+      MMRL_ASSIGN_OR_RETURN(RunTrials read, ReadRun(reader, *run.row, run.spec, claim.statistic()));
       held = cache->trials.emplace(std::make_pair(id, read_key), std::move(read)).first;
     }
     const RunTrials& trials = held->second;
@@ -330,7 +386,7 @@ ClaimResult Decide(store::ResultsReader& reader, const v1::Claim& claim,
 }  // namespace
 
 double RunStatistic(const v1::Statistic& s, const RunTrials& run) {
-  const int T = static_cast<int>(run.steps.size());
+  const int T = run.count();
   switch (s.kind()) {
     case v1::Statistic::FINAL:
       return Final(run);
@@ -352,9 +408,9 @@ double RunStatistic(const v1::Statistic& s, const RunTrials& run) {
     case v1::Statistic::TRIAL_METRIC: {
       const int first = s.first_trial() > 0 ? s.first_trial() : FinalFirst(T);
       const int last = s.last_trial() > 0 ? s.last_trial() : T;
-      if (s.metric() == "steps") return WindowMean(run.steps, first, last);
-      if (s.metric() == "reward") return WindowMean(run.reward, first, last);
-      if (s.metric() == "upright_time") return WindowMean(run.upright, first, last);
+      if (s.metric() == "steps" || s.metric() == "reward" || s.metric() == "upright_time") {
+        return Mean(run, s.metric(), first, last);
+      }
       auto it = run.metrics.find(s.metric());
       return it == run.metrics.end() ? kNaN : WindowMean(it->second, first, last);
     }

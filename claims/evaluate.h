@@ -55,6 +55,19 @@ struct RunTrials {
   std::vector<int> condition = {};  // the trial's condition (prey kind; the pendulum's parameters)
   // Per-module metrics by name: [trial - 1][module] (NaN where NULL).
   std::map<std::string, std::vector<std::vector<double>>> module_metrics = {};
+  // A run recorded as epochs (config.proto Recording.trials EPOCHS): its
+  // trial_epochs rows summed over the conditions, in trial order, and the
+  // vectors above empty. A mean over whole epochs is the same number as over
+  // the trials (steps are integers: their sums are exact in any order).
+  struct Epoch {
+    int first = 0, last = 0;
+    int64_t trials = 0, steps = 0;
+    double reward = 0;  // the non-NaN rewards' sum
+    int64_t reward_trials = 0;
+  };
+  std::vector<Epoch> epochs = {};
+  // The run's trials: steps.size(), or the last epoch's last trial.
+  int count() const { return epochs.empty() ? static_cast<int>(steps.size()) : epochs.back().last; }
 };
 
 // The statistic of one run (see the table above; CHECK needs the store:

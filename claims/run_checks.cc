@@ -68,7 +68,7 @@ absl::StatusOr<std::map<std::string, std::map<int, std::vector<double>>>> Latest
 // Section 4.1's specialisation over the final fifth, as the report measures
 // it (dashboard/report_data.cc MeasureModules); nullopt for a non-modular run.
 absl::StatusOr<std::optional<hunting::Specialisation>> Specialisation(const Input& in) {
-  const int T = static_cast<int>(in.trials.steps.size());
+  const int T = in.trials.count();
   if (T == 0) return std::optional<hunting::Specialisation>();
   const int first = T - std::max(1, T / 5) + 1;
   // The run's stored reduction of that window when it has one (every run of
@@ -79,6 +79,7 @@ absl::StatusOr<std::optional<hunting::Specialisation>> Specialisation(const Inpu
     if (s->modules == 0) return std::optional<hunting::Specialisation>();
     return s;
   }
+  if (!in.trials.epochs.empty()) return std::optional<hunting::Specialisation>();  // no trials
   std::vector<TrialMetrics> window(static_cast<size_t>(T));
   for (int t = first; t <= T; ++t) {
     TrialMetrics& m = window[t - 1];

@@ -42,10 +42,30 @@ struct RunProvenance {
   double duration_s = 0;  // monotonic clock, s
 };
 
+// The sums over the trials of one condition in one epoch of a run
+// (first_trial..last_trial), what a run recorded as epochs stores instead of
+// its trials (config.proto Recording.trials EPOCHS; filled after the trial
+// loop by runner/recording.h, never by a Run).
+struct TrialEpoch {
+  int first_trial = 0;  // 1-based, inclusive
+  int last_trial = 0;
+  int condition = 0;          // TrialMetrics::condition
+  int64_t trials = 0;         // trials of that condition in the epoch, >= 1
+  int64_t steps = 0;          // sum of their steps
+  double reward = 0;          // sum of their rewards that are not NaN, in trial order
+  int64_t reward_trials = 0;  // how many those are
+  int64_t terminated = 0;     // how many ended in a terminal state
+};
+
 // What a finished run produced.
 struct RunResult {
   int64_t run_id = 0;  // the run's id as planned (the store's runs.run_id); core never reads it
-  std::vector<TrialMetrics> trials;  // trial numbers 1..n, in order
+  // Trial numbers 1..n, in order; for a run recorded as epochs only its last
+  // trial, which carries the final window's reduction (TrialMetrics::window_*).
+  std::vector<TrialMetrics> trials;
+  // Empty, or (a run recorded as epochs) by (last_trial, condition): the
+  // epochs cover trials 1..n.
+  std::vector<TrialEpoch> epochs;
   std::vector<ModuleSnapshot> snapshots;
   RunProvenance provenance;
 };

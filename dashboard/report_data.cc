@@ -281,6 +281,31 @@ absl::Status AggregateRun(ResultsReader& reader, const RunInfo& run, RunAggregat
     agg->trial_upright.assign(static_cast<size_t>(T), kNaN);
   }
 
+  // A run recorded as epochs (hunting only, with epochs that divide the bins
+  // and start the final window: runner/sweep.cc) has its epochs' sums
+  // instead of trials rows: the same bin and final-window sums (steps and
+  // hunting rewards are integers, so their sums are exact in any order).
+  MMRL_ASSIGN_OR_RETURN(const std::vector<store::TrialEpochRow> epochs,
+                        reader.TrialEpochs(run.run_id));
+  for (const store::TrialEpochRow& e : epochs) {
+    if (e.first_trial < 1 || e.last_trial > T || e.last_trial < e.first_trial) continue;
+    const int b = (e.first_trial - 1) / agg->bin;
+    sums.steps[b] += static_cast<double>(e.steps);
+    sums.count[b] += static_cast<int>(e.trials);
+    if (e.reward.has_value()) {
+      sums.reward[b] += *e.reward;
+      sums.reward_count[b] += static_cast<int>(e.reward_trials);
+    }
+    if (e.first_trial >= agg->final_first) {
+      sums.final_steps += static_cast<double>(e.steps);
+      sums.final_n += static_cast<int>(e.trials);
+      if (e.reward.has_value()) {
+        sums.final_reward += *e.reward;
+        sums.final_reward_n += static_cast<int>(e.reward_trials);
+      }
+    }
+  }
+  // (a run recorded as epochs has no trials rows: nothing more is read.)
   MMRL_RETURN_IF_ERROR(reader.ForEachTrial(run.run_id, [&](const store::TrialRow& row) {
     const int trial = row.trial();
     if (trial < 1 || trial > T) return;

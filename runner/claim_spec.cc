@@ -455,6 +455,65 @@ absl::Status CheckKeepsModuleRows(const v1::Statistic& s, std::span<const Expand
   return absl::OkStatus();
 }
 
+// A claim on runs recorded as epochs (recording.trials EPOCHS) is decided
+// from their epochs' sums: its statistic must be a mean of steps or rewards
+// over whole epochs (FINAL and SUCCESS read the final window and
+// TRIALS_TO_CRITERION 200-trial epochs, which a study's epoch fits or the
+// study was refused: runner/sweep.cc), or a check that reads the final
+// window's module reduction. Anything else (a window off the epochs, a
+// per-trial scalar, a check of per-trial rows) is refused here, naming the
+// study and the fix.
+absl::Status CheckExactFromEpochs(const v1::Claim& claim, std::span<const ExpandedRun* const> arm,
+                                  const std::string& where, const std::string& arm_name) {
+  const v1::Statistic& s = claim.statistic();
+  for (const ExpandedRun* run : arm) {
+    const v1::Recording& recording = run->spec.recording();
+    if (KeepsTrialRows(recording)) continue;
+    const std::string study = absl::StrCat(
+        "studies[", run->study, "].recording (trials EPOCHS, epoch ", recording.epoch(), ")");
+    const std::string fix =
+        absl::StrCat("; record the trials of the runs ", arm_name, " selects (", run->run_key,
+                     ") with trials ALL, or state the claim on whole epochs");
+    const int T = run->spec.trials();
+    switch (s.kind()) {
+      case v1::Statistic::TRIAL_METRIC: {
+        if (s.metric() != "steps" && s.metric() != "reward") {
+          return Invalid(where + ".statistic.metric",
+                         absl::StrCat("claim '", claim.name(), "': '", s.metric(),
+                                      "' is a per-trial value that ", study,
+                                      " does not keep (it sums steps and rewards)", fix));
+        }
+        const int first = s.first_trial() > 0 ? s.first_trial() : FinalWindowFirst(T);
+        const int last = s.last_trial() > 0 ? s.last_trial() : T;
+        if (!OnEpochBoundaries(recording, first, last, T)) {
+          return Invalid(where + ".statistic",
+                         absl::StrCat("claim '", claim.name(), "': trials ", first, "..", last,
+                                      " are not whole epochs of ", study,
+                                      ", so their mean is not exact from the epochs", fix,
+                                      " (an epoch that divides the window)"));
+        }
+        break;
+      }
+      case v1::Statistic::CHECK:
+        if (s.check() != "hunting-specialised" && s.check() != "hunting-specialised-f90") {
+          return Invalid(
+              where + ".statistic.check",
+              absl::StrCat("claim '", claim.name(), "': check '", s.check(),
+                           "' reads per-trial rows, which ", study, " does not keep", fix));
+        }
+        break;
+      case v1::Statistic::MODULE_METRIC:
+        return Invalid(where + ".statistic", absl::StrCat("claim '", claim.name(),
+                                                          "': a module metric is read from "
+                                                          "per-trial rows, which ",
+                                                          study, " does not keep", fix));
+      default:  // FINAL, SUCCESS, TRIALS_TO_CRITERION: whole epochs (runner/sweep.cc)
+        break;
+    }
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 absl::Status ValidateClaims(const v1::Sweep& sweep, std::span<const ExpandedRun> runs) {
@@ -476,6 +535,7 @@ absl::Status ValidateClaims(const v1::Sweep& sweep, std::span<const ExpandedRun>
     MMRL_ASSIGN_OR_RETURN(std::vector<const ExpandedRun*> a,
                           ArmRuns(claim.arm_a(), runs, where + ".arm_a"));
     const v1::RunSpec& example = a.front()->spec;
+    MMRL_RETURN_IF_ERROR(CheckExactFromEpochs(claim, a, where, "arm_a"));
     MMRL_RETURN_IF_ERROR(CheckKeepsModuleRows(claim.statistic(), a, where, "arm_a"));
     if (claim.statistic().kind() == v1::Statistic::TRIAL_METRIC) {
       MMRL_RETURN_IF_ERROR(CheckMetric(claim.statistic(), example, where));
@@ -497,6 +557,7 @@ absl::Status ValidateClaims(const v1::Sweep& sweep, std::span<const ExpandedRun>
       }
       MMRL_ASSIGN_OR_RETURN(std::vector<const ExpandedRun*> b,
                             ArmRuns(claim.arm_b(), runs, where + ".arm_b"));
+      MMRL_RETURN_IF_ERROR(CheckExactFromEpochs(claim, b, where, "arm_b"));
       MMRL_RETURN_IF_ERROR(CheckKeepsModuleRows(claim.statistic(), b, where, "arm_b"));
       if (b.front()->spec.experiment() != example.experiment()) {
         return Invalid(where + ".arm_b",

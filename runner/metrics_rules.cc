@@ -95,6 +95,68 @@ absl::StatusOr<MetricsRules> MetricsRulesOf(const v1::RunSpec& spec) {
   return rules;
 }
 
+absl::Status CheckEpochs(const MetricsRules& rules, std::span<const TrialEpoch> epochs) {
+  if (KeepsTrialRows(rules.recording)) {
+    return absl::InvalidArgumentError("the run keeps its trials rows: it reports no epochs");
+  }
+  const TrialShape& shape = rules.shape;
+  const int k = EpochTrials(rules.recording);
+  int first = 1;  // of the epoch due
+  size_t i = 0;
+  while (i < epochs.size()) {
+    const int last = std::min(rules.trials, first + k - 1);
+    int64_t count = 0;
+    int condition = -1;
+    for (; i < epochs.size() && epochs[i].first_trial == first; ++i) {
+      const TrialEpoch& e = epochs[i];
+      const std::string where = absl::StrCat("epoch ", e.first_trial, "..", e.last_trial,
+                                             " condition ", e.condition, ": ");
+      if (e.last_trial != last) {
+        return absl::InvalidArgumentError(absl::StrCat(where, "ends at ", e.last_trial, ", not ",
+                                                       last, " (epochs of ", k, " trials over ",
+                                                       rules.trials, ")"));
+      }
+      if (e.condition <= condition || e.condition >= shape.num_conditions) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            where, "conditions must ascend, once each, in [0, ", shape.num_conditions, ")"));
+      }
+      condition = e.condition;
+      if (e.trials < 1 || e.trials > last - first + 1) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(where, e.trials, " trials outside [1, ", last - first + 1, "]"));
+      }
+      if (e.steps < e.trials * shape.min_steps || e.steps > e.trials * shape.max_steps) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(where, "steps ", e.steps, " outside the trials' range [",
+                         e.trials * shape.min_steps, ", ", e.trials * shape.max_steps, "]"));
+      }
+      if (e.terminated < 0 || e.terminated > (shape.can_terminate ? e.trials : 0)) {
+        return absl::InvalidArgumentError(absl::StrCat(where, "terminated ", e.terminated,
+                                                       " outside [0, ",
+                                                       shape.can_terminate ? e.trials : 0, "]"));
+      }
+      // Every trial's reward is finite (CheckTrial), so every one is summed.
+      if (e.reward_trials != e.trials || !std::isfinite(e.reward)) {
+        return absl::InvalidArgumentError(absl::StrCat(where, "reward ", e.reward, " over ",
+                                                       e.reward_trials, " of ", e.trials,
+                                                       " trials; every trial's is finite"));
+      }
+      count += e.trials;
+    }
+    if (count != last - first + 1) {
+      return absl::InvalidArgumentError(absl::StrCat("epoch ", first, "..", last, " counts ", count,
+                                                     " trials over its conditions, not ",
+                                                     last - first + 1));
+    }
+    first = last + 1;
+  }
+  if (first != rules.trials + 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("the epochs cover trials 1..", first - 1, " of the run's ", rules.trials));
+  }
+  return absl::OkStatus();
+}
+
 absl::Status CheckTrial(const MetricsRules& rules, const TrialMetrics& t) {
   const TrialShape& shape = rules.shape;
   if (t.trial < 1 || t.trial > rules.trials) {

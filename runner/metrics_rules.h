@@ -23,12 +23,14 @@
 #pragma once
 
 #include <set>
+#include <span>
 #include <string>
 #include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "core/run.h"
+#include "core/run_result.h"
 #include "mmrl/v1/config.pb.h"
 
 namespace mmrl::runner {
@@ -53,6 +55,14 @@ absl::StatusOr<MetricsRules> MetricsRulesOf(const v1::RunSpec& spec);
 // OK, or INVALID_ARGUMENT naming the trial and the field ("trial 3: steps -7
 // outside [0, 100]").
 absl::Status CheckTrial(const MetricsRules& rules, const TrialMetrics& trial);
+// A run recorded as epochs (recording.trials EPOCHS): OK, or
+// INVALID_ARGUMENT naming the epoch and the field, unless `epochs` are the
+// run's epochs, as runner/recording.h ReduceToEpochs makes them: trials
+// 1..trials cut into epochs of recording.epoch (the last one shorter), per
+// epoch conditions ascending in the shape's range, counts that add up to the
+// epoch's trials, steps within the trials' range, terminated only if the run
+// can terminate, every reward summed and finite.
+absl::Status CheckEpochs(const MetricsRules& rules, std::span<const TrialEpoch> epochs);
 // OK, or INVALID_ARGUMENT naming the snapshot's trial, module and kind.
 absl::Status CheckSnapshot(const MetricsRules& rules, const ModuleSnapshot& snapshot);
 

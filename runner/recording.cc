@@ -1,6 +1,7 @@
 #include "runner/recording.h"
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 #include <vector>
 
@@ -29,6 +30,35 @@ absl::Status ValidateRecording(const v1::Recording& recording, const std::string
     return absl::InvalidArgumentError(
         absl::StrCat(where, ".every: only with module_trials EVERY, got ", recording.every(),
                      " with ", v1::Recording::ModuleRows_Name(recording.module_trials())));
+  }
+  const int trials = recording.trials();
+  if (trials != v1::Recording::ALL && trials != v1::Recording::EPOCHS) {
+    const std::string name = v1::Recording::ModuleRows_Name(recording.trials());
+    return absl::InvalidArgumentError(absl::StrCat(where, ".trials: unknown mode ",
+                                                   name.empty() ? absl::StrCat(trials) : name,
+                                                   "; the modes are ALL and EPOCHS"));
+  }
+  if (mode == v1::Recording::EPOCHS) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        where,
+        ".module_trials: EPOCHS is a mode of recording.trials; module_trials takes ALL, "
+        "EVERY and NONE"));
+  }
+  if (trials == v1::Recording::EPOCHS && recording.epoch() < 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(where, ".epoch: must be >= 1 with trials EPOCHS (trials per epoch), got ",
+                     recording.epoch()));
+  }
+  if (trials != v1::Recording::EPOCHS && recording.epoch() != 0) {
+    return absl::InvalidArgumentError(absl::StrCat(where, ".epoch: only with trials EPOCHS, got ",
+                                                   recording.epoch(), " with trials ALL"));
+  }
+  if (trials == v1::Recording::EPOCHS && mode != v1::Recording::NONE) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        where,
+        ".module_trials: must be NONE with trials EPOCHS (a run recorded as epochs keeps no "
+        "per-trial row of any table), got ",
+        RecordingText(recording)));
   }
   std::set<std::string> seen;
   for (int i = 0; i < recording.module_metrics_size(); ++i) {
@@ -68,6 +98,7 @@ absl::Status CheckRecordedModuleMetrics(const v1::Recording& recording, const Tr
 }
 
 bool KeepsModuleMetric(const v1::Recording& recording, std::string_view name) {
+  if (recording.trials() == v1::Recording::EPOCHS) return false;  // no per-trial rows
   if (recording.module_metrics().empty()) return true;
   for (const std::string& kept : recording.module_metrics()) {
     if (kept == name) return true;
@@ -96,6 +127,52 @@ std::string RecordingText(const v1::Recording& recording) {
   if (recording.module_trials() == v1::Recording::EVERY)
     absl::StrAppend(&text, " ", recording.every());
   return text;
+}
+
+bool KeepsTrialRows(const v1::Recording& recording) {
+  return recording.trials() != v1::Recording::EPOCHS;
+}
+
+int EpochTrials(const v1::Recording& recording) {
+  return recording.trials() == v1::Recording::EPOCHS ? std::max(1, recording.epoch()) : 1;
+}
+
+bool OnEpochBoundaries(const v1::Recording& recording, int first, int last, int trials) {
+  const int k = EpochTrials(recording);
+  return first >= 1 && first <= last && last <= trials && (first - 1) % k == 0 &&
+         (last % k == 0 || last == trials);
+}
+
+std::vector<TrialEpoch> ReduceToEpochs(std::span<const TrialMetrics> trials, int epoch) {
+  std::vector<TrialEpoch> out;
+  const int k = std::max(1, epoch);
+  const int T = static_cast<int>(trials.size());
+  std::vector<TrialEpoch> by_condition;
+  for (int first = 1; first <= T; first += k) {
+    const int last = std::min(T, first + k - 1);
+    by_condition.clear();
+    for (int t = first; t <= last; ++t) {
+      const TrialMetrics& m = trials[static_cast<size_t>(t - 1)];
+      const size_t c = static_cast<size_t>(std::max(m.condition, 0));
+      if (by_condition.size() <= c) by_condition.resize(c + 1);
+      TrialEpoch& e = by_condition[c];
+      e.condition = m.condition;
+      ++e.trials;
+      e.steps += m.steps;
+      if (!std::isnan(m.reward)) {
+        e.reward += m.reward;
+        ++e.reward_trials;
+      }
+      e.terminated += m.terminated ? 1 : 0;
+    }
+    for (TrialEpoch& e : by_condition) {
+      if (e.trials == 0) continue;
+      e.first_trial = first;
+      e.last_trial = last;
+      out.push_back(e);
+    }
+  }
+  return out;
 }
 
 void ApplyRecording(const v1::Recording& recording, int num_conditions, RunResult* result) {
@@ -145,6 +222,22 @@ void ApplyRecording(const v1::Recording& recording, int num_conditions, RunResul
                       [&](const NamedValue& v) { return !KeepsModuleMetric(recording, v.name); });
       }
     }
+  }
+  if (!KeepsTrialRows(recording)) {
+    // The epochs' sums, then the last trial alone: the carrier of the final
+    // window's reduction, with no per-trial row of its own (ValidateRecording:
+    // module_trials NONE, no traces).
+    result->epochs = ReduceToEpochs(trials, recording.epoch());
+    TrialMetrics carrier = std::move(trials.back());
+    carrier.responsibility.clear();
+    carrier.likelihood.clear();
+    carrier.scalars.clear();
+    carrier.module_scalars.clear();
+    carrier.trace_columns.clear();
+    carrier.trace.clear();
+    std::vector<TrialMetrics>().swap(trials);
+    trials.push_back(std::move(carrier));
+    return;
   }
   if (KeepsAllModuleRows(recording)) return;
   for (TrialMetrics& t : trials) {

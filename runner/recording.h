@@ -11,8 +11,10 @@
 // Thread safety: pure functions.
 #pragma once
 
+#include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "core/run_result.h"
@@ -44,12 +46,33 @@ bool KeepsAllModuleRows(const v1::Recording& recording);
 // "ALL", "NONE", "EVERY 100": the mode as a sweep file spells it.
 std::string RecordingText(const v1::Recording& recording);
 
+// The epoch of the report's hunting learning curves and of trials to
+// criterion (SPEC 3: Figure 2 plots 200-trial epochs; claims::kHuntingEpoch,
+// dashboard's kHuntingEpoch): a hunting study recorded as epochs must have an
+// epoch that divides it (runner/sweep.cc).
+inline constexpr int kHuntingCurveEpoch = 200;
+
+// Whether a run recorded under `recording` stores a trials row per trial
+// (trials ALL) rather than its epochs' sums (EPOCHS).
+bool KeepsTrialRows(const v1::Recording& recording);
+// Trials per epoch: `epoch` under EPOCHS, else 1 (every trial its own).
+int EpochTrials(const v1::Recording& recording);
+// Whether trials first..last of a run of `trials` trials are whole epochs of
+// `recording` (always under ALL): a mean over them is exact from the epochs.
+bool OnEpochBoundaries(const v1::Recording& recording, int first, int last, int trials);
+// The epochs of `trials` (numbered 1..n in order), `epoch` trials each (the
+// last one shorter when `epoch` does not divide n), per condition that occurs
+// in an epoch, in (last_trial, condition) order; sums in trial order.
+std::vector<TrialEpoch> ReduceToEpochs(std::span<const TrialMetrics> trials, int epoch);
+
 // Reduces the module rows of `result` over its final window onto its last
 // trial (a modular run only: window_first, window_trials,
 // window_responsibility, window_likelihood; `num_conditions` is the run's
 // TrialShape::num_conditions), then drops the module rows `recording` does
 // not keep, and the module scalars whose names it does not keep. The trials'
-// other fields are untouched.
+// other fields are untouched. Under trials EPOCHS: result->epochs holds the
+// epochs (ReduceToEpochs) and result->trials the last trial alone, the
+// carrier of the window, with no module rows, scalars or trace.
 void ApplyRecording(const v1::Recording& recording, int num_conditions, RunResult* result);
 
 }  // namespace mmrl::runner

@@ -421,6 +421,11 @@ absl::Status Resolve(v1::RunSpec* spec) {
     }
   }
   if (absl::Status s = ValidateRecording(spec->recording(), "recording"); !s.ok()) return s;
+  if (!KeepsTrialRows(spec->recording()) && !spec->trace_trials().empty()) {
+    return absl::InvalidArgumentError(
+        "trace_trials: a run recorded as epochs (recording.trials EPOCHS) keeps no per-trial row; "
+        "record its trials ALL to trace them");
+  }
   for (int t : spec->trace_trials()) {
     if (t < 1 || t > spec->trials()) {
       return absl::InvalidArgumentError(

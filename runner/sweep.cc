@@ -210,7 +210,39 @@ absl::Status ValidateStudy(const v1::Study& study, const std::string& where) {
   if (first_seed > static_cast<uint64_t>(INT64_MAX) - kMaxSeedsPerStudy) {
     return Invalid(where + ".first_seed", "must be below 2^63 - 100000");
   }
-  return ValidateRecording(study.recording(), where + ".recording");
+  MMRL_RETURN_IF_ERROR(ValidateRecording(study.recording(), where + ".recording"));
+  if (!KeepsTrialRows(study.recording())) {
+    // What the report and the claims read of a run recorded as epochs must be
+    // whole epochs: Figure 2's 200-trial epochs (SPEC 3) and the final window.
+    const int k = study.recording().epoch();
+    if (study.experiment() != "hunting") {
+      return Invalid(where + ".recording.trials",
+                     "EPOCHS is for hunting studies: the pendulum's figures and checks (SPEC 8's "
+                     "L, retention, Fig. 8) read every trial's upright time; record trials ALL");
+    }
+    if (kHuntingCurveEpoch % k != 0) {
+      return Invalid(where + ".recording.epoch",
+                     absl::StrCat("the report's learning curves and trials to criterion read ",
+                                  kHuntingCurveEpoch, "-trial epochs, which ", k,
+                                  " does not divide; use an epoch that divides ",
+                                  kHuntingCurveEpoch, " (e.g. 200), or trials ALL"));
+    }
+    const int first = FinalWindowFirst(study.trials());
+    if ((first - 1) % k != 0) {
+      return Invalid(
+          where + ".recording.epoch",
+          absl::StrCat("the final window (trials ", first, "..", study.trials(),
+                       ", the last fifth, read by FINAL, SUCCESS and the report) does not start "
+                       "on an epoch of ",
+                       k, " trials; use an epoch that divides ", first - 1, ", or trials ALL"));
+    }
+  }
+  if (!KeepsTrialRows(study.recording()) && !study.trace_trials().empty()) {
+    return Invalid(where + ".trace_trials",
+                   "a study recorded as epochs (recording.trials EPOCHS) keeps no per-trial row; "
+                   "record its trials ALL to trace them");
+  }
+  return absl::OkStatus();
 }
 
 // The module_metrics names a study's recording keeps must be names its runs
@@ -306,10 +338,17 @@ absl::Status ExpandArm(const v1::Study& study, int si, int ai, const std::string
   std::set<std::string> keys;
   MMRL_RETURN_IF_ERROR(ApplyMap(where, study.set(), &*base, &keys));
   MMRL_RETURN_IF_ERROR(ApplyMap(arm_where, arm.set(), &*base, &keys));
-  // Only a recording that keeps less is named in the run's configuration, and
-  // only for a modular agent (one with module rows to keep): a study that
-  // spells out the default, or the actor-critic beside MLQC, stores the same
-  // runs.config text, hence the same run (runs.identity), as without it.
+  // Only a recording that keeps less is named in the run's configuration: its
+  // module part only for a modular agent (one with module rows to keep), so a
+  // study that spells out the default, or the actor-critic beside MLQC, stores
+  // the same runs.config text, hence the same run (runs.identity), as without
+  // it; its trials part (EPOCHS) for every agent, since it changes what every
+  // run stores.
+  if (!KeepsTrialRows(study.recording())) {
+    base->mutable_recording()->set_trials(study.recording().trials());
+    base->mutable_recording()->set_epoch(study.recording().epoch());
+    base->mutable_recording()->set_module_trials(v1::Recording::NONE);
+  }
   if (!KeepsAllModuleRows(study.recording()) || !study.recording().module_metrics().empty()) {
     v1::RunSpec probe = *base;
     *probe.mutable_recording() = study.recording();

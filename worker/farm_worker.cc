@@ -38,6 +38,7 @@ absl::Status Worker::Register() {
     req.set_threads(options_.threads);
     for (const std::string& f : farm::TrialScalarFields()) req.add_trial_scalar_fields(f);
     for (const std::string& f : farm::TrialModuleFields()) req.add_trial_module_fields(f);
+    for (const std::string& f : farm::TrialEpochFields()) req.add_trial_epoch_fields(f);
     farm::EncodeBuild(*runner::ThisProcess(), req.mutable_build());
     v1::RegisterResponse resp;
     const absl::Status s = FromGrpc(stub_->Register(Context().get(), req, &resp));

@@ -45,6 +45,8 @@ absl::Status Worker::StreamAndComplete(std::vector<Outcome*>& ok, std::set<int64
         m->set_run_id(o->run_id);
         m->set_epoch(o->epoch);
         farm::EncodeTrials(std::span(r.trials).subspan(begin, end - begin), m);
+        // A run recorded as epochs: its epochs with its one trial.
+        if (end == n) farm::EncodeEpochs(r.epochs, m);
         rows += static_cast<int>(end - begin);
         stats_.trials_sent += static_cast<int64_t>(end - begin);
         if (rows >= options_.trials_per_message) flush();

@@ -230,6 +230,77 @@ void EncodeTrials(std::span<const TrialMetrics> trials, v1::RunMetrics* out) {
   EncodeNamed(trials, out);
 }
 
+const std::vector<std::string>& TrialEpochFields() {
+#define MMRL_EPOCH_FIELD_NAME_(m) #m,
+  static const std::vector<std::string> names = {MMRL_TRIAL_EPOCH_FIELDS(MMRL_EPOCH_FIELD_NAME_)};
+#undef MMRL_EPOCH_FIELD_NAME_
+  return names;
+}
+
+void EncodeEpochs(std::span<const TrialEpoch> epochs, v1::RunMetrics* out) {
+  out->clear_epochs();
+  if (epochs.empty()) return;
+#define MMRL_ENCODE_EPOCH_(m)                                                 \
+  {                                                                           \
+    auto* values = out->add_epochs()->mutable_values();                       \
+    values->Reserve(static_cast<int>(epochs.size()));                         \
+    for (const TrialEpoch& e : epochs) values->Add(static_cast<double>(e.m)); \
+  }
+  MMRL_TRIAL_EPOCH_FIELDS(MMRL_ENCODE_EPOCH_)
+#undef MMRL_ENCODE_EPOCH_
+}
+
+absl::Status DecodeEpochs(const v1::RunMetrics& in, std::vector<TrialEpoch>* out) {
+  if (in.epochs_size() == 0) return absl::OkStatus();
+  const size_t fields = TrialEpochFields().size();
+  if (static_cast<size_t>(in.epochs_size()) != fields) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("expected ", fields, " epoch columns, got ", in.epochs_size()));
+  }
+  if (in.num_trials() == 0) {
+    return absl::InvalidArgumentError("epochs travel with the run's last trial, got no trials");
+  }
+  const int n = in.epochs(0).values_size();
+  if (n < 1 || n > kMaxTrialsPerMessage) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("epoch rows must be in [1, ", kMaxTrialsPerMessage, "], got ", n));
+  }
+  for (size_t c = 0; c < fields; ++c) {
+    if (in.epochs(static_cast<int>(c)).values_size() != n) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("epoch column '", TrialEpochFields()[c], "' has ",
+                       in.epochs(static_cast<int>(c)).values_size(), " values for ", n, " epochs"));
+    }
+  }
+  std::vector<TrialEpoch> decoded(static_cast<size_t>(n));
+  int column_index = 0;
+  // An integer member takes only an integral value within its type's range
+  // (the carrier of doubles is exact below 2^53); a double takes any.
+#define MMRL_DECODE_EPOCH_(m)                                                                \
+  {                                                                                          \
+    const v1::Column& column = in.epochs(column_index++);                                    \
+    using T = decltype(TrialEpoch::m);                                                       \
+    for (int i = 0; i < n; ++i) {                                                            \
+      const double v = column.values(i);                                                     \
+      if constexpr (std::is_integral_v<T>) {                                                 \
+        if (!(v == std::floor(v)) || std::fabs(v) > static_cast<double>(1LL << 53) ||        \
+            v < static_cast<double>(std::numeric_limits<T>::min()) ||                        \
+            v > static_cast<double>(std::numeric_limits<T>::max())) {                        \
+          return absl::InvalidArgumentError(                                                 \
+              absl::StrCat("epoch ", i, ": " #m " ", v, " is not an integer of its range")); \
+        }                                                                                    \
+        decoded[static_cast<size_t>(i)].m = static_cast<T>(v);                               \
+      } else {                                                                               \
+        decoded[static_cast<size_t>(i)].m = v;                                               \
+      }                                                                                      \
+    }                                                                                        \
+  }
+  MMRL_TRIAL_EPOCH_FIELDS(MMRL_DECODE_EPOCH_)
+#undef MMRL_DECODE_EPOCH_
+  out->insert(out->end(), decoded.begin(), decoded.end());
+  return absl::OkStatus();
+}
+
 void EncodeSnapshot(const ModuleSnapshot& snapshot, v1::Snapshot* out) {
   out->set_trial(snapshot.trial);
   out->set_module(snapshot.module);
@@ -347,9 +418,10 @@ absl::Status DecodeSnapshot(const v1::Snapshot& in, ModuleSnapshot* out) {
 }
 
 int64_t BufferedBytes(std::span<const TrialMetrics> trials,
-                      std::span<const ModuleSnapshot> snapshots) {
+                      std::span<const ModuleSnapshot> snapshots,
+                      std::span<const TrialEpoch> epochs) {
   constexpr int64_t kDouble = sizeof(double);
-  int64_t bytes = 0;
+  int64_t bytes = static_cast<int64_t>(sizeof(TrialEpoch) * epochs.size());
   for (const TrialMetrics& t : trials) {
     bytes += static_cast<int64_t>(sizeof(TrialMetrics));
 #define MMRL_MODULE_BYTES_(m) bytes += kDouble * static_cast<int64_t>(t.m.size());
@@ -392,6 +464,9 @@ int64_t BufferedBytes(const v1::RunMetrics& in) {
   for (const v1::Snapshot& s : in.snapshots()) {
     bytes +=
         static_cast<int64_t>(sizeof(ModuleSnapshot) + s.kind().size()) + kDouble * s.values_size();
+  }
+  if (in.epochs_size() > 0) {
+    bytes += static_cast<int64_t>(sizeof(TrialEpoch)) * in.epochs(0).values_size();
   }
   return bytes;
 }

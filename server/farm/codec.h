@@ -43,9 +43,16 @@ namespace mmrl::farm {
 #define MMRL_TRIAL_MODULE_FIELDS(X) \
   X(responsibility) X(likelihood) X(window_trials) X(window_responsibility) X(window_likelihood)
 
+// X(member): the members of TrialEpoch (core/run_result.h), in wire order
+// (RunMetrics.epochs), each carried as a column of doubles.
+#define MMRL_TRIAL_EPOCH_FIELDS(X) \
+  X(first_trial)                   \
+  X(last_trial) X(condition) X(trials) X(steps) X(reward) X(reward_trials) X(terminated)
+
 // The names of the fields above, in wire order.
 const std::vector<std::string>& TrialScalarFields();
 const std::vector<std::string>& TrialModuleFields();
+const std::vector<std::string>& TrialEpochFields();
 
 // Limits on one RunMetrics message (validated on decode).
 inline constexpr int kMaxTrialsPerMessage = 100000;
@@ -62,6 +69,8 @@ inline constexpr int kMaxTraceValues = 1 << 20;
 // in a fixed order); anything else is a bug and aborts.
 void EncodeTrials(std::span<const TrialMetrics> trials, v1::RunMetrics* out);
 void EncodeSnapshot(const ModuleSnapshot& snapshot, v1::Snapshot* out);
+// Writes `epochs` into *out's epochs columns (nothing when empty).
+void EncodeEpochs(std::span<const TrialEpoch> epochs, v1::RunMetrics* out);
 
 // Distinct metric names (named scalars, named module scalars and trace
 // columns together) one run may use. The most an honest run sends: MLQC(8) of
@@ -105,6 +114,12 @@ class NameTable {
 absl::Status DecodeTrials(const v1::RunMetrics& in, NameTable* names,
                           std::vector<TrialMetrics>* out);
 absl::Status DecodeSnapshot(const v1::Snapshot& in, ModuleSnapshot* out);
+// Appends the epochs of `in` to *out. INVALID_ARGUMENT (and *out unchanged)
+// for a wrong column count, columns of unequal lengths or more than
+// kMaxTrialsPerMessage rows, epochs in a message without trials, or a value
+// that does not fit its member (a non-integer count, trial or condition).
+// Whether they are the run's epochs is runner::CheckEpochs's to say.
+absl::Status DecodeEpochs(const v1::RunMetrics& in, std::vector<TrialEpoch>* out);
 
 // What buffering decoded metrics costs the coordinator, as it counts it
 // against its per-run and per-worker budgets (SchedulerOptions): an estimate
@@ -113,8 +128,10 @@ absl::Status DecodeSnapshot(const v1::Snapshot& in, ModuleSnapshot* out);
 // scalar, sizeof(std::vector<NamedValue>) per module row, 8 bytes per trace
 // column and per trace value; per snapshot sizeof(ModuleSnapshot) plus its
 // kind's bytes and 8 per value.
+// Per epoch, sizeof(TrialEpoch).
 int64_t BufferedBytes(std::span<const TrialMetrics> trials,
-                      std::span<const ModuleSnapshot> snapshots);
+                      std::span<const ModuleSnapshot> snapshots,
+                      std::span<const TrialEpoch> epochs = {});
 // The same figure from the wire, before decoding: equal to BufferedBytes of
 // what DecodeTrials and DecodeSnapshot make of `in` when they accept it. Cheap
 // (it reads sizes, and the counts of one named module column), so that a

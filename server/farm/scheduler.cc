@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "runner/provenance.h"
+#include "runner/recording.h"
 #include "server/store/sqlite.h"
 
 namespace mmrl::farm {
@@ -115,6 +116,7 @@ void Scheduler::Release(RunState& r) {
   }
   r.bytes = 0;
   r.buffer.clear();
+  r.epochs.clear();
   r.snapshots.clear();
   r.snapshot_keys.clear();
   r.rules.reset();
@@ -190,6 +192,7 @@ std::vector<LeaseGrant> Scheduler::Lease(const std::string& worker_id, int max_r
     r.worker_id = worker_id;
     r.expires_ms = expires;
     r.buffer.clear();
+    r.epochs.clear();
     r.snapshots.clear();
     r.snapshot_keys.clear();
     r.bytes = 0;
@@ -343,7 +346,32 @@ absl::Status Scheduler::AppendBatch(const std::string& worker_id,
       a->second.bytes = r.bytes;
     }
     After& now = a->second;
-    if (!e.trials.empty()) {
+    const bool epochs = !runner::KeepsTrialRows(r.rules->recording);
+    if (!epochs && !e.epochs.empty()) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "run ", e.run_id, " keeps its trials rows (recording.trials ALL); got epochs"));
+    }
+    if (epochs && !e.trials.empty()) {
+      // A run recorded as epochs streams its last trial alone, with its
+      // epochs: all of the run's trials at once (a resend starts it over).
+      if (e.trials.size() != 1 || e.trials.front().trial != r.trials || e.epochs.empty()) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "run ", e.run_id, " is recorded as epochs: it streams its last trial (", r.trials,
+            ") alone with its epochs; got ", e.trials.size(), " trials from ",
+            e.trials.front().trial, " and ", e.epochs.size(), " epochs"));
+      }
+      if (absl::Status s = runner::CheckTrial(*r.rules, e.trials.front()); !s.ok()) {
+        return absl::InvalidArgumentError(absl::StrCat("run ", e.run_id, ": ", s.message()));
+      }
+      if (absl::Status s = runner::CheckEpochs(*r.rules, e.epochs); !s.ok()) {
+        return absl::InvalidArgumentError(absl::StrCat("run ", e.run_id, ": ", s.message()));
+      }
+      worker_bytes -= now.bytes;
+      now = After{r.trials, 0, true, {}};
+    } else if (epochs && !e.epochs.empty()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("run ", e.run_id, ": epochs come with the run's last trial"));
+    } else if (!e.trials.empty()) {
       const int first = e.trials.front().trial;
       if (first == 1) {  // a resent stream starts the run over
         worker_bytes -= now.bytes;
@@ -380,7 +408,7 @@ absl::Status Scheduler::AppendBatch(const std::string& worker_id,
                          snap.module, ", kind '", snap.kind, "') was already streamed"));
       }
     }
-    bytes[i] = BufferedBytes(e.trials, e.snapshots);
+    bytes[i] = BufferedBytes(e.trials, e.snapshots, e.epochs);
     now.bytes += bytes[i];
     worker_bytes += bytes[i];
     if (absl::Status s = CheckBudgets(e.run_id, now.bytes, worker_bytes); !s.ok()) return s;
@@ -390,8 +418,9 @@ absl::Status Scheduler::AppendBatch(const std::string& worker_id,
     if (!e.lease.ok()) continue;
     RunState& r = runs_.at(e.run_id);
     WorkerState& ws = workers_.at(worker_id);
-    if (!e.trials.empty() && e.trials.front().trial == 1) {
+    if (!e.trials.empty() && (e.trials.front().trial == 1 || !e.epochs.empty())) {
       r.buffer.clear();
+      r.epochs.clear();
       r.snapshots.clear();
       r.snapshot_keys.clear();
       ws.bytes -= r.bytes;
@@ -415,6 +444,7 @@ absl::Status Scheduler::AppendBatch(const std::string& worker_id,
     }
     r.snapshots.insert(r.snapshots.end(), std::make_move_iterator(e.snapshots.begin()),
                        std::make_move_iterator(e.snapshots.end()));
+    if (!e.epochs.empty()) r.epochs = std::move(e.epochs);
   }
   return absl::OkStatus();
 }
@@ -435,7 +465,14 @@ absl::StatusOr<RunResult> Scheduler::BeginCommit(const std::string& worker_id, i
   Touch(worker_id);
   if (absl::Status s = CheckLease(worker_id, run_id, epoch); !s.ok()) return s;
   RunState& r = runs_.at(run_id);
-  if (static_cast<int>(r.buffer.size()) != r.trials) {
+  if (!r.epochs.empty()) {
+    // A run recorded as epochs: its epochs and its last trial (AppendBatch
+    // checked them together).
+    if (r.buffer.size() != 1 || r.buffer.front().trial != r.trials) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "run ", run_id, " is recorded as epochs but its last trial was not streamed"));
+    }
+  } else if (static_cast<int>(r.buffer.size()) != r.trials) {
     return absl::FailedPreconditionError(absl::StrCat(
         "run ", run_id, " has ", r.trials, " trials but ", r.buffer.size(), " were streamed"));
   }
@@ -443,6 +480,8 @@ absl::StatusOr<RunResult> Scheduler::BeginCommit(const std::string& worker_id, i
   result.run_id = run_id;
   result.trials = std::move(r.buffer);
   result.snapshots = std::move(r.snapshots);
+  result.epochs = std::move(r.epochs);
+  r.epochs.clear();
   r.buffer.clear();
   r.snapshots.clear();
   r.phase = RunPhase::kCommitting;

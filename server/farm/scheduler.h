@@ -248,6 +248,8 @@ class Scheduler {
     std::vector<TrialMetrics> trials;
     std::vector<ModuleSnapshot> snapshots;
     absl::Status lease;  // out: CheckLease's verdict; the entry is skipped unless OK
+    // A run recorded as epochs: its epochs, with its one trial (its last).
+    std::vector<TrialEpoch> epochs = {};
   };
   // AppendMetrics for the entries of one message together (several may be
   // of one run, in order): an entry whose lease is not current is skipped
@@ -263,7 +265,7 @@ class Scheduler {
   struct Room {
     int64_t run_id = 0;
     int64_t bytes = 0;
-    bool restarts = false;  // first_trial == 1: the run's buffer starts over
+    bool restarts = false;  // first_trial == 1 (or epochs): the run's buffer starts over
   };
   absl::Status CheckRoom(const std::string& worker_id, const std::vector<Room>& entries) const;
 
@@ -354,6 +356,7 @@ class Scheduler {
     std::string error;
     std::vector<TrialMetrics> buffer;
     std::vector<ModuleSnapshot> snapshots;
+    std::vector<TrialEpoch> epochs;    // a run recorded as epochs: with its one buffered trial
     std::shared_ptr<NameTable> names;  // the lease's, made by LeaseNames; what `buffer` points into
     int64_t bytes = 0;                 // BufferedBytes of buffer and snapshots (until Release)
     std::set<std::tuple<int, int, std::string>> snapshot_keys;  // (trial, module, kind) buffered

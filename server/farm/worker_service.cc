@@ -35,7 +35,10 @@ grpc::Status Coordinator::WorkerService::Register(grpc::ServerContext* ctx,
                                          req->trial_scalar_fields().end());
   const std::vector<std::string> modules(req->trial_module_fields().begin(),
                                          req->trial_module_fields().end());
-  if (scalars != TrialScalarFields() || modules != TrialModuleFields()) {
+  const std::vector<std::string> epochs(req->trial_epoch_fields().begin(),
+                                        req->trial_epoch_fields().end());
+  if (scalars != TrialScalarFields() || modules != TrialModuleFields() ||
+      epochs != TrialEpochFields()) {
     return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
                         "the worker's metric fields differ from the coordinator's; run the "
                         "same mmrl-farm version on both");
@@ -149,6 +152,7 @@ grpc::Status Coordinator::WorkerService::StreamMetrics(grpc::ServerContext* ctx,
     std::shared_ptr<NameTable> names;  // the lease's; keeps `trials`' names alive
     std::vector<TrialMetrics> trials;
     std::vector<ModuleSnapshot> snapshots;
+    std::vector<TrialEpoch> epochs;
   };
   std::vector<Entry> entries;
   while (reader->Read(&batch)) {
@@ -184,8 +188,11 @@ grpc::Status Coordinator::WorkerService::StreamMetrics(grpc::ServerContext* ctx,
         Entry& e = entries.emplace_back();
         e.run = &run;
         e.names = std::move(*names);
-        rooms.push_back({run.run_id(), bytes[static_cast<size_t>(i)],
-                         run.num_trials() > 0 && run.first_trial() == 1});
+        // A resent stream starts the run over: its first trial, or the
+        // epochs of a run recorded as epochs (they come with its one trial).
+        rooms.push_back(
+            {run.run_id(), bytes[static_cast<size_t>(i)],
+             run.num_trials() > 0 && (run.first_trial() == 1 || run.epochs_size() > 0)});
       }
       room = c_->scheduler_.CheckRoom(worker_id, rooms);
     }
@@ -203,6 +210,10 @@ grpc::Status Coordinator::WorkerService::StreamMetrics(grpc::ServerContext* ctx,
         decoded = grpc::Status(absl::IsResourceExhausted(s) ? grpc::StatusCode::RESOURCE_EXHAUSTED
                                                             : grpc::StatusCode::INVALID_ARGUMENT,
                                absl::StrCat("run ", run.run_id(), ": ", s.message()));
+        break;
+      }
+      if (absl::Status s = DecodeEpochs(run, &e.epochs); !s.ok()) {
+        decoded = Invalid(absl::StrCat("run ", run.run_id(), ": ", s.message()));
         break;
       }
       if (run.snapshots_size() > kMaxSnapshotsPerMessage) {
@@ -233,6 +244,7 @@ grpc::Status Coordinator::WorkerService::StreamMetrics(grpc::ServerContext* ctx,
       appends[i].epoch = entries[i].run->epoch();
       appends[i].trials = std::move(entries[i].trials);
       appends[i].snapshots = std::move(entries[i].snapshots);
+      appends[i].epochs = std::move(entries[i].epochs);
     }
     std::vector<int64_t> trials(appends.size());
     for (size_t i = 0; i < appends.size(); ++i) {

@@ -2,6 +2,7 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <cstddef>
 #include <set>
 #include <tuple>
@@ -90,6 +91,8 @@ struct ResultsReader::Impl {
   Stmt run_summaries;       // ?1 sweep name, ?2 run_id, ?3 run_key, each or NULL
   Stmt run_provenance;      // ?1 run_id (only with provenance)
   Stmt module_windows;      // ?1 run_id (only with module_windows)
+  Stmt trial_epochs;        // ?1 run_id (only with trial_epochs)
+  Stmt final_epoch_means;   // ?1 sweep name (only with trial_epochs)
 
   absl::Status ReadLayout();
   absl::Status PrepareStatements();
@@ -159,6 +162,12 @@ absl::Status ResultsReader::Impl::ReadLayout() {
   for (const ColumnDef& c : kModuleWindows.columns) {
     layout.has_module_windows =
         layout.has_module_windows && window_columns.count(std::string(c.name)) > 0;
+  }
+  MMRL_ASSIGN_OR_RETURN(const std::set<std::string> epoch_columns, Columns(db, kTrialEpochs.name));
+  layout.has_trial_epochs = true;
+  for (const ColumnDef& c : kTrialEpochs.columns) {
+    layout.has_trial_epochs =
+        layout.has_trial_epochs && epoch_columns.count(std::string(c.name)) > 0;
   }
   return absl::OkStatus();
 }
@@ -304,6 +313,22 @@ absl::Status ResultsReader::Impl::PrepareStatements() {
         {&module_windows,
          "SELECT first_trial, last_trial, module, condition, trials, responsibility, likelihood "
          "FROM module_windows WHERE run_id = ?1 ORDER BY last_trial, module, condition"});
+  }
+  if (layout.has_trial_epochs) {
+    statements.push_back(
+        {&trial_epochs,
+         "SELECT first_trial, last_trial, condition, trials, steps, reward, reward_trials, "
+         "terminated FROM trial_epochs WHERE run_id = ?1 ORDER BY last_trial, condition"});
+    // final_window_means of the runs recorded as epochs: the epochs within the
+    // final window (all of it when it starts on an epoch, as the sweeps'
+    // claims require at planning; runner/claim_spec.cc).
+    statements.push_back(
+        {&final_epoch_means,
+         M("SELECT m.run_key, CASE r.experiment WHEN 'hunting' THEN sum(e.steps) * 1.0 / "
+           "sum(e.trials) ELSE sum(e.reward) / sum(e.reward_trials) END FROM {M} m JOIN sweeps s "
+           "ON s.sweep_id = m.sweep_id JOIN runs r ON r.run_id = m.run_id JOIN trial_epochs e ON "
+           "e.run_id = r.run_id WHERE s.name = ?1 AND r.status = 'done' AND e.first_trial > "
+           "r.trials - max(1, r.trials / 5) GROUP BY m.run_key ORDER BY m.run_key")});
   }
   if (layout.has_traces) {
     statements.push_back({&latest_trace, "SELECT max(trial) FROM traces WHERE run_id = ?1"});
@@ -536,6 +561,22 @@ absl::StatusOr<std::vector<ModuleWindowRow>> ResultsReader::ModuleWindows(int64_
   return rows;
 }
 
+absl::StatusOr<std::vector<TrialEpochRow>> ResultsReader::TrialEpochs(int64_t run_id) {
+  std::vector<TrialEpochRow> rows;
+  if (!impl_->layout.has_trial_epochs) return rows;
+  Stmt& stmt = impl_->trial_epochs;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, run_id));
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    rows.push_back({static_cast<int>(stmt.ColumnInt64(0)), static_cast<int>(stmt.ColumnInt64(1)),
+                    static_cast<int>(stmt.ColumnInt64(2)), stmt.ColumnInt64(3), stmt.ColumnInt64(4),
+                    OptionalDouble(stmt, 5), stmt.ColumnInt64(6), stmt.ColumnInt64(7)});
+  }
+  return rows;
+}
+
 absl::Status ResultsReader::ForEachA21AndB(int64_t run_id,
                                            absl::FunctionRef<void(const ModuleMetricRow&)> f) {
   if (impl_->layout.a21_source.empty()) return absl::OkStatus();
@@ -664,6 +705,19 @@ absl::StatusOr<std::vector<FinalWindowMean>> ResultsReader::FinalWindowMeans(
     MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
     if (!row) break;
     means.push_back({stmt.ColumnText(0), stmt.ColumnDouble(1)});
+  }
+  if (impl_->layout.has_trial_epochs) {
+    Stmt& epochs = impl_->final_epoch_means;
+    ScopedReset reset_epochs(&epochs);
+    MMRL_RETURN_IF_ERROR(epochs.Bind(1, std::string_view(sweep)));
+    for (;;) {
+      MMRL_ASSIGN_OR_RETURN(const bool row, epochs.Step());
+      if (!row) break;
+      means.push_back({epochs.ColumnText(0), epochs.ColumnDouble(1)});
+    }
+    std::sort(means.begin(), means.end(), [](const FinalWindowMean& a, const FinalWindowMean& b) {
+      return a.run_key < b.run_key;
+    });
   }
   return means;
 }

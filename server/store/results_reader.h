@@ -14,6 +14,9 @@
 //   traces           the traces table (v3)
 //   provenance       the provenance table (v4); without it every run's
 //                    provenance is unknown (BuildSummary)
+//   trial epochs     the trial_epochs table (v9): the trials of a run
+//                    recorded as epochs, summed per epoch and condition
+//                    (such a run has no trials rows)
 //   module windows   the module_windows table (v8): a run's module rows
 //                    reduced over its final window; without it (or for a
 //                    run of an older build) readers reduce module_trials
@@ -53,6 +56,7 @@ struct StoreLayout {
   bool has_provenance = false;      // the provenance table (v4)
   bool has_sweep_runs = false;      // sweep_runs (v7); before it a run had one sweep
   bool has_module_windows = false;  // the module_windows table (v8)
+  bool has_trial_epochs = false;    // the trial_epochs table (v9)
 };
 
 // The done runs that share one build (every column of the provenance table
@@ -143,6 +147,19 @@ struct ModuleWindowRow {
   std::optional<double> responsibility, likelihood;  // empty where NULL
 };
 
+// One row of trial_epochs (v9): the trials of `condition` in
+// first_trial..last_trial of a run recorded as epochs, `trials` of them, and
+// their sums.
+struct TrialEpochRow {
+  int first_trial = 0, last_trial = 0;
+  int condition = 0;
+  int64_t trials = 0;
+  int64_t steps = 0;
+  std::optional<double> reward;  // the sum of the non-NaN rewards; empty where NULL
+  int64_t reward_trials = 0;     // how many those are
+  int64_t terminated = 0;
+};
+
 // A module's learned a21 or b in one trial (module_metrics, or
 // module_trials.a21 in older stores).
 struct ModuleMetricRow {
@@ -216,6 +233,10 @@ class ResultsReader {
   // The module_windows rows of a run in (last_trial, module, condition)
   // order; none in a store without the table (layout().has_module_windows).
   absl::StatusOr<std::vector<ModuleWindowRow>> ModuleWindows(int64_t run_id);
+  // The trial_epochs rows of a run in (last_trial, condition) order; none
+  // for a run that kept its trials rows, or in a store without the table
+  // (layout().has_trial_epochs).
+  absl::StatusOr<std::vector<TrialEpochRow>> TrialEpochs(int64_t run_id);
   // a21 and b per (trial, module) in (trial, module) order, from
   // layout().a21_source (nothing without one).
   absl::Status ForEachA21AndB(int64_t run_id, absl::FunctionRef<void(const ModuleMetricRow&)> f);

@@ -52,16 +52,68 @@ absl::Status ValidatePlan(const PlannedRun& plan) {
   return absl::OkStatus();
 }
 
+// The trials a result holds: its trials, or (a run recorded as epochs) the
+// last trial of its epochs.
+size_t ResultTrials(const RunResult& result) {
+  if (result.epochs.empty()) return result.trials.size();
+  return static_cast<size_t>(std::max(0, result.epochs.back().last_trial));
+}
+
+// A run recorded as epochs: its epochs cover trials 1..n, one after the
+// other, each with rows of ascending conditions whose counts add up to its
+// trials, and it carries its last trial alone.
+absl::Status ValidateEpochs(const RunResult& result, std::string_view what) {
+  int next = 1;  // the first trial of the next epoch
+  size_t k = 0;
+  while (k < result.epochs.size()) {
+    const TrialEpoch& head = result.epochs[k];
+    if (head.first_trial != next || head.last_trial < head.first_trial) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(Sv(what), ": epoch ", head.first_trial, "..", head.last_trial,
+                       " does not follow the epochs before it (due: from trial ", next, ")"));
+    }
+    int64_t count = 0;
+    int condition = -1;
+    for (; k < result.epochs.size() && result.epochs[k].first_trial == head.first_trial; ++k) {
+      const TrialEpoch& e = result.epochs[k];
+      if (e.last_trial != head.last_trial || e.condition <= condition || e.trials < 1 ||
+          e.steps < 0 || e.terminated < 0 || e.terminated > e.trials || e.reward_trials < 0 ||
+          e.reward_trials > e.trials) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            Sv(what), ": epoch ", e.first_trial, "..", e.last_trial, " condition ", e.condition,
+            " is malformed (", e.trials, " trials, ", e.steps, " steps, ", e.terminated,
+            " terminated, ", e.reward_trials, " rewards; conditions ascending once each)"));
+      }
+      condition = e.condition;
+      count += e.trials;
+    }
+    if (count != head.last_trial - head.first_trial + 1) {
+      return absl::InvalidArgumentError(absl::StrCat(Sv(what), ": epoch ", head.first_trial, "..",
+                                                     head.last_trial, " counts ", count,
+                                                     " trials over its conditions"));
+    }
+    next = head.last_trial + 1;
+  }
+  if (result.trials.size() != 1 || result.trials.front().trial != next - 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(Sv(what), ": a run recorded as epochs carries its last trial (", next - 1,
+                     ") alone, got ", result.trials.size(), " trials"));
+  }
+  return absl::OkStatus();
+}
+
 // Checks what can be checked without the database; `what` names the run in
 // messages.
 absl::Status ValidateResult(const RunResult& result, std::string_view what) {
-  const size_t n = result.trials.size();
-  for (size_t k = 0; k < n; ++k) {
+  if (!result.epochs.empty()) MMRL_RETURN_IF_ERROR(ValidateEpochs(result, what));
+  const size_t n = ResultTrials(result);
+  const size_t first = n + 1 - result.trials.size();  // 1, or n for the carrier alone
+  for (size_t k = 0; k < result.trials.size(); ++k) {
     const TrialMetrics& t = result.trials[k];
-    if (t.trial < 0 || static_cast<size_t>(t.trial) != k + 1) {
+    if (t.trial < 0 || static_cast<size_t>(t.trial) != k + first) {
       return absl::InvalidArgumentError(
           absl::StrCat(Sv(what), ": trials must be numbered 1..n in order, but entry ", k,
-                       " holds trial ", t.trial, " (expected ", k + 1, ")"));
+                       " holds trial ", t.trial, " (expected ", k + first, ")"));
     }
     if (!t.trace_columns.empty() && t.trace.size() % t.trace_columns.size() != 0) {
       return absl::InvalidArgumentError(
@@ -348,6 +400,7 @@ struct ResultsStore::Impl {
   Stmt insert_module_window;   // ?1 run_id, ?2 first, ?3 last, ?4 module, ?5 condition, ?6 trials,
                                // ?7 responsibility, ?8 likelihood
   Stmt insert_provenance;      // every column of kProvenance, in order
+  Stmt insert_trial_epoch;     // every column of kTrialEpochs, in order
   Stmt list_runs;              // ?1 sweep_id
   Stmt list_runs_with_status;  // ?1 sweep_id, ?2 status
   Stmt list_sweeps;
@@ -444,6 +497,7 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
       {&insert_trace, InsertSql(kTraces)},
       {&insert_module_window, InsertSql(kModuleWindows)},
       {&insert_provenance, InsertSql(kProvenance)},
+      {&insert_trial_epoch, InsertSql(kTrialEpochs)},
       {&insert_trials, InsertSql(kTrials, static_cast<int>(kRowsPerInsert), "INSERT OR FAIL")},
       {&insert_module_trial, InsertSql(kModuleTrials)},
       {&insert_module_trials,
@@ -541,8 +595,28 @@ absl::Status ResultsStore::Impl::InsertResults(int64_t run_id, const RunResult& 
   }
   const std::span<const TrialMetrics> trials(result.trials);
 
+  // A run recorded as epochs: its trial_epochs rows, and no trials row (its
+  // one trial carries the final window's reduction only).
+  const bool epochs = !result.epochs.empty();
+  if (epochs) {
+    MMRL_RETURN_IF_ERROR(insert_trial_epoch.Bind(1, run_id));
+    for (const TrialEpoch& e : result.epochs) {
+      Params p(insert_trial_epoch, 2);
+      p.Int(e.first_trial);
+      p.Int(e.last_trial);
+      p.Int(e.condition);
+      p.Int(e.trials);
+      p.Int(e.steps);
+      p.Double(e.reward);
+      p.Int(e.reward_trials);
+      p.Int(e.terminated);
+      MMRL_RETURN_IF_ERROR(p.status());
+      MMRL_RETURN_IF_ERROR(insert_trial_epoch.Run());
+    }
+  }
+
   // The trials rows: kRowsPerInsert per execution, the rest one by one.
-  size_t next = 0;
+  size_t next = epochs ? trials.size() : 0;
   for (; next + kRowsPerInsert <= trials.size(); next += kRowsPerInsert) {
     Params p(insert_trials, 2);
     for (size_t i = next; i < next + kRowsPerInsert; ++i) BindTrialRow(trials[i], p);
@@ -668,6 +742,7 @@ absl::Status ResultsStore::Impl::InsertModuleRows(std::span<const TrialMetrics> 
   return absl::OkStatus();
 }
 
+static_assert(ColumnIndex(kTrialEpochs, "terminated") == 8 && kTrialEpochs.columns.size() == 9);
 static_assert(ColumnIndex(kModuleWindows, "likelihood") == 7 && kModuleWindows.columns.size() == 8);
 absl::Status ResultsStore::Impl::InsertModuleWindow(const TrialMetrics& t) {
   const size_t conditions = t.window_trials.size();
@@ -891,9 +966,9 @@ absl::StatusOr<int64_t> ResultsStore::InsertCompletedRun(const PlannedRun& plan,
                                                          const RunResult& result) {
   MMRL_RETURN_IF_ERROR(ValidatePlan(plan));
   const std::string what = absl::StrCat("standalone run '", plan.run_key, "'");
-  if (result.trials.size() != static_cast<size_t>(plan.trials)) {
+  if (ResultTrials(result) != static_cast<size_t>(plan.trials)) {
     return absl::InvalidArgumentError(absl::StrCat(
-        what, " requested ", plan.trials, " trials but the result has ", result.trials.size()));
+        what, " requested ", plan.trials, " trials but the result has ", ResultTrials(result)));
   }
   MMRL_RETURN_IF_ERROR(ValidateResult(result, what));
 
@@ -947,10 +1022,10 @@ absl::Status ResultsStore::CommitRuns(std::span<const RunResult> results) {
       return absl::FailedPreconditionError(absl::StrCat(
           "run ", result.run_id, " is already done; its results were committed before"));
     }
-    if (static_cast<int64_t>(result.trials.size()) != requested) {
+    if (static_cast<int64_t>(ResultTrials(result)) != requested) {
       return absl::InvalidArgumentError(absl::StrCat("run ", result.run_id, " requested ",
                                                      requested, " trials but the result has ",
-                                                     result.trials.size()));
+                                                     ResultTrials(result)));
     }
     MMRL_RETURN_IF_ERROR(s.InsertResults(result.run_id, result));
     MMRL_RETURN_IF_ERROR(

@@ -26,7 +26,7 @@
 namespace mmrl::store {
 
 // The schema version of this build, in PRAGMA user_version.
-inline constexpr int kSchemaVersion = 8;
+inline constexpr int kSchemaVersion = 9;
 
 struct ColumnDef {
   std::string_view name;
@@ -256,6 +256,25 @@ inline constexpr TableDef kModuleWindows = {"module_windows",
                                             true,
                                             {}};
 
+// v9: a run recorded as epochs (config.proto Recording.trials EPOCHS) has
+// these rows instead of trials rows: per epoch of its trials and per
+// condition that occurs in it, their count and sums (runner/recording.h
+// ReduceToEpochs). A mean over whole epochs is exact from them.
+inline constexpr ColumnDef kTrialEpochColumns[] = {
+    {"run_id", "INTEGER", "NOT NULL", 9},
+    {"first_trial", "INTEGER", "NOT NULL", 9},  // the epoch's trials, 1-based inclusive
+    {"last_trial", "INTEGER", "NOT NULL", 9},
+    {"condition", "INTEGER", "NOT NULL", 9},                  // trials.condition
+    {"trials", "INTEGER", "NOT NULL CHECK(trials >= 1)", 9},  // of that condition in the epoch
+    {"steps", "INTEGER", "NOT NULL", 9},                      // their sum
+    {"reward", "REAL", "", 9},  // the sum of their rewards that were not NaN; NULL if it is NaN
+    {"reward_trials", "INTEGER", "NOT NULL", 9},  // how many those were
+    {"terminated", "INTEGER", "NOT NULL", 9},     // how many ended in a terminal state
+};
+inline constexpr TableDef kTrialEpochs = {
+    "trial_epochs", 9, kTrialEpochColumns, "run_id, last_trial, condition", "", kReferencesRuns,
+    true,           {}};
+
 // The trials columns after condition hold named per-trial scalars
 // (TrialMetrics::scalars) of the same name: the writer fills them by name and
 // the reader returns them by TrialScalar(name) (TrialRow::scalars).
@@ -266,8 +285,9 @@ inline constexpr size_t kTrialScalarCount = std::size(kTrialColumns) - kFirstTri
 
 // Every table, in creation order (a table's references come before it).
 inline constexpr const TableDef* kTables[] = {
-    &kSweeps,        &kRuns,   &kTrials,     &kModuleTrials, &kSnapshots, &kTrialMetrics,
-    &kModuleMetrics, &kTraces, &kProvenance, &kRetries,      &kSweepRuns, &kModuleWindows};
+    &kSweeps,       &kRuns,          &kTrials,     &kModuleTrials, &kSnapshots,
+    &kTrialMetrics, &kModuleMetrics, &kTraces,     &kProvenance,   &kRetries,
+    &kSweepRuns,    &kModuleWindows, &kTrialEpochs};
 
 // ---- The views (v6): stable, documented read-only queries over the tables ----
 //

@@ -79,6 +79,7 @@ grpc::Status Register(const Farm& farm, const std::string& name, int threads,
   req.set_threads(threads);
   for (const std::string& f : farm::TrialScalarFields()) req.add_trial_scalar_fields(f);
   for (const std::string& f : farm::TrialModuleFields()) req.add_trial_module_fields(f);
+  for (const std::string& f : farm::TrialEpochFields()) req.add_trial_epoch_fields(f);
   grpc::ClientContext ctx;
   Prepare(farm, &ctx);
   return farm.worker->Register(&ctx, req, out);

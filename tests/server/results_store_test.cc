@@ -273,7 +273,7 @@ TEST_F(ResultsStoreTest, OpenCreatesTheCurrentSchema) {
   EXPECT_EQ(tables,
             (std::set<std::string>{"module_metrics", "module_trials", "module_windows",
                                    "provenance", "retries", "runs", "snapshots", "sweep_runs",
-                                   "sweeps", "traces", "trial_metrics", "trials"}));
+                                   "sweeps", "traces", "trial_epochs", "trial_metrics", "trials"}));
   EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'index' AND "
                     "name = 'runs_by_sweep_status'"),
             1);
@@ -286,7 +286,7 @@ TEST_F(ResultsStoreTest, OpenCreatesTheCurrentSchema) {
             1);
   for (const std::string table :
        {"trials", "module_trials", "snapshots", "trial_metrics", "module_metrics", "traces",
-        "provenance", "retries", "module_windows"}) {
+        "provenance", "retries", "module_windows", "trial_epochs"}) {
     EXPECT_EQ(
         raw.Text("SELECT \"table\" || '.' || \"to\" FROM pragma_foreign_key_list('" + table + "')"),
         "runs.run_id")
@@ -304,7 +304,7 @@ TEST_F(ResultsStoreTest, OpenCreatesTheCurrentSchema) {
   // Reopening an up-to-date database changes nothing.
   ASSERT_NE(OpenStore(), nullptr);
   EXPECT_EQ(raw.Int("PRAGMA user_version"), kSchemaVersion);
-  EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'table'"), 12);
+  EXPECT_EQ(raw.Int("SELECT count(*) FROM sqlite_schema WHERE type = 'table'"), 13);
 }
 
 TEST_F(ResultsStoreTest, MigratesAVersion1Database) {
@@ -1233,7 +1233,8 @@ TEST_F(ResultsStoreTest, MigratesVersion6TwinsIntoOneRunPerConfiguration) {
     const std::string x = Plan("x", 2).config_json, y = Plan("y", 2).config_json;
     ASSERT_EQ(
         raw.Exec(absl::StrCat(
-            "BEGIN; DROP TABLE sweep_runs; DROP TABLE module_windows; DROP INDEX runs_by_identity; "
+            "BEGIN; DROP TABLE sweep_runs; DROP TABLE module_windows; DROP TABLE trial_epochs; "
+            "DROP INDEX runs_by_identity; "
             "ALTER TABLE runs DROP COLUMN identity; "
             "INSERT INTO sweeps(name, spec) VALUES('s2', '{}'), ('s3', '{}'); "
             "INSERT INTO runs(run_id, sweep_id, run_key, experiment, agent, seed, trials, config, "

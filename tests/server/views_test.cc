@@ -221,7 +221,7 @@ TEST_F(ViewsTest, AVersion5StoreGetsTheViewsAndOlderReadersAnswerWithout) {
   ASSERT_EQ(sqlite3_open(path_.c_str(), &h), SQLITE_OK);
   ASSERT_EQ(sqlite3_exec(h,
                          "DROP VIEW run_summary; DROP VIEW run_config; DROP TABLE sweep_runs; "
-                         "DROP TABLE module_windows; "
+                         "DROP TABLE module_windows; DROP TABLE trial_epochs; "
                          "DROP INDEX runs_by_identity; ALTER TABLE runs DROP COLUMN identity; "
                          "PRAGMA user_version = 5",
                          nullptr, nullptr, nullptr),

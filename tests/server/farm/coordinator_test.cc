@@ -114,6 +114,7 @@ class CoordinatorTest : public ::testing::Test {
     req.set_threads(threads);
     for (const std::string& f : TrialScalarFields()) req.add_trial_scalar_fields(f);
     for (const std::string& f : TrialModuleFields()) req.add_trial_module_fields(f);
+    for (const std::string& f : TrialEpochFields()) req.add_trial_epoch_fields(f);
     v1::RegisterResponse resp;
     EXPECT_TRUE(worker_->Register(Ctx().get(), req, &resp).ok());
     return resp.worker_id();
@@ -291,6 +292,7 @@ TEST_F(CoordinatorTest, CompleteRunRecordsTheWorkersBuildAndTheRunsTiming) {
   reg.set_threads(3);
   for (const std::string& f : TrialScalarFields()) reg.add_trial_scalar_fields(f);
   for (const std::string& f : TrialModuleFields()) reg.add_trial_module_fields(f);
+  for (const std::string& f : TrialEpochFields()) reg.add_trial_epoch_fields(f);
   ProcessProvenance build;
   build.version = "9.9.9";
   build.git_commit = std::string(40, 'c');
@@ -368,6 +370,7 @@ TEST_F(CoordinatorTest, AWorkerOfOtherNumericsIsRefusedLeasesOfABoundSweep) {
     reg.set_threads(1);
     for (const std::string& f : TrialScalarFields()) reg.add_trial_scalar_fields(f);
     for (const std::string& f : TrialModuleFields()) reg.add_trial_module_fields(f);
+    for (const std::string& f : TrialEpochFields()) reg.add_trial_epoch_fields(f);
     ProcessProvenance build = *runner::ThisProcess();
     build.fingerprint = fingerprint;
     EncodeBuild(build, reg.mutable_build());
