@@ -25,9 +25,18 @@ using hunting::kNumPreyKinds;
 using exptest::RunSweepFile;
 using exptest::SweepRuns;
 
-double MeanSteps(const std::vector<TrialMetrics>& trials, int first, int last) {
+// The mean steps over trials first..last: from the trials, or from the
+// epochs of a run recorded as epochs (sweeps/figure2.json: 200-trial epochs,
+// exact over whole ones).
+double MeanSteps(const RunResult& run, int first, int last) {
   double sum = 0;
-  for (int t = first; t <= last; ++t) sum += trials[t - 1].steps;
+  if (!run.epochs.empty()) {
+    for (const TrialEpoch& e : run.epochs) {
+      if (e.first_trial >= first && e.last_trial <= last) sum += static_cast<double>(e.steps);
+    }
+  } else {
+    for (int t = first; t <= last; ++t) sum += run.trials[t - 1].steps;
+  }
   return sum / (last - first + 1);
 }
 
@@ -37,7 +46,7 @@ double MeanSteps(const std::vector<TrialMetrics>& trials, int first, int last) {
 // matrix, bit for bit).
 hunting::Specialisation FinalWindowSpecialisation(const std::vector<TrialMetrics>& trials) {
   const TrialMetrics& last = trials.back();
-  const int T = static_cast<int>(trials.size());
+  const int T = last.trial;
   EXPECT_EQ(last.window_first, T - std::max(1, T / 5) + 1);
   const size_t C = last.window_trials.size();
   EXPECT_EQ(C, static_cast<size_t>(kNumPreyKinds));
@@ -60,12 +69,13 @@ TEST(HuntingFiguresTest, Figure2BandsAndSpecialisation) {
   double min_own_fit = 1;
   for (size_t i = 0; i < sweep.runs.size(); ++i) {
     const std::string& agent = sweep.runs[i].spec.agent();
-    const auto& trials = sweep.results[i].trials;
-    ASSERT_EQ(trials.size(), 5000u);
-    final_steps[agent].push_back(MeanSteps(trials, 4001, 5000));
+    const RunResult& run = sweep.results[i];
+    const auto& trials = run.trials;
+    ASSERT_EQ(trials.back().trial, 5000);
+    final_steps[agent].push_back(MeanSteps(run, 4001, 5000));
     if (agent == "mmrl") {
       ++mmrl_runs;
-      mmrl_epoch2.push_back(MeanSteps(trials, 201, 400));
+      mmrl_epoch2.push_back(MeanSteps(run, 201, 400));
       const hunting::Specialisation s = FinalWindowSpecialisation(trials);
       std::printf("mmrl seed %llu: one-to-one %s, own-kind likelihood min %.3f\n",
                   static_cast<unsigned long long>(sweep.runs[i].spec.seed()),
