@@ -86,8 +86,22 @@ int Failure(std::ostream& err, const std::string& command, const std::string& me
 
 // Mean steps (hunting) or reward (other experiments) over the last fifth of
 // the trials (Figure 2's F_k is trials 4001-5000 of 5000).
-double FinalMean(const std::string& experiment, const std::vector<TrialMetrics>& trials,
-                 int* first_trial) {
+// A run recorded as epochs (hunting only, its final window on whole epochs:
+// runner/sweep.cc) sums the epochs inside the window: the same number.
+double FinalMean(const std::string& experiment, const RunResult& result, int* first_trial) {
+  const std::vector<TrialMetrics>& trials = result.trials;
+  if (!result.epochs.empty()) {
+    const int n = result.epochs.back().last_trial;
+    *first_trial = n - std::max(1, n / 5) + 1;
+    double sum = 0;
+    int64_t count = 0;
+    for (const TrialEpoch& e : result.epochs) {
+      if (e.first_trial < *first_trial) continue;
+      sum += experiment == "hunting" ? static_cast<double>(e.steps) : e.reward;
+      count += experiment == "hunting" ? e.trials : e.reward_trials;
+    }
+    return sum / static_cast<double>(std::max<int64_t>(count, 1));
+  }
   const size_t n = trials.size();
   const size_t tail = std::max<size_t>(1, n / 5);
   double sum = 0;
@@ -214,7 +228,7 @@ absl::StatusOr<v1::RunSpec> RunSpecOf(const ParsedArgs& args) {
 void PrintRunSummary(const v1::RunSpec& spec, int64_t run_id, const RunResult& result,
                      const std::string& db_path, std::ostream& out) {
   int first = 0;
-  const double final_mean = FinalMean(spec.experiment(), result.trials, &first);
+  const double final_mean = FinalMean(spec.experiment(), result, &first);
   out << absl::StrFormat("run %d: %s/%s seed %d, %d trials -> %s\n", run_id, spec.experiment(),
                          spec.agent(), spec.seed(), spec.trials(), db_path);
   if (spec.experiment() == "hunting") {
@@ -463,8 +477,7 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
             if (o.result.ok()) {
               int first = 0;
               const std::string& key = key_of[o.run_id];
-              final_of[o.run_id] =
-                  FinalMean(key.substr(0, key.find('/')), o.result->trials, &first);
+              final_of[o.run_id] = FinalMean(key.substr(0, key.find('/')), *o.result, &first);
               ok.push_back(std::move(*o.result));
             } else {
               ++failed;

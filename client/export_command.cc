@@ -319,6 +319,7 @@ int CmdExport(const std::vector<std::string>& argv, std::ostream& out, std::ostr
   TableWriter table(format, output.stream(), columns);
   table.Header();
   int64_t rows = 0;
+  int epoch_runs = 0;  // trial level: done runs recorded as epochs (no trials rows)
   for (const ExportRun& r : runs) {
     const store::RunSummaryRow& s = r.row;
     std::vector<Cell> head = {Bare(std::to_string(s.run_id)),
@@ -362,6 +363,7 @@ int CmdExport(const std::vector<std::string>& argv, std::ostream& out, std::ostr
     if (!metric_read.ok()) return Failure(err, std::string(metric_read.message()));
     const std::vector<Cell> no_metrics(metrics.size());
     std::string trial_text, metric_text;
+    const int64_t rows_before = rows;
     absl::Status trials = (*reader)->ForEachTrial(s.run_id, [&](const store::TrialRow& t) {
       const auto it = metric_cells.find(t.trial());
       metric_text = table.Render(first_metric, it == metric_cells.end() ? no_metrics : it->second);
@@ -373,6 +375,11 @@ int CmdExport(const std::vector<std::string>& argv, std::ostream& out, std::ostr
       ++rows;
     });
     if (!trials.ok()) return Failure(err, std::string(trials.message()));
+    if (rows == rows_before) {
+      absl::StatusOr<std::vector<store::TrialEpochRow>> epochs = (*reader)->TrialEpochs(s.run_id);
+      if (!epochs.ok()) return Failure(err, std::string(epochs.status().message()));
+      epoch_runs += epochs->empty() ? 0 : 1;
+    }
   }
   if (absl::Status s = (*reader)->EndRead(); !s.ok()) return Failure(err, std::string(s.message()));
   if (absl::Status s = output.Commit(); !s.ok()) return Failure(err, std::string(s.message()));
@@ -380,6 +387,11 @@ int CmdExport(const std::vector<std::string>& argv, std::ostream& out, std::ostr
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   err << absl::StrFormat("mmrl export: %d rows (%d runs, %d columns) -> %s in %.2f s\n", rows,
                          runs.size(), columns.size(), out_path.value_or("stdout"), seconds);
+  if (epoch_runs > 0)
+    err << absl::StrFormat(
+        "mmrl export: %d run(s) recorded as epochs (recording.trials EPOCHS) have no trial rows: "
+        "their epochs' sums are in the trial_epochs table (mmrl query)\n",
+        epoch_runs);
   if (unparsed > 0)
     err << absl::StrFormat(
         "mmrl export: %d run(s) with a configuration this build cannot read: their "
