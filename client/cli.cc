@@ -396,6 +396,11 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
     if (!v.ok()) return Usage(err, "run-sweep", std::string(v.status().message()));
     max_runs = static_cast<size_t>(*v);
   }
+  // The numerics fingerprint (runner/provenance.h, 10-30 ms) beside the
+  // parse, the planning and the store's open, which wait on the disk: else
+  // the first run computes it and the pool's other threads wait for it.
+  std::jthread fingerprint;
+  if (!args->Has("dry-run")) fingerprint = std::jthread([] { runner::ThisProcess(); });
   absl::StatusOr<v1::Sweep> sweep = runner::ReadSweepFile(args->positional[0]);
   if (!sweep.ok()) return Usage(err, "run-sweep", std::string(sweep.status().message()));
   absl::StatusOr<store::SweepPlan> plan = store::SweepPlan::Expand(*sweep, max_runs);

@@ -286,15 +286,33 @@ absl::Status ResultsReader::Impl::PrepareStatements() {
       layout.upright_column.empty() ? ".trial * NULL" : "." + layout.upright_column;
   const std::string summary =
       absl::StrReplaceAll(Sv(ViewNamed("run_summary").select), {{".upright_time", upright}});
+  // A run recorded as epochs (v9: hunting only, its final window and the
+  // 200-trial epochs on whole epochs) has no trials rows, so the view's
+  // final and trials to criterion are NULL for it: the reader takes them from
+  // its epochs, the same numbers (integer sums of steps).
+  std::string summary_stats = "v.final_metric, v.final, v.trials_to_criterion, v.success";
+  if (layout.has_trial_epochs) {
+    const std::string final_epochs =
+        "(SELECT sum(e.steps) * 1.0 / sum(e.trials) FROM trial_epochs e WHERE e.run_id = "
+        "v.run_id AND e.first_trial > v.trials - max(1, v.trials / 5))";
+    summary_stats = absl::StrCat(
+        "v.final_metric, CASE WHEN v.final IS NULL AND v.status = 'done' THEN ", final_epochs,
+        " ELSE v.final END, CASE WHEN v.final IS NULL AND v.status = 'done' AND "
+        "v.experiment = 'hunting' AND EXISTS (SELECT 1 FROM trial_epochs e WHERE e.run_id = "
+        "v.run_id) THEN (SELECT ((e.first_trial - 1) / 200 + 1) * 200 FROM trial_epochs e WHERE "
+        "e.run_id = v.run_id GROUP BY (e.first_trial - 1) / 200 HAVING sum(e.trials) = 200 AND "
+        "sum(e.steps) <= 2000 ORDER BY 1 LIMIT 1) ELSE v.trials_to_criterion END, CASE WHEN "
+        "v.final IS NULL AND v.status = 'done' AND v.experiment = 'hunting' THEN ",
+        final_epochs, " <= 6 ELSE v.success END");
+  }
   statements.push_back(
       {&run_summaries,
        // Without a sweep: each run once, under the sweep that planned it first
        // (the view's row); with one: its runs, under its own run keys.
        absl::StrCat(
            "SELECT v.run_id, coalesce(s.name, ''), coalesce(m.run_key, v.run_key), v.experiment, "
-           "v.agent, v.seed, v.trials, v.status, coalesce(v.config, ''), r.config, "
-           "v.final_metric, v.final, v.trials_to_criterion, v.success FROM (",
-           summary,
+           "v.agent, v.seed, v.trials, v.status, coalesce(v.config, ''), r.config, ",
+           summary_stats, " FROM (", summary,
            M(") v JOIN runs r ON r.run_id = v.run_id LEFT JOIN {M} m ON m.run_id = v.run_id "
              "AND (?1 IS NOT NULL OR (m.sweep_id = r.sweep_id AND m.run_key = r.run_key)) "
              "LEFT JOIN sweeps s ON s.sweep_id = m.sweep_id WHERE (?1 IS NULL OR s.name = ?1) "

@@ -7,6 +7,7 @@
 // runner/metrics_rules.h, the Scheduler); and the claims' statistics of such
 // a run are those of the same run with every trial row, bit for bit.
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -393,6 +394,19 @@ TEST_F(TrialEpochsStoreTest, TheStoreKeepsEpochsAndTheClaimsReadTheSameStatistic
   absl::StatusOr<std::vector<store::ModuleWindowRow>> windows = (*reader)->ModuleWindows(id_epochs);
   ASSERT_TRUE(windows.ok());
   EXPECT_EQ(windows->size(), 16u);
+
+  // The run summaries (the run_summary view's statistics; the reader takes a
+  // run recorded as epochs from its epochs): the same numbers.
+  std::map<int64_t, store::RunSummaryRow> summaries;
+  ASSERT_TRUE(
+      (*reader)
+          ->ForEachRunSummary({}, [&](const store::RunSummaryRow& r) { summaries[r.run_id] = r; })
+          .ok());
+  ASSERT_EQ(summaries.size(), 2u);
+  ASSERT_TRUE(summaries[id_all].final.has_value());
+  EXPECT_EQ(summaries[id_epochs].final, summaries[id_all].final);
+  EXPECT_EQ(summaries[id_epochs].trials_to_criterion, summaries[id_all].trials_to_criterion);
+  EXPECT_EQ(summaries[id_epochs].success, summaries[id_all].success);
 
   // The claims' statistics from the trials and from the epochs: the same bits.
   claims::RunTrials from_trials;
