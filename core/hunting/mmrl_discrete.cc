@@ -106,7 +106,10 @@ void MmrlAgent::Update(const Transition& t) {
   double sum = 0;
   for (int i = 0; i < n; ++i) {
     const double p = F(i, t.state, t.action, t.next_state);
-    likelihood_[i] = p;
+    // Reported as a probability: a row kept as a scale times a vector
+    // (mmrl_discrete.h) may round one ulp above 1 (1 + 2^-52 was seen), which
+    // the coordinator's metrics rules rightly refuse; fit[] keeps p itself.
+    likelihood_[i] = std::min(p, 1.0);
     fit[i] = std::max(p, options_.epsilon);
     num[i] = prior_[i] * fit[i];
     sum += num[i];  // >= epsilon: the largest prior is 1

@@ -89,6 +89,29 @@ TEST_P(HonestRunsTest, EveryTrialAndSnapshotPassesTheRunsRules) {
 
 INSTANTIATE_TEST_SUITE_P(Registry, HonestRunsTest, ::testing::ValuesIn(Cases()));
 
+// MMRL keeps each F row as a scale times a vector (core/hunting/mmrl_discrete.h),
+// whose product may round one ulp above 1: seed 8 of 3000 trials reached
+// 1 + 2^-52 at trial 1636, which the coordinator refused, so the farm dropped
+// the run. Its reported likelihoods stay probabilities.
+TEST(HonestLongRunTest, MmrlsLikelihoodsStayProbabilitiesOverALongRun) {
+  absl::StatusOr<v1::RunSpec> spec = NewRunSpec("hunting", "mmrl");
+  ASSERT_TRUE(spec.ok()) << spec.status();
+  spec->set_trials(3000);
+  spec->set_seed(8);
+  ASSERT_TRUE(Resolve(&*spec).ok());
+  absl::StatusOr<MetricsRules> rules = MetricsRulesOf(*spec);
+  ASSERT_TRUE(rules.ok()) << rules.status();
+  absl::StatusOr<RunResult> result = ExecuteRun(*spec);
+  ASSERT_TRUE(result.ok()) << result.status();
+  int refused = 0;
+  for (const TrialMetrics& t : result->trials) {
+    if (const absl::Status s = CheckTrial(*rules, t); !s.ok() && ++refused == 1) {
+      ADD_FAILURE() << s;
+    }
+  }
+  EXPECT_EQ(refused, 0);
+}
+
 // One honest trial of `spec` and its rules, to break one field at a time.
 struct Sample {
   MetricsRules rules;
