@@ -1,0 +1,196 @@
+// exp, sin and cos with the range reductions and polynomials of det_math.h,
+// evaluated with a shorter dependency chain: each polynomial by Estrin's
+// scheme (pairs of terms combined by r^2, r^4, r^8) instead of Horner's rule.
+// The operations are plain IEEE double arithmetic in a fixed order (the
+// project compiles with -ffp-contract=off), so the results are the same bits
+// on every x86-64 CPU, as det_math.h's are; they are NOT det_math.h's bits:
+// Estrin's scheme rounds its partial sums differently. Measured against
+// DetExp / DetSin / DetCos over 10^6 random arguments each
+// (tests/core/fast_math_test.cc): exp at most 2 ulp apart (|x| <= 706), sin
+// and cos at most 1 ulp (|x| <= 100): relative error < 5e-16 beyond
+// det_math.h's own (about 1 ulp). A Horner chain of 13 (exp) or 10 (sin) dependent
+// multiply-adds becomes about 4 levels, which is what a step that waits on
+// each result pays (the pendulum's RK4 stages, eq 21's responsibilities).
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+
+#include "core/util/det_math.h"
+
+namespace mmrl {
+
+namespace internal {
+
+// sum_{k=0}^{13} r^k / k! by Estrin's scheme (DetExp's Taylor polynomial).
+// V is double or a GCC vector of doubles (scalars broadcast in V's operations).
+template <class V>
+inline void ExpPolyEstrin(const V& r, V* out) {
+  constexpr double c2 = 0.5, c3 = 1.0 / 6.0, c4 = 1.0 / 24.0, c5 = 1.0 / 120.0, c6 = 1.0 / 720.0,
+                   c7 = 1.0 / 5040.0, c8 = 1.0 / 40320.0, c9 = 1.0 / 362880.0,
+                   c10 = 1.0 / 3628800.0, c11 = 1.0 / 39916800.0, c12 = 1.0 / 479001600.0,
+                   c13 = 1.0 / 6227020800.0;
+  const V r2 = r * r;
+  const V r4 = r2 * r2;
+  const V r8 = r4 * r4;
+  const V p01 = 1.0 + r;
+  const V p23 = c2 + c3 * r;
+  const V p45 = c4 + c5 * r;
+  const V p67 = c6 + c7 * r;
+  const V p89 = c8 + c9 * r;
+  const V pab = c10 + c11 * r;
+  const V pcd = c12 + c13 * r;
+  const V q0 = p01 + p23 * r2;
+  const V q1 = p45 + p67 * r2;
+  const V q2 = p89 + pab * r2;
+  const V s0 = q0 + q1 * r4;
+  const V s1 = q2 + pcd * r4;
+  *out = s0 + s1 * r8;
+}
+
+// e^x for |x| <= kFastExpLimit (DetExp's reduction x = k ln2 + r and its
+// exact 2^k from the bits; the polynomial by Estrin). U: V's integer twin.
+// Locals only, by reference (no ABI question for a V4d in code without AVX).
+template <class V, class U>
+inline void FastExpLanes(const V& x, V* out) {
+  constexpr double kInvLn2 = 1.4426950408889634;
+  constexpr double kLn2Hi = 6.93147180369123816490e-01;
+  constexpr double kLn2Lo = 1.90821492927058770002e-10;
+  constexpr double kMagic = 6755399441055744.0;  // 1.5 * 2^52: round half to even
+  constexpr double kTwo52 = 4503599627370496.0;
+  const V k = (x * kInvLn2 + kMagic) - kMagic;
+  const V r = (x - k * kLn2Hi) - k * kLn2Lo;
+  V p;
+  ExpPolyEstrin(r, &p);
+  // 2^k: k + 1023 (an integer in [4, 2042]) in the low mantissa bits of
+  // (k + 1023) + 2^52, shifted up into the exponent field.
+  const V biased = (k + 1023.0) + kTwo52;
+  U bits;
+  std::memcpy(&bits, &biased, sizeof bits);
+  bits <<= 52;
+  V two_k;
+  std::memcpy(&two_k, &bits, sizeof two_k);
+  *out = p * two_k;
+}
+
+// DetSin's kernel: r - r^3 p(r^2), p by Estrin (10 coefficients).
+inline double SinKernelEstrin(double r) {
+  const double z = r * r, z2 = z * z, z4 = z2 * z2, z8 = z4 * z4;
+  const double p01 = 1.0 / 6.0 - z * (1.0 / 120.0);
+  const double p23 = 1.0 / 5040.0 - z * (1.0 / 362880.0);
+  const double p45 = 1.0 / 39916800.0 - z * (1.0 / 6227020800.0);
+  const double p67 = 1.0 / 1307674368000.0 - z * (1.0 / 355687428096000.0);
+  const double p89 = 1.0 / 121645100408832000.0 - z * (1.0 / 51090942171709440000.0);
+  const double q0 = p01 + p23 * z2, q1 = p45 + p67 * z2;
+  const double p = (q0 + q1 * z4) + p89 * z8;
+  return r - r * z * p;
+}
+// DetCos's kernel: 1 - (z/2 - z^2 p(z)), z = r^2, p by Estrin (9 coefficients).
+inline double CosKernelEstrin(double r) {
+  const double z = r * r, z2 = z * z, z4 = z2 * z2, z8 = z4 * z4;
+  const double p01 = 1.0 / 24.0 - z * (1.0 / 720.0);
+  const double p23 = 1.0 / 40320.0 - z * (1.0 / 3628800.0);
+  const double p45 = 1.0 / 479001600.0 - z * (1.0 / 87178291200.0);
+  const double p67 = 1.0 / 20922789888000.0 - z * (1.0 / 6402373705728000.0);
+  const double q0 = p01 + p23 * z2, q1 = p45 + p67 * z2;
+  const double p = (q0 + q1 * z4) + z8 * (1.0 / 2432902008176640000.0);
+  return 1.0 - (0.5 * z - z2 * p);
+}
+
+}  // namespace internal
+
+// e^x, within 2 ulp of DetExp; DetExp itself outside |x| <= 706 (and for NaN).
+inline double FastExp(double x) {
+  if (!(x >= -internal::kFastExpLimit && x <= internal::kFastExpLimit)) [[unlikely]] {
+    return DetExp(x);
+  }
+  double e;
+  internal::FastExpLanes<double, uint64_t>(x, &e);
+  return e;
+}
+
+// e^x of four arguments at once (one evaluation in the lanes of a vector):
+// out[j] = FastExp(x[j]) bit for bit.
+inline void FastExp4(const double x[4], double out[4]) {
+  bool fast = true;
+  for (int j = 0; j < 4; ++j) fast &= internal::FastExpArg(x[j]);
+  if (!fast) [[unlikely]] {
+    for (int j = 0; j < 4; ++j) out[j] = FastExp(x[j]);
+    return;
+  }
+  const internal::V4d a = {x[0], x[1], x[2], x[3]};
+  internal::V4d e;
+  internal::FastExpLanes<internal::V4d, internal::V4u>(a, &e);
+  for (int j = 0; j < 4; ++j) out[j] = e[j];
+}
+
+// out[i] = FastExp(x[i]) for i < n, bit for bit (`out` may be `x`): four at a time.
+inline void FastExpN(const double* x, double* out, int n) {
+  int i = 0;
+  for (; i + 4 <= n; i += 4) FastExp4(x + i, out + i);
+  for (; i < n; ++i) out[i] = FastExp(x[i]);
+}
+
+// sin x and cos x, within 1 ulp of DetSinCos (DetSinCos's reduction; the
+// kernels by Estrin). Accurate for |x| < 1e5, as DetSinCos.
+inline void FastSinCos(double x, double* s, double* c) {
+  if (!std::isfinite(x)) {
+    *s = *c = std::numeric_limits<double>::quiet_NaN();
+    return;
+  }
+  double r = 0;
+  const int q = internal::ReduceHalfPi(x, &r);
+  const double sr = internal::SinKernelEstrin(r);
+  const double cr = internal::CosKernelEstrin(r);
+  switch (q) {
+    case 0:
+      *s = sr;
+      *c = cr;
+      break;
+    case 1:
+      *s = cr;
+      *c = -sr;
+      break;
+    case 2:
+      *s = -sr;
+      *c = -cr;
+      break;
+    default:
+      *s = -cr;
+      *c = sr;
+      break;
+  }
+}
+// FastSin and FastCos evaluate only the kernel they need: FastSinCos's bits.
+inline double FastSin(double x) {
+  if (!std::isfinite(x)) return std::numeric_limits<double>::quiet_NaN();
+  double r = 0;
+  const int q = internal::ReduceHalfPi(x, &r);
+  switch (q) {
+    case 0:
+      return internal::SinKernelEstrin(r);
+    case 1:
+      return internal::CosKernelEstrin(r);
+    case 2:
+      return -internal::SinKernelEstrin(r);
+    default:
+      return -internal::CosKernelEstrin(r);
+  }
+}
+inline double FastCos(double x) {
+  if (!std::isfinite(x)) return std::numeric_limits<double>::quiet_NaN();
+  double r = 0;
+  const int q = internal::ReduceHalfPi(x, &r);
+  switch (q) {
+    case 0:
+      return internal::CosKernelEstrin(r);
+    case 1:
+      return -internal::SinKernelEstrin(r);
+    case 2:
+      return -internal::CosKernelEstrin(r);
+    default:
+      return internal::SinKernelEstrin(r);
+  }
+}
+
+}  // namespace mmrl
