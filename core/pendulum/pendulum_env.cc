@@ -3,7 +3,7 @@
 #include <cmath>
 
 #include "core/pendulum/agent.h"
-#include "core/util/det_math.h"
+#include "core/util/fast_math.h"
 
 namespace mmrl::pendulum {
 
@@ -67,17 +67,22 @@ PendulumState PendulumEnv::Reset(int trial) {
   return x_;
 }
 
+// The task's sines and cosines (SPEC 4; eq 47's -cos th) come from
+// core/util/fast_math.h: DetSin / DetCos's reduction and polynomials in
+// Estrin's form, within 1 ulp of them (relative 2.2e-16), so that an RK4 step,
+// whose four stages each wait on a sine, is shorter. RK4 at dt = 0.01 and the
+// model are unchanged.
 double PendulumEnv::Acceleration(double theta, double omega, double torque) const {
-  return (-mgl_ * DetSin(theta) - mu_ * omega + Clip(torque)) * inv_ml2_;
+  return (-mgl_ * FastSin(theta) - mu_ * omega + Clip(torque)) * inv_ml2_;
 }
 
 double PendulumEnv::Reward(double torque) const {
   const double t = Clip(torque);
-  return -DetCos(x_.theta) - 0.5 * o_.R * t * t;
+  return -FastCos(x_.theta) - 0.5 * o_.R * t * t;
 }
 
 double PendulumEnv::Energy() const {
-  return 0.5 * m_ * l_ * l_ * x_.omega * x_.omega - mgl_ * DetCos(x_.theta);
+  return 0.5 * m_ * l_ * l_ * x_.omega * x_.omega - mgl_ * FastCos(x_.theta);
 }
 
 PendulumState PendulumEnv::Step(double torque, StartValues* at_start) {
@@ -85,7 +90,7 @@ PendulumState PendulumEnv::Step(double torque, StartValues* at_start) {
   const double h = o_.dt;
   const double th = x_.theta, w = x_.omega;
   double sin_th, cos_th;
-  DetSinCos(th, &sin_th, &cos_th);  // the bits of DetSin and DetCos
+  FastSinCos(th, &sin_th, &cos_th);  // the bits of FastSin and FastCos
   const double k1t = w,
                k1w = (-mgl_ * sin_th - mu_ * w + t) * inv_ml2_;   // == Acceleration(th, w, t)
   if (at_start) *at_start = {k1w, -cos_th - 0.5 * o_.R * t * t};  // == Reward(t), eq 47
