@@ -35,6 +35,11 @@ struct LearnerOptions {
   double eta = 1.0;           // LMS / NLMS learning rate (1/s)
   double forget_time = 20.0;  // s, kRlsForget: f = 1 - dt / forget_time [A] SPEC 5.2
   double init_cov = 100.0;    // initial RLS covariance scale, P = init_cov I [A] SPEC 5.2
+  // kRls / kRlsForget only: keep the information form (below) instead of the
+  // covariance P, for a fit whose w is read far less often than it is updated
+  // (MLQC's reward model, eq 40: read at each Riccati solve). Not a parameter
+  // of the model: the estimate is the same up to rounding.
+  bool information_form = false;
 };
 
 template <int N>
@@ -46,11 +51,33 @@ class WeightedLearner {
   WeightedLearner() = default;
   WeightedLearner(const LearnerOptions& o, const Vec& w0) : o_(o), w_(w0) {
     P_ = Mat::Identity() * o.init_cov;
+    info_ = IsRls() && o.information_form;
+    if (info_) {
+      // The prior of RLS's start (w0, P0 = init_cov I) as information: A = P0^-1, b = A w0.
+      P_ = Mat::Identity() * (1.0 / o.init_cov);
+      b_ = P_ * w0;
+    }
   }
 
   // One sample with weight lambda in [0, 1]; rate_scale multiplies the
   // LMS/NLMS rate (the learning-rate schedule of B1).
+  // NLMS (MLQC's dynamics, eq 39, in B0/B1) and the information form (its
+  // reward model, eq 40) inline where the regressor is built, so that phi
+  // stays in registers; the other rules out of line.
   void Update(const Vec& phi, double y, double lambda, double dt, double rate_scale = 1.0) {
+    if (info_) {
+      UpdateInformation(phi, y, lambda, dt);
+      return;
+    }
+    if (o_.rule == LearningRule::kNlms) {
+      const double e = y - w_.dot(phi);
+      w_ += (o_.eta * rate_scale * lambda * e * dt / (1.0 + phi.squaredNorm())) * phi;
+      return;
+    }
+    UpdateOther(phi, y, lambda, dt, rate_scale);
+  }
+  [[gnu::noinline]] void UpdateOther(const Vec& phi, double y, double lambda, double dt,
+                                     double rate_scale) {
     const double e = y - w_.dot(phi);
     switch (o_.rule) {
       case LearningRule::kLms:
@@ -93,19 +120,88 @@ class WeightedLearner {
   }
 
   // Re-expresses the fit in shifted regressors phi = T phi' (w' = T'w, P' = T'P T).
+  // Information form: A = P^-1 -> T^-1 A T^-T, b = A w -> T^-1 b.
   void Transform(const Mat& T) {
+    if (info_) {
+      const Mat t_inv = T.inverse();
+      const Mat a = P_.template selfadjointView<Eigen::Lower>();
+      P_ = t_inv * a * t_inv.transpose();
+      b_ = t_inv * b_;
+      stale_ = true;
+      return;
+    }
     w_ = T.transpose() * w_;
     P_ = T.transpose() * P_ * T;
   }
 
-  const Vec& w() const { return w_; }
-  Vec& mutable_w() { return w_; }
-  const Mat& P() const { return P_; }
+  const Vec& w() const {
+    if (stale_) Solve();
+    return w_;
+  }
+  // Sets w (test hooks, exact models); in the information form, b = A w.
+  void set_w(const Vec& w) {
+    if (info_) {
+      if (stale_) Solve();  // leaves A as is
+      b_ = P_.template selfadjointView<Eigen::Lower>() * w;
+    }
+    w_ = w;
+    stale_ = false;
+  }
+  // The covariance P (in the information form, A^-1).
+  Mat P() const {
+    if (!info_) return P_;
+    const Mat a = P_.template selfadjointView<Eigen::Lower>();
+    return a.inverse();
+  }
 
  private:
+  bool IsRls() const {
+    return o_.rule == LearningRule::kRls || o_.rule == LearningRule::kRlsForget;
+  }
+  // Weighted RLS in information form (rank-1 update of the normal equations):
+  //   A <- f A + lambda phi phi',  b <- f b + lambda y phi,  w = A^-1 b,
+  // which is the covariance form's estimate (P = A^-1 by the matrix inversion
+  // lemma; the same start w0, P0 and the same skip of lambda < 1e-12 at f = 1)
+  // in exact arithmetic. Per sample 28 multiply-adds on A's lower triangle
+  // and 7 on b instead of P phi, k and the 49-entry P update; the 7x7 solve
+  // (Cholesky, LDL' if A is not numerically positive definite) happens when w
+  // is read. Rounding: w agrees with the covariance form to a relative 1e-9
+  // over 200 000 samples of MLQC's reward regressors (eq 40;
+  // tests/core/learner_test.cc).
+  void UpdateInformation(const Vec& phi, double y, double lambda, double dt) {
+    const double f = o_.rule == LearningRule::kRlsForget ? 1.0 - dt / o_.forget_time : 1.0;
+    if (f == 1.0 && lambda < 1e-12) return;
+    const Vec lp = lambda * phi;
+    if (f != 1.0) {
+      for (int j = 0; j < N; ++j) {
+        for (int i = j; i < N; ++i) P_(i, j) = f * P_(i, j) + lp(i) * phi(j);
+      }
+      b_ = f * b_ + y * lp;
+    } else {
+      for (int j = 0; j < N; ++j) {
+        for (int i = j; i < N; ++i) P_(i, j) += lp(i) * phi(j);
+      }
+      b_ += y * lp;
+    }
+    stale_ = true;
+  }
+  void Solve() const {
+    Eigen::LLT<Mat, Eigen::Lower> llt(P_);
+    if (llt.info() == Eigen::Success) {
+      w_ = llt.solve(b_);
+    } else {
+      const Mat a = P_.template selfadjointView<Eigen::Lower>();
+      w_ = a.ldlt().solve(b_);
+    }
+    stale_ = false;
+  }
+
   LearnerOptions o_;
-  Vec w_ = Vec::Zero();
-  Mat P_ = Mat::Identity();
+  mutable Vec w_ = Vec::Zero();
+  Mat P_ = Mat::Identity();  // the covariance P, or in the information form A (lower triangle)
+  Vec b_ = Vec::Zero();      // information form: b
+  bool info_ = false;
+  mutable bool stale_ = false;  // information form: w_ is not A^-1 b
 };
 
 }  // namespace mmrl::pendulum

@@ -7,6 +7,7 @@
 
 #include "core/util/check.h"
 #include "core/util/det_math.h"
+#include "core/util/fast_math.h"
 
 namespace mmrl::pendulum {
 
@@ -82,7 +83,9 @@ MlqcAgent::MlqcAgent(const MlqcOptions& options, const TaskInfo& task, uint64_t 
   step_d0_.assign(n, 0.0);
   step_log_prior_.assign(n, 0.0);
   const LearnerOptions dyn{o_.dyn_rule, o_.dyn_eta, o_.forget_time, o_.init_cov};
-  const LearnerOptions rew{o_.rew_rule, o_.rew_eta, o_.forget_time, o_.init_cov};
+  // The reward model's w is read at each Riccati solve (eq 42), not per
+  // step: its RLS keeps the information form (core/pendulum/learner.h).
+  const LearnerOptions rew{o_.rew_rule, o_.rew_eta, o_.forget_time, o_.init_cov, true};
   for (int i = 0; i < n; ++i) {
     MlqcModule& m = mods_[i];
     // Draw order is fixed: centre angle, a21, b.
@@ -122,16 +125,30 @@ double MlqcAgent::b(int i) const {
                                        : task_.b;
 }
 
+void MlqcAgent::SyncRewards() const {
+  if (!reward_stale_) return;
+  for (int i = 0; i < o_.modules; ++i) {
+    mods_[i].wr = rew_[i].w();
+    if (!o_.learn_r) mods_[i].wr(6) = -0.5 * task_.R;
+  }
+  reward_stale_ = false;
+}
+
 Eigen::Matrix2d MlqcAgent::Q(int i) const {
+  SyncRewards();
   const auto& w = mods_[i].wr;
   Eigen::Matrix2d q;
   q << -2 * w(3), -w(4), -w(4), -2 * w(5);
   return q;
 }
 
-Eigen::Vector2d MlqcAgent::q(int i) const { return {mods_[i].wr(1), mods_[i].wr(2)}; }
+Eigen::Vector2d MlqcAgent::q(int i) const {
+  SyncRewards();
+  return {mods_[i].wr(1), mods_[i].wr(2)};
+}
 
 double MlqcAgent::Ri(int i) const {
+  SyncRewards();
   return o_.learn_r ? std::max(-2 * mods_[i].wr(6), 1e-3) : task_.R;
 }
 
@@ -157,6 +174,7 @@ double MlqcAgent::PredictAccel(int i, double theta, double omega, double torque)
 double MlqcAgent::PredictReward(int i, double theta, double omega, double torque) const {
   Eigen::Matrix<double, 7, 1> psi = PsiLocal(LocalTheta(i, theta), omega, torque);
   psi(6) = torque * torque;
+  SyncRewards();
   Eigen::Matrix<double, 7, 1> w = mods_[i].wr;
   if (!o_.learn_r) w(6) = -0.5 * task_.R;
   return w.dot(psi);
@@ -164,14 +182,15 @@ double MlqcAgent::PredictReward(int i, double theta, double omega, double torque
 
 void MlqcAgent::SetModel(int i, double theta_c, double a21, double a22, double bb, double kk,
                          const Eigen::Matrix<double, 7, 1>& wr) {
+  SyncRewards();
   MlqcModule& m = mods_[i];
   m.theta_c = theta_c;
   m.c(0) = theta_c;
   m.wd = Eigen::Vector4d(a21, a22, bb / o_.torque_scale, kk);
   m.wr = wr;
   step_valid_ = false;
-  dyn_[i].mutable_w() = m.wd;
-  rew_[i].mutable_w() = m.wr;
+  dyn_[i].set_w(m.wd);
+  rew_[i].set_w(m.wr);
 }
 
 // Re-centring by the wrapped shift D = wrap(new - old) (SPEC 5.8 pitfalls):
@@ -191,7 +210,7 @@ void MlqcAgent::Recentre(int i, double new_centre) {
   tr(4, 2) = d;  // t w = t' w + d w
   rew_[i].Transform(tr);
   m.wd = dyn_[i].w();
-  m.wr = rew_[i].w();
+  reward_stale_ = true;  // m.wr from rew_[i] when next read
   m.xv(0) -= d;
   m.theta_c = WrapAngle(m.theta_c + d);
   step_valid_ = false;
@@ -224,6 +243,7 @@ bool MlqcAgent::SolveModule(int i) {
 }
 
 void MlqcAgent::SolveAll() {
+  SyncRewards();
   for (int i = 0; i < o_.modules; ++i) {
     ++solves_;
     if (!SolveModule(i)) ++failures_;
@@ -268,15 +288,17 @@ void MlqcAgent::ResponsibilitiesFromPrior(const double* log_prior, double* lambd
     lambda[i] = log_prior[i] - mods_[i].E * inv2s2;            // eq 21 with the prior of eq 28 [A]
     mx = std::max(mx, lambda[i]);
   }
+  // exp(lambda_i - mx) by FastExp (core/util/fast_math.h): within 2 ulp of
+  // DetExp (relative 4.4e-16), on a chain of about half DetExp's length. The
+  // module at the maximum has exp(0) = 1 exactly (FastExp(0) is 1), so it
+  // needs no exponential: for n = 2, one per call.
   double sum = 0;
   if (n >= 4) {
-    // DetExp(lambda_i - mx) for every module, four at a time (DetExpN: the
-    // same bits; for fewer modules the scalar calls below were faster).
     double w[64];
     for (int i = 0; i < n; ++i) {
       w[i] = oracle && ModuleCondition(i) != condition_ ? 0.0 : lambda[i] - mx;
     }
-    DetExpN(w, w, n);
+    FastExpN(w, w, n);
     for (int i = 0; i < n; ++i) {
       if (oracle && ModuleCondition(i) != condition_) {
         lambda[i] = 0;
@@ -291,11 +313,17 @@ void MlqcAgent::ResponsibilitiesFromPrior(const double* log_prior, double* lambd
         lambda[i] = 0;
         continue;
       }
-      lambda[i] = DetExp(lambda[i] - mx);
+      lambda[i] = lambda[i] == mx ? 1.0 : FastExp(lambda[i] - mx);
       sum += lambda[i];
     }
   }
-  for (int i = 0; i < n; ++i) lambda[i] /= sum;
+  if (n >= 4) {
+    // One reciprocal for the n quotients (each within 1 ulp of lambda_i / sum).
+    const double inv_sum = 1 / sum;
+    for (int i = 0; i < n; ++i) lambda[i] *= inv_sum;
+  } else {
+    for (int i = 0; i < n; ++i) lambda[i] /= sum;
+  }
 }
 
 void MlqcAgent::CacheStep(const PendulumState& x) {
@@ -369,8 +397,7 @@ void MlqcAgent::Observe(const PendulumState& x, double torque, double thdd, doub
       // Reward (SPEC 5.3).
       const double yr = o_.learn_r ? reward : reward + 0.5 * task_.R * torque * torque;
       rew_[i].Update(PsiLocal(step_local_theta_[i], x.omega, torque), yr, lam, dt);
-      m.wr = rew_[i].w();
-      if (!o_.learn_r) m.wr(6) = -0.5 * task_.R;
+      reward_stale_ = true;  // m.wr from rew_[i] when next read (SyncRewards)
     }
     // Centre and shape (eqs 29-30).
     const double d0 = step_d0_[i];  // wrap(theta - c_i), c_i as in Act
@@ -382,12 +409,16 @@ void MlqcAgent::Observe(const PendulumState& x, double torque, double thdd, doub
     m.M(0, 1) += g * (d0 * d1 - m.M(0, 1));
     m.M(1, 1) += g * (d1 * d1 - m.M(1, 1));
     m.M(1, 0) = m.M(0, 1);
-    // Eigenvalue floor of the symmetric 2x2 M.
+    // Eigenvalue floor of the symmetric 2x2 M (SPEC 5.5): the smaller
+    // eigenvalue lo = half - sqrt(max(0, half^2 - det)) is below the floor
+    // iff half - floor < 0 or (half - floor)^2 < half^2 - det, tested without
+    // the square root. The same decision except within a few ulp of
+    // lo = floor, where the projection below moves M by that much.
     const double tr = m.M(0, 0) + m.M(1, 1);
     const double det = m.M(0, 0) * m.M(1, 1) - m.M(0, 1) * m.M(0, 1);
     const double half = 0.5 * tr;
-    const double lo = half - std::sqrt(std::max(0.0, half * half - det));
-    if (lo < o_.m_floor) {
+    const double gap = half - o_.m_floor;
+    if (gap < 0 || gap * gap < half * half - det) {
       Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es;
       es.computeDirect(m.M);
       const Eigen::Vector2d ev = es.eigenvalues().cwiseMax(o_.m_floor);
@@ -430,6 +461,7 @@ void MlqcAgent::ModuleScalars(int i, std::vector<NamedValue>* out) const {
 }
 
 void MlqcAgent::Snapshot(int trial, std::vector<ModuleSnapshot>* out) const {
+  SyncRewards();
   for (int i = 0; i < o_.modules; ++i) {
     const MlqcModule& m = mods_[i];
     ModuleSnapshot s{trial, i, kModelSnapshot.kind, std::vector<double>(mlqc_model::kLength)};

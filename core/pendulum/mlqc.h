@@ -216,7 +216,10 @@ class MlqcAgent {
   std::span<const double> responsibilities() const {  // posterior of the last step
     return {lambda_.data(), static_cast<size_t>(o_.modules)};
   }
-  const MlqcModule& module(int i) const { return mods_[i]; }
+  const MlqcModule& module(int i) const {
+    SyncRewards();
+    return mods_[i];
+  }
   // Model coefficients in physical units.
   double a21(int i) const { return mods_[i].wd(0); }
   double a22(int i) const { return mods_[i].wd(1); }
@@ -263,10 +266,16 @@ class MlqcAgent {
   // Fills the step cache below for state x.
   void CacheStep(const PendulumState& x);
 
+  // Copies each reward learner's w into mods_[i].wr if a sample or a
+  // re-centring came since the last copy (the learner solves for w then).
+  void SyncRewards() const;
+
   MlqcOptions o_;
   TaskInfo task_;
   Rng rng_;
-  std::vector<MlqcModule> mods_;
+  // mutable: wr is brought up to date (SyncRewards) by the const readers.
+  mutable std::vector<MlqcModule> mods_;
+  mutable bool reward_stale_ = false;
   std::vector<WeightedLearner<4>> dyn_;
   std::vector<WeightedLearner<7>> rew_;
   std::vector<double> lambda_;      // posterior of the last step

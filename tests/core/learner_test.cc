@@ -1,0 +1,104 @@
+#include "core/pendulum/learner.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "core/util/rng.h"
+
+namespace mmrl::pendulum {
+namespace {
+
+using Vec7 = Eigen::Matrix<double, 7, 1>;
+
+// MLQC's reward regressors (eq 40) along a wandering state, responsibility
+// weights that are often near 0 or 1, and a noisy quadratic target.
+struct Stream {
+  Rng rng{31};
+  double t = 0.3, w = 0;
+  Vec7 truth = (Vec7() << -1, 0.2, 0.1, 0.5, -0.05, -0.02, 0).finished();
+  void Next(Vec7* psi, double* y, double* lambda) {
+    t = std::clamp(t + 0.01 * w, -3.0, 3.0);
+    w = std::clamp(w + 0.3 * (2 * rng.Uniform() - 1) - 0.01 * t, -8.0, 8.0);
+    *psi << 1, t, w, t * t, t * w, w * w, 0;
+    const double u = rng.Uniform();
+    *lambda = u < 0.3 ? 1e-14 * u : (u < 0.6 ? 1 - 1e-9 * u : u);
+    *y = truth.dot(*psi) + 0.01 * (2 * rng.Uniform() - 1);
+  }
+};
+
+double RelDiff(const Vec7& a, const Vec7& b) {
+  return (a - b).cwiseAbs().maxCoeff() / std::max(1.0, b.cwiseAbs().maxCoeff());
+}
+
+// The bound learner.h states: the information form's w is the covariance
+// form's to a relative 1e-9 over 200 000 samples, with and without forgetting,
+// through re-centrings (Transform) and a set_w.
+void ExpectFormsAgree(LearningRule rule) {
+  LearnerOptions cov{rule, 1.0, 20.0, 100.0, false};
+  LearnerOptions info = cov;
+  info.information_form = true;
+  Vec7 w0 = Vec7::Zero();
+  w0(6) = -0.05;
+  WeightedLearner<7> a(cov, w0), b(info, w0);
+  Stream s;
+  double worst = 0, residual = 0;
+  for (int k = 1; k <= 200000; ++k) {
+    Vec7 psi;
+    double y, lambda;
+    s.Next(&psi, &y, &lambda);
+    if (k == 1999) residual = RelDiff(a.w(), s.truth);  // before the first re-centring
+    a.Update(psi, y, lambda, 0.01);
+    b.Update(psi, y, lambda, 0.01);
+    if (k % 2000 == 0) {
+      // A re-centring by d as MlqcAgent::Recentre builds it.
+      const double d = 0.3 * (2 * s.rng.Uniform() - 1);
+      Eigen::Matrix<double, 7, 7> tr = Eigen::Matrix<double, 7, 7>::Identity();
+      tr(1, 0) = d;
+      tr(3, 0) = d * d;
+      tr(3, 1) = 2 * d;
+      tr(4, 2) = d;
+      a.Transform(tr);
+      b.Transform(tr);
+      s.t -= d;
+    }
+    if (k % 500 == 0) worst = std::max(worst, RelDiff(b.w(), a.w()));
+    if (k == 100000) {
+      Vec7 w = a.w();
+      w(0) += 0.5;
+      a.set_w(w);
+      b.set_w(w);
+    }
+  }
+  EXPECT_LT(worst, 1e-9);
+  EXPECT_LT(residual, 0.1);  // the fits find the target (the test is not vacuous)
+  EXPECT_LT((b.P() - a.P()).cwiseAbs().maxCoeff(), 1e-6 * a.P().cwiseAbs().maxCoeff());
+}
+
+TEST(LearnerTest, InformationFormEqualsRls) { ExpectFormsAgree(LearningRule::kRls); }
+TEST(LearnerTest, InformationFormEqualsRlsWithForgetting) {
+  ExpectFormsAgree(LearningRule::kRlsForget);
+}
+
+TEST(LearnerTest, InformationFormIsIgnoredByTheGradientRules) {
+  for (const LearningRule rule : {LearningRule::kLms, LearningRule::kNlms}) {
+    LearnerOptions plain{rule, 1.0, 20.0, 100.0, false};
+    LearnerOptions flagged = plain;
+    flagged.information_form = true;
+    WeightedLearner<7> a(plain, Vec7::Zero()), b(flagged, Vec7::Zero());
+    Stream s;
+    for (int k = 0; k < 1000; ++k) {
+      Vec7 psi;
+      double y, lambda;
+      s.Next(&psi, &y, &lambda);
+      a.Update(psi, y, lambda, 0.01);
+      b.Update(psi, y, lambda, 0.01);
+    }
+    EXPECT_EQ(a.w(), b.w());
+    EXPECT_NE(a.w(), Vec7::Zero());
+  }
+}
+
+}  // namespace
+}  // namespace mmrl::pendulum
