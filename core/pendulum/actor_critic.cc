@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "core/pendulum/mlqc.h"
 #include "core/util/check.h"
 #include "core/util/det_math.h"
+#include "core/util/fast_math.h"
 
 namespace mmrl::pendulum {
 
@@ -47,10 +49,12 @@ ActorCriticAgent::ActorCriticAgent(const ActorCriticOptions& options, const Task
 // Along one axis with centres at c0 + j h: a_d = exp(-(z - d)^2),
 // z = (x - c_j0) / h, d = -win..win, up to the common factor exp(-z^2)
 // (which the normalisation cancels): exp(2 z d - d^2) = q^d exp(-d^2),
-// q = exp(2 z), one exponential per axis.
+// q = exp(2 z), qi = exp(-2 z). The four exponentials of the two axes are
+// one FastExp4 (core/util/fast_math.h): within 2 ulp of DetExp, and qi is
+// exp(-2 z) itself rather than 1 / exp(2 z) (1 ulp apart); relative error of
+// the basis values b_k (SPEC 7) below 1e-15.
 namespace {
-inline void AxisGaussians(double z, int win, const double* exp_d2, double* a) {
-  const double q = DetExp(2 * z), qi = 1 / q;
+inline void AxisGaussians(double q, double qi, int win, const double* exp_d2, double* a) {
   a[win] = 1;
   double up = 1, down = 1;
   for (int d = 1; d <= win; ++d) {
@@ -72,12 +76,21 @@ void ActorCriticAgent::Features(const PendulumState& x, Basis* out) const {
   const int iw = static_cast<int>((w + o_.omega_range) / sw + 0.5);
   // th periodic: the offsets of the window are d st from the nearest centre
   // (win st < pi, so no second wrap).
-  AxisGaussians(WrapAngle(x.theta - (-kPi + it * st)) / st, win, exp_d2_, out->at);
-  AxisGaussians((w - (-o_.omega_range + iw * sw)) / sw, win, exp_d2_, out->aw);
+  const double zt = WrapAngle(x.theta - (-kPi + it * st)) / st;
+  const double zw = (w - (-o_.omega_range + iw * sw)) / sw;
+  double q[4] = {2 * zt, -2 * zt, 2 * zw, -2 * zw};
+  FastExp4(q, q);
+  AxisGaussians(q[0], q[1], win, exp_d2_, out->at);
+  AxisGaussians(q[2], q[3], win, exp_d2_, out->aw);
   double sum_t = 0, sum_w = 0;
+  // Row of th centre (it + a - win) mod gt, without an integer division.
+  int r = it - win;
+  while (r < 0) r += gt;
+  while (r >= gt) r -= gt;
   for (int a = 0; a < width_; ++a) {
     sum_t += out->at[a];
-    out->row[a] = ((((it + a - win) % gt) + gt) % gt) * stride_;
+    out->row[a] = r * stride_;
+    if (++r == gt) r = 0;
   }
   for (int b = 0; b < width_; ++b) {
     const int j = iw + b - win;
@@ -89,6 +102,83 @@ void ActorCriticAgent::Features(const PendulumState& x, Basis* out) const {
   const double it_sum = 1 / sum_t, iw_sum = 1 / sum_w;
   for (int a = 0; a < width_; ++a) out->at[a] *= it_sum;
   for (int b = 0; b < width_; ++b) out->aw[b] *= iw_sum;
+}
+
+namespace {
+using internal::V2d;
+inline V2d Load2(const double* p) {
+  V2d v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void Store2(double* p, V2d v) { std::memcpy(p, &v, sizeof v); }
+}  // namespace
+
+// The 7 x 7 window's dot products (V = sum_k w_k b_k, SPEC 7) summed column
+// by column: acc_j = sum_a at_a w_(a, j) in the lanes of three 2-double
+// registers and one double, then sum_j aw_j acc_j. The same 49 products as
+// row by row (sum_a at_a sum_j w_(a, j) aw_j), added in another order: the
+// sums differ by at most 14 roundings of the largest partial sum, a relative
+// 3e-15 of sum_k |w_k| b_k.
+template <>
+double ActorCriticAgent::DotW<7>(const std::vector<double>& w, const Basis& b) const {
+  V2d acc0 = {0, 0}, acc1 = {0, 0}, acc2 = {0, 0};
+  double acc3 = 0;
+  for (int a = 0; a < 7; ++a) {
+    const double* r = &w[b.row[a] + b.col];
+    const double t = b.at[a];
+    acc0 += t * Load2(r);
+    acc1 += t * Load2(r + 2);
+    acc2 += t * Load2(r + 4);
+    acc3 += t * r[6];
+  }
+  const V2d s = acc0 * Load2(b.aw) + acc1 * Load2(b.aw + 2) + acc2 * Load2(b.aw + 4);
+  return (s[0] + s[1]) + acc3 * b.aw[6];
+}
+
+template <>
+double ActorCriticAgent::CriticDotW<7>(const Basis& b) const {
+  V2d acc0 = {0, 0}, acc1 = {0, 0}, acc2 = {0, 0};
+  double acc3 = 0;
+  const double c = c_;
+  for (int a = 0; a < 7; ++a) {
+    const double* u = &u_[b.row[a] + b.col];
+    const double* e = &e_[b.row[a] + b.col];
+    const double t = b.at[a];
+    acc0 += t * (Load2(u) + c * Load2(e));
+    acc1 += t * (Load2(u + 2) + c * Load2(e + 2));
+    acc2 += t * (Load2(u + 4) + c * Load2(e + 4));
+    acc3 += t * (u[6] + c * e[6]);
+  }
+  const V2d s = acc0 * Load2(b.aw) + acc1 * Load2(b.aw + 2) + acc2 * Load2(b.aw + 4);
+  return (s[0] + s[1]) + acc3 * b.aw[6];
+}
+
+// The same element-wise updates as the generic UpdateW, in lanes (same bits).
+template <>
+void ActorCriticAgent::UpdateW<7>(double add, double shift, double ga) {
+  const Basis& b = *cur_;
+  const V2d aw0 = Load2(b.aw), aw1 = Load2(b.aw + 2), aw2 = Load2(b.aw + 4);
+  for (int a = 0; a < 7; ++a) {
+    double* er = &e_[b.row[a] + b.col];
+    double* ur = &u_[b.row[a] + b.col];
+    double* ar = &wa_[b.row[a] + b.col];
+    const double ea = add * b.at[a], aa = ga * b.at[a];
+    const V2d de0 = ea * aw0, de1 = ea * aw1, de2 = ea * aw2;
+    Store2(er, Load2(er) + de0);
+    Store2(er + 2, Load2(er + 2) + de1);
+    Store2(er + 4, Load2(er + 4) + de2);
+    Store2(ur, Load2(ur) + shift * de0);
+    Store2(ur + 2, Load2(ur + 2) + shift * de1);
+    Store2(ur + 4, Load2(ur + 4) + shift * de2);
+    Store2(ar, Load2(ar) + aa * aw0);
+    Store2(ar + 2, Load2(ar + 2) + aa * aw1);
+    Store2(ar + 4, Load2(ar + 4) + aa * aw2);
+    const double de = ea * b.aw[6];
+    er[6] += de;
+    ur[6] += shift * de;
+    ar[6] += aa * b.aw[6];
+  }
 }
 
 template <int W>
