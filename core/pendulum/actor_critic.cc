@@ -112,6 +112,9 @@ inline V2d Load2(const double* p) {
   return v;
 }
 inline void Store2(double* p, V2d v) { std::memcpy(p, &v, sizeof v); }
+// Two entries just stored one by one (the basis values): loaded one by one, as
+// a pair load of two narrow stores stalls.
+inline V2d Pair(const double* p) { return V2d{p[0], p[1]}; }
 }  // namespace
 
 // The 7 x 7 window's dot products (V = sum_k w_k b_k, SPEC 7) summed column
@@ -132,7 +135,7 @@ double ActorCriticAgent::DotW<7>(const std::vector<double>& w, const Basis& b) c
     acc2 += t * Load2(r + 4);
     acc3 += t * r[6];
   }
-  const V2d s = acc0 * Load2(b.aw) + acc1 * Load2(b.aw + 2) + acc2 * Load2(b.aw + 4);
+  const V2d s = acc0 * Pair(b.aw) + acc1 * Pair(b.aw + 2) + acc2 * Pair(b.aw + 4);
   return (s[0] + s[1]) + acc3 * b.aw[6];
 }
 
@@ -150,7 +153,7 @@ double ActorCriticAgent::CriticDotW<7>(const Basis& b) const {
     acc2 += t * (Load2(u + 4) + c * Load2(e + 4));
     acc3 += t * (u[6] + c * e[6]);
   }
-  const V2d s = acc0 * Load2(b.aw) + acc1 * Load2(b.aw + 2) + acc2 * Load2(b.aw + 4);
+  const V2d s = acc0 * Pair(b.aw) + acc1 * Pair(b.aw + 2) + acc2 * Pair(b.aw + 4);
   return (s[0] + s[1]) + acc3 * b.aw[6];
 }
 
@@ -158,7 +161,7 @@ double ActorCriticAgent::CriticDotW<7>(const Basis& b) const {
 template <>
 void ActorCriticAgent::UpdateW<7>(double add, double shift, double ga) {
   const Basis& b = *cur_;
-  const V2d aw0 = Load2(b.aw), aw1 = Load2(b.aw + 2), aw2 = Load2(b.aw + 4);
+  const V2d aw0 = Pair(b.aw), aw1 = Pair(b.aw + 2), aw2 = Pair(b.aw + 4);
   for (int a = 0; a < 7; ++a) {
     double* er = &e_[b.row[a] + b.col];
     double* ur = &u_[b.row[a] + b.col];
@@ -245,23 +248,28 @@ void ActorCriticAgent::FlushAll() {
 }
 
 // Marsaglia's polar method as Rng::Normal, keeping the pair's second variate
-// (half the logarithms); the noise is the agent's own stream.
+// (half the logarithms); the noise is the agent's own stream, which nothing
+// else draws from, so the normals are drawn kNormalBatch at a time ahead of
+// their use: the same values in the same order, drawn in a loop whose
+// iterations overlap instead of one logarithm on every other step's chain.
 double ActorCriticAgent::NextNormal() {
-  if (has_spare_) {
-    has_spare_ = false;
-    return spare_normal_;
-  }
-  for (;;) {
-    const double u = 2.0 * rng_.Uniform() - 1.0;
-    const double v = 2.0 * rng_.Uniform() - 1.0;
-    const double s = u * u + v * v;
-    if (s > 0 && s < 1) {
-      const double f = std::sqrt(-2.0 * DetLog(s) / s);
-      spare_normal_ = v * f;
-      has_spare_ = true;
-      return u * f;
+  if (normal_next_ == kNormalBatch) {
+    for (int i = 0; i < kNormalBatch; i += 2) {
+      for (;;) {
+        const double u = 2.0 * rng_.Uniform() - 1.0;
+        const double v = 2.0 * rng_.Uniform() - 1.0;
+        const double s = u * u + v * v;
+        if (s > 0 && s < 1) {
+          const double f = std::sqrt(-2.0 * DetLog(s) / s);
+          normals_[i] = u * f;
+          normals_[i + 1] = v * f;
+          break;
+        }
+      }
     }
+    normal_next_ = 0;
   }
+  return normals_[normal_next_++];
 }
 
 double ActorCriticAgent::Value(const PendulumState& x) const {

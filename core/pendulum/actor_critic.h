@@ -140,9 +140,10 @@ class ActorCriticAgent {
   double sigma_sum_ = 0;        // over the trial
   int steps_ = 0;
   double decay_n_, gain_n_;
-  double spare_normal_ = 0;  // the second variate of the last polar pair
-  bool has_spare_ = false;
-  double NextNormal();  // N(0, 1), both variates of each polar pair used
+  static constexpr int kNormalBatch = 64;  // even: whole polar pairs
+  double normals_[kNormalBatch] = {};
+  int normal_next_ = kNormalBatch;  // next unused entry of normals_
+  double NextNormal();              // N(0, 1), both variates of each polar pair used
   Basis buf_[2];
   Basis* cur_ = &buf_[0];    // features of the state of the last Act
   Basis* next_ = &buf_[1];   // features of the last Observe's next state

@@ -70,8 +70,20 @@ class WeightedLearner {
       return;
     }
     if (o_.rule == LearningRule::kNlms) {
-      const double e = y - w_.dot(phi);
-      w_ += (o_.eta * rate_scale * lambda * e * dt / (1.0 + phi.squaredNorm())) * phi;
+      if constexpr (N == 4) {
+        // Eigen's w.dot(phi), phi.squaredNorm() and w += g phi for a 4-vector
+        // (pairs (0, 2) and (1, 3), then their sum), written out on scalars:
+        // the same bits, without loading phi's entries (just stored one by
+        // one) as pairs, which stalls.
+        const double dot = (w_(0) * phi(0) + w_(2) * phi(2)) + (w_(1) * phi(1) + w_(3) * phi(3));
+        const double sq = (phi(0) * phi(0) + phi(2) * phi(2)) + (phi(1) * phi(1) + phi(3) * phi(3));
+        const double e = y - dot;
+        const double g = o_.eta * rate_scale * lambda * e * dt / (1.0 + sq);
+        for (int i = 0; i < 4; ++i) w_(i) += g * phi(i);
+      } else {
+        const double e = y - w_.dot(phi);
+        w_ += (o_.eta * rate_scale * lambda * e * dt / (1.0 + phi.squaredNorm())) * phi;
+      }
       return;
     }
     UpdateOther(phi, y, lambda, dt, rate_scale);
@@ -171,17 +183,18 @@ class WeightedLearner {
   void UpdateInformation(const Vec& phi, double y, double lambda, double dt) {
     const double f = o_.rule == LearningRule::kRlsForget ? 1.0 - dt / o_.forget_time : 1.0;
     if (f == 1.0 && lambda < 1e-12) return;
-    const Vec lp = lambda * phi;
+    double lp[N];
+    for (int i = 0; i < N; ++i) lp[i] = lambda * phi(i);
     if (f != 1.0) {
       for (int j = 0; j < N; ++j) {
-        for (int i = j; i < N; ++i) P_(i, j) = f * P_(i, j) + lp(i) * phi(j);
+        for (int i = j; i < N; ++i) P_(i, j) = f * P_(i, j) + lp[i] * phi(j);
       }
-      b_ = f * b_ + y * lp;
+      for (int i = 0; i < N; ++i) b_(i) = f * b_(i) + y * lp[i];
     } else {
       for (int j = 0; j < N; ++j) {
-        for (int i = j; i < N; ++i) P_(i, j) += lp(i) * phi(j);
+        for (int i = j; i < N; ++i) P_(i, j) += lp[i] * phi(j);
       }
-      b_ += y * lp;
+      for (int i = 0; i < N; ++i) b_(i) += y * lp[i];
     }
     stale_ = true;
   }

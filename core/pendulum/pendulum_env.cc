@@ -94,9 +94,13 @@ PendulumState PendulumEnv::Step(double torque, StartValues* at_start) {
   const double k1t = w,
                k1w = (-mgl_ * sin_th - mu_ * w + t) * inv_ml2_;   // == Acceleration(th, w, t)
   if (at_start) *at_start = {k1w, -cos_th - 0.5 * o_.R * t * t};  // == Reward(t), eq 47
-  const double k2t = w + 0.5 * h * k1w, k2w = Acceleration(th + 0.5 * h * k1t, k2t, t);
-  const double k3t = w + 0.5 * h * k2w, k3w = Acceleration(th + 0.5 * h * k2t, k3t, t);
-  const double k4t = w + h * k3w, k4w = Acceleration(th + h * k3t, k4t, t);
+  // Acceleration(theta, omega, t) of the stages, inline (t is already clipped).
+  const auto accel = [this, t](double theta, double omega) {
+    return (-mgl_ * FastSin(theta) - mu_ * omega + t) * inv_ml2_;
+  };
+  const double k2t = w + 0.5 * h * k1w, k2w = accel(th + 0.5 * h * k1t, k2t);
+  const double k3t = w + 0.5 * h * k2w, k3w = accel(th + 0.5 * h * k2t, k3t);
+  const double k4t = w + h * k3w, k4w = accel(th + h * k3t, k4t);
   const double dth = h / 6 * (k1t + 2 * k2t + 2 * k3t + k4t);
   unwrapped_ += dth;
   x_.omega = w + h / 6 * (k1w + 2 * k2w + 2 * k3w + k4w);
