@@ -157,6 +157,35 @@ double ActorCriticAgent::CriticDotW<7>(const Basis& b) const {
   return (s[0] + s[1]) + acc3 * b.aw[6];
 }
 
+// CriticDotW<7> and DotW<7>(wa_, .) in one pass over the window: the same
+// operations on separate accumulators, hence the same two values.
+void ActorCriticAgent::CriticAndActorDot7(const Basis& b, double* v, double* actor) const {
+  V2d acc0 = {0, 0}, acc1 = {0, 0}, acc2 = {0, 0};
+  V2d act0 = {0, 0}, act1 = {0, 0}, act2 = {0, 0};
+  double acc3 = 0, act3 = 0;
+  const double c = c_;
+  for (int a = 0; a < 7; ++a) {
+    const int off = b.row[a] + b.col;
+    const double* u = &u_[off];
+    const double* e = &e_[off];
+    const double* r = &wa_[off];
+    const double t = b.at[a];
+    acc0 += t * (Load2(u) + c * Load2(e));
+    acc1 += t * (Load2(u + 2) + c * Load2(e + 2));
+    acc2 += t * (Load2(u + 4) + c * Load2(e + 4));
+    acc3 += t * (u[6] + c * e[6]);
+    act0 += t * Load2(r);
+    act1 += t * Load2(r + 2);
+    act2 += t * Load2(r + 4);
+    act3 += t * r[6];
+  }
+  const V2d aw0 = Pair(b.aw), aw1 = Pair(b.aw + 2), aw2 = Pair(b.aw + 4);
+  const V2d s = acc0 * aw0 + acc1 * aw1 + acc2 * aw2;
+  *v = (s[0] + s[1]) + acc3 * b.aw[6];
+  const V2d sa = act0 * aw0 + act1 * aw1 + act2 * aw2;
+  *actor = (sa[0] + sa[1]) + act3 * b.aw[6];
+}
+
 // The same element-wise updates as the generic UpdateW, in lanes (same bits).
 template <>
 void ActorCriticAgent::UpdateW<7>(double add, double shift, double ga) {
@@ -300,11 +329,17 @@ double ActorCriticAgent::Act(const PendulumState& x) {
     Features(x, cur_);
   }
   next_valid_ = false;
-  v_cur_ = CriticDot(*cur_);
+  double actor = 0;
+  if (width_ == 7) {
+    CriticAndActorDot7(*cur_, &v_cur_, &actor);
+  } else {
+    v_cur_ = CriticDot(*cur_);
+    actor = Dot(wa_, *cur_);
+  }
   sigma_ = o_.sigma0 * std::clamp((o_.v1 - v_cur_) / (o_.v1 - o_.v0), 0.0, 1.0);
   sigma_sum_ += sigma_;
   ++steps_;
-  const double z = Dot(wa_, *cur_) + sigma_ * noise_;
+  const double z = actor + sigma_ * noise_;
   return t_max_ * (2 / kPi) * DetAtan(kPi * z / 2);
 }
 

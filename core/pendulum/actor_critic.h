@@ -116,6 +116,8 @@ class ActorCriticAgent {
   void Features(const PendulumState& x, Basis* out) const;
   double Dot(const std::vector<double>& w, const Basis& b) const;
   double CriticDot(const Basis& b) const;  // sum_k (u_k + C e_hat_k) b_k
+  // CriticDot(b) and Dot(wa_, b) at once, for the window width 7.
+  void CriticAndActorDot7(const Basis& b, double* v, double* actor) const;
   // The same with the window width W known at compile time (W = 0: width_).
   template <int W>
   double DotW(const std::vector<double>& w, const Basis& b) const;
