@@ -1,6 +1,7 @@
 #include "core/pendulum/actor_critic.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 
@@ -139,77 +140,143 @@ double ActorCriticAgent::DotW<7>(const std::vector<double>& w, const Basis& b) c
   return (s[0] + s[1]) + acc3 * b.aw[6];
 }
 
+// The hot window kernels (width 7) in lanes 0-3, 4-5 and 6 of the window's
+// columns, built twice: with AVX (where the CPU has it), lanes 0-3 are one
+// 4-double operation; without, two 2-double (SSE2) ones. Lane by lane the
+// operations are the same IEEE additions and multiplications (no FMA:
+// -ffp-contract=off), so both builds give the same bits on every CPU
+// (tests/core/actor_critic_test.cc runs both).
+namespace {
+std::atomic<bool> g_avx_allowed{true};
+bool UseAvx() {
+  static const bool has_avx = __builtin_cpu_supports("avx");
+  return has_avx && g_avx_allowed.load(std::memory_order_relaxed);
+}
+
+using internal::V4d;
+inline void Load4(const double* p, V4d* v) { std::memcpy(v, p, sizeof *v); }
+inline void Store4(double* p, const V4d& v) { std::memcpy(p, &v, sizeof v); }
+
+// sum_k (u_k + c e_k) b_k and, with `wa`, sum_k wa_k b_k: acc_j = sum_a
+// at_a w_(a, j) per column, then ((p0 + p2) + p4) + ((p1 + p3) + p5) + p6,
+// p_j = acc_j aw_j.
+template <bool kActor>
+inline void WindowDots7Impl(const int* row, int col, const double* at, const double* aw,
+                            const double* u, const double* e, double c, const double* wa, double* v,
+                            double* actor) {
+  V4d acc_lo = {0, 0, 0, 0}, act_lo = {0, 0, 0, 0};
+  V2d acc_mid = {0, 0}, act_mid = {0, 0};
+  double acc6 = 0, act6 = 0;
+  for (int a = 0; a < 7; ++a) {
+    const int off = row[a] + col;
+    const double t = at[a];
+    V4d u4, e4;
+    Load4(u + off, &u4);
+    Load4(e + off, &e4);
+    acc_lo += t * (u4 + c * e4);
+    acc_mid += t * (Load2(u + off + 4) + c * Load2(e + off + 4));
+    acc6 += t * (u[off + 6] + c * e[off + 6]);
+    if constexpr (kActor) {
+      V4d w4;
+      Load4(wa + off, &w4);
+      act_lo += t * w4;
+      act_mid += t * Load2(wa + off + 4);
+      act6 += t * wa[off + 6];
+    }
+  }
+  const V4d aw4 = {aw[0], aw[1], aw[2], aw[3]};
+  const V2d aw_mid = Pair(aw + 4);
+  const V4d p = acc_lo * aw4;
+  const V2d s = (V2d{p[0], p[1]} + V2d{p[2], p[3]}) + acc_mid * aw_mid;
+  *v = (s[0] + s[1]) + acc6 * aw[6];
+  if constexpr (kActor) {
+    const V4d pa = act_lo * aw4;
+    const V2d sa = (V2d{pa[0], pa[1]} + V2d{pa[2], pa[3]}) + act_mid * aw_mid;
+    *actor = (sa[0] + sa[1]) + act6 * aw[6];
+  }
+}
+
+// e += add b, u += shift (add b), wa += ga b on the window (element-wise).
+inline void UpdateWindow7Impl(const int* row, int col, const double* at, const double* aw,
+                              double add, double shift, double ga, double* e, double* u,
+                              double* wa) {
+  const V4d aw4 = {aw[0], aw[1], aw[2], aw[3]};
+  const V2d aw_mid = Pair(aw + 4);
+  for (int a = 0; a < 7; ++a) {
+    const int off = row[a] + col;
+    double* er = e + off;
+    double* ur = u + off;
+    double* ar = wa + off;
+    const double ea = add * at[a], aa = ga * at[a];
+    const V4d de4 = ea * aw4;
+    const V2d de_mid = ea * aw_mid;
+    V4d x;
+    Load4(er, &x);
+    Store4(er, x + de4);
+    Load4(ur, &x);
+    Store4(ur, x + shift * de4);
+    Load4(ar, &x);
+    Store4(ar, x + aa * aw4);
+    Store2(er + 4, Load2(er + 4) + de_mid);
+    Store2(ur + 4, Load2(ur + 4) + shift * de_mid);
+    Store2(ar + 4, Load2(ar + 4) + aa * aw_mid);
+    const double de = ea * aw[6];
+    er[6] += de;
+    ur[6] += shift * de;
+    ar[6] += aa * aw[6];
+  }
+}
+
+// The AVX builds (the Impl functions inlined into a caller compiled for AVX).
+#define MMRL_WINDOW_KERNELS(ATTR, SUFFIX)                                                      \
+  ATTR void WindowCritic7##SUFFIX(const int* row, int col, const double* at, const double* aw, \
+                                  const double* u, const double* e, double c, double* v) {     \
+    WindowDots7Impl<false>(row, col, at, aw, u, e, c, nullptr, v, nullptr);                    \
+  }                                                                                            \
+  ATTR void WindowCriticActor7##SUFFIX(const int* row, int col, const double* at,              \
+                                       const double* aw, const double* u, const double* e,     \
+                                       double c, const double* wa, double* v, double* actor) { \
+    WindowDots7Impl<true>(row, col, at, aw, u, e, c, wa, v, actor);                            \
+  }                                                                                            \
+  ATTR void UpdateWindow7##SUFFIX(const int* row, int col, const double* at, const double* aw, \
+                                  double add, double shift, double ga, double* e, double* u,   \
+                                  double* wa) {                                                \
+    UpdateWindow7Impl(row, col, at, aw, add, shift, ga, e, u, wa);                             \
+  }
+MMRL_WINDOW_KERNELS([[gnu::target("avx")]], Avx)
+MMRL_WINDOW_KERNELS(, Sse2)
+#undef MMRL_WINDOW_KERNELS
+
+}  // namespace
+
 template <>
 double ActorCriticAgent::CriticDotW<7>(const Basis& b) const {
-  V2d acc0 = {0, 0}, acc1 = {0, 0}, acc2 = {0, 0};
-  double acc3 = 0;
-  const double c = c_;
-  for (int a = 0; a < 7; ++a) {
-    const double* u = &u_[b.row[a] + b.col];
-    const double* e = &e_[b.row[a] + b.col];
-    const double t = b.at[a];
-    acc0 += t * (Load2(u) + c * Load2(e));
-    acc1 += t * (Load2(u + 2) + c * Load2(e + 2));
-    acc2 += t * (Load2(u + 4) + c * Load2(e + 4));
-    acc3 += t * (u[6] + c * e[6]);
+  double v;
+  if (UseAvx()) {
+    WindowCritic7Avx(b.row, b.col, b.at, b.aw, u_.data(), e_.data(), c_, &v);
+  } else {
+    WindowCritic7Sse2(b.row, b.col, b.at, b.aw, u_.data(), e_.data(), c_, &v);
   }
-  const V2d s = acc0 * Pair(b.aw) + acc1 * Pair(b.aw + 2) + acc2 * Pair(b.aw + 4);
-  return (s[0] + s[1]) + acc3 * b.aw[6];
+  return v;
 }
 
-// CriticDotW<7> and DotW<7>(wa_, .) in one pass over the window: the same
-// operations on separate accumulators, hence the same two values.
+// CriticDotW<7> and DotW<7>(wa_, .) in one pass over the window.
 void ActorCriticAgent::CriticAndActorDot7(const Basis& b, double* v, double* actor) const {
-  V2d acc0 = {0, 0}, acc1 = {0, 0}, acc2 = {0, 0};
-  V2d act0 = {0, 0}, act1 = {0, 0}, act2 = {0, 0};
-  double acc3 = 0, act3 = 0;
-  const double c = c_;
-  for (int a = 0; a < 7; ++a) {
-    const int off = b.row[a] + b.col;
-    const double* u = &u_[off];
-    const double* e = &e_[off];
-    const double* r = &wa_[off];
-    const double t = b.at[a];
-    acc0 += t * (Load2(u) + c * Load2(e));
-    acc1 += t * (Load2(u + 2) + c * Load2(e + 2));
-    acc2 += t * (Load2(u + 4) + c * Load2(e + 4));
-    acc3 += t * (u[6] + c * e[6]);
-    act0 += t * Load2(r);
-    act1 += t * Load2(r + 2);
-    act2 += t * Load2(r + 4);
-    act3 += t * r[6];
+  if (UseAvx()) {
+    WindowCriticActor7Avx(b.row, b.col, b.at, b.aw, u_.data(), e_.data(), c_, wa_.data(), v, actor);
+  } else {
+    WindowCriticActor7Sse2(b.row, b.col, b.at, b.aw, u_.data(), e_.data(), c_, wa_.data(), v,
+                           actor);
   }
-  const V2d aw0 = Pair(b.aw), aw1 = Pair(b.aw + 2), aw2 = Pair(b.aw + 4);
-  const V2d s = acc0 * aw0 + acc1 * aw1 + acc2 * aw2;
-  *v = (s[0] + s[1]) + acc3 * b.aw[6];
-  const V2d sa = act0 * aw0 + act1 * aw1 + act2 * aw2;
-  *actor = (sa[0] + sa[1]) + act3 * b.aw[6];
 }
 
-// The same element-wise updates as the generic UpdateW, in lanes (same bits).
 template <>
 void ActorCriticAgent::UpdateW<7>(double add, double shift, double ga) {
   const Basis& b = *cur_;
-  const V2d aw0 = Pair(b.aw), aw1 = Pair(b.aw + 2), aw2 = Pair(b.aw + 4);
-  for (int a = 0; a < 7; ++a) {
-    double* er = &e_[b.row[a] + b.col];
-    double* ur = &u_[b.row[a] + b.col];
-    double* ar = &wa_[b.row[a] + b.col];
-    const double ea = add * b.at[a], aa = ga * b.at[a];
-    const V2d de0 = ea * aw0, de1 = ea * aw1, de2 = ea * aw2;
-    Store2(er, Load2(er) + de0);
-    Store2(er + 2, Load2(er + 2) + de1);
-    Store2(er + 4, Load2(er + 4) + de2);
-    Store2(ur, Load2(ur) + shift * de0);
-    Store2(ur + 2, Load2(ur + 2) + shift * de1);
-    Store2(ur + 4, Load2(ur + 4) + shift * de2);
-    Store2(ar, Load2(ar) + aa * aw0);
-    Store2(ar + 2, Load2(ar + 2) + aa * aw1);
-    Store2(ar + 4, Load2(ar + 4) + aa * aw2);
-    const double de = ea * b.aw[6];
-    er[6] += de;
-    ur[6] += shift * de;
-    ar[6] += aa * b.aw[6];
+  if (UseAvx()) {
+    UpdateWindow7Avx(b.row, b.col, b.at, b.aw, add, shift, ga, e_.data(), u_.data(), wa_.data());
+  } else {
+    UpdateWindow7Sse2(b.row, b.col, b.at, b.aw, add, shift, ga, e_.data(), u_.data(), wa_.data());
   }
 }
 
@@ -266,6 +333,8 @@ double ActorCriticAgent::Dot(const std::vector<double>& w, const Basis& b) const
 double ActorCriticAgent::CriticDot(const Basis& b) const {
   return width_ == 7 ? CriticDotW<7>(b) : CriticDotW<0>(b);
 }
+
+void ActorCriticAgent::AllowWideLanes(bool allowed) { g_avx_allowed.store(allowed); }
 
 void ActorCriticAgent::FlushAll() {
   for (size_t k = 0; k < u_.size(); ++k) {

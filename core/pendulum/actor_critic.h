@@ -101,6 +101,10 @@ class ActorCriticAgent {
   std::vector<SnapshotKind> snapshot_kinds() const;
   void Snapshot(int trial, std::vector<ModuleSnapshot>* out) const;
 
+  // Test hook: false makes every agent use the SSE2 build of the window
+  // kernels even on a CPU with AVX (the two give the same bits).
+  static void AllowWideLanes(bool allowed);
+
   double Value(const PendulumState& x) const;
   double ActorOutput(const PendulumState& x) const;
 

@@ -54,6 +54,35 @@ TEST(ActorCriticTest, CriticLearnsThePositiveTdError) {
   EXPECT_NEAR(agent.Value({WrapAngle(0.5 + 2 * kPi), 0.0}), agent.Value(x), 1e-12);
 }
 
+// The window kernels' AVX and SSE2 builds give the same bits (the run is a
+// function of configuration and seed on any worker's CPU). On a CPU without
+// AVX both runs take the SSE2 build.
+TEST(ActorCriticTest, WideAndNarrowLanesGiveTheSameBits) {
+  PendulumOptions env;
+  env.trial_time = 5.0;
+  PendulumRun<ActorCriticAgent> wide(env, ActorCriticOptions{}, 9);
+  PendulumRun<ActorCriticAgent> narrow(env, ActorCriticOptions{}, 9);
+  TrialMetrics mw, mn;
+  for (int t = 0; t < 6; ++t) {
+    ActorCriticAgent::AllowWideLanes(true);
+    wide.RunTrial(&mw);
+    ActorCriticAgent::AllowWideLanes(false);
+    narrow.RunTrial(&mn);
+    ASSERT_EQ(mw.reward, mn.reward) << "trial " << t + 1;
+  }
+  ActorCriticAgent::AllowWideLanes(true);
+  std::vector<ModuleSnapshot> sw, sn;
+  wide.Snapshot(&sw);
+  narrow.Snapshot(&sn);
+  ASSERT_EQ(sw.size(), sn.size());
+  double max_w = 0;
+  for (size_t i = 0; i < sw.size(); ++i) {
+    EXPECT_EQ(sw[i].values, sn[i].values);
+    for (double v : sw[i].values) max_w = std::max(max_w, std::abs(v));
+  }
+  EXPECT_GT(max_w, 0.0);  // the weights moved: the kernels did run
+}
+
 TEST(ActorCriticTest, RunsAreDeterministicAndNonModular) {
   PendulumOptions env;
   env.trial_time = 2.0;
