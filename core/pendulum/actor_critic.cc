@@ -42,10 +42,21 @@ ActorCriticAgent::ActorCriticAgent(const ActorCriticOptions& options, const Task
   wa_.assign(k, 0.0);
   e_.assign(k, 0.0);
   decay_e_ = 1 - dt_ / o_.kappa;
+  inv_st_ = 1 / (2 * kPi / o_.grid_theta);
+  inv_sw_ = 1 / (2 * o_.omega_range / (o_.grid_omega - 1));
+  inv_v_span_ = 1 / (o_.v1 - o_.v0);
   for (int d = 0; d <= o_.window; ++d) exp_d2_[d] = DetExp(-static_cast<double>(d * d));
   decay_n_ = DetExp(-dt_ / o_.tau_n);
   gain_n_ = std::sqrt(1 - decay_n_ * decay_n_);
 }
+
+namespace {
+std::atomic<bool> g_avx_allowed{true};
+bool UseAvx() {
+  static const bool has_avx = __builtin_cpu_supports("avx");
+  return has_avx && g_avx_allowed.load(std::memory_order_relaxed);
+}
+}  // namespace
 
 // Along one axis with centres at c0 + j h: a_d = exp(-(z - d)^2),
 // z = (x - c_j0) / h, d = -win..win, up to the common factor exp(-z^2)
@@ -77,8 +88,10 @@ void ActorCriticAgent::Features(const PendulumState& x, Basis* out) const {
   const int iw = static_cast<int>((w + o_.omega_range) / sw + 0.5);
   // th periodic: the offsets of the window are d st from the nearest centre
   // (win st < pi, so no second wrap).
-  const double zt = WrapAngle(x.theta - (-kPi + it * st)) / st;
-  const double zw = (w - (-o_.omega_range + iw * sw)) / sw;
+  // z = offset / spacing as offset * (1 / spacing): within 1 ulp of the
+  // quotient (the basis values of SPEC 7 within a relative 1e-15).
+  const double zt = WrapAngle(x.theta - (-kPi + it * st)) * inv_st_;
+  const double zw = (w - (-o_.omega_range + iw * sw)) * inv_sw_;
   double q[4] = {2 * zt, -2 * zt, 2 * zw, -2 * zw};
   FastExp4(q, q);
   AxisGaussians(q[0], q[1], win, exp_d2_, out->at);
@@ -147,11 +160,6 @@ double ActorCriticAgent::DotW<7>(const std::vector<double>& w, const Basis& b) c
 // -ffp-contract=off), so both builds give the same bits on every CPU
 // (tests/core/actor_critic_test.cc runs both).
 namespace {
-std::atomic<bool> g_avx_allowed{true};
-bool UseAvx() {
-  static const bool has_avx = __builtin_cpu_supports("avx");
-  return has_avx && g_avx_allowed.load(std::memory_order_relaxed);
-}
 
 using internal::V4d;
 inline void Load4(const double* p, V4d* v) { std::memcpy(v, p, sizeof *v); }
@@ -405,7 +413,8 @@ double ActorCriticAgent::Act(const PendulumState& x) {
     v_cur_ = CriticDot(*cur_);
     actor = Dot(wa_, *cur_);
   }
-  sigma_ = o_.sigma0 * std::clamp((o_.v1 - v_cur_) / (o_.v1 - o_.v0), 0.0, 1.0);
+  // (V1 - V) / (V1 - V0) as (V1 - V) * (1 / (V1 - V0)): within 1 ulp.
+  sigma_ = o_.sigma0 * std::clamp((o_.v1 - v_cur_) * inv_v_span_, 0.0, 1.0);
   sigma_sum_ += sigma_;
   ++steps_;
   const double z = actor + sigma_ * noise_;

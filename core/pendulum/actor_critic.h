@@ -135,15 +135,17 @@ class ActorCriticAgent {
   ActorCriticOptions o_;
   double dt_, t_max_;
   Rng rng_;
-  int width_ = 7, stride_ = 0;  // window width 2 win + 1; padded row length
-  std::vector<double> u_, wa_;  // critic w = u + C e_hat; actor weights
-  std::vector<double> e_;       // e_hat: the trace is s_ * e_hat
-  double s_ = 1, c_ = 0;        // trace scale s and C
-  double decay_e_;              // 1 - dt / kappa
-  double exp_d2_[8];            // exp(-d^2), d = 0..window
-  double noise_ = 0;            // n(t)
-  double sigma_ = 0;            // sigma in force at the last action
-  double sigma_sum_ = 0;        // over the trial
+  int width_ = 7, stride_ = 0;      // window width 2 win + 1; padded row length
+  std::vector<double> u_, wa_;      // critic w = u + C e_hat; actor weights
+  std::vector<double> e_;           // e_hat: the trace is s_ * e_hat
+  double s_ = 1, c_ = 0;            // trace scale s and C
+  double decay_e_;                  // 1 - dt / kappa
+  double inv_st_ = 1, inv_sw_ = 1;  // 1 / grid spacing along th and w
+  double inv_v_span_ = 1;           // 1 / (V1 - V0)
+  double exp_d2_[8];                // exp(-d^2), d = 0..window
+  double noise_ = 0;                // n(t)
+  double sigma_ = 0;                // sigma in force at the last action
+  double sigma_sum_ = 0;            // over the trial
   int steps_ = 0;
   double decay_n_, gain_n_;
   static constexpr int kNormalBatch = 64;  // even: whole polar pairs

@@ -73,27 +73,27 @@ inline void FastExpLanes(const V& x, V* out) {
   *out = p * two_k;
 }
 
-// DetSin's kernel: r - r^3 p(r^2), p by Estrin (10 coefficients).
+// DetSin's kernel to r^17 (DetSin's series goes to r^21; for |r| <= pi/4 the
+// terms from r^19 on are below 2e-19 of sin r): r - r^3 p(r^2), p by Estrin
+// (8 coefficients).
 inline double SinKernelEstrin(double r) {
-  const double z = r * r, z2 = z * z, z4 = z2 * z2, z8 = z4 * z4;
+  const double z = r * r, z2 = z * z, z4 = z2 * z2;
   const double p01 = 1.0 / 6.0 - z * (1.0 / 120.0);
   const double p23 = 1.0 / 5040.0 - z * (1.0 / 362880.0);
   const double p45 = 1.0 / 39916800.0 - z * (1.0 / 6227020800.0);
   const double p67 = 1.0 / 1307674368000.0 - z * (1.0 / 355687428096000.0);
-  const double p89 = 1.0 / 121645100408832000.0 - z * (1.0 / 51090942171709440000.0);
-  const double q0 = p01 + p23 * z2, q1 = p45 + p67 * z2;
-  const double p = (q0 + q1 * z4) + p89 * z8;
+  const double p = (p01 + p23 * z2) + (p45 + p67 * z2) * z4;
   return r - r * z * p;
 }
-// DetCos's kernel: 1 - (z/2 - z^2 p(z)), z = r^2, p by Estrin (9 coefficients).
+// DetCos's kernel to r^16 (DetCos's goes to r^20; the terms from r^18 on are
+// below 3e-18 for |r| <= pi/4): 1 - (z/2 - z^2 p(z)), z = r^2, p by Estrin
+// (7 coefficients).
 inline double CosKernelEstrin(double r) {
-  const double z = r * r, z2 = z * z, z4 = z2 * z2, z8 = z4 * z4;
+  const double z = r * r, z2 = z * z, z4 = z2 * z2;
   const double p01 = 1.0 / 24.0 - z * (1.0 / 720.0);
   const double p23 = 1.0 / 40320.0 - z * (1.0 / 3628800.0);
   const double p45 = 1.0 / 479001600.0 - z * (1.0 / 87178291200.0);
-  const double p67 = 1.0 / 20922789888000.0 - z * (1.0 / 6402373705728000.0);
-  const double q0 = p01 + p23 * z2, q1 = p45 + p67 * z2;
-  const double p = (q0 + q1 * z4) + z8 * (1.0 / 2432902008176640000.0);
+  const double p = (p01 + p23 * z2) + (p45 + z2 * (1.0 / 20922789888000.0)) * z4;
   return 1.0 - (0.5 * z - z2 * p);
 }
 
