@@ -1,10 +1,10 @@
 // Pendulum throughput (issue 4 targets; issue 14: MLQC(2) <= 250 ns, MLQC(8)
 // <= 600 ns, actor-critic <= 250 ns per step): one item = one 10-ms pendulum
 // step, or one Riccati solve. Compare two builds by running both in turn on
-// the same machine (the ratio holds when the machine's speed drifts). The bare RK4 step (zero torque) is the baseline of
-// the agents' full steps (act + RK4 step + learn), measured in the same run;
-// the Hamiltonian (Eigen 4x4 eigen-decomposition) solver is the baseline of
-// the closed-form 2x2 solver MLQC uses.
+// the same machine (the ratio holds when the machine's speed drifts). The bare RK4 step (zero
+// torque) is the baseline of the agents' full steps (act + RK4 step + learn), measured in the same
+// run; the Hamiltonian (Eigen 4x4 eigen-decomposition) solver is the baseline of the closed-form
+// 2x2 solver MLQC uses.
 #include <benchmark/benchmark.h>
 
 #include "core/pendulum/actor_critic.h"
