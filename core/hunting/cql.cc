@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include "core/hunting/hunting_math.h"
 #include "core/util/check.h"
 #include "core/util/det_math.h"
 #include "core/util/gibbs.h"
@@ -54,7 +53,7 @@ int CqlAgent::Act(int state) {
   // The gate g(t) of eq 49 was made with lambda(t-1) (Update, BeginTrial).
   double q[kNumActions];
   CompositeQ(state, q);
-  return EstrinSampleGibbs(q, kNumActions, options_.beta, rng_);  // eq 51
+  return FastSampleGibbs(q, kNumActions, options_.beta, rng_);  // eq 51
 }
 
 void CqlAgent::Update(const Transition& t) {
@@ -76,7 +75,8 @@ void CqlAgent::Update(const Transition& t) {
   // log weights are carried unnormalised, so the exp(log_p - lse) and the
   // DetLog(sum) of two normalisations per step become one exp per weight and
   // a division by the sum; g and lambda are the same ratios, rounded
-  // differently: relative error within 4 ulp of each weight, none carried
+  // differently: relative error within 6 ulp of each weight (its exp, by
+  // FastExpN of core/util/fast_math.h, within 2 ulp of DetExp's), none carried
   // over (log_lambda_ is exact up to its shift, which eqs 49 and 54 cancel).
   double e[kMaxModules];
   double x[3 * kMaxModules];
@@ -96,7 +96,7 @@ void CqlAgent::Update(const Transition& t) {
     log_g[i] = options_.alpha * log_l[i];  // its maximum is alpha 0 = 0
   }
   double y[3 * kMaxModules];
-  EstrinExpN(x, y, 3 * n);
+  FastExpN(x, y, 3 * n);
   const double* w_l = y + n;      // lambda_i(t) unnormalised, the largest 1
   const double* w_g = y + 2 * n;  // g_i(t+1) unnormalised, the largest 1
   double sum_l = 0, sum_g = 0;

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <limits>
 
-#include "core/hunting/hunting_math.h"
 #include "core/hunting/mmrl_kernels.h"
 #include "core/util/check.h"
 #include "core/util/det_math.h"
@@ -86,7 +85,7 @@ void MmrlAgent::ActionValues(int state, double* q) const {
 int MmrlAgent::Act(int state) {
   double q[kNumActions];
   ActionValues(state, q);
-  return EstrinSampleGibbs(q, kNumActions, options_.beta, rng_);  // eq 33
+  return FastSampleGibbs(q, kNumActions, options_.beta, rng_);  // eq 33
 }
 
 void MmrlAgent::Update(const Transition& t) {
@@ -98,8 +97,9 @@ void MmrlAgent::Update(const Transition& t) {
   // lambda_i + log max(F_i, epsilon)): the same ratio as a product of the
   // prior and the fit over their sum: no exp, no log between the transition
   // and lambda(t) (they are made for the next step, below, off the path to
-  // the next action). Relative error within 4 ulp of lambda_i (the prior's
-  // exp 1 ulp, product, sum of n terms and quotient), none carried over:
+  // the next action). Relative error within 6 ulp of lambda_i (the prior's
+  // exp within 2 ulp of DetExp's: FastExpN, core/util/fast_math.h; product,
+  // sum of n terms and quotient), none carried over:
   // log_lambda_ is updated in log space as before.
   double fit[kMaxModules];
   double num[kMaxModules];
@@ -130,7 +130,7 @@ void MmrlAgent::Update(const Transition& t) {
     log_lambda_[i] -= lmax;
     prior_[i] = options_.alpha * log_lambda_[i];
   }
-  EstrinExpN(prior_, prior_, n);  // exp(alpha log lambda_i), eq 22 (hunting_math.h)
+  FastExpN(prior_, prior_, n);  // exp(alpha log lambda_i), eq 22 (core/util/fast_math.h)
 
   // TD error of the responsibility-weighted value, eqs 18, 20, 37.
   double v_s = 0, v_next = 0;

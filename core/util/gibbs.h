@@ -4,25 +4,43 @@
 
 #include "core/util/check.h"
 #include "core/util/det_math.h"
+#include "core/util/fast_math.h"
 #include "core/util/rng.h"
 
 namespace mmrl {
 
 inline constexpr int kMaxGibbsActions = 8;
 
+namespace internal {
+
+// GibbsWeights with the exponentials of `ExpN`.
+template <void (*ExpN)(const double*, double*, int)>
+inline double GibbsWeightsWith(const double* q, int n, double beta, double* w) {
+  MMRL_CHECK(n >= 1 && n <= kMaxGibbsActions, "n = " + std::to_string(n));
+  double qmax = q[0];
+  for (int k = 1; k < n; ++k) qmax = q[k] > qmax ? q[k] : qmax;
+  for (int k = 0; k < n; ++k) w[k] = beta * (q[k] - qmax);
+  ExpN(w, w, n);  // w[k] = exp(beta (q[k] - qmax)); the maximum's is exp(0) = 1 exactly
+  double sum = 0;
+  for (int k = 0; k < n; ++k) sum += w[k];
+  return sum;
+}
+
+}  // namespace internal
+
 // The Gibbs weights of q (eqs 33, 51): w[k] = exp(beta (q[k] - max_v q[v])),
 // and returns their sum (added in k order). Stable for any q: the maximum is
 // subtracted. A pure function of (q, beta), so it can be computed when q
 // changes rather than when it is sampled (core/hunting/flat_q.h).
 inline double GibbsWeights(const double* q, int n, double beta, double* w) {
-  MMRL_CHECK(n >= 1 && n <= kMaxGibbsActions, "n = " + std::to_string(n));
-  double qmax = q[0];
-  for (int k = 1; k < n; ++k) qmax = q[k] > qmax ? q[k] : qmax;
-  for (int k = 0; k < n; ++k) w[k] = beta * (q[k] - qmax);
-  DetExpN(w, w, n);  // w[k] = DetExp(beta (q[k] - qmax))
-  double sum = 0;
-  for (int k = 0; k < n; ++k) sum += w[k];
-  return sum;
+  return internal::GibbsWeightsWith<DetExpN>(q, n, beta, w);
+}
+
+// GibbsWeights with FastExpN (core/util/fast_math.h: within 2 ulp of DetExp,
+// not its bits), for the agents whose step waits on the exponentials (modified
+// CQ-L and discrete MMRL: eqs 33, 51). Flat Q and the oracle keep DetExp.
+inline double FastGibbsWeights(const double* q, int n, double beta, double* w) {
+  return internal::GibbsWeightsWith<FastExpN>(q, n, beta, w);
 }
 
 // Draws u with P(u) = w[u] / sum from GibbsWeights' (w, sum), using exactly
@@ -45,6 +63,13 @@ inline int SampleGibbsWeights(const double* w, int n, double sum, Rng& rng) {
 inline int SampleGibbs(const double* q, int n, double beta, Rng& rng) {
   double w[kMaxGibbsActions];
   const double sum = GibbsWeights(q, n, beta, w);
+  return SampleGibbsWeights(w, n, sum, rng);
+}
+
+// SampleGibbs with FastGibbsWeights: one uniform variate.
+inline int FastSampleGibbs(const double* q, int n, double beta, Rng& rng) {
+  double w[kMaxGibbsActions];
+  const double sum = FastGibbsWeights(q, n, beta, w);
   return SampleGibbsWeights(w, n, sum, rng);
 }
 

@@ -1,5 +1,6 @@
 #include "core/util/fast_math.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -51,6 +52,42 @@ TEST(FastMathTest, LanesGiveTheScalarBits) {
     if (rep % 97 == 0) x[rep % 11] = 900;  // one argument out of range: every lane still right
     FastExpN(x, out, 11);
     for (int j = 0; j < 11; ++j) ASSERT_EQ(out[j], FastExp(x[j])) << "x = " << x[j];
+  }
+}
+
+// Against e^x itself (long double expl): DetExp's ~1 ulp and FastExp's 2 ulp from it.
+TEST(FastMathTest, ExpsRelativeErrorIsWithinThreeUlps) {
+  Rng rng(7);
+  for (double scale : {0.35, 2.0, 40.0, 706.0}) {
+    double worst = 0;
+    for (int i = 0; i < 100000; ++i) {
+      const double x = (2 * rng.Uniform() - 1) * scale;
+      const long double want = std::exp(static_cast<long double>(x));
+      worst = std::max(worst, static_cast<double>(std::fabs((FastExp(x) - want) / want)));
+    }
+    EXPECT_LT(worst, 3 * 0x1p-52) << "scale " << scale;
+  }
+}
+
+// The same argument gives the same bits in every lane of every group of four,
+// the rest alone, for every count up to 48 (3 x 16 modules of CQ-L's batch),
+// and in place: a run's numbers do not depend on how its module count groups.
+TEST(FastMathTest, ALanesBitsDoNotDependOnItsPositionOrTheCount) {
+  Rng rng(9);
+  double x[48], alone[48];
+  for (int i = 0; i < 48; ++i) {
+    x[i] = (2 * rng.Uniform() - 1) * 30;
+    alone[i] = FastExp(x[i]);
+  }
+  for (int n = 1; n <= 48; ++n) {
+    double out[48], in_place[48];
+    std::memcpy(in_place, x, sizeof x);
+    FastExpN(x, out, n);
+    FastExpN(in_place, in_place, n);
+    for (int i = 0; i < n; ++i) {
+      ASSERT_EQ(out[i], alone[i]) << "n = " << n << ", i = " << i;
+      ASSERT_EQ(in_place[i], alone[i]) << "n = " << n << ", i = " << i;
+    }
   }
 }
 
