@@ -180,7 +180,10 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
     worker_exited.store(true);
   });
   v1::SweepStatus last;
-  s = WaitFor(remote, resp.name(), err, args->Has("quiet"), &last, /*poll_ms=*/2, &worker_exited,
+  // Every 10 ms: the end is seen within 10 ms of the sweep's (the coordinator
+  // decides its claims at once), where a 2 ms poll cost ~1% of a pendulum
+  // sweep's CPU (figure7 at 10 seeds, the cpu: line's rest 0.33-0.37 s -> 0.24 s).
+  s = WaitFor(remote, resp.name(), err, args->Has("quiet"), &last, /*poll_ms=*/10, &worker_exited,
               degraded_wait_ms);
   stop.store(true);
   worker_thread.join();

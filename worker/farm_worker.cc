@@ -196,7 +196,13 @@ absl::Status Worker::Run(FarmWorkerStats* stats) {
         std::chrono::steady_clock::now() >= lease_not_before_) {
       absl::StatusOr<int64_t> retry = LeaseAndStart(cap_ - static_cast<int>(held));
       if (retry.ok()) {
-        wait_ms = std::min<int64_t>(*retry, 20);
+        // Nothing to lease (retry > 0) while runs of ours are in flight: new
+        // work comes with a new sweep or, for an adaptive one, once its runs
+        // (ours among them) have ended, so wait for one of ours rather than
+        // ask again after the coordinator's short retry (2 ms in `mmrl local`:
+        // its polls were ~2% of a pendulum sweep's CPU). With none in flight,
+        // ask again as told: a decision about to add runs is coming.
+        wait_ms = std::min<int64_t>(*retry > 0 && held > 0 ? 20 : *retry, 20);
       } else if (absl::IsResourceExhausted(retry.status())) {
         // The coordinator answered, but cannot lease now (its store is full,
         // on a coordinator that predates the degraded answer): not a reason

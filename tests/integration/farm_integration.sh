@@ -337,14 +337,15 @@ scenario_sigterm() {
   [ "$RC" = 143 ] || fail "second SIGTERM: exit $RC, want 143: $(cat "$work/st.a.log")"
   log "  second SIGTERM mid-run: exit 143 in ${TOOK} ms"
   sleep 0.6  # its leases expire
-  # A short grace: the worker leaves its runs to lease expiry.
-  start_worker "$work/st.b.log" --threads 2 --stop-grace-ms 200 --name graced
+  # A short grace (50 ms: a run here computes for ~0.3 s): the worker leaves its runs to
+  # lease expiry.
+  start_worker "$work/st.b.log" --threads 2 --stop-grace-ms 50 --name graced
   w=$WORKER_PID
   wait_running
   term_within "$w" 2500
   [ "$RC" = 0 ] || fail "SIGTERM mid-run: exit $RC: $(cat "$work/st.b.log")"
   grep -q "2 left to lease expiry" "$work/st.b.log" || fail "runs not abandoned: $(cat "$work/st.b.log")"
-  log "  SIGTERM mid-run (grace 200 ms): exit 0 in ${TOOK} ms, 2 runs left to lease expiry"
+  log "  SIGTERM mid-run (grace 50 ms): exit 0 in ${TOOK} ms, 2 runs left to lease expiry"
   start_worker "$work/st.c.log" --threads 2 --name finisher
   wait_done "$db" 3 60
   kill -TERM "$WORKER_PID" "$COORD_PID"
