@@ -576,4 +576,9 @@ std::string SelectorText(const v1::ArmSelector& selector) {
   return parts.empty() ? "every run" : absl::StrJoin(parts, " ");
 }
 
+absl::StatusOr<RunTrials> ReadRunTrials(store::ResultsReader& reader, const store::DoneRunRow& row,
+                                        const v1::RunSpec& spec, const v1::Statistic& statistic) {
+  return ReadRun(reader, row, spec, statistic);
+}
+
 }  // namespace mmrl::claims

@@ -74,6 +74,13 @@ struct RunTrials {
 // NaN here, the value comes from RunCheckValue); NaN if not measurable.
 double RunStatistic(const v1::Statistic& statistic, const RunTrials& run);
 
+// What a claim's `statistic` reads of a done run (`spec`: its configuration):
+// its trials, or its epochs where it was recorded as epochs (DATA_LOSS when
+// they do not cover its trials), and the per-trial or per-module values the
+// statistic names.
+absl::StatusOr<RunTrials> ReadRunTrials(store::ResultsReader& reader, const store::DoneRunRow& row,
+                                        const v1::RunSpec& spec, const v1::Statistic& statistic);
+
 // A claim's state after one more seed (a pair, for two arms) was added: the
 // confidence sequence as it narrowed. Every CS of stats/ reports its running
 // intersection (stats/interval.h), so each step's interval lies inside the

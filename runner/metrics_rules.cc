@@ -104,7 +104,8 @@ absl::Status CheckEpochs(const MetricsRules& rules, std::span<const TrialEpoch> 
   int first = 1;  // of the epoch due
   size_t i = 0;
   while (i < epochs.size()) {
-    const int last = std::min(rules.trials, first + k - 1);
+    // first - 1 + min(k, ...): no int overflow for any k (first + k could).
+    const int last = first - 1 + std::min(k, rules.trials - first + 1);
     int64_t count = 0;
     int condition = -1;
     for (; i < epochs.size() && epochs[i].first_trial == first; ++i) {

@@ -148,8 +148,8 @@ std::vector<TrialEpoch> ReduceToEpochs(std::span<const TrialMetrics> trials, int
   const int k = std::max(1, epoch);
   const int T = static_cast<int>(trials.size());
   std::vector<TrialEpoch> by_condition;
-  for (int first = 1; first <= T; first += k) {
-    const int last = std::min(T, first + k - 1);
+  for (int first = 1, last = 0; first <= T; first = last + 1) {
+    last = first - 1 + std::min(k, T - first + 1);  // no int overflow for any k
     by_condition.clear();
     for (int t = first; t <= last; ++t) {
       const TrialMetrics& m = trials[static_cast<size_t>(t - 1)];

@@ -52,6 +52,11 @@ std::string RecordingText(const v1::Recording& recording);
 // epoch that divides it (runner/sweep.cc).
 inline constexpr int kHuntingCurveEpoch = 200;
 
+// The most epoch rows a run may have: its epochs travel in one message with
+// its last trial (server/farm/codec.h kMaxTrialsPerMessage, static_assert'ed
+// there), so planning refuses a study whose runs would make more.
+inline constexpr int kMaxEpochRowsPerRun = 100000;
+
 // Whether a run recorded under `recording` stores a trials row per trial
 // (trials ALL) rather than its epochs' sums (EPOCHS).
 bool KeepsTrialRows(const v1::Recording& recording);

@@ -10,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "base/file.h"
 #include "base/status_macros.h"
+#include "core/hunting/hunting_env.h"
 #include "google/protobuf/util/json_util.h"
 #include "runner/claim_spec.h"
 #include "runner/config.h"
@@ -226,6 +227,16 @@ absl::Status ValidateStudy(const v1::Study& study, const std::string& where) {
                                   kHuntingCurveEpoch, "-trial epochs, which ", k,
                                   " does not divide; use an epoch that divides ",
                                   kHuntingCurveEpoch, " (e.g. 200), or trials ALL"));
+    }
+    // ceil(T / k) epochs, a row per prey kind present in each (conditions).
+    const int64_t rows =
+        (static_cast<int64_t>(study.trials()) + k - 1) / k * hunting::kNumPreyKinds;
+    if (rows > kMaxEpochRowsPerRun) {
+      return Invalid(
+          where + ".recording.epoch",
+          absl::StrCat("epochs of ", k, " trials over ", study.trials(), " trials make up to ",
+                       rows, " epoch rows a run, over the ", kMaxEpochRowsPerRun,
+                       " a run's one message carries; use a longer epoch (e.g. 200)"));
     }
     const int first = FinalWindowFirst(study.trials());
     if ((first - 1) % k != 0) {

@@ -120,6 +120,11 @@ TEST(TrialEpochsTest, AStudyWhoseEpochsTheReportCannotReadIsRefusedAtParse) {
                 {"studies[0].recording.trials", "hunting studies", "trials ALL"});
   ExpectRefused(sweep(Study("hunting", "mmrl", 1000, epochs, R"(, "trace_trials": [3])")),
                 {"studies[0].trace_trials", "trials ALL"});
+  // A run's epochs travel in one message: at most 100 000 rows (4 prey kinds an epoch).
+  const std::string ones = R"({"trials": "EPOCHS", "epoch": 1, "module_trials": "NONE"})";
+  EXPECT_TRUE(sweep(Study("hunting", "mmrl", 25000, ones)).ok());
+  ExpectRefused(sweep(Study("hunting", "mmrl", 25005, ones)),
+                {"studies[0].recording.epoch", "up to 100020 epoch rows", "over the 100000"});
 }
 
 TEST(TrialEpochsTest, TheTrialRecordingIsNamedForEveryAgent) {
@@ -408,23 +413,14 @@ TEST_F(TrialEpochsStoreTest, TheStoreKeepsEpochsAndTheClaimsReadTheSameStatistic
   EXPECT_EQ(summaries[id_epochs].trials_to_criterion, summaries[id_all].trials_to_criterion);
   EXPECT_EQ(summaries[id_epochs].success, summaries[id_all].success);
 
-  // The claims' statistics from the trials and from the epochs: the same bits.
-  claims::RunTrials from_trials;
-  from_trials.experiment = "hunting";
-  for (const TrialMetrics& t : all->trials) {
-    from_trials.steps.push_back(t.steps);
-    from_trials.reward.push_back(t.reward);
-  }
-  claims::RunTrials from_epochs;
-  from_epochs.experiment = "hunting";
-  for (const store::TrialEpochRow& e : *rows) {
-    if (from_epochs.epochs.empty() || from_epochs.epochs.back().first != e.first_trial) {
-      from_epochs.epochs.push_back({e.first_trial, e.last_trial});
-    }
-    from_epochs.epochs.back().trials += e.trials;
-    from_epochs.epochs.back().steps += e.steps;
-    from_epochs.epochs.back().reward += e.reward.value_or(0);
-    from_epochs.epochs.back().reward_trials += e.reward_trials;
+  // The claims' statistics from the trials and from the epochs, each read as
+  // the claims read a run (claims::ReadRunTrials): the same bits.
+  store::DoneRunRow row_all, row_epochs;
+  row_all.run_id = id_all;
+  row_epochs.run_id = id_epochs;
+  for (store::DoneRunRow* r : {&row_all, &row_epochs}) {
+    r->experiment = "hunting";
+    r->trials = T;
   }
   std::vector<v1::Statistic> statistics(4);
   statistics[0].set_kind(v1::Statistic::FINAL);
@@ -436,11 +432,22 @@ TEST_F(TrialEpochsStoreTest, TheStoreKeepsEpochsAndTheClaimsReadTheSameStatistic
   statistics[3].set_kind(v1::Statistic::TRIAL_METRIC);
   statistics[3].set_metric("reward");
   for (const v1::Statistic& s : statistics) {
-    const double a = claims::RunStatistic(s, from_trials);
-    const double b = claims::RunStatistic(s, from_epochs);
+    absl::StatusOr<claims::RunTrials> from_trials =
+        claims::ReadRunTrials(**reader, row_all, spec_all, s);
+    absl::StatusOr<claims::RunTrials> from_epochs =
+        claims::ReadRunTrials(**reader, row_epochs, spec_epochs, s);
+    ASSERT_TRUE(from_trials.ok() && from_epochs.ok()) << s.ShortDebugString();
+    EXPECT_TRUE(from_trials->epochs.empty());
+    EXPECT_EQ(from_epochs->epochs.size(), 5u);
+    const double a = claims::RunStatistic(s, *from_trials);
+    const double b = claims::RunStatistic(s, *from_epochs);
     EXPECT_FALSE(std::isnan(a)) << s.ShortDebugString();
     EXPECT_EQ(a, b) << s.ShortDebugString();
   }
+  // Epochs that stop short of the run's trials are data loss, not a statistic.
+  row_epochs.trials = T + 200;
+  EXPECT_TRUE(absl::IsDataLoss(
+      claims::ReadRunTrials(**reader, row_epochs, spec_epochs, statistics[0]).status()));
 }
 
 }  // namespace
