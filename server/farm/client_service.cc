@@ -116,7 +116,7 @@ grpc::Status Coordinator::ClientService::SubmitSweep(grpc::ServerContext* ctx,
   bool created = false;
   absl::StatusOr<store::RecordedPlan> recorded = c_->RecordAndQueue(*plan, &created);
   if (!recorded.ok()) return ToGrpc(recorded.status());
-  c_->WakeIfDecisionDue();  // a resubmitted sweep whose runs are all done: decided now
+  c_->WakeIfDecisionDue({recorded->sweep_id});  // resubmitted, its runs all done: decided now
   const int64_t sweep_id = recorded->sweep_id;
   const std::vector<store::RunRow>& rows = recorded->rows;
   resp->set_sweep_id(sweep_id);

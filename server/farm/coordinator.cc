@@ -259,14 +259,21 @@ void Coordinator::Settle(const std::vector<CommitVerdict>& verdicts) {
     }));
   }
   for (auto& f : done) NoteWriteFailure(f.get(), "recording a failed commit");
-  WakeIfDecisionDue();
+  std::set<int64_t> sweeps;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (const CommitVerdict& v : verdicts) {
+      for (int64_t id : scheduler_.SweepsOf(v.run_id)) sweeps.insert(id);
+    }
+  }
+  WakeIfDecisionDue(sweeps);
 }
 
-void Coordinator::WakeIfDecisionDue() {
+void Coordinator::WakeIfDecisionDue(const std::set<int64_t>& sweep_ids) {
   bool due = false;
   {
     std::lock_guard<std::mutex> lock(mu_);
-    for (const auto& [id, state] : claims_) due = due || AwaitsDecision(id);
+    for (int64_t id : sweep_ids) due = due || AwaitsDecision(id);
   }
   if (!due) return;
   {

@@ -30,6 +30,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -166,10 +167,10 @@ class Coordinator {
   // Decides the claims of the sweeps that await it, and plans the next batch
   // of an adaptive sweep whose claims are undecided (the ticker calls this).
   void DecideClaims();
-  // Wakes the ticker now when a tracked sweep awaits a decision (after runs
-  // were settled, or a sweep submitted), so that deciding does not wait for
-  // the tick. Without mu_.
-  void WakeIfDecisionDue();
+  // Wakes the ticker now when one of `sweep_ids` (those of runs just settled,
+  // or a sweep just submitted) awaits a decision, so that deciding does not
+  // wait for the tick; only those sweeps are looked at. Without mu_.
+  void WakeIfDecisionDue(const std::set<int64_t>& sweep_ids);
 
   // ---- Failed writes (called without mu_) ----
   // Persists and logs what FinishCommit / FinishFail decided.

@@ -11,6 +11,10 @@
 
 namespace mmrl::farm {
 
+// A run recorded as epochs streams them all in one message with its last
+// trial (runner/recording.h); planning keeps them within this.
+static_assert(kMaxTrialsPerMessage >= runner::kMaxEpochRowsPerRun);
+
 Scheduler::Scheduler(const Clock* clock, SchedulerOptions options)
     : clock_(clock), options_(options) {
   std::random_device rd;
@@ -433,11 +437,18 @@ absl::Status Scheduler::AppendBatch(const std::string& worker_id,
     }
     if (r.buffer.empty()) {
       // The first message of a run: take its vector, and make room for the
-      // rest once (r.trials, the sweep's count, bounds the buffer).
+      // rest once: the run's trials (the sweep's count bounds the buffer),
+      // but no more rows than its byte budget could hold (a first message
+      // must not make the coordinator reserve rows nobody sends: 10^7 trials
+      // would be 2.5 GB), and none for a run recorded as epochs (it sends
+      // its last trial alone).
       r.buffer = std::move(e.trials);
-      if (r.buffer.size() < static_cast<size_t>(r.trials)) {
-        r.buffer.reserve(static_cast<size_t>(r.trials));
-      }
+      const size_t room =
+          runner::KeepsTrialRows(r.rules->recording)
+              ? std::min(static_cast<size_t>(r.trials),
+                         static_cast<size_t>(options_.max_run_bytes) / sizeof(TrialMetrics))
+              : 0;
+      if (r.buffer.size() < room) r.buffer.reserve(room);
     } else {
       r.buffer.insert(r.buffer.end(), std::make_move_iterator(e.trials.begin()),
                       std::make_move_iterator(e.trials.end()));
@@ -689,6 +700,11 @@ int64_t Scheduler::Requeue(const std::vector<store::RunRow>& rows, std::vector<v
     ++n;
   }
   return n;
+}
+
+std::vector<int64_t> Scheduler::SweepsOf(int64_t run_id) const {
+  auto it = runs_.find(run_id);
+  return it == runs_.end() ? std::vector<int64_t>() : it->second.sweeps;
 }
 
 std::optional<SweepProgress> Scheduler::Progress(int64_t sweep_id) const {

@@ -335,6 +335,8 @@ class Scheduler {
 
   std::vector<SweepProgress> Progress() const;
   std::optional<SweepProgress> Progress(int64_t sweep_id) const;
+  // The sweeps that hold run `run_id` (empty for an unknown run).
+  std::vector<int64_t> SweepsOf(int64_t run_id) const;
   // True when no run of any sweep is pending, leased or committing.
   bool Idle() const;
 
