@@ -54,7 +54,9 @@ int main(int argc, char** argv) {
         worker::ExecuteBatch(jobs, threads, [&](std::vector<worker::RunOutcome>& batch) {
           for (auto& o : batch) {
             if (!o.result.ok()) return o.result.status();
-            trials += static_cast<long long>(o.result->trials.size());
+            // A run recorded as epochs keeps its last trial alone.
+            trials += o.result->epochs.empty() ? static_cast<long long>(o.result->trials.size())
+                                               : o.result->epochs.back().last_trial;
           }
           return absl::OkStatus();
         });

@@ -477,6 +477,9 @@ absl::Status CheckExactFromEpochs(const v1::Claim& claim, std::span<const Expand
     const int T = run->spec.trials();
     switch (s.kind()) {
       case v1::Statistic::TRIAL_METRIC: {
+        // Exact from the epochs: steps (integers) always, reward while the
+        // task's rewards are integers (its defaults); a fractional reward's
+        // sums may round apart from the trials' in the last bits (README).
         if (s.metric() != "steps" && s.metric() != "reward") {
           return Invalid(where + ".statistic.metric",
                          absl::StrCat("claim '", claim.name(), "': '", s.metric(),

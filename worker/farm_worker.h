@@ -63,7 +63,7 @@ struct FarmWorkerStats {
   int64_t runs_completed = 0;  // acknowledged as committed
   int64_t runs_failed = 0;     // reported as failed and recorded
   int64_t runs_rejected = 0;   // results refused (lost lease)
-  int64_t trials_sent = 0;
+  int64_t trials_sent = 0;     // trials rows streamed (a run recorded as epochs sends one)
   int64_t runs_abandoned = 0;  // unfinished or unreported at the stop grace: left to lease expiry
   double compute_s = 0;        // CPU time of the pool threads in the runs finished, s
 };

@@ -75,8 +75,9 @@ void CqlAgent::Update(const Transition& t) {
   // log weights are carried unnormalised, so the exp(log_p - lse) and the
   // DetLog(sum) of two normalisations per step become one exp per weight and
   // a division by the sum; g and lambda are the same ratios, rounded
-  // differently: relative error within 6 ulp of each weight (its exp, by
-  // FastExpN of core/util/fast_math.h, within 2 ulp of DetExp's), none carried
+  // differently: relative error within about 7 + n/2 ulp of each weight (its
+  // exps within 3 ulp of e^x: FastExpN, core/util/fast_math.h, in the
+  // numerator and, weighted, in the sum; half an ulp per operation), none carried
   // over (log_lambda_ is exact up to its shift, which eqs 49 and 54 cancel).
   double e[kMaxModules];
   double x[3 * kMaxModules];

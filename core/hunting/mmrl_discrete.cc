@@ -97,9 +97,11 @@ void MmrlAgent::Update(const Transition& t) {
   // lambda_i + log max(F_i, epsilon)): the same ratio as a product of the
   // prior and the fit over their sum: no exp, no log between the transition
   // and lambda(t) (they are made for the next step, below, off the path to
-  // the next action). Relative error within 6 ulp of lambda_i (the prior's
-  // exp within 2 ulp of DetExp's: FastExpN, core/util/fast_math.h; product,
-  // sum of n terms and quotient), none carried over:
+  // the next action). Relative error within about 7 + n/2 ulp of lambda_i
+  // (9 for n = 4): the prior's exp within 3 ulp of e^x (FastExpN,
+  // core/util/fast_math.h: 2 of DetExp's, DetExp's own 1) in the numerator
+  // and, weighted, in the sum, half an ulp for the product, each of the sum's
+  // n - 1 additions and the quotient; none carried over:
   // log_lambda_ is updated in log space as before.
   double fit[kMaxModules];
   double num[kMaxModules];

@@ -5,8 +5,10 @@
 //   q(s,u) = sum_i lambda_i [ r_i(s,u) + gamma sum_s' F_i(s'|s,u) V_i(s') ]   (32)
 //   u ~ P(u|s) proportional to exp(beta q(s,u))                                (33)
 // After observing s' and r, the responsibility is the posterior under the
-// temporal-continuity prior (eqs 11, 21-22), in log space:
-//   log lambda_i <- alpha log lambda_i + log max(F_i(s'|s,u), epsilon) - logsumexp
+// temporal-continuity prior (eqs 11, 21-22):
+//   lambda_i <- lambda_i^alpha max(F_i(s'|s,u), epsilon) / sum_j (...),
+// the prior lambda_i^alpha made from log lambda_i, kept in log space shifted to
+// a maximum of 0 (MmrlAgent::Update);
 // and every model learns from its responsibility-weighted error (Section 3.1):
 //   F_i(j|s,u) += eta_f lambda_i (c(j,s') - F_i(j|s,u))   (rows stay normalised)
 //   r_i(s,u)   += eta_r lambda_i (r - r_i(s,u))

@@ -107,14 +107,6 @@ __attribute__((target("avx"))) void DotModulesAvx(const double* f, const double*
   DotModulesAvxN<0>(f, v, n, m, ev);
 }
 
-void ShrinkRowSse2(double* f, int n, double k) {
-  for (int j = 0; j < n; ++j) f[j] -= k * f[j];  // vectorised by the compiler
-}
-
-__attribute__((target("avx"))) void ShrinkRowAvx(double* f, int n, double k) {
-  for (int j = 0; j < n; ++j) f[j] -= k * f[j];  // the same, in 4 lanes
-}
-
 bool CpuHasAvx() {
   // GCC's check includes the OS's saving of the AVX registers (XCR0).
   static const bool has = __builtin_cpu_supports("avx");
@@ -122,8 +114,8 @@ bool CpuHasAvx() {
 }
 
 MmrlKernels BestMmrlKernels() {
-  if (CpuHasAvx()) return {&DotRowsAvx, &DotModulesAvx, &ShrinkRowAvx};
-  return {&DotRowsSse2, &DotModulesSse2, &ShrinkRowSse2};
+  if (CpuHasAvx()) return {&DotRowsAvx, &DotModulesAvx};
+  return {&DotRowsSse2, &DotModulesSse2};
 }
 
 }  // namespace mmrl::hunting

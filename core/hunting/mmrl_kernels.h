@@ -3,9 +3,11 @@
 // same IEEE operations, lane by lane; no FMA), and the pick of the faster for
 // the CPU at hand.
 //
-// DotRows: the expected next values of eq 32,
-//   ev[u] = sum_s' F_i(s'|s,u) V_i(s')   for u = 0 .. kNumActions - 1,
-// over one state's kNumActions rows of F_i (contiguous, n values each).
+// DotRows: the expected next values of eq 32 up to each row's scale,
+//   ev[u] = sum_s' G_i(s'|s,u) V_i(s')   for u = 0 .. kNumActions - 1,
+// over one state's kNumActions rows G_i (contiguous, n values each), where
+// MmrlAgent keeps F_i(.|s,u) = scale(s,u) G_i(.|s,u) and multiplies by the
+// scale (core/hunting/mmrl_discrete.h).
 //
 // Each sum is four partial sums in a fixed order: s_m adds the terms
 // j = m mod 4 (j < 4 floor(n / 4)) in increasing j, the last n mod 4 terms
@@ -18,16 +20,12 @@
 // after the other (f + i kNumActions n) with their values v + i n:
 //   ev[i kNumActions + u] = DotRows(f + i kNumActions n, v + i n, n)[u];
 // one call per step instead of m.
-//
-// ShrinkRow: f[j] -= k f[j] for j < n, the scaling of the F_i update
-// (Section 3.1; core/hunting/mmrl_discrete.h).
 #pragma once
 
 namespace mmrl::hunting {
 
 using DotRowsFn = void (*)(const double* f, const double* v, int n, double* ev);
 using DotModulesFn = void (*)(const double* f, const double* v, int n, int m, double* ev);
-using ShrinkRowFn = void (*)(double* f, int n, double k);
 
 // (s0, s1) and (s2, s3) in the two lanes of two SSE2 registers; the rows
 // interleaved, so that v is loaded once for all of them and their add chains
@@ -38,8 +36,6 @@ void DotRowsSse2(const double* f, const double* v, int n, double* ev);
 void DotRowsAvx(const double* f, const double* v, int n, double* ev);
 void DotModulesSse2(const double* f, const double* v, int n, int m, double* ev);
 void DotModulesAvx(const double* f, const double* v, int n, int m, double* ev);  // AVX only
-void ShrinkRowSse2(double* f, int n, double k);
-void ShrinkRowAvx(double* f, int n, double k);  // only on a CPU with AVX
 
 // Whether this CPU (and its OS) runs AVX code.
 bool CpuHasAvx();
@@ -47,7 +43,6 @@ bool CpuHasAvx();
 struct MmrlKernels {
   DotRowsFn dot_rows;
   DotModulesFn dot_modules;
-  ShrinkRowFn shrink_row;
 };
 // The AVX kernels where the CPU has AVX, else the SSE2 ones.
 MmrlKernels BestMmrlKernels();

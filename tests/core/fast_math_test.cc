@@ -55,8 +55,9 @@ TEST(FastMathTest, LanesGiveTheScalarBits) {
   }
 }
 
-// Against e^x itself (long double expl): DetExp's ~1 ulp and FastExp's 2 ulp from it.
-TEST(FastMathTest, ExpsRelativeErrorIsWithinThreeUlps) {
+// Against e^x itself (long double expl): DetExp's ~1 ulp and FastExp's 2 ulp
+// from it, as a relative error below 3 x 2^-52.
+TEST(FastMathTest, ExpsRelativeErrorIsBelowThreeTimesTwoToMinus52) {
   Rng rng(7);
   for (double scale : {0.35, 2.0, 40.0, 706.0}) {
     double worst = 0;

@@ -218,41 +218,6 @@ TEST(MmrlKernelsTest, PaddingRowsOf49WithThreeZerosKeepsTheirBits) {
   }
 }
 
-TEST(MmrlKernelsTest, ShrinkRowGivesThePlainLoopsBitsOnEveryPath) {
-  Rng rng(9);
-  std::vector<ShrinkRowFn> paths = {&ShrinkRowSse2};
-  if (CpuHasAvx()) paths.push_back(&ShrinkRowAvx);
-  for (int n : {1, 5, 49, 50}) {
-    for (int rep = 0; rep < 200; ++rep) {
-      std::vector<double> f(n);
-      for (double& x : f) x = rng.Uniform();
-      const double k = rng.Uniform() * 0.5;
-      std::vector<double> want = f;
-      for (double& x : want) x -= k * x;
-      for (ShrinkRowFn shrink : paths) {
-        std::vector<double> got = f;
-        shrink(got.data(), n, k);
-        for (int j = 0; j < n; ++j) ASSERT_EQ(Bits(got[j]), Bits(want[j])) << "n = " << n;
-      }
-    }
-  }
-}
-
-// What MmrlAgent::Update relies on to skip the scaling: below 2^-54 it
-// changes no F (positive, zero or subnormal), powers of two included.
-TEST(MmrlKernelsTest, ShrinkingByLessThanTwoToMinus54ChangesNothing) {
-  Rng rng(10);
-  const double k_max = std::nextafter(0x1p-54, 0.0);
-  std::vector<double> f = {1.0, 0.5, 0x1p-30, 1e-300, 5e-324, 0.0, 0.75, 1.0 - 1e-16};
-  for (int i = 0; i < 20000; ++i) f.push_back(std::exp(-40 * rng.Uniform()));
-  for (const double k : {k_max, 0x1p-60, 1e-30}) {
-    for (const double x : f) ASSERT_EQ(Bits(x - k * x), Bits(x)) << "x = " << x << ", k = " << k;
-  }
-  // At 2^-53 a row can change: the bound is within a factor 2 of the tightest.
-  const double x = std::nextafter(1.0, 2.0);
-  EXPECT_NE(Bits(x - 0x1p-53 * x), Bits(x));
-}
-
 // Flat Q keeps each state's Gibbs weights with its Q row: its actions are the
 // ones SampleGibbs draws from the row with the same engine, step after step.
 TEST(FlatQAgentTest, StoredGibbsWeightsMatchSampleGibbsOverTheRow) {
