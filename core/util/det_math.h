@@ -341,19 +341,20 @@ inline int ReduceHalfPi(double x, double* r) {
   return static_cast<int>(q);
 }
 
-}  // namespace internal
-
-// sin x and cos x, within 2 ulp of glibc for |x| < 1e5 (tests/core/det_math_test.cc).
-// Larger |x| loses accuracy (no Payne-Hanek reduction); NaN and inf give NaN.
-inline void DetSinCos(double x, double* s, double* c) {
+// sin x and cos x from a kernel pair on |r| <= pi/4 after ReduceHalfPi: the
+// quadrant's sign and swap (DetSinCos, and core/util/fast_math.h's FastSinCos
+// with its Estrin kernels). NaN and inf give NaN. SinWith and CosWith
+// evaluate only the kernel they need: SinCosWith's bits.
+template <double (*Sin)(double), double (*Cos)(double)>
+inline void SinCosWith(double x, double* s, double* c) {
   if (!std::isfinite(x)) {
     *s = *c = std::numeric_limits<double>::quiet_NaN();
     return;
   }
   double r = 0;
-  const int q = internal::ReduceHalfPi(x, &r);
-  const double sr = internal::SinKernel(r);
-  const double cr = internal::CosKernel(r);
+  const int q = ReduceHalfPi(x, &r);
+  const double sr = Sin(r);
+  const double cr = Cos(r);
   switch (q) {
     case 0:
       *s = sr;
@@ -373,36 +374,50 @@ inline void DetSinCos(double x, double* s, double* c) {
       break;
   }
 }
-// DetSin and DetCos evaluate only the kernel they need: the same bits as DetSinCos.
-inline double DetSin(double x) {
+template <double (*Sin)(double), double (*Cos)(double)>
+inline double SinWith(double x) {
   if (!std::isfinite(x)) return std::numeric_limits<double>::quiet_NaN();
   double r = 0;
-  const int q = internal::ReduceHalfPi(x, &r);
-  switch (q) {
+  switch (ReduceHalfPi(x, &r)) {
     case 0:
-      return internal::SinKernel(r);
+      return Sin(r);
     case 1:
-      return internal::CosKernel(r);
+      return Cos(r);
     case 2:
-      return -internal::SinKernel(r);
+      return -Sin(r);
     default:
-      return -internal::CosKernel(r);
+      return -Cos(r);
   }
 }
-inline double DetCos(double x) {
+template <double (*Sin)(double), double (*Cos)(double)>
+inline double CosWith(double x) {
   if (!std::isfinite(x)) return std::numeric_limits<double>::quiet_NaN();
   double r = 0;
-  const int q = internal::ReduceHalfPi(x, &r);
-  switch (q) {
+  switch (ReduceHalfPi(x, &r)) {
     case 0:
-      return internal::CosKernel(r);
+      return Cos(r);
     case 1:
-      return -internal::SinKernel(r);
+      return -Sin(r);
     case 2:
-      return -internal::CosKernel(r);
+      return -Cos(r);
     default:
-      return internal::SinKernel(r);
+      return Sin(r);
   }
+}
+
+}  // namespace internal
+
+// sin x and cos x, within 2 ulp of glibc for |x| < 1e5 (tests/core/det_math_test.cc).
+// Larger |x| loses accuracy (no Payne-Hanek reduction); NaN and inf give NaN.
+inline void DetSinCos(double x, double* s, double* c) {
+  internal::SinCosWith<internal::SinKernel, internal::CosKernel>(x, s, c);
+}
+// DetSin and DetCos evaluate only the kernel they need: the same bits as DetSinCos.
+inline double DetSin(double x) {
+  return internal::SinWith<internal::SinKernel, internal::CosKernel>(x);
+}
+inline double DetCos(double x) {
+  return internal::CosWith<internal::SinKernel, internal::CosKernel>(x);
 }
 
 // arctan x, within 2 ulp of glibc (tests/core/det_math_test.cc). Reduction:

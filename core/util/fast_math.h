@@ -131,66 +131,18 @@ inline void FastExpN(const double* x, double* out, int n) {
   for (; i < n; ++i) out[i] = FastExp(x[i]);
 }
 
-// sin x and cos x, within 1 ulp of DetSinCos (DetSinCos's reduction; the
-// kernels by Estrin). Accurate for |x| < 1e5, as DetSinCos.
+// sin x and cos x, within 1 ulp of DetSinCos (DetSinCos's reduction and
+// quadrants, det_math.h SinCosWith; the kernels by Estrin). Accurate for
+// |x| < 1e5, as DetSinCos. FastSin and FastCos evaluate only the kernel they
+// need: FastSinCos's bits.
 inline void FastSinCos(double x, double* s, double* c) {
-  if (!std::isfinite(x)) {
-    *s = *c = std::numeric_limits<double>::quiet_NaN();
-    return;
-  }
-  double r = 0;
-  const int q = internal::ReduceHalfPi(x, &r);
-  const double sr = internal::SinKernelEstrin(r);
-  const double cr = internal::CosKernelEstrin(r);
-  switch (q) {
-    case 0:
-      *s = sr;
-      *c = cr;
-      break;
-    case 1:
-      *s = cr;
-      *c = -sr;
-      break;
-    case 2:
-      *s = -sr;
-      *c = -cr;
-      break;
-    default:
-      *s = -cr;
-      *c = sr;
-      break;
-  }
+  internal::SinCosWith<internal::SinKernelEstrin, internal::CosKernelEstrin>(x, s, c);
 }
-// FastSin and FastCos evaluate only the kernel they need: FastSinCos's bits.
 inline double FastSin(double x) {
-  if (!std::isfinite(x)) return std::numeric_limits<double>::quiet_NaN();
-  double r = 0;
-  const int q = internal::ReduceHalfPi(x, &r);
-  switch (q) {
-    case 0:
-      return internal::SinKernelEstrin(r);
-    case 1:
-      return internal::CosKernelEstrin(r);
-    case 2:
-      return -internal::SinKernelEstrin(r);
-    default:
-      return -internal::CosKernelEstrin(r);
-  }
+  return internal::SinWith<internal::SinKernelEstrin, internal::CosKernelEstrin>(x);
 }
 inline double FastCos(double x) {
-  if (!std::isfinite(x)) return std::numeric_limits<double>::quiet_NaN();
-  double r = 0;
-  const int q = internal::ReduceHalfPi(x, &r);
-  switch (q) {
-    case 0:
-      return internal::CosKernelEstrin(r);
-    case 1:
-      return -internal::SinKernelEstrin(r);
-    case 2:
-      return -internal::CosKernelEstrin(r);
-    default:
-      return internal::SinKernelEstrin(r);
-  }
+  return internal::CosWith<internal::SinKernelEstrin, internal::CosKernelEstrin>(x);
 }
 
 }  // namespace mmrl
