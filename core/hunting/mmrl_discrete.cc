@@ -103,7 +103,9 @@ void MmrlAgent::Update(const Transition& t) {
   // and, weighted, in the sum, half an ulp for the product, each of the sum's
   // n - 1 additions and the quotient; none carried over:
   // log_lambda_ is updated in log space as before.
-  double fit[kMaxModules];
+  // fit is zeroed: GCC at -O1 (the sanitizer build) cannot see that the loop
+  // below fills the n entries DetLogN reads (-Wmaybe-uninitialized).
+  double fit[kMaxModules] = {};
   double num[kMaxModules];
   double sum = 0;
   for (int i = 0; i < n; ++i) {
