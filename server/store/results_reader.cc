@@ -62,6 +62,20 @@ absl::StatusOr<std::optional<int>> MaxTrial(Stmt& stmt, int64_t run_id) {
   return std::optional<int>(static_cast<int>(stmt.ColumnInt64(0)));
 }
 
+// Every row of `stmt` for run `run_id` (its one parameter), made by `make`.
+template <class Row, class Make>
+absl::StatusOr<std::vector<Row>> RunRows(Stmt& stmt, int64_t run_id, Make make) {
+  std::vector<Row> rows;
+  ScopedReset reset(&stmt);
+  MMRL_RETURN_IF_ERROR(stmt.Bind(1, run_id));
+  for (;;) {
+    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
+    if (!row) break;
+    rows.push_back(make(stmt));
+  }
+  return rows;
+}
+
 }  // namespace
 
 struct ResultsReader::Impl {
@@ -564,35 +578,30 @@ absl::Status ResultsReader::ForEachModuleTrial(int64_t run_id, int first_trial,
 }
 
 absl::StatusOr<std::vector<ModuleWindowRow>> ResultsReader::ModuleWindows(int64_t run_id) {
-  std::vector<ModuleWindowRow> rows;
-  if (!impl_->layout.has_module_windows) return rows;
-  Stmt& stmt = impl_->module_windows;
-  ScopedReset reset(&stmt);
-  MMRL_RETURN_IF_ERROR(stmt.Bind(1, run_id));
-  for (;;) {
-    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
-    if (!row) break;
-    rows.push_back({static_cast<int>(stmt.ColumnInt64(0)), static_cast<int>(stmt.ColumnInt64(1)),
-                    static_cast<int>(stmt.ColumnInt64(2)), static_cast<int>(stmt.ColumnInt64(3)),
-                    stmt.ColumnInt64(4), OptionalDouble(stmt, 5), OptionalDouble(stmt, 6)});
-  }
-  return rows;
+  if (!impl_->layout.has_module_windows) return std::vector<ModuleWindowRow>();
+  return RunRows<ModuleWindowRow>(impl_->module_windows, run_id, [](const Stmt& stmt) {
+    return ModuleWindowRow{static_cast<int>(stmt.ColumnInt64(0)),
+                           static_cast<int>(stmt.ColumnInt64(1)),
+                           static_cast<int>(stmt.ColumnInt64(2)),
+                           static_cast<int>(stmt.ColumnInt64(3)),
+                           stmt.ColumnInt64(4),
+                           OptionalDouble(stmt, 5),
+                           OptionalDouble(stmt, 6)};
+  });
 }
 
 absl::StatusOr<std::vector<TrialEpochRow>> ResultsReader::TrialEpochs(int64_t run_id) {
-  std::vector<TrialEpochRow> rows;
-  if (!impl_->layout.has_trial_epochs) return rows;
-  Stmt& stmt = impl_->trial_epochs;
-  ScopedReset reset(&stmt);
-  MMRL_RETURN_IF_ERROR(stmt.Bind(1, run_id));
-  for (;;) {
-    MMRL_ASSIGN_OR_RETURN(const bool row, stmt.Step());
-    if (!row) break;
-    rows.push_back({static_cast<int>(stmt.ColumnInt64(0)), static_cast<int>(stmt.ColumnInt64(1)),
-                    static_cast<int>(stmt.ColumnInt64(2)), stmt.ColumnInt64(3), stmt.ColumnInt64(4),
-                    OptionalDouble(stmt, 5), stmt.ColumnInt64(6), stmt.ColumnInt64(7)});
-  }
-  return rows;
+  if (!impl_->layout.has_trial_epochs) return std::vector<TrialEpochRow>();
+  return RunRows<TrialEpochRow>(impl_->trial_epochs, run_id, [](const Stmt& stmt) {
+    return TrialEpochRow{static_cast<int>(stmt.ColumnInt64(0)),
+                         static_cast<int>(stmt.ColumnInt64(1)),
+                         static_cast<int>(stmt.ColumnInt64(2)),
+                         stmt.ColumnInt64(3),
+                         stmt.ColumnInt64(4),
+                         OptionalDouble(stmt, 5),
+                         stmt.ColumnInt64(6),
+                         stmt.ColumnInt64(7)};
+  });
 }
 
 absl::Status ResultsReader::ForEachA21AndB(int64_t run_id,
