@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "core/util/rng.h"
+#include "tests/core/ulp_distance.h"
 
 namespace mmrl {
 namespace {
@@ -15,13 +16,6 @@ namespace {
 // Largest error against glibc, in units in the last place. glibc is itself
 // within about 0.5 ulp of the true value.
 constexpr int64_t kMaxUlps = 2;
-
-int64_t UlpDistance(double a, double b) {
-  int64_t ia, ib;
-  std::memcpy(&ia, &a, sizeof a);
-  std::memcpy(&ib, &b, sizeof b);
-  return ia > ib ? ia - ib : ib - ia;
-}
 
 TEST(DetMathTest, ExpMatchesLibmWithinTwoUlps) {
   Rng rng(11);

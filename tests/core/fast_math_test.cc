@@ -10,16 +10,10 @@
 
 #include "core/util/det_math.h"
 #include "core/util/rng.h"
+#include "tests/core/ulp_distance.h"
 
 namespace mmrl {
 namespace {
-
-int64_t UlpDistance(double a, double b) {
-  int64_t ia, ib;
-  std::memcpy(&ia, &a, sizeof a);
-  std::memcpy(&ib, &b, sizeof b);
-  return ia > ib ? ia - ib : ib - ia;
-}
 
 // The bounds the header states (and the code comments that use it cite).
 TEST(FastMathTest, ExpIsWithinTwoUlpsOfDetExp) {
