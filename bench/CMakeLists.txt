@@ -29,3 +29,5 @@ target_link_libraries(pendulum_bench PRIVATE mmrl_core benchmark::benchmark_main
 # item 2's snapshot flood as a raw gRPC client (bench/budget_probe.cc).
 add_executable(budget_probe budget_probe.cc)
 target_link_libraries(budget_probe PRIVATE mmrl_farm_common mmrl_runner mmrl_base mmrl_flags)
+add_executable(optimum_bench optimum_bench.cc)
+target_link_libraries(optimum_bench PRIVATE mmrl_core benchmark::benchmark_main mmrl_flags)

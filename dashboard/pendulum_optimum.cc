@@ -1,8 +1,12 @@
 #include "dashboard/pendulum_optimum.h"
 
+#include <algorithm>
+#include <cstddef>
 #include <future>
 #include <map>
 #include <mutex>
+#include <semaphore>
+#include <thread>
 
 #include "absl/strings/str_format.h"
 #include "runner/config.h"
@@ -62,8 +66,17 @@ std::shared_future<pendulum::OptimumResult> Solve(const Task& task, int nodes) {
   grid.theta_nodes = nodes;
   grid.omega_nodes = nodes + 1;
   grid.torque_levels = 11;  // half the cost of 21; J 0.2-0.4% lower on the paper's tasks
+  // One thread per task, but at most one solve per core at a time: a solve
+  // holds up to OptimumGrid::max_stage_bytes (64 MB) of values and ~8 MB of
+  // transitions, and a sweep may have many tasks.
   std::shared_future<pendulum::OptimumResult> f =
       std::async(std::launch::async, [env = task.env, c = task.condition, grid] {
+        static std::counting_semaphore<> cores(
+            std::max<std::ptrdiff_t>(1, std::thread::hardware_concurrency()));
+        cores.acquire();
+        struct Release {
+          ~Release() { cores.release(); }
+        } release;
         return pendulum::SolveOptimum(env, c, grid);
       }).share();
   memo.solved.emplace(task.key, f);

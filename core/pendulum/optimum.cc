@@ -173,17 +173,22 @@ void Decide(const PendulumOptions& o, const Problem& p, int stage, const float* 
   }
 }
 
-// Solves the problem and simulates its greedy policy from every start. The
-// backward pass keeps every stride-th stage (checkpoints); the trials then
-// walk forward one segment of stages at a time, its stages recomputed from
-// the checkpoint that ends it: (K / stride + stride) stages in memory instead
-// of K (8 MB instead of 75 MB on 216 x 217 nodes and 400 decisions), for one
-// more backward pass.
+// Solves the problem and simulates its greedy policy from every start. When
+// the K + 1 stages fit in max_stage_bytes (38 MB on the report's 216 x 217
+// nodes and 200 decisions) the backward pass keeps them all (stride 1: every
+// stage is a checkpoint and no segment is recomputed). Otherwise it keeps
+// every stride-th stage (checkpoints); the trials then walk forward one
+// segment of stages at a time, its stages recomputed from the checkpoint that
+// ends it: (K / stride + stride) stages in memory instead of K (8 MB instead
+// of 75 MB on 216 x 217 nodes and 400 decisions), for one more backward pass.
 std::vector<Trial> SolveAndSimulate(const PendulumOptions& o, const Problem& p,
-                                    const std::vector<PendulumState>& starts) {
+                                    const std::vector<PendulumState>& starts,
+                                    size_t max_stage_bytes) {
   const int K = p.decisions();
-  const int stride = std::max(1, static_cast<int>(std::ceil(std::sqrt(K))));
   const size_t size = p.grid().stage_size();
+  const bool keep_all = (static_cast<double>(K) + 1) * static_cast<double>(size * sizeof(float)) <=
+                        static_cast<double>(max_stage_bytes);
+  const int stride = keep_all ? 1 : std::max(1, static_cast<int>(std::ceil(std::sqrt(K))));
   std::vector<std::vector<float>> checkpoint(static_cast<size_t>(K / stride + 2));
   auto slot = [&](int stage) -> std::vector<float>& {
     return checkpoint[stage == K ? checkpoint.size() - 1 : static_cast<size_t>(stage / stride)];
@@ -202,16 +207,20 @@ std::vector<Trial> SolveAndSimulate(const PendulumOptions& o, const Problem& p,
     t.env.SetState(starts[i]);
     t.j_grid = p.grid().Interpolate(p.grid().Around(t.env.state()), slot(0).data());
   }
-  std::vector<std::vector<float>> segment(static_cast<size_t>(stride) + 1);
+  // segment[i]: the values of stage a + i, recomputed (0 < i < b - a); the
+  // checkpoint holds stage b's.
+  std::vector<std::vector<float>> segment(static_cast<size_t>(stride));
   for (int a = 0; a < K; a += stride) {
     const int b = std::min(a + stride, K);
-    segment[b - a] = slot(b);
+    auto values = [&](int stage) {
+      return stage == b ? slot(b).data() : segment[stage - a].data();
+    };
     for (int stage = b - 1; stage > a; --stage) {
       segment[stage - a].resize(size);
-      p.Backstep(segment[stage + 1 - a].data(), segment[stage - a].data());
+      p.Backstep(values(stage + 1), segment[stage - a].data());
     }
     for (int stage = a; stage < b; ++stage) {
-      for (Trial& t : trials) Decide(o, p, stage, segment[stage + 1 - a].data(), t);
+      for (Trial& t : trials) Decide(o, p, stage, values(stage + 1), t);
     }
   }
   return trials;
@@ -235,7 +244,7 @@ OptimumResult SolveOptimum(const PendulumOptions& task, int condition, const Opt
   OptimumResult r;
   r.grid = g;
   const double trial_time = problem.decisions() * g.hold_steps * o.dt;
-  for (const Trial& t : SolveAndSimulate(o, problem, starts)) {
+  for (const Trial& t : SolveAndSimulate(o, problem, starts, g.max_stage_bytes)) {
     r.j += t.j;
     r.j_grid += t.j_grid;
     r.upright_time += t.upright;

@@ -25,6 +25,8 @@
 // thread-safe, bit-reproducible.
 #pragma once
 
+#include <cstddef>
+
 #include "core/pendulum/pendulum_env.h"
 
 namespace mmrl::pendulum {
@@ -41,6 +43,12 @@ struct OptimumGrid {
                            // 1..hold_steps (the simulation uses the task's dt)
   int starts = 16;         // midpoint-rule points of th0 ~ U[-range, range]
                            // (SMALL_ANGLE); FIXED uses its one start
+  // Memory for the backward pass's values: every stage is kept when they fit
+  // (one backward pass), else every sqrt(K)-th stage is kept and the rest are
+  // recomputed from them (a second backward pass, ~K / sqrt(K) + sqrt(K)
+  // stages held). Either way the same bits: a stage is a pure function of the
+  // next one.
+  size_t max_stage_bytes = size_t{64} << 20;
 };
 
 struct OptimumResult {

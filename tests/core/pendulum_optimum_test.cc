@@ -169,5 +169,23 @@ TEST(PendulumOptimumTest, SecondConditionUsesTheSecondParameterSet) {
   EXPECT_NE(SolveOptimum(o, 1, g).j, same.j);
 }
 
+TEST(PendulumOptimumTest, CheckpointedBackwardPassGivesTheSameBits) {
+  PendulumOptions o;
+  o.trial_time = 3;  // 30 decisions: checkpoints every 6th stage when they must
+  OptimumGrid g;
+  g.theta_nodes = 24;
+  g.omega_nodes = 25;
+  g.starts = 3;
+  const OptimumResult all = SolveOptimum(o, 0, g);  // 31 stages of 2.5 KB: kept
+  g.max_stage_bytes = 0;                            // none fit: checkpoints
+  const OptimumResult checkpointed = SolveOptimum(o, 0, g);
+  EXPECT_EQ(all.j, checkpointed.j);
+  EXPECT_EQ(all.j_grid, checkpointed.j_grid);
+  EXPECT_EQ(all.upright_time, checkpointed.upright_time);
+  EXPECT_EQ(all.time_to_upright, checkpointed.time_to_upright);
+  EXPECT_EQ(all.max_abs_omega, checkpointed.max_abs_omega);
+  EXPECT_TRUE(std::isfinite(all.j));
+}
+
 }  // namespace
 }  // namespace mmrl::pendulum
