@@ -66,10 +66,15 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   absl::StatusOr<ParsedArgs> args = ParseArgs(argv, flags);
   if (!args.ok()) return Usage(err, "local", std::string(args.status().message()));
   if (args->help) {
-    out << "usage: mmrl local SWEEP.json --db FILE [--workers N]\n\nRuns a sweep on a"
-           " coordinator and a worker of N threads inside this process (an in-process gRPC"
-           " channel, no port), on the same code paths as mmrl-coordinator and mmrl-worker."
-           "\nRe-running resumes; a sweep with more seeds, grid values, agents or studies"
+    out << "usage: mmrl local SWEEP.json [SWEEP.json ...] --db FILE [--workers N]\n\nRuns"
+           " sweeps on a coordinator and a worker of N threads inside this process (an in-process"
+           " gRPC channel, no port), on the same code paths as mmrl-coordinator and mmrl-worker."
+           "\nSeveral sweeps are submitted in the order given and run as one queue (a sweep's"
+           " runs in its order; its later adaptive batches queue behind the others' runs), so"
+           " that no core idles between them; each sweep's summary is printed as it finishes,"
+           " in that order, and the cpu: line covers them all. Every file is read and checked"
+           " before anything is written.\nRe-running resumes; a sweep with more seeds, grid "
+           "values, agents or studies"
            " grows it; any other change under the same name is refused (--dry-run prints the"
            " difference and writes nothing). When the"
            " database cannot be written (a full disk) it waits --degraded-wait-s for room, then"
@@ -77,7 +82,7 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
         << FlagHelp(flags);
     return kExitOk;
   }
-  if (args->positional.size() != 1) return Usage(err, "local", "expected exactly one sweep file");
+  if (args->positional.empty()) return Usage(err, "local", "expected one or more sweep files");
   if (!args->Get("db")) return Usage(err, "local", "--db is required");
   int workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   if (args->Get("workers")) {
@@ -105,14 +110,29 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
     if (!v.ok()) return Usage(err, "local", std::string(v.status().message()));
     degraded_wait_ms = *v * 1000;
   }
-  std::string name;
-  absl::StatusOr<std::string> text = LoadSweep(args->positional[0], &name, *max_runs);
-  if (!text.ok()) return Usage(err, "local", std::string(text.status().message()));
+  // Every file read and validated before anything is written.
+  std::vector<std::string> texts, names;
+  for (const std::string& path : args->positional) {
+    std::string name;
+    absl::StatusOr<std::string> text = LoadSweep(path, &name, *max_runs);
+    if (!text.ok()) return Usage(err, "local", std::string(text.status().message()));
+    if (std::find(names.begin(), names.end(), name) != names.end()) {
+      return Usage(err, "local",
+                   absl::StrCat(path, ": sweep '", name,
+                                "' is named by an earlier file too; give each sweep once"));
+    }
+    texts.push_back(*std::move(text));
+    names.push_back(std::move(name));
+  }
   if (args->Has("dry-run")) {
-    // LoadSweep validated it already: parsing again cannot fail but on a bug.
-    absl::StatusOr<v1::Sweep> sweep = runner::ParseSweepJson(*text);
-    if (!sweep.ok()) return Usage(err, "local", std::string(sweep.status().message()));
-    return DryRunOnStore("local", *sweep, *max_runs, *args->Get("db"), out, err);
+    int code = kExitOk;
+    for (const std::string& text : texts) {
+      // LoadSweep validated it already: parsing again cannot fail but on a bug.
+      absl::StatusOr<v1::Sweep> sweep = runner::ParseSweepJson(text);
+      if (!sweep.ok()) return Usage(err, "local", std::string(sweep.status().message()));
+      code = std::max(code, DryRunOnStore("local", *sweep, *max_runs, *args->Get("db"), out, err));
+    }
+    return code;
   }
 
   farm::TuneMallocForBulkBuffers();
@@ -128,11 +148,11 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   options.scheduler.max_run_bytes = std::numeric_limits<int64_t>::max();
   options.scheduler.max_worker_bytes = std::numeric_limits<int64_t>::max();
   options.max_runs_per_sweep = *max_runs;
-  // One client, one sweep: the queue bound protects a shared coordinator, and
-  // here the database's other unfinished sweeps must not refuse this one.
+  // One client: the queue bound protects a shared coordinator, and here the
+  // database's other unfinished sweeps must not refuse these.
   options.max_queued_runs = farm::kMaxQueuedRunsCap;
   options.max_db_bytes = max_db_bytes;
-  options.decide_loaded_claims = false;  // its own sweep's claims only (it is submitted below)
+  options.decide_loaded_claims = false;  // its own sweeps' claims only (submitted below)
   absl::StatusOr<std::unique_ptr<farm::Coordinator>> coordinator =
       farm::Coordinator::Open(options, &clock);
   if (!coordinator.ok()) return Failure(err, "local", std::string(coordinator.status().message()));
@@ -142,22 +162,27 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   std::shared_ptr<grpc::Channel> channel = (*coordinator)->InProcessChannel();
   Remote remote;
   remote.stub = v1::FarmClient::NewStub(channel);
-  v1::SubmitSweepRequest req;
-  req.set_sweep_json(*text);
-  v1::SubmitSweepResponse resp;
-  grpc::Status s = remote.stub->SubmitSweep(remote.Context().get(), req, &resp);
-  if (!s.ok()) return RpcError(err, "local", s);
-  // A resumed sweep bound to other numerics: refused before any run starts
-  // (as the coordinator refuses such a worker its leases).
-  if (const std::string refused =
-          (*coordinator)->Fence(resp.name(), runner::ThisProcess().get(), "this mmrl");
-      !refused.empty()) {
-    (*coordinator)->Shutdown();
-    return Usage(err, "local", refused);
+  for (const std::string& text : texts) {
+    v1::SubmitSweepRequest req;
+    req.set_sweep_json(text);
+    v1::SubmitSweepResponse resp;
+    const grpc::Status s = remote.stub->SubmitSweep(remote.Context().get(), req, &resp);
+    if (!s.ok()) {
+      (*coordinator)->Shutdown();
+      return RpcError(err, "local", s);
+    }
+    // A resumed sweep bound to other numerics: refused before any run starts
+    // (as the coordinator refuses such a worker its leases).
+    if (const std::string refused =
+            (*coordinator)->Fence(resp.name(), runner::ThisProcess().get(), "this mmrl");
+        !refused.empty()) {
+      (*coordinator)->Shutdown();
+      return Usage(err, "local", refused);
+    }
+    out << absl::StrFormat("sweep %s: %d runs%s on %d local worker thread(s) -> %s\n", resp.name(),
+                           resp.runs(), resp.created() ? "" : " (already submitted; resuming)",
+                           workers, options.db_path);
   }
-  out << absl::StrFormat("sweep %s: %d runs%s on %d local worker thread(s) -> %s\n", resp.name(),
-                         resp.runs(), resp.created() ? "" : " (already submitted; resuming)",
-                         workers, options.db_path);
 
   // One worker with an arena of N threads, holding N + 2 runs more than it
   // runs, so that reporting a finished run (stream, then wait for its commit)
@@ -179,12 +204,22 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
     worker_status = worker::RunFarmWorker(channel, wo, &worker_stats);
     worker_exited.store(true);
   });
-  v1::SweepStatus last;
+  // Each sweep in turn (they all run meanwhile): its summary as it ends.
   // Every 10 ms: the end is seen within 10 ms of the sweep's (the coordinator
   // decides its claims at once), where a 2 ms poll cost ~1% of a pendulum
   // sweep's CPU (figure7 at 10 seeds, the cpu: line's rest 0.33-0.37 s -> 0.24 s).
-  s = WaitFor(remote, resp.name(), err, args->Has("quiet"), &last, /*poll_ms=*/10, &worker_exited,
-              degraded_wait_ms);
+  grpc::Status s;
+  bool failed_runs = false;
+  for (const std::string& name : names) {
+    v1::SweepStatus last;
+    s = WaitFor(remote, name, err, args->Has("quiet"), &last, /*poll_ms=*/10, &worker_exited,
+                degraded_wait_ms);
+    if (!s.ok()) break;
+    out << StatusLine(last) << "\n";
+    for (const std::string& f : last.failures()) out << "  failed: " << f << "\n";
+    PrintFinalSteps(options.db_path, name, out);
+    failed_runs = failed_runs || last.runs_failed() > 0;
+  }
   stop.store(true);
   worker_thread.join();
   (*coordinator)->Shutdown();  // with a deadline (2 s) for open calls
@@ -192,9 +227,6 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
     return Failure(err, "local", absl::StrCat("worker: ", worker_status.ToString()));
   }
   if (!s.ok()) return RpcError(err, "local", s);
-  out << StatusLine(last) << "\n";
-  for (const std::string& f : last.failures()) out << "  failed: " << f << "\n";
-  PrintFinalSteps(options.db_path, resp.name(), out);
   if (worker_stats.runs_completed + worker_stats.runs_failed > 0) {  // as run-sweep: when it ran
     out << LocalCpuLine(
                worker_stats.compute_s, workers, (*coordinator)->writer_cpu_seconds(),
@@ -202,7 +234,7 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
                std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count())
         << "\n";
   }
-  return last.runs_failed() > 0 ? kExitFailure : kExitOk;
+  return failed_runs ? kExitFailure : kExitOk;
 }
 
 }  // namespace mmrl::cli

@@ -111,6 +111,46 @@ TEST_F(FarmCliTest, LocalEqualsRunSweepAndResumes) {
   EXPECT_EQ(Digest(Path("local.db")), digest);
 }
 
+// Several sweeps in one `mmrl local`: one queue, the same rows as running them
+// one after the other (a run both plan is run once), each summary in the
+// order given; a bad or repeated file refuses them all before anything is written.
+TEST_F(FarmCliTest, LocalRunsSeveralSweepsAsOneQueue) {
+  const std::string other = Path("other.json");
+  std::ofstream(other) << R"({"name": "other", "studies": [{"experiment": "hunting",
+      "agents": [{"agent": "flat-q"}, {"agent": "oracle-q"}], "seeds": 2, "trials": 80,
+      "snapshot_trials": [40]}]})";
+  const Result both =
+      Cli({"local", sweep_, other, "--db", Path("both.db"), "--workers", "2", "--quiet"});
+  ASSERT_EQ(both.code, 0) << both.err;
+  const size_t small = both.out.find("\nsmall "), second = both.out.find("\nother ");
+  ASSERT_NE(small, std::string::npos) << both.out;
+  ASSERT_NE(second, std::string::npos) << both.out;
+  EXPECT_LT(small, second) << both.out;
+  EXPECT_NE(both.out.find("6/6 runs done", small), std::string::npos) << both.out;
+  EXPECT_NE(both.out.find("4/4 runs done", second), std::string::npos) << both.out;
+  EXPECT_EQ(both.out.find("cpu: runs "), both.out.rfind("cpu: runs ")) << "one cpu: line";
+
+  ASSERT_EQ(Cli({"local", sweep_, "--db", Path("one_by_one.db"), "--quiet"}).code, 0);
+  ASSERT_EQ(Cli({"local", other, "--db", Path("one_by_one.db"), "--quiet"}).code, 0);
+  EXPECT_EQ(Digest(Path("both.db")), Digest(Path("one_by_one.db")));
+  const Result runs = Cli({"query", "SELECT count(*) FROM runs", "--db", Path("both.db"), "--csv"});
+  ASSERT_EQ(runs.code, 0) << runs.err;
+  EXPECT_EQ(runs.out, "count(*)\n8\n");  // flat-q's 2 runs are both sweeps'
+
+  std::ofstream(Path("bad.json")) << R"({"name": "bad", "studies": [{"experiment": "hunting",
+      "agents": [{"agent": "no-such-agent"}], "seeds": 1, "trials": 10}]})";
+  for (const std::vector<std::string>& files :
+       {std::vector<std::string>{sweep_, Path("bad.json")}, {sweep_, other, sweep_}}) {
+    std::vector<std::string> argv = {"local"};
+    argv.insert(argv.end(), files.begin(), files.end());
+    argv.insert(argv.end(), {"--db", Path("refused.db"), "--quiet"});
+    const Result refused = Cli(argv);
+    EXPECT_EQ(refused.code, kExitUsage) << refused.out;
+    EXPECT_FALSE(fs::exists(Path("refused.db"))) << "nothing written: " << refused.err;
+  }
+  EXPECT_EQ(Cli({"local", "--db", Path("refused.db")}).code, kExitUsage);
+}
+
 // A study's recording through the farm: the workers stream only the module
 // rows it keeps and the final window's reduction, which the coordinator
 // accepts and stores as run-sweep does; a changed recording is a changed sweep.
