@@ -25,11 +25,15 @@ db=results/paper.db
 # (measured on a quiet 2-core machine; README, "Set-up").
 echo "== 580 runs at 10 seeds (730 planned: sweeps share runs), at most 1300 planned (every adaptive study at its max): about a minute after the build on 2 cores as measured =="
 
+sweeps=()
 for sweep in figure2 figure3 figure4-6 figure7 figure7-b2 heldout-b2 figure5-exact figure8 robustness; do
-  echo "== sweep $sweep =="
-  # The farm's embedded mode: a coordinator and workers in this process.
-  build/bin/mmrl local "sweeps/$sweep.json" --db "$db"
+  sweeps+=("sweeps/$sweep.json")
 done
+echo "== sweeps: ${sweeps[*]} =="
+# The farm's embedded mode: a coordinator and workers in this process, the
+# sweeps as one queue in this order (no core idles between two sweeps); each
+# sweep's summary is printed as it ends.
+build/bin/mmrl local "${sweeps[@]}" --db "$db"
 build/bin/mmrl optimum
 build/bin/mmrl optimum --experiment pendulum  # under MLQC's b1 task (R = 0.05), as Figure 7's runs
 echo "== report =="
