@@ -67,7 +67,7 @@ std::shared_future<pendulum::OptimumResult> Solve(const Task& task, int nodes) {
   grid.omega_nodes = nodes + 1;
   grid.torque_levels = 11;  // half the cost of 21; J 0.2-0.4% lower on the paper's tasks
   // One thread per task, but at most one solve per core at a time: a solve
-  // holds up to OptimumGrid::max_stage_bytes (64 MB) of values and ~8 MB of
+  // holds up to OptimumGrid::max_stage_bytes (96 MB) of values and ~8 MB of
   // transitions, and a sweep may have many tasks.
   std::shared_future<pendulum::OptimumResult> f =
       std::async(std::launch::async, [env = task.env, c = task.condition, grid] {

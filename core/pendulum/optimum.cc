@@ -174,9 +174,10 @@ void Decide(const PendulumOptions& o, const Problem& p, int stage, const float* 
 }
 
 // Solves the problem and simulates its greedy policy from every start. When
-// the K + 1 stages fit in max_stage_bytes (38 MB on the report's 216 x 217
-// nodes and 200 decisions) the backward pass keeps them all (stride 1: every
-// stage is a checkpoint and no segment is recomputed). Otherwise it keeps
+// the K + 1 stages fit in max_stage_bytes (on the report's 216 x 217 nodes,
+// 38 MB for 20-s trials, Figure 7's, 76 MB for Figure 8's 40-s ones) the
+// backward pass keeps them all (stride 1: every stage is a checkpoint and no
+// segment is recomputed): a third less work. Otherwise it keeps
 // every stride-th stage (checkpoints); the trials then walk forward one
 // segment of stages at a time, its stages recomputed from the checkpoint that
 // ends it: (K / stride + stride) stages in memory instead of K (8 MB instead

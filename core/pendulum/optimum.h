@@ -48,7 +48,7 @@ struct OptimumGrid {
   // recomputed from them (a second backward pass, ~K / sqrt(K) + sqrt(K)
   // stages held). Either way the same bits: a stage is a pure function of the
   // next one.
-  size_t max_stage_bytes = size_t{64} << 20;
+  size_t max_stage_bytes = size_t{96} << 20;
 };
 
 struct OptimumResult {
