@@ -48,6 +48,9 @@ ActorCriticAgent::ActorCriticAgent(const ActorCriticOptions& options, const Task
   for (int d = 0; d <= o_.window; ++d) exp_d2_[d] = DetExp(-static_cast<double>(d * d));
   decay_n_ = DetExp(-dt_ / o_.tau_n);
   gain_n_ = std::sqrt(1 - decay_n_ * decay_n_);
+  incremental_ = width_ == 7 && o_.grid_theta >= 14;
+  discount_ = 1 - dt_ / o_.tau;
+  inv_dt_ = 1 / dt_;
 }
 
 namespace {
@@ -59,21 +62,21 @@ bool UseAvx() {
 }  // namespace
 
 // Along one axis with centres at c0 + j h: a_d = exp(-(z - d)^2),
-// z = (x - c_j0) / h, d = -win..win, up to the common factor exp(-z^2)
-// (which the normalisation cancels): exp(2 z d - d^2) = q^d exp(-d^2),
-// q = exp(2 z), qi = exp(-2 z). The four exponentials of the two axes are
-// one FastExp4 (core/util/fast_math.h): within 2 ulp of DetExp, and qi is
-// exp(-2 z) itself rather than 1 / exp(2 z) (1 ulp apart); relative error of
-// the basis values b_k (SPEC 7) below 1e-15.
+// z = (x - c_j0) / h, d = -win..win, up to a factor common to the window
+// (which the normalisation cancels): with q = exp(2 z),
+//   exp(-(z - d)^2) = exp(-z^2) q^-win  q^(d + win) exp(-d^2),
+// so a_(d + win) = q^(d + win) exp(-d^2), k = d + win = 0..2 win: one
+// exponential per axis, both axes' in one 2-lane FastExp (core/util/fast_math.h,
+// FastExp's bits; |2 z| <= 1.01, inside its range). Computed differently
+// from e8af1c4 (which took q and exp(-2 z) and scaled by q^-win): q^k is up
+// to 6 multiplications, so the basis values b_k (SPEC 7) are within a relative
+// ~3e-15 of the exact Gaussians' (before: ~1e-15).
 namespace {
-inline void AxisGaussians(double q, double qi, int win, const double* exp_d2, double* a) {
-  a[win] = 1;
-  double up = 1, down = 1;
-  for (int d = 1; d <= win; ++d) {
-    up *= q;
-    down *= qi;
-    a[win + d] = up * exp_d2[d];
-    a[win - d] = down * exp_d2[d];
+inline void AxisGaussians(double q, int win, const double* exp_d2, double* a) {
+  double qk = 1;
+  for (int k = 0; k <= 2 * win; ++k) {
+    a[k] = qk * exp_d2[k < win ? win - k : k - win];
+    qk *= q;
   }
 }
 }  // namespace
@@ -83,24 +86,29 @@ void ActorCriticAgent::Features(const PendulumState& x, Basis* out) const {
   const double st = 2 * kPi / gt;                   // th spacing, centres at -pi + j st
   const double sw = 2 * o_.omega_range / (gw - 1);  // w spacing, centres at -range + j sw
   const double w = std::clamp(x.omega, -o_.omega_range, o_.omega_range);  // [A]
-  // Nearest centres (both arguments are >= 0, so + 0.5 and truncation round).
-  const int it = static_cast<int>((x.theta + kPi) / st + 0.5);
-  const int iw = static_cast<int>((w + o_.omega_range) / sw + 0.5);
+  // Nearest centres (both arguments are >= 0, so + 0.5 and truncation round);
+  // the quotient as a product with 1 / spacing (within 1 ulp of it: another
+  // centre only where the state lies within 1 ulp of the midpoint of two,
+  // where both are nearest).
+  const int it = static_cast<int>((x.theta + kPi) * inv_st_ + 0.5);
+  const int iw = static_cast<int>((w + o_.omega_range) * inv_sw_ + 0.5);
   // th periodic: the offsets of the window are d st from the nearest centre
   // (win st < pi, so no second wrap).
   // z = offset / spacing as offset * (1 / spacing): within 1 ulp of the
   // quotient (the basis values of SPEC 7 within a relative 1e-15).
   const double zt = WrapAngle(x.theta - (-kPi + it * st)) * inv_st_;
   const double zw = (w - (-o_.omega_range + iw * sw)) * inv_sw_;
-  double q[4] = {2 * zt, -2 * zt, 2 * zw, -2 * zw};
-  FastExp4(q, q);
-  AxisGaussians(q[0], q[1], win, exp_d2_, out->at);
-  AxisGaussians(q[2], q[3], win, exp_d2_, out->aw);
+  const internal::V2d z2 = {2 * zt, 2 * zw};
+  internal::V2d q;
+  internal::FastExpLanes<internal::V2d, internal::V2u>(z2, &q);
+  AxisGaussians(q[0], win, exp_d2_, out->at);
+  AxisGaussians(q[1], win, exp_d2_, out->aw);
   double sum_t = 0, sum_w = 0;
   // Row of th centre (it + a - win) mod gt, without an integer division.
   int r = it - win;
   while (r < 0) r += gt;
   while (r >= gt) r -= gt;
+  out->r0 = r;
   for (int a = 0; a < width_; ++a) {
     sum_t += out->at[a];
     out->row[a] = r * stride_;
@@ -112,10 +120,12 @@ void ActorCriticAgent::Features(const PendulumState& x, Basis* out) const {
     sum_w += out->aw[b];
   }
   out->col = iw;  // padded column of j = iw - win
-  // The normalisation sum over the window factorises: b = (at / sum_t)(aw / sum_w).
-  const double it_sum = 1 / sum_t, iw_sum = 1 / sum_w;
-  for (int a = 0; a < width_; ++a) out->at[a] *= it_sum;
-  for (int b = 0; b < width_; ++b) out->aw[b] *= iw_sum;
+  // The normalisation sum over the window factorises: b = at aw / (sum_t sum_w),
+  // all of it carried by aw, so that at (the row weights of the dot products'
+  // first stage) is ready before the division (e8af1c4 scaled at by 1 / sum_t
+  // and aw by 1 / sum_w: b_k apart by ~2 ulp).
+  const double norm = 1 / (sum_t * sum_w);
+  for (int b = 0; b < width_; ++b) out->aw[b] *= norm;
 }
 
 namespace {
@@ -204,6 +214,44 @@ inline void WindowDots7Impl(const int* row, int col, const double* at, const dou
   }
 }
 
+// The three sums U = sum_k u_k b_k, E = sum_k e_k b_k, A = sum_k wa_k b_k
+// of one pass, each in WindowDots7Impl's order (columns in lanes, then
+// ((p0 + p2) + p4) + ((p1 + p3) + p5) + p6).
+inline double SumLanes7(const V4d& lo, const V2d& mid, double x6, const V4d& aw4, const V2d& aw_mid,
+                        double aw6) {
+  const V4d p = lo * aw4;
+  const V2d s = (V2d{p[0], p[1]} + V2d{p[2], p[3]}) + mid * aw_mid;
+  return (s[0] + s[1]) + x6 * aw6;
+}
+inline void WindowSums7Impl(const int* row, int col, const double* at, const double* aw,
+                            const double* u, const double* e, const double* wa, double* out) {
+  V4d u_lo = {0, 0, 0, 0}, e_lo = {0, 0, 0, 0}, a_lo = {0, 0, 0, 0};
+  V2d u_mid = {0, 0}, e_mid = {0, 0}, a_mid = {0, 0};
+  double u6 = 0, e6 = 0, a6 = 0;
+  for (int a = 0; a < 7; ++a) {
+    const int off = row[a] + col;
+    const double t = at[a];
+    V4d x4;
+    Load4(u + off, &x4);
+    u_lo += t * x4;
+    Load4(e + off, &x4);
+    e_lo += t * x4;
+    Load4(wa + off, &x4);
+    a_lo += t * x4;
+    u_mid += t * Load2(u + off + 4);
+    e_mid += t * Load2(e + off + 4);
+    a_mid += t * Load2(wa + off + 4);
+    u6 += t * u[off + 6];
+    e6 += t * e[off + 6];
+    a6 += t * wa[off + 6];
+  }
+  const V4d aw4 = {aw[0], aw[1], aw[2], aw[3]};
+  const V2d aw_mid = Pair(aw + 4);
+  out[0] = SumLanes7(u_lo, u_mid, u6, aw4, aw_mid, aw[6]);
+  out[1] = SumLanes7(e_lo, e_mid, e6, aw4, aw_mid, aw[6]);
+  out[2] = SumLanes7(a_lo, a_mid, a6, aw4, aw_mid, aw[6]);
+}
+
 // e += add b, u += shift (add b), wa += ga b on the window (element-wise).
 inline void UpdateWindow7Impl(const int* row, int col, const double* at, const double* aw,
                               double add, double shift, double ga, double* e, double* u,
@@ -236,20 +284,24 @@ inline void UpdateWindow7Impl(const int* row, int col, const double* at, const d
 }
 
 // The AVX builds (the Impl functions inlined into a caller compiled for AVX).
-#define MMRL_WINDOW_KERNELS(ATTR, SUFFIX)                                                      \
-  ATTR void WindowCritic7##SUFFIX(const int* row, int col, const double* at, const double* aw, \
-                                  const double* u, const double* e, double c, double* v) {     \
-    WindowDots7Impl<false>(row, col, at, aw, u, e, c, nullptr, v, nullptr);                    \
-  }                                                                                            \
-  ATTR void WindowCriticActor7##SUFFIX(const int* row, int col, const double* at,              \
-                                       const double* aw, const double* u, const double* e,     \
-                                       double c, const double* wa, double* v, double* actor) { \
-    WindowDots7Impl<true>(row, col, at, aw, u, e, c, wa, v, actor);                            \
-  }                                                                                            \
-  ATTR void UpdateWindow7##SUFFIX(const int* row, int col, const double* at, const double* aw, \
-                                  double add, double shift, double ga, double* e, double* u,   \
-                                  double* wa) {                                                \
-    UpdateWindow7Impl(row, col, at, aw, add, shift, ga, e, u, wa);                             \
+#define MMRL_WINDOW_KERNELS(ATTR, SUFFIX)                                                          \
+  ATTR void WindowCritic7##SUFFIX(const int* row, int col, const double* at, const double* aw,     \
+                                  const double* u, const double* e, double c, double* v) {         \
+    WindowDots7Impl<false>(row, col, at, aw, u, e, c, nullptr, v, nullptr);                        \
+  }                                                                                                \
+  ATTR void WindowCriticActor7##SUFFIX(const int* row, int col, const double* at,                  \
+                                       const double* aw, const double* u, const double* e,         \
+                                       double c, const double* wa, double* v, double* actor) {     \
+    WindowDots7Impl<true>(row, col, at, aw, u, e, c, wa, v, actor);                                \
+  }                                                                                                \
+  ATTR void WindowSums7##SUFFIX(const int* row, int col, const double* at, const double* aw,       \
+                                const double* u, const double* e, const double* wa, double* out) { \
+    WindowSums7Impl(row, col, at, aw, u, e, wa, out);                                              \
+  }                                                                                                \
+  ATTR void UpdateWindow7##SUFFIX(const int* row, int col, const double* at, const double* aw,     \
+                                  double add, double shift, double ga, double* e, double* u,       \
+                                  double* wa) {                                                    \
+    UpdateWindow7Impl(row, col, at, aw, add, shift, ga, e, u, wa);                                 \
   }
 MMRL_WINDOW_KERNELS([[gnu::target("avx")]], Avx)
 MMRL_WINDOW_KERNELS(, Sse2)
@@ -286,6 +338,32 @@ void ActorCriticAgent::UpdateW<7>(double add, double shift, double ga) {
   } else {
     UpdateWindow7Sse2(b.row, b.col, b.at, b.aw, add, shift, ga, e_.data(), u_.data(), wa_.data());
   }
+}
+
+// O = sum_k b_k(x) b_k(x') over the cells in both windows. b is separable,
+// so O = O_th O_w: th rows r0 + a (mod grid_theta) of x meet rows r0' + a'
+// of x' where a = a' + dr (dr = r0' - r0 mod grid_theta, and with
+// grid_theta >= 14 only one of the two wraps can meet); padded columns
+// col + j meet col' + j' where j = j' + (col' - col).
+double ActorCriticAgent::Overlap7(const Basis& x, const Basis& next) const {
+  const int gt = o_.grid_theta;
+  int dr = next.r0 - x.r0;
+  if (dr < 0) dr += gt;
+  double ot = 0;
+  if (dr < 7) {
+    for (int a = 0; a + dr < 7; ++a) ot += x.at[a + dr] * next.at[a];
+  } else if (gt - dr < 7) {
+    const int m = gt - dr;
+    for (int a = 0; a + m < 7; ++a) ot += x.at[a] * next.at[a + m];
+  }
+  const int dc = next.col - x.col;
+  double ow = 0;
+  if (dc >= 0) {
+    for (int j = 0; j + dc < 7; ++j) ow += x.aw[j + dc] * next.aw[j];
+  } else {
+    for (int j = 0; j - dc < 7; ++j) ow += x.aw[j] * next.aw[j - dc];
+  }
+  return ot * ow;
 }
 
 template <int W>
@@ -400,14 +478,18 @@ void ActorCriticAgent::BeginTrial(int /*trial*/) {
 }
 
 double ActorCriticAgent::Act(const PendulumState& x) {
-  if (next_valid_ && x.theta == next_x_.theta && x.omega == next_x_.omega) {
+  double actor = 0;
+  const bool same = next_valid_ && x.theta == next_x_.theta && x.omega == next_x_.omega;
+  if (same) {
     std::swap(cur_, next_);
   } else {
     Features(x, cur_);
   }
   next_valid_ = false;
-  double actor = 0;
-  if (width_ == 7) {
+  if (same && incremental_) {  // Observe's V and A after its update
+    v_cur_ = next_v_;
+    actor = next_a_;
+  } else if (width_ == 7) {
     CriticAndActorDot7(*cur_, &v_cur_, &actor);
   } else {
     v_cur_ = CriticDot(*cur_);
@@ -427,8 +509,26 @@ void ActorCriticAgent::Observe(const PendulumState& /*x*/, double /*torque*/, do
   Features(next, next_);
   next_x_ = next;
   next_valid_ = true;
-  const double v_next = CriticDot(*next_);
-  const double delta = reward + ((1 - dt_ / o_.tau) * v_next - v_cur_) / dt_;
+  // V(x') = sum_k (u_k + C e_hat_k) b_k(x') (SPEC 7). Incremental: as
+  // U + C E, the two sums apart (the same products, reassociated: apart by
+  // rounding, a relative ~1e-15 of sum_k |w_k| b_k); A(x') from the same pass.
+  double sums[3] = {0, 0, 0};  // U, E, A at x'
+  double overlap = 0;
+  double v_next;
+  if (incremental_) {
+    const Basis& b = *next_;
+    if (UseAvx()) {
+      WindowSums7Avx(b.row, b.col, b.at, b.aw, u_.data(), e_.data(), wa_.data(), sums);
+    } else {
+      WindowSums7Sse2(b.row, b.col, b.at, b.aw, u_.data(), e_.data(), wa_.data(), sums);
+    }
+    overlap = Overlap7(*cur_, b);
+    v_next = sums[0] + c_ * sums[1];
+  } else {
+    v_next = CriticDot(*next_);
+  }
+  // (... ) / dt as (...) * (1 / dt): within 1 ulp.
+  const double delta = reward + (discount_ * v_next - v_cur_) * inv_dt_;
   // de/dt = -e/kappa + b(x), Euler: e <- (1 - dt/kappa) e + dt b(x) (e = s e_hat).
   s_ *= decay_e_;
   const double add = dt_ / s_, shift = -c_;
@@ -441,6 +541,17 @@ void ActorCriticAgent::Observe(const PendulumState& /*x*/, double /*torque*/, do
   }
   // dw/dt = eta delta e for every k: w += g s e_hat, i.e. C += g s.
   c_ += o_.eta * delta * dt_ * s_;
+  if (incremental_) {
+    // The update moved u by shift add b(x), e_hat by add b(x) and wA by
+    // ga b(x) on x's window, so at x' (O = sum_k b_k(x) b_k(x')):
+    //   U += shift add O, E += add O, A += ga O, and V = U + C E with the new C.
+    // The same V(x'), A(x') as a pass over the updated weights, up to
+    // rounding (a relative ~1e-15; recomputed from the weights every step,
+    // so nothing accumulates). The flush below leaves w = u + C e_hat as is.
+    const double ao = add * overlap;
+    next_v_ = (sums[0] + shift * ao) + c_ * (sums[1] + ao);
+    next_a_ = sums[2] + ga * overlap;
+  }
   if (s_ < kRenormScale) FlushAll();
   noise_ = decay_n_ * noise_ + gain_n_ * NextNormal();
 }

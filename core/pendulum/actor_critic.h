@@ -16,8 +16,8 @@
 // evaluated (7 x 7 by default; the ones left out weigh < 1e-5 of the sum) [A].
 // The Gaussians are separable and the centres uniform, so along each axis
 //   a_d = exp(-(z - d)^2) = exp(-z^2) exp(2 z)^d exp(-d^2),  d = -window..window,
-// where exp(-z^2) cancels in the normalisation (which factorises by axis):
-// one exponential per axis.
+// where exp(-z^2) exp(2 z)^-window cancels in the normalisation (which
+// factorises by axis): one exponential per axis.
 //
 // The critic's update touches only those basis functions too, exactly (up to
 // rounding): the trace is stored as e = s * e_hat with one global scale s
@@ -30,7 +30,13 @@
 // on each side, so that every window is a dense (2 window + 1)^2 block; the
 // padding's basis values are 0, so it stays 0.
 // Features are computed once per step: Observe's features of x(t + dt) are
-// the next Act's features of the same state.
+// the next Act's features of the same state. So are the window's dot
+// products: Observe reads U = sum u_k b_k(x'), E = sum e_hat_k b_k(x') and
+// A = sum wA_k b_k(x') at x' = x(t + dt) in one pass, and its own update
+// (on the window of x) moves them by the overlap O = sum_k b_k(x) b_k(x')
+// times a scalar, so Act's V(x') and A(x') after the update are
+//   V = (U - C add O) + C' (E + add O),  A = A + ga O     (see Observe)
+// with no second pass over the weights (the overlap factorises by axis).
 // Not thread-safe.
 #pragma once
 
@@ -115,6 +121,7 @@ class ActorCriticAgent {
   struct Basis {
     int row[7];  // offset of each th row in the weight arrays
     int col = 0;
+    int r0 = 0;  // th row index of row[0]
     double at[7], aw[7];
   };
   void Features(const PendulumState& x, Basis* out) const;
@@ -129,6 +136,8 @@ class ActorCriticAgent {
   double CriticDotW(const Basis& b) const;
   template <int W>
   void UpdateW(double add, double shift, double ga);
+  // sum_k b(x)_k b(x')_k of two windows of width 7 (grid_theta >= 14).
+  double Overlap7(const Basis& x, const Basis& next) const;
   void FlushAll();  // u absorbs C e_hat, e_hat absorbs s
   int Index(int i_theta, int i_omega) const { return i_theta * stride_ + i_omega + o_.window; }
 
@@ -140,6 +149,8 @@ class ActorCriticAgent {
   std::vector<double> e_;           // e_hat: the trace is s_ * e_hat
   double s_ = 1, c_ = 0;            // trace scale s and C
   double decay_e_;                  // 1 - dt / kappa
+  double discount_ = 1;             // 1 - dt / tau
+  double inv_dt_ = 1;               // 1 / dt
   double inv_st_ = 1, inv_sw_ = 1;  // 1 / grid spacing along th and w
   double inv_v_span_ = 1;           // 1 / (V1 - V0)
   double exp_d2_[8];                // exp(-d^2), d = 0..window
@@ -158,6 +169,9 @@ class ActorCriticAgent {
   double v_cur_ = 0;         // V(x) at the last Act
   PendulumState next_x_;     // that state
   bool next_valid_ = false;  // next_ may be reused by Act
+  // V and A at next_x_ after Observe's update (when incremental_): Act's.
+  bool incremental_ = false;  // width 7 and grid_theta >= 14
+  double next_v_ = 0, next_a_ = 0;
 };
 static_assert(PendulumAgentType<ActorCriticAgent>);
 

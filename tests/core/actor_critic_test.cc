@@ -229,5 +229,35 @@ TEST(ActorCriticTest, SparseLazyUpdateEqualsTheDenseAlgorithm) {
   }
 }
 
+TEST(ActorCriticTest, ActAfterObserveMatchesTheDenseAlgorithmAcrossWrapsEdgesAndJumps) {
+  // Act's V(x') and A(x') come from Observe's pass at x' moved by the overlap
+  // of the two windows (the th rows across the wrap at +-pi, the w columns
+  // shifted either way and clamped at the grid's edge, windows apart): fed a
+  // sequence that visits all of these, the torques match the dense algorithm.
+  ActorCriticOptions o;
+  ActorCriticAgent agent(o, TaskInfo{0.01, 5.0, 0.05, 1.0}, 5);
+  DenseActorCritic dense(o, 5);
+  agent.BeginTrial(1);
+  dense.BeginTrial();
+  double max_du = 0, max_u = 0;
+  PendulumState x{3.0, 0.0};
+  for (int k = 0; k < 3000; ++k) {
+    // th across pi both ways (the rows' shift mod grid_theta small or near
+    // it); w swept up and down past the clamp at +-5 pi / 4.
+    const double dth = k % 400 < 200 ? 0.09 : -0.11;
+    PendulumState next{WrapAngle(x.theta + dth), 5.0 * std::sin(0.011 * (k + 1))};
+    if (k % 97 == 96) next.theta = WrapAngle(next.theta + 2.5);  // a jump: no overlap
+    const double u = agent.Act(x);
+    max_du = std::max(max_du, std::abs(u - dense.Act(x)));
+    max_u = std::max(max_u, std::abs(u));
+    const double r = std::sin(0.37 * k);
+    agent.Observe(x, u, 0.0, r, next);
+    dense.Observe(x, r, next);
+    x = next;
+  }
+  EXPECT_GT(max_u, 0.5);  // the actor learned something
+  EXPECT_LT(max_du, 1e-8);
+}
+
 }  // namespace
 }  // namespace mmrl::pendulum
