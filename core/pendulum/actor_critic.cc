@@ -72,9 +72,11 @@ bool UseAvx() {
 // to 6 multiplications, so the basis values b_k (SPEC 7) are within a relative
 // ~3e-15 of the exact Gaussians' (before: ~1e-15).
 namespace {
-inline void AxisGaussians(double q, int win, const double* exp_d2, double* a) {
+template <int W>  // W = 2 win + 1
+inline void AxisGaussians(double q, const double* exp_d2, double* a) {
+  constexpr int win = W / 2;
   double qk = 1;
-  for (int k = 0; k <= 2 * win; ++k) {
+  for (int k = 0; k < W; ++k) {
     a[k] = qk * exp_d2[k < win ? win - k : k - win];
     qk *= q;
   }
@@ -82,7 +84,23 @@ inline void AxisGaussians(double q, int win, const double* exp_d2, double* a) {
 }  // namespace
 
 void ActorCriticAgent::Features(const PendulumState& x, Basis* out) const {
-  const int gt = o_.grid_theta, gw = o_.grid_omega, win = o_.window;
+  switch (width_) {
+    case 3:
+      return FeaturesW<3>(x, out);
+    case 5:
+      return FeaturesW<5>(x, out);
+    default:
+      return FeaturesW<7>(x, out);
+  }
+}
+
+// The window width W = 2 window + 1 known at compile time: the loops unroll
+// and the per-axis values stay in registers until their one store (a pair
+// load of entries just stored one by one stalls).
+template <int W>
+void ActorCriticAgent::FeaturesW(const PendulumState& x, Basis* out) const {
+  constexpr int win = W / 2;
+  const int gt = o_.grid_theta, gw = o_.grid_omega;
   const double st = 2 * kPi / gt;                   // th spacing, centres at -pi + j st
   const double sw = 2 * o_.omega_range / (gw - 1);  // w spacing, centres at -range + j sw
   const double w = std::clamp(x.omega, -o_.omega_range, o_.omega_range);  // [A]
@@ -101,23 +119,24 @@ void ActorCriticAgent::Features(const PendulumState& x, Basis* out) const {
   const internal::V2d z2 = {2 * zt, 2 * zw};
   internal::V2d q;
   internal::FastExpLanes<internal::V2d, internal::V2u>(z2, &q);
-  AxisGaussians(q[0], win, exp_d2_, out->at);
-  AxisGaussians(q[1], win, exp_d2_, out->aw);
+  double at[W], aw[W];
+  AxisGaussians<W>(q[0], exp_d2_, at);
+  AxisGaussians<W>(q[1], exp_d2_, aw);
   double sum_t = 0, sum_w = 0;
   // Row of th centre (it + a - win) mod gt, without an integer division.
   int r = it - win;
   while (r < 0) r += gt;
   while (r >= gt) r -= gt;
   out->r0 = r;
-  for (int a = 0; a < width_; ++a) {
-    sum_t += out->at[a];
+  for (int a = 0; a < W; ++a) {
+    sum_t += at[a];
     out->row[a] = r * stride_;
     if (++r == gt) r = 0;
   }
-  for (int b = 0; b < width_; ++b) {
+  for (int b = 0; b < W; ++b) {
     const int j = iw + b - win;
-    if (j < 0 || j >= gw) out->aw[b] = 0;  // outside the grid: the zero padding
-    sum_w += out->aw[b];
+    if (j < 0 || j >= gw) aw[b] = 0;  // outside the grid: the zero padding
+    sum_w += aw[b];
   }
   out->col = iw;  // padded column of j = iw - win
   // The normalisation sum over the window factorises: b = at aw / (sum_t sum_w),
@@ -125,7 +144,8 @@ void ActorCriticAgent::Features(const PendulumState& x, Basis* out) const {
   // first stage) is ready before the division (e8af1c4 scaled at by 1 / sum_t
   // and aw by 1 / sum_w: b_k apart by ~2 ulp).
   const double norm = 1 / (sum_t * sum_w);
-  for (int b = 0; b < width_; ++b) out->aw[b] *= norm;
+  for (int a = 0; a < W; ++a) out->at[a] = at[a];
+  for (int b = 0; b < W; ++b) out->aw[b] = aw[b] * norm;
 }
 
 namespace {

@@ -125,6 +125,8 @@ class ActorCriticAgent {
     double at[7], aw[7];
   };
   void Features(const PendulumState& x, Basis* out) const;
+  template <int W>
+  void FeaturesW(const PendulumState& x, Basis* out) const;
   double Dot(const std::vector<double>& w, const Basis& b) const;
   double CriticDot(const Basis& b) const;  // sum_k (u_k + C e_hat_k) b_k
   // CriticDot(b) and Dot(wa_, b) at once, for the window width 7.
