@@ -37,7 +37,9 @@ ActorCriticAgent::ActorCriticAgent(const ActorCriticOptions& options, const Task
   MMRL_CHECK(o_.Validate().empty(), o_.Validate());
   width_ = 2 * o_.window + 1;
   stride_ = o_.grid_omega + 2 * o_.window;
-  const size_t k = static_cast<size_t>(o_.grid_theta) * stride_;
+  // One entry past the last row: the width-7 kernels' fourth lane of
+  // columns 4-7 (b = 0 there) may reach it.
+  const size_t k = static_cast<size_t>(o_.grid_theta) * stride_ + 1;
   u_.assign(k, 0.0);
   wa_.assign(k, 0.0);
   e_.assign(k, 0.0);
@@ -243,11 +245,12 @@ inline double SumLanes7(const V4d& lo, const V2d& mid, double x6, const V4d& aw4
   const V2d s = (V2d{p[0], p[1]} + V2d{p[2], p[3]}) + mid * aw_mid;
   return (s[0] + s[1]) + x6 * aw6;
 }
+// Columns 4-6 in one 4-lane operation with a fourth lane 7 that is not
+// summed: lane by lane the same operations as 2 + 1 lanes, the same bits.
 inline void WindowSums7Impl(const int* row, int col, const double* at, const double* aw,
                             const double* u, const double* e, const double* wa, double* out) {
   V4d u_lo = {0, 0, 0, 0}, e_lo = {0, 0, 0, 0}, a_lo = {0, 0, 0, 0};
-  V2d u_mid = {0, 0}, e_mid = {0, 0}, a_mid = {0, 0};
-  double u6 = 0, e6 = 0, a6 = 0;
+  V4d u_hi = {0, 0, 0, 0}, e_hi = {0, 0, 0, 0}, a_hi = {0, 0, 0, 0};
   for (int a = 0; a < 7; ++a) {
     const int off = row[a] + col;
     const double t = at[a];
@@ -258,26 +261,30 @@ inline void WindowSums7Impl(const int* row, int col, const double* at, const dou
     e_lo += t * x4;
     Load4(wa + off, &x4);
     a_lo += t * x4;
-    u_mid += t * Load2(u + off + 4);
-    e_mid += t * Load2(e + off + 4);
-    a_mid += t * Load2(wa + off + 4);
-    u6 += t * u[off + 6];
-    e6 += t * e[off + 6];
-    a6 += t * wa[off + 6];
+    Load4(u + off + 4, &x4);
+    u_hi += t * x4;
+    Load4(e + off + 4, &x4);
+    e_hi += t * x4;
+    Load4(wa + off + 4, &x4);
+    a_hi += t * x4;
   }
   const V4d aw4 = {aw[0], aw[1], aw[2], aw[3]};
   const V2d aw_mid = Pair(aw + 4);
-  out[0] = SumLanes7(u_lo, u_mid, u6, aw4, aw_mid, aw[6]);
-  out[1] = SumLanes7(e_lo, e_mid, e6, aw4, aw_mid, aw[6]);
-  out[2] = SumLanes7(a_lo, a_mid, a6, aw4, aw_mid, aw[6]);
+  out[0] = SumLanes7(u_lo, V2d{u_hi[0], u_hi[1]}, u_hi[2], aw4, aw_mid, aw[6]);
+  out[1] = SumLanes7(e_lo, V2d{e_hi[0], e_hi[1]}, e_hi[2], aw4, aw_mid, aw[6]);
+  out[2] = SumLanes7(a_lo, V2d{a_hi[0], a_hi[1]}, a_hi[2], aw4, aw_mid, aw[6]);
 }
 
 // e += add b, u += shift (add b), wa += ga b on the window (element-wise).
+// Columns 4-7 in one 4-lane operation, b = 0 in lane 7: that cell (the
+// next padded column, or the arrays' extra last entry) gets + 0 (+-0: x + 0
+// is x for every x != 0), so the window's 49 cells get the same bits as
+// with 2 + 1 lanes, in 42 loads and stores instead of 63.
 inline void UpdateWindow7Impl(const int* row, int col, const double* at, const double* aw,
                               double add, double shift, double ga, double* e, double* u,
                               double* wa) {
   const V4d aw4 = {aw[0], aw[1], aw[2], aw[3]};
-  const V2d aw_mid = Pair(aw + 4);
+  const V4d aw_hi = {aw[4], aw[5], aw[6], 0};
   for (int a = 0; a < 7; ++a) {
     const int off = row[a] + col;
     double* er = e + off;
@@ -285,7 +292,7 @@ inline void UpdateWindow7Impl(const int* row, int col, const double* at, const d
     double* ar = wa + off;
     const double ea = add * at[a], aa = ga * at[a];
     const V4d de4 = ea * aw4;
-    const V2d de_mid = ea * aw_mid;
+    const V4d de_hi = ea * aw_hi;
     V4d x;
     Load4(er, &x);
     Store4(er, x + de4);
@@ -293,13 +300,12 @@ inline void UpdateWindow7Impl(const int* row, int col, const double* at, const d
     Store4(ur, x + shift * de4);
     Load4(ar, &x);
     Store4(ar, x + aa * aw4);
-    Store2(er + 4, Load2(er + 4) + de_mid);
-    Store2(ur + 4, Load2(ur + 4) + shift * de_mid);
-    Store2(ar + 4, Load2(ar + 4) + aa * aw_mid);
-    const double de = ea * aw[6];
-    er[6] += de;
-    ur[6] += shift * de;
-    ar[6] += aa * aw[6];
+    Load4(er + 4, &x);
+    Store4(er + 4, x + de_hi);
+    Load4(ur + 4, &x);
+    Store4(ur + 4, x + shift * de_hi);
+    Load4(ar + 4, &x);
+    Store4(ar + 4, x + aa * aw_hi);
   }
 }
 
