@@ -31,6 +31,58 @@ std::string ActorCriticOptions::Validate() const {
   return "";
 }
 
+namespace {
+// atan x by fdlibm's s_atan.c (Sun Microsystems, 1993: its reduction
+// atan x = atan c + atan((x - c) / (1 + c x)) at c = 0.5, 1, 1.5, inf and its
+// 11 minimax coefficients, error < 1 ulp), with the two halves of the
+// polynomial by Estrin's scheme in w = x^4 instead of Horner's rule. It
+// replaces DetAtan (det_math.h) in the actor's squashing function
+// s(z) = (2/pi) atan(pi z / 2) (SPEC 7): at most one division and about half
+// DetAtan's dependent operations, on the step's critical path. Within 2 ulp of
+// DetAtan over 10^6 arguments (tests/core/actor_critic_test.cc; 1 ulp of
+// glibc's atan there, DetAtan 2), so the torque moves by at most ~4e-16
+// relative.
+inline double AtanImpl(double x) {
+  static constexpr double kHi[4] = {4.63647609000806093515e-01, 7.85398163397448278999e-01,
+                                    9.82793723247329054082e-01, 1.57079632679489655800e+00};
+  static constexpr double kLo[4] = {2.26987774529616870924e-17, 3.06161699786838301793e-17,
+                                    1.39033110312309984516e-17, 6.12323399573676603587e-17};
+  constexpr double a0 = 3.33333333333329318027e-01, a1 = -1.99999999998764832476e-01,
+                   a2 = 1.42857142725034663711e-01, a3 = -1.11111104054623557880e-01,
+                   a4 = 9.09088713343650656196e-02, a5 = -7.69187620504482999495e-02,
+                   a6 = 6.66107313738753120669e-02, a7 = -5.83357013379057348645e-02,
+                   a8 = 4.97687799461593236017e-02, a9 = -3.65315727442169155270e-02,
+                   a10 = 1.62858201153657823623e-02;
+  if (!(x == x)) return x;
+  const bool neg = x < 0;
+  double t = neg ? -x : x;
+  int id;
+  if (t < 0.4375) {
+    id = -1;
+  } else if (t < 0.6875) {
+    id = 0;
+    t = (2.0 * t - 1.0) / (2.0 + t);
+  } else if (t < 1.1875) {
+    id = 1;
+    t = (t - 1.0) / (t + 1.0);
+  } else if (t < 2.4375) {
+    id = 2;
+    t = (t - 1.5) / (1.0 + 1.5 * t);
+  } else if (t < 7.3786976294838206464e19) {  // 2^66
+    id = 3;
+    t = -1.0 / t;
+  } else {
+    return neg ? -kHi[3] - kLo[3] : kHi[3] + kLo[3];
+  }
+  const double z = t * t, w = z * z, w2 = w * w, w4 = w2 * w2;
+  const double s1 = z * (((a0 + a2 * w) + (a4 + a6 * w) * w2) + (a8 + a10 * w) * w4);
+  const double s2 = w * (((a1 + a3 * w) + (a5 + a7 * w) * w2) + a9 * w4);
+  const double r = id < 0 ? t - t * (s1 + s2) : kHi[id] - ((t * (s1 + s2) - kLo[id]) - t);
+  return neg ? -r : r;
+}
+}  // namespace
+double ActorAtan(double x) { return AtanImpl(x); }
+
 ActorCriticAgent::ActorCriticAgent(const ActorCriticOptions& options, const TaskInfo& task,
                                    uint64_t seed)
     : o_(options), dt_(task.dt), t_max_(task.t_max), rng_(seed) {
@@ -526,7 +578,7 @@ double ActorCriticAgent::Act(const PendulumState& x) {
   sigma_sum_ += sigma_;
   ++steps_;
   const double z = actor + sigma_ * noise_;
-  return t_max_ * (2 / kPi) * DetAtan(kPi * z / 2);
+  return t_max_ * (2 / kPi) * AtanImpl(kPi * z / 2);
 }
 
 void ActorCriticAgent::Observe(const PendulumState& /*x*/, double /*torque*/, double /*thdd*/,

@@ -177,4 +177,8 @@ class ActorCriticAgent {
 };
 static_assert(PendulumAgentType<ActorCriticAgent>);
 
+// atan x as the actor's squashing function computes it (fdlibm's reduction
+// and coefficients; within 2 ulp of DetAtan). Exposed for its test.
+double ActorAtan(double x);
+
 }  // namespace mmrl::pendulum
