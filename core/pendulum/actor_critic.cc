@@ -129,10 +129,22 @@ namespace {
 template <int W>  // W = 2 win + 1
 inline void AxisGaussians(double q, const double* exp_d2, double* a) {
   constexpr int win = W / 2;
-  double qk = 1;
-  for (int k = 0; k < W; ++k) {
-    a[k] = qk * exp_d2[k < win ? win - k : k - win];
-    qk *= q;
+  // q^k = q^(k/2) q^(k - k/2): a tree of depth 3 for k <= 6, not a chain of 6.
+  double pw[W];
+  pw[0] = 1;
+  if constexpr (W > 1) pw[1] = q;
+  for (int k = 2; k < W; ++k) pw[k] = pw[k / 2] * pw[k - k / 2];
+  for (int k = 0; k < W; ++k) a[k] = pw[k] * exp_d2[k < win ? win - k : k - win];
+}
+// a[0] + ... + a[N - 1] pairwise, (first half) + (second half), the first
+// half the longer: depth 3 for N = 7, not a chain of 6.
+template <int N>
+inline double PairwiseSum(const double* a) {
+  if constexpr (N == 1) {
+    return a[0];
+  } else {
+    constexpr int h = (N + 1) / 2;
+    return PairwiseSum<h>(a) + PairwiseSum<N - h>(a + h);
   }
 }
 }  // namespace
@@ -176,22 +188,22 @@ void ActorCriticAgent::FeaturesW(const PendulumState& x, Basis* out) const {
   double at[W], aw[W];
   AxisGaussians<W>(q[0], exp_d2_, at);
   AxisGaussians<W>(q[1], exp_d2_, aw);
-  double sum_t = 0, sum_w = 0;
   // Row of th centre (it + a - win) mod gt, without an integer division.
   int r = it - win;
   while (r < 0) r += gt;
   while (r >= gt) r -= gt;
   out->r0 = r;
   for (int a = 0; a < W; ++a) {
-    sum_t += at[a];
     out->row[a] = r * stride_;
     if (++r == gt) r = 0;
   }
   for (int b = 0; b < W; ++b) {
     const int j = iw + b - win;
     if (j < 0 || j >= gw) aw[b] = 0;  // outside the grid: the zero padding
-    sum_w += aw[b];
   }
+  // The sums pairwise (e8af1c4 added them in a chain: apart by rounding, a
+  // relative ~1e-16).
+  const double sum_t = PairwiseSum<W>(at), sum_w = PairwiseSum<W>(aw);
   out->col = iw;  // padded column of j = iw - win
   // The normalisation sum over the window factorises: b = at aw / (sum_t sum_w),
   // all of it carried by aw, so that at (the row weights of the dot products'
@@ -253,9 +265,10 @@ inline void Store4(double* p, const V4d& v) { std::memcpy(p, &v, sizeof v); }
 // at_a w_(a, j) per column, then ((p0 + p2) + p4) + ((p1 + p3) + p5) + p6,
 // p_j = acc_j aw_j.
 template <bool kActor>
-inline void WindowDots7Impl(const int* row, int col, const double* at, const double* aw,
-                            const double* u, const double* e, double c, const double* wa, double* v,
-                            double* actor) {
+[[gnu::always_inline]] inline void WindowDots7Impl(const int* row, int col, const double* at,
+                                                   const double* aw, const double* u,
+                                                   const double* e, double c, const double* wa,
+                                                   double* v, double* actor) {
   V4d acc_lo = {0, 0, 0, 0}, act_lo = {0, 0, 0, 0};
   V2d acc_mid = {0, 0}, act_mid = {0, 0};
   double acc6 = 0, act6 = 0;
@@ -299,42 +312,51 @@ inline double SumLanes7(const V4d& lo, const V2d& mid, double x6, const V4d& aw4
 }
 // Columns 4-6 in one 4-lane operation with a fourth lane 7 that is not
 // summed: lane by lane the same operations as 2 + 1 lanes, the same bits.
-inline void WindowSums7Impl(const int* row, int col, const double* at, const double* aw,
-                            const double* u, const double* e, const double* wa, double* out) {
-  V4d u_lo = {0, 0, 0, 0}, e_lo = {0, 0, 0, 0}, a_lo = {0, 0, 0, 0};
-  V4d u_hi = {0, 0, 0, 0}, e_hi = {0, 0, 0, 0}, a_hi = {0, 0, 0, 0};
-  for (int a = 0; a < 7; ++a) {
+[[gnu::always_inline]] inline void WindowSums7Impl(const int* row, int col, const double* at,
+                                                   const double* aw, const double* u,
+                                                   const double* e, const double* wa, double* out) {
+  // Rows 0-3 and 4-6 in two sets of accumulators, added at the end: chains
+  // of 4 and 3 additions instead of 7 (apart from one chain by rounding, a
+  // relative ~1e-16 of sum_k |w_k| b_k).
+  V4d u0 = {}, e0 = {}, w0 = {}, uh0 = {}, eh0 = {}, wh0 = {};  // rows 0-3
+  V4d u1 = {}, e1 = {}, w1 = {}, uh1 = {}, eh1 = {}, wh1 = {};  // rows 4-6
+  auto row_into = [&](int a, V4d& cu, V4d& ce, V4d& cw, V4d& cuh, V4d& ceh, V4d& cwh)
+      __attribute__((always_inline)) {
     const int off = row[a] + col;
     const double t = at[a];
     V4d x4;
     Load4(u + off, &x4);
-    u_lo += t * x4;
+    cu += t * x4;
     Load4(e + off, &x4);
-    e_lo += t * x4;
+    ce += t * x4;
     Load4(wa + off, &x4);
-    a_lo += t * x4;
+    cw += t * x4;
     Load4(u + off + 4, &x4);
-    u_hi += t * x4;
+    cuh += t * x4;
     Load4(e + off + 4, &x4);
-    e_hi += t * x4;
+    ceh += t * x4;
     Load4(wa + off + 4, &x4);
-    a_hi += t * x4;
-  }
+    cwh += t * x4;
+  };
+  for (int a = 0; a < 4; ++a) row_into(a, u0, e0, w0, uh0, eh0, wh0);
+  for (int a = 4; a < 7; ++a) row_into(a, u1, e1, w1, uh1, eh1, wh1);
+  const V4d acc[2][3] = {{u0 + u1, e0 + e1, w0 + w1}, {uh0 + uh1, eh0 + eh1, wh0 + wh1}};
   const V4d aw4 = {aw[0], aw[1], aw[2], aw[3]};
   const V2d aw_mid = Pair(aw + 4);
-  out[0] = SumLanes7(u_lo, V2d{u_hi[0], u_hi[1]}, u_hi[2], aw4, aw_mid, aw[6]);
-  out[1] = SumLanes7(e_lo, V2d{e_hi[0], e_hi[1]}, e_hi[2], aw4, aw_mid, aw[6]);
-  out[2] = SumLanes7(a_lo, V2d{a_hi[0], a_hi[1]}, a_hi[2], aw4, aw_mid, aw[6]);
+  for (int i = 0; i < 3; ++i) {
+    const V4d& lo = acc[0][i];
+    const V4d& hi = acc[1][i];
+    out[i] = SumLanes7(lo, V2d{hi[0], hi[1]}, hi[2], aw4, aw_mid, aw[6]);
+  }
 }
 
-// e += add b, u += shift (add b), wa += ga b on the window (element-wise).
 // Columns 4-7 in one 4-lane operation, b = 0 in lane 7: that cell (the
 // next padded column, or the arrays' extra last entry) gets + 0 (+-0: x + 0
 // is x for every x != 0), so the window's 49 cells get the same bits as
 // with 2 + 1 lanes, in 42 loads and stores instead of 63.
-inline void UpdateWindow7Impl(const int* row, int col, const double* at, const double* aw,
-                              double add, double shift, double ga, double* e, double* u,
-                              double* wa) {
+[[gnu::always_inline]] inline void UpdateWindow7Impl(const int* row, int col, const double* at,
+                                                     const double* aw, double add, double shift,
+                                                     double ga, double* e, double* u, double* wa) {
   const V4d aw4 = {aw[0], aw[1], aw[2], aw[3]};
   const V4d aw_hi = {aw[4], aw[5], aw[6], 0};
   for (int a = 0; a < 7; ++a) {
@@ -361,7 +383,9 @@ inline void UpdateWindow7Impl(const int* row, int col, const double* at, const d
   }
 }
 
-// The AVX builds (the Impl functions inlined into a caller compiled for AVX).
+// The AVX builds: the Impl functions inlined into a caller compiled for AVX
+// (always: out of line they are built without AVX and pass 4-lane vectors
+// through memory, 1.5x slower in all).
 #define MMRL_WINDOW_KERNELS(ATTR, SUFFIX)                                                          \
   ATTR void WindowCritic7##SUFFIX(const int* row, int col, const double* at, const double* aw,     \
                                   const double* u, const double* e, double c, double* v) {         \
@@ -611,14 +635,16 @@ void ActorCriticAgent::Observe(const PendulumState& /*x*/, double /*torque*/, do
   s_ *= decay_e_;
   const double add = dt_ / s_, shift = -c_;
   // dwA/dt = eta_A delta n b(x).
-  const double ga = o_.eta_actor * delta * noise_ * dt_;
+  // The factors without delta multiplied first (off the chain that waits on
+  // delta; e8af1c4 multiplied left to right: apart by ~1 ulp).
+  const double ga = (o_.eta_actor * noise_ * dt_) * delta;
   if (width_ == 7) {
     UpdateW<7>(add, shift, ga);
   } else {
     UpdateW<0>(add, shift, ga);
   }
   // dw/dt = eta delta e for every k: w += g s e_hat, i.e. C += g s.
-  c_ += o_.eta * delta * dt_ * s_;
+  c_ += (o_.eta * dt_ * s_) * delta;  // in that order as ga above
   if (incremental_) {
     // The update moved u by shift add b(x), e_hat by add b(x) and wA by
     // ga b(x) on x's window, so at x' (O = sum_k b_k(x) b_k(x')):
