@@ -122,9 +122,10 @@ bool UseAvx() {
 // so a_(d + win) = q^(d + win) exp(-d^2), k = d + win = 0..2 win: one
 // exponential per axis, both axes' in one 2-lane FastExp (core/util/fast_math.h,
 // FastExp's bits; |2 z| <= 1.01, inside its range). Computed differently
-// from e8af1c4 (which took q and exp(-2 z) and scaled by q^-win): q^k is up
-// to 6 multiplications, so the basis values b_k (SPEC 7) are within a relative
-// ~3e-15 of the exact Gaussians' (before: ~1e-15).
+// from e8af1c4 (which took q and exp(-2 z) and scaled by q^-win): q^6
+// carries six times q's error (FastExp's, ~2 ulp) and three roundings of its
+// tree, so the basis values b_k (SPEC 7) are within a relative ~3e-15 of the
+// exact Gaussians' (before: ~1e-15).
 namespace {
 template <int W>  // W = 2 win + 1
 inline void AxisGaussians(double q, const double* exp_d2, double* a) {
@@ -301,23 +302,23 @@ template <bool kActor>
   }
 }
 
-// The three sums U = sum_k u_k b_k, E = sum_k e_k b_k, A = sum_k wa_k b_k
-// of one pass, each in WindowDots7Impl's order (columns in lanes, then
-// ((p0 + p2) + p4) + ((p1 + p3) + p5) + p6).
+// p_j = acc_j aw_j summed ((p0 + p2) + p4) + ((p1 + p3) + p5) + p6, as
+// WindowDots7Impl.
 inline double SumLanes7(const V4d& lo, const V2d& mid, double x6, const V4d& aw4, const V2d& aw_mid,
                         double aw6) {
   const V4d p = lo * aw4;
   const V2d s = (V2d{p[0], p[1]} + V2d{p[2], p[3]}) + mid * aw_mid;
   return (s[0] + s[1]) + x6 * aw6;
 }
-// Columns 4-6 in one 4-lane operation with a fourth lane 7 that is not
-// summed: lane by lane the same operations as 2 + 1 lanes, the same bits.
+// The three sums U = sum_k u_k b_k, E = sum_k e_k b_k, A = sum_k wa_k b_k of
+// one pass over the window: acc_j = sum_a at_a x_(a, j) per column, columns
+// 0-3 and 4-7 in 4-lane registers (lane 7 not summed), then SumLanes7.
 [[gnu::always_inline]] inline void WindowSums7Impl(const int* row, int col, const double* at,
                                                    const double* aw, const double* u,
                                                    const double* e, const double* wa, double* out) {
   // Rows 0-3 and 4-6 in two sets of accumulators, added at the end: chains
-  // of 4 and 3 additions instead of 7 (apart from one chain by rounding, a
-  // relative ~1e-16 of sum_k |w_k| b_k).
+  // of 4 and 3 additions instead of WindowDots7Impl's 7 (apart from one chain
+  // by rounding, a relative ~1e-16 of sum_k |x_k| b_k).
   V4d u0 = {}, e0 = {}, w0 = {}, uh0 = {}, eh0 = {}, wh0 = {};  // rows 0-3
   V4d u1 = {}, e1 = {}, w1 = {}, uh1 = {}, eh1 = {}, wh1 = {};  // rows 4-6
   auto row_into = [&](int a, V4d& cu, V4d& ce, V4d& cw, V4d& cuh, V4d& ceh, V4d& cwh)
