@@ -31,9 +31,12 @@ BENCHMARK(BM_Rk4Step);
 
 // Whole 20-s trials (2000 steps) of a learning agent after 20 warm-up trials.
 template <class Agent>
-void AgentSteps(benchmark::State& state, const typename Agent::Options& options) {
-  PendulumOptions env;
-  env.R = 0.05;
+void AgentSteps(
+    benchmark::State& state, const typename Agent::Options& options, PendulumOptions env = [] {
+      PendulumOptions e;
+      e.R = 0.05;
+      return e;
+    }()) {
   PendulumRun<Agent> run(env, options, 1);
   TrialMetrics m;
   for (int t = 0; t < 20; ++t) run.RunTrial(&m);
@@ -50,6 +53,25 @@ void BM_Mlqc(benchmark::State& state) {
   AgentSteps<MlqcAgent>(state, o);
 }
 BENCHMARK(BM_Mlqc)->Arg(2)->Arg(8)->Unit(benchmark::kMillisecond);
+// Figure 8's MLQC(4) (sweeps/figure8.json): the dynamics by covariance RLS
+// with forgetting over 10 s, b learned, torque noise, 40-s trials, the switch
+// after trial 50 (the trials measured run on from trial 21).
+void BM_MlqcRls(benchmark::State& state) {
+  MlqcOptions o;
+  o.modules = static_cast<int>(state.range(0));
+  o.learn_b = true;
+  o.torque_noise = 1.0;
+  o.torque_scale = 0.2;
+  o.sigma0 = 10;
+  o.anneal_eta = 0.1;
+  o.dyn_rule = LearningRule::kRlsForget;
+  o.forget_time = 10;
+  PendulumOptions env;
+  env.trial_time = 40;
+  env.switch_trial = 50;
+  AgentSteps<MlqcAgent>(state, o, env);
+}
+BENCHMARK(BM_MlqcRls)->Arg(4)->Unit(benchmark::kMillisecond);
 void BM_ActorCritic(benchmark::State& state) {
   AgentSteps<ActorCriticAgent>(state, ActorCriticOptions{});
 }

@@ -10,6 +10,7 @@ add_library(mmrl_core STATIC
   hunting/specialisation.cc
   pendulum/pendulum_env.cc
   pendulum/actor_critic.cc
+  pendulum/learner.cc
   pendulum/mlqc.cc
   pendulum/optimum.cc
   pendulum/riccati.cc)

@@ -19,6 +19,16 @@
 
 namespace mmrl::pendulum {
 
+namespace learner_detail {
+// WeightedLearner<4>::UpdateOther's covariance RLS step (w, and P
+// column-major) in vector lanes (learner.cc), the bits of the scalar code it
+// replaces; AVX when the CPU has it, else SSE2: the same bits
+// (tests/core/learner_test.cc).
+void RlsUpdate4(double* p, double* w, const double* phi, double y, double lambda, double f);
+// Test hook: false keeps RlsUpdate4 on SSE2 lanes.
+void AllowWideRlsLanes(bool allowed);
+}  // namespace learner_detail
+
 enum class LearningRule { kLms = 0, kNlms = 1, kRls = 2, kRlsForget = 3 };
 
 inline constexpr EnumName<LearningRule> kLearningRuleNames[] = {
@@ -90,6 +100,16 @@ class WeightedLearner {
   }
   [[gnu::noinline]] void UpdateOther(const Vec& phi, double y, double lambda, double dt,
                                      double rate_scale) {
+    if constexpr (N == 4) {
+      if (IsRls()) {
+        // MLQC's dynamics (eq 39) under B2 and Figure 8: the RLS case below
+        // in vector lanes, the same bits (learner_detail::RlsUpdate4).
+        const double f = o_.rule == LearningRule::kRlsForget ? 1.0 - dt / o_.forget_time : 1.0;
+        if (f == 1.0 && lambda < 1e-12) return;
+        learner_detail::RlsUpdate4(P_.data(), w_.data(), phi.data(), y, lambda, f);
+        return;
+      }
+    }
     const double e = y - w_.dot(phi);
     switch (o_.rule) {
       case LearningRule::kLms:

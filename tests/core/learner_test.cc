@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include <gtest/gtest.h>
 
@@ -97,6 +98,93 @@ TEST(LearnerTest, InformationFormIsIgnoredByTheGradientRules) {
     }
     EXPECT_EQ(a.w(), b.w());
     EXPECT_NE(a.w(), Vec7::Zero());
+  }
+}
+
+// The covariance form's update for N = 4 as it was written before the vector
+// lanes (learner_detail::CovarianceDowndate4): the scalar loop over mirrored pairs.
+struct ScalarRls4 {
+  using Vec4 = Eigen::Vector4d;
+  Vec4 w;
+  Eigen::Matrix4d P = Eigen::Matrix4d::Identity() * 100.0;
+  double forget_time;
+  void Update(const Vec4& phi, double y, double lambda, double dt) {
+    const double e = y - w.dot(phi);
+    const double f = forget_time > 0 ? 1.0 - dt / forget_time : 1.0;
+    if (f == 1.0 && lambda < 1e-12) return;
+    const Vec4 pphi = P * phi;
+    const double denom = f + lambda * phi.dot(pphi);
+    const Vec4 k = (lambda / denom) * pphi;
+    w += k * e;
+    for (int j = 0; j < 4; ++j) {
+      for (int i = 0; i < j; ++i) {
+        double a = P(i, j) - k(i) * pphi(j);
+        double b = P(j, i) - k(j) * pphi(i);
+        if (f != 1.0) {
+          a /= f;
+          b /= f;
+        }
+        P(i, j) = P(j, i) = 0.5 * (a + b);
+      }
+      double d = P(j, j) - k(j) * pphi(j);
+      if (f != 1.0) d /= f;
+      P(j, j) = d;
+    }
+  }
+  void Transform(const Eigen::Matrix4d& T) {
+    w = T.transpose() * w;
+    P = T.transpose() * P * T;
+  }
+};
+
+bool SameBits(const double* a, const double* b, int n) {
+  return std::memcmp(a, b, sizeof(double) * static_cast<size_t>(n)) == 0;
+}
+
+// MLQC's dynamics regressors (eq 39: t, w, T / Tmax, 1) along a wandering
+// state, through re-centrings as MlqcAgent::Recentre builds them: the vector
+// lanes (AVX and SSE2) give the scalar loop's w and P bit for bit.
+void ExpectLanesAreTheLoop(bool avx, double forget_time) {
+  learner_detail::AllowWideRlsLanes(avx);
+  const LearningRule rule = forget_time > 0 ? LearningRule::kRlsForget : LearningRule::kRls;
+  const Eigen::Vector4d w0(3.0, 0.0, 0.2, 0.0);
+  WeightedLearner<4> lanes(LearnerOptions{rule, 1.0, forget_time, 100.0, false}, w0);
+  ScalarRls4 loop{w0, Eigen::Matrix4d::Identity() * 100.0, forget_time};
+  Rng rng(7);
+  double t = 0.3, w = 0, centre = 0;  // the local angle is t - centre
+  int differ = 0;
+  for (int k = 1; k <= 100000; ++k) {
+    t = std::clamp(t + 0.01 * w, -3.0, 3.0);
+    w = std::clamp(w + 0.3 * (2 * rng.Uniform() - 1) - 0.01 * t, -8.0, 8.0);
+    const double torque = 5 * (2 * rng.Uniform() - 1);
+    const Eigen::Vector4d phi(t - centre, w, 0.2 * torque, 1.0);
+    const double y = -9.8 * t - 0.1 * w + torque + 0.01 * (2 * rng.Uniform() - 1);
+    const double u = rng.Uniform();
+    const double lambda = u < 0.3 ? 1e-14 * u : (u < 0.6 ? 1 - 1e-9 * u : u);
+    lanes.Update(phi, y, lambda, 0.01);
+    loop.Update(phi, y, lambda, 0.01);
+    if (k % 2000 == 0) {
+      Eigen::Matrix4d td = Eigen::Matrix4d::Identity();
+      td(0, 3) = 0.3 * (2 * rng.Uniform() - 1);
+      centre += td(0, 3);
+      lanes.Transform(td);
+      loop.Transform(td);
+    }
+    const Eigen::Matrix4d p = lanes.P();
+    if (!SameBits(lanes.w().data(), loop.w.data(), 4) || !SameBits(p.data(), loop.P.data(), 16)) {
+      ++differ;
+    }
+  }
+  learner_detail::AllowWideRlsLanes(true);
+  EXPECT_EQ(differ, 0);
+  EXPECT_LT(std::abs(lanes.w()(0) + 9.8), 0.5);  // the fit finds the slope (not vacuous)
+}
+
+TEST(LearnerTest, CovarianceRlsOfFourInLanesIsTheScalarLoop) {
+  for (const bool avx : {true, false}) {
+    ExpectLanesAreTheLoop(avx, 10.0);  // Figure 8's forgetting
+    ExpectLanesAreTheLoop(avx, 20.0);  // B2's
+    ExpectLanesAreTheLoop(avx, 0.0);   // no forgetting: no division
   }
 }
 
