@@ -72,8 +72,10 @@ MlqcOptions PaperOptions() {
 }
 
 MlqcAgent::MlqcAgent(const MlqcOptions& options, const TaskInfo& task, uint64_t seed)
-    : o_(options), task_(task), rng_(seed), sigma_(options.sigma0) {
+    : o_(options), task_(task), rng_(seed) {
   MMRL_CHECK(o_.Validate().empty(), o_.Validate());
+  SetSigma(options.sigma0);
+  TellCondition(0);
   const int n = o_.modules;
   mods_.resize(n);
   lambda_.assign(n, 1.0 / n);
@@ -280,49 +282,56 @@ void MlqcAgent::Responsibilities(const PendulumState& x, double* lambda) const {
 
 void MlqcAgent::ResponsibilitiesFromPrior(const double* log_prior, double* lambda) const {
   const int n = o_.modules;
-  const double inv2s2 = 1.0 / (2 * sigma_ * sigma_);
-  double mx = -1e300;
+  const double inv2s2 = inv2s2_;  // 1 / (2 sigma^2)
   const bool oracle = o_.oracle_condition;
-  for (int i = 0; i < n; ++i) {
-    if (oracle && ModuleCondition(i) != condition_) continue;  // lambda_i = 0 below
-    lambda[i] = log_prior[i] - mods_[i].E * inv2s2;            // eq 21 with the prior of eq 28 [A]
-    mx = std::max(mx, lambda[i]);
-  }
   // exp(lambda_i - mx) by FastExp (core/util/fast_math.h): within 2 ulp of
   // DetExp (relative 4.4e-16), on a chain of about half DetExp's length. The
   // module at the maximum has exp(0) = 1 exactly (FastExp(0) is 1), so it
   // needs no exponential: for n = 2, one per call.
+  if (n == 2 && !oracle) {
+    // The loops below for two modules, in registers (their reload of lambda
+    // as a pair just after two single stores waited for the stores).
+    const double l0 = log_prior[0] - mods_[0].E * inv2s2;  // eq 21 with the prior of eq 28 [A]
+    const double l1 = log_prior[1] - mods_[1].E * inv2s2;
+    const double mx = std::max(std::max(-1e300, l0), l1);
+    const double e0 = l0 == mx ? 1.0 : FastExp(l0 - mx);
+    const double e1 = l1 == mx ? 1.0 : FastExp(l1 - mx);
+    double sum = 0;
+    sum += e0;
+    sum += e1;
+    lambda[0] = e0 / sum;
+    lambda[1] = e1 / sum;
+    return;
+  }
+  double l[64];
+  double mx = -1e300;
+  for (int i = 0; i < n; ++i) {
+    if (oracle && off_[i]) continue;            // lambda_i = 0 below
+    l[i] = log_prior[i] - mods_[i].E * inv2s2;  // eq 21 with the prior of eq 28 [A]
+    mx = std::max(mx, l[i]);
+  }
   double sum = 0;
   if (n >= 4) {
     double w[64];
-    for (int i = 0; i < n; ++i) {
-      w[i] = oracle && ModuleCondition(i) != condition_ ? 0.0 : lambda[i] - mx;
-    }
+    for (int i = 0; i < n; ++i) w[i] = oracle && off_[i] ? 0.0 : l[i] - mx;
     FastExpN(w, w, n);
     for (int i = 0; i < n; ++i) {
-      if (oracle && ModuleCondition(i) != condition_) {
-        lambda[i] = 0;
-        continue;
-      }
-      lambda[i] = w[i];
-      sum += lambda[i];
+      if (!(oracle && off_[i])) sum += w[i];
     }
-  } else {
-    for (int i = 0; i < n; ++i) {
-      if (oracle && ModuleCondition(i) != condition_) {
-        lambda[i] = 0;
-        continue;
-      }
-      lambda[i] = lambda[i] == mx ? 1.0 : FastExp(lambda[i] - mx);
-      sum += lambda[i];
-    }
-  }
-  if (n >= 4) {
     // One reciprocal for the n quotients (each within 1 ulp of lambda_i / sum).
     const double inv_sum = 1 / sum;
-    for (int i = 0; i < n; ++i) lambda[i] *= inv_sum;
+    for (int i = 0; i < n; ++i) lambda[i] = (oracle && off_[i] ? 0.0 : w[i]) * inv_sum;
   } else {
-    for (int i = 0; i < n; ++i) lambda[i] /= sum;
+    double e[4];
+    for (int i = 0; i < n; ++i) {
+      if (oracle && off_[i]) {
+        e[i] = 0;
+        continue;
+      }
+      e[i] = l[i] == mx ? 1.0 : FastExp(l[i] - mx);
+      sum += e[i];
+    }
+    for (int i = 0; i < n; ++i) lambda[i] = e[i] / sum;
   }
 }
 
@@ -431,8 +440,8 @@ void MlqcAgent::Observe(const PendulumState& x, double torque, double thdd, doub
 void MlqcAgent::EndTrial(double upright_time) {
   // Eq 48: sigma_{k+1} = eta a E_k + (1 - eta) sigma_k, E_k the mean |error| [A].
   const double ek = steps_ > 0 ? err_sum_ / steps_ : 0.0;
-  sigma_ = o_.anneal_eta * o_.anneal_a * ek + (1 - o_.anneal_eta) * sigma_;
-  sigma_ = std::max(sigma_, 1e-6);  // keeps 1/sigma^2 finite (never binding in practice)
+  const double sigma = o_.anneal_eta * o_.anneal_a * ek + (1 - o_.anneal_eta) * sigma_;
+  SetSigma(std::max(sigma, 1e-6));  // keeps 1/sigma^2 finite (never binding in practice)
   streak_ = upright_time >= o_.success_time ? streak_ + 1 : 0;
   if (streak_ >= o_.learned_streak) learned_ = true;
 }

@@ -189,7 +189,12 @@ class MlqcAgent {
   void BeginTrial(int trial);
   // The trial's true condition (PendulumRun tells it after each reset); only
   // oracle_condition reads it.
-  void TellCondition(int condition) { condition_ = condition; }
+  void TellCondition(int condition) {
+    condition_ = condition;
+    for (int i = 0; i < o_.modules; ++i) {
+      off_[i] = o_.oracle_condition && ModuleCondition(i) != condition_;
+    }
+  }
   // The condition module i serves under oracle_condition and exact_models.
   int ModuleCondition(int i) const { return i * task_.num_conditions / o_.modules; }
   // Torque for state x (before clipping by the env; already clipped to Tmax).
@@ -248,11 +253,17 @@ class MlqcAgent {
   void set_error(int i, double e) { mods_[i].E = e; }
   // lambda at x from the current E_i and the spatial prior (eqs 21, 28).
   void Responsibilities(const PendulumState& x, double* lambda) const;
-  void set_sigma(double s) { sigma_ = s; }
+  void set_sigma(double s) { SetSigma(s); }
 
  private:
   void SolveAll();
   bool SolveModule(int i);
+  // sigma and eq 21's 1 / (2 sigma^2) with it (the quotient once per change,
+  // not per step: sigma changes between trials, eq 48).
+  void SetSigma(double s) {
+    sigma_ = s;
+    inv2s2_ = 1.0 / (2 * sigma_ * sigma_);
+  }
   void Recentre(int i, double new_centre);
   double LocalTheta(int i, double theta) const { return WrapAngle(theta - mods_[i].theta_c); }
   // The regressors and the prediction from the local angle t = LocalTheta(i, theta).
@@ -288,7 +299,11 @@ class MlqcAgent {
   std::vector<double> step_local_theta_, step_d0_, step_log_prior_;
   PendulumState step_x_;
   bool step_valid_ = false;
-  double sigma_;
+  double sigma_ = 0;
+  double inv2s2_ = 0;  // 1 / (2 sigma_^2)
+  // oracle_condition: off_[i] says module i serves another condition than the
+  // trial's (lambda_i = 0; TellCondition sets it, not eq 21 at every step).
+  std::array<bool, 64> off_{};
   double err_sum_ = 0;  // sum over the trial of |thdd - mixture prediction|
   int steps_ = 0;
   int steps_since_solve_ = 0;
