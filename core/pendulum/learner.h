@@ -89,7 +89,14 @@ class WeightedLearner {
         const double sq = (phi(0) * phi(0) + phi(2) * phi(2)) + (phi(1) * phi(1) + phi(3) * phi(3));
         const double e = y - dot;
         const double g = o_.eta * rate_scale * lambda * e * dt / (1.0 + sq);
-        for (int i = 0; i < 4; ++i) w_(i) += g * phi(i);
+        // w stored by pairs, as MlqcAgent::Observe copies it next (a pair
+        // load of two single stores waits for both).
+        using V2d = double __attribute__((vector_size(16)));
+        using V2dU = double __attribute__((vector_size(16), aligned(8)));
+        const V2d w01 = {w_(0) + g * phi(0), w_(1) + g * phi(1)};
+        const V2d w23 = {w_(2) + g * phi(2), w_(3) + g * phi(3)};
+        *reinterpret_cast<V2dU*>(w_.data()) = w01;
+        *reinterpret_cast<V2dU*>(w_.data() + 2) = w23;
       } else {
         const double e = y - w_.dot(phi);
         w_ += (o_.eta * rate_scale * lambda * e * dt / (1.0 + phi.squaredNorm())) * phi;

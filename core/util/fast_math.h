@@ -13,6 +13,7 @@
 // each result pays (the pendulum's RK4 stages, eq 21's responsibilities).
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 
@@ -135,13 +136,25 @@ inline void FastExpN(const double* x, double* out, int n) {
 // quadrants, det_math.h SinCosWith; the kernels by Estrin). Accurate for
 // |x| < 1e5, as DetSinCos. FastSin and FastCos evaluate only the kernel they
 // need: FastSinCos's bits.
+// Below kNoReductionLimit (< pi/4 with room) ReduceHalfPi gives k = +0, so
+// r = x exactly and quadrant 0: the kernels take x directly, the same bits
+// without the reduction's chain of five dependent operations (an RK4 stage
+// of a pendulum near the bottom waits on it).
+inline constexpr double kNoReductionLimit = 0.78;
 inline void FastSinCos(double x, double* s, double* c) {
+  if (std::fabs(x) < kNoReductionLimit) {
+    *s = internal::SinKernelEstrin(x);
+    *c = internal::CosKernelEstrin(x);
+    return;
+  }
   internal::SinCosWith<internal::SinKernelEstrin, internal::CosKernelEstrin>(x, s, c);
 }
 inline double FastSin(double x) {
+  if (std::fabs(x) < kNoReductionLimit) return internal::SinKernelEstrin(x);
   return internal::SinWith<internal::SinKernelEstrin, internal::CosKernelEstrin>(x);
 }
 inline double FastCos(double x) {
+  if (std::fabs(x) < kNoReductionLimit) return internal::CosKernelEstrin(x);
   return internal::CosWith<internal::SinKernelEstrin, internal::CosKernelEstrin>(x);
 }
 

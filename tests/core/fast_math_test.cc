@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -104,6 +105,38 @@ TEST(FastMathTest, SinCosAreWithinOneUlpOfDetSinCos) {
   EXPECT_TRUE(std::isnan(FastSin(std::numeric_limits<double>::quiet_NaN())));
   EXPECT_EQ(FastSin(0.0), 0.0);
   EXPECT_EQ(FastCos(0.0), 1.0);
+}
+
+// The small-angle path (no reduction below kNoReductionLimit) gives the bits
+// of the reduced path: over the whole range, at its edge and at -0.
+TEST(FastMathTest, SmallAnglesSkipTheReductionWithTheSameBits) {
+  using internal::CosKernelEstrin;
+  using internal::SinKernelEstrin;
+  const auto same = [](double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; };
+  Rng rng(29);
+  std::vector<double> xs = {0.0,
+                            -0.0,
+                            kNoReductionLimit,
+                            -kNoReductionLimit,
+                            std::nextafter(kNoReductionLimit, 0.0),
+                            -std::nextafter(kNoReductionLimit, 0.0),
+                            1e-300,
+                            -5e-324};
+  for (int i = 0; i < 1000000; ++i) xs.push_back((2 * rng.Uniform() - 1) * kNoReductionLimit);
+  int differ = 0;
+  for (const double x : xs) {
+    double s, c, rs, rc;
+    FastSinCos(x, &s, &c);
+    internal::SinCosWith<SinKernelEstrin, CosKernelEstrin>(x, &rs, &rc);
+    const double rsin = internal::SinWith<SinKernelEstrin, CosKernelEstrin>(x);
+    const double rcos = internal::CosWith<SinKernelEstrin, CosKernelEstrin>(x);
+    if (!same(s, rs) || !same(c, rc) || !same(FastSin(x), rsin) || !same(FastCos(x), rcos)) {
+      ++differ;
+    }
+  }
+  EXPECT_EQ(differ, 0);
+  // The limit leaves room below pi/4: its multiple of 2/pi rounds to k = 0.
+  EXPECT_LT(kNoReductionLimit * 6.36619772367581382433e-01, 0.5);
 }
 
 }  // namespace
