@@ -136,25 +136,50 @@ inline void FastExpN(const double* x, double* out, int n) {
 // quadrants, det_math.h SinCosWith; the kernels by Estrin). Accurate for
 // |x| < 1e5, as DetSinCos. FastSin and FastCos evaluate only the kernel they
 // need: FastSinCos's bits.
-// Below kNoReductionLimit (< pi/4 with room) ReduceHalfPi gives k = +0, so
-// r = x exactly and quadrant 0: the kernels take x directly, the same bits
-// without the reduction's chain of five dependent operations (an RK4 stage
-// of a pendulum near the bottom waits on it).
+// Two ranges where ReduceHalfPi's k is known without computing it, for the
+// same bits with a shorter chain (an RK4 stage waits on each sine):
+//  |x| < kNoReductionLimit (< pi/4 with room): k = +0, so r = x exactly and
+//    quadrant 0: the kernels take x directly (the pendulum near the bottom).
+//  kTopLow < |x| < kTopHigh: x 2/pi rounds to k = +-2 (quadrant 2), so r is
+//    ReduceHalfPi's ((x - k c1) - k c2) - k c3 with k = +-2 exactly, without
+//    the rounding of x 2/pi before it (the pendulum near the top).
 inline constexpr double kNoReductionLimit = 0.78;
+inline constexpr double kTopLow = 2.36, kTopHigh = 3.9;
+namespace internal {
+inline double TopRemainder(double x) {
+  constexpr double kPio2_1 = 1.57079632673412561417e+00;  // ReduceHalfPi's
+  constexpr double kPio2_2 = 6.07710050630396597660e-11;
+  constexpr double kPio2_3 = 2.02226624871116645580e-21;
+  const double k = x < 0 ? -2.0 : 2.0;
+  return ((x - k * kPio2_1) - k * kPio2_2) - k * kPio2_3;
+}
+inline bool InTop(double ax) { return ax > kTopLow && ax < kTopHigh; }
+}  // namespace internal
 inline void FastSinCos(double x, double* s, double* c) {
-  if (std::fabs(x) < kNoReductionLimit) {
+  const double ax = std::fabs(x);
+  if (ax < kNoReductionLimit) {
     *s = internal::SinKernelEstrin(x);
     *c = internal::CosKernelEstrin(x);
+    return;
+  }
+  if (internal::InTop(ax)) {
+    const double r = internal::TopRemainder(x);
+    *s = -internal::SinKernelEstrin(r);
+    *c = -internal::CosKernelEstrin(r);
     return;
   }
   internal::SinCosWith<internal::SinKernelEstrin, internal::CosKernelEstrin>(x, s, c);
 }
 inline double FastSin(double x) {
-  if (std::fabs(x) < kNoReductionLimit) return internal::SinKernelEstrin(x);
+  const double ax = std::fabs(x);
+  if (ax < kNoReductionLimit) return internal::SinKernelEstrin(x);
+  if (internal::InTop(ax)) return -internal::SinKernelEstrin(internal::TopRemainder(x));
   return internal::SinWith<internal::SinKernelEstrin, internal::CosKernelEstrin>(x);
 }
 inline double FastCos(double x) {
-  if (std::fabs(x) < kNoReductionLimit) return internal::CosKernelEstrin(x);
+  const double ax = std::fabs(x);
+  if (ax < kNoReductionLimit) return internal::CosKernelEstrin(x);
+  if (internal::InTop(ax)) return -internal::CosKernelEstrin(internal::TopRemainder(x));
   return internal::CosWith<internal::SinKernelEstrin, internal::CosKernelEstrin>(x);
 }
 

@@ -107,9 +107,10 @@ TEST(FastMathTest, SinCosAreWithinOneUlpOfDetSinCos) {
   EXPECT_EQ(FastCos(0.0), 1.0);
 }
 
-// The small-angle path (no reduction below kNoReductionLimit) gives the bits
-// of the reduced path: over the whole range, at its edge and at -0.
-TEST(FastMathTest, SmallAnglesSkipTheReductionWithTheSameBits) {
+// The short paths (no reduction below kNoReductionLimit, k = +-2 known
+// between kTopLow and kTopHigh) give the bits of the reduced path: over the
+// ranges, at their edges and at -0.
+TEST(FastMathTest, SmallAndTopAnglesSkipTheReductionWithTheSameBits) {
   using internal::CosKernelEstrin;
   using internal::SinKernelEstrin;
   const auto same = [](double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; };
@@ -122,7 +123,14 @@ TEST(FastMathTest, SmallAnglesSkipTheReductionWithTheSameBits) {
                             -std::nextafter(kNoReductionLimit, 0.0),
                             1e-300,
                             -5e-324};
+  for (const double e : {kTopLow, kTopHigh}) {
+    for (const double x : {e, std::nextafter(e, 0.0), std::nextafter(e, 10.0)}) {
+      xs.push_back(x);
+      xs.push_back(-x);
+    }
+  }
   for (int i = 0; i < 1000000; ++i) xs.push_back((2 * rng.Uniform() - 1) * kNoReductionLimit);
+  for (int i = 0; i < 1000000; ++i) xs.push_back((2 * rng.Uniform() - 1) * 4.5);
   int differ = 0;
   for (const double x : xs) {
     double s, c, rs, rc;
@@ -137,6 +145,8 @@ TEST(FastMathTest, SmallAnglesSkipTheReductionWithTheSameBits) {
   EXPECT_EQ(differ, 0);
   // The limit leaves room below pi/4: its multiple of 2/pi rounds to k = 0.
   EXPECT_LT(kNoReductionLimit * 6.36619772367581382433e-01, 0.5);
+  EXPECT_GT(kTopLow * 6.36619772367581382433e-01, 1.5);
+  EXPECT_LT(kTopHigh * 6.36619772367581382433e-01, 2.5);
 }
 
 }  // namespace
