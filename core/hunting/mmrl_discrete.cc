@@ -67,13 +67,20 @@ void MmrlAgent::BeginTrial() {
 }
 
 void MmrlAgent::ActionValues(int state, double* q) const {
+  if (options_.modules == 4) return ActionValuesN<4>(state, q);
+  ActionValuesN<0>(state, q);
+}
+
+template <int kN>
+void MmrlAgent::ActionValuesN(int state, double* q) const {
+  const int n = kN > 0 ? kN : options_.modules;
   for (int u = 0; u < kNumActions; ++u) q[u] = 0;
   // ev[i][u] = sum_s' F_i(s'|s,u) V_i(s'): the rows of every module at s are
   // one block (Row), the V_i one after the other.
   double ev[kMaxModules * kNumActions];
-  kernels_.dot_modules(&f_[Row(0, state, 0)], v_.data(), stride_, options_.modules, ev);
+  kernels_.dot_modules(&f_[Row(0, state, 0)], v_.data(), stride_, n, ev);
   const double* scale = &scale_[RowIndex(0, state, 0)];  // the same block order as ev
-  for (int i = 0; i < options_.modules; ++i) {
+  for (int i = 0; i < n; ++i) {
     const double* ri = &r_[(static_cast<size_t>(i) * num_states_ + state) * kNumActions];
     for (int u = 0; u < kNumActions; ++u) {
       const double ev_iu = scale[i * kNumActions + u] * ev[i * kNumActions + u];
@@ -89,7 +96,13 @@ int MmrlAgent::Act(int state) {
 }
 
 void MmrlAgent::Update(const Transition& t) {
-  const int n = options_.modules;
+  if (options_.modules == 4) return UpdateN<4>(t);
+  UpdateN<0>(t);
+}
+
+template <int kN>
+void MmrlAgent::UpdateN(const Transition& t) {
+  const int n = kN > 0 ? kN : options_.modules;
   // Responsibility with temporal prior, eqs 11, 21-22:
   //   lambda_i(t) = lambda_i(t-1)^alpha max(F_i(s'|s,u), epsilon) / sum_j (...),
   // with lambda_i(t-1)^alpha (prior_) made by the last Update (1 after BeginTrial).
@@ -104,8 +117,11 @@ void MmrlAgent::Update(const Transition& t) {
   // n - 1 additions and the quotient; none carried over:
   // log_lambda_ is updated in log space as before.
   // fit is zeroed: GCC at -O1 (the sanitizer build) cannot see that the loop
-  // below fills the n entries DetLogN reads (-Wmaybe-uninitialized).
-  double fit[kMaxModules] = {};
+  // below fills the n entries DetLogN reads (-Wmaybe-uninitialized); by
+  // unrolled stores, not the `= {}` GCC made a rep stos of (~6% of Update).
+  double fit[kMaxModules];
+#pragma GCC unroll 16
+  for (double& x : fit) x = 0;
   double num[kMaxModules];
   double sum = 0;
   for (int i = 0; i < n; ++i) {

@@ -111,6 +111,14 @@ class MmrlAgent final : public HuntingAgent {
   void ActionValues(int state, double* q) const;
 
  private:
+  // Update and ActionValues for kN modules, or options_.modules if kN is 0:
+  // the same operations, with the loops over modules of a known length for
+  // the default 4.
+  template <int kN>
+  void UpdateN(const Transition& t);
+  template <int kN>
+  void ActionValuesN(int state, double* q) const;
+
   // F_i(.|s,u) is stored state-major, [state][module][action][next], so that
   // the rows one step reads (every module's, at one state) are one block.
   size_t RowIndex(int module, int state, int action) const {

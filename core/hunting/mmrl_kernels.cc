@@ -87,11 +87,80 @@ void DotModulesSse2(const double* f, const double* v, int n, int m, double* ev) 
 }
 
 namespace {
+
+using V4d = double __attribute__((vector_size(32)));
+
+using V2d = double __attribute__((vector_size(16)));
+
+// ev[k] = (A_k[0] + A_k[1]) + (A_k[2] + A_k[3]) for the four accumulators
+// A_0 .. A_3 = a, b, c, d: lanes paired across two rows, so that one add
+// makes (s0 + s1) and (s2 + s3) of both, and the two halves then meet in one
+// add: DotRowsAvxN's operations, four rows at a time.
+__attribute__((target("avx"), always_inline)) inline V4d PairSums(V4d a, V4d b) {
+  // (a0 + a1, b0 + b1, a2 + a3, b2 + b3)
+  return __builtin_shufflevector(a, b, 0, 4, 2, 6) + __builtin_shufflevector(a, b, 1, 5, 3, 7);
+}
+__attribute__((target("avx"), always_inline)) inline void Reduce4Avx(V4d a, V4d b, V4d c, V4d d,
+                                                                     double* ev) {
+  const V4d ab = PairSums(a, b);
+  const V4d cd = PairSums(c, d);
+  const V4d sum = __builtin_shufflevector(ab, cd, 0, 1, 4, 5) +  // (s0 + s1) of a, b, c, d
+                  __builtin_shufflevector(ab, cd, 2, 3, 6, 7);   // (s2 + s3) of a, b, c, d
+  std::memcpy(ev, &sum, sizeof sum);
+}
+// Reduce4Avx for two accumulators.
+__attribute__((target("avx"), always_inline)) inline void Reduce2Avx(V4d a, V4d b, double* ev) {
+  const V4d ab = PairSums(a, b);
+  const V2d sum = __builtin_shufflevector(ab, ab, 0, 1) + __builtin_shufflevector(ab, ab, 2, 3);
+  std::memcpy(ev, &sum, sizeof sum);
+}
+
+// DotRowsAvxN of two modules at once (f, v: the first's rows and values, the
+// second's follow), for N a multiple of 4 (no tail): ten accumulators, so
+// that ten add chains run side by side instead of five (a chain of N / 4
+// dependent adds per row is what one module's loop waits on). The same
+// operations on the same lanes in the same order: the same bits.
+template <int N>
+__attribute__((target("avx"), always_inline)) inline void DotModulePairAvxN(const double* f,
+                                                                            const double* v,
+                                                                            double* ev) {
+  static_assert(N > 0 && N % 4 == 0);
+  const double* f1 = f + kNumActions * N;
+  const double* v1 = v + N;
+  V4d a[kNumActions], b[kNumActions];
+#pragma GCC unroll 8
+  for (int u = 0; u < kNumActions; ++u) a[u] = b[u] = V4d{0.0, 0.0, 0.0, 0.0};
+  for (int j = 0; j < N; j += 4) {
+    V4d v0j, v1j;
+    std::memcpy(&v0j, v + j, sizeof v0j);
+    std::memcpy(&v1j, v1 + j, sizeof v1j);
+#pragma GCC unroll 8
+    for (int u = 0; u < kNumActions; ++u) {
+      V4d x, y;
+      std::memcpy(&x, f + u * N + j, sizeof x);
+      std::memcpy(&y, f1 + u * N + j, sizeof y);
+      a[u] += x * v0j;
+      b[u] += y * v1j;
+    }
+  }
+  static_assert(kNumActions == 5);  // rows 0-3, 4-7 and 8-9 of the pair
+  Reduce4Avx(a[0], a[1], a[2], a[3], ev);
+  Reduce4Avx(a[4], b[0], b[1], b[2], ev + 4);
+  Reduce2Avx(b[3], b[4], ev + 8);
+}
+
 template <int N>
 __attribute__((target("avx"), always_inline)) inline void DotModulesAvxN(const double* f,
                                                                          const double* v, int n,
                                                                          int m, double* ev) {
-  for (int i = 0; i < m; ++i) {
+  int i = 0;
+  if constexpr (N > 0 && N % 4 == 0) {
+    for (; i + 2 <= m; i += 2) {
+      DotModulePairAvxN<N>(f + static_cast<size_t>(i) * kNumActions * N,
+                           v + static_cast<size_t>(i) * N, ev + i * kNumActions);
+    }
+  }
+  for (; i < m; ++i) {
     DotRowsAvxN<N>(f + static_cast<size_t>(i) * kNumActions * n, v + static_cast<size_t>(i) * n, n,
                    ev + i * kNumActions);
   }

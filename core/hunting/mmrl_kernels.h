@@ -19,7 +19,9 @@
 // DotModules: DotRows for m modules at once, whose rows lie one module
 // after the other (f + i kNumActions n) with their values v + i n:
 //   ev[i kNumActions + u] = DotRows(f + i kNumActions n, v + i n, n)[u];
-// one call per step instead of m.
+// one call per step instead of m. Where n is a multiple of 4 (MmrlAgent's
+// padded 52), the AVX one takes two modules at a time (ten add chains side by
+// side, not five) and reduces four rows' lanes at once: the same operations.
 #pragma once
 
 namespace mmrl::hunting {

@@ -18,9 +18,27 @@ template <void (*ExpN)(const double*, double*, int)>
 inline double GibbsWeightsWith(const double* q, int n, double beta, double* w) {
   MMRL_CHECK(n >= 1 && n <= kMaxGibbsActions, "n = " + std::to_string(n));
   double qmax = q[0];
-  for (int k = 1; k < n; ++k) qmax = q[k] > qmax ? q[k] : qmax;
+  int imax = 0;  // the first k holding qmax
+  for (int k = 1; k < n; ++k) {
+    const bool above = q[k] > qmax;
+    qmax = above ? q[k] : qmax;
+    imax = above ? k : imax;
+  }
   for (int k = 0; k < n; ++k) w[k] = beta * (q[k] - qmax);
-  ExpN(w, w, n);  // w[k] = exp(beta (q[k] - qmax)); the maximum's is exp(0) = 1 exactly
+  // w[k] = exp(beta (q[k] - qmax)). The maximum's argument is beta 0 = 0 when
+  // qmax is finite, and both exps give exp(0) = 1 exactly (tested), so only
+  // the other n - 1 are taken, the last argument in the maximum's place: for
+  // the 5 hunting actions, one 4-lane evaluation and no scalar tail. Each
+  // lane's exp depends on its argument alone (fast_math_test, det_math_test),
+  // so the weights are the bits of n exps. A non-finite qmax takes all n.
+  if (qmax - qmax == 0) [[likely]] {
+    w[imax] = w[n - 1];
+    ExpN(w, w, n - 1);
+    w[n - 1] = w[imax];
+    w[imax] = 1.0;
+  } else {
+    ExpN(w, w, n);
+  }
   double sum = 0;
   for (int k = 0; k < n; ++k) sum += w[k];
   return sum;
