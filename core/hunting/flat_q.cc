@@ -21,6 +21,7 @@ FlatQAgent::FlatQAgent(const FlatQOptions& options, int num_states, uint64_t see
     : options_(options),
       num_states_(num_states),
       rng_(seed),
+      det_exp4_(BestMmrlKernels().det_exp4),
       q_(static_cast<size_t>(num_states) * kNumActions, 0.0),
       weights_(static_cast<size_t>(num_states)) {
   const std::string err = options_.Validate();
@@ -31,7 +32,13 @@ FlatQAgent::FlatQAgent(const FlatQOptions& options, int num_states, uint64_t see
 void FlatQAgent::ComputeWeights(int state) {
   RowWeights& row = weights_[state];
   const double* q = &q_[state * kNumActions];
-  row.sum = GibbsWeights(q, kNumActions, options_.beta, row.w);
+  // GibbsWeights, its four exps in one AVX register where the CPU has it (the
+  // same bits: DetExpN's).
+  row.sum = GibbsWeightsBy(q, kNumActions, options_.beta, row.w,
+                           [this](const double* x, double* out, int count) {
+                             if (count == 4) return det_exp4_(x, out);
+                             DetExpN(x, out, count);
+                           });
   row.qmax = MaxQ(state);
 }
 

@@ -9,6 +9,7 @@
 
 #include "core/hunting/agent.h"
 #include "core/hunting/hunting_env.h"
+#include "core/hunting/mmrl_kernels.h"
 #include "core/util/params.h"
 #include "core/util/rng.h"
 
@@ -68,6 +69,7 @@ class FlatQAgent final : public HuntingAgent {
   FlatQOptions options_;
   int num_states_;
   Rng rng_;
+  Exp4Fn det_exp4_;        // DetExpN of four (core/hunting/mmrl_kernels.h)
   std::vector<double> q_;  // [state][action], initialised to 0
   // [state]: GibbsWeights(q_ row, beta), always in step with q_. Computed in
   // Update() when the row changes, not in Act() when it is sampled: the same

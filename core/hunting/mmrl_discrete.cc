@@ -7,6 +7,7 @@
 #include "core/hunting/mmrl_kernels.h"
 #include "core/util/check.h"
 #include "core/util/det_math.h"
+#include "core/util/fast_math.h"
 #include "core/util/gibbs.h"
 
 namespace mmrl::hunting {
@@ -92,7 +93,15 @@ void MmrlAgent::ActionValuesN(int state, double* q) const {
 int MmrlAgent::Act(int state) {
   double q[kNumActions];
   ActionValues(state, q);
-  return FastSampleGibbs(q, kNumActions, options_.beta, rng_);  // eq 33
+  // FastSampleGibbs, its four exps in one AVX register where the CPU has it
+  // (the same bits), eq 33.
+  double w[kNumActions];
+  const double sum = GibbsWeightsBy(q, kNumActions, options_.beta, w,
+                                    [this](const double* x, double* out, int count) {
+                                      if (count == 4) return kernels_.fast_exp4(x, out);
+                                      FastExpN(x, out, count);
+                                    });
+  return SampleGibbsWeights(w, kNumActions, sum, rng_);
 }
 
 void MmrlAgent::Update(const Transition& t) {
@@ -136,22 +145,6 @@ void MmrlAgent::UpdateN(const Transition& t) {
   }
   for (int i = 0; i < n; ++i) lambda_[i] = num[i] / sum;
 
-  // The log posterior, eqs 21-22 (log space, shifted to a maximum of 0), and
-  // from it the next transition's prior lambda_i(t)^alpha: a chain of a log
-  // and an exp that nothing below waits for, started first so that the
-  // model updates run under it.
-  DetLogN(fit, fit, n);  // DetLog(max(F_i(s'|s,u), epsilon)), eq 21
-  double lmax = -std::numeric_limits<double>::infinity();
-  for (int i = 0; i < n; ++i) {
-    log_lambda_[i] = options_.alpha * log_lambda_[i] + fit[i];
-    lmax = log_lambda_[i] > lmax ? log_lambda_[i] : lmax;
-  }
-  for (int i = 0; i < n; ++i) {
-    log_lambda_[i] -= lmax;
-    prior_[i] = options_.alpha * log_lambda_[i];
-  }
-  FastExpN(prior_, prior_, n);  // exp(alpha log lambda_i), eq 22 (core/util/fast_math.h)
-
   // TD error of the responsibility-weighted value, eqs 18, 20, 37.
   double v_s = 0, v_next = 0;
   for (int i = 0; i < n; ++i) {
@@ -159,6 +152,13 @@ void MmrlAgent::UpdateN(const Transition& t) {
     if (!t.terminated) v_next += lambda_[i] * V(i, t.next_state);
   }
   const double delta = t.reward + options_.gamma * v_next - v_s;
+  // The V_i first: the next Act's dot products load them a vector at a time,
+  // which cannot take a scalar store's value before the store retires, and a
+  // store retires only after every older instruction (the log and exp chain
+  // below, placed last for that reason).
+  for (int i = 0; i < n; ++i) {
+    v_[static_cast<size_t>(i) * stride_ + t.state] += options_.eta_v * lambda_[i] * delta;
+  }
 
   for (int i = 0; i < n; ++i) {
     const double li = lambda_[i];
@@ -189,7 +189,27 @@ void MmrlAgent::UpdateN(const Transition& t) {
     }
     double& ri = r_[(static_cast<size_t>(i) * num_states_ + t.state) * kNumActions + t.action];
     ri += options_.eta_r * li * (t.reward - ri);
-    v_[static_cast<size_t>(i) * stride_ + t.state] += options_.eta_v * li * delta;
+  }
+
+  // The log posterior, eqs 21-22 (log space, shifted to a maximum of 0), and
+  // from it the next transition's prior lambda_i(t)^alpha: a chain of a log
+  // and an exp that only the next Update waits for, after the model updates
+  // (above) so that their stores retire without waiting for it.
+  DetLogN(fit, fit, n);  // DetLog(max(F_i(s'|s,u), epsilon)), eq 21
+  double lmax = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < n; ++i) {
+    log_lambda_[i] = options_.alpha * log_lambda_[i] + fit[i];
+    lmax = log_lambda_[i] > lmax ? log_lambda_[i] : lmax;
+  }
+  for (int i = 0; i < n; ++i) {
+    log_lambda_[i] -= lmax;
+    prior_[i] = options_.alpha * log_lambda_[i];
+  }
+  // exp(alpha log lambda_i), eq 22: FastExpN's bits (core/util/fast_math.h).
+  if (n == 4) {
+    kernels_.fast_exp4(prior_, prior_);
+  } else {
+    FastExpN(prior_, prior_, n);
   }
 }
 

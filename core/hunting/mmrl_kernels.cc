@@ -4,6 +4,8 @@
 #include <cstring>
 
 #include "core/hunting/hunting_env.h"
+#include "core/util/det_math.h"
+#include "core/util/fast_math.h"
 
 namespace mmrl::hunting {
 
@@ -176,6 +178,18 @@ __attribute__((target("avx"))) void DotModulesAvx(const double* f, const double*
   DotModulesAvxN<0>(f, v, n, m, ev);
 }
 
+void FastExp4Sse2(const double* x, double* out) { FastExp4(x, out); }
+void DetExp4Sse2(const double* x, double* out) { DetExpN(x, out, 4); }
+
+// flatten: FastExp4's and DetExpN's lanes are inlined here and compiled for
+// AVX (a V4d is one register), never called out of line.
+__attribute__((target("avx"), flatten)) void FastExp4Avx(const double* x, double* out) {
+  FastExp4(x, out);
+}
+__attribute__((target("avx"), flatten)) void DetExp4Avx(const double* x, double* out) {
+  DetExpN(x, out, 4);
+}
+
 bool CpuHasAvx() {
   // GCC's check includes the OS's saving of the AVX registers (XCR0).
   static const bool has = __builtin_cpu_supports("avx");
@@ -183,8 +197,8 @@ bool CpuHasAvx() {
 }
 
 MmrlKernels BestMmrlKernels() {
-  if (CpuHasAvx()) return {&DotRowsAvx, &DotModulesAvx};
-  return {&DotRowsSse2, &DotModulesSse2};
+  if (CpuHasAvx()) return {&DotRowsAvx, &DotModulesAvx, &FastExp4Avx, &DetExp4Avx};
+  return {&DotRowsSse2, &DotModulesSse2, &FastExp4Sse2, &DetExp4Sse2};
 }
 
 }  // namespace mmrl::hunting

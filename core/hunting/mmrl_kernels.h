@@ -39,12 +39,26 @@ void DotRowsAvx(const double* f, const double* v, int n, double* ev);
 void DotModulesSse2(const double* f, const double* v, int n, int m, double* ev);
 void DotModulesAvx(const double* f, const double* v, int n, int m, double* ev);  // AVX only
 
+// Four exps in the lanes of one register: out[j] = FastExp(x[j])
+// (core/util/fast_math.h FastExp4's bits) and out[j] = DetExp(x[j])
+// (core/util/det_math.h DetExpN's bits), each lane evaluated by the same IEEE
+// operations as those headers' lanes (no FMA), so the same bits; an argument
+// off their fast range takes their own fallback. The AVX ones only on a CPU
+// with AVX: half the instructions of SSE2's two registers. `out` may be `x`.
+using Exp4Fn = void (*)(const double* x, double* out);
+void FastExp4Sse2(const double* x, double* out);
+void FastExp4Avx(const double* x, double* out);
+void DetExp4Sse2(const double* x, double* out);
+void DetExp4Avx(const double* x, double* out);
+
 // Whether this CPU (and its OS) runs AVX code.
 bool CpuHasAvx();
 
 struct MmrlKernels {
   DotRowsFn dot_rows;
   DotModulesFn dot_modules;
+  Exp4Fn fast_exp4;
+  Exp4Fn det_exp4;
 };
 // The AVX kernels where the CPU has AVX, else the SSE2 ones.
 MmrlKernels BestMmrlKernels();

@@ -11,11 +11,13 @@ namespace mmrl {
 
 inline constexpr int kMaxGibbsActions = 8;
 
-namespace internal {
-
-// GibbsWeights with the exponentials of `ExpN`.
-template <void (*ExpN)(const double*, double*, int)>
-inline double GibbsWeightsWith(const double* q, int n, double beta, double* w) {
+// GibbsWeights (below) with the exponentials of exp_n(x, out, count), which
+// sets out[i] = e^x[i] for i < count (`out` may be `x`); count is n - 1
+// unless the maximum is not finite (then n). CQ-L, MMRL and flat Q pass an
+// exp of four lanes in one AVX register where the CPU has it
+// (core/hunting/mmrl_kernels.h), the same bits as FastExpN's or DetExpN's.
+template <class ExpN>
+inline double GibbsWeightsBy(const double* q, int n, double beta, double* w, ExpN exp_n) {
   MMRL_CHECK(n >= 1 && n <= kMaxGibbsActions, "n = " + std::to_string(n));
   double qmax = q[0];
   int imax = 0;  // the first k holding qmax
@@ -33,32 +35,32 @@ inline double GibbsWeightsWith(const double* q, int n, double beta, double* w) {
   // so the weights are the bits of n exps. A non-finite qmax takes all n.
   if (qmax - qmax == 0) [[likely]] {
     w[imax] = w[n - 1];
-    ExpN(w, w, n - 1);
+    exp_n(w, w, n - 1);
     w[n - 1] = w[imax];
     w[imax] = 1.0;
   } else {
-    ExpN(w, w, n);
+    exp_n(w, w, n);
   }
   double sum = 0;
   for (int k = 0; k < n; ++k) sum += w[k];
   return sum;
 }
 
-}  // namespace internal
-
 // The Gibbs weights of q (eqs 33, 51): w[k] = exp(beta (q[k] - max_v q[v])),
 // and returns their sum (added in k order). Stable for any q: the maximum is
 // subtracted. A pure function of (q, beta), so it can be computed when q
 // changes rather than when it is sampled (core/hunting/flat_q.h).
 inline double GibbsWeights(const double* q, int n, double beta, double* w) {
-  return internal::GibbsWeightsWith<DetExpN>(q, n, beta, w);
+  return GibbsWeightsBy(q, n, beta, w,
+                        [](const double* x, double* out, int count) { DetExpN(x, out, count); });
 }
 
 // GibbsWeights with FastExpN (core/util/fast_math.h: within 2 ulp of DetExp,
 // not its bits), for the agents whose step waits on the exponentials (modified
 // CQ-L and discrete MMRL: eqs 33, 51). Flat Q and the oracle keep DetExp.
 inline double FastGibbsWeights(const double* q, int n, double beta, double* w) {
-  return internal::GibbsWeightsWith<FastExpN>(q, n, beta, w);
+  return GibbsWeightsBy(q, n, beta, w,
+                        [](const double* x, double* out, int count) { FastExpN(x, out, count); });
 }
 
 // Draws u with P(u) = w[u] / sum from GibbsWeights' (w, sum), using exactly
