@@ -16,6 +16,7 @@
 #include "core/hunting/hunting_env.h"
 #include "core/hunting/mmrl_kernels.h"
 #include "core/util/det_math.h"
+#include "core/util/fast_math.h"
 #include "core/util/gibbs.h"
 #include "core/util/rng.h"
 
@@ -180,6 +181,39 @@ TEST(MmrlKernelsTest, DotModulesGiveTheReferenceBitsOfEachModule) {
                 << "n = " << n << ", m = " << m << ", module " << i << ", u = " << u;
           }
         }
+      }
+    }
+  }
+}
+
+// The four-lane exps (MmrlAgent's Gibbs weights and prior, flat Q's weights)
+// give FastExp's and DetExp's bits on every path, in place or not, for
+// arguments on and off the lanes' range (706), 0 and NaN.
+TEST(MmrlKernelsTest, Exp4KernelsGiveTheScalarBitsOnEveryPath) {
+  Rng rng(14);
+  std::vector<Exp4Fn> fast = {&FastExp4Sse2}, det = {&DetExp4Sse2};
+  if (CpuHasAvx()) {
+    fast.push_back(&FastExp4Avx);
+    det.push_back(&DetExp4Avx);
+  }
+  fast.push_back(BestMmrlKernels().fast_exp4);
+  det.push_back(BestMmrlKernels().det_exp4);
+  for (int rep = 0; rep < 20000; ++rep) {
+    double x[4];
+    for (double& a : x) a = rep % 2 ? 60 * rng.Uniform() - 50 : 1500 * rng.Uniform() - 750;
+    if (rep % 7 == 0) x[rep % 4] = 0.0;
+    if (rep % 101 == 0) x[rep % 4] = std::numeric_limits<double>::quiet_NaN();
+    for (int path = 0; path < static_cast<int>(fast.size()); ++path) {
+      double out[4], in_place[4] = {x[0], x[1], x[2], x[3]};
+      fast[path](x, out);
+      fast[path](in_place, in_place);
+      for (int j = 0; j < 4; ++j) {
+        ASSERT_EQ(Bits(out[j]), Bits(FastExp(x[j]))) << "path " << path << ", x = " << x[j];
+        ASSERT_EQ(Bits(in_place[j]), Bits(out[j]));
+      }
+      det[path](x, out);
+      for (int j = 0; j < 4; ++j) {
+        ASSERT_EQ(Bits(out[j]), Bits(DetExp(x[j]))) << "path " << path << ", x = " << x[j];
       }
     }
   }
