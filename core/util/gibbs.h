@@ -13,7 +13,7 @@ inline constexpr int kMaxGibbsActions = 8;
 
 // GibbsWeights (below) with the exponentials of exp_n(x, out, count), which
 // sets out[i] = e^x[i] for i < count (`out` may be `x`); count is n - 1
-// unless the maximum is not finite (then n). CQ-L, MMRL and flat Q pass an
+// unless the maximum is not finite (then n). MMRL and flat Q pass an
 // exp of four lanes in one AVX register where the CPU has it
 // (core/hunting/mmrl_kernels.h), the same bits as FastExpN's or DetExpN's.
 template <class ExpN>
