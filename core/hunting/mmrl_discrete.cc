@@ -32,7 +32,8 @@ MmrlAgent::MmrlAgent(const MmrlOptions& options, int num_states, uint64_t seed)
       num_states_(num_states),
       stride_(num_states % 4 == 1 ? num_states + 3 : num_states),
       rng_(seed),
-      kernels_(BestMmrlKernels()) {
+      kernels_(BestMmrlKernels()),
+      use_action_values_avx_(CpuHasAvx() && stride_ == kCells + 3) {
   const std::string err = options_.Validate();
   MMRL_CHECK(err.empty(), err);
   const size_t n = static_cast<size_t>(options_.modules);
@@ -75,6 +76,14 @@ void MmrlAgent::ActionValues(int state, double* q) const {
 template <int kN>
 void MmrlAgent::ActionValuesN(int state, double* q) const {
   const int n = kN > 0 ? kN : options_.modules;
+  // With AVX and padded rows, the loops below in one kernel that keeps the
+  // dot products in registers (mmrl_kernels.h): the same operations, bits.
+  if (use_action_values_avx_ && n % 2 == 0) {
+    return ActionValuesAvx(&f_[Row(0, state, 0)], v_.data(), n, &scale_[RowIndex(0, state, 0)],
+                           &r_[static_cast<size_t>(state) * kNumActions],
+                           static_cast<size_t>(num_states_) * kNumActions, lambda_, options_.gamma,
+                           q);
+  }
   for (int u = 0; u < kNumActions; ++u) q[u] = 0;
   // ev[i][u] = sum_s' F_i(s'|s,u) V_i(s'): the rows of every module at s are
   // one block (Row), the V_i one after the other.

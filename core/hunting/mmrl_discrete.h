@@ -154,6 +154,8 @@ class MmrlAgent final : public HuntingAgent {
   Rng rng_;
   // The loops over next states (core/hunting/mmrl_kernels.h).
   MmrlKernels kernels_;
+  // ActionValues by ActionValuesAvx (the CPU has AVX, rows padded to 52).
+  bool use_action_values_avx_;
   // F_i(j|s,u) = scale_[RowIndex(i,s,u)] f_[Row(i,s,u) + j]: each row is a
   // scale times a vector, so that the update of eq 21's model (Section 3.1),
   // F <- (1 - k) F + k c(., s'), scales one number and adds to one entry

@@ -123,13 +123,12 @@ __attribute__((target("avx"), always_inline)) inline void Reduce2Avx(V4d a, V4d 
 // dependent adds per row is what one module's loop waits on). The same
 // operations on the same lanes in the same order: the same bits.
 template <int N>
-__attribute__((target("avx"), always_inline)) inline void DotModulePairAvxN(const double* f,
-                                                                            const double* v,
-                                                                            double* ev) {
+__attribute__((target("avx"), always_inline)) inline void PairAccumulateAvxN(const double* f,
+                                                                             const double* v,
+                                                                             V4d* a, V4d* b) {
   static_assert(N > 0 && N % 4 == 0);
   const double* f1 = f + kNumActions * N;
   const double* v1 = v + N;
-  V4d a[kNumActions], b[kNumActions];
 #pragma GCC unroll 8
   for (int u = 0; u < kNumActions; ++u) a[u] = b[u] = V4d{0.0, 0.0, 0.0, 0.0};
   for (int j = 0; j < N; j += 4) {
@@ -145,10 +144,44 @@ __attribute__((target("avx"), always_inline)) inline void DotModulePairAvxN(cons
       b[u] += y * v1j;
     }
   }
+}
+
+template <int N>
+__attribute__((target("avx"), always_inline)) inline void DotModulePairAvxN(const double* f,
+                                                                            const double* v,
+                                                                            double* ev) {
+  V4d a[kNumActions], b[kNumActions];
+  PairAccumulateAvxN<N>(f, v, a, b);
   static_assert(kNumActions == 5);  // rows 0-3, 4-7 and 8-9 of the pair
   Reduce4Avx(a[0], a[1], a[2], a[3], ev);
   Reduce4Avx(a[4], b[0], b[1], b[2], ev + 4);
   Reduce2Avx(b[3], b[4], ev + 8);
+}
+
+// The q of eq 32 from two modules' accumulators (DotModulePairAvxN's):
+// q[u] += lambda_i (r_i(s,u) + gamma (scale_i(s,u) ev_i(s,u))) for module i,
+// then i + 1, actions 0-3 in the lanes of q03, action 4 in q4: the operations
+// of MmrlAgent::ActionValues, lane by lane.
+__attribute__((target("avx"), always_inline)) inline void AddPairToQ(
+    const V4d a[kNumActions], const V4d b[kNumActions], const double* scale, const double* r0,
+    const double* r1, const double* lambda, double gamma, V4d* q03, double* q4) {
+  const V4d ab0 = PairSums(a[0], a[1]), ab1 = PairSums(a[2], a[3]);
+  const V4d e0 = __builtin_shufflevector(ab0, ab1, 0, 1, 4, 5) +
+                 __builtin_shufflevector(ab0, ab1, 2, 3, 6, 7);  // ev_i, u = 0-3
+  const V4d bb0 = PairSums(b[0], b[1]), bb1 = PairSums(b[2], b[3]);
+  const V4d e1 = __builtin_shufflevector(bb0, bb1, 0, 1, 4, 5) +
+                 __builtin_shufflevector(bb0, bb1, 2, 3, 6, 7);  // ev_i+1, u = 0-3
+  const V4d h = PairSums(a[4], b[4]);
+  const double e0_4 = h[0] + h[2], e1_4 = h[1] + h[3];  // ev_i and ev_i+1 at u = 4
+  V4d s0, s1, ri0, ri1;
+  std::memcpy(&s0, scale, sizeof s0);
+  std::memcpy(&s1, scale + kNumActions, sizeof s1);
+  std::memcpy(&ri0, r0, sizeof ri0);
+  std::memcpy(&ri1, r1, sizeof ri1);
+  *q03 += lambda[0] * (ri0 + gamma * (s0 * e0));
+  *q4 += lambda[0] * (r0[4] + gamma * (scale[4] * e0_4));
+  *q03 += lambda[1] * (ri1 + gamma * (s1 * e1));
+  *q4 += lambda[1] * (r1[4] + gamma * (scale[kNumActions + 4] * e1_4));
 }
 
 template <int N>
@@ -188,6 +221,24 @@ __attribute__((target("avx"), flatten)) void FastExp4Avx(const double* x, double
 }
 __attribute__((target("avx"), flatten)) void DetExp4Avx(const double* x, double* out) {
   DetExpN(x, out, 4);
+}
+
+__attribute__((target("avx"))) void ActionValuesAvx(const double* f, const double* v, int m,
+                                                    const double* scale, const double* r,
+                                                    size_t r_stride, const double* lambda,
+                                                    double gamma, double* q) {
+  constexpr int kN = kCells + 3;
+  V4d q03 = {0.0, 0.0, 0.0, 0.0};
+  double q4 = 0;
+  for (int i = 0; i + 2 <= m; i += 2) {
+    V4d a[kNumActions], b[kNumActions];
+    PairAccumulateAvxN<kN>(f + static_cast<size_t>(i) * kNumActions * kN,
+                           v + static_cast<size_t>(i) * kN, a, b);
+    AddPairToQ(a, b, scale + i * kNumActions, r + i * r_stride, r + (i + 1) * r_stride, lambda + i,
+               gamma, &q03, &q4);
+  }
+  std::memcpy(q, &q03, sizeof q03);
+  q[4] = q4;
 }
 
 bool CpuHasAvx() {

@@ -24,6 +24,8 @@
 // side, not five) and reduces four rows' lanes at once: the same operations.
 #pragma once
 
+#include <cstddef>
+
 namespace mmrl::hunting {
 
 using DotRowsFn = void (*)(const double* f, const double* v, int n, double* ev);
@@ -50,6 +52,14 @@ void FastExp4Sse2(const double* x, double* out);
 void FastExp4Avx(const double* x, double* out);
 void DetExp4Sse2(const double* x, double* out);
 void DetExp4Avx(const double* x, double* out);
+
+// MmrlAgent's q(s,u) of eq 32 for m modules (m even) of rows padded to 52
+// (n = 49 states): DotModules' sums, then for each module i in order
+//   q[u] += lambda[i] (r[i r_stride + u] + gamma (scale[i kNumActions + u] ev_iu)),
+// q from 0, in registers (no ev stored): MmrlAgent::ActionValues' operations,
+// the same bits. AVX only.
+void ActionValuesAvx(const double* f, const double* v, int m, const double* scale, const double* r,
+                     size_t r_stride, const double* lambda, double gamma, double* q);
 
 // Whether this CPU (and its OS) runs AVX code.
 bool CpuHasAvx();

@@ -186,6 +186,49 @@ TEST(MmrlKernelsTest, DotModulesGiveTheReferenceBitsOfEachModule) {
   }
 }
 
+// ActionValuesAvx is ActionValues' scalar loop over DotRows' sums (eq 32),
+// bit for bit, for 2 and 4 modules of padded rows, scales and r's anywhere.
+TEST(MmrlKernelsTest, ActionValuesAvxGivesTheScalarLoopsBits) {
+  if (!CpuHasAvx()) GTEST_SKIP() << "no AVX on this CPU";
+  Rng rng(15);
+  constexpr int kStride = kCells + 3, kStates = 3;
+  for (int m : {2, 4}) {
+    for (int rep = 0; rep < 300; ++rep) {
+      std::vector<double> f(static_cast<size_t>(m) * kNumActions * kStride, 0.0),
+          v(static_cast<size_t>(m) * kStride, 0.0), scale(static_cast<size_t>(m) * kNumActions),
+          r(static_cast<size_t>(m) * kStates * kNumActions), lambda(m);
+      for (int row = 0; row < m * kNumActions; ++row) {
+        for (int j = 0; j < kCells; ++j) f[static_cast<size_t>(row) * kStride + j] = rng.Uniform();
+      }
+      for (int i = 0; i < m; ++i) {
+        for (int j = 0; j < kCells; ++j)
+          v[static_cast<size_t>(i) * kStride + j] = 20 * rng.Uniform() - 10;
+      }
+      for (double& x : scale) x = rep % 3 ? rng.Uniform() : 0x1p-60 * rng.Uniform();
+      for (double& x : r) x = 12 * rng.Uniform() - 2;
+      for (double& x : lambda) x = rep % 5 ? rng.Uniform() : 1e-300;
+      const int state = rep % kStates;
+      const double gamma = 0.9;
+      double q[kNumActions];
+      ActionValuesAvx(f.data(), v.data(), m, scale.data(), &r[state * kNumActions],
+                      static_cast<size_t>(kStates) * kNumActions, lambda.data(), gamma, q);
+      double want[kNumActions] = {};
+      for (int i = 0; i < m; ++i) {
+        const double* ri = &r[(static_cast<size_t>(i) * kStates + state) * kNumActions];
+        for (int u = 0; u < kNumActions; ++u) {
+          const double ev = ReferenceDot(&f[(static_cast<size_t>(i) * kNumActions + u) * kStride],
+                                         &v[static_cast<size_t>(i) * kStride], kCells);
+          const double ev_iu = scale[i * kNumActions + u] * ev;
+          want[u] += lambda[i] * (ri[u] + gamma * ev_iu);
+        }
+      }
+      for (int u = 0; u < kNumActions; ++u) {
+        ASSERT_EQ(Bits(q[u]), Bits(want[u])) << "m = " << m << ", rep " << rep << ", u = " << u;
+      }
+    }
+  }
+}
+
 // The four-lane exps (MmrlAgent's Gibbs weights and prior, flat Q's weights)
 // give FastExp's and DetExp's bits on every path, in place or not, for
 // arguments on and off the lanes' range (706), 0 and NaN.
