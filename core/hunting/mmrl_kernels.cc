@@ -237,7 +237,9 @@ __attribute__((target("avx"))) void ActionValuesAvx(const double* f, const doubl
     AddPairToQ(a, b, scale + i * kNumActions, r + i * r_stride, r + (i + 1) * r_stride, lambda + i,
                gamma, &q03, &q4);
   }
-  std::memcpy(q, &q03, sizeof q03);
+  // Lane by lane: the caller reads q one by one (a narrow load of a wide
+  // store waits for the store).
+  for (int u = 0; u < 4; ++u) q[u] = q03[u];
   q[4] = q4;
 }
 
