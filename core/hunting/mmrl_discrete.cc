@@ -100,6 +100,15 @@ void MmrlAgent::ActionValuesN(int state, double* q) const {
 }
 
 int MmrlAgent::Act(int state) {
+  if (use_action_values_avx_ && options_.modules % 2 == 0) {
+    // ActionValues and FastGibbsWeights in one AVX kernel (the same bits).
+    double w[kNumActions];
+    const double sum = GibbsWeightsAvx(
+        &f_[Row(0, state, 0)], v_.data(), options_.modules, &scale_[RowIndex(0, state, 0)],
+        &r_[static_cast<size_t>(state) * kNumActions],
+        static_cast<size_t>(num_states_) * kNumActions, lambda_, options_.gamma, options_.beta, w);
+    return SampleGibbsWeights(w, kNumActions, sum, rng_);  // eq 33
+  }
   double q[kNumActions];
   ActionValues(state, q);
   // FastSampleGibbs, its four exps in one AVX register where the CPU has it

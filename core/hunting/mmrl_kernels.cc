@@ -1,11 +1,13 @@
 #include "core/hunting/mmrl_kernels.h"
 
 #include <cstddef>
+#include <cstdint>
 #include <cstring>
 
 #include "core/hunting/hunting_env.h"
 #include "core/util/det_math.h"
 #include "core/util/fast_math.h"
+#include "core/util/gibbs.h"
 
 namespace mmrl::hunting {
 
@@ -223,24 +225,102 @@ __attribute__((target("avx"), flatten)) void DetExp4Avx(const double* x, double*
   DetExpN(x, out, 4);
 }
 
-__attribute__((target("avx"))) void ActionValuesAvx(const double* f, const double* v, int m,
-                                                    const double* scale, const double* r,
-                                                    size_t r_stride, const double* lambda,
-                                                    double gamma, double* q) {
+namespace {
+
+using V4u = uint64_t __attribute__((vector_size(32)));
+
+// Whether every lane of a is in [-kFastExpLimit, kFastExpLimit] (NaN is
+// not): FastExp4's test, by one compare of the register.
+__attribute__((target("avx"), always_inline)) inline bool AllFastExpArgs(V4d a) {
+  const V4d lim = V4d{} + internal::kFastExpLimit;
+  const auto in = (a >= -lim) & (a <= lim);  // -1 or 0 per lane
+  V4d mask;
+  std::memcpy(&mask, &in, sizeof mask);
+  return __builtin_ia32_movmskpd256(mask) == 0xf;
+}
+
+}  // namespace
+
+namespace {
+
+// ActionValuesAvx's q, actions 0-3 in the lanes of *q03 and action 4 in *q4.
+__attribute__((target("avx"), always_inline)) inline void ActionValuesRegs(
+    const double* f, const double* v, int m, const double* scale, const double* r, size_t r_stride,
+    const double* lambda, double gamma, V4d* q03, double* q4) {
   constexpr int kN = kCells + 3;
-  V4d q03 = {0.0, 0.0, 0.0, 0.0};
-  double q4 = 0;
+  *q03 = V4d{0.0, 0.0, 0.0, 0.0};
+  *q4 = 0;
   for (int i = 0; i + 2 <= m; i += 2) {
     V4d a[kNumActions], b[kNumActions];
     PairAccumulateAvxN<kN>(f + static_cast<size_t>(i) * kNumActions * kN,
                            v + static_cast<size_t>(i) * kN, a, b);
     AddPairToQ(a, b, scale + i * kNumActions, r + i * r_stride, r + (i + 1) * r_stride, lambda + i,
-               gamma, &q03, &q4);
+               gamma, q03, q4);
   }
+}
+
+}  // namespace
+
+__attribute__((target("avx"))) void ActionValuesAvx(const double* f, const double* v, int m,
+                                                    const double* scale, const double* r,
+                                                    size_t r_stride, const double* lambda,
+                                                    double gamma, double* q) {
+  V4d q03;
+  double q4;
+  ActionValuesRegs(f, v, m, scale, r, r_stride, lambda, gamma, &q03, &q4);
   // Lane by lane: the caller reads q one by one (a narrow load of a wide
   // store waits for the store).
   for (int u = 0; u < 4; ++u) q[u] = q03[u];
   q[4] = q4;
+}
+
+__attribute__((target("avx"), flatten)) double GibbsWeightsAvx(const double* f, const double* v,
+                                                               int m, const double* scale,
+                                                               const double* r, size_t r_stride,
+                                                               const double* lambda, double gamma,
+                                                               double beta, double* w) {
+  V4d q03;
+  double q4;
+  ActionValuesRegs(f, v, m, scale, r, r_stride, lambda, gamma, &q03, &q4);
+  static_assert(kNumActions == 5);
+  const double q[kNumActions] = {q03[0], q03[1], q03[2], q03[3], q4};
+  // GibbsWeightsBy's maximum (the first k holding it) and its arguments.
+  double qmax = q[0];
+  int64_t imax = 0;
+  for (int k = 1; k < kNumActions; ++k) {
+    const bool above = q[k] > qmax;
+    qmax = above ? q[k] : qmax;
+    imax = above ? k : imax;
+  }
+  if (!(qmax - qmax == 0)) [[unlikely]] {
+    return FastGibbsWeights(q, kNumActions, beta, w);  // all n exps
+  }
+  const V4d a03 = beta * (q03 - qmax);
+  const double a4 = beta * (q4 - qmax);
+  // The maximum's lane takes the last argument (GibbsWeightsBy: w[imax] =
+  // w[n - 1]); its weight is 1 and the last weight is that lane's exp.
+  using V4i = int64_t __attribute__((vector_size(32)));
+  const V4i is_max = V4i{0, 1, 2, 3} == imax;
+  const V4d x = is_max ? V4d{} + a4 : a03;
+  V4d e;
+  if (AllFastExpArgs(x)) [[likely]] {
+    internal::FastExpLanes<V4d, V4u>(x, &e);
+  } else {
+    const double xs[4] = {x[0], x[1], x[2], x[3]};
+    double es[4];
+    FastExp4(xs, es);
+    e = V4d{es[0], es[1], es[2], es[3]};
+  }
+  const V4d w03 = is_max ? V4d{} + 1.0 : e;
+  const V4d only = is_max ? e : V4d{};  // e[imax] in one lane, +0 in the others
+  const double w4 = imax == 4 ? 1.0 : (only[0] + only[1]) + (only[2] + only[3]);  // exact
+  double sum = 0;
+  for (int k = 0; k < 4; ++k) {
+    w[k] = w03[k];
+    sum += w03[k];
+  }
+  w[4] = w4;
+  return sum + w4;
 }
 
 bool CpuHasAvx() {

@@ -61,6 +61,12 @@ void DetExp4Avx(const double* x, double* out);
 void ActionValuesAvx(const double* f, const double* v, int m, const double* scale, const double* r,
                      size_t r_stride, const double* lambda, double gamma, double* q);
 
+// ActionValuesAvx's q, then FastGibbsWeights(q, kNumActions, beta, w) (eq 33)
+// in the same registers: w and the returned sum are its bits. AVX only.
+double GibbsWeightsAvx(const double* f, const double* v, int m, const double* scale,
+                       const double* r, size_t r_stride, const double* lambda, double gamma,
+                       double beta, double* w);
+
 // Whether this CPU (and its OS) runs AVX code.
 bool CpuHasAvx();
 

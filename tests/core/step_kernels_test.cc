@@ -187,7 +187,8 @@ TEST(MmrlKernelsTest, DotModulesGiveTheReferenceBitsOfEachModule) {
 }
 
 // ActionValuesAvx is ActionValues' scalar loop over DotRows' sums (eq 32),
-// bit for bit, for 2 and 4 modules of padded rows, scales and r's anywhere.
+// bit for bit, for 2 and 4 modules of padded rows, scales and r's anywhere;
+// GibbsWeightsAvx is FastGibbsWeights of that q (eq 33), ties included.
 TEST(MmrlKernelsTest, ActionValuesAvxGivesTheScalarLoopsBits) {
   if (!CpuHasAvx()) GTEST_SKIP() << "no AVX on this CPU";
   Rng rng(15);
@@ -207,6 +208,9 @@ TEST(MmrlKernelsTest, ActionValuesAvxGivesTheScalarLoopsBits) {
       for (double& x : scale) x = rep % 3 ? rng.Uniform() : 0x1p-60 * rng.Uniform();
       for (double& x : r) x = 12 * rng.Uniform() - 2;
       for (double& x : lambda) x = rep % 5 ? rng.Uniform() : 1e-300;
+      if (rep % 7 == 0) {
+        for (double& x : lambda) x = 0;  // q all zero: five tied maxima
+      }
       const int state = rep % kStates;
       const double gamma = 0.9;
       double q[kNumActions];
@@ -225,6 +229,16 @@ TEST(MmrlKernelsTest, ActionValuesAvxGivesTheScalarLoopsBits) {
       for (int u = 0; u < kNumActions; ++u) {
         ASSERT_EQ(Bits(q[u]), Bits(want[u])) << "m = " << m << ", rep " << rep << ", u = " << u;
       }
+      // GibbsWeightsAvx: FastGibbsWeights of that q, in the same registers
+      // (beta 1e4 sends arguments off the lanes' range).
+      const double beta = rep % 4 == 3 ? 1e4 : (rep % 2 ? 1.0 : 3.5);
+      double w[kNumActions], w_ref[kNumActions];
+      const double sum = GibbsWeightsAvx(
+          f.data(), v.data(), m, scale.data(), &r[state * kNumActions],
+          static_cast<size_t>(kStates) * kNumActions, lambda.data(), gamma, beta, w);
+      const double sum_ref = FastGibbsWeights(want, kNumActions, beta, w_ref);
+      ASSERT_EQ(Bits(sum), Bits(sum_ref)) << "m = " << m << ", rep " << rep;
+      for (int u = 0; u < kNumActions; ++u) ASSERT_EQ(Bits(w[u]), Bits(w_ref[u])) << "u = " << u;
     }
   }
 }
