@@ -451,8 +451,15 @@ double RunStatistic(const v1::Statistic& s, const RunTrials& run) {
   }
 }
 
+const absl::StatusOr<v1::RunSpec>& ParsedConfigs::Parse(const std::string& config_json) {
+  auto it = by_json_.find(config_json);
+  if (it == by_json_.end()) it = by_json_.emplace(config_json, runner::FromJson(config_json)).first;
+  return it->second;
+}
+
 absl::StatusOr<std::optional<SweepClaims>> EvaluateSweepClaims(store::ResultsReader& reader,
-                                                               const std::string& sweep) {
+                                                               const std::string& sweep,
+                                                               ParsedConfigs* configs) {
   MMRL_ASSIGN_OR_RETURN(std::optional<std::string> spec_json, reader.SweepSpec(sweep));
   if (!spec_json) {
     return absl::NotFoundError(absl::StrCat("no sweep '", sweep, "' in this database"));
@@ -475,10 +482,12 @@ absl::StatusOr<std::optional<SweepClaims>> EvaluateSweepClaims(store::ResultsRea
   MMRL_ASSIGN_OR_RETURN(std::vector<store::DoneRunRow> rows, reader.DoneRuns(sweep));
   std::vector<SelectedRun> runs;
   runs.reserve(rows.size());
+  ParsedConfigs this_call;
+  if (configs == nullptr) configs = &this_call;
   for (const store::DoneRunRow& row : rows) {
-    absl::StatusOr<v1::RunSpec> run_spec = runner::FromJson(row.config_json);
+    const absl::StatusOr<v1::RunSpec>& run_spec = configs->Parse(row.config_json);
     if (!run_spec.ok()) continue;  // not selectable: an arm selects by configuration
-    runs.push_back({&row, *std::move(run_spec)});
+    runs.push_back({&row, *run_spec});
   }
   StatisticCache cache;
   for (int i = 0; i < spec->claims_size(); ++i) {

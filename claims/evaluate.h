@@ -32,6 +32,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -123,11 +124,26 @@ struct SweepClaims {
   std::vector<ClaimResult> claims;
 };
 
+// Run configurations as runner::FromJson parses them (~50 us each, a third
+// of a decision's CPU), by their JSON: kept by a caller that decides a
+// sweep's claims again and again (`mmrl run-sweep`'s adaptive seeds), so that
+// each decision parses only the runs done since the one before. Not thread-safe.
+class ParsedConfigs {
+ public:
+  const absl::StatusOr<v1::RunSpec>& Parse(const std::string& config_json);
+  size_t size() const { return by_json_.size(); }
+
+ private:
+  std::unordered_map<std::string, absl::StatusOr<v1::RunSpec>> by_json_;
+};
+
 // The claims of `sweep` decided on its done runs; empty if the sweep states
 // no claims. NOT_FOUND if there is no such sweep; DATA_LOSS if its stored
-// specification is not JSON of a sweep.
+// specification is not JSON of a sweep. `configs`, if given, parses the runs'
+// configurations (else they are parsed for this call alone).
 absl::StatusOr<std::optional<SweepClaims>> EvaluateSweepClaims(store::ResultsReader& reader,
-                                                               const std::string& sweep);
+                                                               const std::string& sweep,
+                                                               ParsedConfigs* configs = nullptr);
 // The same for every sweep with claims (sweep_id order), or only `sweep`; a
 // sweep whose stored specification does not parse is left out (it states no
 // claims this build can read). Fields of a newer build are ignored.

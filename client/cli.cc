@@ -512,13 +512,14 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
   // the undecided ones need, run them; until none is needed (claims/adaptive.h).
   std::vector<v1::ClaimState> claims;
   double claims_s = 0;  // this thread's CPU deciding them (reading every run's trials back)
+  claims::ParsedConfigs configs;  // each run's configuration parsed once over the decisions
   for (v1::Sweep current = plan->sweep(); !current.claims().empty() && failed == 0;) {
     const double deciding = ThreadCpuSeconds();
     absl::StatusOr<std::unique_ptr<store::ResultsReader>> reader =
         store::ResultsReader::Open(db_path);
     if (!reader.ok()) return Failure(err, "run-sweep", std::string(reader.status().message()));
     absl::StatusOr<std::optional<claims::SweepClaims>> decided =
-        claims::EvaluateSweepClaims(**reader, current.name());
+        claims::EvaluateSweepClaims(**reader, current.name(), &configs);
     claims_s += ThreadCpuSeconds() - deciding;
     if (!decided.ok()) return Failure(err, "run-sweep", std::string(decided.status().message()));
     if (!*decided || (*decided)->runs_not_done > 0) break;

@@ -181,6 +181,41 @@ TEST_F(ClaimsStoreTest, UserSweepGetsOneClearAndOneUndecidedVerdict) {
   EXPECT_EQ(VerdictText(close.family_verdict, close.evaluation.seeds), "undecided at 10 seeds");
 }
 
+// Configurations parsed by a ParsedConfigs kept over several decisions give
+// the same verdicts, intervals and seeds as parsing them anew; each run's
+// configuration is parsed once however often the sweep is decided.
+TEST_F(ClaimsStoreTest, ParsedConfigsKeptOverDecisionsDecideAlike) {
+  const std::string db = Path("cached.db");
+  RunSweep(kUserSweep, db);
+  absl::StatusOr<std::unique_ptr<store::ResultsReader>> reader = store::ResultsReader::Open(db);
+  ASSERT_TRUE(reader.ok());
+  absl::StatusOr<std::optional<SweepClaims>> fresh = EvaluateSweepClaims(**reader, "user");
+  ASSERT_TRUE(fresh.ok() && fresh->has_value()) << fresh.status();
+  ParsedConfigs configs;
+  for (int round = 0; round < 2; ++round) {
+    absl::StatusOr<std::optional<SweepClaims>> kept =
+        EvaluateSweepClaims(**reader, "user", &configs);
+    ASSERT_TRUE(kept.ok() && kept->has_value()) << kept.status();
+    ASSERT_EQ((*kept)->claims.size(), (*fresh)->claims.size());
+    for (size_t i = 0; i < (*kept)->claims.size(); ++i) {
+      const ClaimResult& a = (*fresh)->claims[i];
+      const ClaimResult& b = (*kept)->claims[i];
+      EXPECT_EQ(a.family_verdict, b.family_verdict) << a.claim.name();
+      EXPECT_EQ(a.seeds, b.seeds) << a.claim.name();
+      EXPECT_EQ(a.a_values, b.a_values) << a.claim.name();
+      EXPECT_EQ(a.b_values, b.b_values) << a.claim.name();
+      EXPECT_EQ(a.evaluation.interval.lo, b.evaluation.interval.lo) << a.claim.name();
+      EXPECT_EQ(a.evaluation.interval.hi, b.evaluation.interval.hi) << a.claim.name();
+    }
+    absl::StatusOr<std::vector<store::DoneRunRow>> done = (*reader)->DoneRuns("user");
+    ASSERT_TRUE(done.ok());
+    EXPECT_EQ(configs.size(), done->size());  // one parse per run, not per decision
+  }
+  // A configuration that does not parse is kept as its error.
+  EXPECT_FALSE(configs.Parse("{not json").ok());
+  EXPECT_FALSE(configs.Parse("{not json").ok());
+}
+
 TEST_F(ClaimsStoreTest, FewerSeedsDoneFewerSeedsUsedAndPairsNeedBothArms) {
   // The same claims at 3 seeds: nothing is decided yet, and a sweep whose B
   // arm has fewer seeds pairs only the shared ones.
