@@ -505,6 +505,10 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
         },
         &cpu);
     if (!status.ok()) return Failure(err, "run-sweep", std::string(status.message()));
+    // The batch's WAL back into the database file on the checkpointer's
+    // thread while this one decides the claims, rather than at the close
+    // after them (the same PASSIVE checkpoint and fsyncs, earlier).
+    if (checkpointer) checkpointer->Request();
     return -1;
   };
   if (const int code = run_plan(*plan); code >= 0) return code;
