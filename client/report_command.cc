@@ -68,9 +68,11 @@ int CmdReport(const std::vector<std::string>& argv, std::ostream& out, std::ostr
   const auto start = std::chrono::steady_clock::now();
   // A missing file would be created by a read-write open; read-only open fails.
   if (!std::filesystem::exists(db)) return Failure(err, "no database at '" + db + "'");
-  absl::StatusOr<dashboard::ReportData> data = dashboard::LoadReportData(db, sweep);
+  // The optima Figures 7 and 8 need are solved (on threads of their own)
+  // while the rest of the store is read.
+  absl::StatusOr<dashboard::ReportData> data =
+      dashboard::LoadReportData(db, sweep, optimum_nodes, dashboard::PrefetchOptima);
   if (!data.ok()) return Failure(err, std::string(data.status().message()));
-  data->optimum_nodes = optimum_nodes;
   dashboard::ReportSummary summary;
   const std::string html = dashboard::RenderReport(*data, &summary);
 

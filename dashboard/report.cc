@@ -13,6 +13,8 @@
 #include "dashboard/html.h"
 #include "dashboard/page.h"
 #include "dashboard/section.h"
+#include "dashboard/sections/fig7.h"
+#include "dashboard/sections/fig8.h"
 
 namespace mmrl::dashboard {
 namespace {
@@ -191,6 +193,11 @@ std::vector<ClaimResult> ComputeSectionRows(const ReportData& data,
     if (s->append_claims != nullptr) s->append_claims(data, stats, &out);
   }
   return out;
+}
+
+void PrefetchOptima(const ReportData& data) {
+  PrefetchFigure7Optima(data);
+  PrefetchFigure8Optima(data);
 }
 
 std::string RenderReport(const ReportData& data, ReportSummary* summary) {

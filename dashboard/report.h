@@ -30,4 +30,10 @@ struct ReportSummary {
 
 std::string RenderReport(const ReportData& data, ReportSummary* summary = nullptr);
 
+// Starts solving the pendulum optima Figures 7 and 8 will ask for
+// (dashboard/pendulum_optimum.h); reads only data's runs and groups, so that
+// LoadReportData can call it as soon as they are read and the solves run
+// while the rest of the store is read.
+void PrefetchOptima(const ReportData& data);
+
 }  // namespace mmrl::dashboard

@@ -595,8 +595,11 @@ absl::Status LoadTrace(ResultsReader& reader, ReportData* data) {
 }  // namespace
 
 absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
-                                          const std::optional<std::string>& sweep) {
+                                          const std::optional<std::string>& sweep,
+                                          int optimum_nodes,
+                                          const std::function<void(const ReportData&)>& runs_read) {
   ReportData data;
+  data.optimum_nodes = optimum_nodes;
   data.db_path = db_path;
   data.sweep_filter = sweep;
   MMRL_ASSIGN_OR_RETURN(std::unique_ptr<ResultsReader> reader, ResultsReader::Open(db_path));
@@ -605,6 +608,7 @@ absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
   // Everything below reads one consistent snapshot of the file.
   MMRL_RETURN_IF_ERROR(reader->BeginRead());
   MMRL_RETURN_IF_ERROR(LoadRuns(*reader, &data));
+  if (runs_read) runs_read(data);
   MMRL_ASSIGN_OR_RETURN(data.builds, reader->BuildSummary(sweep));
   MMRL_RETURN_IF_ERROR(AggregateAll(db_path, &data));
   MMRL_RETURN_IF_ERROR(LoadFigure3(*reader, &data));

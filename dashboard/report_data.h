@@ -25,6 +25,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <utility>
@@ -202,9 +203,12 @@ inline constexpr double kHuntingCriterionSteps = 10;  // SPEC 8: "epoch 2 <= 10"
 
 // Reads `db_path` read-only (SQLITE_OPEN_READONLY); with `sweep`, only that
 // sweep's runs. NOT_FOUND if the sweep does not exist; FAILED_PRECONDITION if
-// the file is not an mmrl-farm results store.
-absl::StatusOr<ReportData> LoadReportData(const std::string& db_path,
-                                          const std::optional<std::string>& sweep);
+// the file is not an mmrl-farm results store. The result's optimum_nodes is
+// `optimum_nodes`; `runs_read`, if set, is called with the data as soon as
+// its runs and groups are read (the rest is not read yet), on this thread.
+absl::StatusOr<ReportData> LoadReportData(
+    const std::string& db_path, const std::optional<std::string>& sweep, int optimum_nodes = 0,
+    const std::function<void(const ReportData&)>& runs_read = nullptr);
 
 // Parses a snapshot's JSON array of numbers (null -> NaN).
 absl::StatusOr<std::vector<double>> ParseNumberArray(const std::string& json);

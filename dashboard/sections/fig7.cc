@@ -482,6 +482,8 @@ void Render(const ReportData& data, const std::vector<GroupStats>& /*stats*/, Pa
 
 }  // namespace
 
+void PrefetchFigure7Optima(const ReportData& data) { Prefetch(data, PickFigure7Groups(data)); }
+
 const Section kFigure7Section = {"fig7", AppendClaims, Render};
 
 }  // namespace mmrl::dashboard

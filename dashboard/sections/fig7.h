@@ -26,6 +26,9 @@ struct Figure7Groups {
   int b2[3] = {-1, -1, -1};
 };
 Figure7Groups PickFigure7Groups(const ReportData& data);
+// Starts solving the optima of those groups' tasks (dashboard/pendulum_optimum.h);
+// reads only the runs and groups.
+void PrefetchFigure7Optima(const ReportData& data);
 
 // The learning trial L (SPEC 8: the first trial that starts 3 consecutive
 // trials with upright_time >= 10 s, inf if none) of each seed of a group.

@@ -674,6 +674,8 @@ void Render(const ReportData& data, const std::vector<GroupStats>& /*stats*/, Pa
 }
 }  // namespace
 
+void PrefetchFigure8Optima(const ReportData& data) { Prefetch(data, PickFigure8Group(data)); }
+
 const Section kFigure8Section = {"fig8", AppendClaims, Render};
 
 }  // namespace mmrl::dashboard

@@ -16,6 +16,8 @@ namespace mmrl::dashboard {
 // Figure 8: the non-stationary MLQC group (switch_trial > 0; the sweep
 // "figure8" first, then most seeds), -1 if none.
 int PickFigure8Group(const ReportData& data);
+// Starts solving the optima of both of its conditions; reads only the runs and groups.
+void PrefetchFigure8Optima(const ReportData& data);
 struct Figure8Split {
   int switch_trial = 0;
   int n = 0;  // runs with a21 of every module at the switch trial
