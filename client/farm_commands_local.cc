@@ -162,34 +162,15 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   std::shared_ptr<grpc::Channel> channel = (*coordinator)->InProcessChannel();
   Remote remote;
   remote.stub = v1::FarmClient::NewStub(channel);
-  for (const std::string& text : texts) {
-    v1::SubmitSweepRequest req;
-    req.set_sweep_json(text);
-    v1::SubmitSweepResponse resp;
-    const grpc::Status s = remote.stub->SubmitSweep(remote.Context().get(), req, &resp);
-    if (!s.ok()) {
-      (*coordinator)->Shutdown();
-      return RpcError(err, "local", s);
-    }
-    // A resumed sweep bound to other numerics: refused before any run starts
-    // (as the coordinator refuses such a worker its leases).
-    if (const std::string refused =
-            (*coordinator)->Fence(resp.name(), runner::ThisProcess().get(), "this mmrl");
-        !refused.empty()) {
-      (*coordinator)->Shutdown();
-      return Usage(err, "local", refused);
-    }
-    out << absl::StrFormat("sweep %s: %d runs%s on %d local worker thread(s) -> %s\n", resp.name(),
-                           resp.runs(), resp.created() ? "" : " (already submitted; resuming)",
-                           workers, options.db_path);
-  }
-
   // One worker with an arena of N threads, holding N + 2 runs more than it
   // runs, so that reporting a finished run (stream, then wait for its commit)
   // never leaves a thread idle, even when runs are short.
   // The worker gives up after kWorkerGiveUpMs of failed calls: in-process the
   // coordinator never restarts, so that means it cannot work (its store
   // cannot be written, say). The wait ends when the worker does, for any reason.
+  // It starts before the sweeps are submitted, so that the first sweep's runs
+  // run while the others are planned and recorded (a sweep bound to other
+  // numerics gets no lease: the scheduler's version fence).
   constexpr int64_t kWorkerGiveUpMs = 5000;
   std::atomic<bool> stop{false}, worker_exited{false};
   absl::Status worker_status;
@@ -204,6 +185,35 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
     worker_status = worker::RunFarmWorker(channel, wo, &worker_stats);
     worker_exited.store(true);
   });
+  auto end_worker = [&] {
+    stop.store(true);
+    worker_thread.join();
+  };
+
+  for (const std::string& text : texts) {
+    v1::SubmitSweepRequest req;
+    req.set_sweep_json(text);
+    v1::SubmitSweepResponse resp;
+    const grpc::Status s = remote.stub->SubmitSweep(remote.Context().get(), req, &resp);
+    if (!s.ok()) {
+      end_worker();
+      (*coordinator)->Shutdown();
+      return RpcError(err, "local", s);
+    }
+    // A resumed sweep bound to other numerics: refused before any of its runs
+    // starts (the coordinator refuses such a worker its leases).
+    if (const std::string refused =
+            (*coordinator)->Fence(resp.name(), runner::ThisProcess().get(), "this mmrl");
+        !refused.empty()) {
+      end_worker();
+      (*coordinator)->Shutdown();
+      return Usage(err, "local", refused);
+    }
+    out << absl::StrFormat("sweep %s: %d runs%s on %d local worker thread(s) -> %s\n", resp.name(),
+                           resp.runs(), resp.created() ? "" : " (already submitted; resuming)",
+                           workers, options.db_path);
+  }
+
   // Each sweep in turn (they all run meanwhile): its summary as it ends.
   // Every 10 ms: the end is seen within 10 ms of the sweep's (the coordinator
   // decides its claims at once), where a 2 ms poll cost ~1% of a pendulum
@@ -220,8 +230,7 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
     PrintFinalSteps(options.db_path, name, out);
     failed_runs = failed_runs || last.runs_failed() > 0;
   }
-  stop.store(true);
-  worker_thread.join();
+  end_worker();
   (*coordinator)->Shutdown();  // with a deadline (2 s) for open calls
   if (!worker_status.ok()) {
     return Failure(err, "local", absl::StrCat("worker: ", worker_status.ToString()));
