@@ -12,6 +12,7 @@
 #include "dashboard/chart_assets.h"
 #include "dashboard/html.h"
 #include "dashboard/page.h"
+#include "dashboard/pendulum_optimum.h"
 #include "dashboard/section.h"
 #include "dashboard/sections/fig7.h"
 #include "dashboard/sections/fig8.h"
@@ -196,8 +197,11 @@ std::vector<ClaimResult> ComputeSectionRows(const ReportData& data,
 }
 
 void PrefetchOptima(const ReportData& data) {
-  PrefetchFigure7Optima(data);
-  PrefetchFigure8Optima(data);
+  // In one call: tasks that differ only in the trial's length (Figure 7's
+  // 20-s trials, Figure 8's 40-s ones of the same pendulum) share a solve.
+  std::vector<std::pair<int, int>> runs = Figure8OptimumRuns(data);
+  for (const std::pair<int, int>& r : Figure7OptimumRuns(data)) runs.push_back(r);
+  PrefetchPendulumOptima(data, runs);
 }
 
 std::string RenderReport(const ReportData& data, ReportSummary* summary) {

@@ -173,23 +173,66 @@ void Decide(const PendulumOptions& o, const Problem& p, int stage, const float* 
   }
 }
 
+bool StagesFit(int stages, const Grid& grid, size_t max_stage_bytes) {
+  return static_cast<double>(stages) * static_cast<double>(grid.stage_size() * sizeof(float)) <=
+         static_cast<double>(max_stage_bytes);
+}
+
+// Every stage of the backward pass: stages[k] = V_k, k = 0..K, V_K = 0.
+std::vector<std::vector<float>> AllStages(const Problem& p) {
+  const int K = p.decisions();
+  std::vector<std::vector<float>> stages(static_cast<size_t>(K) + 1);
+  stages[K].assign(p.grid().stage_size(), 0.0f);
+  for (int k = K - 1; k >= 0; --k) {
+    stages[k].resize(stages[K].size());
+    p.Backstep(stages[k + 1].data(), stages[k].data());
+  }
+  return stages;
+}
+
+std::vector<Trial> StartTrials(const PendulumOptions& o, const Problem& p,
+                               const std::vector<PendulumState>& starts, const float* v0) {
+  std::vector<Trial> trials(starts.size(), Trial{PendulumEnv(o, 0)});
+  for (size_t i = 0; i < starts.size(); ++i) {
+    Trial& t = trials[i];
+    t.env.Reset(1);
+    t.env.SetState(starts[i]);
+    t.j_grid = p.grid().Interpolate(p.grid().Around(t.env.state()), v0);
+  }
+  return trials;
+}
+
+// The greedy policy of `K` decisions from every start, on the values of a
+// backward pass of K or more stages: a finite-horizon value depends only on
+// the stages to go, so decision k of this horizon reads stages[offset + k +
+// 1], offset = stages.size() - 1 - K (0 for the pass's own horizon).
+std::vector<Trial> Simulate(const PendulumOptions& o, const Problem& p,
+                            const std::vector<PendulumState>& starts,
+                            const std::vector<std::vector<float>>& stages, int K) {
+  const size_t offset = stages.size() - 1 - static_cast<size_t>(K);
+  std::vector<Trial> trials = StartTrials(o, p, starts, stages[offset].data());
+  for (int k = 0; k < K; ++k) {
+    for (Trial& t : trials) Decide(o, p, k, stages[offset + k + 1].data(), t);
+  }
+  return trials;
+}
+
 // Solves the problem and simulates its greedy policy from every start. When
 // the K + 1 stages fit in max_stage_bytes (on the report's 216 x 217 nodes,
 // 38 MB for 20-s trials, Figure 7's, 76 MB for Figure 8's 40-s ones) the
-// backward pass keeps them all (stride 1: every stage is a checkpoint and no
-// segment is recomputed): a third less work. Otherwise it keeps
-// every stride-th stage (checkpoints); the trials then walk forward one
-// segment of stages at a time, its stages recomputed from the checkpoint that
-// ends it: (K / stride + stride) stages in memory instead of K (8 MB instead
-// of 75 MB on 216 x 217 nodes and 400 decisions), for one more backward pass.
+// backward pass keeps them all: a third less work than what follows.
+// Otherwise it keeps every stride-th stage (checkpoints); the trials then
+// walk forward one segment of stages at a time, its stages recomputed from
+// the checkpoint that ends it: (K / stride + stride) stages in memory instead
+// of K (8 MB instead of 75 MB on 216 x 217 nodes and 400 decisions), for one
+// more backward pass. The same bits either way.
 std::vector<Trial> SolveAndSimulate(const PendulumOptions& o, const Problem& p,
                                     const std::vector<PendulumState>& starts,
                                     size_t max_stage_bytes) {
   const int K = p.decisions();
+  if (StagesFit(K + 1, p.grid(), max_stage_bytes)) return Simulate(o, p, starts, AllStages(p), K);
   const size_t size = p.grid().stage_size();
-  const bool keep_all = (static_cast<double>(K) + 1) * static_cast<double>(size * sizeof(float)) <=
-                        static_cast<double>(max_stage_bytes);
-  const int stride = keep_all ? 1 : std::max(1, static_cast<int>(std::ceil(std::sqrt(K))));
+  const int stride = std::max(1, static_cast<int>(std::ceil(std::sqrt(K))));
   std::vector<std::vector<float>> checkpoint(static_cast<size_t>(K / stride + 2));
   auto slot = [&](int stage) -> std::vector<float>& {
     return checkpoint[stage == K ? checkpoint.size() - 1 : static_cast<size_t>(stage / stride)];
@@ -201,13 +244,7 @@ std::vector<Trial> SolveAndSimulate(const PendulumOptions& o, const Problem& p,
     std::swap(later, now);
     if (stage % stride == 0) slot(stage) = later;
   }
-  std::vector<Trial> trials(starts.size(), Trial{PendulumEnv(o, 0)});
-  for (size_t i = 0; i < starts.size(); ++i) {
-    Trial& t = trials[i];
-    t.env.Reset(1);
-    t.env.SetState(starts[i]);
-    t.j_grid = p.grid().Interpolate(p.grid().Around(t.env.state()), slot(0).data());
-  }
+  std::vector<Trial> trials = StartTrials(o, p, starts, slot(0).data());
   // segment[i]: the values of stage a + i, recomputed (0 < i < b - a); the
   // checkpoint holds stage b's.
   std::vector<std::vector<float>> segment(static_cast<size_t>(stride));
@@ -227,25 +264,30 @@ std::vector<Trial> SolveAndSimulate(const PendulumOptions& o, const Problem& p,
   return trials;
 }
 
-}  // namespace
-
-OptimumResult SolveOptimum(const PendulumOptions& task, int condition, const OptimumGrid& grid) {
-  const PendulumOptions o = OneCondition(task, condition);
-  OptimumGrid g = grid;
-  if (g.omega_max <= 0) g.omega_max = 3 * std::sqrt(o.g / o.l);  // [A], see OptimumGrid
-  const Problem problem(o, g);
+// The task of one condition, its grid with omega_max filled in, its starts.
+struct Setup {
+  PendulumOptions o;
+  OptimumGrid g;
   std::vector<PendulumState> starts;
-  if (o.start_rule == StartRule::kFixed) {
-    starts.push_back({o.start_theta, o.start_omega});
+};
+Setup SetUp(const PendulumOptions& task, int condition, const OptimumGrid& grid) {
+  Setup s{OneCondition(task, condition), grid, {}};
+  if (s.g.omega_max <= 0) s.g.omega_max = 3 * std::sqrt(s.o.g / s.o.l);  // [A], see OptimumGrid
+  if (s.o.start_rule == StartRule::kFixed) {
+    s.starts.push_back({s.o.start_theta, s.o.start_omega});
   } else {
-    for (int s = 0; s < g.starts; ++s) {
-      starts.push_back({(2.0 * (s + 0.5) / g.starts - 1) * o.start_range, 0.0});
+    for (int i = 0; i < s.g.starts; ++i) {
+      s.starts.push_back({(2.0 * (i + 0.5) / s.g.starts - 1) * s.o.start_range, 0.0});
     }
   }
+  return s;
+}
+
+OptimumResult Summarise(const std::vector<Trial>& trials, int decisions, const Setup& s) {
   OptimumResult r;
-  r.grid = g;
-  const double trial_time = problem.decisions() * g.hold_steps * o.dt;
-  for (const Trial& t : SolveAndSimulate(o, problem, starts, g.max_stage_bytes)) {
+  r.grid = s.g;
+  const double trial_time = decisions * s.g.hold_steps * s.o.dt;
+  for (const Trial& t : trials) {
     r.j += t.j;
     r.j_grid += t.j_grid;
     r.upright_time += t.upright;
@@ -253,13 +295,50 @@ OptimumResult SolveOptimum(const PendulumOptions& task, int condition, const Opt
     r.never_upright += t.first_upright < 0 ? 1 : 0;
     r.max_abs_omega = std::max(r.max_abs_omega, t.max_abs_omega);
   }
-  const double count = static_cast<double>(starts.size());
+  const double count = static_cast<double>(trials.size());
   r.j /= count;
   r.j_grid /= count;
   r.upright_time /= count;
   r.time_to_upright /= count;
   r.upright_share = trial_time > 0 ? r.upright_time / trial_time : 0;
   return r;
+}
+
+}  // namespace
+
+OptimumResult SolveOptimum(const PendulumOptions& task, int condition, const OptimumGrid& grid) {
+  const Setup s = SetUp(task, condition, grid);
+  const Problem problem(s.o, s.g);
+  return Summarise(SolveAndSimulate(s.o, problem, s.starts, s.g.max_stage_bytes),
+                   problem.decisions(), s);
+}
+
+std::vector<OptimumResult> SolveOptimumHorizons(const PendulumOptions& task, int condition,
+                                                const OptimumGrid& grid,
+                                                const std::vector<double>& trial_times) {
+  std::vector<OptimumResult> results;
+  if (trial_times.empty()) return results;
+  PendulumOptions longest = task;
+  longest.trial_time = *std::max_element(trial_times.begin(), trial_times.end());
+  Setup s = SetUp(longest, condition, grid);
+  const Problem problem(s.o, s.g);
+  if (!StagesFit(problem.decisions() + 1, problem.grid(), s.g.max_stage_bytes)) {
+    for (double t : trial_times) {
+      PendulumOptions one = task;
+      one.trial_time = t;
+      results.push_back(SolveOptimum(one, condition, grid));
+    }
+    return results;
+  }
+  // Nothing but the number of decisions depends on the trial's length (the
+  // transitions, rewards and grid do not): one backward pass serves them all.
+  const std::vector<std::vector<float>> stages = AllStages(problem);
+  for (double t : trial_times) {
+    s.o.trial_time = t;
+    const int decisions = s.o.steps_per_trial() / s.g.hold_steps;
+    results.push_back(Summarise(Simulate(s.o, problem, s.starts, stages, decisions), decisions, s));
+  }
+  return results;
 }
 
 ConvergedOptimum SolveConverged(const PendulumOptions& task, int condition,

@@ -26,6 +26,7 @@
 #pragma once
 
 #include <cstddef>
+#include <vector>
 
 #include "core/pendulum/pendulum_env.h"
 
@@ -70,6 +71,15 @@ struct OptimumResult {
 // last whole decision otherwise). The options and grid must be valid
 // (PendulumOptions::Validate; positive grid sizes).
 OptimumResult SolveOptimum(const PendulumOptions& task, int condition, const OptimumGrid& grid);
+
+// SolveOptimum of the task at each of `trial_times` (in that order), the same
+// bits, with one backward pass for all of them when the longest's stages fit
+// in grid.max_stage_bytes (a finite-horizon value depends only on the stages
+// to go: the shorter trials read the last stages of the longest's pass);
+// else one solve each.
+std::vector<OptimumResult> SolveOptimumHorizons(const PendulumOptions& task, int condition,
+                                                const OptimumGrid& grid,
+                                                const std::vector<double>& trial_times);
 
 struct ConvergedOptimum {
   OptimumResult coarse;    // the grid before the last refinement

@@ -287,13 +287,17 @@ void AppendActorCriticClaims(const ReportData& data, const Figure7Groups& f7,
   out->push_back(c);
 }
 
-// The groups' optima, solved in parallel before anything waits for one.
-void Prefetch(const ReportData& data, const Figure7Groups& f7) {
+std::vector<std::pair<int, int>> OptimumRuns(const ReportData& data, const Figure7Groups& f7) {
   std::vector<std::pair<int, int>> runs;
   for (int g : {f7.mlqc[0], f7.mlqc[1], f7.mlqc[2], f7.ac, f7.ac_long, f7.b2[0]}) {
     if (g >= 0 && !data.groups[g].runs.empty()) runs.emplace_back(data.groups[g].runs.front(), 0);
   }
-  PrefetchPendulumOptima(data, runs);
+  return runs;
+}
+
+// The groups' optima, solved in parallel before anything waits for one.
+void Prefetch(const ReportData& data, const Figure7Groups& f7) {
+  PrefetchPendulumOptima(data, OptimumRuns(data, f7));
 }
 
 void AppendClaims(const ReportData& data, const std::vector<GroupStats>& /*stats*/,
@@ -482,7 +486,9 @@ void Render(const ReportData& data, const std::vector<GroupStats>& /*stats*/, Pa
 
 }  // namespace
 
-void PrefetchFigure7Optima(const ReportData& data) { Prefetch(data, PickFigure7Groups(data)); }
+std::vector<std::pair<int, int>> Figure7OptimumRuns(const ReportData& data) {
+  return OptimumRuns(data, PickFigure7Groups(data));
+}
 
 const Section kFigure7Section = {"fig7", AppendClaims, Render};
 

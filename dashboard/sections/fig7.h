@@ -4,6 +4,7 @@
 #pragma once
 
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include "dashboard/report_data.h"
@@ -26,9 +27,9 @@ struct Figure7Groups {
   int b2[3] = {-1, -1, -1};
 };
 Figure7Groups PickFigure7Groups(const ReportData& data);
-// Starts solving the optima of those groups' tasks (dashboard/pendulum_optimum.h);
-// reads only the runs and groups.
-void PrefetchFigure7Optima(const ReportData& data);
+// The (run, condition) pairs whose optima (dashboard/pendulum_optimum.h)
+// Figure 7 shows: one run of each of those groups; reads only runs and groups.
+std::vector<std::pair<int, int>> Figure7OptimumRuns(const ReportData& data);
 
 // The learning trial L (SPEC 8: the first trial that starts 3 consecutive
 // trials with upright_time >= 10 s, inf if none) of each seed of a group.

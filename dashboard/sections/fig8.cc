@@ -336,11 +336,15 @@ void AppendLateClaims(const ReportData& data, int f8, const Figure8Split& split,
   out->push_back(up);
 }
 
+std::vector<std::pair<int, int>> OptimumRuns(const ReportData& data, int f8) {
+  if (f8 < 0 || data.groups[f8].runs.empty()) return {};
+  const int run = data.groups[f8].runs.front();
+  return {{run, 0}, {run, 1}};
+}
+
 // Both conditions' optima of the group's environment, solved in parallel.
 void Prefetch(const ReportData& data, int f8) {
-  if (f8 < 0 || data.groups[f8].runs.empty()) return;
-  const int run = data.groups[f8].runs.front();
-  PrefetchPendulumOptima(data, {{run, 0}, {run, 1}});
+  PrefetchPendulumOptima(data, OptimumRuns(data, f8));
 }
 
 void AppendClaims(const ReportData& data, const std::vector<GroupStats>& /*stats*/,
@@ -674,7 +678,9 @@ void Render(const ReportData& data, const std::vector<GroupStats>& /*stats*/, Pa
 }
 }  // namespace
 
-void PrefetchFigure8Optima(const ReportData& data) { Prefetch(data, PickFigure8Group(data)); }
+std::vector<std::pair<int, int>> Figure8OptimumRuns(const ReportData& data) {
+  return OptimumRuns(data, PickFigure8Group(data));
+}
 
 const Section kFigure8Section = {"fig8", AppendClaims, Render};
 

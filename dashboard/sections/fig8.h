@@ -6,6 +6,8 @@
 
 #include <limits>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "checks/spec8.h"
 #include "dashboard/report_data.h"
@@ -16,8 +18,9 @@ namespace mmrl::dashboard {
 // Figure 8: the non-stationary MLQC group (switch_trial > 0; the sweep
 // "figure8" first, then most seeds), -1 if none.
 int PickFigure8Group(const ReportData& data);
-// Starts solving the optima of both of its conditions; reads only the runs and groups.
-void PrefetchFigure8Optima(const ReportData& data);
+// The (run, condition) pairs whose optima Figure 8 shows: both conditions of
+// one run of that group; reads only runs and groups.
+std::vector<std::pair<int, int>> Figure8OptimumRuns(const ReportData& data);
 struct Figure8Split {
   int switch_trial = 0;
   int n = 0;  // runs with a21 of every module at the switch trial

@@ -5,6 +5,7 @@
 #include "core/pendulum/optimum.h"
 
 #include <cmath>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <Eigen/Dense>
@@ -185,6 +186,32 @@ TEST(PendulumOptimumTest, CheckpointedBackwardPassGivesTheSameBits) {
   EXPECT_EQ(all.time_to_upright, checkpointed.time_to_upright);
   EXPECT_EQ(all.max_abs_omega, checkpointed.max_abs_omega);
   EXPECT_TRUE(std::isfinite(all.j));
+}
+
+TEST(PendulumOptimumTest, HorizonsShareOneBackwardPassWithTheSameBits) {
+  PendulumOptions o;
+  OptimumGrid g;
+  g.theta_nodes = 24;
+  g.omega_nodes = 25;
+  g.starts = 3;
+  const std::vector<double> times = {2, 3.5, 1};
+  for (const size_t budget : {OptimumGrid{}.max_stage_bytes, size_t{0}}) {  // shared, one each
+    g.max_stage_bytes = budget;
+    const std::vector<OptimumResult> shared = SolveOptimumHorizons(o, 0, g, times);
+    ASSERT_EQ(shared.size(), times.size());
+    for (size_t i = 0; i < times.size(); ++i) {
+      o.trial_time = times[i];
+      const OptimumResult alone = SolveOptimum(o, 0, g);
+      EXPECT_EQ(shared[i].j, alone.j) << times[i];
+      EXPECT_EQ(shared[i].j_grid, alone.j_grid) << times[i];
+      EXPECT_EQ(shared[i].upright_time, alone.upright_time) << times[i];
+      EXPECT_EQ(shared[i].time_to_upright, alone.time_to_upright) << times[i];
+      EXPECT_EQ(shared[i].never_upright, alone.never_upright) << times[i];
+      EXPECT_EQ(shared[i].max_abs_omega, alone.max_abs_omega) << times[i];
+    }
+    EXPECT_NE(shared[0].j, shared[1].j);  // the horizons differ
+  }
+  EXPECT_TRUE(SolveOptimumHorizons(o, 0, g, {}).empty());
 }
 
 }  // namespace
