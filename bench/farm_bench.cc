@@ -34,6 +34,7 @@
 #include <filesystem>
 #include <sstream>
 #include <string>
+#include <system_error>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
@@ -407,6 +408,13 @@ int main(int argc, char** argv) {
     }
   }
   if (which.empty()) which = {"ingest", "scheduling", "paper"};
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);  // the databases go there
+  if (ec || !std::filesystem::is_directory(dir)) {
+    std::fprintf(stderr, "farm_bench: --dir %s is not a directory we can create: %s\n", dir.c_str(),
+                 ec.message().c_str());
+    return 2;
+  }
   for (const std::string& w : which) {
     if (w == "ingest" || w == "ingest-raw" || w == "ingest-e2e") {
       BenchIngest(0, w != "ingest-e2e", w != "ingest-raw");

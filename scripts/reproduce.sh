@@ -23,7 +23,7 @@ db=results/paper.db
 # undecided, at most 40; figure8, the costliest per seed, at most 30): the work
 # lies between all of them at 10 seeds and every adaptive study at its max
 # (measured on a quiet 2-core machine; README, "Set-up").
-echo "== 580 runs at 10 seeds (730 planned: sweeps share runs), at most 1300 planned (every adaptive study at its max): about a minute after the build on 2 cores as measured =="
+echo "== 580 runs at 10 seeds (730 planned: sweeps share runs), at most 1300 planned (every adaptive study at its max): about 50 s after the build on 2 cores as measured =="
 
 sweeps=()
 for sweep in figure2 figure3 figure4-6 figure7 figure7-b2 heldout-b2 figure5-exact figure8 robustness; do
