@@ -5,10 +5,13 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <filesystem>
 #include <limits>
 #include <memory>
 #include <ostream>
+#include <sstream>
 #include <string>
+#include <system_error>
 #include <thread>
 #include <vector>
 
@@ -72,8 +75,9 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
            "\nSeveral sweeps are submitted in the order given and run as one queue (a sweep's"
            " runs in its order; its later adaptive batches queue behind the others' runs), so"
            " that no core idles between them; each sweep's summary is printed as it finishes,"
-           " in that order, and the cpu: line covers them all. Every file is read and checked"
-           " before anything is written.\nRe-running resumes; a sweep with more seeds, grid "
+           " in that order, and the cpu: line covers them all. Every file is read, checked and"
+           " planned against the store before anything is written.\nRe-running resumes; a sweep "
+           "with more seeds, grid "
            "values, agents or studies"
            " grows it; any other change under the same name is refused (--dry-run prints the"
            " difference and writes nothing). When the"
@@ -134,6 +138,21 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
     }
     return code;
   }
+  if (std::error_code ec; texts.size() > 1 && std::filesystem::exists(*args->Get("db"), ec)) {
+    // A later sweep refused (a changed specification) must not leave the
+    // earlier ones recorded or run: each is planned against the store first,
+    // read-only, as --dry-run does; the refusal is printed as it would be.
+    // (A database yet to be created refuses none.)
+    std::ostringstream plans;
+    for (const std::string& text : texts) {
+      absl::StatusOr<v1::Sweep> sweep = runner::ParseSweepJson(text);
+      if (!sweep.ok()) return Usage(err, "local", std::string(sweep.status().message()));
+      if (const int code = DryRunOnStore("local", *sweep, *max_runs, *args->Get("db"), plans, err);
+          code != kExitOk) {
+        return code;
+      }
+    }
+  }
 
   farm::TuneMallocForBulkBuffers();
   const double process_cpu_start = ProcessCpuSeconds();
@@ -162,6 +181,16 @@ int CmdLocal(const std::vector<std::string>& argv, std::ostream& out, std::ostre
   std::shared_ptr<grpc::Channel> channel = (*coordinator)->InProcessChannel();
   Remote remote;
   remote.stub = v1::FarmClient::NewStub(channel);
+  // A stored sweep bound to other numerics (the coordinator loaded every
+  // stored sweep with its binding): refused before anything is submitted.
+  for (const std::string& name : names) {
+    if (const std::string refused =
+            (*coordinator)->Fence(name, runner::ThisProcess().get(), "this mmrl");
+        !refused.empty()) {
+      (*coordinator)->Shutdown();
+      return Usage(err, "local", refused);
+    }
+  }
   // One worker with an arena of N threads, holding N + 2 runs more than it
   // runs, so that reporting a finished run (stream, then wait for its commit)
   // never leaves a thread idle, even when runs are short.

@@ -149,6 +149,22 @@ TEST_F(FarmCliTest, LocalRunsSeveralSweepsAsOneQueue) {
     EXPECT_FALSE(fs::exists(Path("refused.db"))) << "nothing written: " << refused.err;
   }
   EXPECT_EQ(Cli({"local", "--db", Path("refused.db")}).code, kExitUsage);
+
+  // A later file that changes a stored sweep: refused before the earlier,
+  // new one is recorded or run.
+  std::ofstream(Path("third.json")) << R"({"name": "third", "studies": [{"experiment":
+      "hunting", "agents": [{"agent": "cql"}], "seeds": 1, "trials": 40}]})";
+  std::ofstream(Path("changed.json")) << R"({"name": "other", "studies": [{"experiment":
+      "hunting", "agents": [{"agent": "flat-q"}], "seeds": 1, "trials": 80}]})";
+  const std::string before = Digest(Path("both.db"));
+  const Result changed =
+      Cli({"local", Path("third.json"), Path("changed.json"), "--db", Path("both.db"), "--quiet"});
+  EXPECT_EQ(changed.code, kExitUsage) << changed.out;
+  EXPECT_NE(changed.err.find("different specification"), std::string::npos) << changed.err;
+  const Result sweeps =
+      Cli({"query", "SELECT count(*) FROM sweeps", "--db", Path("both.db"), "--csv"});
+  EXPECT_EQ(sweeps.out, "count(*)\n2\n") << "nothing of 'third' recorded";
+  EXPECT_EQ(Digest(Path("both.db")), before);
 }
 
 // A study's recording through the farm: the workers stream only the module
