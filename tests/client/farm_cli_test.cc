@@ -128,7 +128,10 @@ TEST_F(FarmCliTest, LocalRunsSeveralSweepsAsOneQueue) {
   EXPECT_LT(small, second) << both.out;
   EXPECT_NE(both.out.find("6/6 runs done", small), std::string::npos) << both.out;
   EXPECT_NE(both.out.find("4/4 runs done", second), std::string::npos) << both.out;
-  EXPECT_EQ(both.out.find("cpu: runs "), both.out.rfind("cpu: runs ")) << "one cpu: line";
+  const size_t cpu = both.out.find("\ncpu: runs ");
+  ASSERT_NE(cpu, std::string::npos) << both.out;
+  EXPECT_GT(cpu, second) << "after the summaries";
+  EXPECT_EQ(cpu, both.out.rfind("\ncpu: runs ")) << "one cpu: line for both";
 
   ASSERT_EQ(Cli({"local", sweep_, "--db", Path("one_by_one.db"), "--quiet"}).code, 0);
   ASSERT_EQ(Cli({"local", other, "--db", Path("one_by_one.db"), "--quiet"}).code, 0);
