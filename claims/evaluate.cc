@@ -242,7 +242,7 @@ absl::StatusOr<RunTrials> ReadRun(store::ResultsReader& reader, const store::Don
 
 struct SelectedRun {
   const store::DoneRunRow* row;
-  v1::RunSpec spec;
+  const v1::RunSpec* spec;  // in the DecisionCache
 };
 
 // The done runs an arm selects, by seed (the first of a seed if several).
@@ -250,7 +250,7 @@ std::map<int64_t, const SelectedRun*> ArmBySeed(const v1::ArmSelector& selector,
                                                 const std::vector<SelectedRun>& runs) {
   std::map<int64_t, const SelectedRun*> out;
   for (const SelectedRun& run : runs) {
-    absl::StatusOr<bool> selected = runner::Selects(selector, run.spec, "arm");
+    absl::StatusOr<bool> selected = runner::Selects(selector, *run.spec, "arm");
     if (selected.ok() && *selected) out.emplace(run.row->seed, &run);
   }
   return out;
@@ -258,13 +258,11 @@ std::map<int64_t, const SelectedRun*> ArmBySeed(const v1::ArmSelector& selector,
 
 // What the claims of one evaluation share: a run's trials are read once per
 // kind of extra rows its statistics need (not once per claim: figure2's 9
-// claims read each of its runs once), and each statistic of a run is computed
-// once. Lives for one EvaluateSweepClaims.
-struct StatisticCache {
+// claims read each of its runs once). Lives for one EvaluateSweepClaims; the
+// statistics computed from them outlive it, in the DecisionCache.
+struct TrialsCache {
   // (run id, what ReadRun reads besides the trials: "" or the metric)
   std::map<std::pair<int64_t, std::string>, RunTrials> trials;
-  // (run id, the statistic serialized)
-  std::map<std::pair<int64_t, std::string>, double> values;
 };
 
 // The part of a statistic that decides what ReadRun reads.
@@ -275,11 +273,11 @@ std::string ReadKey(const v1::Statistic& s) {
   return "";
 }
 
-// Decides one claim on the done runs; `cache` holds the trials and the
-// statistics read so far.
+// Decides one claim on the done runs; `cache` holds the trials read so far,
+// `values` the statistics computed so far.
 ClaimResult Decide(store::ResultsReader& reader, const v1::Claim& claim,
                    const std::vector<SelectedRun>& runs, const std::string& where,
-                   StatisticCache* cache) {
+                   TrialsCache* cache, DecisionCache::Values* values) {
   ClaimResult r;
   r.claim = claim;
   const bool two = runner::IsTwoArm(claim.relation());
@@ -289,14 +287,14 @@ ClaimResult Decide(store::ResultsReader& reader, const v1::Claim& claim,
   const std::map<int64_t, const SelectedRun*> a = ArmBySeed(claim.arm_a(), runs);
   const std::map<int64_t, const SelectedRun*> b =
       two ? ArmBySeed(claim.arm_b(), runs) : std::map<int64_t, const SelectedRun*>{};
-  const std::string experiment = a.empty() ? "" : a.begin()->second->spec.experiment();
+  const std::string experiment = a.empty() ? "" : a.begin()->second->spec->experiment();
   r.statistic_text = StatisticText(claim.statistic(), experiment);
   if (a.empty()) {
     r.status = absl::FailedPreconditionError(
         absl::StrCat(where, ".arm_a: no done run of the sweep selected yet"));
     return r;
   }
-  absl::StatusOr<stats::Claim> sc = runner::ToStatsClaim(claim, a.begin()->second->spec, where);
+  absl::StatusOr<stats::Claim> sc = runner::ToStatsClaim(claim, *a.begin()->second->spec, where);
   if (!sc.ok()) {
     r.status = sc.status();
     return r;
@@ -312,23 +310,22 @@ ClaimResult Decide(store::ResultsReader& reader, const v1::Claim& claim,
   const std::string read_key = ReadKey(claim.statistic());
   auto statistic = [&](const SelectedRun& run) -> absl::StatusOr<double> {
     const int64_t id = run.row->run_id;
-    if (auto it = cache->values.find({id, statistic_key}); it != cache->values.end()) {
-      return it->second;
-    }
+    if (auto it = values->find({id, statistic_key}); it != values->end()) return it->second;
     auto held = cache->trials.find({id, read_key});
     if (held == cache->trials.end()) {
-      MMRL_ASSIGN_OR_RETURN(RunTrials read, ReadRun(reader, *run.row, run.spec, claim.statistic()));
+      MMRL_ASSIGN_OR_RETURN(RunTrials read,
+                            ReadRun(reader, *run.row, *run.spec, claim.statistic()));
       held = cache->trials.emplace(std::make_pair(id, read_key), std::move(read)).first;
     }
     const RunTrials& trials = held->second;
     double value = 0;
     if (claim.statistic().kind() == v1::Statistic::CHECK) {
       MMRL_ASSIGN_OR_RETURN(
-          value, RunCheckValue(claim.statistic().check(), reader, *run.row, run.spec, trials));
+          value, RunCheckValue(claim.statistic().check(), reader, *run.row, *run.spec, trials));
     } else {
       value = RunStatistic(claim.statistic(), trials);
     }
-    cache->values.emplace(std::make_pair(id, statistic_key), value);
+    values->emplace(std::make_pair(id, statistic_key), value);
     return value;
   };
   const double a_scale = runner::AScale(claim);
@@ -451,7 +448,7 @@ double RunStatistic(const v1::Statistic& s, const RunTrials& run) {
   }
 }
 
-const absl::StatusOr<v1::RunSpec>& ParsedConfigs::Parse(const std::string& config_json) {
+const absl::StatusOr<v1::RunSpec>& DecisionCache::Parse(const std::string& config_json) {
   auto it = by_json_.find(config_json);
   if (it == by_json_.end()) it = by_json_.emplace(config_json, runner::FromJson(config_json)).first;
   return it->second;
@@ -459,7 +456,7 @@ const absl::StatusOr<v1::RunSpec>& ParsedConfigs::Parse(const std::string& confi
 
 absl::StatusOr<std::optional<SweepClaims>> EvaluateSweepClaims(store::ResultsReader& reader,
                                                                const std::string& sweep,
-                                                               ParsedConfigs* configs) {
+                                                               DecisionCache* cache) {
   MMRL_ASSIGN_OR_RETURN(std::optional<std::string> spec_json, reader.SweepSpec(sweep));
   if (!spec_json) {
     return absl::NotFoundError(absl::StrCat("no sweep '", sweep, "' in this database"));
@@ -482,17 +479,17 @@ absl::StatusOr<std::optional<SweepClaims>> EvaluateSweepClaims(store::ResultsRea
   MMRL_ASSIGN_OR_RETURN(std::vector<store::DoneRunRow> rows, reader.DoneRuns(sweep));
   std::vector<SelectedRun> runs;
   runs.reserve(rows.size());
-  ParsedConfigs this_call;
-  if (configs == nullptr) configs = &this_call;
+  DecisionCache this_call;
+  if (cache == nullptr) cache = &this_call;
   for (const store::DoneRunRow& row : rows) {
-    const absl::StatusOr<v1::RunSpec>& run_spec = configs->Parse(row.config_json);
+    const absl::StatusOr<v1::RunSpec>& run_spec = cache->Parse(row.config_json);
     if (!run_spec.ok()) continue;  // not selectable: an arm selects by configuration
-    runs.push_back({&row, *run_spec});
+    runs.push_back({&row, &*run_spec});
   }
-  StatisticCache cache;
+  TrialsCache trials;
   for (int i = 0; i < spec->claims_size(); ++i) {
-    out.claims.push_back(
-        Decide(reader, spec->claims(i), runs, absl::StrCat("claims[", i, "]"), &cache));
+    out.claims.push_back(Decide(reader, spec->claims(i), runs, absl::StrCat("claims[", i, "]"),
+                                &trials, &cache->values_));
   }
   // Family-wise: Holm over the claims that could be decided.
   std::vector<stats::Evaluation> evaluations;

@@ -124,26 +124,40 @@ struct SweepClaims {
   std::vector<ClaimResult> claims;
 };
 
-// Run configurations as runner::FromJson parses them (~50 us each, a third
-// of a decision's CPU), by their JSON: kept by a caller that decides a
-// sweep's claims again and again (`mmrl run-sweep`'s adaptive seeds), so that
-// each decision parses only the runs done since the one before. Not thread-safe.
-class ParsedConfigs {
+// What a caller that decides a sweep's claims again and again keeps between
+// the decisions (`mmrl run-sweep`'s adaptive seeds, the coordinator's), so
+// that each decision parses and reads only the runs done since the one before:
+// - the run configurations as runner::FromJson parses them, by their JSON
+//   (~50 us each, a third of a decision's CPU);
+// - each statistic of each done run, by run id: a done run's rows never
+//   change (ResultsStore::CommitRuns refuses a run already done, and retries
+//   re-queue only failed and cancelled runs), so neither does its statistic.
+// For the runs of one store. Not thread-safe.
+class DecisionCache {
  public:
+  // (run id, the v1::Statistic serialized) -> the run's statistic
+  using Values = std::map<std::pair<int64_t, std::string>, double>;
+
   const absl::StatusOr<v1::RunSpec>& Parse(const std::string& config_json);
-  size_t size() const { return by_json_.size(); }
+  size_t configs() const { return by_json_.size(); }
+  size_t values() const { return values_.size(); }
 
  private:
+  friend absl::StatusOr<std::optional<SweepClaims>> EvaluateSweepClaims(store::ResultsReader&,
+                                                                        const std::string&,
+                                                                        DecisionCache*);
+  // Node-based: the specs stay where they are while more are parsed.
   std::unordered_map<std::string, absl::StatusOr<v1::RunSpec>> by_json_;
+  Values values_;
 };
 
 // The claims of `sweep` decided on its done runs; empty if the sweep states
 // no claims. NOT_FOUND if there is no such sweep; DATA_LOSS if its stored
-// specification is not JSON of a sweep. `configs`, if given, parses the runs'
-// configurations (else they are parsed for this call alone).
+// specification is not JSON of a sweep. `cache`, if given, holds what earlier
+// decisions on this store parsed and computed (else it is all done anew).
 absl::StatusOr<std::optional<SweepClaims>> EvaluateSweepClaims(store::ResultsReader& reader,
                                                                const std::string& sweep,
-                                                               ParsedConfigs* configs = nullptr);
+                                                               DecisionCache* cache = nullptr);
 // The same for every sweep with claims (sweep_id order), or only `sweep`; a
 // sweep whose stored specification does not parse is left out (it states no
 // claims this build can read). Fields of a newer build are ignored.

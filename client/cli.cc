@@ -515,15 +515,22 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
   // Adaptive seeds: decide the claims on every planned run, add the batches
   // the undecided ones need, run them; until none is needed (claims/adaptive.h).
   std::vector<v1::ClaimState> claims;
-  double claims_s = 0;  // this thread's CPU deciding them (reading every run's trials back)
-  claims::ParsedConfigs configs;  // each run's configuration parsed once over the decisions
+  double claims_s = 0;  // this thread's CPU deciding them (reading the new runs' trials back)
+  // Kept over the decisions: each reads and parses only the runs done since
+  // the one before, through the same reader (which, without a transaction of
+  // its own, sees every commit).
+  claims::DecisionCache decisions;
+  std::unique_ptr<store::ResultsReader> reader;
   for (v1::Sweep current = plan->sweep(); !current.claims().empty() && failed == 0;) {
     const double deciding = ThreadCpuSeconds();
-    absl::StatusOr<std::unique_ptr<store::ResultsReader>> reader =
-        store::ResultsReader::Open(db_path);
-    if (!reader.ok()) return Failure(err, "run-sweep", std::string(reader.status().message()));
+    if (reader == nullptr) {
+      absl::StatusOr<std::unique_ptr<store::ResultsReader>> opened =
+          store::ResultsReader::Open(db_path);
+      if (!opened.ok()) return Failure(err, "run-sweep", std::string(opened.status().message()));
+      reader = *std::move(opened);
+    }
     absl::StatusOr<std::optional<claims::SweepClaims>> decided =
-        claims::EvaluateSweepClaims(**reader, current.name(), &configs);
+        claims::EvaluateSweepClaims(*reader, current.name(), &decisions);
     claims_s += ThreadCpuSeconds() - deciding;
     if (!decided.ok()) return Failure(err, "run-sweep", std::string(decided.status().message()));
     if (!*decided || (*decided)->runs_not_done > 0) break;

@@ -359,7 +359,16 @@ bool Coordinator::AwaitsDecision(int64_t sweep_id) const {
   return p && p->pending == 0 && p->running == 0 && p->done != it->second.decided_done;
 }
 
+struct Coordinator::Decisions {
+  // Opened at the first decision and kept: without a transaction of its own
+  // each of its reads sees the store's latest commit (2 ms an open).
+  std::unique_ptr<store::ResultsReader> reader;
+  std::map<int64_t, claims::DecisionCache> by_sweep;  // by sweep id
+};
+
 void Coordinator::DecideClaims() {
+  std::lock_guard<std::mutex> deciding(decide_mu_);
+  if (decisions_ == nullptr) decisions_ = std::make_unique<Decisions>();
   std::vector<std::pair<int64_t, v1::Sweep>> due;
   {
     std::lock_guard<std::mutex> lock(mu_);
@@ -377,16 +386,20 @@ void Coordinator::DecideClaims() {
     std::vector<v1::ClaimState> states;
     std::optional<claims::SeedBatch> batch;
     absl::Status status = [&]() -> absl::Status {
-      MMRL_ASSIGN_OR_RETURN(std::unique_ptr<store::ResultsReader> reader,
-                            store::ResultsReader::Open(options_.db_path));
-      MMRL_ASSIGN_OR_RETURN(std::optional<claims::SweepClaims> decided,
-                            claims::EvaluateSweepClaims(*reader, spec.name()));
+      std::unique_ptr<store::ResultsReader>& reader = decisions_->reader;
+      if (reader == nullptr) {
+        MMRL_ASSIGN_OR_RETURN(reader, store::ResultsReader::Open(options_.db_path));
+      }
+      MMRL_ASSIGN_OR_RETURN(
+          std::optional<claims::SweepClaims> decided,
+          claims::EvaluateSweepClaims(*reader, spec.name(), &decisions_->by_sweep[id]));
       if (!decided) return absl::OkStatus();
       states = claims::ClaimStates(*decided);
       if (decided->runs_not_done > 0 || !claims::HasAdaptiveSeeds(spec)) return absl::OkStatus();
       MMRL_ASSIGN_OR_RETURN(batch, claims::NextSeedBatch(spec, *decided));
       return absl::OkStatus();
     }();
+    if (!status.ok()) decisions_->reader.reset();  // the next decision opens a fresh one
     if (status.ok() && batch) {
       // Planned like a resubmission: durable first, then queued.
       std::lock_guard<std::mutex> submit_lock(submit_mu_);

@@ -191,6 +191,12 @@ class Coordinator {
   std::mutex mu_;  // guards scheduler_ and claims_
   Scheduler scheduler_;
   std::map<int64_t, SweepClaimsState> claims_;  // by sweep id
+  // What DecideClaims keeps between its decisions (the reader and, per sweep,
+  // a claims::DecisionCache), guarded by decide_mu_ (held over a whole
+  // DecideClaims: the ticker's and a test's Tick()).
+  struct Decisions;
+  std::mutex decide_mu_;
+  std::unique_ptr<Decisions> decisions_;
   std::mutex submit_mu_;        // one SubmitSweep records and adds its sweep at a time
   Admission submit_admission_;  // SubmitSweeps past the token check (max_concurrent_submits)
   std::unique_ptr<ClientService> client_service_;

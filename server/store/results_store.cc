@@ -401,6 +401,7 @@ struct ResultsStore::Impl {
                                // ?7 responsibility, ?8 likelihood
   Stmt insert_provenance;      // every column of kProvenance, in order
   Stmt insert_trial_epoch;     // every column of kTrialEpochs, in order
+  Stmt insert_trial_epochs;    // kRowsPerInsert rows of them
   Stmt list_runs;              // ?1 sweep_id
   Stmt list_runs_with_status;  // ?1 sweep_id, ?2 status
   Stmt list_sweeps;
@@ -498,6 +499,8 @@ absl::Status ResultsStore::Impl::PrepareStatements() {
       {&insert_module_window, InsertSql(kModuleWindows)},
       {&insert_provenance, InsertSql(kProvenance)},
       {&insert_trial_epoch, InsertSql(kTrialEpochs)},
+      {&insert_trial_epochs,
+       InsertSql(kTrialEpochs, static_cast<int>(kRowsPerInsert), "INSERT OR FAIL")},
       {&insert_trials, InsertSql(kTrials, static_cast<int>(kRowsPerInsert), "INSERT OR FAIL")},
       {&insert_module_trial, InsertSql(kModuleTrials)},
       {&insert_module_trials,
@@ -587,32 +590,32 @@ absl::Status ResultsStore::Impl::PlanRuns(int64_t sweep_id, std::span<const Plan
 
 absl::Status ResultsStore::Impl::InsertResults(int64_t run_id, const RunResult& result) {
   // Bindings survive a reset: the run id (?1 of every statement) is bound once.
-  for (Stmt* stmt :
-       {&insert_trial, &insert_trials, &insert_module_trial, &insert_module_trials,
-        &insert_snapshot, &insert_trial_metric, &insert_trial_metrics, &insert_module_metric,
-        &insert_module_metrics, &insert_trace, &insert_module_window}) {
+  for (Stmt* stmt : {&insert_trial, &insert_trials, &insert_module_trial, &insert_module_trials,
+                     &insert_trial_epoch, &insert_trial_epochs, &insert_snapshot,
+                     &insert_trial_metric, &insert_trial_metrics, &insert_module_metric,
+                     &insert_module_metrics, &insert_trace, &insert_module_window}) {
     MMRL_RETURN_IF_ERROR(stmt->Bind(1, run_id));
   }
   const std::span<const TrialMetrics> trials(result.trials);
 
   // A run recorded as epochs: its trial_epochs rows, and no trials row (its
   // one trial carries the final window's reduction only).
+  // kRowsPerInsert rows per execution, as the trials rows (a run of 5000
+  // trials in epochs of 200 over 4 conditions has 100: 1.5 us each, one by
+  // one, was half the writer's CPU over Figure 2).
   const bool epochs = !result.epochs.empty();
-  if (epochs) {
-    MMRL_RETURN_IF_ERROR(insert_trial_epoch.Bind(1, run_id));
-    for (const TrialEpoch& e : result.epochs) {
-      Params p(insert_trial_epoch, 2);
-      p.Int(e.first_trial);
-      p.Int(e.last_trial);
-      p.Int(e.condition);
-      p.Int(e.trials);
-      p.Int(e.steps);
-      p.Double(e.reward);
-      p.Int(e.reward_trials);
-      p.Int(e.terminated);
-      MMRL_RETURN_IF_ERROR(p.status());
-      MMRL_RETURN_IF_ERROR(insert_trial_epoch.Run());
-    }
+  GroupedRows epoch_rows(insert_trial_epochs, insert_trial_epoch, result.epochs.size());
+  for (const TrialEpoch& e : result.epochs) {
+    Params& p = epoch_rows.Next();
+    p.Int(e.first_trial);
+    p.Int(e.last_trial);
+    p.Int(e.condition);
+    p.Int(e.trials);
+    p.Int(e.steps);
+    p.Double(e.reward);
+    p.Int(e.reward_trials);
+    p.Int(e.terminated);
+    MMRL_RETURN_IF_ERROR(epoch_rows.Done());
   }
 
   // The trials rows: kRowsPerInsert per execution, the rest one by one.

@@ -181,20 +181,30 @@ TEST_F(ClaimsStoreTest, UserSweepGetsOneClearAndOneUndecidedVerdict) {
   EXPECT_EQ(VerdictText(close.family_verdict, close.evaluation.seeds), "undecided at 10 seeds");
 }
 
-// Configurations parsed by a ParsedConfigs kept over several decisions give
-// the same verdicts, intervals and seeds as parsing them anew; each run's
-// configuration is parsed once however often the sweep is decided.
-TEST_F(ClaimsStoreTest, ParsedConfigsKeptOverDecisionsDecideAlike) {
+// A DecisionCache and a reader kept over several decisions, while the sweep
+// grows between them (3 seeds, then 10), decide as a fresh reader and no cache
+// do: the same verdicts, intervals and seeds. Each run's configuration is
+// parsed, and each of its statistics computed, once however often the sweep
+// is decided.
+TEST_F(ClaimsStoreTest, DecisionCacheKeptOverDecisionsDecidesAlike) {
   const std::string db = Path("cached.db");
-  RunSweep(kUserSweep, db);
-  absl::StatusOr<std::unique_ptr<store::ResultsReader>> reader = store::ResultsReader::Open(db);
-  ASSERT_TRUE(reader.ok());
-  absl::StatusOr<std::optional<SweepClaims>> fresh = EvaluateSweepClaims(**reader, "user");
-  ASSERT_TRUE(fresh.ok() && fresh->has_value()) << fresh.status();
-  ParsedConfigs configs;
-  for (int round = 0; round < 2; ++round) {
+  std::string three = kUserSweep;
+  three.replace(three.find("\"seeds\": 10"), 11, "\"seeds\": 3");
+  RunSweep(three, db);
+  absl::StatusOr<std::unique_ptr<store::ResultsReader>> kept_reader =
+      store::ResultsReader::Open(db);
+  ASSERT_TRUE(kept_reader.ok());
+  DecisionCache cache;
+  size_t values_at_three = 0;
+  for (const std::string& sweep : {three, std::string(kUserSweep), std::string(kUserSweep)}) {
+    if (sweep != three) RunSweep(sweep, db);  // grows it to 10 seeds (then resumes: nothing)
+    absl::StatusOr<std::unique_ptr<store::ResultsReader>> fresh_reader =
+        store::ResultsReader::Open(db);
+    ASSERT_TRUE(fresh_reader.ok());
+    absl::StatusOr<std::optional<SweepClaims>> fresh = EvaluateSweepClaims(**fresh_reader, "user");
+    ASSERT_TRUE(fresh.ok() && fresh->has_value()) << fresh.status();
     absl::StatusOr<std::optional<SweepClaims>> kept =
-        EvaluateSweepClaims(**reader, "user", &configs);
+        EvaluateSweepClaims(**kept_reader, "user", &cache);
     ASSERT_TRUE(kept.ok() && kept->has_value()) << kept.status();
     ASSERT_EQ((*kept)->claims.size(), (*fresh)->claims.size());
     for (size_t i = 0; i < (*kept)->claims.size(); ++i) {
@@ -207,13 +217,21 @@ TEST_F(ClaimsStoreTest, ParsedConfigsKeptOverDecisionsDecideAlike) {
       EXPECT_EQ(a.evaluation.interval.lo, b.evaluation.interval.lo) << a.claim.name();
       EXPECT_EQ(a.evaluation.interval.hi, b.evaluation.interval.hi) << a.claim.name();
     }
-    absl::StatusOr<std::vector<store::DoneRunRow>> done = (*reader)->DoneRuns("user");
+    EXPECT_EQ((*kept)->claims[0].seeds.size(), sweep == three ? 3u : 10u);
+    absl::StatusOr<std::vector<store::DoneRunRow>> done = (*fresh_reader)->DoneRuns("user");
     ASSERT_TRUE(done.ok());
-    EXPECT_EQ(configs.size(), done->size());  // one parse per run, not per decision
+    EXPECT_EQ(cache.configs(), done->size());  // one parse per run, not per decision
+    if (sweep == three) {
+      values_at_three = cache.values();
+      EXPECT_GT(values_at_three, 0u);
+    } else {
+      // The 3 seeds' values were kept and the 7 new seeds' added: 10/3 as many.
+      EXPECT_EQ(cache.values() * 3, values_at_three * 10);
+    }
   }
   // A configuration that does not parse is kept as its error.
-  EXPECT_FALSE(configs.Parse("{not json").ok());
-  EXPECT_FALSE(configs.Parse("{not json").ok());
+  EXPECT_FALSE(cache.Parse("{not json").ok());
+  EXPECT_FALSE(cache.Parse("{not json").ok());
 }
 
 TEST_F(ClaimsStoreTest, FewerSeedsDoneFewerSeedsUsedAndPairsNeedBothArms) {
