@@ -454,6 +454,10 @@ const absl::StatusOr<v1::RunSpec>& DecisionCache::Parse(const std::string& confi
   return it->second;
 }
 
+void DecisionCache::Prime(const std::string& config_json, const v1::RunSpec& spec) {
+  by_json_.try_emplace(config_json, spec);
+}
+
 absl::StatusOr<std::optional<SweepClaims>> EvaluateSweepClaims(store::ResultsReader& reader,
                                                                const std::string& sweep,
                                                                DecisionCache* cache) {

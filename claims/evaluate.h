@@ -139,6 +139,11 @@ class DecisionCache {
   using Values = std::map<std::pair<int64_t, std::string>, double>;
 
   const absl::StatusOr<v1::RunSpec>& Parse(const std::string& config_json);
+  // Takes `spec` as what Parse(config_json) gives, without parsing: for a
+  // caller that printed config_json from spec (runner::ToJson, whose JSON
+  // parses back to an equal message; tests/runner/resolved_config_golden_test.cc
+  // checks it for every shipped run). A JSON already held is left as it is.
+  void Prime(const std::string& config_json, const v1::RunSpec& spec);
   size_t configs() const { return by_json_.size(); }
   size_t values() const { return values_.size(); }
 

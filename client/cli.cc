@@ -438,6 +438,10 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
   std::map<int64_t, double> final_of;
   std::map<int64_t, std::string> key_of;
   worker::BatchCpu cpu;  // over every batch of this invocation
+  // Kept over the claims decisions below: each reads and parses only the runs
+  // done since the one before. The runs this invocation plans are put in
+  // unparsed: their specs are at hand.
+  claims::DecisionCache decisions;
   // Records `p` and runs what it has not done; its exit code, or -1 to go on.
   auto run_plan = [&](const store::SweepPlan& p) -> int {
     absl::StatusOr<store::RecordedPlan> recorded = store::RecordPlan(**db, p);
@@ -462,7 +466,10 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
     const std::vector<store::RunRow>& all = recorded->rows;
     std::vector<worker::RunJob> jobs;
     for (size_t i : recorded->ToDo()) {
-      jobs.push_back({all[i].run_id, p.runs()[recorded->plan_index[i]].spec});
+      const size_t k = recorded->plan_index[i];
+      jobs.push_back({all[i].run_id, p.runs()[k].spec});
+      if (!p.sweep().claims().empty())
+        decisions.Prime(p.planned()[k].config_json, p.runs()[k].spec);
     }
     const size_t already = all.size() - jobs.size();
     out << absl::StrFormat("sweep %s: %d runs (%d already done, %d to run%s) on %d threads -> %s\n",
@@ -516,10 +523,8 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
   // the undecided ones need, run them; until none is needed (claims/adaptive.h).
   std::vector<v1::ClaimState> claims;
   double claims_s = 0;  // this thread's CPU deciding them (reading the new runs' trials back)
-  // Kept over the decisions: each reads and parses only the runs done since
-  // the one before, through the same reader (which, without a transaction of
-  // its own, sees every commit).
-  claims::DecisionCache decisions;
+  // One reader over the decisions: without a transaction of its own, it sees
+  // every commit.
   std::unique_ptr<store::ResultsReader> reader;
   for (v1::Sweep current = plan->sweep(); !current.claims().empty() && failed == 0;) {
     const double deciding = ThreadCpuSeconds();
@@ -542,10 +547,12 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
     if (!*batch) break;
     for (const std::string& line : (*batch)->lines)
       out << "claims undecided: adding " << line << "\n";
-    absl::StatusOr<store::SweepPlan> grown = store::SweepPlan::Expand((*batch)->grown, max_runs);
+    absl::StatusOr<store::SweepPlan> grown =
+        store::SweepPlan::Expand((*batch)->grown, max_runs, &*plan);
     if (!grown.ok()) return Failure(err, "run-sweep", std::string(grown.status().message()));
     if (const int code = run_plan(*grown); code >= 0) return code;
     current = (*batch)->grown;
+    plan = *std::move(grown);
   }
   PrintSweepSummary(final_of, key_of, out);
   if (!claims.empty()) out << "claims (family-wise):\n" << claims::ClaimLines(claims);

@@ -9,22 +9,36 @@
 
 #include "absl/strings/str_cat.h"
 #include "base/status_macros.h"
+#include "google/protobuf/util/message_differencer.h"
 #include "runner/config.h"
 #include "runner/sweep_growth.h"
 
 namespace mmrl::store {
 
-absl::StatusOr<SweepPlan> SweepPlan::Expand(const v1::Sweep& sweep, size_t max_runs) {
+absl::StatusOr<SweepPlan> SweepPlan::Expand(const v1::Sweep& sweep, size_t max_runs,
+                                            const SweepPlan* before) {
   MMRL_ASSIGN_OR_RETURN(std::vector<runner::ExpandedRun> runs,
                         runner::ExpandSweep(sweep, max_runs));
   SweepPlan plan;
   plan.name_ = sweep.name();
   plan.sweep_ = sweep;
   plan.spec_json_ = runner::CanonicalSweepJson(sweep);
+  std::unordered_map<std::string_view, size_t> known;  // run key -> index in `before`
+  if (before != nullptr && before->name_ == sweep.name()) {
+    for (size_t i = 0; i < before->runs_.size(); ++i) known.emplace(before->runs_[i].run_key, i);
+  }
   plan.planned_.reserve(runs.size());
   for (const runner::ExpandedRun& r : runs) {
+    std::string config_json;
+    auto it = known.find(r.run_key);
+    if (it != known.end() && google::protobuf::util::MessageDifferencer::Equals(
+                                 before->runs_[it->second].spec, r.spec)) {
+      config_json = before->planned_[it->second].config_json;
+    } else {
+      config_json = runner::ToJson(r.spec);
+    }
     plan.planned_.push_back({r.run_key, r.spec.experiment(), r.spec.agent(), r.spec.seed(),
-                             r.spec.trials(), runner::ToJson(r.spec)});
+                             r.spec.trials(), std::move(config_json)});
   }
   plan.runs_ = std::move(runs);
   return plan;

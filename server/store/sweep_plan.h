@@ -47,8 +47,13 @@ namespace mmrl::store {
 class SweepPlan {
  public:
   // Validates and expands `sweep` (runner::ExpandSweep: at most `max_runs`).
+  // `before`, if given, is a plan of the sweep this one grows (run-sweep's
+  // last batch): a run it has under the same key with an equal specification
+  // takes its configuration JSON from it rather than printing it again
+  // (protobuf's JSON printer, ~30 us a run, was most of a growth's planning).
   static absl::StatusOr<SweepPlan> Expand(const v1::Sweep& sweep,
-                                          size_t max_runs = runner::kDefaultMaxRunsPerSweep);
+                                          size_t max_runs = runner::kDefaultMaxRunsPerSweep,
+                                          const SweepPlan* before = nullptr);
 
   const std::string& name() const { return name_; }
   // The sweep it was expanded from.

@@ -22,6 +22,7 @@
 
 #include <gtest/gtest.h>
 
+#include "google/protobuf/util/message_differencer.h"
 #include "runner/config.h"
 #include "runner/sweep.h"
 
@@ -84,6 +85,19 @@ uint64_t Fnv1a(const std::string& s, uint64_t h = 0xcbf29ce484222325ULL) {
   return h;
 }
 
+// sweeps/*.json and sweeps/search/*.json, sorted.
+std::vector<std::filesystem::path> ShippedSweepFiles() {
+  std::vector<std::filesystem::path> files;
+  for (const char* dir : {"/sweeps", "/sweeps/search"}) {
+    for (const auto& entry :
+         std::filesystem::directory_iterator(std::string(MMRL_SOURCE_DIR) + dir)) {
+      if (entry.path().extension() == ".json") files.push_back(entry.path());
+    }
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
 // name -> value, in a stable order.
 std::map<std::string, std::string> Current() {
   std::map<std::string, std::string> out;
@@ -94,15 +108,7 @@ std::map<std::string, std::string> Current() {
     }
   }
   for (const Case& c : kExtraCases) out[CaseName(c)] = ResolvedJson(c);
-  std::vector<std::filesystem::path> files;
-  for (const char* dir : {"/sweeps", "/sweeps/search"}) {
-    for (const auto& entry :
-         std::filesystem::directory_iterator(std::string(MMRL_SOURCE_DIR) + dir)) {
-      if (entry.path().extension() == ".json") files.push_back(entry.path());
-    }
-  }
-  std::sort(files.begin(), files.end());
-  for (const std::filesystem::path& file : files) {
+  for (const std::filesystem::path& file : ShippedSweepFiles()) {
     absl::StatusOr<v1::Sweep> sweep = ReadSweepFile(file.string());
     EXPECT_TRUE(sweep.ok()) << sweep.status();
     if (!sweep.ok()) continue;
@@ -131,6 +137,28 @@ std::map<std::string, std::string> ReadGolden() {
     out[line.substr(0, tab)] = line.substr(tab + 1);
   }
   return out;
+}
+
+// A run's stored configuration parses back to the specification it was
+// printed from, for every run of every shipped sweep: what lets run-sweep's
+// claims decisions take a planned run's spec for its stored JSON without
+// parsing it (claims::DecisionCache::Prime).
+TEST(ResolvedConfigGoldenTest, EveryShippedRunsConfigParsesBackToItsSpec) {
+  size_t checked = 0;
+  for (const std::filesystem::path& file : ShippedSweepFiles()) {
+    absl::StatusOr<v1::Sweep> sweep = ReadSweepFile(file.string());
+    ASSERT_TRUE(sweep.ok()) << sweep.status();
+    absl::StatusOr<std::vector<ExpandedRun>> runs = ExpandSweep(*sweep);
+    ASSERT_TRUE(runs.ok()) << runs.status();
+    for (const ExpandedRun& r : *runs) {
+      absl::StatusOr<v1::RunSpec> back = FromJson(ToJson(r.spec));
+      ASSERT_TRUE(back.ok()) << back.status();
+      EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals(*back, r.spec))
+          << file << ": " << r.run_key;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 1000u);
 }
 
 TEST(ResolvedConfigGoldenTest, StoredConfigsAreByteIdentical) {

@@ -74,6 +74,33 @@ TEST(SweepPlanTest, ExpandGivesTheRunsAndTheirPlannedRows) {
   }
 }
 
+// A plan expanded from the one it grows (run-sweep's adaptive batches) is
+// the plan expanded afresh, row for row: the runs it shares with the earlier
+// plan take their JSON from it, and a run under the same key with another
+// specification (here 5 trials, not 4) is printed anew.
+TEST(SweepPlanTest, ExpandFromTheEarlierPlanGivesTheFreshPlan) {
+  const SweepPlan before = Expand(kSweep);
+  std::string other_trials = kChangedSweep;
+  other_trials.replace(other_trials.find("\"trials\": 4"), 11, "\"trials\": 5");
+  std::string other_name = kChangedSweep;
+  other_name.replace(other_name.find("\"plan\""), 6, "\"else\"");
+  for (const std::string& json : {std::string(kChangedSweep), other_trials, other_name}) {
+    const SweepPlan fresh = Expand(json);
+    absl::StatusOr<SweepPlan> grown =
+        SweepPlan::Expand(*runner::ParseSweepJson(json), runner::kDefaultMaxRunsPerSweep, &before);
+    ASSERT_TRUE(grown.ok()) << grown.status();
+    ASSERT_EQ(grown->planned().size(), 8u);
+    ASSERT_EQ(grown->planned().size(), fresh.planned().size());
+    for (size_t i = 0; i < fresh.planned().size(); ++i) {
+      const PlannedRun& a = fresh.planned()[i];
+      const PlannedRun& b = grown->planned()[i];
+      EXPECT_EQ(a.run_key, b.run_key);
+      EXPECT_EQ(a.config_json, b.config_json) << a.run_key;
+      EXPECT_EQ(b.config_json, runner::ToJson(grown->runs()[i].spec));
+    }
+  }
+}
+
 TEST(SweepPlanTest, ExpandPassesOnTheExpansionsError) {
   absl::StatusOr<v1::Sweep> sweep = runner::ParseSweepJson(
       R"({"name": "bad", "studies": [{"experiment": "hunting", "agents": [{"agent": "nope"}],
