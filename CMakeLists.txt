@@ -32,6 +32,11 @@ find_package(SQLite3 REQUIRED)
 find_package(absl REQUIRED CONFIG)
 find_package(gRPC CONFIG REQUIRED)  # here too (proto/ uses it) for its version in the provenance
 find_package(Threads REQUIRED)
+option(MMRL_STATIC_DEPS "link gRPC, protobuf, abseil, SQLite and theirs from their static archives" ON)
+if(MMRL_STATIC_DEPS)
+  include(cmake/static_deps.cmake)
+  mmrl_use_static_archives()
+endif()
 
 # ---- Flags for project code only (never for generated code) -----------------
 add_library(mmrl_flags INTERFACE)
