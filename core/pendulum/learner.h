@@ -11,6 +11,7 @@
 // Not thread-safe; one per module and model.
 #pragma once
 
+#include <limits>
 #include <span>
 
 #include <Eigen/Dense>
@@ -111,7 +112,7 @@ class WeightedLearner {
       if (IsRls()) {
         // MLQC's dynamics (eq 39) under B2 and Figure 8: the RLS case below
         // in vector lanes, the same bits (learner_detail::RlsUpdate4).
-        const double f = o_.rule == LearningRule::kRlsForget ? 1.0 - dt / o_.forget_time : 1.0;
+        const double f = Forget(dt);
         if (f == 1.0 && lambda < 1e-12) return;
         learner_detail::RlsUpdate4(P_.data(), w_.data(), phi.data(), y, lambda, f);
         return;
@@ -127,7 +128,7 @@ class WeightedLearner {
         break;
       case LearningRule::kRls:
       case LearningRule::kRlsForget: {
-        const double f = o_.rule == LearningRule::kRlsForget ? 1.0 - dt / o_.forget_time : 1.0;
+        const double f = Forget(dt);
         if (f == 1.0 && lambda < 1e-12) break;
         const Vec pphi = P_ * phi;
         const double denom = f + lambda * phi.dot(pphi);
@@ -197,6 +198,17 @@ class WeightedLearner {
   bool IsRls() const {
     return o_.rule == LearningRule::kRls || o_.rule == LearningRule::kRlsForget;
   }
+  // The forgetting factor f = 1 - dt / forget_time (1 without forgetting),
+  // divided when dt changes, not at every sample (a caller's dt is its
+  // fixed step): the same quotient of the same operands, the same bits.
+  double Forget(double dt) {
+    if (o_.rule != LearningRule::kRlsForget) return 1.0;
+    if (!(dt == forget_dt_)) {  // equal dt: the same f (+-0 too); NaN never equal
+      forget_dt_ = dt;
+      forget_f_ = 1.0 - dt / o_.forget_time;
+    }
+    return forget_f_;
+  }
   // Weighted RLS in information form (rank-1 update of the normal equations):
   //   A <- f A + lambda phi phi',  b <- f b + lambda y phi,  w = A^-1 b,
   // which is the covariance form's estimate (P = A^-1 by the matrix inversion
@@ -208,7 +220,7 @@ class WeightedLearner {
   // over 200 000 samples of MLQC's reward regressors (eq 40;
   // tests/core/learner_test.cc).
   void UpdateInformation(const Vec& phi, double y, double lambda, double dt) {
-    const double f = o_.rule == LearningRule::kRlsForget ? 1.0 - dt / o_.forget_time : 1.0;
+    const double f = Forget(dt);
     if (f == 1.0 && lambda < 1e-12) return;
     double lp[N];
     for (int i = 0; i < N; ++i) lp[i] = lambda * phi(i);
@@ -241,6 +253,9 @@ class WeightedLearner {
   Mat P_ = Mat::Identity();  // the covariance P, or in the information form A (lower triangle)
   Vec b_ = Vec::Zero();      // information form: b
   bool info_ = false;
+  // Forget's last dt and its f (NaN at the start: the first call divides).
+  double forget_dt_ = std::numeric_limits<double>::quiet_NaN();
+  double forget_f_ = 1.0;
   mutable bool stale_ = false;  // information form: w_ is not A^-1 b
 };
 

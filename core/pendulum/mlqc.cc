@@ -119,6 +119,9 @@ MlqcAgent::MlqcAgent(const MlqcOptions& options, const TaskInfo& task, uint64_t 
     rew_.emplace_back(rew, m.wr);
   }
   solve_every_ = std::max(1, static_cast<int>(o_.riccati_interval / task_.dt + 0.5));
+  rate_p_ = task_.dt / o_.tau_p;
+  rate_c_ = task_.dt / o_.tau_c;
+  rate_m_ = task_.dt / o_.tau_m;
 }
 
 double MlqcAgent::b(int i) const {
@@ -240,6 +243,7 @@ bool MlqcAgent::SolveModule(int i) {
   m.xv = xv;
   m.R_used = p.R;
   m.b_used = p.b;
+  m.gain_used = -(m.b_used / m.R_used);
   m.ctrl_valid = true;
   return true;
 }
@@ -354,8 +358,8 @@ double MlqcAgent::Act(const PendulumState& x) {
     if (!m.ctrl_valid) continue;
     const double e0 = step_local_theta_[i] - m.xv(0);  // xv may lie outside (-pi, pi]
     const double e1 = x.omega - m.xv(1);
-    const double ui = -(m.b_used / m.R_used) * (m.P(1, 0) * e0 + m.P(1, 1) * e1);  // eq 45
-    u += lambda_act_[i] * ui;                                                      // eq 46
+    const double ui = m.gain_used * (m.P(1, 0) * e0 + m.P(1, 1) * e1);  // eq 45
+    u += lambda_act_[i] * ui;                                           // eq 46
   }
   if (o_.torque_noise > 0) u += o_.torque_noise * rng_.Normal();
   return std::clamp(u, -task_.t_max, task_.t_max);
@@ -365,8 +369,8 @@ void MlqcAgent::Observe(const PendulumState& x, double torque, double thdd, doub
   const int n = o_.modules;
   const double dt = task_.dt;
   // The rates of eqs 27, 29 and 30 per step (dt / tau, as the updates below
-  // would compute them for every module).
-  const double rate_p = dt / o_.tau_p, rate_c = dt / o_.tau_c, rate_m = dt / o_.tau_m;
+  // would compute them for every module; divided in the constructor).
+  const double rate_p = rate_p_, rate_c = rate_c_, rate_m = rate_m_;
   // Act's values at x, unless x is another state (the bits decide).
   if (!step_valid_ || std::bit_cast<uint64_t>(x.theta) != std::bit_cast<uint64_t>(step_x_.theta) ||
       std::bit_cast<uint64_t>(x.omega) != std::bit_cast<uint64_t>(step_x_.omega)) {

@@ -178,6 +178,9 @@ struct MlqcModule {
   Eigen::Vector2d xv = Eigen::Vector2d::Zero();
   double R_used = 0.1;  // R_i of the controller in use
   double b_used = 1.0;  // b_i of the controller in use
+  // Eq 45's factor -(b_used / R_used), divided once per Riccati solve, not
+  // once per step (the same quotient of the same operands: the same bits).
+  double gain_used = -(1.0 / 0.1);
 };
 
 class MlqcAgent {
@@ -301,6 +304,9 @@ class MlqcAgent {
   bool step_valid_ = false;
   double sigma_ = 0;
   double inv2s2_ = 0;  // 1 / (2 sigma_^2)
+  // The rates dt / tau_p, dt / tau_c, dt / tau_m of eqs 27, 29 and 30 (both
+  // fixed for the run): divided once, not at every step.
+  double rate_p_ = 0, rate_c_ = 0, rate_m_ = 0;
   // oracle_condition: off_[i] says module i serves another condition than the
   // trial's (lambda_i = 0; TellCondition sets it, not eq 21 at every step).
   std::array<bool, 64> off_{};
