@@ -187,6 +187,10 @@ class WeightedLearner {
     w_ = w;
     stale_ = false;
   }
+  // Test hooks, information form: A (its lower triangle; the upper is
+  // not read) and b.
+  const Mat& information_matrix() const { return P_; }
+  const Vec& information_vector() const { return b_; }
   // The covariance P (in the information form, A^-1).
   Mat P() const {
     if (!info_) return P_;
@@ -224,18 +228,70 @@ class WeightedLearner {
     if (f == 1.0 && lambda < 1e-12) return;
     double lp[N];
     for (int i = 0; i < N; ++i) lp[i] = lambda * phi(i);
+    // Entry by entry (lower triangle of A, then b):
+    //   f != 1:  A(i,j) = f A(i,j) + lp(i) phi(j),  b(i) = f b(i) + y lp(i)
+    //   f == 1:  A(i,j) += lp(i) phi(j),            b(i) += y lp(i)
+    // Two rows of a column in the two lanes of a vector, each lane the
+    // entry's operations (the same bits; tests/core/learner_test.cc): 12
+    // pairs and 4 single entries for MLQC's 7 reward regressors (eq 40),
+    // instead of 28 scalar entries. One branch on f per sample (a select
+    // per entry measured slower than the scalar loops).
     if (f != 1.0) {
-      for (int j = 0; j < N; ++j) {
-        for (int i = j; i < N; ++i) P_(i, j) = f * P_(i, j) + lp[i] * phi(j);
-      }
-      for (int i = 0; i < N; ++i) b_(i) = f * b_(i) + y * lp[i];
+      LowerPairs<true>(phi, lp, y, f);
     } else {
-      for (int j = 0; j < N; ++j) {
-        for (int i = j; i < N; ++i) P_(i, j) += lp[i] * phi(j);
-      }
-      for (int i = 0; i < N; ++i) b_(i) += y * lp[i];
+      LowerPairs<false>(phi, lp, y, f);
     }
     stale_ = true;
+  }
+  // Two doubles in the lanes of an SSE2 vector; V2U for unaligned access to
+  // a matrix's or vector's entries.
+  using V2 = double __attribute__((vector_size(16)));
+  using V2U = double __attribute__((vector_size(16), aligned(8), may_alias));
+  template <bool kForget>
+  __attribute__((always_inline)) void LowerPairs(const Vec& phi, const double* lp, double y,
+                                                 double f) {
+    const V2 fv = {f, f}, yv = {y, y};
+    double* a = P_.data();
+    for (int j = 0; j < N; ++j) {
+      const double pj = phi(j);
+      const V2 pjv = {pj, pj};
+      int i = j;
+      for (; i + 1 < N; i += 2) {
+        V2U* q = reinterpret_cast<V2U*>(a + j * N + i);
+        const V2 l = {lp[i], lp[i + 1]};
+        if constexpr (kForget) {
+          *q = fv * *q + l * pjv;
+        } else {
+          *q = *q + l * pjv;
+        }
+      }
+      if (i < N) {
+        double& q = a[j * N + i];
+        if constexpr (kForget) {
+          q = f * q + lp[i] * pj;
+        } else {
+          q = q + lp[i] * pj;
+        }
+      }
+    }
+    double* bb = b_.data();
+    int i = 0;
+    for (; i + 1 < N; i += 2) {
+      V2U* q = reinterpret_cast<V2U*>(bb + i);
+      const V2 l = {lp[i], lp[i + 1]};
+      if constexpr (kForget) {
+        *q = fv * *q + yv * l;
+      } else {
+        *q = *q + yv * l;
+      }
+    }
+    if (i < N) {
+      if constexpr (kForget) {
+        bb[i] = f * bb[i] + y * lp[i];
+      } else {
+        bb[i] = bb[i] + y * lp[i];
+      }
+    }
   }
   void Solve() const {
     Eigen::LLT<Mat, Eigen::Lower> llt(P_);

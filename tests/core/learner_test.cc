@@ -188,5 +188,93 @@ TEST(LearnerTest, CovarianceRlsOfFourInLanesIsTheScalarLoop) {
   }
 }
 
+// The information form's update as it was written before the pairs of
+// lanes (WeightedLearner::UpdateInformation), entry by entry, with the same
+// start and the same re-expression (Transform).
+struct ScalarInformation7 {
+  Eigen::Matrix<double, 7, 7> A;
+  Vec7 b;
+  double forget_time;
+  ScalarInformation7(const Vec7& w0, double init_cov, double forget)
+      : A(Eigen::Matrix<double, 7, 7>::Identity() * (1.0 / init_cov)), forget_time(forget) {
+    b = A * w0;
+  }
+  void Update(const Vec7& phi, double y, double lambda, double dt) {
+    const double f = forget_time > 0 ? 1.0 - dt / forget_time : 1.0;
+    if (f == 1.0 && lambda < 1e-12) return;
+    double lp[7];
+    for (int i = 0; i < 7; ++i) lp[i] = lambda * phi(i);
+    if (f != 1.0) {
+      for (int j = 0; j < 7; ++j) {
+        for (int i = j; i < 7; ++i) A(i, j) = f * A(i, j) + lp[i] * phi(j);
+      }
+      for (int i = 0; i < 7; ++i) b(i) = f * b(i) + y * lp[i];
+    } else {
+      for (int j = 0; j < 7; ++j) {
+        for (int i = j; i < 7; ++i) A(i, j) += lp[i] * phi(j);
+      }
+      for (int i = 0; i < 7; ++i) b(i) += y * lp[i];
+    }
+  }
+  void Transform(const Eigen::Matrix<double, 7, 7>& T) {
+    const Eigen::Matrix<double, 7, 7> t_inv = T.inverse();
+    const Eigen::Matrix<double, 7, 7> a = A.selfadjointView<Eigen::Lower>();
+    A = t_inv * a * t_inv.transpose();
+    b = t_inv * b;
+  }
+};
+
+// MLQC's reward regressors (eq 40: 1, t, w, t^2, t w, w^2, T^2) along a
+// wandering state, through re-centrings as MlqcAgent::Recentre builds them:
+// the pairs of lanes give the scalar loops' A and b bit for bit, with and
+// without forgetting (and its skip of lambda < 1e-12).
+void ExpectInformationPairsAreTheLoop(double forget_time) {
+  const LearningRule rule = forget_time > 0 ? LearningRule::kRlsForget : LearningRule::kRls;
+  Vec7 w0 = Vec7::Zero();
+  w0(6) = -0.025;
+  WeightedLearner<7> pairs(LearnerOptions{rule, 1.0, forget_time, 100.0, true}, w0);
+  ScalarInformation7 loop(w0, 100.0, forget_time);
+  Rng rng(11);
+  double th = 0.3, w = 0, centre = 0;
+  int differ = 0;
+  for (int k = 1; k <= 100000; ++k) {
+    th = std::clamp(th + 0.01 * w, -3.0, 3.0);
+    w = std::clamp(w + 0.3 * (2 * rng.Uniform() - 1) - 0.01 * th, -8.0, 8.0);
+    const double torque = 5 * (2 * rng.Uniform() - 1);
+    const double t = th - centre;
+    Vec7 psi;
+    psi << 1, t, w, t * t, t * w, w * w, torque * torque;
+    const double y =
+        -1 + 0.5 * th * th + 0.1 * w - 0.025 * torque * torque + 0.01 * (2 * rng.Uniform() - 1);
+    const double u = rng.Uniform();
+    const double lambda = u < 0.3 ? 1e-14 * u : (u < 0.6 ? 1 - 1e-9 * u : u);
+    pairs.Update(psi, y, lambda, 0.01);
+    loop.Update(psi, y, lambda, 0.01);
+    if (k % 2000 == 0) {
+      const double d = 0.3 * (2 * rng.Uniform() - 1);
+      Eigen::Matrix<double, 7, 7> tr = Eigen::Matrix<double, 7, 7>::Identity();
+      tr(1, 0) = d;
+      tr(3, 0) = d * d;
+      tr(3, 1) = 2 * d;
+      tr(4, 2) = d;
+      centre += d;
+      pairs.Transform(tr);
+      loop.Transform(tr);
+    }
+    if (!SameBits(pairs.information_matrix().data(), loop.A.data(), 49) ||
+        !SameBits(pairs.information_vector().data(), loop.b.data(), 7)) {
+      ++differ;
+    }
+  }
+  EXPECT_EQ(differ, 0);
+  // The fit finds the curvature 0.5 of y in the local angle (not vacuous).
+  EXPECT_NEAR(pairs.w()(3), 0.5, 0.05);
+}
+
+TEST(LearnerTest, InformationFormInPairsOfLanesIsTheScalarLoop) {
+  ExpectInformationPairsAreTheLoop(0.0);   // MLQC's reward model (B0-B2): no forgetting
+  ExpectInformationPairsAreTheLoop(20.0);  // the paper reading's forgetting
+}
+
 }  // namespace
 }  // namespace mmrl::pendulum
