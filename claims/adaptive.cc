@@ -21,8 +21,9 @@ bool HasAdaptiveSeeds(const v1::Sweep& sweep) {
   });
 }
 
-absl::StatusOr<std::optional<SeedBatch>> NextSeedBatch(const v1::Sweep& stored,
-                                                       const SweepClaims& decided) {
+absl::StatusOr<std::optional<SeedBatch>> NextSeedBatch(
+    const v1::Sweep& stored, const SweepClaims& decided,
+    const std::vector<runner::ExpandedRun>* expanded) {
   // The undecided claims, by name (the claims of `stored`, as evaluated).
   std::set<std::string> undecided;
   for (const ClaimResult& c : decided.claims) {
@@ -31,9 +32,15 @@ absl::StatusOr<std::optional<SeedBatch>> NextSeedBatch(const v1::Sweep& stored,
     }
   }
   if (undecided.empty()) return std::optional<SeedBatch>();
-  absl::StatusOr<std::vector<runner::ExpandedRun>> runs =
-      runner::ExpandSweep(stored, runner::kMaxRunsPerSweep);
-  if (!runs.ok()) return runs.status();
+  std::vector<runner::ExpandedRun> expanded_here;
+  if (expanded == nullptr) {
+    absl::StatusOr<std::vector<runner::ExpandedRun>> runs =
+        runner::ExpandSweep(stored, runner::kMaxRunsPerSweep);
+    if (!runs.ok()) return runs.status();
+    expanded_here = *std::move(runs);
+    expanded = &expanded_here;
+  }
+  const std::vector<runner::ExpandedRun>* runs = expanded;
   // Which studies each undecided claim selects runs of.
   std::map<int, std::vector<std::string>> why;  // study -> claims
   for (const v1::Claim& claim : stored.claims()) {

@@ -26,6 +26,7 @@
 #include "claims/evaluate.h"
 #include "mmrl/v1/farm.pb.h"
 #include "mmrl/v1/sweep.pb.h"
+#include "runner/sweep.h"
 
 namespace mmrl::claims {
 
@@ -44,9 +45,12 @@ bool HasAdaptiveSeeds(const v1::Sweep& sweep);
 // EvaluateSweepClaims of the same sweep, runs_not_done 0); nullopt when
 // every claim is decided or no study an undecided claim selects can grow.
 // A claim that could not be evaluated (ClaimResult::status) grows nothing.
-// INVALID_ARGUMENT if `stored` does not expand.
-absl::StatusOr<std::optional<SeedBatch>> NextSeedBatch(const v1::Sweep& stored,
-                                                       const SweepClaims& decided);
+// INVALID_ARGUMENT if `stored` does not expand. `expanded`, if given, is
+// runner::ExpandSweep(stored) (a caller that holds its plan: run-sweep),
+// else it is expanded here.
+absl::StatusOr<std::optional<SeedBatch>> NextSeedBatch(
+    const v1::Sweep& stored, const SweepClaims& decided,
+    const std::vector<runner::ExpandedRun>* expanded = nullptr);
 
 // The claims as `mmrl watch` and `status` show them (farm.proto ClaimState).
 std::vector<v1::ClaimState> ClaimStates(const SweepClaims& decided);

@@ -526,7 +526,9 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
   // One reader over the decisions: without a transaction of its own, it sees
   // every commit.
   std::unique_ptr<store::ResultsReader> reader;
-  for (v1::Sweep current = plan->sweep(); !current.claims().empty() && failed == 0;) {
+  // `plan` is the sweep as grown so far (its spec and its expansion).
+  while (!plan->sweep().claims().empty() && failed == 0) {
+    const v1::Sweep& current = plan->sweep();
     const double deciding = ThreadCpuSeconds();
     if (reader == nullptr) {
       absl::StatusOr<std::unique_ptr<store::ResultsReader>> opened =
@@ -542,7 +544,7 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
     claims = claims::ClaimStates(**decided);
     if (!claims::HasAdaptiveSeeds(current)) break;
     absl::StatusOr<std::optional<claims::SeedBatch>> batch =
-        claims::NextSeedBatch(current, **decided);
+        claims::NextSeedBatch(current, **decided, &plan->runs());
     if (!batch.ok()) return Failure(err, "run-sweep", std::string(batch.status().message()));
     if (!*batch) break;
     for (const std::string& line : (*batch)->lines)
@@ -551,7 +553,6 @@ int CmdRunSweep(const std::vector<std::string>& argv, std::ostream& out, std::os
         store::SweepPlan::Expand((*batch)->grown, max_runs, &*plan);
     if (!grown.ok()) return Failure(err, "run-sweep", std::string(grown.status().message()));
     if (const int code = run_plan(*grown); code >= 0) return code;
-    current = (*batch)->grown;
     plan = *std::move(grown);
   }
   PrintSweepSummary(final_of, key_of, out);

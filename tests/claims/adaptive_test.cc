@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "base/exit_codes.h"
+#include "google/protobuf/util/message_differencer.h"
 #include "runner/sweep.h"
 #include "runner/sweep_growth.h"
 #include "tests/client/cli_harness.h"
@@ -136,6 +137,14 @@ TEST(NextSeedBatchTest, GrowsOnlyTheStudiesAnUndecidedClaimSelectsUpToTheirMax) 
   EXPECT_EQ((*b)->grown.studies(1).planned_seeds(), 0);
   ASSERT_EQ((*b)->lines.size(), 1u);
   EXPECT_EQ((*b)->lines[0], "studies[0]: seeds 3-4 (undecided at 2 seeds: flat-q-better)");
+  // The same given the sweep's expansion (run-sweep passes its plan's).
+  absl::StatusOr<std::vector<runner::ExpandedRun>> runs = runner::ExpandSweep(sweep);
+  ASSERT_TRUE(runs.ok()) << runs.status();
+  absl::StatusOr<std::optional<SeedBatch>> given = NextSeedBatch(
+      sweep, Decided(sweep, stats::Verdict::kUndecided, stats::Verdict::kHeld), &*runs);
+  ASSERT_TRUE(given.ok() && given->has_value()) << given.status();
+  EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals((*given)->grown, (*b)->grown));
+  EXPECT_EQ((*given)->lines, (*b)->lines);
   // The next batch is cut at max (5), then nothing more.
   sweep = (*b)->grown;
   b = NextSeedBatch(sweep, Decided(sweep, stats::Verdict::kUndecided, stats::Verdict::kHeld));
