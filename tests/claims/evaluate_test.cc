@@ -17,6 +17,7 @@
 #include "dashboard/analysis.h"
 #include "dashboard/report_data.h"
 #include "runner/claim_spec.h"
+#include "runner/config.h"
 #include "runner/sweep.h"
 #include "tests/client/cli_harness.h"
 
@@ -232,6 +233,29 @@ TEST_F(ClaimsStoreTest, DecisionCacheKeptOverDecisionsDecidesAlike) {
   // A configuration that does not parse is kept as its error.
   EXPECT_FALSE(cache.Parse("{not json").ok());
   EXPECT_FALSE(cache.Parse("{not json").ok());
+}
+
+// A primed configuration is what Parse then gives, unparsed (run-sweep primes
+// the specs it planned); priming a JSON already held changes nothing.
+TEST(DecisionCacheTest, APrimedSpecIsWhatParseGivesAndDoesNotReplaceOneHeld) {
+  absl::StatusOr<v1::RunSpec> spec = runner::NewRunSpec("hunting", "mmrl");
+  ASSERT_TRUE(spec.ok()) << spec.status();
+  spec->set_seed(7);
+  const std::string json = runner::ToJson(*spec);
+  DecisionCache cache;
+  v1::RunSpec primed = *spec;
+  primed.set_seed(8);  // not what the JSON says: shows that Parse did not parse it
+  cache.Prime(json, primed);
+  ASSERT_TRUE(cache.Parse(json).ok());
+  EXPECT_EQ(cache.Parse(json)->seed(), 8u);
+  EXPECT_EQ(cache.configs(), 1u);
+  cache.Prime(json, *spec);  // held already: kept as it was
+  EXPECT_EQ(cache.Parse(json)->seed(), 8u);
+  // A JSON parsed first is kept too.
+  DecisionCache parsed;
+  ASSERT_TRUE(parsed.Parse(json).ok());
+  parsed.Prime(json, primed);
+  EXPECT_EQ(parsed.Parse(json)->seed(), 7u);
 }
 
 TEST_F(ClaimsStoreTest, FewerSeedsDoneFewerSeedsUsedAndPairsNeedBothArms) {
