@@ -57,15 +57,7 @@ BENCHMARK(BM_Mlqc)->Arg(2)->Arg(8)->Unit(benchmark::kMillisecond);
 // with forgetting over 10 s, b learned, torque noise, 40-s trials, the switch
 // after trial 50 (the trials measured run on from trial 21).
 void BM_MlqcRls(benchmark::State& state) {
-  MlqcOptions o;
-  o.modules = static_cast<int>(state.range(0));
-  o.learn_b = true;
-  o.torque_noise = 1.0;
-  o.torque_scale = 0.2;
-  o.sigma0 = 10;
-  o.anneal_eta = 0.1;
-  o.dyn_rule = LearningRule::kRlsForget;
-  o.forget_time = 10;
+  const MlqcOptions o = Figure8Mlqc(static_cast<int>(state.range(0)));
   PendulumOptions env;
   env.trial_time = 40;
   env.switch_trial = 50;

@@ -40,13 +40,12 @@ absl::StatusOr<std::optional<SeedBatch>> NextSeedBatch(
     expanded_here = *std::move(runs);
     expanded = &expanded_here;
   }
-  const std::vector<runner::ExpandedRun>* runs = expanded;
   // Which studies each undecided claim selects runs of.
   std::map<int, std::vector<std::string>> why;  // study -> claims
   for (const v1::Claim& claim : stored.claims()) {
     if (undecided.count(claim.name()) == 0) continue;
     std::set<int> studies;
-    for (const runner::ExpandedRun& run : *runs) {
+    for (const runner::ExpandedRun& run : *expanded) {
       if (studies.count(run.study) != 0) continue;
       for (const v1::ArmSelector* arm : {&claim.arm_a(), &claim.arm_b()}) {
         if (arm == &claim.arm_b() && !runner::IsTwoArm(claim.relation())) continue;

@@ -154,6 +154,23 @@ struct MlqcOptions {
   }
 };
 
+// The MLQC of Figure 8 as sweeps/figure8.json sets it (SPEC 8, Fig. 8): b
+// learned, torque noise, eq 21's sigma annealed, the dynamics by covariance
+// RLS with forgetting over 10 s. For the benchmarks and tests that step it
+// outside a sweep; tests/runner/sweep_test.cc checks it against the file.
+inline MlqcOptions Figure8Mlqc(int modules = 4) {
+  MlqcOptions o;
+  o.modules = modules;
+  o.learn_b = true;
+  o.torque_noise = 1.0;
+  o.torque_scale = 0.2;
+  o.sigma0 = 10;
+  o.anneal_eta = 0.1;
+  o.dyn_rule = LearningRule::kRlsForget;
+  o.forget_time = 10;
+  return o;
+}
+
 MlqcOptions PaperOptions();  // SPEC 5.2-5.5 read literally (does not learn, SPEC 5.8)
 MlqcOptions B0Options();     // SPEC 5.8 B0
 MlqcOptions B1Options();     // SPEC 5.8 B1 (== MlqcOptions{})

@@ -21,19 +21,6 @@ PendulumOptions SwitchingTask() {
   return env;
 }
 
-MlqcOptions Figure8Agent() {
-  MlqcOptions o;
-  o.modules = 4;
-  o.learn_b = true;
-  o.torque_noise = 1.0;
-  o.torque_scale = 0.2;
-  o.sigma0 = 10;
-  o.anneal_eta = 0.1;
-  o.dyn_rule = LearningRule::kRlsForget;
-  o.forget_time = 10;
-  return o;
-}
-
 std::vector<double> ModuleValues(const TrialMetrics& m, const char* name) {
   std::vector<double> v;
   for (const auto& values : m.module_scalars) v.push_back(FindValue(values, name, NAN));
@@ -56,7 +43,7 @@ TEST(MlqcOracleTest, TaskInfoCarriesBothConditions) {
 // modules 0, 1 serve {1, 1} and 2, 3 serve {0.2, 10}; the others' lambda is
 // exactly 0 at every step, so they learn nothing on the other pendulum.
 TEST(MlqcOracleTest, ResponsibilityFollowsTheTrueCondition) {
-  MlqcOptions o = Figure8Agent();
+  MlqcOptions o = Figure8Mlqc();
   o.oracle_condition = true;
   PendulumRun<MlqcAgent> run(SwitchingTask(), o, 5, {1, 2, 3, 4});
   EXPECT_EQ(run.agent().ModuleCondition(0), 0);
@@ -91,7 +78,7 @@ TEST(MlqcOracleTest, ResponsibilityFollowsTheTrueCondition) {
 }
 
 TEST(MlqcOracleTest, ExactModelsHoldEachConditionsLinearisation) {
-  MlqcOptions o = Figure8Agent();
+  MlqcOptions o = Figure8Mlqc();
   o.exact_models = true;
   PendulumRun<MlqcAgent> run(SwitchingTask(), o, 5);
   TrialMetrics m;
@@ -129,7 +116,7 @@ TEST(MlqcOracleTest, SlopeConditionSplitsOnALogScale) {
 // (unlearned) models the modules serving the trial's condition are known,
 // so the delay and the false switches follow from the lambda columns.
 TEST(MlqcOracleTest, HandoverMetricsAgreeWithTheTrace) {
-  MlqcOptions o = Figure8Agent();
+  MlqcOptions o = Figure8Mlqc();
   o.exact_models = true;
   const PendulumOptions env = SwitchingTask();
   PendulumRun<MlqcAgent> run(env, o, 11, {1, 2, 3, 4, 5, 6});

@@ -5,8 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include "core/pendulum/mlqc.h"
 #include "runner/config.h"
 #include "runner/execute.h"
+#include "runner/options_codec.h"
 
 namespace mmrl::runner {
 namespace {
@@ -19,6 +21,31 @@ absl::StatusOr<std::vector<ExpandedRun>> Expand(const std::string& json) {
   auto sweep = ParseSweepJson(json);
   if (!sweep.ok()) return sweep.status();
   return ExpandSweep(*sweep);
+}
+
+// pendulum::Figure8Mlqc (the benches' and tests' Figure 8 MLQC) is what
+// sweeps/figure8.json's mlqc runs resolve to, field by field it sets.
+TEST(SweepTest, Figure8MlqcIsTheFigure8FilesMlqc) {
+  auto sweep = ReadSweepFile(std::string(MMRL_SOURCE_DIR) + "/sweeps/figure8.json");
+  ASSERT_TRUE(sweep.ok()) << sweep.status();
+  auto runs = ExpandSweep(*sweep);
+  ASSERT_TRUE(runs.ok()) << runs.status();
+  const pendulum::MlqcOptions want = pendulum::Figure8Mlqc();
+  int checked = 0;
+  for (const ExpandedRun& r : *runs) {
+    if (r.spec.agent() != "mlqc") continue;
+    const pendulum::MlqcOptions got = FromProto<pendulum::MlqcOptions>(r.spec.mlqc());
+    EXPECT_EQ(got.modules, want.modules);
+    EXPECT_EQ(got.learn_b, want.learn_b);
+    EXPECT_EQ(got.torque_noise, want.torque_noise);
+    EXPECT_EQ(got.torque_scale, want.torque_scale);
+    EXPECT_EQ(got.sigma0, want.sigma0);
+    EXPECT_EQ(got.anneal_eta, want.anneal_eta);
+    EXPECT_EQ(got.dyn_rule, want.dyn_rule);
+    EXPECT_EQ(got.forget_time, want.forget_time);
+    ++checked;
+  }
+  EXPECT_GT(checked, 0);
 }
 
 // Flat Q, CQ-L, MMRL and the oracle-q context, 10 seeds each.
